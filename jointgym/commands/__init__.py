@@ -1,0 +1,1 @@
+"""Subcommands of the ``jointgym`` command, one module each."""

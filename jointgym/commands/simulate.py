@@ -1,0 +1,129 @@
+"""``jointgym simulate``: one run of the two-beam system with a joint law, to CSV and PNG."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from jointgym.commands.common import CLIError, prepare_out_dir
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
+from jointgym.dynamics.params import TwoBeamParams
+from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
+from jointgym.dynamics.simulate import simulate_two_beam
+from jointgym.evaluation.metrics import energy_fraction_integral, final_stick_time, time_to_fraction
+from jointgym.evaluation.plots import Response, plot_responses
+
+OUTPUTS = ("trajectory.csv", "response.png", "summary.json")
+HEADER = "t,y1,y2,theta,theta_dot,normal_force,friction_moment,stuck,energy"
+
+
+def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
+    p = subparsers.add_parser(
+        name,
+        help="simulate one run and write trajectory.csv and response.png",
+        description="Simulate the two-beam system with an active, passive, constant or free joint "
+        "and write DIR/trajectory.csv, DIR/response.png and DIR/summary.json.",
+    )
+    p.add_argument("--law", choices=["active", "passive", "constant", "none"], default="active")
+    p.add_argument("--K0", type=float, default=0.0, help="active law K0 [N] (default 0)")
+    p.add_argument("--K1", type=float, default=0.0, help="active law K1 [N/m] (default 0)")
+    p.add_argument("--K2", type=float, default=6000.0, help="active law K2 [N/(m/s)] (default 6000)")
+    p.add_argument("--k0", type=float, default=0.0, help="passive preload k0 [N]")
+    p.add_argument("--k1", type=float, default=200000.0, help="passive spring k1 [N/m]")
+    p.add_argument("--alpha", type=float, default=10.0, help="passive contour angle [deg], [0, 90)")
+    p.add_argument("--normal-force", type=float, default=25.0, help="constant normal force [N]")
+    p.add_argument("--modes", type=int, default=1, help="modes per beam (default 1)")
+    p.add_argument("--kr", type=float, default=0.0, help="joint spring k_r [N m/rad]")
+    p.add_argument("--zeta", type=float, default=0.0, help="modal damping ratio, [0, 1)")
+    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    p.add_argument(
+        "--pulse", default=PAPER_PULSE.spec(),
+        help="disturbance 'beam=1,x=0.25,amp=25,dur=0.01' (x a fraction of the span; amp=0 for "
+        "none); default the paper's",
+    )
+    p.add_argument("--x0", default=None, help="initial modal state, 4*modes comma-separated numbers")
+    p.add_argument("--t-end", type=float, default=1.0, help="simulated time [s] (default 1)")
+    p.add_argument("--dt", type=float, default=1e-4, help="solver step and sampling [s] (1e-4)")
+    p.add_argument(
+        "--control-period", type=float, default=None,
+        help="sample the active law every this many seconds and hold it (a multiple of --dt)",
+    )
+    p.add_argument("--exact", action="store_true", help="use the event-driven reference solver")
+    p.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
+    p.set_defaults(func=run)
+
+
+def law_from_args(args: argparse.Namespace) -> ActiveLaw | PassiveLaw:
+    if args.law == "active":
+        return ActiveLaw(K0=args.K0, K1=args.K1, K2=args.K2)
+    if args.law == "passive":
+        return PassiveLaw(k0=args.k0, k1=args.k1, alpha_deg=args.alpha)
+    if args.law == "constant":
+        return ActiveLaw(K0=check.nonnegative("normal-force", args.normal_force))
+    return ActiveLaw()
+
+
+def describe(law: ActiveLaw | PassiveLaw) -> str:
+    if isinstance(law, PassiveLaw):
+        return f"passive joint k0={law.k0:g} N, k1={law.k1:g} N/m, alpha={law.alpha_deg:g} deg"
+    return f"active joint K0={law.K0:g} N, K1={law.K1:g} N/m, K2={law.K2:g} N/(m/s)"
+
+
+def run(args: argparse.Namespace) -> int:
+    params = TwoBeamParams(n_modes=args.modes, k_r=args.kr, zeta=args.zeta, mu=args.mu)
+    law = law_from_args(args)
+    pulse = Pulse.parse(args.pulse)
+    x0 = None
+    if args.x0 is not None:
+        try:
+            values = [float(v) for v in args.x0.split(",")]
+        except ValueError:
+            raise CLIError(f"--x0: expected {4 * args.modes} comma-separated numbers") from None
+        if len(values) != 4 * args.modes:
+            raise CLIError(f"--x0: expected {4 * args.modes} numbers (4 per mode), got {len(values)}")
+        x0 = check.finite_array("x0", values)
+    if pulse.amp == 0.0 and (x0 is None or not np.any(x0)):
+        raise CLIError("nothing to simulate: the pulse has amp=0 and --x0 is zero")
+    out = prepare_out_dir(args.out, args.force, OUTPUTS)
+    trajectory = simulate_two_beam(
+        law, pulse, params, x0=x0, t_end=args.t_end, dt=args.dt, exact=args.exact,
+        control_period=args.control_period,
+    )
+    t = trajectory.t
+    columns = np.column_stack([
+        t, trajectory.outputs[0, :, 0], trajectory.outputs[0, :, 1], trajectory.theta[0],
+        trajectory.theta_dot[0], trajectory.normal_force[0], trajectory.friction_moment[0],
+        trajectory.stuck[0].astype(float), trajectory.energy[0],
+    ])
+    fmt = ["%.6g", "%.9e", "%.9e", "%.9e", "%.9e", "%.9e", "%.9e", "%d", "%.9e"]
+    np.savetxt(out / "trajectory.csv", columns, delimiter=",", header=HEADER, comments="", fmt=fmt)
+    title = describe(law) + (" (event-driven)" if args.exact else f" (dt={args.dt:g} s)")
+    plot_responses(
+        [Response("", t, trajectory.outputs[0, :, 0], trajectory.theta[0],
+                  trajectory.normal_force[0], trajectory.energy[0], trajectory.stuck[0])],
+        out / "response.png", title,
+    )
+    energy_ref = float(trajectory.energy_ref[0])
+    summary = {
+        "law": describe(law),
+        "pulse": pulse.spec(),
+        "solver": "event-driven" if args.exact else "fixed-step",
+        "dt": args.dt,
+        "t_end": float(t[-1]),
+        "energy_ref": energy_ref,
+        "J": float(energy_fraction_integral(t, trajectory.energy[0], energy_ref)),
+        "final_energy_fraction": float(trajectory.energy[0, -1] / energy_ref),
+        "t_1pct": float(time_to_fraction(t, trajectory.energy[0], energy_ref)),
+        "stuck_fraction": float(trajectory.stuck[0].mean()),
+        "final_stick_time": final_stick_time(t, trajectory.stuck[0]),
+        "peak_normal_force": float(trajectory.normal_force[0].max()),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"{title}: J = {summary['J']:.4f}, final energy fraction "
+          f"{summary['final_energy_fraction']:.3g}, stuck {100 * summary['stuck_fraction']:.1f} % "
+          f"of the time -> {out}/trajectory.csv, {out}/response.png")
+    return 0

@@ -1,0 +1,164 @@
+"""Batched fixed-step solver: exact zero-order hold for the linear part, implicit set-valued
+friction, and the locked-joint propagator while the joint sticks.
+
+Over a substep of length ``h`` the normal force, the conservative joint moment and the
+disturbance are held; the linear dynamics ``x' = A x + B u + G F`` are propagated exactly with
+``Phi = e^{A h}`` and ``Psi = int_0^h e^{A s} ds``. The friction moment is chosen implicitly so that
+it opposes the *end-of-step* slip rate (Moreau / zero-order-hold time stepping of nonsmooth
+systems): with the free end-of-step rate ``w`` and ``g_M = d(theta_dot_end)/dM = D2 Psi B < 0``,
+
+    M_f = clip(-w / g_M, -mu r N, mu r N).
+
+When the clip is inactive the joint is stuck at the end of the step (``theta_dot = 0`` exactly).
+A stuck joint is stepped with the locked propagator of Eq. 31 (``theta`` constant to round-off, no
+creep); if at the end of that step the holding moment exceeds ``mu r N`` the step is taken as a
+slip step instead. A pulse that ends inside a step is integrated exactly. Everything is an array
+over a batch of environments: two small matrix products and a clip per substep.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.model import LinearJointSystem
+
+
+def _phi_psi(A: np.ndarray, tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """``e^{A tau}`` and ``int_0^tau e^{A s} ds`` for one or a batch of ``tau``."""
+    s = A.shape[0]
+    tau = np.asarray(tau, dtype=float)
+    aug = np.zeros((2 * s, 2 * s))
+    aug[:s, :s] = A
+    aug[:s, s:] = np.eye(s)
+    E = expm(tau[..., None, None] * aug)
+    return E[..., :s, :s], E[..., :s, s:]
+
+
+@dataclass
+class Forcing:
+    """Per-environment disturbance terms over the solver steps (see :meth:`ZOHStepper.forcing`).
+
+    :param full: the disturbance's contribution over a step spent wholly inside the pulse, (E, s)
+    :param partial: its contribution over the step in which the pulse ends, (E, s)
+    :param full_locked, partial_locked: the same for the locked dynamics, (E, s)
+    :param hold: the holding-moment shift while the pulse is on, (E,) [N m]
+    :param power_row: ``amp G^T P``, disturbance power ``power_row . x`` while on, (E, s) [W]
+    :param steps_on: steps wholly inside the pulse, (E,)
+    :param tail: fraction of the ending step during which the pulse is still on, (E,)
+    """
+
+    full: np.ndarray
+    partial: np.ndarray
+    full_locked: np.ndarray
+    partial_locked: np.ndarray
+    hold: np.ndarray
+    power_row: np.ndarray
+    steps_on: np.ndarray
+    tail: np.ndarray
+
+    def select(self, index: np.ndarray) -> Forcing:
+        return Forcing(**{k: v[index] for k, v in self.__dict__.items()})
+
+    def assign(self, index: np.ndarray, other: Forcing) -> None:
+        for key, value in self.__dict__.items():
+            value[index] = getattr(other, key)
+
+
+class ZOHStepper:
+    """Fixed-step solver for a :class:`LinearJointSystem` with step ``h`` [s].
+
+    The matrices depend only on the model and ``h`` and are computed once here.
+    """
+
+    def __init__(self, system: LinearJointSystem, h: float) -> None:
+        self.system = system
+        self.h = check.positive("h", h)
+        sys = system
+        self.Phi, self.Psi = _phi_psi(sys.A, self.h)
+        self.A_locked = sys.locked_matrix
+        self.Phi_locked, self.Psi_locked = _phi_psi(self.A_locked, self.h)
+        self.PhiT = np.ascontiguousarray(self.Phi.T)
+        self.Phi_lockedT = np.ascontiguousarray(self.Phi_locked.T)
+        self.Gamma_B = self.Psi @ sys.B
+        self.g_M = float(sys.D2 @ self.Gamma_B)
+        self.hold_row = -(sys.D2 @ sys.A) / sys.slip_gain
+        self.D1 = sys.D1
+        self.D2 = sys.D2
+
+    def forcing(self, G: np.ndarray, amp: np.ndarray, dur: np.ndarray) -> Forcing:
+        """Disturbance terms for pulses ``amp * G`` on ``[0, dur)``, batched over environments.
+
+        :param G: force vectors, (E, s)
+        :param amp: amplitudes [N], (E,)
+        :param dur: durations [s], (E,)
+        """
+        G = np.atleast_2d(np.asarray(G, dtype=float))
+        amp = np.atleast_1d(np.asarray(amp, dtype=float))
+        dur = np.atleast_1d(np.asarray(dur, dtype=float))
+        h = self.h
+        ratio = dur / h
+        steps_on = np.floor(ratio + 1e-9).astype(np.int64)
+        tail = np.clip(ratio - steps_on, 0.0, 1.0)
+        tail[tail < 1e-9] = 0.0
+        sys = self.system
+        AG = amp[:, None] * G
+        AG_locked = sys.locked_forcing(AG)
+        _, psi_rest = _phi_psi(sys.A, h * (1.0 - tail))
+        _, psi_rest_locked = _phi_psi(self.A_locked, h * (1.0 - tail))
+        full = AG @ self.Psi.T
+        full_locked = AG_locked @ self.Psi_locked.T
+        partial = full - np.einsum("eij,ej->ei", psi_rest, AG)
+        partial_locked = full_locked - np.einsum("eij,ej->ei", psi_rest_locked, AG_locked)
+        hold = -(AG @ sys.D2) / sys.slip_gain
+        return Forcing(
+            full, partial, full_locked, partial_locked, hold, AG @ sys.P, steps_on, tail
+        )
+
+    def step(
+        self,
+        x: np.ndarray,
+        stuck: np.ndarray,
+        friction_bound: np.ndarray,
+        conservative_moment: np.ndarray | float,
+        step_index: np.ndarray | int,
+        forcing: Forcing,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Advance a batch of states by one step ``h``.
+
+        :param x: states at the start of the step, (E, s)
+        :param stuck: whether each joint is stuck at the start of the step, (E,) bool
+        :param friction_bound: ``mu r N >= 0`` held over the step [N m], (E,)
+        :param conservative_moment: nonlinear conservative joint moment held over the step [N m]
+        :param step_index: index ``k`` of the step (its start is ``t = k h``), scalar or (E,)
+        :param forcing: disturbance terms from :meth:`forcing`
+        :returns: states at the end of the step, stuck flags there, and the friction moment
+            applied over the step [N m] (the holding moment for a stuck joint)
+        """
+        k = np.asarray(step_index)
+        on_full = (k < forcing.steps_on)[:, None]
+        on_part = (k == forcing.steps_on)[:, None]
+        force = np.where(on_full, forcing.full, np.where(on_part, forcing.partial, 0.0))
+        Gamma_B = self.Gamma_B
+        x_free = x @ self.PhiT + force
+        if np.ndim(conservative_moment) or conservative_moment != 0.0:
+            x_free += np.multiply.outer(conservative_moment, Gamma_B)
+        sticking_moment = (x_free @ self.D2) * (-1.0 / self.g_M)
+        friction = np.clip(sticking_moment, -friction_bound, friction_bound)
+        x_new = x_free + np.multiply.outer(friction, Gamma_B)
+        stuck_new = (friction_bound > 0.0) & (np.abs(sticking_moment) <= friction_bound)
+        if stuck.any():
+            force_locked = np.where(
+                on_full, forcing.full_locked, np.where(on_part, forcing.partial_locked, 0.0)
+            )
+            x_locked = x @ self.Phi_lockedT + force_locked
+            pulse_next = (k + 1) < forcing.steps_on + (forcing.tail > 0.0)
+            holding = x_locked @ self.hold_row + forcing.hold * pulse_next - conservative_moment
+            hold = stuck & (np.abs(holding) <= friction_bound)
+            x_new = np.where(hold[:, None], x_locked, x_new)
+            friction = np.where(hold, holding, friction)
+            stuck_new = stuck_new | hold
+        return x_new, stuck_new, friction

@@ -1,0 +1,200 @@
+"""Linear models with one friction joint: the paper's modal two-beam model and the SDOF joint.
+
+Both are written as ``x' = A x + B u + G F(t)`` (Eq. 20) with ``theta = D1 x`` and
+``theta_dot = D2 x`` (Eq. 23), ``u`` the joint moment that is not linear (friction plus the
+passive joint's ``Sgn(theta)`` term) and ``F`` the amplitude of a disturbance force acting at a
+fixed point. The stored energy is ``x^T P x / 2`` plus the joint law's nonlinear potential.
+
+Two-beam model (Eqs. 9-17): state ``x = [a_1..a_n, b_1..b_n, a_1'..a_n', b_1'..b_n']`` (Eq. 18),
+
+    q'' = -W^2 q - 2 Z W q' + g F(t) - d M,     theta = d . q,
+    d = [-phi_i'(L1) ..., psi_i'(0) ...]        (Eqs. 11, 12, 14 with the errata of DESIGN.md)
+
+with ``phi_i, psi_i`` the mass-normalised pinned-pinned mode shapes (Eq. 10) and
+``omega_ij = j^2 pi^2 sqrt(EI_i / (m_i L_i^4))`` (Eq. 17).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.params import SDOFParams, TwoBeamParams
+
+
+@dataclass(frozen=True)
+class LinearJointSystem:
+    """A linear structure with one scalar joint moment input.
+
+    :param A: state matrix including every linear joint stiffness, shape (s, s) [1/s, 1/s^2]
+    :param B: input vector of the nonlinear joint moment, shape (s,)
+    :param D1: ``theta = D1 . x`` [rad], shape (s,)
+    :param D2: ``theta_dot = D2 . x`` [rad/s], shape (s,)
+    :param P: energy matrix, stored linear energy ``x^T P x / 2`` [J], shape (s, s)
+    :param Q: damping power matrix, structural dissipation rate ``x^T Q x`` [W], shape (s, s)
+    :param r: friction lever arm [m] (1 for the SDOF joint)
+    :param mu: friction coefficient [-]
+    :param kind: ``"two-beam"`` or ``"sdof"``
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    D1: np.ndarray
+    D2: np.ndarray
+    P: np.ndarray
+    Q: np.ndarray
+    r: float
+    mu: float
+    kind: str
+
+    @property
+    def size(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def slip_gain(self) -> float:
+        """``D2 B``: how fast a joint moment changes ``theta_dot`` [rad/s^2 per N m], < 0."""
+        return float(self.D2 @ self.B)
+
+    @property
+    def locked_matrix(self) -> np.ndarray:
+        """``A - B (D2 B)^-1 D2 A``: the dynamics while the joint sticks (Eq. 31)."""
+        return self.A - np.outer(self.B, self.D2 @ self.A) / self.slip_gain
+
+    def locked_forcing(self, G: np.ndarray) -> np.ndarray:
+        """``G - B (D2 B)^-1 D2 G`` for one or a batch of forcing vectors (Eq. 31)."""
+        G = np.asarray(G, dtype=float)
+        return G - np.multiply.outer(G @ self.D2, self.B) / self.slip_gain
+
+    def holding_moment(self, x: np.ndarray, Gf: np.ndarray | float = 0.0) -> np.ndarray:
+        """Nonlinear joint moment that keeps ``theta_ddot = 0`` (equivalent control, Eq. 31) [N m].
+
+        :param x: states, shape (..., s)
+        :param Gf: the disturbance term ``G F`` at that instant, shape (..., s) or 0
+        """
+        accel = x @ (self.D2 @ self.A)
+        if not np.isscalar(Gf) or Gf != 0.0:
+            accel = accel + np.asarray(Gf) @ self.D2
+        return -accel / self.slip_gain
+
+    def theta(self, x: np.ndarray) -> np.ndarray:
+        return x @ self.D1
+
+    def theta_dot(self, x: np.ndarray) -> np.ndarray:
+        return x @ self.D2
+
+    def linear_energy(self, x: np.ndarray) -> np.ndarray:
+        """Kinetic + strain + linear joint spring energy [J], shape (...)."""
+        return 0.5 * np.einsum("...i,ij,...j->...", x, self.P, x)
+
+    def damping_power(self, x: np.ndarray) -> np.ndarray:
+        """Power dissipated by structural damping [W]."""
+        return np.einsum("...i,ij,...j->...", x, self.Q, x)
+
+
+class TwoBeamModel:
+    """The paper's modal two-beam model (Eqs. 9-23) for ``params.n_modes`` modes per beam."""
+
+    def __init__(self, params: TwoBeamParams | None = None) -> None:
+        self.params = params if params is not None else TwoBeamParams()
+        p = self.params
+        n = p.n_modes
+        j = np.arange(1, n + 1, dtype=float)
+        self.omega1 = j**2 * np.pi**2 * np.sqrt(p.EI1 / (p.m1 * p.L1**4))
+        self.omega2 = j**2 * np.pi**2 * np.sqrt(p.EI2 / (p.m2 * p.L2**4))
+        self._amp1 = np.sqrt(2.0 / (p.m1 * p.L1))
+        self._amp2 = np.sqrt(2.0 / (p.m2 * p.L2))
+        self._j = j
+        slope1_at_L1 = self._amp1 * (j * np.pi / p.L1) * np.cos(j * np.pi)
+        slope2_at_0 = self._amp2 * (j * np.pi / p.L2)
+        self.d = np.concatenate([-slope1_at_L1, slope2_at_0])
+        self.n = n
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Uncoupled natural frequencies ``[omega_11..omega_1n, omega_21..omega_2n]`` [rad/s]."""
+        return np.concatenate([self.omega1, self.omega2])
+
+    def phi(self, x1: float | np.ndarray) -> np.ndarray:
+        """Mode shapes of beam 1 at ``x1`` [m] (Eq. 10a), shape (..., n) [1/sqrt(kg)]."""
+        x1 = np.asarray(x1, dtype=float)[..., None]
+        return self._amp1 * np.sin(self._j * np.pi * x1 / self.params.L1)
+
+    def psi(self, x2: float | np.ndarray) -> np.ndarray:
+        """Mode shapes of beam 2 at ``x2`` [m] (Eq. 10b), shape (..., n) [1/sqrt(kg)]."""
+        x2 = np.asarray(x2, dtype=float)[..., None]
+        return self._amp2 * np.sin(self._j * np.pi * x2 / self.params.L2)
+
+    def force_vector(self, beam: int | np.ndarray, fraction: float | np.ndarray) -> np.ndarray:
+        """``G`` for a unit force on ``beam`` (1 or 2) at ``fraction`` of its span, shape (..., 4n).
+
+        Accepts arrays of beams and fractions for a batch of disturbances.
+        """
+        beam = np.asarray(beam)
+        fraction = np.asarray(fraction, dtype=float)
+        if not np.all((beam == 1) | (beam == 2)):
+            raise ValueError(f"beam must be 1 or 2, got {beam!r}")
+        if not np.all(np.isfinite(fraction)) or np.any((fraction < 0) | (fraction > 1)):
+            raise ValueError(f"x (fraction of the span) must be in [0, 1], got {fraction!r}")
+        on1 = (beam == 1)[..., None]
+        shapes1 = self.phi(fraction * self.params.L1)
+        shapes2 = self.psi(fraction * self.params.L2)
+        g = np.concatenate([np.where(on1, shapes1, 0.0), np.where(on1, 0.0, shapes2)], axis=-1)
+        return np.concatenate([np.zeros_like(g), g], axis=-1)
+
+    def output_matrix(self) -> np.ndarray:
+        """``C`` of Eq. 22: rows give ``y1 = w1(0.25 L1)`` and ``y2 = w2(0.75 L2)`` [m]."""
+        n = self.n
+        C = np.zeros((2, 4 * n))
+        C[0, :n] = self.phi(0.25 * self.params.L1)
+        C[1, n : 2 * n] = self.psi(0.75 * self.params.L2)
+        return C
+
+    def deflection(self, x: np.ndarray, beam: int, positions: np.ndarray) -> np.ndarray:
+        """Deflection ``w_beam`` [m] at ``positions`` [m] for states ``x`` (Eq. 9)."""
+        n = self.n
+        if beam == 1:
+            return x[..., :n] @ self.phi(positions).T
+        return x[..., n : 2 * n] @ self.psi(positions).T
+
+    def system(self, joint_stiffness: float = 0.0) -> LinearJointSystem:
+        """The state-space model (Eq. 20) with the rotational stiffness ``k_r + joint_stiffness``.
+
+        :param joint_stiffness: linear stiffness added by the joint law [N m/rad]
+        """
+        p = self.params
+        m = 2 * self.n
+        k_lin = p.k_r + check.nonnegative("joint_stiffness", joint_stiffness)
+        W = np.diag(self.omega)
+        K = W @ W + k_lin * np.outer(self.d, self.d)
+        Cd = 2.0 * p.zeta * W
+        A = np.block([[np.zeros((m, m)), np.eye(m)], [-K, -Cd]])
+        zeros = np.zeros(m)
+        B = np.concatenate([zeros, -self.d])
+        D1 = np.concatenate([self.d, zeros])
+        D2 = np.concatenate([zeros, self.d])
+        P = np.block([[K, np.zeros((m, m))], [np.zeros((m, m)), np.eye(m)]])
+        Q = np.block([[np.zeros((m, m)), np.zeros((m, m))], [np.zeros((m, m)), Cd]])
+        return LinearJointSystem(A, B, D1, D2, P, Q, p.r, p.mu, "two-beam")
+
+
+def sdof_system(params: SDOFParams | None = None, joint_stiffness: float = 0.0) -> LinearJointSystem:
+    """The SDOF joint of Eq. 1 as a :class:`LinearJointSystem`, state ``[x, x_dot]``, ``r = 1``.
+
+    :param joint_stiffness: stiffness added by the joint law (passive: ``k1 tan^2 alpha``) [N/m]
+    """
+    p = params if params is not None else SDOFParams()
+    k = p.k + check.nonnegative("joint_stiffness", joint_stiffness)
+    A = np.array([[0.0, 1.0], [-k / p.m, -p.c / p.m]])
+    B = np.array([0.0, -1.0 / p.m])
+    P = np.diag([k, p.m])
+    Q = np.diag([0.0, p.c])
+    return LinearJointSystem(A, B, np.array([1.0, 0.0]), np.array([0.0, 1.0]), P, Q, 1.0, p.mu, "sdof")
+
+
+def sdof_force_vector(params: SDOFParams | None = None) -> np.ndarray:
+    """``G`` of a unit force on the SDOF mass."""
+    p = params if params is not None else SDOFParams()
+    return np.array([0.0, 1.0 / p.m])

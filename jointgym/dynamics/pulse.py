@@ -1,0 +1,60 @@
+"""Disturbance pulses: a force of constant amplitude on one beam from ``t = 0`` to ``t = dur``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from jointgym.dynamics import validation as check
+
+
+@dataclass(frozen=True)
+class Pulse:
+    """A rectangular force pulse ``F(t) = amp`` for ``0 <= t < dur`` at ``x`` (fraction of span).
+
+    :param beam: 1 or 2
+    :param x: location as a fraction of the beam's span, in [0, 1]
+    :param amp: amplitude [N] (any sign)
+    :param dur: duration [s], >= 0
+    """
+
+    beam: int = 1
+    x: float = 0.25
+    amp: float = 25.0
+    dur: float = 0.01
+
+    def __post_init__(self) -> None:
+        if self.beam not in (1, 2) or isinstance(self.beam, bool):
+            raise ValueError(f"beam must be 1 or 2, got {self.beam!r}")
+        object.__setattr__(self, "beam", int(self.beam))
+        object.__setattr__(self, "x", check.in_range("x", self.x, 0.0, 1.0))
+        object.__setattr__(self, "amp", check.finite("amp", self.amp))
+        object.__setattr__(self, "dur", check.nonnegative("dur", self.dur))
+
+    @classmethod
+    def parse(cls, text: str) -> Pulse:
+        """Parse ``"beam=1,x=0.25,amp=25,dur=0.01"`` (keys optional, paper's values default)."""
+        values: dict[str, float] = {}
+        allowed = ("beam", "x", "amp", "dur")
+        for item in filter(None, (part.strip() for part in text.split(","))):
+            key, sep, raw = item.partition("=")
+            key = key.strip()
+            if not sep or key not in allowed:
+                raise ValueError(
+                    f"pulse: bad item {item!r}; expected beam=1|2,x=<0..1>,amp=<N>,dur=<s>"
+                )
+            try:
+                values[key] = float(raw)
+            except ValueError:
+                raise ValueError(f"pulse: {key} must be a number, got {raw!r}") from None
+        if "beam" in values:
+            if values["beam"] not in (1.0, 2.0):
+                raise ValueError(f"pulse: beam must be 1 or 2, got {values['beam']:g}")
+            values["beam"] = int(values["beam"])
+        return cls(**values)
+
+    def spec(self) -> str:
+        return f"beam={self.beam},x={self.x:g},amp={self.amp:g},dur={self.dur:g}"
+
+
+PAPER_PULSE = Pulse(beam=1, x=0.25, amp=25.0, dur=0.01)
+NO_PULSE = Pulse(beam=1, x=0.25, amp=0.0, dur=0.0)

@@ -1,0 +1,1 @@
+"""Scenarios, metrics, rollouts and reports: one metric for every policy."""

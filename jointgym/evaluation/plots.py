@@ -1,0 +1,59 @@
+"""Plots shared by ``jointgym simulate``, ``paper`` and ``evaluate``: time responses."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jointgym.evaluation.metrics import stuck_intervals  # noqa: E402
+
+
+@dataclass
+class Response:
+    """One run's time response for plotting (SI units)."""
+
+    label: str
+    t: np.ndarray
+    y1: np.ndarray
+    theta: np.ndarray
+    normal_force: np.ndarray
+    energy: np.ndarray
+    stuck: np.ndarray | None = None
+
+
+def plot_responses(responses: Sequence[Response], path: str | Path, title: str = "") -> Path:
+    """y1, theta, normal force and energy (log scale) against time, runs overlaid; stuck
+    intervals shaded when there is a single run."""
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    for response in responses:
+        axes[0].plot(response.t, 1e3 * response.y1, lw=1, label=response.label)
+        axes[1].plot(response.t, 1e3 * response.theta, lw=1)
+        axes[2].plot(response.t, response.normal_force, lw=1)
+        axes[3].semilogy(response.t, np.maximum(response.energy, 1e-300), lw=1)
+    if len(responses) == 1 and responses[0].stuck is not None:
+        for start, end in stuck_intervals(responses[0].t, responses[0].stuck):
+            for ax in axes:
+                ax.axvspan(start, end, color="tab:orange", alpha=0.15, lw=0)
+    axes[0].set_ylabel("y1 [mm]")
+    axes[1].set_ylabel("theta [mrad]")
+    axes[2].set_ylabel("normal force [N]")
+    axes[3].set_ylabel("energy [J]")
+    axes[3].set_xlabel("time [s]")
+    if len(responses) > 1:
+        axes[0].legend(fontsize=8, ncol=2)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
