@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from jointgym.dynamics import validation as check
 
 
@@ -58,3 +60,26 @@ class Pulse:
 
 PAPER_PULSE = Pulse(beam=1, x=0.25, amp=25.0, dur=0.01)
 NO_PULSE = Pulse(beam=1, x=0.25, amp=0.0, dur=0.0)
+
+
+#: the environments' default pulse distribution (issue 4): beam, location, amplitude, duration
+DEFAULT_BEAMS: tuple[int, ...] = (1, 2)
+DEFAULT_X_RANGE: tuple[float, float] = (0.1, 0.9)
+DEFAULT_AMP_RANGE: tuple[float, float] = (5.0, 50.0)
+DEFAULT_DUR_RANGE: tuple[float, float] = (0.002, 0.02)
+
+
+def sample_pulses(
+    rng: np.random.Generator,
+    n: int,
+    beams: tuple[int, ...] = DEFAULT_BEAMS,
+    x_range: tuple[float, float] = DEFAULT_X_RANGE,
+    amp_range: tuple[float, float] = DEFAULT_AMP_RANGE,
+    dur_range: tuple[float, float] = DEFAULT_DUR_RANGE,
+) -> list[Pulse]:
+    """Draw ``n`` pulses uniformly: a beam from ``beams``, location, amplitude [N], duration [s]."""
+    beam = rng.choice(np.asarray(beams), size=n)
+    x = rng.uniform(*x_range, size=n)
+    amp = rng.uniform(*amp_range, size=n)
+    dur = rng.uniform(*dur_range, size=n)
+    return [Pulse(int(b), float(p), float(a), float(d)) for b, p, a, d in zip(beam, x, amp, dur, strict=True)]
