@@ -1,0 +1,73 @@
+"""Policy specs as the CLIs take them: ``paper``, ``k-law:K0=..,K1=..,K2=..``, ``constant:N=..``,
+``zero``, ``clipped-lqr[:R=..]``, ``passive:k0=..,k1=..,alpha=..``, ``ppo[:PATH]``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
+from jointgym.agents.lqr import ClippedLQRPolicy
+
+POLICY_FORMS = (
+    "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
+    "passive:k0=<N>,k1=<N/m>,alpha=<deg>, ppo[:PATH]"
+)
+
+
+def _parse_values(name: str, text: str, allowed: tuple[str, ...]) -> dict[str, float]:
+    values: dict[str, float] = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        key, sep, raw = item.partition("=")
+        if not sep or key.strip() not in allowed:
+            raise ValueError(
+                f"policy spec {name}: bad item {item!r}, allowed keys {', '.join(allowed)}; "
+                f"valid forms: {POLICY_FORMS}"
+            )
+        try:
+            values[key.strip()] = float(raw)
+        except ValueError:
+            raise ValueError(f"policy spec {name}: {key.strip()} must be a number, got {raw!r}") from None
+    return values
+
+
+def _ppo(argument: str) -> Any:
+    from jointgym.agents.ppo import load_ppo_policy
+
+    return load_ppo_policy(argument or None)
+
+
+_FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
+    "paper": ((), lambda: KLawPolicy(0.0, 0.0, 6000.0)),
+    "k-law": (("K0", "K1", "K2"), lambda **kw: KLawPolicy(**{"K0": 0.0, "K1": 0.0, "K2": 0.0, **kw})),
+    "constant": (("N",), lambda **kw: ConstantPolicy(**kw)),
+    "zero": ((), lambda: ConstantPolicy(0.0)),
+    "clipped-lqr": (("R",), lambda **kw: ClippedLQRPolicy(**kw)),
+    "passive": (("k0", "k1", "alpha"), lambda **kw: PassivePolicy(**kw)),
+}
+
+
+def parse_policy(spec: str) -> Any:
+    """Build the policy a spec names; ``ValueError`` listing the valid forms if it is malformed."""
+    name, _, argument = spec.strip().partition(":")
+    name = name.strip()
+    if name == "ppo":
+        return _ppo(argument.strip())
+    if name not in _FACTORIES:
+        raise ValueError(f"unknown policy spec {spec!r}; valid forms: {POLICY_FORMS}")
+    keys, factory = _FACTORIES[name]
+    if not keys:
+        if argument.strip():
+            raise ValueError(
+                f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {POLICY_FORMS}"
+            )
+        return factory()
+    values = _parse_values(name, argument, keys)
+    if name == "constant" and "N" not in values:
+        raise ValueError(f"policy spec constant needs N=<newtons>, got {spec!r}; valid forms: {POLICY_FORMS}")
+    return factory(**values)
+
+
+def k_law_spec(K0: float, K1: float, K2: float) -> str:
+    """The spec of a K-law, round-tripping through :func:`parse_policy`."""
+    return f"k-law:K0={K0:.6g},K1={K1:.6g},K2={K2:.6g}"

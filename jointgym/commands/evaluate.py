@@ -1,0 +1,63 @@
+"""``jointgym evaluate``: score policies on the same disturbances with one metric."""
+
+from __future__ import annotations
+
+import argparse
+
+from jointgym.commands.common import CLIError, prepare_out_dir
+from jointgym.dynamics import validation as check
+from jointgym.evaluation.report import OUTPUTS
+from jointgym.evaluation.scenarios import SCENARIO_FORMS, parse_scenario, standard_suite
+
+
+def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
+    p = subparsers.add_parser(
+        name,
+        help="score policies on scenarios: episodes.csv, summary.json, summary.md, plots",
+        description="Score each --policy on the same scenarios with J (mean energy fraction). "
+        "Policy specs: paper, k-law:K0=..,K1=..,K2=.., constant:N=.., zero, clipped-lqr[:R=..], "
+        f"passive:k0=..,k1=..,alpha=.., ppo[:PATH]. Scenario specs: {SCENARIO_FORMS}.",
+    )
+    p.add_argument("--policy", action="append", required=True, metavar="SPEC", help="policy spec (repeat)")
+    p.add_argument("--scenario", action="append", default=[], metavar="SPEC", help="scenario spec (repeat)")
+    p.add_argument("--suite", choices=["standard"], help="the fixed standard suite (README results)")
+    p.add_argument("--episodes", type=int, default=16,
+                   help="random pulses when no --scenario/--suite is given (default 16)")
+    p.add_argument("--seed", type=int, default=0, help="seed of random:N scenarios and the env (0)")
+    p.add_argument("--modes", type=int, default=1, help="modes per beam (default 1)")
+    p.add_argument("--mu", type=float, default=None,
+                   help="friction coefficient of the plant (default 0.5; policies keep the nominal model)")
+    p.add_argument("--out", default="reports/evaluate", help="output folder (default reports/evaluate)")
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
+    p.set_defaults(func=run)
+
+
+def scenarios_from_args(args: argparse.Namespace) -> list:
+    if args.suite and args.scenario:
+        raise CLIError("give --scenario or --suite, not both")
+    if args.suite == "standard":
+        return standard_suite()
+    specs = args.scenario or [f"random:{check.positive_int('episodes', args.episodes)}"]
+    scenarios = [s for spec in specs for s in parse_scenario(spec, args.seed)]
+    names = [s.name for s in scenarios]
+    if len(set(names)) != len(names):
+        raise CLIError("a scenario is given twice; each scenario spec must be unique")
+    return scenarios
+
+
+def run(args: argparse.Namespace) -> int:
+    from jointgym.agents.specs import parse_policy
+    from jointgym.evaluation.evaluate import evaluate_policies
+
+    scenarios = scenarios_from_args(args)
+    if len(set(args.policy)) != len(args.policy):
+        raise CLIError("a policy is given twice; each --policy must be unique")
+    for spec in args.policy:
+        parse_policy(spec)
+    env_kwargs = {"n_modes": check.positive_int("modes", args.modes)}
+    mu = None if args.mu is None else check.nonnegative("mu", args.mu)
+    out = prepare_out_dir(args.out, args.force, OUTPUTS)
+    _, table = evaluate_policies(args.policy, scenarios, out, env_kwargs, args.seed, mu)
+    print(table, end="")
+    print(f"-> {out}/summary.md, episodes.csv, summary.json, J_per_policy.png, paper_response.png")
+    return 0

@@ -1,0 +1,50 @@
+"""``jointgym tune-law``: the best K0, K1, K2 of the paper's law for a scenario set."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from tqdm import tqdm
+
+from jointgym.agents.specs import k_law_spec
+from jointgym.commands.evaluate import scenarios_from_args
+from jointgym.dynamics import validation as check
+from jointgym.evaluation.tuning import TUNING_SEED, TUNING_SPEC
+
+
+def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
+    p = subparsers.add_parser(
+        name,
+        help="optimise K0, K1, K2 of N = K0 + K1|x| + K2|x_dot| for a scenario set",
+        description="Minimise the mean J of the paper's law over K0, K1, K2 >= 0 (bounded Powell "
+        f"from the paper's K2 = 6000) on a scenario set (default {TUNING_SPEC} with seed "
+        f"{TUNING_SEED}, disjoint from the standard suite), and print the gains with their J.",
+    )
+    p.add_argument("--scenario", action="append", default=[], metavar="SPEC")
+    p.add_argument("--suite", choices=["standard"])
+    p.add_argument("--episodes", type=int, default=32, help="random pulses if no --scenario (32)")
+    p.add_argument("--seed", type=int, default=TUNING_SEED, help=f"seed of random:N ({TUNING_SEED})")
+    p.add_argument("--modes", type=int, default=1)
+    p.add_argument("--max-evaluations", type=int, default=120, help="objective evaluations (120)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from jointgym.evaluation.tuning import tune_k_law
+
+    scenarios = scenarios_from_args(args)
+    env_kwargs = {"n_modes": check.positive_int("modes", args.modes)}
+    budget = check.positive_int("max-evaluations", args.max_evaluations)
+    with tqdm(total=budget, desc="tune-law", unit="eval", file=sys.stderr, leave=False) as bar:
+
+        def report(count: int, value: float) -> None:
+            bar.update(1)
+            bar.set_postfix_str(f"J={value:.4f}")
+
+        tuned = tune_k_law(scenarios, env_kwargs, max_evaluations=budget, callback=report)
+    print(f"K0 = {tuned.K0:.4g} N, K1 = {tuned.K1:.4g} N/m, K2 = {tuned.K2:.4g} N/(m/s): mean J = "
+          f"{tuned.J:.5f} on {len(scenarios)} scenarios (paper's law: {tuned.start_J:.5f}; "
+          f"{tuned.evaluations} evaluations)")
+    print(f"policy spec: {k_law_spec(tuned.K0, tuned.K1, tuned.K2)}")
+    return 0

@@ -1,0 +1,58 @@
+"""Score a list of policies on a list of scenarios and write the report as it goes."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from jointgym.agents.specs import parse_policy
+from jointgym.evaluation.report import EvaluationWriter
+from jointgym.evaluation.rollout import rollout
+from jointgym.evaluation.scenarios import Scenario
+
+PAPER_SPEC = "paper"
+
+
+def evaluate_policies(
+    specs: Sequence[str],
+    scenarios: Sequence[Scenario],
+    out: Path,
+    env_kwargs: dict[str, Any] | None = None,
+    seed: int = 0,
+    mu: float | None = None,
+    labels: dict[str, str] | None = None,
+    header: str = "",
+    show_progress: bool = True,
+) -> tuple[EvaluationWriter, str]:
+    """Evaluate every spec (parsed up front, so a bad one fails before any run) on ``scenarios``.
+
+    :returns: the writer (with ``summary``) and the markdown table it wrote to summary.md
+    """
+    policies = {spec: parse_policy(spec) for spec in specs}
+    env_kwargs = dict(env_kwargs or {})
+    steps = int(round(env_kwargs.get("T", 1.0) / env_kwargs.get("dt", 1e-3)))
+    need_reference = PAPER_SPEC not in policies
+    total = steps * (len(policies) + need_reference)
+    writer = EvaluationWriter(out, labels)
+    trace_names = ("paper",)
+    try:
+        with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
+                  leave=False) as bar:
+            for spec, policy in policies.items():
+                bar.set_postfix_str(spec[:30])
+                result = rollout(policy, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
+                writer.add(spec, scenarios, result)
+            if need_reference:
+                bar.set_postfix_str("paper (reference)")
+                reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)
+                reference_J = float(reference.metrics["J"].mean())
+            else:
+                reference_J = writer.summary[PAPER_SPEC]["J_mean"]
+        table = writer.finish(reference_J, header)
+    finally:
+        writer.close()
+    return writer, table

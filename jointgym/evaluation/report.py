@@ -1,0 +1,133 @@
+"""Evaluation outputs: episodes.csv (written row by row), summary.json, summary.md and plots."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jointgym.evaluation.plots import Response, plot_responses  # noqa: E402
+from jointgym.evaluation.rollout import METRICS, RolloutResult, Trace  # noqa: E402
+from jointgym.evaluation.scenarios import Scenario  # noqa: E402
+
+OUTPUTS = ("episodes.csv", "summary.json", "summary.md", "J_per_policy.png", "paper_response.png")
+
+
+def summarize(metrics: dict[str, np.ndarray]) -> dict[str, float | int | None]:
+    """The summary.json entry of one policy."""
+
+    def clean(value: float) -> float | None:
+        return None if not math.isfinite(value) else float(value)
+
+    J = metrics["J"]
+    reached = metrics["t_1pct"][np.isfinite(metrics["t_1pct"])]
+    return {
+        "J_mean": clean(J.mean()),
+        "J_std": clean(J.std()),
+        "J_median": clean(np.median(J)),
+        "t_1pct_mean": clean(reached.mean()) if len(reached) else None,
+        "t_1pct_reached": int(len(reached)),
+        "final_fraction_mean": clean(metrics["final_fraction"].mean()),
+        "peak_force_max": clean(metrics["peak_force"].max()),
+        "mean_force_mean": clean(metrics["mean_force"].mean()),
+        "stuck_fraction_mean": clean(metrics["stuck_fraction"].mean()),
+        "episodes": int(len(J)),
+    }
+
+
+class EvaluationWriter:
+    """Writes results as each policy finishes, so an interrupted run keeps what it did."""
+
+    def __init__(self, out: Path, labels: dict[str, str] | None = None) -> None:
+        self.out = Path(out)
+        self.labels = labels or {}
+        self.summary: dict[str, dict] = {}
+        self.per_scenario: dict[str, np.ndarray] = {}
+        self.traces: dict[str, Trace] = {}
+        self._csv = open(self.out / "episodes.csv", "w", newline="")  # noqa: SIM115
+        self._writer = csv.writer(self._csv)
+        self._writer.writerow(["policy", "scenario", *METRICS])
+        self._csv.flush()
+
+    def add(self, spec: str, scenarios: Sequence[Scenario], result: RolloutResult) -> None:
+        for i, scenario in enumerate(scenarios):
+            row = [f"{result.metrics[m][i]:.6g}" for m in METRICS]
+            self._writer.writerow([spec, scenario.name, *row])
+        self._csv.flush()
+        self.summary[spec] = summarize(result.metrics)
+        self.per_scenario[spec] = result.metrics["J"]
+        if "paper" in result.traces:
+            self.traces[spec] = result.traces["paper"]
+        (self.out / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n")
+
+    def close(self) -> None:
+        self._csv.close()
+
+    def table(self, reference_J: float | None) -> str:
+        """Markdown table: one row per policy, J relative to the paper law."""
+        lines = [
+            "| policy | J mean | J median | J / paper law | t to 1 % [s] | final E/E_ref | "
+            "peak N [N] | mean N [N] | stuck | episodes |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        ]
+        for spec, s in self.summary.items():
+            label = self.labels.get(spec, spec)
+            if label != spec:
+                label = f"{label} (`{spec}`)"
+            else:
+                label = f"`{spec}`"
+            ratio = f"{s['J_mean'] / reference_J:.3f}" if reference_J and s["J_mean"] is not None else "-"
+            t1 = f"{s['t_1pct_mean']:.3f}" if s["t_1pct_mean"] is not None else "never"
+            if s["t_1pct_mean"] is not None and s["t_1pct_reached"] < s["episodes"]:
+                t1 += f" ({s['t_1pct_reached']}/{s['episodes']})"
+            lines.append(
+                f"| {label} | {s['J_mean']:.4f} | {s['J_median']:.4f} | {ratio} | {t1} | "
+                f"{s['final_fraction_mean']:.2e} | {s['peak_force_max']:.1f} | "
+                f"{s['mean_force_mean']:.1f} | {100 * s['stuck_fraction_mean']:.1f} % | {s['episodes']} |"
+            )
+        return "\n".join(lines) + "\n"
+
+    def finish(self, reference_J: float | None, header: str = "") -> str:
+        """Write summary.md and the plots; return the table."""
+        table = self.table(reference_J)
+        note = (
+            "J = mean stored energy over the episode as a fraction of E_ref (the energy the same "
+            "pulse leaves with the joint free); lower is better. 'J / paper law' divides by the "
+            "mean J of the paper's law (K2 = 6000 N/(m/s)) on the same scenarios.\n"
+        )
+        (self.out / "summary.md").write_text((header + "\n" if header else "") + table + "\n" + note)
+        self.plot_J()
+        if self.traces:
+            responses = [
+                Response(self.labels.get(spec, spec), tr.t, tr.y1, tr.theta, tr.normal_force, tr.energy)
+                for spec, tr in self.traces.items()
+            ]
+            plot_responses(responses, self.out / "paper_response.png", "paper pulse: 25 N, 10 ms at 0.25 L1")
+        return table
+
+    def plot_J(self) -> None:
+        specs = list(self.per_scenario)
+        fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(specs)), 4.5))
+        rng = np.random.default_rng(0)
+        for i, spec in enumerate(specs):
+            values = self.per_scenario[spec]
+            jitter = rng.uniform(-0.15, 0.15, size=len(values))
+            ax.scatter(i + jitter, values, s=12, alpha=0.6)
+            ax.hlines(values.mean(), i - 0.3, i + 0.3, color="k", lw=2)
+        ax.set_xticks(range(len(specs)))
+        ax.set_xticklabels([self.labels.get(s, s) for s in specs], rotation=20, ha="right", fontsize=8)
+        ax.set_yscale("log")
+        ax.set_ylabel("J (mean energy fraction), log scale")
+        ax.set_title("J per policy across scenarios (bar: mean)")
+        ax.grid(alpha=0.3, which="both", axis="y")
+        fig.tight_layout()
+        fig.savefig(self.out / "J_per_policy.png", dpi=90)
+        plt.close(fig)

@@ -1,0 +1,111 @@
+"""Tuning the classical baselines on a training set of scenarios (never the benchmark suite):
+the best constant force, the best K-law (``k-law (tuned)``) and the best of the paper's passive
+joints. Every candidate is scored by :func:`~jointgym.evaluation.rollout.rollout`, the same code
+path the benchmark uses."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize, minimize_scalar
+
+from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
+from jointgym.evaluation.rollout import rollout
+from jointgym.evaluation.scenarios import Scenario, parse_scenario
+
+#: the default training set: seeded random pulses, disjoint from the standard suite's seed
+TUNING_SPEC = "random:32"
+TUNING_SEED = 1
+
+#: the passive joints of the paper's figures (k0 [N], k1 [N/m], alpha [deg])
+PAPER_PASSIVE_JOINTS = {
+    "Fig. 5": (0.0, 200000.0, 10.0),
+    "Fig. 6": (0.0, 1000000.0, 10.0),
+    "Fig. 7": (5.0, 0.0, 0.0),
+    "Fig. 8": (25.0, 0.0, 0.0),
+    "Fig. 9": (5.0, 200000.0, 10.0),
+    "Fig. 10": (5.0, 200000.0, 20.0),
+}
+
+
+def tuning_scenarios(spec: str = TUNING_SPEC, seed: int = TUNING_SEED) -> list[Scenario]:
+    return parse_scenario(spec, seed)
+
+
+def mean_J(policy: Any, scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None) -> float:
+    return float(rollout(policy, scenarios, env_kwargs).metrics["J"].mean())
+
+
+@dataclass
+class TunedLaw:
+    """Result of :func:`tune_k_law`: gains [N, N/m, N/(m/s)], mean J, objective evaluations."""
+
+    K0: float
+    K1: float
+    K2: float
+    J: float
+    evaluations: int
+    start_J: float
+
+
+#: scales that make the K-law gains of order one for the optimiser
+_GAIN_SCALE = np.array([10.0, 1.0e5, 6000.0])
+
+
+def tune_k_law(
+    scenarios: Sequence[Scenario],
+    env_kwargs: dict[str, Any] | None = None,
+    start: tuple[float, float, float] = (0.0, 0.0, 6000.0),
+    max_evaluations: int = 120,
+    callback: Callable[[int, float], None] | None = None,
+) -> TunedLaw:
+    """Minimise the mean J of ``N = K0 + K1 |x| + K2 |x_dot|`` over ``K0, K1, K2 >= 0``
+    (bounded Powell from ``start``, the paper's law by default)."""
+    count = 0
+
+    def objective(scaled: np.ndarray) -> float:
+        nonlocal count
+        count += 1
+        gains = np.maximum(scaled, 0.0) * _GAIN_SCALE
+        value = mean_J(KLawPolicy(*gains), scenarios, env_kwargs)
+        if callback is not None:
+            callback(count, value)
+        return value
+
+    x0 = np.asarray(start, dtype=float) / _GAIN_SCALE
+    start_J = objective(x0)
+    result = minimize(
+        objective, x0, method="Powell", bounds=[(0.0, 20.0)] * 3,
+        options={"maxfev": max_evaluations, "xtol": 1e-3, "ftol": 1e-5},
+    )
+    best = np.maximum(result.x, 0.0) * _GAIN_SCALE
+    best_J = float(result.fun)
+    if start_J <= best_J:
+        best, best_J = np.asarray(start, dtype=float), start_J
+    return TunedLaw(float(best[0]), float(best[1]), float(best[2]), best_J, count, start_J)
+
+
+def tune_constant(
+    scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None, N_max: float = 500.0
+) -> tuple[float, float]:
+    """The constant normal force [N] with the lowest mean J, and that J (bounded Brent)."""
+    result = minimize_scalar(
+        lambda N: mean_J(ConstantPolicy(float(N)), scenarios, env_kwargs),
+        bounds=(0.0, N_max), method="bounded", options={"xatol": 0.5},
+    )
+    return float(result.x), float(result.fun)
+
+
+def best_paper_passive(
+    scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None
+) -> tuple[str, tuple[float, float, float], float]:
+    """Which of the paper's passive joints has the lowest mean J: (figure, (k0, k1, alpha), J)."""
+    scores = {
+        figure: mean_J(PassivePolicy(*joint), scenarios, env_kwargs)
+        for figure, joint in PAPER_PASSIVE_JOINTS.items()
+    }
+    figure = min(scores, key=scores.get)
+    return figure, PAPER_PASSIVE_JOINTS[figure], scores[figure]

@@ -1,0 +1,139 @@
+"""Action parametrisations: how a policy's action in [-1, 1] becomes the env's normal force [N].
+
+Each is a pure function of the action and the physical modal state, wrapped over the env's
+newtons by :class:`VecActionParametrization` (stable-baselines3 VecEnv) and
+:class:`VectorActionParametrization` (Gymnasium vector env, used by the evaluator):
+
+* ``force``: ``N = (a + 1) / 2 * N_max`` (raw newtons, rescaled).
+* ``damping-gain``: an equivalent viscous gain ``c = (a + 1) / 2 * c_max`` [N/(m/s)],
+  ``N = c r |theta_dot|`` — the paper's law with a state-dependent ``K2``.
+* ``residual``: ``N = N_paper * 4^a`` with ``N_paper = 6000 r |theta_dot|``: the paper's law
+  scaled up or down by a factor in [1/4, 4]; a zero action is the paper's law.
+* ``stick-fraction``: ``N = (a + 1) / 2 * f_max * N_stick`` with ``N_stick = |M*| / (mu r)`` the
+  normal force that stops the slip by the end of the control period (from the free response over
+  one period, nominal ``mu``); the policy chooses how much of it to apply.
+
+All are clipped to ``[0, N_max]``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.fixed_step import ZOHStepper
+from jointgym.dynamics.model import LinearJointSystem
+
+ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction")
+PAPER_K2 = 6000.0
+
+
+class ActionMap:
+    """Map actions in [-1, 1] to normal forces [N] for one parametrisation.
+
+    :param kind: one of :data:`ACTION_KINDS`
+    :param system: the linear model (``D2``, ``r``, nominal ``mu``)
+    :param N_max: largest normal force [N]
+    :param dt: control period [s] (for ``stick-fraction``)
+    :param c_max: largest damping gain [N/(m/s)] (``damping-gain``)
+    :param f_max: largest fraction of the sticking force (``stick-fraction``)
+    """
+
+    def __init__(
+        self,
+        kind: str,
+        system: LinearJointSystem,
+        N_max: float,
+        dt: float,
+        c_max: float = 16000.0,
+        f_max: float = 1.0,
+    ) -> None:
+        if kind not in ACTION_KINDS:
+            raise ValueError(f"action must be one of {', '.join(ACTION_KINDS)}, got {kind!r}")
+        self.kind = kind
+        self.system = system
+        self.N_max = check.positive("N_max", N_max)
+        self.c_max = check.positive("c_max", c_max)
+        self.f_max = check.positive("f_max", f_max)
+        if kind == "stick-fraction":
+            stepper = ZOHStepper(system, dt)
+            self._rate_row = system.D2 @ stepper.Phi
+            self._per_newton = abs(stepper.g_M) * system.mu * system.r
+
+    def to_newtons(self, action: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Normal forces (E,) for actions (E, 1) or (E,) and physical states (E, s)."""
+        a = np.clip(np.asarray(action, dtype=float).reshape(len(x), -1)[:, 0], -1.0, 1.0)
+        level = 0.5 * (a + 1.0)
+        sys = self.system
+        if self.kind == "force":
+            force = level * self.N_max
+        elif self.kind == "damping-gain":
+            force = level * self.c_max * sys.r * np.abs(x @ sys.D2)
+        elif self.kind == "residual":
+            force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * 4.0**a
+        else:
+            force = level * self.f_max * np.abs(x @ self._rate_row) / self._per_newton
+        return np.clip(force, 0.0, self.N_max)
+
+
+UNIT_BOX = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+
+def physical_state(env: Any) -> np.ndarray:
+    """The modal state (E, s) of a jointgym vector env or SB3 adapter."""
+    base = getattr(env, "unwrapped", env)
+    return base.state
+
+
+class VecActionParametrization(VecEnvWrapper):
+    """An SB3 VecEnv whose actions in [-1, 1] are mapped to the wrapped env's newtons."""
+
+    def __init__(self, venv: VecEnv, action_map: ActionMap, base: Any) -> None:
+        super().__init__(venv, action_space=UNIT_BOX)
+        self.action_map = action_map
+        self.base = base
+
+    def step_async(self, actions: np.ndarray) -> None:
+        force = self.action_map.to_newtons(actions, physical_state(self.base))
+        self.venv.step_async(force.astype(np.float32)[:, None])
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()
+
+    def step_wait(self):
+        return self.venv.step_wait()
+
+
+class VectorActionParametrization(gym.vector.VectorActionWrapper):
+    """A Gymnasium vector env whose actions in [-1, 1] are mapped to newtons."""
+
+    def __init__(self, env: gym.vector.VectorEnv, action_map: ActionMap) -> None:
+        super().__init__(env)
+        self.action_map = action_map
+        self.single_action_space = UNIT_BOX
+        self.action_space = gym.vector.utils.batch_space(UNIT_BOX, env.num_envs)
+
+    def actions(self, actions: np.ndarray) -> np.ndarray:
+        force = self.action_map.to_newtons(actions, physical_state(self.env))
+        return force.astype(np.float32)[:, None]
+
+
+class ActionParametrization(gym.ActionWrapper):
+    """Single-env version (rl-baselines3-zoo's ``env_wrapper``): actions in [-1, 1] -> newtons.
+
+    :param kind: one of :data:`ACTION_KINDS`; ``c_max``, ``f_max`` as in :class:`ActionMap`
+    """
+
+    def __init__(self, env: gym.Env, kind: str = "force", **params: float) -> None:
+        super().__init__(env)
+        base = env.unwrapped
+        self.action_map = ActionMap(kind, base.system, base.N_max, base.dt, **params)
+        self.action_space = UNIT_BOX
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        state = np.asarray(self.env.unwrapped.state, dtype=float).reshape(1, -1)
+        return self.action_map.to_newtons(action, state).astype(np.float32)

@@ -1,0 +1,118 @@
+"""`jointgym train` end to end on a tiny budget: train, save, reload, evaluate, resume, refuse."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from jointgym.cli import main
+
+TINY = {
+    "jointgym/TwoBeam-v0": {
+        "n_timesteps": 1024,
+        "policy": "MlpPolicy",
+        "n_envs": 4,
+        "normalize": "{'norm_obs': True, 'norm_reward': True}",
+        "env_kwargs": {"obs": "normalized", "T": 0.2},
+        "env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual"}}],
+        "policy_kwargs": "dict(net_arch=[16, 16])",
+        "n_steps": 64,
+        "batch_size": 128,
+        "n_epochs": 2,
+        "gamma": 0.99,
+    }
+}
+
+
+def write_config(path, **changes) -> str:
+    data = json.loads(json.dumps(TINY))
+    data["jointgym/TwoBeam-v0"].update(changes)
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    root = tmp_path_factory.mktemp("train")
+    config = write_config(root / "tiny.yml")
+    run = root / "run"
+    code = main(["train", "--config", config, "--out", str(run), "--seed", "3", "--eval-freq", "512",
+                 "--checkpoint-freq", "512", "--no-progress"])
+    assert code == 0
+    return root, config, run
+
+
+def test_train_saves_a_loadable_run(trained) -> None:
+    _, _, run = trained
+    names = ("model.zip", "vecnormalize.pkl", "policy.json", "config.yml", "eval.csv", "learning_curve.png")
+    for name in names:
+        assert (run / name).is_file(), name
+    meta = json.loads((run / "policy.json").read_text())
+    assert meta["timesteps"] == 1024 and meta["seed"] == 3
+    assert meta["action"] == {"kind": "residual"}
+    assert meta["final_validation_J"] > 0 and meta["wall_time_s"] > 0
+    assert (run / "checkpoints" / "step_512" / "model.zip").is_file()
+    rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2)
+    assert rows.shape[0] >= 2 and np.all(rows[:, 1] > 0)
+
+
+def test_trained_policy_evaluates_through_the_cli(trained, tmp_path) -> None:
+    _, _, run = trained
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--policy", f"ppo:{run}", "--scenario", "paper", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary[f"ppo:{run}"]["J_mean"] > 0
+
+
+def test_resume_continues_the_timestep_count(trained) -> None:
+    root, config, run = trained
+    checkpoint = run / "checkpoints" / "step_512"
+    code = main(["train", "--config", config, "--resume", str(checkpoint), "--timesteps", "1536",
+                 "--out", str(root / "resumed"), "--eval-freq", "100000", "--no-progress"])
+    assert code == 0
+    meta = json.loads((root / "resumed" / "policy.json").read_text())
+    assert meta["timesteps"] == 1536
+
+
+def test_same_seed_gives_the_same_policy(tmp_path) -> None:
+    config = write_config(tmp_path / "c.yml", n_timesteps=256)
+    params = []
+    for name in ("a", "b"):
+        assert main(["train", "--config", config, "--out", str(tmp_path / name), "--seed", "11",
+                     "--eval-freq", "100000", "--no-progress"]) == 0
+        from stable_baselines3 import PPO
+
+        model = PPO.load(tmp_path / name / "model.zip", device="cpu")
+        params.append(np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()]))
+    np.testing.assert_array_equal(params[0], params[1])
+
+
+@pytest.mark.parametrize(
+    ("changes", "needle"),
+    [({"learning_rat": 0.1}, "'learning_rat' is unknown"), ({"n_steps": "many"}, "'n_steps' must be"),
+     ({"env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "magic"}}]},
+      "env_wrapper.kind"),
+     ({"policy_kwargs": "dict(net_arch=__import__('os'))"}, "policy_kwargs")],
+)
+def test_config_errors_are_one_line(changes, needle, tmp_path, capsys) -> None:
+    config = write_config(tmp_path / "bad.yml", **changes)
+    assert main(["train", "--config", config, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+
+
+def test_refuses_a_folder_holding_a_run(trained, capsys) -> None:
+    _, config, run = trained
+    assert main(["train", "--config", config, "--out", str(run)]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+
+
+def test_resume_from_a_checkpoint_of_another_layout_says_what_differs(trained, tmp_path, capsys) -> None:
+    _, _, run = trained
+    other = write_config(tmp_path / "other.yml", env_kwargs={"obs": "full", "T": 0.2})
+    assert main(["train", "--config", other, "--resume", str(run), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "obs='normalized'" in err and "obs='full'" in err
