@@ -16,7 +16,7 @@ import numpy as np
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import ZOHStepper, _phi_psi
-from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.joints import PassiveLaw, clip_normal_force
 from jointgym.dynamics.model import LinearJointSystem
 
 
@@ -134,8 +134,12 @@ class JointCore:
     def advance(self, normal_force: np.ndarray, substeps: int) -> AdvanceResult:
         """Advance every environment by ``substeps`` solver steps holding the command.
 
-        :param normal_force: commanded normal force [N], (E,), already >= 0
+        :param normal_force: commanded normal force [N], (E,); negative values are clipped to 0
+            (a joint cannot pull; a negative friction bound would inject energy), NaN or inf
+            raises ``ValueError`` before any state changes
         """
+        normal_force = clip_normal_force(normal_force)
+        substeps = check.positive_int("substeps", substeps)
         sys = self.system
         r = sys.r
         stepper = self.stepper
