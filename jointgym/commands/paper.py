@@ -1,0 +1,44 @@
+"""``jointgym paper``: reproduce the paper's figures and judge its claims (see jointgym/paper)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from jointgym.commands.common import prepare_out_dir
+from jointgym.paper.claims import evaluate_claims
+from jointgym.paper.reproduce import OUTPUT_NAMES, reproduce
+from jointgym.paper.studies import FAST, FULL
+
+
+def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
+    p = subparsers.add_parser(
+        name,
+        help="reproduce the paper's figures and check its claims",
+        description="Simulate Figs. 4-11 of the paper, the K study and the modes study, and write "
+        "DIR/fig4.png ... DIR/fig11.png, DIR/k_study.png, DIR/modes.png, DIR/summary.json, "
+        "DIR/report.md and DIR/claims.md (the claims table). `jointgym paper --out docs/paper --force` "
+        "regenerates the committed copy.",
+    )
+    p.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
+    p.add_argument("--fast", action="store_true",
+                   help=f"reduced resolution (solver step {FAST.dt:g} s, coarse K grid) for tests; "
+                   f"default: full ({FULL.dt:g} s)")
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = prepare_out_dir(args.out, args.force, OUTPUT_NAMES)
+    resolution = FAST if args.fast else FULL
+    command = "jointgym paper --out DIR" + (" --fast" if args.fast else "")
+    start = time.perf_counter()
+    results = reproduce(out, resolution, command, show_progress=not args.quiet)
+    claims = evaluate_claims(results)
+    counts = {v: sum(c.verdict == v for c in claims) for v in ("yes", "partly", "no")}
+    print(f"jointgym paper ({resolution.name} resolution): {len(claims)} claims, {counts['yes']} agree, "
+          f"{counts['partly']} partly, {counts['no']} do not; {time.perf_counter() - start:.0f} s "
+          f"-> {out}/report.md", file=sys.stdout)
+    return 0
