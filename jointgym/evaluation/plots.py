@@ -32,11 +32,13 @@ def plot_responses(responses: Sequence[Response], path: str | Path, title: str =
     """y1, theta, normal force and energy (log scale) against time, runs overlaid; stuck
     intervals shaded when there is a single run."""
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    peak_energy = max(float(np.max(r.energy)) for r in responses)
+    floor = peak_energy * 1e-10 if peak_energy > 0 else 1e-300
     for response in responses:
         axes[0].plot(response.t, 1e3 * response.y1, lw=1, label=response.label)
         axes[1].plot(response.t, 1e3 * response.theta, lw=1)
         axes[2].plot(response.t, response.normal_force, lw=1)
-        axes[3].semilogy(response.t, np.maximum(response.energy, 1e-300), lw=1)
+        axes[3].semilogy(response.t, np.maximum(response.energy, floor), lw=1)
     if len(responses) == 1 and responses[0].stuck is not None:
         for start, end in stuck_intervals(responses[0].t, responses[0].stuck):
             for ax in axes:
@@ -45,6 +47,7 @@ def plot_responses(responses: Sequence[Response], path: str | Path, title: str =
     axes[1].set_ylabel("theta [mrad]")
     axes[2].set_ylabel("normal force [N]")
     axes[3].set_ylabel("energy [J]")
+    axes[3].set_ylim(bottom=floor)
     axes[3].set_xlabel("time [s]")
     if len(responses) > 1:
         axes[0].legend(fontsize=8, ncol=2)
