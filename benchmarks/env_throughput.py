@@ -1,0 +1,121 @@
+"""Environment steps per second of ``jointgym/TwoBeam-v0`` beside Gymnasium's CartPole, in one run.
+
+* single environment: ``gymnasium.make("jointgym/TwoBeam-v0")`` against
+  ``gymnasium.make("CartPole-v1")`` (both with Gymnasium's default wrappers), resetting at the
+  end of each episode;
+* vector environment: ``gymnasium.make_vec("jointgym/TwoBeam-v0", num_envs=1024)`` (the native
+  batched version) against ``make_vec("CartPole-v1", num_envs=1024)`` (``CartPoleVectorEnv``),
+  autoreset included;
+* the SB3 adapter ``make_sb3_vec_env`` with the same number of environments.
+
+TwoBeam-v0 runs with its defaults (one mode per beam, ``substeps = 10``). Actions are drawn in
+advance (uniform in the action space, or ``--policy constant`` for a held 25 N), so the figures
+are the environments' cost alone. The environments are measured in turns, ``--rounds`` times,
+and the best round of each is kept: on a shared machine the best is the least disturbed.
+
+Run: ``.venv/bin/python benchmarks/env_throughput.py [--envs 1024] [--seconds 1] [--rounds 3]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+
+import jointgym  # noqa: F401  (registers the ids)
+from jointgym.envs import make_sb3_vec_env
+
+
+def steps_per_second(step: Callable[[int], int], seconds: float) -> float:
+    """Call ``step(k)`` (which returns the env steps it took) for about ``seconds``."""
+    done, k = 0, 0
+    start = time.perf_counter()
+    while True:
+        for _ in range(20):
+            done += step(k)
+            k += 1
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds:
+            return done / elapsed
+
+
+def single(env_id: str, actions: np.ndarray, **kwargs) -> Callable[[int], int]:
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+
+    def step(k: int) -> int:
+        _, _, terminated, truncated, _ = env.step(actions[k % len(actions)])
+        if terminated or truncated:
+            env.reset()
+        return 1
+
+    return step
+
+
+def vector(env_id: str, n: int, actions: np.ndarray, **kwargs) -> Callable[[int], int]:
+    env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+    env.reset(seed=0)
+
+    def step(k: int) -> int:
+        env.step(actions[k % len(actions)])
+        return n
+
+    return step
+
+
+def sb3(n: int, actions: np.ndarray) -> Callable[[int], int]:
+    env = make_sb3_vec_env("jointgym/TwoBeam-v0", n, seed=0)
+    env.reset()
+
+    def step(k: int) -> int:
+        env.step(actions[k % len(actions)])
+        return n
+
+    return step
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--envs", type=int, default=1024, help="vector environments (default 1024)")
+    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement [s]")
+    parser.add_argument("--rounds", type=int, default=3, help="measurements per environment")
+    parser.add_argument("--policy", choices=["random", "constant"], default="random")
+    args = parser.parse_args(argv)
+    n = args.envs
+    rng = np.random.default_rng(0)
+    if args.policy == "random":
+        beam_single = rng.uniform(0.0, 500.0, (4000, 1)).astype(np.float32)
+        beam_vector = rng.uniform(0.0, 500.0, (200, n, 1)).astype(np.float32)
+    else:
+        beam_single = np.full((1, 1), 25.0, dtype=np.float32)
+        beam_vector = np.full((1, n, 1), 25.0, dtype=np.float32)
+    cart_single = rng.integers(0, 2, 4000)
+    cart_vector = rng.integers(0, 2, (200, n))
+    runs = {
+        "CartPole-v1 (make)": single("CartPole-v1", cart_single),
+        "TwoBeam-v0 (make)": single("jointgym/TwoBeam-v0", beam_single),
+        f"CartPoleVectorEnv ({n})": vector("CartPole-v1", n, cart_vector),
+        f"TwoBeamVectorEnv ({n})": vector("jointgym/TwoBeam-v0", n, beam_vector),
+        f"TwoBeam SB3 adapter ({n})": sb3(n, beam_vector),
+    }
+    best = {name: 0.0 for name in runs}
+    for _ in range(args.rounds):
+        for name, step in runs.items():
+            best[name] = max(best[name], steps_per_second(step, args.seconds))
+    print(f"policy: {args.policy}; best of {args.rounds} rounds of {args.seconds:g} s")
+    for name, rate in best.items():
+        print(f"  {name:28s} {rate:14,.0f} env steps/s")
+    single_ratio = best["TwoBeam-v0 (make)"] / best["CartPole-v1 (make)"]
+    vector_ratio = best[f"TwoBeamVectorEnv ({n})"] / best[f"CartPoleVectorEnv ({n})"]
+    sb3_ratio = best[f"TwoBeam SB3 adapter ({n})"] / best[f"CartPoleVectorEnv ({n})"]
+    print(f"  single env ratio TwoBeam-v0 / CartPole-v1:              {single_ratio:.2f} (target >= 0.7)")
+    print(f"  vector env ratio TwoBeamVectorEnv / CartPoleVectorEnv:  {vector_ratio:.2f} (target >= 1.0)")
+    print(f"  SB3 adapter / CartPoleVectorEnv:                        {sb3_ratio:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

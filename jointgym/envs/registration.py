@@ -1,0 +1,29 @@
+"""Registration of the jointgym environments with Gymnasium.
+
+``import jointgym`` calls :func:`register_envs`, so ``gymnasium.make("jointgym/TwoBeam-v0")``
+works after the import, ``gymnasium.make("jointgym:jointgym/TwoBeam-v0")`` works without one
+(Gymnasium imports the module named before the colon), and rl-baselines3-zoo's
+``--gym-packages jointgym`` finds the ids. Gymnasium 1.x no longer loads ``gymnasium.envs``
+entry-point plugins, so nothing relies on one.
+
+No ``max_episode_steps`` is registered: the environments truncate themselves when ``t`` reaches
+``T`` (a ``TimeLimit`` of a fixed step count would disagree with a non-default ``T`` or ``dt``).
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+ENV_IDS = ("jointgym/TwoBeam-v0", "jointgym/SDOFJoint-v0")
+
+_ENTRY_POINTS = {
+    "jointgym/TwoBeam-v0": ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv"),
+    "jointgym/SDOFJoint-v0": ("jointgym.envs.sdof:SDOFJointEnv", "jointgym.envs.sdof:SDOFJointVectorEnv"),
+}
+
+
+def register_envs() -> None:
+    """Register every jointgym environment once (later calls do nothing)."""
+    for env_id, (entry_point, vector_entry_point) in _ENTRY_POINTS.items():
+        if env_id not in registry:
+            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point)

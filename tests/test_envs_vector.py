@@ -1,0 +1,165 @@
+"""The native vector environment and the SB3 adapter agree with the single environment, the
+composed solver steps agree with the substep loop, and PPO trains on the adapter."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import jointgym  # noqa: F401
+from jointgym.dynamics import JointCore, TwoBeamModel, TwoBeamParams, reference_energy
+from jointgym.dynamics.pulse import PAPER_PULSE, sample_pulses
+from jointgym.envs import make_sb3_vec_env
+from jointgym.envs.two_beam import TwoBeamEnv, TwoBeamVectorEnv
+
+N = 6
+
+
+def scenarios() -> list[dict]:
+    pulses = [PAPER_PULSE, *sample_pulses(np.random.default_rng(7), N - 1)]
+    return [{"beam": p.beam, "x": p.x, "amp": p.amp, "dur": p.dur} for p in pulses]
+
+
+def actions(steps: int) -> np.ndarray:
+    """Piecewise-constant random forces (hold 1-30 steps): sticks, slips and switches."""
+    rng = np.random.default_rng(11)
+    out = np.empty((steps, N))
+    for e in range(N):
+        k = 0
+        while k < steps:
+            hold = int(rng.integers(1, 30))
+            out[k : k + hold, e] = rng.choice([0.0, 5.0, 25.0, 80.0, 500.0])
+            k += hold
+    return out
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{}, {"n_modes": 2, "actuator_tau": 0.002, "mu": 0.3}], ids=["default", "modes2-lag"]
+)
+def test_vector_env_sb3_adapter_and_single_env_agree(kwargs) -> None:
+    steps = 1000
+    pulses = scenarios()
+    forces = actions(steps)
+    exact = kwargs == {}  # n_modes = 1: bit for bit (see jointgym.dynamics.core on batch invariance)
+    single = []
+    for e in range(N):
+        env = TwoBeamEnv(**kwargs)
+        obs, _ = env.reset(seed=0, options={"pulse": pulses[e]})
+        trace, rewards = [obs], []
+        for k in range(steps):
+            obs, reward, _, truncated, info = env.step(forces[k, e : e + 1].astype(np.float32))
+            trace.append(obs)
+            rewards.append(reward)
+        assert truncated
+        single.append((np.array(trace), np.array(rewards), info))
+    venv = gym.make_vec("jointgym/TwoBeam-v0", num_envs=N, **kwargs)
+    assert isinstance(venv, TwoBeamVectorEnv)
+    obs, info = venv.reset(seed=0, options={"pulse": pulses})
+    vtrace, vrewards = [obs], []
+    for k in range(steps):
+        obs, reward, terminated, truncated, info = venv.step(forces[k][:, None].astype(np.float32))
+        vtrace.append(obs)
+        vrewards.append(reward)
+        assert not terminated.any()
+    assert truncated.all() and info["_J"].all()
+    vtrace, vrewards = np.array(vtrace), np.array(vrewards)
+    sb3 = make_sb3_vec_env("jointgym/TwoBeam-v0", N, seed=0, **kwargs)
+    sb3.set_options([{"pulse": p} for p in pulses])
+    sobs = sb3.reset()
+    strace, srewards = [sobs], []
+    for k in range(steps):
+        sobs, reward, dones, infos = sb3.step(forces[k][:, None].astype(np.float32))
+        strace.append(sobs)
+        srewards.append(reward)
+    assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
+    for e in range(N):
+        trace, rewards, last = single[e]
+        compare = (
+            np.testing.assert_array_equal
+            if exact
+            else (lambda a, b: np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9))
+        )
+        compare(vtrace[:, e], trace)
+        compare(vrewards[:, e], rewards)
+        compare(np.array(strace)[:-1, e], trace[:-1])
+        np.testing.assert_allclose(np.array(srewards)[:, e], rewards, rtol=1e-6)
+        assert infos[e]["terminal_observation"] == pytest.approx(trace[-1], rel=1e-6)
+        assert infos[e]["J"] == pytest.approx(last["J"], rel=1e-9)
+        assert info["J"][e] == pytest.approx(last["J"], rel=1e-9)
+        assert -rewards.sum() == pytest.approx(last["J"], rel=1e-12)
+
+
+def test_vector_env_autoresets_in_the_next_step() -> None:
+    venv = TwoBeamVectorEnv(num_envs=3, T=0.005)
+    venv.reset(seed=1)
+    force = np.full((3, 1), 10.0, dtype=np.float32)
+    for _ in range(4):
+        _, _, _, truncated, _ = venv.step(force)
+        assert not truncated.any()
+    obs, reward, _, truncated, info = venv.step(force)
+    assert truncated.all() and np.all(info["t"] == pytest.approx(0.005))
+    obs, reward, terminated, truncated, info = venv.step(force)
+    assert np.all(reward == 0.0) and not truncated.any() and not terminated.any()
+    assert np.all(info["t"] == 0.0) and np.all(info["J"] == 0.0)
+    assert np.allclose(obs, 0.0)  # a new pulse starts from rest
+    venv.step(force)
+    venv.reset(options={"reset_mask": np.array([True, False, True]), "pulse": PAPER_PULSE.__dict__})
+    assert venv.batch.steps.tolist() == [0, 1, 0]
+
+
+def test_sb3_adapter_resets_in_the_same_step_with_the_terminal_observation() -> None:
+    venv = make_sb3_vec_env("jointgym/TwoBeam-v0", 2, seed=0, T=0.003)
+    venv.reset()
+    for _ in range(3):
+        obs, rewards, dones, infos = venv.step(np.full((2, 1), 5.0))
+    assert dones.all() and rewards.dtype == np.float32
+    assert np.allclose(obs, 0.0) and infos[0]["terminal_observation"].shape == (4,)
+    assert venv.get_attr("N_max") == [500.0, 500.0] and venv.system is venv.vector_env.system
+    assert venv.state.shape == (2, 4)
+
+
+def test_ppo_trains_on_the_sb3_adapter() -> None:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    venv = VecMonitor(make_sb3_vec_env("jointgym/TwoBeam-v0", 8, seed=0, T=0.05))
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=512)
+    assert len(model.ep_info_buffer) >= 8
+    assert all(np.isfinite(e["r"]) and e["l"] == 50 for e in model.ep_info_buffer)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.003])
+@pytest.mark.parametrize("n_modes", [1, 3])
+def test_composed_substeps_equal_the_substep_loop(tau: float, n_modes: int) -> None:
+    """JointCore.advance(N, m) (composed maps between switches) equals m single steps."""
+    model = TwoBeamModel(TwoBeamParams(n_modes=n_modes))
+    system = model.system()
+    E = 8
+    pulses = [PAPER_PULSE, *sample_pulses(np.random.default_rng(3), E - 1)]
+    G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
+    amp = np.array([p.amp for p in pulses])
+    dur = np.array([p.dur for p in pulses])
+    x0 = np.zeros((E, system.size))
+    cores = [JointCore(system, 1e-4, E, actuator_tau=tau) for _ in range(2)]
+    for core in cores:
+        core.reset(np.arange(E), x0, G, amp, dur, np.full(E, 0.5), reference_energy(system, x0, G, amp, dur))
+    composed, loop = cores
+    forces = actions(300)[:, :6]
+    forces = np.concatenate([forces, forces[:, :2]], axis=1)
+    total = np.zeros((2, E))
+    for k in range(300):
+        a = composed.advance(forces[k], 10)
+        parts = [loop.advance(forces[k], 1) for _ in range(10)]
+        total[0] += a.energy_integral
+        total[1] += sum(p.energy_integral for p in parts)
+        np.testing.assert_array_equal(composed.stuck, loop.stuck)
+        np.testing.assert_allclose(composed.x, loop.x, rtol=0, atol=1e-11 * np.abs(loop.x).max())
+        assert np.array_equal(a.stuck_steps, sum(p.stuck_steps for p in parts))
+        np.testing.assert_allclose(a.friction_moment, parts[-1].friction_moment, rtol=1e-7, atol=1e-12)
+        np.testing.assert_allclose(
+            a.friction_work, sum(p.friction_work for p in parts), rtol=1e-7, atol=1e-14
+        )
+        np.testing.assert_allclose(a.normal_force, parts[-1].normal_force, rtol=1e-12)
+    np.testing.assert_allclose(total[0], total[1], rtol=1e-10)
