@@ -37,7 +37,8 @@ def test_evaluator_J_equals_simulator_J(policy, law, env_timing) -> None:
     solver_step, control_period = env_timing
     J_eval = rollout(policy, PAPER).metrics["J"][0]
     J_sim = simulator_J(law, PAPER_PULSE, solver_step, control_period)
-    assert J_eval == pytest.approx(J_sim, rel=1e-9)
+    # the policy reads the state from the float32 observation: its force differs by ~1e-8 relative
+    assert J_eval == pytest.approx(J_sim, rel=1e-6 if policy.law.K2 else 1e-10)
 
 
 def test_clipped_lqr_beats_the_paper_law_on_the_paper_pulse() -> None:

@@ -28,7 +28,8 @@ class ConstantPolicy(StateFeedbackPolicy):
 
     def __init__(self, N: float = 0.0) -> None:
         super().__init__()
-        self.force = ActiveLaw(K0=N).K0
+        self.law = ActiveLaw(K0=N)
+        self.force = self.law.K0
 
     def normal_force(self, x: np.ndarray) -> np.ndarray:
         return np.full(x.shape[0], self.force)
