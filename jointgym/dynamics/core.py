@@ -43,6 +43,14 @@ def rows_matmul(X: np.ndarray, A: np.ndarray) -> np.ndarray:
     return X @ A
 
 
+def cols_matmul(A: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``A @ X.T`` (k, n) for a batch ``X`` (n, p), its columns not depending on ``n`` (see
+    :func:`rows_matmul`)."""
+    if X.shape[0] == 1:
+        return (A @ np.concatenate((X, X)).T)[:, :1]
+    return A @ X.T
+
+
 def reference_energy(
     system: LinearJointSystem, x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray
 ) -> np.ndarray:
@@ -134,10 +142,13 @@ class _Composed:
             big[k - 1] = np.concatenate(blocks, axis=1)
             integral = integral + h * energy
             integral_lock = integral_lock + h * energy_lock
-        self.W = W
+        self.WT = np.ascontiguousarray(W.T)
+        self.Sc_col = self.Sc[:, None]
+        self.Sd_col = self.Sd[:, None]
+        self.lam_col = self.lam[1:, None]
         self.big = big
-        self.big_full = np.ascontiguousarray(big[m - 1])
-        self.k_index = np.arange(m)
+        self.big_fullT = np.ascontiguousarray(big[m - 1].T)
+        self.k_col = np.arange(m)[:, None]
 
 
 class _Totals:
@@ -337,90 +348,140 @@ class JointCore:
         plan: _Composed, totals: _Totals,
     ) -> bool:
         """Apply, to each environment of ``index`` (None: all), the longest run of its remaining
-        substeps whose decisions all match the first one's; True if every environment is done."""
+        substeps whose decisions all match the first one's; True if every environment is done.
+
+        Works in the (quantity, environment) layout: numpy is fastest along the long axis."""
         everyone = index is None
-        rows = slice(None) if everyone else index
         x = self.x if everyone else self.x[index]
-        n = x.shape[0]
-        remaining = m - (done if everyone else done[index])
-        predict = rows_matmul(x, plan.W)
-        free = predict[:, :m]
-        hold = predict[:, m:]
+        predict = cols_matmul(plan.WT, x)  # (2m, n)
+        free = predict[:m]
+        hold = predict[m:]
         mu_r = (self.mu if everyone else self.mu[index]) * self.system.r
         command = normal_force if everyone else normal_force[index]
-        sigma = np.sign(free[:, 0])
-        m_c = sigma * mu_r * command
-        lag = self._lag
-        if lag:
+        sigma = np.sign(free[0])
+        bound_c = mu_r * command
+        m_c = sigma * bound_c
+        if self._lag:
             start = self.applied_force if everyone else self.applied_force[index]
-            m_d = sigma * mu_r * (start - command)
-            bound = (mu_r * command)[:, None] + (mu_r * (start - command))[:, None] * plan.lam[1:]
-            moment = free + m_c[:, None] * plan.Sc + m_d[:, None] * plan.Sd
+            bound_d = mu_r * (start - command)
+            m_d = sigma * bound_d
+            bound = bound_c + bound_d * plan.lam_col  # (m, n)
+            moment = free + plan.Sc_col * m_c + plan.Sd_col * m_d
+            no_friction = (bound_c == 0.0) & (bound_d == 0.0)
         else:
-            m_d = np.zeros(n)
-            bound = (mu_r * command)[:, None]
-            moment = free + m_c[:, None] * plan.Sc
-        slip_ok = (sigma[:, None] * moment > bound) | (bound == 0.0)
+            m_d = np.zeros_like(m_c)
+            bound = bound_c
+            moment = free + plan.Sc_col * m_c
+            no_friction = bound_c == 0.0
+        slip_ok = sigma * moment > bound
         stuck = self.stuck if everyone else self.stuck[index]
-        locked = stuck & (np.abs(hold[:, 0]) <= bound[:, 0])
-        ok = np.where(locked[:, None], np.abs(hold) <= bound, slip_ok)
+        hold_abs = np.abs(hold)
+        locked = stuck & (hold_abs[0] <= (bound[0] if self._lag else bound))
+        any_locked = bool(locked.any())
+        if any_locked:
+            lock_ok = hold_abs <= bound
+            ok = np.where(locked, lock_ok, slip_ok | no_friction)
+        else:
+            ok = slip_ok | no_friction
+        remaining = m - (done if everyone else done[index])
         if not everyone:
-            ok |= plan.k_index >= remaining[:, None]
+            ok |= plan.k_col >= remaining
         steps = self.step_count if everyone else self.step_count[index]
         pulse_free = steps >= (self._pulse_end if everyone else self._pulse_end[index])
-        all_ok = ok.all(axis=1) & pulse_free
+        all_ok = ok.all(axis=0) & pulse_free
         if everyone and all_ok.all():
-            self._apply(None, x, m_c, m_d, locked, hold[:, m - 1], command, m, None, plan, totals)
+            self._apply(None, x, m_c, m_d, locked, any_locked, hold[m - 1], command, m, None, plan, totals)
             done += m
             return True
-        runs = np.where(all_ok, remaining, np.where(pulse_free, ok.argmin(axis=1), 0))
+        if everyone and all_ok.any():
+            # the composed step for everyone (one product), then the few that switch or are
+            # in a pulse are put back and taken through the partial jumps and single steps
+            fail = np.flatnonzero(~all_ok)
+            saved = self._save(fail, totals)
+            self._apply(None, x, m_c, m_d, locked, any_locked, hold[m - 1], command, m, None, plan, totals)
+            self._restore(fail, saved, totals)
+            done += m
+            done[fail] = 0
+            x, m_c, m_d, locked, command = saved[0], m_c[fail], m_d[fail], locked[fail], command[fail]
+            hold, ok, all_ok = hold[:, fail], ok[:, fail], all_ok[fail]
+            pulse_free, remaining, index = pulse_free[fail], remaining[fail], fail
+            everyone = False
+        elif everyone:
+            index = np.arange(self.n_envs)
+        runs = np.where(all_ok, remaining, np.where(pulse_free, ok.argmin(axis=0), 0))
         runs = np.minimum(runs, remaining)
-        index = np.arange(self.n_envs) if everyone else index
         for full in (True, False):
             pick = (runs == m) if full else (runs > 0) & (runs < m)
             if not pick.any():
                 continue
             j = runs[pick]
-            hold_j = np.take_along_axis(hold[pick], (j - 1)[:, None], axis=1)[:, 0]
+            hold_j = hold[j - 1, np.flatnonzero(pick)]
+            lock_pick = locked[pick]
             self._apply(
-                index[pick], x[pick], m_c[pick], m_d[pick], locked[pick], hold_j, command[pick],
-                m if full else None, j, plan, totals,
+                index[pick], x[pick], m_c[pick], m_d[pick], lock_pick, bool(lock_pick.any()), hold_j,
+                command[pick], m if full else None, j, plan, totals,
             )
-        done[rows] += runs
+        done[index] += runs
         return False
+
+    def _save(self, index: np.ndarray, totals: _Totals) -> tuple[np.ndarray, ...]:
+        return (
+            self.x[index], self.stuck[index], self.energy[index], self.applied_force[index],
+            self.step_count[index], totals.energy_integral[index], totals.friction_work[index],
+            totals.friction[index], totals.stuck_steps[index],
+        )
+
+    def _restore(self, index: np.ndarray, saved: tuple[np.ndarray, ...], totals: _Totals) -> None:
+        (
+            self.x[index], self.stuck[index], self.energy[index], self.applied_force[index],
+            self.step_count[index], totals.energy_integral[index], totals.friction_work[index],
+            totals.friction[index], totals.stuck_steps[index],
+        ) = saved
 
     def _apply(
         self, index: np.ndarray | None, x: np.ndarray, m_c: np.ndarray, m_d: np.ndarray,
-        locked: np.ndarray, hold_j: np.ndarray, command: np.ndarray, m: int | None,
+        locked: np.ndarray, any_locked: bool, hold_j: np.ndarray, command: np.ndarray, m: int | None,
         j: np.ndarray | None, plan: _Composed, totals: _Totals,
     ) -> None:
         """Advance ``index`` by ``m`` substeps (one product) or by ``j`` substeps each (gathered)."""
         s = self.system.size
         n = x.shape[0]
-        z = np.concatenate((x, m_c[:, None], m_d[:, None]), axis=1)
         if m is not None:
-            out = rows_matmul(z, plan.big_full)
-            lam_j = plan.lam[m]
+            z = np.concatenate((x, m_c[:, None], m_d[:, None]), axis=1)
+            out = cols_matmul(plan.big_fullT, z)  # (K, n)
+            lam_j: np.ndarray | float = plan.lam[m]
             count: np.ndarray | int = m
         else:
-            out = np.einsum("ni,nik->nk", z, plan.big[j - 1])
+            z = np.concatenate((x, m_c[:, None], m_d[:, None]), axis=1)
+            out = np.einsum("ni,nik->kn", z, plan.big[j - 1])
             lam_j = plan.lam[j]
             count = j
-        x_new = np.where(locked[:, None], out[:, s : 2 * s], out[:, :s])
-        quad = (out[:, 2 * s : 2 * s + 4 * (s + 2)].reshape(n, 4, s + 2) * z[:, None, :]).sum(axis=2)
-        integral = np.where(locked, quad[:, 1], quad[:, 0])
-        energy = np.where(locked, quad[:, 3], quad[:, 2])
-        work = np.where(locked, 0.0, m_c * out[:, -2] + m_d * out[:, -1])
-        friction = np.where(locked, hold_j, m_c + m_d * lam_j)
+        zT = z.T
+        if any_locked:
+            x_new = np.where(locked, out[s : 2 * s], out[:s])
+            quad = (out[2 * s : 2 * s + 4 * (s + 2)].reshape(4, s + 2, n) * zT).sum(axis=1)
+            integral = np.where(locked, quad[1], quad[0])
+            energy = np.where(locked, quad[3], quad[2])
+            work = np.where(locked, 0.0, m_c * out[-2] + m_d * out[-1])
+            friction = np.where(locked, hold_j, m_c + m_d * lam_j)
+        else:
+            x_new = out[:s]
+            quad = (out[2 * s : 2 * s + 4 * (s + 2)].reshape(4, s + 2, n)[0::2] * zT).sum(axis=1)
+            integral, energy = quad[0], quad[1]
+            work = m_c * out[-2] + m_d * out[-1] if self._lag else m_c * out[-2]
+            friction = m_c + m_d * lam_j if self._lag else m_c
         rows = slice(None) if index is None else index
-        start = self.applied_force[rows]
-        applied = command + (start - command) * lam_j if self._lag else command
+        if self._lag:
+            start = self.applied_force[rows]
+            self.applied_force[rows] = command + (start - command) * lam_j
+        else:
+            self.applied_force[rows] = command
         totals.energy_integral[rows] += 0.5 * self.h * self.energy[rows] + integral
         totals.friction_work[rows] += work
         totals.friction[rows] = friction
-        totals.stuck_steps[rows] += locked * count
-        self.x[rows] = x_new
+        if any_locked:
+            totals.stuck_steps[rows] += locked * count
+        self.x[rows] = x_new.T
         self.stuck[rows] = locked
         self.energy[rows] = energy
-        self.applied_force[rows] = applied
         self.step_count[rows] += count
