@@ -109,10 +109,12 @@ class BatchedSingleEnv(_BatchAttributes, gym.Env):
 
     @staticmethod
     def _python(info: dict[str, np.ndarray]) -> dict[str, Any]:
-        out: dict[str, Any] = {}
+        """The batch-of-one info as Python floats (bools for ``stuck``), in one conversion."""
+        keys = [key for key, value in info.items() if value.dtype != bool]
+        out: dict[str, Any] = dict(zip(keys, np.concatenate([info[k] for k in keys]).tolist(), strict=True))
         for key, value in info.items():
-            item = value[0]
-            out[key] = bool(item) if value.dtype == bool else float(item)
+            if value.dtype == bool:
+                out[key] = bool(value[0])
         return out
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
