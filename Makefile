@@ -12,7 +12,6 @@ install: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --upgrade pip
 	$(BIN)/python -c "import torch" 2>/dev/null || $(BIN)/python -m pip install "$(TORCH_SPEC)"
 	$(BIN)/python -m pip install -e ".[dev]"
 	touch $(STAMP)
@@ -30,6 +29,7 @@ lint: install
 bench: install
 	$(BIN)/python benchmarks/substep.py
 	$(BIN)/python benchmarks/env_throughput.py
+	$(BIN)/python benchmarks/env_substeps.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

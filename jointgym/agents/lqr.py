@@ -8,9 +8,24 @@ from scipy.linalg import solve_continuous_are
 
 from jointgym.agents.base import StateFeedbackPolicy
 from jointgym.dynamics import validation as check
+from jointgym.dynamics.model import LinearJointSystem
 
-#: default control weight [1/(N m)^2 relative to the energy weight]; see README, "Baselines"
-DEFAULT_R = 1e-3
+#: default control weight; the best of R = 1e-1 ... 1e-6 on the tuning set (random:32, seed 1)
+DEFAULT_R = 1e-4
+
+
+def lqr_gain(system: LinearJointSystem, R: float = DEFAULT_R) -> np.ndarray:
+    """``K`` of ``M_d = -K x`` minimising ``int (x^T P x + R M^2) dt`` for ``x' = A x + B M``."""
+    B = system.B[:, None]
+    X = solve_continuous_are(system.A, B, system.P, np.array([[R]]))
+    return (B.T @ X / R)[0]
+
+
+def clipped_normal_force(x: np.ndarray, gain: np.ndarray, system: LinearJointSystem) -> np.ndarray:
+    """``|M_d| / (mu r)`` where the desired moment ``M_d = -K x`` dissipates, else 0 [N]."""
+    desired = -(x @ gain)
+    dissipates = desired * (x @ system.D2) > 0.0
+    return np.where(dissipates, np.abs(desired) / (system.mu * system.r), 0.0)
 
 
 class ClippedLQRPolicy(StateFeedbackPolicy):
@@ -30,13 +45,7 @@ class ClippedLQRPolicy(StateFeedbackPolicy):
         self.gain: np.ndarray | None = None
 
     def on_bind(self) -> None:
-        sys = self.system
-        B = sys.B[:, None]
-        X = solve_continuous_are(sys.A, B, sys.P, np.array([[self.R]]))
-        self.gain = (B.T @ X / self.R)[0]
+        self.gain = lqr_gain(self.system, self.R)
 
     def normal_force(self, x: np.ndarray) -> np.ndarray:
-        sys = self.system
-        desired = -(x @ self.gain)
-        dissipates = desired * (x @ sys.D2) > 0.0
-        return np.where(dissipates, np.abs(desired) / (sys.mu * sys.r), 0.0)
+        return clipped_normal_force(x, self.gain, self.system)

@@ -9,6 +9,8 @@ newtons by :class:`VecActionParametrization` (stable-baselines3 VecEnv) and
   ``N = c r |theta_dot|`` — the paper's law with a state-dependent ``K2``.
 * ``residual``: ``N = N_paper * 4^a`` with ``N_paper = 6000 r |theta_dot|``: the paper's law
   scaled up or down by a factor in [1/4, 4]; a zero action is the paper's law.
+* ``lqr-residual``: ``N = N_lqr * 4^a`` with ``N_lqr`` the clipped-LQR force
+  (:mod:`jointgym.agents.lqr`): a zero action is the clipped-optimal baseline.
 * ``stick-fraction``: ``N = (a + 1) / 2 * f_max * N_stick`` with ``N_stick = |M*| / (mu r)`` the
   normal force that stops the slip by the end of the control period (from the free response over
   one period, nominal ``mu``); the policy chooses how much of it to apply.
@@ -28,7 +30,7 @@ from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import ZOHStepper
 from jointgym.dynamics.model import LinearJointSystem
 
-ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction")
+ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction", "lqr-residual")
 PAPER_K2 = 6000.0
 
 
@@ -59,6 +61,10 @@ class ActionMap:
         self.N_max = check.positive("N_max", N_max)
         self.c_max = check.positive("c_max", c_max)
         self.f_max = check.positive("f_max", f_max)
+        if kind == "lqr-residual":
+            from jointgym.agents.lqr import lqr_gain
+
+            self._lqr_gain = lqr_gain(system)
         if kind == "stick-fraction":
             stepper = ZOHStepper(system, dt)
             self._rate_row = system.D2 @ stepper.Phi
@@ -75,6 +81,10 @@ class ActionMap:
             force = level * self.c_max * sys.r * np.abs(x @ sys.D2)
         elif self.kind == "residual":
             force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * 4.0**a
+        elif self.kind == "lqr-residual":
+            from jointgym.agents.lqr import clipped_normal_force
+
+            force = clipped_normal_force(x, self._lqr_gain, sys) * 4.0**a
         else:
             force = level * self.f_max * np.abs(x @ self._rate_row) / self._per_newton
         return np.clip(force, 0.0, self.N_max)
@@ -90,22 +100,38 @@ def physical_state(env: Any) -> np.ndarray:
 
 
 class VecActionParametrization(VecEnvWrapper):
-    """An SB3 VecEnv whose actions in [-1, 1] are mapped to the wrapped env's newtons."""
+    """An SB3 VecEnv whose actions in [-1, 1] are mapped to the wrapped env's newtons.
 
-    def __init__(self, venv: VecEnv, action_map: ActionMap, base: Any) -> None:
+    With ``repeat > 1`` one agent decision is held for ``repeat`` env steps (the force is still
+    recomputed from the state every step) and their rewards are summed; episodes must last a
+    multiple of ``repeat`` steps.
+    """
+
+    def __init__(self, venv: VecEnv, action_map: ActionMap, base: Any, repeat: int = 1) -> None:
         super().__init__(venv, action_space=UNIT_BOX)
         self.action_map = action_map
         self.base = base
+        self.repeat = check.positive_int("repeat", repeat)
+        steps = int(getattr(base, "max_episode_steps", repeat))
+        if steps % self.repeat:
+            raise ValueError(f"repeat must divide the episode's {steps} steps, got {repeat}")
+        self._actions: np.ndarray | None = None
 
     def step_async(self, actions: np.ndarray) -> None:
-        force = self.action_map.to_newtons(actions, physical_state(self.base))
-        self.venv.step_async(force.astype(np.float32)[:, None])
+        self._actions = np.asarray(actions)
 
     def reset(self) -> np.ndarray:
         return self.venv.reset()
 
     def step_wait(self):
-        return self.venv.step_wait()
+        total = np.zeros(self.num_envs, dtype=np.float32)
+        for _ in range(self.repeat):
+            force = self.action_map.to_newtons(self._actions, physical_state(self.base))
+            obs, rewards, dones, infos = self.venv.step(force.astype(np.float32)[:, None])
+            total += rewards
+            if dones.any():
+                break
+        return obs, total, dones, infos
 
 
 class VectorActionParametrization(gym.vector.VectorActionWrapper):

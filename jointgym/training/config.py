@@ -130,7 +130,7 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
     if name != WRAPPER_NAME or not isinstance(kwargs, dict):
         raise ConfigError(f"config key 'env_wrapper' must be {WRAPPER_NAME} with kind=..., got {item!r}")
-    allowed = {"kind", "c_max", "f_max"}
+    allowed = {"kind", "c_max", "f_max", "repeat"}
     for key in kwargs:
         if key not in allowed:
             raise _unknown(f"env_wrapper.{key}", allowed)
@@ -139,7 +139,15 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
         raise ConfigError(
             f"config key 'env_wrapper.kind' must be one of {', '.join(ACTION_KINDS)}, got {kind!r}"
         )
-    return {"kind": kind, **{k: float(v) for k, v in kwargs.items() if k != "kind"}}
+    action: dict[str, Any] = {"kind": kind}
+    for key, value in kwargs.items():
+        if key == "repeat":
+            action[key] = _number("env_wrapper.repeat", value, int)
+            if action[key] < 1:
+                raise ConfigError("config key 'env_wrapper.repeat' must be >= 1")
+        elif key != "kind":
+            action[key] = _number(f"env_wrapper.{key}", value, float)
+    return action
 
 
 def parse_config(data: dict[str, Any], env_id: str) -> TrainConfig:

@@ -30,6 +30,9 @@ class TrainedPolicy:
         self.meta = meta
         self.obs_stats = obs_stats
         self.action = dict(meta["action"])
+        self.repeat = int(self.action.get("repeat", 1))
+        self._held: np.ndarray | None = None
+        self._age = 0
         self.env_kwargs: dict[str, Any] = dict(meta.get("env_kwargs", {}))
         for key in ("disturbance", "beams", "x_range", "amp_range", "dur_range", "mu_range"):
             self.env_kwargs.pop(key, None)
@@ -78,7 +81,7 @@ class TrainedPolicy:
     def wrap_env(self, env: Any) -> Any:
         action_map = ActionMap(
             self.action["kind"], env.system, env.N_max, env.dt,
-            **{k: v for k, v in self.action.items() if k != "kind"},
+            **{k: v for k, v in self.action.items() if k not in ("kind", "repeat")},
         )
         return VectorActionParametrization(env, action_map)
 
@@ -95,8 +98,13 @@ class TrainedPolicy:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
-        action, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
-        return action, None
+        """The network's action in [-1, 1], held for ``repeat`` calls as in training."""
+        restart = episode_start is not None and bool(np.any(episode_start))
+        if self._held is None or restart or self._age >= self.repeat:
+            self._held, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
+            self._age = 0
+        self._age += 1
+        return self._held, None
 
 
 def load_obs_stats(path: Path) -> tuple[np.ndarray, np.ndarray, float, float]:

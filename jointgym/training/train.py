@@ -50,7 +50,7 @@ def next_run_dir(root: Path, env_id: str) -> Path:
 
 def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
     """The SB3 VecEnv stack: batched adapter -> action parametrisation -> VecNormalize."""
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from jointgym.envs import make_sb3_vec_env
     from jointgym.training.actions import ActionMap, VecActionParametrization
@@ -58,9 +58,9 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
     base = make_sb3_vec_env(config.env_id, n_envs, seed=seed, **config.env_kwargs)
     action_map = ActionMap(
         config.action["kind"], base.system, base.N_max, base.dt,
-        **{k: v for k, v in config.action.items() if k != "kind"},
+        **{k: v for k, v in config.action.items() if k not in ("kind", "repeat")},
     )
-    venv = VecActionParametrization(base, action_map, base)
+    venv = VecMonitor(VecActionParametrization(base, action_map, base, config.action.get("repeat", 1)))
     normalize = {"gamma": config.ppo_kwargs.get("gamma", 0.99), **config.normalize}
     venv = VecNormalize(venv, **normalize)
     return venv, base
