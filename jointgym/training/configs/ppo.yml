@@ -1,21 +1,22 @@
 # PPO hyperparameters for jointgym, in rl-baselines3-zoo's format (keyed by env id).
 # `jointgym train` reads this file by default; `rl_zoo3.train --gym-packages jointgym -conf` too.
+# The shipped policy: a learned residual on the clipped-LQR force (README, "Training PPO").
 jointgym/TwoBeam-v0:
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_envs: 16
   normalize: "{'norm_obs': True, 'norm_reward': True}"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)"
+  n_steps: 256
+  batch_size: 1024
+  gamma: 0.99
+  gae_lambda: 0.95
+  n_epochs: 10
+  learning_rate: !!float 1e-4
+  ent_coef: 0.0
+  clip_range: 0.2
   env_kwargs:
     obs: normalized
   env_wrapper:
     - jointgym.training.actions.ActionParametrization:
-        kind: residual
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
-  n_steps: 256
-  batch_size: 1024
-  gamma: 0.998
-  gae_lambda: 0.95
-  n_epochs: 10
-  learning_rate: !!float 3e-4
-  ent_coef: 0.0
-  clip_range: 0.2
+        kind: lqr-residual
