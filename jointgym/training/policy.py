@@ -40,8 +40,11 @@ class TrainedPolicy:
     @classmethod
     def load(cls, folder: str | Path) -> TrainedPolicy:
         """Load a run folder or checkpoint holding model.zip, policy.json (and vecnormalize.pkl)."""
+        import torch
         from stable_baselines3 import PPO
 
+        # a 64x64 MLP on a few dozen observations: one thread is fastest (more only contend)
+        torch.set_num_threads(1)
         folder = Path(folder)
         if folder.is_file():
             folder = folder.parent
