@@ -12,7 +12,7 @@ from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
 from jointgym.dynamics.params import TwoBeamParams
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
-from jointgym.dynamics.simulate import simulate_two_beam
+from jointgym.dynamics.simulate import simulate_two_beam, time_grid
 from jointgym.evaluation.metrics import energy_fraction_integral, final_stick_time, time_to_fraction
 from jointgym.evaluation.plots import Response, plot_responses
 
@@ -88,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
         x0 = check.finite_array("x0", values)
     if pulse.amp == 0.0 and (x0 is None or not np.any(x0)):
         raise CLIError("nothing to simulate: the pulse has amp=0 and --x0 is zero")
+    time_grid(args.t_end, args.dt, args.control_period)  # validate before creating --out
     out = prepare_out_dir(args.out, args.force, OUTPUTS)
     trajectory = simulate_two_beam(
         law, pulse, params, x0=x0, t_end=args.t_end, dt=args.dt, exact=args.exact,

@@ -53,12 +53,17 @@ def simulate_exact(
     t_end: float,
     t_eval: np.ndarray,
     rtol: float = 1e-10,
-    atol: float = 1e-13,
+    atol: float = 2.5e-13,
     max_events: int = 200_000,
 ) -> ExactResult:
     """Simulate one run of ``system`` with the joint ``law`` and a pulse ``amp G`` on ``[0, dur)``.
 
     ``system`` must already contain the law's linear stiffness (``law.linear_stiffness``).
+
+    :param rtol: relative tolerance of the DOP853 integration
+    :param atol: absolute tolerance per unit of the run's amplitude ``S = max(|x0|, |amp| |G| dur)``
+        (states get ``atol S``, the work integrals ``atol S^2``), so the relative accuracy does not
+        depend on the amplitude of the run
     """
     t_end = check.positive("t_end", t_end)
     t_eval = np.asarray(t_eval, dtype=float)
@@ -75,14 +80,46 @@ def simulate_exact(
     def force_at(t: float) -> float:
         return amp if t < dur else 0.0
 
-    def decide(x: np.ndarray, force: float) -> tuple[str, int]:
+    # the holding moment along the locked motion, for the degenerate case need = bound = 0:
+    # augmented state z = [x, F] with z' = A_aug z and need = hold_aug . z (+ a constant)
+    A_aug = np.zeros((s + 1, s + 1))
+    A_aug[:s, :s] = A_locked
+    A_aug[:s, s] = G_locked
+    hold_aug = np.concatenate([-(D2 @ A) / sys.slip_gain, [-(D2 @ G) / sys.slip_gain]])
+
+    def need_direction(x: np.ndarray, force: float) -> int:
+        """Sign of the first time derivative of the holding moment that is not zero along the
+        locked motion from ``x``, 0 if the holding moment stays zero (then a joint with no
+        friction capacity stays at rest without needing any)."""
+        z = np.concatenate([x, [force]])
+        row = hold_aug @ A_aug
+        for _ in range(s + 1):
+            value = float(row @ z)
+            if abs(value) > 1e-12 * float(np.abs(row) @ np.abs(z)):
+                return 1 if value > 0 else -1
+            row = row @ A_aug
+        return 0
+
+    def decide(x: np.ndarray, force: float, vertex: bool = False) -> tuple[str, int, bool]:
+        """Stick or slip (and which way) for a joint at rest at ``x``; the third value says the
+        joint sticks at the vertex ``theta = 0`` of the passive contour, where the contour's
+        reaction ``r k0 tan(alpha) Sgn(theta)`` is set-valued too and adds to the capacity."""
         theta = float(D1 @ x)
-        sign_theta = float(np.sign(theta))
+        at_vertex = vertex or theta == 0.0
+        sign_theta = 0.0 if at_vertex else float(np.sign(theta))
         need = float(sys.holding_moment(x, force * G)) - conservative_gain * sign_theta
-        bound = mu * r * float(law.normal_force(theta, 0.0, r))
-        if abs(need) < bound:
-            return "stuck", 0
-        return "slip", 1 if need > 0 else -1
+        capacity = mu * r * float(law.normal_force(0.0 if at_vertex else theta, 0.0, r))
+        if at_vertex:
+            capacity += abs(conservative_gain)
+        if abs(need) < capacity:
+            return "stuck", 0, at_vertex
+        if abs(need) > capacity or capacity > 0.0:
+            return "slip", 1 if need > 0 else -1, False
+        # need = capacity = 0 (e.g. a free joint at rest in the zero state): the higher
+        # derivatives of the holding moment decide; choosing a direction from need = 0 would
+        # stop the rest/breakaway events from ever advancing time
+        direction = need_direction(x, force)
+        return ("stuck", 0, at_vertex) if direction == 0 else ("slip", direction, False)
 
     def slip_rhs(direction: int, sign_theta: float, force: float):
         conservative = conservative_gain * sign_theta
@@ -107,6 +144,17 @@ def simulate_exact(
 
         return rhs
 
+    amplitude = max(float(np.abs(x0).max(initial=0.0)), abs(amp) * float(np.abs(G).max()) * dur)
+    amplitude = amplitude if amplitude > 0.0 else 1.0
+    tiny = np.finfo(float).tiny  # keep the tolerances normal numbers for states near underflow
+    atol_vector = np.concatenate(
+        [np.full(s, max(atol * amplitude, tiny)), np.full(3, max(atol * amplitude**2, tiny))]
+    )
+    rest_tol = 1e-11 * float(np.abs(D2).sum()) * amplitude  # [rad/s]
+    # a crossing of the passive contour's vertex theta = 0 slower than this is taken as arrival
+    # at rest there: with mu < tan(alpha) and k0 > 0 the crossings accumulate (Zeno) and the joint
+    # reaches rest at the vertex in finite time (see jointgym.dynamics.sticking)
+    capture_tol = 1e-9 * float(np.abs(D2).sum()) * amplitude  # [rad/s]
     boundaries = sorted({b for b in (dur, t_end) if 0.0 < b <= t_end})
     t = 0.0
     y = np.concatenate([np.asarray(x0, dtype=float), np.zeros(3)])
@@ -114,9 +162,9 @@ def simulate_exact(
     force = force_at(0.0)
     if abs(theta_dot0) <= 1e-14 * max(1.0, float(np.abs(y[:s]).max())):
         y[:s] -= D2 * (theta_dot0 / (D2 @ D2))
-        mode, direction = decide(y[:s], force)
+        mode, direction, vertex = decide(y[:s], force)
     else:
-        mode, direction = "slip", int(np.sign(theta_dot0))
+        mode, direction, vertex = "slip", int(np.sign(theta_dot0)), False
     samples_y = np.zeros((len(t_eval), s + 3))
     samples_mode = np.zeros(len(t_eval), dtype=bool)
     samples_dir = np.zeros(len(t_eval))
@@ -134,9 +182,11 @@ def simulate_exact(
         theta = float(D1 @ y[:s])
         if mode == "stuck":
             rhs = stuck_rhs(force)
-            theta_fixed = theta
+            theta_fixed = 0.0 if vertex else theta
             sign_theta = float(np.sign(theta_fixed))
             bound = mu * r * float(law.normal_force(theta_fixed, 0.0, r))
+            if vertex:
+                bound += abs(conservative_gain)
 
             def breakaway(t_, y_, _bound=bound, _force=force, _sign=sign_theta):
                 need = sys.holding_moment(y_[:s], _force * G) - conservative_gain * _sign
@@ -144,7 +194,8 @@ def simulate_exact(
 
             breakaway.terminal = True
             breakaway.direction = -1
-            event_list = [breakaway]
+            # stuck with no friction capacity only when the holding moment stays zero (decide)
+            event_list = [breakaway] if bound > 0.0 else []
         else:
             if just_crossed_zero or theta == 0.0:
                 sign_theta = float(direction)
@@ -152,11 +203,15 @@ def simulate_exact(
                 sign_theta = float(np.sign(theta))
             rhs = slip_rhs(direction, sign_theta, force)
 
-            def rest(t_, y_):
-                return D2 @ y_[:s]
+            def rest(t_, y_, _direction=direction):
+                # slip rate along the slip direction, offset by a tolerance far above round-off:
+                # a phase that starts at rest (after a reversal or a breakaway) then starts at
+                # +rest_tol, not at a round-off zero of either sign, so a short excursion that
+                # returns to rest within one integration step is still seen as a sign change
+                return _direction * (D2 @ y_[:s]) + rest_tol
 
             rest.terminal = True
-            rest.direction = -direction
+            rest.direction = -1
             event_list = [rest]
             if direction * theta < 0 and not just_crossed_zero:
 
@@ -167,7 +222,7 @@ def simulate_exact(
                 zero.direction = direction
                 event_list.append(zero)
         sol = solve_ivp(
-            rhs, (t, stop), y, method="DOP853", rtol=rtol, atol=atol, events=event_list,
+            rhs, (t, stop), y, method="DOP853", rtol=rtol, atol=atol_vector, events=event_list,
             dense_output=True, max_step=max(stop - t, 1e-9), first_step=None,
         )
         if sol.status == -1:
@@ -189,22 +244,34 @@ def simulate_exact(
             if which == "zero":
                 y[:s] -= D1 * ((D1 @ y[:s]) / (D1 @ D1))
                 events.append((t, "zero"))
+                theta_dot = float(D2 @ y[:s])
+                if conservative_gain != 0.0 and abs(theta_dot) <= capture_tol:
+                    at_rest = y[:s] - D2 * (theta_dot / (D2 @ D2))
+                    verdict = decide(at_rest, force_at(t), vertex=True)
+                    if verdict[0] == "stuck":
+                        y[:s] = at_rest
+                        mode, direction, vertex = verdict
+                        events.append((t, "stick"))
+                        continue
                 just_crossed_zero = True
                 continue
             if which == "rest":
                 y[:s] -= D2 * ((D2 @ y[:s]) / (D2 @ D2))
-                mode, direction = decide(y[:s], force_at(t))
+                mode, direction, vertex = decide(y[:s], force_at(t))
                 events.append((t, "stick" if mode == "stuck" else "reverse"))
                 continue
-            # breakaway from sticking
+            # breakaway from sticking (from the vertex: theta takes the sign of the slip)
             need = float(sys.holding_moment(y[:s], force * G)) - conservative_gain * sign_theta
             mode, direction = "slip", 1 if need > 0 else -1
+            just_crossed_zero, vertex = vertex, False
             events.append((t, "slip"))
             continue
         # reached a boundary (end of pulse or t_end): the force changes
         if mode == "stuck" and t < t_end - 1e-15:
-            mode, direction = decide(y[:s], force_at(t))
+            was_at_vertex = vertex
+            mode, direction, vertex = decide(y[:s], force_at(t), vertex)
             if mode == "slip":
+                just_crossed_zero = was_at_vertex
                 events.append((t, "slip"))
     if not filled.all():
         raise RuntimeError("event-driven solver: some sample times were not reached")

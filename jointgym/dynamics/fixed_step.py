@@ -14,6 +14,7 @@ A stuck joint is stepped with the locked propagator of Eq. 31 (``theta`` constan
 creep); if at the end of that step the holding moment exceeds ``mu r N`` the step is taken as a
 slip step instead. A pulse that ends inside a step is integrated exactly. Everything is an array
 over a batch of environments: two small matrix products and a clip per substep.
+The ``(E, s)`` states are handled as ``(s, E)`` internally (see :meth:`ZOHStepper.step`).
 """
 
 from __future__ import annotations
@@ -86,6 +87,14 @@ class ZOHStepper:
         self.Gamma_B = self.Psi @ sys.B
         self.g_M = float(sys.D2 @ self.Gamma_B)
         self.hold_row = -(sys.D2 @ sys.A) / sys.slip_gain
+        self._Gamma_B_col = self.Gamma_B[:, None]
+        self._neg_inv_g_M = -1.0 / self.g_M
+        # one product per step gives the free end state, its slip rate, the locked end state
+        # and its holding moment: rows [Phi; D2 Phi; Phi_locked; hold_row Phi_locked]
+        self._stacked = np.vstack(
+            [self.Phi, sys.D2 @ self.Phi, self.Phi_locked, self.hold_row @ self.Phi_locked]
+        )
+        self._stacked_free = np.ascontiguousarray(self._stacked[: sys.size + 1])
         self.D1 = sys.D1
         self.D2 = sys.D2
 
@@ -135,30 +144,51 @@ class ZOHStepper:
         :param conservative_moment: nonlinear conservative joint moment held over the step [N m]
         :param step_index: index ``k`` of the step (its start is ``t = k h``), scalar or (E,)
         :param forcing: disturbance terms from :meth:`forcing`
-        :returns: states at the end of the step, stuck flags there, and the friction moment
-            applied over the step [N m] (the holding moment for a stuck joint)
+        :returns: states at the end of the step (E, s) (a transposed view of an (s, E) array),
+            stuck flags there, and the friction moment applied over the step [N m] (the holding
+            moment for a stuck joint)
         """
+        # Work in the (s, E) layout: with s = 4 and E ~ 1000, numpy's broadcasting of an (E,)
+        # vector against the short state axis is several times slower than along the long axis.
         k = np.asarray(step_index)
-        on_full = (k < forcing.steps_on)[:, None]
-        on_part = (k == forcing.steps_on)[:, None]
-        force = np.where(on_full, forcing.full, np.where(on_part, forcing.partial, 0.0))
-        Gamma_B = self.Gamma_B
-        x_free = x @ self.PhiT + force
-        if np.ndim(conservative_moment) or conservative_moment != 0.0:
-            x_free += np.multiply.outer(conservative_moment, Gamma_B)
-        sticking_moment = (x_free @ self.D2) * (-1.0 / self.g_M)
-        friction = np.clip(sticking_moment, -friction_bound, friction_bound)
-        x_new = x_free + np.multiply.outer(friction, Gamma_B)
-        stuck_new = (friction_bound > 0.0) & (np.abs(sticking_moment) <= friction_bound)
-        if stuck.any():
-            force_locked = np.where(
-                on_full, forcing.full_locked, np.where(on_part, forcing.partial_locked, 0.0)
-            )
-            x_locked = x @ self.Phi_lockedT + force_locked
-            pulse_next = (k + 1) < forcing.steps_on + (forcing.tail > 0.0)
-            holding = x_locked @ self.hold_row + forcing.hold * pulse_next - conservative_moment
-            hold = stuck & (np.abs(holding) <= friction_bound)
-            x_new = np.where(hold[:, None], x_locked, x_new)
-            friction = np.where(hold, holding, friction)
-            stuck_new = stuck_new | hold
-        return x_new, stuck_new, friction
+        steps_on = forcing.steps_on
+        on = k <= steps_on
+        pulse = bool(on.any())
+        if pulse:
+            on_full = (k < steps_on)[:, None]
+            on_part = on[:, None]
+            force = np.where(on_full, forcing.full, np.where(on_part, forcing.partial, 0.0))
+        s = self.Phi.shape[0]
+        any_stuck = bool(stuck.any())
+        out = (self._stacked if any_stuck else self._stacked_free) @ x.T
+        x_free, slip_rate = out[:s], out[s]
+        if pulse:
+            x_free += force.T
+            slip_rate += force @ self.D2
+        conservative = np.ndim(conservative_moment) or conservative_moment != 0.0
+        if conservative:
+            x_free += self._Gamma_B_col * conservative_moment
+            slip_rate += self.g_M * conservative_moment
+        sticking_moment = slip_rate * self._neg_inv_g_M
+        friction = np.minimum(np.maximum(sticking_moment, -friction_bound), friction_bound)
+        stuck_new = np.abs(sticking_moment) <= friction_bound
+        stuck_new &= friction_bound > 0.0
+        x_free += self._Gamma_B_col * friction
+        x_new = x_free
+        if any_stuck:
+            x_locked, holding = out[s + 1 : 2 * s + 1], out[2 * s + 1]
+            if pulse:
+                force_locked = np.where(
+                    on_full, forcing.full_locked, np.where(on_part, forcing.partial_locked, 0.0)
+                )
+                x_locked += force_locked.T
+                holding += force_locked @ self.hold_row
+                holding += forcing.hold * ((k + 1) < steps_on + (forcing.tail > 0.0))
+            if conservative:
+                holding -= conservative_moment
+            hold = np.abs(holding) <= friction_bound
+            hold &= stuck
+            x_new = np.where(hold, x_locked, x_new)
+            np.copyto(friction, holding, where=hold)
+            stuck_new |= hold
+        return x_new.T, stuck_new, friction

@@ -90,6 +90,28 @@ def _run_fixed_step(
                 energy=energy, work_friction=work)
 
 
+def time_grid(t_end: float, dt: float, control_period: float | None = None) -> tuple[int, int]:
+    """Validate the time grid of a run: the number of solver steps ``round(t_end / dt)`` and the
+    steps per control period; ``ValueError`` naming the bad value otherwise.
+
+    :param t_end: simulated time [s], > 0 and >= dt
+    :param dt: solver step [s], > 0
+    :param control_period: sampling period of an active law [s], a multiple of ``dt`` (or None)
+    """
+    t_end = check.positive("t_end", t_end)
+    dt = check.positive("dt", dt)
+    n_steps = int(round(t_end / dt))
+    if n_steps < 1:
+        raise ValueError(f"t_end must be at least dt ({dt:g} s), got {t_end:g}")
+    control_every = 1
+    if control_period is not None:
+        control_period = check.positive("control_period", control_period)
+        control_every = int(round(control_period / dt))
+        if control_every < 1 or abs(control_every * dt - control_period) > 1e-9 * control_period:
+            raise ValueError(f"control_period must be a multiple of dt ({dt:g} s), got {control_period:g}")
+    return n_steps, control_every
+
+
 def run_law(
     system: LinearJointSystem,
     base_system: LinearJointSystem,
@@ -118,17 +140,7 @@ def run_law(
     :param exact: use the event-driven solver (sampled every ``dt``) instead
     :param control_period: sampling period of an active law [s], a multiple of ``dt`` (default dt)
     """
-    t_end = check.positive("t_end", t_end)
-    dt = check.positive("dt", dt)
-    n_steps = int(round(t_end / dt))
-    if n_steps < 1:
-        raise ValueError(f"t_end must be at least dt ({dt:g} s), got {t_end:g}")
-    control_every = 1
-    if control_period is not None:
-        control_period = check.positive("control_period", control_period)
-        control_every = int(round(control_period / dt))
-        if control_every < 1 or abs(control_every * dt - control_period) > 1e-9 * control_period:
-            raise ValueError(f"control_period must be a multiple of dt ({dt:g} s), got {control_period:g}")
+    n_steps, control_every = time_grid(t_end, dt, control_period)
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
     G = np.atleast_2d(G)
     amp = np.atleast_1d(np.asarray(amp, dtype=float))
@@ -158,6 +170,14 @@ def run_law(
         t=t, outputs=x @ outputs.T, theta=x @ system.D1, theta_dot=x @ system.D2,
         energy_ref=energy_ref, **fields,
     )
+
+
+def _initial_states(x0: np.ndarray, n_runs: int, size: int) -> np.ndarray:
+    """``x0`` as (n_runs, size): one state for every run or one per run; ValueError otherwise."""
+    x0 = check.finite_array("x0", x0)
+    if x0.shape not in ((size,), (1, size), (n_runs, size)):
+        raise ValueError(f"x0 must have shape ({size},) or ({n_runs}, {size}), got {x0.shape}")
+    return np.array(np.broadcast_to(x0, (n_runs, size)))
 
 
 def _joint_stiffness(laws: Sequence[JointLaw], r: float) -> float:
@@ -197,7 +217,7 @@ def simulate_two_beam(
     s = 4 * model.n
     if x0 is None:
         x0 = np.zeros((E, s))
-    x0 = check.finite_array("x0", np.broadcast_to(np.asarray(x0, dtype=float), (E, s)))
+    x0 = _initial_states(x0, E, s)
     system = model.system(_joint_stiffness(laws, model.params.r))
     G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
     return run_law(
@@ -226,7 +246,7 @@ def simulate_sdof(
     if len(laws) == 1:
         laws = laws * len(x0)
     E = len(laws)
-    x0 = np.broadcast_to(x0, (E, 2))
+    x0 = _initial_states(x0, E, 2)
     system = sdof_system(params, _joint_stiffness(laws, 1.0))
     G = np.tile(sdof_force_vector(params), (E, 1))
     return run_law(

@@ -12,20 +12,23 @@ from typing import Any
 import numpy as np
 
 
-def finite(name: str, value: Any) -> float:
-    """Return ``value`` as a float, or raise if it is not a finite real number."""
+def finite(name: str, value: Any, allowed: str = "a finite real number") -> float:
+    """Return ``value`` as a float, or raise if it is not a finite real number.
+
+    :param allowed: the allowed range, for the message (NaN and inf name it too)
+    """
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}") from None
+        raise ValueError(f"{name} must be {allowed}, got {value!r}") from None
     if not math.isfinite(number):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return number
 
 
 def positive(name: str, value: Any) -> float:
     """A finite number > 0."""
-    number = finite(name, value)
+    number = finite(name, value, "> 0 (finite)")
     if number <= 0.0:
         raise ValueError(f"{name} must be > 0, got {value!r}")
     return number
@@ -33,7 +36,7 @@ def positive(name: str, value: Any) -> float:
 
 def nonnegative(name: str, value: Any) -> float:
     """A finite number >= 0."""
-    number = finite(name, value)
+    number = finite(name, value, ">= 0 (finite)")
     if number < 0.0:
         raise ValueError(f"{name} must be >= 0, got {value!r}")
     return number
@@ -41,11 +44,12 @@ def nonnegative(name: str, value: Any) -> float:
 
 def in_range(name: str, value: Any, low: float, high: float, *, high_open: bool = False) -> float:
     """A finite number in ``[low, high]`` (or ``[low, high)``)."""
-    number = finite(name, value)
+    bracket = ")" if high_open else "]"
+    allowed = f"in [{low:g}, {high:g}{bracket}"
+    number = finite(name, value, allowed)
     above = number >= high if high_open else number > high
     if number < low or above:
-        bracket = ")" if high_open else "]"
-        raise ValueError(f"{name} must be in [{low:g}, {high:g}{bracket}, got {value!r}")
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return number
 
 
