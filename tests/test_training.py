@@ -116,3 +116,14 @@ def test_resume_from_a_checkpoint_of_another_layout_says_what_differs(trained, t
     assert main(["train", "--config", other, "--resume", str(run), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "obs='normalized'" in err and "obs='full'" in err
+
+
+def test_trains_and_validates_without_observation_normalisation(tmp_path) -> None:
+    config = write_config(tmp_path / "plain.yml", n_timesteps=256,
+                          normalize="{'norm_obs': False, 'norm_reward': False}")
+    assert main(["train", "--config", config, "--out", str(tmp_path / "run"), "--eval-freq", "128",
+                 "--no-progress"]) == 0
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert meta["normalize"] == {"norm_obs": False} and meta["final_validation_J"] > 0
+    assert main(["evaluate", "--policy", f"ppo:{tmp_path / 'run'}", "--scenario", "paper",
+                 "--out", str(tmp_path / "eval")]) == 0

@@ -113,9 +113,10 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
             self._next_checkpoint = self.num_timesteps + checkpoint_freq
 
         def validate(self) -> float:
-            stats = (venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), venv.clip_obs, venv.epsilon)
-            meta = {**meta_base}
-            policy = TrainedPolicy(self.model, meta, stats if venv.norm_obs else None)
+            stats = None
+            if venv.norm_obs:
+                stats = (venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), venv.clip_obs, venv.epsilon)
+            policy = TrainedPolicy(self.model, dict(meta_base), stats)
             J = float(rollout(policy, validation, config.env_kwargs).metrics["J"].mean())
             self.logger.record("eval/J", J)
             self.logger.record("eval/J_over_paper", J / paper_J)

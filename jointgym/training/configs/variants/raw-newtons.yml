@@ -3,7 +3,7 @@ jointgym/TwoBeam-v0:
   n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_envs: 8
-  normalize: true
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
   env_kwargs:
     obs: full
   env_wrapper:
