@@ -5,8 +5,8 @@ jointgym/TwoBeam-v0:
   n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_envs: 16
-  normalize: "{'norm_obs': True, 'norm_reward': True}"
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)"
+  normalize: "{'norm_obs': False, 'norm_reward': False}"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
   n_steps: 256
   batch_size: 1024
   gamma: 0.99
