@@ -27,7 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--modes", type=int, default=1, help="modes per beam (default 1)")
     p.add_argument("--mu", type=float, default=None,
                    help="friction coefficient of the plant (default 0.5; policies keep the nominal model)")
-    p.add_argument("--out", default="reports/evaluate", help="output folder (default reports/evaluate)")
+    p.add_argument("--out", default="out/evaluate", help="output folder (default out/evaluate)")
     p.add_argument("--force", action="store_true", help="write into a folder holding other files")
     p.set_defaults(func=run)
 
