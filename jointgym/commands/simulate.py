@@ -70,6 +70,8 @@ def law_from_args(args: argparse.Namespace) -> ActiveLaw | PassiveLaw:
 def describe(law: ActiveLaw | PassiveLaw) -> str:
     if isinstance(law, PassiveLaw):
         return f"passive joint k0={law.k0:g} N, k1={law.k1:g} N/m, alpha={law.alpha_deg:g} deg"
+    if law.K1 == 0.0 and law.K2 == 0.0:
+        return f"constant normal force {law.K0:g} N" if law.K0 else "free joint (N = 0)"
     return f"active joint K0={law.K0:g} N, K1={law.K1:g} N/m, K2={law.K2:g} N/(m/s)"
 
 
