@@ -39,6 +39,8 @@ def test_interrupted_evaluate_keeps_finished_policies(tmp_path, monkeypatch) -> 
     calls = []
 
     def flaky(*args, **kwargs):
+        if kwargs.get("steps") == 0:  # the up-front check of every policy
+            return real(*args, **kwargs)
         calls.append(1)
         if len(calls) == 2:
             raise KeyboardInterrupt
@@ -61,6 +63,8 @@ def test_interrupted_evaluate_keeps_finished_policies(tmp_path, monkeypatch) -> 
         (["--policy", "paper", "--scenario", "paper", "--suite", "standard"], "not both"),
         (["--policy", "ppo:/nonexistent/run"], "no such file"),
         (["--policy", "paper", "--modes", "0"], "modes"),
+        (["--policy", "paper", "--seed", "-1", "--scenario", "paper"], "--seed"),
+        (["--policy", "paper", "--scenario", "pulse:amp=0"], "no energy"),
     ],
 )
 def test_evaluate_bad_input_exits_2_with_one_line(argv, needle, tmp_path, capsys) -> None:
@@ -85,9 +89,9 @@ def test_cli_error_has_no_traceback() -> None:
 
 
 def test_tune_law_improves_on_the_paper_law(capsys) -> None:
-    assert main(["tune-law", "--scenario", "random:3", "--seed", "5", "--max-evaluations", "12"]) == 0
+    assert main(["tune-law", "--scenario", "random:3", "--seed", "5", "--max-evaluations", "20"]) == 0
     out = capsys.readouterr().out
     J_tuned = float(out.split("mean J = ")[1].split()[0])
     J_paper = float(out.split("paper's law: ")[1].split(";")[0])
-    assert J_tuned <= J_paper
+    assert J_tuned < J_paper
     assert "policy spec: k-law:K0=" in out

@@ -59,6 +59,46 @@ def test_train_saves_a_loadable_run(trained) -> None:
     assert rows.shape[0] >= 2 and np.all(rows[:, 1] > 0)
 
 
+def test_evaluator_reproduces_the_validation_J_of_training(trained) -> None:
+    """The evaluator applies the training's observation statistics and action map: the saved
+    policy scores exactly the final validation J that training logged."""
+    from jointgym.evaluation.rollout import rollout
+    from jointgym.evaluation.scenarios import parse_scenario
+    from jointgym.training.policy import TrainedPolicy
+    from jointgym.training.train import VALIDATION_SEED, VALIDATION_SPEC
+
+    _, _, run = trained
+    meta = json.loads((run / "policy.json").read_text())
+    policy = TrainedPolicy.load(run)
+    assert policy.env_kwargs == {"obs": "normalized"}
+    J = rollout(policy, parse_scenario(VALIDATION_SPEC, VALIDATION_SEED), {"T": 0.2}).metrics["J"].mean()
+    assert J == pytest.approx(meta["final_validation_J"], rel=1e-12)
+
+
+def test_missing_normalisation_statistics_is_an_error(trained, tmp_path) -> None:
+    import shutil
+
+    from jointgym.agents import parse_policy
+
+    _, _, run = trained
+    copy = tmp_path / "copy"
+    shutil.copytree(run / "checkpoints" / "step_512", copy)
+    (copy / "vecnormalize.pkl").unlink()
+    with pytest.raises(ValueError, match="vecnormalize.pkl: missing"):
+        parse_policy(f"ppo:{copy}")
+
+
+def test_resume_refuses_to_overwrite_another_run(trained, tmp_path, capsys) -> None:
+    root, config, run = trained
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "policy.json").write_text("{}")
+    code = main(["train", "--config", config, "--resume", str(run / "checkpoints" / "step_512"),
+                 "--out", str(other), "--no-progress"])
+    assert code == 2 and "already holds a run" in capsys.readouterr().err
+    assert (other / "policy.json").read_text() == "{}"
+
+
 def test_trained_policy_evaluates_through_the_cli(trained, tmp_path) -> None:
     _, _, run = trained
     out = tmp_path / "eval"
@@ -75,6 +115,16 @@ def test_resume_continues_the_timestep_count(trained) -> None:
     assert code == 0
     meta = json.loads((root / "resumed" / "policy.json").read_text())
     assert meta["timesteps"] == 1536
+    from jointgym.training.policy import NORMALIZE_FILE
+
+    def count(folder):
+        import pickle
+
+        with open(folder / NORMALIZE_FILE, "rb") as handle:
+            return pickle.load(handle).obs_rms.count
+
+    assert count(root / "resumed") > count(checkpoint)  # the statistics carried on, not restarted
+    assert count(root / "resumed") >= 1536  # one count per env step, before and after resuming
 
 
 def test_same_seed_gives_the_same_policy(tmp_path) -> None:

@@ -9,7 +9,7 @@ import sys
 import time
 
 from jointgym.agents.specs import k_law_spec
-from jointgym.commands.common import prepare_out_dir
+from jointgym.commands.common import CLIError, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.evaluation.report import OUTPUTS
 from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, standard_suite
@@ -34,7 +34,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from jointgym.agents.ppo import SHIPPED_POLICY_DIR
-    from jointgym.evaluation.evaluate import evaluate_policies
+    from jointgym.evaluation.evaluate import check_policies, evaluate_policies
+    from jointgym.evaluation.scenarios import parse_scenario
     from jointgym.evaluation.tuning import (
         best_paper_passive,
         tune_constant,
@@ -44,6 +45,12 @@ def run(args: argparse.Namespace) -> int:
 
     env_kwargs = {"n_modes": check.positive_int("modes", args.modes)}
     budget = check.positive_int("tune-evaluations", args.tune_evaluations)
+    with_ppo = not args.no_ppo and SHIPPED_POLICY_DIR.exists()
+    if with_ppo:
+        try:
+            check_policies(["ppo"], parse_scenario("paper"), env_kwargs)
+        except ValueError as error:
+            raise CLIError(f"{error}; pass --no-ppo to benchmark without it") from None
     out = prepare_out_dir(args.out, args.force, (*OUTPUTS, "tuning.json"))
     started = time.perf_counter()
     train = tuning_scenarios()
@@ -67,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         k_law_spec(tuned.K0, tuned.K1, tuned.K2): "k-law (tuned)",
         "clipped-lqr": "clipped-lqr",
     }
-    if not args.no_ppo and SHIPPED_POLICY_DIR.exists():
+    if with_ppo:
         labels["ppo"] = "PPO (shipped)"
     header = (
         f"Standard suite: the paper's pulse and {STANDARD_PER_BEAM} seeded pulses on each beam "

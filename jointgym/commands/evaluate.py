@@ -46,18 +46,19 @@ def scenarios_from_args(args: argparse.Namespace) -> list:
 
 
 def run(args: argparse.Namespace) -> int:
-    from jointgym.agents.specs import parse_policy
-    from jointgym.evaluation.evaluate import evaluate_policies
+    from jointgym.evaluation.evaluate import check_policies, evaluate_policies
 
+    if args.seed < 0:
+        raise CLIError(f"--seed must be >= 0, got {args.seed}")
     scenarios = scenarios_from_args(args)
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
-    for spec in args.policy:
-        parse_policy(spec)
     env_kwargs = {"n_modes": check.positive_int("modes", args.modes)}
     mu = None if args.mu is None else check.nonnegative("mu", args.mu)
+    check_policies(args.policy, scenarios, env_kwargs, args.seed, mu)
     out = prepare_out_dir(args.out, args.force, OUTPUTS)
     _, table = evaluate_policies(args.policy, scenarios, out, env_kwargs, args.seed, mu)
     print(table, end="")
-    print(f"-> {out}/summary.md, episodes.csv, summary.json, J_per_policy.png, paper_response.png")
+    written = [name for name in OUTPUTS if (out / name).exists()]
+    print(f"-> {out}/: {', '.join(written)}")
     return 0

@@ -13,6 +13,17 @@ DEFAULT_ENV = "jointgym/TwoBeam-v0"
 RUN_MARKERS = ("policy.json", "model.zip", "config.yml", "eval.csv")
 
 
+def _count(text: str) -> int:
+    """An integer count, also written like 2e5."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not value.is_integer():
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}")
+    return int(value)
+
+
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p = subparsers.add_parser(
         name,
@@ -22,7 +33,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     )
     p.add_argument("--config", default=None, help="YAML hyperparameters keyed by env id")
     p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
-    p.add_argument("--timesteps", type=int, default=None, help="total timesteps (default: config)")
+    p.add_argument("--timesteps", type=_count, default=None, help="total timesteps, e.g. 2e5 (config)")
     p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: config)")
     p.add_argument("--seed", type=int, default=0, help="seed of PPO and the envs (default 0)")
     p.add_argument("--out", default=None, help="run folder (default runs/<env>_<n>/)")
@@ -36,8 +47,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 def _check_resume(checkpoint: Path, config) -> None:
     meta_path = checkpoint / "policy.json"
-    if not meta_path.is_file() or not (checkpoint / "model.zip").is_file():
-        raise CLIError(f"--resume {checkpoint}: not a checkpoint (needs policy.json and model.zip)")
+    needed = ("policy.json", "model.zip", "vecnormalize.pkl")
+    if not all((checkpoint / name).is_file() for name in needed):
+        raise CLIError(f"--resume {checkpoint}: not a checkpoint (needs {', '.join(needed)})")
     try:
         meta = json.loads(meta_path.read_text())
     except json.JSONDecodeError:
@@ -72,7 +84,12 @@ def run(args: argparse.Namespace) -> int:
     resume = Path(args.resume) if args.resume else None
     if resume is not None:
         _check_resume(resume, config)
-        default_run = resume.parents[1] if resume.parent.name == "checkpoints" else resume
+        if resume.parent.name == "checkpoints":
+            default_run = resume.parents[1]
+        elif resume.name == "best":
+            default_run = resume.parent
+        else:
+            default_run = resume
     if args.out:
         run_dir = Path(args.out)
     elif resume is not None:
@@ -81,12 +98,16 @@ def run(args: argparse.Namespace) -> int:
         run_dir = next_run_dir(Path("runs"), config.env_id)
     if run_dir.exists() and not run_dir.is_dir():
         raise CLIError(f"--out {run_dir}: exists and is not a folder")
-    if (run_dir.is_dir() and any((run_dir / m).exists() for m in RUN_MARKERS)
-            and resume is None and not args.force):
-        raise CLIError(f"--out {run_dir}: already holds a run; pass --resume CHECKPOINT or --force")
+    holds_run = run_dir.is_dir() and any((run_dir / m).exists() for m in RUN_MARKERS)
+    own_run = resume is not None and run_dir.resolve() == default_run.resolve()
+    if holds_run and not own_run and not args.force:
+        hint = "it is not the checkpoint's own run" if resume is not None else "pass --resume CHECKPOINT"
+        raise CLIError(f"--out {run_dir}: already holds a run ({hint}); pass --force to train into it")
     try:
         meta = train(config, run_dir, seed=args.seed, resume=resume, eval_freq=eval_freq,
                      checkpoint_freq=checkpoint_freq, progress_bar=not args.no_progress)
+    except ConfigError as error:
+        raise CLIError(str(error)) from None
     except KeyboardInterrupt:
         return 130
     print(f"trained {meta['timesteps']} steps in {meta['wall_time_s']:.0f} s "

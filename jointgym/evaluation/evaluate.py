@@ -17,6 +17,16 @@ from jointgym.evaluation.scenarios import Scenario
 PAPER_SPEC = "paper"
 
 
+def check_policies(
+    specs: Sequence[str], scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None,
+    seed: int = 0, mu: float | None = None,
+) -> None:
+    """Build every policy and its environment and reset it on the scenarios, so that a bad spec,
+    scenario or policy/environment mismatch fails (ValueError) before anything is written."""
+    for spec in specs:
+        rollout(parse_policy(spec), scenarios, env_kwargs, seed, mu, steps=0)
+
+
 def evaluate_policies(
     specs: Sequence[str],
     scenarios: Sequence[Scenario],

@@ -52,6 +52,8 @@ class EvaluationWriter:
         self.summary: dict[str, dict] = {}
         self.per_scenario: dict[str, np.ndarray] = {}
         self.traces: dict[str, Trace] = {}
+        for name in OUTPUTS:  # a file of an earlier run must not pass for this one's
+            (self.out / name).unlink(missing_ok=True)
         self._csv = open(self.out / "episodes.csv", "w", newline="")  # noqa: SIM115
         self._writer = csv.writer(self._csv)
         self._writer.writerow(["policy", "scenario", *METRICS])

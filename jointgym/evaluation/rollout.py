@@ -55,6 +55,7 @@ def rollout(
     mu: float | None = None,
     trace_names: Sequence[str] = (),
     progress: Callable[[int], None] | None = None,
+    steps: int | None = None,
 ) -> RolloutResult:
     """Run ``policy`` for one episode on each scenario, all in one vector environment.
 
@@ -64,6 +65,7 @@ def rollout(
         policy still sees the nominal model
     :param trace_names: scenarios whose time responses to keep
     :param progress: called with the number of control steps done after each step
+    :param steps: control steps to run (default the whole episode; 0 only binds and resets)
     """
     kwargs = {**(env_kwargs or {}), **getattr(policy, "env_kwargs", {})}
     kwargs["force_penalty"] = 0.0
@@ -82,7 +84,9 @@ def rollout(
         if mu is not None:
             options["mu"] = mu
         observation, info = env.reset(seed=seed, options=options)
-        steps = int(base_env.max_episode_steps)
+        steps = int(base_env.max_episode_steps) if steps is None else steps
+        if steps == 0:
+            return RolloutResult({}, {})
         n = len(scenarios)
         energy_ref = np.asarray(info["energy_ref"], dtype=float) if "energy_ref" in info else None
         returns = np.zeros(n)

@@ -33,9 +33,10 @@ class TrainedPolicy:
         self.repeat = int(self.action.get("repeat", 1))
         self._held: np.ndarray | None = None
         self._age = 0
-        self.env_kwargs: dict[str, Any] = dict(meta.get("env_kwargs", {}))
-        for key in ("disturbance", "beams", "x_range", "amp_range", "dur_range", "mu_range"):
-            self.env_kwargs.pop(key, None)
+        # only the observation layout comes from training: the evaluation sets everything else
+        # (T, dt, N_max, modes, ...), the same for every policy it scores
+        trained_with = meta.get("env_kwargs", {})
+        self.env_kwargs: dict[str, Any] = {"obs": trained_with.get("obs", "full")}
 
     @classmethod
     def load(cls, folder: str | Path) -> TrainedPolicy:
@@ -64,7 +65,10 @@ class TrainedPolicy:
                 f"{folder / MODEL_FILE}: not a readable SB3 model ({type(error).__name__})"
             ) from None
         stats = None
-        if meta.get("normalize", {}).get("norm_obs", False) and (folder / NORMALIZE_FILE).is_file():
+        if meta.get("normalize", {}).get("norm_obs", False):
+            if not (folder / NORMALIZE_FILE).is_file():
+                raise ValueError(f"{folder / NORMALIZE_FILE}: missing (the policy was trained on "
+                                 "normalised observations)")
             stats = load_obs_stats(folder / NORMALIZE_FILE)
         return cls(model, meta, stats)
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from jointgym.training.config import TrainConfig
+from jointgym.training.config import ConfigError, TrainConfig
 from jointgym.training.policy import META_FILE, MODEL_FILE, NORMALIZE_FILE, TrainedPolicy
 
 VALIDATION_SPEC = "random:16"
@@ -104,6 +104,8 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
         def __init__(self) -> None:
             super().__init__()
             self.best_J = np.inf
+            if (run / "best" / META_FILE).is_file():
+                self.best_J = json.loads((run / "best" / META_FILE).read_text()).get("validation_J", np.inf)
             self.last_J = np.nan
             self._next_eval = 0
             self._next_checkpoint = checkpoint_freq
@@ -182,11 +184,14 @@ def train(
     from jointgym.evaluation.scenarios import parse_scenario
 
     torch.set_num_threads(1)
+    try:
+        venv, _ = build_env(config, config.n_envs, seed)
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"config env_kwargs {config.env_kwargs}: {error}") from None
     run.mkdir(parents=True, exist_ok=True)
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
     validation = parse_scenario(VALIDATION_SPEC, VALIDATION_SEED)
     paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
-    venv, _ = build_env(config, config.n_envs, seed)
     done_before = 0
     if resume is not None:
         venv = VecNormalize.load(str(resume / NORMALIZE_FILE), venv.venv)
