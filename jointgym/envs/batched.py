@@ -30,7 +30,15 @@ from jointgym.dynamics.model import (
     sdof_system,
 )
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
-from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, sample_pulses
+from jointgym.dynamics.pulse import (
+    DEFAULT_AMP_RANGE,
+    DEFAULT_BEAMS,
+    DEFAULT_DUR_RANGE,
+    DEFAULT_X_RANGE,
+    PAPER_PULSE,
+    Pulse,
+    sample_pulses,
+)
 
 OBS_MODES = ("full", "normalized", "sensors")
 DISTURBANCES = ("random", "paper")
@@ -206,10 +214,10 @@ class JointBatch:
         obs: str = "full",
         obs_noise: float = 0.0,
         disturbance: str = "random",
-        beams: Sequence[int] = (1, 2),
-        x_range: tuple[float, float] = (0.1, 0.9),
-        amp_range: tuple[float, float] = (5.0, 50.0),
-        dur_range: tuple[float, float] = (0.002, 0.02),
+        beams: Sequence[int] = DEFAULT_BEAMS,
+        x_range: tuple[float, float] = DEFAULT_X_RANGE,
+        amp_range: tuple[float, float] = DEFAULT_AMP_RANGE,
+        dur_range: tuple[float, float] = DEFAULT_DUR_RANGE,
         mu_range: tuple[float, float] | None = None,
         actuator_tau: float = 0.0,
         force_penalty: float = 0.0,

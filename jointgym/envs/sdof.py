@@ -60,6 +60,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from jointgym.dynamics.params import SDOFParams
+from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE
 from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
 from jointgym.envs.batched import JointBatch, sdof_plant
 from jointgym.envs.two_beam import DEFAULT_SUBSTEPS
@@ -79,8 +80,8 @@ def make_sdof_batch(
     obs: str = "full",
     obs_noise: float = 0.0,
     disturbance: str = "random",
-    amp_range: tuple[float, float] = (5.0, 50.0),
-    dur_range: tuple[float, float] = (0.002, 0.02),
+    amp_range: tuple[float, float] = DEFAULT_AMP_RANGE,
+    dur_range: tuple[float, float] = DEFAULT_DUR_RANGE,
     mu_range: tuple[float, float] | None = None,
     actuator_tau: float = 0.0,
     force_penalty: float = 0.0,

@@ -112,6 +112,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 from jointgym.dynamics.params import TwoBeamParams
+from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_BEAMS, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE
 from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
 from jointgym.envs.batched import JointBatch, two_beam_plant
 
@@ -140,10 +141,10 @@ def make_two_beam_batch(
     obs: str = "full",
     obs_noise: float = 0.0,
     disturbance: str = "random",
-    beams: Sequence[int] = (1, 2),
-    x_range: tuple[float, float] = (0.1, 0.9),
-    amp_range: tuple[float, float] = (5.0, 50.0),
-    dur_range: tuple[float, float] = (0.002, 0.02),
+    beams: Sequence[int] = DEFAULT_BEAMS,
+    x_range: tuple[float, float] = DEFAULT_X_RANGE,
+    amp_range: tuple[float, float] = DEFAULT_AMP_RANGE,
+    dur_range: tuple[float, float] = DEFAULT_DUR_RANGE,
     mu_range: tuple[float, float] | None = None,
     actuator_tau: float = 0.0,
     force_penalty: float = 0.0,
