@@ -4,11 +4,11 @@
 (the environments' default distribution) and given a random normal force, advanced until some
 joints stick and others slip. The script then times
 
-* ``ZOHStepper.step`` on that batch (the same inputs every call, so the stuck/slipping mix stays
-  fixed), and
+* ``ZOHStepper.step`` (the numpy reference) on that batch (the same inputs every call, so the
+  stuck/slipping mix stays fixed), and
 * ``JointCore.advance(normal_force, substeps)`` per substep (energies and friction work included),
-  for 1 substep per call and for 10 (the environments' default, where the core composes the
-  substeps between stick/slip switches), from the same starting state each run,
+  with the compiled kernel, for 1 substep per call and for 10 (the environments' default),
+  from the same starting state each run,
 
 and prints microseconds per substep and the ratio to a reference measured in the same run: one
 ``(1024, 4) @ (4, 4)`` numpy matmul, so the figure can be compared across machines.
@@ -24,6 +24,7 @@ import timeit
 import numpy as np
 
 from jointgym.dynamics import JointCore, TwoBeamModel, TwoBeamParams, reference_energy
+from jointgym.dynamics.fixed_step import Forcing
 from jointgym.dynamics.pulse import sample_pulses
 
 
@@ -32,7 +33,7 @@ def best_time(func, number: int, repeat: int, setup=None) -> float:
     return min(timeit.repeat(func, setup=setup or (lambda: None), number=number, repeat=repeat)) / number
 
 
-def build_core(n_envs: int, h: float, seed: int) -> tuple[JointCore, np.ndarray]:
+def build_core(n_envs: int, h: float, seed: int) -> tuple[JointCore, np.ndarray, Forcing]:
     """A core of ``n_envs`` environments mid-run with a mix of stuck and slipping joints."""
     rng = np.random.default_rng(seed)
     model = TwoBeamModel(TwoBeamParams(n_modes=1))
@@ -47,7 +48,7 @@ def build_core(n_envs: int, h: float, seed: int) -> tuple[JointCore, np.ndarray]
                reference_energy(system, x0, G, amp, dur))
     normal_force = rng.uniform(0.0, 100.0, n_envs)
     core.advance(normal_force, int(round(0.2 / h)))
-    return core, normal_force
+    return core, normal_force, core.stepper.forcing(G, amp, dur)
 
 
 def main() -> None:
@@ -58,12 +59,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
-    core, normal_force = build_core(args.envs, args.h, args.seed)
+    core, normal_force, forcing = build_core(args.envs, args.h, args.seed)
     stepper = core.stepper
     r = core.system.r
     bound = core.mu * r * normal_force
     x, stuck, steps = core.x.copy(), core.stuck.copy(), core.step_count.copy()
-    _, stuck_after, _ = stepper.step(x, stuck, bound, 0.0, steps, core.forcing)
+    _, stuck_after, _ = stepper.step(x, stuck, bound, 0.0, steps, forcing)
     print(f"{args.envs} environments, one mode per beam, h = {args.h:g} s: "
           f"{100 * stuck.mean():.0f} % stuck at the start of the timed step, "
           f"{100 * stuck_after.mean():.0f} % at its end")
@@ -71,7 +72,7 @@ def main() -> None:
     a = np.random.default_rng(1).standard_normal((args.envs, 4))
     b = np.random.default_rng(2).standard_normal((4, 4))
     ref = best_time(lambda: a @ b, 2000, args.repeat)
-    step = best_time(lambda: stepper.step(x, stuck, bound, 0.0, steps, core.forcing), 500, args.repeat)
+    step = best_time(lambda: stepper.step(x, stuck, bound, 0.0, steps, forcing), 500, args.repeat)
 
     snapshot = (core.x.copy(), core.stuck.copy(), core.step_count.copy(), core.energy.copy(),
                 core.applied_force.copy())

@@ -22,9 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 from jointgym.dynamics import validation as check
+from jointgym.dynamics.expm import expm_batch
 from jointgym.dynamics.model import LinearJointSystem
 
 
@@ -35,7 +35,7 @@ def _phi_psi(A: np.ndarray, tau: np.ndarray | float) -> tuple[np.ndarray, np.nda
     aug = np.zeros((2 * s, 2 * s))
     aug[:s, :s] = A
     aug[:s, s:] = np.eye(s)
-    E = expm(tau[..., None, None] * aug)
+    E = expm_batch(tau[..., None, None] * aug)
     return E[..., :s, :s], E[..., :s, s:]
 
 

@@ -127,10 +127,10 @@ class BatchedSingleEnv(_BatchAttributes, gym.Env):
     def step(self, action: Any):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        force = self.batch.normal_force(action, self._shape)
-        obs, reward, truncated, info = self.batch.step(force, self.np_random)
-        self._last_info = self._python(info)
-        return obs[0], float(reward[0]), False, bool(truncated[0]), dict(self._last_info)
+        force = self.batch.normal_force_one(action)
+        obs, reward, truncated, info = self.batch.step_one(force, self.np_random)
+        self._last_info = info
+        return obs, reward, False, truncated, dict(info)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

@@ -21,7 +21,15 @@ from typing import Any
 import numpy as np
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.core import JointCore, reference_energy, rows_matmul
+from jointgym.dynamics.core import (
+    OUT_FRICTION,
+    OUT_INTEGRAL,
+    OUT_ROWS,
+    OUT_STUCK,
+    JointCore,
+    reference_energy,
+    rows_matmul,
+)
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import (
     LinearJointSystem,
@@ -264,7 +272,10 @@ class JointBatch:
             self.num_envs,
             passive=plant.passive,
             actuator_tau=self.actuator_tau,
+            output_rows=plant.output_rows,
         )
+        self._out = np.empty((self.num_envs, OUT_ROWS + len(plant.output_rows)))
+        self._no_command = np.zeros(self.num_envs)
         # Scales: the largest value a coordinate (or sensor) can take while the system holds the
         # energy E_s that the paper's pulse leaves with the joint free: sqrt(2 E_s c P^-1 c).
         paper = self._pulse_arrays([PAPER_PULSE])
@@ -429,29 +440,70 @@ class JointBatch:
         """Advance every environment by one control period ``dt`` holding ``normal_force`` (E,),
         already validated and clipped. Returns observations, rewards, truncation flags, infos."""
         core = self.core
-        command = normal_force if self.passive is None else np.zeros(self.num_envs)
-        result = core.advance(command, self.substeps)
+        if self.passive is None:
+            command = np.ascontiguousarray(normal_force, dtype=np.float64)
+        else:
+            command = self._no_command
+        out = self._out
+        core.advance_into(command, self.substeps, out)
         self.steps += 1
-        cost = result.energy_integral / (core.energy_ref * self.T)
+        self.command = command.copy()
+        cost = out[:, OUT_INTEGRAL] / (core.energy_ref * self.T)
         self.J += cost
         reward = -cost
         if self.force_penalty and self.passive is None:
             reward = reward - self.force_penalty * (command / self.N_max) ** 2 * (self.dt / self.T)
         truncated = self.steps >= self.max_episode_steps
-        x = core.x
-        info = self._info(
-            x,
-            None,
-            t=self.steps * self.dt,
-            energy=result.energy,
-            normal_force=result.normal_force,
-            command=command,
-            friction=result.friction_moment,
-            stuck=core.stuck.copy(),
-            J=self.J.copy(),
-            stuck_fraction=result.stuck_steps / self.substeps,
-        )
-        return self._observe(x, result.energy, core.energy_ref, rng), reward, truncated, info
+        info: dict[str, np.ndarray] = {"t": self.steps * self.dt}
+        for k, name in enumerate(self.plant.output_names):
+            info[name] = out[:, OUT_ROWS + k].copy()
+        info["energy"] = core.energy.copy()
+        info["energy_ref"] = core.energy_ref.copy()
+        info["normal_force"] = core.applied_force.copy()
+        info["normal_force_command"] = self.command.copy()
+        info["friction_moment"] = out[:, OUT_FRICTION].copy()
+        info["stuck"] = core.stuck.copy()
+        info["J"] = self.J.copy()
+        info["stuck_fraction"] = out[:, OUT_STUCK] / self.substeps
+        info["mu"] = core.mu.copy()
+        return self._observe(core.x, core.energy, core.energy_ref, rng), reward, truncated, info
+
+    def normal_force_one(self, action: Any) -> float:
+        """:meth:`normal_force` for a batch of one, as a Python float (the same checks and clip)."""
+        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+            value = float(action[0])
+        else:
+            value = float(self.normal_force(action, (1,))[0])
+        if not math.isfinite(value):
+            raise ValueError(f"action must be finite (no NaN or inf); allowed range [0, {self.N_max:g}] N")
+        return min(max(value, 0.0), self.N_max)
+
+    def step_one(self, normal_force: float, rng: np.random.Generator) -> tuple[np.ndarray, float, bool, dict]:
+        """:meth:`step` for a batch of one, with a Python float force and Python values out: the
+        same kernel call and the same arithmetic, so the same numbers as in any batch."""
+        core = self.core
+        command = self.command
+        command[0] = normal_force if self.passive is None else 0.0
+        out = self._out
+        core.advance_into(command, self.substeps, out)
+        steps = int(self.steps[0]) + 1
+        self.steps[0] = steps
+        integral, _, friction, stuck_steps, *outputs = out[0].tolist()
+        mu, applied, energy = core.joint_values(0)
+        energy_ref = float(core.energy_ref[0])
+        cost = integral / (energy_ref * self.T)
+        J = float(self.J[0]) + cost
+        self.J[0] = J
+        reward = -cost
+        if self.force_penalty and self.passive is None:
+            reward = reward - self.force_penalty * (command[0] / self.N_max) ** 2 * (self.dt / self.T)
+        values = [
+            steps * self.dt, *outputs, energy, energy_ref, applied, float(command[0]), friction,
+            bool(core.stuck[0]), J, stuck_steps / self.substeps, mu,
+        ]
+        info = dict(zip(self.info_keys, values, strict=True))
+        obs = self._observe(core.x, core.energy, core.energy_ref, rng)[0]
+        return obs, float(reward), steps >= self.max_episode_steps, info
 
     # -- observations and infos -------------------------------------------------------------------
     def _observe(

@@ -1,0 +1,186 @@
+"""The compiled solver kernel (``_kernel.c``, behind :class:`JointCore`) against the numpy
+reference :meth:`ZOHStepper.step` with the core's bookkeeping written out here, on random
+scenarios: both models, several mode counts, pulses that end inside a step, actuator lag, the
+passive joint with its ``Sgn(theta)`` moment, per-environment friction and force sequences that
+stick, slip and switch."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from jointgym.dynamics import JointCore, TwoBeamModel, TwoBeamParams, reference_energy
+from jointgym.dynamics.fixed_step import ZOHStepper
+from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.model import LinearJointSystem, sdof_force_vector, sdof_system
+from jointgym.dynamics.params import SDOFParams
+from jointgym.dynamics.pulse import sample_pulses
+
+
+class NumpyReference:
+    """The core's solver step in numpy: ZOHStepper.step plus the normal force of the plant, the
+    trapezoidal energy integral and the friction work, one solver step at a time."""
+
+    def __init__(self, system: LinearJointSystem, h: float, passive: PassiveLaw | None, tau: float,
+                 x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray, mu: np.ndarray) -> None:
+        self.system, self.passive = system, passive
+        self.stepper = ZOHStepper(system, h)
+        self.lag = float(np.exp(-h / tau)) if tau > 0 else 0.0
+        self.forcing = self.stepper.forcing(G, amp, dur)
+        self.x = x0.copy()
+        E = len(x0)
+        self.stuck = np.zeros(E, dtype=bool)
+        self.steps = np.zeros(E, dtype=np.int64)
+        self.mu = mu
+        self.applied = np.zeros(E)
+        self.energy = self.stored_energy(self.x)
+
+    def stored_energy(self, x: np.ndarray) -> np.ndarray:
+        energy = self.system.linear_energy(x)
+        if self.passive is not None:
+            energy = energy + self.passive.potential(x @ self.system.D1, self.system.r)
+        return energy
+
+    def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
+        sys, h = self.system, self.stepper.h
+        totals = {k: np.zeros(len(self.x)) for k in ("integral", "work", "friction", "stuck_steps")}
+        for _ in range(substeps):
+            theta = self.x @ sys.D1
+            conservative: np.ndarray | float = 0.0
+            if self.passive is not None:
+                self.applied = self.passive.normal_force(theta, 0.0, sys.r)
+                conservative = self.passive.conservative_moment(theta, sys.r)
+            elif self.lag:
+                self.applied = command + (self.applied - command) * self.lag
+            else:
+                self.applied = command.copy()
+            bound = self.mu * sys.r * self.applied
+            x_new, stuck_new, friction = self.stepper.step(
+                self.x, self.stuck, bound, conservative, self.steps, self.forcing
+            )
+            energy = self.stored_energy(x_new)
+            totals["integral"] += 0.5 * h * (self.energy + energy)
+            totals["work"] += friction * (x_new @ sys.D1 - theta)
+            totals["friction"] = friction
+            totals["stuck_steps"] += stuck_new
+            self.x, self.stuck, self.energy = np.array(x_new), stuck_new, energy
+            self.steps += 1
+        return totals
+
+
+def forces(rng: np.random.Generator, steps: int, E: int) -> np.ndarray:
+    """Piecewise-constant forces held 1-20 control periods: stick, slip and switch."""
+    out = np.empty((steps, E))
+    for e in range(E):
+        k = 0
+        while k < steps:
+            hold = int(rng.integers(1, 20))
+            out[k : k + hold, e] = rng.choice([0.0, 2.0, 10.0, 25.0, 60.0, 500.0])
+            k += hold
+    return out
+
+
+def compare(core: JointCore, ref: NumpyReference, commands: np.ndarray, substeps: int) -> int:
+    """Advance both; assert agreement at round-off every control period; return the number of
+    stick/slip switches seen (so a test can require that the scenario exercised them)."""
+    switches = 0
+    for command in commands:
+        before = core.stuck.copy()
+        got = core.advance(command, substeps)
+        want = ref.advance(command, substeps)
+        switches += int((before != core.stuck).sum())
+        np.testing.assert_array_equal(core.stuck, ref.stuck)
+        np.testing.assert_allclose(core.x, ref.x, rtol=0, atol=1e-11 * np.abs(ref.x).max())
+        np.testing.assert_allclose(got.energy, ref.energy, rtol=1e-10, atol=1e-14 * ref.energy.max())
+        np.testing.assert_allclose(got.energy_integral, want["integral"], rtol=1e-10, atol=1e-18)
+        np.testing.assert_allclose(got.friction_work, want["work"], rtol=1e-7, atol=1e-12 * ref.energy.max())
+        np.testing.assert_allclose(got.friction_moment, want["friction"], rtol=1e-7, atol=1e-9)
+        np.testing.assert_array_equal(got.stuck_steps, want["stuck_steps"])
+        np.testing.assert_allclose(got.normal_force, ref.applied, rtol=1e-13)
+    return switches
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n_modes=st.integers(1, 3),
+    tau=st.sampled_from([0.0, 0.002]),
+    substeps=st.sampled_from([1, 3, 10]),
+    h=st.sampled_from([1e-4, 3.7e-4]),
+)
+def test_kernel_equals_the_numpy_reference_two_beam(seed, n_modes, tau, substeps, h) -> None:
+    rng = np.random.default_rng(seed)
+    model = TwoBeamModel(TwoBeamParams(n_modes=n_modes))
+    system = model.system()
+    E = 5
+    pulses = sample_pulses(rng, E)
+    G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
+    amp = np.array([p.amp for p in pulses])
+    dur = np.array([p.dur for p in pulses])
+    x0 = rng.normal(0.0, 1e-4, (E, system.size)) * (rng.random((E, 1)) < 0.5)
+    mu = rng.uniform(0.2, 0.6, E)
+    core = JointCore(system, h, E, actuator_tau=tau)
+    core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
+    ref = NumpyReference(system, h, None, tau, x0, G, amp, dur, mu)
+    compare(core, ref, forces(rng, int(0.15 / (h * substeps)), E), substeps)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 30.0])
+def test_kernel_equals_the_numpy_reference_passive_joint(alpha: float) -> None:
+    """The passive joint (normal force from the geometry, Sgn(theta) moment and its potential)."""
+    model = TwoBeamModel(TwoBeamParams(n_modes=2))
+    law = PassiveLaw(k0=10.0, k1=2e5, alpha_deg=alpha)
+    system = model.system(joint_stiffness=law.linear_stiffness(model.params.r))
+    E = 4
+    rng = np.random.default_rng(5)
+    pulses = sample_pulses(rng, E)
+    G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
+    amp = np.array([p.amp for p in pulses])
+    dur = np.array([p.dur for p in pulses])
+    x0 = np.zeros((E, system.size))
+    core = JointCore(system, 1e-4, E, passive=law)
+    mu = np.full(E, system.mu)
+    core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
+    ref = NumpyReference(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
+    switches = compare(core, ref, np.zeros((400, E)), 5)
+    assert switches > 0
+
+
+def test_kernel_equals_the_numpy_reference_sdof() -> None:
+    """The SDOF joint (state size 2, the kernel's other specialised size), with switches."""
+    system = sdof_system(SDOFParams())
+    E = 6
+    rng = np.random.default_rng(9)
+    G = np.broadcast_to(sdof_force_vector(), (E, 2))
+    amp = rng.uniform(50.0, 400.0, E)
+    dur = rng.uniform(0.002, 0.03, E)
+    x0 = np.zeros((E, 2))
+    mu = np.full(E, system.mu)
+    core = JointCore(system, 2.5e-4, E, actuator_tau=0.001)
+    core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
+    ref = NumpyReference(system, 2.5e-4, None, 0.001, x0, G, amp, dur, mu)
+    switches = compare(core, ref, forces(rng, 300, E) * 4.0, 4)
+    assert switches > 10
+
+
+def test_kernel_rejects_mismatched_arrays_and_changes_nothing() -> None:
+    """Arrays of the wrong size or layout raise ValueError before any state is written."""
+    from jointgym.dynamics import _kernel
+
+    system = TwoBeamModel(TwoBeamParams(n_modes=1)).system()
+    core = JointCore(system, 1e-4, 3)
+    x_before = core.x.copy()
+    out = np.empty((3, 4))
+    with pytest.raises(ValueError, match="out holds"):
+        _kernel.advance(core._consts, core._state, core.stuck, core.step_count, core._forcing,
+                        np.zeros(3), np.empty((2, 4)), 10)
+    with pytest.raises(ValueError, match="state"):
+        _kernel.advance(core._consts, core._state[:, ::2], core.stuck, core.step_count, core._forcing,
+                        np.zeros(3), out, 10)
+    with pytest.raises(ValueError, match="consts"):
+        _kernel.advance(core._consts[:-1], core._state, core.stuck, core.step_count, core._forcing,
+                        np.zeros(3), out, 10)
+    np.testing.assert_array_equal(core.x, x_before)
+    assert not core.step_count.any()
