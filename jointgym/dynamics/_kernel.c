@@ -57,7 +57,7 @@ static inline double energy_of(const double *P, const double *x, int s) {
 #define BLOCK 16
 
 static inline __attribute__((always_inline)) void advance_block(
-    const int s, const int n_out, const double *c, const Matrices *M, double *state, uint8_t *stuck_p,
+    const int s, const int BS, const int n_out, const double *c, const Matrices *M, double *state, uint8_t *stuck_p,
     int64_t *steps_p, const double *forcing, const double *command, double *out, const int nb,
     const int substeps) {
     const double h = c[H_H], r = c[H_R], lag = c[H_LAG], g_M = c[H_GM], neg_inv_g_M = c[H_NEG_INV_GM];
@@ -72,7 +72,7 @@ static inline __attribute__((always_inline)) void advance_block(
     int64_t k[BLOCK], steps_on[BLOCK];
     int stuck[BLOCK], stuck_new[BLOCK], on[BLOCK], on_full[BLOCK], pulse_left = 0;
     int b;
-    for (b = 0; b < BLOCK; b++) {
+    for (b = 0; b < BS; b++) {
         const int e = b < nb ? b : nb - 1;  /* pad a short block with copies of its last row */
         const double *st = state + e * S, *fe = forcing + e * F;
         for (int i = 0; i < s; i++) {
@@ -96,47 +96,47 @@ static inline __attribute__((always_inline)) void advance_block(
         pulse_left |= k[b] <= steps_on[b];
     }
     for (int j = 0; j < substeps; j++) {
-        for (b = 0; b < BLOCK; b++) {
+        for (b = 0; b < BS; b++) {
             double acc = 0.0;
             for (int i = 0; i < s; i++) acc += M->D1[i] * x[i][b];
             theta[b] = acc;
         }
         if (passive) {
-            for (b = 0; b < BLOCK; b++) {
+            for (b = 0; b < BS; b++) {
                 applied[b] = pk0 + pk1 * fabs(theta[b]);
                 cons[b] = cons_gain * (double)((theta[b] > 0.0) - (theta[b] < 0.0));
             }
         } else if (lag != 0.0) {
-            for (b = 0; b < BLOCK; b++) applied[b] = cmd[b] + (applied[b] - cmd[b]) * lag;
+            for (b = 0; b < BS; b++) applied[b] = cmd[b] + (applied[b] - cmd[b]) * lag;
         } else {
-            for (b = 0; b < BLOCK; b++) applied[b] = cmd[b];
+            for (b = 0; b < BS; b++) applied[b] = cmd[b];
         }
         /* mu r N, as (mu r) N: the reference multiplies mu * r * N left to right */
-        for (b = 0; b < BLOCK; b++) bound[b] = mu_r[b] * applied[b];
+        for (b = 0; b < BS; b++) bound[b] = mu_r[b] * applied[b];
         for (int i = 0; i < s; i++)
-            for (b = 0; b < BLOCK; b++) {
+            for (b = 0; b < BS; b++) {
                 double acc = 0.0;
                 for (int q = 0; q < s; q++) acc += M->Phi[i * s + q] * x[q][b];
                 xf[i][b] = acc;
             }
-        for (b = 0; b < BLOCK; b++) {
+        for (b = 0; b < BS; b++) {
             double acc = 0.0;
             for (int q = 0; q < s; q++) acc += M->D2Phi[q] * x[q][b];
             rate[b] = acc;
         }
         const int pulse_now = pulse_left; /* some environment of the block is in its pulse */
         if (pulse_now) {
-            for (b = 0; b < BLOCK; b++) {
+            for (b = 0; b < BS; b++) {
                 on[b] = k[b] <= steps_on[b];
                 on_full[b] = k[b] < steps_on[b];
             }
             for (int i = 0; i < s; i++)
-                for (b = 0; b < BLOCK; b++) {
+                for (b = 0; b < BS; b++) {
                     force[i][b] = on_full[b] ? full[i][b] : (on[b] ? partial[i][b] : 0.0);
                     fl[i][b] = on_full[b] ? full_l[i][b] : (on[b] ? partial_l[i][b] : 0.0);
                     xf[i][b] += force[i][b];
                 }
-            for (b = 0; b < BLOCK; b++) {
+            for (b = 0; b < BS; b++) {
                 double acc = 0.0;
                 for (int q = 0; q < s; q++) acc += force[q][b] * M->D2[q];
                 rate[b] += acc;
@@ -144,34 +144,34 @@ static inline __attribute__((always_inline)) void advance_block(
         }
         if (passive) {
             for (int i = 0; i < s; i++)
-                for (b = 0; b < BLOCK; b++) xf[i][b] += M->Gamma[i] * cons[b];
-            for (b = 0; b < BLOCK; b++) rate[b] += g_M * cons[b];
+                for (b = 0; b < BS; b++) xf[i][b] += M->Gamma[i] * cons[b];
+            for (b = 0; b < BS; b++) rate[b] += g_M * cons[b];
         }
-        for (b = 0; b < BLOCK; b++) {
+        for (b = 0; b < BS; b++) {
             const double sticking = rate[b] * neg_inv_g_M;
             moment[b] = fmin(fmax(sticking, -bound[b]), bound[b]);
             stuck_new[b] = fabs(sticking) <= bound[b] && bound[b] > 0.0;
         }
         for (int i = 0; i < s; i++)
-            for (b = 0; b < BLOCK; b++) xf[i][b] += M->Gamma[i] * moment[b];
+            for (b = 0; b < BS; b++) xf[i][b] += M->Gamma[i] * moment[b];
         int any_stuck = 0;
-        for (b = 0; b < BLOCK; b++) any_stuck |= stuck[b];
+        for (b = 0; b < BS; b++) any_stuck |= stuck[b];
         if (any_stuck) {
-            for (b = 0; b < BLOCK; b++) {
+            for (b = 0; b < BS; b++) {
                 double acc = 0.0;
                 for (int q = 0; q < s; q++) acc += M->holdPhiL[q] * x[q][b];
                 holding[b] = acc;
             }
             for (int i = 0; i < s; i++)
-                for (b = 0; b < BLOCK; b++) {
+                for (b = 0; b < BS; b++) {
                     double acc = 0.0;
                     for (int q = 0; q < s; q++) acc += M->PhiL[i * s + q] * x[q][b];
                     xl[i][b] = acc;
                 }
             if (pulse_now) {
                 for (int i = 0; i < s; i++)
-                    for (b = 0; b < BLOCK; b++) xl[i][b] += fl[i][b];
-                for (b = 0; b < BLOCK; b++) {
+                    for (b = 0; b < BS; b++) xl[i][b] += fl[i][b];
+                for (b = 0; b < BS; b++) {
                     double acc = 0.0;
                     for (int q = 0; q < s; q++) acc += fl[q][b] * M->hold_row[q];
                     holding[b] += acc;
@@ -179,20 +179,20 @@ static inline __attribute__((always_inline)) void advance_block(
                 }
             }
             if (passive)
-                for (b = 0; b < BLOCK; b++) holding[b] -= cons[b];
-            for (b = 0; b < BLOCK; b++) {
+                for (b = 0; b < BS; b++) holding[b] -= cons[b];
+            for (b = 0; b < BS; b++) {
                 const int hold = stuck[b] && fabs(holding[b]) <= bound[b];
                 for (int i = 0; i < s; i++) xf[i][b] = hold ? xl[i][b] : xf[i][b];
                 moment[b] = hold ? holding[b] : moment[b];
                 stuck_new[b] |= hold;
             }
         }
-        for (b = 0; b < BLOCK; b++) {
+        for (b = 0; b < BS; b++) {
             double acc = 0.0;
             for (int i = 0; i < s; i++) acc += M->D1[i] * xf[i][b];
             tmp[b] = acc; /* theta at the end of the step */
         }
-        for (b = 0; b < BLOCK; b++) {
+        for (b = 0; b < BS; b++) {
             double acc = 0.0;
             for (int i = 0; i < s; i++) {
                 double row = 0.0;
@@ -209,9 +209,9 @@ static inline __attribute__((always_inline)) void advance_block(
             k[b]++;
         }
         for (int i = 0; i < s; i++)
-            for (b = 0; b < BLOCK; b++) x[i][b] = xf[i][b];
+            for (b = 0; b < BS; b++) x[i][b] = xf[i][b];
         if (pulse_now)
-            for (b = 0, pulse_left = 0; b < BLOCK; b++) pulse_left |= k[b] <= steps_on[b];
+            for (b = 0, pulse_left = 0; b < BS; b++) pulse_left |= k[b] <= steps_on[b];
     }
     for (b = 0; b < nb; b++) {
         double *st = state + b * S, *o = out + b * O;
@@ -326,12 +326,21 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         const int nb = E - e < BLOCK ? (int)(E - e) : BLOCK;
         double *st = state + e * S, *oe = out + e * O;
         const double *fe = forcing + e * F, *ce = command + e;
-        if (s == 4)
-            advance_block(4, n_out, c, &M, st, stuck + e, steps + e, fe, ce, oe, nb, substeps);
+        uint8_t *sk = stuck + e;
+        int64_t *sp = steps + e;
+        /* a lone environment (the single env) runs in a block of one */
+        if (nb == 1 && s == 4)
+            advance_block(4, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
+        else if (nb == 1 && s == 2)
+            advance_block(2, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
+        else if (nb == 1)
+            advance_block(s, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
+        else if (s == 4)
+            advance_block(4, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
         else if (s == 2)
-            advance_block(2, n_out, c, &M, st, stuck + e, steps + e, fe, ce, oe, nb, substeps);
+            advance_block(2, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
         else
-            advance_block(s, n_out, c, &M, st, stuck + e, steps + e, fe, ce, oe, nb, substeps);
+            advance_block(s, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
     }
     PyBuffer_Release(&vc);
     PyBuffer_Release(&vstate);

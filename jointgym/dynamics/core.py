@@ -197,10 +197,10 @@ class JointCore:
             axis=1,
         )
 
-    def joint_values(self, i: int) -> list[float]:
-        """Friction coefficient, applied normal force [N] and stored energy [J] of environment
-        ``i``, as Python floats."""
-        return self._state[i, self.system.size :].tolist()
+    def row(self, i: int) -> list[float]:
+        """Environment ``i`` as Python floats: its state ``x`` (s values), friction coefficient,
+        applied normal force [N] and stored energy [J]."""
+        return self._state[i].tolist()
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """``theta`` [rad] and ``theta_dot`` [rad/s] of every environment."""

@@ -100,7 +100,6 @@ class BatchedSingleEnv(_BatchAttributes, gym.Env):
         self._shape = (1,)
         self._started = False
         self._renderer: Any = None
-        self._last_info: dict[str, Any] = {}
 
     @property
     def state(self) -> np.ndarray:
@@ -121,16 +120,14 @@ class BatchedSingleEnv(_BatchAttributes, gym.Env):
         super().reset(seed=seed)
         obs, info = self.batch.reset(self._index, self.np_random, options)
         self._started = True
-        self._last_info = self._python(info)
-        return obs[0], dict(self._last_info)
+        return obs[0], self._python(info)
 
     def step(self, action: Any):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         force = self.batch.normal_force_one(action)
         obs, reward, truncated, info = self.batch.step_one(force, self.np_random)
-        self._last_info = info
-        return obs, reward, False, truncated, dict(info)
+        return obs, reward, False, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

@@ -294,6 +294,7 @@ class JointBatch:
         self.info_keys = ("t", *plant.output_names, *INFO_KEYS)
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.J = np.zeros(self.num_envs)
+        self._plain_obs = obs == "full" and not self.obs_noise
         self.command = np.zeros(self.num_envs)
         self.pulses: list[Pulse | None] = [None] * self.num_envs
 
@@ -486,10 +487,10 @@ class JointBatch:
         command[0] = normal_force if self.passive is None else 0.0
         out = self._out
         core.advance_into(command, self.substeps, out)
+        integral, _, friction, stuck_steps, *outputs = out[0].tolist()
+        *_, mu, applied, energy = core.row(0)
         steps = int(self.steps[0]) + 1
         self.steps[0] = steps
-        integral, _, friction, stuck_steps, *outputs = out[0].tolist()
-        mu, applied, energy = core.joint_values(0)
         energy_ref = float(core.energy_ref[0])
         cost = integral / (energy_ref * self.T)
         J = float(self.J[0]) + cost
@@ -497,12 +498,15 @@ class JointBatch:
         reward = -cost
         if self.force_penalty and self.passive is None:
             reward = reward - self.force_penalty * (command[0] / self.N_max) ** 2 * (self.dt / self.T)
-        values = [
+        values = (
             steps * self.dt, *outputs, energy, energy_ref, applied, float(command[0]), friction,
             bool(core.stuck[0]), J, stuck_steps / self.substeps, mu,
-        ]
+        )
         info = dict(zip(self.info_keys, values, strict=True))
-        obs = self._observe(core.x, core.energy, core.energy_ref, rng)[0]
+        if self._plain_obs:
+            obs = (core.x[0] / self.obs_scale).astype(np.float32)
+        else:
+            obs = self._observe(core.x, core.energy, core.energy_ref, rng)[0]
         return obs, float(reward), steps >= self.max_episode_steps, info
 
     # -- observations and infos -------------------------------------------------------------------
@@ -510,6 +514,8 @@ class JointBatch:
         self, x: np.ndarray, energy: np.ndarray, energy_ref: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
         mode = self.obs_mode
+        if self._plain_obs:
+            return (x / self.obs_scale).astype(np.float32)
         if mode == "sensors":
             obs = rows_matmul(x, self._sensor_matrix)
         else:
