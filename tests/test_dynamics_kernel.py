@@ -166,21 +166,26 @@ def test_kernel_equals_the_numpy_reference_sdof() -> None:
 
 
 def test_kernel_rejects_mismatched_arrays_and_changes_nothing() -> None:
-    """Arrays of the wrong size or layout raise ValueError before any state is written."""
+    """Arrays of the wrong size or layout raise ValueError naming the array, before any state
+    is written."""
     from jointgym.dynamics import _kernel
 
     system = TwoBeamModel(TwoBeamParams(n_modes=1)).system()
     core = JointCore(system, 1e-4, 3)
+    core.advance(np.zeros(3), 10)  # builds the tables for 10 substeps
     x_before = core.x.copy()
-    out = np.empty((3, 4))
-    with pytest.raises(ValueError, match="out holds"):
-        _kernel.advance(core._consts, core._state, core.stuck, core.step_count, core._forcing,
-                        np.zeros(3), np.empty((2, 4)), 10)
-    with pytest.raises(ValueError, match="state"):
-        _kernel.advance(core._consts, core._state[:, ::2], core.stuck, core.step_count, core._forcing,
-                        np.zeros(3), out, 10)
-    with pytest.raises(ValueError, match="consts"):
-        _kernel.advance(core._consts[:-1], core._state, core.stuck, core.step_count, core._forcing,
-                        np.zeros(3), out, 10)
+    good = dict(consts=core._consts, tables=core._tables[10], state=core._state, stuck=core.stuck,
+                steps=core.step_count, forcing=core._forcing, command=np.zeros(3), out=np.empty((3, 4)))
+    bad = {
+        "out": np.empty((2, 4)),
+        "state": core._state[:, ::2],
+        "tables": np.zeros(7),
+        "consts": core._consts[:-1],
+        "steps": np.zeros(3),
+    }
+    for name, value in bad.items():
+        args = {**good, name: value}
+        with pytest.raises(ValueError, match=name):
+            _kernel.advance(*args.values(), 10)
     np.testing.assert_array_equal(core.x, x_before)
-    assert not core.step_count.any()
+    assert (core.step_count == 10).all()

@@ -22,6 +22,16 @@
  *   command float64  (E,)  commanded normal force [N], >= 0
  *   out     float64  (E, 4 + n_out): int E dt, friction work, last friction moment, stuck steps,
  *                    outputs (output rows . x at the end)
+ *   tables  float64  the composed maps for `substeps` = m (layout at `Tables`), or empty
+ *
+ * Composed substeps. With the pulse over and the command held, a run of solver steps in which
+ * every friction decision comes out as in the first is one affine map of the state: while the
+ * joint slips with sign sigma the implicit law returns sigma mu r N_k each step, while it sticks
+ * the locked propagator applies. For each environment the kernel predicts, with one small
+ * matrix product, the quantities the next steps' decisions use (the free sticking moment, or the
+ * holding moment), takes the longest run whose decisions all agree with one matrix product, takes
+ * the step where a decision changes as a plain step, and repeats. The maps are the products of
+ * the plain step's matrices (JointCore._tables), so a run equals its steps to round-off.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -33,6 +43,7 @@ enum {
     H_S, H_NOUT, H_H, H_R, H_LAG, H_GM, H_NEG_INV_GM, H_PASSIVE, H_PK0, H_PK1, H_CONS, HEADER = 16
 };
 #define MAX_S 64
+#define MAX_RUN 1024
 
 typedef struct {
     const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *P, *Out;
@@ -232,130 +243,289 @@ static inline __attribute__((always_inline)) void advance_block(
     }
 }
 
-static int get_buffer(PyObject *obj, Py_buffer *view, int writable, Py_ssize_t itemsize,
-                      Py_ssize_t count, const char *name) {
-    if (PyObject_GetBuffer(obj, view, writable ? PyBUF_WRITABLE : PyBUF_SIMPLE) < 0) {
-        PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous%s array", name,
-                     writable ? " writable" : "");
-        return -1;
-    }
-    if (view->len != itemsize * count) {
-        PyErr_Format(PyExc_ValueError, "%s holds %zd bytes, expected %zd", name, view->len,
-                     itemsize * count);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
+
+/* Composed maps for runs of i = 1..m solver steps (built by jointgym.dynamics.core.composed_tables).
+ * n = s + 2 and z = [x, sigma mu r N_c, sigma mu r (N_0 - N_c)] (slip moment of step l of a run:
+ * z_c + z_d lam^l, with lam the actuator lag per step):
+ *   WT   (n, m)  sticking moment of step l of a slip run: sum_q WT[q][l-1] z[q]
+ *   HT   (s, m)  holding moment of step l of a locked run: sum_q HT[q][l-1] x[q]
+ *   lam  (m + 1) lag^l (lam[0] = 1; 0 for l >= 1 without lag)
+ *   then per run length i: LS (s, n) state after a slip run, QS (n, n) h sum_{l<i} E_l of it,
+ *   KS (n) sum_l lam^l (theta_l - theta_{l-1}) of it, LL (s, s) state after a locked run,
+ *   QL (s, s) h sum_{l<i} E_l of it. */
+typedef struct {
+    const double *WT, *HT, *lam, *per_run;
+    int m, n, run_size;
+} Tables;
+
+static inline int tables_size(int s, int m) {
+    const int n = s + 2;
+    return m * n + m * s + (m + 1) + m * (s * n + n * n + n + 2 * s * s);
 }
+
+/* One plain solver step of one environment through the block code (a block of one, no outputs);
+ * returns its integral, work, friction moment and stuck flag in acc (added / set). */
+static inline __attribute__((always_inline)) void plain_step(
+    const int s, const double *c, const Matrices *M, double *st, uint8_t *stuck_p, int64_t *steps_p,
+    const double *fe, const double *cmd, double *acc) {
+    double o[4];
+    advance_block(s, 1, 0, c, M, st, stuck_p, steps_p, fe, cmd, o, 1, 1);
+    acc[0] += o[0];
+    acc[1] += o[1];
+    acc[2] = o[2];
+    acc[3] += o[3];
+}
+
+static inline __attribute__((always_inline)) void advance_composed(
+    const int s, const int n_out, const double *c, const Matrices *M, const Tables *T, double *st,
+    uint8_t *stuck_p, int64_t *steps_p, const double *fe, const double *cmd, double *o) {
+    const int m = T->m, n = s + 2;
+    const double h = c[H_H], r = c[H_R];
+    const int64_t steps_on = (int64_t)fe[4 * s + 1];
+    double acc[4] = {0.0, 0.0, 0.0, 0.0};
+    double pred[MAX_RUN], z[MAX_S + 2], x_new[MAX_S];
+    int j = 0;
+    while (j < m) {
+        if (*steps_p <= steps_on) { /* the pulse acts in this step */
+            plain_step(s, c, M, st, stuck_p, steps_p, fe, cmd, acc);
+            j++;
+            continue;
+        }
+        const int R = m - j;
+        const double mu_r = st[s] * r, a0 = st[s + 1];
+        const double bc = mu_r * cmd[0], bd = mu_r * (a0 - cmd[0]);
+        const double *x = st;
+        int run = 0;
+        if (*stuck_p) {
+            for (int l = 0; l < R; l++) pred[l] = 0.0;
+            for (int q = 0; q < s; q++)
+                for (int l = 0; l < R; l++) pred[l] += T->HT[q * m + l] * x[q];
+            while (run < R && fabs(pred[run]) <= bc + bd * T->lam[run + 1]) run++;
+            if (run) {
+                const double *LL = T->per_run + (run - 1) * T->run_size + s * n + n * n + n;
+                const double *QL = LL + s * s;
+                double quad = 0.0;
+                for (int i = 0; i < s; i++) {
+                    double row = 0.0, q2 = 0.0;
+                    for (int q = 0; q < s; q++) {
+                        row += LL[i * s + q] * x[q];
+                        q2 += QL[i * s + q] * x[q];
+                    }
+                    x_new[i] = row;
+                    quad += x[i] * q2;
+                }
+                acc[2] = pred[run - 1]; /* a locked run does no work: theta is held (Eq. 31) */
+                acc[3] += run;
+                const double energy_new = energy_of(M->P, x_new, s);
+                acc[0] += 0.5 * h * st[s + 2] + quad + 0.5 * h * energy_new;
+                memcpy(st, x_new, sizeof(double) * s);
+                st[s + 2] = energy_new;
+            }
+        } else {
+            double first = 0.0;
+            for (int q = 0; q < s; q++) first += T->WT[q * m] * x[q];
+            const int no_friction = bc == 0.0 && bd == 0.0;
+            const double sigma = first > 0.0 ? 1.0 : -1.0;
+            memcpy(z, x, sizeof(double) * s);
+            z[s] = no_friction ? 0.0 : sigma * bc;
+            z[s + 1] = no_friction ? 0.0 : sigma * bd;
+            for (int l = 0; l < R; l++) pred[l] = 0.0;
+            for (int q = 0; q < n; q++)
+                for (int l = 0; l < R; l++) pred[l] += T->WT[q * m + l] * z[q];
+            if (no_friction)
+                run = R;
+            else
+                while (run < R && sigma * pred[run] > bc + bd * T->lam[run + 1]) run++;
+            if (run) {
+                const double *LS = T->per_run + (run - 1) * T->run_size;
+                const double *QS = LS + s * n, *KS = QS + n * n;
+                double quad = 0.0, lag_work = 0.0;
+                for (int i = 0; i < s; i++) {
+                    double row = 0.0;
+                    for (int q = 0; q < n; q++) row += LS[i * n + q] * z[q];
+                    x_new[i] = row;
+                }
+                for (int i = 0; i < n; i++) {
+                    double q2 = 0.0;
+                    for (int q = 0; q < n; q++) q2 += QS[i * n + q] * z[q];
+                    quad += z[i] * q2;
+                    lag_work += KS[i] * z[i];
+                }
+                const double theta0 = dot(M->D1, x, s), theta_new = dot(M->D1, x_new, s);
+                acc[1] += z[s] * (theta_new - theta0) + z[s + 1] * lag_work;
+                acc[2] = z[s] + z[s + 1] * T->lam[run];
+                const double energy_new = energy_of(M->P, x_new, s);
+                acc[0] += 0.5 * h * st[s + 2] + quad + 0.5 * h * energy_new;
+                memcpy(st, x_new, sizeof(double) * s);
+                st[s + 2] = energy_new;
+                *stuck_p = 0;
+            }
+        }
+        if (run) {
+            st[s + 1] = cmd[0] + (a0 - cmd[0]) * T->lam[run];
+            *steps_p += run;
+            j += run;
+        }
+        if (j < m) { /* the step in which a decision changes */
+            plain_step(s, c, M, st, stuck_p, steps_p, fe, cmd, acc);
+            j++;
+        }
+    }
+    o[0] = acc[0];
+    o[1] = acc[1];
+    o[2] = acc[2];
+    o[3] = acc[3];
+    for (int i = 0; i < n_out; i++) o[4 + i] = dot(M->Out + i * s, st, s);
+}
+
 
 static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
-    if (nargs != 8) {
+    if (nargs != 9) {
         PyErr_SetString(PyExc_TypeError,
-                        "advance(consts, state, stuck, steps, forcing, command, out, substeps)");
+                        "advance(consts, tables, state, stuck, steps, forcing, command, out, substeps)");
         return NULL;
     }
-    const int substeps = PyLong_AsLong(args[7]);
+    const long substeps = PyLong_AsLong(args[8]);
     if (substeps == -1 && PyErr_Occurred()) return NULL;
-    Py_buffer vc, vstate, vstuck, vsteps, vforce, vcmd, vout;
-    if (PyObject_GetBuffer(args[0], &vc, PyBUF_SIMPLE) < 0) return NULL;
-    const double *c = (const double *)vc.buf;
-    if (vc.len < (Py_ssize_t)(HEADER * sizeof(double))) {
-        PyBuffer_Release(&vc);
-        PyErr_SetString(PyExc_ValueError, "consts is too short");
+    if (substeps < 1) {
+        PyErr_SetString(PyExc_ValueError, "substeps must be >= 1");
         return NULL;
     }
-    const int s = (int)c[H_S], n_out = (int)c[H_NOUT];
-    if (s < 1 || s > MAX_S || n_out < 0 ||
-        vc.len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * s * s + 6 * s + n_out * s)) {
-        PyBuffer_Release(&vc);
-        PyErr_SetString(PyExc_ValueError, "consts does not match its header");
-        return NULL;
+    /* consts, tables, state, stuck, steps, forcing, command, out */
+    const char *names[8] = {"consts", "tables", "state", "stuck", "steps", "forcing", "command", "out"};
+    Py_buffer v[8];
+    int held = 0, ok = 1;
+    for (; held < 8; held++) {
+        const int writable = held == 2 || held == 3 || held == 4 || held == 7;
+        const int flags = (writable ? PyBUF_WRITABLE : PyBUF_SIMPLE) | PyBUF_FORMAT;
+        if (PyObject_GetBuffer(args[held], &v[held], flags) < 0) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous%s array", names[held],
+                         writable ? " writable" : "");
+            ok = 0;
+            break;
+        }
+        const char *f = v[held].format ? v[held].format : "B";
+        if (f[0] == '<' || f[0] == '=' || f[0] == '@') f++;
+        const int fits = held == 3   ? (f[0] == '?' || f[0] == 'B' || f[0] == 'b') && v[held].itemsize == 1
+                         : held == 4 ? (f[0] == 'q' || f[0] == 'l') && v[held].itemsize == 8
+                                     : f[0] == 'd' && v[held].itemsize == 8;
+        if (!fits || f[1] != '\0') {
+            PyErr_Format(PyExc_ValueError, "%s must hold %s, got format '%s'", names[held],
+                         held == 3 ? "bool" : held == 4 ? "int64" : "float64", v[held].format);
+            held++;
+            ok = 0;
+            break;
+        }
     }
-    if (PyObject_GetBuffer(args[5], &vcmd, PyBUF_SIMPLE) < 0) {
-        PyBuffer_Release(&vc);
-        return NULL;
+    int s = 0, n_out = 0;
+    Py_ssize_t E = 0;
+    if (ok) {
+        const double *c = (const double *)v[0].buf;
+        if (v[0].len < (Py_ssize_t)(HEADER * sizeof(double))) {
+            PyErr_SetString(PyExc_ValueError, "consts is too short");
+            ok = 0;
+        } else {
+            s = (int)c[H_S];
+            n_out = (int)c[H_NOUT];
+            if (s < 1 || s > MAX_S || n_out < 0 ||
+                v[0].len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * s * s + 6 * s + n_out * s)) {
+                PyErr_SetString(PyExc_ValueError, "consts does not match its header");
+                ok = 0;
+            }
+        }
     }
-    const Py_ssize_t E = vcmd.len / (Py_ssize_t)sizeof(double);
-    int ok = get_buffer(args[1], &vstate, 1, sizeof(double), E * (s + 3), "state") == 0;
-    if (ok && get_buffer(args[2], &vstuck, 1, 1, E, "stuck") < 0) {
-        PyBuffer_Release(&vstate);
-        ok = 0;
+    if (ok) {
+        E = v[6].len / (Py_ssize_t)sizeof(double);
+        const Py_ssize_t want[8] = {
+            v[0].len, v[1].len, (Py_ssize_t)sizeof(double) * E * (s + 3), E,
+            (Py_ssize_t)sizeof(int64_t) * E, (Py_ssize_t)sizeof(double) * E * (4 * s + 3),
+            (Py_ssize_t)sizeof(double) * E, (Py_ssize_t)sizeof(double) * E * (4 + n_out)};
+        for (int i = 2; i < 8 && ok; i++)
+            if (v[i].len != want[i]) {
+                PyErr_Format(PyExc_ValueError, "%s holds %zd bytes, expected %zd", names[i], v[i].len,
+                             want[i]);
+                ok = 0;
+            }
+        if (ok && v[1].len != 0 &&
+            (substeps > MAX_RUN ||
+             v[1].len != (Py_ssize_t)sizeof(double) * tables_size(s, (int)substeps))) {
+            PyErr_SetString(PyExc_ValueError, "tables do not match substeps and the state size");
+            ok = 0;
+        }
     }
-    if (ok && get_buffer(args[3], &vsteps, 1, sizeof(int64_t), E, "steps") < 0) {
-        PyBuffer_Release(&vstate);
-        PyBuffer_Release(&vstuck);
-        ok = 0;
+    if (ok) {
+        const double *c = (const double *)v[0].buf;
+        Matrices M;
+        const double *p = c + HEADER;
+        M.Phi = p; p += s * s;
+        M.D2Phi = p; p += s;
+        M.PhiL = p; p += s * s;
+        M.holdPhiL = p; p += s;
+        M.Gamma = p; p += s;
+        M.D1 = p; p += s;
+        M.D2 = p; p += s;
+        M.hold_row = p; p += s;
+        M.P = p; p += s * s;
+        M.Out = p;
+        double *state = (double *)v[2].buf, *out = (double *)v[7].buf;
+        uint8_t *stuck = (uint8_t *)v[3].buf;
+        int64_t *steps = (int64_t *)v[4].buf;
+        const double *forcing = (const double *)v[5].buf, *command = (const double *)v[6].buf;
+        const int S = s + 3, F = 4 * s + 3, O = 4 + n_out, m = (int)substeps;
+        if (v[1].len != 0) {
+            Tables T;
+            const int n = s + 2;
+            T.m = m;
+            T.n = n;
+            T.WT = (const double *)v[1].buf;
+            T.HT = T.WT + m * n;
+            T.lam = T.HT + m * s;
+            T.per_run = T.lam + m + 1;
+            T.run_size = s * n + n * n + n + 2 * s * s;
+            for (Py_ssize_t e = 0; e < E; e++) {
+                double *st = state + e * S, *oe = out + e * O;
+                const double *fe = forcing + e * F, *ce = command + e;
+                if (s == 4)
+                    advance_composed(4, n_out, c, &M, &T, st, stuck + e, steps + e, fe, ce, oe);
+                else if (s == 2)
+                    advance_composed(2, n_out, c, &M, &T, st, stuck + e, steps + e, fe, ce, oe);
+                else
+                    advance_composed(s, n_out, c, &M, &T, st, stuck + e, steps + e, fe, ce, oe);
+            }
+        } else {
+            for (Py_ssize_t e = 0; e < E; e += BLOCK) {
+                const int nb = E - e < BLOCK ? (int)(E - e) : BLOCK;
+                double *st = state + e * S, *oe = out + e * O;
+                const double *fe = forcing + e * F, *ce = command + e;
+                uint8_t *sk = stuck + e;
+                int64_t *sp = steps + e;
+                /* a lone environment (the single env) runs in a block of one */
+                if (nb == 1 && s == 4)
+                    advance_block(4, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
+                else if (nb == 1 && s == 2)
+                    advance_block(2, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
+                else if (nb == 1)
+                    advance_block(s, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
+                else if (s == 4)
+                    advance_block(4, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
+                else if (s == 2)
+                    advance_block(2, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
+                else
+                    advance_block(s, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
+            }
+        }
     }
-    if (ok && get_buffer(args[4], &vforce, 0, sizeof(double), E * (4 * s + 3), "forcing") < 0) {
-        PyBuffer_Release(&vstate);
-        PyBuffer_Release(&vstuck);
-        PyBuffer_Release(&vsteps);
-        ok = 0;
-    }
-    if (ok && get_buffer(args[6], &vout, 1, sizeof(double), E * (4 + n_out), "out") < 0) {
-        PyBuffer_Release(&vstate);
-        PyBuffer_Release(&vstuck);
-        PyBuffer_Release(&vsteps);
-        PyBuffer_Release(&vforce);
-        ok = 0;
-    }
-    if (!ok) {
-        PyBuffer_Release(&vc);
-        PyBuffer_Release(&vcmd);
-        return NULL;
-    }
-    Matrices M;
-    const double *p = c + HEADER;
-    M.Phi = p; p += s * s;
-    M.D2Phi = p; p += s;
-    M.PhiL = p; p += s * s;
-    M.holdPhiL = p; p += s;
-    M.Gamma = p; p += s;
-    M.D1 = p; p += s;
-    M.D2 = p; p += s;
-    M.hold_row = p; p += s;
-    M.P = p; p += s * s;
-    M.Out = p;
-    double *state = (double *)vstate.buf, *out = (double *)vout.buf;
-    uint8_t *stuck = (uint8_t *)vstuck.buf;
-    int64_t *steps = (int64_t *)vsteps.buf;
-    const double *forcing = (const double *)vforce.buf, *command = (const double *)vcmd.buf;
-    const int S = s + 3, F = 4 * s + 3, O = 4 + n_out;
-    for (Py_ssize_t e = 0; e < E; e += BLOCK) {
-        const int nb = E - e < BLOCK ? (int)(E - e) : BLOCK;
-        double *st = state + e * S, *oe = out + e * O;
-        const double *fe = forcing + e * F, *ce = command + e;
-        uint8_t *sk = stuck + e;
-        int64_t *sp = steps + e;
-        /* a lone environment (the single env) runs in a block of one */
-        if (nb == 1 && s == 4)
-            advance_block(4, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
-        else if (nb == 1 && s == 2)
-            advance_block(2, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
-        else if (nb == 1)
-            advance_block(s, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
-        else if (s == 4)
-            advance_block(4, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
-        else if (s == 2)
-            advance_block(2, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
-        else
-            advance_block(s, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, substeps);
-    }
-    PyBuffer_Release(&vc);
-    PyBuffer_Release(&vstate);
-    PyBuffer_Release(&vstuck);
-    PyBuffer_Release(&vsteps);
-    PyBuffer_Release(&vforce);
-    PyBuffer_Release(&vcmd);
-    PyBuffer_Release(&vout);
+    for (int i = 0; i < held; i++) PyBuffer_Release(&v[i]);
+    if (!ok) return NULL;
     Py_RETURN_NONE;
 }
 
 static PyMethodDef methods[] = {
     {"advance", (PyCFunction)(void (*)(void))advance, METH_FASTCALL,
-     "advance(consts, state, stuck, steps, forcing, command, out, substeps): advance every "
-     "environment by `substeps` solver steps in place (see jointgym.dynamics.core)."},
+     "advance(consts, tables, state, stuck, steps, forcing, command, out, substeps): advance "
+     "every environment by `substeps` solver steps in place (see jointgym.dynamics.core)."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -10,9 +10,11 @@ resolution, which is how the benchmark metric ``J`` is defined everywhere.
 The solver steps are those of :class:`~jointgym.dynamics.fixed_step.ZOHStepper` (exact zero-order
 hold, implicit set-valued friction, locked propagator while stuck), taken by ``_kernel.c``, a
 compiled loop over environments and substeps that performs the same operations in the same order
-with the matrices computed here from the stepper. ``ZOHStepper.step`` (numpy) stays the readable
-reference; the tests hold the kernel to it at round-off. An environment is advanced on its own,
-so its trajectory does not depend on how many environments share the batch.
+with the matrices computed here from the stepper. Between stick/slip switches, with the pulse
+over and the command held, it takes a run of substeps as one affine map (:func:`composed_tables`)
+after predicting that every decision in the run comes out the same. ``ZOHStepper.step`` (numpy)
+stays the readable reference; the tests hold the kernel to it at round-off. An environment is
+advanced on its own, so its trajectory does not depend on how many environments share the batch.
 """
 
 from __future__ import annotations
@@ -104,6 +106,47 @@ def kernel_constants(
     return np.ascontiguousarray(np.concatenate([np.ravel(p) for p in parts]), dtype=np.float64)
 
 
+def composed_tables(stepper: ZOHStepper, lag: float, m: int) -> np.ndarray:
+    """The kernel's composed maps for runs of ``1..m`` solver steps (layout ``Tables`` in
+    ``_kernel.c``): products of the plain step's matrices, so a run equals its steps to round-off.
+
+    A slip run acts on ``z = [x, z_c, z_d]`` with the friction moment ``z_c + z_d lag^l`` in its
+    step ``l`` (a held command through the actuator lag); a locked run on ``x``.
+    """
+    sys = stepper.system
+    s = sys.size
+    n = s + 2
+    h = stepper.h
+    lam = lag ** np.arange(m + 1) if lag else np.zeros(m + 1)
+    lam[0] = 1.0
+    Phi, Phi_l, Gamma, P = stepper.Phi, stepper.Phi_locked, stepper.Gamma_B, sys.P
+    rate_row = -(sys.D2 @ Phi) / stepper.g_M
+    hold_l = stepper.hold_row @ Phi_l
+    LS = np.zeros((s, n))
+    LS[:, :s] = np.eye(s)
+    LL = np.eye(s)
+    W = np.zeros((m, n))
+    H = np.zeros((m, s))
+    QS = np.zeros((n, n))
+    QL = np.zeros((s, s))
+    KS = np.zeros(n)
+    per_run = []
+    for step in range(1, m + 1):
+        W[step - 1] = rate_row @ LS
+        H[step - 1] = hold_l @ LL
+        theta_prev = sys.D1 @ LS
+        moment = np.zeros(n)
+        moment[s], moment[s + 1] = 1.0, lam[step]
+        LS = Phi @ LS + np.outer(Gamma, moment)
+        LL = Phi_l @ LL
+        KS = KS + lam[step] * (sys.D1 @ LS - theta_prev)
+        per_run.append(np.concatenate([LS.ravel(), QS.ravel(), KS, LL.ravel(), QL.ravel()]))
+        QS = QS + h * 0.5 * (LS.T @ P @ LS)
+        QL = QL + h * 0.5 * (LL.T @ P @ LL)
+    tables = np.concatenate([W.T.ravel(), H.T.ravel(), lam, *per_run])
+    return np.ascontiguousarray(tables, dtype=np.float64)
+
+
 class JointCore:
     """Batched state of ``n_envs`` joints on one linear model and solver step ``h``.
 
@@ -153,6 +196,8 @@ class JointCore:
         self.energy_ref = np.ones(E)
         # per environment: full, partial, full_locked, partial_locked (s each), hold, steps_on, tail
         self._forcing = np.zeros((E, 4 * s + 3))
+        self._tables: dict[int, np.ndarray] = {}
+        self._no_tables = np.zeros(0)
 
     def stored_energy(self, x: np.ndarray) -> np.ndarray:
         """Kinetic + strain + joint spring + passive-joint potential energy [J]."""
@@ -230,6 +275,15 @@ class JointCore:
         positive int, ``out`` a C-contiguous float64 (E, 4 + n_out) that receives, per
         environment, ``int E dt``, the friction work, the last friction moment, the stuck solver
         steps and the output rows' values (columns ``OUT_*``)."""
+        tables = self._tables.get(substeps)
+        if tables is None:
+            # composing pays from two steps on; the passive joint's force follows theta every step
+            if substeps == 1 or self.passive is not None:
+                tables = self._no_tables
+            else:
+                tables = composed_tables(self.stepper, self._lag, substeps)
+            self._tables[substeps] = tables
         _kernel.advance(
-            self._consts, self._state, self.stuck, self.step_count, self._forcing, command, out, substeps
+            self._consts, tables, self._state, self.stuck, self.step_count, self._forcing, command, out,
+            substeps,
         )
