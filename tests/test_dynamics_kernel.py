@@ -171,13 +171,15 @@ def test_kernel_rejects_mismatched_arrays_and_changes_nothing() -> None:
     from jointgym.dynamics import _kernel
 
     system = TwoBeamModel(TwoBeamParams(n_modes=1)).system()
-    core = JointCore(system, 1e-4, 3)
+    core = JointCore(system, 1e-4, 3, obs_rows=np.eye(4), obs_divisors=np.ones(4))
     core.advance(np.zeros(3), 10)  # builds the tables for 10 substeps
     x_before = core.x.copy()
     good = dict(consts=core._consts, tables=core._tables[10], state=core._state, stuck=core.stuck,
-                steps=core.step_count, forcing=core._forcing, command=np.zeros(3), out=np.empty((3, 4)))
+                steps=core.step_count, forcing=core._forcing, command=np.zeros(3), out=np.empty((6, 3)),
+                obs=np.empty((3, 4), dtype=np.float32))
     bad = {
-        "out": np.empty((2, 4)),
+        "out": np.empty((6, 2)),
+        "obs": np.empty((3, 4)),
         "state": core._state[:, ::2],
         "tables": np.zeros(7),
         "consts": core._consts[:-1],

@@ -14,14 +14,17 @@
  * Layouts (all C-contiguous):
  *   consts  float64  header (HEADER doubles) then Phi (s*s), D2 Phi (s), Phi_locked (s*s),
  *                    hold_row Phi_locked (s), Gamma (s), D1 (s), D2 (s), hold_row (s), P (s*s),
- *                    output rows (n_out*s)
+ *                    output rows (n_out*s), observation rows (n_obs*s), their divisors (n_obs)
  *   state   float64  (E, s + 3): x, mu, applied normal force, stored energy
  *   stuck   bool     (E,)
  *   steps   int64    (E,)  solver steps since reset
  *   forcing float64  (E, 4 s + 3): full, partial, full_locked, partial_locked, hold, steps_on, tail
  *   command float64  (E,)  commanded normal force [N], >= 0
- *   out     float64  (E, 4 + n_out): int E dt, friction work, last friction moment, stuck steps,
- *                    outputs (output rows . x at the end)
+ *   out     float64  (6 + n_out, E), one row per quantity: int E dt, friction work, last friction
+ *                    moment, stuck steps, stored energy, applied normal force, then the output
+ *                    rows' values (row . x at the end)
+ *   obs     float32  (E, n_obs): (obs row . x) / divisor at the end (the observation), or empty
+ *                    for none
  *   tables  float64  the composed maps for `substeps` = m (layout at `Tables`), or empty
  *
  * Composed substeps. With the pulse over and the command held, a run of solver steps in which
@@ -40,13 +43,14 @@
 #include <string.h>
 
 enum {
-    H_S, H_NOUT, H_H, H_R, H_LAG, H_GM, H_NEG_INV_GM, H_PASSIVE, H_PK0, H_PK1, H_CONS, HEADER = 16
+    H_S, H_NOUT, H_H, H_R, H_LAG, H_GM, H_NEG_INV_GM, H_PASSIVE, H_PK0, H_PK1, H_CONS, H_NOBS,
+    HEADER = 16
 };
 #define MAX_S 64
 #define MAX_RUN 1024
 
 typedef struct {
-    const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *P, *Out;
+    const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *P, *Out, *ObsRows, *ObsDiv;
 } Matrices;
 
 static inline double dot(const double *a, const double *b, int n) {
@@ -68,13 +72,13 @@ static inline double energy_of(const double *P, const double *x, int s) {
 #define BLOCK 16
 
 static inline __attribute__((always_inline)) void advance_block(
-    const int s, const int BS, const int n_out, const double *c, const Matrices *M, double *state, uint8_t *stuck_p,
-    int64_t *steps_p, const double *forcing, const double *command, double *out, const int nb,
+    const int s, const int BS, const double *c, const Matrices *M, double *state, uint8_t *stuck_p,
+    int64_t *steps_p, const double *forcing, const double *command, double *out4, const int nb,
     const int substeps) {
     const double h = c[H_H], r = c[H_R], lag = c[H_LAG], g_M = c[H_GM], neg_inv_g_M = c[H_NEG_INV_GM];
     const int passive = c[H_PASSIVE] != 0.0;
     const double pk0 = c[H_PK0], pk1 = c[H_PK1], cons_gain = c[H_CONS];
-    const int S = s + 3, F = 4 * s + 3, O = 4 + n_out;
+    const int S = s + 3, F = 4 * s + 3;
     double x[MAX_S][BLOCK], xf[MAX_S][BLOCK], xl[MAX_S][BLOCK], force[MAX_S][BLOCK], fl[MAX_S][BLOCK];
     double full[MAX_S][BLOCK], partial[MAX_S][BLOCK], full_l[MAX_S][BLOCK], partial_l[MAX_S][BLOCK];
     double f_hold[BLOCK], tail[BLOCK], mu_r[BLOCK], applied[BLOCK], energy[BLOCK], cmd[BLOCK];
@@ -225,7 +229,7 @@ static inline __attribute__((always_inline)) void advance_block(
             for (b = 0, pulse_left = 0; b < BS; b++) pulse_left |= k[b] <= steps_on[b];
     }
     for (b = 0; b < nb; b++) {
-        double *st = state + b * S, *o = out + b * O;
+        double *st = state + b * S, *o = out4 + 4 * b;
         for (int i = 0; i < s; i++) st[i] = x[i][b];
         st[s + 1] = applied[b];
         st[s + 2] = energy[b];
@@ -235,11 +239,6 @@ static inline __attribute__((always_inline)) void advance_block(
         o[1] = work_sum[b];
         o[2] = moment[b];
         o[3] = stuck_steps[b];
-        for (int i = 0; i < n_out; i++) {
-            double acc = 0.0;
-            for (int q = 0; q < s; q++) acc += M->Out[i * s + q] * x[q][b];
-            o[4 + i] = acc;
-        }
     }
 }
 
@@ -269,7 +268,7 @@ static inline __attribute__((always_inline)) void plain_step(
     const int s, const double *c, const Matrices *M, double *st, uint8_t *stuck_p, int64_t *steps_p,
     const double *fe, const double *cmd, double *acc) {
     double o[4];
-    advance_block(s, 1, 0, c, M, st, stuck_p, steps_p, fe, cmd, o, 1, 1);
+    advance_block(s, 1, c, M, st, stuck_p, steps_p, fe, cmd, o, 1, 1);
     acc[0] += o[0];
     acc[1] += o[1];
     acc[2] = o[2];
@@ -277,8 +276,8 @@ static inline __attribute__((always_inline)) void plain_step(
 }
 
 static inline __attribute__((always_inline)) void advance_composed(
-    const int s, const int n_out, const double *c, const Matrices *M, const Tables *T, double *st,
-    uint8_t *stuck_p, int64_t *steps_p, const double *fe, const double *cmd, double *o) {
+    const int s, const double *c, const Matrices *M, const Tables *T, double *st, uint8_t *stuck_p,
+    int64_t *steps_p, const double *fe, const double *cmd, double *o) {
     const int m = T->m, n = s + 2;
     const double h = c[H_H], r = c[H_R];
     const int64_t steps_on = (int64_t)fe[4 * s + 1];
@@ -375,29 +374,103 @@ static inline __attribute__((always_inline)) void advance_composed(
     o[1] = acc[1];
     o[2] = acc[2];
     o[3] = acc[3];
-    for (int i = 0; i < n_out; i++) o[4 + i] = dot(M->Out + i * s, st, s);
+}
+
+/* An environment's results, column-major: out[k * E + e] for quantity k (OUT_* in core.py), and
+ * its observation, obs[e * n_obs + i] = (float)((row_i . x) / divisor_i). */
+static inline __attribute__((always_inline)) void write_results(
+    const int s, const int n_out, const int n_obs, const Matrices *M, const double *st, const double *o4,
+    double *out, float *obs, const Py_ssize_t e, const Py_ssize_t E) {
+    out[e] = o4[0];
+    out[E + e] = o4[1];
+    out[2 * E + e] = o4[2];
+    out[3 * E + e] = o4[3];
+    out[4 * E + e] = st[s + 2];
+    out[5 * E + e] = st[s + 1];
+    for (int i = 0; i < n_out; i++) out[(6 + i) * E + e] = dot(M->Out + i * s, st, s);
+    for (int i = 0; i < n_obs; i++)
+        obs[e * n_obs + i] = (float)(dot(M->ObsRows + i * s, st, s) / M->ObsDiv[i]);
 }
 
 
+/* The loop over environments. */
+static void run_all(const int s, const int n_out, const int n_obs, const int m, const double *c,
+                    const Matrices *Mp, const double *tables, double *state, uint8_t *stuck,
+                    int64_t *steps, const double *forcing, const double *command, double *out,
+                    float *obs, const Py_ssize_t E) {
+    const Matrices M = *Mp;
+    const int S = s + 3, F = 4 * s + 3;
+    double o4[4 * BLOCK];
+    if (tables != NULL) {
+        Tables T;
+        const int n = s + 2;
+        T.m = m;
+        T.n = n;
+        T.WT = tables;
+        T.HT = T.WT + m * n;
+        T.lam = T.HT + m * s;
+        T.per_run = T.lam + m + 1;
+        T.run_size = s * n + n * n + n + 2 * s * s;
+        for (Py_ssize_t e = 0; e < E; e++) {
+            double *st = state + e * S;
+            const double *fe = forcing + e * F, *ce = command + e;
+            if (s == 4)
+                advance_composed(4, c, &M, &T, st, stuck + e, steps + e, fe, ce, o4);
+            else if (s == 2)
+                advance_composed(2, c, &M, &T, st, stuck + e, steps + e, fe, ce, o4);
+            else
+                advance_composed(s, c, &M, &T, st, stuck + e, steps + e, fe, ce, o4);
+            if (s == 4)
+                write_results(4, n_out, n_obs, &M, st, o4, out, obs, e, E);
+            else
+                write_results(s, n_out, n_obs, &M, st, o4, out, obs, e, E);
+        }
+        return;
+    }
+    for (Py_ssize_t e = 0; e < E; e += BLOCK) {
+        const int nb = E - e < BLOCK ? (int)(E - e) : BLOCK;
+        double *st = state + e * S;
+        const double *fe = forcing + e * F, *ce = command + e;
+        uint8_t *sk = stuck + e;
+        int64_t *sp = steps + e;
+        /* a lone environment (the single env) runs in a block of one */
+        if (nb == 1 && s == 4)
+            advance_block(4, 1, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+        else if (nb == 1 && s == 2)
+            advance_block(2, 1, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+        else if (nb == 1)
+            advance_block(s, 1, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+        else if (s == 4)
+            advance_block(4, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+        else if (s == 2)
+            advance_block(2, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+        else
+            advance_block(s, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+        for (int b = 0; b < nb; b++)
+            write_results(s, n_out, n_obs, &M, st + b * S, o4 + 4 * b, out, obs, e + b, E);
+    }
+}
+
 static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
-    if (nargs != 9) {
+    if (nargs != 10) {
         PyErr_SetString(PyExc_TypeError,
-                        "advance(consts, tables, state, stuck, steps, forcing, command, out, substeps)");
+                        "advance(consts, tables, state, stuck, steps, forcing, command, out, obs, substeps)");
         return NULL;
     }
-    const long substeps = PyLong_AsLong(args[8]);
+    const long substeps = PyLong_AsLong(args[9]);
     if (substeps == -1 && PyErr_Occurred()) return NULL;
     if (substeps < 1) {
         PyErr_SetString(PyExc_ValueError, "substeps must be >= 1");
         return NULL;
     }
     /* consts, tables, state, stuck, steps, forcing, command, out */
-    const char *names[8] = {"consts", "tables", "state", "stuck", "steps", "forcing", "command", "out"};
-    Py_buffer v[8];
+    const char *names[9] = {"consts", "tables", "state",  "stuck", "steps",
+                            "forcing", "command", "out", "obs"};
+    Py_buffer v[9];
     int held = 0, ok = 1;
-    for (; held < 8; held++) {
-        const int writable = held == 2 || held == 3 || held == 4 || held == 7;
+    for (; held < 9; held++) {
+        const int writable = held == 2 || held == 3 || held == 4 || held == 7 || held == 8;
         const int flags = (writable ? PyBUF_WRITABLE : PyBUF_SIMPLE) | PyBUF_FORMAT;
         if (PyObject_GetBuffer(args[held], &v[held], flags) < 0) {
             PyErr_Clear();
@@ -410,16 +483,21 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         if (f[0] == '<' || f[0] == '=' || f[0] == '@') f++;
         const int fits = held == 3   ? (f[0] == '?' || f[0] == 'B' || f[0] == 'b') && v[held].itemsize == 1
                          : held == 4 ? (f[0] == 'q' || f[0] == 'l') && v[held].itemsize == 8
+                         : held == 8 ? f[0] == 'f' && v[held].itemsize == 4
                                      : f[0] == 'd' && v[held].itemsize == 8;
         if (!fits || f[1] != '\0') {
             PyErr_Format(PyExc_ValueError, "%s must hold %s, got format '%s'", names[held],
-                         held == 3 ? "bool" : held == 4 ? "int64" : "float64", v[held].format);
+                         held == 3   ? "bool"
+                         : held == 4 ? "int64"
+                         : held == 8 ? "float32"
+                                     : "float64",
+                         v[held].format);
             held++;
             ok = 0;
             break;
         }
     }
-    int s = 0, n_out = 0;
+    int s = 0, n_out = 0, n_obs = 0;
     Py_ssize_t E = 0;
     if (ok) {
         const double *c = (const double *)v[0].buf;
@@ -429,8 +507,10 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         } else {
             s = (int)c[H_S];
             n_out = (int)c[H_NOUT];
-            if (s < 1 || s > MAX_S || n_out < 0 ||
-                v[0].len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * s * s + 6 * s + n_out * s)) {
+            n_obs = (int)c[H_NOBS];
+            if (s < 1 || s > MAX_S || n_out < 0 || n_obs < 0 ||
+                v[0].len != (Py_ssize_t)sizeof(double) *
+                                (HEADER + 3 * s * s + 6 * s + n_out * s + n_obs * (s + 1))) {
                 PyErr_SetString(PyExc_ValueError, "consts does not match its header");
                 ok = 0;
             }
@@ -438,11 +518,14 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     }
     if (ok) {
         E = v[6].len / (Py_ssize_t)sizeof(double);
-        const Py_ssize_t want[8] = {
+        Py_ssize_t want[9] = {
             v[0].len, v[1].len, (Py_ssize_t)sizeof(double) * E * (s + 3), E,
             (Py_ssize_t)sizeof(int64_t) * E, (Py_ssize_t)sizeof(double) * E * (4 * s + 3),
-            (Py_ssize_t)sizeof(double) * E, (Py_ssize_t)sizeof(double) * E * (4 + n_out)};
-        for (int i = 2; i < 8 && ok; i++)
+            (Py_ssize_t)sizeof(double) * E, (Py_ssize_t)sizeof(double) * E * (6 + n_out),
+            (Py_ssize_t)sizeof(float) * E * n_obs};
+        if (v[8].len == 0) n_obs = 0; /* no observation wanted */
+        want[8] = (Py_ssize_t)sizeof(float) * E * n_obs;
+        for (int i = 2; i < 9 && ok; i++)
             if (v[i].len != want[i]) {
                 PyErr_Format(PyExc_ValueError, "%s holds %zd bytes, expected %zd", names[i], v[i].len,
                              want[i]);
@@ -468,54 +551,16 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         M.D2 = p; p += s;
         M.hold_row = p; p += s;
         M.P = p; p += s * s;
-        M.Out = p;
+        M.Out = p; p += n_out * s;
+        M.ObsRows = p; p += n_obs * s;
+        M.ObsDiv = p;
         double *state = (double *)v[2].buf, *out = (double *)v[7].buf;
         uint8_t *stuck = (uint8_t *)v[3].buf;
         int64_t *steps = (int64_t *)v[4].buf;
         const double *forcing = (const double *)v[5].buf, *command = (const double *)v[6].buf;
-        const int S = s + 3, F = 4 * s + 3, O = 4 + n_out, m = (int)substeps;
-        if (v[1].len != 0) {
-            Tables T;
-            const int n = s + 2;
-            T.m = m;
-            T.n = n;
-            T.WT = (const double *)v[1].buf;
-            T.HT = T.WT + m * n;
-            T.lam = T.HT + m * s;
-            T.per_run = T.lam + m + 1;
-            T.run_size = s * n + n * n + n + 2 * s * s;
-            for (Py_ssize_t e = 0; e < E; e++) {
-                double *st = state + e * S, *oe = out + e * O;
-                const double *fe = forcing + e * F, *ce = command + e;
-                if (s == 4)
-                    advance_composed(4, n_out, c, &M, &T, st, stuck + e, steps + e, fe, ce, oe);
-                else if (s == 2)
-                    advance_composed(2, n_out, c, &M, &T, st, stuck + e, steps + e, fe, ce, oe);
-                else
-                    advance_composed(s, n_out, c, &M, &T, st, stuck + e, steps + e, fe, ce, oe);
-            }
-        } else {
-            for (Py_ssize_t e = 0; e < E; e += BLOCK) {
-                const int nb = E - e < BLOCK ? (int)(E - e) : BLOCK;
-                double *st = state + e * S, *oe = out + e * O;
-                const double *fe = forcing + e * F, *ce = command + e;
-                uint8_t *sk = stuck + e;
-                int64_t *sp = steps + e;
-                /* a lone environment (the single env) runs in a block of one */
-                if (nb == 1 && s == 4)
-                    advance_block(4, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
-                else if (nb == 1 && s == 2)
-                    advance_block(2, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
-                else if (nb == 1)
-                    advance_block(s, 1, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
-                else if (s == 4)
-                    advance_block(4, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
-                else if (s == 2)
-                    advance_block(2, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
-                else
-                    advance_block(s, BLOCK, n_out, c, &M, st, sk, sp, fe, ce, oe, nb, m);
-            }
-        }
+        const double *tables = v[1].len ? (const double *)v[1].buf : NULL;
+        run_all(s, n_out, n_obs, (int)substeps, c, &M, tables, state, stuck, steps, forcing, command, out,
+                (float *)v[8].buf, E);
     }
     for (int i = 0; i < held; i++) PyBuffer_Release(&v[i]);
     if (!ok) return NULL;

@@ -83,25 +83,27 @@ class AdvanceResult:
     outputs: np.ndarray
 
 
-#: columns of the kernel's per-environment output (then the output rows' values)
-OUT_INTEGRAL, OUT_WORK, OUT_FRICTION, OUT_STUCK, OUT_ROWS = 0, 1, 2, 3, 4
+#: rows of the kernel's output, one per quantity (then one per output row)
+OUT_INTEGRAL, OUT_WORK, OUT_FRICTION, OUT_STUCK, OUT_ENERGY, OUT_APPLIED, OUT_ROWS = range(7)
 
 
 def kernel_constants(
-    stepper: ZOHStepper, passive: PassiveLaw | None, lag: float, output_rows: np.ndarray
+    stepper: ZOHStepper, passive: PassiveLaw | None, lag: float, output_rows: np.ndarray,
+    obs_rows: np.ndarray, obs_divisors: np.ndarray,
 ) -> np.ndarray:
     """The constants of ``_kernel.advance`` (layout in ``_kernel.c``) for ``stepper``'s system."""
     sys = stepper.system
     s = sys.size
     header = np.zeros(_HEADER)
     header[:7] = (s, len(output_rows), stepper.h, sys.r, lag, stepper.g_M, -1.0 / stepper.g_M)
+    header[11] = len(obs_rows)
     if passive is not None:
         header[7:11] = (
             1.0, passive.k0, passive.k1 * passive.tan_alpha * sys.r, passive.conservative_moment(1.0, sys.r)
         )
     parts = [
         header, stepper.Phi, sys.D2 @ stepper.Phi, stepper.Phi_locked, stepper.hold_row @ stepper.Phi_locked,
-        stepper.Gamma_B, sys.D1, sys.D2, stepper.hold_row, sys.P, output_rows,
+        stepper.Gamma_B, sys.D1, sys.D2, stepper.hold_row, sys.P, output_rows, obs_rows, obs_divisors,
     ]
     return np.ascontiguousarray(np.concatenate([np.ravel(p) for p in parts]), dtype=np.float64)
 
@@ -159,6 +161,8 @@ class JointCore:
         normal force [s]; 0 applies the command at once
     :param output_rows: rows ``C`` (n_out, s) whose values ``C x`` at the end of each advance are
         returned in :attr:`AdvanceResult.outputs` (e.g. the environments' measured outputs)
+    :param obs_rows: rows ``O`` (n_obs, s) and ``obs_divisors`` (n_obs,) of an observation
+        ``float32((O x) / divisors)`` that :meth:`advance_into` writes at the end of each advance
     """
 
     def __init__(
@@ -169,6 +173,8 @@ class JointCore:
         passive: PassiveLaw | None = None,
         actuator_tau: float = 0.0,
         output_rows: np.ndarray | None = None,
+        obs_rows: np.ndarray | None = None,
+        obs_divisors: np.ndarray | None = None,
     ) -> None:
         self.system = system
         self.stepper = ZOHStepper(system, h)
@@ -182,8 +188,17 @@ class JointCore:
         rows = np.zeros((0, s)) if output_rows is None else np.atleast_2d(np.asarray(output_rows, float))
         if rows.shape[1] != s:
             raise ValueError(f"output_rows must have shape (n_out, {s}), got {rows.shape}")
+        obs = np.zeros((0, s)) if obs_rows is None else np.atleast_2d(np.asarray(obs_rows, float))
+        divisors = np.ones(len(obs)) if obs_divisors is None else np.asarray(obs_divisors, float)
+        if obs.shape[1] != s or divisors.shape != (len(obs),):
+            raise ValueError(
+                f"obs_rows must have shape (n_obs, {s}) and obs_divisors (n_obs,), "
+                f"got {obs.shape} and {divisors.shape}"
+            )
         self.n_outputs = rows.shape[0]
-        self._consts = kernel_constants(self.stepper, passive, self._lag, rows)
+        self.n_obs = obs.shape[0]
+        self._consts = kernel_constants(self.stepper, passive, self._lag, rows, obs, divisors)
+        self._no_obs = np.zeros((E, 0), dtype=np.float32)
         # one array per environment row: x, mu, applied normal force, stored energy
         self._state = np.zeros((E, s + 3))
         self.x = self._state[:, :s]
@@ -262,19 +277,20 @@ class JointCore:
             np.broadcast_to(clip_normal_force(normal_force), (self.n_envs,)), dtype=np.float64
         )
         substeps = check.positive_int("substeps", substeps)
-        out = np.empty((self.n_envs, OUT_ROWS + self.n_outputs))
-        self.advance_into(command, substeps, out)
+        out = self.advance_into(command, substeps)
         return AdvanceResult(
-            out[:, OUT_INTEGRAL], self.energy.copy(), out[:, OUT_FRICTION], self.applied_force.copy(),
-            out[:, OUT_STUCK].astype(np.int64), out[:, OUT_WORK], out[:, OUT_ROWS:],
+            out[OUT_INTEGRAL], out[OUT_ENERGY], out[OUT_FRICTION], out[OUT_APPLIED],
+            out[OUT_STUCK].astype(np.int64), out[OUT_WORK], out[OUT_ROWS:].T,
         )
 
-    def advance_into(self, command: np.ndarray, substeps: int, out: np.ndarray) -> None:
+    def advance_into(self, command: np.ndarray, substeps: int, obs: np.ndarray | None = None) -> np.ndarray:
         """:meth:`advance` without the checks, for callers that validated already: ``command`` a
         C-contiguous float64 (E,) of forces >= 0 [N] (ignored by a passive core), ``substeps`` a
-        positive int, ``out`` a C-contiguous float64 (E, 4 + n_out) that receives, per
-        environment, ``int E dt``, the friction work, the last friction moment, the stuck solver
-        steps and the output rows' values (columns ``OUT_*``)."""
+        positive int. Returns a new (6 + n_out, E) array, one row per quantity (``OUT_*``):
+        ``int E dt`` [J s], the friction work [J], the last friction moment [N m], the stuck solver
+        steps, the stored energy [J], the applied normal force [N], then the output rows' values.
+        ``obs``, a C-contiguous float32 (E, n_obs), receives the observation (none if ``None``)."""
+        out = np.empty((OUT_ROWS + self.n_outputs, self.n_envs))
         tables = self._tables.get(substeps)
         if tables is None:
             # composing pays from two steps on; the passive joint's force follows theta every step
@@ -285,5 +301,6 @@ class JointCore:
             self._tables[substeps] = tables
         _kernel.advance(
             self._consts, tables, self._state, self.stuck, self.step_count, self._forcing, command, out,
-            substeps,
+            self._no_obs if obs is None else obs, substeps,
         )
+        return out

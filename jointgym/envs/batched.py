@@ -22,6 +22,8 @@ import numpy as np
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.core import (
+    OUT_APPLIED,
+    OUT_ENERGY,
     OUT_FRICTION,
     OUT_INTEGRAL,
     OUT_ROWS,
@@ -266,16 +268,6 @@ class JointBatch:
         self.model = plant.model
         self.passive = plant.passive
         self.state_size = plant.system.size
-        self.core = JointCore(
-            plant.system,
-            self.dt / self.substeps,
-            self.num_envs,
-            passive=plant.passive,
-            actuator_tau=self.actuator_tau,
-            output_rows=plant.output_rows,
-        )
-        self._out = np.empty((self.num_envs, OUT_ROWS + len(plant.output_rows)))
-        self._no_command = np.zeros(self.num_envs)
         # Scales: the largest value a coordinate (or sensor) can take while the system holds the
         # energy E_s that the paper's pulse leaves with the joint free: sqrt(2 E_s c P^-1 c).
         paper = self._pulse_arrays([PAPER_PULSE])
@@ -289,26 +281,48 @@ class JointBatch:
         rows = plant.sensor_rows
         self.sensor_scale = np.sqrt(2.0 * self.energy_scale * np.einsum("ij,jk,ik->i", rows, P_inv, rows))
         self._sensor_matrix = np.ascontiguousarray((rows / self.sensor_scale[:, None]).T)
+        # the kernel writes the observation itself when it is linear in x and noise-free
+        self._plain_obs = obs in ("full", "sensors") and not self.obs_noise
+        if self._plain_obs:
+            full = obs == "full"
+            obs_rows, obs_divisors = (np.eye(s), self.obs_scale) if full else (rows, self.sensor_scale)
+        else:
+            obs_rows = obs_divisors = None
+        self.core = JointCore(
+            plant.system,
+            self.dt / self.substeps,
+            self.num_envs,
+            passive=plant.passive,
+            actuator_tau=self.actuator_tau,
+            output_rows=plant.output_rows,
+            obs_rows=obs_rows,
+            obs_divisors=obs_divisors,
+        )
+        self._no_command = np.zeros(self.num_envs)
         self._output_matrix = np.ascontiguousarray(plant.output_rows.T)
         self.obs_size = {"full": s, "normalized": s + 1, "sensors": rows.shape[0]}[obs]
         self.info_keys = ("t", *plant.output_names, *INFO_KEYS)
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.J = np.zeros(self.num_envs)
-        self._plain_obs = obs == "full" and not self.obs_noise
         self.command = np.zeros(self.num_envs)
+        self._command_one = np.zeros(1)
+        self._mu = self.core.mu.copy()  # contiguous; changes only at reset
         self.pulses: list[Pulse | None] = [None] * self.num_envs
 
     # -- actions ----------------------------------------------------------------------------------
     def normal_force(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
         """The commanded normal force (E,) from an action of ``shape``: clipped into
         ``[0, N_max]``; a wrong shape or a NaN/inf raises ``ValueError`` (nothing changes)."""
-        array = np.asarray(action, dtype=np.float64)
+        array = np.array(action, dtype=np.float64)  # a copy: the batch keeps it
         if array.shape != shape:
             raise ValueError(f"action must have shape {shape} (normal force [N]), got shape {array.shape}")
         array = array.reshape(self.num_envs)
-        if not np.isfinite(array).all():
+        low, high = array.min(), array.max()  # NaN propagates into both
+        if not (math.isfinite(low) and math.isfinite(high)):
             raise ValueError(f"action must be finite (no NaN or inf); allowed range [0, {self.N_max:g}] N")
-        return np.clip(array, 0.0, self.N_max)
+        if low < 0.0 or high > self.N_max:
+            np.clip(array, 0.0, self.N_max, out=array)
+        return array
 
     # -- reset ------------------------------------------------------------------------------------
     def _pulse_arrays(self, pulses: Sequence[Pulse]) -> tuple[np.ndarray, ...]:
@@ -413,6 +427,7 @@ class JointBatch:
                 "or a nonzero options['x0']"
             )
         self.core.reset(index, x0, G, amp, dur, mu, energy_ref)
+        self._mu[index] = mu
         self.steps[index] = 0
         self.J[index] = 0.0
         self.command[index] = 0.0
@@ -439,17 +454,15 @@ class JointBatch:
         self, normal_force: np.ndarray, rng: np.random.Generator
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         """Advance every environment by one control period ``dt`` holding ``normal_force`` (E,),
-        already validated and clipped. Returns observations, rewards, truncation flags, infos."""
+        already validated and clipped (a new array the batch may keep). Returns observations,
+        rewards, truncation flags, infos (new arrays every step)."""
         core = self.core
-        if self.passive is None:
-            command = np.ascontiguousarray(normal_force, dtype=np.float64)
-        else:
-            command = self._no_command
-        out = self._out
-        core.advance_into(command, self.substeps, out)
+        command = normal_force if self.passive is None else self._no_command.copy()
+        obs = np.empty((self.num_envs, self.obs_size), dtype=np.float32) if self._plain_obs else None
+        out = core.advance_into(command, self.substeps, obs)
         self.steps += 1
-        self.command = command.copy()
-        cost = out[:, OUT_INTEGRAL] / (core.energy_ref * self.T)
+        self.command = command
+        cost = out[OUT_INTEGRAL] / (core.energy_ref * self.T)
         self.J += cost
         reward = -cost
         if self.force_penalty and self.passive is None:
@@ -457,17 +470,19 @@ class JointBatch:
         truncated = self.steps >= self.max_episode_steps
         info: dict[str, np.ndarray] = {"t": self.steps * self.dt}
         for k, name in enumerate(self.plant.output_names):
-            info[name] = out[:, OUT_ROWS + k].copy()
-        info["energy"] = core.energy.copy()
+            info[name] = out[OUT_ROWS + k]
+        info["energy"] = out[OUT_ENERGY]
         info["energy_ref"] = core.energy_ref.copy()
-        info["normal_force"] = core.applied_force.copy()
-        info["normal_force_command"] = self.command.copy()
-        info["friction_moment"] = out[:, OUT_FRICTION].copy()
+        info["normal_force"] = out[OUT_APPLIED]
+        info["normal_force_command"] = command.copy()
+        info["friction_moment"] = out[OUT_FRICTION]
         info["stuck"] = core.stuck.copy()
         info["J"] = self.J.copy()
-        info["stuck_fraction"] = out[:, OUT_STUCK] / self.substeps
-        info["mu"] = core.mu.copy()
-        return self._observe(core.x, core.energy, core.energy_ref, rng), reward, truncated, info
+        info["stuck_fraction"] = out[OUT_STUCK] / self.substeps
+        info["mu"] = self._mu.copy()
+        if obs is None:
+            obs = self._observe(core.x, out[OUT_ENERGY], core.energy_ref, rng)
+        return obs, reward, truncated, info
 
     def normal_force_one(self, action: Any) -> float:
         """:meth:`normal_force` for a batch of one, as a Python float (the same checks and clip)."""
@@ -483,12 +498,12 @@ class JointBatch:
         """:meth:`step` for a batch of one, with a Python float force and Python values out: the
         same kernel call and the same arithmetic, so the same numbers as in any batch."""
         core = self.core
-        command = self.command
+        command = self._command_one
         command[0] = normal_force if self.passive is None else 0.0
-        out = self._out
-        core.advance_into(command, self.substeps, out)
-        integral, _, friction, stuck_steps, *outputs = out[0].tolist()
-        *_, mu, applied, energy = core.row(0)
+        obs = np.empty((1, self.obs_size), dtype=np.float32) if self._plain_obs else None
+        out = core.advance_into(command, self.substeps, obs)
+        integral, _, friction, stuck_steps, energy, applied, *outputs = out[:, 0].tolist()
+        self.command[0] = command[0]
         steps = int(self.steps[0]) + 1
         self.steps[0] = steps
         energy_ref = float(core.energy_ref[0])
@@ -500,22 +515,18 @@ class JointBatch:
             reward = reward - self.force_penalty * (command[0] / self.N_max) ** 2 * (self.dt / self.T)
         values = (
             steps * self.dt, *outputs, energy, energy_ref, applied, float(command[0]), friction,
-            bool(core.stuck[0]), J, stuck_steps / self.substeps, mu,
+            bool(core.stuck[0]), J, stuck_steps / self.substeps, float(self._mu[0]),
         )
         info = dict(zip(self.info_keys, values, strict=True))
-        if self._plain_obs:
-            obs = (core.x[0] / self.obs_scale).astype(np.float32)
-        else:
-            obs = self._observe(core.x, core.energy, core.energy_ref, rng)[0]
-        return obs, float(reward), steps >= self.max_episode_steps, info
+        if obs is None:
+            obs = self._observe(core.x, core.energy, core.energy_ref, rng)
+        return obs[0], float(reward), steps >= self.max_episode_steps, info
 
     # -- observations and infos -------------------------------------------------------------------
     def _observe(
         self, x: np.ndarray, energy: np.ndarray, energy_ref: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
         mode = self.obs_mode
-        if self._plain_obs:
-            return (x / self.obs_scale).astype(np.float32)
         if mode == "sensors":
             obs = rows_matmul(x, self._sensor_matrix)
         else:
