@@ -30,10 +30,11 @@
  * Composed substeps. With the pulse over and the command held, a run of solver steps in which
  * every friction decision comes out as in the first is one affine map of the state: while the
  * joint slips with sign sigma the implicit law returns sigma mu r N_k each step, while it sticks
- * the locked propagator applies. For each environment the kernel predicts, with one small
- * matrix product, the quantities the next steps' decisions use (the free sticking moment, or the
- * holding moment), takes the longest run whose decisions all agree with one matrix product, takes
- * the step where a decision changes as a plain step, and repeats. The maps are the products of
+ * the locked propagator applies. For each environment the kernel predicts, one step ahead at a
+ * time, the quantity the next step's decision uses (the free sticking moment, or the holding
+ * moment) as a linear function of the state at the start of the run, until a decision would
+ * change; it takes that run with one matrix product, the step where the decision changes as a
+ * plain step, and repeats. The maps are the products of
  * the plain step's matrices (JointCore._tables), so a run equals its steps to round-off.
  */
 #define PY_SSIZE_T_CLEAN
@@ -47,7 +48,6 @@ enum {
     HEADER = 16
 };
 #define MAX_S 64
-#define MAX_RUN 1024
 
 typedef struct {
     const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *P, *Out, *ObsRows, *ObsDiv;
@@ -246,14 +246,14 @@ static inline __attribute__((always_inline)) void advance_block(
 /* Composed maps for runs of i = 1..m solver steps (built by jointgym.dynamics.core.composed_tables).
  * n = s + 2 and z = [x, sigma mu r N_c, sigma mu r (N_0 - N_c)] (slip moment of step l of a run:
  * z_c + z_d lam^l, with lam the actuator lag per step):
- *   WT   (n, m)  sticking moment of step l of a slip run: sum_q WT[q][l-1] z[q]
- *   HT   (s, m)  holding moment of step l of a locked run: sum_q HT[q][l-1] x[q]
+ *   W    (m, n)  sticking moment of step l of a slip run: W[l-1] . z
+ *   H    (m, s)  holding moment of step l of a locked run: H[l-1] . x
  *   lam  (m + 1) lag^l (lam[0] = 1; 0 for l >= 1 without lag)
  *   then per run length i: LS (s, n) state after a slip run, QS (n, n) h sum_{l<i} E_l of it,
  *   KS (n) sum_l lam^l (theta_l - theta_{l-1}) of it, LL (s, s) state after a locked run,
  *   QL (s, s) h sum_{l<i} E_l of it. */
 typedef struct {
-    const double *WT, *HT, *lam, *per_run;
+    const double *W, *H, *lam, *per_run;
     int m, n, run_size;
 } Tables;
 
@@ -282,7 +282,7 @@ static inline __attribute__((always_inline)) void advance_composed(
     const double h = c[H_H], r = c[H_R];
     const int64_t steps_on = (int64_t)fe[4 * s + 1];
     double acc[4] = {0.0, 0.0, 0.0, 0.0};
-    double pred[MAX_RUN], z[MAX_S + 2], x_new[MAX_S];
+    double z[MAX_S + 2], x_new[MAX_S];
     int j = 0;
     while (j < m) {
         if (*steps_p <= steps_on) { /* the pulse acts in this step */
@@ -295,11 +295,14 @@ static inline __attribute__((always_inline)) void advance_composed(
         const double bc = mu_r * cmd[0], bd = mu_r * (a0 - cmd[0]);
         const double *x = st;
         int run = 0;
+        double last = 0.0; /* the last prediction that held */
         if (*stuck_p) {
-            for (int l = 0; l < R; l++) pred[l] = 0.0;
-            for (int q = 0; q < s; q++)
-                for (int l = 0; l < R; l++) pred[l] += T->HT[q * m + l] * x[q];
-            while (run < R && fabs(pred[run]) <= bc + bd * T->lam[run + 1]) run++;
+            /* predictions one step at a time, stopping at the first that fails */
+            for (; run < R; run++) {
+                const double holding = dot(T->H + run * s, x, s);
+                if (!(fabs(holding) <= bc + bd * T->lam[run + 1])) break;
+                last = holding;
+            }
             if (run) {
                 const double *LL = T->per_run + (run - 1) * T->run_size + s * n + n * n + n;
                 const double *QL = LL + s * s;
@@ -313,7 +316,7 @@ static inline __attribute__((always_inline)) void advance_composed(
                     x_new[i] = row;
                     quad += x[i] * q2;
                 }
-                acc[2] = pred[run - 1]; /* a locked run does no work: theta is held (Eq. 31) */
+                acc[2] = last; /* a locked run does no work: theta is held (Eq. 31) */
                 acc[3] += run;
                 const double energy_new = energy_of(M->P, x_new, s);
                 acc[0] += 0.5 * h * st[s + 2] + quad + 0.5 * h * energy_new;
@@ -321,20 +324,18 @@ static inline __attribute__((always_inline)) void advance_composed(
                 st[s + 2] = energy_new;
             }
         } else {
-            double first = 0.0;
-            for (int q = 0; q < s; q++) first += T->WT[q * m] * x[q];
+            /* the first step's sticking moment does not depend on the slip moment (W[0][s:] = 0) */
+            const double first = dot(T->W, x, s);
             const int no_friction = bc == 0.0 && bd == 0.0;
             const double sigma = first > 0.0 ? 1.0 : -1.0;
             memcpy(z, x, sizeof(double) * s);
             z[s] = no_friction ? 0.0 : sigma * bc;
             z[s + 1] = no_friction ? 0.0 : sigma * bd;
-            for (int l = 0; l < R; l++) pred[l] = 0.0;
-            for (int q = 0; q < n; q++)
-                for (int l = 0; l < R; l++) pred[l] += T->WT[q * m + l] * z[q];
             if (no_friction)
                 run = R;
             else
-                while (run < R && sigma * pred[run] > bc + bd * T->lam[run + 1]) run++;
+                for (; run < R; run++)
+                    if (!(sigma * dot(T->W + run * n, z, n) > bc + bd * T->lam[run + 1])) break;
             if (run) {
                 const double *LS = T->per_run + (run - 1) * T->run_size;
                 const double *QS = LS + s * n, *KS = QS + n * n;
@@ -406,9 +407,9 @@ static void run_all(const int s, const int n_out, const int n_obs, const int m, 
         const int n = s + 2;
         T.m = m;
         T.n = n;
-        T.WT = tables;
-        T.HT = T.WT + m * n;
-        T.lam = T.HT + m * s;
+        T.W = tables;
+        T.H = T.W + m * n;
+        T.lam = T.H + m * s;
         T.per_run = T.lam + m + 1;
         T.run_size = s * n + n * n + n + 2 * s * s;
         for (Py_ssize_t e = 0; e < E; e++) {
@@ -532,8 +533,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
                 ok = 0;
             }
         if (ok && v[1].len != 0 &&
-            (substeps > MAX_RUN ||
-             v[1].len != (Py_ssize_t)sizeof(double) * tables_size(s, (int)substeps))) {
+            v[1].len != (Py_ssize_t)sizeof(double) * tables_size(s, (int)substeps)) {
             PyErr_SetString(PyExc_ValueError, "tables do not match substeps and the state size");
             ok = 0;
         }
