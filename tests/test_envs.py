@@ -102,9 +102,9 @@ def test_reset_with_a_seed_is_deterministic() -> None:
         runs.append((np.array(trace), info))
     assert np.array_equal(runs[0][0], runs[1][0])
     assert runs[0][1] == runs[1][1]
-    first = env.unwrapped.batch.pulses[0]
+    first = env.unwrapped.batch.pulse(0)
     env.reset(seed=124)
-    assert env.unwrapped.batch.pulses[0] != first
+    assert env.unwrapped.batch.pulse(0) != first
 
 
 def test_constant_25N_on_the_paper_pulse_reproduces_fig_8() -> None:
@@ -230,18 +230,18 @@ def test_random_pulses_follow_the_ranges_and_options_override_them() -> None:
     env = TwoBeamEnv(beams=(2,), x_range=(0.3, 0.4), amp_range=(10.0, 11.0), dur_range=(0.005, 0.006))
     for seed in range(5):
         env.reset(seed=seed)
-        p = env.batch.pulses[0]
+        p = env.batch.pulse(0)
         assert p.beam == 2 and 0.3 <= p.x <= 0.4 and 10.0 <= p.amp <= 11.0 and 0.005 <= p.dur <= 0.006
     env.reset(options={"pulse": {"beam": 1, "x": 0.5, "amp": 3.0, "dur": 0.001}})
-    assert (env.batch.pulses[0].beam, env.batch.pulses[0].amp) == (1, 3.0)
+    assert (env.batch.pulse(0).beam, env.batch.pulse(0).amp) == (1, 3.0)
     x0 = np.array([0.001, 0.0, 0.0, 0.0])
     obs, info = env.reset(options={"x0": x0})
-    assert env.batch.pulses[0].amp == 0.0  # x0 without a pulse: free decay from x0
+    assert env.batch.pulse(0).amp == 0.0  # x0 without a pulse: free decay from x0
     assert info["energy"] == pytest.approx(info["energy_ref"])
     assert np.array_equal(env.state, x0)
     paper = TwoBeamEnv(disturbance="paper")
     paper.reset(seed=9)
-    assert paper.batch.pulses[0] == PAPER_PULSE
+    assert paper.batch.pulse(0) == PAPER_PULSE
 
 
 def test_friction_randomization_draws_mu_per_episode_and_sets_the_friction_bound() -> None:

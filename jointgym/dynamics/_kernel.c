@@ -45,12 +45,13 @@
 
 enum {
     H_S, H_NOUT, H_H, H_R, H_LAG, H_GM, H_NEG_INV_GM, H_PASSIVE, H_PK0, H_PK1, H_CONS, H_NOBS,
-    HEADER = 16
+    H_OBS_IDENTITY, HEADER = 16
 };
 #define MAX_S 64
 
 typedef struct {
     const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *P, *Out, *ObsRows, *ObsDiv;
+    int obs_identity;
 } Matrices;
 
 static inline double dot(const double *a, const double *b, int n) {
@@ -389,8 +390,11 @@ static inline __attribute__((always_inline)) void write_results(
     out[4 * E + e] = st[s + 2];
     out[5 * E + e] = st[s + 1];
     for (int i = 0; i < n_out; i++) out[(6 + i) * E + e] = dot(M->Out + i * s, st, s);
-    for (int i = 0; i < n_obs; i++)
-        obs[e * n_obs + i] = (float)(dot(M->ObsRows + i * s, st, s) / M->ObsDiv[i]);
+    if (M->obs_identity) /* the rows are the identity: row_i . x is x_i exactly */
+        for (int i = 0; i < n_obs; i++) obs[e * n_obs + i] = (float)(st[i] / M->ObsDiv[i]);
+    else
+        for (int i = 0; i < n_obs; i++)
+            obs[e * n_obs + i] = (float)(dot(M->ObsRows + i * s, st, s) / M->ObsDiv[i]);
 }
 
 
@@ -554,6 +558,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         M.Out = p; p += n_out * s;
         M.ObsRows = p; p += n_obs * s;
         M.ObsDiv = p;
+        M.obs_identity = c[H_OBS_IDENTITY] != 0.0 && n_obs == s;
         double *state = (double *)v[2].buf, *out = (double *)v[7].buf;
         uint8_t *stuck = (uint8_t *)v[3].buf;
         int64_t *steps = (int64_t *)v[4].buf;

@@ -25,7 +25,7 @@ import numpy as np
 
 from jointgym.dynamics import _kernel
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.fixed_step import ZOHStepper, _phi_psi
+from jointgym.dynamics.fixed_step import ZOHStepper, flow
 from jointgym.dynamics.joints import PassiveLaw, clip_normal_force
 from jointgym.dynamics.model import LinearJointSystem
 
@@ -52,13 +52,12 @@ def reference_energy(
     The free response is linear, so it is evaluated exactly at the end of the pulse ``t = dur``
     from the initial state ``x0`` (DESIGN.md, benchmark metric) [J], shape (E,).
     """
-    x0 = np.atleast_2d(x0)
     G = np.atleast_2d(G)
     amp = np.atleast_1d(np.asarray(amp, dtype=float))
     dur = np.atleast_1d(np.asarray(dur, dtype=float))
-    phi, psi = _phi_psi(system.A, dur)
-    x_end = np.einsum("eij,ej->ei", phi, x0) + np.einsum("eij,ej->ei", psi, amp[:, None] * G)
-    return system.linear_energy(x_end)
+    force = amp[:, None] * G
+    x0 = np.broadcast_to(np.atleast_2d(x0), force.shape)
+    return system.linear_energy(flow(system.A, dur, x0, force))
 
 
 @dataclass
@@ -97,6 +96,7 @@ def kernel_constants(
     header = np.zeros(_HEADER)
     header[:7] = (s, len(output_rows), stepper.h, sys.r, lag, stepper.g_M, -1.0 / stepper.g_M)
     header[11] = len(obs_rows)
+    header[12] = float(obs_rows.shape == (s, s) and np.array_equal(obs_rows, np.eye(s)))
     if passive is not None:
         header[7:11] = (
             1.0, passive.k0, passive.k1 * passive.tan_alpha * sys.r, passive.conservative_moment(1.0, sys.r)

@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import matrix_balance
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.expm import expm_batch
@@ -29,14 +30,65 @@ from jointgym.dynamics.model import LinearJointSystem
 
 
 def _phi_psi(A: np.ndarray, tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-    """``e^{A tau}`` and ``int_0^tau e^{A s} ds`` for one or a batch of ``tau``."""
+    """``e^{A tau}`` and ``int_0^tau e^{A s} ds`` for one or a batch of ``tau``, from one exponential
+    of ``M tau`` with ``M = [[A, I], [0, 0]]``.
+
+    ``M`` is balanced first by a diagonal similarity of powers of two (exact): the model's
+    stiffness entries (omega^2) dwarf the others, and unbalanced, the exponential's scaling and
+    squaring would take many more squarings than the spectrum asks for and lose digits.
+    """
+    A = np.asarray(A, dtype=float)
     s = A.shape[0]
     tau = np.asarray(tau, dtype=float)
-    aug = np.zeros((2 * s, 2 * s))
-    aug[:s, :s] = A
-    aug[:s, s:] = np.eye(s)
-    E = expm_batch(tau[..., None, None] * aug)
+    M = np.zeros((2 * s, 2 * s))
+    M[:s, :s] = A
+    M[:s, s:] = np.eye(s)
+    _, (scale, _) = matrix_balance(M, permute=False, separate=True)
+    balanced = M * scale[None, :] / scale[:, None]
+    E = expm_batch(tau[..., None, None] * balanced)
+    E = E * scale[:, None] / scale[None, :]
     return E[..., :s, :s], E[..., :s, s:]
+
+
+def flow(A: np.ndarray, tau: np.ndarray, x0: np.ndarray | None, v: np.ndarray) -> np.ndarray:
+    """``e^{A tau} x0 + int_0^tau e^{A s} ds v`` for a batch: ``tau`` (E,), ``x0``, ``v`` (E, s) and one
+    ``A`` (s, s); ``x0 = None`` for zero. The response of ``x' = A x + v`` over ``tau`` from ``x0``.
+
+    The Taylor series ``sum_k A^k (tau^k / k! x0 + tau^(k+1) / (k+1)! v)`` costs a few products of
+    the whole batch with ``A``; it is summed to round-off when it converges without growth (the
+    environments' short pulse tails and durations), else every matrix exponential is computed.
+    """
+    tau = np.asarray(tau, dtype=float)
+    v = np.asarray(v, dtype=float)
+    AT = np.ascontiguousarray(A.T)
+    t = tau[:, None]
+    w = v * t
+    total = w.copy()
+    u = None
+    if x0 is not None and np.any(x0):
+        u = np.array(x0, dtype=float)
+        total += u
+    scale = np.abs(total).max(axis=1)
+    peak = scale.copy()
+    for k in range(1, 60):
+        w = (w @ AT) * (t / (k + 1))
+        term = w
+        if u is not None:
+            u = (u @ AT) * (t / k)
+            term = w + u
+        total += term
+        size = np.abs(term).max(axis=1)
+        scale = np.abs(total).max(axis=1)
+        peak = np.maximum(peak, size)
+        if np.all(size <= 1e-17 * scale):
+            if np.all(peak <= 10.0 * scale):  # no cancellation of large terms
+                return total
+            break
+    phi, psi = _phi_psi(A, tau)
+    out = np.einsum("eij,ej->ei", psi, v)
+    if x0 is not None:
+        out += np.einsum("eij,ej->ei", phi, np.broadcast_to(x0, v.shape))
+    return out
 
 
 @dataclass
@@ -116,12 +168,11 @@ class ZOHStepper:
         sys = self.system
         AG = amp[:, None] * G
         AG_locked = sys.locked_forcing(AG)
-        _, psi_rest = _phi_psi(sys.A, h * (1.0 - tail))
-        _, psi_rest_locked = _phi_psi(self.A_locked, h * (1.0 - tail))
         full = AG @ self.Psi.T
         full_locked = AG_locked @ self.Psi_locked.T
-        partial = full - np.einsum("eij,ej->ei", psi_rest, AG)
-        partial_locked = full_locked - np.einsum("eij,ej->ei", psi_rest_locked, AG_locked)
+        rest = h * (1.0 - tail)  # the part of the ending step after the pulse
+        partial = full - flow(sys.A, rest, None, AG)
+        partial_locked = full_locked - flow(self.A_locked, rest, None, AG_locked)
         hold = -(AG @ sys.D2) / sys.slip_gain
         return Forcing(
             full, partial, full_locked, partial_locked, hold, AG @ sys.P, steps_on, tail

@@ -69,6 +69,23 @@ DEFAULT_AMP_RANGE: tuple[float, float] = (5.0, 50.0)
 DEFAULT_DUR_RANGE: tuple[float, float] = (0.002, 0.02)
 
 
+def sample_pulse_arrays(
+    rng: np.random.Generator,
+    n: int,
+    beams: tuple[int, ...] = DEFAULT_BEAMS,
+    x_range: tuple[float, float] = DEFAULT_X_RANGE,
+    amp_range: tuple[float, float] = DEFAULT_AMP_RANGE,
+    dur_range: tuple[float, float] = DEFAULT_DUR_RANGE,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Draw ``n`` pulses uniformly, as arrays ``(beam, x, amp [N], dur [s])``: a beam from ``beams``,
+    then locations, amplitudes and durations (the ranges are taken as valid)."""
+    beam = rng.choice(np.asarray(beams), size=n)
+    x = rng.uniform(*x_range, size=n)
+    amp = rng.uniform(*amp_range, size=n)
+    dur = rng.uniform(*dur_range, size=n)
+    return beam, x, amp, dur
+
+
 def sample_pulses(
     rng: np.random.Generator,
     n: int,
@@ -77,9 +94,6 @@ def sample_pulses(
     amp_range: tuple[float, float] = DEFAULT_AMP_RANGE,
     dur_range: tuple[float, float] = DEFAULT_DUR_RANGE,
 ) -> list[Pulse]:
-    """Draw ``n`` pulses uniformly: a beam from ``beams``, location, amplitude [N], duration [s]."""
-    beam = rng.choice(np.asarray(beams), size=n)
-    x = rng.uniform(*x_range, size=n)
-    amp = rng.uniform(*amp_range, size=n)
-    dur = rng.uniform(*dur_range, size=n)
+    """The draws of :func:`sample_pulse_arrays` as :class:`Pulse` objects."""
+    beam, x, amp, dur = sample_pulse_arrays(rng, n, beams, x_range, amp_range, dur_range)
     return [Pulse(int(b), float(p), float(a), float(d)) for b, p, a, d in zip(beam, x, amp, dur, strict=True)]

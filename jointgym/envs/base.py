@@ -177,6 +177,8 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
         mask = np.ones(self.num_envs, dtype=bool)
         mask.flags.writeable = False
         self._mask = mask
+        self._masks: dict[str, np.ndarray] | None = None
+        self._restart = "none"  # which environments reset in the next step: "none", "some", "all"
 
     @property
     def state(self) -> np.ndarray:
@@ -184,8 +186,10 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
         return self.batch.state
 
     def _with_masks(self, info: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        for key in list(info):
-            info["_" + key] = self._mask
+        masks = self._masks
+        if masks is None or len(masks) != len(info):
+            masks = self._masks = {"_" + key: self._mask for key in info}
+        info.update(masks)
         return info
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -207,6 +211,7 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
         obs, info = self.batch.reset(index, self.np_random, per_env)
         self._started = True
         self._autoreset[index] = False
+        self._restart = "none" if not self._autoreset.any() else "all" if self._autoreset.all() else "some"
         if len(index) != self.num_envs:
             full_obs, full_info = self._current()
             full_obs[index] = obs
@@ -241,13 +246,13 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
         batch = self.batch
         force = batch.normal_force(actions, self._shape)
         restart = self._autoreset
-        if restart.all():
+        if self._restart == "all":
             obs, info = batch.reset(self._all, self.np_random, None)
             rewards = np.zeros(self.num_envs)
             truncated = np.zeros(self.num_envs, dtype=bool)
         else:
             obs, rewards, truncated, info = batch.step(force, self.np_random)
-            if restart.any():
+            if self._restart == "some":
                 index = np.flatnonzero(restart)
                 reset_obs, reset_info = batch.reset(index, self.np_random, None)
                 obs[index] = reset_obs
@@ -256,6 +261,7 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
                 for key, value in reset_info.items():
                     info[key][index] = value
         self._autoreset = truncated.copy()
+        self._restart = "none" if not truncated.any() else "all" if truncated.all() else "some"
         terminated = np.zeros(self.num_envs, dtype=bool)
         return obs, rewards, terminated, truncated, self._with_masks(info)
 

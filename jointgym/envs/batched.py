@@ -45,9 +45,10 @@ from jointgym.dynamics.pulse import (
     DEFAULT_BEAMS,
     DEFAULT_DUR_RANGE,
     DEFAULT_X_RANGE,
+    NO_PULSE,
     PAPER_PULSE,
     Pulse,
-    sample_pulses,
+    sample_pulse_arrays,
 )
 
 OBS_MODES = ("full", "normalized", "sensors")
@@ -307,7 +308,14 @@ class JointBatch:
         self.command = np.zeros(self.num_envs)
         self._command_one = np.zeros(1)
         self._mu = self.core.mu.copy()  # contiguous; changes only at reset
-        self.pulses: list[Pulse | None] = [None] * self.num_envs
+        self._J_scale = np.ones(self.num_envs)
+        # each environment's pulse: beam, location (fraction of the span), amplitude [N], duration [s]
+        self._pulses = np.zeros((4, self.num_envs))
+
+    def pulse(self, i: int) -> Pulse:
+        """The pulse environment ``i`` was last reset with."""
+        beam, x, amp, dur = self._pulses[:, i]
+        return Pulse(int(beam), float(x), float(amp), float(dur))
 
     # -- actions ----------------------------------------------------------------------------------
     def normal_force(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
@@ -395,30 +403,37 @@ class JointBatch:
         else:
             x0 = np.zeros((n, s))
             no_pulse = False
-        pulses: list[Pulse | None] = [None if p is None else self._parse_pulse(p) for p in pulse_specs]
+        given = [(i, self._parse_pulse(p)) for i, p in enumerate(pulse_specs) if p is not None]
         mu_given = options.get("mu")
-        mu_specs = self._per_env("mu", mu_given, n)
-        mu = np.array([np.nan if m is None else check.nonnegative("options['mu']", m) for m in mu_specs])
+        if mu_given is None:
+            mu = np.full(n, np.nan)
+        else:
+            mu_specs = self._per_env("mu", mu_given, n)
+            mu = np.array([np.nan if m is None else check.nonnegative("options['mu']", m) for m in mu_specs])
         # draws: pulses first, then friction coefficients
-        if no_pulse:
-            pulses = [Pulse(amp=0.0, dur=0.0) for _ in range(n)]
-        missing = [i for i, p in enumerate(pulses) if p is None]
-        if missing:
-            if self.disturbance == "paper":
-                drawn = [PAPER_PULSE] * len(missing)
-            else:
-                drawn = sample_pulses(
-                    rng, len(missing), self.beams, self.x_range, self.amp_range, self.dur_range
-                )
-            for i, p in zip(missing, drawn, strict=True):
-                pulses[i] = p
+        beam = np.full(n, NO_PULSE.beam, dtype=np.int64)
+        frac = np.full(n, NO_PULSE.x)
+        amp = np.zeros(n)
+        dur = np.zeros(n)
+        for i, p in given:
+            beam[i], frac[i], amp[i], dur[i] = p.beam, p.x, p.amp, p.dur
+        if not no_pulse:
+            missing = np.ones(n, dtype=bool)
+            missing[[i for i, _ in given]] = False
+            count = int(missing.sum())
+            if count and self.disturbance == "paper":
+                p = PAPER_PULSE
+                beam[missing], frac[missing], amp[missing], dur[missing] = p.beam, p.x, p.amp, p.dur
+            elif count:
+                ranges = (self.beams, self.x_range, self.amp_range, self.dur_range)
+                drawn = sample_pulse_arrays(rng, count, *ranges)
+                beam[missing], frac[missing], amp[missing], dur[missing] = drawn
         todo = np.isnan(mu)
         if todo.any():
             if self.mu_range is not None:
                 mu[todo] = rng.uniform(self.mu_range[0], self.mu_range[1], size=int(todo.sum()))
             else:
                 mu[todo] = self.system.mu
-        beam, frac, amp, dur = self._pulse_arrays(pulses)  # type: ignore[arg-type]
         G = self.plant.force_vector(beam, frac)
         energy_ref = reference_energy(self.plant.base_system, x0, G, amp, dur)
         if np.any(energy_ref <= 0.0):
@@ -428,11 +443,11 @@ class JointBatch:
             )
         self.core.reset(index, x0, G, amp, dur, mu, energy_ref)
         self._mu[index] = mu
+        self._J_scale[index] = self.core.energy_ref[index] * self.T  # J = int E dt / (E_ref T)
         self.steps[index] = 0
         self.J[index] = 0.0
         self.command[index] = 0.0
-        for i, p in zip(index, pulses, strict=True):
-            self.pulses[int(i)] = p
+        self._pulses[:, index] = beam, frac, amp, dur
         x = self.core.x[index]
         zeros = np.zeros(n)
         info = self._info(
@@ -462,7 +477,7 @@ class JointBatch:
         out = core.advance_into(command, self.substeps, obs)
         self.steps += 1
         self.command = command
-        cost = out[OUT_INTEGRAL] / (core.energy_ref * self.T)
+        cost = out[OUT_INTEGRAL] / self._J_scale
         self.J += cost
         reward = -cost
         if self.force_penalty and self.passive is None:

@@ -91,8 +91,8 @@ class Renderer:
             color=STUCK_COLOUR if stuck else SLIP_COLOUR,
             markeredgecolor="black",
         )
-        pulse = batch.pulses[i]
-        if pulse is not None and pulse.amp != 0.0 and t < pulse.dur:
+        pulse = batch.pulse(i)
+        if pulse.amp != 0.0 and t < pulse.dur:
             at = pulse.x * (p.L1 if pulse.beam == 1 else p.L2) + (0.0 if pulse.beam == 1 else p.L1)
             ax.annotate(
                 "", xy=(at, 0.05), xytext=(at, 0.6), arrowprops={"arrowstyle": "->", "color": "red", "lw": 2}
