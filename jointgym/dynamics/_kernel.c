@@ -54,6 +54,11 @@ typedef struct {
     int obs_identity;
 } Matrices;
 
+/* clamp of a finite value (fmin/fmax are library calls here, for their NaN rules) */
+static inline double clamp(const double v, const double lo, const double hi) {
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
 static inline double dot(const double *a, const double *b, int n) {
     double acc = 0.0;
     for (int i = 0; i < n; i++) acc += a[i] * b[i];
@@ -165,7 +170,7 @@ static inline __attribute__((always_inline)) void advance_block(
         }
         for (b = 0; b < BS; b++) {
             const double sticking = rate[b] * neg_inv_g_M;
-            moment[b] = fmin(fmax(sticking, -bound[b]), bound[b]);
+            moment[b] = clamp(sticking, -bound[b], bound[b]);
             stuck_new[b] = fabs(sticking) <= bound[b] && bound[b] > 0.0;
         }
         for (int i = 0; i < s; i++)
@@ -250,17 +255,18 @@ static inline __attribute__((always_inline)) void advance_block(
  *   W    (m, n)  sticking moment of step l of a slip run: W[l-1] . z
  *   H    (m, s)  holding moment of step l of a locked run: H[l-1] . x
  *   lam  (m + 1) lag^l (lam[0] = 1; 0 for l >= 1 without lag)
+ *   Hmax (s)     max over l of |H[l][q]|: |holding moment of any step| <= Hmax . |x|
  *   then per run length i: LS (s, n) state after a slip run, QS (n, n) h sum_{l<i} E_l of it,
  *   KS (n) sum_l lam^l (theta_l - theta_{l-1}) of it, LL (s, s) state after a locked run,
  *   QL (s, s) h sum_{l<i} E_l of it. */
 typedef struct {
-    const double *W, *H, *lam, *per_run;
+    const double *W, *H, *lam, *Hmax, *per_run;
     int m, n, run_size;
 } Tables;
 
 static inline int tables_size(int s, int m) {
     const int n = s + 2;
-    return m * n + m * s + (m + 1) + m * (s * n + n * n + n + 2 * s * s);
+    return m * n + m * s + (m + 1) + s + m * (s * n + n * n + n + 2 * s * s);
 }
 
 /* One plain solver step of one environment through the block code (a block of one, no outputs);
@@ -298,7 +304,15 @@ static inline __attribute__((always_inline)) void advance_composed(
         int run = 0;
         double last = 0.0; /* the last prediction that held */
         if (*stuck_p) {
-            /* predictions one step at a time, stopping at the first that fails */
+            /* if even the largest holding moment the run could need stays within the smallest
+             * bound, every step holds (with a margin for the predictions' round-off) */
+            double reach = 0.0;
+            for (int q = 0; q < s; q++) reach += T->Hmax[q] * fabs(x[q]);
+            if (reach * (1.0 + 1e-12) <= bc + (bd < 0.0 ? bd : 0.0) * T->lam[1]) {
+                run = R;
+                last = dot(T->H + (R - 1) * s, x, s);
+            }
+            /* else predictions one step at a time, stopping at the first that fails */
             for (; run < R; run++) {
                 const double holding = dot(T->H + run * s, x, s);
                 if (!(fabs(holding) <= bc + bd * T->lam[run + 1])) break;
@@ -414,7 +428,8 @@ static void run_all(const int s, const int n_out, const int n_obs, const int m, 
         T.W = tables;
         T.H = T.W + m * n;
         T.lam = T.H + m * s;
-        T.per_run = T.lam + m + 1;
+        T.Hmax = T.lam + m + 1;
+        T.per_run = T.Hmax + s;
         T.run_size = s * n + n * n + n + 2 * s * s;
         for (Py_ssize_t e = 0; e < E; e++) {
             double *st = state + e * S;
@@ -572,7 +587,52 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     Py_RETURN_NONE;
 }
 
+/* clip_forces(actions, out, high): out = min(max(actions, 0), high) for a float32 or float64
+ * array; returns False, leaving out unwritten, if any entry is NaN or infinite. */
+static PyObject *clip_forces(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "clip_forces(actions, out, high)");
+        return NULL;
+    }
+    const double high = PyFloat_AsDouble(args[2]);
+    if (high == -1.0 && PyErr_Occurred()) return NULL;
+    Py_buffer a, o;
+    if (PyObject_GetBuffer(args[0], &a, PyBUF_SIMPLE | PyBUF_FORMAT) < 0) return NULL;
+    if (PyObject_GetBuffer(args[1], &o, PyBUF_WRITABLE | PyBUF_FORMAT) < 0) {
+        PyBuffer_Release(&a);
+        return NULL;
+    }
+    const char fa = a.format ? a.format[0] : 'B', fo = o.format ? o.format[0] : 'B';
+    const Py_ssize_t n = o.len / (Py_ssize_t)sizeof(double);
+    int finite = 1;
+    if (fo != 'd' || !((fa == 'f' && a.len == n * 4) || (fa == 'd' && a.len == n * 8))) {
+        PyBuffer_Release(&a);
+        PyBuffer_Release(&o);
+        PyErr_SetString(PyExc_ValueError, "clip_forces: actions must be float32 or float64 of out's size");
+        return NULL;
+    }
+    double *out = (double *)o.buf;
+    if (fa == 'f') {
+        const float *in = (const float *)a.buf;
+        for (Py_ssize_t i = 0; i < n; i++) finite &= isfinite(in[i]) != 0;
+        if (finite)
+            for (Py_ssize_t i = 0; i < n; i++) out[i] = clamp((double)in[i], 0.0, high);
+    } else {
+        const double *in = (const double *)a.buf;
+        for (Py_ssize_t i = 0; i < n; i++) finite &= isfinite(in[i]) != 0;
+        if (finite)
+            for (Py_ssize_t i = 0; i < n; i++) out[i] = clamp(in[i], 0.0, high);
+    }
+    PyBuffer_Release(&a);
+    PyBuffer_Release(&o);
+    return PyBool_FromLong(finite);
+}
+
 static PyMethodDef methods[] = {
+    {"clip_forces", (PyCFunction)(void (*)(void))clip_forces, METH_FASTCALL,
+     "clip_forces(actions, out, high): clip float32/float64 actions into [0, high] in out; False "
+     "(out untouched) if any is NaN or infinite."},
     {"advance", (PyCFunction)(void (*)(void))advance, METH_FASTCALL,
      "advance(consts, tables, state, stuck, steps, forcing, command, out, substeps): advance "
      "every environment by `substeps` solver steps in place (see jointgym.dynamics.core)."},

@@ -145,7 +145,7 @@ def composed_tables(stepper: ZOHStepper, lag: float, m: int) -> np.ndarray:
         per_run.append(np.concatenate([LS.ravel(), QS.ravel(), KS, LL.ravel(), QL.ravel()]))
         QS = QS + h * 0.5 * (LS.T @ P @ LS)
         QL = QL + h * 0.5 * (LL.T @ P @ LL)
-    tables = np.concatenate([W.ravel(), H.ravel(), lam, *per_run])
+    tables = np.concatenate([W.ravel(), H.ravel(), lam, np.abs(H).max(axis=0), *per_run])
     return np.ascontiguousarray(tables, dtype=np.float64)
 
 

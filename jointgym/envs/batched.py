@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.dynamics import validation as check
+from jointgym.dynamics._kernel import clip_forces
 from jointgym.dynamics.core import (
     OUT_APPLIED,
     OUT_ENERGY,
@@ -320,17 +321,17 @@ class JointBatch:
     # -- actions ----------------------------------------------------------------------------------
     def normal_force(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
         """The commanded normal force (E,) from an action of ``shape``: clipped into
-        ``[0, N_max]``; a wrong shape or a NaN/inf raises ``ValueError`` (nothing changes)."""
-        array = np.array(action, dtype=np.float64)  # a copy: the batch keeps it
+        ``[0, N_max]``; a wrong shape or a NaN/inf raises ``ValueError`` (nothing changes).
+        Returns a new array."""
+        array = action if type(action) is np.ndarray else np.asarray(action, dtype=np.float64)
         if array.shape != shape:
             raise ValueError(f"action must have shape {shape} (normal force [N]), got shape {array.shape}")
-        array = array.reshape(self.num_envs)
-        low, high = array.min(), array.max()  # NaN propagates into both
-        if not (math.isfinite(low) and math.isfinite(high)):
+        if array.dtype not in (np.float32, np.float64) or not array.flags.c_contiguous:
+            array = np.ascontiguousarray(array, dtype=np.float64)
+        force = np.empty(self.num_envs)
+        if not clip_forces(array, force, self.N_max):
             raise ValueError(f"action must be finite (no NaN or inf); allowed range [0, {self.N_max:g}] N")
-        if low < 0.0 or high > self.N_max:
-            np.clip(array, 0.0, self.N_max, out=array)
-        return array
+        return force
 
     # -- reset ------------------------------------------------------------------------------------
     def _pulse_arrays(self, pulses: Sequence[Pulse]) -> tuple[np.ndarray, ...]:
