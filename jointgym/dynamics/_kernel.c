@@ -404,8 +404,8 @@ static inline __attribute__((always_inline)) void write_results(
     out[4 * E + e] = st[s + 2];
     out[5 * E + e] = st[s + 1];
     for (int i = 0; i < n_out; i++) out[(6 + i) * E + e] = dot(M->Out + i * s, st, s);
-    if (M->obs_identity) /* the rows are the identity: row_i . x is x_i exactly */
-        for (int i = 0; i < n_obs; i++) obs[e * n_obs + i] = (float)(st[i] / M->ObsDiv[i]);
+    if (M->obs_identity) /* the rows are the identity: row_i . x is x_i exactly (n_obs = s) */
+        for (int i = 0; i < s; i++) obs[e * s + i] = (float)(st[i] / M->ObsDiv[i]);
     else
         for (int i = 0; i < n_obs; i++)
             obs[e * n_obs + i] = (float)(dot(M->ObsRows + i * s, st, s) / M->ObsDiv[i]);
