@@ -68,8 +68,7 @@ def flow(A: np.ndarray, tau: np.ndarray, x0: np.ndarray | None, v: np.ndarray) -
     if x0 is not None and np.any(x0):
         u = np.array(x0, dtype=float)
         total += u
-    scale = np.abs(total).max(axis=1)
-    peak = scale.copy()
+    peak = np.abs(total).max(axis=1)
     for k in range(1, 60):
         w = (w @ AT) * (t / (k + 1))
         term = w
@@ -78,12 +77,13 @@ def flow(A: np.ndarray, tau: np.ndarray, x0: np.ndarray | None, v: np.ndarray) -
             term = w + u
         total += term
         size = np.abs(term).max(axis=1)
-        scale = np.abs(total).max(axis=1)
-        peak = np.maximum(peak, size)
-        if np.all(size <= 1e-17 * scale):
-            if np.all(peak <= 10.0 * scale):  # no cancellation of large terms
-                return total
-            break
+        np.maximum(peak, size, out=peak)
+        if k % 4 == 0:  # the sum's own size, checked now and then: it settles after the first terms
+            scale = np.abs(total).max(axis=1)
+            if np.all(size <= 1e-17 * scale):
+                if np.all(peak <= 10.0 * scale):  # no cancellation of large terms
+                    return total
+                break
     phi, psi = _phi_psi(A, tau)
     out = np.einsum("eij,ej->ei", psi, v)
     if x0 is not None:
