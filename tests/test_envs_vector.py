@@ -41,7 +41,6 @@ def test_vector_env_sb3_adapter_and_single_env_agree(kwargs) -> None:
     steps = 1000
     pulses = scenarios()
     forces = actions(steps)
-    exact = kwargs == {}  # n_modes = 1: bit for bit (see jointgym.dynamics.core on batch invariance)
     single = []
     for e in range(N):
         env = TwoBeamEnv(**kwargs)
@@ -75,14 +74,10 @@ def test_vector_env_sb3_adapter_and_single_env_agree(kwargs) -> None:
     assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
     for e in range(N):
         trace, rewards, last = single[e]
-        compare = (
-            np.testing.assert_array_equal
-            if exact
-            else (lambda a, b: np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9))
-        )
-        compare(vtrace[:, e], trace)
-        compare(vrewards[:, e], rewards)
-        compare(np.array(strace)[:-1, e], trace[:-1])
+        # bit for bit: the kernel advances every environment on its own
+        np.testing.assert_array_equal(vtrace[:, e], trace)
+        np.testing.assert_array_equal(vrewards[:, e], rewards)
+        np.testing.assert_array_equal(np.array(strace)[:-1, e], trace[:-1])
         np.testing.assert_allclose(np.array(srewards)[:, e], rewards, rtol=1e-6)
         assert infos[e]["terminal_observation"] == pytest.approx(trace[-1], rel=1e-6)
         assert infos[e]["J"] == pytest.approx(last["J"], rel=1e-9)

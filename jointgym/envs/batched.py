@@ -4,8 +4,10 @@
 environments and does everything an environment does apart from the Gymnasium/SB3 plumbing:
 it validates the settings, draws disturbances with a numpy ``Generator``, resets environments,
 advances them by one control period, and builds observations, rewards and infos as arrays.
-The single environments are a batch of one on this code and the vector environment and the SB3
-adapter a batch of many, so all three give the same trajectory for the same scenario and actions.
+The single environments are a batch of one on this code (through :meth:`JointBatch.step_one`,
+which returns Python values) and the vector environment and the SB3 adapter a batch of many
+(:meth:`JointBatch.step`); the compiled kernel advances each environment on its own, so all three
+give the same trajectory for the same scenario and actions.
 
 A :class:`Plant` says what the batch simulates: the two-beam system or the SDOF joint, with the
 active joint (the action is the normal force) or the paper's passive joint (actions ignored).
