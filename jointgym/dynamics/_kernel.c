@@ -282,6 +282,44 @@ static inline __attribute__((always_inline)) void plain_step(
     acc[3] += o[3];
 }
 
+/* plain_step for an active joint after its pulse: the same operations as the block code's step
+ * without the pulse and passive terms, on the environment's row directly. */
+static inline __attribute__((always_inline)) void plain_step_free(
+    const int s, const double *c, const Matrices *M, double *st, uint8_t *stuck_p, int64_t *steps_p,
+    const double cmd, double *acc) {
+    const double h = c[H_H], lag = c[H_LAG], neg_inv_g_M = c[H_NEG_INV_GM];
+    double xf[MAX_S], xl[MAX_S];
+    const double *x = st;
+    const double theta = dot(M->D1, x, s);
+    const double applied = lag != 0.0 ? cmd + (st[s + 1] - cmd) * lag : cmd;
+    const double bound = st[s] * c[H_R] * applied;
+    for (int i = 0; i < s; i++) xf[i] = dot(M->Phi + i * s, x, s);
+    const double sticking = dot(M->D2Phi, x, s) * neg_inv_g_M;
+    double moment = clamp(sticking, -bound, bound);
+    int stuck_new = fabs(sticking) <= bound && bound > 0.0;
+    for (int i = 0; i < s; i++) xf[i] += M->Gamma[i] * moment;
+    if (*stuck_p) {
+        const double holding = dot(M->holdPhiL, x, s);
+        if (fabs(holding) <= bound) {
+            for (int i = 0; i < s; i++) xl[i] = dot(M->PhiL + i * s, x, s);
+            memcpy(xf, xl, sizeof(double) * s);
+            moment = holding;
+            stuck_new = 1;
+        }
+    }
+    const double theta_new = dot(M->D1, xf, s);
+    const double energy_new = energy_of(M->P, xf, s);
+    acc[0] += 0.5 * h * (st[s + 2] + energy_new);
+    acc[1] += moment * (theta_new - theta);
+    acc[2] = moment;
+    acc[3] += stuck_new;
+    memcpy(st, xf, sizeof(double) * s);
+    st[s + 1] = applied;
+    st[s + 2] = energy_new;
+    *stuck_p = (uint8_t)stuck_new;
+    *steps_p += 1;
+}
+
 static inline __attribute__((always_inline)) void advance_composed(
     const int s, const double *c, const Matrices *M, const Tables *T, double *st, uint8_t *stuck_p,
     int64_t *steps_p, const double *fe, const double *cmd, double *o) {
@@ -382,7 +420,7 @@ static inline __attribute__((always_inline)) void advance_composed(
             j += run;
         }
         if (j < m) { /* the step in which a decision changes */
-            plain_step(s, c, M, st, stuck_p, steps_p, fe, cmd, acc);
+            plain_step_free(s, c, M, st, stuck_p, steps_p, cmd[0], acc);
             j++;
         }
     }
