@@ -133,6 +133,8 @@ def test_simulate_sdof_and_stepper():
         JointCore(system, 1e-4, 2, actuator_tau=-1.0)
     with pytest.raises(ValueError, match="^joint_stiffness must be >= 0"):
         TwoBeamModel().system(joint_stiffness=-1.0)
+    with pytest.raises(ValueError, match="n_modes at most 32 per beam"):
+        JointCore(TwoBeamModel(TwoBeamParams(n_modes=33)).system(), 1e-4, 2)
 
 
 def test_clip_normal_force():

@@ -47,7 +47,7 @@ enum {
     H_S, H_NOUT, H_H, H_R, H_LAG, H_GM, H_NEG_INV_GM, H_PASSIVE, H_PK0, H_PK1, H_CONS, H_NOBS,
     H_OBS_IDENTITY, HEADER = 16
 };
-#define MAX_S 64
+#define MAX_S 128 /* the largest state: 32 modes per beam */
 
 typedef struct {
     const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *P, *Out, *ObsRows, *ObsDiv;
@@ -681,4 +681,11 @@ static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
                                     "Compiled fixed-step joint solver (jointgym.dynamics.core).",
                                     -1, methods};
 
-PyMODINIT_FUNC PyInit__kernel(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__kernel(void) {
+    PyObject *mod = PyModule_Create(&module);
+    if (mod != NULL && PyModule_AddIntConstant(mod, "MAX_STATE", MAX_S) < 0) {
+        Py_DECREF(mod);
+        return NULL;
+    }
+    return mod;
+}

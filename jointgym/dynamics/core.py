@@ -185,6 +185,11 @@ class JointCore:
         self._lag = float(np.exp(-self.h / self.actuator_tau)) if self.actuator_tau > 0 else 0.0
         s = system.size
         E = self.n_envs
+        if s > _kernel.MAX_STATE:
+            raise ValueError(
+                f"the model's state has {s} entries; the solver kernel takes at most {_kernel.MAX_STATE} "
+                f"(n_modes at most {_kernel.MAX_STATE // 4} per beam)"
+            )
         rows = np.zeros((0, s)) if output_rows is None else np.atleast_2d(np.asarray(output_rows, float))
         if rows.shape[1] != s:
             raise ValueError(f"output_rows must have shape (n_out, {s}), got {rows.shape}")
