@@ -68,3 +68,16 @@ def test_flow_equals_the_exponentials(n_modes: int, longest: float) -> None:
         ref = want if start is not None else np.einsum("eij,ej->ei", psi, v)
         err = np.abs(got - ref).max(axis=1) / np.abs(ref).max(axis=1)
         assert err.max() < 1e-12
+
+
+@pytest.mark.parametrize("n_modes", [1, 3])
+def test_flow_of_a_row_does_not_depend_on_its_batch(n_modes: int) -> None:
+    """A row sums its own series and falls back on its own: alone, or beside a row that needs many
+    more terms (or the exponentials), it gets the same numbers, bit for bit."""
+    model = TwoBeamModel(TwoBeamParams(n_modes=n_modes))
+    A = model.system().A
+    v = model.force_vector(np.array([1, 2, 1]), np.array([0.25, 0.6, 0.4])) * 20.0
+    tau = np.array([0.002, 0.3, 1e-4])
+    together = flow(A, tau, None, v)
+    for e in range(3):
+        np.testing.assert_array_equal(flow(A, tau[e : e + 1], None, v[e : e + 1])[0], together[e])

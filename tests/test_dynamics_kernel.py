@@ -165,6 +165,93 @@ def test_kernel_equals_the_numpy_reference_sdof() -> None:
     assert switches > 10
 
 
+@pytest.mark.parametrize("substeps", [1, 10])
+def test_kernel_equals_the_numpy_reference_in_several_blocks(substeps: int) -> None:
+    """37 environments (more than two blocks of 16), frictionless joints (mu = 0), pulses that end
+    exactly on a solver step, lag: the block path (1 substep) and the composed one (10)."""
+    rng = np.random.default_rng(21)
+    model = TwoBeamModel(TwoBeamParams(n_modes=1))
+    system = model.system()
+    E = 37
+    beam, x, amp, dur = rng.choice([1, 2], E), rng.uniform(0.1, 0.9, E), rng.uniform(5, 50, E), np.zeros(E)
+    dur[:12] = 0.005  # ends on a step of h = 1e-4
+    dur[12:] = rng.uniform(0.002, 0.02, E - 12)
+    G = model.force_vector(beam, x)
+    x0 = np.zeros((E, system.size))
+    mu = rng.uniform(0.2, 0.6, E)
+    mu[:5] = 0.0
+    core = JointCore(system, 1e-4, E, actuator_tau=0.0015)
+    core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
+    ref = NumpyReference(system, 1e-4, None, 0.0015, x0, G, amp, dur, mu)
+    switches = compare(core, ref, forces(rng, 1500 // substeps, E), substeps)
+    assert switches > 20
+
+
+def test_kernel_refuses_bad_commands_and_mismatched_tables_before_any_change() -> None:
+    from jointgym.dynamics import _kernel
+
+    system = TwoBeamModel(TwoBeamParams(n_modes=1)).system()
+    core = JointCore(system, 1e-4, 3)
+    rng = np.random.default_rng(0)
+    G = np.tile(TwoBeamModel().force_vector(1, 0.25), (3, 1))
+    ones = np.ones(3)
+    core.reset(np.arange(3), np.zeros((3, 4)), G, 25.0 * ones, 0.01 * ones, 0.5 * ones, ones)
+    core.advance(rng.uniform(0, 50, 3), 10)
+    before = (core.x.copy(), core.stuck.copy(), core.step_count.copy())
+    for bad in (np.array([1.0, np.nan, 2.0]), np.array([1.0, -1.0, 2.0]), np.array([np.inf, 0.0, 0.0])):
+        with pytest.raises(ValueError, match="command must be finite and >= 0"):
+            core.advance_into(bad, 10)
+    with pytest.raises(ValueError, match="substeps must be in"):
+        core.advance_into(np.zeros(3), 2**31)
+    passive = JointCore(system, 1e-4, 3, passive=PassiveLaw(k0=10.0))
+    with pytest.raises(ValueError, match="tables do not match"):  # a passive joint has no runs
+        _kernel.advance(passive._consts, core._tables[10], passive._state, passive.stuck, passive.step_count,
+                        passive._forcing, np.zeros(3), np.empty((6, 3)), passive._no_obs, 10)
+    with pytest.raises(ValueError, match="tables do not match"):  # tables for another substep count
+        _kernel.advance(core._consts, core._tables[10], core._state, core.stuck, core.step_count,
+                        core._forcing, np.zeros(3), np.empty((6, 3)), core._no_obs, 5)
+    read_only = core._state.copy()
+    read_only.flags.writeable = False
+    with pytest.raises(ValueError, match="state must be a C-contiguous writable array"):
+        _kernel.advance(core._consts, core._tables[10], read_only, core.stuck, core.step_count,
+                        core._forcing, np.zeros(3), np.empty((6, 3)), core._no_obs, 10)
+    for name, value in (("stuck", core.stuck.astype(np.int64)), ("command", np.zeros(3, dtype=np.float32))):
+        args = dict(consts=core._consts, tables=core._tables[10], state=core._state, stuck=core.stuck,
+                    steps=core.step_count, forcing=core._forcing, command=np.zeros(3), out=np.empty((6, 3)),
+                    obs=core._no_obs)
+        args[name] = value
+        with pytest.raises(ValueError, match=name):
+            _kernel.advance(*args.values(), 10)
+    for now, then in zip((core.x, core.stuck, core.step_count), before, strict=True):
+        np.testing.assert_array_equal(now, then)
+
+
+def test_kernel_runs_on_a_small_thread_stack() -> None:
+    """Its scratch is on the heap: the largest state it takes runs in a thread with a 256 KiB stack."""
+    import threading
+
+    system = TwoBeamModel(TwoBeamParams(n_modes=32)).system()
+    cores = [JointCore(system, 1e-4, 20) for _ in range(2)]  # built here: LAPACK wants a big stack
+    for core in cores:
+        core.x[:] = 1e-6
+        core.stuck[::2] = True
+    cores[0].advance(np.zeros(20), 3)  # the composed tables, also numpy's
+    results = []
+
+    def work() -> None:
+        results.append(cores[0].advance(np.full(20, 30.0), 3).energy)
+        results.append(cores[1].advance(np.full(20, 30.0), 1).energy)
+
+    old = threading.stack_size(256 * 1024)
+    try:
+        thread = threading.Thread(target=work)
+        thread.start()
+        thread.join()
+    finally:
+        threading.stack_size(old)
+    assert len(results) == 2 and all(np.all(np.isfinite(r)) for r in results)
+
+
 def test_kernel_rejects_mismatched_arrays_and_changes_nothing() -> None:
     """Arrays of the wrong size or layout raise ValueError naming the array, before any state
     is written."""

@@ -9,7 +9,7 @@ import pytest
 
 import jointgym  # noqa: F401
 from jointgym.dynamics import JointCore, TwoBeamModel, TwoBeamParams, reference_energy
-from jointgym.dynamics.pulse import PAPER_PULSE, sample_pulses
+from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, sample_pulses
 from jointgym.envs import make_sb3_vec_env
 from jointgym.envs.two_beam import TwoBeamEnv, TwoBeamVectorEnv
 
@@ -123,6 +123,26 @@ def test_ppo_trains_on_the_sb3_adapter() -> None:
     model.learn(total_timesteps=512)
     assert len(model.ep_info_buffer) >= 8
     assert all(np.isfinite(e["r"]) and e["l"] == 50 for e in model.ep_info_buffer)
+
+
+def test_vector_and_single_env_agree_with_three_modes_and_a_long_pulse() -> None:
+    """Beside a long pulse (whose reset terms take the exponentials), each environment of a
+    vector env gets the numbers it gets alone, bit for bit: E_ref, rewards, observations."""
+    pulses = [PAPER_PULSE, Pulse(beam=2, x=0.6, amp=20.0, dur=0.3), Pulse(beam=1, x=0.8, amp=9.0, dur=0.003)]
+    options = {"pulse": [{"beam": p.beam, "x": p.x, "amp": p.amp, "dur": p.dur} for p in pulses]}
+    venv = TwoBeamVectorEnv(num_envs=3, n_modes=3, T=0.1)
+    vobs, vinfo = venv.reset(seed=1, options=options)
+    forces = np.random.default_rng(4).uniform(0.0, 120.0, (100, 3, 1)).astype(np.float32)
+    vtrace = [venv.step(a) for a in forces[:-1]]
+    for e in range(3):
+        env = TwoBeamEnv(n_modes=3, T=0.1)
+        obs, info = env.reset(seed=1, options={"pulse": options["pulse"][e]})
+        assert info["energy_ref"] == vinfo["energy_ref"][e]
+        np.testing.assert_array_equal(obs, vobs[e])
+        for k, a in enumerate(forces[:-1]):
+            obs, reward, *_ = env.step(a[e])
+            np.testing.assert_array_equal(obs, vtrace[k][0][e])
+            assert reward == vtrace[k][1][e]
 
 
 @pytest.mark.parametrize("tau", [0.0, 0.003])

@@ -76,17 +76,22 @@ static inline double energy_of(const double *P, const double *x, int s) {
  * into vector instructions, and the environments' independent chains of dependent operations
  * overlap. Every environment still sees exactly its own arithmetic, in the same order. */
 #define BLOCK 16
+#define SCRATCH_ARRAYS 9
+#define MAX_SUBSTEPS (1 << 20)
+#define MAX_ROWS (1 << 20)
 
 static inline __attribute__((always_inline)) void advance_block(
     const int s, const int BS, const double *c, const Matrices *M, double *state, uint8_t *stuck_p,
     int64_t *steps_p, const double *forcing, const double *command, double *out4, const int nb,
-    const int substeps) {
+    const int substeps, double *scratch) {
     const double h = c[H_H], r = c[H_R], lag = c[H_LAG], g_M = c[H_GM], neg_inv_g_M = c[H_NEG_INV_GM];
     const int passive = c[H_PASSIVE] != 0.0;
     const double pk0 = c[H_PK0], pk1 = c[H_PK1], cons_gain = c[H_CONS];
     const int S = s + 3, F = 4 * s + 3;
-    double x[MAX_S][BLOCK], xf[MAX_S][BLOCK], xl[MAX_S][BLOCK], force[MAX_S][BLOCK], fl[MAX_S][BLOCK];
-    double full[MAX_S][BLOCK], partial[MAX_S][BLOCK], full_l[MAX_S][BLOCK], partial_l[MAX_S][BLOCK];
+    /* (s, BS) arrays in `scratch` (SCRATCH_ARRAYS * s * BLOCK doubles), element (i, b) at i * BS + b */
+    double *x = scratch, *xf = x + s * BS, *xl = xf + s * BS, *force = xl + s * BS, *fl = force + s * BS;
+    double *full = fl + s * BS, *partial = full + s * BS, *full_l = partial + s * BS;
+    double *partial_l = full_l + s * BS;
     double f_hold[BLOCK], tail[BLOCK], mu_r[BLOCK], applied[BLOCK], energy[BLOCK], cmd[BLOCK];
     double theta[BLOCK], cons[BLOCK], bound[BLOCK], rate[BLOCK], moment[BLOCK], holding[BLOCK];
     double integral[BLOCK], work_sum[BLOCK], stuck_steps[BLOCK], tmp[BLOCK];
@@ -97,11 +102,11 @@ static inline __attribute__((always_inline)) void advance_block(
         const int e = b < nb ? b : nb - 1;  /* pad a short block with copies of its last row */
         const double *st = state + e * S, *fe = forcing + e * F;
         for (int i = 0; i < s; i++) {
-            x[i][b] = st[i];
-            full[i][b] = fe[i];
-            partial[i][b] = fe[s + i];
-            full_l[i][b] = fe[2 * s + i];
-            partial_l[i][b] = fe[3 * s + i];
+            x[(i) * BS + b] = st[i];
+            full[(i) * BS + b] = fe[i];
+            partial[(i) * BS + b] = fe[s + i];
+            full_l[(i) * BS + b] = fe[2 * s + i];
+            partial_l[(i) * BS + b] = fe[3 * s + i];
         }
         mu_r[b] = st[s] * r;
         applied[b] = st[s + 1];
@@ -119,7 +124,7 @@ static inline __attribute__((always_inline)) void advance_block(
     for (int j = 0; j < substeps; j++) {
         for (b = 0; b < BS; b++) {
             double acc = 0.0;
-            for (int i = 0; i < s; i++) acc += M->D1[i] * x[i][b];
+            for (int i = 0; i < s; i++) acc += M->D1[i] * x[(i) * BS + b];
             theta[b] = acc;
         }
         if (passive) {
@@ -137,12 +142,12 @@ static inline __attribute__((always_inline)) void advance_block(
         for (int i = 0; i < s; i++)
             for (b = 0; b < BS; b++) {
                 double acc = 0.0;
-                for (int q = 0; q < s; q++) acc += M->Phi[i * s + q] * x[q][b];
-                xf[i][b] = acc;
+                for (int q = 0; q < s; q++) acc += M->Phi[i * s + q] * x[(q) * BS + b];
+                xf[(i) * BS + b] = acc;
             }
         for (b = 0; b < BS; b++) {
             double acc = 0.0;
-            for (int q = 0; q < s; q++) acc += M->D2Phi[q] * x[q][b];
+            for (int q = 0; q < s; q++) acc += M->D2Phi[q] * x[(q) * BS + b];
             rate[b] = acc;
         }
         const int pulse_now = pulse_left; /* some environment of the block is in its pulse */
@@ -153,19 +158,19 @@ static inline __attribute__((always_inline)) void advance_block(
             }
             for (int i = 0; i < s; i++)
                 for (b = 0; b < BS; b++) {
-                    force[i][b] = on_full[b] ? full[i][b] : (on[b] ? partial[i][b] : 0.0);
-                    fl[i][b] = on_full[b] ? full_l[i][b] : (on[b] ? partial_l[i][b] : 0.0);
-                    xf[i][b] += force[i][b];
+                    force[(i) * BS + b] = on_full[b] ? full[(i) * BS + b] : (on[b] ? partial[(i) * BS + b] : 0.0);
+                    fl[(i) * BS + b] = on_full[b] ? full_l[(i) * BS + b] : (on[b] ? partial_l[(i) * BS + b] : 0.0);
+                    xf[(i) * BS + b] += force[(i) * BS + b];
                 }
             for (b = 0; b < BS; b++) {
                 double acc = 0.0;
-                for (int q = 0; q < s; q++) acc += force[q][b] * M->D2[q];
+                for (int q = 0; q < s; q++) acc += force[(q) * BS + b] * M->D2[q];
                 rate[b] += acc;
             }
         }
         if (passive) {
             for (int i = 0; i < s; i++)
-                for (b = 0; b < BS; b++) xf[i][b] += M->Gamma[i] * cons[b];
+                for (b = 0; b < BS; b++) xf[(i) * BS + b] += M->Gamma[i] * cons[b];
             for (b = 0; b < BS; b++) rate[b] += g_M * cons[b];
         }
         for (b = 0; b < BS; b++) {
@@ -174,27 +179,27 @@ static inline __attribute__((always_inline)) void advance_block(
             stuck_new[b] = fabs(sticking) <= bound[b] && bound[b] > 0.0;
         }
         for (int i = 0; i < s; i++)
-            for (b = 0; b < BS; b++) xf[i][b] += M->Gamma[i] * moment[b];
+            for (b = 0; b < BS; b++) xf[(i) * BS + b] += M->Gamma[i] * moment[b];
         int any_stuck = 0;
         for (b = 0; b < BS; b++) any_stuck |= stuck[b];
         if (any_stuck) {
             for (b = 0; b < BS; b++) {
                 double acc = 0.0;
-                for (int q = 0; q < s; q++) acc += M->holdPhiL[q] * x[q][b];
+                for (int q = 0; q < s; q++) acc += M->holdPhiL[q] * x[(q) * BS + b];
                 holding[b] = acc;
             }
             for (int i = 0; i < s; i++)
                 for (b = 0; b < BS; b++) {
                     double acc = 0.0;
-                    for (int q = 0; q < s; q++) acc += M->PhiL[i * s + q] * x[q][b];
-                    xl[i][b] = acc;
+                    for (int q = 0; q < s; q++) acc += M->PhiL[i * s + q] * x[(q) * BS + b];
+                    xl[(i) * BS + b] = acc;
                 }
             if (pulse_now) {
                 for (int i = 0; i < s; i++)
-                    for (b = 0; b < BS; b++) xl[i][b] += fl[i][b];
+                    for (b = 0; b < BS; b++) xl[(i) * BS + b] += fl[(i) * BS + b];
                 for (b = 0; b < BS; b++) {
                     double acc = 0.0;
-                    for (int q = 0; q < s; q++) acc += fl[q][b] * M->hold_row[q];
+                    for (int q = 0; q < s; q++) acc += fl[(q) * BS + b] * M->hold_row[q];
                     holding[b] += acc;
                     holding[b] += f_hold[b] * (double)((k[b] + 1) < steps_on[b] + (tail[b] > 0.0));
                 }
@@ -203,22 +208,22 @@ static inline __attribute__((always_inline)) void advance_block(
                 for (b = 0; b < BS; b++) holding[b] -= cons[b];
             for (b = 0; b < BS; b++) {
                 const int hold = stuck[b] && fabs(holding[b]) <= bound[b];
-                for (int i = 0; i < s; i++) xf[i][b] = hold ? xl[i][b] : xf[i][b];
+                for (int i = 0; i < s; i++) xf[(i) * BS + b] = hold ? xl[(i) * BS + b] : xf[(i) * BS + b];
                 moment[b] = hold ? holding[b] : moment[b];
                 stuck_new[b] |= hold;
             }
         }
         for (b = 0; b < BS; b++) {
             double acc = 0.0;
-            for (int i = 0; i < s; i++) acc += M->D1[i] * xf[i][b];
+            for (int i = 0; i < s; i++) acc += M->D1[i] * xf[(i) * BS + b];
             tmp[b] = acc; /* theta at the end of the step */
         }
         for (b = 0; b < BS; b++) {
             double acc = 0.0;
             for (int i = 0; i < s; i++) {
                 double row = 0.0;
-                for (int q = 0; q < s; q++) row += M->P[i * s + q] * xf[q][b];
-                acc += xf[i][b] * row;
+                for (int q = 0; q < s; q++) row += M->P[i * s + q] * xf[(q) * BS + b];
+                acc += xf[(i) * BS + b] * row;
             }
             double energy_new = 0.5 * acc;
             if (passive) energy_new += cons_gain * fabs(tmp[b]);
@@ -230,13 +235,13 @@ static inline __attribute__((always_inline)) void advance_block(
             k[b]++;
         }
         for (int i = 0; i < s; i++)
-            for (b = 0; b < BS; b++) x[i][b] = xf[i][b];
+            for (b = 0; b < BS; b++) x[(i) * BS + b] = xf[(i) * BS + b];
         if (pulse_now)
             for (b = 0, pulse_left = 0; b < BS; b++) pulse_left |= k[b] <= steps_on[b];
     }
     for (b = 0; b < nb; b++) {
         double *st = state + b * S, *o = out4 + 4 * b;
-        for (int i = 0; i < s; i++) st[i] = x[i][b];
+        for (int i = 0; i < s; i++) st[i] = x[(i) * BS + b];
         st[s + 1] = applied[b];
         st[s + 2] = energy[b];
         stuck_p[b] = (uint8_t)stuck[b];
@@ -252,6 +257,7 @@ static inline __attribute__((always_inline)) void advance_block(
 /* Composed maps for runs of i = 1..m solver steps (built by jointgym.dynamics.core.composed_tables).
  * n = s + 2 and z = [x, sigma mu r N_c, sigma mu r (N_0 - N_c)] (slip moment of step l of a run:
  * z_c + z_d lam^l, with lam the actuator lag per step):
+ *   header (3)   s, m, actuator lag per step
  *   W    (m, n)  sticking moment of step l of a slip run: W[l-1] . z
  *   H    (m, s)  holding moment of step l of a locked run: H[l-1] . x
  *   lam  (m + 1) lag^l (lam[0] = 1; 0 for l >= 1 without lag)
@@ -259,23 +265,24 @@ static inline __attribute__((always_inline)) void advance_block(
  *   then per run length i: LS (s, n) state after a slip run, QS (n, n) h sum_{l<i} E_l of it,
  *   KS (n) sum_l lam^l (theta_l - theta_{l-1}) of it, LL (s, s) state after a locked run,
  *   QL (s, s) h sum_{l<i} E_l of it. */
+#define TABLES_HEADER 3 /* s, m, lag: checked against the call */
 typedef struct {
     const double *W, *H, *lam, *Hmax, *per_run;
     int m, n, run_size;
 } Tables;
 
-static inline int tables_size(int s, int m) {
-    const int n = s + 2;
-    return m * n + m * s + (m + 1) + s + m * (s * n + n * n + n + 2 * s * s);
+static inline Py_ssize_t tables_size(Py_ssize_t s, Py_ssize_t m) {
+    const Py_ssize_t n = s + 2;
+    return TABLES_HEADER + m * n + m * s + (m + 1) + s + m * (s * n + n * n + n + 2 * s * s);
 }
 
 /* One plain solver step of one environment through the block code (a block of one, no outputs);
  * returns its integral, work, friction moment and stuck flag in acc (added / set). */
-static inline __attribute__((always_inline)) void plain_step(
+static inline void plain_step(
     const int s, const double *c, const Matrices *M, double *st, uint8_t *stuck_p, int64_t *steps_p,
-    const double *fe, const double *cmd, double *acc) {
+    const double *fe, const double *cmd, double *acc, double *scratch) {
     double o[4];
-    advance_block(s, 1, c, M, st, stuck_p, steps_p, fe, cmd, o, 1, 1);
+    advance_block(s, 1, c, M, st, stuck_p, steps_p, fe, cmd, o, 1, 1, scratch);
     acc[0] += o[0];
     acc[1] += o[1];
     acc[2] = o[2];
@@ -322,7 +329,7 @@ static inline __attribute__((always_inline)) void plain_step_free(
 
 static inline __attribute__((always_inline)) void advance_composed(
     const int s, const double *c, const Matrices *M, const Tables *T, double *st, uint8_t *stuck_p,
-    int64_t *steps_p, const double *fe, const double *cmd, double *o) {
+    int64_t *steps_p, const double *fe, const double *cmd, double *o, double *scratch) {
     const int m = T->m, n = s + 2;
     const double h = c[H_H], r = c[H_R];
     const int64_t steps_on = (int64_t)fe[4 * s + 1];
@@ -331,7 +338,7 @@ static inline __attribute__((always_inline)) void advance_composed(
     int j = 0;
     while (j < m) {
         if (*steps_p <= steps_on) { /* the pulse acts in this step */
-            plain_step(s, c, M, st, stuck_p, steps_p, fe, cmd, acc);
+            plain_step(s, c, M, st, stuck_p, steps_p, fe, cmd, acc, scratch);
             j++;
             continue;
         }
@@ -451,19 +458,21 @@ static inline __attribute__((always_inline)) void write_results(
 
 
 /* The loop over environments. */
-static void run_all(const int s, const int n_out, const int n_obs, const int m, const double *c,
+static int run_all(const int s, const int n_out, const int n_obs, const int m, const double *c,
                     const Matrices *Mp, const double *tables, double *state, uint8_t *stuck,
                     int64_t *steps, const double *forcing, const double *command, double *out,
                     float *obs, const Py_ssize_t E) {
     const Matrices M = *Mp;
     const int S = s + 3, F = 4 * s + 3;
     double o4[4 * BLOCK];
+    double *scratch = (double *)PyMem_Malloc(sizeof(double) * SCRATCH_ARRAYS * s * BLOCK);
+    if (scratch == NULL) return -1;
     if (tables != NULL) {
         Tables T;
         const int n = s + 2;
         T.m = m;
         T.n = n;
-        T.W = tables;
+        T.W = tables + TABLES_HEADER;
         T.H = T.W + m * n;
         T.lam = T.H + m * s;
         T.Hmax = T.lam + m + 1;
@@ -473,17 +482,18 @@ static void run_all(const int s, const int n_out, const int n_obs, const int m, 
             double *st = state + e * S;
             const double *fe = forcing + e * F, *ce = command + e;
             if (s == 4)
-                advance_composed(4, c, &M, &T, st, stuck + e, steps + e, fe, ce, o4);
+                advance_composed(4, c, &M, &T, st, stuck + e, steps + e, fe, ce, o4, scratch);
             else if (s == 2)
-                advance_composed(2, c, &M, &T, st, stuck + e, steps + e, fe, ce, o4);
+                advance_composed(2, c, &M, &T, st, stuck + e, steps + e, fe, ce, o4, scratch);
             else
-                advance_composed(s, c, &M, &T, st, stuck + e, steps + e, fe, ce, o4);
+                advance_composed(s, c, &M, &T, st, stuck + e, steps + e, fe, ce, o4, scratch);
             if (s == 4)
                 write_results(4, n_out, n_obs, &M, st, o4, out, obs, e, E);
             else
                 write_results(s, n_out, n_obs, &M, st, o4, out, obs, e, E);
         }
-        return;
+        PyMem_Free(scratch);
+        return 0;
     }
     for (Py_ssize_t e = 0; e < E; e += BLOCK) {
         const int nb = E - e < BLOCK ? (int)(E - e) : BLOCK;
@@ -493,20 +503,22 @@ static void run_all(const int s, const int n_out, const int n_obs, const int m, 
         int64_t *sp = steps + e;
         /* a lone environment (the single env) runs in a block of one */
         if (nb == 1 && s == 4)
-            advance_block(4, 1, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+            advance_block(4, 1, c, &M, st, sk, sp, fe, ce, o4, nb, m, scratch);
         else if (nb == 1 && s == 2)
-            advance_block(2, 1, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+            advance_block(2, 1, c, &M, st, sk, sp, fe, ce, o4, nb, m, scratch);
         else if (nb == 1)
-            advance_block(s, 1, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+            advance_block(s, 1, c, &M, st, sk, sp, fe, ce, o4, nb, m, scratch);
         else if (s == 4)
-            advance_block(4, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+            advance_block(4, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m, scratch);
         else if (s == 2)
-            advance_block(2, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+            advance_block(2, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m, scratch);
         else
-            advance_block(s, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m);
+            advance_block(s, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m, scratch);
         for (int b = 0; b < nb; b++)
             write_results(s, n_out, n_obs, &M, st + b * S, o4 + 4 * b, out, obs, e + b, E);
     }
+    PyMem_Free(scratch);
+    return 0;
 }
 
 static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
@@ -518,8 +530,8 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     }
     const long substeps = PyLong_AsLong(args[9]);
     if (substeps == -1 && PyErr_Occurred()) return NULL;
-    if (substeps < 1) {
-        PyErr_SetString(PyExc_ValueError, "substeps must be >= 1");
+    if (substeps < 1 || substeps > MAX_SUBSTEPS) {
+        PyErr_Format(PyExc_ValueError, "substeps must be in [1, %d], got %ld", MAX_SUBSTEPS, substeps);
         return NULL;
     }
     /* consts, tables, state, stuck, steps, forcing, command, out */
@@ -549,7 +561,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
                          : held == 4 ? "int64"
                          : held == 8 ? "float32"
                                      : "float64",
-                         v[held].format);
+                         f);
             held++;
             ok = 0;
             break;
@@ -563,12 +575,15 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
             PyErr_SetString(PyExc_ValueError, "consts is too short");
             ok = 0;
         } else {
-            s = (int)c[H_S];
-            n_out = (int)c[H_NOUT];
-            n_obs = (int)c[H_NOBS];
-            if (s < 1 || s > MAX_S || n_out < 0 || n_obs < 0 ||
-                v[0].len != (Py_ssize_t)sizeof(double) *
-                                (HEADER + 3 * s * s + 6 * s + n_out * s + n_obs * (s + 1))) {
+            const int counts_ok = c[H_S] >= 1 && c[H_S] <= MAX_S && c[H_S] == floor(c[H_S]) &&
+                                  c[H_NOUT] >= 0 && c[H_NOUT] <= MAX_ROWS && c[H_NOUT] == floor(c[H_NOUT]) &&
+                                  c[H_NOBS] >= 0 && c[H_NOBS] <= MAX_ROWS && c[H_NOBS] == floor(c[H_NOBS]);
+            s = counts_ok ? (int)c[H_S] : 0;
+            n_out = counts_ok ? (int)c[H_NOUT] : 0;
+            n_obs = counts_ok ? (int)c[H_NOBS] : 0;
+            const Py_ssize_t S_ = s, no = n_out, nb = n_obs;
+            if (!counts_ok ||
+                v[0].len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * S_ * S_ + 6 * S_ + no * S_ + nb * (S_ + 1))) {
                 PyErr_SetString(PyExc_ValueError, "consts does not match its header");
                 ok = 0;
             }
@@ -589,10 +604,23 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
                              want[i]);
                 ok = 0;
             }
-        if (ok && v[1].len != 0 &&
-            v[1].len != (Py_ssize_t)sizeof(double) * tables_size(s, (int)substeps)) {
-            PyErr_SetString(PyExc_ValueError, "tables do not match substeps and the state size");
-            ok = 0;
+        if (ok && v[1].len != 0) {
+            const double *t = (const double *)v[1].buf;
+            const double *c = (const double *)v[0].buf;
+            if (v[1].len != (Py_ssize_t)sizeof(double) * tables_size(s, substeps) || t[0] != s ||
+                t[1] != (double)substeps || t[2] != c[H_LAG] || c[H_PASSIVE] != 0.0) {
+                PyErr_SetString(PyExc_ValueError,
+                                "tables do not match the constants and substeps (or the joint is passive)");
+                ok = 0;
+            }
+        }
+        for (Py_ssize_t e = 0; ok && e < E; e++) {
+            const double f = ((const double *)v[6].buf)[e];
+            if (!(f >= 0.0) || !isfinite(f)) {
+                PyErr_Format(PyExc_ValueError,
+                             "command must be finite and >= 0 (normal force [N]); entry %zd is not", e);
+                ok = 0;
+            }
         }
     }
     if (ok) {
@@ -617,8 +645,11 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         int64_t *steps = (int64_t *)v[4].buf;
         const double *forcing = (const double *)v[5].buf, *command = (const double *)v[6].buf;
         const double *tables = v[1].len ? (const double *)v[1].buf : NULL;
-        run_all(s, n_out, n_obs, (int)substeps, c, &M, tables, state, stuck, steps, forcing, command, out,
-                (float *)v[8].buf, E);
+        if (run_all(s, n_out, n_obs, (int)substeps, c, &M, tables, state, stuck, steps, forcing, command,
+                    out, (float *)v[8].buf, E) < 0) {
+            PyErr_NoMemory();
+            ok = 0;
+        }
     }
     for (int i = 0; i < held; i++) PyBuffer_Release(&v[i]);
     if (!ok) return NULL;
@@ -635,13 +666,20 @@ static PyObject *clip_forces(PyObject *self, PyObject *const *args, Py_ssize_t n
     }
     const double high = PyFloat_AsDouble(args[2]);
     if (high == -1.0 && PyErr_Occurred()) return NULL;
+    if (!(high >= 0.0) || !isfinite(high)) {
+        PyErr_SetString(PyExc_ValueError, "clip_forces: high must be finite and >= 0");
+        return NULL;
+    }
     Py_buffer a, o;
     if (PyObject_GetBuffer(args[0], &a, PyBUF_SIMPLE | PyBUF_FORMAT) < 0) return NULL;
     if (PyObject_GetBuffer(args[1], &o, PyBUF_WRITABLE | PyBUF_FORMAT) < 0) {
         PyBuffer_Release(&a);
         return NULL;
     }
-    const char fa = a.format ? a.format[0] : 'B', fo = o.format ? o.format[0] : 'B';
+    const char *fa_s = a.format ? a.format : "B", *fo_s = o.format ? o.format : "B";
+    if (fa_s[0] == '<' || fa_s[0] == '=' || fa_s[0] == '@') fa_s++;
+    if (fo_s[0] == '<' || fo_s[0] == '=' || fo_s[0] == '@') fo_s++;
+    const char fa = fa_s[1] == '\0' ? fa_s[0] : '?', fo = fo_s[1] == '\0' ? fo_s[0] : '?';
     const Py_ssize_t n = o.len / (Py_ssize_t)sizeof(double);
     int finite = 1;
     if (fo != 'd' || !((fa == 'f' && a.len == n * 4) || (fa == 'd' && a.len == n * 8))) {

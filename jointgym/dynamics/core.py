@@ -25,23 +25,20 @@ import numpy as np
 
 from jointgym.dynamics import _kernel
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.fixed_step import ZOHStepper, flow
+from jointgym.dynamics.fixed_step import ZOHStepper, flow, row_products
 from jointgym.dynamics.joints import PassiveLaw, clip_normal_force
 from jointgym.dynamics.model import LinearJointSystem
 
 #: the kernel's header length and slots (``_kernel.c``)
 _HEADER = 16
+#: composed tables larger than this (float64 entries) are not built: the plain steps are taken
+_MAX_TABLE_ENTRIES = 8_000_000
 
 
 def rows_matmul(X: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """``X @ A`` for a batch ``X`` (n, p) whose rows do not depend on ``n``.
-
-    numpy sends a one-row product to BLAS gemv, whose rounding differs from gemm's; padding the
-    row to two keeps every batch size on gemm. ``A`` must be 2-D.
-    """
-    if X.shape[0] == 1:
-        return (np.concatenate((X, X)) @ A)[:1]
-    return X @ A
+    """``X @ A`` for a batch ``X`` (n, p), each row on its own (:func:`row_products`): a row's
+    numbers do not depend on the batch. ``A`` must be 2-D."""
+    return row_products(X, A)
 
 
 def reference_energy(
@@ -145,7 +142,8 @@ def composed_tables(stepper: ZOHStepper, lag: float, m: int) -> np.ndarray:
         per_run.append(np.concatenate([LS.ravel(), QS.ravel(), KS, LL.ravel(), QL.ravel()]))
         QS = QS + h * 0.5 * (LS.T @ P @ LS)
         QL = QL + h * 0.5 * (LL.T @ P @ LL)
-    tables = np.concatenate([W.ravel(), H.ravel(), lam, np.abs(H).max(axis=0), *per_run])
+    header = np.array([s, m, lag])
+    tables = np.concatenate([header, W.ravel(), H.ravel(), lam, np.abs(H).max(axis=0), *per_run])
     return np.ascontiguousarray(tables, dtype=np.float64)
 
 
@@ -249,11 +247,7 @@ class JointCore:
         G = np.broadcast_to(np.atleast_2d(G), (n, self.system.size))
         amp = np.broadcast_to(np.asarray(amp, dtype=float), (n,))
         dur = np.broadcast_to(np.asarray(dur, dtype=float), (n,))
-        if n == 1:  # two rows, so the pulse terms round as in any batch
-            forcing = self.stepper.forcing(np.concatenate((G, G)), np.repeat(amp, 2), np.repeat(dur, 2))
-            forcing = forcing.select(np.zeros(1, dtype=np.int64))
-        else:
-            forcing = self.stepper.forcing(G, amp, dur)
+        forcing = self.stepper.forcing(G, amp, dur)
         self._forcing[index] = np.concatenate(
             (
                 forcing.full, forcing.partial, forcing.full_locked, forcing.partial_locked,
@@ -298,8 +292,11 @@ class JointCore:
         out = np.empty((OUT_ROWS + self.n_outputs, self.n_envs))
         tables = self._tables.get(substeps)
         if tables is None:
-            # composing pays from two steps on; the passive joint's force follows theta every step
-            if substeps == 1 or self.passive is not None:
+            # composing pays from two steps on; the passive joint's force follows theta every step;
+            # the tables hold maps for every run length, so they are kept under 64 MB
+            s, n = self.system.size, self.system.size + 2
+            too_big = substeps * (s * n + n * n + n + 2 * s * s) > _MAX_TABLE_ENTRIES
+            if substeps == 1 or self.passive is not None or too_big:
                 tables = self._no_tables
             else:
                 tables = composed_tables(self.stepper, self._lag, substeps)

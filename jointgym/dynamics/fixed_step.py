@@ -50,45 +50,62 @@ def _phi_psi(A: np.ndarray, tau: np.ndarray | float) -> tuple[np.ndarray, np.nda
     return E[..., :s, :s], E[..., :s, s:]
 
 
+def row_products(X: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``X @ M`` row by row, (E, p) @ (p, q) or (E, p) @ (p,): each row's sums in a fixed order, so
+    an environment's numbers do not depend on the batch it is in (BLAS may round a row differently
+    by where it falls in its blocks)."""
+    return np.einsum("ei,i...->e...", X, M)
+
+
 def flow(A: np.ndarray, tau: np.ndarray, x0: np.ndarray | None, v: np.ndarray) -> np.ndarray:
     """``e^{A tau} x0 + int_0^tau e^{A s} ds v`` for a batch: ``tau`` (E,), ``x0``, ``v`` (E, s) and one
     ``A`` (s, s); ``x0 = None`` for zero. The response of ``x' = A x + v`` over ``tau`` from ``x0``.
 
-    The Taylor series ``sum_k A^k (tau^k / k! x0 + tau^(k+1) / (k+1)! v)`` costs a few products of
-    the whole batch with ``A``; it is summed to round-off when it converges without growth (the
-    environments' short pulse tails and durations), else every matrix exponential is computed.
+    Each row sums its own Taylor series ``sum_k A^k (tau^k / k! x0 + tau^(k+1) / (k+1)! v)`` until
+    it has converged to round-off, checked every fourth term, provided no term grew past ten times
+    the sum (no cancellation); a row for which that fails gets the matrix exponentials. A row's
+    result depends on that row alone.
     """
     tau = np.asarray(tau, dtype=float)
     v = np.asarray(v, dtype=float)
+    E = len(tau)
     AT = np.ascontiguousarray(A.T)
     t = tau[:, None]
     w = v * t
     total = w.copy()
     u = None
     if x0 is not None and np.any(x0):
-        u = np.array(x0, dtype=float)
+        u = np.array(np.broadcast_to(x0, v.shape), dtype=float)
         total += u
     peak = np.abs(total).max(axis=1)
+    result = np.empty_like(total)
+    done = np.zeros(E, dtype=bool)  # converged cleanly, result taken
+    open_ = np.ones(E, dtype=bool)  # still summing
     for k in range(1, 60):
-        w = (w @ AT) * (t / (k + 1))
+        w = row_products(w, AT) * (t / (k + 1))
         term = w
         if u is not None:
-            u = (u @ AT) * (t / k)
+            u = row_products(u, AT) * (t / k)
             term = w + u
         total += term
         size = np.abs(term).max(axis=1)
         np.maximum(peak, size, out=peak)
-        if k % 4 == 0:  # the sum's own size, checked now and then: it settles after the first terms
+        if k % 4 == 0:
             scale = np.abs(total).max(axis=1)
-            if np.all(size <= 1e-17 * scale):
-                if np.all(peak <= 10.0 * scale):  # no cancellation of large terms
-                    return total
+            settled = open_ & (size <= 1e-17 * scale)
+            clean = settled & (peak <= 10.0 * scale)
+            result[clean] = total[clean]
+            done |= clean
+            open_ &= ~settled
+            if not open_.any():
                 break
-    phi, psi = _phi_psi(A, tau)
-    out = np.einsum("eij,ej->ei", psi, v)
-    if x0 is not None:
-        out += np.einsum("eij,ej->ei", phi, np.broadcast_to(x0, v.shape))
-    return out
+    rest = np.flatnonzero(~done)
+    if len(rest):
+        phi, psi = _phi_psi(A, tau[rest])
+        result[rest] = np.einsum("eij,ej->ei", psi, v[rest])
+        if x0 is not None:
+            result[rest] += np.einsum("eij,ej->ei", phi, np.broadcast_to(x0, v.shape)[rest])
+    return result
 
 
 @dataclass
@@ -167,15 +184,15 @@ class ZOHStepper:
         tail[tail < 1e-9] = 0.0
         sys = self.system
         AG = amp[:, None] * G
-        AG_locked = sys.locked_forcing(AG)
-        full = AG @ self.Psi.T
-        full_locked = AG_locked @ self.Psi_locked.T
+        AG_locked = AG - np.multiply.outer(row_products(AG, sys.D2), sys.B) / sys.slip_gain  # Eq. 31
+        full = row_products(AG, self.Psi.T)
+        full_locked = row_products(AG_locked, self.Psi_locked.T)
         rest = h * (1.0 - tail)  # the part of the ending step after the pulse
         partial = full - flow(sys.A, rest, None, AG)
         partial_locked = full_locked - flow(self.A_locked, rest, None, AG_locked)
-        hold = -(AG @ sys.D2) / sys.slip_gain
+        hold = -row_products(AG, sys.D2) / sys.slip_gain
         return Forcing(
-            full, partial, full_locked, partial_locked, hold, AG @ sys.P, steps_on, tail
+            full, partial, full_locked, partial_locked, hold, row_products(AG, sys.P), steps_on, tail
         )
 
     def step(

@@ -575,7 +575,7 @@ class JointBatch:
     ) -> dict[str, np.ndarray]:
         rows = slice(None) if index is None else index
         outputs = rows_matmul(x, self._output_matrix)
-        info: dict[str, np.ndarray] = {"t": np.asarray(t, dtype=float)}
+        info: dict[str, np.ndarray] = {"t": np.array(t, dtype=float)}  # each entry its own array
         for k, name in enumerate(self.plant.output_names):
             info[name] = outputs[:, k]
         info["energy"] = np.array(energy, dtype=float)
@@ -583,9 +583,9 @@ class JointBatch:
         info["normal_force"] = np.array(normal_force, dtype=float)
         info["normal_force_command"] = np.array(command, dtype=float)
         info["friction_moment"] = np.array(friction, dtype=float)
-        info["stuck"] = stuck
-        info["J"] = J
-        info["stuck_fraction"] = np.asarray(stuck_fraction, dtype=float)
+        info["stuck"] = np.array(stuck, dtype=bool)
+        info["J"] = np.array(J, dtype=float)
+        info["stuck_fraction"] = np.array(stuck_fraction, dtype=float)
         info["mu"] = self.core.mu[rows].copy()
         return info
 
