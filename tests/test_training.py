@@ -177,3 +177,58 @@ def test_trains_and_validates_without_observation_normalisation(tmp_path) -> Non
     assert meta["normalize"] == {"norm_obs": False} and meta["final_validation_J"] > 0
     assert main(["evaluate", "--policy", f"ppo:{tmp_path / 'run'}", "--scenario", "paper",
                  "--out", str(tmp_path / "eval")]) == 0
+
+
+def test_lqr_additive_starts_at_clipped_lqr_and_can_press_where_it_does_not() -> None:
+    """Zero action is exactly the clipped-LQR force; a positive action adds force even where
+    clipped-LQR applies none (which the multiplicative residual cannot), in proportion to
+    sqrt(E) (the problem is homogeneous in the amplitude)."""
+    from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+    from jointgym.envs import make_sb3_vec_env
+    from jointgym.training.actions import ActionMap
+
+    base = make_sb3_vec_env("jointgym/TwoBeam-v0", 2, seed=0)
+    system = base.system
+    additive = ActionMap("lqr-additive", system, base.N_max, base.dt, add_frac=0.2)
+    x = np.random.default_rng(4).normal(size=(400, system.A.shape[0])) * base.obs_scale * 0.3
+    lqr = np.clip(clipped_normal_force(x, lqr_gain(system), system), 0.0, base.N_max)
+    np.testing.assert_array_equal(additive.to_newtons(np.zeros(400), x), lqr)
+    idle = lqr == 0.0
+    assert idle.sum() > 50
+    pressed = additive.to_newtons(np.full(400, 0.5), x)
+    assert np.all(pressed[idle] > 0.0) and np.all(pressed <= base.N_max)
+    free = idle & (pressed < base.N_max)
+    np.testing.assert_allclose(additive.to_newtons(np.full(400, 0.5), 0.01 * x)[free], 0.01 * pressed[free],
+                               rtol=1e-9)
+    assert np.all(additive.to_newtons(np.full(400, -1.0), x) <= lqr)
+
+
+def test_reward_scale_multiplies_the_training_reward_only() -> None:
+    from jointgym.envs import make_sb3_vec_env
+    from jointgym.training.actions import ActionMap, VecActionParametrization
+
+    rewards = []
+    for scale in (1.0, 250.0):
+        base = make_sb3_vec_env("jointgym/TwoBeam-v0", 3, seed=5, obs="normalized")
+        venv = VecActionParametrization(base, ActionMap("residual", base.system, base.N_max, base.dt), base,
+                                        reward_scale=scale)
+        venv.reset()
+        venv.step_async(np.zeros((3, 1)))
+        rewards.append(venv.step_wait()[1])
+    assert np.all(rewards[0] < 0)
+    np.testing.assert_allclose(rewards[1], 250.0 * rewards[0], rtol=1e-6)
+    with pytest.raises(ValueError, match="reward_scale"):
+        VecActionParametrization(base, venv.action_map, base, reward_scale=0.0)
+
+
+def test_linear_learning_rate_schedule_and_its_config_error(tmp_path, capsys) -> None:
+    from jointgym.training.config import LinearSchedule, load_config
+
+    config = load_config(write_config(tmp_path / "lin.yml", learning_rate="lin_3e-4"), "jointgym/TwoBeam-v0")
+    schedule = config.ppo_kwargs["learning_rate"]
+    assert isinstance(schedule, LinearSchedule)
+    assert schedule(1.0) == pytest.approx(3e-4) and schedule(0.25) == pytest.approx(7.5e-5)
+    bad = write_config(tmp_path / "bad.yml", learning_rate="lin_fast")
+    assert main(["train", "--config", bad, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "lin_<number>" in err[0]

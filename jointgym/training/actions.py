@@ -11,11 +11,20 @@ newtons by :class:`VecActionParametrization` (stable-baselines3 VecEnv) and
   scaled up or down by a factor in [1/4, 4]; a zero action is the paper's law.
 * ``lqr-residual``: ``N = N_lqr * 4^a`` with ``N_lqr`` the clipped-LQR force
   (:mod:`jointgym.agents.lqr`): a zero action is the clipped-optimal baseline.
+* ``lqr-additive``: ``N = N_lqr + a * add_frac * N_top`` with ``N_top = |K| sqrt(2 E) / (mu r)``
+  the largest unclipped LQR force at the current stored energy ``E`` (``|K|`` the norm of the gain
+  in the energy metric, ``E = x^T P x / 2``): unlike the multiplicative residual it can press
+  where clipped-LQR applies no force, and it scales with the amplitude as the dynamics do (the
+  problem is homogeneous); a zero action is the clipped-optimal baseline.
 * ``stick-fraction``: ``N = (a + 1) / 2 * f_max * N_stick`` with ``N_stick = |M*| / (mu r)`` the
   normal force that stops the slip by the end of the control period (from the free response over
   one period, nominal ``mu``); the policy chooses how much of it to apply.
 
 All are clipped to ``[0, N_max]``.
+
+``reward_scale`` (a wrapper option, not part of the map) multiplies the training reward by a
+constant: the env's per-step reward is ~1e-3 E/E_ref, too small for the value function's
+default initialisation and learning rate. Evaluation always scores the unscaled J.
 """
 
 from __future__ import annotations
@@ -30,7 +39,9 @@ from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import ZOHStepper
 from jointgym.dynamics.model import LinearJointSystem
 
-ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction", "lqr-residual")
+ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction", "lqr-residual", "lqr-additive")
+#: wrapper options that are not parameters of :class:`ActionMap`
+WRAPPER_ONLY = ("kind", "repeat", "reward_scale")
 PAPER_K2 = 6000.0
 
 
@@ -43,6 +54,7 @@ class ActionMap:
     :param dt: control period [s] (for ``stick-fraction``)
     :param c_max: largest damping gain [N/(m/s)] (``damping-gain``)
     :param f_max: largest fraction of the sticking force (``stick-fraction``)
+    :param add_frac: fraction of ``N_top`` a unit action adds (``lqr-additive``)
     """
 
     def __init__(
@@ -53,6 +65,7 @@ class ActionMap:
         dt: float,
         c_max: float = 16000.0,
         f_max: float = 1.0,
+        add_frac: float = 0.5,
     ) -> None:
         if kind not in ACTION_KINDS:
             raise ValueError(f"action must be one of {', '.join(ACTION_KINDS)}, got {kind!r}")
@@ -61,10 +74,13 @@ class ActionMap:
         self.N_max = check.positive("N_max", N_max)
         self.c_max = check.positive("c_max", c_max)
         self.f_max = check.positive("f_max", f_max)
-        if kind == "lqr-residual":
+        self.add_frac = check.positive("add_frac", add_frac)
+        if kind in ("lqr-residual", "lqr-additive"):
             from jointgym.agents.lqr import lqr_gain
 
             self._lqr_gain = lqr_gain(system)
+            # max of |K x| over x^T P x = 2E is |P^-1/2 K| sqrt(2E)
+            self._gain_norm = float(np.sqrt(self._lqr_gain @ np.linalg.solve(system.P, self._lqr_gain)))
         if kind == "stick-fraction":
             stepper = ZOHStepper(system, dt)
             self._rate_row = system.D2 @ stepper.Phi
@@ -85,9 +101,19 @@ class ActionMap:
             from jointgym.agents.lqr import clipped_normal_force
 
             force = clipped_normal_force(x, self._lqr_gain, sys) * 4.0**a
+        elif self.kind == "lqr-additive":
+            from jointgym.agents.lqr import clipped_normal_force
+
+            top = self._gain_norm * np.sqrt(2.0 * sys.linear_energy(x)) / (sys.mu * sys.r)
+            force = clipped_normal_force(x, self._lqr_gain, sys) + a * self.add_frac * top
         else:
             force = level * self.f_max * np.abs(x @ self._rate_row) / self._per_newton
         return np.clip(force, 0.0, self.N_max)
+
+
+def map_params(action: dict[str, Any]) -> dict[str, Any]:
+    """The :class:`ActionMap` keyword arguments of a config's ``action`` entry."""
+    return {k: v for k, v in action.items() if k not in WRAPPER_ONLY}
 
 
 UNIT_BOX = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
@@ -104,14 +130,17 @@ class VecActionParametrization(VecEnvWrapper):
 
     With ``repeat > 1`` one agent decision is held for ``repeat`` env steps (the force is still
     recomputed from the state every step) and their rewards are summed; episodes must last a
-    multiple of ``repeat`` steps.
+    multiple of ``repeat`` steps. Rewards are multiplied by ``reward_scale``.
     """
 
-    def __init__(self, venv: VecEnv, action_map: ActionMap, base: Any, repeat: int = 1) -> None:
+    def __init__(
+        self, venv: VecEnv, action_map: ActionMap, base: Any, repeat: int = 1, reward_scale: float = 1.0
+    ) -> None:
         super().__init__(venv, action_space=UNIT_BOX)
         self.action_map = action_map
         self.base = base
         self.repeat = check.positive_int("repeat", repeat)
+        self.reward_scale = check.positive("reward_scale", reward_scale)
         steps = int(getattr(base, "max_episode_steps", repeat))
         if steps % self.repeat:
             raise ValueError(f"repeat must divide the episode's {steps} steps, got {repeat}")
@@ -131,7 +160,7 @@ class VecActionParametrization(VecEnvWrapper):
             total += rewards
             if dones.any():
                 break
-        return obs, total, dones, infos
+        return obs, total * np.float32(self.reward_scale), dones, infos
 
 
 class VectorActionParametrization(gym.vector.VectorActionWrapper):
@@ -151,14 +180,21 @@ class VectorActionParametrization(gym.vector.VectorActionWrapper):
 class ActionParametrization(gym.ActionWrapper):
     """Single-env version (rl-baselines3-zoo's ``env_wrapper``): actions in [-1, 1] -> newtons.
 
-    :param kind: one of :data:`ACTION_KINDS`; ``c_max``, ``f_max`` as in :class:`ActionMap`
+    :param kind: one of :data:`ACTION_KINDS`; ``c_max``, ``f_max``, ``add_frac`` as in
+        :class:`ActionMap`
+    :param reward_scale: constant factor on the reward (training only)
     """
 
-    def __init__(self, env: gym.Env, kind: str = "force", **params: float) -> None:
+    def __init__(self, env: gym.Env, kind: str = "force", reward_scale: float = 1.0, **params: float) -> None:
         super().__init__(env)
         base = env.unwrapped
         self.action_map = ActionMap(kind, base.system, base.N_max, base.dt, **params)
         self.action_space = UNIT_BOX
+        self.reward_scale = check.positive("reward_scale", reward_scale)
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = super().step(action)
+        return obs, reward * self.reward_scale, terminated, truncated, info
 
     def action(self, action: np.ndarray) -> np.ndarray:
         state = np.asarray(self.env.unwrapped.state, dtype=float).reshape(1, -1)

@@ -34,6 +34,19 @@ _INT_KEYS = {"n_steps", "batch_size", "n_epochs", "sde_sample_freq", "stats_wind
 _BOOL_KEYS = {"use_sde", "normalize_advantage"}
 
 
+_SCHEDULE_KEYS = {"learning_rate", "clip_range"}
+
+
+@dataclass(frozen=True)
+class LinearSchedule:
+    """rl-baselines3-zoo's ``lin_<value>``: ``value * progress_remaining`` (1 -> 0 over training)."""
+
+    initial: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial
+
+
 class ConfigError(ValueError):
     """A config problem, reported as one line naming the key."""
 
@@ -130,7 +143,7 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
     if name != WRAPPER_NAME or not isinstance(kwargs, dict):
         raise ConfigError(f"config key 'env_wrapper' must be {WRAPPER_NAME} with kind=..., got {item!r}")
-    allowed = {"kind", "c_max", "f_max", "repeat"}
+    allowed = {"kind", "c_max", "f_max", "add_frac", "repeat", "reward_scale"}
     for key in kwargs:
         if key not in allowed:
             raise _unknown(f"env_wrapper.{key}", allowed)
@@ -164,7 +177,14 @@ def parse_config(data: dict[str, Any], env_id: str) -> TrainConfig:
             continue
         if key not in _PPO_KEYS:
             raise ConfigError(f"config key {key!r} is unknown (not a PPO argument nor a zoo key)")
-        if key in _FLOAT_KEYS:
+        if key in _SCHEDULE_KEYS and isinstance(value, str) and value.startswith("lin_"):
+            try:
+                ppo_kwargs[key] = LinearSchedule(float(value[4:]))
+            except ValueError:
+                raise ConfigError(
+                    f"config key {key!r} must be a number or lin_<number>, got {value!r}"
+                ) from None
+        elif key in _FLOAT_KEYS:
             ppo_kwargs[key] = _number(key, value, float)
         elif key in _INT_KEYS:
             ppo_kwargs[key] = _number(key, value, int)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.training.actions import ActionMap, VectorActionParametrization
+from jointgym.training.actions import ActionMap, VectorActionParametrization, map_params
 
 MODEL_FILE = "model.zip"
 NORMALIZE_FILE = "vecnormalize.pkl"
@@ -86,10 +86,7 @@ class TrainedPolicy:
                              f"environment has obs={mode!r}")
 
     def wrap_env(self, env: Any) -> Any:
-        action_map = ActionMap(
-            self.action["kind"], env.system, env.N_max, env.dt,
-            **{k: v for k, v in self.action.items() if k not in ("kind", "repeat")},
-        )
+        action_map = ActionMap(self.action["kind"], env.system, env.N_max, env.dt, **map_params(self.action))
         return VectorActionParametrization(env, action_map)
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:

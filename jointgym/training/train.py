@@ -53,14 +53,14 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionMap, VecActionParametrization
+    from jointgym.training.actions import ActionMap, VecActionParametrization, map_params
 
     base = make_sb3_vec_env(config.env_id, n_envs, seed=seed, **config.env_kwargs)
     action_map = ActionMap(
-        config.action["kind"], base.system, base.N_max, base.dt,
-        **{k: v for k, v in config.action.items() if k not in ("kind", "repeat")},
+        config.action["kind"], base.system, base.N_max, base.dt, **map_params(config.action)
     )
-    venv = VecMonitor(VecActionParametrization(base, action_map, base, config.action.get("repeat", 1)))
+    venv = VecMonitor(VecActionParametrization(base, action_map, base, config.action.get("repeat", 1),
+                                               config.action.get("reward_scale", 1.0)))
     normalize = {"gamma": config.ppo_kwargs.get("gamma", 0.99), **config.normalize}
     venv = VecNormalize(venv, **normalize)
     return venv, base
