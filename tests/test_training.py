@@ -232,3 +232,45 @@ def test_linear_learning_rate_schedule_and_its_config_error(tmp_path, capsys) ->
     assert main(["train", "--config", bad, "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "lin_<number>" in err[0]
+
+
+@pytest.mark.parametrize("vectorised", [True, False])
+def test_lqr_shaping_leaves_every_episode_return_unchanged(vectorised) -> None:
+    """The potential-based term telescopes: per step it differs from the env's reward, but the
+    return of a whole episode (which starts at rest) is the unshaped one, here for random actions."""
+    import gymnasium as gym
+
+    from jointgym.envs import make_sb3_vec_env
+    from jointgym.training.actions import ActionMap, ActionParametrization, VecActionParametrization
+
+    kwargs = {"obs": "normalized", "T": 0.05}
+    returns, differs = [], []
+    for shaping in (0.0, 1.0):
+        if vectorised:
+            base = make_sb3_vec_env("jointgym/TwoBeam-v0", 3, seed=9, **kwargs)
+            venv = VecActionParametrization(base, ActionMap("lqr-additive", base.system, base.N_max, base.dt),
+                                            base, lqr_shaping=shaping, reward_scale=10.0)
+            venv.reset()
+            total, rewards = np.zeros(3), []
+            actions = np.random.default_rng(2).uniform(-0.3, 0.3, size=(50, 3, 1))
+            for a in actions:
+                venv.step_async(a)
+                _, reward, dones, _ = venv.step_wait()
+                total += reward
+                rewards.append(reward)
+            assert dones.all()
+        else:
+            env = ActionParametrization(gym.make("jointgym/TwoBeam-v0", **kwargs), kind="lqr-additive",
+                                        lqr_shaping=shaping, reward_scale=10.0)
+            env.reset(seed=9)
+            total, rewards = 0.0, []
+            for a in np.random.default_rng(2).uniform(-0.3, 0.3, size=(50, 1)):
+                _, reward, _, truncated, _ = env.step(a.astype(np.float32))
+                total += reward
+                rewards.append(reward)
+            assert truncated
+        returns.append(total)
+        differs.append(np.asarray(rewards))
+    assert np.all(np.asarray(returns[0]) < 0)
+    np.testing.assert_allclose(returns[1], returns[0], rtol=1e-4)
+    assert np.max(np.abs(differs[1] - differs[0])) > 1e-2 * np.max(np.abs(differs[0]))

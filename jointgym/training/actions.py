@@ -7,8 +7,9 @@ newtons by :class:`VecActionParametrization` (stable-baselines3 VecEnv) and
 * ``force``: ``N = (a + 1) / 2 * N_max`` (raw newtons, rescaled).
 * ``damping-gain``: an equivalent viscous gain ``c = (a + 1) / 2 * c_max`` [N/(m/s)],
   ``N = c r |theta_dot|`` — the paper's law with a state-dependent ``K2``.
-* ``residual``: ``N = N_paper * 4^a`` with ``N_paper = 6000 r |theta_dot|``: the paper's law
-  scaled up or down by a factor in [1/4, 4]; a zero action is the paper's law.
+* ``residual``: ``N = N_paper * B^a`` with ``N_paper = 6000 r |theta_dot|``: the paper's law
+  scaled up or down by a factor in [1/B, B] (``res_base = B``, default 4); a zero action is the
+  paper's law.
 * ``lqr-residual``: ``N = N_lqr * 4^a`` with ``N_lqr`` the clipped-LQR force
   (:mod:`jointgym.agents.lqr`): a zero action is the clipped-optimal baseline.
 * ``lqr-additive``: ``N = N_lqr + a * add_frac * N_top`` with ``N_top = |K| sqrt(2 E) / (mu r)``
@@ -24,7 +25,14 @@ All are clipped to ``[0, N_max]``.
 
 ``reward_scale`` (a wrapper option, not part of the map) multiplies the training reward by a
 constant: the env's per-step reward is ~1e-3 E/E_ref, too small for the value function's
-default initialisation and learning rate. Evaluation always scores the unscaled J.
+default initialisation and learning rate. ``lqr_shaping = w`` (a wrapper option) adds the
+potential-based shaping term ``Phi(x_{t+1}) - Phi(x_t)`` with ``Phi(x) = -w x^T X x / (2 E_ref T)``,
+``x^T X x`` the LQR cost-to-go (``jointgym.agents.lqr``, about ``2 int E dt`` from ``x`` on) and
+``Phi = 0`` at the end of an episode: every episode's return is unchanged (the terms telescope
+to ``Phi(x_T) - Phi(x_0) = 0``, the episode starting at rest), so the optimal policy is the same,
+but each step's reward now says how much worse than the LQR cost-to-go the step did, which takes
+most of the variance (and, with a learned value, the bias) out of the advantages.
+Evaluation always scores the unscaled, unshaped J.
 """
 
 from __future__ import annotations
@@ -41,7 +49,7 @@ from jointgym.dynamics.model import LinearJointSystem
 
 ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction", "lqr-residual", "lqr-additive")
 #: wrapper options that are not parameters of :class:`ActionMap`
-WRAPPER_ONLY = ("kind", "repeat", "reward_scale")
+WRAPPER_ONLY = ("kind", "repeat", "reward_scale", "lqr_shaping")
 PAPER_K2 = 6000.0
 
 
@@ -55,6 +63,7 @@ class ActionMap:
     :param c_max: largest damping gain [N/(m/s)] (``damping-gain``)
     :param f_max: largest fraction of the sticking force (``stick-fraction``)
     :param add_frac: fraction of ``N_top`` a unit action adds (``lqr-additive``)
+    :param res_base: largest factor on the paper's law (``residual``), > 1
     """
 
     def __init__(
@@ -66,6 +75,7 @@ class ActionMap:
         c_max: float = 16000.0,
         f_max: float = 1.0,
         add_frac: float = 0.5,
+        res_base: float = 4.0,
     ) -> None:
         if kind not in ACTION_KINDS:
             raise ValueError(f"action must be one of {', '.join(ACTION_KINDS)}, got {kind!r}")
@@ -75,6 +85,9 @@ class ActionMap:
         self.c_max = check.positive("c_max", c_max)
         self.f_max = check.positive("f_max", f_max)
         self.add_frac = check.positive("add_frac", add_frac)
+        if not np.isfinite(res_base) or res_base <= 1.0:
+            raise ValueError(f"res_base must be a finite number > 1, got {res_base}")
+        self.res_base = float(res_base)
         if kind in ("lqr-residual", "lqr-additive"):
             from jointgym.agents.lqr import lqr_gain
 
@@ -96,7 +109,7 @@ class ActionMap:
         elif self.kind == "damping-gain":
             force = level * self.c_max * sys.r * np.abs(x @ sys.D2)
         elif self.kind == "residual":
-            force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * 4.0**a
+            force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * self.res_base**a
         elif self.kind == "lqr-residual":
             from jointgym.agents.lqr import clipped_normal_force
 
@@ -109,6 +122,21 @@ class ActionMap:
         else:
             force = level * self.f_max * np.abs(x @ self._rate_row) / self._per_newton
         return np.clip(force, 0.0, self.N_max)
+
+
+def lqr_cost_to_go(system: LinearJointSystem) -> np.ndarray:
+    """``X`` with ``x^T X x`` the LQR cost ``int (x^T P x + R M^2) dt`` from ``x`` [J s]."""
+    from scipy.linalg import solve_continuous_are
+
+    from jointgym.agents.lqr import DEFAULT_R
+
+    return solve_continuous_are(system.A, system.B[:, None], system.P, np.array([[DEFAULT_R]]))
+
+
+def shaping_potential(batch: Any, x: np.ndarray, cost_to_go: np.ndarray, weight: float) -> np.ndarray:
+    """``Phi = -w x^T X x / (2 E_ref T)`` of a jointgym batch's envs (reward units), shape (E,)."""
+    cost = np.einsum("ei,ij,ej->e", x, cost_to_go, x)
+    return -weight * cost / (2.0 * batch.core.energy_ref * batch.T)
 
 
 def map_params(action: dict[str, Any]) -> dict[str, Any]:
@@ -130,17 +158,22 @@ class VecActionParametrization(VecEnvWrapper):
 
     With ``repeat > 1`` one agent decision is held for ``repeat`` env steps (the force is still
     recomputed from the state every step) and their rewards are summed; episodes must last a
-    multiple of ``repeat`` steps. Rewards are multiplied by ``reward_scale``.
+    multiple of ``repeat`` steps. Rewards are multiplied by ``reward_scale``; ``lqr_shaping > 0``
+    adds the potential-based term of the module docstring (``base`` must be the jointgym SB3
+    adapter, whose batch holds ``E_ref`` and ``T``).
     """
 
     def __init__(
-        self, venv: VecEnv, action_map: ActionMap, base: Any, repeat: int = 1, reward_scale: float = 1.0
+        self, venv: VecEnv, action_map: ActionMap, base: Any, repeat: int = 1, reward_scale: float = 1.0,
+        lqr_shaping: float = 0.0,
     ) -> None:
         super().__init__(venv, action_space=UNIT_BOX)
         self.action_map = action_map
         self.base = base
         self.repeat = check.positive_int("repeat", repeat)
         self.reward_scale = check.positive("reward_scale", reward_scale)
+        self.lqr_shaping = check.nonnegative("lqr_shaping", lqr_shaping)
+        self._cost_to_go = lqr_cost_to_go(action_map.system) if self.lqr_shaping else None
         steps = int(getattr(base, "max_episode_steps", repeat))
         if steps % self.repeat:
             raise ValueError(f"repeat must divide the episode's {steps} steps, got {repeat}")
@@ -152,15 +185,23 @@ class VecActionParametrization(VecEnvWrapper):
     def reset(self) -> np.ndarray:
         return self.venv.reset()
 
+    def potential(self) -> np.ndarray:
+        """``Phi`` of every env's current state, in reward units (before ``reward_scale``)."""
+        x = physical_state(self.base)
+        return shaping_potential(self.base.batch, x, self._cost_to_go, self.lqr_shaping)
+
     def step_wait(self):
         total = np.zeros(self.num_envs, dtype=np.float32)
+        before = self.potential() if self.lqr_shaping else None
         for _ in range(self.repeat):
             force = self.action_map.to_newtons(self._actions, physical_state(self.base))
             obs, rewards, dones, infos = self.venv.step(force.astype(np.float32)[:, None])
             total += rewards
             if dones.any():
                 break
-        return obs, total * np.float32(self.reward_scale), dones, infos
+        if before is not None:  # a finished episode's last state has Phi = 0 (the env is reset)
+            total += np.where(dones, 0.0, self.potential()) - before
+        return obs, (total * self.reward_scale).astype(np.float32), dones, infos
 
 
 class VectorActionParametrization(gym.vector.VectorActionWrapper):
@@ -183,17 +224,29 @@ class ActionParametrization(gym.ActionWrapper):
     :param kind: one of :data:`ACTION_KINDS`; ``c_max``, ``f_max``, ``add_frac`` as in
         :class:`ActionMap`
     :param reward_scale: constant factor on the reward (training only)
+    :param lqr_shaping: weight of the potential-based shaping term (module docstring)
     """
 
-    def __init__(self, env: gym.Env, kind: str = "force", reward_scale: float = 1.0, **params: float) -> None:
+    def __init__(self, env: gym.Env, kind: str = "force", reward_scale: float = 1.0, lqr_shaping: float = 0.0,
+                 **params: float) -> None:
         super().__init__(env)
         base = env.unwrapped
         self.action_map = ActionMap(kind, base.system, base.N_max, base.dt, **params)
         self.action_space = UNIT_BOX
         self.reward_scale = check.positive("reward_scale", reward_scale)
+        self.lqr_shaping = check.nonnegative("lqr_shaping", lqr_shaping)
+        self._cost_to_go = lqr_cost_to_go(base.system) if self.lqr_shaping else None
+
+    def _potential(self) -> float:
+        base = self.env.unwrapped
+        state = np.asarray(base.state, dtype=float).reshape(1, -1)
+        return float(shaping_potential(base.batch, state, self._cost_to_go, self.lqr_shaping)[0])
 
     def step(self, action: Any):
+        before = self._potential() if self.lqr_shaping else 0.0
         obs, reward, terminated, truncated, info = super().step(action)
+        if self.lqr_shaping:
+            reward = reward + (0.0 if terminated or truncated else self._potential()) - before
         return obs, reward * self.reward_scale, terminated, truncated, info
 
     def action(self, action: np.ndarray) -> np.ndarray:

@@ -143,7 +143,7 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
     if name != WRAPPER_NAME or not isinstance(kwargs, dict):
         raise ConfigError(f"config key 'env_wrapper' must be {WRAPPER_NAME} with kind=..., got {item!r}")
-    allowed = {"kind", "c_max", "f_max", "add_frac", "repeat", "reward_scale"}
+    allowed = {"kind", "c_max", "f_max", "add_frac", "res_base", "repeat", "reward_scale", "lqr_shaping"}
     for key in kwargs:
         if key not in allowed:
             raise _unknown(f"env_wrapper.{key}", allowed)

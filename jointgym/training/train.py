@@ -60,7 +60,8 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
         config.action["kind"], base.system, base.N_max, base.dt, **map_params(config.action)
     )
     venv = VecMonitor(VecActionParametrization(base, action_map, base, config.action.get("repeat", 1),
-                                               config.action.get("reward_scale", 1.0)))
+                                               config.action.get("reward_scale", 1.0),
+                                               config.action.get("lqr_shaping", 0.0)))
     normalize = {"gamma": config.ppo_kwargs.get("gamma", 0.99), **config.normalize}
     venv = VecNormalize(venv, **normalize)
     return venv, base
