@@ -274,3 +274,35 @@ def test_lqr_shaping_leaves_every_episode_return_unchanged(vectorised) -> None:
     assert np.all(np.asarray(returns[0]) < 0)
     np.testing.assert_allclose(returns[1], returns[0], rtol=1e-4)
     assert np.max(np.abs(differs[1] - differs[0])) > 1e-2 * np.max(np.abs(differs[0]))
+
+
+def test_energy_scaled_critic_multiplies_the_network_by_the_energy_fraction(tmp_path, capsys) -> None:
+    """V(obs) = (E/E_ref) MLP(obs) in every path SB3 takes (predict_values, forward,
+    evaluate_actions), on observations from the env mid-episode; the policy needs obs=normalized."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from jointgym.envs import make_sb3_vec_env
+    from jointgym.training.networks import POLICY_NAME, EnergyScaledValuePolicy
+
+    venv = make_sb3_vec_env("jointgym/TwoBeam-v0", 4, seed=0, obs="normalized")
+    model = PPO(EnergyScaledValuePolicy, venv, n_steps=8, batch_size=8, seed=0, device="cpu")
+    venv.reset()
+    for _ in range(30):
+        venv.step_async(np.full((4, 1), 20.0))
+        obs, *_ = venv.step_wait()
+    obs = torch.as_tensor(obs)
+    fraction = np.exp(obs[:, -1:].numpy().astype(float))
+    assert np.all((fraction > 1e-3) & (fraction < 2.0))
+    plain = ActorCriticPolicy.predict_values(model.policy, obs).detach().numpy()
+    with torch.no_grad():
+        expected = plain * fraction
+        np.testing.assert_allclose(model.policy.predict_values(obs).numpy(), expected, rtol=1e-5)
+        np.testing.assert_allclose(model.policy(obs)[1].numpy(), expected, rtol=1e-5)
+        actions = torch.zeros((4, 1))
+        np.testing.assert_allclose(model.policy.evaluate_actions(obs, actions)[0].numpy(), expected,
+                                   rtol=1e-5)
+    bad = write_config(tmp_path / "full.yml", policy=POLICY_NAME, env_kwargs={"obs": "full", "T": 0.2})
+    assert main(["train", "--config", bad, "--out", str(tmp_path / "r")]) == 2
+    assert "obs: normalized" in capsys.readouterr().err

@@ -18,6 +18,7 @@ import yaml
 from stable_baselines3 import PPO
 
 from jointgym.training.actions import ACTION_KINDS
+from jointgym.training.networks import POLICY_NAME as ENERGY_POLICY
 
 SHIPPED_CONFIG = Path(__file__).resolve().parent / "configs" / "ppo.yml"
 WRAPPER_NAME = "jointgym.training.actions.ActionParametrization"
@@ -197,11 +198,13 @@ def parse_config(data: dict[str, Any], env_id: str) -> TrainConfig:
     if n_timesteps < 1 or n_envs < 1:
         raise ConfigError("config keys 'n_timesteps' and 'n_envs' must be >= 1")
     policy = entry.get("policy", "MlpPolicy")
-    if policy != "MlpPolicy":
-        raise ConfigError(f"config key 'policy' must be 'MlpPolicy', got {policy!r}")
+    if policy not in ("MlpPolicy", ENERGY_POLICY):
+        raise ConfigError(f"config key 'policy' must be 'MlpPolicy' or {ENERGY_POLICY!r}, got {policy!r}")
     env_kwargs = entry.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise ConfigError("config key 'env_kwargs' must be a mapping")
+    if policy == ENERGY_POLICY and env_kwargs.get("obs") != "normalized":
+        raise ConfigError(f"config key 'policy' {ENERGY_POLICY!r} needs env_kwargs obs: normalized")
     return TrainConfig(
         env_id=env_id, n_timesteps=n_timesteps, n_envs=n_envs, policy=policy,
         normalize=_parse_normalize(entry.get("normalize", False)), env_kwargs=dict(env_kwargs),

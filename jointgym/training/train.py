@@ -200,8 +200,11 @@ def train(
                          tensorboard_log=str(run / "tb"))
         done_before = int(model.num_timesteps)
     else:
+        from jointgym.training.networks import POLICY_NAME, EnergyScaledValuePolicy
+
+        policy = EnergyScaledValuePolicy if config.policy == POLICY_NAME else config.policy
         model = PPO(
-            config.policy, venv, seed=seed, device="cpu", verbose=0, tensorboard_log=str(run / "tb"),
+            policy, venv, seed=seed, device="cpu", verbose=0, tensorboard_log=str(run / "tb"),
             policy_kwargs=config.policy_kwargs, **config.ppo_kwargs,
         )
     meta_base = _meta(config, seed, {"validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
