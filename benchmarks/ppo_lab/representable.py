@@ -1,0 +1,52 @@
+"""Validation J of the best an action parametrisation can do if it imitates clipped-LQR inside its
+range (residual on the paper law with base B, damping gain up to c_max).
+
+Run: PYTHONPATH=. python benchmarks/ppo_lab/representable.py (a few seconds)."""
+
+import numpy as np
+
+from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+from jointgym.envs.two_beam import TwoBeamVectorEnv
+from jointgym.evaluation.scenarios import parse_scenario
+
+val = parse_scenario("random:16", 7)
+n = len(val)
+env = TwoBeamVectorEnv(num_envs=n)
+S = env.system
+g = lqr_gain(S)
+opts = {
+    "pulse": [{"beam": s.pulse.beam, "x": s.pulse.x, "amp": s.pulse.amp, "dur": s.pulse.dur} for s in val]
+}
+
+
+def run(f):
+    env.reset(seed=0, options=opts)
+    J = np.zeros(n)
+    for _k in range(1000):
+        x = env.state
+        N = f(x)
+        _, r, *_ = env.step(np.clip(N, 0, 500)[:, None].astype(np.float32))
+        J -= r
+    return J.mean()
+
+
+def paper(x):
+    return 6000 * S.r * np.abs(x @ S.D2)
+def lqr(x):
+    return clipped_normal_force(x, g, S)
+P = run(paper)
+L = run(lqr)
+print("paper", P, "lqr/paper", L / P)
+print(
+    "residual-representable (clip lqr to [p/4,4p])",
+    run(lambda x: np.clip(lqr(x), paper(x) / 4, 4 * paper(x))) / P,
+)
+print(
+    "damping-gain representable (c<=16000)",
+    run(lambda x: np.minimum(lqr(x), 16000 * S.r * np.abs(x @ S.D2))) / P,
+)
+print("damping-gain c<=32000", run(lambda x: np.minimum(lqr(x), 32000 * S.r * np.abs(x @ S.D2))) / P)
+for k in [3000, 8000, 12000]:
+    print("paper K2", k, run(lambda x, k=k: k * S.r * np.abs(x @ S.D2)) / P)
+for B in [8, 16, 64]:
+    print("residual base", B, run(lambda x, B=B: np.clip(lqr(x), paper(x) / B, B * paper(x))) / P)
