@@ -1,0 +1,28 @@
+# PPO choosing a residual on the paper's law, N = 6000 r |theta_dot| * 16^a, on energy-normalised
+# observations, with the fixes of docs/training/ppo-lab.md: 0.3 s training episodes (one per
+# rollout), reward x 100, Monte-Carlo advantages (gamma 1, GAE lambda 1) and a critic homogeneous
+# in the energy (V = E/E_ref * MLP). Seed 0: 6.0e6 steps in 343 s; suite J/paper 0.851 (final),
+# 0.828 (best validation checkpoint, 4.85e6 steps); see docs/training/ppo-lab.md for the 12e6 run.
+jointgym/TwoBeam-v0:
+  n_timesteps: !!float 6e6
+  policy: jointgym.training.networks.EnergyScaledValuePolicy
+  n_envs: 64
+  normalize: "{'norm_obs': False, 'norm_reward': False}"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.5)"
+  n_steps: 300
+  batch_size: 4800
+  gamma: 1.0
+  gae_lambda: 1.0
+  n_epochs: 10
+  learning_rate: lin_3e-4
+  ent_coef: 0.0
+  clip_range: 0.2
+  env_kwargs:
+    obs: normalized
+    T: 0.3
+  env_wrapper:
+    - jointgym.training.actions.ActionParametrization:
+        kind: residual
+        reward_scale: 100
+        lqr_shaping: 0.0
+        res_base: 16
