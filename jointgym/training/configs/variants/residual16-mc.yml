@@ -1,8 +1,11 @@
 # PPO choosing a residual on the paper's law, N = 6000 r |theta_dot| * 16^a, on energy-normalised
 # observations, with the fixes of docs/training/ppo-lab.md: 0.3 s training episodes (one per
 # rollout), reward x 100, Monte-Carlo advantages (gamma 1, GAE lambda 1) and a critic homogeneous
-# in the energy (V = E/E_ref * MLP). Seed 0: 6.0e6 steps in 343 s; suite J/paper 0.851 (final),
-# 0.828 (best validation checkpoint, 4.85e6 steps); see docs/training/ppo-lab.md for the 12e6 run.
+# in the energy (V = E/E_ref * MLP). Seed 0, suite J/paper (final / best validation checkpoint):
+#   jointgym train --config THIS --seed 0 --out R6                          6.0e6 steps, 343 s: 0.851 / 0.828
+#   jointgym train --config THIS --seed 0 --resume R6 --timesteps 12e6 --out R12   +413 s: 0.776 / 0.763
+#   jointgym train --config THIS --seed 0 --resume R12 --timesteps 20e6 --out R20  +572 s: 0.770 / 0.757
+# (each resume restarts lin_3e-4 at 3e-4 * (1 - done/total)); 22 min in all. docs/training/ppo-lab.md
 jointgym/TwoBeam-v0:
   n_timesteps: !!float 6e6
   policy: jointgym.training.networks.EnergyScaledValuePolicy
