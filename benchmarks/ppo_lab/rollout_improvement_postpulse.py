@@ -1,0 +1,107 @@
+"""Run: PYTHONPATH=. python benchmarks/ppo_lab/rollout_improvement_postpulse.py 2 250 400
+
+One step of policy improvement (rollout algorithm) over clipped-LQR on the validation set:
+every D ms pick, among a few candidate force rules held for D ms, the one whose continuation with
+clipped-LQR for H ms stores the least energy. Post-pulse only (from 25 ms)."""
+
+import sys
+import time
+
+import numpy as np
+
+from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+from jointgym.dynamics.core import JointCore
+from jointgym.envs.two_beam import TwoBeamVectorEnv
+from jointgym.evaluation.scenarios import parse_scenario
+
+D = int(sys.argv[1])
+H = int(sys.argv[2])
+LAST = int(sys.argv[3])
+val = parse_scenario("random:16", 7)
+n = len(val)
+env = TwoBeamVectorEnv(num_envs=n)
+S = env.system
+g = lqr_gain(S)
+gn = np.sqrt(g @ np.linalg.solve(S.P, g))
+opts = {
+    "pulse": [{"beam": s.pulse.beam, "x": s.pulse.x, "amp": s.pulse.amp, "dur": s.pulse.dur} for s in val]
+}
+core = env.batch.core
+
+
+def lqr(x):
+    return np.clip(clipped_normal_force(x, g, S), 0, 500)
+
+
+def top(x):
+    return gn * np.sqrt(2 * S.linear_energy(x)) / (S.mu * S.r)
+
+
+rules = [
+    lambda x: 0 * lqr(x),
+    lambda x: 0.5 * lqr(x),
+    lqr,
+    lambda x: 2 * lqr(x),
+    lambda x: 4 * lqr(x),
+    lambda x: lqr(x) + 0.02 * top(x),
+    lambda x: lqr(x) + 0.05 * top(x),
+    lambda x: np.full(len(x), 500.0),
+]
+C = len(rules)
+sim = JointCore(S, core.h, n * C)
+b2 = np.array([s.pulse.beam == 2 for s in val])
+
+
+def episode(improve):
+    env.reset(seed=0, options=opts)
+    J = np.zeros(n)
+    chosen = []
+    k = 0
+    while k < 1000:
+        if improve and 25 <= k < LAST and (k - 25) % D == 0:
+            x = np.repeat(env.state, C, axis=0)
+            st = np.repeat(core.stuck, C)
+            sim.reset(
+                np.arange(n * C),
+                x,
+                np.zeros_like(x),
+                np.zeros(n * C),
+                np.full(n * C, 1e-3),
+                np.full(n * C, S.mu),
+                np.ones(n * C),
+            )
+            sim.stuck[:] = st
+            cost = np.zeros(n * C)
+            for j in range(D + H):
+                if j < D:
+                    N = np.empty(n * C)
+                    for c in range(C):
+                        N[c::C] = rules[c](sim.x[c::C])
+                else:
+                    N = lqr(sim.x)
+                cost += sim.advance(np.clip(N, 0, 500), 10).energy_integral
+            best = cost.reshape(n, C).argmin(1)
+            chosen.append(best)
+            for _ in range(D):
+                x = env.state
+                N = np.array([rules[best[i]](x[i : i + 1])[0] for i in range(n)])
+                _, r, *_ = env.step(np.clip(N, 0, 500)[:, None].astype(np.float32))
+                J -= r
+                k += 1
+            continue
+        _, r, *_ = env.step(lqr(env.state)[:, None].astype(np.float32))
+        J -= r
+        k += 1
+    return J, chosen
+
+
+t0 = time.time()
+J0, _ = episode(False)
+J1, ch = episode(True)
+print(
+    f"D={D} H={H} last={LAST}: lqr {J0.mean():.6f} improved {J1.mean():.6f}"
+    f" ratio {J1.mean() / J0.mean():.5f} beam1 {J1[~b2].mean() / J0[~b2].mean():.5f}"
+    f" beam2 {J1[b2].mean() / J0[b2].mean():.5f}  ({time.time() - t0:.0f}s)"
+)
+ch = np.array(ch)
+print("rule choice counts", np.bincount(ch.ravel(), minlength=C))
