@@ -18,6 +18,7 @@ import yaml
 from stable_baselines3 import PPO
 
 from jointgym.training.actions import ACTION_KINDS
+from jointgym.training.networks import POLICY_NAME as ENERGY_POLICY
 
 SHIPPED_CONFIG = Path(__file__).resolve().parent / "configs" / "ppo.yml"
 WRAPPER_NAME = "jointgym.training.actions.ActionParametrization"
@@ -32,6 +33,19 @@ _FLOAT_KEYS = {"learning_rate", "gamma", "gae_lambda", "ent_coef", "vf_coef", "m
                "clip_range", "clip_range_vf"}
 _INT_KEYS = {"n_steps", "batch_size", "n_epochs", "sde_sample_freq", "stats_window_size"}
 _BOOL_KEYS = {"use_sde", "normalize_advantage"}
+
+
+_SCHEDULE_KEYS = {"learning_rate", "clip_range"}
+
+
+@dataclass(frozen=True)
+class LinearSchedule:
+    """rl-baselines3-zoo's ``lin_<value>``: ``value * progress_remaining`` (1 -> 0 over training)."""
+
+    initial: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial
 
 
 class ConfigError(ValueError):
@@ -130,7 +144,7 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
     if name != WRAPPER_NAME or not isinstance(kwargs, dict):
         raise ConfigError(f"config key 'env_wrapper' must be {WRAPPER_NAME} with kind=..., got {item!r}")
-    allowed = {"kind", "c_max", "f_max", "repeat"}
+    allowed = {"kind", "c_max", "f_max", "add_frac", "res_base", "repeat", "reward_scale", "lqr_shaping"}
     for key in kwargs:
         if key not in allowed:
             raise _unknown(f"env_wrapper.{key}", allowed)
@@ -164,7 +178,14 @@ def parse_config(data: dict[str, Any], env_id: str) -> TrainConfig:
             continue
         if key not in _PPO_KEYS:
             raise ConfigError(f"config key {key!r} is unknown (not a PPO argument nor a zoo key)")
-        if key in _FLOAT_KEYS:
+        if key in _SCHEDULE_KEYS and isinstance(value, str) and value.startswith("lin_"):
+            try:
+                ppo_kwargs[key] = LinearSchedule(float(value[4:]))
+            except ValueError:
+                raise ConfigError(
+                    f"config key {key!r} must be a number or lin_<number>, got {value!r}"
+                ) from None
+        elif key in _FLOAT_KEYS:
             ppo_kwargs[key] = _number(key, value, float)
         elif key in _INT_KEYS:
             ppo_kwargs[key] = _number(key, value, int)
@@ -177,11 +198,13 @@ def parse_config(data: dict[str, Any], env_id: str) -> TrainConfig:
     if n_timesteps < 1 or n_envs < 1:
         raise ConfigError("config keys 'n_timesteps' and 'n_envs' must be >= 1")
     policy = entry.get("policy", "MlpPolicy")
-    if policy != "MlpPolicy":
-        raise ConfigError(f"config key 'policy' must be 'MlpPolicy', got {policy!r}")
+    if policy not in ("MlpPolicy", ENERGY_POLICY):
+        raise ConfigError(f"config key 'policy' must be 'MlpPolicy' or {ENERGY_POLICY!r}, got {policy!r}")
     env_kwargs = entry.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise ConfigError("config key 'env_kwargs' must be a mapping")
+    if policy == ENERGY_POLICY and env_kwargs.get("obs") != "normalized":
+        raise ConfigError(f"config key 'policy' {ENERGY_POLICY!r} needs env_kwargs obs: normalized")
     return TrainConfig(
         env_id=env_id, n_timesteps=n_timesteps, n_envs=n_envs, policy=policy,
         normalize=_parse_normalize(entry.get("normalize", False)), env_kwargs=dict(env_kwargs),

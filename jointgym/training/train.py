@@ -53,14 +53,15 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionMap, VecActionParametrization
+    from jointgym.training.actions import ActionMap, VecActionParametrization, map_params
 
     base = make_sb3_vec_env(config.env_id, n_envs, seed=seed, **config.env_kwargs)
     action_map = ActionMap(
-        config.action["kind"], base.system, base.N_max, base.dt,
-        **{k: v for k, v in config.action.items() if k not in ("kind", "repeat")},
+        config.action["kind"], base.system, base.N_max, base.dt, **map_params(config.action)
     )
-    venv = VecMonitor(VecActionParametrization(base, action_map, base, config.action.get("repeat", 1)))
+    venv = VecMonitor(VecActionParametrization(base, action_map, base, config.action.get("repeat", 1),
+                                               config.action.get("reward_scale", 1.0),
+                                               config.action.get("lqr_shaping", 0.0)))
     normalize = {"gamma": config.ppo_kwargs.get("gamma", 0.99), **config.normalize}
     venv = VecNormalize(venv, **normalize)
     return venv, base
@@ -199,8 +200,11 @@ def train(
                          tensorboard_log=str(run / "tb"))
         done_before = int(model.num_timesteps)
     else:
+        from jointgym.training.networks import POLICY_NAME, EnergyScaledValuePolicy
+
+        policy = EnergyScaledValuePolicy if config.policy == POLICY_NAME else config.policy
         model = PPO(
-            config.policy, venv, seed=seed, device="cpu", verbose=0, tensorboard_log=str(run / "tb"),
+            policy, venv, seed=seed, device="cpu", verbose=0, tensorboard_log=str(run / "tb"),
             policy_kwargs=config.policy_kwargs, **config.ppo_kwargs,
         )
     meta_base = _meta(config, seed, {"validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
