@@ -10,10 +10,11 @@
 
 TwoBeam-v0 runs with its defaults (one mode per beam, ``substeps = 10``). Actions are drawn in
 advance (uniform in the action space, or ``--policy constant`` for a held 25 N), so the figures
-are the environments' cost alone. The environments are measured in turns, ``--rounds`` times,
-and the best round of each is kept: on a shared machine the best is the least disturbed.
+are the environments' cost alone. The environments are measured in turns, ``--rounds`` times;
+each round gives a ratio of TwoBeam to CartPole measured seconds apart, and the script prints
+the median and range of those ratios (and the best round's rate of each environment).
 
-Run: ``.venv/bin/python benchmarks/env_throughput.py [--envs 1024] [--seconds 1] [--rounds 3]``.
+Run: ``.venv/bin/python benchmarks/env_throughput.py [--envs 1024] [--seconds 0.5] [--rounds 7]``.
 """
 
 from __future__ import annotations
@@ -80,8 +81,8 @@ def sb3(n: int, actions: np.ndarray) -> Callable[[int], int]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--envs", type=int, default=1024, help="vector environments (default 1024)")
-    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement [s]")
-    parser.add_argument("--rounds", type=int, default=3, help="measurements per environment")
+    parser.add_argument("--seconds", type=float, default=0.5, help="time per measurement [s]")
+    parser.add_argument("--rounds", type=int, default=7, help="measurements per environment")
     parser.add_argument("--policy", choices=["random", "constant"], default="random")
     args = parser.parse_args(argv)
     n = args.envs
@@ -101,19 +102,30 @@ def main(argv: list[str] | None = None) -> int:
         f"TwoBeamVectorEnv ({n})": vector("jointgym/TwoBeam-v0", n, beam_vector),
         f"TwoBeam SB3 adapter ({n})": sb3(n, beam_vector),
     }
+    pairs = {
+        "single env ratio TwoBeam-v0 / CartPole-v1:": ("TwoBeam-v0 (make)", "CartPole-v1 (make)", 0.7),
+        "vector env ratio TwoBeamVectorEnv / CartPoleVectorEnv:": (
+            f"TwoBeamVectorEnv ({n})", f"CartPoleVectorEnv ({n})", 1.0
+        ),
+        "SB3 adapter / CartPoleVectorEnv:": (f"TwoBeam SB3 adapter ({n})", f"CartPoleVectorEnv ({n})", None),
+    }
     best = {name: 0.0 for name in runs}
+    ratios: dict[str, list[float]] = {label: [] for label in pairs}
     for _ in range(args.rounds):
-        for name, step in runs.items():
-            best[name] = max(best[name], steps_per_second(step, args.seconds))
-    print(f"policy: {args.policy}; best of {args.rounds} rounds of {args.seconds:g} s")
+        rates = {name: steps_per_second(step, args.seconds) for name, step in runs.items()}
+        for name, rate in rates.items():
+            best[name] = max(best[name], rate)
+        for label, (subject, reference, _) in pairs.items():
+            ratios[label].append(rates[subject] / rates[reference])
+    print(f"policy: {args.policy}; {args.rounds} rounds of {args.seconds:g} s per environment, in turns")
     for name, rate in best.items():
-        print(f"  {name:28s} {rate:14,.0f} env steps/s")
-    single_ratio = best["TwoBeam-v0 (make)"] / best["CartPole-v1 (make)"]
-    vector_ratio = best[f"TwoBeamVectorEnv ({n})"] / best[f"CartPoleVectorEnv ({n})"]
-    sb3_ratio = best[f"TwoBeam SB3 adapter ({n})"] / best[f"CartPoleVectorEnv ({n})"]
-    print(f"  single env ratio TwoBeam-v0 / CartPole-v1:              {single_ratio:.2f} (target >= 0.7)")
-    print(f"  vector env ratio TwoBeamVectorEnv / CartPoleVectorEnv:  {vector_ratio:.2f} (target >= 1.0)")
-    print(f"  SB3 adapter / CartPoleVectorEnv:                        {sb3_ratio:.2f}")
+        print(f"  {name:28s} {rate:14,.0f} env steps/s (best round)")
+    print("  ratios within each round (a machine's load moves both sides of a round alike):")
+    for label, (_, _, target) in pairs.items():
+        values = np.array(ratios[label])
+        goal = f" (target >= {target:g})" if target is not None else ""
+        spread = f"range {values.min():.2f}-{values.max():.2f}"
+        print(f"  {label:56s} median {np.median(values):.2f}, {spread}{goal}")
     return 0
 
 
