@@ -25,7 +25,7 @@ import numpy as np
 
 from jointgym.dynamics import _kernel
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.fixed_step import ZOHStepper, flow, row_products
+from jointgym.dynamics.fixed_step import ZOHStepper, flow
 from jointgym.dynamics.joints import PassiveLaw, clip_normal_force
 from jointgym.dynamics.model import LinearJointSystem
 
@@ -33,12 +33,6 @@ from jointgym.dynamics.model import LinearJointSystem
 _HEADER = 16
 #: composed tables larger than this (float64 entries) are not built: the plain steps are taken
 _MAX_TABLE_ENTRIES = 8_000_000
-
-
-def rows_matmul(X: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """``X @ A`` for a batch ``X`` (n, p), each row on its own (:func:`row_products`): a row's
-    numbers do not depend on the batch. ``A`` must be 2-D."""
-    return row_products(X, A)
 
 
 def reference_energy(
@@ -255,11 +249,6 @@ class JointCore:
             ),
             axis=1,
         )
-
-    def row(self, i: int) -> list[float]:
-        """Environment ``i`` as Python floats: its state ``x`` (s values), friction coefficient,
-        applied normal force [N] and stored energy [J]."""
-        return self._state[i].tolist()
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """``theta`` [rad] and ``theta_dot`` [rad/s] of every environment."""

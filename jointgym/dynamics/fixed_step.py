@@ -130,13 +130,6 @@ class Forcing:
     steps_on: np.ndarray
     tail: np.ndarray
 
-    def select(self, index: np.ndarray) -> Forcing:
-        return Forcing(**{k: v[index] for k, v in self.__dict__.items()})
-
-    def assign(self, index: np.ndarray, other: Forcing) -> None:
-        for key, value in self.__dict__.items():
-            value[index] = getattr(other, key)
-
 
 class ZOHStepper:
     """Fixed-step solver for a :class:`LinearJointSystem` with step ``h`` [s].

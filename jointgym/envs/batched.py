@@ -33,8 +33,8 @@ from jointgym.dynamics.core import (
     OUT_STUCK,
     JointCore,
     reference_energy,
-    rows_matmul,
 )
+from jointgym.dynamics.fixed_step import row_products
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import (
     LinearJointSystem,
@@ -546,7 +546,7 @@ class JointBatch:
     ) -> np.ndarray:
         mode = self.obs_mode
         if mode == "sensors":
-            obs = rows_matmul(x, self._sensor_matrix)
+            obs = row_products(x, self._sensor_matrix)
         else:
             obs = x / self.obs_scale
             if mode == "normalized":
@@ -574,7 +574,7 @@ class JointBatch:
         stuck_fraction: np.ndarray,
     ) -> dict[str, np.ndarray]:
         rows = slice(None) if index is None else index
-        outputs = rows_matmul(x, self._output_matrix)
+        outputs = row_products(x, self._output_matrix)
         info: dict[str, np.ndarray] = {"t": np.array(t, dtype=float)}  # each entry its own array
         for k, name in enumerate(self.plant.output_names):
             info[name] = outputs[:, k]
