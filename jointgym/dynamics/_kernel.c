@@ -8,8 +8,8 @@
  * holding moment stays within mu r N, the passive joint's normal force and Sgn(theta) moment
  * (Eqs. 6-7), the first-order actuator lag, the trapezoidal energy integral and the friction
  * work. The numpy ZOHStepper.step is the readable reference; tests hold the two equal to
- * round-off. Everything here is plain loops over one environment at a time, so an environment's
- * result does not depend on the batch it is in.
+ * round-off. Every environment gets its own arithmetic in a fixed order (alone, or as one lane of
+ * a block of BLOCK environments stepped together), so its result does not depend on the batch.
  *
  * Layouts (all C-contiguous):
  *   consts  float64  header (HEADER doubles) then Phi (s*s), D2 Phi (s), Phi_locked (s*s),
@@ -34,8 +34,8 @@
  * time, the quantity the next step's decision uses (the free sticking moment, or the holding
  * moment) as a linear function of the state at the start of the run, until a decision would
  * change; it takes that run with one matrix product, the step where the decision changes as a
- * plain step, and repeats. The maps are the products of
- * the plain step's matrices (JointCore._tables), so a run equals its steps to round-off.
+ * plain step, and repeats. The maps are the products of the plain step's matrices
+ * (jointgym.dynamics.core.composed_tables), so a run equals its steps to round-off.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
