@@ -1,6 +1,8 @@
 """Validation J of the best an action parametrisation can do if it imitates clipped-LQR inside its
 range (residual on the paper law with base B, damping gain up to c_max).
 
+Also with the residual's decision held for several control periods.
+
 Run: PYTHONPATH=. python benchmarks/ppo_lab/representable.py (a few seconds)."""
 
 import numpy as np
@@ -50,3 +52,22 @@ for k in [3000, 8000, 12000]:
     print("paper K2", k, run(lambda x, k=k: k * S.r * np.abs(x @ S.D2)) / P)
 for B in [8, 16, 64]:
     print("residual base", B, run(lambda x, B=B: np.clip(lqr(x), paper(x) / B, B * paper(x))) / P)
+
+
+def held_residual(rep: int, B: float):
+    """The residual on the paper law with base B imitating clipped-LQR, its exponent chosen every
+    ``rep`` control periods and held in between (the paper's force itself follows the state)."""
+    held = {"k": 0, "m": None}
+
+    def f(x):
+        if held["k"] % rep == 0:
+            ratio = np.maximum(lqr(x), 1e-30) / np.maximum(paper(x), 1e-30)
+            held["m"] = np.clip(np.log(ratio) / np.log(B), -1, 1)
+        held["k"] += 1
+        return paper(x) * B ** held["m"]
+
+    return f
+
+
+for rep in [1, 2, 5, 10]:
+    print("residual base 16, decision held", rep, "periods", run(held_residual(rep, 16)) / P)

@@ -1,6 +1,10 @@
-"""Rollout (one policy-improvement step) over clipped-LQR from t = 0, pulse included: every D ms
-pick among candidate force rules held for D ms the one whose continuation with clipped-LQR for
-H ms stores the least energy; the remaining pulse is a pulse of the remaining duration."""
+"""Rollout (one policy-improvement step) over clipped-LQR: every D ms until LAST ms pick, among
+candidate force rules held for D ms, the one whose continuation with clipped-LQR for H ms stores
+the least energy; the remaining pulse is a pulse of the remaining duration.
+
+Run: PYTHONPATH=. python benchmarks/ppo_lab/rollout_improvement.py D H LAST [SPEC] [--post-pulse]
+(SPEC defaults to random:16, seed 7). From t = 0, pulse included, with 10 rules; ``--post-pulse``
+decides from 25 ms on (after every pulse) with the 8 rules that are not low constant forces."""
 
 import sys
 import time
@@ -12,10 +16,13 @@ from jointgym.dynamics.core import JointCore
 from jointgym.envs.two_beam import TwoBeamVectorEnv
 from jointgym.evaluation.scenarios import parse_scenario
 
-D = int(sys.argv[1])
-H = int(sys.argv[2])
-LAST = int(sys.argv[3])
-spec = sys.argv[4] if len(sys.argv) > 4 else "random:16"
+post_pulse = "--post-pulse" in sys.argv
+args = [a for a in sys.argv[1:] if a != "--post-pulse"]
+D = int(args[0])
+H = int(args[1])
+LAST = int(args[2])
+spec = args[3] if len(args) > 3 else "random:16"
+START = 25 if post_pulse else 0
 val = parse_scenario(spec, 7)
 n = len(val)
 env = TwoBeamVectorEnv(num_envs=n)
@@ -50,9 +57,9 @@ rules = [
     lambda x: lqr(x) + 0.02 * top(x),
     lambda x: lqr(x) + 0.05 * top(x),
     lambda x: np.full(len(x), 500.0),
-    lambda x: np.full(len(x), 100.0),
-    lambda x: np.full(len(x), 20.0),
 ]
+if not post_pulse:
+    rules += [lambda x: np.full(len(x), 100.0), lambda x: np.full(len(x), 20.0)]
 C = len(rules)
 sim = JointCore(S, core.h, n * C)
 b2 = beam == 2
@@ -64,7 +71,7 @@ def episode(improve):
     chosen = []
     k = 0
     while k < 1000:
-        if improve and k < LAST and k % D == 0:
+        if improve and START <= k < LAST and (k - START) % D == 0:
             x = np.repeat(env.state, C, axis=0)
             st = np.repeat(core.stuck, C)
             rem = np.repeat(np.maximum(dur - k * 1e-3, 0.0), C)
@@ -107,7 +114,7 @@ t0 = time.time()
 J0, _ = episode(False)
 J1, ch = episode(True)
 print(
-    f"{spec} D={D} H={H} last={LAST}: lqr {J0.mean():.6f} improved {J1.mean():.6f}"
+    f"{spec}{' post-pulse' if post_pulse else ''} D={D} H={H} last={LAST}: lqr {J0.mean():.6f} improved {J1.mean():.6f}"
     f" ratio {J1.mean() / J0.mean():.5f} beam1 {J1[~b2].mean() / J0[~b2].mean():.5f}"
     f" beam2 {J1[b2].mean() / J0[b2].mean():.5f}  ({time.time() - t0:.0f}s)"
 )
