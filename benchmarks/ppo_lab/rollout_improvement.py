@@ -114,7 +114,8 @@ t0 = time.time()
 J0, _ = episode(False)
 J1, ch = episode(True)
 print(
-    f"{spec}{' post-pulse' if post_pulse else ''} D={D} H={H} last={LAST}: lqr {J0.mean():.6f} improved {J1.mean():.6f}"
+    f"{spec}{' post-pulse' if post_pulse else ''} D={D} H={H} last={LAST}:"
+    f" lqr {J0.mean():.6f} improved {J1.mean():.6f}"
     f" ratio {J1.mean() / J0.mean():.5f} beam1 {J1[~b2].mean() / J0[~b2].mean():.5f}"
     f" beam2 {J1[b2].mean() / J0[b2].mean():.5f}  ({time.time() - t0:.0f}s)"
 )
