@@ -45,7 +45,8 @@ class NumpyReference:
 
     def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
         sys, h = self.system, self.stepper.h
-        totals = {k: np.zeros(len(self.x)) for k in ("integral", "work", "friction", "stuck_steps")}
+        keys = ("integral", "work", "friction", "stuck_steps", "moments")
+        totals = {k: np.zeros(len(self.x)) for k in keys}
         for _ in range(substeps):
             theta = self.x @ sys.D1
             conservative: np.ndarray | float = 0.0
@@ -64,6 +65,7 @@ class NumpyReference:
             totals["integral"] += 0.5 * h * (self.energy + energy)
             totals["work"] += friction * (x_new @ sys.D1 - theta)
             totals["friction"] = friction
+            totals["moments"] += friction
             totals["stuck_steps"] += stuck_new
             self.x, self.stuck, self.energy = np.array(x_new), stuck_new, energy
             self.steps += 1
@@ -97,6 +99,7 @@ def compare(core: JointCore, ref: NumpyReference, commands: np.ndarray, substeps
         np.testing.assert_allclose(got.energy_integral, want["integral"], rtol=1e-10, atol=1e-18)
         np.testing.assert_allclose(got.friction_work, want["work"], rtol=1e-7, atol=1e-12 * ref.energy.max())
         np.testing.assert_allclose(got.friction_moment, want["friction"], rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(got.moment_mean, want["moments"] / substeps, rtol=1e-7, atol=1e-9)
         np.testing.assert_array_equal(got.stuck_steps, want["stuck_steps"])
         np.testing.assert_allclose(got.normal_force, ref.applied, rtol=1e-13)
     return switches
@@ -206,18 +209,18 @@ def test_kernel_refuses_bad_commands_and_mismatched_tables_before_any_change() -
     passive = JointCore(system, 1e-4, 3, passive=PassiveLaw(k0=10.0))
     with pytest.raises(ValueError, match="tables do not match"):  # a passive joint has no runs
         _kernel.advance(passive._consts, core._tables[10], passive._state, passive.stuck, passive.step_count,
-                        passive._forcing, np.zeros(3), np.empty((6, 3)), passive._no_obs, 10)
+                        passive._forcing, np.zeros(3), np.empty((7, 3)), passive._no_obs, 10)
     with pytest.raises(ValueError, match="tables do not match"):  # tables for another substep count
         _kernel.advance(core._consts, core._tables[10], core._state, core.stuck, core.step_count,
-                        core._forcing, np.zeros(3), np.empty((6, 3)), core._no_obs, 5)
+                        core._forcing, np.zeros(3), np.empty((7, 3)), core._no_obs, 5)
     read_only = core._state.copy()
     read_only.flags.writeable = False
     with pytest.raises(ValueError, match="state must be a C-contiguous writable array"):
         _kernel.advance(core._consts, core._tables[10], read_only, core.stuck, core.step_count,
-                        core._forcing, np.zeros(3), np.empty((6, 3)), core._no_obs, 10)
+                        core._forcing, np.zeros(3), np.empty((7, 3)), core._no_obs, 10)
     for name, value in (("stuck", core.stuck.astype(np.int64)), ("command", np.zeros(3, dtype=np.float32))):
         args = dict(consts=core._consts, tables=core._tables[10], state=core._state, stuck=core.stuck,
-                    steps=core.step_count, forcing=core._forcing, command=np.zeros(3), out=np.empty((6, 3)),
+                    steps=core.step_count, forcing=core._forcing, command=np.zeros(3), out=np.empty((7, 3)),
                     obs=core._no_obs)
         args[name] = value
         with pytest.raises(ValueError, match=name):
@@ -262,10 +265,10 @@ def test_kernel_rejects_mismatched_arrays_and_changes_nothing() -> None:
     core.advance(np.zeros(3), 10)  # builds the tables for 10 substeps
     x_before = core.x.copy()
     good = dict(consts=core._consts, tables=core._tables[10], state=core._state, stuck=core.stuck,
-                steps=core.step_count, forcing=core._forcing, command=np.zeros(3), out=np.empty((6, 3)),
+                steps=core.step_count, forcing=core._forcing, command=np.zeros(3), out=np.empty((7, 3)),
                 obs=np.empty((3, 4), dtype=np.float32))
     bad = {
-        "out": np.empty((6, 2)),
+        "out": np.empty((7, 2)),
         "obs": np.empty((3, 4)),
         "state": core._state[:, ::2],
         "tables": np.zeros(7),

@@ -20,8 +20,9 @@
  *   steps   int64    (E,)  solver steps since reset
  *   forcing float64  (E, 4 s + 3): full, partial, full_locked, partial_locked, hold, steps_on, tail
  *   command float64  (E,)  commanded normal force [N], >= 0
- *   out     float64  (6 + n_out, E), one row per quantity: int E dt, friction work, last friction
- *                    moment, stuck steps, stored energy, applied normal force, then the output
+ *   out     float64  (7 + n_out, E), one row per quantity: int E dt, friction work, last friction
+ *                    moment, stuck steps, stored energy, applied normal force, the sum of the
+ *                    solver steps' friction moments (their mean times substeps), then the output
  *                    rows' values (row . x at the end)
  *   obs     float32  (E, n_obs): (obs row . x) / divisor at the end (the observation), or empty
  *                    for none
@@ -48,6 +49,7 @@ enum {
     H_OBS_IDENTITY, HEADER = 16
 };
 #define MAX_S 128 /* the largest state: 32 modes per beam */
+#define OUT_PER_ENV 5 /* per-environment results of a block: integral, work, moment, stuck steps, moment sum */
 
 typedef struct {
     const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *P, *Out, *ObsRows, *ObsDiv;
@@ -94,7 +96,7 @@ static inline __attribute__((always_inline)) void advance_block(
     double *partial_l = full_l + s * BS;
     double f_hold[BLOCK], tail[BLOCK], mu_r[BLOCK], applied[BLOCK], energy[BLOCK], cmd[BLOCK];
     double theta[BLOCK], cons[BLOCK], bound[BLOCK], rate[BLOCK], moment[BLOCK], holding[BLOCK];
-    double integral[BLOCK], work_sum[BLOCK], stuck_steps[BLOCK], tmp[BLOCK];
+    double integral[BLOCK], work_sum[BLOCK], stuck_steps[BLOCK], moment_sum[BLOCK], tmp[BLOCK];
     int64_t k[BLOCK], steps_on[BLOCK];
     int stuck[BLOCK], stuck_new[BLOCK], on[BLOCK], on_full[BLOCK], pulse_left = 0;
     int b;
@@ -117,7 +119,7 @@ static inline __attribute__((always_inline)) void advance_block(
         stuck[b] = stuck_p[e];
         k[b] = steps_p[e];
         cmd[b] = command[e];
-        integral[b] = work_sum[b] = stuck_steps[b] = 0.0;
+        integral[b] = work_sum[b] = stuck_steps[b] = moment_sum[b] = 0.0;
         moment[b] = 0.0;
         pulse_left |= k[b] <= steps_on[b];
     }
@@ -229,6 +231,7 @@ static inline __attribute__((always_inline)) void advance_block(
             if (passive) energy_new += cons_gain * fabs(tmp[b]);
             integral[b] += 0.5 * h * (energy[b] + energy_new);
             work_sum[b] += moment[b] * (tmp[b] - theta[b]);
+            moment_sum[b] += moment[b];
             stuck_steps[b] += stuck_new[b];
             energy[b] = energy_new;
             stuck[b] = stuck_new[b];
@@ -240,7 +243,7 @@ static inline __attribute__((always_inline)) void advance_block(
             for (b = 0, pulse_left = 0; b < BS; b++) pulse_left |= k[b] <= steps_on[b];
     }
     for (b = 0; b < nb; b++) {
-        double *st = state + b * S, *o = out4 + 4 * b;
+        double *st = state + b * S, *o = out4 + OUT_PER_ENV * b;
         for (int i = 0; i < s; i++) st[i] = x[(i) * BS + b];
         st[s + 1] = applied[b];
         st[s + 2] = energy[b];
@@ -250,6 +253,7 @@ static inline __attribute__((always_inline)) void advance_block(
         o[1] = work_sum[b];
         o[2] = moment[b];
         o[3] = stuck_steps[b];
+        o[4] = moment_sum[b];
     }
 }
 
@@ -262,18 +266,20 @@ static inline __attribute__((always_inline)) void advance_block(
  *   H    (m, s)  holding moment of step l of a locked run: H[l-1] . x
  *   lam  (m + 1) lag^l (lam[0] = 1; 0 for l >= 1 without lag)
  *   Hmax (s)     max over l of |H[l][q]|: |holding moment of any step| <= Hmax . |x|
+ *   Hcum (m, s)  sum of the holding moments of the first l steps of a locked run: Hcum[l-1] . x
+ *   lamcum (m + 1) sum_{l=1..i} lam^l
  *   then per run length i: LS (s, n) state after a slip run, QS (n, n) h sum_{l<i} E_l of it,
  *   KS (n) sum_l lam^l (theta_l - theta_{l-1}) of it, LL (s, s) state after a locked run,
  *   QL (s, s) h sum_{l<i} E_l of it. */
 #define TABLES_HEADER 3 /* s, m, lag: checked against the call */
 typedef struct {
-    const double *W, *H, *lam, *Hmax, *per_run;
+    const double *W, *H, *lam, *Hmax, *Hcum, *lamcum, *per_run;
     int m, n, run_size;
 } Tables;
 
 static inline Py_ssize_t tables_size(Py_ssize_t s, Py_ssize_t m) {
     const Py_ssize_t n = s + 2;
-    return TABLES_HEADER + m * n + m * s + (m + 1) + s + m * (s * n + n * n + n + 2 * s * s);
+    return TABLES_HEADER + m * n + m * s + (m + 1) + s + m * s + (m + 1) + m * (s * n + n * n + n + 2 * s * s);
 }
 
 /* One plain solver step of one environment through the block code (a block of one, no outputs);
@@ -281,12 +287,13 @@ static inline Py_ssize_t tables_size(Py_ssize_t s, Py_ssize_t m) {
 static inline void plain_step(
     const int s, const double *c, const Matrices *M, double *st, uint8_t *stuck_p, int64_t *steps_p,
     const double *fe, const double *cmd, double *acc, double *scratch) {
-    double o[4];
+    double o[OUT_PER_ENV];
     advance_block(s, 1, c, M, st, stuck_p, steps_p, fe, cmd, o, 1, 1, scratch);
     acc[0] += o[0];
     acc[1] += o[1];
     acc[2] = o[2];
     acc[3] += o[3];
+    acc[4] += o[4];
 }
 
 /* plain_step for an active joint after its pulse: the same operations as the block code's step
@@ -320,6 +327,7 @@ static inline __attribute__((always_inline)) void plain_step_free(
     acc[1] += moment * (theta_new - theta);
     acc[2] = moment;
     acc[3] += stuck_new;
+    acc[4] += moment;
     memcpy(st, xf, sizeof(double) * s);
     st[s + 1] = applied;
     st[s + 2] = energy_new;
@@ -333,7 +341,7 @@ static inline __attribute__((always_inline)) void advance_composed(
     const int m = T->m, n = s + 2;
     const double h = c[H_H], r = c[H_R];
     const int64_t steps_on = (int64_t)fe[4 * s + 1];
-    double acc[4] = {0.0, 0.0, 0.0, 0.0};
+    double acc[OUT_PER_ENV] = {0.0, 0.0, 0.0, 0.0, 0.0};
     double z[MAX_S + 2], x_new[MAX_S];
     int j = 0;
     while (j < m) {
@@ -378,6 +386,7 @@ static inline __attribute__((always_inline)) void advance_composed(
                 }
                 acc[2] = last; /* a locked run does no work: theta is held (Eq. 31) */
                 acc[3] += run;
+                acc[4] += dot(T->Hcum + (run - 1) * s, x, s);
                 const double energy_new = energy_of(M->P, x_new, s);
                 acc[0] += 0.5 * h * st[s + 2] + quad + 0.5 * h * energy_new;
                 memcpy(st, x_new, sizeof(double) * s);
@@ -414,6 +423,7 @@ static inline __attribute__((always_inline)) void advance_composed(
                 const double theta0 = dot(M->D1, x, s), theta_new = dot(M->D1, x_new, s);
                 acc[1] += z[s] * (theta_new - theta0) + z[s + 1] * lag_work;
                 acc[2] = z[s] + z[s + 1] * T->lam[run];
+                acc[4] += run * z[s] + z[s + 1] * T->lamcum[run];
                 const double energy_new = energy_of(M->P, x_new, s);
                 acc[0] += 0.5 * h * st[s + 2] + quad + 0.5 * h * energy_new;
                 memcpy(st, x_new, sizeof(double) * s);
@@ -435,6 +445,7 @@ static inline __attribute__((always_inline)) void advance_composed(
     o[1] = acc[1];
     o[2] = acc[2];
     o[3] = acc[3];
+    o[4] = acc[4];
 }
 
 /* An environment's results, column-major: out[k * E + e] for quantity k (OUT_* in core.py), and
@@ -448,7 +459,8 @@ static inline __attribute__((always_inline)) void write_results(
     out[3 * E + e] = o4[3];
     out[4 * E + e] = st[s + 2];
     out[5 * E + e] = st[s + 1];
-    for (int i = 0; i < n_out; i++) out[(6 + i) * E + e] = dot(M->Out + i * s, st, s);
+    out[6 * E + e] = o4[4];
+    for (int i = 0; i < n_out; i++) out[(7 + i) * E + e] = dot(M->Out + i * s, st, s);
     if (M->obs_identity) /* the rows are the identity: row_i . x is x_i exactly (n_obs = s) */
         for (int i = 0; i < s; i++) obs[e * s + i] = (float)(st[i] / M->ObsDiv[i]);
     else
@@ -464,7 +476,7 @@ static int run_all(const int s, const int n_out, const int n_obs, const int m, c
                     float *obs, const Py_ssize_t E) {
     const Matrices M = *Mp;
     const int S = s + 3, F = 4 * s + 3;
-    double o4[4 * BLOCK];
+    double o4[OUT_PER_ENV * BLOCK];
     double *scratch = (double *)PyMem_Malloc(sizeof(double) * SCRATCH_ARRAYS * s * BLOCK);
     if (scratch == NULL) return -1;
     if (tables != NULL) {
@@ -476,7 +488,9 @@ static int run_all(const int s, const int n_out, const int n_obs, const int m, c
         T.H = T.W + m * n;
         T.lam = T.H + m * s;
         T.Hmax = T.lam + m + 1;
-        T.per_run = T.Hmax + s;
+        T.Hcum = T.Hmax + s;
+        T.lamcum = T.Hcum + m * s;
+        T.per_run = T.lamcum + m + 1;
         T.run_size = s * n + n * n + n + 2 * s * s;
         for (Py_ssize_t e = 0; e < E; e++) {
             double *st = state + e * S;
@@ -515,7 +529,7 @@ static int run_all(const int s, const int n_out, const int n_obs, const int m, c
         else
             advance_block(s, BLOCK, c, &M, st, sk, sp, fe, ce, o4, nb, m, scratch);
         for (int b = 0; b < nb; b++)
-            write_results(s, n_out, n_obs, &M, st + b * S, o4 + 4 * b, out, obs, e + b, E);
+            write_results(s, n_out, n_obs, &M, st + b * S, o4 + OUT_PER_ENV * b, out, obs, e + b, E);
     }
     PyMem_Free(scratch);
     return 0;
@@ -594,7 +608,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         Py_ssize_t want[9] = {
             v[0].len, v[1].len, (Py_ssize_t)sizeof(double) * E * (s + 3), E,
             (Py_ssize_t)sizeof(int64_t) * E, (Py_ssize_t)sizeof(double) * E * (4 * s + 3),
-            (Py_ssize_t)sizeof(double) * E, (Py_ssize_t)sizeof(double) * E * (6 + n_out),
+            (Py_ssize_t)sizeof(double) * E, (Py_ssize_t)sizeof(double) * E * (7 + n_out),
             (Py_ssize_t)sizeof(float) * E * n_obs};
         if (v[8].len == 0) n_obs = 0; /* no observation wanted */
         want[8] = (Py_ssize_t)sizeof(float) * E * n_obs;

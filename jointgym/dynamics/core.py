@@ -61,6 +61,7 @@ class AdvanceResult:
     :param normal_force: normal force applied over the last solver step [N]
     :param stuck_steps: number of solver steps that ended stuck
     :param friction_work: energy dissipated by friction over the interval [J]
+    :param moment_mean: friction moment averaged over the solver steps of the interval [N m]
     :param outputs: the core's output rows times the final state, (E, n_out)
     """
 
@@ -70,11 +71,13 @@ class AdvanceResult:
     normal_force: np.ndarray
     stuck_steps: np.ndarray
     friction_work: np.ndarray
+    moment_mean: np.ndarray
     outputs: np.ndarray
 
 
-#: rows of the kernel's output, one per quantity (then one per output row)
-OUT_INTEGRAL, OUT_WORK, OUT_FRICTION, OUT_STUCK, OUT_ENERGY, OUT_APPLIED, OUT_ROWS = range(7)
+#: rows of the kernel's output, one per quantity (then one per output row); ``OUT_MOMENT_SUM`` is
+#: the sum of the solver steps' friction moments [N m] (divided by the substeps: their mean)
+OUT_INTEGRAL, OUT_WORK, OUT_FRICTION, OUT_STUCK, OUT_ENERGY, OUT_APPLIED, OUT_MOMENT_SUM, OUT_ROWS = range(8)
 
 
 def kernel_constants(
@@ -137,7 +140,9 @@ def composed_tables(stepper: ZOHStepper, lag: float, m: int) -> np.ndarray:
         QS = QS + h * 0.5 * (LS.T @ P @ LS)
         QL = QL + h * 0.5 * (LL.T @ P @ LL)
     header = np.array([s, m, lag])
-    tables = np.concatenate([header, W.ravel(), H.ravel(), lam, np.abs(H).max(axis=0), *per_run])
+    lam_sums = np.concatenate([[0.0], np.cumsum(lam[1:])])
+    parts = [header, W.ravel(), H.ravel(), lam, np.abs(H).max(axis=0), np.cumsum(H, axis=0).ravel(), lam_sums]
+    tables = np.concatenate([*parts, *per_run])
     return np.ascontiguousarray(tables, dtype=np.float64)
 
 
@@ -268,15 +273,16 @@ class JointCore:
         out = self.advance_into(command, substeps)
         return AdvanceResult(
             out[OUT_INTEGRAL], out[OUT_ENERGY], out[OUT_FRICTION], out[OUT_APPLIED],
-            out[OUT_STUCK].astype(np.int64), out[OUT_WORK], out[OUT_ROWS:].T,
+            out[OUT_STUCK].astype(np.int64), out[OUT_WORK], out[OUT_MOMENT_SUM] / substeps, out[OUT_ROWS:].T,
         )
 
     def advance_into(self, command: np.ndarray, substeps: int, obs: np.ndarray | None = None) -> np.ndarray:
         """:meth:`advance` without the checks, for callers that validated already: ``command`` a
         C-contiguous float64 (E,) of forces >= 0 [N] (ignored by a passive core), ``substeps`` a
-        positive int. Returns a new (6 + n_out, E) array, one row per quantity (``OUT_*``):
+        positive int. Returns a new (7 + n_out, E) array, one row per quantity (``OUT_*``):
         ``int E dt`` [J s], the friction work [J], the last friction moment [N m], the stuck solver
-        steps, the stored energy [J], the applied normal force [N], then the output rows' values.
+        steps, the stored energy [J], the applied normal force [N], the sum of the solver steps'
+        friction moments [N m], then the output rows' values.
         ``obs``, a C-contiguous float32 (E, n_obs), receives the observation (none if ``None``)."""
         out = np.empty((OUT_ROWS + self.n_outputs, self.n_envs))
         tables = self._tables.get(substeps)

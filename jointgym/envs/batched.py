@@ -520,7 +520,7 @@ class JointBatch:
         command[0] = normal_force if self.passive is None else 0.0
         obs = np.empty((1, self.obs_size), dtype=np.float32) if self._plain_obs else None
         out = core.advance_into(command, self.substeps, obs)
-        integral, _, friction, stuck_steps, energy, applied, *outputs = out[:, 0].tolist()
+        integral, _, friction, stuck_steps, energy, applied, _, *outputs = out[:, 0].tolist()
         self.command[0] = command[0]
         steps = int(self.steps[0]) + 1
         self.steps[0] = steps
