@@ -39,6 +39,16 @@ class _BatchAttributes:
     batch: JointBatch
 
     @property
+    def config(self) -> Any:
+        """The :class:`~jointgym.envs.config.JointEnvConfig` of every setting."""
+        return self.batch.config
+
+    @property
+    def nominal_model(self) -> Any:
+        """The :class:`~jointgym.envs.batched.NominalModel` a model-based controller may use."""
+        return self.batch.nominal_model
+
+    @property
     def model(self) -> Any:
         """The :class:`~jointgym.dynamics.model.TwoBeamModel` (``None`` for the SDOF joint)."""
         return self.batch.model
@@ -222,23 +232,7 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
 
     def _current(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Observations and infos of every environment as they stand (for partial resets)."""
-        batch = self.batch
-        core = batch.core
-        obs = batch._observe(core.x, core.energy, core.energy_ref, self.np_random)
-        zeros = np.zeros(self.num_envs)
-        info = batch._info(
-            core.x,
-            None,
-            t=batch.steps * batch.dt,
-            energy=core.energy.copy(),
-            normal_force=core.applied_force.copy(),
-            command=batch.command.copy(),
-            friction=zeros,
-            stuck=core.stuck.copy(),
-            J=batch.J.copy(),
-            stuck_fraction=zeros,
-        )
-        return obs, info
+        return self.batch.current_observation(), self.batch.current_info()
 
     def step(self, actions: Any):
         if not self._started:

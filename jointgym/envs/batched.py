@@ -1,13 +1,14 @@
 """The batched logic shared by every jointgym environment.
 
 :class:`JointBatch` holds one :class:`~jointgym.dynamics.core.JointCore` for ``num_envs``
-environments and does everything an environment does apart from the Gymnasium/SB3 plumbing:
-it validates the settings, draws disturbances with a numpy ``Generator``, resets environments,
-advances them by one control period, and builds observations, rewards and infos as arrays.
-The single environments are a batch of one on this code (through :meth:`JointBatch.step_one`,
-which returns Python values) and the vector environment and the SB3 adapter a batch of many
-(:meth:`JointBatch.step`); the compiled kernel advances each environment on its own, so all three
-give the same trajectory for the same scenario and actions.
+environments on the plant a :class:`~jointgym.envs.config.JointEnvConfig` describes, and does what
+an environment does apart from the Gymnasium/SB3 plumbing: it resets environments with episodes
+drawn by :func:`~jointgym.envs.episodes.draw_episodes`, advances them by one control period, and
+turns the kernel's outputs into observations, rewards and infos (:meth:`JointBatch._settle` is the
+one place for both the batched and the one-environment path). The single environments are a batch
+of one on this code (:meth:`JointBatch.step_one` returns Python values) and the vector environment
+and the SB3 adapter a batch of many (:meth:`JointBatch.step`); the compiled kernel advances each
+environment on its own, so all three give the same trajectory for the same scenario and actions.
 
 A :class:`Plant` says what the batch simulates: the two-beam system or the SDOF joint, with the
 active joint (the action is the normal force) or the paper's passive joint (actions ignored).
@@ -16,19 +17,19 @@ active joint (the action is the normal force) or the paper's passive joint (acti
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics._kernel import clip_forces
 from jointgym.dynamics.core import (
     OUT_APPLIED,
     OUT_ENERGY,
     OUT_FRICTION,
     OUT_INTEGRAL,
+    OUT_MOMENT_SUM,
     OUT_ROWS,
     OUT_STUCK,
     JointCore,
@@ -36,29 +37,16 @@ from jointgym.dynamics.core import (
 )
 from jointgym.dynamics.fixed_step import row_products
 from jointgym.dynamics.joints import PassiveLaw
-from jointgym.dynamics.model import (
-    LinearJointSystem,
-    TwoBeamModel,
-    sdof_force_vector,
-    sdof_system,
-)
+from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
-from jointgym.dynamics.pulse import (
-    DEFAULT_AMP_RANGE,
-    DEFAULT_BEAMS,
-    DEFAULT_DUR_RANGE,
-    DEFAULT_X_RANGE,
-    NO_PULSE,
-    PAPER_PULSE,
-    Pulse,
-    sample_pulse_arrays,
-)
+from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
+from jointgym.envs.config import JointEnvConfig
+from jointgym.envs.episodes import draw_episodes, pulse_arrays
+from jointgym.envs.sensors import OUTPUT_POINTS, SensorRows, readings, sensor_rows
 
-OBS_MODES = ("full", "normalized", "sensors")
-DISTURBANCES = ("random", "paper")
 #: ``log(E / E_ref)`` and the unit-energy direction use ``max(E, ENERGY_FLOOR * E_ref)``
 ENERGY_FLOOR = 1e-12
-#: keys of every info dict, in this order (plus the plant's outputs after ``t``)
+#: keys of every info dict after ``t`` and the plant's outputs, in this order
 INFO_KEYS = (
     "energy",
     "energy_ref",
@@ -83,9 +71,6 @@ class Plant:
     :param base_system: the model with the joint free, for ``E_ref``
     :param passive: the passive joint's law when the plant is the passive joint, else ``None``
     :param force_vector: ``G`` of unit forces ``(beams, fractions) -> (n, s)``
-    :param pulse_keys: keys a pulse option may have
-    :param sensor_rows: the sensors' readings as rows on the state, (q, s)
-    :param sensor_names: their names
     :param output_rows: rows giving the plant's info outputs, (p, s)
     :param output_names: their names (``theta, theta_dot, y1, y2`` or ``x, x_dot``)
     """
@@ -97,228 +82,204 @@ class Plant:
     base_system: LinearJointSystem
     passive: PassiveLaw | None
     force_vector: Callable[[np.ndarray, np.ndarray], np.ndarray]
-    pulse_keys: tuple[str, ...]
-    sensor_rows: np.ndarray
-    sensor_names: tuple[str, ...]
     output_rows: np.ndarray
     output_names: tuple[str, ...]
 
 
-def _passive_law(passive: Mapping[str, float] | None) -> PassiveLaw | None:
-    if passive is None:
-        return None
-    if not isinstance(passive, Mapping):
-        raise ValueError(f"passive must be None or a dict with keys k0, k1, alpha; got {passive!r}")
-    unknown = set(passive) - {"k0", "k1", "alpha"}
-    if unknown:
-        raise ValueError(f"passive: unknown keys {sorted(unknown)}; allowed: k0 [N], k1 [N/m], alpha [deg]")
-    return PassiveLaw(
-        k0=passive.get("k0", 0.0), k1=passive.get("k1", 0.0), alpha_deg=passive.get("alpha", 0.0)
-    )
-
-
-def two_beam_plant(
-    n_modes: int | None = None,
-    params: TwoBeamParams | None = None,
-    passive: Mapping[str, float] | None = None,
-    **overrides: float | None,
-) -> Plant:
-    """The paper's two-beam system; ``overrides`` are TwoBeamParams fields (None: unchanged)."""
-    if params is not None and not isinstance(params, TwoBeamParams):
-        raise ValueError(f"params must be a TwoBeamParams or None, got {type(params).__name__}")
-    params = params if params is not None else TwoBeamParams()
-    changes = {k: v for k, v in overrides.items() if v is not None}
-    if n_modes is not None:
-        changes["n_modes"] = n_modes
-    if changes:
-        params = params.with_(**changes)
-    law = _passive_law(passive)
+def two_beam_plant(config: JointEnvConfig) -> Plant:
+    """The paper's two-beam system of ``config.params`` (with its passive joint, if any)."""
+    params = config.params
+    law = config.passive
     model = TwoBeamModel(params)
     stiffness = law.linear_stiffness(params.r) if law is not None else 0.0
-    n = model.n
-    C = model.output_matrix()
-    zeros = np.zeros((2, 2 * n))
-    rates = np.concatenate([zeros, C[:, : 2 * n]], axis=1)
-    base = model.system()
     system = model.system(stiffness)
-    sensors = np.vstack([C, system.D1, rates, system.D2])
     return Plant(
         kind="two-beam",
         params=params,
         model=model,
         system=system,
-        base_system=base,
+        base_system=model.system(),
         passive=law,
         force_vector=model.force_vector,
-        pulse_keys=("beam", "x", "amp", "dur"),
-        sensor_rows=sensors,
-        sensor_names=("y1", "y2", "theta", "y1_dot", "y2_dot", "theta_dot"),
-        output_rows=np.vstack([system.D1, system.D2, C]),
+        output_rows=np.vstack([system.D1, system.D2, model.output_matrix()]),
         output_names=("theta", "theta_dot", "y1", "y2"),
     )
 
 
-def sdof_plant(
-    params: SDOFParams | None = None,
-    passive: Mapping[str, float] | None = None,
-    **overrides: float | None,
-) -> Plant:
-    """The SDOF joint of Eqs. 1 and 5; ``overrides`` are SDOFParams fields (None: unchanged)."""
-    if params is not None and not isinstance(params, SDOFParams):
-        raise ValueError(f"params must be an SDOFParams or None, got {type(params).__name__}")
-    params = params if params is not None else SDOFParams()
-    changes = {k: v for k, v in overrides.items() if v is not None}
-    if changes:
-        fields = {"m": params.m, "c": params.c, "k": params.k, "mu": params.mu, **changes}
-        params = SDOFParams(**fields)
-    law = _passive_law(passive)
+def sdof_plant(config: JointEnvConfig) -> Plant:
+    """The SDOF joint of Eqs. 1 and 5 with ``config.params`` (with its passive joint, if any)."""
+    params = config.params
+    law = config.passive
     stiffness = law.linear_stiffness(1.0) if law is not None else 0.0
-    system = sdof_system(params, stiffness)
     G = sdof_force_vector(params)
 
     def force_vector(beam: np.ndarray, fraction: np.ndarray) -> np.ndarray:
         return np.tile(G, (np.size(beam), 1))
 
-    eye = np.eye(2)
     return Plant(
         kind="sdof",
         params=params,
         model=None,
-        system=system,
+        system=sdof_system(params, stiffness),
         base_system=sdof_system(params),
         passive=law,
         force_vector=force_vector,
-        pulse_keys=("amp", "dur"),
-        sensor_rows=eye,
-        sensor_names=("x", "x_dot"),
-        output_rows=eye,
+        output_rows=np.eye(2),
         output_names=("x", "x_dot"),
     )
 
 
-def _pair(name: str, value: Any, low: float, high: float) -> tuple[float, float]:
-    """A ``(low, high)`` range inside ``[low, high]`` with ``value[0] <= value[1]``."""
-    try:
-        a, b = value
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"{name} must be a (low, high) pair within [{low:g}, {high:g}], got {value!r}"
-        ) from None
-    a = check.in_range(f"{name}[0]", a, low, high)
-    b = check.in_range(f"{name}[1]", b, low, high)
-    if a > b:
-        raise ValueError(f"{name} must have low <= high, got {value!r}")
-    return a, b
+def build_plant(config: JointEnvConfig) -> Plant:
+    """The plant ``config`` describes."""
+    return two_beam_plant(config) if config.plant_kind == "two-beam" else sdof_plant(config)
+
+
+@dataclass(frozen=True)
+class NominalModel:
+    """What a model-based controller may know of a task (never the episode's true ``mu`` or state).
+
+    :param system: the linear model with ``model_modes`` per beam, the nominal ``mu`` (the middle
+        of ``mu_range``) and ``zeta = 0``
+    :param model: its two-beam model (``None`` for the SDOF joint)
+    :param sensors: the task's readings as maps on the nominal state, with the task's scales
+        (``None`` when the observation is the plant's state: ``x = obs * obs_scale``)
+    :param obs_scale: the divisors of ``obs="full"``
+    :param config: the task's settings (its period, substeps, delay, lag, noise level, ``N_max``)
+    """
+
+    system: LinearJointSystem
+    model: TwoBeamModel | None
+    sensors: SensorRows | None
+    obs_scale: np.ndarray
+    config: JointEnvConfig
+
+    @property
+    def mu(self) -> float:
+        return self.system.mu
 
 
 class JointBatch:
-    """``num_envs`` environments on one plant, as arrays. See the environments' docstrings for the
-    meaning of every setting; all are validated here, before anything is built.
-    """
+    """``num_envs`` environments of one :class:`JointEnvConfig`, as arrays (settings documented in
+    the environments' docstrings; the config validated them)."""
 
-    def __init__(
-        self,
-        plant: Plant,
-        num_envs: int,
-        *,
-        N_max: float = 500.0,
-        dt: float = 1e-3,
-        substeps: int = 10,
-        T: float = 1.0,
-        obs: str = "full",
-        obs_noise: float = 0.0,
-        disturbance: str = "random",
-        beams: Sequence[int] = DEFAULT_BEAMS,
-        x_range: tuple[float, float] = DEFAULT_X_RANGE,
-        amp_range: tuple[float, float] = DEFAULT_AMP_RANGE,
-        dur_range: tuple[float, float] = DEFAULT_DUR_RANGE,
-        mu_range: tuple[float, float] | None = None,
-        actuator_tau: float = 0.0,
-        force_penalty: float = 0.0,
-    ) -> None:
-        self.plant = plant
-        self.num_envs = check.positive_int("num_envs", num_envs)
-        self.N_max = check.positive("N_max", N_max)
-        self.dt = check.positive("dt", dt)
-        self.substeps = check.positive_int("substeps", substeps)
-        self.T = check.positive("T", T)
-        steps = round(self.T / self.dt)
-        if steps < 1 or abs(steps * self.dt - self.T) > 1e-9 * self.T:
-            raise ValueError(f"T must be a positive multiple of dt ({self.dt:g} s), got {T!r}")
-        self.max_episode_steps = int(steps)
-        if obs not in OBS_MODES:
-            raise ValueError(f"obs must be one of {', '.join(OBS_MODES)}; got {obs!r}")
-        self.obs_mode = obs
-        self.obs_noise = check.nonnegative("obs_noise", obs_noise)
-        if disturbance not in DISTURBANCES:
-            raise ValueError(f"disturbance must be one of {', '.join(DISTURBANCES)}; got {disturbance!r}")
-        self.disturbance = disturbance
-        try:
-            beams = tuple(beams)
-        except TypeError:
-            beams = ()
-        if not beams or any(isinstance(b, bool) or b not in (1, 2) for b in beams):
-            raise ValueError(f"beams must be a non-empty sequence of beam numbers 1 and 2, got {beams!r}")
-        beams = tuple(int(b) for b in beams)
-        self.beams = beams
-        self.x_range = _pair("x_range", x_range, 0.0, 1.0)
-        self.amp_range = _pair("amp_range", amp_range, -math.inf, math.inf)
-        self.dur_range = _pair("dur_range", dur_range, 0.0, math.inf)
-        self.mu_range = None if mu_range is None else _pair("mu_range", mu_range, 0.0, math.inf)
-        self.actuator_tau = check.nonnegative("actuator_tau", actuator_tau)
-        self.force_penalty = check.nonnegative("force_penalty", force_penalty)
-
-        self.system = plant.system
-        self.model = plant.model
-        self.passive = plant.passive
-        self.state_size = plant.system.size
-        # Scales: the largest value a coordinate (or sensor) can take while the system holds the
+    def __init__(self, config: JointEnvConfig, num_envs: int) -> None:
+        if not isinstance(config, JointEnvConfig):
+            raise ValueError(f"config must be a JointEnvConfig, got {type(config).__name__}")
+        self.config = config
+        self.plant = plant = build_plant(config)
+        self.num_envs = E = check.positive_int("num_envs", num_envs)
+        # the settings the step reads, as attributes
+        self.N_max, self.dt, self.substeps, self.T = config.N_max, config.dt, config.substeps, config.T
+        self.max_episode_steps = config.max_episode_steps
+        self.obs_mode, self.obs_noise, self.force_penalty = config.obs, config.obs_noise, config.force_penalty
+        self.system, self.model, self.passive = plant.system, plant.model, plant.passive
+        self.state_size = s = plant.system.size
+        # Scales: the largest value a coordinate (or reading) can take while the system holds the
         # energy E_s that the paper's pulse leaves with the joint free: sqrt(2 E_s c P^-1 c).
-        paper = self._pulse_arrays([PAPER_PULSE])
+        paper = pulse_arrays([PAPER_PULSE])
         G = plant.force_vector(paper[0], paper[1])
-        s = self.state_size
         self.energy_scale = float(
             reference_energy(plant.base_system, np.zeros((1, s)), G, paper[2], paper[3])[0]
         )
         P_inv = np.linalg.inv(plant.system.P)
         self.obs_scale = np.sqrt(2.0 * self.energy_scale * np.diag(P_inv))
-        rows = plant.sensor_rows
-        self.sensor_scale = np.sqrt(2.0 * self.energy_scale * np.einsum("ij,jk,ik->i", rows, P_inv, rows))
-        self._sensor_matrix = np.ascontiguousarray((rows / self.sensor_scale[:, None]).T)
-        # the kernel writes the observation itself when it is linear in x and noise-free
-        self._plain_obs = obs in ("full", "sensors") and not self.obs_noise
+        rows = plant.output_rows
+        #: the scale of each of the plant's outputs (``theta, theta_dot, y1, y2`` or ``x, x_dot``)
+        self.output_scale = np.sqrt(2.0 * self.energy_scale * np.einsum("ij,jk,ik->i", rows, P_inv, rows))
+        self.moment_scale = config.nominal_mu * plant.system.r * config.N_max
+        self.sensors: SensorRows | None = None
+        if config.obs == "sensors":
+            self.sensors = sensor_rows(
+                config.sensor_names,
+                plant.kind,
+                plant.system,
+                plant.model,
+                self.energy_scale,
+                self.moment_scale,
+            )
+            self._sensor_matrix = np.ascontiguousarray((self.sensors.C / self.sensors.scale[:, None]).T)
+        self._readings_need_step = self.sensors is not None and not self.sensors.state_linear
+        self._delay = config.obs_delay
+        # the kernel writes the observation itself when it is linear in x, noise-free and on time
+        self._plain_obs = (
+            (config.obs == "full" or (self.sensors is not None and not self._readings_need_step))
+            and not self.obs_noise
+            and not self._delay
+        )
         if self._plain_obs:
-            full = obs == "full"
-            obs_rows, obs_divisors = (np.eye(s), self.obs_scale) if full else (rows, self.sensor_scale)
+            full = config.obs == "full"
+            obs_rows = np.eye(s) if full else self.sensors.C
+            obs_divisors = self.obs_scale if full else self.sensors.scale
         else:
             obs_rows = obs_divisors = None
         self.core = JointCore(
             plant.system,
             self.dt / self.substeps,
-            self.num_envs,
+            E,
             passive=plant.passive,
-            actuator_tau=self.actuator_tau,
+            actuator_tau=config.actuator_tau,
             output_rows=plant.output_rows,
             obs_rows=obs_rows,
             obs_divisors=obs_divisors,
         )
-        self._no_command = np.zeros(self.num_envs)
+        self._no_command = np.zeros(E)
         self._output_matrix = np.ascontiguousarray(plant.output_rows.T)
-        self.obs_size = {"full": s, "normalized": s + 1, "sensors": rows.shape[0]}[obs]
+        self._n_outputs = len(plant.output_names)
+        self.obs_size = {"full": s, "normalized": s + 1, "sensors": len(config.sensor_names)}[config.obs]
         self.info_keys = ("t", *plant.output_names, *INFO_KEYS)
-        self.steps = np.zeros(self.num_envs, dtype=np.int64)
-        self.J = np.zeros(self.num_envs)
-        self.command = np.zeros(self.num_envs)
+        self.steps = np.zeros(E, dtype=np.int64)
+        self.J = np.zeros(E)
+        self.command = np.zeros(E)
         self._command_one = np.zeros(1)
+        self._all = np.arange(E)
         self._mu = self.core.mu.copy()  # contiguous; changes only at reset
-        self._J_scale = np.ones(self.num_envs)
         # each environment's pulse: beam, location (fraction of the span), amplitude [N], duration [s]
-        self._pulses = np.zeros((4, self.num_envs))
+        self._pulses = np.zeros((4, E))
+        # the pulse's direct term on each reading (acc) at full amplitude, per environment
+        self._pulse_readings = np.zeros((E, len(self.sensors.names) if self.sensors else 0))
+        self._accelerometers = None
+        if plant.kind == "two-beam":
+            names = tuple(f"acc:{beam}:{fraction}" for beam, fraction in OUTPUT_POINTS)
+            self._accelerometers = sensor_rows(
+                names, plant.kind, plant.system, plant.model, 1.0, 1.0, np.ones(2)
+            )
+            self._pulse_accel = np.zeros((E, 2))
+        self._history = np.zeros((self._delay + 1, E, self.obs_size)) if self._delay else None
+        self._last_obs = np.zeros((E, self.obs_size), dtype=np.float32)
+        self._nominal: NominalModel | None = None
 
     def pulse(self, i: int) -> Pulse:
         """The pulse environment ``i`` was last reset with."""
         beam, x, amp, dur = self._pulses[:, i]
         return Pulse(int(beam), float(x), float(amp), float(dur))
+
+    @property
+    def nominal_model(self) -> NominalModel:
+        """The model a model-based controller may use (:class:`NominalModel`)."""
+        if self._nominal is None:
+            config, plant = self.config, self.plant
+            stiffness = plant.passive.linear_stiffness(plant.system.r) if plant.passive is not None else 0.0
+            if plant.kind == "two-beam":
+                params = config.params.with_(n_modes=config.model_modes, mu=config.nominal_mu, zeta=0.0)
+                model = TwoBeamModel(params)
+                system = model.system(stiffness)
+            else:
+                p = config.params
+                model = None
+                system = sdof_system(SDOFParams(m=p.m, c=p.c, k=p.k, mu=config.nominal_mu), stiffness)
+            sensors = None
+            if self.sensors is not None:
+                sensors = sensor_rows(
+                    self.sensors.names,
+                    plant.kind,
+                    system,
+                    model,
+                    self.energy_scale,
+                    self.moment_scale,
+                    scale=self.sensors.scale,
+                )
+            self._nominal = NominalModel(system, model, sensors, self.obs_scale, config)
+        return self._nominal
 
     # -- actions ----------------------------------------------------------------------------------
     def normal_force(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
@@ -328,57 +289,26 @@ class JointBatch:
         array = action if type(action) is np.ndarray else np.asarray(action, dtype=np.float64)
         if array.shape != shape:
             raise ValueError(f"action must have shape {shape} (normal force [N]), got shape {array.shape}")
-        if array.dtype not in (np.float32, np.float64) or not array.flags.c_contiguous:
-            array = np.ascontiguousarray(array, dtype=np.float64)
-        force = np.empty(self.num_envs)
-        if not clip_forces(array, force, self.N_max):
+        if array.dtype.kind != "f":
+            array = array.astype(np.float64)
+        if not np.isfinite(array).all():
             raise ValueError(f"action must be finite (no NaN or inf); allowed range [0, {self.N_max:g}] N")
-        return force
+        return np.clip(array.reshape(self.num_envs), 0.0, self.N_max, dtype=np.float64)
+
+    def normal_force_one(self, action: Any) -> float:
+        """:meth:`normal_force` for a batch of one, as a Python float (the same checks and clip)."""
+        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+            value = float(action[0])
+        else:
+            array = np.asarray(action, dtype=np.float64)
+            if array.shape != (1,):
+                raise ValueError(f"action must have shape (1,) (normal force [N]), got shape {array.shape}")
+            value = float(array[0])
+        if not math.isfinite(value):
+            raise ValueError(f"action must be finite (no NaN or inf); allowed range [0, {self.N_max:g}] N")
+        return min(max(value, 0.0), self.N_max)
 
     # -- reset ------------------------------------------------------------------------------------
-    def _pulse_arrays(self, pulses: Sequence[Pulse]) -> tuple[np.ndarray, ...]:
-        return (
-            np.array([p.beam for p in pulses]),
-            np.array([p.x for p in pulses]),
-            np.array([p.amp for p in pulses], dtype=float),
-            np.array([p.dur for p in pulses], dtype=float),
-        )
-
-    def _parse_pulse(self, spec: Any) -> Pulse:
-        if isinstance(spec, Pulse):
-            return spec
-        if not isinstance(spec, Mapping):
-            raise ValueError(
-                f"options['pulse'] must be a dict with keys {', '.join(self.plant.pulse_keys)}, got {spec!r}"
-            )
-        unknown = set(spec) - set(self.plant.pulse_keys)
-        if unknown:
-            raise ValueError(
-                f"options['pulse']: unknown keys {sorted(unknown)}; "
-                f"allowed: {', '.join(self.plant.pulse_keys)}"
-            )
-        fields = {
-            "beam": PAPER_PULSE.beam,
-            "x": PAPER_PULSE.x,
-            "amp": PAPER_PULSE.amp,
-            "dur": PAPER_PULSE.dur,
-        }
-        fields.update(spec)
-        if isinstance(fields["beam"], (float, np.floating)) and float(fields["beam"]) in (1.0, 2.0):
-            fields["beam"] = int(fields["beam"])
-        if isinstance(fields["beam"], np.integer):
-            fields["beam"] = int(fields["beam"])
-        return Pulse(**fields)
-
-    def _per_env(self, name: str, value: Any, n: int) -> list[Any]:
-        if isinstance(value, (list, tuple, np.ndarray)):
-            if len(value) != n:
-                raise ValueError(
-                    f"options[{name!r}] as a list must have one entry per environment ({n}), got {len(value)}"
-                )
-            return list(value)
-        return [value] * n
-
     def reset(
         self, index: np.ndarray, rng: np.random.Generator, options: Mapping[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -389,83 +319,32 @@ class JointBatch:
         environment). Everything is validated before any state changes.
         """
         index = np.asarray(index, dtype=np.int64)
-        n = len(index)
-        s = self.state_size
-        options = dict(options or {})
-        unknown = set(options) - {"pulse", "x0", "mu"}
-        if unknown:
-            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: pulse, x0, mu")
-        pulse_specs = self._per_env("pulse", options.get("pulse"), n)
-        if "x0" in options and options["x0"] is not None:
-            x0 = check.finite_array("x0", options["x0"])
-            if x0.shape == (s,):
-                x0 = np.broadcast_to(x0, (n, s))
-            elif x0.shape != (n, s):
-                raise ValueError(f"options['x0'] must have shape ({s},) or ({n}, {s}), got {x0.shape}")
-            no_pulse = "pulse" not in options or options["pulse"] is None
-        else:
-            x0 = np.zeros((n, s))
-            no_pulse = False
-        given = [(i, self._parse_pulse(p)) for i, p in enumerate(pulse_specs) if p is not None]
-        mu_given = options.get("mu")
-        if mu_given is None:
-            mu = np.full(n, np.nan)
-        else:
-            mu_specs = self._per_env("mu", mu_given, n)
-            mu = np.array([np.nan if m is None else check.nonnegative("options['mu']", m) for m in mu_specs])
-        # draws: pulses first, then friction coefficients
-        beam = np.full(n, NO_PULSE.beam, dtype=np.int64)
-        frac = np.full(n, NO_PULSE.x)
-        amp = np.zeros(n)
-        dur = np.zeros(n)
-        for i, p in given:
-            beam[i], frac[i], amp[i], dur[i] = p.beam, p.x, p.amp, p.dur
-        if not no_pulse:
-            missing = np.ones(n, dtype=bool)
-            missing[[i for i, _ in given]] = False
-            count = int(missing.sum())
-            if count and self.disturbance == "paper":
-                p = PAPER_PULSE
-                beam[missing], frac[missing], amp[missing], dur[missing] = p.beam, p.x, p.amp, p.dur
-            elif count:
-                ranges = (self.beams, self.x_range, self.amp_range, self.dur_range)
-                drawn = sample_pulse_arrays(rng, count, *ranges)
-                beam[missing], frac[missing], amp[missing], dur[missing] = drawn
-        todo = np.isnan(mu)
-        if todo.any():
-            if self.mu_range is not None:
-                mu[todo] = rng.uniform(self.mu_range[0], self.mu_range[1], size=int(todo.sum()))
-            else:
-                mu[todo] = self.system.mu
-        G = self.plant.force_vector(beam, frac)
-        energy_ref = reference_energy(self.plant.base_system, x0, G, amp, dur)
+        episodes = draw_episodes(self.config, self.state_size, len(index), rng, options)
+        G = self.plant.force_vector(episodes.beam, episodes.fraction)
+        energy_ref = reference_energy(self.plant.base_system, episodes.x0, G, episodes.amp, episodes.dur)
         if np.any(energy_ref <= 0.0):
             raise ValueError(
                 "the scenario leaves no energy in the system (E_ref = 0): give a pulse with amp != 0 "
                 "or a nonzero options['x0']"
             )
-        self.core.reset(index, x0, G, amp, dur, mu, energy_ref)
-        self._mu[index] = mu
-        self._J_scale[index] = self.core.energy_ref[index] * self.T  # J = int E dt / (E_ref T)
+        self.core.reset(index, episodes.x0, G, episodes.amp, episodes.dur, episodes.mu, energy_ref)
+        self._mu[index] = episodes.mu
         self.steps[index] = 0
         self.J[index] = 0.0
         self.command[index] = 0.0
-        self._pulses[:, index] = beam, frac, amp, dur
-        x = self.core.x[index]
-        zeros = np.zeros(n)
-        info = self._info(
-            x,
-            index,
-            t=zeros,
-            energy=self.core.energy[index],
-            normal_force=zeros,
-            command=zeros,
-            friction=zeros,
-            stuck=np.zeros(n, dtype=bool),
-            J=zeros,
-            stuck_fraction=zeros,
+        self._pulses[:, index] = episodes.beam, episodes.fraction, episodes.amp, episodes.dur
+        if self._readings_need_step:
+            self._pulse_readings[index] = episodes.amp[:, None] * row_products(G, self.sensors.pulse_rows.T)
+        if self._accelerometers is not None:
+            self._pulse_accel[index] = episodes.amp[:, None] * row_products(
+                G, self._accelerometers.pulse_rows.T
+            )
+        zeros = np.zeros(len(index))
+        obs = self._observe(
+            index, self.core.x[index], self.core.energy[index], energy_ref, zeros, zeros, zeros, rng
         )
-        return self._observe(x, self.core.energy[index], self.core.energy_ref[index], rng), info
+        self._last_obs[index] = obs
+        return obs, self.current_info(index)
 
     # -- step -------------------------------------------------------------------------------------
     def step(
@@ -480,73 +359,122 @@ class JointBatch:
         out = core.advance_into(command, self.substeps, obs)
         self.steps += 1
         self.command = command
-        cost = out[OUT_INTEGRAL] / self._J_scale
-        self.J += cost
-        reward = -cost
-        if self.force_penalty and self.passive is None:
-            reward = reward - self.force_penalty * (command / self.N_max) ** 2 * (self.dt / self.T)
-        truncated = self.steps >= self.max_episode_steps
-        info: dict[str, np.ndarray] = {"t": self.steps * self.dt}
-        for k, name in enumerate(self.plant.output_names):
-            info[name] = out[OUT_ROWS + k]
-        info["energy"] = out[OUT_ENERGY]
-        info["energy_ref"] = core.energy_ref.copy()
-        info["normal_force"] = out[OUT_APPLIED]
-        info["normal_force_command"] = command.copy()
-        info["friction_moment"] = out[OUT_FRICTION]
-        info["stuck"] = core.stuck.copy()
-        info["J"] = self.J.copy()
-        info["stuck_fraction"] = out[OUT_STUCK] / self.substeps
-        info["mu"] = self._mu.copy()
+        reward, J, values = self._settle(
+            out, command, self.J, core.energy_ref.copy(), self._mu.copy(), core.stuck.copy(), self.steps
+        )
+        self.J = J.copy()
         if obs is None:
-            obs = self._observe(core.x, out[OUT_ENERGY], core.energy_ref, rng)
-        return obs, reward, truncated, info
-
-    def normal_force_one(self, action: Any) -> float:
-        """:meth:`normal_force` for a batch of one, as a Python float (the same checks and clip)."""
-        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
-            value = float(action[0])
-        else:
-            value = float(self.normal_force(action, (1,))[0])
-        if not math.isfinite(value):
-            raise ValueError(f"action must be finite (no NaN or inf); allowed range [0, {self.N_max:g}] N")
-        return min(max(value, 0.0), self.N_max)
+            obs = self._observe(
+                self._all, core.x, out[OUT_ENERGY], core.energy_ref, *self._step_terms(out), rng
+            )
+        self._last_obs = obs
+        return (
+            obs,
+            reward,
+            self.steps >= self.max_episode_steps,
+            dict(zip(self.info_keys, values, strict=True)),
+        )
 
     def step_one(self, normal_force: float, rng: np.random.Generator) -> tuple[np.ndarray, float, bool, dict]:
         """:meth:`step` for a batch of one, with a Python float force and Python values out: the
-        same kernel call and the same arithmetic, so the same numbers as in any batch."""
+        same kernel call and the same arithmetic (:meth:`_settle`), so the same numbers as in any batch."""
         core = self.core
         command = self._command_one
         command[0] = normal_force if self.passive is None else 0.0
         obs = np.empty((1, self.obs_size), dtype=np.float32) if self._plain_obs else None
         out = core.advance_into(command, self.substeps, obs)
-        integral, _, friction, stuck_steps, energy, applied, _, *outputs = out[:, 0].tolist()
-        self.command[0] = command[0]
         steps = int(self.steps[0]) + 1
         self.steps[0] = steps
-        energy_ref = float(core.energy_ref[0])
-        cost = integral / (energy_ref * self.T)
-        J = float(self.J[0]) + cost
+        self.command[0] = command[0]
+        reward, J, values = self._settle(
+            out[:, 0].tolist(),
+            float(command[0]),
+            float(self.J[0]),
+            float(core.energy_ref[0]),
+            float(self._mu[0]),
+            bool(core.stuck[0]),
+            steps,
+        )
         self.J[0] = J
+        if obs is None:
+            obs = self._observe(self._all, core.x, core.energy, core.energy_ref, *self._step_terms(out), rng)
+        self._last_obs = obs
+        return (
+            obs[0],
+            float(reward),
+            steps >= self.max_episode_steps,
+            dict(zip(self.info_keys, values, strict=True)),
+        )
+
+    def _settle(
+        self, out: Any, command: Any, J_before: Any, energy_ref: Any, mu: Any, stuck: Any, steps: Any
+    ) -> tuple[Any, Any, tuple]:
+        """The reward, the new ``J`` and the info values (in :attr:`info_keys` order) from the
+        kernel's outputs ``out`` (rows ``OUT_*``: arrays for a batch, Python floats for one
+        environment; the same arithmetic either way)."""
+        cost = out[OUT_INTEGRAL] / (energy_ref * self.T)  # J = int E dt / (E_ref T)
+        J = J_before + cost
         reward = -cost
         if self.force_penalty and self.passive is None:
-            reward = reward - self.force_penalty * (command[0] / self.N_max) ** 2 * (self.dt / self.T)
+            reward = reward - self.force_penalty * (command / self.N_max) ** 2 * (self.dt / self.T)
+        outputs = out[OUT_ROWS : OUT_ROWS + self._n_outputs]
         values = (
-            steps * self.dt, *outputs, energy, energy_ref, applied, float(command[0]), friction,
-            bool(core.stuck[0]), J, stuck_steps / self.substeps, float(self._mu[0]),
+            steps * self.dt,
+            *outputs,
+            out[OUT_ENERGY],
+            energy_ref,
+            out[OUT_APPLIED],
+            command,
+            out[OUT_FRICTION],
+            stuck,
+            J,
+            out[OUT_STUCK] / self.substeps,
+            mu,
         )
-        info = dict(zip(self.info_keys, values, strict=True))
-        if obs is None:
-            obs = self._observe(core.x, core.energy, core.energy_ref, rng)
-        return obs[0], float(reward), steps >= self.max_episode_steps, info
+        return reward, J, values
 
     # -- observations and infos -------------------------------------------------------------------
+    def _joint_moment(self, friction: np.ndarray) -> np.ndarray:
+        """The joint moment over the last solver step: friction plus the passive joint's
+        ``Sgn(theta)`` term [N m]."""
+        if self.passive is None:
+            return friction
+        return friction + self.passive.conservative_moment(self.core.x @ self.system.D1, self.system.r)
+
+    def _pulse_overlap(self) -> np.ndarray:
+        """The fraction of the last solver step the pulse acted in, per environment."""
+        h = self.core.h
+        start = self.steps * self.dt - h
+        return np.clip((self._pulses[3] - start) / h, 0.0, 1.0)
+
+    def _step_terms(self, out: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The last solver step's joint moment, the period's mean friction moment and the pulse
+        overlap, for readings that are not linear in the state."""
+        if not self._readings_need_step:
+            return self._no_command, self._no_command, self._no_command
+        last = self._joint_moment(out[OUT_FRICTION])
+        return last, out[OUT_MOMENT_SUM] / self.substeps, self._pulse_overlap()
+
     def _observe(
-        self, x: np.ndarray, energy: np.ndarray, energy_ref: np.ndarray, rng: np.random.Generator
+        self,
+        index: np.ndarray,
+        x: np.ndarray,
+        energy: np.ndarray,
+        energy_ref: np.ndarray,
+        last_moment: np.ndarray,
+        mean_moment: np.ndarray,
+        pulse_overlap: np.ndarray,
+        rng: np.random.Generator,
     ) -> np.ndarray:
+        """The observations of the environments ``index`` (their states ``x``): readings, delayed
+        by ``obs_delay`` periods, plus noise, as float32."""
         mode = self.obs_mode
         if mode == "sensors":
-            obs = row_products(x, self._sensor_matrix)
+            if self._readings_need_step:
+                pulse_term = self._pulse_readings[index] * pulse_overlap[:, None]
+                obs = readings(self.sensors, x, last_moment, mean_moment, pulse_term)
+            else:
+                obs = row_products(x, self._sensor_matrix)
         else:
             obs = x / self.obs_scale
             if mode == "normalized":
@@ -555,39 +483,51 @@ class JointBatch:
                     (obs * np.sqrt(self.energy_scale / safe)[:, None], np.log(safe / energy_ref)[:, None]),
                     axis=1,
                 )
+        if self._history is not None:
+            d = self._delay
+            steps = self.steps[index]
+            self._history[steps % (d + 1), index] = obs
+            taken = steps - d
+            obs = np.where((taken >= 0)[:, None], self._history[taken % (d + 1), index], 0.0)
         if self.obs_noise:
             obs = obs + rng.normal(0.0, self.obs_noise, size=obs.shape)
         return obs.astype(np.float32)
 
-    def _info(
-        self,
-        x: np.ndarray,
-        index: np.ndarray | None,
-        *,
-        t: np.ndarray,
-        energy: np.ndarray,
-        normal_force: np.ndarray,
-        command: np.ndarray,
-        friction: np.ndarray,
-        stuck: np.ndarray,
-        J: np.ndarray,
-        stuck_fraction: np.ndarray,
-    ) -> dict[str, np.ndarray]:
-        rows = slice(None) if index is None else index
-        outputs = row_products(x, self._output_matrix)
-        info: dict[str, np.ndarray] = {"t": np.array(t, dtype=float)}  # each entry its own array
-        for k, name in enumerate(self.plant.output_names):
-            info[name] = outputs[:, k]
-        info["energy"] = np.array(energy, dtype=float)
-        info["energy_ref"] = self.core.energy_ref[rows].copy()
-        info["normal_force"] = np.array(normal_force, dtype=float)
-        info["normal_force_command"] = np.array(command, dtype=float)
-        info["friction_moment"] = np.array(friction, dtype=float)
-        info["stuck"] = np.array(stuck, dtype=bool)
-        info["J"] = np.array(J, dtype=float)
-        info["stuck_fraction"] = np.array(stuck_fraction, dtype=float)
-        info["mu"] = self.core.mu[rows].copy()
-        return info
+    def current_observation(self) -> np.ndarray:
+        """The observation each environment last returned, (E, obs_size) float32 (a copy)."""
+        return self._last_obs.copy()
+
+    def current_info(self, index: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The info of the environments ``index`` (default all) as they stand: each entry its own
+        array; ``friction_moment`` and ``stuck_fraction`` are 0 (they describe a step)."""
+        rows = self._all if index is None else np.asarray(index, dtype=np.int64)
+        core = self.core
+        outputs = row_products(core.x[rows], self._output_matrix)
+        zeros = np.zeros(len(rows))
+        values = (
+            self.steps[rows] * self.dt,
+            *outputs.T,
+            core.energy[rows],
+            core.energy_ref[rows],
+            core.applied_force[rows],
+            self.command[rows],
+            zeros,
+            core.stuck[rows],
+            self.J[rows],
+            zeros.copy(),
+            core.mu[rows],
+        )
+        return {key: np.array(value) for key, value in zip(self.info_keys, values, strict=True)}
+
+    def accelerations(self, friction_moment: np.ndarray) -> np.ndarray:
+        """Absolute accelerations [m/s^2] at the ``y1, y2`` points (0.25 L1, 0.75 L2) at the end of
+        the last step, (E, 2), given that step's ``info["friction_moment"]`` (Eq. 20: the joint
+        moment's and the pulse's direct terms included). Two-beam plants only."""
+        if self._accelerometers is None:
+            raise ValueError("accelerations are defined for the two-beam plant only")
+        pulse_term = self._pulse_accel * self._pulse_overlap()[:, None]
+        moment = self._joint_moment(np.asarray(friction_moment, dtype=float))
+        return readings(self._accelerometers, self.core.x, moment, self._no_command, pulse_term)
 
     @property
     def state(self) -> np.ndarray:

@@ -70,7 +70,7 @@ class Renderer:
     def _beams(self, ax: Any, batch: JointBatch, x: np.ndarray, i: int, t: float) -> None:
         model = batch.model
         p = model.params
-        scale = 0.4 / batch.sensor_scale[0]  # y1 at energy E_s is drawn 0.4 high
+        scale = 0.4 / batch.output_scale[2]  # y1 at energy E_s is drawn 0.4 high
         s1 = np.linspace(0.0, p.L1, 60)
         s2 = np.linspace(0.0, p.L2, 100)
         w1 = model.deflection(x, 1, s1) * scale

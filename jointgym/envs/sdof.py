@@ -57,62 +57,22 @@ stuck_fraction, mu`` (units as for TwoBeam-v0, the friction "moment" a force [N]
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from typing import Any
 
-from jointgym.dynamics.params import SDOFParams
-from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE
 from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
-from jointgym.envs.batched import JointBatch, sdof_plant
-from jointgym.envs.two_beam import DEFAULT_SUBSTEPS
+from jointgym.envs.batched import JointBatch
+from jointgym.envs.config import sdof_config
 
 
-def make_sdof_batch(
-    num_envs: int,
-    params: SDOFParams | None = None,
-    m: float | None = None,
-    c: float | None = None,
-    k: float | None = None,
-    mu: float | None = None,
-    N_max: float = 100.0,
-    dt: float = 1e-3,
-    substeps: int = DEFAULT_SUBSTEPS,
-    T: float = 1.0,
-    obs: str = "full",
-    obs_noise: float = 0.0,
-    disturbance: str = "random",
-    amp_range: tuple[float, float] = DEFAULT_AMP_RANGE,
-    dur_range: tuple[float, float] = DEFAULT_DUR_RANGE,
-    mu_range: tuple[float, float] | None = None,
-    actuator_tau: float = 0.0,
-    force_penalty: float = 0.0,
-    passive: Mapping[str, float] | None = None,
-) -> JointBatch:
+def make_sdof_batch(num_envs: int, **kwargs: Any) -> JointBatch:
     """The batch behind both SDOF environments (arguments as in the module docstring)."""
-    plant = sdof_plant(params, passive, m=m, c=c, k=k, mu=mu)
-    return JointBatch(
-        plant,
-        num_envs,
-        N_max=N_max,
-        dt=dt,
-        substeps=substeps,
-        T=T,
-        obs=obs,
-        obs_noise=obs_noise,
-        disturbance=disturbance,
-        beams=(1,),
-        x_range=(0.5, 0.5),
-        amp_range=amp_range,
-        dur_range=dur_range,
-        mu_range=mu_range,
-        actuator_tau=actuator_tau,
-        force_penalty=force_penalty,
-    )
+    return JointBatch(sdof_config(**kwargs), num_envs)
 
 
 class SDOFJointEnv(BatchedSingleEnv):
     """``jointgym/SDOFJoint-v0`` (see the module docstring)."""
 
-    def __init__(self, render_mode: str | None = None, **kwargs) -> None:
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         super().__init__(make_sdof_batch(1, **kwargs), render_mode=render_mode)
 
 
@@ -120,5 +80,5 @@ class SDOFJointVectorEnv(BatchedVectorEnv):
     """``num_envs`` copies of ``jointgym/SDOFJoint-v0`` as one batch (options as for
     :class:`~jointgym.envs.two_beam.TwoBeamVectorEnv`)."""
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs) -> None:
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
         super().__init__(make_sdof_batch(num_envs, **kwargs), render_mode=render_mode)

@@ -109,87 +109,24 @@ naming it and its allowed range):
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from typing import Any
 
-from jointgym.dynamics.params import TwoBeamParams
-from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_BEAMS, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE
 from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
-from jointgym.envs.batched import JointBatch, two_beam_plant
+from jointgym.envs.batched import JointBatch
+from jointgym.envs.config import DEFAULT_SUBSTEPS, two_beam_config
 
-#: solver steps per control period: 0.1 ms (see the module docstring)
-DEFAULT_SUBSTEPS = 10
+__all__ = ["DEFAULT_SUBSTEPS", "TwoBeamEnv", "TwoBeamVectorEnv", "make_two_beam_batch"]
 
 
-def make_two_beam_batch(
-    num_envs: int,
-    n_modes: int | None = None,
-    params: TwoBeamParams | None = None,
-    m1: float | None = None,
-    m2: float | None = None,
-    L1: float | None = None,
-    L2: float | None = None,
-    EI1: float | None = None,
-    EI2: float | None = None,
-    mu: float | None = None,
-    r: float | None = None,
-    k_r: float | None = None,
-    zeta: float | None = None,
-    N_max: float = 500.0,
-    dt: float = 1e-3,
-    substeps: int = DEFAULT_SUBSTEPS,
-    T: float = 1.0,
-    obs: str = "full",
-    obs_noise: float = 0.0,
-    disturbance: str = "random",
-    beams: Sequence[int] = DEFAULT_BEAMS,
-    x_range: tuple[float, float] = DEFAULT_X_RANGE,
-    amp_range: tuple[float, float] = DEFAULT_AMP_RANGE,
-    dur_range: tuple[float, float] = DEFAULT_DUR_RANGE,
-    mu_range: tuple[float, float] | None = None,
-    actuator_tau: float = 0.0,
-    force_penalty: float = 0.0,
-    passive: Mapping[str, float] | None = None,
-) -> JointBatch:
+def make_two_beam_batch(num_envs: int, **kwargs: Any) -> JointBatch:
     """The batch behind both two-beam environments (arguments as in the module docstring)."""
-    plant = two_beam_plant(
-        n_modes,
-        params,
-        passive,
-        m1=m1,
-        m2=m2,
-        L1=L1,
-        L2=L2,
-        EI1=EI1,
-        EI2=EI2,
-        mu=mu,
-        r=r,
-        k_r=k_r,
-        zeta=zeta,
-    )
-    return JointBatch(
-        plant,
-        num_envs,
-        N_max=N_max,
-        dt=dt,
-        substeps=substeps,
-        T=T,
-        obs=obs,
-        obs_noise=obs_noise,
-        disturbance=disturbance,
-        beams=beams,
-        x_range=x_range,
-        amp_range=amp_range,
-        dur_range=dur_range,
-        mu_range=mu_range,
-        actuator_tau=actuator_tau,
-        force_penalty=force_penalty,
-    )
+    return JointBatch(two_beam_config(**kwargs), num_envs)
 
 
 class TwoBeamEnv(BatchedSingleEnv):
     """``jointgym/TwoBeam-v0`` (see the module docstring for spaces, reward and arguments)."""
 
-    def __init__(self, render_mode: str | None = None, **kwargs) -> None:
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         super().__init__(make_two_beam_batch(1, **kwargs), render_mode=render_mode)
 
 
@@ -200,5 +137,5 @@ class TwoBeamVectorEnv(BatchedVectorEnv):
     ``None`` entries drawn), ``x0`` as ``(num_envs, s)``, ``mu`` per environment, and
     ``reset_mask`` (bool array) to reset only some environments."""
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs) -> None:
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
         super().__init__(make_two_beam_batch(num_envs, **kwargs), render_mode=render_mode)

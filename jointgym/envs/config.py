@@ -1,0 +1,253 @@
+"""Every setting of a jointgym environment, declared once: :class:`JointEnvConfig`.
+
+The single environment, the native vector environment and the SB3 adapter all hold one
+(``env.unwrapped.config``); ``gymnasium.make(id, **kwargs)`` builds it from keyword arguments
+(:func:`two_beam_config`, :func:`sdof_config`). It is frozen and validated in ``__post_init__``:
+a bad setting raises ``ValueError`` naming it and its allowed range before anything is built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.params import SDOFParams, TwoBeamParams
+from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_BEAMS, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE
+from jointgym.envs.sensors import DEFAULT_SDOF_SENSORS, DEFAULT_TWO_BEAM_SENSORS, parse_sensor
+
+OBS_MODES = ("full", "normalized", "sensors")
+DISTURBANCES = ("random", "paper")
+#: solver steps per control period: 0.1 ms at the default dt (``benchmarks/env_substeps.py``)
+DEFAULT_SUBSTEPS = 10
+#: upper bounds that keep every setting's arithmetic finite (documented in the env docstrings)
+MAX_N = 1e6  # N_max [N]
+MAX_OBS_NOISE = 10.0  # observation units (readings are of order one)
+MAX_DELAY = 1000  # control periods
+MAX_STEPS = 10**7  # control periods per episode
+MAX_PULSE_AMP = 1e6  # [N]
+
+
+def _pair(name: str, value: Any, low: float, high: float) -> tuple[float, float]:
+    """A ``(low, high)`` range inside ``[low, high]`` with ``value[0] <= value[1]``."""
+    try:
+        a, b = value
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{name} must be a (low, high) pair within [{low:g}, {high:g}], got {value!r}"
+        ) from None
+    a = check.in_range(f"{name}[0]", a, low, high)
+    b = check.in_range(f"{name}[1]", b, low, high)
+    if a > b:
+        raise ValueError(f"{name} must have low <= high, got {value!r}")
+    return a, b
+
+
+def passive_law(passive: Mapping[str, float] | PassiveLaw | None) -> PassiveLaw | None:
+    """The ``passive`` keyword (``{"k0", "k1", "alpha"}``) as a :class:`PassiveLaw`."""
+    if passive is None or isinstance(passive, PassiveLaw):
+        return passive
+    if not isinstance(passive, Mapping):
+        raise ValueError(f"passive must be None or a dict with keys k0, k1, alpha; got {passive!r}")
+    unknown = set(passive) - {"k0", "k1", "alpha"}
+    if unknown:
+        raise ValueError(f"passive: unknown keys {sorted(unknown)}; allowed: k0 [N], k1 [N/m], alpha [deg]")
+    return PassiveLaw(
+        k0=passive.get("k0", 0.0), k1=passive.get("k1", 0.0), alpha_deg=passive.get("alpha", 0.0)
+    )
+
+
+@dataclass(frozen=True)
+class JointEnvConfig:
+    """The settings of a jointgym environment (units and meaning in the environments' docstrings).
+
+    :param params: the plant's physical parameters (``TwoBeamParams``: two beams; ``SDOFParams``:
+        the SDOF joint), including ``n_modes`` and ``zeta``
+    :param passive: the passive joint's law (the plant is then the passive joint), else ``None``
+    :param N_max: largest normal force [N], (0, 1e6]
+    :param dt: control period [s]; ``substeps`` solver steps per period; ``T`` episode length [s],
+        a whole number of periods
+    :param obs: ``"full"``, ``"normalized"`` or ``"sensors"``; ``sensors`` the readings of
+        ``obs="sensors"`` (catalogue in :mod:`jointgym.envs.sensors`)
+    :param obs_noise: standard deviation of the Gaussian noise on every observation entry, [0, 10]
+    :param obs_delay: whole control periods between a reading and its observation, [0, 1000]
+    :param disturbance: ``"random"`` (pulses drawn from the ranges) or ``"paper"``
+    :param mu_range: ``(low, high)``: the friction coefficient drawn per episode, else ``None``
+    :param actuator_tau: first-order lag of the applied normal force [s]
+    :param force_penalty: weight of the normal-force penalty in the reward
+    :param model_modes: modes per beam of the nominal model handed to model-based controllers
+        (default the plant's ``n_modes``), at most ``n_modes``
+    """
+
+    params: TwoBeamParams | SDOFParams = field(default_factory=TwoBeamParams)
+    passive: PassiveLaw | None = None
+    N_max: float = 500.0
+    dt: float = 1e-3
+    substeps: int = DEFAULT_SUBSTEPS
+    T: float = 1.0
+    obs: str = "full"
+    sensors: tuple[str, ...] | None = None
+    obs_noise: float = 0.0
+    obs_delay: int = 0
+    disturbance: str = "random"
+    beams: tuple[int, ...] = DEFAULT_BEAMS
+    x_range: tuple[float, float] = DEFAULT_X_RANGE
+    amp_range: tuple[float, float] = DEFAULT_AMP_RANGE
+    dur_range: tuple[float, float] = DEFAULT_DUR_RANGE
+    mu_range: tuple[float, float] | None = None
+    actuator_tau: float = 0.0
+    force_penalty: float = 0.0
+    model_modes: int | None = None
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        if not isinstance(self.params, (TwoBeamParams, SDOFParams)):
+            raise ValueError(
+                f"params must be a TwoBeamParams or an SDOFParams, got {type(self.params).__name__}"
+            )
+        put(self, "passive", passive_law(self.passive))
+        put(self, "N_max", check.in_range("N_max", self.N_max, 0.0, MAX_N))
+        if self.N_max <= 0.0:
+            raise ValueError(f"N_max must be in (0, {MAX_N:g}] N, got {self.N_max!r}")
+        put(self, "dt", check.positive("dt", self.dt))
+        if self.dt > 1.0:
+            raise ValueError(f"dt must be in (0, 1] s, got {self.dt!r}")
+        put(self, "substeps", check.positive_int("substeps", self.substeps))
+        if self.substeps > 10_000:
+            raise ValueError(f"substeps must be in [1, 10000], got {self.substeps!r}")
+        put(self, "T", check.positive("T", self.T))
+        steps = round(self.T / self.dt)
+        if steps < 1 or steps > MAX_STEPS or abs(steps * self.dt - self.T) > 1e-9 * self.T:
+            raise ValueError(
+                f"T must be a positive multiple of dt ({self.dt:g} s), at most {MAX_STEPS} periods; "
+                f"got {self.T!r}"
+            )
+        if self.obs not in OBS_MODES:
+            raise ValueError(f"obs must be one of {', '.join(OBS_MODES)}; got {self.obs!r}")
+        if self.sensors is not None:
+            if self.obs != "sensors":
+                raise ValueError(f"sensors are read with obs='sensors'; got obs={self.obs!r}")
+            if isinstance(self.sensors, str) or not hasattr(self.sensors, "__iter__"):
+                raise ValueError(f"sensors must be a non-empty tuple of sensor names, got {self.sensors!r}")
+            names = tuple(self.sensors)
+            if not names:
+                raise ValueError("sensors must name at least one reading")
+            for name in names:
+                parse_sensor(name, self.plant_kind)
+            if len(set(names)) != len(names):
+                raise ValueError(f"sensors: each reading at most once, got {names!r}")
+            put(self, "sensors", names)
+        put(self, "obs_noise", check.in_range("obs_noise", self.obs_noise, 0.0, MAX_OBS_NOISE))
+        if isinstance(self.obs_delay, bool) or not isinstance(self.obs_delay, int):
+            raise ValueError(
+                f"obs_delay must be a whole number of control periods in [0, {MAX_DELAY}], "
+                f"got {self.obs_delay!r}"
+            )
+        if not 0 <= self.obs_delay <= MAX_DELAY:
+            raise ValueError(f"obs_delay must be in [0, {MAX_DELAY}] control periods, got {self.obs_delay!r}")
+        if self.disturbance not in DISTURBANCES:
+            raise ValueError(
+                f"disturbance must be one of {', '.join(DISTURBANCES)}; got {self.disturbance!r}"
+            )
+        try:
+            beams = tuple(self.beams)
+        except TypeError:
+            beams = ()
+        if not beams or any(isinstance(b, bool) or b not in (1, 2) for b in beams):
+            raise ValueError(
+                f"beams must be a non-empty sequence of beam numbers 1 and 2, got {self.beams!r}"
+            )
+        put(self, "beams", tuple(int(b) for b in beams))
+        put(self, "x_range", _pair("x_range", self.x_range, 0.0, 1.0))
+        put(self, "amp_range", _pair("amp_range", self.amp_range, -MAX_PULSE_AMP, MAX_PULSE_AMP))
+        put(self, "dur_range", _pair("dur_range", self.dur_range, 0.0, 1e3))
+        if self.mu_range is not None:
+            put(self, "mu_range", _pair("mu_range", self.mu_range, 0.0, 10.0))
+        put(self, "actuator_tau", check.in_range("actuator_tau", self.actuator_tau, 0.0, 1e3))
+        put(self, "force_penalty", check.in_range("force_penalty", self.force_penalty, 0.0, 1e6))
+        n_modes = self.params.n_modes if isinstance(self.params, TwoBeamParams) else 1
+        if self.model_modes is None:
+            put(self, "model_modes", n_modes)
+        else:
+            modes = check.positive_int("model_modes", self.model_modes)
+            if modes > n_modes:
+                raise ValueError(f"model_modes must be in [1, n_modes = {n_modes}], got {modes}")
+            put(self, "model_modes", modes)
+
+    @property
+    def plant_kind(self) -> str:
+        """``"two-beam"`` or ``"sdof"``."""
+        return "two-beam" if isinstance(self.params, TwoBeamParams) else "sdof"
+
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        """The readings of ``obs="sensors"`` (the default tuple when ``sensors`` is not given)."""
+        if self.sensors is not None:
+            return self.sensors
+        return DEFAULT_TWO_BEAM_SENSORS if self.plant_kind == "two-beam" else DEFAULT_SDOF_SENSORS
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Control periods per episode, ``round(T / dt)``."""
+        return int(round(self.T / self.dt))
+
+    @property
+    def nominal_mu(self) -> float:
+        """The friction coefficient of the nominal model: the middle of ``mu_range``, else the plant's."""
+        if self.mu_range is None:
+            return float(self.params.mu)
+        return 0.5 * (self.mu_range[0] + self.mu_range[1])
+
+    def replace(self, **changes: Any) -> JointEnvConfig:
+        """A copy with ``changes`` (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+_SETTINGS = tuple(f.name for f in dataclasses.fields(JointEnvConfig) if f.name not in ("params", "passive"))
+#: defaults of the SDOF joint where they differ (``mu N_max = 50 N`` stops the largest default pulse)
+_SDOF_DEFAULTS = {"N_max": 100.0, "beams": (1,), "x_range": (0.5, 0.5)}
+
+
+def _split(kwargs: Mapping[str, Any], plant_fields: tuple[str, ...], env_id: str) -> tuple[dict, dict]:
+    unknown = set(kwargs) - set(plant_fields) - set(_SETTINGS) - {"params", "passive"}
+    if unknown:
+        allowed = ", ".join(("params", *plant_fields, "passive", *_SETTINGS))
+        raise ValueError(f"{env_id}: unknown settings {sorted(unknown)}; allowed: {allowed}")
+    plant = {k: v for k, v in kwargs.items() if k in plant_fields and v is not None}
+    settings = {k: v for k, v in kwargs.items() if k in _SETTINGS}
+    return plant, settings
+
+
+def two_beam_config(**kwargs: Any) -> JointEnvConfig:
+    """The config of ``jointgym/TwoBeam-v0`` from its keyword arguments: ``params`` (a
+    ``TwoBeamParams``), single fields of it (``n_modes``, ``m1``...``zeta``; ``None`` keeps
+    ``params``'s), ``passive`` and the :class:`JointEnvConfig` settings."""
+    fields = ("n_modes", *(f.name for f in dataclasses.fields(TwoBeamParams) if f.name != "n_modes"))
+    plant, settings = _split(kwargs, fields, "TwoBeam")
+    params = kwargs.get("params")
+    if params is not None and not isinstance(params, TwoBeamParams):
+        raise ValueError(f"params must be a TwoBeamParams or None, got {type(params).__name__}")
+    params = params if params is not None else TwoBeamParams()
+    if plant:
+        params = params.with_(**plant)
+    return JointEnvConfig(params=params, passive=kwargs.get("passive"), **settings)
+
+
+def sdof_config(**kwargs: Any) -> JointEnvConfig:
+    """The config of ``jointgym/SDOFJoint-v0``: ``params`` (an ``SDOFParams``) or ``m, c, k, mu``,
+    ``passive`` and the settings (no beams: the pulse acts on the mass)."""
+    for name in ("beams", "x_range", "model_modes"):
+        if name in kwargs:
+            raise ValueError(f"SDOFJoint: {name} does not apply to the SDOF joint")
+    plant, settings = _split(kwargs, ("m", "c", "k", "mu"), "SDOFJoint")
+    params = kwargs.get("params")
+    if params is not None and not isinstance(params, SDOFParams):
+        raise ValueError(f"params must be an SDOFParams or None, got {type(params).__name__}")
+    params = params if params is not None else SDOFParams()
+    if plant:
+        fields = {"m": params.m, "c": params.c, "k": params.k, "mu": params.mu, **plant}
+        params = SDOFParams(**fields)
+    return JointEnvConfig(params=params, passive=kwargs.get("passive"), **{**_SDOF_DEFAULTS, **settings})

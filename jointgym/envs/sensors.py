@@ -1,0 +1,183 @@
+"""What a real joint measures: the sensor catalogue and the readings as linear maps.
+
+A reading is ``y = C x + d_u u + d_m m + d_F F`` at the end of a control period, with ``x`` the
+modal state (Eq. 18), ``u`` the joint moment over the last solver step (friction plus the passive
+joint's ``Sgn(theta)`` term), ``m`` the friction moment averaged over the control period and ``F``
+the pulse force averaged over the last solver step. The catalogue (two-beam plant):
+
+- ``theta`` [rad], ``theta_dot`` [rad/s]: the joint's encoder (``D1 x``, ``D2 x``, Eq. 23);
+- ``moment`` [N m]: the friction moment averaged over the last control period (an anti-aliased
+  torque sensor);
+- ``disp:B:X`` [m], ``vel:B:X`` [m/s]: transverse displacement and velocity of beam ``B`` at the
+  fraction ``X`` of its span (Eq. 9);
+- ``acc:B:X`` [m/s^2]: its absolute acceleration ``v . x'`` with ``x' = A x + B u + G F`` (Eq. 20),
+  the joint moment's and the pulse's direct terms included.
+
+The SDOF joint has ``x`` [m], ``x_dot`` [m/s] and ``moment`` [N].
+
+Every reading is divided by a fixed scale: for a reading linear in the state, ``sqrt(2 E_s c^T P^-1
+c)``, its largest value at the energy ``E_s`` that the paper's pulse leaves with the joint free
+(``c = C`` row; for ``acc`` the state part ``v A``); for ``moment``, ``mu r N_max`` (nominal ``mu``),
+the largest moment the joint transmits.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from jointgym.dynamics.fixed_step import row_products
+from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel
+
+#: the reading kinds of the two-beam plant and of the SDOF joint
+TWO_BEAM_KINDS = ("theta", "theta_dot", "moment", "disp", "vel", "acc")
+SDOF_KINDS = ("x", "x_dot", "moment")
+#: ``obs="sensors"`` without ``sensors``: the collocated readings of ``TwoBeam-v0`` (y1, y2, theta
+#: and their rates)
+DEFAULT_TWO_BEAM_SENSORS = ("disp:1:0.25", "disp:2:0.75", "theta", "vel:1:0.25", "vel:2:0.75", "theta_dot")
+DEFAULT_SDOF_SENSORS = ("x", "x_dot")
+#: the points of the plant's info outputs ``y1, y2`` and ``acc1, acc2``: (beam, fraction of the span)
+OUTPUT_POINTS = ((1, 0.25), (2, 0.75))
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """One reading: ``kind``, and for a point reading its ``beam`` (1 or 2) and span ``fraction``."""
+
+    name: str
+    kind: str
+    beam: int = 0
+    fraction: float = 0.0
+
+
+def parse_sensor(name: object, plant_kind: str) -> Sensor:
+    """A catalogue name (``"theta"``, ``"acc:1:0.25"``...) as a :class:`Sensor`; ``ValueError``
+    naming what is allowed otherwise."""
+    kinds = TWO_BEAM_KINDS if plant_kind == "two-beam" else SDOF_KINDS
+    allowed = (
+        "theta, theta_dot, moment, disp:B:X, vel:B:X, acc:B:X (B = 1 or 2, 0 < X < 1)"
+        if plant_kind == "two-beam"
+        else "x, x_dot, moment"
+    )
+    if not isinstance(name, str):
+        raise ValueError(f"sensors: each entry must be a name ({allowed}), got {name!r}")
+    kind, *point = name.split(":")
+    if kind not in kinds or (kind in ("disp", "vel", "acc")) != bool(point):
+        raise ValueError(f"sensors: unknown sensor {name!r}; allowed: {allowed}")
+    if not point:
+        return Sensor(name, kind)
+    if len(point) != 2:
+        raise ValueError(f"sensors: {name!r} must be {kind}:B:X (beam B = 1 or 2, span fraction 0 < X < 1)")
+    beam_text, fraction_text = point
+    if beam_text not in ("1", "2"):
+        raise ValueError(f"sensors: {name!r}: the beam must be 1 or 2, got {beam_text!r}")
+    try:
+        fraction = float(fraction_text)
+    except ValueError:
+        fraction = float("nan")
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"sensors: {name!r}: the span fraction must be in (0, 1), got {fraction_text!r}")
+    return Sensor(name, kind, int(beam_text), fraction)
+
+
+@dataclass(frozen=True)
+class SensorRows:
+    """The readings of a sensor tuple as linear maps on one system's state (physical units).
+
+    :param names: the sensor names, in observation order
+    :param C: state rows (q, s)
+    :param last_moment: coefficient of the joint moment over the last solver step (q,)
+    :param mean_moment: coefficient of the friction moment averaged over the control period (q,)
+    :param pulse_rows: rows ``v`` (q, s) whose ``v . G F`` is the pulse's direct term
+    :param scale: each reading's divisor (q,)
+    """
+
+    names: tuple[str, ...]
+    C: np.ndarray
+    last_moment: np.ndarray
+    mean_moment: np.ndarray
+    pulse_rows: np.ndarray
+    scale: np.ndarray
+
+    @property
+    def state_linear(self) -> bool:
+        """True when every reading is a function of the state alone (no moment, no acceleration)."""
+        return not (self.last_moment.any() or self.mean_moment.any() or self.pulse_rows.any())
+
+
+def point_row(model: TwoBeamModel, beam: int, fraction: float) -> np.ndarray:
+    """The mode shapes of ``beam`` at ``fraction`` of its span on the displacement part (4n,)."""
+    n = model.n
+    row = np.zeros(4 * n)
+    if beam == 1:
+        row[:n] = model.phi(fraction * model.params.L1)
+    else:
+        row[n : 2 * n] = model.psi(fraction * model.params.L2)
+    return row
+
+
+def sensor_rows(
+    names: Sequence[str],
+    plant_kind: str,
+    system: LinearJointSystem,
+    model: TwoBeamModel | None,
+    energy_scale: float,
+    moment_scale: float,
+    scale: np.ndarray | None = None,
+) -> SensorRows:
+    """:class:`SensorRows` of ``names`` on ``system`` (and its ``model``, for point readings).
+
+    :param energy_scale: ``E_s`` [J] of the state-reading scales
+    :param moment_scale: the ``moment`` reading's divisor [N m]
+    :param scale: divisors to use instead of computing them (a nominal model uses its task's)
+    """
+    s = system.size
+    q = len(names)
+    C = np.zeros((q, s))
+    last = np.zeros(q)
+    mean = np.zeros(q)
+    pulse = np.zeros((q, s))
+    half = s // 2
+    for i, name in enumerate(names):
+        sensor = parse_sensor(name, plant_kind)
+        if sensor.kind in ("theta", "x"):
+            C[i] = system.D1
+        elif sensor.kind in ("theta_dot", "x_dot"):
+            C[i] = system.D2
+        elif sensor.kind == "moment":
+            mean[i] = 1.0
+        else:
+            assert model is not None
+            row = point_row(model, sensor.beam, sensor.fraction)
+            if sensor.kind == "disp":
+                C[i] = row
+            else:
+                velocity = np.concatenate([np.zeros(half), row[:half]])
+                if sensor.kind == "vel":
+                    C[i] = velocity
+                else:
+                    C[i] = velocity @ system.A
+                    last[i] = velocity @ system.B
+                    pulse[i] = velocity
+    if scale is None:
+        P_inv = np.linalg.inv(system.P)
+        scale = np.sqrt(2.0 * energy_scale * np.einsum("ij,jk,ik->i", C, P_inv, C))
+        scale = np.where(mean != 0.0, moment_scale, scale)
+    scale = np.asarray(scale, dtype=float)
+    return SensorRows(tuple(names), C, last, mean, pulse, scale)
+
+
+def readings(
+    rows: SensorRows,
+    x: np.ndarray,
+    last_moment: np.ndarray,
+    mean_moment: np.ndarray,
+    pulse_term: np.ndarray,
+) -> np.ndarray:
+    """The scaled readings (E, q) for states ``x`` (E, s), the moments (E,) and each
+    environment's pulse term ``(pulse_rows . G) F`` (E, q)."""
+    values = row_products(x, rows.C.T) + last_moment[:, None] * rows.last_moment
+    values = values + mean_moment[:, None] * rows.mean_moment + pulse_term
+    return values / rows.scale
