@@ -35,14 +35,14 @@ from jointgym.dynamics.core import (
     JointCore,
     reference_energy,
 )
-from jointgym.dynamics.fixed_step import row_products
+from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
 from jointgym.envs.config import JointEnvConfig
 from jointgym.envs.episodes import draw_episodes, pulse_arrays
-from jointgym.envs.sensors import OUTPUT_POINTS, SensorRows, readings, sensor_rows
+from jointgym.envs.sensors import OUTPUT_POINTS, SensorRows, free_response_scales, readings, sensor_rows
 
 #: ``log(E / E_ref)`` and the unit-energy direction use ``max(E, ENERGY_FLOOR * E_ref)``
 ENERGY_FLOOR = 1e-12
@@ -186,17 +186,13 @@ class JointBatch:
         rows = plant.output_rows
         #: the scale of each of the plant's outputs (``theta, theta_dot, y1, y2`` or ``x, x_dot``)
         self.output_scale = np.sqrt(2.0 * self.energy_scale * np.einsum("ij,jk,ik->i", rows, P_inv, rows))
-        self.moment_scale = config.nominal_mu * plant.system.r * config.N_max
         self.sensors: SensorRows | None = None
         if config.obs == "sensors":
-            self.sensors = sensor_rows(
-                config.sensor_names,
-                plant.kind,
-                plant.system,
-                plant.model,
-                self.energy_scale,
-                self.moment_scale,
-            )
+            names = config.sensor_names
+            unscaled = sensor_rows(names, plant.kind, plant.system, plant.model)
+            x_start = flow(plant.base_system.A, paper[3], None, paper[2][:, None] * G)[0]
+            scale = free_response_scales(unscaled, plant.base_system, x_start, self.dt, self.max_episode_steps)
+            self.sensors = sensor_rows(names, plant.kind, plant.system, plant.model, scale)
             self._sensor_matrix = np.ascontiguousarray((self.sensors.C / self.sensors.scale[:, None]).T)
         self._readings_need_step = self.sensors is not None and not self.sensors.state_linear
         self._delay = config.obs_delay
@@ -240,9 +236,7 @@ class JointBatch:
         self._accelerometers = None
         if plant.kind == "two-beam":
             names = tuple(f"acc:{beam}:{fraction}" for beam, fraction in OUTPUT_POINTS)
-            self._accelerometers = sensor_rows(
-                names, plant.kind, plant.system, plant.model, 1.0, 1.0, np.ones(2)
-            )
+            self._accelerometers = sensor_rows(names, plant.kind, plant.system, plant.model)
             self._pulse_accel = np.zeros((E, 2))
         self._history = np.zeros((self._delay + 1, E, self.obs_size)) if self._delay else None
         self._last_obs = np.zeros((E, self.obs_size), dtype=np.float32)
@@ -269,15 +263,7 @@ class JointBatch:
                 system = sdof_system(SDOFParams(m=p.m, c=p.c, k=p.k, mu=config.nominal_mu), stiffness)
             sensors = None
             if self.sensors is not None:
-                sensors = sensor_rows(
-                    self.sensors.names,
-                    plant.kind,
-                    system,
-                    model,
-                    self.energy_scale,
-                    self.moment_scale,
-                    scale=self.sensors.scale,
-                )
+                sensors = sensor_rows(self.sensors.names, plant.kind, system, model, self.sensors.scale)
             self._nominal = NominalModel(system, model, sensors, self.obs_scale, config)
         return self._nominal
 

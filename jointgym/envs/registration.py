@@ -14,16 +14,18 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-ENV_IDS = ("jointgym/TwoBeam-v0", "jointgym/SDOFJoint-v0")
+from jointgym.envs.tasks import TASKS
 
+_TWO_BEAM = ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv")
 _ENTRY_POINTS = {
-    "jointgym/TwoBeam-v0": ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv"),
-    "jointgym/SDOFJoint-v0": ("jointgym.envs.sdof:SDOFJointEnv", "jointgym.envs.sdof:SDOFJointVectorEnv"),
+    **{task: (*_TWO_BEAM, settings) for task, settings in TASKS.items()},
+    "jointgym/SDOFJoint-v0": ("jointgym.envs.sdof:SDOFJointEnv", "jointgym.envs.sdof:SDOFJointVectorEnv", {}),
 }
+ENV_IDS = tuple(_ENTRY_POINTS)
 
 
 def register_envs() -> None:
     """Register every jointgym environment once (later calls do nothing)."""
-    for env_id, (entry_point, vector_entry_point) in _ENTRY_POINTS.items():
+    for env_id, (entry_point, vector_entry_point, kwargs) in _ENTRY_POINTS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point)
+            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point, kwargs=kwargs)

@@ -15,10 +15,11 @@ the pulse force averaged over the last solver step. The catalogue (two-beam plan
 
 The SDOF joint has ``x`` [m], ``x_dot`` [m/s] and ``moment`` [N].
 
-Every reading is divided by a fixed scale: for a reading linear in the state, ``sqrt(2 E_s c^T P^-1
-c)``, its largest value at the energy ``E_s`` that the paper's pulse leaves with the joint free
-(``c = C`` row; for ``acc`` the state part ``v A``); for ``moment``, ``mu r N_max`` (nominal ``mu``),
-the largest moment the joint transmits.
+Every reading is divided by a fixed scale of its size for the default pulses: its peak over the
+episode while the structure rings freely (joint free) after the paper's pulse (25 N for 10 ms at
+0.25 L1), sampled every control period; for ``moment``, the peak of the moment that would hold the
+joint along that response (the most a joint could be asked to transmit). :func:`free_response_scales`
+computes them; the task's nominal model carries the same scales.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import expm
 
 from jointgym.dynamics.fixed_step import row_products
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel
@@ -123,15 +125,11 @@ def sensor_rows(
     plant_kind: str,
     system: LinearJointSystem,
     model: TwoBeamModel | None,
-    energy_scale: float,
-    moment_scale: float,
     scale: np.ndarray | None = None,
 ) -> SensorRows:
     """:class:`SensorRows` of ``names`` on ``system`` (and its ``model``, for point readings).
 
-    :param energy_scale: ``E_s`` [J] of the state-reading scales
-    :param moment_scale: the ``moment`` reading's divisor [N m]
-    :param scale: divisors to use instead of computing them (a nominal model uses its task's)
+    :param scale: the readings' divisors (default 1: physical units; see :func:`free_response_scales`)
     """
     s = system.size
     q = len(names)
@@ -162,11 +160,31 @@ def sensor_rows(
                     last[i] = velocity @ system.B
                     pulse[i] = velocity
     if scale is None:
-        P_inv = np.linalg.inv(system.P)
-        scale = np.sqrt(2.0 * energy_scale * np.einsum("ij,jk,ik->i", C, P_inv, C))
-        scale = np.where(mean != 0.0, moment_scale, scale)
-    scale = np.asarray(scale, dtype=float)
-    return SensorRows(tuple(names), C, last, mean, pulse, scale)
+        scale = np.ones(q)
+    return SensorRows(tuple(names), C, last, mean, pulse, np.asarray(scale, dtype=float))
+
+
+def free_response_scales(
+    rows: SensorRows, free_system: LinearJointSystem, x_start: np.ndarray, dt: float, steps: int
+) -> np.ndarray:
+    """Each reading's scale: its peak over ``steps`` control periods of ``dt`` after the state
+    ``x_start``, the larger of the two extremes of the joint: free (``free_system``, the beams
+    uncoupled) and locked (Eq. 31, the beams moving as one). A ``moment`` reading takes the peak of
+    the holding moment ``-(D2 A x) / (D2 B)`` along the free response."""
+    locked = free_system.A - np.outer(free_system.B, free_system.D2 @ free_system.A) / free_system.slip_gain
+    holding = -(free_system.D2 @ free_system.A) / free_system.slip_gain
+    peak = np.zeros(len(rows.names))
+    for A in (free_system.A, locked):
+        step = expm(A * dt)
+        x = np.asarray(x_start, dtype=float)
+        for _ in range(steps):
+            state_part = rows.C @ x if A is free_system.A else rows.C @ x - rows.last_moment * (holding @ x)
+            values = np.abs(state_part) + np.abs(rows.mean_moment * (holding @ x))
+            peak = np.maximum(peak, values)
+            x = step @ x
+    if not np.all(np.isfinite(peak)) or np.any(peak <= 0.0):
+        raise ValueError(f"sensors: a reading never moves after the paper's pulse ({rows.names}); pick others")
+    return peak
 
 
 def readings(

@@ -1,0 +1,60 @@
+"""The benchmark's tasks: registered ids and their fixed settings (the README's task table).
+
+Each task keeps the 1 ms control period, the 1 s episode, the 500 N limit and the pulse
+distribution of ``TwoBeam-v0``; ``E_ref`` is the energy the episode's pulse leaves, at its end,
+with the joint free in that episode's plant, so the return is still ``-J``.
+
+- ``jointgym/TwoBeam-v0``: the paper's idealisation, one mode per beam, the modal state observed.
+- ``jointgym/TwoBeamSensors-v0``: three modes per beam; the joint's encoder, its torque sensor and
+  two accelerometers, 1 % noise; the nominal model is the plant.
+- ``jointgym/TwoBeamField-v0``: five modes per beam, 0.5 % modal damping, ``mu`` uniform in
+  [0.35, 0.65] per episode, a 2 ms actuator lag; the same readings with 2 % noise, one control
+  period late; the nominal model has three modes per beam, ``mu = 0.5``, ``zeta = 0``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: what a real joint measures: encoder, torque sensor, accelerometers near each beam's antinode
+FIELD_READINGS = ("theta", "theta_dot", "moment", "acc:1:0.25", "acc:2:0.75")
+
+#: id -> the keyword arguments that make the task (on top of ``TwoBeam-v0``'s defaults)
+TASKS: dict[str, dict[str, Any]] = {
+    "jointgym/TwoBeam-v0": {},
+    "jointgym/TwoBeamSensors-v0": {
+        "n_modes": 3,
+        "obs": "sensors",
+        "sensors": FIELD_READINGS,
+        "obs_noise": 0.01,
+    },
+    "jointgym/TwoBeamField-v0": {
+        "n_modes": 5,
+        "zeta": 0.005,
+        "mu_range": (0.35, 0.65),
+        "actuator_tau": 0.002,
+        "obs": "sensors",
+        "sensors": FIELD_READINGS,
+        "obs_noise": 0.02,
+        "obs_delay": 1,
+        "model_modes": 3,
+    },
+}
+TASK_IDS = tuple(TASKS)
+
+
+def task_kwargs(task: str) -> dict[str, Any]:
+    """The settings of ``task`` (a registered id; a ``jointgym:`` prefix or the bare name such as
+    ``TwoBeamField-v0`` is accepted); ``ValueError`` listing the ids otherwise."""
+    name = task.split(":", 1)[1] if task.startswith("jointgym:") else task
+    if "/" not in name:
+        name = f"jointgym/{name}"
+    if name not in TASKS:
+        raise ValueError(f"unknown task {task!r}; tasks: {', '.join(TASK_IDS)}")
+    return dict(TASKS[name])
+
+
+def task_name(task: str) -> str:
+    """The id's name without the namespace (``TwoBeamField-v0``), for folder names."""
+    name = task.split(":", 1)[1] if task.startswith("jointgym:") else task
+    return name.split("/", 1)[-1]

@@ -1,0 +1,130 @@
+"""The realistic tasks: readings instead of states, delay, uncertain friction, the nominal model."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import jointgym  # noqa: F401
+from jointgym.envs.config import JointEnvConfig, two_beam_config
+from jointgym.envs.tasks import FIELD_READINGS, TASK_IDS, task_kwargs
+from jointgym.envs.two_beam import TwoBeamEnv, TwoBeamVectorEnv
+
+PAPER = {"pulse": {"beam": 1, "x": 0.25, "amp": 25.0, "dur": 0.01}}
+
+
+def test_every_task_is_registered_with_its_settings_and_a_vector_version() -> None:
+    for task in TASK_IDS:
+        env = gym.make(task)
+        vec = gym.make_vec(task, num_envs=3)
+        assert env.unwrapped.config == vec.config
+        for key, value in task_kwargs(task).items():
+            if key == "n_modes":
+                assert env.unwrapped.config.params.n_modes == value
+            elif key == "zeta":
+                assert env.unwrapped.config.params.zeta == value
+            else:
+                assert getattr(env.unwrapped.config, key) == value
+    field = gym.make("jointgym/TwoBeamField-v0").unwrapped
+    assert field.config.params.n_modes == 5 and field.nominal_model.model.n == 3
+    assert field.nominal_model.mu == 0.5 and field.nominal_model.system.Q.max() == 0.0
+    with pytest.raises(ValueError, match="unknown task"):
+        task_kwargs("jointgym/Nope-v0")
+
+
+def test_sensors_observation_is_a_function_of_the_readings_alone() -> None:
+    """Two states with the same readings give the same observation: move the state along the
+    null space of the reading rows (no modal coordinate appears in the observation)."""
+    env = TwoBeamEnv(**{**task_kwargs("jointgym/TwoBeamSensors-v0"), "obs_noise": 0.0})
+    rows = env.batch.sensors
+    assert rows.names == FIELD_READINGS
+    null = np.linalg.svd(rows.C)[2][len(rows.names) :]
+    assert null.shape[0] == rows.C.shape[1] - len(rows.names)
+    rng = np.random.default_rng(0)
+    x0 = rng.normal(0.0, 1e-3, rows.C.shape[1])
+    other = x0 + null.T @ rng.normal(0.0, 1e-3, null.shape[0])
+    assert not np.allclose(x0, other)
+    obs = []
+    for start in (x0, other):
+        observation, _ = env.reset(seed=0, options={"x0": start})  # no moment, no pulse yet
+        obs.append(observation)
+    np.testing.assert_allclose(obs[0], obs[1], rtol=1e-5, atol=1e-7)
+    assert np.abs(obs[0]).max() > 1e-3
+
+
+def test_delay_shifts_the_readings_by_whole_periods() -> None:
+    kwargs = {**task_kwargs("jointgym/TwoBeamSensors-v0"), "obs_noise": 0.0}
+    late = TwoBeamVectorEnv(num_envs=2, **{**kwargs, "obs_delay": 3})
+    now = TwoBeamVectorEnv(num_envs=2, **kwargs)
+    seen_late, seen_now = [], []
+    for env, seen in ((late, seen_late), (now, seen_now)):
+        obs, _ = env.reset(seed=4)
+        seen.append(obs)
+        for k in range(12):
+            obs, *_ = env.step(np.full((2, 1), 10.0 * (k % 4), dtype=np.float32))
+            seen.append(obs)
+    for k in range(3):
+        assert np.all(seen_late[k] == 0.0)  # the readings at rest
+    for k in range(3, 13):
+        np.testing.assert_array_equal(seen_late[k], seen_now[k - 3])
+
+
+def test_field_draws_mu_per_episode_within_its_range_and_the_twin_is_free() -> None:
+    env = gym.make_vec("jointgym/TwoBeamField-v0", num_envs=64)
+    _, info = env.reset(seed=1)
+    assert np.all((info["mu"] >= 0.35) & (info["mu"] <= 0.65)) and np.ptp(info["mu"]) > 0.1
+    assert env.nominal_model.system.size == 12 and env.system.size == 20
+
+
+def test_accelerations_are_the_derivative_of_the_velocities_to_first_order() -> None:
+    """acc at a point equals the backward difference of vel there, with an error O(h)."""
+    errors = []
+    for dt in (2e-4, 1e-4, 5e-5):
+        sensors = ("vel:1:0.25", "acc:1:0.25")
+        env = TwoBeamEnv(n_modes=2, obs="sensors", sensors=sensors, dt=dt, substeps=1, T=0.02)
+        env.reset(options={"pulse": {"beam": 1, "x": 0.3, "amp": 20.0, "dur": 0.004}})
+        scale = env.batch.sensors.scale
+        previous = None
+        worst = 0.0
+        for k in range(int(0.01 / dt)):
+            obs, *_ = env.step(np.array([40.0], dtype=np.float32))
+            vel, acc = float(obs[0]) * scale[0], float(obs[1]) * scale[1]
+            if previous is not None and 0.005 < (k + 1) * dt:  # after the pulse
+                worst = max(worst, abs((vel - previous) / dt - acc))
+            previous = vel
+        errors.append(worst)
+    order = np.log2(errors[0] / errors[1]), np.log2(errors[1] / errors[2])
+    assert min(order) > 0.7, (errors, order)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"obs": "sensors", "sensors": ("strain",)}, "unknown sensor"),
+        ({"obs": "sensors", "sensors": ("acc:3:0.5",)}, "beam must be 1 or 2"),
+        ({"obs": "sensors", "sensors": ("acc:1:1.0",)}, "span fraction"),
+        ({"obs": "sensors", "sensors": ("disp:1:0",)}, "span fraction"),
+        ({"obs_delay": -1}, "obs_delay"),
+        ({"obs_delay": 1.5}, "obs_delay"),
+        ({"n_modes": 2, "model_modes": 3}, "model_modes"),
+        ({"zeta": 1.0}, "zeta"),
+        ({"zeta": -0.1}, "zeta"),
+        ({"obs_noise": 1e300}, "obs_noise"),
+        ({"sensors": ("theta",)}, "obs='sensors'"),
+        ({"bogus": 1}, "unknown settings"),
+    ],
+)
+def test_bad_task_settings_are_refused_by_name(kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        two_beam_config(**kwargs)
+
+
+def test_config_is_the_same_object_shape_on_single_vector_and_sb3_envs() -> None:
+    from jointgym.envs.sb3 import make_sb3_vec_env
+
+    kwargs = task_kwargs("jointgym/TwoBeamField-v0")
+    single = gym.make("jointgym/TwoBeamField-v0").unwrapped.config
+    vector = gym.make_vec("jointgym/TwoBeamField-v0", num_envs=2).config
+    sb3 = make_sb3_vec_env("jointgym/TwoBeamField-v0", 2).config
+    assert isinstance(single, JointEnvConfig) and single == vector == sb3 == two_beam_config(**kwargs)
