@@ -191,7 +191,8 @@ class JointBatch:
             names = config.sensor_names
             unscaled = sensor_rows(names, plant.kind, plant.system, plant.model)
             x_start = flow(plant.base_system.A, paper[3], None, paper[2][:, None] * G)[0]
-            scale = free_response_scales(unscaled, plant.base_system, x_start, self.dt, self.max_episode_steps)
+            steps = self.max_episode_steps
+            scale = free_response_scales(unscaled, plant.base_system, x_start, self.dt, steps)
             self.sensors = sensor_rows(names, plant.kind, plant.system, plant.model, scale)
             self._sensor_matrix = np.ascontiguousarray((self.sensors.C / self.sensors.scale[:, None]).T)
         self._readings_need_step = self.sensors is not None and not self.sensors.state_linear

@@ -183,7 +183,7 @@ def free_response_scales(
             peak = np.maximum(peak, values)
             x = step @ x
     if not np.all(np.isfinite(peak)) or np.any(peak <= 0.0):
-        raise ValueError(f"sensors: a reading never moves after the paper's pulse ({rows.names}); pick others")
+        raise ValueError(f"sensors: a reading never moves after the paper's pulse ({rows.names})")
     return peak
 
 
