@@ -28,29 +28,33 @@ class Policy(Protocol):
 
 
 class StateFeedbackPolicy:
-    """A law ``N = f(x)`` on the modal state, read back from the full observation
-    (``obs = x / obs_scale``). Subclasses implement :meth:`normal_force`.
+    """A law ``N = f(x)`` on the modal state. Subclasses implement :meth:`normal_force`.
 
-    After :meth:`bind` it knows the model (``system``: ``D1``, ``D2``, ``r``, nominal ``mu``) and
+    On a task that observes the state (``obs="full"``) it reads ``x = obs * obs_scale``. On any
+    other task it is an **oracle**: after :meth:`bind`, ``oracle`` is True and it reads the plant's
+    true state (and acts on the plant's model) through the environment — not realisable, and every
+    report marks it so. It knows the model (``system``: ``D1``, ``D2``, ``r``, nominal ``mu``) and
     ``N_max``; the commanded force is clipped to ``[0, N_max]`` as the environment would.
     """
 
-    env_kwargs: dict[str, Any] = {"obs": "full"}
+    env_kwargs: dict[str, Any] = {}
 
     def __init__(self) -> None:
         self.system = None
         self.obs_scale: np.ndarray | None = None
         self.N_max = np.inf
+        self.oracle = False
+        self._env: Any = None
 
     def bind(self, env: Any) -> None:
-        if getattr(env, "obs_mode", "full") != "full":
-            raise ValueError(
-                f"{type(self).__name__} needs the full-state observation (obs='full'), "
-                f"got obs={env.obs_mode!r}"
-            )
+        mode = getattr(env, "obs_mode", "full")
+        if mode == "normalized":
+            raise ValueError(f"{type(self).__name__} reads the state: obs must be 'full' or 'sensors'")
         self.system = env.system
         self.obs_scale = np.asarray(env.obs_scale, dtype=float)
         self.N_max = float(env.N_max)
+        self.oracle = mode != "full"
+        self._env = env if self.oracle else None
         self.on_bind()
 
     def on_bind(self) -> None:
@@ -59,6 +63,8 @@ class StateFeedbackPolicy:
     def state_from_obs(self, observation: np.ndarray) -> np.ndarray:
         if self.obs_scale is None:
             raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
+        if self.oracle:  # the oracle channel: the plant's true state, not the observation
+            return np.atleast_2d(self._env.state)
         observation = np.atleast_2d(np.asarray(observation, dtype=float))
         if observation.shape[-1] != self.obs_scale.shape[0]:
             raise ValueError(
@@ -80,5 +86,73 @@ class StateFeedbackPolicy:
         """Normal force [N], shape (n_envs, 1) float32, and no recurrent state."""
         single = np.ndim(observation) == 1
         force = np.clip(self.normal_force(self.state_from_obs(observation)), 0.0, self.N_max)
+        action = force.astype(np.float32)[:, None]
+        return (action[0] if single else action), None
+
+
+class JointReadingPolicy:
+    """A collocated law ``N = f(theta, theta_dot)`` on the joint encoder's readings: from the
+    state on a full-state task (``theta = D1 x``), else from the task's ``theta`` and ``theta_dot``
+    readings (``x`` and ``x_dot`` on the SDOF joint), noisy and late where the task's are. A task
+    without those readings is refused. Subclasses implement :meth:`normal_force`.
+    """
+
+    env_kwargs: dict[str, Any] = {}
+
+    def __init__(self) -> None:
+        self.r = 1.0
+        self.N_max = np.inf
+        self._rows: np.ndarray | None = None  # (2, n_obs): theta, theta_dot from an observation
+
+    def bind(self, env: Any) -> None:
+        mode = getattr(env, "obs_mode", "full")
+        system = env.system
+        self.r = float(system.r)
+        self.N_max = float(env.N_max)
+        if mode == "full":
+            scale = np.asarray(env.obs_scale, dtype=float)
+            self._full = (scale, system.D1, system.D2)
+            self._rows = np.zeros((2, len(scale)))
+            return
+        self._full = None
+        sensors = env.nominal_model.sensors if mode == "sensors" else None
+        names = sensors.names if sensors is not None else ()
+        wanted = ("theta", "theta_dot") if system.kind == "two-beam" else ("x", "x_dot")
+        missing = [w for w in wanted if w not in names]
+        if missing:
+            raise ValueError(
+                f"{type(self).__name__} reads {' and '.join(wanted)}; the task's observation has "
+                f"{', '.join(names) or 'no readings (obs=' + repr(mode) + ')'}"
+            )
+        rows = np.zeros((2, len(names)))
+        for k, name in enumerate(wanted):
+            i = names.index(name)
+            rows[k, i] = sensors.scale[i]
+        self._rows = rows
+
+    def joint_readings(self, observation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``theta`` [rad] and ``theta_dot`` [rad/s] of each environment from its observation."""
+        if self._rows is None:
+            raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
+        observation = np.atleast_2d(np.asarray(observation, dtype=float))
+        if self._full is not None:
+            scale, D1, D2 = self._full
+            x = observation * scale
+            return x @ D1, x @ D2
+        return observation @ self._rows[0], observation @ self._rows[1]
+
+    def normal_force(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Normal force [N], shape (n_envs, 1) float32, and no recurrent state."""
+        single = np.ndim(observation) == 1
+        force = np.clip(self.normal_force(*self.joint_readings(observation)), 0.0, self.N_max)
         action = force.astype(np.float32)[:, None]
         return (action[0] if single else action), None

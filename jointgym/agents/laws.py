@@ -6,11 +6,11 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.agents.base import StateFeedbackPolicy
+from jointgym.agents.base import JointReadingPolicy
 from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
 
 
-class KLawPolicy(StateFeedbackPolicy):
+class KLawPolicy(JointReadingPolicy):
     """``N = K0 + K1 |x| + K2 |x_dot|`` with ``x = r theta`` (Eq. 3); the paper's best law is
     ``K2 = 6000 N/(m/s)``, ``K0 = K1 = 0`` (Fig. 11)."""
 
@@ -18,21 +18,34 @@ class KLawPolicy(StateFeedbackPolicy):
         super().__init__()
         self.law = ActiveLaw(K0=K0, K1=K1, K2=K2)
 
-    def normal_force(self, x: np.ndarray) -> np.ndarray:
-        sys = self.system
-        return self.law.normal_force(x @ sys.D1, x @ sys.D2, sys.r)
+    def normal_force(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
+        return self.law.normal_force(theta, theta_dot, self.r)
 
 
-class ConstantPolicy(StateFeedbackPolicy):
-    """A constant normal force ``N`` [N] (classic dry friction); ``N = 0`` is the free joint."""
+class ConstantPolicy:
+    """A constant normal force ``N`` [N] (classic dry friction); ``N = 0`` is the free joint. It
+    reads nothing, so it acts on every task."""
+
+    env_kwargs: dict[str, Any] = {}
 
     def __init__(self, N: float = 0.0) -> None:
-        super().__init__()
         self.law = ActiveLaw(K0=N)
         self.force = self.law.K0
+        self.N_max = np.inf
 
-    def normal_force(self, x: np.ndarray) -> np.ndarray:
-        return np.full(x.shape[0], self.force)
+    def bind(self, env: Any) -> None:
+        self.N_max = float(env.N_max)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        n = 1 if np.ndim(observation) == 1 else np.shape(observation)[0]
+        action = np.full((n, 1), min(self.force, self.N_max), dtype=np.float32)
+        return (action[0] if np.ndim(observation) == 1 else action), None
 
 
 class PassivePolicy:

@@ -7,16 +7,22 @@ from collections.abc import Callable
 from typing import Any
 
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
+from jointgym.agents.lqg import ClippedLQGPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
 
 POLICY_FORMS = (
     "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
+    "clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
     "passive:k0=<N>,k1=<N/m>,alpha=<deg>, ppo[:PATH]"
 )
 
 
-def _parse_values(name: str, text: str, allowed: tuple[str, ...]) -> dict[str, float]:
-    values: dict[str, float] = {}
+#: spec keys whose values are words, not numbers
+TEXT_KEYS = ("compensate",)
+
+
+def _parse_values(name: str, text: str, allowed: tuple[str, ...]) -> dict[str, Any]:
+    values: dict[str, Any] = {}
     for item in filter(None, (part.strip() for part in text.split(","))):
         key, sep, raw = item.partition("=")
         if not sep or key.strip() not in allowed:
@@ -24,6 +30,9 @@ def _parse_values(name: str, text: str, allowed: tuple[str, ...]) -> dict[str, f
                 f"policy spec {name}: bad item {item!r}, allowed keys {', '.join(allowed)}; "
                 f"valid forms: {POLICY_FORMS}"
             )
+        if key.strip() in TEXT_KEYS:
+            values[key.strip()] = raw.strip()
+            continue
         try:
             values[key.strip()] = float(raw)
         except ValueError:
@@ -43,6 +52,7 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
     "constant": (("N",), lambda **kw: ConstantPolicy(**kw)),
     "zero": ((), lambda: ConstantPolicy(0.0)),
     "clipped-lqr": (("R",), lambda **kw: ClippedLQRPolicy(**kw)),
+    "clipped-lqg": (("R", "compensate"), lambda **kw: ClippedLQGPolicy(**kw)),
     "passive": (("k0", "k1", "alpha"), lambda **kw: PassivePolicy(**kw)),
 }
 
