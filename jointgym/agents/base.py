@@ -135,6 +135,11 @@ class JointReadingPolicy:
         if self._rows is None:
             raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
         observation = np.atleast_2d(np.asarray(observation, dtype=float))
+        if observation.shape[-1] != self._rows.shape[1]:
+            raise ValueError(
+                f"{type(self).__name__}: observation has {observation.shape[-1]} entries, the "
+                f"environment it was bound to gives {self._rows.shape[1]}"
+            )
         if self._full is not None:
             scale, D1, D2 = self._full
             x = observation * scale

@@ -120,10 +120,14 @@ class ClippedLQGPolicy:
 
     # -- filter state ------------------------------------------------------------------------------
     def initial_state(self, n: int, x0: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The filter of ``n`` episodes at rest (or at the modal states ``x0``, (n, s))."""
+        """The filter of ``n`` episodes at rest (or at the modal states ``x0``, (n, s)) before
+        their first reading (which it corrects without a prediction: ``fresh``)."""
         s = self.system.size
         x = np.zeros((n, s)) if x0 is None else np.array(x0, dtype=float).reshape(n, s)
-        return {"x": x, "applied": np.zeros(n), "commands": np.zeros((n, self.queue_length))}
+        return {
+            "x": x, "applied": np.zeros(n), "commands": np.zeros((n, self.queue_length)),
+            "fresh": np.ones(n, dtype=bool),
+        }
 
     def _friction(self, x: np.ndarray, applied: np.ndarray) -> np.ndarray:
         """The moment the joint transmits over one period from ``x`` with the applied force: the
@@ -156,14 +160,15 @@ class ClippedLQGPolicy:
                 fresh = self.initial_state(n)
                 for key in state:
                     state[key][episode_start] = fresh[key][episode_start]
-        x, applied, commands = state["x"], state["applied"], state["commands"]
+        x, applied, commands, fresh = state["x"], state["applied"], state["commands"], state["fresh"]
         # the period the readings describe: its command is the oldest in the queue
-        applied = self._next_applied(applied, commands[:, 0])
+        applied = np.where(fresh, applied, self._next_applied(applied, commands[:, 0]))
         if self.moment_index is not None:
             moment = y[:, self.moment_index]
         else:
             moment = self._friction(x, applied)
-        prior = x @ self.Ad.T + np.outer(moment, self.Bd)
+        moment = np.where(fresh, 0.0, moment)
+        prior = np.where(fresh[:, None], x, x @ self.Ad.T + np.outer(moment, self.Bd))
         innovation = y[:, self.measured] - prior @ self.C.T - np.outer(moment, self.D)
         x = prior + innovation @ self.L.T
         # forward over the delayed periods with the commands sent since
@@ -181,6 +186,6 @@ class ClippedLQGPolicy:
         force = np.where(desired * rate > 0.0, np.abs(desired) / self.mu_r, 0.0)
         force = np.clip(force, 0.0, self.N_max)
         commands = np.concatenate([commands[:, 1:], force[:, None]], axis=1)
-        new_state = {"x": x, "applied": applied, "commands": commands}
+        new_state = {"x": x, "applied": applied, "commands": commands, "fresh": np.zeros(n, dtype=bool)}
         action = force.astype(np.float32)[:, None]
         return (action[0] if single else action), new_state
