@@ -66,7 +66,8 @@ def test_compensation_variants_and_bad_settings() -> None:
         policy.bind(env)
         obs, _ = env.reset(seed=0)
         action, state = policy.predict(obs, None, np.ones(2, dtype=bool))
-        assert action.shape == (2, 1) and np.all(action >= 0) and set(state) == {"x", "applied", "commands", "fresh"}
+        assert action.shape == (2, 1) and np.all(action >= 0)
+        assert set(state) == {"x", "applied", "commands", "fresh"}
     with pytest.raises(ValueError, match="compensate"):
         ClippedLQGPolicy(compensate="both")
     with pytest.raises(ValueError, match="R"):

@@ -6,6 +6,7 @@ import argparse
 
 from jointgym.commands.common import CLIError, prepare_out_dir
 from jointgym.dynamics import validation as check
+from jointgym.envs.tasks import TASK_IDS, task_kwargs
 from jointgym.evaluation.report import OUTPUTS
 from jointgym.evaluation.scenarios import SCENARIO_FORMS, parse_scenario, standard_suite
 
@@ -24,7 +25,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--episodes", type=int, default=16,
                    help="random pulses when no --scenario/--suite is given (default 16)")
     p.add_argument("--seed", type=int, default=0, help="seed of random:N scenarios and the env (0)")
-    p.add_argument("--modes", type=int, default=1, help="modes per beam (default 1)")
+    p.add_argument("--task", default="jointgym/TwoBeam-v0",
+                   help=f"the task (registered id): {', '.join(TASK_IDS)} (default jointgym/TwoBeam-v0)")
+    p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
     p.add_argument("--mu", type=float, default=None,
                    help="friction coefficient of the plant (default 0.5; policies keep the nominal model)")
     p.add_argument("--out", default="out/evaluate", help="output folder (default out/evaluate)")
@@ -53,7 +56,9 @@ def run(args: argparse.Namespace) -> int:
     scenarios = scenarios_from_args(args)
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
-    env_kwargs = {"n_modes": check.positive_int("modes", args.modes)}
+    env_kwargs = task_kwargs(args.task)
+    if args.modes is not None:
+        env_kwargs["n_modes"] = check.positive_int("modes", args.modes)
     mu = None if args.mu is None else check.nonnegative("mu", args.mu)
     check_policies(args.policy, scenarios, env_kwargs, args.seed, mu)
     out = prepare_out_dir(args.out, args.force, OUTPUTS)

@@ -11,7 +11,7 @@ from tqdm import tqdm
 
 from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.report import EvaluationWriter
-from jointgym.evaluation.rollout import rollout
+from jointgym.evaluation.rollout import rollout, with_twin_ratios
 from jointgym.evaluation.scenarios import Scenario
 
 PAPER_SPEC = "paper"
@@ -46,16 +46,20 @@ def evaluate_policies(
     env_kwargs = dict(env_kwargs or {})
     steps = int(round(env_kwargs.get("T", 1.0) / env_kwargs.get("dt", 1e-3)))
     need_reference = PAPER_SPEC not in policies
-    total = steps * (len(policies) + need_reference)
+    total = steps * (len(policies) + need_reference + 1)
     writer = EvaluationWriter(out, labels)
     trace_names = ("paper",)
     try:
         with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
                   leave=False) as bar:
+            bar.set_postfix_str("free joint (twin)")
+            twin = rollout(parse_policy("zero"), scenarios, env_kwargs, seed, mu, (), bar.update)
             for spec, policy in policies.items():
                 bar.set_postfix_str(spec[:30])
                 result = rollout(policy, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
-                writer.add(spec, scenarios, result)
+                if getattr(policy, "oracle", False):  # bound to a task that does not observe the state
+                    writer.labels[spec] = f"{writer.labels.get(spec, spec)} (oracle, not realisable)"
+                writer.add(spec, scenarios, with_twin_ratios(result, twin))
             if need_reference:
                 bar.set_postfix_str("paper (reference)")
                 reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)

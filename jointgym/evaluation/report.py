@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jointgym.evaluation.plots import Response, plot_responses  # noqa: E402
-from jointgym.evaluation.rollout import METRICS, RolloutResult, Trace  # noqa: E402
+from jointgym.evaluation.rollout import METRICS, RATIOS, RolloutResult, Trace  # noqa: E402
 from jointgym.evaluation.scenarios import Scenario  # noqa: E402
 
 OUTPUTS = ("episodes.csv", "summary.json", "summary.md", "J_per_policy.png", "paper_response.png")
@@ -40,7 +40,30 @@ def summarize(metrics: dict[str, np.ndarray]) -> dict[str, float | int | None]:
         "mean_force_mean": clean(metrics["mean_force"].mean()),
         "stuck_fraction_mean": clean(metrics["stuck_fraction"].mean()),
         "episodes": int(len(J)),
+        "J_p95": clean(np.percentile(J, 95)),
+        "J_ci95": [clean(v) for v in bootstrap_mean_interval(J)],
+        **{f"{ratio}_mean": clean(metrics[ratio].mean()) for ratio in RATIOS if ratio in metrics},
     }
+
+
+#: seed of the bootstrap intervals (the same command gives the same interval)
+BOOTSTRAP_SEED = 0
+
+
+def bootstrap_mean_interval(
+    values: np.ndarray, level: float = 0.95, resamples: int = 2000
+) -> tuple[float, float]:
+    """A percentile-bootstrap interval of the mean of ``values`` (scipy.stats.bootstrap, seeded)."""
+    from scipy.stats import bootstrap
+
+    values = np.asarray(values, dtype=float)
+    if len(values) < 2 or np.ptp(values) == 0.0:
+        return float(values.mean()), float(values.mean())
+    result = bootstrap(
+        (values,), np.mean, confidence_level=level, n_resamples=resamples, method="percentile",
+        random_state=np.random.default_rng(BOOTSTRAP_SEED),
+    )
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 class EvaluationWriter:

@@ -17,8 +17,14 @@ import numpy as np
 from jointgym.evaluation.metrics import time_to_fraction
 from jointgym.evaluation.scenarios import Scenario
 
-#: columns of episodes.csv after policy and scenario
-METRICS = ("J", "t_1pct", "final_fraction", "peak_force", "mean_force", "stuck_fraction")
+#: columns of episodes.csv after policy and scenario; the ``*_ratio`` columns compare the
+#: episode's displacements and absolute accelerations at the y1, y2 points (0.25 L1, 0.75 L2) with
+#: its twin's (the same plant, pulse and mu with the joint free): peak of the larger of the two,
+#: and the RMS of both over the episode
+RATIOS = ("peak_disp_ratio", "rms_disp_ratio", "peak_acc_ratio", "rms_acc_ratio")
+METRICS = ("J", "t_1pct", "final_fraction", "peak_force", "mean_force", "stuck_fraction", *RATIOS)
+#: the raw sizes the ratios divide, per episode
+RESPONSE_SIZES = ("peak_disp", "rms_disp", "peak_acc", "rms_acc")
 
 
 @dataclass
@@ -39,6 +45,15 @@ class RolloutResult:
 
     metrics: dict[str, np.ndarray]
     traces: dict[str, Trace]
+
+
+def with_twin_ratios(result: RolloutResult, twin: RolloutResult) -> RolloutResult:
+    """``result`` with the ``*_ratio`` metrics against ``twin`` (the free joint's rollout of the
+    same scenarios, seed and mu): 1 for the free joint itself."""
+    metrics = dict(result.metrics)
+    for ratio, size in zip(RATIOS, RESPONSE_SIZES, strict=True):
+        metrics[ratio] = result.metrics[size] / twin.metrics[size]
+    return RolloutResult(metrics, result.traces)
 
 
 def make_env(num_envs: int, env_kwargs: dict[str, Any]) -> Any:
@@ -95,6 +110,8 @@ def rollout(
         force = np.zeros((n, steps))
         stuck_fraction = np.zeros((n, steps))
         y1 = np.zeros((n, steps + 1))
+        disp = np.zeros((n, steps + 1, 2))
+        acc = np.zeros((n, steps + 1, 2))
         theta = np.zeros((n, steps + 1))
         stuck = np.zeros((n, steps + 1), dtype=bool)
         if "energy" in info:
@@ -111,6 +128,8 @@ def rollout(
             force[:, k] = info["normal_force"]
             stuck_fraction[:, k] = info["stuck_fraction"]
             y1[:, k + 1] = info["y1"]
+            disp[:, k + 1, 0], disp[:, k + 1, 1] = info["y1"], info["y2"]
+            acc[:, k + 1] = base_env.batch.accelerations(info["friction_moment"])
             theta[:, k + 1] = info["theta"]
             stuck[:, k + 1] = info["stuck"]
             if progress is not None:
@@ -126,6 +145,10 @@ def rollout(
         "peak_force": force.max(axis=1),
         "mean_force": force.mean(axis=1),
         "stuck_fraction": stuck_fraction.mean(axis=1),
+        "peak_disp": np.abs(disp).max(axis=(1, 2)),
+        "rms_disp": np.sqrt((disp[:, 1:] ** 2).sum(axis=2).mean(axis=1)),
+        "peak_acc": np.abs(acc).max(axis=(1, 2)),
+        "rms_acc": np.sqrt((acc[:, 1:] ** 2).sum(axis=2).mean(axis=1)),
     }
     traces = {}
     for i, scenario in enumerate(scenarios):
