@@ -6,7 +6,9 @@
 * vector environment: ``gymnasium.make_vec("jointgym/TwoBeam-v0", num_envs=1024)`` (the native
   batched version) against ``make_vec("CartPole-v1", num_envs=1024)`` (``CartPoleVectorEnv``),
   autoreset included;
-* the SB3 adapter ``make_sb3_vec_env`` with the same number of environments.
+* the SB3 adapter ``make_sb3_vec_env`` with the same number of environments;
+* the realistic tasks' vector environments (``TwoBeamSensors-v0``: 3 modes per beam,
+  ``TwoBeamField-v0``: 5 modes, lag, delay; target for Field: above 0.5 M steps/s).
 
 TwoBeam-v0 runs with its defaults (one mode per beam, ``substeps = 10``). Actions are drawn in
 advance (uniform in the action space, or ``--policy constant`` for a held 25 N), so the figures
@@ -101,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
         f"CartPoleVectorEnv ({n})": vector("CartPole-v1", n, cart_vector),
         f"TwoBeamVectorEnv ({n})": vector("jointgym/TwoBeam-v0", n, beam_vector),
         f"TwoBeam SB3 adapter ({n})": sb3(n, beam_vector),
+        f"TwoBeamSensors-v0 ({n})": vector("jointgym/TwoBeamSensors-v0", n, beam_vector),
+        f"TwoBeamField-v0 ({n})": vector("jointgym/TwoBeamField-v0", n, beam_vector),
     }
     pairs = {
         "single env ratio TwoBeam-v0 / CartPole-v1:": ("TwoBeam-v0 (make)", "CartPole-v1 (make)", 0.7),
@@ -108,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
             f"TwoBeamVectorEnv ({n})", f"CartPoleVectorEnv ({n})", 1.0
         ),
         "SB3 adapter / CartPoleVectorEnv:": (f"TwoBeam SB3 adapter ({n})", f"CartPoleVectorEnv ({n})", None),
+        "TwoBeamSensors-v0 / CartPoleVectorEnv:": (f"TwoBeamSensors-v0 ({n})", f"CartPoleVectorEnv ({n})", None),
+        "TwoBeamField-v0 / CartPoleVectorEnv:": (f"TwoBeamField-v0 ({n})", f"CartPoleVectorEnv ({n})", None),
     }
     best = {name: 0.0 for name in runs}
     ratios: dict[str, list[float]] = {label: [] for label in pairs}
