@@ -112,7 +112,9 @@ def main(argv: list[str] | None = None) -> int:
             f"TwoBeamVectorEnv ({n})", f"CartPoleVectorEnv ({n})", 1.0
         ),
         "SB3 adapter / CartPoleVectorEnv:": (f"TwoBeam SB3 adapter ({n})", f"CartPoleVectorEnv ({n})", None),
-        "TwoBeamSensors-v0 / CartPoleVectorEnv:": (f"TwoBeamSensors-v0 ({n})", f"CartPoleVectorEnv ({n})", None),
+        "TwoBeamSensors-v0 / CartPoleVectorEnv:": (
+            f"TwoBeamSensors-v0 ({n})", f"CartPoleVectorEnv ({n})", None
+        ),
         "TwoBeamField-v0 / CartPoleVectorEnv:": (f"TwoBeamField-v0 ({n})", f"CartPoleVectorEnv ({n})", None),
     }
     best = {name: 0.0 for name in runs}
