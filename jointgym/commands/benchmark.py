@@ -1,5 +1,6 @@
-"""``jointgym benchmark``: every baseline (and the shipped PPO policy, when there is one) on the
-standard suite, with the classical laws tuned first on a disjoint training set."""
+"""``jointgym benchmark``: every baseline (and the shipped PPO policy, when there is one) on a
+task's standard suite, with the classical laws tuned first on a disjoint training set; ``--task
+all`` does every task and draws one figure of ``J / paper law`` per task and policy."""
 
 from __future__ import annotations
 
@@ -7,65 +8,66 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
+from typing import Any
 
 from jointgym.agents.specs import k_law_spec
 from jointgym.commands.common import CLIError, prepare_out_dir
 from jointgym.dynamics import validation as check
+from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name
 from jointgym.evaluation.report import OUTPUTS
 from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, standard_suite
 from jointgym.evaluation.tuning import TUNING_SEED, TUNING_SPEC
+
+#: the task whose shipped PPO policy the benchmark scores
+PPO_TASK = "jointgym/TwoBeam-v0"
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p = subparsers.add_parser(
         name,
-        help="all baselines (and the shipped PPO policy) on the standard suite -> reports/",
-        description="Tune the constant force, the K-law and pick the best of the paper's passive "
-        f"joints on {TUNING_SPEC} (seed {TUNING_SEED}), then score zero, constant, passive, paper, "
-        "k-law (tuned), clipped-lqr and the shipped PPO policy on the standard suite.",
+        help="all baselines (and the shipped PPO policy) on a task's standard suite -> reports/",
+        description="Tune the constant force, the K-law, clipped-LQG's R and pick the best of the "
+        f"paper's passive joints on {TUNING_SPEC} (seed {TUNING_SEED}), then score zero, constant, "
+        "passive, paper, k-law (tuned), clipped-lqr (the full-state oracle where the task does "
+        "not observe the state), clipped-lqg (tasks with readings) and the shipped PPO policy on "
+        "the standard suite.",
     )
+    p.add_argument("--task", default=PPO_TASK,
+                   help=f"a task id ({', '.join(TASK_IDS)}) or 'all' (default {PPO_TASK})")
     p.add_argument("--out", default="reports", help="output folder (default reports)")
     p.add_argument("--force", action="store_true", help="write into a folder holding other files")
-    p.add_argument("--modes", type=int, default=1, help="modes per beam (default 1)")
+    p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
     p.add_argument("--tune-evaluations", type=int, default=80, help="K-law tuning budget (80)")
     p.add_argument("--no-ppo", action="store_true", help="leave the shipped PPO policy out")
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    from jointgym.agents.ppo import SHIPPED_POLICY_DIR
-    from jointgym.evaluation.evaluate import check_policies, evaluate_policies
-    from jointgym.evaluation.scenarios import parse_scenario
+def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int, with_ppo: bool) -> dict:
+    """Tune on the training set, score every baseline on the standard suite, write into ``out``;
+    returns ``{label: J / paper law}``."""
+    from jointgym.evaluation.evaluate import evaluate_policies
     from jointgym.evaluation.tuning import (
         best_paper_passive,
         tune_constant,
         tune_k_law,
+        tune_lqg,
         tuning_scenarios,
     )
 
-    env_kwargs = {"n_modes": check.positive_int("modes", args.modes)}
-    budget = check.positive_int("tune-evaluations", args.tune_evaluations)
-    with_ppo = not args.no_ppo and SHIPPED_POLICY_DIR.exists()
-    if with_ppo:
-        try:
-            check_policies(["ppo"], parse_scenario("paper"), env_kwargs)
-        except ValueError as error:
-            raise CLIError(f"{error}; pass --no-ppo to benchmark without it") from None
-    out = prepare_out_dir(args.out, args.force, (*OUTPUTS, "tuning.json"))
-    started = time.perf_counter()
     train = tuning_scenarios()
-    print(f"tuning on {TUNING_SPEC} (seed {TUNING_SEED}) ...", file=sys.stderr)
+    print(f"{task}: tuning on {TUNING_SPEC} (seed {TUNING_SEED}) ...", file=sys.stderr)
     best_force, best_force_J = tune_constant(train, env_kwargs)
     figure, (k0, k1, alpha), passive_J = best_paper_passive(train, env_kwargs)
     tuned = tune_k_law(train, env_kwargs, max_evaluations=budget)
-    tuning = {
+    tuning: dict[str, Any] = {
+        "task": task,
         "training_set": f"{TUNING_SPEC} seed {TUNING_SEED}",
         "constant": {"N": best_force, "J": best_force_J},
         "passive": {"figure": figure, "k0": k0, "k1": k1, "alpha": alpha, "J": passive_J},
         "k_law": {"K0": tuned.K0, "K1": tuned.K1, "K2": tuned.K2, "J": tuned.J,
                   "paper_J": tuned.start_J, "evaluations": tuned.evaluations},
     }
-    (out / "tuning.json").write_text(json.dumps(tuning, indent=2) + "\n")
     labels = {
         "zero": "zero (free joint)",
         f"constant:N={best_force:.4g}": "constant (best)",
@@ -74,15 +76,89 @@ def run(args: argparse.Namespace) -> int:
         k_law_spec(tuned.K0, tuned.K1, tuned.K2): "k-law (tuned)",
         "clipped-lqr": "clipped-lqr",
     }
+    if env_kwargs.get("obs") == "sensors":
+        compensations = ["lag+delay", "none"] if env_kwargs.get("actuator_tau") or env_kwargs.get(
+            "obs_delay") else ["lag+delay"]
+        tuning["clipped_lqg"] = {}
+        for compensate in compensations:
+            R, J = tune_lqg(train, env_kwargs, compensate)
+            tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
+            label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
+            labels[f"clipped-lqg:R={R:.4g},compensate={compensate}"] = label
     if with_ppo:
         labels["ppo"] = "PPO (shipped)"
+    (out / "tuning.json").write_text(json.dumps(tuning, indent=2) + "\n")
     header = (
-        f"Standard suite: the paper's pulse and {STANDARD_PER_BEAM} seeded pulses on each beam "
-        f"(seed {STANDARD_SEED}); {args.modes} mode(s) per beam. Classical laws tuned on "
-        f"{TUNING_SPEC} seed {TUNING_SEED}.\n"
+        f"Task `{task}`. Standard suite: the paper's pulse and {STANDARD_PER_BEAM} seeded pulses on "
+        f"each beam (seed {STANDARD_SEED}). Classical laws tuned on {TUNING_SPEC} seed "
+        f"{TUNING_SEED}.\n"
     )
-    _, table = evaluate_policies(list(labels), standard_suite(), out, env_kwargs, labels=labels,
-                                 header=header)
+    writer, table = evaluate_policies(list(labels), standard_suite(), out, env_kwargs, labels=labels,
+                                      header=header)
     print(table, end="")
-    print(f"benchmark done in {time.perf_counter() - started:.0f} s -> {out}/summary.md")
+    reference = writer.summary["paper"]["J_mean"]
+    return {writer.labels.get(spec, spec): s["J_mean"] / reference for spec, s in writer.summary.items()}
+
+
+def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
+    """One group of bars per task: each policy's ``J / paper law``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    policies = list(dict.fromkeys(label for task in ratios.values() for label in task))
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    width = 0.8 / len(policies)
+    for k, label in enumerate(policies):
+        values = [ratios[task].get(label, np.nan) for task in ratios]
+        ax.bar(np.arange(len(ratios)) + (k - len(policies) / 2 + 0.5) * width, values, width, label=label)
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xticks(np.arange(len(ratios)), [task_name(task) for task in ratios])
+    ax.set_yscale("log")
+    ax.set_ylabel("J / paper law (lower is better)")
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title("Standard suite of each task")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run(args: argparse.Namespace) -> int:
+    from jointgym.agents.ppo import SHIPPED_POLICY_DIR
+    from jointgym.evaluation.evaluate import check_policies
+    from jointgym.evaluation.scenarios import parse_scenario
+
+    tasks = list(TASK_IDS) if args.task == "all" else [args.task]
+    kwargs_of = {}
+    for task in tasks:
+        try:
+            kwargs_of[task] = task_kwargs(task)
+        except ValueError as error:
+            raise CLIError(f"{error} (or 'all')") from None
+        if args.modes is not None:
+            kwargs_of[task]["n_modes"] = check.positive_int("modes", args.modes)
+    budget = check.positive_int("tune-evaluations", args.tune_evaluations)
+    with_ppo = not args.no_ppo and SHIPPED_POLICY_DIR.exists() and PPO_TASK in tasks
+    if with_ppo:
+        try:
+            check_policies(["ppo"], parse_scenario("paper"), kwargs_of[PPO_TASK])
+        except ValueError as error:
+            raise CLIError(f"{error}; pass --no-ppo to benchmark without it") from None
+    if len(tasks) == 1:
+        out = prepare_out_dir(args.out, args.force, (*OUTPUTS, "tuning.json"))
+        folders = {tasks[0]: out}
+    else:
+        out = prepare_out_dir(args.out, args.force, tuple(task_name(t) for t in tasks) + ("J_by_task.png",))
+        folders = {task: prepare_out_dir(out / task_name(task), args.force, (*OUTPUTS, "tuning.json"))
+                   for task in tasks}
+    started = time.perf_counter()
+    ratios = {
+        task: benchmark_task(task, folders[task], kwargs_of[task], budget, with_ppo and task == PPO_TASK)
+        for task in tasks
+    }
+    if len(tasks) > 1:
+        plot_tasks(ratios, out / "J_by_task.png")
+    print(f"benchmark done in {time.perf_counter() - started:.0f} s -> {out}/")
     return 0

@@ -10,6 +10,7 @@ from tqdm import tqdm
 from jointgym.agents.specs import k_law_spec
 from jointgym.commands.evaluate import scenarios_from_args
 from jointgym.dynamics import validation as check
+from jointgym.envs.tasks import TASK_IDS, task_kwargs
 from jointgym.evaluation.tuning import TUNING_SEED, TUNING_SPEC
 
 
@@ -25,7 +26,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--suite", choices=["standard"])
     p.add_argument("--episodes", type=int, default=32, help="random pulses if no --scenario (32)")
     p.add_argument("--seed", type=int, default=TUNING_SEED, help=f"seed of random:N ({TUNING_SEED})")
-    p.add_argument("--modes", type=int, default=1)
+    p.add_argument("--task", default="jointgym/TwoBeam-v0",
+                   help=f"the task whose plant and readings the law acts on: {', '.join(TASK_IDS)}")
+    p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
     p.add_argument("--max-evaluations", type=int, default=120, help="objective evaluations (120)")
     p.set_defaults(func=run)
 
@@ -34,7 +37,9 @@ def run(args: argparse.Namespace) -> int:
     from jointgym.evaluation.tuning import tune_k_law
 
     scenarios = scenarios_from_args(args)
-    env_kwargs = {"n_modes": check.positive_int("modes", args.modes)}
+    env_kwargs = task_kwargs(args.task)
+    if args.modes is not None:
+        env_kwargs["n_modes"] = check.positive_int("modes", args.modes)
     budget = check.positive_int("max-evaluations", args.max_evaluations)
     with tqdm(total=budget, desc="tune-law", unit="eval", file=sys.stderr, leave=False) as bar:
 
