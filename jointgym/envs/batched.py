@@ -330,7 +330,9 @@ class JointBatch:
         obs = self._observe(
             index, self.core.x[index], self.core.energy[index], energy_ref, zeros, zeros, zeros, rng
         )
-        self._last_obs[index] = obs
+        last = self._last_obs.copy()  # the array the last step returned is the caller's now
+        last[index] = obs
+        self._last_obs = last
         return obs, self.current_info(index)
 
     # -- step -------------------------------------------------------------------------------------

@@ -7,7 +7,10 @@ works after the import, ``gymnasium.make("jointgym:jointgym/TwoBeam-v0")`` works
 entry-point plugins, so nothing relies on one.
 
 No ``max_episode_steps`` is registered: the environments truncate themselves when ``t`` reaches
-``T`` (a ``TimeLimit`` of a fixed step count would disagree with a non-default ``T`` or ``dt``).
+``T`` (a ``TimeLimit`` of a fixed step count would disagree with a non-default ``T`` or ``dt``,
+and ``make_vec`` would pass it to the native vector env). The single environment fills
+``max_episode_steps = round(T / dt)`` into the spec ``gymnasium.make`` assigns it
+(:class:`~jointgym.envs.base.BatchedSingleEnv`), where Gymnasium's wrappers read it.
 """
 
 from __future__ import annotations

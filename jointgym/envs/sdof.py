@@ -59,6 +59,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from gymnasium.vector import AutoresetMode
+
 from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
 from jointgym.envs.batched import JointBatch
 from jointgym.envs.config import sdof_config
@@ -77,8 +79,9 @@ class SDOFJointEnv(BatchedSingleEnv):
 
 
 class SDOFJointVectorEnv(BatchedVectorEnv):
-    """``num_envs`` copies of ``jointgym/SDOFJoint-v0`` as one batch (options as for
-    :class:`~jointgym.envs.two_beam.TwoBeamVectorEnv`)."""
+    """``num_envs`` copies of ``jointgym/SDOFJoint-v0`` as one batch (options and
+    ``autoreset_mode`` as for :class:`~jointgym.envs.two_beam.TwoBeamVectorEnv`)."""
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
-        super().__init__(make_sdof_batch(num_envs, **kwargs), render_mode=render_mode)
+        mode = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)
+        super().__init__(make_sdof_batch(num_envs, **kwargs), render_mode, autoreset_mode=mode)

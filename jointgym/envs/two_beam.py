@@ -69,7 +69,11 @@ A scenario with no energy at all (no pulse and ``x0 = 0``) raises ``ValueError``
 
 No termination. Truncated when ``t`` reaches ``T`` (default 1 s), after ``max_episode_steps =
 round(T / dt)`` steps (1000 by default); the environment does this itself, so it holds for any
-``T`` and in the vector environment.
+``T`` and in the vector environment.  ``env.spec.max_episode_steps`` reports that number (for
+Gymnasium's and sb3-contrib's time wrappers). A ``step`` after the truncating one raises
+``gymnasium.error.ResetNeeded`` until ``reset``. The vector environment's ``autoreset_mode``
+(``NEXT_STEP``, ``SAME_STEP``, ``DISABLED``) and its seeding are described in
+:class:`~jointgym.envs.base.BatchedVectorEnv`.
 
 ## Info
 
@@ -111,6 +115,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from gymnasium.vector import AutoresetMode
+
 from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
 from jointgym.envs.batched import JointBatch
 from jointgym.envs.config import DEFAULT_SUBSTEPS, two_beam_config
@@ -135,7 +141,10 @@ class TwoBeamVectorEnv(BatchedVectorEnv):
     ``gymnasium.make_vec("jointgym/TwoBeam-v0", num_envs=1024)`` returns it. Same arguments as
     :class:`TwoBeamEnv`; ``reset`` options may give one ``pulse`` dict per environment (a list,
     ``None`` entries drawn), ``x0`` as ``(num_envs, s)``, ``mu`` per environment, and
-    ``reset_mask`` (bool array) to reset only some environments."""
+    ``reset_mask`` (bool array) to reset only some environments. ``autoreset_mode``
+    (``gymnasium.vector.AutoresetMode``, default ``NEXT_STEP``): see
+    :class:`~jointgym.envs.base.BatchedVectorEnv`."""
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
-        super().__init__(make_two_beam_batch(num_envs, **kwargs), render_mode=render_mode)
+        mode = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)
+        super().__init__(make_two_beam_batch(num_envs, **kwargs), render_mode, autoreset_mode=mode)
