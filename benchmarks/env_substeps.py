@@ -24,6 +24,7 @@ import argparse
 
 import numpy as np
 
+from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.dynamics.pulse import PAPER_PULSE, sample_pulses
 from jointgym.envs.two_beam import TwoBeamVectorEnv
 
@@ -45,7 +46,8 @@ def run(substeps: int, pulses: list, steps: int, seed: int) -> np.ndarray:
     for _ in range(steps):
         uniform = rng.uniform(0.0, 500.0, n)
         bang = np.where(rng.random(n) < 0.5, 0.0, 500.0)
-        command = np.choose(policy, [np.full(n, 25.0), 6000.0 * r * np.abs(info["theta_dot"]), uniform, bang])
+        paper = PAPER_K2 * r * np.abs(info["theta_dot"])
+        command = np.choose(policy, [np.full(n, 25.0), paper, uniform, bang])
         _, _, _, _, info = env.step(command[:, None].astype(np.float32))
         outputs.append(np.stack([info["y1"], info["y2"]], axis=1))
     return np.array(outputs)

@@ -22,12 +22,13 @@ from jointgym.dynamics import (
     simulate_exact,
     simulate_two_beam,
 )
+from jointgym.dynamics.paper_values import PAPER_PASSIVE_JOINTS
 
 LAWS = [
     ActiveLaw(K0=25.0),
     ActiveLaw(K0=5.0, K1=2000.0, K2=3000.0),
-    PassiveLaw(k0=0.0, k1=1e6, alpha_deg=10.0),
-    PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=10.0),
+    PAPER_PASSIVE_JOINTS[6],
+    PAPER_PASSIVE_JOINTS[9],
 ]
 LAW_IDS = ["constant-25N", "K-law", "passive-k0=0", "passive-fig9"]
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from jointgym.dynamics import ActiveLaw, TwoBeamModel, TwoBeamParams, simulate_exact
+from jointgym.dynamics import TwoBeamModel, TwoBeamParams, simulate_exact
 from jointgym.dynamics.linear import damping_ratios, modal_ratios, optimal_viscous_gain, viscous_matrix
+from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW, PAPER_K2
 
 
 def test_paper_optimum():
@@ -38,9 +39,9 @@ def test_ratios_are_those_of_the_simulated_viscous_joint():
     system = model.system()
     x0 = np.array([0.004, -0.002, 0.3, 0.1])
     t = np.linspace(0.0, 0.3, 31)
-    run = simulate_exact(system, ActiveLaw(K2=6000.0), model.force_vector(1, 0.25), 0.0, 0.0, x0,
+    run = simulate_exact(system, PAPER_ACTIVE_LAW, model.force_vector(1, 0.25), 0.0, 0.0, x0,
                          t[-1], t)
-    Av = viscous_matrix(system, 6000.0)
+    Av = viscous_matrix(system, PAPER_K2)
     expected = np.stack([expm(Av * tk) @ x0 for tk in t])
     np.testing.assert_allclose(run.x, expected, atol=1e-8 * np.abs(x0).max())
 

@@ -13,13 +13,13 @@ import pytest
 from jointgym.dynamics import (
     PAPER_PULSE,
     ActiveLaw,
-    PassiveLaw,
     Pulse,
     TwoBeamModel,
     ZOHStepper,
     simulate_exact,
     simulate_two_beam,
 )
+from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW, PAPER_PASSIVE_JOINTS
 from jointgym.evaluation.metrics import final_stick_time, stuck_intervals
 
 FIG8 = ActiveLaw(K0=25.0)  # constant normal force 25 N: the passive joint with k0 = 25, alpha = 0
@@ -90,7 +90,7 @@ def fitted_order(steps, errors):
 
 @pytest.mark.parametrize(
     "law",
-    [ActiveLaw(K2=6000.0), PassiveLaw(k0=0.0, k1=200_000.0, alpha_deg=10.0)],
+    [PAPER_ACTIVE_LAW, PAPER_PASSIVE_JOINTS[5]],
     ids=["active-K2=6000", "passive-k0=0"],
 )
 def test_first_order_convergence_without_sticking(law):
@@ -115,7 +115,7 @@ def test_convergence_with_stick_slip():
 @pytest.fixture(scope="module")
 def fig6_runs():
     """Fig. 6: passive joint, k1 = 1e6, alpha = 10 deg, x(0) = [0.01, 0, 0, 0], no pulse."""
-    law = PassiveLaw(k0=0.0, k1=1e6, alpha_deg=10.0)
+    law = PAPER_PASSIVE_JOINTS[6]
     kwargs = dict(pulse=Pulse(amp=0.0, dur=0.0), x0=[0.01, 0, 0, 0], t_end=0.6, dt=5e-4)
     return simulate_two_beam(law, exact=True, **kwargs), simulate_two_beam(law, **kwargs)
 
@@ -174,7 +174,7 @@ def test_locked_propagator_does_not_creep():
 
 def test_batch_equals_one_at_a_time():
     """A batch of different laws and pulses (fixed-step) equals each run alone, to round-off."""
-    laws = [FIG8, ActiveLaw(K2=6000.0), ActiveLaw(K0=5.0, K1=2000.0, K2=3000.0), ActiveLaw(),
+    laws = [FIG8, PAPER_ACTIVE_LAW, ActiveLaw(K0=5.0, K1=2000.0, K2=3000.0), ActiveLaw(),
             ActiveLaw(K0=10.0, K1=500.0)]
     pulses = [PAPER_PULSE, Pulse(2, 0.6, -30.0, 0.004), Pulse(1, 0.5, 10.0, 0.0137),
               Pulse(2, 0.1, 50.0, 0.02), Pulse(1, 0.9, 5.0, 0.00033)]

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 import jointgym  # noqa: F401  (registers the ids)
-from jointgym.dynamics import PAPER_PULSE, ActiveLaw, PassiveLaw, SDOFParams, simulate_sdof, simulate_two_beam
+from jointgym.dynamics import PAPER_PULSE, ActiveLaw, SDOFParams, simulate_sdof, simulate_two_beam
+from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
 from jointgym.envs.sdof import SDOFJointEnv
 from jointgym.envs.two_beam import TwoBeamEnv
 from jointgym.evaluation.metrics import energy_fraction_integral, final_stick_time
@@ -125,7 +126,7 @@ def test_constant_25N_on_the_paper_pulse_reproduces_fig_8() -> None:
 
 def test_return_is_minus_J_for_a_feedback_law_sampled_every_control_period() -> None:
     env = TwoBeamEnv()
-    K2, r = 6000.0, env.system.r
+    K2, r = PAPER_K2, env.system.r
     rewards, infos, _ = run_episode(
         env, lambda obs, info: np.array([K2 * r * abs(info["theta_dot"])]), options=PAPER
     )
@@ -289,10 +290,10 @@ def test_force_penalty_is_the_documented_term() -> None:
 
 
 def test_passive_plant_matches_the_simulator_and_ignores_actions() -> None:
-    passive = {"k0": 0.0, "k1": 200000.0, "alpha": 10.0}
-    env = TwoBeamEnv(passive=passive)
+    law = PAPER_PASSIVE_JOINTS[5]
+    env = TwoBeamEnv(passive={"k0": law.k0, "k1": law.k1, "alpha": law.alpha_deg})
     rewards, infos, _ = run_episode(env, constant(123.0), options=PAPER)
-    trajectory = simulate_two_beam(PassiveLaw(0.0, 200000.0, 10.0), PAPER_PULSE, dt=env.dt / env.substeps)
+    trajectory = simulate_two_beam(law, PAPER_PULSE, dt=env.dt / env.substeps)
     assert -rewards.sum() == pytest.approx(simulator_J(trajectory), rel=1e-9)
     assert infos[5]["normal_force"] != 123.0
 

@@ -8,6 +8,7 @@ import pytest
 from jointgym.agents import ClippedLQRPolicy, ConstantPolicy, KLawPolicy, parse_policy
 from jointgym.agents.specs import k_law_spec
 from jointgym.dynamics import PAPER_PULSE, ActiveLaw, Pulse, simulate_two_beam
+from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW, PAPER_K2
 from jointgym.evaluation.metrics import energy_fraction_integral
 from jointgym.evaluation.rollout import make_env, rollout
 from jointgym.evaluation.scenarios import Scenario, parse_scenario, standard_suite
@@ -30,7 +31,7 @@ def env_timing() -> tuple[float, float]:
 
 @pytest.mark.parametrize(
     ("policy", "law"),
-    [(KLawPolicy(0.0, 0.0, 6000.0), ActiveLaw(K2=6000.0)), (ConstantPolicy(25.0), ActiveLaw(K0=25.0))],
+    [(KLawPolicy(0.0, 0.0, PAPER_K2), PAPER_ACTIVE_LAW), (ConstantPolicy(25.0), ActiveLaw(K0=25.0))],
     ids=["paper-law", "constant-25N"],
 )
 def test_evaluator_J_equals_simulator_J(policy, law, env_timing) -> None:

@@ -8,6 +8,7 @@ Run: PYTHONPATH=. python benchmarks/ppo_lab/representable.py (a few seconds)."""
 import numpy as np
 
 from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.envs.two_beam import TwoBeamVectorEnv
 from jointgym.evaluation.scenarios import parse_scenario
 
@@ -33,7 +34,7 @@ def run(f):
 
 
 def paper(x):
-    return 6000 * S.r * np.abs(x @ S.D2)
+    return PAPER_K2 * S.r * np.abs(x @ S.D2)
 def lqr(x):
     return clipped_normal_force(x, g, S)
 P = run(paper)

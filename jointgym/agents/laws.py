@@ -8,13 +8,16 @@ import numpy as np
 
 from jointgym.agents.base import StateFeedbackPolicy
 from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
+from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
+
+_FIG5 = PAPER_PASSIVE_JOINTS[5]
 
 
 class KLawPolicy(StateFeedbackPolicy):
     """``N = K0 + K1 |x| + K2 |x_dot|`` with ``x = r theta`` (Eq. 3); the paper's best law is
     ``K2 = 6000 N/(m/s)``, ``K0 = K1 = 0`` (Fig. 11)."""
 
-    def __init__(self, K0: float = 0.0, K1: float = 0.0, K2: float = 6000.0) -> None:
+    def __init__(self, K0: float = 0.0, K1: float = 0.0, K2: float = PAPER_K2) -> None:
         super().__init__()
         self.law = ActiveLaw(K0=K0, K1=K1, K2=K2)
 
@@ -38,10 +41,11 @@ class ConstantPolicy(StateFeedbackPolicy):
 class PassivePolicy:
     """The passive joint of Eqs. 6-7: a different plant whose normal force follows the geometry.
 
-    It takes no action; ``env_kwargs`` make the environment's plant the passive joint.
+    It takes no action; ``env_kwargs`` make the environment's plant the passive joint. The
+    defaults are Fig. 5's joint.
     """
 
-    def __init__(self, k0: float = 0.0, k1: float = 200000.0, alpha: float = 10.0) -> None:
+    def __init__(self, k0: float = _FIG5.k0, k1: float = _FIG5.k1, alpha: float = _FIG5.alpha_deg) -> None:
         self.law = PassiveLaw(k0=k0, k1=k1, alpha_deg=alpha)
         self.env_kwargs: dict[str, Any] = {
             "passive": {"k0": self.law.k0, "k1": self.law.k1, "alpha": self.law.alpha_deg}

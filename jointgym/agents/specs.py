@@ -8,6 +8,7 @@ from typing import Any
 
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
+from jointgym.dynamics.paper_values import PAPER_K2
 
 POLICY_FORMS = (
     "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
@@ -38,7 +39,7 @@ def _ppo(argument: str) -> Any:
 
 
 _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
-    "paper": ((), lambda: KLawPolicy(0.0, 0.0, 6000.0)),
+    "paper": ((), lambda: KLawPolicy(0.0, 0.0, PAPER_K2)),
     "k-law": (("K0", "K1", "K2"), lambda **kw: KLawPolicy(**{"K0": 0.0, "K1": 0.0, "K2": 0.0, **kw})),
     "constant": (("N",), lambda **kw: ConstantPolicy(**kw)),
     "zero": ((), lambda: ConstantPolicy(0.0)),

@@ -11,6 +11,7 @@ import time
 from jointgym.agents.specs import k_law_spec
 from jointgym.commands.common import CLIError, prepare_out_dir
 from jointgym.dynamics import validation as check
+from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.evaluation.report import OUTPUTS
 from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, standard_suite
 from jointgym.evaluation.tuning import TUNING_SEED, TUNING_SPEC
@@ -70,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         "zero": "zero (free joint)",
         f"constant:N={best_force:.4g}": "constant (best)",
         f"passive:k0={k0:g},k1={k1:g},alpha={alpha:g}": f"passive (paper's best, {figure})",
-        "paper": "paper law (K2 = 6000)",
+        "paper": f"paper law (K2 = {PAPER_K2:g})",
         k_law_spec(tuned.K0, tuned.K1, tuned.K2): "k-law (tuned)",
         "clipped-lqr": "clipped-lqr",
     }

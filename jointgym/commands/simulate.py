@@ -10,6 +10,7 @@ import numpy as np
 from jointgym.commands.common import CLIError, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
+from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
 from jointgym.dynamics.params import TwoBeamParams
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
 from jointgym.dynamics.simulate import simulate_two_beam, time_grid
@@ -18,6 +19,8 @@ from jointgym.evaluation.plots import Response, plot_responses
 
 OUTPUTS = ("trajectory.csv", "response.png", "summary.json")
 HEADER = "t,y1,y2,theta,theta_dot,normal_force,friction_moment,stuck,energy"
+#: defaults: the paper's system, Fig. 5's passive joint, Fig. 8's constant force
+_SYSTEM, _FIG5, _FIG8 = TwoBeamParams(), PAPER_PASSIVE_JOINTS[5], PAPER_PASSIVE_JOINTS[8]
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -30,15 +33,16 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--law", choices=["active", "passive", "constant", "none"], default="active")
     p.add_argument("--K0", type=float, default=0.0, help="active law K0 [N] (default 0)")
     p.add_argument("--K1", type=float, default=0.0, help="active law K1 [N/m] (default 0)")
-    p.add_argument("--K2", type=float, default=6000.0, help="active law K2 [N/(m/s)] (default 6000)")
-    p.add_argument("--k0", type=float, default=0.0, help="passive preload k0 [N]")
-    p.add_argument("--k1", type=float, default=200000.0, help="passive spring k1 [N/m]")
-    p.add_argument("--alpha", type=float, default=10.0, help="passive contour angle [deg], [0, 90)")
-    p.add_argument("--normal-force", type=float, default=25.0, help="constant normal force [N]")
-    p.add_argument("--modes", type=int, default=1, help="modes per beam (default 1)")
-    p.add_argument("--kr", type=float, default=0.0, help="joint spring k_r [N m/rad]")
-    p.add_argument("--zeta", type=float, default=0.0, help="modal damping ratio, [0, 1)")
-    p.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    p.add_argument("--K2", type=float, default=PAPER_K2, help="active law K2 [N/(m/s)] (default %(default)g)")
+    p.add_argument("--k0", type=float, default=_FIG5.k0, help="passive preload k0 [N]")
+    p.add_argument("--k1", type=float, default=_FIG5.k1, help="passive spring k1 [N/m]")
+    p.add_argument("--alpha", type=float, default=_FIG5.alpha_deg,
+                   help="passive contour angle [deg], [0, 90)")
+    p.add_argument("--normal-force", type=float, default=_FIG8.k0, help="constant normal force [N]")
+    p.add_argument("--modes", type=int, default=_SYSTEM.n_modes, help="modes per beam (default %(default)d)")
+    p.add_argument("--kr", type=float, default=_SYSTEM.k_r, help="joint spring k_r [N m/rad]")
+    p.add_argument("--zeta", type=float, default=_SYSTEM.zeta, help="modal damping ratio, [0, 1)")
+    p.add_argument("--mu", type=float, default=_SYSTEM.mu, help="friction coefficient (default %(default)g)")
     p.add_argument(
         "--pulse", default=PAPER_PULSE.spec(),
         help="disturbance 'beam=1,x=0.25,amp=25,dur=0.01' (x a fraction of the span; amp=0 for "

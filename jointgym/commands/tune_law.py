@@ -10,6 +10,7 @@ from tqdm import tqdm
 from jointgym.agents.specs import k_law_spec
 from jointgym.commands.evaluate import scenarios_from_args
 from jointgym.dynamics import validation as check
+from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.evaluation.tuning import TUNING_SEED, TUNING_SPEC
 
 
@@ -18,7 +19,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         name,
         help="optimise K0, K1, K2 of N = K0 + K1|x| + K2|x_dot| for a scenario set",
         description="Minimise the mean J of the paper's law over K0, K1, K2 >= 0 (bounded Powell "
-        f"from the paper's K2 = 6000) on a scenario set (default {TUNING_SPEC} with seed "
+        f"from the paper's K2 = {PAPER_K2:g}) on a scenario set (default {TUNING_SPEC} with seed "
         f"{TUNING_SEED}, disjoint from the standard suite), and print the gains with their J.",
     )
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC")

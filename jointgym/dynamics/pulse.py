@@ -11,7 +11,8 @@ from jointgym.dynamics import validation as check
 
 @dataclass(frozen=True)
 class Pulse:
-    """A rectangular force pulse ``F(t) = amp`` for ``0 <= t < dur`` at ``x`` (fraction of span).
+    """A rectangular force pulse ``F(t) = amp`` for ``0 <= t < dur`` at ``x`` (fraction of span);
+    the defaults are the paper's pulse (Sec. IV).
 
     :param beam: 1 or 2
     :param x: location as a fraction of the beam's span, in [0, 1]
@@ -58,7 +59,7 @@ class Pulse:
         return f"beam={self.beam},x={self.x:g},amp={self.amp:g},dur={self.dur:g}"
 
 
-PAPER_PULSE = Pulse(beam=1, x=0.25, amp=25.0, dur=0.01)
+PAPER_PULSE = Pulse()
 NO_PULSE = Pulse(beam=1, x=0.25, amp=0.0, dur=0.0)
 
 

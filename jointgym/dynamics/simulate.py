@@ -14,13 +14,14 @@ import numpy as np
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.core import JointCore, reference_energy
 from jointgym.dynamics.event_driven import simulate_exact
-from jointgym.dynamics.joints import ActiveLaw, JointLaw, PassiveLaw
+from jointgym.dynamics.joints import JointLaw, PassiveLaw
 from jointgym.dynamics.model import (
     LinearJointSystem,
     TwoBeamModel,
     sdof_force_vector,
     sdof_system,
 )
+from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
 
@@ -203,7 +204,7 @@ def simulate_two_beam(
     ``x0`` is the initial modal state (Eq. 18) [m sqrt(kg), m sqrt(kg)/s], default zero; the
     default law is the paper's best active law, ``K2 = 6000 N/(m/s)`` (Fig. 11).
     """
-    law = ActiveLaw(K2=6000.0) if law is None else law
+    law = PAPER_ACTIVE_LAW if law is None else law
     model = TwoBeamModel(params)
     laws = list(law) if isinstance(law, Sequence) else [law]
     pulses = list(pulse) if isinstance(pulse, Sequence) else [pulse]

@@ -14,6 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from jointgym.dynamics.paper_values import PAPER_K2  # noqa: E402
+from jointgym.dynamics.pulse import PAPER_PULSE  # noqa: E402
 from jointgym.evaluation.plots import Response, plot_responses  # noqa: E402
 from jointgym.evaluation.rollout import METRICS, RolloutResult, Trace  # noqa: E402
 from jointgym.evaluation.scenarios import Scenario  # noqa: E402
@@ -103,7 +105,7 @@ class EvaluationWriter:
         note = (
             "J = mean stored energy over the episode as a fraction of E_ref (the energy the same "
             "pulse leaves with the joint free); lower is better. 'J / paper law' divides by the "
-            "mean J of the paper's law (K2 = 6000 N/(m/s)) on the same scenarios.\n"
+            f"mean J of the paper's law (K2 = {PAPER_K2:g} N/(m/s)) on the same scenarios.\n"
         )
         (self.out / "summary.md").write_text((header + "\n" if header else "") + table + "\n" + note)
         self.plot_J()
@@ -112,7 +114,9 @@ class EvaluationWriter:
                 Response(self.labels.get(spec, spec), tr.t, tr.y1, tr.theta, tr.normal_force, tr.energy)
                 for spec, tr in self.traces.items()
             ]
-            plot_responses(responses, self.out / "paper_response.png", "paper pulse: 25 N, 10 ms at 0.25 L1")
+            p = PAPER_PULSE
+            title = f"paper pulse: {p.amp:g} N, {1e3 * p.dur:g} ms at {p.x:g} L{p.beam}"
+            plot_responses(responses, self.out / "paper_response.png", title)
         return table
 
     def plot_J(self) -> None:

@@ -13,23 +13,13 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
+from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import Scenario, parse_scenario
 
 #: the default training set: seeded random pulses, disjoint from the standard suite's seed
 TUNING_SPEC = "random:32"
 TUNING_SEED = 1
-
-#: the passive joints of the paper's figures (k0 [N], k1 [N/m], alpha [deg])
-PAPER_PASSIVE_JOINTS = {
-    "Fig. 5": (0.0, 200000.0, 10.0),
-    "Fig. 6": (0.0, 1000000.0, 10.0),
-    "Fig. 7": (5.0, 0.0, 0.0),
-    "Fig. 8": (25.0, 0.0, 0.0),
-    "Fig. 9": (5.0, 200000.0, 10.0),
-    "Fig. 10": (5.0, 200000.0, 20.0),
-}
-
 
 def tuning_scenarios(spec: str = TUNING_SPEC, seed: int = TUNING_SEED) -> list[Scenario]:
     return parse_scenario(spec, seed)
@@ -52,13 +42,13 @@ class TunedLaw:
 
 
 #: scales that make the K-law gains of order one for the optimiser
-_GAIN_SCALE = np.array([10.0, 1.0e5, 6000.0])
+_GAIN_SCALE = np.array([10.0, 1.0e5, PAPER_K2])
 
 
 def tune_k_law(
     scenarios: Sequence[Scenario],
     env_kwargs: dict[str, Any] | None = None,
-    start: tuple[float, float, float] = (0.0, 0.0, 6000.0),
+    start: tuple[float, float, float] = (0.0, 0.0, PAPER_K2),
     max_evaluations: int = 120,
     callback: Callable[[int, float], None] | None = None,
 ) -> TunedLaw:
@@ -102,10 +92,12 @@ def tune_constant(
 def best_paper_passive(
     scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None
 ) -> tuple[str, tuple[float, float, float], float]:
-    """Which of the paper's passive joints has the lowest mean J: (figure, (k0, k1, alpha), J)."""
+    """Which of the paper's passive joints (Figs. 5-10) has the lowest mean J:
+    (``"Fig. n"``, (k0 [N], k1 [N/m], alpha [deg]), J)."""
     scores = {
-        figure: mean_J(PassivePolicy(*joint), scenarios, env_kwargs)
-        for figure, joint in PAPER_PASSIVE_JOINTS.items()
+        number: mean_J(PassivePolicy(law.k0, law.k1, law.alpha_deg), scenarios, env_kwargs)
+        for number, law in PAPER_PASSIVE_JOINTS.items()
     }
-    figure = min(scores, key=scores.get)
-    return figure, PAPER_PASSIVE_JOINTS[figure], scores[figure]
+    best = min(scores, key=scores.get)
+    law = PAPER_PASSIVE_JOINTS[best]
+    return f"Fig. {best}", (law.k0, law.k1, law.alpha_deg), scores[best]

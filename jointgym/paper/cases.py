@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
+from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW, PAPER_PASSIVE_JOINTS
 from jointgym.dynamics.pulse import NO_PULSE, PAPER_PULSE, Pulse
 
 #: simulated time of every figure and of the K study [s]
@@ -60,15 +61,15 @@ class FigureCase:
         return f"Fig. {self.number}: {what}, {self.parameters()}\n{self.excitation()}"
 
 
+_PASSIVE = PAPER_PASSIVE_JOINTS
 FIGURES: tuple[FigureCase, ...] = (
-    FigureCase(5, PassiveLaw(k0=0.0, k1=200_000.0, alpha_deg=10.0)),
-    FigureCase(6, PassiveLaw(k0=0.0, k1=1_000_000.0, alpha_deg=10.0), signal="theta",
-               pulse=NO_PULSE, x0=FIG6_X0),
-    FigureCase(7, PassiveLaw(k0=5.0, k1=0.0, alpha_deg=0.0)),
-    FigureCase(8, PassiveLaw(k0=25.0, k1=0.0, alpha_deg=0.0)),
-    FigureCase(9, PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=10.0)),
-    FigureCase(10, PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=20.0)),
-    FigureCase(11, ActiveLaw(K0=0.0, K1=0.0, K2=6000.0)),
+    FigureCase(5, _PASSIVE[5]),
+    FigureCase(6, _PASSIVE[6], signal="theta", pulse=NO_PULSE, x0=FIG6_X0),
+    FigureCase(7, _PASSIVE[7]),
+    FigureCase(8, _PASSIVE[8]),
+    FigureCase(9, _PASSIVE[9]),
+    FigureCase(10, _PASSIVE[10]),
+    FigureCase(11, PAPER_ACTIVE_LAW),
 )
 
 

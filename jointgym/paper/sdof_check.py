@@ -45,7 +45,7 @@ class SDOFCase:
     law: ActiveLaw | PassiveLaw
     k: float
     equation: str
-    mu: float = 0.5
+    mu: float = SDOFParams.mu
 
     @property
     def params(self) -> SDOFParams:
@@ -72,7 +72,7 @@ CASES: tuple[SDOFCase, ...] = (
 
 #: the passive joint of Fig. 4 (``mu > tan(alpha)``); ``k`` is swept
 FIG4_LAW = PassiveLaw(k0=10.0, k1=1e4, alpha_deg=10.0)
-FIG4_MU = 0.5
+FIG4_MU = SDOFParams.mu
 
 
 def band_edge(law: PassiveLaw = FIG4_LAW, mu: float = FIG4_MU) -> float:

@@ -15,6 +15,7 @@ import numpy as np
 
 from jointgym.dynamics import ActiveLaw, PassiveLaw, TwoBeamModel, TwoBeamParams, simulate_two_beam
 from jointgym.dynamics.linear import damping_ratios, optimal_viscous_gain
+from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
 from jointgym.dynamics.pulse import NO_PULSE
 from jointgym.evaluation.metrics import (
     energy_fraction_integral,
@@ -67,7 +68,8 @@ def _grid(low: float, high: float, n: int) -> tuple[float, ...]:
     return tuple(float(v) for v in np.linspace(low, high, n))
 
 
-K1_SWEEP = (200_000.0, 500_000.0, 1_000_000.0, 2_000_000.0)
+#: the stick-slip sweep: the k1 of Figs. 5 and 6, one between and one beyond [N/m]
+K1_SWEEP = (PAPER_PASSIVE_JOINTS[5].k1, 500_000.0, PAPER_PASSIVE_JOINTS[6].k1, 2_000_000.0)
 
 FULL = Resolution("full", 1e-4, T_END, _grid(0, 50, 21), _grid(0, 2e5, 21), _grid(0, 20_000, 81),
                   K1_SWEEP, 1e-4, 40, 1e-4, 16, 16)
@@ -182,7 +184,7 @@ class KStudy:
     K2: np.ndarray
     J_K2: np.ndarray
     final_K2: np.ndarray
-    K2_fixed: float = 6000.0
+    K2_fixed: float = PAPER_K2
 
     @property
     def J_origin(self) -> float:
@@ -206,7 +208,7 @@ def k_study(resolution: Resolution, progress: Progress = _noop) -> KStudy:
     K1 = np.asarray(resolution.K1)
     if K0[0] != 0.0 or K1[0] != 0.0:
         raise ValueError("the K grid must start at K0 = K1 = 0 (the Fig. 11 law)")
-    laws = [ActiveLaw(K0=a, K1=b, K2=6000.0) for a in K0 for b in K1]
+    laws = [ActiveLaw(K0=a, K1=b, K2=PAPER_K2) for a in K0 for b in K1]
     tr = simulate_two_beam(laws, t_end=resolution.t_end, dt=resolution.dt)
     J = energy_fraction_integral(tr.t, tr.energy, tr.energy_ref).reshape(len(K0), len(K1))
     final = (tr.energy[:, -1] / tr.energy_ref).reshape(len(K0), len(K1))
@@ -314,7 +316,7 @@ def modes_study(resolution: Resolution, progress: Progress = _noop) -> ModesStud
     least, optimum = {}, {}
     for n in MODES:
         params = TwoBeamParams(n_modes=n)
-        least[n] = float(damping_ratios(TwoBeamModel(params).system(), 6000.0)[0])
+        least[n] = float(damping_ratios(TwoBeamModel(params).system(), PAPER_K2)[0])
         optimum[n] = optimal_viscous_gain(params)
     return ModesStudy(cases, least, optimum)
 

@@ -46,11 +46,11 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import ZOHStepper
 from jointgym.dynamics.model import LinearJointSystem
+from jointgym.dynamics.paper_values import PAPER_K2
 
 ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction", "lqr-residual", "lqr-additive")
 #: wrapper options that are not parameters of :class:`ActionMap`
 WRAPPER_ONLY = ("kind", "repeat", "reward_scale", "lqr_shaping")
-PAPER_K2 = 6000.0
 
 
 class ActionMap:

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.training.config import ConfigError, TrainConfig
 from jointgym.training.policy import META_FILE, MODEL_FILE, NORMALIZE_FILE, TrainedPolicy
 
@@ -155,7 +156,7 @@ def plot_learning_curve(run: Path, paper_J: float) -> None:
     rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(rows[:, 0], rows[:, 1], marker="o", ms=3, label="PPO (validation set)")
-    ax.axhline(paper_J, color="k", ls="--", label="paper law K2 = 6000")
+    ax.axhline(paper_J, color="k", ls="--", label=f"paper law K2 = {PAPER_K2:g}")
     ax.set_xlabel("timesteps")
     ax.set_ylabel("validation J (mean energy fraction)")
     ax.set_yscale("log")
