@@ -20,7 +20,7 @@ import pytest
 
 from jointgym.dynamics import ActiveLaw, PassiveLaw, SDOFParams, simulate_sdof
 from jointgym.paper.claims import evaluate_claims
-from jointgym.paper.reproduce import measure
+from jointgym.paper.results import measure
 from jointgym.paper.sdof_check import CASES
 from jointgym.paper.studies import FAST, natural_frequencies
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import io
 import json
 import re
@@ -10,21 +11,34 @@ import sys
 import pytest
 
 from jointgym.cli import main
+from jointgym.paper import claims as claims_module
 from jointgym.paper.claims import CLAIMS
 from jointgym.paper.reproduce import OUTPUT_NAMES
 
 FIGURES = [f"fig{n}" for n in range(5, 12)]
 
 
+JUDGED: collections.Counter[str] = collections.Counter()
+
+
+def _counted(judge):
+    def counted(results):
+        JUDGED[judge.__name__] += 1
+        return judge(results)
+    return counted
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """One ``jointgym paper --fast --force`` into a folder that already holds a stray file."""
+    """One ``jointgym paper --fast --force`` into a folder that already holds a stray file,
+    counting how often each claim is judged (in :data:`JUDGED`)."""
     out = tmp_path_factory.mktemp("paper")
     (out / "notes.txt").write_text("keep me")
     capture = pytest.MonkeyPatch()
     stderr, stdout = io.StringIO(), io.StringIO()
     capture.setattr(sys, "stderr", stderr)
     capture.setattr(sys, "stdout", stdout)
+    capture.setattr(claims_module, "CLAIMS", tuple(_counted(judge) for judge in CLAIMS))
     try:
         code = main(["paper", "--out", str(out), "--fast", "--force"])
     finally:
@@ -40,6 +54,10 @@ def test_writes_every_output(run):
     assert (out / "notes.txt").read_text() == "keep me"  # --force writes beside, deletes nothing
     assert "jointgym paper (fast resolution): 17 claims" in stdout
     assert "jointgym paper" in stderr and "task" in stderr  # the progress bar
+
+
+def test_each_claim_is_judged_once(run):
+    assert JUDGED == {judge.__name__: 1 for judge in CLAIMS}
 
 
 def test_pngs_are_small_images(run):

@@ -7,7 +7,6 @@ import sys
 import time
 
 from jointgym.commands.common import prepare_out_dir
-from jointgym.paper.claims import evaluate_claims
 from jointgym.paper.reproduce import OUTPUT_NAMES, reproduce
 from jointgym.paper.studies import FAST, FULL
 
@@ -35,8 +34,7 @@ def run(args: argparse.Namespace) -> int:
     resolution = FAST if args.fast else FULL
     command = "jointgym paper --out DIR" + (" --fast" if args.fast else "")
     start = time.perf_counter()
-    results = reproduce(out, resolution, command, show_progress=not args.quiet)
-    claims = evaluate_claims(results)
+    _, claims = reproduce(out, resolution, command, show_progress=not args.quiet)
     counts = {v: sum(c.verdict == v for c in claims) for v in ("yes", "partly", "no")}
     print(f"jointgym paper ({resolution.name} resolution): {len(claims)} claims, {counts['yes']} agree, "
           f"{counts['partly']} partly, {counts['no']} do not; {time.perf_counter() - start:.0f} s "

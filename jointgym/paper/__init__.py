@@ -2,6 +2,7 @@
 
 ``cases`` defines the figures, ``envelopes`` measures decay envelopes, ``studies`` runs the
 simulations (through :mod:`jointgym.dynamics` only), ``sdof_check`` checks the SDOF sticking
-conditions (Eqs. 25-27) by simulation, ``claims`` judges the paper's claims against what was
-measured, ``figures`` draws the PNGs and ``reproduce`` ties them together for ``jointgym paper``.
+conditions (Eqs. 25-27) by simulation, ``results`` runs them all into one ``Results`` record,
+``claims`` judges the paper's claims against it, ``figures`` draws the PNGs and ``reproduce``
+writes the files of ``jointgym paper``.
 """

@@ -11,15 +11,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
 from jointgym.evaluation.metrics import stuck_intervals
+from jointgym.paper.results import Results
 from jointgym.paper.studies import MODES, natural_frequencies
-
-if TYPE_CHECKING:
-    from jointgym.paper.reproduce import Results
 
 #: "t ~ 0.25 s" (Fig. 8) is taken to mean within this of 0.25 s (half the 44 ms half-period) [s]
 STICK_TIME_TOLERANCE = 0.02
@@ -28,7 +26,7 @@ K2_TOLERANCE = 0.05
 #: "very similar" responses: y1 within this fraction of its peak and J within this fraction
 SIMILAR = 0.10
 #: the paper's k1 range for "damps out faster as k1 is increased" (Figs. 5-6) [N/m]
-PAPER_K1_RANGE = (200_000.0, 1_000_000.0)
+PAPER_K1_RANGE = (PAPER_PASSIVE_JOINTS[5].k1, PAPER_PASSIVE_JOINTS[6].k1)
 
 
 @dataclass(frozen=True)
@@ -58,9 +56,9 @@ def _fit_text(fit) -> str:
 
 
 def fig5_exponential(r: Results) -> Claim:
-    fit = r.figures[5].envelope
+    fit, law = r.figures[5].envelope, r.figures[5].case.law
     return Claim("fig5_exponential", "Exponential envelope of decay with the varying normal force "
-                 "(k0 = 0, k1 = 200000 N/m)", "Sec. IV, Fig. 5",
+                 f"(k0 = {law.k0:g}, k1 = {law.k1:g} N/m)", "Sec. IV, Fig. 5",
                  f"{_fit_text(fit)} -> {fit.kind}", "yes" if fit.kind == "exponential" else "no")
 
 
@@ -127,7 +125,7 @@ def fig6_stick_slip(r: Results) -> Claim:
     points = r.k1_sweep
     fractions = [p.stuck_fraction for p in points]
     growing = all(b > a for a, b in zip(fractions, fractions[1:], strict=False))
-    fig6 = next(p for p in points if p.k1 == 1_000_000.0)
+    fig6 = next(p for p in points if p.k1 == PAPER_PASSIVE_JOINTS[6].k1)
     ok = growing and fig6.breakaways >= 2
     text = ", ".join(f"k1 = {p.k1:.0e}: {100 * p.stuck_fraction:.0f} % ({p.sticks} sticks)" for p in points)
     return Claim("fig6_stick_slip", "Stick-slip becomes prevalent as k1 increases", "Sec. IV, Fig. 6",
@@ -136,7 +134,7 @@ def fig6_stick_slip(r: Results) -> Claim:
 
 
 def break_loose(r: Results) -> Claim:
-    fig6 = next(p for p in r.k1_sweep if p.k1 == 1_000_000.0)
+    fig6 = next(p for p in r.k1_sweep if p.k1 == PAPER_PASSIVE_JOINTS[6].k1)
     run = r.figures[8]
     after = run.t >= run.final_stick_time
     moving = float(np.ptp(run.y1[after]))
@@ -173,11 +171,12 @@ def alpha_frequency_decay(r: Results) -> Claim:
 def k2_optimum(r: Results) -> Claim:
     gain, ratio = r.k2_optimum
     best, best_J = r.k_study.best_K2()
-    ok = abs(gain - 6000.0) <= K2_TOLERANCE * 6000.0
+    ok = abs(gain - PAPER_K2) <= K2_TOLERANCE * PAPER_K2
     text = (f"eigen-analysis optimum K2 = {gain:.0f} N/(m/s), least-damped ratio {ratio:.3f}. (Not the "
             f"paper's criterion: the simulated J over the K2 sweep is lowest at K2 = {best:g}, "
-            f"J = {best_J:.5f} vs {r.k_study.J_at_K2(6000.0):.5f} at 6000.)")
-    return Claim("k2_optimum", "K2 = 6000 N/(m/s) gives the most damping to the least-damped linear mode",
+            f"J = {best_J:.5f} vs {r.k_study.J_at_K2(PAPER_K2):.5f} at {PAPER_K2:g}.)")
+    return Claim("k2_optimum",
+                 f"K2 = {PAPER_K2:g} N/(m/s) gives the most damping to the least-damped linear mode",
                  "Sec. IV, Fig. 11", text, "yes" if ok else "no")
 
 
@@ -187,7 +186,7 @@ def k_study(r: Results) -> Claim:
     others[0, 0] = np.inf
     ratio = float(others.min() / study.J_origin)
     ok = bool(np.all(others > study.J_origin))
-    return Claim("k_study", "Nonzero K0, K1 with K2 = 6000 degrade the performance of Fig. 11",
+    return Claim("k_study", f"Nonzero K0, K1 with K2 = {PAPER_K2:g} degrade the performance of Fig. 11",
                  "Sec. IV (\"extensive study\"), k_study.png",
                  f"{study.J.size}-point grid K0 = 0-{study.K0[-1]:g} N x K1 = 0-{study.K1[-1]:g} N/m: J = "
                  f"{study.J_origin:.5f} at K0 = K1 = 0, every other point higher (best other is "
@@ -204,8 +203,8 @@ def modes_similar(r: Results) -> Claim:
     least = ", ".join(f"{n}: {r.modes.least_damped[n]:.3f}" for n in MODES)
     eref = r.modes.cases[11].energy_ref
     text = ("; ".join(parts) + f". E_ref {eref[1]:.3f} J (1 mode) vs {eref[2]:.3f} J (2): the pulse at "
-            "0.25 L1 is at the antinode of beam 1's second mode; least-damped ratio at K2 = 6000 by modes "
-            f"per beam {least}")
+            "0.25 L1 is at the antinode of beam 1's second mode; least-damped ratio at "
+            f"K2 = {PAPER_K2:g} by modes per beam {least}")
     return Claim("modes_similar", "One, two and five modes per beam give very similar responses",
                  "Sec. IV", text, "yes" if worst <= SIMILAR else "no")
 

@@ -1,64 +1,22 @@
-"""``jointgym paper``: measure everything, judge the claims, write the figures and the reports."""
+"""``jointgym paper``: measure everything, judge the claims once, write the figures and the reports."""
 
 from __future__ import annotations
 
 import json
 import sys
-import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from jointgym.dynamics import TwoBeamModel, TwoBeamParams
-from jointgym.dynamics.linear import optimal_viscous_gain
-from jointgym.paper import figures, sdof_check, studies
+from jointgym.paper import figures, studies
 from jointgym.paper.cases import FIGURES
 from jointgym.paper.claims import Claim, claims_table, evaluate_claims
+from jointgym.paper.results import Results, measure, task_count
 from jointgym.paper.studies import Resolution
 
 FIGURE_NAMES = ("fig4.png",) + tuple(f"{case.name}.png" for case in FIGURES)
 OUTPUT_NAMES = FIGURE_NAMES + ("k_study.png", "modes.png", "summary.json", "report.md", "claims.md")
-
-
-@dataclass
-class Results:
-    """Everything ``jointgym paper`` measures."""
-
-    resolution: Resolution
-    omega: np.ndarray
-    k2_optimum: tuple[float, float]
-    figures: dict[int, studies.FigureRun]
-    k_study: studies.KStudy
-    k1_sweep: list[studies.StickSlipPoint]
-    modes: studies.ModesStudy
-    sdof: list[sdof_check.SDOFResult]
-    fig4: sdof_check.Fig4Grid
-    seconds: float = field(default=0.0)
-
-
-def task_count(resolution: Resolution) -> int:
-    """Units of work :func:`measure` reports to its progress callback."""
-    return (len(FIGURES) + 2 + len(resolution.k1_sweep) + 2 * len(studies.MODES)
-            + len(sdof_check.CASES) + 1)
-
-
-def measure(resolution: Resolution, progress: studies.Progress | None = None) -> Results:
-    """Run every simulation of the reproduction at ``resolution``."""
-    tick = progress if progress is not None else (lambda _: None)
-    start = time.perf_counter()
-    model = TwoBeamModel(TwoBeamParams())
-    omega = np.array([model.omega1[0], model.omega2[0]])
-    optimum = optimal_viscous_gain(TwoBeamParams())
-    runs = studies.run_figures(resolution, tick)
-    k_study = studies.k_study(resolution, tick)
-    sweep = studies.k1_sweep(resolution, tick)
-    modes = studies.modes_study(resolution, tick)
-    sdof = sdof_check.check_all(resolution.sdof_points, resolution.sdof_dt, tick)
-    fig4 = sdof_check.fig4_grid(resolution.fig4_k, resolution.fig4_x, dt=resolution.sdof_dt, progress=tick)
-    return Results(resolution, omega, optimum, runs, k_study, sweep, modes, sdof, fig4,
-                   time.perf_counter() - start)
 
 
 def _clean(value: object) -> object:
@@ -177,11 +135,10 @@ def report_markdown(results: Results, claims: list[Claim], command: str) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(results: Results, out: Path, command: str,
+def write_outputs(results: Results, claims: list[Claim], out: Path, command: str,
                   progress: studies.Progress | None = None) -> list[Path]:
     """Write the PNGs, ``summary.json``, ``report.md`` and ``claims.md`` into ``out``."""
     tick = progress if progress is not None else (lambda _: None)
-    claims = evaluate_claims(results)
     written = [figures.plot_fig4(results.fig4, out / "fig4.png")]
     for number, run in results.figures.items():
         written.append(figures.plot_figure(run, out / f"fig{number}.png"))
@@ -195,9 +152,10 @@ def write_outputs(results: Results, out: Path, command: str,
     return written
 
 
-def reproduce(out: Path, resolution: Resolution, command: str, show_progress: bool = True) -> Results:
-    """Measure at ``resolution`` and write every output into ``out`` (which must exist),
-    with a progress bar on stderr."""
+def reproduce(out: Path, resolution: Resolution, command: str,
+              show_progress: bool = True) -> tuple[Results, list[Claim]]:
+    """Measure at ``resolution``, judge the claims and write every output into ``out`` (which
+    must exist), with a progress bar on stderr; return the measurements and the verdicts."""
     with tqdm(total=task_count(resolution) + 1, desc="jointgym paper", unit="task", file=sys.stderr,
               disable=not show_progress, leave=False) as bar:
 
@@ -206,5 +164,6 @@ def reproduce(out: Path, resolution: Resolution, command: str, show_progress: bo
             bar.update()
 
         results = measure(resolution, tick)
-        write_outputs(results, out, command, tick)
-    return results
+        claims = evaluate_claims(results)
+        write_outputs(results, claims, out, command, tick)
+    return results, claims
