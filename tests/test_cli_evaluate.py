@@ -23,7 +23,8 @@ def test_evaluate_writes_every_output(tmp_path, capsys) -> None:
     assert [r["policy"] for r in rows] == ["paper"] * 3 + ["constant:N=25"] * 3
     assert [r["scenario"] for r in rows[:3]] == ["paper", "random:2#0", "random:2#1"]
     assert set(rows[0]) == {"policy", "scenario", "J", "t_1pct", "final_fraction", "peak_force",
-                            "mean_force", "stuck_fraction"}
+                            "mean_force", "stuck_fraction", "peak_disp_ratio", "rms_disp_ratio",
+                            "peak_acc_ratio", "rms_acc_ratio"}
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) == {"paper", "constant:N=25"}
     assert summary["paper"]["episodes"] == 3
@@ -42,7 +43,7 @@ def test_interrupted_evaluate_keeps_finished_policies(tmp_path, monkeypatch) -> 
         if kwargs.get("steps") == 0:  # the up-front check of every policy
             return real(*args, **kwargs)
         calls.append(1)
-        if len(calls) == 2:
+        if len(calls) == 3:  # the free-joint twin, then zero, then paper is interrupted
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 

@@ -128,3 +128,18 @@ def test_config_is_the_same_object_shape_on_single_vector_and_sb3_envs() -> None
     vector = gym.make_vec("jointgym/TwoBeamField-v0", num_envs=2).config
     sb3 = make_sb3_vec_env("jointgym/TwoBeamField-v0", 2).config
     assert isinstance(single, JointEnvConfig) and single == vector == sb3 == two_beam_config(**kwargs)
+
+
+def test_the_free_joint_scores_one_on_every_ratio_against_its_twin_and_a_law_below() -> None:
+    from jointgym.agents.specs import parse_policy
+    from jointgym.evaluation.rollout import RATIOS, rollout, with_twin_ratios
+    from jointgym.evaluation.scenarios import parse_scenario
+
+    kwargs = task_kwargs("jointgym/TwoBeamField-v0")
+    scenarios = parse_scenario("random:4", seed=3)
+    twin = rollout(parse_policy("zero"), scenarios, kwargs, seed=2)
+    free = with_twin_ratios(rollout(parse_policy("zero"), scenarios, kwargs, seed=2), twin)
+    law = with_twin_ratios(rollout(parse_policy("paper"), scenarios, kwargs, seed=2), twin)
+    for ratio in RATIOS:
+        np.testing.assert_allclose(free.metrics[ratio], 1.0, rtol=1e-12)
+    assert np.all(law.metrics["rms_disp_ratio"] < 1.0)

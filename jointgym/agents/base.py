@@ -35,9 +35,12 @@ class StateFeedbackPolicy:
     true state (and acts on the plant's model) through the environment — not realisable, and every
     report marks it so. It knows the model (``system``: ``D1``, ``D2``, ``r``, nominal ``mu``) and
     ``N_max``; the commanded force is clipped to ``[0, N_max]`` as the environment would.
+    ``reads_physical``: the evaluator shows it the plant's full state where a learner would see
+    the normalized view (``obs="normalized"``).
     """
 
     env_kwargs: dict[str, Any] = {}
+    reads_physical = True
 
     def __init__(self) -> None:
         self.system = None
@@ -98,6 +101,7 @@ class JointReadingPolicy:
     """
 
     env_kwargs: dict[str, Any] = {}
+    reads_physical = True
 
     def __init__(self) -> None:
         self.r = 1.0

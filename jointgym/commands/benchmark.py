@@ -46,12 +46,14 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int, with_ppo: bool) -> dict:
     """Tune on the training set, score every baseline on the standard suite, write into ``out``;
     returns ``{label: J / paper law}``."""
+    from jointgym.agents.lqg import ClippedLQGPolicy
+    from jointgym.agents.lqr import ClippedLQRPolicy
     from jointgym.evaluation.evaluate import evaluate_policies
     from jointgym.evaluation.tuning import (
         best_paper_passive,
         tune_constant,
         tune_k_law,
-        tune_lqg,
+        tune_weight,
         tuning_scenarios,
     )
 
@@ -77,11 +79,15 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         "clipped-lqr": "clipped-lqr",
     }
     if env_kwargs.get("obs") == "sensors":
-        compensations = ["lag+delay", "none"] if env_kwargs.get("actuator_tau") or env_kwargs.get(
-            "obs_delay") else ["lag+delay"]
+        # the oracle's R is tuned like clipped-LQG's, so the gap between them is the estimation's
+        R, J = tune_weight(ClippedLQRPolicy, train, env_kwargs)
+        tuning["clipped_lqr"] = {"R": R, "J": J}
+        del labels["clipped-lqr"]
+        labels[f"clipped-lqr:R={R:.4g}"] = "clipped-lqr (tuned R)"
+        delayed_or_lagged = env_kwargs.get("actuator_tau") or env_kwargs.get("obs_delay")
         tuning["clipped_lqg"] = {}
-        for compensate in compensations:
-            R, J = tune_lqg(train, env_kwargs, compensate)
+        for compensate in ["lag+delay", "none"] if delayed_or_lagged else ["lag+delay"]:
+            R, J = tune_weight(lambda R, c=compensate: ClippedLQGPolicy(R, c), train, env_kwargs)
             tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
             label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
             labels[f"clipped-lqg:R={R:.4g},compensate={compensate}"] = label

@@ -83,6 +83,8 @@ def rollout(
     :param steps: control steps to run (default the whole episode; 0 only binds and resets)
     """
     kwargs = {**(env_kwargs or {}), **getattr(policy, "env_kwargs", {})}
+    if kwargs.get("obs") == "normalized" and getattr(policy, "reads_physical", False):
+        kwargs["obs"] = "full"  # the normalized view is a learner's device; a law reads the plant
     kwargs["force_penalty"] = 0.0
     base_env = make_env(len(scenarios), kwargs)
     env = base_env

@@ -13,7 +13,6 @@ import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
-from jointgym.agents.lqg import ClippedLQGPolicy
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import Scenario, parse_scenario
 
@@ -112,17 +111,17 @@ def best_paper_passive(
     return figure, PAPER_PASSIVE_JOINTS[figure], scores[figure]
 
 
-#: the range of clipped-LQG's control weight searched by :func:`tune_lqg` (log10)
-LQG_LOG_R_RANGE = (-7.0, -1.0)
+#: the range of the clipped-optimal laws' control weight searched by :func:`tune_weight` (log10)
+LOG_R_RANGE = (-7.0, -1.0)
 
 
-def tune_lqg(
-    scenarios: Sequence[Scenario], env_kwargs: dict[str, Any], compensate: str = "lag+delay"
+def tune_weight(
+    make_policy: Callable[[float], Any], scenarios: Sequence[Scenario], env_kwargs: dict[str, Any]
 ) -> tuple[float, float]:
-    """The control weight ``R`` of clipped-LQG with the lowest mean J, and that J (bounded Brent
-    on ``log10 R``)."""
+    """The control weight ``R`` of a clipped-optimal law (``make_policy(R)``: clipped-LQR or
+    clipped-LQG) with the lowest mean J, and that J (bounded Brent on ``log10 R``)."""
     result = minimize_scalar(
-        lambda log_R: mean_J(ClippedLQGPolicy(10.0**log_R, compensate), scenarios, env_kwargs),
-        bounds=LQG_LOG_R_RANGE, method="bounded", options={"xatol": 0.05},
+        lambda log_R: mean_J(make_policy(10.0**log_R), scenarios, env_kwargs),
+        bounds=LOG_R_RANGE, method="bounded", options={"xatol": 0.05},
     )
     return float(10.0**result.x), float(result.fun)
