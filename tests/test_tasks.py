@@ -143,3 +143,31 @@ def test_the_free_joint_scores_one_on_every_ratio_against_its_twin_and_a_law_bel
     for ratio in RATIOS:
         np.testing.assert_allclose(free.metrics[ratio], 1.0, rtol=1e-12)
     assert np.all(law.metrics["rms_disp_ratio"] < 1.0)
+
+
+@pytest.mark.parametrize("task", ["jointgym/TwoBeamSensors-v0", "jointgym/TwoBeamField-v0"])
+def test_single_vector_and_sb3_envs_agree_bit_for_bit_on_the_tasks(task: str) -> None:
+    from jointgym.envs.sb3 import make_sb3_vec_env
+
+    single = gym.make(task).unwrapped
+    vector = gym.make_vec(task, num_envs=1)
+    sb3 = make_sb3_vec_env(task, 1, seed=9)
+    seen = {
+        "single": [single.reset(seed=9)[0]],
+        "vector": [vector.reset(seed=9)[0][0]],
+        "sb3": [sb3.reset()[0]],
+    }
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        action = rng.uniform(0.0, 200.0, (1,)).astype(np.float32)
+        obs, reward, *_ = single.step(action)
+        seen["single"].append(np.append(obs, reward))
+        obs, reward, *_ = vector.step(action[None])
+        seen["vector"].append(np.append(obs[0], reward[0]))
+        obs, reward, *_ = sb3.step(action[None])
+        seen["sb3"].append(np.append(obs[0], np.float64(reward[0])))
+    for k in range(1, 61):
+        assert np.array_equal(seen["single"][k][:-1], seen["vector"][k][:-1])
+        assert seen["single"][k][-1] == seen["vector"][k][-1]
+        assert np.array_equal(seen["single"][k][:-1], seen["sb3"][k][:-1])
+        assert np.float32(seen["single"][k][-1]) == seen["sb3"][k][-1]

@@ -209,13 +209,20 @@ class JointBatch:
             obs_divisors = self.obs_scale if full else self.sensors.scale
         else:
             obs_rows = obs_divisors = None
+        # readings with moment or pulse terms: the kernel gives their state part as output rows
+        output_rows = plant.output_rows
+        n_plant = len(plant.output_names)
+        self._reading_rows = slice(OUT_ROWS + n_plant, OUT_ROWS + n_plant)
+        if self._readings_need_step:
+            output_rows = np.vstack([output_rows, self.sensors.C])
+            self._reading_rows = slice(OUT_ROWS + n_plant, OUT_ROWS + n_plant + len(self.sensors.names))
         self.core = JointCore(
             plant.system,
             self.dt / self.substeps,
             E,
             passive=plant.passive,
             actuator_tau=config.actuator_tau,
-            output_rows=plant.output_rows,
+            output_rows=output_rows,
             obs_rows=obs_rows,
             obs_divisors=obs_divisors,
         )
@@ -239,7 +246,10 @@ class JointBatch:
             names = tuple(f"acc:{beam}:{fraction}" for beam, fraction in OUTPUT_POINTS)
             self._accelerometers = sensor_rows(names, plant.kind, plant.system, plant.model)
             self._pulse_accel = np.zeros((E, 2))
+        # the delay line: the noise-free observations of the last obs_delay + 1 batch steps, the
+        # batch step counted by _clock (a ring: row k holds every environment's at _clock = k mod d+1)
         self._history = np.zeros((self._delay + 1, E, self.obs_size)) if self._delay else None
+        self._clock = 0
         self._last_obs = np.zeros((E, self.obs_size), dtype=np.float32)
         self._nominal: NominalModel | None = None
 
@@ -327,9 +337,9 @@ class JointBatch:
                 G, self._accelerometers.pulse_rows.T
             )
         zeros = np.zeros(len(index))
-        obs = self._observe(
-            index, self.core.x[index], self.core.energy[index], energy_ref, zeros, zeros, zeros, rng
-        )
+        x = self.core.x[index]
+        values = row_products(x, self.sensors.C.T) if self._readings_need_step else None
+        obs = self._observe(index, x, self.core.energy[index], energy_ref, (zeros, zeros, zeros), rng, values)
         self._last_obs[index] = obs
         return obs, self.current_info(index)
 
@@ -345,6 +355,7 @@ class JointBatch:
         obs = np.empty((self.num_envs, self.obs_size), dtype=np.float32) if self._plain_obs else None
         out = core.advance_into(command, self.substeps, obs)
         self.steps += 1
+        self._clock += 1
         self.command = command
         reward, J, values = self._settle(
             out, command, self.J, core.energy_ref.copy(), self._mu.copy(), core.stuck.copy(), self.steps
@@ -352,7 +363,8 @@ class JointBatch:
         self.J = J.copy()
         if obs is None:
             obs = self._observe(
-                self._all, core.x, out[OUT_ENERGY], core.energy_ref, *self._step_terms(out), rng
+                self._all, core.x, out[OUT_ENERGY], core.energy_ref, self._step_terms(out), rng,
+                out[self._reading_rows].T,
             )
         self._last_obs = obs
         return (
@@ -372,6 +384,7 @@ class JointBatch:
         out = core.advance_into(command, self.substeps, obs)
         steps = int(self.steps[0]) + 1
         self.steps[0] = steps
+        self._clock += 1
         self.command[0] = command[0]
         reward, J, values = self._settle(
             out[:, 0].tolist(),
@@ -384,7 +397,10 @@ class JointBatch:
         )
         self.J[0] = J
         if obs is None:
-            obs = self._observe(self._all, core.x, core.energy, core.energy_ref, *self._step_terms(out), rng)
+            obs = self._observe(
+                self._all, core.x, core.energy, core.energy_ref, self._step_terms(out), rng,
+                out[self._reading_rows].T,
+            )
         self._last_obs = obs
         return (
             obs[0],
@@ -448,18 +464,20 @@ class JointBatch:
         x: np.ndarray,
         energy: np.ndarray,
         energy_ref: np.ndarray,
-        last_moment: np.ndarray,
-        mean_moment: np.ndarray,
-        pulse_overlap: np.ndarray,
+        terms: tuple[np.ndarray, np.ndarray, np.ndarray],
         rng: np.random.Generator,
+        reading_values: np.ndarray | None = None,
     ) -> np.ndarray:
-        """The observations of the environments ``index`` (their states ``x``): readings, delayed
-        by ``obs_delay`` periods, plus noise, as float32."""
+        """The observations of the environments ``index`` (their states ``x``; ``reading_values``
+        the readings' state part ``C x`` where some reading is not linear in the state; ``terms`` the
+        last step's moments and pulse overlap): readings, delayed by ``obs_delay`` periods, plus
+        noise, as float32."""
         mode = self.obs_mode
         if mode == "sensors":
             if self._readings_need_step:
+                last_moment, mean_moment, pulse_overlap = terms
                 pulse_term = self._pulse_readings[index] * pulse_overlap[:, None]
-                obs = readings(self.sensors, x, last_moment, mean_moment, pulse_term)
+                obs = readings(self.sensors, reading_values, last_moment, mean_moment, pulse_term)
             else:
                 obs = row_products(x, self._sensor_matrix)
         else:
@@ -472,10 +490,14 @@ class JointBatch:
                 )
         if self._history is not None:
             d = self._delay
-            steps = self.steps[index]
-            self._history[steps % (d + 1), index] = obs
-            taken = steps - d
-            obs = np.where((taken >= 0)[:, None], self._history[taken % (d + 1), index], 0.0)
+            now = self._clock % (d + 1)
+            if len(index) == self.num_envs:
+                self._history[now] = obs
+                obs = self._history[(self._clock - d) % (d + 1)].copy()
+            else:
+                self._history[now, index] = obs
+                obs = self._history[(self._clock - d) % (d + 1), index]
+            obs[self.steps[index] < d] = 0.0  # the readings at rest
         if self.obs_noise:
             obs = obs + rng.normal(0.0, self.obs_noise, size=obs.shape)
         return obs.astype(np.float32)
@@ -514,7 +536,8 @@ class JointBatch:
             raise ValueError("accelerations are defined for the two-beam plant only")
         pulse_term = self._pulse_accel * self._pulse_overlap()[:, None]
         moment = self._joint_moment(np.asarray(friction_moment, dtype=float))
-        return readings(self._accelerometers, self.core.x, moment, self._no_command, pulse_term)
+        values = row_products(self.core.x, self._accelerometers.C.T)
+        return readings(self._accelerometers, values, moment, self._no_command, pulse_term)
 
     @property
     def state(self) -> np.ndarray:

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from jointgym.dynamics.fixed_step import row_products
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel
 
 #: the reading kinds of the two-beam plant and of the SDOF joint
@@ -189,13 +188,13 @@ def free_response_scales(
 
 def readings(
     rows: SensorRows,
-    x: np.ndarray,
+    state_values: np.ndarray,
     last_moment: np.ndarray,
     mean_moment: np.ndarray,
     pulse_term: np.ndarray,
 ) -> np.ndarray:
-    """The scaled readings (E, q) for states ``x`` (E, s), the moments (E,) and each
+    """The scaled readings (E, q) from their state part ``C x`` (E, q), the moments (E,) and each
     environment's pulse term ``(pulse_rows . G) F`` (E, q)."""
-    values = row_products(x, rows.C.T) + last_moment[:, None] * rows.last_moment
+    values = state_values + last_moment[:, None] * rows.last_moment
     values = values + mean_moment[:, None] * rows.mean_moment + pulse_term
     return values / rows.scale
