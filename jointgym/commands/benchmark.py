@@ -83,7 +83,7 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         R, J = tune_weight(ClippedLQRPolicy, train, env_kwargs)
         tuning["clipped_lqr"] = {"R": R, "J": J}
         del labels["clipped-lqr"]
-        labels[f"clipped-lqr:R={R:.4g}"] = "clipped-lqr (tuned R)"
+        labels[f"clipped-lqr:R={R:.4g}"] = "clipped-lqr"
         delayed_or_lagged = env_kwargs.get("actuator_tau") or env_kwargs.get("obs_delay")
         tuning["clipped_lqg"] = {}
         for compensate in ["lag+delay", "none"] if delayed_or_lagged else ["lag+delay"]:
@@ -103,11 +103,12 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
                                       header=header)
     print(table, end="")
     reference = writer.summary["paper"]["J_mean"]
-    return {writer.labels.get(spec, spec): s["J_mean"] / reference for spec, s in writer.summary.items()}
+    return {labels[spec]: s["J_mean"] / reference for spec, s in writer.summary.items()}
 
 
 def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
-    """One group of bars per task: each policy's ``J / paper law``."""
+    """One group of bars per task: each policy's ``J / paper law`` (clipped-LQR hatched where it is
+    the full-state oracle: on the tasks that observe readings)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -115,17 +116,22 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
     import numpy as np
 
     policies = list(dict.fromkeys(label for task in ratios.values() for label in task))
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    fig, ax = plt.subplots(figsize=(10, 5.2))
     width = 0.8 / len(policies)
     for k, label in enumerate(policies):
         values = [ratios[task].get(label, np.nan) for task in ratios]
-        ax.bar(np.arange(len(ratios)) + (k - len(policies) / 2 + 0.5) * width, values, width, label=label)
+        offset = (k - len(policies) / 2 + 0.5) * width
+        bars = ax.bar(np.arange(len(ratios)) + offset, values, width, label=label)
+        if label == "clipped-lqr":
+            for bar, task in zip(bars, ratios, strict=True):
+                if task_kwargs(task).get("obs") == "sensors":
+                    bar.set_hatch("//")
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
     ax.set_xticks(np.arange(len(ratios)), [task_name(task) for task in ratios])
     ax.set_yscale("log")
     ax.set_ylabel("J / paper law (lower is better)")
-    ax.legend(fontsize=7, ncol=2)
-    ax.set_title("Standard suite of each task")
+    ax.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.08), frameon=False)
+    ax.set_title("Standard suite of each task (hatched: the full-state oracle, not realisable)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
