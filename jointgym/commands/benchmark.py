@@ -86,7 +86,7 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         labels[f"clipped-lqr:R={R:.4g}"] = "clipped-lqr"
         delayed_or_lagged = env_kwargs.get("actuator_tau") or env_kwargs.get("obs_delay")
         tuning["clipped_lqg"] = {}
-        for compensate in ["lag+delay", "none"] if delayed_or_lagged else ["lag+delay"]:
+        for compensate in ["lag+delay", "delay", "none"] if delayed_or_lagged else ["lag+delay"]:
             R, J = tune_weight(lambda R, c=compensate: ClippedLQGPolicy(R, c), train, env_kwargs)
             tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
             label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
