@@ -29,6 +29,7 @@ MAX_OBS_NOISE = 10.0  # observation units (readings are of order one)
 MAX_DELAY = 1000  # control periods
 MAX_STEPS = 10**7  # control periods per episode
 MAX_PULSE_AMP = 1e6  # [N]
+MAX_MODES = 32  # modes per beam: the solver kernel's largest state is 128 entries
 
 
 def _pair(name: str, value: Any, low: float, high: float) -> tuple[float, float]:
@@ -107,6 +108,11 @@ class JointEnvConfig:
         if not isinstance(self.params, (TwoBeamParams, SDOFParams)):
             raise ValueError(
                 f"params must be a TwoBeamParams or an SDOFParams, got {type(self.params).__name__}"
+            )
+        if isinstance(self.params, TwoBeamParams) and self.params.n_modes > MAX_MODES:
+            raise ValueError(
+                f"n_modes must be in [1, {MAX_MODES}] (the solver kernel's largest state), "
+                f"got {self.params.n_modes}"
             )
         put(self, "passive", passive_law(self.passive))
         put(self, "N_max", check.in_range("N_max", self.N_max, 0.0, MAX_N))

@@ -1,0 +1,103 @@
+"""JointEnvConfig: every setting validated by name; arbitrary values give a one-line error or a
+working, finite environment."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from jointgym.envs.config import JointEnvConfig, sdof_config, two_beam_config
+from jointgym.envs.two_beam import TwoBeamEnv
+
+BAD = [
+    ("N_max", 0.0),
+    ("N_max", -1.0),
+    ("N_max", math.inf),
+    ("N_max", 1e7),
+    ("dt", 0.0),
+    ("dt", math.nan),
+    ("dt", 2.0),
+    ("substeps", 0),
+    ("substeps", 2.5),
+    ("substeps", 10**6),
+    ("T", 0.0),
+    ("T", 0.00015),
+    ("T", 1e9),
+    ("obs", "pixels"),
+    ("obs_noise", -0.1),
+    ("obs_noise", 1e300),
+    ("obs_delay", -1),
+    ("obs_delay", 2.0),
+    ("obs_delay", 10**6),
+    ("disturbance", "storm"),
+    ("beams", ()),
+    ("beams", (3,)),
+    ("beams", (True,)),
+    ("x_range", (0.5,)),
+    ("x_range", (0.9, 0.1)),
+    ("x_range", (-0.1, 0.5)),
+    ("amp_range", (0.0, 1e300)),
+    ("amp_range", (math.nan, 1.0)),
+    ("dur_range", (-1.0, 0.01)),
+    ("mu_range", (0.6, 0.4)),
+    ("mu_range", (-0.1, 0.5)),
+    ("actuator_tau", -1e-3),
+    ("actuator_tau", math.inf),
+    ("force_penalty", -1.0),
+    ("model_modes", 0),
+    ("model_modes", 2),
+    ("sensors", ("theta",)),  # without obs="sensors"
+]
+
+
+@pytest.mark.parametrize(("name", "value"), BAD)
+def test_each_bad_setting_is_refused_naming_it(name: str, value: object) -> None:
+    with pytest.raises(ValueError, match=name if name != "sensors" else "obs='sensors'"):
+        two_beam_config(**{name: value})
+
+
+def test_settings_keep_their_keyword_names_and_sdof_defaults() -> None:
+    config = two_beam_config(n_modes=2, zeta=0.01, N_max=300.0, T=0.5)
+    assert (
+        isinstance(config, JointEnvConfig) and config.params.n_modes == 2 and config.max_episode_steps == 500
+    )
+    assert config.replace(obs_noise=0.1).obs_noise == 0.1
+    with pytest.raises(ValueError, match="obs_noise"):
+        config.replace(obs_noise=-1.0)
+    sdof = sdof_config(k=2000.0)
+    assert sdof.N_max == 100.0 and sdof.plant_kind == "sdof" and sdof.params.k == 2000.0
+    with pytest.raises(ValueError, match="beams"):
+        sdof_config(beams=(1,))
+    with pytest.raises(ValueError, match="unknown settings"):
+        two_beam_config(n_mode=2)
+
+
+numbers = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True, width=64),
+    st.integers(min_value=-10, max_value=10**6),
+)
+#: the environment's own settings (the plant's parameters are checked by TwoBeamParams' tests)
+SETTINGS = ["N_max", "dt", "T", "obs_noise", "obs_delay", "actuator_tau", "force_penalty", "zeta", "n_modes"]
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(SETTINGS), value=numbers)
+def test_arbitrary_values_give_a_named_error_or_a_finite_env(name: str, value: float) -> None:
+    kwargs = {name: value}
+    if name == "T":
+        kwargs["dt"] = 1e-3
+    try:
+        env = TwoBeamEnv(**kwargs, **({} if name == "T" else {"T": 0.01}))
+    except ValueError as error:
+        message = str(error)
+        assert "\n" not in message
+        assert name in message or (name == "T" and "dt" in message), message
+        return
+    obs, info = env.reset(seed=0)
+    for _ in range(3):
+        obs, reward, _, _, info = env.step(np.array([50.0], dtype=np.float32))
+    assert np.all(np.isfinite(obs)) and math.isfinite(reward) and math.isfinite(info["J"])
