@@ -27,7 +27,35 @@ class Policy(Protocol):
     ) -> tuple[np.ndarray, Any]: ...
 
 
-class StateFeedbackPolicy:
+def as_action(force: np.ndarray, single: bool) -> np.ndarray:
+    """Normal forces (n,) [N] as the action: (n, 1) float32, or (1,) for a single observation."""
+    action = np.asarray(force).astype(np.float32)[:, None]
+    return action[0] if single else action
+
+
+class ForcePolicy:
+    """The base of the classical laws: :meth:`predict` returns :meth:`forces` of the observations
+    (n_envs, n_obs), clipped to ``[0, N_max]`` as the environment would, and no recurrent state."""
+
+    env_kwargs: dict[str, Any] = {}
+    N_max = np.inf
+
+    def forces(self, observation: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Normal force [N], shape (n_envs, 1) float32, and no recurrent state."""
+        force = np.clip(self.forces(np.atleast_2d(observation)), 0.0, self.N_max)
+        return as_action(force, np.ndim(observation) == 1), None
+
+
+class StateFeedbackPolicy(ForcePolicy):
     """A law ``N = f(x)`` on the modal state. Subclasses implement :meth:`normal_force`.
 
     On a task that observes the state (``obs="full"``) it reads ``x = obs * obs_scale``. On any
@@ -39,7 +67,6 @@ class StateFeedbackPolicy:
     the normalized view (``obs="normalized"``).
     """
 
-    env_kwargs: dict[str, Any] = {}
     reads_physical = True
 
     def __init__(self) -> None:
@@ -79,28 +106,17 @@ class StateFeedbackPolicy:
     def normal_force(self, x: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Normal force [N], shape (n_envs, 1) float32, and no recurrent state."""
-        single = np.ndim(observation) == 1
-        force = np.clip(self.normal_force(self.state_from_obs(observation)), 0.0, self.N_max)
-        action = force.astype(np.float32)[:, None]
-        return (action[0] if single else action), None
+    def forces(self, observation: np.ndarray) -> np.ndarray:
+        return self.normal_force(self.state_from_obs(observation))
 
 
-class JointReadingPolicy:
+class JointReadingPolicy(ForcePolicy):
     """A collocated law ``N = f(theta, theta_dot)`` on the joint encoder's readings: from the
     state on a full-state task (``theta = D1 x``), else from the task's ``theta`` and ``theta_dot``
     readings (``x`` and ``x_dot`` on the SDOF joint), noisy and late where the task's are. A task
     without those readings is refused. Subclasses implement :meth:`normal_force`.
     """
 
-    env_kwargs: dict[str, Any] = {}
     reads_physical = True
 
     def __init__(self) -> None:
@@ -153,15 +169,5 @@ class JointReadingPolicy:
     def normal_force(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Normal force [N], shape (n_envs, 1) float32, and no recurrent state."""
-        single = np.ndim(observation) == 1
-        force = np.clip(self.normal_force(*self.joint_readings(observation)), 0.0, self.N_max)
-        action = force.astype(np.float32)[:, None]
-        return (action[0] if single else action), None
+    def forces(self, observation: np.ndarray) -> np.ndarray:
+        return self.normal_force(*self.joint_readings(observation))

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.agents.base import JointReadingPolicy
+from jointgym.agents.base import ForcePolicy, JointReadingPolicy
 from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
 from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
 
@@ -25,33 +25,22 @@ class KLawPolicy(JointReadingPolicy):
         return self.law.normal_force(theta, theta_dot, self.r)
 
 
-class ConstantPolicy:
+class ConstantPolicy(ForcePolicy):
     """A constant normal force ``N`` [N] (classic dry friction); ``N = 0`` is the free joint. It
     reads nothing, so it acts on every task."""
-
-    env_kwargs: dict[str, Any] = {}
 
     def __init__(self, N: float = 0.0) -> None:
         self.law = ActiveLaw(K0=N)
         self.force = self.law.K0
-        self.N_max = np.inf
 
     def bind(self, env: Any) -> None:
         self.N_max = float(env.N_max)
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        n = 1 if np.ndim(observation) == 1 else np.shape(observation)[0]
-        action = np.full((n, 1), min(self.force, self.N_max), dtype=np.float32)
-        return (action[0] if np.ndim(observation) == 1 else action), None
+    def forces(self, observation: np.ndarray) -> np.ndarray:
+        return np.full(len(observation), self.force)
 
 
-class PassivePolicy:
+class PassivePolicy(ForcePolicy):
     """The passive joint of Eqs. 6-7: a different plant whose normal force follows the geometry.
 
     It takes no action; ``env_kwargs`` make the environment's plant the passive joint. The
@@ -68,13 +57,5 @@ class PassivePolicy:
         if getattr(env, "passive", None) is None:
             raise ValueError("PassivePolicy needs an environment made with passive={k0, k1, alpha}")
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        n = 1 if np.ndim(observation) == 1 else np.shape(observation)[0]
-        action = np.zeros((n, 1), dtype=np.float32)
-        return (action[0] if np.ndim(observation) == 1 else action), None
+    def forces(self, observation: np.ndarray) -> np.ndarray:
+        return np.zeros(len(observation))

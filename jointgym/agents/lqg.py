@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
 
+from jointgym.agents.base import as_action
 from jointgym.agents.lqr import DEFAULT_R, lqr_gain
 from jointgym.dynamics import validation as check
 
@@ -187,5 +188,4 @@ class ClippedLQGPolicy:
         force = np.clip(force, 0.0, self.N_max)
         commands = np.concatenate([commands[:, 1:], force[:, None]], axis=1)
         new_state = {"x": x, "applied": applied, "commands": commands, "fresh": np.zeros(n, dtype=bool)}
-        action = force.astype(np.float32)[:, None]
-        return (action[0] if single else action), new_state
+        return as_action(force, single), new_state
