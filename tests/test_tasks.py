@@ -128,3 +128,46 @@ def test_config_is_the_same_object_shape_on_single_vector_and_sb3_envs() -> None
     vector = gym.make_vec("jointgym/TwoBeamField-v0", num_envs=2).config
     sb3 = make_sb3_vec_env("jointgym/TwoBeamField-v0", 2).config
     assert isinstance(single, JointEnvConfig) and single == vector == sb3 == two_beam_config(**kwargs)
+
+
+def test_the_free_joint_scores_one_on_every_ratio_against_its_twin_and_a_law_below() -> None:
+    from jointgym.agents.specs import parse_policy
+    from jointgym.evaluation.rollout import RATIOS, rollout, with_twin_ratios
+    from jointgym.evaluation.scenarios import parse_scenario
+
+    kwargs = task_kwargs("jointgym/TwoBeamField-v0")
+    scenarios = parse_scenario("random:4", seed=3)
+    twin = rollout(parse_policy("zero"), scenarios, kwargs, seed=2)
+    free = with_twin_ratios(rollout(parse_policy("zero"), scenarios, kwargs, seed=2), twin)
+    law = with_twin_ratios(rollout(parse_policy("paper"), scenarios, kwargs, seed=2), twin)
+    for ratio in RATIOS:
+        np.testing.assert_allclose(free.metrics[ratio], 1.0, rtol=1e-12)
+    assert np.all(law.metrics["rms_disp_ratio"] < 1.0)
+
+
+@pytest.mark.parametrize("task", ["jointgym/TwoBeamSensors-v0", "jointgym/TwoBeamField-v0"])
+def test_single_vector_and_sb3_envs_agree_bit_for_bit_on_the_tasks(task: str) -> None:
+    from jointgym.envs.sb3 import make_sb3_vec_env
+
+    single = gym.make(task).unwrapped
+    vector = gym.make_vec(task, num_envs=1)
+    sb3 = make_sb3_vec_env(task, 1, seed=9)
+    seen = {
+        "single": [single.reset(seed=9)[0]],
+        "vector": [vector.reset(seed=9)[0][0]],
+        "sb3": [sb3.reset()[0]],
+    }
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        action = rng.uniform(0.0, 200.0, (1,)).astype(np.float32)
+        obs, reward, *_ = single.step(action)
+        seen["single"].append(np.append(obs, reward))
+        obs, reward, *_ = vector.step(action[None])
+        seen["vector"].append(np.append(obs[0], reward[0]))
+        obs, reward, *_ = sb3.step(action[None])
+        seen["sb3"].append(np.append(obs[0], np.float64(reward[0])))
+    for k in range(1, 61):
+        assert np.array_equal(seen["single"][k][:-1], seen["vector"][k][:-1])
+        assert seen["single"][k][-1] == seen["vector"][k][-1]
+        assert np.array_equal(seen["single"][k][:-1], seen["sb3"][k][:-1])
+        assert np.float32(seen["single"][k][-1]) == seen["sb3"][k][-1]
