@@ -234,6 +234,20 @@ def test_torchrl_wraps_the_native_vector_env(mode) -> None:
         np.testing.assert_array_equal(td["observation"][e].numpy(), expected_obs)
 
 
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.DISABLED], ids=lambda m: m.name)
+def test_torchrl_check_env_specs_passes_for_every_id(env_id: str, mode) -> None:
+    pytest.importorskip("torchrl")
+    from torchrl.envs.libs.gym import GymWrapper
+    from torchrl.envs.utils import check_env_specs
+
+    env = GymWrapper(gym.make_vec(env_id, num_envs=2, autoreset_mode=mode, T=0.004))
+    check_env_specs(env, seed=0)
+    td = env.rollout(9, break_when_any_done=False)  # two episode ends, resets by torchrl or by the env
+    assert td["next", "done"].squeeze(-1).sum().item() == 2 * 2
+    assert np.isfinite(td["next", "observation"].numpy()).all()
+
+
 # -- seeding ------------------------------------------------------------------------------------
 def pulses_of(venv, n: int) -> list[dict]:
     if hasattr(venv, "envs"):  # SyncVectorEnv
