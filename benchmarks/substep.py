@@ -64,7 +64,7 @@ def main() -> None:
     r = core.system.r
     bound = core.mu * r * normal_force
     x, stuck, steps = core.x.copy(), core.stuck.copy(), core.step_count.copy()
-    _, stuck_after, _ = stepper.step(x, stuck, bound, 0.0, steps, forcing)
+    _, stuck_after, _, _ = stepper.step(x, stuck, bound, 0.0, steps, forcing)
     print(f"{args.envs} environments, one mode per beam, h = {args.h:g} s: "
           f"{100 * stuck.mean():.0f} % stuck at the start of the timed step, "
           f"{100 * stuck_after.mean():.0f} % at its end")

@@ -108,24 +108,28 @@ def crossing_error(theta_start, theta_end, c):
     return c * (np.abs(theta_end) - np.abs(theta_start)) - u * (theta_end - theta_start)
 
 
-def test_fixed_step_passive_preload_balance_and_its_crossing_error():
-    """Passive joint with ``k0 tan(alpha) > 0`` (Fig. 9): holding ``r k0 tan(alpha) Sgn(theta)``
-    over a step adds ``2 c |theta_{k+1}|`` at each zero crossing of theta (first order). With that
-    term the fixed-step balance closes to round-off, and the term itself shrinks like h."""
+def test_fixed_step_passive_preload_balance_and_passivity():
+    """Passive joint with ``k0 tan(alpha) > 0`` (Fig. 9). The moment ``r k0 tan(alpha) Sgn(theta)``
+    is held at its start-of-step value, which at a zero crossing of theta would add
+    :func:`crossing_error` (``2 c |theta_{k+1}|``); the balance ``E_k - E_0 = W_dist - W_fric +
+    crossings`` closes to round-off with the reported friction work, crossings do occur, and the
+    passivity projection makes the friction work of every step cover its crossing term, so the
+    joint never adds energy (the disturbance's work aside)."""
     law = LAWS[3]
     model = TwoBeamModel()
     c = model.params.r * law.k0 * law.tan_alpha
-    totals = []
     for h in (1e-3, 5e-4):
         run = simulate_two_beam(law, PAPER_PULSE, t_end=0.3, dt=h)
         theta = run.theta[0]
-        added = np.concatenate([[0.0], np.cumsum(crossing_error(theta[:-1], theta[1:], c))])
+        crossing = crossing_error(theta[:-1], theta[1:], c)
+        added = np.concatenate([[0.0], np.cumsum(crossing)])
         work_dist = disturbance_work(run, model, PAPER_PULSE, h)
         residual = run.energy[0] - run.energy[0, 0] - (work_dist - run.work_friction[0] + added)
         assert np.abs(residual).max() <= 1e-12 * run.energy.max()
         assert added[-1] > 0.0
-        totals.append(added[-1] / run.energy.max())
-    assert totals[1] < 0.75 * totals[0]
+        joint_gain = np.diff(run.energy[0] - work_dist)
+        assert joint_gain.max() <= 1e-13 * run.energy.max()
+        assert np.all(np.diff(run.work_friction[0]) >= crossing - 1e-13 * run.energy.max())
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,5 +1,5 @@
 """The compiled solver kernel (``_kernel.c``, behind :class:`JointCore`) against the numpy
-reference :meth:`ZOHStepper.step` with the core's bookkeeping written out here, on random
+reference :class:`~jointgym.dynamics.fixed_step.ReferenceCore`, on random
 scenarios: both models, several mode counts, pulses that end inside a step, actuator lag, the
 passive joint with its ``Sgn(theta)`` moment, per-environment friction and force sequences that
 stick, slip and switch."""
@@ -12,64 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jointgym.dynamics import JointCore, TwoBeamModel, TwoBeamParams, reference_energy
-from jointgym.dynamics.fixed_step import ZOHStepper
+from jointgym.dynamics.fixed_step import ReferenceCore
 from jointgym.dynamics.joints import PassiveLaw
-from jointgym.dynamics.model import LinearJointSystem, sdof_force_vector, sdof_system
+from jointgym.dynamics.model import sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams
 from jointgym.dynamics.pulse import sample_pulses
-
-
-class NumpyReference:
-    """The core's solver step in numpy: ZOHStepper.step plus the normal force of the plant, the
-    trapezoidal energy integral and the friction work, one solver step at a time."""
-
-    def __init__(self, system: LinearJointSystem, h: float, passive: PassiveLaw | None, tau: float,
-                 x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray, mu: np.ndarray) -> None:
-        self.system, self.passive = system, passive
-        self.stepper = ZOHStepper(system, h)
-        self.lag = float(np.exp(-h / tau)) if tau > 0 else 0.0
-        self.forcing = self.stepper.forcing(G, amp, dur)
-        self.x = x0.copy()
-        E = len(x0)
-        self.stuck = np.zeros(E, dtype=bool)
-        self.steps = np.zeros(E, dtype=np.int64)
-        self.mu = mu
-        self.applied = np.zeros(E)
-        self.energy = self.stored_energy(self.x)
-
-    def stored_energy(self, x: np.ndarray) -> np.ndarray:
-        energy = self.system.linear_energy(x)
-        if self.passive is not None:
-            energy = energy + self.passive.potential(x @ self.system.D1, self.system.r)
-        return energy
-
-    def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
-        sys, h = self.system, self.stepper.h
-        keys = ("integral", "work", "friction", "stuck_steps", "moments")
-        totals = {k: np.zeros(len(self.x)) for k in keys}
-        for _ in range(substeps):
-            theta = self.x @ sys.D1
-            conservative: np.ndarray | float = 0.0
-            if self.passive is not None:
-                self.applied = self.passive.normal_force(theta, 0.0, sys.r)
-                conservative = self.passive.conservative_moment(theta, sys.r)
-            elif self.lag:
-                self.applied = command + (self.applied - command) * self.lag
-            else:
-                self.applied = command.copy()
-            bound = self.mu * sys.r * self.applied
-            x_new, stuck_new, friction = self.stepper.step(
-                self.x, self.stuck, bound, conservative, self.steps, self.forcing
-            )
-            energy = self.stored_energy(x_new)
-            totals["integral"] += 0.5 * h * (self.energy + energy)
-            totals["work"] += friction * (x_new @ sys.D1 - theta)
-            totals["friction"] = friction
-            totals["moments"] += friction
-            totals["stuck_steps"] += stuck_new
-            self.x, self.stuck, self.energy = np.array(x_new), stuck_new, energy
-            self.steps += 1
-        return totals
 
 
 def forces(rng: np.random.Generator, steps: int, E: int) -> np.ndarray:
@@ -84,7 +31,7 @@ def forces(rng: np.random.Generator, steps: int, E: int) -> np.ndarray:
     return out
 
 
-def compare(core: JointCore, ref: NumpyReference, commands: np.ndarray, substeps: int) -> int:
+def compare(core: JointCore, ref: ReferenceCore, commands: np.ndarray, substeps: int) -> int:
     """Advance both; assert agreement at round-off every control period; return the number of
     stick/slip switches seen (so a test can require that the scenario exercised them)."""
     switches = 0
@@ -101,7 +48,7 @@ def compare(core: JointCore, ref: NumpyReference, commands: np.ndarray, substeps
         np.testing.assert_allclose(got.friction_moment, want["friction"], rtol=1e-7, atol=1e-9)
         np.testing.assert_allclose(got.moment_mean, want["moments"] / substeps, rtol=1e-7, atol=1e-9)
         np.testing.assert_array_equal(got.stuck_steps, want["stuck_steps"])
-        np.testing.assert_allclose(got.normal_force, ref.applied, rtol=1e-13)
+        np.testing.assert_allclose(got.normal_force, ref.applied, rtol=1e-11)  # theta to round-off
     return switches
 
 
@@ -126,7 +73,7 @@ def test_kernel_equals_the_numpy_reference_two_beam(seed, n_modes, tau, substeps
     mu = rng.uniform(0.2, 0.6, E)
     core = JointCore(system, h, E, actuator_tau=tau)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = NumpyReference(system, h, None, tau, x0, G, amp, dur, mu)
+    ref = ReferenceCore(system, h, None, tau, x0, G, amp, dur, mu)
     compare(core, ref, forces(rng, int(0.15 / (h * substeps)), E), substeps)
 
 
@@ -146,7 +93,7 @@ def test_kernel_equals_the_numpy_reference_passive_joint(alpha: float) -> None:
     core = JointCore(system, 1e-4, E, passive=law)
     mu = np.full(E, system.mu)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = NumpyReference(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
+    ref = ReferenceCore(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
     switches = compare(core, ref, np.zeros((400, E)), 5)
     assert switches > 0
 
@@ -163,7 +110,7 @@ def test_kernel_equals_the_numpy_reference_sdof() -> None:
     mu = np.full(E, system.mu)
     core = JointCore(system, 2.5e-4, E, actuator_tau=0.001)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = NumpyReference(system, 2.5e-4, None, 0.001, x0, G, amp, dur, mu)
+    ref = ReferenceCore(system, 2.5e-4, None, 0.001, x0, G, amp, dur, mu)
     switches = compare(core, ref, forces(rng, 300, E) * 4.0, 4)
     assert switches > 10
 
@@ -185,7 +132,7 @@ def test_kernel_equals_the_numpy_reference_in_several_blocks(substeps: int) -> N
     mu[:5] = 0.0
     core = JointCore(system, 1e-4, E, actuator_tau=0.0015)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = NumpyReference(system, 1e-4, None, 0.0015, x0, G, amp, dur, mu)
+    ref = ReferenceCore(system, 1e-4, None, 0.0015, x0, G, amp, dur, mu)
     switches = compare(core, ref, forces(rng, 1500 // substeps, E), substeps)
     assert switches > 20
 

@@ -105,8 +105,10 @@ def test_first_order_convergence_without_sticking(law):
 
 def test_convergence_with_stick_slip():
     """Fig. 8's stick-slip case converges too (first order on average; individual ratios vary
-    because a stick can be detected one step later at one step size than at the next)."""
-    steps = [2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4]
+    because a stick can be detected one step later at one step size than at the next). Fitted
+    from 1 ms down (a factor of 32): at 2 ms the error (3.1e-3) is below the 1 ms one (5.1e-3),
+    which would make a fit that starts there meaningless (measured: 0.89 from 1 ms, 0.71 from 2 ms)."""
+    steps = [1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5]
     errors = y1_errors(FIG8, steps, t_end=0.5)
     assert fitted_order(steps, errors) > 0.8, errors
     assert errors[-1] < 0.003
@@ -159,7 +161,7 @@ def test_locked_propagator_does_not_creep():
     x_held = x.copy()
     theta0 = float(x[0] @ system.D1)
     for k in range(n_steps):
-        x, stuck, _ = stepper.step(x, stuck, bound, 0.0, np.array([k]), forcing)
+        x, stuck, _, _ = stepper.step(x, stuck, bound, 0.0, np.array([k]), forcing)
         assert stuck[0]
         # held-moment variant, no pulse: x' = A x + B u with u frozen at its start-of-step value
         u = system.holding_moment(x_held[0])

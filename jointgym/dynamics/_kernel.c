@@ -13,7 +13,7 @@
  *
  * Layouts (all C-contiguous):
  *   consts  float64  header (HEADER doubles) then Phi (s*s), D2 Phi (s), Phi_locked (s*s),
- *                    hold_row Phi_locked (s), Gamma (s), D1 (s), D2 (s), hold_row (s), P (s*s),
+ *                    hold_row Phi_locked (s), Gamma (s), D1 (s), D2 (s), hold_row (s), B (s), P (s*s),
  *                    output rows (n_out*s), observation rows (n_obs*s), their divisors (n_obs)
  *   state   float64  (E, s + 3): x, mu, applied normal force, stored energy
  *   stuck   bool     (E,)
@@ -46,13 +46,13 @@
 
 enum {
     H_S, H_NOUT, H_H, H_R, H_LAG, H_GM, H_NEG_INV_GM, H_PASSIVE, H_PK0, H_PK1, H_CONS, H_NOBS,
-    H_OBS_IDENTITY, HEADER = 16
+    H_OBS_IDENTITY, H_A, H_INV_SLIP, HEADER = 16
 };
 #define MAX_S 128 /* the largest state: 32 modes per beam */
 #define OUT_PER_ENV 5 /* per-environment results of a block: integral, work, moment, stuck steps, moment sum */
 
 typedef struct {
-    const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *P, *Out, *ObsRows, *ObsDiv;
+    const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *B, *P, *Out, *ObsRows, *ObsDiv;
     int obs_identity;
 } Matrices;
 
@@ -65,6 +65,38 @@ static inline double dot(const double *a, const double *b, int n) {
     double acc = 0.0;
     for (int i = 0; i < n; i++) acc += a[i] * b[i];
     return acc;
+}
+
+/* The interval [lo, hi] of step displacements over which the held joint moment adds no energy
+ * (jointgym.dynamics.fixed_step.passive_window, term for term). */
+static inline void passive_window(const double theta, const double d_free, const double a, const double c,
+                                  double *lo, double *hi) {
+    const double sign = theta < 0.0 ? -1.0 : 1.0;
+    const double t = sign * theta, d = sign * d_free, ac = a * c;
+    const double no_cross = d - ac;
+    const double up = no_cross > 0.0 ? no_cross : 0.0;
+    double down;
+    if (no_cross > -t) {
+        down = no_cross < 0.0 ? no_cross : 0.0;
+    } else {
+        const double b = d + ac, root = sqrt(b * b + 8.0 * ac * t);
+        down = b <= 0.0 ? 0.5 * (b - root) : -4.0 * ac * t / (b + root);
+    }
+    *lo = sign > 0.0 ? down : -up;
+    *hi = sign > 0.0 ? up : -down;
+}
+
+/* The passivity projection of the held moment u_c + *moment (step 3 of fixed_step): returns
+ * whether it moved the moment (then the joint is not stuck at the end of the step). */
+static inline int project_passive(const double theta, const double theta_free, const double a, const double c,
+                                  const double u_c, double *moment) {
+    double lo, hi;
+    const double d_free = theta_free - theta;
+    const double delta = d_free - a * (u_c + *moment);
+    passive_window(theta, d_free, a, c, &lo, &hi);
+    if (!(delta < lo || delta > hi)) return 0;
+    *moment = (d_free - clamp(delta, lo, hi)) / a - u_c;
+    return 1;
 }
 
 static inline double energy_of(const double *P, const double *x, int s) {
@@ -87,6 +119,7 @@ static inline __attribute__((always_inline)) void advance_block(
     int64_t *steps_p, const double *forcing, const double *command, double *out4, const int nb,
     const int substeps, double *scratch) {
     const double h = c[H_H], r = c[H_R], lag = c[H_LAG], g_M = c[H_GM], neg_inv_g_M = c[H_NEG_INV_GM];
+    const double a = c[H_A], inv_slip = c[H_INV_SLIP];
     const int passive = c[H_PASSIVE] != 0.0;
     const double pk0 = c[H_PK0], pk1 = c[H_PK1], cons_gain = c[H_CONS];
     const int S = s + 3, F = 4 * s + 3;
@@ -95,10 +128,10 @@ static inline __attribute__((always_inline)) void advance_block(
     double *full = fl + s * BS, *partial = full + s * BS, *full_l = partial + s * BS;
     double *partial_l = full_l + s * BS;
     double f_hold[BLOCK], tail[BLOCK], mu_r[BLOCK], applied[BLOCK], energy[BLOCK], cmd[BLOCK];
-    double theta[BLOCK], cons[BLOCK], bound[BLOCK], rate[BLOCK], moment[BLOCK], holding[BLOCK];
+    double theta[BLOCK], theta_free[BLOCK], impulse[BLOCK], cons[BLOCK], bound[BLOCK], rate[BLOCK], moment[BLOCK], holding[BLOCK];
     double integral[BLOCK], work_sum[BLOCK], stuck_steps[BLOCK], moment_sum[BLOCK], tmp[BLOCK];
     int64_t k[BLOCK], steps_on[BLOCK];
-    int stuck[BLOCK], stuck_new[BLOCK], on[BLOCK], on_full[BLOCK], pulse_left = 0;
+    int stuck[BLOCK], stuck_new[BLOCK], kicked[BLOCK], on[BLOCK], on_full[BLOCK], pulse_left = 0;
     int b;
     for (b = 0; b < BS; b++) {
         const int e = b < nb ? b : nb - 1;  /* pad a short block with copies of its last row */
@@ -120,7 +153,7 @@ static inline __attribute__((always_inline)) void advance_block(
         k[b] = steps_p[e];
         cmd[b] = command[e];
         integral[b] = work_sum[b] = stuck_steps[b] = moment_sum[b] = 0.0;
-        moment[b] = 0.0;
+        moment[b] = cons[b] = 0.0; /* cons stays 0 for an active joint (cons_gain = 0 too) */
         pulse_left |= k[b] <= steps_on[b];
     }
     for (int j = 0; j < substeps; j++) {
@@ -170,6 +203,11 @@ static inline __attribute__((always_inline)) void advance_block(
                 rate[b] += acc;
             }
         }
+        for (b = 0; b < BS; b++) {
+            double acc = 0.0;
+            for (int i = 0; i < s; i++) acc += M->D1[i] * xf[(i) * BS + b];
+            theta_free[b] = acc;
+        }
         if (passive) {
             for (int i = 0; i < s; i++)
                 for (b = 0; b < BS; b++) xf[(i) * BS + b] += M->Gamma[i] * cons[b];
@@ -179,6 +217,7 @@ static inline __attribute__((always_inline)) void advance_block(
             const double sticking = rate[b] * neg_inv_g_M;
             moment[b] = clamp(sticking, -bound[b], bound[b]);
             stuck_new[b] = fabs(sticking) <= bound[b] && bound[b] > 0.0;
+            kicked[b] = project_passive(theta[b], theta_free[b], a, cons_gain, cons[b], &moment[b]) && stuck_new[b];
         }
         for (int i = 0; i < s; i++)
             for (b = 0; b < BS; b++) xf[(i) * BS + b] += M->Gamma[i] * moment[b];
@@ -213,6 +252,16 @@ static inline __attribute__((always_inline)) void advance_block(
                 for (int i = 0; i < s; i++) xf[(i) * BS + b] = hold ? xl[(i) * BS + b] : xf[(i) * BS + b];
                 moment[b] = hold ? holding[b] : moment[b];
                 stuck_new[b] |= hold;
+                kicked[b] &= !hold;
+            }
+        }
+        for (b = 0; b < BS; b++) { /* the end-of-step impulse of a projected stick (fixed_step step 3) */
+            impulse[b] = 0.0;
+            if (kicked[b]) {
+                double rate_end = 0.0;
+                for (int i = 0; i < s; i++) rate_end += M->D2[i] * xf[(i) * BS + b];
+                for (int i = 0; i < s; i++) xf[(i) * BS + b] -= M->B[i] * (rate_end * inv_slip);
+                impulse[b] = -0.5 * rate_end * rate_end * inv_slip;
             }
         }
         for (b = 0; b < BS; b++) {
@@ -230,7 +279,7 @@ static inline __attribute__((always_inline)) void advance_block(
             double energy_new = 0.5 * acc;
             if (passive) energy_new += cons_gain * fabs(tmp[b]);
             integral[b] += 0.5 * h * (energy[b] + energy_new);
-            work_sum[b] += moment[b] * (tmp[b] - theta[b]);
+            work_sum[b] += moment[b] * (tmp[b] - theta[b]) + impulse[b];
             moment_sum[b] += moment[b];
             stuck_steps[b] += stuck_new[b];
             energy[b] = energy_new;
@@ -268,18 +317,21 @@ static inline __attribute__((always_inline)) void advance_block(
  *   Hmax (s)     max over l of |H[l][q]|: |holding moment of any step| <= Hmax . |x|
  *   Hcum (m, s)  sum of the holding moments of the first l steps of a locked run: Hcum[l-1] . x
  *   lamcum (m + 1) sum_{l=1..i} lam^l
+ *   DT   (m, n)  theta_l - theta_{l-1} of step l of a slip run: DT[l-1] . z (the run holds while
+ *                sigma DT[l-1] . z >= 0: its friction then takes energy out, fixed_step step 3)
  *   then per run length i: LS (s, n) state after a slip run, QS (n, n) h sum_{l<i} E_l of it,
  *   KS (n) sum_l lam^l (theta_l - theta_{l-1}) of it, LL (s, s) state after a locked run,
  *   QL (s, s) h sum_{l<i} E_l of it. */
 #define TABLES_HEADER 3 /* s, m, lag: checked against the call */
 typedef struct {
-    const double *W, *H, *lam, *Hmax, *Hcum, *lamcum, *per_run;
+    const double *W, *H, *lam, *Hmax, *Hcum, *lamcum, *DT, *per_run;
     int m, n, run_size;
 } Tables;
 
 static inline Py_ssize_t tables_size(Py_ssize_t s, Py_ssize_t m) {
     const Py_ssize_t n = s + 2;
-    return TABLES_HEADER + m * n + m * s + (m + 1) + s + m * s + (m + 1) + m * (s * n + n * n + n + 2 * s * s);
+    return TABLES_HEADER + m * n + m * s + (m + 1) + s + m * s + (m + 1) + m * n +
+           m * (s * n + n * n + n + 2 * s * s);
 }
 
 /* One plain solver step of one environment through the block code (a block of one, no outputs);
@@ -308,9 +360,11 @@ static inline __attribute__((always_inline)) void plain_step_free(
     const double applied = lag != 0.0 ? cmd + (st[s + 1] - cmd) * lag : cmd;
     const double bound = st[s] * c[H_R] * applied;
     for (int i = 0; i < s; i++) xf[i] = dot(M->Phi + i * s, x, s);
+    const double theta_free = dot(M->D1, xf, s);
     const double sticking = dot(M->D2Phi, x, s) * neg_inv_g_M;
     double moment = clamp(sticking, -bound, bound);
     int stuck_new = fabs(sticking) <= bound && bound > 0.0;
+    int kicked = project_passive(theta, theta_free, c[H_A], 0.0, 0.0, &moment) && stuck_new;
     for (int i = 0; i < s; i++) xf[i] += M->Gamma[i] * moment;
     if (*stuck_p) {
         const double holding = dot(M->holdPhiL, x, s);
@@ -319,12 +373,19 @@ static inline __attribute__((always_inline)) void plain_step_free(
             memcpy(xf, xl, sizeof(double) * s);
             moment = holding;
             stuck_new = 1;
+            kicked = 0;
         }
+    }
+    double impulse = 0.0;
+    if (kicked) {
+        const double rate_end = dot(M->D2, xf, s), inv_slip = c[H_INV_SLIP];
+        for (int i = 0; i < s; i++) xf[i] -= M->B[i] * (rate_end * inv_slip);
+        impulse = -0.5 * rate_end * rate_end * inv_slip;
     }
     const double theta_new = dot(M->D1, xf, s);
     const double energy_new = energy_of(M->P, xf, s);
     acc[0] += 0.5 * h * (st[s + 2] + energy_new);
-    acc[1] += moment * (theta_new - theta);
+    acc[1] += moment * (theta_new - theta) + impulse;
     acc[2] = moment;
     acc[3] += stuck_new;
     acc[4] += moment;
@@ -404,7 +465,9 @@ static inline __attribute__((always_inline)) void advance_composed(
                 run = R;
             else
                 for (; run < R; run++)
-                    if (!(sigma * dot(T->W + run * n, z, n) > bc + bd * T->lam[run + 1])) break;
+                    if (!(sigma * dot(T->W + run * n, z, n) > bc + bd * T->lam[run + 1]) ||
+                        !(sigma * dot(T->DT + run * n, z, n) >= 0.0))
+                        break;
             if (run) {
                 const double *LS = T->per_run + (run - 1) * T->run_size;
                 const double *QS = LS + s * n, *KS = QS + n * n;
@@ -490,7 +553,8 @@ static int run_all(const int s, const int n_out, const int n_obs, const int m, c
         T.Hmax = T.lam + m + 1;
         T.Hcum = T.Hmax + s;
         T.lamcum = T.Hcum + m * s;
-        T.per_run = T.lamcum + m + 1;
+        T.DT = T.lamcum + m + 1;
+        T.per_run = T.DT + m * n;
         T.run_size = s * n + n * n + n + 2 * s * s;
         for (Py_ssize_t e = 0; e < E; e++) {
             double *st = state + e * S;
@@ -597,7 +661,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
             n_obs = counts_ok ? (int)c[H_NOBS] : 0;
             const Py_ssize_t S_ = s, no = n_out, nb = n_obs;
             if (!counts_ok ||
-                v[0].len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * S_ * S_ + 6 * S_ + no * S_ + nb * (S_ + 1))) {
+                v[0].len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * S_ * S_ + 7 * S_ + no * S_ + nb * (S_ + 1))) {
                 PyErr_SetString(PyExc_ValueError, "consts does not match its header");
                 ok = 0;
             }
@@ -649,6 +713,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         M.D1 = p; p += s;
         M.D2 = p; p += s;
         M.hold_row = p; p += s;
+        M.B = p; p += s;
         M.P = p; p += s * s;
         M.Out = p; p += n_out * s;
         M.ObsRows = p; p += n_obs * s;

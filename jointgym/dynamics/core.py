@@ -91,13 +91,15 @@ def kernel_constants(
     header[:7] = (s, len(output_rows), stepper.h, sys.r, lag, stepper.g_M, -1.0 / stepper.g_M)
     header[11] = len(obs_rows)
     header[12] = float(obs_rows.shape == (s, s) and np.array_equal(obs_rows, np.eye(s)))
+    header[13] = stepper.a
+    header[14] = stepper.inv_slip_gain
     if passive is not None:
         header[7:11] = (
             1.0, passive.k0, passive.k1 * passive.tan_alpha * sys.r, passive.conservative_moment(1.0, sys.r)
         )
     parts = [
         header, stepper.Phi, sys.D2 @ stepper.Phi, stepper.Phi_locked, stepper.hold_row @ stepper.Phi_locked,
-        stepper.Gamma_B, sys.D1, sys.D2, stepper.hold_row, sys.P, output_rows, obs_rows, obs_divisors,
+        stepper.Gamma_B, sys.D1, sys.D2, stepper.hold_row, sys.B, sys.P, output_rows, obs_rows, obs_divisors,
     ]
     return np.ascontiguousarray(np.concatenate([np.ravel(p) for p in parts]), dtype=np.float64)
 
@@ -122,6 +124,7 @@ def composed_tables(stepper: ZOHStepper, lag: float, m: int) -> np.ndarray:
     LS[:, :s] = np.eye(s)
     LL = np.eye(s)
     W = np.zeros((m, n))
+    DT = np.zeros((m, n))
     H = np.zeros((m, s))
     QS = np.zeros((n, n))
     QL = np.zeros((s, s))
@@ -135,13 +138,17 @@ def composed_tables(stepper: ZOHStepper, lag: float, m: int) -> np.ndarray:
         moment[s], moment[s + 1] = 1.0, lam[step]
         LS = Phi @ LS + np.outer(Gamma, moment)
         LL = Phi_l @ LL
-        KS = KS + lam[step] * (sys.D1 @ LS - theta_prev)
+        DT[step - 1] = sys.D1 @ LS - theta_prev
+        KS = KS + lam[step] * DT[step - 1]
         per_run.append(np.concatenate([LS.ravel(), QS.ravel(), KS, LL.ravel(), QL.ravel()]))
         QS = QS + h * 0.5 * (LS.T @ P @ LS)
         QL = QL + h * 0.5 * (LL.T @ P @ LL)
     header = np.array([s, m, lag])
     lam_sums = np.concatenate([[0.0], np.cumsum(lam[1:])])
-    parts = [header, W.ravel(), H.ravel(), lam, np.abs(H).max(axis=0), np.cumsum(H, axis=0).ravel(), lam_sums]
+    parts = [
+        header, W.ravel(), H.ravel(), lam, np.abs(H).max(axis=0), np.cumsum(H, axis=0).ravel(), lam_sums,
+        DT.ravel(),
+    ]
     tables = np.concatenate([*parts, *per_run])
     return np.ascontiguousarray(tables, dtype=np.float64)
 

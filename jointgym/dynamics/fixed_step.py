@@ -1,20 +1,37 @@
 """Batched fixed-step solver: exact zero-order hold for the linear part, implicit set-valued
-friction, and the locked-joint propagator while the joint sticks.
+friction, the locked-joint propagator while the joint sticks, and a passivity projection of the
+held joint moment. This module is the readable numpy reference of what the compiled kernel
+(``_kernel.c``, behind :class:`~jointgym.dynamics.core.JointCore`) computes; the tests hold the
+kernel to :class:`ReferenceCore` at round-off.
 
-Over a substep of length ``h`` the normal force, the conservative joint moment and the
-disturbance are held; the linear dynamics ``x' = A x + B u + G F`` are propagated exactly with
-``Phi = e^{A h}`` and ``Psi = int_0^h e^{A s} ds``. The friction moment is chosen implicitly so that
-it opposes the *end-of-step* slip rate (Moreau / zero-order-hold time stepping of nonsmooth
-systems): with the free end-of-step rate ``w`` and ``g_M = d(theta_dot_end)/dM = D2 Psi B < 0``,
+One solver step of length ``h`` (docs/design.md, "The fixed-step scheme"):
 
-    M_f = clip(-w / g_M, -mu r N, mu r N).
+1. The normal force ``N`` (command, actuator lag or the passive joint's geometry), the passive
+   joint's conservative moment ``u_c = r k0 tan(alpha) Sgn(theta_k)`` and the disturbance are
+   held over the step; the linear dynamics ``x' = A x + B u + G F`` are propagated exactly with
+   ``Phi = e^{A h}`` and ``Gamma = int_0^h e^{A s} ds B``.
+2. Implicit friction on the end-of-step slip rate (Moreau time stepping): with the free
+   end-of-step rate ``w`` and ``g_M = D2 Gamma``, ``M_f = clip(-w / g_M, -mu r N, mu r N)``. When
+   the clip is inactive the joint sticks at the end of the step (``theta_dot = 0``).
+3. Passivity projection. The held moment ``u = u_c + M_f`` does the work ``-u delta_theta`` on
+   the structure over the step, exactly (``delta_theta = theta_{k+1} - theta_k``), and the
+   passive joint's potential changes by ``V(theta_{k+1}) - V(theta_k)``, ``V = |u_c| |theta|``.
+   The joint may only remove energy: ``u delta_theta >= V(theta_{k+1}) - V(theta_k)``. The rule of
+   step 2 breaks that whenever the slip rate changes sign inside the step (a reversal, or modes
+   too fast for the step, whose oscillation inside the step the end-of-step rate does not see)
+   and whenever theta crosses 0 under the held ``Sgn(theta_k)``; then ``delta_theta`` is moved to
+   the nearest value of the interval on which the inequality holds (:func:`passive_window`), and
+   ``u`` follows from ``delta_theta = delta_theta_0 - a u`` (``a = -D1 Gamma > 0``). That interval
+   always holds ``delta_theta = 0``, so the projection always exists. If step 2 had the joint
+   stick, the rest of its moment is applied as a plastic impulse at the end of the step, which
+   sets ``theta_dot = 0`` and can only take energy out (``theta_dot^2 / (2 |D2 B|)``): the joint
+   sticks in the same step as without the projection.
+4. A joint stuck at the start of the step is stepped with the locked propagator of Eq. 31
+   (``theta`` constant to round-off, no work) if the holding moment at the end of the step stays
+   within ``mu r N``; otherwise the step is taken as above.
 
-When the clip is inactive the joint is stuck at the end of the step (``theta_dot = 0`` exactly).
-A stuck joint is stepped with the locked propagator of Eq. 31 (``theta`` constant to round-off, no
-creep); if at the end of that step the holding moment exceeds ``mu r N`` the step is taken as a
-slip step instead. A pulse that ends inside a step is integrated exactly. Everything is an array
-over a batch of environments: two small matrix products and a clip per substep.
-The ``(E, s)`` states are handled as ``(s, E)`` internally (see :meth:`ZOHStepper.step`).
+A pulse that ends inside a step is integrated exactly. Everything is an array over a batch of
+environments.
 """
 
 from __future__ import annotations
@@ -26,6 +43,7 @@ from scipy.linalg import matrix_balance
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.expm import expm_batch
+from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import LinearJointSystem
 
 
@@ -116,7 +134,6 @@ class Forcing:
     :param partial: its contribution over the step in which the pulse ends, (E, s)
     :param full_locked, partial_locked: the same for the locked dynamics, (E, s)
     :param hold: the holding-moment shift while the pulse is on, (E,) [N m]
-    :param power_row: ``amp G^T P``, disturbance power ``power_row . x`` while on, (E, s) [W]
     :param steps_on: steps wholly inside the pulse, (E,)
     :param tail: fraction of the ending step during which the pulse is still on, (E,)
     """
@@ -126,9 +143,39 @@ class Forcing:
     full_locked: np.ndarray
     partial_locked: np.ndarray
     hold: np.ndarray
-    power_row: np.ndarray
     steps_on: np.ndarray
     tail: np.ndarray
+
+
+def passive_window(
+    theta: np.ndarray, d_free: np.ndarray, a: float, c: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The interval ``[lo, hi]`` of step displacements ``delta`` [rad] over which a held joint
+    moment does not add energy to the structure (step 3 of the scheme).
+
+    A held moment ``u`` gives ``delta = d_free - a u`` and the joint's energy balance
+    ``Pi = u delta - c (|theta + delta| - |theta|)`` (work taken out by the joint minus the rise of
+    the passive potential ``c |theta|``). ``Pi`` is concave in ``delta`` and zero at ``delta = 0``,
+    so ``Pi >= 0`` on an interval holding 0. Written for ``theta >= 0`` and mirrored: without a
+    zero crossing ``Pi = delta (d_free - a c - delta) / a``, with one (``delta < -theta``) ``Pi`` is
+    ``-(delta^2 - (d_free + a c) delta - 2 a c theta) / a``, whose negative root is taken.
+
+    :param theta: ``theta`` at the start of the step [rad], (E,)
+    :param d_free: ``delta`` with no joint moment [rad], (E,)
+    :param a: ``-D1 Gamma`` > 0, the displacement per unit held moment [rad / (N m)]
+    :param c: gain of the passive joint's ``c Sgn(theta)`` moment [N m], >= 0 (0 without one)
+    """
+    sign = np.where(theta < 0.0, -1.0, 1.0)
+    t = sign * theta
+    d = sign * d_free
+    ac = a * c
+    no_cross = d - ac
+    hi = np.maximum(no_cross, 0.0)
+    b = d + ac
+    root = np.sqrt(b * b + 8.0 * ac * t)
+    negative_root = np.where(b <= 0.0, 0.5 * (b - root), -4.0 * ac * t / np.where(b <= 0.0, 1.0, b + root))
+    lo = np.where(no_cross > -t, np.minimum(no_cross, 0.0), negative_root)
+    return np.where(sign > 0.0, lo, -hi), np.where(sign > 0.0, hi, -lo)
 
 
 class ZOHStepper:
@@ -144,19 +191,15 @@ class ZOHStepper:
         self.Phi, self.Psi = _phi_psi(sys.A, self.h)
         self.A_locked = sys.locked_matrix
         self.Phi_locked, self.Psi_locked = _phi_psi(self.A_locked, self.h)
-        self.PhiT = np.ascontiguousarray(self.Phi.T)
-        self.Phi_lockedT = np.ascontiguousarray(self.Phi_locked.T)
         self.Gamma_B = self.Psi @ sys.B
         self.g_M = float(sys.D2 @ self.Gamma_B)
+        self.neg_inv_g_M = -1.0 / self.g_M
+        self.inv_slip_gain = 1.0 / sys.slip_gain
+        #: ``-D1 Gamma``: how much a held unit moment reduces the step's displacement [rad/(N m)]
+        self.a = -float(sys.D1 @ self.Gamma_B)
+        if not self.a > 0.0:
+            raise ValueError(f"h = {self.h:g} s is too short for this model (D1 Gamma = {-self.a:g} >= 0)")
         self.hold_row = -(sys.D2 @ sys.A) / sys.slip_gain
-        self._Gamma_B_col = self.Gamma_B[:, None]
-        self._neg_inv_g_M = -1.0 / self.g_M
-        # one product per step gives the free end state, its slip rate, the locked end state
-        # and its holding moment: rows [Phi; D2 Phi; Phi_locked; hold_row Phi_locked]
-        self._stacked = np.vstack(
-            [self.Phi, sys.D2 @ self.Phi, self.Phi_locked, self.hold_row @ self.Phi_locked]
-        )
-        self._stacked_free = np.ascontiguousarray(self._stacked[: sys.size + 1])
         self.D1 = sys.D1
         self.D2 = sys.D2
 
@@ -184,72 +227,131 @@ class ZOHStepper:
         partial = full - flow(sys.A, rest, None, AG)
         partial_locked = full_locked - flow(self.A_locked, rest, None, AG_locked)
         hold = -row_products(AG, sys.D2) / sys.slip_gain
-        return Forcing(
-            full, partial, full_locked, partial_locked, hold, row_products(AG, sys.P), steps_on, tail
-        )
+        return Forcing(full, partial, full_locked, partial_locked, hold, steps_on, tail)
 
     def step(
         self,
         x: np.ndarray,
         stuck: np.ndarray,
         friction_bound: np.ndarray,
-        conservative_moment: np.ndarray | float,
+        conservative_gain: float,
         step_index: np.ndarray | int,
         forcing: Forcing,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Advance a batch of states by one step ``h``.
+        """Advance a batch of states by one step ``h`` (steps 1-4 of the module docstring).
 
         :param x: states at the start of the step, (E, s)
         :param stuck: whether each joint is stuck at the start of the step, (E,) bool
         :param friction_bound: ``mu r N >= 0`` held over the step [N m], (E,)
-        :param conservative_moment: nonlinear conservative joint moment held over the step [N m]
+        :param conservative_gain: ``c`` of the passive joint's moment ``c Sgn(theta)`` [N m], 0 for
+            none; the moment is held at its start-of-step value
         :param step_index: index ``k`` of the step (its start is ``t = k h``), scalar or (E,)
         :param forcing: disturbance terms from :meth:`forcing`
-        :returns: states at the end of the step (E, s) (a transposed view of an (s, E) array),
-            stuck flags there, and the friction moment applied over the step [N m] (the holding
-            moment for a stuck joint)
+        :returns: states at the end of the step (E, s), stuck flags there, the friction moment
+            held over the step [N m] (the holding moment for a stuck joint) and the energy the
+            end-of-step impulse of step 3 took out [J] (0 without one)
         """
-        # Work in the (s, E) layout: with s = 4 and E ~ 1000, numpy's broadcasting of an (E,)
-        # vector against the short state axis is several times slower than along the long axis.
         k = np.asarray(step_index)
-        steps_on = forcing.steps_on
-        on = k <= steps_on
-        pulse = bool(on.any())
-        if pulse:
-            on_full = (k < steps_on)[:, None]
-            on_part = on[:, None]
-            force = np.where(on_full, forcing.full, np.where(on_part, forcing.partial, 0.0))
-        s = self.Phi.shape[0]
-        any_stuck = bool(stuck.any())
-        out = (self._stacked if any_stuck else self._stacked_free) @ x.T
-        x_free, slip_rate = out[:s], out[s]
-        if pulse:
-            x_free += force.T
-            slip_rate += force @ self.D2
-        conservative = np.ndim(conservative_moment) or conservative_moment != 0.0
-        if conservative:
-            x_free += self._Gamma_B_col * conservative_moment
-            slip_rate += self.g_M * conservative_moment
-        sticking_moment = slip_rate * self._neg_inv_g_M
-        friction = np.minimum(np.maximum(sticking_moment, -friction_bound), friction_bound)
-        stuck_new = np.abs(sticking_moment) <= friction_bound
-        stuck_new &= friction_bound > 0.0
-        x_free += self._Gamma_B_col * friction
-        x_new = x_free
-        if any_stuck:
-            x_locked, holding = out[s + 1 : 2 * s + 1], out[2 * s + 1]
-            if pulse:
-                force_locked = np.where(
-                    on_full, forcing.full_locked, np.where(on_part, forcing.partial_locked, 0.0)
-                )
-                x_locked += force_locked.T
-                holding += force_locked @ self.hold_row
-                holding += forcing.hold * ((k + 1) < steps_on + (forcing.tail > 0.0))
-            if conservative:
-                holding -= conservative_moment
-            hold = np.abs(holding) <= friction_bound
-            hold &= stuck
-            x_new = np.where(hold, x_locked, x_new)
-            np.copyto(friction, holding, where=hold)
-            stuck_new |= hold
-        return x_new.T, stuck_new, friction
+        on = (k <= forcing.steps_on)[:, None]
+        on_full = (k < forcing.steps_on)[:, None]
+        force = np.where(on_full, forcing.full, np.where(on, forcing.partial, 0.0))
+        theta = row_products(x, self.D1)
+        x_free = row_products(x, self.Phi.T) + force
+        theta_free = row_products(x_free, self.D1)
+        conservative = conservative_gain * np.sign(theta)
+        x_free = x_free + np.outer(conservative, self.Gamma_B)
+        # step 2: implicit friction on the end-of-step slip rate
+        sticking = row_products(x_free, self.D2) * self.neg_inv_g_M
+        friction = np.clip(sticking, -friction_bound, friction_bound)
+        stuck_new = (np.abs(sticking) <= friction_bound) & (friction_bound > 0.0)
+        # step 3: the passivity projection of the held moment
+        d_free = theta_free - theta
+        delta = d_free - self.a * (conservative + friction)
+        lo, hi = passive_window(theta, d_free, self.a, conservative_gain)
+        outside = (delta < lo) | (delta > hi)
+        friction = np.where(outside, (d_free - np.clip(delta, lo, hi)) / self.a - conservative, friction)
+        x_new = x_free + np.outer(friction, self.Gamma_B)
+        # step 4: the locked propagator for a joint stuck at the start whose holding moment holds
+        force_locked = np.where(on_full, forcing.full_locked, np.where(on, forcing.partial_locked, 0.0))
+        x_locked = row_products(x, self.Phi_locked.T) + force_locked
+        ends_in_pulse = (k + 1) < forcing.steps_on + (forcing.tail > 0.0)
+        holding = (
+            row_products(x, self.hold_row @ self.Phi_locked) + row_products(force_locked, self.hold_row)
+            + forcing.hold * ends_in_pulse - conservative
+        )
+        hold = stuck & (np.abs(holding) <= friction_bound)
+        x_new = np.where(hold[:, None], x_locked, x_new)
+        # step 3, continued: a joint that sticks but whose implicit moment was projected is
+        # stopped by a plastic impulse at the end of the step (the rest of that moment)
+        kicked = outside & stuck_new & ~hold
+        rate = np.where(kicked, row_products(x_new, self.D2), 0.0)
+        x_new = x_new - np.outer(rate * self.inv_slip_gain, self.system.B)
+        impulse_work = -0.5 * rate * rate * self.inv_slip_gain
+        return x_new, stuck_new | hold, np.where(hold, holding, friction), impulse_work
+
+
+class ReferenceCore:
+    """What the compiled kernel computes, one solver step at a time in numpy: :meth:`ZOHStepper.step`
+    plus the plant's normal force (the command through a first-order actuator lag, or the passive
+    joint's geometry, Eq. 7), the trapezoidal energy integral and the friction work. The same
+    state and results as :class:`~jointgym.dynamics.core.JointCore`, without its speed.
+
+    :param system: the linear model, including the plant law's linear stiffness
+    :param h: solver step [s]
+    :param passive: the passive joint's law if it is the plant (commands are then ignored)
+    :param tau: actuator time constant [s], 0 for none
+    :param x0: initial states (E, s)
+    :param G, amp, dur: pulses ``amp G`` on ``[0, dur)``, (E, s), (E,), (E,)
+    :param mu: friction coefficients (E,)
+    """
+
+    def __init__(self, system: LinearJointSystem, h: float, passive: PassiveLaw | None, tau: float,
+                 x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray, mu: np.ndarray) -> None:
+        self.system, self.passive = system, passive
+        self.stepper = ZOHStepper(system, h)
+        self.lag = float(np.exp(-h / tau)) if tau > 0 else 0.0
+        self.forcing = self.stepper.forcing(G, amp, dur)
+        self.x = np.array(x0, dtype=float)
+        E = len(self.x)
+        self.stuck = np.zeros(E, dtype=bool)
+        self.steps = np.zeros(E, dtype=np.int64)
+        self.mu = np.asarray(mu, dtype=float)
+        self.applied = np.zeros(E)
+        self.energy = self.stored_energy(self.x)
+
+    def stored_energy(self, x: np.ndarray) -> np.ndarray:
+        """Kinetic + strain + joint spring + passive-joint potential energy [J]."""
+        energy = self.system.linear_energy(x)
+        if self.passive is not None:
+            energy = energy + self.passive.potential(x @ self.system.D1, self.system.r)
+        return energy
+
+    def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
+        """``substeps`` solver steps with ``command`` [N] held; returns per environment the energy
+        integral [J s], the friction work [J], the last friction moment and the sum of the
+        friction moments [N m] and the number of steps that ended stuck."""
+        sys, h = self.system, self.stepper.h
+        keys = ("integral", "work", "friction", "stuck_steps", "moments")
+        totals = {key: np.zeros(len(self.x)) for key in keys}
+        gain = 0.0 if self.passive is None else float(self.passive.conservative_moment(1.0, sys.r))
+        for _ in range(substeps):
+            theta = self.x @ sys.D1
+            if self.passive is not None:
+                self.applied = self.passive.normal_force(theta, 0.0, sys.r)
+            elif self.lag:
+                self.applied = command + (self.applied - command) * self.lag
+            else:
+                self.applied = np.array(command, dtype=float)
+            bound = self.mu * sys.r * self.applied
+            x_new, stuck_new, friction, impulse_work = self.stepper.step(
+                self.x, self.stuck, bound, gain, self.steps, self.forcing
+            )
+            energy = self.stored_energy(x_new)
+            totals["integral"] += 0.5 * h * (self.energy + energy)
+            totals["work"] += friction * (x_new @ sys.D1 - theta) + impulse_work
+            totals["friction"] = friction
+            totals["moments"] += friction
+            totals["stuck_steps"] += stuck_new
+            self.x, self.stuck, self.energy = x_new, stuck_new, energy
+            self.steps += 1
+        return totals

@@ -10,6 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 
 from jointgym.dynamics import validation as check
+from jointgym.dynamics._kernel import MAX_STATE
+
+#: the most modes per beam: the kernel's largest state holds 4 entries per mode pair
+MAX_MODES = MAX_STATE // 4
 
 
 @dataclass(frozen=True)
@@ -23,7 +27,7 @@ class TwoBeamParams:
     :param r: lever arm of the friction force, so the friction moment is ``mu r N`` [m]
     :param k_r: rotational restraining spring of the joint, Eq. 13 [N m/rad]
     :param zeta: modal structural damping ratio of every mode [-]
-    :param n_modes: modes per beam (the paper uses 1)
+    :param n_modes: modes per beam, 1 to :data:`MAX_MODES` = 32 (the paper uses 1)
     """
 
     m1: float = 0.4
@@ -44,7 +48,10 @@ class TwoBeamParams:
         object.__setattr__(self, "mu", check.nonnegative("mu", self.mu))
         object.__setattr__(self, "k_r", check.nonnegative("k_r", self.k_r))
         object.__setattr__(self, "zeta", check.in_range("zeta", self.zeta, 0.0, 1.0, high_open=True))
-        object.__setattr__(self, "n_modes", check.positive_int("n_modes", self.n_modes))
+        n_modes = check.positive_int("n_modes", self.n_modes)
+        if n_modes > MAX_MODES:  # refused before any model matrix is built
+            raise ValueError(f"n_modes must be in [1, {MAX_MODES}] (the kernel's limit), got {n_modes}")
+        object.__setattr__(self, "n_modes", n_modes)
 
     def with_(self, **changes: float) -> TwoBeamParams:
         """A copy with some fields changed (validated again)."""
