@@ -179,35 +179,9 @@ def test_event_driven_free_response_never_gains_energy(law, params, entries, sca
     assert np.abs(residual).max() <= 1e-8 * max(e0, 1e-300)
 
 
-def fixed_step_gain_bound(system, h, e_lin, friction, conservative):
-    """Largest energy gain a correctly signed implicit friction step can produce [J].
-
-    In a step with the joint moment ``u = M_f + u_c`` held, the exact ZOH solution changes the
-    stored linear energy by ``-u delta_theta - W_damp``. Friction gains energy only if
-    ``M_f delta_theta < 0``; since the end-of-step slip rate has the sign of ``M_f`` (or is 0),
-    theta_dot then vanishes somewhere in the step, so ``|theta_dot| <= h a`` and
-    ``|delta_theta| <= h^2 a / 2`` with ``a = max |theta_ddot|`` over the step. And
-    ``|theta_ddot| <= sigma sqrt(2 E_lin(t)) + beta`` (``sigma = ||D2 A P^-1/2||`` in the energy
-    norm, ``beta = |D2 B| |u|``) with ``E_lin(t) <= E_lin,k + |u| h^2 a`` inside such a step, so
-    ``a - beta <= y`` where ``y^2 = sigma^2 (2 E_lin,k + 2 |u| h^2 (y + beta))``; solving gives the
-    bound ``|M_f| h^2 a / 2`` used here, without any fudge factor.
-
-    A sign error in the friction (moment along the motion) gains ``|M_f| h |theta_dot|`` in every
-    slipping step instead, i.e. ~``2 / (h omega)`` times this bound.
-
-    :param e_lin: linear stored energy at the start of each step [J]
-    """
-    P_inv_sqrt = np.linalg.inv(np.linalg.cholesky(system.P)).T
-    sigma = np.linalg.norm(system.D2 @ system.A @ P_inv_sqrt)
-    u = np.abs(friction + conservative)
-    beta = abs(system.slip_gain) * u
-    c = sigma**2 * u * h * h
-    y = c + np.sqrt(c * c + 2.0 * sigma**2 * (e_lin + u * h * h * beta))
-    return 0.5 * h * h * np.abs(friction) * (y + beta)
-
-
 def free_fixed_step_run(law, params, x0, h, n_steps, forces):
-    """Run a batch through :class:`JointCore`; return per-step energies, moments and thetas."""
+    """Run a batch through :class:`JointCore`; return the per-step stored energies and the
+    friction work of every step."""
     model = TwoBeamModel(params)
     system = model.system(law.linear_stiffness(params.r))
     E = len(x0)
@@ -216,9 +190,7 @@ def free_fixed_step_run(law, params, x0, h, n_steps, forces):
     zeros = np.zeros(E)
     core.reset(np.arange(E), x0, np.zeros_like(x0), zeros, zeros, np.full(E, params.mu), np.ones(E))
     energy = [core.energy.copy()]
-    e_lin = [system.linear_energy(core.x)]
-    theta = [core.x @ system.D1]
-    friction = []
+    work = []
     for k in range(n_steps):
         if passive is None:
             th, th_dot = core.joint_state()
@@ -227,45 +199,53 @@ def free_fixed_step_run(law, params, x0, h, n_steps, forces):
             command = zeros
         result = core.advance(command, 1)
         energy.append(result.energy)
-        e_lin.append(system.linear_energy(core.x))
-        theta.append(core.x @ system.D1)
-        friction.append(result.friction_moment)
-    c = params.r * law.k0 * law.tan_alpha if passive is not None else 0.0
-    return system, np.array(energy), np.array(e_lin), np.array(theta), np.array(friction), c
+        work.append(result.friction_work)
+    return np.array(energy), np.array(work)
 
 
-@settings(max_examples=50, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+def random_states(params, entries, scale, rng):
+    """Four modal states: with one mode per beam, :func:`random_state` of ``entries``; with more,
+    random states whose energy is spread evenly over the modes (``x = P^-1/2 z``, so the stiff
+    high modes move fast), of the same energy as the one-mode states of that ``scale``."""
+    if params.n_modes == 1:
+        return np.stack([random_state(row, scale) for row in entries])
+    system = TwoBeamModel(params).system()
+    L = np.linalg.cholesky(system.P)
+    z = rng.standard_normal((len(entries), system.size)) * (60.0 * scale / np.sqrt(system.size / 4))
+    return np.linalg.solve(L.T, z.T).T
+
+
+steep_passive_laws = st.builds(
+    PassiveLaw, k0=st.floats(0.0, 30.0, **finite), k1=st.floats(0.0, 1e6, **finite),
+    alpha_deg=st.floats(30.0, 85.0, **finite),
+)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    law=st.one_of(active_laws, passive_laws),
+    law=st.one_of(active_laws, passive_laws, steep_passive_laws),
     params=params_strategy,
+    n_modes=st.sampled_from([1, 1, 2, 4, 8, 16, 24, 32]),
     entries=st.lists(st.lists(state_entries, min_size=4, max_size=4), min_size=4, max_size=4),
     scale=st.floats(1e-4, 1e-2, **finite),
     h=st.sampled_from([1e-4, 5e-4, 2e-3]),
     seed=st.integers(0, 2**31 - 1),
 )
-def test_fixed_step_free_response_gains_at_most_the_reversal_bound(law, params, entries, scale, h, seed):
-    """Free response of a batch of four random states under a random law plus random normal-force
-    commands (some negative: they are clipped to 0).
-
-    The bound: the implicit friction can inject energy only in a step in which the slip rate
-    vanishes (a reversal or a stick inside the step), by at most ``h^2 |M_f| max|theta_ddot| / 2``
-    (derived in :func:`fixed_step_gain_bound`); the passive preload term adds exactly
-    :func:`crossing_error` at a zero crossing of theta. The assertion is ``gain_k <= bound_k +
-    crossing_k + 1e-13 E_0`` for every step (the last term is round-off).
-
-    Measured: a hypothesis search that maximises gain/bound (``target``, 400 examples) reaches
-    0.984, so the bound is tight; it is approached when the joint comes to rest at the very end
-    of a step under strong deceleration, where the held implicit moment pushes along the motion
-    to stop it exactly there. With the friction sign flipped the ratio is 15-270 (h = 2e-3 to
-    1e-4) from the first slipping step, so a sign error cannot pass."""
-    x0 = np.stack([random_state(row, scale) for row in entries])
+def test_fixed_step_free_response_never_gains_energy(law, params, n_modes, entries, scale, h, seed):
+    """Free response of a batch of four random states under a random law (steep passive contours
+    up to 85 degrees included) plus random normal-force commands (some negative: they are clipped
+    to 0), 1 to 32 modes per beam: no step adds energy, beyond round-off (1e-12 of E_0), and no
+    step's friction work is negative. (Before the passivity projection of the held moment a step
+    could gain up to ``h^2 |M_f| max|theta_ddot| / 2`` at a reversal inside the step, plus
+    ``2 c |theta_{k+1}|`` at a zero crossing under the passive joint's held ``c Sgn(theta)``, and
+    much more with modes the step does not resolve: a 16-mode run under ``K2 = 6000`` grew to
+    1e40 times its energy.)"""
+    params = params.with_(n_modes=n_modes)
     rng = np.random.default_rng(seed)
+    x0 = random_states(params, entries, scale, rng)
     n_steps = 150
     forces = rng.uniform(-20.0, 60.0, size=(n_steps, len(x0)))
-    system, energy, e_lin, theta, friction, c = free_fixed_step_run(law, params, x0, h, n_steps, forces)
-    gain = np.diff(energy, axis=0)
-    conservative = c * np.sign(theta[:-1])
-    bound = fixed_step_gain_bound(system, h, e_lin[:-1], friction, conservative)
-    crossing = crossing_error(theta[:-1], theta[1:], c)
-    allowed = bound + crossing + 1e-13 * energy[0]
-    assert np.all(gain <= allowed), float(np.max(gain - allowed))
+    energy, work = free_fixed_step_run(law, params, x0, h, n_steps, forces)
+    tolerance = 1e-12 * energy[0]
+    assert np.all(np.diff(energy, axis=0) <= tolerance), float(np.max(np.diff(energy, axis=0) / energy[0]))
+    assert np.all(work >= -tolerance)
