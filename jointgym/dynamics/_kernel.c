@@ -50,6 +50,7 @@ enum {
 };
 #define MAX_S 128 /* the largest state: 32 modes per beam */
 #define OUT_PER_ENV 5 /* per-environment results of a block: integral, work, moment, stuck steps, moment sum */
+#define OUT_QUANTITIES 7 /* rows of out before the output rows (OUT_* in core.py) */
 
 typedef struct {
     const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *B, *P, *Out, *ObsRows, *ObsDiv;
@@ -599,47 +600,51 @@ static int run_all(const int s, const int n_out, const int n_obs, const int m, c
     return 0;
 }
 
+/* The buffers of advance, in argument order: name, writable, accepted struct formats, item size.
+ * The first two (consts, tables) have their own layouts; the others hold E rows each. */
+enum { B_CONSTS, B_TABLES, B_STATE, B_STUCK, B_STEPS, B_FORCING, B_COMMAND, B_OUT, B_OBS, N_BUFFERS };
+typedef struct {
+    const char *name;
+    int writable;
+    const char *formats, *type;
+    Py_ssize_t itemsize;
+} BufferSpec;
+static const BufferSpec BUFFERS[N_BUFFERS] = {
+    {"consts", 0, "d", "float64", 8}, {"tables", 0, "d", "float64", 8}, {"state", 1, "d", "float64", 8},
+    {"stuck", 1, "?Bb", "bool", 1},   {"steps", 1, "ql", "int64", 8},   {"forcing", 0, "d", "float64", 8},
+    {"command", 0, "d", "float64", 8}, {"out", 1, "d", "float64", 8},   {"obs", 1, "f", "float32", 4},
+};
+
 static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
-    if (nargs != 10) {
+    if (nargs != N_BUFFERS + 1) {
         PyErr_SetString(PyExc_TypeError,
                         "advance(consts, tables, state, stuck, steps, forcing, command, out, obs, substeps)");
         return NULL;
     }
-    const long substeps = PyLong_AsLong(args[9]);
+    const long substeps = PyLong_AsLong(args[N_BUFFERS]);
     if (substeps == -1 && PyErr_Occurred()) return NULL;
     if (substeps < 1 || substeps > MAX_SUBSTEPS) {
         PyErr_Format(PyExc_ValueError, "substeps must be in [1, %d], got %ld", MAX_SUBSTEPS, substeps);
         return NULL;
     }
-    /* consts, tables, state, stuck, steps, forcing, command, out */
-    const char *names[9] = {"consts", "tables", "state",  "stuck", "steps",
-                            "forcing", "command", "out", "obs"};
-    Py_buffer v[9];
+    Py_buffer v[N_BUFFERS];
     int held = 0, ok = 1;
-    for (; held < 9; held++) {
-        const int writable = held == 2 || held == 3 || held == 4 || held == 7 || held == 8;
-        const int flags = (writable ? PyBUF_WRITABLE : PyBUF_SIMPLE) | PyBUF_FORMAT;
+    for (; held < N_BUFFERS; held++) {
+        const BufferSpec *spec = &BUFFERS[held];
+        const int flags = (spec->writable ? PyBUF_WRITABLE : PyBUF_SIMPLE) | PyBUF_FORMAT;
         if (PyObject_GetBuffer(args[held], &v[held], flags) < 0) {
             PyErr_Clear();
-            PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous%s array", names[held],
-                         writable ? " writable" : "");
+            PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous%s array", spec->name,
+                         spec->writable ? " writable" : "");
             ok = 0;
             break;
         }
         const char *f = v[held].format ? v[held].format : "B";
         if (f[0] == '<' || f[0] == '=' || f[0] == '@') f++;
-        const int fits = held == 3   ? (f[0] == '?' || f[0] == 'B' || f[0] == 'b') && v[held].itemsize == 1
-                         : held == 4 ? (f[0] == 'q' || f[0] == 'l') && v[held].itemsize == 8
-                         : held == 8 ? f[0] == 'f' && v[held].itemsize == 4
-                                     : f[0] == 'd' && v[held].itemsize == 8;
-        if (!fits || f[1] != '\0') {
-            PyErr_Format(PyExc_ValueError, "%s must hold %s, got format '%s'", names[held],
-                         held == 3   ? "bool"
-                         : held == 4 ? "int64"
-                         : held == 8 ? "float32"
-                                     : "float64",
-                         f);
+        if (!(strchr(spec->formats, f[0]) != NULL && f[0] != '\0' && f[1] == '\0' &&
+              v[held].itemsize == spec->itemsize)) {
+            PyErr_Format(PyExc_ValueError, "%s must hold %s, got format '%s'", spec->name, spec->type, f);
             held++;
             ok = 0;
             break;
@@ -648,8 +653,8 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     int s = 0, n_out = 0, n_obs = 0;
     Py_ssize_t E = 0;
     if (ok) {
-        const double *c = (const double *)v[0].buf;
-        if (v[0].len < (Py_ssize_t)(HEADER * sizeof(double))) {
+        const double *c = (const double *)v[B_CONSTS].buf;
+        if (v[B_CONSTS].len < (Py_ssize_t)(HEADER * sizeof(double))) {
             PyErr_SetString(PyExc_ValueError, "consts is too short");
             ok = 0;
         } else {
@@ -661,31 +666,34 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
             n_obs = counts_ok ? (int)c[H_NOBS] : 0;
             const Py_ssize_t S_ = s, no = n_out, nb = n_obs;
             if (!counts_ok ||
-                v[0].len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * S_ * S_ + 7 * S_ + no * S_ + nb * (S_ + 1))) {
+                v[B_CONSTS].len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * S_ * S_ + 7 * S_ + no * S_ + nb * (S_ + 1))) {
                 PyErr_SetString(PyExc_ValueError, "consts does not match its header");
                 ok = 0;
             }
         }
     }
     if (ok) {
-        E = v[6].len / (Py_ssize_t)sizeof(double);
-        Py_ssize_t want[9] = {
-            v[0].len, v[1].len, (Py_ssize_t)sizeof(double) * E * (s + 3), E,
-            (Py_ssize_t)sizeof(int64_t) * E, (Py_ssize_t)sizeof(double) * E * (4 * s + 3),
-            (Py_ssize_t)sizeof(double) * E, (Py_ssize_t)sizeof(double) * E * (7 + n_out),
-            (Py_ssize_t)sizeof(float) * E * n_obs};
-        if (v[8].len == 0) n_obs = 0; /* no observation wanted */
-        want[8] = (Py_ssize_t)sizeof(float) * E * n_obs;
-        for (int i = 2; i < 9 && ok; i++)
-            if (v[i].len != want[i]) {
-                PyErr_Format(PyExc_ValueError, "%s holds %zd bytes, expected %zd", names[i], v[i].len,
-                             want[i]);
+        E = v[B_COMMAND].len / (Py_ssize_t)sizeof(double);
+        if (v[B_OBS].len == 0) n_obs = 0; /* no observation wanted */
+        /* entries per environment of the per-environment buffers */
+        Py_ssize_t per_env[N_BUFFERS] = {0};
+        per_env[B_STATE] = s + 3;
+        per_env[B_STUCK] = per_env[B_STEPS] = per_env[B_COMMAND] = 1;
+        per_env[B_FORCING] = 4 * s + 3;
+        per_env[B_OUT] = OUT_QUANTITIES + n_out;
+        per_env[B_OBS] = n_obs;
+        for (int i = B_STATE; i < N_BUFFERS && ok; i++) {
+            const Py_ssize_t want = BUFFERS[i].itemsize * E * per_env[i];
+            if (v[i].len != want) {
+                PyErr_Format(PyExc_ValueError, "%s holds %zd bytes, expected %zd", BUFFERS[i].name, v[i].len,
+                             want);
                 ok = 0;
             }
-        if (ok && v[1].len != 0) {
-            const double *t = (const double *)v[1].buf;
-            const double *c = (const double *)v[0].buf;
-            if (v[1].len != (Py_ssize_t)sizeof(double) * tables_size(s, substeps) || t[0] != s ||
+        }
+        if (ok && v[B_TABLES].len != 0) {
+            const double *t = (const double *)v[B_TABLES].buf;
+            const double *c = (const double *)v[B_CONSTS].buf;
+            if (v[B_TABLES].len != (Py_ssize_t)sizeof(double) * tables_size(s, substeps) || t[0] != s ||
                 t[1] != (double)substeps || t[2] != c[H_LAG] || c[H_PASSIVE] != 0.0) {
                 PyErr_SetString(PyExc_ValueError,
                                 "tables do not match the constants and substeps (or the joint is passive)");
@@ -693,7 +701,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
             }
         }
         for (Py_ssize_t e = 0; ok && e < E; e++) {
-            const double f = ((const double *)v[6].buf)[e];
+            const double f = ((const double *)v[B_COMMAND].buf)[e];
             if (!(f >= 0.0) || !isfinite(f)) {
                 PyErr_Format(PyExc_ValueError,
                              "command must be finite and >= 0 (normal force [N]); entry %zd is not", e);
@@ -702,7 +710,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         }
     }
     if (ok) {
-        const double *c = (const double *)v[0].buf;
+        const double *c = (const double *)v[B_CONSTS].buf;
         Matrices M;
         const double *p = c + HEADER;
         M.Phi = p; p += s * s;
@@ -719,13 +727,13 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         M.ObsRows = p; p += n_obs * s;
         M.ObsDiv = p;
         M.obs_identity = c[H_OBS_IDENTITY] != 0.0 && n_obs == s;
-        double *state = (double *)v[2].buf, *out = (double *)v[7].buf;
-        uint8_t *stuck = (uint8_t *)v[3].buf;
-        int64_t *steps = (int64_t *)v[4].buf;
-        const double *forcing = (const double *)v[5].buf, *command = (const double *)v[6].buf;
-        const double *tables = v[1].len ? (const double *)v[1].buf : NULL;
+        double *state = (double *)v[B_STATE].buf, *out = (double *)v[B_OUT].buf;
+        uint8_t *stuck = (uint8_t *)v[B_STUCK].buf;
+        int64_t *steps = (int64_t *)v[B_STEPS].buf;
+        const double *forcing = (const double *)v[B_FORCING].buf, *command = (const double *)v[B_COMMAND].buf;
+        const double *tables = v[B_TABLES].len ? (const double *)v[B_TABLES].buf : NULL;
         if (run_all(s, n_out, n_obs, (int)substeps, c, &M, tables, state, stuck, steps, forcing, command,
-                    out, (float *)v[8].buf, E) < 0) {
+                    out, (float *)v[B_OBS].buf, E) < 0) {
             PyErr_NoMemory();
             ok = 0;
         }
@@ -789,7 +797,7 @@ static PyMethodDef methods[] = {
      "clip_forces(actions, out, high): clip float32/float64 actions into [0, high] in out; False "
      "(out untouched) if any is NaN or infinite."},
     {"advance", (PyCFunction)(void (*)(void))advance, METH_FASTCALL,
-     "advance(consts, tables, state, stuck, steps, forcing, command, out, substeps): advance "
+     "advance(consts, tables, state, stuck, steps, forcing, command, out, obs, substeps): advance "
      "every environment by `substeps` solver steps in place (see jointgym.dynamics.core)."},
     {NULL, NULL, 0, NULL},
 };
@@ -798,11 +806,25 @@ static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
                                     "Compiled fixed-step joint solver (jointgym.dynamics.core).",
                                     -1, methods};
 
+/* The constants Python reads by name: the header slots (core.kernel_constants fills the header
+ * with them), its length, the largest state and the number of quantity rows of out. */
+static const struct {
+    const char *name;
+    int value;
+} CONSTANTS[] = {
+    {"H_S", H_S}, {"H_NOUT", H_NOUT}, {"H_H", H_H}, {"H_R", H_R}, {"H_LAG", H_LAG}, {"H_GM", H_GM},
+    {"H_NEG_INV_GM", H_NEG_INV_GM}, {"H_PASSIVE", H_PASSIVE}, {"H_PK0", H_PK0}, {"H_PK1", H_PK1},
+    {"H_CONS", H_CONS}, {"H_NOBS", H_NOBS}, {"H_OBS_IDENTITY", H_OBS_IDENTITY}, {"H_A", H_A},
+    {"H_INV_SLIP", H_INV_SLIP}, {"HEADER", HEADER}, {"MAX_STATE", MAX_S}, {"OUT_QUANTITIES", OUT_QUANTITIES},
+};
+
 PyMODINIT_FUNC PyInit__kernel(void) {
     PyObject *mod = PyModule_Create(&module);
-    if (mod != NULL && PyModule_AddIntConstant(mod, "MAX_STATE", MAX_S) < 0) {
-        Py_DECREF(mod);
-        return NULL;
-    }
+    if (mod == NULL) return NULL;
+    for (size_t i = 0; i < sizeof(CONSTANTS) / sizeof(CONSTANTS[0]); i++)
+        if (PyModule_AddIntConstant(mod, CONSTANTS[i].name, CONSTANTS[i].value) < 0) {
+            Py_DECREF(mod);
+            return NULL;
+        }
     return mod;
 }

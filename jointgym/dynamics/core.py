@@ -29,8 +29,6 @@ from jointgym.dynamics.fixed_step import ZOHStepper, flow
 from jointgym.dynamics.joints import PassiveLaw, clip_normal_force
 from jointgym.dynamics.model import LinearJointSystem
 
-#: the kernel's header length and slots (``_kernel.c``)
-_HEADER = 16
 #: composed tables larger than this (float64 entries) are not built: the plain steps are taken
 _MAX_TABLE_ENTRIES = 8_000_000
 
@@ -78,6 +76,8 @@ class AdvanceResult:
 #: rows of the kernel's output, one per quantity (then one per output row); ``OUT_MOMENT_SUM`` is
 #: the sum of the solver steps' friction moments [N m] (divided by the substeps: their mean)
 OUT_INTEGRAL, OUT_WORK, OUT_FRICTION, OUT_STUCK, OUT_ENERGY, OUT_APPLIED, OUT_MOMENT_SUM, OUT_ROWS = range(8)
+if OUT_ROWS != _kernel.OUT_QUANTITIES:
+    raise ImportError(f"core.OUT_* has {OUT_ROWS} quantity rows, _kernel.c {_kernel.OUT_QUANTITIES}: rebuild")
 
 
 def kernel_constants(
@@ -87,16 +87,20 @@ def kernel_constants(
     """The constants of ``_kernel.advance`` (layout in ``_kernel.c``) for ``stepper``'s system."""
     sys = stepper.system
     s = sys.size
-    header = np.zeros(_HEADER)
-    header[:7] = (s, len(output_rows), stepper.h, sys.r, lag, stepper.g_M, -1.0 / stepper.g_M)
-    header[11] = len(obs_rows)
-    header[12] = float(obs_rows.shape == (s, s) and np.array_equal(obs_rows, np.eye(s)))
-    header[13] = stepper.a
-    header[14] = stepper.inv_slip_gain
+    values = {
+        "H_S": s, "H_NOUT": len(output_rows), "H_H": stepper.h, "H_R": sys.r, "H_LAG": lag,
+        "H_GM": stepper.g_M, "H_NEG_INV_GM": stepper.neg_inv_g_M, "H_NOBS": len(obs_rows),
+        "H_OBS_IDENTITY": float(obs_rows.shape == (s, s) and np.array_equal(obs_rows, np.eye(s))),
+        "H_A": stepper.a, "H_INV_SLIP": stepper.inv_slip_gain,
+    }
     if passive is not None:
-        header[7:11] = (
-            1.0, passive.k0, passive.k1 * passive.tan_alpha * sys.r, passive.conservative_moment(1.0, sys.r)
+        values.update(
+            H_PASSIVE=1.0, H_PK0=passive.k0, H_PK1=passive.k1 * passive.tan_alpha * sys.r,
+            H_CONS=passive.conservative_moment(1.0, sys.r),
         )
+    header = np.zeros(_kernel.HEADER)
+    for name, value in values.items():
+        header[getattr(_kernel, name)] = value
     parts = [
         header, stepper.Phi, sys.D2 @ stepper.Phi, stepper.Phi_locked, stepper.hold_row @ stepper.Phi_locked,
         stepper.Gamma_B, sys.D1, sys.D2, stepper.hold_row, sys.B, sys.P, output_rows, obs_rows, obs_divisors,
