@@ -3,6 +3,8 @@ before any state changes; negative normal forces clipped to 0, NaN rejected."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -133,8 +135,13 @@ def test_simulate_sdof_and_stepper():
         JointCore(system, 1e-4, 2, actuator_tau=-1.0)
     with pytest.raises(ValueError, match="^joint_stiffness must be >= 0"):
         TwoBeamModel().system(joint_stiffness=-1.0)
-    with pytest.raises(ValueError, match="n_modes at most 32 per beam"):
-        JointCore(TwoBeamModel(TwoBeamParams(n_modes=33)).system(), 1e-4, 2)
+    # more modes than the kernel takes are refused when the parameters are made, before any
+    # matrix is built (n_modes = 1000 used to take minutes and gigabytes before the kernel refused)
+    for n_modes in (33, 1000, 10**9):
+        start = time.perf_counter()
+        with pytest.raises(ValueError, match=r"^n_modes must be in \[1, 32\]"):
+            TwoBeamParams(n_modes=n_modes)
+        assert time.perf_counter() - start < 0.1
 
 
 def test_clip_normal_force():
