@@ -1,6 +1,6 @@
 """The modal two-beam model against the paper's equations and the continuous beams it stands for.
 
-Checked independently of the implementation: Eq. 17 frequencies (and the values DESIGN.md pins),
+Checked independently of the implementation: Eq. 17 frequencies (and the values docs/design.md gives),
 Eq. 10 shapes and their slopes (by finite differences), mass-orthonormality (by quadrature),
 force vectors and outputs (Eqs. 19-22), the energy matrix against the beams' kinetic and strain
 energy integrals, and the locked dynamics of Eq. 31.

@@ -148,7 +148,7 @@ def test_no_creep_while_stuck(fig8_exact, fig8_fixed, fig6_runs):
 def test_locked_propagator_does_not_creep():
     """A joint stuck with a large friction capacity, beams vibrating and a pulse acting: theta stays
     constant to round-off over 2000 steps. Holding the step's initial holding moment constant
-    over each step instead (the scheme DESIGN.md warns about) drifts by orders of magnitude more."""
+    over each step instead (the scheme docs/design.md warns about) drifts by orders of magnitude more."""
     model = TwoBeamModel()
     system = model.system()
     h = 1e-4

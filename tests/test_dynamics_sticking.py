@@ -1,4 +1,4 @@
-"""Sticking regions of the SDOF joint (Eqs. 24-27, corrected in DESIGN.md) against simulation.
+"""Sticking regions of the SDOF joint (Eqs. 24-27, corrected in docs/design.md) against simulation.
 
 For each parameter set the SDOF joint is released from rest at a sweep of displacements with both
 solvers; it must stay stuck (and not move at all) exactly where the formula says it sticks.

@@ -61,7 +61,7 @@ def test_every_claim_is_judged_as_documented(claims):
 
 
 def test_design_numbers(results):
-    """The facts DESIGN.md pins: omega_11, omega_21, the viscous optimum, Fig. 8's stick time."""
+    """The facts docs/design.md gives: omega_11, omega_21, the viscous optimum, Fig. 8's stick time."""
     assert results.omega == pytest.approx([69.79, 21.54], abs=0.005)
     gain, ratio = results.k2_optimum
     assert 5900.0 < gain < 6050.0

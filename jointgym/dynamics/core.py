@@ -39,7 +39,7 @@ def reference_energy(
     """``E_ref``: the energy a disturbance leaves in the system with the joint free (``N = 0``).
 
     The free response is linear, so it is evaluated exactly at the end of the pulse ``t = dur``
-    from the initial state ``x0`` (DESIGN.md, benchmark metric) [J], shape (E,).
+    from the initial state ``x0`` (docs/design.md, section 4) [J], shape (E,).
     """
     G = np.atleast_2d(G)
     amp = np.atleast_1d(np.asarray(amp, dtype=float))

@@ -8,7 +8,7 @@ fixed point. The stored energy is ``x^T P x / 2`` plus the joint law's nonlinear
 Two-beam model (Eqs. 9-17): state ``x = [a_1..a_n, b_1..b_n, a_1'..a_n', b_1'..b_n']`` (Eq. 18),
 
     q'' = -W^2 q - 2 Z W q' + g F(t) - d M,     theta = d . q,
-    d = [-phi_i'(L1) ..., psi_i'(0) ...]        (Eqs. 11, 12, 14 with the errata of DESIGN.md)
+    d = [-phi_i'(L1) ..., psi_i'(0) ...]        (Eqs. 11, 12, 14 with the errata of docs/design.md)
 
 with ``phi_i, psi_i`` the mass-normalised pinned-pinned mode shapes (Eq. 10) and
 ``omega_ij = j^2 pi^2 sqrt(EI_i / (m_i L_i^4))`` (Eq. 17).

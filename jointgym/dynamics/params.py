@@ -1,6 +1,6 @@
 """Physical parameters of the paper's two-beam system and SDOF joint, with validation.
 
-Defaults are the paper's (Sec. IV, with the errata of DESIGN.md): ``m1 = m2 = 0.4 kg/m``,
+Defaults are the paper's (Sec. IV, with the errata of docs/design.md): ``m1 = m2 = 0.4 kg/m``,
 ``L1 = 1.0 m``, ``L2 = 1.8 m``, ``EI1 = EI2 = 20 N m^2``, ``mu = 0.5``, ``r = 0.025 m``,
 ``zeta = 0``, one mode per beam, ``k_r = 0``.
 """
@@ -68,7 +68,7 @@ class SDOFParams:
 
     :param m: moving mass [kg]
     :param c: viscous damping [N s/m]
-    :param k: spring constant [N/m] (the ``K`` of the sticking conditions, DESIGN.md errata)
+    :param k: spring constant [N/m] (the ``K`` of the sticking conditions, docs/design.md, errata)
     :param mu: friction coefficient [-]
     """
 

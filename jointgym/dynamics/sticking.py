@@ -1,4 +1,4 @@
-"""Sticking regions of the unforced SDOF joint (Eqs. 24-27, with the errata of DESIGN.md).
+"""Sticking regions of the unforced SDOF joint (Eqs. 24-27, with the errata of docs/design.md).
 
 At rest (``x_dot = 0``, ``F = 0``) the joint stays stuck when the friction capacity covers the
 force the rest of the system applies to it:

@@ -1,4 +1,4 @@
-"""The benchmark metric ``J`` and the figures reported beside it (DESIGN.md, benchmark metric).
+"""The benchmark metric ``J`` and the figures reported beside it (docs/design.md, section 4).
 
 ``J = (1 / (E_ref T)) * int_0^T E(t) dt`` with ``E`` the stored mechanical energy and ``E_ref`` the
 energy the same disturbance leaves with the joint free. Lower is better. Integrals use the

@@ -1,7 +1,7 @@
 """The simulations behind ``jointgym paper``: the figures, the K study, the k1 sweep, the modes study.
 
 Every run goes through :func:`jointgym.dynamics.simulate_two_beam` (the fixed-step solver of
-DESIGN.md); nothing here integrates anything itself. Performance is the benchmark metric
+docs/design.md); nothing here integrates anything itself. Performance is the benchmark metric
 ``J = (1 / (E_ref T)) int_0^T E dt`` (lower is better) of
 :func:`jointgym.evaluation.metrics.energy_fraction_integral`, with ``E_ref`` from the trajectory.
 """
