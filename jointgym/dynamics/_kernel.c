@@ -1,14 +1,14 @@
 /* The fixed-step joint solver of jointgym.dynamics.fixed_step, compiled: one call advances a
  * batch of environments by `substeps` solver steps with the normal-force command held.
  *
- * Each solver step is ZOHStepper.step followed by JointCore's bookkeeping, term for term:
- * exact zero-order hold of the linear part (Phi = e^{A h}, Gamma = Psi B), the pulse terms of
- * ZOHStepper.forcing, implicit set-valued friction M_f = clip(-w / g_M, -mu r N, mu r N) on the
- * free end-of-step slip rate w, the locked propagator (Eq. 31) while the joint sticks and its
- * holding moment stays within mu r N, the passive joint's normal force and Sgn(theta) moment
- * (Eqs. 6-7), the first-order actuator lag, the trapezoidal energy integral and the friction
- * work. The numpy ZOHStepper.step is the readable reference; tests hold the two equal to
- * round-off. Every environment gets its own arithmetic in a fixed order (alone, or as one lane of
+ * Each solver step is fixed_step.ReferenceCore's, term for term: exact zero-order hold of the
+ * linear part (Phi = e^{A h}, Gamma = Psi B), the pulse terms of ZOHStepper.forcing, implicit
+ * set-valued friction M_f = clip(-w / g_M, -mu r N, mu r N) on the free end-of-step slip rate w,
+ * the passivity projection of the held moment (passive_window; a projected stick ends with a
+ * plastic impulse), the locked propagator (Eq. 31) while the joint sticks and its holding moment
+ * stays within mu r N, the passive joint's normal force and Sgn(theta) moment (Eqs. 6-7), the
+ * first-order actuator lag, the trapezoidal energy integral and the friction work. ReferenceCore
+ * (numpy) is the readable reference; tests hold the two equal to round-off. Every environment gets its own arithmetic in a fixed order (alone, or as one lane of
  * a block of BLOCK environments stepped together), so its result does not depend on the batch.
  *
  * Layouts (all C-contiguous):
