@@ -109,3 +109,19 @@ def best_paper_passive(
     }
     figure = min(scores, key=scores.get)
     return figure, PAPER_PASSIVE_JOINTS[figure], scores[figure]
+
+
+#: the range of the clipped-optimal laws' control weight searched by :func:`tune_weight` (log10)
+LOG_R_RANGE = (-7.0, -1.0)
+
+
+def tune_weight(
+    make_policy: Callable[[float], Any], scenarios: Sequence[Scenario], env_kwargs: dict[str, Any]
+) -> tuple[float, float]:
+    """The control weight ``R`` of a clipped-optimal law (``make_policy(R)``: clipped-LQR or
+    clipped-LQG) with the lowest mean J, and that J (bounded Brent on ``log10 R``)."""
+    result = minimize_scalar(
+        lambda log_R: mean_J(make_policy(10.0**log_R), scenarios, env_kwargs),
+        bounds=LOG_R_RANGE, method="bounded", options={"xatol": 0.05},
+    )
+    return float(10.0**result.x), float(result.fun)
