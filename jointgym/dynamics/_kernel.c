@@ -743,59 +743,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     Py_RETURN_NONE;
 }
 
-/* clip_forces(actions, out, high): out = min(max(actions, 0), high) for a float32 or float64
- * array; returns False, leaving out unwritten, if any entry is NaN or infinite. */
-static PyObject *clip_forces(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    (void)self;
-    if (nargs != 3) {
-        PyErr_SetString(PyExc_TypeError, "clip_forces(actions, out, high)");
-        return NULL;
-    }
-    const double high = PyFloat_AsDouble(args[2]);
-    if (high == -1.0 && PyErr_Occurred()) return NULL;
-    if (!(high >= 0.0) || !isfinite(high)) {
-        PyErr_SetString(PyExc_ValueError, "clip_forces: high must be finite and >= 0");
-        return NULL;
-    }
-    Py_buffer a, o;
-    if (PyObject_GetBuffer(args[0], &a, PyBUF_SIMPLE | PyBUF_FORMAT) < 0) return NULL;
-    if (PyObject_GetBuffer(args[1], &o, PyBUF_WRITABLE | PyBUF_FORMAT) < 0) {
-        PyBuffer_Release(&a);
-        return NULL;
-    }
-    const char *fa_s = a.format ? a.format : "B", *fo_s = o.format ? o.format : "B";
-    if (fa_s[0] == '<' || fa_s[0] == '=' || fa_s[0] == '@') fa_s++;
-    if (fo_s[0] == '<' || fo_s[0] == '=' || fo_s[0] == '@') fo_s++;
-    const char fa = fa_s[1] == '\0' ? fa_s[0] : '?', fo = fo_s[1] == '\0' ? fo_s[0] : '?';
-    const Py_ssize_t n = o.len / (Py_ssize_t)sizeof(double);
-    int finite = 1;
-    if (fo != 'd' || !((fa == 'f' && a.len == n * 4) || (fa == 'd' && a.len == n * 8))) {
-        PyBuffer_Release(&a);
-        PyBuffer_Release(&o);
-        PyErr_SetString(PyExc_ValueError, "clip_forces: actions must be float32 or float64 of out's size");
-        return NULL;
-    }
-    double *out = (double *)o.buf;
-    if (fa == 'f') {
-        const float *in = (const float *)a.buf;
-        for (Py_ssize_t i = 0; i < n; i++) finite &= isfinite(in[i]) != 0;
-        if (finite)
-            for (Py_ssize_t i = 0; i < n; i++) out[i] = clamp((double)in[i], 0.0, high);
-    } else {
-        const double *in = (const double *)a.buf;
-        for (Py_ssize_t i = 0; i < n; i++) finite &= isfinite(in[i]) != 0;
-        if (finite)
-            for (Py_ssize_t i = 0; i < n; i++) out[i] = clamp(in[i], 0.0, high);
-    }
-    PyBuffer_Release(&a);
-    PyBuffer_Release(&o);
-    return PyBool_FromLong(finite);
-}
-
 static PyMethodDef methods[] = {
-    {"clip_forces", (PyCFunction)(void (*)(void))clip_forces, METH_FASTCALL,
-     "clip_forces(actions, out, high): clip float32/float64 actions into [0, high] in out; False "
-     "(out untouched) if any is NaN or infinite."},
     {"advance", (PyCFunction)(void (*)(void))advance, METH_FASTCALL,
      "advance(consts, tables, state, stuck, steps, forcing, command, out, obs, substeps): advance "
      "every environment by `substeps` solver steps in place (see jointgym.dynamics.core)."},
