@@ -31,9 +31,23 @@ def forces(rng: np.random.Generator, steps: int, E: int) -> np.ndarray:
     return out
 
 
+def assert_moments_agree(got: np.ndarray, want: np.ndarray, vertex_gain: float) -> None:
+    """Friction moments equal to round-off. With a passive joint resting at its vertex
+    (``theta = 0`` to round-off) the held moment splits into friction and ``c Sgn(theta)`` by the
+    round-off sign of theta, so there the two may differ by a whole multiple of ``c``
+    (``vertex_gain``; a sum over substeps by several), with the total joint moment the same (the
+    states are compared separately)."""
+    close = np.isclose(got, want, rtol=1e-7, atol=1e-9)
+    if vertex_gain:
+        multiple = np.abs(got - want) / vertex_gain
+        close |= np.isclose(multiple, np.round(multiple), rtol=0, atol=1e-6)
+    assert close.all(), (got, want)
+
+
 def compare(core: JointCore, ref: ReferenceCore, commands: np.ndarray, substeps: int) -> int:
     """Advance both; assert agreement at round-off every control period; return the number of
     stick/slip switches seen (so a test can require that the scenario exercised them)."""
+    vertex_gain = 0.0 if ref.passive is None else float(ref.passive.conservative_moment(1.0, ref.system.r))
     switches = 0
     for command in commands:
         before = core.stuck.copy()
@@ -45,8 +59,8 @@ def compare(core: JointCore, ref: ReferenceCore, commands: np.ndarray, substeps:
         np.testing.assert_allclose(got.energy, ref.energy, rtol=1e-10, atol=1e-14 * ref.energy.max())
         np.testing.assert_allclose(got.energy_integral, want["integral"], rtol=1e-10, atol=1e-18)
         np.testing.assert_allclose(got.friction_work, want["work"], rtol=1e-7, atol=1e-12 * ref.energy.max())
-        np.testing.assert_allclose(got.friction_moment, want["friction"], rtol=1e-7, atol=1e-9)
-        np.testing.assert_allclose(got.moment_mean, want["moments"] / substeps, rtol=1e-7, atol=1e-9)
+        assert_moments_agree(got.friction_moment, want["friction"], vertex_gain)
+        assert_moments_agree(got.moment_mean * substeps, want["moments"], vertex_gain)
         np.testing.assert_array_equal(got.stuck_steps, want["stuck_steps"])
         np.testing.assert_allclose(got.normal_force, ref.applied, rtol=1e-11)  # theta to round-off
     return switches
@@ -75,6 +89,64 @@ def test_kernel_equals_the_numpy_reference_two_beam(seed, n_modes, tau, substeps
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
     ref = ReferenceCore(system, h, None, tau, x0, G, amp, dur, mu)
     compare(core, ref, forces(rng, int(0.15 / (h * substeps)), E), substeps)
+
+
+@pytest.mark.parametrize("substeps", [1, 10])
+def test_kernel_equals_the_numpy_reference_with_unresolved_modes(substeps: int) -> None:
+    """16 modes per beam at h = 0.1 ms (the fastest mode turns 1.8 rad per step): the passivity
+    projection and the end-of-step impulse act in many steps, in the block path (1 substep) and
+    between the composed runs (10), whose slip runs stop where a step would be projected."""
+    rng = np.random.default_rng(16)
+    model = TwoBeamModel(TwoBeamParams(n_modes=16))
+    system = model.system()
+    E = 4
+    pulses = sample_pulses(rng, E)
+    G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
+    amp = np.array([p.amp for p in pulses])
+    dur = np.array([p.dur for p in pulses])
+    x0 = np.zeros((E, system.size))
+    mu = np.full(E, system.mu)
+    core = JointCore(system, 1e-4, E)
+    core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
+    ref = ReferenceCore(system, 1e-4, None, 0.0, x0, G, amp, dur, mu)
+    switches = compare(core, ref, forces(rng, 600 // substeps, E), substeps)
+    assert switches > 10
+
+
+def test_kernel_and_the_numpy_reference_on_a_steep_passive_contour() -> None:
+    """alpha = 80 deg (tan(alpha) > mu): theta swings through the contour's vertex ever faster and
+    the joint comes to rest there, so the projection's crossing branch acts. Until the first rest
+    at the vertex (10 control periods here) the two agree at round-off. Resting there, theta is a
+    round-off residue (1e-18 rad) whose sign picks the held ``c Sgn(theta)``, so the two
+    trajectories part by that much: measured, the states by up to 1.2e-4 of their size over the
+    run, the stored energies by 2e-8 of the peak; asserted: 1e-6 of the peak energy, and neither
+    gains energy after the pulse."""
+    model = TwoBeamModel(TwoBeamParams(n_modes=2))
+    law = PassiveLaw(k0=10.0, k1=2e5, alpha_deg=80.0)
+    system = model.system(joint_stiffness=law.linear_stiffness(model.params.r))
+    E = 4
+    rng = np.random.default_rng(5)
+    pulses = sample_pulses(rng, E)
+    G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
+    amp = np.array([p.amp for p in pulses])
+    dur = np.array([p.dur for p in pulses])
+    x0 = np.zeros((E, system.size))
+    core = JointCore(system, 1e-4, E, passive=law)
+    mu = np.full(E, system.mu)
+    core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
+    ref = ReferenceCore(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
+    compare(core, ref, np.zeros((10, E)), 5)
+    energies = []
+    for _ in range(390):
+        core.advance(np.zeros(E), 5)
+        ref.advance(np.zeros(E), 5)
+        energies.append((core.energy.copy(), ref.energy.copy()))
+    got, want = (np.array(e) for e in zip(*energies, strict=True))
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-6 * want.max())
+    after = int(np.ceil(dur.max() / 5e-4)) - 9  # the first period after every pulse ended
+    assert after < 300
+    for energy in (got, want):
+        assert np.diff(energy[after:], axis=0).max() <= 1e-12 * want.max()
 
 
 @pytest.mark.parametrize("alpha", [0.0, 30.0])
