@@ -45,7 +45,7 @@ every entry, drawn from the environment's ``np_random``.
 Per step ``-(int E dt over the step) / (E_ref T) - force_penalty (N_cmd / N_max)^2 dt / T``,
 the integral taken with the trapezoidal rule over the solver steps. With no penalty the return of
 an episode is exactly ``-J``, the benchmark metric ``J = (1 / (E_ref T)) int_0^T E dt``
-(DESIGN.md; ``E`` the stored energy, ``E_ref`` the energy the same pulse leaves with the joint
+(docs/design.md; ``E`` the stored energy, ``E_ref`` the energy the same pulse leaves with the joint
 free). Rewards lie in ``[-dt/T * E/E_ref, 0]``; a free joint scores about ``J = 1``.
 
 ## Starting State
