@@ -1,4 +1,8 @@
-"""The ``jointgym`` command: ``jointgym <subcommand> [options]``; ``jointgym -h`` lists them."""
+"""The ``jointgym`` command: ``jointgym <subcommand> [options]``; ``jointgym -h`` lists them.
+
+Subcommand modules import only what their parsers need; the simulation, plotting and learning
+libraries load inside each command's ``run``, so ``jointgym -h`` stays fast.
+"""
 
 from __future__ import annotations
 
@@ -19,7 +23,12 @@ COMMANDS = {
 }
 
 
+class SubcommandImportError(ImportError):
+    """A subcommand module failed to import (a broken installation, not a user error)."""
+
+
 def build_parser() -> OneLineParser:
+    """The parser of every subcommand; :class:`SubcommandImportError` if a module fails to import."""
     parser = OneLineParser(
         prog="jointgym",
         description="Semi-active friction-joint damping of two flexible beams: simulate, "
@@ -29,22 +38,34 @@ def build_parser() -> OneLineParser:
     for name, module_name in COMMANDS.items():
         try:
             module = importlib.import_module(module_name)
-        except ModuleNotFoundError as error:
-            if error.name == module_name:
-                continue  # subcommand not built yet
-            raise
+        except Exception as error:
+            raise SubcommandImportError(
+                f"subcommand {name} ({module_name}) failed to import: {type(error).__name__}: {error}"
+            ) from error
         module.add_parser(subparsers, name)
     return parser
 
 
+def _one_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    try:
+        parser = build_parser()
+    except SubcommandImportError as error:
+        print(f"jointgym: internal error: {_one_line(error)}", file=sys.stderr)
+        return 1
     args = parser.parse_args(argv)
     prog = f"jointgym {args.command}"
     try:
         return int(args.func(args) or 0)
     except (CLIError, ValueError) as error:
-        return fail(prog, str(error).splitlines()[0] if str(error) else type(error).__name__)
+        return fail(prog, _one_line(error))
+    except OSError as error:  # a write that failed midway: disk full, folder removed, ...
+        where = f"{error.filename}: " if error.filename else ""
+        return fail(prog, f"{where}{error.strerror or _one_line(error)}")
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130

@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 
 from jointgym.agents.base import StateFeedbackPolicy
-from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.joints import ACTIVE_GAIN_MAX, ActiveLaw, PassiveLaw
 
 
 class KLawPolicy(StateFeedbackPolicy):
@@ -28,7 +29,7 @@ class ConstantPolicy(StateFeedbackPolicy):
 
     def __init__(self, N: float = 0.0) -> None:
         super().__init__()
-        self.law = ActiveLaw(K0=N)
+        self.law = ActiveLaw(K0=check.nonnegative("N", N, ACTIVE_GAIN_MAX["K0"], " N"))
         self.force = self.law.K0
 
     def normal_force(self, x: np.ndarray) -> np.ndarray:

@@ -12,13 +12,23 @@ from jointgym.dynamics.model import LinearJointSystem
 
 #: default control weight; the best of R = 1e-1 ... 1e-6 on the tuning set (random:32, seed 1)
 DEFAULT_R = 1e-4
+#: the allowed control weights: the Riccati solver finds the gain for 1 to 32 modes per beam
+#: from 1e-12 to 1e12; outside, its Hamiltonian pencil is too ill-conditioned
+R_MIN, R_MAX = 1e-10, 1e10
 
 
 def lqr_gain(system: LinearJointSystem, R: float = DEFAULT_R) -> np.ndarray:
     """``K`` of ``M_d = -K x`` minimising ``int (x^T P x + R M^2) dt`` for ``x' = A x + B M``."""
     B = system.B[:, None]
-    X = solve_continuous_are(system.A, B, system.P, np.array([[R]]))
-    return (B.T @ X / R)[0]
+    try:
+        X = solve_continuous_are(system.A, B, system.P, np.array([[R]]))
+    except (ValueError, np.linalg.LinAlgError):
+        raise ValueError(f"R = {R:g}: the LQR's Riccati equation has no solution the solver can find "
+                         f"for this model; try an R nearer {DEFAULT_R:g}") from None
+    gain = (B.T @ X / R)[0]
+    if not np.all(np.isfinite(gain)):
+        raise ValueError(f"R = {R:g}: the LQR gain is not finite; try an R nearer {DEFAULT_R:g}")
+    return gain
 
 
 def clipped_normal_force(x: np.ndarray, gain: np.ndarray, system: LinearJointSystem) -> np.ndarray:
@@ -36,12 +46,12 @@ class ClippedLQRPolicy(StateFeedbackPolicy):
     when ``M theta_dot > 0``. Then ``N = |M_d| / (mu r)`` (nominal ``mu``), clipped to ``N_max``;
     otherwise ``N = 0``.
 
-    :param R: weight on the squared moment [J/(N m)^2 s^-1 scale], > 0
+    :param R: weight on the squared moment [J/(N m)^2 s^-1 scale], in ``[R_MIN, R_MAX]``
     """
 
     def __init__(self, R: float = DEFAULT_R) -> None:
         super().__init__()
-        self.R = check.positive("R", R)
+        self.R = check.positive("R", R, R_MIN, R_MAX)
         self.gain: np.ndarray | None = None
 
     def on_bind(self) -> None:

@@ -8,27 +8,12 @@ from typing import Any
 
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
+from jointgym.dynamics import validation as check
 
 POLICY_FORMS = (
     "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
     "passive:k0=<N>,k1=<N/m>,alpha=<deg>, ppo[:PATH]"
 )
-
-
-def _parse_values(name: str, text: str, allowed: tuple[str, ...]) -> dict[str, float]:
-    values: dict[str, float] = {}
-    for item in filter(None, (part.strip() for part in text.split(","))):
-        key, sep, raw = item.partition("=")
-        if not sep or key.strip() not in allowed:
-            raise ValueError(
-                f"policy spec {name}: bad item {item!r}, allowed keys {', '.join(allowed)}; "
-                f"valid forms: {POLICY_FORMS}"
-            )
-        try:
-            values[key.strip()] = float(raw)
-        except ValueError:
-            raise ValueError(f"policy spec {name}: {key.strip()} must be a number, got {raw!r}") from None
-    return values
 
 
 def _ppo(argument: str) -> Any:
@@ -48,24 +33,34 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
 
 
 def parse_policy(spec: str) -> Any:
-    """Build the policy a spec names; ``ValueError`` listing the valid forms if it is malformed."""
-    name, _, argument = spec.strip().partition(":")
+    """Build the policy a spec names; ``ValueError`` listing the valid forms if it is malformed.
+
+    A colon must be followed by arguments (``k-law:`` is refused), each key given once; every
+    value is range-checked by the policy it builds (a message naming the parameter).
+    """
+    name, colon, argument = spec.strip().partition(":")
     name = name.strip()
+    if colon and not argument.strip():
+        raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {POLICY_FORMS}")
     if name == "ppo":
         return _ppo(argument.strip())
     if name not in _FACTORIES:
         raise ValueError(f"unknown policy spec {spec!r}; valid forms: {POLICY_FORMS}")
     keys, factory = _FACTORIES[name]
     if not keys:
-        if argument.strip():
+        if colon:
             raise ValueError(
                 f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {POLICY_FORMS}"
             )
         return factory()
-    values = _parse_values(name, argument, keys)
+    values = check.key_values(f"policy spec {name}", argument, keys, f"valid forms: {POLICY_FORMS}") \
+        if colon else {}
     if name == "constant" and "N" not in values:
         raise ValueError(f"policy spec constant needs N=<newtons>, got {spec!r}; valid forms: {POLICY_FORMS}")
-    return factory(**values)
+    try:
+        return factory(**values)
+    except ValueError as error:
+        raise ValueError(f"policy spec {name}: {error}") from None
 
 
 def k_law_spec(K0: float, K1: float, K2: float) -> str:

@@ -20,25 +20,50 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def prepare_out_dir(path: str | os.PathLike, force: bool = False, expected: tuple[str, ...] = ()) -> Path:
-    """Create ``path`` for outputs; refuse a folder holding other files unless ``force``.
+def _listing(names: list[str]) -> str:
+    return ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
 
-    :param expected: names this command writes itself; a folder holding only these is reused
+
+def holds_results(path: str | os.PathLike) -> list[str]:
+    """The sorted names of what the folder ``path`` holds (empty if it is empty or absent).
+
+    ``CLIError`` if ``path`` exists and is not a folder or cannot be read (too long a name, ...).
     """
     out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise CLIError(f"--out {out}: exists and is not a folder")
-    if out.is_dir() and not force:
-        others = sorted(p.name for p in out.iterdir() if p.name not in expected)
-        if others:
-            raise CLIError(
-                f"--out {out}: folder is not empty ({', '.join(others[:3])}"
-                f"{', ...' if len(others) > 3 else ''}); pass --force to overwrite"
-            )
+    try:
+        if not out.exists():
+            return []
+        if not out.is_dir():
+            raise CLIError(f"--out {out}: exists and is not a folder")
+        return sorted(p.name for p in out.iterdir())
+    except OSError as error:
+        raise CLIError(f"--out {out}: {error.strerror or error}") from None
+
+
+def check_out_dir(path: str | os.PathLike, force: bool = False) -> Path:
+    """Refuse ``path`` as an output folder if it holds anything, unless ``force``: a rerun never
+    deletes earlier results. Creates nothing; :class:`CLIError` (one line, exit status 2)."""
+    out = Path(path)
+    held = holds_results(out)
+    if held and not force:
+        raise CLIError(f"--out {out}: already holds results ({_listing(held)}); pass --force to "
+                       "write into it (files of the same names are replaced)")
+    return out
+
+
+def prepare_out_dir(path: str | os.PathLike, force: bool = False) -> Path:
+    """Create the folder ``path`` for a command's outputs and check it can be written.
+
+    Refused as :func:`check_out_dir` refuses; with ``force`` the command's outputs replace files of
+    the same names and other files stay. Every refusal is a :class:`CLIError` (one line, exit
+    status 2): not a folder, not empty, a name too long, not writable.
+    """
+    out = check_out_dir(path, force)
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / ".jointgym-write-test"
-        probe.write_text("")
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
+        os.close(fd)
         probe.unlink()
     except OSError as error:
         raise CLIError(f"--out {out}: cannot write there ({error.strerror or error})") from None

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from jointgym.commands.common import CLIError, prepare_out_dir
+from jointgym.commands.common import CLIError, check_out_dir, prepare_out_dir
 from jointgym.dynamics import validation as check
-from jointgym.evaluation.report import OUTPUTS
-from jointgym.evaluation.scenarios import SCENARIO_FORMS, parse_scenario, standard_suite
+from jointgym.dynamics.params import MAX_MODES
+from jointgym.evaluation.scenarios import SCENARIO_FORMS, check_scenarios, parse_scenario, standard_suite
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -28,35 +28,48 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--mu", type=float, default=None,
                    help="friction coefficient of the plant (default 0.5; policies keep the nominal model)")
     p.add_argument("--out", default="out/evaluate", help="output folder (default out/evaluate)")
-    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
+    p.add_argument("--force", action="store_true",
+                   help="write into a folder that already holds results (same-named files are replaced)")
     p.set_defaults(func=run)
 
 
+def modes_from_args(args: argparse.Namespace) -> int:
+    """``--modes``: modes per beam, 1 to ``MAX_MODES``."""
+    return check.positive_int("modes", args.modes, MAX_MODES)
+
+
 def scenarios_from_args(args: argparse.Namespace) -> list:
+    """The scenarios of ``--scenario``/``--suite``/``--episodes``, each leaving enough energy for J
+    (:func:`~jointgym.evaluation.scenarios.check_scenarios` on ``--modes`` modes per beam)."""
+    if args.seed < 0:
+        raise CLIError(f"--seed must be >= 0, got {args.seed}")
     if args.suite and args.scenario:
         raise CLIError("give --scenario or --suite, not both")
     if args.suite == "standard":
-        return standard_suite()
-    specs = args.scenario or [f"random:{check.positive_int('episodes', args.episodes)}"]
-    scenarios = [s for spec in specs for s in parse_scenario(spec, args.seed)]
+        scenarios = standard_suite()
+    else:
+        specs = args.scenario or [f"random:{check.positive_int('episodes', args.episodes)}"]
+        scenarios = [s for spec in specs for s in parse_scenario(spec, args.seed)]
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         raise CLIError("a scenario is given twice; each scenario spec must be unique")
+    check_scenarios(scenarios, modes_from_args(args))
     return scenarios
 
 
 def run(args: argparse.Namespace) -> int:
+    from jointgym.dynamics.params import MU_MAX
     from jointgym.evaluation.evaluate import check_policies, evaluate_policies
+    from jointgym.evaluation.report import OUTPUTS
 
-    if args.seed < 0:
-        raise CLIError(f"--seed must be >= 0, got {args.seed}")
-    scenarios = scenarios_from_args(args)
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
-    env_kwargs = {"n_modes": check.positive_int("modes", args.modes)}
-    mu = None if args.mu is None else check.nonnegative("mu", args.mu)
+    env_kwargs = {"n_modes": modes_from_args(args)}
+    mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)
+    check_out_dir(args.out, args.force)
+    scenarios = scenarios_from_args(args)
     check_policies(args.policy, scenarios, env_kwargs, args.seed, mu)
-    out = prepare_out_dir(args.out, args.force, OUTPUTS)
+    out = prepare_out_dir(args.out, args.force)
     _, table = evaluate_policies(args.policy, scenarios, out, env_kwargs, args.seed, mu)
     print(table, end="")
     written = [name for name in OUTPUTS if (out / name).exists()]

@@ -7,9 +7,6 @@ import sys
 import time
 
 from jointgym.commands.common import prepare_out_dir
-from jointgym.paper.claims import evaluate_claims
-from jointgym.paper.reproduce import OUTPUT_NAMES, reproduce
-from jointgym.paper.studies import FAST, FULL
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -23,15 +20,20 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     )
     p.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
     p.add_argument("--fast", action="store_true",
-                   help=f"reduced resolution (solver step {FAST.dt:g} s, coarse K grid) for tests; "
-                   f"default: full ({FULL.dt:g} s)")
-    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
+                   help="reduced resolution (a coarser solver step and K grid, jointgym.paper.studies.FAST) "
+                   "for tests; default: full (FULL)")
+    p.add_argument("--force", action="store_true",
+                   help="write into a folder that already holds results (same-named files are replaced)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    out = prepare_out_dir(args.out, args.force, OUTPUT_NAMES)
+    from jointgym.paper.claims import evaluate_claims
+    from jointgym.paper.reproduce import reproduce
+    from jointgym.paper.studies import FAST, FULL
+
+    out = prepare_out_dir(args.out, args.force)
     resolution = FAST if args.fast else FULL
     command = "jointgym paper --out DIR" + (" --fast" if args.fast else "")
     start = time.perf_counter()

@@ -3,18 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import json
+from typing import Any
 
 import numpy as np
 
-from jointgym.commands.common import CLIError, prepare_out_dir
+from jointgym.commands.common import CLIError, check_out_dir, prepare_out_dir
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
+from jointgym.dynamics.joints import ACTIVE_GAIN_MAX, ActiveLaw, PassiveLaw
 from jointgym.dynamics.params import TwoBeamParams
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
-from jointgym.dynamics.simulate import simulate_two_beam, time_grid
-from jointgym.evaluation.metrics import energy_fraction_integral, final_stick_time, time_to_fraction
-from jointgym.evaluation.plots import Response, plot_responses
 
 OUTPUTS = ("trajectory.csv", "response.png", "summary.json")
 HEADER = "t,y1,y2,theta,theta_dot,normal_force,friction_moment,stuck,energy"
@@ -53,7 +50,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     )
     p.add_argument("--exact", action="store_true", help="use the event-driven reference solver")
     p.add_argument("--out", default="out/simulate", help="output folder (default out/simulate)")
-    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
+    p.add_argument("--force", action="store_true",
+                   help="write into a folder that already holds results (same-named files are replaced)")
     p.set_defaults(func=run)
 
 
@@ -63,7 +61,7 @@ def law_from_args(args: argparse.Namespace) -> ActiveLaw | PassiveLaw:
     if args.law == "passive":
         return PassiveLaw(k0=args.k0, k1=args.k1, alpha_deg=args.alpha)
     if args.law == "constant":
-        return ActiveLaw(K0=check.nonnegative("normal-force", args.normal_force))
+        return ActiveLaw(K0=check.nonnegative("normal-force", args.normal_force, ACTIVE_GAIN_MAX["K0"], " N"))
     return ActiveLaw()
 
 
@@ -75,27 +73,77 @@ def describe(law: ActiveLaw | PassiveLaw) -> str:
     return f"active joint K0={law.K0:g} N, K1={law.K1:g} N/m, K2={law.K2:g} N/(m/s)"
 
 
+def initial_state(text: str | None, n_modes: int) -> np.ndarray | None:
+    """``--x0``: ``4 * n_modes`` comma-separated numbers, each within ``check.STATE_MAX``."""
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise CLIError(f"--x0: expected {4 * n_modes} comma-separated numbers") from None
+    if len(values) != 4 * n_modes:
+        raise CLIError(f"--x0: expected {4 * n_modes} numbers (4 per mode), got {len(values)}")
+    return check.finite_array("x0", values, bound=check.STATE_MAX)
+
+
+def check_disturbance(params: TwoBeamParams, pulse: Pulse, x0: np.ndarray | None) -> None:
+    """Refuse a pulse and initial state that leave too little energy for J (ValueError)."""
+    from jointgym.dynamics.model import TwoBeamModel
+    from jointgym.dynamics.pulse import check_reference_energy
+
+    model = TwoBeamModel(params)
+    G = model.force_vector(pulse.beam, pulse.x)
+    state = np.zeros(G.shape[-1]) if x0 is None else x0
+    check_reference_energy(model.system(), state, G, pulse.amp, pulse.dur)
+
+
+def summarize(trajectory: Any, law: ActiveLaw | PassiveLaw, pulse: Pulse, args: argparse.Namespace
+              ) -> dict[str, Any]:
+    """The content of summary.json; ``ValueError`` if the run produced a number that is not finite."""
+    from jointgym.evaluation.metrics import energy_fraction_integral, final_stick_time, time_to_fraction
+
+    t, energy = trajectory.t, trajectory.energy[0]
+    energy_ref = float(trajectory.energy_ref[0])
+    for name, values in (("energy", energy), ("normal force", trajectory.normal_force[0]),
+                         ("state", trajectory.x[0])):
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"the run's {name} is not finite (the solver diverged); nothing was written")
+    return {
+        "law": describe(law),
+        "pulse": pulse.spec(),
+        "solver": "event-driven" if args.exact else "fixed-step",
+        "dt": args.dt,
+        "t_end": float(t[-1]),
+        "energy_ref": energy_ref,
+        "J": float(energy_fraction_integral(t, energy, energy_ref)),
+        "final_energy_fraction": float(energy[-1] / energy_ref),
+        "t_1pct": float(time_to_fraction(t, energy, energy_ref)),  # NaN (null): never reached
+        "stuck_fraction": float(trajectory.stuck[0].mean()),
+        "final_stick_time": final_stick_time(t, trajectory.stuck[0]),  # NaN (null): not stuck at the end
+        "peak_normal_force": float(trajectory.normal_force[0].max()),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
+    from jointgym.dynamics.simulate import simulate_two_beam, time_grid
+    from jointgym.evaluation.plots import Response, plot_responses
+    from jointgym.outfiles import open_output, write_json
+
     params = TwoBeamParams(n_modes=args.modes, k_r=args.kr, zeta=args.zeta, mu=args.mu)
     law = law_from_args(args)
     pulse = Pulse.parse(args.pulse)
-    x0 = None
-    if args.x0 is not None:
-        try:
-            values = [float(v) for v in args.x0.split(",")]
-        except ValueError:
-            raise CLIError(f"--x0: expected {4 * args.modes} comma-separated numbers") from None
-        if len(values) != 4 * args.modes:
-            raise CLIError(f"--x0: expected {4 * args.modes} numbers (4 per mode), got {len(values)}")
-        x0 = check.finite_array("x0", values)
+    x0 = initial_state(args.x0, args.modes)
     if pulse.amp == 0.0 and (x0 is None or not np.any(x0)):
         raise CLIError("nothing to simulate: the pulse has amp=0 and --x0 is zero")
-    time_grid(args.t_end, args.dt, args.control_period)  # validate before creating --out
-    out = prepare_out_dir(args.out, args.force, OUTPUTS)
+    check_disturbance(params, pulse, x0)
+    time_grid(args.t_end, args.dt, args.control_period)
+    check_out_dir(args.out, args.force)  # before the run; created once the run is known good
     trajectory = simulate_two_beam(
         law, pulse, params, x0=x0, t_end=args.t_end, dt=args.dt, exact=args.exact,
         control_period=args.control_period,
     )
+    summary = summarize(trajectory, law, pulse, args)
+    out = prepare_out_dir(args.out, args.force)
     t = trajectory.t
     columns = np.column_stack([
         t, trajectory.outputs[0, :, 0], trajectory.outputs[0, :, 1], trajectory.theta[0],
@@ -103,29 +151,15 @@ def run(args: argparse.Namespace) -> int:
         trajectory.stuck[0].astype(float), trajectory.energy[0],
     ])
     fmt = ["%.6g", "%.9e", "%.9e", "%.9e", "%.9e", "%.9e", "%.9e", "%d", "%.9e"]
-    np.savetxt(out / "trajectory.csv", columns, delimiter=",", header=HEADER, comments="", fmt=fmt)
+    with open_output(out / "trajectory.csv") as handle:
+        np.savetxt(handle, columns, delimiter=",", header=HEADER, comments="", fmt=fmt)
     title = describe(law) + (" (event-driven)" if args.exact else f" (dt={args.dt:g} s)")
     plot_responses(
         [Response("", t, trajectory.outputs[0, :, 0], trajectory.theta[0],
                   trajectory.normal_force[0], trajectory.energy[0], trajectory.stuck[0])],
         out / "response.png", title,
     )
-    energy_ref = float(trajectory.energy_ref[0])
-    summary = {
-        "law": describe(law),
-        "pulse": pulse.spec(),
-        "solver": "event-driven" if args.exact else "fixed-step",
-        "dt": args.dt,
-        "t_end": float(t[-1]),
-        "energy_ref": energy_ref,
-        "J": float(energy_fraction_integral(t, trajectory.energy[0], energy_ref)),
-        "final_energy_fraction": float(trajectory.energy[0, -1] / energy_ref),
-        "t_1pct": float(time_to_fraction(t, trajectory.energy[0], energy_ref)),
-        "stuck_fraction": float(trajectory.stuck[0].mean()),
-        "final_stick_time": final_stick_time(t, trajectory.stuck[0]),
-        "peak_normal_force": float(trajectory.normal_force[0].max()),
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json(out / "summary.json", summary)
     print(f"{title}: J = {summary['J']:.4f}, final energy fraction "
           f"{summary['final_energy_fraction']:.3g}, stuck {100 * summary['stuck_fraction']:.1f} % "
           f"of the time -> {out}/trajectory.csv, {out}/response.png")

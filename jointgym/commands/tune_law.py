@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
-from tqdm import tqdm
-
-from jointgym.agents.specs import k_law_spec
-from jointgym.commands.evaluate import scenarios_from_args
+from jointgym.commands.common import CLIError
+from jointgym.commands.evaluate import modes_from_args, scenarios_from_args
 from jointgym.dynamics import validation as check
-from jointgym.evaluation.tuning import TUNING_SEED, TUNING_SPEC
+from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -31,10 +30,13 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from jointgym.agents.specs import k_law_spec
     from jointgym.evaluation.tuning import tune_k_law
 
     scenarios = scenarios_from_args(args)
-    env_kwargs = {"n_modes": check.positive_int("modes", args.modes)}
+    env_kwargs = {"n_modes": modes_from_args(args)}
     budget = check.positive_int("max-evaluations", args.max_evaluations)
     with tqdm(total=budget, desc="tune-law", unit="eval", file=sys.stderr, leave=False) as bar:
 
@@ -43,6 +45,10 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(f"J={value:.4f}")
 
         tuned = tune_k_law(scenarios, env_kwargs, max_evaluations=budget, callback=report)
+    values = (tuned.J, tuned.start_J, tuned.K0, tuned.K1, tuned.K2)
+    if not all(math.isfinite(v) for v in values):
+        raise CLIError(f"the tuning produced a number that is not finite (mean J = {tuned.J:g}, "
+                       f"paper's law {tuned.start_J:g}); no spec is printed")
     print(f"K0 = {tuned.K0:.4g} N, K1 = {tuned.K1:.4g} N/m, K2 = {tuned.K2:.4g} N/(m/s): mean J = "
           f"{tuned.J:.5f} on {len(scenarios)} scenarios (paper's law: {tuned.start_J:.5f}; "
           f"{tuned.evaluations} evaluations)")

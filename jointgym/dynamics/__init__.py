@@ -1,18 +1,53 @@
 """The physics of jointgym: the paper's modal two-beam model and SDOF joint, joint laws,
-the batched fixed-step solver and the event-driven reference solver. Knows nothing of Gymnasium."""
+the batched fixed-step solver and the event-driven reference solver. Knows nothing of Gymnasium.
 
-from jointgym.dynamics.core import JointCore, reference_energy
-from jointgym.dynamics.event_driven import simulate_exact
-from jointgym.dynamics.fixed_step import ZOHStepper
-from jointgym.dynamics.joints import ActiveLaw, PassiveLaw, clip_normal_force
-from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
-from jointgym.dynamics.params import SDOFParams, TwoBeamParams
-from jointgym.dynamics.pulse import NO_PULSE, PAPER_PULSE, Pulse
-from jointgym.dynamics.simulate import Trajectory, simulate_sdof, simulate_two_beam
+The names below load on first use (PEP 562), so importing a light submodule such as
+``jointgym.dynamics.pulse`` or ``jointgym.dynamics.validation`` does not load the solvers.
+"""
 
-__all__ = [
-    "ActiveLaw", "JointCore", "LinearJointSystem", "NO_PULSE", "PAPER_PULSE", "PassiveLaw",
-    "Pulse", "SDOFParams", "Trajectory", "TwoBeamModel", "TwoBeamParams", "ZOHStepper",
-    "clip_normal_force", "reference_energy", "sdof_force_vector", "sdof_system",
-    "simulate_exact", "simulate_sdof", "simulate_two_beam",
-]
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+#: public name -> submodule defining it
+_EXPORTS = {
+    "JointCore": "core", "reference_energy": "core",
+    "simulate_exact": "event_driven",
+    "ZOHStepper": "fixed_step",
+    "ActiveLaw": "joints", "PassiveLaw": "joints", "clip_normal_force": "joints",
+    "LinearJointSystem": "model", "TwoBeamModel": "model", "sdof_force_vector": "model",
+    "sdof_system": "model",
+    "SDOFParams": "params", "TwoBeamParams": "params",
+    "NO_PULSE": "pulse", "PAPER_PULSE": "pulse", "Pulse": "pulse",
+    "Trajectory": "simulate", "simulate_sdof": "simulate", "simulate_two_beam": "simulate",
+}
+
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:
+    from jointgym.dynamics.core import JointCore, reference_energy  # noqa: F401
+    from jointgym.dynamics.event_driven import simulate_exact  # noqa: F401
+    from jointgym.dynamics.fixed_step import ZOHStepper  # noqa: F401
+    from jointgym.dynamics.joints import ActiveLaw, PassiveLaw, clip_normal_force  # noqa: F401
+    from jointgym.dynamics.model import (  # noqa: F401
+        LinearJointSystem,
+        TwoBeamModel,
+        sdof_force_vector,
+        sdof_system,
+    )
+    from jointgym.dynamics.params import SDOFParams, TwoBeamParams  # noqa: F401
+    from jointgym.dynamics.pulse import NO_PULSE, PAPER_PULSE, Pulse  # noqa: F401
+    from jointgym.dynamics.simulate import Trajectory, simulate_sdof, simulate_two_beam  # noqa: F401
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

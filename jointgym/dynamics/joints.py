@@ -21,13 +21,19 @@ import numpy as np
 
 from jointgym.dynamics import validation as check
 
+#: the largest gains of the active law: K0 [N], K1 [N/m], K2 [N/(m/s)]
+ACTIVE_GAIN_MAX = {"K0": 1e6, "K1": 1e10, "K2": 1e9}
+#: the largest preload k0 [N] and spring k1 [N/m] of the passive joint
+PASSIVE_MAX = {"k0": 1e6, "k1": 1e10}
+_UNITS = {"K0": " N", "K1": " N/m", "K2": " N/(m/s)", "k0": " N", "k1": " N/m"}
+
 
 @dataclass(frozen=True)
 class ActiveLaw:
     """The paper's active joint, Eq. 3: ``N = K0 + K1 |x| + K2 |x_dot|`` with ``x = r theta``.
 
     ``ActiveLaw(K0=25)`` is the constant normal force (classic dry friction); ``ActiveLaw()`` is the
-    free joint. Units: ``K0`` [N], ``K1`` [N/m], ``K2`` [N/(m/s)].
+    free joint. Units: ``K0`` [N], ``K1`` [N/m], ``K2`` [N/(m/s)]; each in ``[0, ACTIVE_GAIN_MAX]``.
     """
 
     K0: float = 0.0
@@ -35,8 +41,8 @@ class ActiveLaw:
     K2: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("K0", "K1", "K2"):
-            object.__setattr__(self, name, check.nonnegative(name, getattr(self, name)))
+        for name, high in ACTIVE_GAIN_MAX.items():
+            object.__setattr__(self, name, check.nonnegative(name, getattr(self, name), high, _UNITS[name]))
 
     @property
     def has_conservative_moment(self) -> bool:
@@ -64,7 +70,8 @@ class PassiveLaw:
     """The passive joint, Eqs. 6-7: ``N_p = k0 + k1 tan(alpha) |x|`` and the moment
     ``r N_p tan(alpha) Sgn(x)``, with ``alpha`` the contour angle.
 
-    Units: ``k0`` [N] (preload), ``k1`` [N/m], ``alpha_deg`` [deg] in ``[0, 90)``.
+    Units: ``k0`` [N] (preload), ``k1`` [N/m] (each in ``[0, PASSIVE_MAX]``), ``alpha_deg`` [deg]
+    in ``[0, 90)``.
     """
 
     k0: float = 0.0
@@ -72,8 +79,8 @@ class PassiveLaw:
     alpha_deg: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "k0", check.nonnegative("k0", self.k0))
-        object.__setattr__(self, "k1", check.nonnegative("k1", self.k1))
+        for name, high in PASSIVE_MAX.items():
+            object.__setattr__(self, name, check.nonnegative(name, getattr(self, name), high, _UNITS[name]))
         object.__setattr__(
             self, "alpha_deg", check.in_range("alpha", self.alpha_deg, 0.0, 90.0, high_open=True)
         )

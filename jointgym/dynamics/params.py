@@ -3,6 +3,10 @@
 Defaults are the paper's (Sec. IV, with the errata of DESIGN.md): ``m1 = m2 = 0.4 kg/m``,
 ``L1 = 1.0 m``, ``L2 = 1.8 m``, ``EI1 = EI2 = 20 N m^2``, ``mu = 0.5``, ``r = 0.025 m``,
 ``zeta = 0``, one mode per beam, ``k_r = 0``.
+
+Every parameter has a documented range (:data:`TWO_BEAM_RANGES`, :data:`SDOF_RANGES`): three or
+more orders of magnitude around the paper's values, narrow enough that every frequency, energy and
+force of a run stays a finite float (``EI1 = 1e300`` would make ``omega^2`` overflow).
 """
 
 from __future__ import annotations
@@ -10,6 +14,23 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 
 from jointgym.dynamics import validation as check
+
+#: the most modes per beam (the kernel's state holds 4 * 32 entries)
+MAX_MODES = 32
+
+#: allowed ``(low, high, unit)`` of the positive two-beam parameters
+TWO_BEAM_RANGES: dict[str, tuple[float, float, str]] = {
+    "m1": (1e-3, 1e3, " kg/m"), "m2": (1e-3, 1e3, " kg/m"),
+    "L1": (1e-2, 1e2, " m"), "L2": (1e-2, 1e2, " m"),
+    "EI1": (1e-3, 1e7, " N m^2"), "EI2": (1e-3, 1e7, " N m^2"),
+    "r": (1e-4, 1.0, " m"),
+}
+#: the largest friction coefficient (two-beam and SDOF) and joint spring k_r [N m/rad]
+MU_MAX = 10.0
+K_R_MAX = 1e7
+#: allowed ``(low, high, unit)`` of the positive SDOF parameters, and the most viscous damping
+SDOF_RANGES: dict[str, tuple[float, float, str]] = {"m": (1e-3, 1e6, " kg"), "k": (1e-3, 1e9, " N/m")}
+SDOF_C_MAX = 1e7
 
 
 @dataclass(frozen=True)
@@ -23,7 +44,10 @@ class TwoBeamParams:
     :param r: lever arm of the friction force, so the friction moment is ``mu r N`` [m]
     :param k_r: rotational restraining spring of the joint, Eq. 13 [N m/rad]
     :param zeta: modal structural damping ratio of every mode [-]
-    :param n_modes: modes per beam (the paper uses 1)
+    :param n_modes: modes per beam (the paper uses 1), at most :data:`MAX_MODES`
+
+    Ranges: :data:`TWO_BEAM_RANGES`, ``mu`` in ``[0, MU_MAX]``, ``k_r`` in ``[0, K_R_MAX]``,
+    ``zeta`` in ``[0, 1)``.
     """
 
     m1: float = 0.4
@@ -39,12 +63,12 @@ class TwoBeamParams:
     n_modes: int = 1
 
     def __post_init__(self) -> None:
-        for name in ("m1", "m2", "L1", "L2", "EI1", "EI2", "r"):
-            object.__setattr__(self, name, check.positive(name, getattr(self, name)))
-        object.__setattr__(self, "mu", check.nonnegative("mu", self.mu))
-        object.__setattr__(self, "k_r", check.nonnegative("k_r", self.k_r))
+        for name, (low, high, unit) in TWO_BEAM_RANGES.items():
+            object.__setattr__(self, name, check.positive(name, getattr(self, name), low, high, unit))
+        object.__setattr__(self, "mu", check.nonnegative("mu", self.mu, MU_MAX))
+        object.__setattr__(self, "k_r", check.nonnegative("k_r", self.k_r, K_R_MAX, " N m/rad"))
         object.__setattr__(self, "zeta", check.in_range("zeta", self.zeta, 0.0, 1.0, high_open=True))
-        object.__setattr__(self, "n_modes", check.positive_int("n_modes", self.n_modes))
+        object.__setattr__(self, "n_modes", check.positive_int("n_modes", self.n_modes, MAX_MODES))
 
     def with_(self, **changes: float) -> TwoBeamParams:
         """A copy with some fields changed (validated again)."""
@@ -63,6 +87,8 @@ class SDOFParams:
     :param c: viscous damping [N s/m]
     :param k: spring constant [N/m] (the ``K`` of the sticking conditions, DESIGN.md errata)
     :param mu: friction coefficient [-]
+
+    Ranges: :data:`SDOF_RANGES`, ``c`` in ``[0, SDOF_C_MAX]``, ``mu`` in ``[0, MU_MAX]``.
     """
 
     m: float = 1.0
@@ -71,7 +97,7 @@ class SDOFParams:
     mu: float = 0.5
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "m", check.positive("m", self.m))
-        object.__setattr__(self, "c", check.nonnegative("c", self.c))
-        object.__setattr__(self, "k", check.positive("k", self.k))
-        object.__setattr__(self, "mu", check.nonnegative("mu", self.mu))
+        for name, (low, high, unit) in SDOF_RANGES.items():
+            object.__setattr__(self, name, check.positive(name, getattr(self, name), low, high, unit))
+        object.__setattr__(self, "c", check.nonnegative("c", self.c, SDOF_C_MAX, " N s/m"))
+        object.__setattr__(self, "mu", check.nonnegative("mu", self.mu, MU_MAX))

@@ -90,17 +90,27 @@ def _run_fixed_step(
                 energy=energy, work_friction=work)
 
 
+#: the most solver steps of one run, and the most recorded state entries of a batch (runs x samples
+#: x state size, 400 MB of float64): beyond, a run takes hours or the memory of the machine
+MAX_STEPS = 10_000_000
+MAX_SAMPLE_ENTRIES = 50_000_000
+
+
 def time_grid(t_end: float, dt: float, control_period: float | None = None) -> tuple[int, int]:
     """Validate the time grid of a run: the number of solver steps ``round(t_end / dt)`` and the
     steps per control period; ``ValueError`` naming the bad value otherwise.
 
-    :param t_end: simulated time [s], > 0 and >= dt
+    :param t_end: simulated time [s], > 0 and >= dt, at most ``MAX_STEPS`` steps of ``dt``
     :param dt: solver step [s], > 0
     :param control_period: sampling period of an active law [s], a multiple of ``dt`` (or None)
     """
     t_end = check.positive("t_end", t_end)
     dt = check.positive("dt", dt)
-    n_steps = int(round(t_end / dt))
+    steps = t_end / dt
+    if steps > MAX_STEPS:
+        raise ValueError(f"t_end / dt must be at most {MAX_STEPS:g} steps, got t_end={t_end:g} s and "
+                         f"dt={dt:g} s ({steps:.3g} steps)")
+    n_steps = int(round(steps))
     if n_steps < 1:
         raise ValueError(f"t_end must be at least dt ({dt:g} s), got {t_end:g}")
     control_every = 1
@@ -142,6 +152,10 @@ def run_law(
     """
     n_steps, control_every = time_grid(t_end, dt, control_period)
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
+    entries = x0.shape[0] * (n_steps + 1) * x0.shape[1]
+    if entries > MAX_SAMPLE_ENTRIES:
+        raise ValueError(f"runs x samples x state size must be at most {MAX_SAMPLE_ENTRIES:g}, got "
+                         f"{entries:g}: shorten t_end, raise dt or run fewer modes")
     G = np.atleast_2d(G)
     amp = np.atleast_1d(np.asarray(amp, dtype=float))
     dur = np.atleast_1d(np.asarray(dur, dtype=float))
@@ -174,7 +188,7 @@ def run_law(
 
 def _initial_states(x0: np.ndarray, n_runs: int, size: int) -> np.ndarray:
     """``x0`` as (n_runs, size): one state for every run or one per run; ValueError otherwise."""
-    x0 = check.finite_array("x0", x0)
+    x0 = check.finite_array("x0", x0, bound=check.STATE_MAX)
     if x0.shape not in ((size,), (1, size), (n_runs, size)):
         raise ValueError(f"x0 must have shape ({size},) or ({n_runs}, {size}), got {x0.shape}")
     return np.array(np.broadcast_to(x0, (n_runs, size)))

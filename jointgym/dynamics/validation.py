@@ -11,6 +11,10 @@ from typing import Any
 
 import numpy as np
 
+#: the largest magnitude of an initial modal state entry [m sqrt(kg), m sqrt(kg)/s]: far beyond any
+#: small-deflection motion, small enough that every energy stays a finite float
+STATE_MAX = 1e3
+
 
 def finite(name: str, value: Any, allowed: str = "a finite real number") -> float:
     """Return ``value`` as a float, or raise if it is not a finite real number.
@@ -19,27 +23,46 @@ def finite(name: str, value: Any, allowed: str = "a finite real number") -> floa
     """
     try:
         number = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name} must be {allowed}, got {value!r}") from None
     if not math.isfinite(number):
         raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return number
 
 
-def positive(name: str, value: Any) -> float:
-    """A finite number > 0."""
+def _within(name: str, number: float, value: Any, low: float | None, high: float | None,
+            unit: str) -> float:
+    """``number`` if it lies in ``[low, high]`` (``None``: unbounded), else a ValueError."""
+    if (low is not None and number < low) or (high is not None and number > high):
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        raise ValueError(f"{name} must be in [{lo}, {hi}]{unit}, got {value!r}")
+    return number
+
+
+def positive(name: str, value: Any, low: float | None = None, high: float | None = None,
+             unit: str = "") -> float:
+    """A finite number > 0, and in ``[low, high]`` when they are given.
+
+    :param unit: appended to the range in the message, e.g. ``" kg/m"``
+    """
     number = finite(name, value, "> 0 (finite)")
     if number <= 0.0:
         raise ValueError(f"{name} must be > 0, got {value!r}")
-    return number
+    return _within(name, number, value, low, high, unit)
 
 
-def nonnegative(name: str, value: Any) -> float:
-    """A finite number >= 0."""
+def nonnegative(name: str, value: Any, high: float | None = None, unit: str = "") -> float:
+    """A finite number >= 0, and <= ``high`` when it is given."""
     number = finite(name, value, ">= 0 (finite)")
     if number < 0.0:
         raise ValueError(f"{name} must be >= 0, got {value!r}")
-    return number
+    return _within(name, number, value, 0.0, high, unit)
+
+
+def magnitude_at_most(name: str, value: Any, high: float, unit: str = "") -> float:
+    """A finite number in ``[-high, high]``."""
+    return _within(name, finite(name, value, f"in [-{high:g}, {high:g}]{unit}"), value, -high, high, unit)
 
 
 def in_range(name: str, value: Any, low: float, high: float, *, high_open: bool = False) -> float:
@@ -53,20 +76,24 @@ def in_range(name: str, value: Any, low: float, high: float, *, high_open: bool 
     return number
 
 
-def positive_int(name: str, value: Any) -> int:
-    """An integer >= 1."""
+def positive_int(name: str, value: Any, high: int | None = None) -> int:
+    """An integer >= 1, and <= ``high`` when it is given."""
+    allowed = "an integer >= 1" + ("" if high is None else f" and <= {high}")
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         else:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    if value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+            raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    if value < 1 or (high is not None and value > high):
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return int(value)
 
 
-def finite_array(name: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
-    """A float64 array with no NaN or inf, optionally of a given shape."""
+def finite_array(
+    name: str, value: Any, shape: tuple[int, ...] | None = None, bound: float | None = None
+) -> np.ndarray:
+    """A float64 array with no NaN or inf, optionally of a given shape and with every entry in
+    ``[-bound, bound]``."""
     try:
         array = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -75,4 +102,29 @@ def finite_array(name: str, value: Any, shape: tuple[int, ...] | None = None) ->
         raise ValueError(f"{name} must have shape {shape}, got {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must contain only finite numbers (no NaN or inf)")
+    if bound is not None and array.size and float(np.abs(array).max()) > bound:
+        raise ValueError(f"{name} must have every entry in [-{bound:g}, {bound:g}], "
+                         f"got {float(np.abs(array).max()):g}")
     return array
+
+
+def key_values(what: str, text: str, allowed: tuple[str, ...], forms: str) -> dict[str, float]:
+    """``"key=number,key=number"`` as a dict; ``ValueError`` (``what: ...``) for an empty item, an
+    unknown or repeated key or a value that is not a number. Ranges are the caller's to check.
+
+    :param forms: the valid forms, appended to the messages
+    """
+    values: dict[str, float] = {}
+    for item in text.split(","):
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or key not in allowed:
+            shown = "an empty item" if not item.strip() else f"bad item {item.strip()!r}"
+            raise ValueError(f"{what}: {shown}, allowed keys {', '.join(allowed)}; {forms}")
+        if key in values:
+            raise ValueError(f"{what}: {key} is given twice; {forms}")
+        try:
+            values[key] = float(raw)
+        except ValueError:
+            raise ValueError(f"{what}: {key} must be a number, got {raw.strip()!r}") from None
+    return values

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jointgym.evaluation.metrics import stuck_intervals  # noqa: E402
+from jointgym.outfiles import save_figure  # noqa: E402
 
 
 @dataclass
@@ -56,7 +57,6 @@ def plot_responses(responses: Sequence[Response], path: str | Path, title: str =
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)
-    return path
+    return Path(path)

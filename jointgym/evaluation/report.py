@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -17,30 +15,39 @@ import numpy as np  # noqa: E402
 from jointgym.evaluation.plots import Response, plot_responses  # noqa: E402
 from jointgym.evaluation.rollout import METRICS, RolloutResult, Trace  # noqa: E402
 from jointgym.evaluation.scenarios import Scenario  # noqa: E402
+from jointgym.outfiles import open_output, save_figure, write_json, write_text  # noqa: E402
 
 OUTPUTS = ("episodes.csv", "summary.json", "summary.md", "J_per_policy.png", "paper_response.png")
 
 
 def summarize(metrics: dict[str, np.ndarray]) -> dict[str, float | int | None]:
-    """The summary.json entry of one policy."""
-
-    def clean(value: float) -> float | None:
-        return None if not math.isfinite(value) else float(value)
-
+    """The summary.json entry of one policy (``t_1pct_mean`` is None when no episode got there)."""
     J = metrics["J"]
     reached = metrics["t_1pct"][np.isfinite(metrics["t_1pct"])]
     return {
-        "J_mean": clean(J.mean()),
-        "J_std": clean(J.std()),
-        "J_median": clean(np.median(J)),
-        "t_1pct_mean": clean(reached.mean()) if len(reached) else None,
+        "J_mean": float(J.mean()),
+        "J_std": float(J.std()),
+        "J_median": float(np.median(J)),
+        "t_1pct_mean": float(reached.mean()) if len(reached) else None,
         "t_1pct_reached": int(len(reached)),
-        "final_fraction_mean": clean(metrics["final_fraction"].mean()),
-        "peak_force_max": clean(metrics["peak_force"].max()),
-        "mean_force_mean": clean(metrics["mean_force"].mean()),
-        "stuck_fraction_mean": clean(metrics["stuck_fraction"].mean()),
+        "final_fraction_mean": float(metrics["final_fraction"].mean()),
+        "peak_force_max": float(metrics["peak_force"].max()),
+        "mean_force_mean": float(metrics["mean_force"].mean()),
+        "stuck_fraction_mean": float(metrics["stuck_fraction"].mean()),
         "episodes": int(len(J)),
     }
+
+
+def check_finite(spec: str, scenarios: Sequence[Scenario], metrics: dict[str, np.ndarray]) -> None:
+    """``ValueError`` naming the first episode with a metric that is not finite (``t_1pct`` is NaN
+    by definition when the energy never falls below 1 % of ``E_ref``)."""
+    for name in METRICS:
+        if name == "t_1pct":
+            continue
+        bad = np.flatnonzero(~np.isfinite(np.asarray(metrics[name], dtype=float)))
+        if len(bad):
+            raise ValueError(f"policy {spec} on scenario {scenarios[bad[0]].name}: {name} is not finite "
+                             "(the run diverged); its rows were not written")
 
 
 class EvaluationWriter:
@@ -52,14 +59,17 @@ class EvaluationWriter:
         self.summary: dict[str, dict] = {}
         self.per_scenario: dict[str, np.ndarray] = {}
         self.traces: dict[str, Trace] = {}
-        for name in OUTPUTS:  # a file of an earlier run must not pass for this one's
-            (self.out / name).unlink(missing_ok=True)
-        self._csv = open(self.out / "episodes.csv", "w", newline="")  # noqa: SIM115
+        for name in OUTPUTS:  # a file of an earlier run (kept only with --force) must not pass for this one's
+            path = self.out / name
+            if path.is_symlink() or path.is_file():
+                path.unlink()
+        self._csv = open_output(self.out / "episodes.csv", newline="")
         self._writer = csv.writer(self._csv)
         self._writer.writerow(["policy", "scenario", *METRICS])
         self._csv.flush()
 
     def add(self, spec: str, scenarios: Sequence[Scenario], result: RolloutResult) -> None:
+        check_finite(spec, scenarios, result.metrics)
         for i, scenario in enumerate(scenarios):
             row = [f"{result.metrics[m][i]:.6g}" for m in METRICS]
             self._writer.writerow([spec, scenario.name, *row])
@@ -68,7 +78,7 @@ class EvaluationWriter:
         self.per_scenario[spec] = result.metrics["J"]
         if "paper" in result.traces:
             self.traces[spec] = result.traces["paper"]
-        (self.out / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n")
+        write_json(self.out / "summary.json", self.summary)
 
     def close(self) -> None:
         self._csv.close()
@@ -105,7 +115,7 @@ class EvaluationWriter:
             "pulse leaves with the joint free); lower is better. 'J / paper law' divides by the "
             "mean J of the paper's law (K2 = 6000 N/(m/s)) on the same scenarios.\n"
         )
-        (self.out / "summary.md").write_text((header + "\n" if header else "") + table + "\n" + note)
+        write_text(self.out / "summary.md", (header + "\n" if header else "") + table + "\n" + note)
         self.plot_J()
         if self.traces:
             responses = [
@@ -131,5 +141,5 @@ class EvaluationWriter:
         ax.set_title("J per policy across scenarios (bar: mean)")
         ax.grid(alpha=0.3, which="both", axis="y")
         fig.tight_layout()
-        fig.savefig(self.out / "J_per_policy.png", dpi=90)
+        save_figure(fig, self.out / "J_per_policy.png", dpi=90)
         plt.close(fig)

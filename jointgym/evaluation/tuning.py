@@ -14,11 +14,9 @@ from scipy.optimize import minimize, minimize_scalar
 
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
 from jointgym.evaluation.rollout import rollout
-from jointgym.evaluation.scenarios import Scenario, parse_scenario
+from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC, Scenario, parse_scenario
 
-#: the default training set: seeded random pulses, disjoint from the standard suite's seed
-TUNING_SPEC = "random:32"
-TUNING_SEED = 1
+__all__ = ["TUNING_SEED", "TUNING_SPEC", "best_paper_passive", "tune_constant", "tune_k_law"]
 
 #: the passive joints of the paper's figures (k0 [N], k1 [N/m], alpha [deg])
 PAPER_PASSIVE_JOINTS = {

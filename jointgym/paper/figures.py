@@ -16,6 +16,7 @@ from matplotlib.colors import LogNorm  # noqa: E402
 
 from jointgym.dynamics.sticking import passive_sticking_limit  # noqa: E402
 from jointgym.evaluation.metrics import stuck_intervals  # noqa: E402
+from jointgym.outfiles import save_figure  # noqa: E402
 from jointgym.paper.sdof_check import FIG4_LAW, FIG4_MU, Fig4Grid, band_edge  # noqa: E402
 from jointgym.paper.studies import MODES, FigureRun, KStudy, ModesStudy  # noqa: E402
 
@@ -24,10 +25,9 @@ STUCK_COLOR = "tab:orange"
 
 
 def _save(fig: plt.Figure, path: str | Path) -> Path:
-    path = Path(path)
-    fig.savefig(path, dpi=DPI)
+    save_figure(fig, path, dpi=DPI)
     plt.close(fig)
-    return path
+    return Path(path)
 
 
 def plot_figure(run: FigureRun, path: str | Path) -> Path:

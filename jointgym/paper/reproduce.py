@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from dataclasses import dataclass, field
@@ -13,6 +12,8 @@ from tqdm import tqdm
 
 from jointgym.dynamics import TwoBeamModel, TwoBeamParams
 from jointgym.dynamics.linear import optimal_viscous_gain
+from jointgym.jsonio import to_json
+from jointgym.outfiles import write_json, write_text
 from jointgym.paper import figures, sdof_check, studies
 from jointgym.paper.cases import FIGURES
 from jointgym.paper.claims import Claim, claims_table, evaluate_claims
@@ -59,21 +60,6 @@ def measure(resolution: Resolution, progress: studies.Progress | None = None) ->
     fig4 = sdof_check.fig4_grid(resolution.fig4_k, resolution.fig4_x, dt=resolution.sdof_dt, progress=tick)
     return Results(resolution, omega, optimum, runs, k_study, sweep, modes, sdof, fig4,
                    time.perf_counter() - start)
-
-
-def _clean(value: object) -> object:
-    """JSON-safe: NaN and inf become None, numpy scalars become Python numbers."""
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return float(value) if np.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
 
 
 def summary(results: Results, claims: list[Claim]) -> dict[str, object]:
@@ -132,7 +118,7 @@ def summary(results: Results, claims: list[Claim]) -> dict[str, object]:
         "claims": [claim.as_dict() for claim in claims],
         "seconds": results.seconds,
     }
-    return _clean(data)  # type: ignore[return-value]
+    return to_json(data)  # type: ignore[no-any-return]
 
 
 def report_markdown(results: Results, claims: list[Claim], command: str) -> str:
@@ -188,9 +174,9 @@ def write_outputs(results: Results, out: Path, command: str,
     written.append(figures.plot_k_study(results.k_study, out / "k_study.png", results.k2_optimum[0]))
     written.append(figures.plot_modes(results.modes, out / "modes.png"))
     tick("figures")
-    (out / "summary.json").write_text(json.dumps(summary(results, claims), indent=2) + "\n")
-    (out / "report.md").write_text(report_markdown(results, claims, command))
-    (out / "claims.md").write_text(claims_table(claims) + "\n")
+    write_json(out / "summary.json", summary(results, claims))
+    write_text(out / "report.md", report_markdown(results, claims, command))
+    write_text(out / "claims.md", claims_table(claims) + "\n")
     written += [out / "summary.json", out / "report.md", out / "claims.md"]
     return written
 
