@@ -39,12 +39,15 @@ def test_writes_trajectory_and_plot(tmp_path, capsys):
     assert summary["solver"] == "fixed-step" and summary["energy_ref"] > 0
 
 
-def test_exact_solver_and_reuse_of_own_folder(tmp_path):
+def test_exact_solver_and_rerun_needs_force(tmp_path):
     out = tmp_path / "run"
     args = ["simulate", "--exact", "--law", "passive", "--k0", "5", "--t-end", "0.02", "--dt", "0.002",
             "--out", str(out)]
     assert cli.main(args) == 0
-    assert cli.main(args) == 0  # a folder holding only its own outputs is reused
+    first = (out / "trajectory.csv").read_text()
+    assert cli.main(args) == 2  # issue 14: a rerun never replaces earlier results unasked
+    assert (out / "trajectory.csv").read_text() == first
+    assert cli.main([*args, "--force"]) == 0
     lines = (out / "trajectory.csv").read_text().splitlines()
     assert lines[0] == HEADER and len(lines) == 1 + 11
     assert json.loads((out / "summary.json").read_text())["solver"] == "event-driven"

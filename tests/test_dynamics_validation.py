@@ -10,6 +10,7 @@ from jointgym.dynamics import (
     PAPER_PULSE,
     ActiveLaw,
     JointCore,
+    LinearJointSystem,
     PassiveLaw,
     Pulse,
     SDOFParams,
@@ -133,8 +134,15 @@ def test_simulate_sdof_and_stepper():
         JointCore(system, 1e-4, 2, actuator_tau=-1.0)
     with pytest.raises(ValueError, match="^joint_stiffness must be >= 0"):
         TwoBeamModel().system(joint_stiffness=-1.0)
+    with pytest.raises(ValueError, match=r"^n_modes must be an integer >= 1 and <= 32"):
+        TwoBeamParams(n_modes=33)  # refused at once, before any matrix is built (issue 14)
+    big = TwoBeamModel(TwoBeamParams(n_modes=32)).system()
+    pad = lambda v: np.pad(v, [(0, 4)] * v.ndim)  # noqa: E731  a 33-mode-sized state
+    big = LinearJointSystem(pad(big.A) - np.pad(np.eye(4), [(128, 0)] * 2), pad(big.B), pad(big.D1),
+                            pad(big.D2), pad(big.P) + np.pad(np.eye(4), [(128, 0)] * 2), pad(big.Q),
+                            big.r, big.mu, big.kind)
     with pytest.raises(ValueError, match="n_modes at most 32 per beam"):
-        JointCore(TwoBeamModel(TwoBeamParams(n_modes=33)).system(), 1e-4, 2)
+        JointCore(big, 1e-4, 2)
 
 
 def test_clip_normal_force():

@@ -18,9 +18,15 @@ FIGURES = [f"fig{n}" for n in range(5, 12)]
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """One ``jointgym paper --fast --force`` into a folder that already holds a stray file."""
+    """One ``jointgym paper --fast --force`` into a folder that already holds a stray file and
+    links, named as outputs, to files outside it."""
     out = tmp_path_factory.mktemp("paper")
     (out / "notes.txt").write_text("keep me")
+    outside = out.parent / f"{out.name}-outside"
+    outside.mkdir()
+    for name in ("summary.json", "fig5.png", "report.md"):
+        (outside / name).write_text("precious")
+        (out / name).symlink_to(outside / name)
     capture = pytest.MonkeyPatch()
     stderr, stdout = io.StringIO(), io.StringIO()
     capture.setattr(sys, "stderr", stderr)
@@ -30,6 +36,22 @@ def run(tmp_path_factory):
     finally:
         capture.undo()
     return out, code, stdout.getvalue(), stderr.getvalue()
+
+
+def test_planted_links_are_replaced_not_followed(run):
+    out = run[0]
+    for name in ("summary.json", "fig5.png", "report.md"):
+        assert not (out / name).is_symlink() and (out / name).stat().st_size > 100, name
+    targets = sorted((out.parent / f"{out.name}-outside").iterdir())
+    assert [p.name for p in targets] == ["fig5.png", "report.md", "summary.json"]
+    assert all(p.read_text() == "precious" for p in targets)
+
+
+def test_summary_is_strict_json(run):
+    from jointgym.jsonio import loads_strict
+
+    summary = loads_strict((run[0] / "summary.json").read_text())  # raises on NaN / Infinity
+    assert summary["figures"]["fig11"]["J"] > 0
 
 
 def test_writes_every_output(run):

@@ -1,0 +1,295 @@
+"""The CLIs under careless or hostile use (issue 14): strict JSON, no rerun deleting results, no
+write through a planted symlink, one-line errors for bad numbers, and spec parsers that never
+let a NaN or a traceback through."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jointgym import cli, jsonio
+from jointgym.jsonio import loads_strict
+
+
+def run_cli(argv: list[str], capsys) -> tuple[int, str, str]:
+    try:
+        code = cli.main(argv)
+    except SystemExit as exit_:  # argparse errors exit from inside parse_args
+        code = exit_.code
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def assert_one_line_error(code: int, err: str, needle: str = "") -> None:
+    assert code == 2, err
+    err = err.rsplit("\r", 1)[-1]  # after what a progress bar drew and erased
+    assert err.count("\n") == 1 and err.startswith("jointgym") and "Traceback" not in err, err
+    assert needle in err, err
+
+
+SIMULATE_FAST = ["simulate", "--t-end", "0.05", "--dt", "0.001"]
+
+
+# -- 1. one strict JSON writer ---------------------------------------------------------------------
+
+def test_jsonio_writes_null_for_missing_numbers_and_plain_types() -> None:
+    value = {"nan": float("nan"), "inf": np.float64("inf"), "ninf": -math.inf, "int": np.int64(3),
+             "bool": np.bool_(True), "array": np.array([1.0, np.nan]), "tuple": (1, 2.5), 7: None}
+    text = jsonio.dumps(value)
+    assert loads_strict(text) == {"nan": None, "inf": None, "ninf": None, "int": 3, "bool": True,
+                                  "array": [1.0, None], "tuple": [1, 2.5], "7": None}
+    with pytest.raises(TypeError, match="no JSON form for a PosixPath"):
+        jsonio.dumps({"path": Path("/x")})
+    with pytest.raises(ValueError, match="not JSON: NaN"):
+        loads_strict('{"J": NaN}')
+
+
+def strict_json_files(folder: Path) -> dict[str, object]:
+    """Every *.json in ``folder`` parsed with the strict parser (raises on NaN/Infinity)."""
+    files = sorted(folder.glob("*.json"))
+    assert files, f"no JSON file in {folder}"
+    return {path.name: loads_strict(path.read_text()) for path in files}
+
+
+def test_simulate_summary_is_strict_json_with_null_for_never(tmp_path, capsys) -> None:
+    # the free joint never reaches 1 % and is not stuck at the end: t_1pct and final_stick_time
+    # have no value (they were NaN in summary.json before)
+    out = tmp_path / "free"
+    code, _, err = run_cli([*SIMULATE_FAST, "--law", "none", "--out", str(out)], capsys)
+    assert code == 0, err
+    summary = strict_json_files(out)["summary.json"]
+    assert summary["t_1pct"] is None and summary["final_stick_time"] is None
+    assert math.isfinite(summary["J"]) and summary["J"] > 0.5
+
+
+def test_evaluate_and_benchmark_json_is_strict(tmp_path, capsys) -> None:
+    out = tmp_path / "eval"
+    code, _, err = run_cli(["evaluate", "--policy", "zero", "--policy", "paper", "--scenario", "paper",
+                            "--out", str(out)], capsys)
+    assert code == 0, err
+    summary = strict_json_files(out)["summary.json"]
+    assert summary["zero"]["t_1pct_mean"] is None  # the free joint never gets to 1 %
+    bench = tmp_path / "bench"
+    code, _, err = run_cli(["benchmark", "--no-ppo", "--tune-evaluations", "3", "--out", str(bench)], capsys)
+    assert code == 0, err
+    files = strict_json_files(bench)
+    assert set(files) == {"summary.json", "tuning.json"}
+    assert math.isfinite(files["tuning.json"]["k_law"]["J"])
+
+
+# -- 2. the parser: no silent skip, light imports ---------------------------------------------------
+
+def test_a_subcommand_that_fails_to_import_is_not_skipped(monkeypatch, capsys) -> None:
+    monkeypatch.setitem(cli.COMMANDS, "broken", "jointgym.commands.no_such_module")
+    with pytest.raises(cli.SubcommandImportError, match="subcommand broken"):
+        cli.build_parser()
+    assert cli.main(["simulate", "-h"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "jointgym.commands.no_such_module" in err
+
+
+def test_help_imports_no_heavy_library() -> None:
+    code = ("import sys; from jointgym.cli import build_parser; build_parser(); "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & "
+            "{'matplotlib', 'scipy', 'torch', 'stable_baselines3', 'tqdm', 'pandas'}))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
+    loaded = ("import sys; from jointgym.cli import build_parser; build_parser(); "
+              "print('jointgym.dynamics.core' in sys.modules, 'jointgym.dynamics._kernel' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", loaded], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "False False"
+
+
+# -- 3. no rerun deletes results, no write through a symlink ----------------------------------------
+
+def test_rerun_of_every_command_into_a_folder_holding_results_is_refused(tmp_path, capsys) -> None:
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "episodes.csv").write_text("policy,scenario\nkept,15000 rows\n")
+    (out / "summary.json").write_text("{}")
+    before = {p.name: p.read_text() for p in out.iterdir()}
+    for argv in (
+        ["evaluate", "--policy", "zero", "--scenario", "paper"],
+        [*SIMULATE_FAST],
+        ["paper", "--fast", "--quiet"],
+        ["benchmark", "--no-ppo"],
+    ):
+        code, _, err = run_cli([*argv, "--out", str(out)], capsys)
+        assert_one_line_error(code, err, "--force")
+        assert {p.name: p.read_text() for p in out.iterdir()} == before, argv
+
+
+def test_evaluate_rerun_keeps_the_interrupted_rows(tmp_path, capsys) -> None:
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--policy", "zero", "--scenario", "paper", "--out", str(out)]
+    assert run_cli(argv, capsys)[0] == 0
+    rows = (out / "episodes.csv").read_text()
+    code, _, err = run_cli(argv, capsys)
+    assert_one_line_error(code, err, "already holds results")
+    assert (out / "episodes.csv").read_text() == rows
+
+
+@pytest.mark.parametrize("command, outputs", [
+    (SIMULATE_FAST, ("trajectory.csv", "summary.json", "response.png")),
+    (["evaluate", "--policy", "zero", "--scenario", "paper"],
+     ("episodes.csv", "summary.json", "summary.md", "J_per_policy.png")),
+])
+def test_a_planted_symlink_is_replaced_not_followed(command, outputs, tmp_path, capsys) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    victims = {}
+    for name in outputs:
+        victim = tmp_path / f"victim-{name}"
+        victim.write_text("precious")
+        (out / name).symlink_to(victim)
+        victims[name] = victim
+    code, _, err = run_cli([*command, "--out", str(out), "--force"], capsys)
+    assert code == 0, err
+    for name, victim in victims.items():
+        assert victim.read_text() == "precious", name
+        assert not (out / name).is_symlink() and (out / name).stat().st_size > 0, name
+
+
+def test_too_long_and_unwritable_out_are_one_line(tmp_path, capsys) -> None:
+    too_long = tmp_path / ("x" * 300)
+    code, _, err = run_cli([*SIMULATE_FAST, "--out", str(too_long / "run")], capsys)
+    assert_one_line_error(code, err, "--out")
+    if os.geteuid() == 0:  # root writes into a read-only mode folder; /sys refuses everyone
+        unwritable = Path("/sys/jointgym-test-out")
+        if not Path("/sys").is_dir():
+            pytest.skip("no read-only location for root")
+    else:
+        locked = tmp_path / "locked"
+        locked.mkdir()
+        locked.chmod(0o555)
+        unwritable = locked / "run"
+    code, _, err = run_cli([*SIMULATE_FAST, "--out", str(unwritable)], capsys)
+    assert_one_line_error(code, err, "cannot write there")
+
+
+# -- 4. numbers that are not numbers ----------------------------------------------------------------
+
+@pytest.mark.parametrize("options, needle", [
+    (["--pulse", "x=0"], "no energy"),
+    (["--pulse", "x=1e-300"], "no energy"),
+    (["--pulse", "dur=0"], "dur must be > 0"),
+    (["--pulse", "amp=1e300"], "amp must be in"),
+    (["--pulse", "amp=-inf"], "amp must be in"),
+    (["--pulse", "dur=1e9"], "dur must be in"),
+    (["--pulse", "dur=0.0900316"], "the floor is 5 %"),  # beam 1's period: E_ref ~ 0
+    (["--pulse", "beam=2,x=0.5,dur=0.2917025"], "the floor is 5 %"),  # beam 2's period
+    (["--pulse", "amp=0", "--x0", "1e160,0,0,0"], "x0 must have every entry in"),
+    (["--modes", "1000"], "n_modes must be an integer >= 1 and <= 32"),
+    (["--t-end", "1e300"], "t_end / dt must be at most"),
+    (["--dt", "1e-300"], "t_end / dt must be at most"),
+    (["--K2", "1e300"], "K2 must be in"),
+    (["--mu", "1e300"], "mu must be in"),
+    (["--kr", "1e300"], "k_r must be in"),
+    (["--law", "passive", "--k1", "1e300"], "k1 must be in"),
+    (["--law", "constant", "--normal-force", "1e300"], "normal-force must be in"),
+])
+def test_simulate_refuses_numbers_that_become_nan(options, needle, tmp_path, capsys) -> None:
+    out = tmp_path / "never"
+    code, _, err = run_cli([*SIMULATE_FAST, *options, "--out", str(out)], capsys)
+    assert_one_line_error(code, err, needle)
+    assert not out.exists()
+
+
+def test_physical_parameters_are_range_checked_at_once() -> None:
+    import time
+
+    from jointgym.dynamics.params import SDOFParams, TwoBeamParams
+
+    for name, value in (("EI1", 1e300), ("EI2", 1e-300), ("m1", 1e300), ("L2", 1e-300), ("r", 5.0)):
+        with pytest.raises(ValueError, match=rf"^{name} must be in \["):
+            TwoBeamParams(**{name: value})
+    for name, value in (("k", 1e300), ("m", 1e-300), ("c", 1e300), ("mu", 1e300)):
+        with pytest.raises(ValueError, match=rf"^{name} must be in \["):
+            SDOFParams(**{name: value})
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match="n_modes"):
+        TwoBeamParams(n_modes=1000)
+    assert time.perf_counter() - start < 0.1
+
+
+def test_evaluate_and_tune_law_refuse_a_pulse_without_energy(tmp_path, capsys) -> None:
+    for argv in (["evaluate", "--policy", "zero", "--out", str(tmp_path / "e")], ["tune-law"]):
+        code, _, err = run_cli([*argv, "--scenario", "pulse:beam=1,x=0.25,amp=25,dur=0.0900316"], capsys)
+        assert_one_line_error(code, err, "scenario pulse:beam=1,x=0.25,amp=25,dur=0.0900316")
+    assert not (tmp_path / "e").exists()
+
+
+def test_tune_law_prints_no_spec_after_a_nan(monkeypatch, capsys) -> None:
+    from jointgym.evaluation import tuning
+
+    def diverged(*args, **kwargs):
+        return tuning.TunedLaw(0.0, 0.0, 6000.0, float("nan"), 3, float("nan"))
+
+    monkeypatch.setattr(tuning, "tune_k_law", diverged)
+    code, out, err = run_cli(["tune-law", "--scenario", "paper", "--max-evaluations", "3"], capsys)
+    assert_one_line_error(code, err, "not finite")
+    assert "policy spec" not in out
+
+
+def test_evaluate_fails_on_a_non_finite_metric_before_writing_its_rows(monkeypatch, tmp_path, capsys) -> None:
+    from jointgym.evaluation import evaluate, rollout
+
+    real = rollout.rollout
+
+    def poisoned(policy, scenarios, *args, **kwargs):
+        result = real(policy, scenarios, *args, **kwargs)
+        if kwargs.get("steps", None) != 0:
+            result.metrics["J"] = np.full(len(scenarios), np.nan)
+        return result
+
+    monkeypatch.setattr(evaluate, "rollout", poisoned)
+    out = tmp_path / "eval"
+    code, _, err = run_cli(["evaluate", "--policy", "zero", "--scenario", "paper", "--out", str(out)], capsys)
+    assert_one_line_error(code, err, "J is not finite")
+    assert (out / "episodes.csv").read_text().count("\n") == 1  # the header only
+
+
+def test_simulate_fails_on_a_diverged_run_and_writes_nothing(monkeypatch, tmp_path, capsys) -> None:
+    from jointgym.dynamics import simulate
+
+    real = simulate.simulate_two_beam
+
+    def diverged(*args, **kwargs):
+        trajectory = real(*args, **kwargs)
+        trajectory.energy[0, -1] = np.inf
+        return trajectory
+
+    monkeypatch.setattr(simulate, "simulate_two_beam", diverged)
+    out = tmp_path / "never"
+    code, _, err = run_cli([*SIMULATE_FAST, "--out", str(out)], capsys)
+    assert_one_line_error(code, err, "energy is not finite")
+    assert not out.exists()
+
+
+# -- 5. spec parsing ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("spec, needle", [
+    ("k-law:K2=1,K2=7000", "K2 is given twice"),
+    ("k-law:", "nothing after the colon"),
+    ("k-law:K0=1,,K2=3", "an empty item"),
+    ("paper:", "nothing after the colon"),
+    ("ppo:", "nothing after the colon"),
+    ("zero:N=3", "takes no arguments"),
+    ("constant:N=1e300", "N must be in"),
+    ("constant:N=nan", "N must be"),
+    ("clipped-lqr:R=1e308", "R must be in [1e-10, 1e+10]"),
+    ("clipped-lqr:R=1e-300", "R must be in"),
+    ("passive:alpha=90", "alpha must be in [0, 90)"),
+    ("passive:k0=1,k0=2", "k0 is given twice"),
+    ("k-law:K1=0x10", "K1 must be a number"),
+])
+def test_policy_spec_errors_name_the_parameter(spec, needle, tmp_path, capsys) -> None:
+    out = tmp_path / "x"
+    code, _, err = run_cli(["evaluate", "--policy", spec, "--scenario", "paper", "--out", str(out)], capsys)
+    assert_one_line_error(code, err, needle)
