@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml jointgym/dynamics/_kernel.c
 	touch $(STAMP)
 
 demo: install
-	$(BIN)/jointgym benchmark --out reports
+	$(BIN)/jointgym benchmark --out reports --force
 
 test: install
 	$(BIN)/ruff check .
