@@ -7,13 +7,19 @@ from collections.abc import Callable
 from typing import Any
 
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
+from jointgym.agents.lqg import ClippedLQGPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.dynamics import validation as check
 
 POLICY_FORMS = (
     "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
+    "clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
     "passive:k0=<N>,k1=<N/m>,alpha=<deg>, ppo[:PATH]"
 )
+
+
+#: spec keys whose values are words, not numbers
+TEXT_KEYS = ("compensate",)
 
 
 def _ppo(argument: str) -> Any:
@@ -28,6 +34,7 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
     "constant": (("N",), lambda **kw: ConstantPolicy(**kw)),
     "zero": ((), lambda: ConstantPolicy(0.0)),
     "clipped-lqr": (("R",), lambda **kw: ClippedLQRPolicy(**kw)),
+    "clipped-lqg": (("R", "compensate"), lambda **kw: ClippedLQGPolicy(**kw)),
     "passive": (("k0", "k1", "alpha"), lambda **kw: PassivePolicy(**kw)),
 }
 
@@ -53,8 +60,8 @@ def parse_policy(spec: str) -> Any:
                 f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {POLICY_FORMS}"
             )
         return factory()
-    values = check.key_values(f"policy spec {name}", argument, keys, f"valid forms: {POLICY_FORMS}") \
-        if colon else {}
+    values = check.key_values(f"policy spec {name}", argument, keys, f"valid forms: {POLICY_FORMS}",
+                              TEXT_KEYS) if colon else {}
     if name == "constant" and "N" not in values:
         raise ValueError(f"policy spec constant needs N=<newtons>, got {spec!r}; valid forms: {POLICY_FORMS}")
     try:

@@ -7,6 +7,7 @@ import argparse
 from jointgym.commands.common import CLIError, check_out_dir, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
+from jointgym.envs.tasks import TASK_IDS, task_kwargs
 from jointgym.evaluation.scenarios import SCENARIO_FORMS, check_scenarios, parse_scenario, standard_suite
 
 
@@ -24,7 +25,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--episodes", type=int, default=16,
                    help="random pulses when no --scenario/--suite is given (default 16)")
     p.add_argument("--seed", type=int, default=0, help="seed of random:N scenarios and the env (0)")
-    p.add_argument("--modes", type=int, default=1, help="modes per beam (default 1)")
+    p.add_argument("--task", default="jointgym/TwoBeam-v0",
+                   help=f"the task (registered id): {', '.join(TASK_IDS)} (default jointgym/TwoBeam-v0)")
+    p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
     p.add_argument("--mu", type=float, default=None,
                    help="friction coefficient of the plant (default 0.5; policies keep the nominal model)")
     p.add_argument("--out", default="out/evaluate", help="output folder (default out/evaluate)")
@@ -33,14 +36,17 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.set_defaults(func=run)
 
 
-def modes_from_args(args: argparse.Namespace) -> int:
-    """``--modes``: modes per beam, 1 to ``MAX_MODES``."""
-    return check.positive_int("modes", args.modes, MAX_MODES)
+def env_kwargs_from_args(args: argparse.Namespace) -> dict:
+    """The settings of ``--task`` with ``--modes`` (modes per beam, 1 to ``MAX_MODES``) on top."""
+    env_kwargs = task_kwargs(args.task)
+    if args.modes is not None:
+        env_kwargs["n_modes"] = check.positive_int("modes", args.modes, MAX_MODES)
+    return env_kwargs
 
 
-def scenarios_from_args(args: argparse.Namespace) -> list:
+def scenarios_from_args(args: argparse.Namespace, n_modes: int = 1) -> list:
     """The scenarios of ``--scenario``/``--suite``/``--episodes``, each leaving enough energy for J
-    (:func:`~jointgym.evaluation.scenarios.check_scenarios` on ``--modes`` modes per beam)."""
+    (:func:`~jointgym.evaluation.scenarios.check_scenarios` on ``n_modes`` modes per beam)."""
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     if args.suite and args.scenario:
@@ -53,7 +59,7 @@ def scenarios_from_args(args: argparse.Namespace) -> list:
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         raise CLIError("a scenario is given twice; each scenario spec must be unique")
-    check_scenarios(scenarios, modes_from_args(args))
+    check_scenarios(scenarios, n_modes)
     return scenarios
 
 
@@ -64,10 +70,10 @@ def run(args: argparse.Namespace) -> int:
 
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
-    env_kwargs = {"n_modes": modes_from_args(args)}
+    env_kwargs = env_kwargs_from_args(args)
     mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)
     check_out_dir(args.out, args.force)
-    scenarios = scenarios_from_args(args)
+    scenarios = scenarios_from_args(args, env_kwargs.get("n_modes", 1))
     check_policies(args.policy, scenarios, env_kwargs, args.seed, mu)
     out = prepare_out_dir(args.out, args.force)
     _, table = evaluate_policies(args.policy, scenarios, out, env_kwargs, args.seed, mu)

@@ -108,13 +108,16 @@ def finite_array(
     return array
 
 
-def key_values(what: str, text: str, allowed: tuple[str, ...], forms: str) -> dict[str, float]:
+def key_values(
+    what: str, text: str, allowed: tuple[str, ...], forms: str, text_keys: tuple[str, ...] = ()
+) -> dict[str, Any]:
     """``"key=number,key=number"`` as a dict; ``ValueError`` (``what: ...``) for an empty item, an
     unknown or repeated key or a value that is not a number. Ranges are the caller's to check.
 
     :param forms: the valid forms, appended to the messages
+    :param text_keys: keys whose values are words (kept as stripped text, not converted)
     """
-    values: dict[str, float] = {}
+    values: dict[str, Any] = {}
     for item in text.split(","):
         key, sep, raw = item.partition("=")
         key = key.strip()
@@ -123,6 +126,9 @@ def key_values(what: str, text: str, allowed: tuple[str, ...], forms: str) -> di
             raise ValueError(f"{what}: {shown}, allowed keys {', '.join(allowed)}; {forms}")
         if key in values:
             raise ValueError(f"{what}: {key} is given twice; {forms}")
+        if key in text_keys:
+            values[key] = raw.strip()
+            continue
         try:
             values[key] = float(raw)
         except ValueError:

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jointgym.evaluation.plots import Response, plot_responses  # noqa: E402
-from jointgym.evaluation.rollout import METRICS, RolloutResult, Trace  # noqa: E402
+from jointgym.evaluation.rollout import METRICS, RATIOS, RolloutResult, Trace  # noqa: E402
 from jointgym.evaluation.scenarios import Scenario  # noqa: E402
 from jointgym.outfiles import open_output, save_figure, write_json, write_text  # noqa: E402
 
@@ -35,6 +35,9 @@ def summarize(metrics: dict[str, np.ndarray]) -> dict[str, float | int | None]:
         "mean_force_mean": float(metrics["mean_force"].mean()),
         "stuck_fraction_mean": float(metrics["stuck_fraction"].mean()),
         "episodes": int(len(J)),
+        "J_p95": float(np.percentile(J, 95)),
+        "J_ci95": list(bootstrap_mean_interval(J)),
+        **{f"{ratio}_mean": float(metrics[ratio].mean()) for ratio in RATIOS if ratio in metrics},
     }
 
 
@@ -42,12 +45,32 @@ def check_finite(spec: str, scenarios: Sequence[Scenario], metrics: dict[str, np
     """``ValueError`` naming the first episode with a metric that is not finite (``t_1pct`` is NaN
     by definition when the energy never falls below 1 % of ``E_ref``)."""
     for name in METRICS:
-        if name == "t_1pct":
+        if name == "t_1pct" or name not in metrics:
             continue
         bad = np.flatnonzero(~np.isfinite(np.asarray(metrics[name], dtype=float)))
         if len(bad):
             raise ValueError(f"policy {spec} on scenario {scenarios[bad[0]].name}: {name} is not finite "
                              "(the run diverged); its rows were not written")
+
+
+#: seed of the bootstrap intervals (the same command gives the same interval)
+BOOTSTRAP_SEED = 0
+
+
+def bootstrap_mean_interval(
+    values: np.ndarray, level: float = 0.95, resamples: int = 2000
+) -> tuple[float, float]:
+    """A percentile-bootstrap interval of the mean of ``values`` (scipy.stats.bootstrap, seeded)."""
+    from scipy.stats import bootstrap
+
+    values = np.asarray(values, dtype=float)
+    if len(values) < 2 or np.ptp(values) == 0.0:
+        return float(values.mean()), float(values.mean())
+    result = bootstrap(
+        (values,), np.mean, confidence_level=level, n_resamples=resamples, method="percentile",
+        random_state=np.random.default_rng(BOOTSTRAP_SEED),
+    )
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 class EvaluationWriter:
