@@ -156,6 +156,32 @@ def test_a_planted_symlink_is_replaced_not_followed(command, outputs, tmp_path, 
         assert not (out / name).is_symlink() and (out / name).stat().st_size > 0, name
 
 
+def test_a_planted_link_to_a_folder_is_replaced_by_a_subfolder(tmp_path) -> None:
+    from jointgym.commands.common import CLIError, prepare_out_dir
+
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    (out / "TwoBeam-v0").symlink_to(elsewhere, target_is_directory=True)
+    with pytest.raises(CLIError, match="is a symbolic link; pass --force"):
+        prepare_out_dir(out / "TwoBeam-v0", inside=True)
+    sub = prepare_out_dir(out / "TwoBeam-v0", force=True, inside=True)
+    assert sub.is_dir() and not sub.is_symlink() and elsewhere.is_dir()
+
+
+def test_a_write_that_fails_midway_is_one_line(monkeypatch, tmp_path, capsys) -> None:
+    import errno
+
+    from jointgym import outfiles
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp_path / "run" / "summary.json"))
+
+    monkeypatch.setattr(outfiles, "write_text", full)
+    code, _, err = run_cli([*SIMULATE_FAST, "--out", str(tmp_path / "run")], capsys)
+    assert_one_line_error(code, err, "summary.json: No space left on device")
+
+
 def test_too_long_and_unwritable_out_are_one_line(tmp_path, capsys) -> None:
     too_long = tmp_path / ("x" * 300)
     code, _, err = run_cli([*SIMULATE_FAST, "--out", str(too_long / "run")], capsys)

@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from jointgym import cli
 from jointgym.agents.specs import parse_policy
 from jointgym.dynamics import ActiveLaw, Pulse, simulate_two_beam
+from jointgym.envs.tasks import task_kwargs
 from jointgym.evaluation.metrics import energy_fraction_integral
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import Scenario, check_scenarios, parse_scenario
@@ -64,8 +65,11 @@ def assert_finite_metrics(metrics: dict[str, np.ndarray]) -> None:
 
 
 POLICY_KEYS = {"paper": [], "zero": [], "k-law": ["K0", "K1", "K2"], "constant": ["N"],
-               "clipped-lqr": ["R"], "passive": ["k0", "k1", "alpha"], "bogus": ["x"]}
+               "clipped-lqr": ["R"], "clipped-lqg": ["R", "compensate"], "passive": ["k0", "k1", "alpha"],
+               "bogus": ["x"]}
 SHORT_EPISODE = {"T": 0.01}
+#: the task a policy is rolled out on: clipped-lqg reads sensors
+ROLLOUT_KWARGS = {"clipped-lqg": {**task_kwargs("jointgym/TwoBeamSensors-v0"), **SHORT_EPISODE}}
 
 
 @st.composite
@@ -82,7 +86,8 @@ def test_policy_specs(spec: str) -> None:
     policy = one_line_or(lambda: parse_policy(spec), ("policy spec", *POLICY_KEYS[name]))
     if policy is None:
         return
-    result = one_line_or(lambda: rollout(policy, [Scenario("paper", Pulse())], SHORT_EPISODE),
+    kwargs = ROLLOUT_KWARGS.get(name, SHORT_EPISODE)
+    result = one_line_or(lambda: rollout(policy, [Scenario("paper", Pulse())], kwargs),
                          tuple(POLICY_KEYS[name]))
     if result is not None:
         assert_finite_metrics(result.metrics)

@@ -171,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
     if len(tasks) == 1:
         folders = {tasks[0]: out}
     else:
-        folders = {task: prepare_out_dir(out / task_name(task), args.force) for task in tasks}
+        folders = {task: prepare_out_dir(out / task_name(task), args.force, inside=True) for task in tasks}
     started = time.perf_counter()
     ratios = {
         task: benchmark_task(task, folders[task], kwargs_of[task], budget, with_ppo and task == PPO_TASK)

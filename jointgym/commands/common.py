@@ -51,13 +51,20 @@ def check_out_dir(path: str | os.PathLike, force: bool = False) -> Path:
     return out
 
 
-def prepare_out_dir(path: str | os.PathLike, force: bool = False) -> Path:
+def prepare_out_dir(path: str | os.PathLike, force: bool = False, inside: bool = False) -> Path:
     """Create the folder ``path`` for a command's outputs and check it can be written.
 
     Refused as :func:`check_out_dir` refuses; with ``force`` the command's outputs replace files of
     the same names and other files stay. Every refusal is a :class:`CLIError` (one line, exit
     status 2): not a folder, not empty, a name too long, not writable.
+
+    :param inside: ``path`` is a subfolder the command makes inside ``--out``: a symlink of that
+        name is replaced by a real folder (removed only with ``force``), never written through
     """
+    if inside and Path(path).is_symlink():
+        if not force:
+            raise CLIError(f"--out: {path} is a symbolic link; pass --force to replace it")
+        Path(path).unlink()
     out = check_out_dir(path, force)
     try:
         out.mkdir(parents=True, exist_ok=True)
