@@ -1,5 +1,6 @@
 """The package's imports flow one way: dynamics -> envs -> agents -> training / evaluation -> paper
--> commands, with no import circle.
+-> commands (all above the base modules ``jointgym.jsonio`` and ``jointgym.outfiles``), with no
+import circle.
 
 Every import of a ``jointgym`` module counts, wherever it is written: at module level, inside a
 function (a lazy import), under ``if TYPE_CHECKING:`` (a type is a dependency too) and
@@ -19,7 +20,9 @@ PACKAGE = Path(__file__).resolve().parents[1] / "jointgym"
 
 #: subpackage -> layer; a module may import from its own layer or below. The package root
 #: (``jointgym/__init__.py``, which registers the environments) and ``jointgym.cli`` sit on top.
-LAYERS = {"dynamics": 0, "envs": 1, "agents": 2, "training": 3, "evaluation": 3, "paper": 4, "commands": 5}
+LAYERS = {"dynamics": 0, "envs": 1, "agents": 2, "training": 3, "evaluation": 3, "paper": 4, "commands": 5,
+          # the base every layer may use: the one JSON writer and the output-file opener (numpy only)
+          "jsonio": -1, "outfiles": -1}
 TOP = max(LAYERS.values()) + 1
 
 #: upward imports found on main (Dec 2026) in code other work is changing. Listed, not allowed: the
