@@ -12,6 +12,7 @@ from jointgym.dynamics import (
     PAPER_PULSE,
     ActiveLaw,
     JointCore,
+    LinearJointSystem,
     PassiveLaw,
     Pulse,
     SDOFParams,
@@ -142,6 +143,17 @@ def test_simulate_sdof_and_stepper():
         with pytest.raises(ValueError, match=r"^n_modes must be in \[1, 32\]"):
             TwoBeamParams(n_modes=n_modes)
         assert time.perf_counter() - start < 0.1
+    from jointgym.dynamics import _kernel
+    from jointgym.dynamics.params import MAX_MODES
+
+    assert MAX_MODES == _kernel.MAX_STATE // 4
+    big = TwoBeamModel(TwoBeamParams(n_modes=32)).system()
+    pad = lambda v: np.pad(v, [(0, 4)] * v.ndim)  # noqa: E731  a 33-mode-sized state
+    big = LinearJointSystem(pad(big.A) - np.pad(np.eye(4), [(128, 0)] * 2), pad(big.B), pad(big.D1),
+                            pad(big.D2), pad(big.P) + np.pad(np.eye(4), [(128, 0)] * 2), pad(big.Q),
+                            big.r, big.mu, big.kind)
+    with pytest.raises(ValueError, match="n_modes at most 32 per beam"):
+        JointCore(big, 1e-4, 2)
 
 
 def test_clip_normal_force():
