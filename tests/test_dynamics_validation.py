@@ -3,6 +3,8 @@ before any state changes; negative normal forces clipped to 0, NaN rejected."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from jointgym.dynamics import (
     PAPER_PULSE,
     ActiveLaw,
     JointCore,
+    LinearJointSystem,
     PassiveLaw,
     Pulse,
     SDOFParams,
@@ -133,8 +136,24 @@ def test_simulate_sdof_and_stepper():
         JointCore(system, 1e-4, 2, actuator_tau=-1.0)
     with pytest.raises(ValueError, match="^joint_stiffness must be >= 0"):
         TwoBeamModel().system(joint_stiffness=-1.0)
+    # more modes than the kernel takes are refused when the parameters are made, before any
+    # matrix is built (n_modes = 1000 used to take minutes and gigabytes before the kernel refused)
+    for n_modes in (33, 1000, 10**9):
+        start = time.perf_counter()
+        with pytest.raises(ValueError, match=r"^n_modes must be in \[1, 32\]"):
+            TwoBeamParams(n_modes=n_modes)
+        assert time.perf_counter() - start < 0.1
+    from jointgym.dynamics import _kernel
+    from jointgym.dynamics.params import MAX_MODES
+
+    assert MAX_MODES == _kernel.MAX_STATE // 4
+    big = TwoBeamModel(TwoBeamParams(n_modes=32)).system()
+    pad = lambda v: np.pad(v, [(0, 4)] * v.ndim)  # noqa: E731  a 33-mode-sized state
+    big = LinearJointSystem(pad(big.A) - np.pad(np.eye(4), [(128, 0)] * 2), pad(big.B), pad(big.D1),
+                            pad(big.D2), pad(big.P) + np.pad(np.eye(4), [(128, 0)] * 2), pad(big.Q),
+                            big.r, big.mu, big.kind)
     with pytest.raises(ValueError, match="n_modes at most 32 per beam"):
-        JointCore(TwoBeamModel(TwoBeamParams(n_modes=33)).system(), 1e-4, 2)
+        JointCore(big, 1e-4, 2)
 
 
 def test_clip_normal_force():

@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
-from tqdm import tqdm
-
-from jointgym.agents.specs import k_law_spec
-from jointgym.commands.evaluate import scenarios_from_args
+from jointgym.commands.common import CLIError
+from jointgym.commands.evaluate import env_kwargs_from_args, scenarios_from_args
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
-from jointgym.envs.tasks import TASK_IDS, task_kwargs
-from jointgym.evaluation.tuning import TUNING_SEED, TUNING_SPEC
+from jointgym.envs.tasks import TASK_IDS
+from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -35,12 +34,13 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from jointgym.agents.specs import k_law_spec
     from jointgym.evaluation.tuning import tune_k_law
 
-    scenarios = scenarios_from_args(args)
-    env_kwargs = task_kwargs(args.task)
-    if args.modes is not None:
-        env_kwargs["n_modes"] = check.positive_int("modes", args.modes)
+    env_kwargs = env_kwargs_from_args(args)
+    scenarios = scenarios_from_args(args, env_kwargs.get("n_modes", 1))
     budget = check.positive_int("max-evaluations", args.max_evaluations)
     with tqdm(total=budget, desc="tune-law", unit="eval", file=sys.stderr, leave=False) as bar:
 
@@ -49,6 +49,10 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(f"J={value:.4f}")
 
         tuned = tune_k_law(scenarios, env_kwargs, max_evaluations=budget, callback=report)
+    values = (tuned.J, tuned.start_J, tuned.K0, tuned.K1, tuned.K2)
+    if not all(math.isfinite(v) for v in values):
+        raise CLIError(f"the tuning produced a number that is not finite (mean J = {tuned.J:g}, "
+                       f"paper's law {tuned.start_J:g}); no spec is printed")
     print(f"K0 = {tuned.K0:.4g} N, K1 = {tuned.K1:.4g} N/m, K2 = {tuned.K2:.4g} N/(m/s): mean J = "
           f"{tuned.J:.5f} on {len(scenarios)} scenarios (paper's law: {tuned.start_J:.5f}; "
           f"{tuned.evaluations} evaluations)")
