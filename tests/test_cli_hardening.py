@@ -211,7 +211,7 @@ def test_too_long_and_unwritable_out_are_one_line(tmp_path, capsys) -> None:
     (["--pulse", "dur=0.0900316"], "the floor is 5 %"),  # beam 1's period: E_ref ~ 0
     (["--pulse", "beam=2,x=0.5,dur=0.2917025"], "the floor is 5 %"),  # beam 2's period
     (["--pulse", "amp=0", "--x0", "1e160,0,0,0"], "x0 must have every entry in"),
-    (["--modes", "1000"], "n_modes must be an integer >= 1 and <= 32"),
+    (["--modes", "1000"], "n_modes must be in [1, 32]"),
     (["--t-end", "1e300"], "t_end / dt must be at most"),
     (["--dt", "1e-300"], "t_end / dt must be at most"),
     (["--K2", "1e300"], "K2 must be in"),

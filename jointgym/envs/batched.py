@@ -39,7 +39,7 @@ from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
-from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
+from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, check_reference_energy
 from jointgym.envs.config import JointEnvConfig
 from jointgym.envs.episodes import draw_episodes, pulse_arrays
 from jointgym.envs.sensors import OUTPUT_POINTS, SensorRows, free_response_scales, readings, sensor_rows
@@ -324,6 +324,13 @@ class JointBatch:
                 "the scenario leaves no energy in the system (E_ref = 0): give a pulse with amp != 0 "
                 "or a nonzero options['x0']"
             )
+        if options and (options.get("pulse") is not None or options.get("x0") is not None):
+            # J divides by E_ref: a given pulse that cancels its own response (lasting about a
+            # period) is refused; drawn pulses come from the configured ranges (the default ones
+            # keep E_ref above 87 % of the pulse's peak energy)
+            check_reference_energy(
+                self.plant.base_system, episodes.x0, G, episodes.amp, episodes.dur, energy_ref
+            )
         self.core.reset(index, episodes.x0, G, episodes.amp, episodes.dur, episodes.mu, energy_ref)
         self._mu[index] = episodes.mu
         self.steps[index] = 0
@@ -363,7 +370,12 @@ class JointBatch:
         self.J = J.copy()
         if obs is None:
             obs = self._observe(
-                self._all, core.x, out[OUT_ENERGY], core.energy_ref, self._step_terms(out), rng,
+                self._all,
+                core.x,
+                out[OUT_ENERGY],
+                core.energy_ref,
+                self._step_terms(out),
+                rng,
                 out[self._reading_rows].T,
             )
         self._last_obs = obs
@@ -398,7 +410,12 @@ class JointBatch:
         self.J[0] = J
         if obs is None:
             obs = self._observe(
-                self._all, core.x, core.energy, core.energy_ref, self._step_terms(out), rng,
+                self._all,
+                core.x,
+                core.energy,
+                core.energy_ref,
+                self._step_terms(out),
+                rng,
                 out[self._reading_rows].T,
             )
         self._last_obs = obs

@@ -34,8 +34,10 @@ matrix), so readings are of order one for the default pulses (up to about 4 for 
 - ``obs="normalized"``, shape ``(4 n + 1,)``: ``(x / obs_scale) * sqrt(E_s / E)``, a direction of
   unit energy (every entry in [-1, 1]; the linear dynamics look the same at every amplitude),
   then ``log(E / E_ref)``. ``E`` is floored at ``1e-12 E_ref``.
-- ``obs="sensors"``, shape ``(6,)``: what collocated sensors read, ``y1 = w1(0.25 L1)``,
-  ``y2 = w2(0.75 L2)``, ``theta``, then their rates, each divided by its scale as above.
+- ``obs="sensors"``, shape ``(len(sensors),)``: physical readings (``sensors``), by default the
+  collocated ``y1 = w1(0.25 L1)``, ``y2 = w2(0.75 L2)``, ``theta`` and their rates, each divided
+  by a fixed scale: its peak after the paper's pulse with the joint free or locked
+  (:mod:`jointgym.envs.sensors`).
 
 ``obs_noise`` adds zero-mean Gaussian noise of that standard deviation (observation units) to
 every entry, drawn from the environment's ``np_random``.
@@ -91,7 +93,11 @@ naming it and its allowed range):
 - ``N_max = 500`` [N]; ``dt = 1e-3`` [s]; ``substeps = 10`` solver steps per ``dt`` (0.1 ms: the
   trajectory error stays within 0.5 % of the peak for the paper's pulse under constant, K2-law,
   random and bang-bang forces; ``benchmarks/env_substeps.py``); ``T = 1`` [s];
-- ``obs = "full" | "normalized" | "sensors"``; ``obs_noise = 0``;
+- ``obs = "full" | "normalized" | "sensors"``; ``sensors``: the readings of ``obs="sensors"``
+  from the catalogue of :mod:`jointgym.envs.sensors` (``theta``, ``theta_dot``, ``moment``,
+  ``disp:B:X``, ``vel:B:X``, ``acc:B:X``); ``obs_noise = 0`` (at most 10); ``obs_delay = 0``
+  (whole control periods; zeros until the episode has that many steps);
+- ``model_modes``: modes per beam of ``env.unwrapped.nominal_model`` (default ``n_modes``);
 - ``disturbance = "random" | "paper"``; ``beams = (1, 2)``; ``x_range = (0.1, 0.9)``;
   ``amp_range = (5, 50)`` [N]; ``dur_range = (0.002, 0.02)`` [s];
 - ``mu_range = None``: a ``(low, high)`` pair draws the friction coefficient uniformly per episode
@@ -104,7 +110,9 @@ naming it and its allowed range):
 
 ## Version History
 
-- v0: initial version.
+- v0: initial version. The realistic tasks ``jointgym/TwoBeamSensors-v0`` and
+  ``jointgym/TwoBeamField-v0`` are this environment with the settings of
+  :mod:`jointgym.envs.tasks`; every setting is in ``env.unwrapped.config``.
 """
 
 from __future__ import annotations
