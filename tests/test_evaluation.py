@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -123,9 +125,11 @@ def test_ppo_without_a_model_gives_a_clear_error(tmp_path) -> None:
     with pytest.raises(ValueError, match="no such file"):
         parse_policy(f"ppo:{tmp_path / 'missing'}")
     (tmp_path / "run").mkdir()
-    (tmp_path / "run" / "model.zip").write_bytes(b"not a zip")
-    (tmp_path / "run" / "policy.json").write_text('{"action": {"kind": "force"}}')
-    with pytest.raises(ValueError, match="model.zip: not a readable SB3 model"):
+    (tmp_path / "run" / "weights.pt").write_bytes(b"not a zip")
+    network = {"class": "MlpPolicy", "observation_shape": [4]}
+    description = {"action": {"kind": "force"}, "network": network}
+    (tmp_path / "run" / "policy.json").write_text(json.dumps(description))
+    with pytest.raises(ValueError, match="weights.pt: not a readable weights file"):
         parse_policy(f"ppo:{tmp_path / 'run'}")
     (tmp_path / "run" / "policy.json").write_text("{broken")
     with pytest.raises(ValueError, match="policy.json: corrupt"):

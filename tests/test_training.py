@@ -62,9 +62,9 @@ def test_train_saves_a_loadable_run(trained) -> None:
 def test_evaluator_reproduces_the_validation_J_of_training(trained) -> None:
     """The evaluator applies the training's observation statistics and action map: the saved
     policy scores exactly the final validation J that training logged."""
+    from jointgym.agents.trained import TrainedPolicy
     from jointgym.evaluation.rollout import rollout
     from jointgym.evaluation.scenarios import parse_scenario
-    from jointgym.training.policy import TrainedPolicy
     from jointgym.training.train import VALIDATION_SEED, VALIDATION_SPEC
 
     _, _, run = trained
@@ -83,8 +83,8 @@ def test_missing_normalisation_statistics_is_an_error(trained, tmp_path) -> None
     _, _, run = trained
     copy = tmp_path / "copy"
     shutil.copytree(run / "checkpoints" / "step_512", copy)
-    (copy / "vecnormalize.pkl").unlink()
-    with pytest.raises(ValueError, match="vecnormalize.pkl: missing"):
+    (copy / "obs_stats.npz").unlink()
+    with pytest.raises(ValueError, match="obs_stats.npz: missing"):
         parse_policy(f"ppo:{copy}")
 
 
@@ -115,7 +115,7 @@ def test_resume_continues_the_timestep_count(trained) -> None:
     assert code == 0
     meta = json.loads((root / "resumed" / "policy.json").read_text())
     assert meta["timesteps"] == 1536
-    from jointgym.training.policy import NORMALIZE_FILE
+    from jointgym.training.train import NORMALIZE_FILE
 
     def count(folder):
         import pickle
@@ -183,9 +183,9 @@ def test_lqr_additive_starts_at_clipped_lqr_and_can_press_where_it_does_not() ->
     """Zero action is exactly the clipped-LQR force; a positive action adds force even where
     clipped-LQR applies none (which the multiplicative residual cannot), in proportion to
     sqrt(E) (the problem is homogeneous in the amplitude)."""
+    from jointgym.agents.actions import ActionMap
     from jointgym.agents.lqr import clipped_normal_force, lqr_gain
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionMap
 
     base = make_sb3_vec_env("jointgym/TwoBeam-v0", 2, seed=0)
     system = base.system
@@ -204,8 +204,9 @@ def test_lqr_additive_starts_at_clipped_lqr_and_can_press_where_it_does_not() ->
 
 
 def test_reward_scale_multiplies_the_training_reward_only() -> None:
+    from jointgym.agents.actions import ActionMap
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionMap, VecActionParametrization
+    from jointgym.training.actions import VecActionParametrization
 
     rewards = []
     for scale in (1.0, 250.0):
@@ -240,8 +241,9 @@ def test_lqr_shaping_leaves_every_episode_return_unchanged(vectorised) -> None:
     return of a whole episode (which starts at rest) is the unshaped one, here for random actions."""
     import gymnasium as gym
 
+    from jointgym.agents.actions import ActionMap
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionMap, ActionParametrization, VecActionParametrization
+    from jointgym.training.actions import ActionParametrization, VecActionParametrization
 
     kwargs = {"obs": "normalized", "T": 0.05}
     returns, differs = [], []
@@ -283,8 +285,8 @@ def test_energy_scaled_critic_multiplies_the_network_by_the_energy_fraction(tmp_
     from stable_baselines3 import PPO
     from stable_baselines3.common.policies import ActorCriticPolicy
 
+    from jointgym.agents.networks import POLICY_NAME, EnergyScaledValuePolicy
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.networks import POLICY_NAME, EnergyScaledValuePolicy
 
     venv = make_sb3_vec_env("jointgym/TwoBeam-v0", 4, seed=0, obs="normalized")
     model = PPO(EnergyScaledValuePolicy, venv, n_steps=8, batch_size=8, seed=0, device="cpu")

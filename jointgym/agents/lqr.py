@@ -3,6 +3,8 @@ applied through friction only when friction can produce it (when it dissipates).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
@@ -14,11 +16,30 @@ from jointgym.dynamics.model import LinearJointSystem
 DEFAULT_R = 1e-4
 
 
-def lqr_gain(system: LinearJointSystem, R: float = DEFAULT_R) -> np.ndarray:
-    """``K`` of ``M_d = -K x`` minimising ``int (x^T P x + R M^2) dt`` for ``x' = A x + B M``."""
+@dataclass(frozen=True)
+class LQRSolution:
+    """The Riccati solution ``X`` of the LQR of ``x' = A x + B M`` with cost
+    ``int (x^T P x + R M^2) dt`` and its gain ``K = B^T X / R``.
+
+    :ivar gain: ``K`` of ``M_d = -K x``, shape (s,) [N m per state unit]
+    :ivar cost_to_go: ``X``, shape (s, s): ``x^T X x`` is the optimal cost from ``x`` [J s]
+    """
+
+    gain: np.ndarray
+    cost_to_go: np.ndarray
+
+
+def solve_lqr(system: LinearJointSystem, R: float = DEFAULT_R) -> LQRSolution:
+    """Solve the continuous algebraic Riccati equation of the joint's LQR once (``R`` > 0)."""
+    R = check.positive("R", R)
     B = system.B[:, None]
     X = solve_continuous_are(system.A, B, system.P, np.array([[R]]))
-    return (B.T @ X / R)[0]
+    return LQRSolution(gain=(B.T @ X / R)[0], cost_to_go=X)
+
+
+def lqr_gain(system: LinearJointSystem, R: float = DEFAULT_R) -> np.ndarray:
+    """``K`` of ``M_d = -K x`` minimising ``int (x^T P x + R M^2) dt`` for ``x' = A x + B M``."""
+    return solve_lqr(system, R).gain
 
 
 def clipped_normal_force(x: np.ndarray, gain: np.ndarray, system: LinearJointSystem) -> np.ndarray:

@@ -9,8 +9,9 @@ from pathlib import Path
 from jointgym.commands.common import CLIError
 from jointgym.dynamics import validation as check
 
-DEFAULT_ENV = "jointgym/TwoBeam-v0"
-RUN_MARKERS = ("policy.json", "model.zip", "config.yml", "eval.csv")
+#: what makes a folder hold a run (results to keep): a saved policy or checkpoint. A train that
+#: fails before saving one leaves only config.yml, eval.csv and tb/, and the retry goes ahead.
+RUN_MARKERS = ("policy.json", "model.zip", "weights.pt", "checkpoints", "best", "seeds.json")
 
 
 def _count(text: str) -> int:
@@ -24,20 +25,41 @@ def _count(text: str) -> int:
     return int(value)
 
 
+def _seeds(text: str) -> list[int]:
+    """``0,1,2``: distinct whole numbers >= 0."""
+    try:
+        seeds = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seeds like 0,1,2, got {text!r}") from None
+    if any(seed < 0 for seed in seeds) or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"expected distinct seeds >= 0, got {text!r}")
+    return seeds
+
+
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p = subparsers.add_parser(
         name,
         help="train PPO (stable-baselines3) on the batched environments",
         description="Train PPO from an rl-baselines3-zoo format config (default: the shipped "
-        "jointgym/training/configs/ppo.yml) into runs/<env>_<n>/ (or --out).",
+        "jointgym/training/configs/ppo.yml) into runs/<env>_<n>/ (or --out). The run folder holds "
+        "the policy as data (policy.json, weights.pt, obs_stats.npz: what evaluate loads, running no "
+        "code) and SB3's own model.zip and vecnormalize.pkl (pickles, for --resume).",
     )
     p.add_argument("--config", default=None, help="YAML hyperparameters keyed by env id")
-    p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
+    p.add_argument("--env", default=None, help="env id: the config entry to train (default: the "
+                   "config's only entry)")
     p.add_argument("--timesteps", type=_count, default=None, help="total timesteps, e.g. 2e5 (config)")
     p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: config)")
     p.add_argument("--seed", type=int, default=0, help="seed of PPO and the envs (default 0)")
+    p.add_argument("--seeds", type=_seeds, default=None, metavar="K,K,..",
+                   help="one run per seed into OUT/seed_<k>/, then OUT/seeds.json (instead of --seed)")
+    p.add_argument("--jobs", type=int, default=1, help="with --seeds: runs at once, in processes (1)")
+    p.add_argument("--torch-threads", type=int, default=1,
+                   help="torch threads per run (default 1: more stall small-network PPO)")
     p.add_argument("--out", default=None, help="run folder (default runs/<env>_<n>/)")
-    p.add_argument("--resume", default=None, metavar="CHECKPOINT", help="continue from a checkpoint folder")
+    p.add_argument("--resume", default=None, metavar="CHECKPOINT",
+                   help="continue from a checkpoint folder. This unpickles its SB3 files (model.zip, "
+                   "vecnormalize.pkl), which can run code: resume only from a folder you trust")
     p.add_argument("--force", action="store_true", help="train into a folder that already holds a run")
     p.add_argument("--eval-freq", type=int, default=50_000, help="validation J every N steps (50000)")
     p.add_argument("--checkpoint-freq", type=int, default=200_000, help="checkpoint every N steps (200000)")
@@ -52,8 +74,10 @@ def _check_resume(checkpoint: Path, config) -> None:
         raise CLIError(f"--resume {checkpoint}: not a checkpoint (needs {', '.join(needed)})")
     try:
         meta = json.loads(meta_path.read_text())
-    except json.JSONDecodeError:
+    except (UnicodeDecodeError, json.JSONDecodeError):
         raise CLIError(f"--resume {checkpoint}: policy.json is corrupt") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("env_kwargs", {}), dict):
+        raise CLIError(f"--resume {checkpoint}: policy.json is corrupt (not a run's description)")
     if meta.get("env_id") != config.env_id:
         raise CLIError(f"--resume {checkpoint}: checkpoint is for env {meta.get('env_id')!r}, "
                        f"config is for {config.env_id!r}")
@@ -67,23 +91,13 @@ def _check_resume(checkpoint: Path, config) -> None:
                        f"differs from the config's {config.action}")
 
 
-def run(args: argparse.Namespace) -> int:
-    from jointgym.training.config import ConfigError, load_config
-    from jointgym.training.train import next_run_dir, train
+def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
+    """The run folder (or seeds folder), refused if it holds a run that is not being resumed."""
+    from jointgym.agents.trained import seed_dir
+    from jointgym.training.train import next_run_dir
 
-    try:
-        config = load_config(args.config, args.env)
-    except ConfigError as error:
-        raise CLIError(str(error)) from None
-    if args.timesteps is not None:
-        config.n_timesteps = check.positive_int("timesteps", args.timesteps)
-    if args.n_envs is not None:
-        config.n_envs = check.positive_int("n-envs", args.n_envs)
-    eval_freq = check.positive_int("eval-freq", args.eval_freq)
-    checkpoint_freq = check.positive_int("checkpoint-freq", args.checkpoint_freq)
-    resume = Path(args.resume) if args.resume else None
+    default_run = None
     if resume is not None:
-        _check_resume(resume, config)
         if resume.parent.name == "checkpoints":
             default_run = resume.parents[1]
         elif resume.name == "best":
@@ -92,21 +106,63 @@ def run(args: argparse.Namespace) -> int:
             default_run = resume
     if args.out:
         run_dir = Path(args.out)
-    elif resume is not None:
+    elif default_run is not None:
         run_dir = default_run
     else:
         run_dir = next_run_dir(Path("runs"), config.env_id)
     if run_dir.exists() and not run_dir.is_dir():
         raise CLIError(f"--out {run_dir}: exists and is not a folder")
-    holds_run = run_dir.is_dir() and any((run_dir / m).exists() for m in RUN_MARKERS)
-    own_run = resume is not None and run_dir.resolve() == default_run.resolve()
+    folders = [run_dir] if args.seeds is None else [run_dir, *(seed_dir(run_dir, k) for k in args.seeds)]
+    holds_run = any(folder.is_dir() and any((folder / m).exists() for m in RUN_MARKERS) for folder in folders)
+    own_run = default_run is not None and run_dir.resolve() == default_run.resolve()
     if holds_run and not own_run and not args.force:
         hint = "it is not the checkpoint's own run" if resume is not None else "pass --resume CHECKPOINT"
         raise CLIError(f"--out {run_dir}: already holds a run ({hint}); pass --force to train into it")
+    return run_dir
+
+
+def run(args: argparse.Namespace) -> int:
+    from jointgym.training.config import ConfigError, check_rollout, load_config
+    from jointgym.training.train import TrainingError, train
+
     try:
-        meta = train(config, run_dir, seed=args.seed, resume=resume, eval_freq=eval_freq,
-                     checkpoint_freq=checkpoint_freq, progress_bar=not args.no_progress)
+        config = load_config(args.config, args.env)
+        if args.timesteps is not None:
+            config.n_timesteps = check.positive_int("timesteps", args.timesteps)
+        if args.n_envs is not None:
+            config.n_envs = check.positive_int("n-envs", args.n_envs)
+            check_rollout(config.n_envs, config.ppo_kwargs.get("n_steps", 2048))
     except ConfigError as error:
+        raise CLIError(str(error)) from None
+    eval_freq = check.positive_int("eval-freq", args.eval_freq)
+    checkpoint_freq = check.positive_int("checkpoint-freq", args.checkpoint_freq)
+    torch_threads = check.positive_int("torch-threads", args.torch_threads)
+    jobs = check.positive_int("jobs", args.jobs)
+    if args.seeds is not None and args.resume:
+        raise CLIError("--seeds trains fresh runs; resume each seed's run with --resume on its own")
+    if jobs > 1 and args.seeds is None:
+        raise CLIError("--jobs needs --seeds (one process per seed)")
+    resume = Path(args.resume) if args.resume else None
+    if resume is not None:
+        _check_resume(resume, config)
+    run_dir = _out_dir(args, config, resume)
+    options = {"eval_freq": eval_freq, "checkpoint_freq": checkpoint_freq, "torch_threads": torch_threads,
+               "progress_bar": not args.no_progress}
+    try:
+        if args.seeds is not None:
+            from jointgym.training.seeds import train_seeds
+
+            run_dir.mkdir(parents=True, exist_ok=True)
+            summary = train_seeds(config, run_dir, args.seeds, jobs, **options)
+            for seed in args.seeds:
+                entry = summary["runs"][str(seed)]
+                print(f"seed {seed}: {entry['timesteps']} steps in {entry['wall_time_s']:.0f} s, "
+                      f"validation J = {entry['final_validation_J']:.4f}")
+            print(f"trained {len(args.seeds)} seeds in {summary['wall_time_s']:.0f} s "
+                  f"-> {run_dir}/seeds.json")
+            return 0
+        meta = train(config, run_dir, seed=args.seed, resume=resume, **options)
+    except (ConfigError, TrainingError) as error:
         raise CLIError(str(error)) from None
     except KeyboardInterrupt:
         return 130

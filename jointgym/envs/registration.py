@@ -6,6 +6,11 @@ works after the import, ``gymnasium.make("jointgym:jointgym/TwoBeam-v0")`` works
 ``--gym-packages jointgym`` finds the ids. Gymnasium 1.x no longer loads ``gymnasium.envs``
 entry-point plugins, so nothing relies on one.
 
+``jointgym/TwoBeam-normalized-v0`` is ``TwoBeam-v0`` with ``obs="normalized"`` by default (the
+naming of Atari's ``-ram`` observation variants): a training config keyed by it needs no
+``env_kwargs`` to get the observation its policy is built for, which matters under
+rl-baselines3-zoo, whose evaluation env does not receive the config's ``env_kwargs``.
+
 No ``max_episode_steps`` is registered: the environments truncate themselves when ``t`` reaches
 ``T`` (a ``TimeLimit`` of a fixed step count would disagree with a non-default ``T`` or ``dt``).
 """
@@ -14,16 +19,21 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-ENV_IDS = ("jointgym/TwoBeam-v0", "jointgym/SDOFJoint-v0")
+ENV_IDS = ("jointgym/TwoBeam-v0", "jointgym/TwoBeam-normalized-v0", "jointgym/SDOFJoint-v0")
 
+_TWO_BEAM = ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv")
 _ENTRY_POINTS = {
-    "jointgym/TwoBeam-v0": ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv"),
+    "jointgym/TwoBeam-v0": _TWO_BEAM,
+    "jointgym/TwoBeam-normalized-v0": _TWO_BEAM,
     "jointgym/SDOFJoint-v0": ("jointgym.envs.sdof:SDOFJointEnv", "jointgym.envs.sdof:SDOFJointVectorEnv"),
 }
+#: the defaults an id sets (``gymnasium.make(id, **kwargs)`` overrides them)
+_DEFAULT_KWARGS = {"jointgym/TwoBeam-normalized-v0": {"obs": "normalized"}}
 
 
 def register_envs() -> None:
     """Register every jointgym environment once (later calls do nothing)."""
     for env_id, (entry_point, vector_entry_point) in _ENTRY_POINTS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point)
+            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point,
+                     kwargs=dict(_DEFAULT_KWARGS.get(env_id, {})))

@@ -1,38 +1,19 @@
-"""Action parametrisations: how a policy's action in [-1, 1] becomes the env's normal force [N].
+"""Training wrappers for the action parametrisations of :mod:`jointgym.agents.actions`:
+:class:`VecActionParametrization` over stable-baselines3's VecEnv (what ``jointgym train`` uses)
+and :class:`ActionParametrization` over a single env (rl-baselines3-zoo's ``env_wrapper``).
 
-Each is a pure function of the action and the physical modal state, wrapped over the env's
-newtons by :class:`VecActionParametrization` (stable-baselines3 VecEnv) and
-:class:`VectorActionParametrization` (Gymnasium vector env, used by the evaluator):
+Two options shape the training reward only (evaluation always scores the unscaled, unshaped J):
 
-* ``force``: ``N = (a + 1) / 2 * N_max`` (raw newtons, rescaled).
-* ``damping-gain``: an equivalent viscous gain ``c = (a + 1) / 2 * c_max`` [N/(m/s)],
-  ``N = c r |theta_dot|`` — the paper's law with a state-dependent ``K2``.
-* ``residual``: ``N = N_paper * B^a`` with ``N_paper = 6000 r |theta_dot|``: the paper's law
-  scaled up or down by a factor in [1/B, B] (``res_base = B``, default 4); a zero action is the
-  paper's law.
-* ``lqr-residual``: ``N = N_lqr * 4^a`` with ``N_lqr`` the clipped-LQR force
-  (:mod:`jointgym.agents.lqr`): a zero action is the clipped-optimal baseline.
-* ``lqr-additive``: ``N = N_lqr + a * add_frac * N_top`` with ``N_top = |K| sqrt(2 E) / (mu r)``
-  the largest unclipped LQR force at the current stored energy ``E`` (``|K|`` the norm of the gain
-  in the energy metric, ``E = x^T P x / 2``): unlike the multiplicative residual it can press
-  where clipped-LQR applies no force, and it scales with the amplitude as the dynamics do (the
-  problem is homogeneous); a zero action is the clipped-optimal baseline.
-* ``stick-fraction``: ``N = (a + 1) / 2 * f_max * N_stick`` with ``N_stick = |M*| / (mu r)`` the
-  normal force that stops the slip by the end of the control period (from the free response over
-  one period, nominal ``mu``); the policy chooses how much of it to apply.
+``reward_scale`` multiplies the training reward by a constant: the env's per-step reward is ~1e-3
+E/E_ref, too small for the value function's default initialisation and learning rate.
 
-All are clipped to ``[0, N_max]``.
-
-``reward_scale`` (a wrapper option, not part of the map) multiplies the training reward by a
-constant: the env's per-step reward is ~1e-3 E/E_ref, too small for the value function's
-default initialisation and learning rate. ``lqr_shaping = w`` (a wrapper option) adds the
-potential-based shaping term ``Phi(x_{t+1}) - Phi(x_t)`` with ``Phi(x) = -w x^T X x / (2 E_ref T)``,
-``x^T X x`` the LQR cost-to-go (``jointgym.agents.lqr``, about ``2 int E dt`` from ``x`` on) and
-``Phi = 0`` at the end of an episode: every episode's return is unchanged (the terms telescope
-to ``Phi(x_T) - Phi(x_0) = 0``, the episode starting at rest), so the optimal policy is the same,
-but each step's reward now says how much worse than the LQR cost-to-go the step did, which takes
-most of the variance (and, with a learned value, the bias) out of the advantages.
-Evaluation always scores the unscaled, unshaped J.
+``lqr_shaping = w`` adds the potential-based shaping term ``Phi(x_{t+1}) - Phi(x_t)`` with
+``Phi(x) = -w x^T X x / (2 E_ref T)``, ``x^T X x`` the LQR cost-to-go (``jointgym.agents.lqr``,
+about ``2 int E dt`` from ``x`` on) and ``Phi = 0`` at the end of an episode: every episode's
+return is unchanged (the terms telescope to ``Phi(x_T) - Phi(x_0) = 0``, the episode starting at
+rest), so the optimal policy is the same, but each step's reward now says how much worse than the
+LQR cost-to-go the step did, which takes most of the variance (and, with a learned value, the
+bias) out of the advantages.
 """
 
 from __future__ import annotations
@@ -43,114 +24,21 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
+from jointgym.agents.actions import UNIT_BOX, ActionMap, physical_state
+from jointgym.agents.lqr import solve_lqr
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.fixed_step import ZOHStepper
-from jointgym.dynamics.model import LinearJointSystem
-
-ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction", "lqr-residual", "lqr-additive")
-#: wrapper options that are not parameters of :class:`ActionMap`
-WRAPPER_ONLY = ("kind", "repeat", "reward_scale", "lqr_shaping")
-PAPER_K2 = 6000.0
 
 
-class ActionMap:
-    """Map actions in [-1, 1] to normal forces [N] for one parametrisation.
-
-    :param kind: one of :data:`ACTION_KINDS`
-    :param system: the linear model (``D2``, ``r``, nominal ``mu``)
-    :param N_max: largest normal force [N]
-    :param dt: control period [s] (for ``stick-fraction``)
-    :param c_max: largest damping gain [N/(m/s)] (``damping-gain``)
-    :param f_max: largest fraction of the sticking force (``stick-fraction``)
-    :param add_frac: fraction of ``N_top`` a unit action adds (``lqr-additive``)
-    :param res_base: largest factor on the paper's law (``residual``), > 1
-    """
-
-    def __init__(
-        self,
-        kind: str,
-        system: LinearJointSystem,
-        N_max: float,
-        dt: float,
-        c_max: float = 16000.0,
-        f_max: float = 1.0,
-        add_frac: float = 0.5,
-        res_base: float = 4.0,
-    ) -> None:
-        if kind not in ACTION_KINDS:
-            raise ValueError(f"action must be one of {', '.join(ACTION_KINDS)}, got {kind!r}")
-        self.kind = kind
-        self.system = system
-        self.N_max = check.positive("N_max", N_max)
-        self.c_max = check.positive("c_max", c_max)
-        self.f_max = check.positive("f_max", f_max)
-        self.add_frac = check.positive("add_frac", add_frac)
-        if not np.isfinite(res_base) or res_base <= 1.0:
-            raise ValueError(f"res_base must be a finite number > 1, got {res_base}")
-        self.res_base = float(res_base)
-        if kind in ("lqr-residual", "lqr-additive"):
-            from jointgym.agents.lqr import lqr_gain
-
-            self._lqr_gain = lqr_gain(system)
-            # max of |K x| over x^T P x = 2E is |P^-1/2 K| sqrt(2E)
-            self._gain_norm = float(np.sqrt(self._lqr_gain @ np.linalg.solve(system.P, self._lqr_gain)))
-        if kind == "stick-fraction":
-            stepper = ZOHStepper(system, dt)
-            self._rate_row = system.D2 @ stepper.Phi
-            self._per_newton = abs(stepper.g_M) * system.mu * system.r
-
-    def to_newtons(self, action: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Normal forces (E,) for actions (E, 1) or (E,) and physical states (E, s)."""
-        a = np.clip(np.asarray(action, dtype=float).reshape(len(x), -1)[:, 0], -1.0, 1.0)
-        level = 0.5 * (a + 1.0)
-        sys = self.system
-        if self.kind == "force":
-            force = level * self.N_max
-        elif self.kind == "damping-gain":
-            force = level * self.c_max * sys.r * np.abs(x @ sys.D2)
-        elif self.kind == "residual":
-            force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * self.res_base**a
-        elif self.kind == "lqr-residual":
-            from jointgym.agents.lqr import clipped_normal_force
-
-            force = clipped_normal_force(x, self._lqr_gain, sys) * 4.0**a
-        elif self.kind == "lqr-additive":
-            from jointgym.agents.lqr import clipped_normal_force
-
-            top = self._gain_norm * np.sqrt(2.0 * sys.linear_energy(x)) / (sys.mu * sys.r)
-            force = clipped_normal_force(x, self._lqr_gain, sys) + a * self.add_frac * top
-        else:
-            force = level * self.f_max * np.abs(x @ self._rate_row) / self._per_newton
-        return np.clip(force, 0.0, self.N_max)
-
-
-def lqr_cost_to_go(system: LinearJointSystem) -> np.ndarray:
-    """``X`` with ``x^T X x`` the LQR cost ``int (x^T P x + R M^2) dt`` from ``x`` [J s]."""
-    from scipy.linalg import solve_continuous_are
-
-    from jointgym.agents.lqr import DEFAULT_R
-
-    return solve_continuous_are(system.A, system.B[:, None], system.P, np.array([[DEFAULT_R]]))
+def lqr_cost_to_go(action_map: ActionMap) -> np.ndarray:
+    """``X`` with ``x^T X x`` the LQR cost ``int (x^T P x + R M^2) dt`` from ``x`` [J s]: the
+    Riccati solution the action map already holds (``lqr-*`` kinds), else solved for its model."""
+    return (action_map.lqr or solve_lqr(action_map.system)).cost_to_go
 
 
 def shaping_potential(batch: Any, x: np.ndarray, cost_to_go: np.ndarray, weight: float) -> np.ndarray:
     """``Phi = -w x^T X x / (2 E_ref T)`` of a jointgym batch's envs (reward units), shape (E,)."""
     cost = np.einsum("ei,ij,ej->e", x, cost_to_go, x)
     return -weight * cost / (2.0 * batch.core.energy_ref * batch.T)
-
-
-def map_params(action: dict[str, Any]) -> dict[str, Any]:
-    """The :class:`ActionMap` keyword arguments of a config's ``action`` entry."""
-    return {k: v for k, v in action.items() if k not in WRAPPER_ONLY}
-
-
-UNIT_BOX = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
-
-
-def physical_state(env: Any) -> np.ndarray:
-    """The modal state (E, s) of a jointgym vector env or SB3 adapter."""
-    base = getattr(env, "unwrapped", env)
-    return base.state
 
 
 class VecActionParametrization(VecEnvWrapper):
@@ -173,7 +61,7 @@ class VecActionParametrization(VecEnvWrapper):
         self.repeat = check.positive_int("repeat", repeat)
         self.reward_scale = check.positive("reward_scale", reward_scale)
         self.lqr_shaping = check.nonnegative("lqr_shaping", lqr_shaping)
-        self._cost_to_go = lqr_cost_to_go(action_map.system) if self.lqr_shaping else None
+        self._cost_to_go = lqr_cost_to_go(action_map) if self.lqr_shaping else None
         steps = int(getattr(base, "max_episode_steps", repeat))
         if steps % self.repeat:
             raise ValueError(f"repeat must divide the episode's {steps} steps, got {repeat}")
@@ -204,25 +92,11 @@ class VecActionParametrization(VecEnvWrapper):
         return obs, (total * self.reward_scale).astype(np.float32), dones, infos
 
 
-class VectorActionParametrization(gym.vector.VectorActionWrapper):
-    """A Gymnasium vector env whose actions in [-1, 1] are mapped to newtons."""
-
-    def __init__(self, env: gym.vector.VectorEnv, action_map: ActionMap) -> None:
-        super().__init__(env)
-        self.action_map = action_map
-        self.single_action_space = UNIT_BOX
-        self.action_space = gym.vector.utils.batch_space(UNIT_BOX, env.num_envs)
-
-    def actions(self, actions: np.ndarray) -> np.ndarray:
-        force = self.action_map.to_newtons(actions, physical_state(self.env))
-        return force.astype(np.float32)[:, None]
-
-
 class ActionParametrization(gym.ActionWrapper):
     """Single-env version (rl-baselines3-zoo's ``env_wrapper``): actions in [-1, 1] -> newtons.
 
     :param kind: one of :data:`ACTION_KINDS`; ``c_max``, ``f_max``, ``add_frac`` as in
-        :class:`ActionMap`
+        :class:`jointgym.agents.actions.ActionMap`
     :param reward_scale: constant factor on the reward (training only)
     :param lqr_shaping: weight of the potential-based shaping term (module docstring)
     """
@@ -235,7 +109,7 @@ class ActionParametrization(gym.ActionWrapper):
         self.action_space = UNIT_BOX
         self.reward_scale = check.positive("reward_scale", reward_scale)
         self.lqr_shaping = check.nonnegative("lqr_shaping", lqr_shaping)
-        self._cost_to_go = lqr_cost_to_go(base.system) if self.lqr_shaping else None
+        self._cost_to_go = lqr_cost_to_go(self.action_map) if self.lqr_shaping else None
 
     def _potential(self) -> float:
         base = self.env.unwrapped

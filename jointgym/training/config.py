@@ -4,12 +4,16 @@ A file maps env ids to hyperparameters; besides PPO's own arguments it takes the
 ``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, ``env_kwargs``, ``env_wrapper`` and
 ``policy_kwargs`` (a Python ``dict(...)`` expression, as in the zoo). The action parametrisation is
 the zoo-style ``env_wrapper`` ``jointgym.training.actions.ActionParametrization`` with a ``kind``.
+``env_kwargs`` are applied on top of the defaults the env id registers (so an entry for
+``jointgym/TwoBeam-normalized-v0`` needs none for its observation). Every value is checked here,
+before anything is built: a problem is one :class:`ConfigError` naming the key.
 """
 
 from __future__ import annotations
 
 import ast
 import inspect
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,8 +21,9 @@ from typing import Any
 import yaml
 from stable_baselines3 import PPO
 
-from jointgym.training.actions import ACTION_KINDS
-from jointgym.training.networks import POLICY_NAME as ENERGY_POLICY
+from jointgym.agents.actions import ACTION_KINDS, ACTION_OPTIONS
+from jointgym.agents.networks import NETWORK_CLASSES, check_policy_kwargs
+from jointgym.agents.networks import POLICY_NAME as ENERGY_POLICY
 
 SHIPPED_CONFIG = Path(__file__).resolve().parent / "configs" / "ppo.yml"
 WRAPPER_NAME = "jointgym.training.actions.ActionParametrization"
@@ -36,6 +41,18 @@ _BOOL_KEYS = {"use_sde", "normalize_advantage"}
 
 
 _SCHEDULE_KEYS = {"learning_rate", "clip_range"}
+#: allowed ranges (inclusive) of the numeric PPO keys; a key not listed takes any finite value
+_RANGES = {
+    "learning_rate": (1e-12, 1.0), "gamma": (0.0, 1.0), "gae_lambda": (0.0, 1.0), "ent_coef": (0.0, 1e3),
+    "vf_coef": (0.0, 1e3), "max_grad_norm": (1e-12, 1e12), "target_kl": (1e-12, 1e3),
+    "clip_range": (1e-12, 1e3), "clip_range_vf": (1e-12, 1e3), "n_steps": (1, 1_000_000),
+    "batch_size": (2, 10_000_000), "n_epochs": (1, 10_000), "sde_sample_freq": (-1, 1_000_000),
+    "stats_window_size": (1, 1_000_000), "n_timesteps": (1, 10**12), "n_envs": (1, 16384),
+}
+#: the largest rollout buffer, n_envs * n_steps transitions (memory and minutes beyond it)
+MAX_ROLLOUT = 10_000_000
+#: the old module path of the energy-scaled policy, still accepted in configs
+_LEGACY_POLICY_NAMES = {"jointgym.training.networks.EnergyScaledValuePolicy": ENERGY_POLICY}
 
 
 @dataclass(frozen=True)
@@ -73,17 +90,23 @@ class TrainConfig:
 
 
 def _number(key: str, value: Any, kind: type) -> Any:
+    """``value`` as ``kind`` (bool, int or float), finite and in ``_RANGES[key]`` if listed."""
     if kind is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"config key {key!r} must be true or false, got {value!r}")
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"config key {key!r} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"config key {key!r} must be a finite number, got {value!r}")
     if kind is int:
         if float(value) != int(value):
             raise ConfigError(f"config key {key!r} must be an integer, got {value!r}")
-        return int(value)
-    return float(value)
+        value = int(value)
+    low, high = _RANGES.get(key, (-math.inf, math.inf))
+    if not low <= value <= high:
+        raise ConfigError(f"config key {key!r} must be in [{low:g}, {high:g}], got {value!r}")
+    return kind(value)
 
 
 def _parse_normalize(value: Any) -> dict[str, Any]:
@@ -96,18 +119,24 @@ def _parse_normalize(value: Any) -> dict[str, Any]:
             raise ConfigError(f"config key 'normalize' must be a bool or a dict, got {value!r}") from None
     if not isinstance(value, dict):
         raise ConfigError(f"config key 'normalize' must be a bool or a dict, got {value!r}")
-    allowed = {"norm_obs", "norm_reward", "gamma", "clip_obs", "clip_reward", "epsilon"}
-    for key in value:
-        if key not in allowed:
-            raise _unknown(f"normalize.{key}", allowed)
-    return dict(value)
+    kinds = {"norm_obs": bool, "norm_reward": bool, "gamma": float, "clip_obs": float, "clip_reward": float,
+             "epsilon": float}
+    checked: dict[str, Any] = {}
+    for key, item in value.items():
+        if key not in kinds:
+            raise _unknown(f"normalize.{key}", set(kinds))
+        checked[key] = _number(f"normalize.{key}", item, kinds[key])
+        if kinds[key] is float and not (0.0 <= checked[key] <= 1.0 if key == "gamma" else checked[key] > 0):
+            raise ConfigError(f"config key 'normalize.{key}' must be "
+                              f"{'in [0, 1]' if key == 'gamma' else '> 0'}, got {item!r}")
+    return checked
 
 
 def _parse_policy_kwargs(value: Any) -> dict[str, Any]:
     if value is None:
         return {}
     if isinstance(value, dict):
-        return dict(value)
+        return _checked_policy_kwargs(value)
     if not isinstance(value, str):
         raise ConfigError(f"config key 'policy_kwargs' must be a dict(...) string, got {value!r}")
     try:
@@ -124,14 +153,14 @@ def _parse_policy_kwargs(value: Any) -> dict[str, Any]:
             raise ConfigError("config key 'policy_kwargs' may only use dict(...) and literals")
     code = compile(tree, "<policy_kwargs>", "eval")
     result = eval(code, {"__builtins__": {}}, {"dict": dict, "list": list})  # noqa: S307
-    if not isinstance(result, dict):
-        raise ConfigError("config key 'policy_kwargs' must evaluate to a dict")
-    allowed = {"net_arch", "log_std_init", "ortho_init", "squash_output", "full_std", "use_expln",
-               "activation_fn_name"}
-    for key in result:
-        if key not in allowed:
-            raise _unknown(f"policy_kwargs.{key}", allowed)
-    return result
+    return _checked_policy_kwargs(result)
+
+
+def _checked_policy_kwargs(value: Any) -> dict[str, Any]:
+    try:
+        return check_policy_kwargs(value, "config ")
+    except ValueError as error:
+        raise ConfigError(str(error)) from None
 
 
 def _parse_wrapper(value: Any) -> dict[str, Any]:
@@ -144,7 +173,7 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
     if name != WRAPPER_NAME or not isinstance(kwargs, dict):
         raise ConfigError(f"config key 'env_wrapper' must be {WRAPPER_NAME} with kind=..., got {item!r}")
-    allowed = {"kind", "c_max", "f_max", "add_frac", "res_base", "repeat", "reward_scale", "lqr_shaping"}
+    allowed = {"kind", *ACTION_OPTIONS}
     for key in kwargs:
         if key not in allowed:
             raise _unknown(f"env_wrapper.{key}", allowed)
@@ -161,11 +190,23 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
                 raise ConfigError("config key 'env_wrapper.repeat' must be >= 1")
         elif key != "kind":
             action[key] = _number(f"env_wrapper.{key}", value, float)
+    try:  # the map's own checks (res_base > 1, positive gains, ...), named by their config key
+        from jointgym.agents.actions import ActionMap, map_params
+
+        ActionMap.check_params(**map_params(action))
+    except ValueError as error:
+        raise ConfigError(f"config key 'env_wrapper': {error}") from None
     return action
 
 
-def parse_config(data: dict[str, Any], env_id: str) -> TrainConfig:
-    """Validate the hyperparameters of ``env_id`` in a zoo-format mapping."""
+def parse_config(data: dict[str, Any], env_id: str | None = None) -> TrainConfig:
+    """Validate the hyperparameters of ``env_id`` in a zoo-format mapping (``None``: its only entry)."""
+    if env_id is None and isinstance(data, dict) and len(data) == 1:
+        env_id = next(iter(data))
+    if env_id is None:
+        known = ", ".join(map(str, data)) if isinstance(data, dict) else "none"
+        raise ConfigError(f"config has {'several entries' if isinstance(data, dict) and data else 'no entry'}"
+                          f" (entries: {known or 'none'}); pick one with --env")
     if not isinstance(data, dict) or env_id not in data:
         known = ", ".join(data) if isinstance(data, dict) else "none"
         raise ConfigError(f"config has no entry for env {env_id!r} (entries: {known})")
@@ -195,26 +236,49 @@ def parse_config(data: dict[str, Any], env_id: str) -> TrainConfig:
             raise ConfigError(f"config key {key!r} is not supported by jointgym train")
     n_timesteps = _number("n_timesteps", entry.get("n_timesteps", 1_000_000), int)
     n_envs = _number("n_envs", entry.get("n_envs", 8), int)
-    if n_timesteps < 1 or n_envs < 1:
-        raise ConfigError("config keys 'n_timesteps' and 'n_envs' must be >= 1")
+    check_rollout(n_envs, ppo_kwargs.get("n_steps", 2048))
     policy = entry.get("policy", "MlpPolicy")
-    if policy not in ("MlpPolicy", ENERGY_POLICY):
-        raise ConfigError(f"config key 'policy' must be 'MlpPolicy' or {ENERGY_POLICY!r}, got {policy!r}")
+    policy = _LEGACY_POLICY_NAMES.get(policy, policy) if isinstance(policy, str) else policy
+    if policy not in NETWORK_CLASSES:
+        raise ConfigError(f"config key 'policy' must be one of {', '.join(NETWORK_CLASSES)}, got {policy!r}")
     env_kwargs = entry.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise ConfigError("config key 'env_kwargs' must be a mapping")
+    env_kwargs = {**registered_kwargs(env_id), **env_kwargs}
     if policy == ENERGY_POLICY and env_kwargs.get("obs") != "normalized":
         raise ConfigError(f"config key 'policy' {ENERGY_POLICY!r} needs env_kwargs obs: normalized")
+    policy_kwargs = _parse_policy_kwargs(entry.get("policy_kwargs"))
+    if policy_kwargs.get("squash_output") and not ppo_kwargs.get("use_sde", False):
+        raise ConfigError("config key 'policy_kwargs.squash_output' needs use_sde: true")
     return TrainConfig(
         env_id=env_id, n_timesteps=n_timesteps, n_envs=n_envs, policy=policy,
-        normalize=_parse_normalize(entry.get("normalize", False)), env_kwargs=dict(env_kwargs),
+        normalize=_parse_normalize(entry.get("normalize", False)), env_kwargs=env_kwargs,
         action=_parse_wrapper(entry.get("env_wrapper")),
-        policy_kwargs=_parse_policy_kwargs(entry.get("policy_kwargs")), ppo_kwargs=ppo_kwargs,
+        policy_kwargs=policy_kwargs, ppo_kwargs=ppo_kwargs,
         raw=dict(entry),
     )
 
 
-def load_config(path: str | Path | None, env_id: str) -> TrainConfig:
+def check_rollout(n_envs: int, n_steps: int) -> None:
+    """Refuse a rollout buffer beyond :data:`MAX_ROLLOUT` transitions (``n_envs`` x ``n_steps``)."""
+    if n_envs * n_steps > MAX_ROLLOUT:
+        raise ConfigError(f"config keys 'n_envs' x 'n_steps' = {n_envs} x {n_steps} = {n_envs * n_steps} "
+                          f"transitions per rollout; at most {MAX_ROLLOUT}")
+
+
+def registered_kwargs(env_id: str) -> dict[str, Any]:
+    """The default kwargs the env id registers (``ConfigError`` for an unknown id)."""
+    import gymnasium as gym
+
+    import jointgym  # noqa: F401  (registers the ids)
+
+    try:
+        return dict(gym.spec(env_id).kwargs)
+    except gym.error.Error as error:
+        raise ConfigError(f"config entry {env_id!r}: not a registered env id ({error})") from None
+
+
+def load_config(path: str | Path | None, env_id: str | None = None) -> TrainConfig:
     """Read and validate a YAML config (default: the shipped ``configs/ppo.yml``)."""
     path = Path(path) if path is not None else SHIPPED_CONFIG
     try:

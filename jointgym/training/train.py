@@ -2,9 +2,16 @@
 validation ``J`` during training, checkpoints, TensorBoard, resume and clean Ctrl-C.
 
 A run folder ``runs/<env>_<n>/`` holds ``config.yml`` (the hyperparameters used), ``policy.json``
-(env id and kwargs, action parametrisation, seed, package version, git commit, timesteps, wall
-time, validation J), ``model.zip``, ``vecnormalize.pkl``, ``eval.csv`` (the learning curve),
-``learning_curve.png``, ``checkpoints/`` and ``tb/`` (TensorBoard).
+(env id and kwargs, action parametrisation, network, seed, package version, git commit,
+timesteps, wall time, validation J), ``weights.pt`` and ``obs_stats.npz`` (the policy as data,
+:mod:`jointgym.agents.trained`: what the evaluator loads), SB3's own ``model.zip`` and
+``vecnormalize.pkl`` (pickles, read only by ``--resume``, which trusts the folder), ``eval.csv``
+(the learning curve), ``learning_curve.png``, ``checkpoints/``, ``best/`` and ``tb/``
+(TensorBoard). Every checkpoint holds the same policy files.
+
+Nothing is written before the environments and the model are built, so a config that SB3 or
+the environment refuses leaves no folder behind; a run that fails while learning reports one
+line (:class:`TrainingError`).
 """
 
 from __future__ import annotations
@@ -22,11 +29,29 @@ from typing import Any
 import numpy as np
 import yaml
 
+from jointgym.agents.trained import (
+    META_FILE,
+    OBS_STATS_FILE,
+    WEIGHTS_FILE,
+    NetworkSpec,
+    TrainedPolicy,
+    write_obs_stats,
+    write_weights,
+)
 from jointgym.training.config import ConfigError, TrainConfig
-from jointgym.training.policy import META_FILE, MODEL_FILE, NORMALIZE_FILE, TrainedPolicy
 
 VALIDATION_SPEC = "random:16"
 VALIDATION_SEED = 7
+#: stable-baselines3's own files: the full training state that ``--resume`` reads (pickles)
+MODEL_FILE = "model.zip"
+NORMALIZE_FILE = "vecnormalize.pkl"
+#: torch threads while training unless told otherwise: torch's default (one per core) stalls
+#: small-network PPO 5-10x on a 2-core machine
+DEFAULT_TORCH_THREADS = 1
+
+
+class TrainingError(RuntimeError):
+    """Training failed after it started (one line: the step and the cause)."""
 
 
 def git_commit() -> str | None:
@@ -52,8 +77,9 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
     """The SB3 VecEnv stack: batched adapter -> action parametrisation -> VecNormalize."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+    from jointgym.agents.actions import ActionMap, map_params
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionMap, VecActionParametrization, map_params
+    from jointgym.training.actions import VecActionParametrization
 
     base = make_sb3_vec_env(config.env_id, n_envs, seed=seed, **config.env_kwargs)
     action_map = ActionMap(
@@ -67,7 +93,13 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
     return venv, base
 
 
-def _meta(config: TrainConfig, seed: int, extra: dict[str, Any]) -> dict[str, Any]:
+def network_spec(config: TrainConfig, observation_shape: tuple[int, ...]) -> NetworkSpec:
+    """The network a config builds, as the policy description records it."""
+    return NetworkSpec(config.policy, config.policy_kwargs, bool(config.ppo_kwargs.get("use_sde", False)),
+                       tuple(int(n) for n in observation_shape))
+
+
+def _meta(config: TrainConfig, seed: int, network: NetworkSpec, extra: dict[str, Any]) -> dict[str, Any]:
     from jointgym import __version__
 
     return {
@@ -75,6 +107,7 @@ def _meta(config: TrainConfig, seed: int, extra: dict[str, Any]) -> dict[str, An
         "env_kwargs": config.env_kwargs,
         "action": config.action,
         "normalize": {"norm_obs": config.normalize.get("norm_obs", False)},
+        "network": network.to_json(),
         "seed": seed,
         "config": config.raw,
         "jointgym_version": __version__,
@@ -83,18 +116,39 @@ def _meta(config: TrainConfig, seed: int, extra: dict[str, Any]) -> dict[str, An
     }
 
 
-def save_run(folder: Path, model: Any, venv: Any, meta: dict[str, Any]) -> None:
-    """Model, normalisation statistics and metadata, written to a temporary name then moved."""
+def _replace(path: Path, write: Any) -> None:
+    """``write(tmp)``, then move ``tmp`` onto ``path``: a reader never sees half a file."""
+    tmp = path.with_name("tmp-" + path.name)
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def save_policy(folder: Path, network: Any, obs_stats: tuple | None, meta: dict[str, Any]) -> None:
+    """The policy as data (:mod:`jointgym.agents.trained`): weights, statistics, description."""
     folder.mkdir(parents=True, exist_ok=True)
-    model.save(folder / ("tmp-" + MODEL_FILE))
-    os.replace(folder / ("tmp-" + MODEL_FILE), folder / MODEL_FILE)
-    venv.save(str(folder / ("tmp-" + NORMALIZE_FILE)))
-    os.replace(folder / ("tmp-" + NORMALIZE_FILE), folder / NORMALIZE_FILE)
-    (folder / META_FILE).write_text(json.dumps(meta, indent=2, default=str) + "\n")
+    _replace(folder / WEIGHTS_FILE, lambda path: write_weights(path, network))
+    if obs_stats is not None:
+        _replace(folder / OBS_STATS_FILE, lambda path: write_obs_stats(path, *obs_stats))
+    _replace(folder / META_FILE, lambda path: path.write_text(json.dumps(meta, indent=2, default=str) + "\n"))
+
+
+def obs_stats_of(venv: Any) -> tuple | None:
+    """``(mean, var, clip_obs, epsilon)`` of a VecNormalize that normalises observations."""
+    if not venv.norm_obs:
+        return None
+    return venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), float(venv.clip_obs), float(venv.epsilon)
+
+
+def save_run(folder: Path, model: Any, venv: Any, meta: dict[str, Any]) -> None:
+    """SB3's model and normalisation (for ``--resume``) and the policy as data beside them."""
+    folder.mkdir(parents=True, exist_ok=True)
+    _replace(folder / MODEL_FILE, model.save)
+    _replace(folder / NORMALIZE_FILE, lambda path: venv.save(str(path)))
+    save_policy(folder, model.policy, obs_stats_of(venv), meta)
 
 
 def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str, Any], eval_freq: int,
-                  checkpoint_freq: int, validation: list, paper_J: float, started: float):
+                  checkpoint_freq: int, validation: list, paper_J: float, started: float, resumed: bool):
     from stable_baselines3.common.callbacks import BaseCallback
 
     from jointgym.evaluation.rollout import rollout
@@ -105,7 +159,7 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
         def __init__(self) -> None:
             super().__init__()
             self.best_J = np.inf
-            if (run / "best" / META_FILE).is_file():
+            if resumed and (run / "best" / META_FILE).is_file():
                 self.best_J = json.loads((run / "best" / META_FILE).read_text()).get("validation_J", np.inf)
             self.last_J = np.nan
             self._next_eval = 0
@@ -116,10 +170,7 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
             self._next_checkpoint = self.num_timesteps + checkpoint_freq
 
         def validate(self) -> float:
-            stats = None
-            if venv.norm_obs:
-                stats = (venv.obs_rms.mean.copy(), venv.obs_rms.var.copy(), venv.clip_obs, venv.epsilon)
-            policy = TrainedPolicy(self.model, dict(meta_base), stats)
+            policy = TrainedPolicy(self.model, dict(meta_base), obs_stats_of(venv))
             J = float(rollout(policy, validation, config.env_kwargs).metrics["J"].mean())
             self.logger.record("eval/J", J)
             self.logger.record("eval/J_over_paper", J / paper_J)
@@ -166,6 +217,27 @@ def plot_learning_curve(run: Path, paper_J: float) -> None:
     plt.close(fig)
 
 
+def build_model(config: TrainConfig, venv: Any, seed: int, run: Path, resume: Path | None) -> Any:
+    """The PPO model (resumed from SB3's files, which that trusts); ``ConfigError`` if SB3
+    refuses the config."""
+    from stable_baselines3 import PPO
+
+    if resume is not None:
+        try:
+            return PPO.load(resume / MODEL_FILE, env=venv, device="cpu", tensorboard_log=str(run / "tb"))
+        except Exception as error:  # noqa: BLE001 - any failure to read it is a corrupt checkpoint
+            raise ConfigError(f"--resume {resume}: SB3 cannot load {MODEL_FILE} "
+                              f"({type(error).__name__})") from None
+    from jointgym.agents.networks import network_class
+
+    try:
+        return PPO(network_class(config.policy), venv, seed=seed, device="cpu", verbose=0,
+                   tensorboard_log=str(run / "tb"), policy_kwargs=config.policy_kwargs, **config.ppo_kwargs)
+    except (TypeError, ValueError, AssertionError) as error:
+        message = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise ConfigError(f"config: PPO refuses the hyperparameters ({message})") from None
+
+
 def train(
     config: TrainConfig,
     run: Path,
@@ -174,46 +246,46 @@ def train(
     eval_freq: int = 50_000,
     checkpoint_freq: int = 200_000,
     progress_bar: bool = True,
+    torch_threads: int = DEFAULT_TORCH_THREADS,
 ) -> dict[str, Any]:
-    """Train (or resume) a run; returns its metadata. Ctrl-C saves a checkpoint and re-raises."""
+    """Train (or resume) a run; returns its metadata. Ctrl-C saves a checkpoint and re-raises.
+
+    :param torch_threads: torch's intra-op threads while training (default one)
+    :raises ConfigError: before anything is written, if the env or SB3 refuses the config
+    :raises TrainingError: if learning fails (after the run folder was created)
+    """
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
     from jointgym.agents.specs import parse_policy
     from jointgym.evaluation.rollout import rollout
     from jointgym.evaluation.scenarios import parse_scenario
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(torch_threads)
     try:
         venv, _ = build_env(config, config.n_envs, seed)
     except (TypeError, ValueError) as error:
         raise ConfigError(f"config env_kwargs {config.env_kwargs}: {error}") from None
-    run.mkdir(parents=True, exist_ok=True)
-    (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
+    if resume is not None:
+        try:
+            venv = VecNormalize.load(str(resume / NORMALIZE_FILE), venv.venv)
+        except Exception as error:  # noqa: BLE001
+            raise ConfigError(f"--resume {resume}: SB3 cannot load {NORMALIZE_FILE} "
+                              f"({type(error).__name__})") from None
+    model = build_model(config, venv, seed, run, resume)
+    done_before = int(model.num_timesteps) if resume is not None else 0
     validation = parse_scenario(VALIDATION_SPEC, VALIDATION_SEED)
     paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
-    done_before = 0
-    if resume is not None:
-        venv = VecNormalize.load(str(resume / NORMALIZE_FILE), venv.venv)
-        model = PPO.load(resume / MODEL_FILE, env=venv, device="cpu",
-                         tensorboard_log=str(run / "tb"))
-        done_before = int(model.num_timesteps)
-    else:
-        from jointgym.training.networks import POLICY_NAME, EnergyScaledValuePolicy
-
-        policy = EnergyScaledValuePolicy if config.policy == POLICY_NAME else config.policy
-        model = PPO(
-            policy, venv, seed=seed, device="cpu", verbose=0, tensorboard_log=str(run / "tb"),
-            policy_kwargs=config.policy_kwargs, **config.ppo_kwargs,
-        )
-    meta_base = _meta(config, seed, {"validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
-                                     "paper_validation_J": paper_J})
+    run.mkdir(parents=True, exist_ok=True)
+    (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
+    network = network_spec(config, venv.observation_space.shape)
+    meta_base = _meta(config, seed, network, {"validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
+                                              "paper_validation_J": paper_J})
     started = time.perf_counter()
-    if not (run / "eval.csv").exists():
-        (run / "eval.csv").write_text("")
+    if resume is None or not (run / "eval.csv").exists():
+        (run / "eval.csv").write_text("")  # a fresh run's learning curve starts empty
     callback = make_callback(run, config, venv, meta_base, eval_freq, checkpoint_freq, validation,
-                             paper_J, started)
+                             paper_J, started, resume is not None)
     remaining = max(config.n_timesteps - done_before, 0)
     interrupted = False
     try:
@@ -221,11 +293,17 @@ def train(
                     progress_bar=progress_bar, tb_log_name="ppo")
     except KeyboardInterrupt:
         interrupted = True
+    except Exception as error:  # noqa: BLE001 - reported as one line, the run folder kept
+        reason = str(error).strip().splitlines()[0][:200] if str(error).strip() else ""
+        venv.close()
+        raise TrainingError(f"training failed at step {model.num_timesteps} ({type(error).__name__}"
+                            f"{': ' + reason if reason else ''}); {run} holds what it wrote") from None
     wall = time.perf_counter() - started
     steps_done = int(model.num_timesteps) - done_before
     final_J = callback.validate() if not interrupted else callback.last_J
     meta = {**meta_base, "timesteps": int(model.num_timesteps), "wall_time_s": wall,
             "steps_per_second": steps_done / wall if wall > 0 else None,
+            "torch_threads": torch.get_num_threads(),
             "final_validation_J": final_J, "best_validation_J": callback.best_J,
             "interrupted": interrupted, "hyperparameters": asdict(config) | {"raw": None}}
     target = run / "checkpoints" / f"interrupted_{model.num_timesteps}" if interrupted else run

@@ -8,7 +8,7 @@
 # (each resume restarts lin_3e-4 at 3e-4 * (1 - done/total)); 22 min in all. docs/training/ppo-lab.md
 jointgym/TwoBeam-v0:
   n_timesteps: !!float 6e6
-  policy: jointgym.training.networks.EnergyScaledValuePolicy
+  policy: jointgym.agents.networks.EnergyScaledValuePolicy
   n_envs: 64
   normalize: "{'norm_obs': False, 'norm_reward': False}"
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.5)"

@@ -1,0 +1,148 @@
+"""Action parametrisations: how a policy's action in [-1, 1] becomes the env's normal force [N].
+
+Each is a pure function of the action and the physical modal state, :class:`ActionMap`, applied
+over the env's newtons by :class:`VectorActionParametrization` (Gymnasium vector env, used by the
+evaluator); the training wrappers over SB3's VecEnv and the single env are in
+:mod:`jointgym.training.actions`.
+
+* ``force``: ``N = (a + 1) / 2 * N_max`` (raw newtons, rescaled).
+* ``damping-gain``: an equivalent viscous gain ``c = (a + 1) / 2 * c_max`` [N/(m/s)],
+  ``N = c r |theta_dot|`` — the paper's law with a state-dependent ``K2``.
+* ``residual``: ``N = N_paper * B^a`` with ``N_paper = 6000 r |theta_dot|``: the paper's law
+  scaled up or down by a factor in [1/B, B] (``res_base = B``, default 4); a zero action is the
+  paper's law.
+* ``lqr-residual``: ``N = N_lqr * 4^a`` with ``N_lqr`` the clipped-LQR force
+  (:mod:`jointgym.agents.lqr`): a zero action is the clipped-optimal baseline.
+* ``lqr-additive``: ``N = N_lqr + a * add_frac * N_top`` with ``N_top = |K| sqrt(2 E) / (mu r)``
+  the largest unclipped LQR force at the current stored energy ``E`` (``|K|`` the norm of the gain
+  in the energy metric, ``E = x^T P x / 2``): unlike the multiplicative residual it can press
+  where clipped-LQR applies no force, and it scales with the amplitude as the dynamics do (the
+  problem is homogeneous); a zero action is the clipped-optimal baseline.
+* ``stick-fraction``: ``N = (a + 1) / 2 * f_max * N_stick`` with ``N_stick = |M*| / (mu r)`` the
+  normal force that stops the slip by the end of the control period (from the free response over
+  one period, nominal ``mu``); the policy chooses how much of it to apply.
+
+All are clipped to ``[0, N_max]``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from jointgym.agents.lqr import LQRSolution, clipped_normal_force, solve_lqr
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.fixed_step import ZOHStepper
+from jointgym.dynamics.model import LinearJointSystem
+
+ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction", "lqr-residual", "lqr-additive")
+#: wrapper options that are not parameters of :class:`ActionMap`
+WRAPPER_ONLY = ("kind", "repeat", "reward_scale", "lqr_shaping")
+#: the options an action entry may give besides ``kind`` (numbers; ``repeat`` a whole number >= 1)
+ACTION_OPTIONS = ("c_max", "f_max", "add_frac", "res_base", "repeat", "reward_scale", "lqr_shaping")
+PAPER_K2 = 6000.0
+
+
+class ActionMap:
+    """Map actions in [-1, 1] to normal forces [N] for one parametrisation.
+
+    :param kind: one of :data:`ACTION_KINDS`
+    :param system: the linear model (``D2``, ``r``, nominal ``mu``)
+    :param N_max: largest normal force [N]
+    :param dt: control period [s] (for ``stick-fraction``)
+    :param c_max: largest damping gain [N/(m/s)] (``damping-gain``)
+    :param f_max: largest fraction of the sticking force (``stick-fraction``)
+    :param add_frac: fraction of ``N_top`` a unit action adds (``lqr-additive``)
+    :param res_base: largest factor on the paper's law (``residual``), > 1
+    """
+
+    def __init__(
+        self,
+        kind: str,
+        system: LinearJointSystem,
+        N_max: float,
+        dt: float,
+        c_max: float = 16000.0,
+        f_max: float = 1.0,
+        add_frac: float = 0.5,
+        res_base: float = 4.0,
+    ) -> None:
+        if kind not in ACTION_KINDS:
+            raise ValueError(f"action must be one of {', '.join(ACTION_KINDS)}, got {kind!r}")
+        self.kind = kind
+        self.system = system
+        self.N_max = check.positive("N_max", N_max)
+        params = self.check_params(c_max, f_max, add_frac, res_base)
+        self.c_max, self.f_max, self.add_frac, self.res_base = params
+        #: the LQR of the ``lqr-*`` kinds (None for the others)
+        self.lqr: LQRSolution | None = None
+        if kind in ("lqr-residual", "lqr-additive"):
+            self.lqr = solve_lqr(system)
+            self._lqr_gain = self.lqr.gain
+            # max of |K x| over x^T P x = 2E is |P^-1/2 K| sqrt(2E)
+            self._gain_norm = float(np.sqrt(self._lqr_gain @ np.linalg.solve(system.P, self._lqr_gain)))
+        if kind == "stick-fraction":
+            stepper = ZOHStepper(system, dt)
+            self._rate_row = system.D2 @ stepper.Phi
+            self._per_newton = abs(stepper.g_M) * system.mu * system.r
+
+    @staticmethod
+    def check_params(
+        c_max: float = 16000.0, f_max: float = 1.0, add_frac: float = 0.5, res_base: float = 4.0
+    ) -> tuple[float, float, float, float]:
+        """The map's parameters checked (``ValueError`` naming the first bad one)."""
+        c_max, f_max, add_frac = (check.positive(name, value) for name, value in
+                                  (("c_max", c_max), ("f_max", f_max), ("add_frac", add_frac)))
+        if check.finite("res_base", res_base, "a finite number > 1") <= 1.0:
+            raise ValueError(f"res_base must be a finite number > 1, got {res_base}")
+        return c_max, f_max, add_frac, float(res_base)
+
+    def to_newtons(self, action: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Normal forces (E,) for actions (E, 1) or (E,) and physical states (E, s)."""
+        a = np.clip(np.asarray(action, dtype=float).reshape(len(x), -1)[:, 0], -1.0, 1.0)
+        level = 0.5 * (a + 1.0)
+        sys = self.system
+        if self.kind == "force":
+            force = level * self.N_max
+        elif self.kind == "damping-gain":
+            force = level * self.c_max * sys.r * np.abs(x @ sys.D2)
+        elif self.kind == "residual":
+            force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * self.res_base**a
+        elif self.kind == "lqr-residual":
+            force = clipped_normal_force(x, self._lqr_gain, sys) * 4.0**a
+        elif self.kind == "lqr-additive":
+            top = self._gain_norm * np.sqrt(2.0 * sys.linear_energy(x)) / (sys.mu * sys.r)
+            force = clipped_normal_force(x, self._lqr_gain, sys) + a * self.add_frac * top
+        else:
+            force = level * self.f_max * np.abs(x @ self._rate_row) / self._per_newton
+        return np.clip(force, 0.0, self.N_max)
+
+
+def map_params(action: dict[str, Any]) -> dict[str, Any]:
+    """The :class:`ActionMap` keyword arguments of a config's ``action`` entry."""
+    return {k: v for k, v in action.items() if k not in WRAPPER_ONLY}
+
+
+UNIT_BOX = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+
+def physical_state(env: Any) -> np.ndarray:
+    """The modal state (E, s) of a jointgym vector env or SB3 adapter."""
+    base = getattr(env, "unwrapped", env)
+    return base.state
+
+
+class VectorActionParametrization(gym.vector.VectorActionWrapper):
+    """A Gymnasium vector env whose actions in [-1, 1] are mapped to newtons."""
+
+    def __init__(self, env: gym.vector.VectorEnv, action_map: ActionMap) -> None:
+        super().__init__(env)
+        self.action_map = action_map
+        self.single_action_space = UNIT_BOX
+        self.action_space = gym.vector.utils.batch_space(UNIT_BOX, env.num_envs)
+
+    def actions(self, actions: np.ndarray) -> np.ndarray:
+        force = self.action_map.to_newtons(actions, physical_state(self.env))
+        return force.astype(np.float32)[:, None]

@@ -1,0 +1,103 @@
+"""An actor-critic whose value is homogeneous in the stored energy, for ``obs="normalized"``.
+
+The dynamics are linear and the friction bound scales with the normal force, so with an
+amplitude-proportional force (every residual and gain action) the cost-to-go of a state is
+``E / E_ref`` times a function of its direction: ``V(x) = (E / E_ref) v(x / |x|)``. The
+normalised observation gives the direction and, last, ``log(E / E_ref)``; a plain MLP must build
+``exp`` of that over 10+ decades to fit ``V``, and its errors, of the size of the actions' effects
+or larger, bias the GAE advantages. Here the critic's network learns ``v`` and its output is
+multiplied by ``exp(obs[-1]) = E / E_ref``; the actor is SB3's.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from stable_baselines3.common.policies import ActorCriticPolicy
+
+#: the config name of :class:`EnergyScaledValuePolicy`
+POLICY_NAME = "jointgym.agents.networks.EnergyScaledValuePolicy"
+
+
+def energy_fraction(obs: torch.Tensor) -> torch.Tensor:
+    """``E / E_ref`` (n, 1) from normalised observations (last entry ``log(E / E_ref)``)."""
+    return torch.exp(obs[:, -1:].clamp(max=5.0))
+
+
+class EnergyScaledValuePolicy(ActorCriticPolicy):
+    """SB3 ``ActorCriticPolicy`` with ``V(obs) = exp(obs[-1]) * MLP(obs)`` (module docstring)."""
+
+    def forward(self, obs: torch.Tensor, deterministic: bool = False):
+        actions, values, log_prob = super().forward(obs, deterministic)
+        return actions, values * energy_fraction(obs.float()), log_prob
+
+    def evaluate_actions(self, obs: torch.Tensor, actions: torch.Tensor):
+        values, log_prob, entropy = super().evaluate_actions(obs, actions)
+        return values * energy_fraction(obs.float()), log_prob, entropy
+
+    def predict_values(self, obs: torch.Tensor) -> torch.Tensor:
+        return super().predict_values(obs) * energy_fraction(obs.float())
+
+
+#: the network classes a trained policy may name (config ``policy`` names)
+NETWORK_CLASSES = ("MlpPolicy", POLICY_NAME)
+#: SB3 ``policy_kwargs`` a config or policy description may give
+POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init", "squash_output", "full_std", "use_expln")
+#: the largest hidden layer and the most hidden layers per network: beyond them building the
+#: network takes minutes and gigabytes, for no benefit on a problem with a few dozen inputs
+MAX_LAYER_SIZE = 4096
+MAX_LAYERS = 8
+
+
+def _layers(name: str, value: Any) -> list[int]:
+    if (not isinstance(value, (list, tuple)) or len(value) > MAX_LAYERS
+            or any(isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_LAYER_SIZE
+                   for n in value)):
+        raise ValueError(f"{name} must be a list of at most {MAX_LAYERS} layer sizes, each a whole "
+                         f"number in 1..{MAX_LAYER_SIZE}, got {value!r}")
+    return list(value)
+
+
+def check_policy_kwargs(kwargs: Any, where: str, path: str = "policy_kwargs") -> dict[str, Any]:
+    """Validate SB3 ``policy_kwargs`` (the keys of :data:`POLICY_KWARGS`) before SB3 sees them.
+
+    :param where: what holds them, for the message (``"config "``, ``"run/policy.json: "``)
+    :param path: their key there; messages read ``{where}key '{path}.net_arch' must be ...``
+    :raises ValueError: naming the first bad key
+    """
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"{where}key '{path}' must be a mapping, got {kwargs!r}")
+    checked: dict[str, Any] = {}
+    for key, value in kwargs.items():
+        name = f"{where}key '{path}.{key}'"
+        if key not in POLICY_KWARGS:
+            raise ValueError(f"{name} is unknown; allowed: {', '.join(POLICY_KWARGS)}")
+        if key == "net_arch":
+            if isinstance(value, dict):
+                if not value or set(value) - {"pi", "vf"}:
+                    raise ValueError(f"{name} takes the keys pi and vf, got {sorted(value)}")
+                value = {part: _layers(f"{where}key '{path}.{key}.{part}'", layers)
+                         for part, layers in value.items()}
+            else:
+                value = _layers(name, value)
+        elif key == "log_std_init":
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not -20 <= value <= 5:
+                raise ValueError(f"{name} must be a number in [-20, 5], got {value!r}")
+            value = float(value)
+        elif not isinstance(value, bool):
+            raise ValueError(f"{name} must be true or false, got {value!r}")
+        checked[key] = value
+    return checked
+
+
+def network_class(name: str) -> type[ActorCriticPolicy]:
+    """The policy class of a :data:`NETWORK_CLASSES` name."""
+    return EnergyScaledValuePolicy if name == POLICY_NAME else ActorCriticPolicy
+
+
+def build_network(name: str, observation_space: Any, action_space: Any, policy_kwargs: dict[str, Any],
+                  use_sde: bool = False) -> ActorCriticPolicy:
+    """The actor-critic SB3's PPO builds for these arguments (weights still to be loaded)."""
+    return network_class(name)(observation_space, action_space, lambda _: 0.0, use_sde=use_sde,
+                               **policy_kwargs)

@@ -1,0 +1,326 @@
+"""A trained policy as the evaluator uses it: network, observation statistics, action map.
+
+A policy folder holds only data, and loading it runs no code from it:
+
+* ``policy.json``: the description (env id and kwargs, action parametrisation, observation
+  normalisation, the network's class, ``policy_kwargs`` and observation shape, seed, timesteps,
+  validation J ...), checked key by key;
+* ``weights.pt``: the network's tensors (its ``state_dict``), read with
+  ``torch.load(weights_only=True)``, which refuses anything but tensors and plain containers;
+* ``obs_stats.npz``: the observation normalisation (``mean``, ``var``, ``clip_obs``,
+  ``epsilon``), read with ``np.load(allow_pickle=False)``; only when ``normalize.norm_obs``.
+
+``jointgym train`` also writes stable-baselines3's own ``model.zip`` and ``vecnormalize.pkl``
+beside them (``--resume`` needs SB3's full state); those hold pickles and are never read here.
+A folder with ``seeds.json`` holds one run per seed, ``seed_<k>/`` (``jointgym train --seeds``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jointgym.agents.actions import (
+    ACTION_KINDS,
+    ACTION_OPTIONS,
+    UNIT_BOX,
+    ActionMap,
+    VectorActionParametrization,
+    map_params,
+)
+from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
+
+META_FILE = "policy.json"
+WEIGHTS_FILE = "weights.pt"
+OBS_STATS_FILE = "obs_stats.npz"
+SEEDS_FILE = "seeds.json"
+#: the files a policy folder is read from (``obs_stats.npz`` only with observation normalisation)
+POLICY_FILES = (META_FILE, WEIGHTS_FILE, OBS_STATS_FILE)
+OBS_MODES = ("full", "normalized", "sensors")
+_OBS_STATS_KEYS = ("mean", "var", "clip_obs", "epsilon")
+
+
+def seed_dir(folder: Path, seed: int) -> Path:
+    """The run of one seed in a seeds folder."""
+    return Path(folder) / f"seed_{seed}"
+
+
+def _mapping(meta: dict, key: str, where: str) -> dict:
+    value = meta.get(key, {})
+    if not isinstance(value, dict):
+        raise ValueError(f"{where}key '{key}' must be a mapping, got {value!r}")
+    return value
+
+
+def check_action(action: Any, where: str) -> dict[str, Any]:
+    """Validate an action parametrisation entry (``kind`` and its options)."""
+    if not isinstance(action, dict):
+        raise ValueError(f"{where}key 'action' must be a mapping, got {action!r}")
+    kind = action.get("kind")
+    if not isinstance(kind, str) or kind not in ACTION_KINDS:
+        raise ValueError(f"{where}key 'action.kind' must be one of {', '.join(ACTION_KINDS)}, got {kind!r}")
+    checked: dict[str, Any] = {"kind": kind}
+    for key, value in action.items():
+        if key == "kind":
+            continue
+        name = f"{where}key 'action.{key}'"
+        if key not in ACTION_OPTIONS:
+            raise ValueError(f"{name} is unknown; allowed: kind, {', '.join(ACTION_OPTIONS)}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+            raise ValueError(f"{name} must be a finite number, got {value!r}")
+        if key == "repeat" and (value != int(value) or value < 1):
+            raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
+        checked[key] = int(value) if key == "repeat" else float(value)
+    return checked
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """What builds the network before its weights are loaded."""
+
+    name: str
+    policy_kwargs: dict[str, Any]
+    use_sde: bool
+    observation_shape: tuple[int, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"class": self.name, "policy_kwargs": self.policy_kwargs, "use_sde": self.use_sde,
+                "observation_shape": list(self.observation_shape)}
+
+    @classmethod
+    def from_json(cls, data: Any, where: str) -> NetworkSpec:
+        if not isinstance(data, dict):
+            raise ValueError(f"{where}key 'network' must be a mapping, got {data!r}")
+        name = data.get("class")
+        if name not in NETWORK_CLASSES:
+            raise ValueError(f"{where}key 'network.class' must be one of {', '.join(NETWORK_CLASSES)}, "
+                             f"got {name!r}")
+        kwargs = check_policy_kwargs(data.get("policy_kwargs", {}), where, "network.policy_kwargs")
+        use_sde = data.get("use_sde", False)
+        if not isinstance(use_sde, bool):
+            raise ValueError(f"{where}key 'network.use_sde' must be true or false, got {use_sde!r}")
+        shape = data.get("observation_shape")
+        if (not isinstance(shape, list) or len(shape) != 1 or isinstance(shape[0], bool)
+                or not isinstance(shape[0], int) or not 1 <= shape[0] <= 4096):
+            raise ValueError(f"{where}key 'network.observation_shape' must be [n] with n a whole number "
+                             f"in 1..4096, got {shape!r}")
+        return cls(name, kwargs, use_sde, tuple(shape))
+
+    def build(self) -> Any:
+        import gymnasium as gym
+
+        space = gym.spaces.Box(-np.inf, np.inf, self.observation_shape, np.float32)
+        return build_network(self.name, space, UNIT_BOX, self.policy_kwargs, self.use_sde)
+
+
+def read_description(path: Path) -> dict[str, Any]:
+    """``policy.json``, every key the evaluator reads checked (``ValueError`` naming the key)."""
+    where = f"{path}: "
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: corrupt ({type(error).__name__}: {error})") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: corrupt (a JSON object is expected, got {type(meta).__name__})")
+    meta["action"] = check_action(meta.get("action"), where)
+    env_kwargs = _mapping(meta, "env_kwargs", where)
+    obs = env_kwargs.get("obs", "full")
+    if obs not in OBS_MODES:
+        raise ValueError(f"{where}key 'env_kwargs.obs' must be one of {', '.join(OBS_MODES)}, got {obs!r}")
+    normalize = _mapping(meta, "normalize", where)
+    if not isinstance(normalize.get("norm_obs", False), bool):
+        raise ValueError(f"{where}key 'normalize.norm_obs' must be true or false, "
+                         f"got {normalize['norm_obs']!r}")
+    if "network" not in meta:
+        raise ValueError(f"{where}key 'network' is missing (a run of an earlier jointgym: convert it "
+                         "with `python -m jointgym.training.export FOLDER`, which trusts its pickles)")
+    meta["network"] = NetworkSpec.from_json(meta["network"], where)
+    return meta
+
+
+def write_weights(path: Path, network: Any) -> None:
+    """The network's ``state_dict`` as tensors only (what :func:`read_weights` accepts)."""
+    import torch
+
+    torch.save({k: v.detach().cpu().clone() for k, v in network.state_dict().items()}, path)
+
+
+def read_weights(path: Path, network: Any) -> None:
+    """Load ``weights.pt`` into ``network`` without running code from it."""
+    import torch
+
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+            raise TypeError("not a mapping of tensors")
+        if not all(bool(torch.isfinite(v).all()) for v in state.values()):
+            raise ValueError("weights that are NaN or inf")
+        network.load_state_dict(state, strict=True)
+    except Exception as error:  # noqa: BLE001 - any failure to read it is a corrupt file
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        raise ValueError(f"{path}: not a readable weights file ({type(error).__name__}"
+                         f"{': ' + reason[:160] if reason else ''})") from None
+
+
+def write_obs_stats(path: Path, mean: np.ndarray, var: np.ndarray, clip_obs: float, epsilon: float) -> None:
+    """Observation statistics as plain arrays (what :func:`read_obs_stats` accepts)."""
+    with open(path, "wb") as handle:
+        np.savez(handle, mean=np.asarray(mean, dtype=np.float64), var=np.asarray(var, dtype=np.float64),
+                 clip_obs=np.float64(clip_obs), epsilon=np.float64(epsilon))
+
+
+def read_obs_stats(path: Path, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """``(mean, var, clip_obs, epsilon)`` from ``obs_stats.npz`` (no pickles: object arrays refused)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [k for k in _OBS_STATS_KEYS if k not in data.files]
+            if missing:
+                raise KeyError(f"missing {', '.join(missing)}")
+            mean, var, clip_obs, epsilon = (np.array(data[k], dtype=np.float64) for k in _OBS_STATS_KEYS)
+    except Exception as error:  # noqa: BLE001
+        raise ValueError(f"{path}: corrupt observation statistics ({type(error).__name__}: "
+                         f"{str(error).splitlines()[0][:160] if str(error) else ''})") from None
+    if mean.shape != shape or var.shape != shape:
+        raise ValueError(f"{path}: mean and var must have shape {shape}, got {mean.shape} and {var.shape}")
+    if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(var)) and np.all(var >= 0)):
+        raise ValueError(f"{path}: mean must be finite and var finite and >= 0")
+    for name, value in (("clip_obs", clip_obs), ("epsilon", epsilon)):
+        if value.shape != () or not np.isfinite(value) or value <= 0:
+            raise ValueError(f"{path}: {name} must be one finite number > 0, got {value!r}")
+    return mean, var, float(clip_obs), float(epsilon)
+
+
+class TrainedPolicy:
+    """``predict`` maps observations through the training's running mean and variance to the
+    network, whose action in [-1, 1] the wrapped environment turns into newtons.
+
+    :param model: anything with SB3's ``predict`` and ``observation_space`` (the actor-critic
+        network, or a PPO model during training)
+    :param meta: the run's ``policy.json`` (env id, env kwargs, action parametrisation, ...)
+    :param obs_stats: ``(mean, var, clip, epsilon)`` of the observation normalisation, or None
+    """
+
+    def __init__(self, model: Any, meta: dict[str, Any], obs_stats: tuple | None) -> None:
+        self.model = model
+        self.meta = meta
+        self.obs_stats = obs_stats
+        self.action = dict(meta["action"])
+        self.repeat = int(self.action.get("repeat", 1))
+        self._held: np.ndarray | None = None
+        self._age = 0
+        # only the observation layout comes from training: the evaluation sets everything else
+        # (T, dt, N_max, modes, ...), the same for every policy it scores
+        trained_with = meta.get("env_kwargs", {})
+        self.env_kwargs: dict[str, Any] = {"obs": trained_with.get("obs", "full")}
+
+    @classmethod
+    def load(cls, folder: str | Path) -> TrainedPolicy:
+        """Load a run folder or checkpoint holding policy.json, weights.pt (and obs_stats.npz)."""
+        import torch
+
+        # a 64x64 MLP on a few dozen observations: one thread is fastest (more only contend)
+        torch.set_num_threads(1)
+        folder = Path(folder)
+        if folder.is_file():
+            folder = folder.parent
+        for name in (META_FILE, WEIGHTS_FILE):
+            if not (folder / name).is_file():
+                raise ValueError(f"{folder / name}: missing (a jointgym policy folder holds "
+                                 f"{', '.join(POLICY_FILES)})")
+        meta = read_description(folder / META_FILE)
+        spec: NetworkSpec = meta["network"]
+        try:
+            network = spec.build()
+        except Exception as error:  # noqa: BLE001 - SB3 refusing the described network
+            raise ValueError(f"{folder / META_FILE}: key 'network' describes no buildable network "
+                             f"({type(error).__name__}: {error})") from None
+        read_weights(folder / WEIGHTS_FILE, network)
+        network.set_training_mode(False)
+        meta["network"] = spec.to_json()
+        stats = None
+        if meta.get("normalize", {}).get("norm_obs", False):
+            if not (folder / OBS_STATS_FILE).is_file():
+                raise ValueError(f"{folder / OBS_STATS_FILE}: missing (the policy was trained on "
+                                 "normalised observations)")
+            stats = read_obs_stats(folder / OBS_STATS_FILE, spec.observation_shape)
+        return cls(network, meta, stats)
+
+    def bind(self, env: Any) -> None:
+        expected = tuple(self.model.observation_space.shape)
+        got = tuple(env.single_observation_space.shape)
+        if expected != got:
+            raise ValueError(
+                f"PPO policy observation shape {expected} does not match the environment's {got} "
+                f"(trained with env_kwargs {self.env_kwargs})"
+            )
+        mode = getattr(env, "obs_mode", None)
+        if mode is not None and mode != self.env_kwargs.get("obs", "full"):
+            raise ValueError(f"PPO policy was trained with obs={self.env_kwargs.get('obs', 'full')!r}, "
+                             f"environment has obs={mode!r}")
+
+    def wrap_env(self, env: Any) -> Any:
+        action_map = ActionMap(self.action["kind"], env.system, env.N_max, env.dt, **map_params(self.action))
+        return VectorActionParametrization(env, action_map)
+
+    def normalize(self, observation: np.ndarray) -> np.ndarray:
+        if self.obs_stats is None:
+            return observation
+        mean, var, clip, epsilon = self.obs_stats
+        return np.clip((observation - mean) / np.sqrt(var + epsilon), -clip, clip).astype(np.float32)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """The network's action in [-1, 1], held for ``repeat`` calls as in training."""
+        restart = episode_start is not None and bool(np.any(episode_start))
+        if self._held is None or restart or self._age >= self.repeat:
+            self._held, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
+            self._age = 0
+        self._age += 1
+        return self._held, None
+
+
+@dataclass(frozen=True)
+class SeedSet:
+    """The runs of one config trained with several seeds: ``folder/seed_<k>/`` per seed."""
+
+    folder: Path
+    seeds: tuple[int, ...]
+    policies: tuple[TrainedPolicy, ...]
+
+
+def read_seeds(folder: Path) -> tuple[int, ...]:
+    """The seeds listed in ``folder/seeds.json`` (distinct whole numbers >= 0, at least one)."""
+    path = Path(folder) / SEEDS_FILE
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: corrupt ({type(error).__name__}: {error})") from None
+    seeds = data.get("seeds") if isinstance(data, dict) else None
+    if (not isinstance(seeds, list) or not seeds or len(set(map(repr, seeds))) != len(seeds)
+            or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds)):
+        raise ValueError(f"{path}: key 'seeds' must be a non-empty list of distinct whole numbers >= 0, "
+                         f"got {seeds!r}")
+    return tuple(seeds)
+
+
+def load_seed_set(folder: str | Path) -> SeedSet:
+    """Every seed's policy of a seeds folder (each loaded as :meth:`TrainedPolicy.load`)."""
+    folder = Path(folder)
+    seeds = read_seeds(folder)
+    policies = []
+    for seed in seeds:
+        run = seed_dir(folder, seed)
+        if not run.is_dir():
+            raise ValueError(f"{run}: missing (listed in {folder / SEEDS_FILE})")
+        policies.append(TrainedPolicy.load(run))
+    return SeedSet(folder, seeds, tuple(policies))
+

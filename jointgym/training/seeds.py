@@ -1,0 +1,62 @@
+"""One run per seed: ``OUT/seed_<k>/`` for each seed, then ``OUT/seeds.json``.
+
+The runs are independent :func:`jointgym.training.train.train` calls, one after the other or
+``jobs`` at once in separate processes (each with its own torch threads, one by default).
+``seeds.json`` is written last, once every seed has finished: a folder holding it is a complete
+set, which ``jointgym evaluate --policy ppo:OUT`` scores seed by seed
+(:mod:`jointgym.evaluation.seeds`).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from jointgym.agents.trained import SEEDS_FILE, seed_dir
+from jointgym.training.config import TrainConfig
+from jointgym.training.train import train
+
+
+def _train_one(config: TrainConfig, run: Path, seed: int, options: dict[str, Any]) -> dict[str, Any]:
+    return train(config, run, seed=seed, **options)
+
+
+def train_seeds(config: TrainConfig, out: Path, seeds: list[int], jobs: int = 1,
+                **options: Any) -> dict[str, Any]:
+    """Train one run per seed into ``out/seed_<k>/`` and write ``out/seeds.json``.
+
+    :param jobs: runs at once (processes); 1 trains them in this process, one after the other
+    :param options: passed to :func:`train` (``eval_freq``, ``checkpoint_freq``, ``torch_threads``,
+        ``progress_bar``; the progress bar is off with ``jobs > 1``)
+    :returns: the contents of ``seeds.json``
+    """
+    started = time.perf_counter()
+    runs = {seed: seed_dir(out, seed) for seed in seeds}
+    if jobs == 1:
+        metas = {seed: _train_one(config, run, seed, options) for seed, run in runs.items()}
+    else:
+        options = {**options, "progress_bar": False}
+        context = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked torch state
+        with ProcessPoolExecutor(max_workers=min(jobs, len(seeds)), mp_context=context) as pool:
+            futures = {seed: pool.submit(_train_one, config, run, seed, options)
+                       for seed, run in runs.items()}
+            metas = {seed: future.result() for seed, future in futures.items()}
+    summary = {
+        "seeds": list(seeds),
+        "env_id": config.env_id,
+        "runs": {
+            str(seed): {"folder": runs[seed].name, "timesteps": meta["timesteps"],
+                        "wall_time_s": meta["wall_time_s"], "final_validation_J": meta["final_validation_J"],
+                        "best_validation_J": meta["best_validation_J"]}
+            for seed, meta in metas.items()
+        },
+        "jobs": jobs,
+        "wall_time_s": time.perf_counter() - started,
+        "config": config.raw,
+    }
+    (out / SEEDS_FILE).write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    return summary
