@@ -308,3 +308,86 @@ def test_energy_scaled_critic_multiplies_the_network_by_the_energy_fraction(tmp_
     bad = write_config(tmp_path / "full.yml", policy=POLICY_NAME, env_kwargs={"obs": "full", "T": 0.2})
     assert main(["train", "--config", bad, "--out", str(tmp_path / "r")]) == 2
     assert "obs: normalized" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("changes", "needle"),
+    [({"policy_kwargs": "dict(activation_fn_name='tanh')"}, "'policy_kwargs.activation_fn_name' is unknown"),
+     ({"n_steps": 0}, "'n_steps' must be in [1,"), ({"n_timesteps": float("inf")}, "'n_timesteps' must be"),
+     ({"n_timesteps": float("nan")}, "'n_timesteps' must be"),
+     ({"policy_kwargs": "dict(net_arch=[1000000000])"}, "'policy_kwargs.net_arch' must be"),
+     ({"policy_kwargs": "dict(net_arch=dict(pi=[64] * 50))"}, "'policy_kwargs.net_arch.pi' must be"),
+     ({"policy_kwargs": "dict(net_arch=dict(qf=[64]))"}, "'policy_kwargs.net_arch' takes"),
+     ({"policy_kwargs": "dict(log_std_init='low')"}, "'policy_kwargs.log_std_init'"),
+     ({"policy_kwargs": "dict(squash_output=True)"}, "'policy_kwargs.squash_output' needs use_sde"),
+     ({"n_envs": 16384, "n_steps": 100000}, "'n_envs' x 'n_steps'"),
+     ({"gamma": 1.5}, "'gamma' must be in [0, 1]"), ({"batch_size": 1}, "'batch_size' must be in [2,"),
+     ({"normalize": "{'norm_obs': True, 'clip_obs': -1}"}, "'normalize.clip_obs' must be > 0"),
+     ({"normalize": "{'norm_obs': 'yes'}"}, "'normalize.norm_obs' must be true or false"),
+     ({"env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual",
+                                                                           "res_base": 0.5}}]},
+      "'env_wrapper': res_base must be"),
+     ({"env_kwargs": {"obs": "normalized", "T": 0.2, "N_max": -1}}, "N_max")],
+)
+def test_more_config_errors_are_one_line_and_leave_no_run_behind(changes, needle, tmp_path, capsys) -> None:
+    config = write_config(tmp_path / "bad.yml", **changes)
+    assert main(["train", "--config", config, "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert not (tmp_path / "r").exists()  # refused before anything was written
+
+
+def test_cli_sizes_beyond_the_caps_are_one_line(tmp_path, capsys) -> None:
+    config = write_config(tmp_path / "c.yml")
+    assert main(["train", "--config", config, "--out", str(tmp_path / "r"), "--n-envs", "10000000"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "n_envs" in err[0]
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", "--config", config, "--out", str(tmp_path / "r"), "--timesteps", "inf"])
+    assert exit_.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_a_failed_train_leaves_no_marker_that_blocks_the_retry(tmp_path, capsys, monkeypatch) -> None:
+    from stable_baselines3 import PPO
+
+    config = write_config(tmp_path / "c.yml", n_timesteps=256)
+    run = tmp_path / "run"
+
+    def explode(self, *args, **kwargs):
+        raise ValueError("Expected parameter loc to satisfy the constraint Real(), but found nan")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(PPO, "learn", explode)
+        assert main(["train", "--config", config, "--out", str(run), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "training failed at step 0" in err[0] and "nan" in err[0]
+    assert run.is_dir() and not (run / "policy.json").exists()
+    assert main(["train", "--config", config, "--out", str(run), "--eval-freq", "100000",
+                 "--no-progress"]) == 0
+    assert (run / "policy.json").is_file() and (run / "weights.pt").is_file()
+    rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2)
+    assert rows.shape[0] == 2  # this run's first and final validation, nothing of the failed one
+
+
+def test_train_runs_torch_on_one_thread_unless_told(tmp_path) -> None:
+    import torch
+
+    config = write_config(tmp_path / "c.yml", n_timesteps=256)
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        assert main(["train", "--config", config, "--out", str(tmp_path / "a"), "--eval-freq", "100000",
+                     "--no-progress"]) == 0
+        assert json.loads((tmp_path / "a" / "policy.json").read_text())["torch_threads"] == 1
+        assert main(["train", "--config", config, "--out", str(tmp_path / "b"), "--eval-freq", "100000",
+                     "--torch-threads", "2", "--no-progress"]) == 0
+        assert json.loads((tmp_path / "b" / "policy.json").read_text())["torch_threads"] == 2
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_resume_says_it_trusts_the_folder(capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--resume" in text and "can run code" in text and "you trust" in text

@@ -13,6 +13,7 @@ from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.report import EvaluationWriter
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import Scenario
+from jointgym.evaluation.seeds import add_seed_statistics, members
 
 PAPER_SPEC = "paper"
 
@@ -24,7 +25,8 @@ def check_policies(
     """Build every policy and its environment and reset it on the scenarios, so that a bad spec,
     scenario or policy/environment mismatch fails (ValueError) before anything is written."""
     for spec in specs:
-        rollout(parse_policy(spec), scenarios, env_kwargs, seed, mu, steps=0)
+        for _, policy in members(spec, parse_policy(spec)):
+            rollout(policy, scenarios, env_kwargs, seed, mu, steps=0)
 
 
 def evaluate_policies(
@@ -46,23 +48,25 @@ def evaluate_policies(
     env_kwargs = dict(env_kwargs or {})
     steps = int(round(env_kwargs.get("T", 1.0) / env_kwargs.get("dt", 1e-3)))
     need_reference = PAPER_SPEC not in policies
-    total = steps * (len(policies) + need_reference)
+    total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference)
     writer = EvaluationWriter(out, labels)
     trace_names = ("paper",)
     try:
         with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
                   leave=False) as bar:
             for spec, policy in policies.items():
-                bar.set_postfix_str(spec[:30])
-                result = rollout(policy, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
-                writer.add(spec, scenarios, result)
+                for name, member in members(spec, policy):  # a seeds folder: each seed
+                    bar.set_postfix_str(name[:30])
+                    result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
+                    writer.add(name, scenarios, result)
             if need_reference:
                 bar.set_postfix_str("paper (reference)")
                 reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)
                 reference_J = float(reference.metrics["J"].mean())
             else:
                 reference_J = writer.summary[PAPER_SPEC]["J_mean"]
-        table = writer.finish(reference_J, header)
+        seeds_table = add_seed_statistics(writer, policies, (PAPER_SPEC, reference_J))
+        table = writer.finish(reference_J, header, seeds_table)
     finally:
         writer.close()
     return writer, table

@@ -51,6 +51,7 @@ class EvaluationWriter:
         self.labels = labels or {}
         self.summary: dict[str, dict] = {}
         self.per_scenario: dict[str, np.ndarray] = {}
+        self.metrics: dict[str, dict[str, np.ndarray]] = {}
         self.traces: dict[str, Trace] = {}
         for name in OUTPUTS:  # a file of an earlier run must not pass for this one's
             (self.out / name).unlink(missing_ok=True)
@@ -66,8 +67,16 @@ class EvaluationWriter:
         self._csv.flush()
         self.summary[spec] = summarize(result.metrics)
         self.per_scenario[spec] = result.metrics["J"]
+        self.metrics[spec] = result.metrics
         if "paper" in result.traces:
             self.traces[spec] = result.traces["paper"]
+        (self.out / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n")
+
+    def add_aggregate(self, spec: str, names: Sequence[str], extra: dict) -> None:
+        """One entry over the episodes of several added policies (the seeds of a folder), plus ``extra``."""
+        pooled = {m: np.concatenate([self.metrics[name][m] for name in names]) for m in METRICS}
+        self.summary[spec] = {**summarize(pooled), **extra}
+        self.per_scenario[spec] = pooled["J"]
         (self.out / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n")
 
     def close(self) -> None:
@@ -97,9 +106,9 @@ class EvaluationWriter:
             )
         return "\n".join(lines) + "\n"
 
-    def finish(self, reference_J: float | None, header: str = "") -> str:
-        """Write summary.md and the plots; return the table."""
-        table = self.table(reference_J)
+    def finish(self, reference_J: float | None, header: str = "", footer: str = "") -> str:
+        """Write summary.md and the plots; return the table (and ``footer``, after it)."""
+        table = self.table(reference_J) + footer
         note = (
             "J = mean stored energy over the episode as a fraction of E_ref (the energy the same "
             "pulse leaves with the joint free); lower is better. 'J / paper law' divides by the "

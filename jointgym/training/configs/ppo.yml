@@ -1,7 +1,9 @@
 # PPO hyperparameters for jointgym, in rl-baselines3-zoo's format (keyed by env id).
-# `jointgym train` reads this file by default; `rl_zoo3.train --gym-packages jointgym -conf` too.
+# `jointgym train` reads this file by default; rl-baselines3-zoo too (`python -m rl_zoo3.train --algo ppo
+# --env jointgym/TwoBeam-normalized-v0 --gym-packages jointgym --conf-file THIS`). The id sets
+# obs="normalized" itself, so the zoo's evaluation env (built without env_kwargs) matches.
 # The shipped policy: a learned residual on the clipped-LQR force (README, "Training PPO").
-jointgym/TwoBeam-v0:
+jointgym/TwoBeam-normalized-v0:
   n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_envs: 16
@@ -15,8 +17,6 @@ jointgym/TwoBeam-v0:
   learning_rate: !!float 1e-4
   ent_coef: 0.0
   clip_range: 0.2
-  env_kwargs:
-    obs: normalized
   env_wrapper:
     - jointgym.training.actions.ActionParametrization:
         kind: lqr-residual

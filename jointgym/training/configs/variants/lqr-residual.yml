@@ -1,5 +1,5 @@
 # PPO choosing a residual on the clipped-LQR force on energy-normalised observations.
-jointgym/TwoBeam-v0:
+jointgym/TwoBeam-normalized-v0:
   n_timesteps: !!float 1e6
   policy: MlpPolicy
   n_envs: 16
@@ -13,8 +13,6 @@ jointgym/TwoBeam-v0:
   learning_rate: !!float 1e-4
   ent_coef: 0.0
   clip_range: 0.2
-  env_kwargs:
-    obs: normalized
   env_wrapper:
     - jointgym.training.actions.ActionParametrization:
         kind: lqr-residual

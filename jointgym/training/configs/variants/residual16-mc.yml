@@ -6,7 +6,7 @@
 #   jointgym train --config THIS --seed 0 --resume R6 --timesteps 12e6 --out R12   +413 s: 0.776 / 0.763
 #   jointgym train --config THIS --seed 0 --resume R12 --timesteps 20e6 --out R20  +572 s: 0.770 / 0.757
 # (each resume restarts lin_3e-4 at 3e-4 * (1 - done/total)); 22 min in all. docs/training/ppo-lab.md
-jointgym/TwoBeam-v0:
+jointgym/TwoBeam-normalized-v0:
   n_timesteps: !!float 6e6
   policy: jointgym.agents.networks.EnergyScaledValuePolicy
   n_envs: 64
@@ -21,7 +21,6 @@ jointgym/TwoBeam-v0:
   ent_coef: 0.0
   clip_range: 0.2
   env_kwargs:
-    obs: normalized
     T: 0.3
   env_wrapper:
     - jointgym.training.actions.ActionParametrization:

@@ -1,0 +1,158 @@
+"""A policy folder is data: loading it runs no code, and a bad description is one line naming the key."""
+
+from __future__ import annotations
+
+import base64
+import json
+import pickle
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from jointgym.agents.ppo import SHIPPED_POLICY_DIR
+from jointgym.agents.trained import TrainedPolicy
+from jointgym.cli import main
+
+TINY = {
+    "jointgym/TwoBeam-v0": {
+        "n_timesteps": 256, "policy": "MlpPolicy", "n_envs": 4,
+        "normalize": "{'norm_obs': True, 'norm_reward': False}",
+        "env_kwargs": {"obs": "normalized", "T": 0.2},
+        "env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual"}}],
+        "policy_kwargs": "dict(net_arch=[8])", "n_steps": 64, "batch_size": 128, "n_epochs": 1,
+    }
+}
+
+
+class Payload:
+    """Unpickling this creates ``marker``: proof that code from the file ran."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory) -> Path:
+    import yaml
+
+    root = tmp_path_factory.mktemp("policy_files")
+    (root / "tiny.yml").write_text(yaml.safe_dump(TINY))
+    assert main(["train", "--config", str(root / "tiny.yml"), "--out", str(root / "run"), "--eval-freq",
+                 "100000", "--no-progress"]) == 0
+    return root / "run"
+
+
+def plant_in_zip(path: Path, payload: bytes) -> None:
+    """Rewrite SB3's model.zip with the payload in its pickled ``data`` entry and as policy.pth."""
+    with zipfile.ZipFile(path) as archive:
+        entries = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(entries["data"])
+    data["observation_space"][":serialized:"] = base64.b64encode(payload).decode()
+    entries["data"] = json.dumps(data).encode()
+    entries["policy.pth"] = payload
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in entries.items():
+            archive.writestr(name, content)
+
+
+def evaluate(folder: Path, out: Path) -> int:
+    return main(["evaluate", "--policy", f"ppo:{folder}", "--scenario", "paper", "--out", str(out)])
+
+
+def test_payloads_in_sb3_files_never_run(run, tmp_path, capsys) -> None:
+    """model.zip and vecnormalize.pkl carry live payloads (SB3's loader and pickle run them), yet
+    the evaluator loads the policy and scores it: it never opens them."""
+    marker = tmp_path / "ran"
+    payload = pickle.dumps(Payload(marker))
+    folder = tmp_path / "planted"
+    shutil.copytree(run, folder)
+    (folder / "vecnormalize.pkl").write_bytes(payload)
+    plant_in_zip(folder / "model.zip", payload)
+    # the payloads are live: the unsafe loaders run them
+    pickle.loads((folder / "vecnormalize.pkl").read_bytes())
+    assert marker.exists()
+    marker.unlink()
+    from stable_baselines3 import PPO
+
+    try:
+        PPO.load(folder / "model.zip", device="cpu")
+    except Exception:  # noqa: BLE001 - it may fail after the payload ran
+        pass
+    assert marker.exists()
+    marker.unlink()
+    assert evaluate(folder, tmp_path / "eval") == 0
+    assert not marker.exists()
+    assert json.loads((tmp_path / "eval" / "summary.json").read_text())[f"ppo:{folder}"]["J_mean"] > 0
+
+
+@pytest.mark.parametrize("target", ["weights.pt", "obs_stats.npz"])
+def test_payloads_in_the_policy_files_are_refused_without_running(run, tmp_path, capsys, target) -> None:
+    marker = tmp_path / "ran"
+    folder = tmp_path / "planted"
+    shutil.copytree(run, folder)
+    if target == "weights.pt":
+        torch.save({"weights": Payload(marker)}, folder / target)  # a real torch file around it
+    else:
+        with open(folder / target, "wb") as handle:
+            np.savez(handle, mean=np.array([Payload(marker)], dtype=object), var=np.ones(5),
+                     clip_obs=np.float64(10), epsilon=np.float64(1e-8))
+    assert not marker.exists()
+    assert evaluate(folder, tmp_path / "eval") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and target in err[0]
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize(
+    ("change", "key"),
+    [
+        (lambda m: m.update(action="residual"), "'action'"),
+        (lambda m: m["action"].update(kind=3), "'action.kind'"),
+        (lambda m: m["action"].update(repeat="two"), "'action.repeat'"),
+        (lambda m: m["action"].update(res_base=[4]), "'action.res_base'"),
+        (lambda m: m.update(env_kwargs=["obs"]), "'env_kwargs'"),
+        (lambda m: m["env_kwargs"].update(obs=5), "'env_kwargs.obs'"),
+        (lambda m: m.update(normalize={"norm_obs": "yes"}), "'normalize.norm_obs'"),
+        (lambda m: m.update(network=None), "'network'"),
+        (lambda m: m["network"].update({"class": "os.system"}), "'network.class'"),
+        (lambda m: m["network"].update(observation_shape="5"), "'network.observation_shape'"),
+        (lambda m: m["network"].update(use_sde=1), "'network.use_sde'"),
+        (lambda m: m["network"]["policy_kwargs"].update(net_arch="big"), "'network.policy_kwargs.net_arch'"),
+        (lambda m: m["network"]["policy_kwargs"].update(net_arch=[10**9]),
+         "'network.policy_kwargs.net_arch'"),
+        (lambda m: m["network"]["policy_kwargs"].update(activation_fn="os.system"),
+         "'network.policy_kwargs.activation_fn'"),
+    ],
+)
+def test_policy_json_of_wrong_types_is_one_line_naming_the_key(run, tmp_path, capsys, change, key) -> None:
+    folder = tmp_path / "bad"
+    shutil.copytree(run, folder)
+    meta = json.loads((folder / "policy.json").read_text())
+    change(meta)
+    (folder / "policy.json").write_text(json.dumps(meta))
+    assert evaluate(folder, tmp_path / "eval") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0] and "policy.json" in err[0], err
+
+
+def test_obs_stats_of_the_wrong_shape_is_refused(run, tmp_path, capsys) -> None:
+    folder = tmp_path / "bad"
+    shutil.copytree(run, folder)
+    with open(folder / "obs_stats.npz", "wb") as handle:
+        np.savez(handle, mean=np.zeros(3), var=np.ones(3), clip_obs=np.float64(10), epsilon=np.float64(1e-8))
+    assert evaluate(folder, tmp_path / "eval") == 2
+    assert "obs_stats.npz: mean and var must have shape (5,)" in capsys.readouterr().err
+
+
+def test_the_shipped_policy_is_data_only() -> None:
+    """No pickle ships with the package: the folder holds the description and the weights."""
+    assert sorted(p.name for p in SHIPPED_POLICY_DIR.iterdir()) == ["policy.json", "weights.pt"]
+    policy = TrainedPolicy.load(SHIPPED_POLICY_DIR)
+    assert policy.action["kind"] == "lqr-residual" and policy.obs_stats is None
