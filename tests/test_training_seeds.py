@@ -1,0 +1,141 @@
+"""`jointgym train --seeds` and the evaluator's statistics over seeds (IQM, bootstrap, P(improvement))."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+import torch
+import yaml
+from scipy.stats import mannwhitneyu
+
+from jointgym.cli import main
+from jointgym.evaluation.seeds import iqm, iqm_interval, probability_lower
+
+TINY = {
+    "jointgym/TwoBeam-v0": {
+        "n_timesteps": 512, "policy": "MlpPolicy", "n_envs": 4,
+        "normalize": "{'norm_obs': True, 'norm_reward': True}",
+        "env_kwargs": {"obs": "normalized", "T": 0.2},
+        "env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual"}}],
+        "policy_kwargs": "dict(net_arch=[16, 16])", "n_steps": 64, "batch_size": 128, "n_epochs": 2,
+    }
+}
+SCENARIOS = ["--scenario", "paper", "--scenario", "random:3"]
+
+
+def weights(folder) -> dict:
+    return torch.load(folder / "weights.pt", weights_only=True)
+
+
+@pytest.fixture(scope="module")
+def seeds_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("seeds")
+    (root / "tiny.yml").write_text(yaml.safe_dump(TINY))
+    out = root / "out"
+    code = main(["train", "--config", str(root / "tiny.yml"), "--seeds", "0,1", "--jobs", "2", "--out", str(out),
+                 "--eval-freq", "100000", "--no-progress"])
+    assert code == 0
+    return root, out
+
+
+def test_seeds_give_one_run_per_seed_and_seeds_json(seeds_run) -> None:
+    _, out = seeds_run
+    summary = json.loads((out / "seeds.json").read_text())
+    assert summary["seeds"] == [0, 1] and summary["env_id"] == "jointgym/TwoBeam-v0"
+    for seed in (0, 1):
+        meta = json.loads((out / f"seed_{seed}" / "policy.json").read_text())
+        assert meta["seed"] == seed and meta["timesteps"] == 512 and meta["torch_threads"] == 1
+        assert summary["runs"][str(seed)]["final_validation_J"] == meta["final_validation_J"]
+    a, b = weights(out / "seed_0"), weights(out / "seed_1")
+    assert any(not torch.equal(a[k], b[k]) for k in a)  # different seeds, different networks
+
+
+def test_the_same_seed_gives_the_same_weights_in_a_worker_process_and_alone(seeds_run) -> None:
+    root, out = seeds_run
+    alone = root / "alone"
+    assert main(["train", "--config", str(root / "tiny.yml"), "--seed", "1", "--out", str(alone),
+                 "--eval-freq", "100000", "--no-progress"]) == 0
+    a, b = weights(out / "seed_1"), weights(alone)
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_a_seeds_folder_is_scored_seed_by_seed_with_iqm_and_interval(seeds_run, tmp_path) -> None:
+    _, out = seeds_run
+    spec = f"ppo:{out}"
+    assert main(["evaluate", "--policy", spec, "--policy", "zero", *SCENARIOS, "--out", str(tmp_path / "e")]) == 0
+    summary = json.loads((tmp_path / "e" / "summary.json").read_text())
+    entry = summary[spec]
+    per_seed = [summary[f"{spec}#seed_{k}"]["J_mean"] for k in (0, 1)]
+    assert entry["J_per_seed"] == {"0": per_seed[0], "1": per_seed[1]}
+    assert entry["J_iqm"] == pytest.approx(np.mean(per_seed), rel=1e-12)  # IQM of two values: their mean
+    low, high = entry["J_iqm_ci95"]
+    assert min(per_seed) <= low <= entry["J_iqm"] <= high <= max(per_seed)
+    assert set(entry["P_improvement"]) == {"zero", "paper"}
+    assert entry["P_improvement"]["zero"] == 1.0  # any damping beats the free joint
+    rows = (tmp_path / "e" / "episodes.csv").read_text().splitlines()
+    assert sum(row.startswith(f"{spec}#seed_") for row in rows) == 2 * 4
+    assert "J IQM" in (tmp_path / "e" / "summary.md").read_text()
+
+
+def test_seeds_that_agree_give_an_interval_holding_every_seed(seeds_run, tmp_path) -> None:
+    """Three seeds that are the same policy: IQM = each seed's J, the interval [J, J]."""
+    _, out = seeds_run
+    same = tmp_path / "same"
+    for seed in (3, 4, 5):
+        shutil.copytree(out / "seed_0", same / f"seed_{seed}")
+    (same / "seeds.json").write_text(json.dumps({"seeds": [3, 4, 5]}))
+    spec = f"ppo:{same}"
+    assert main(["evaluate", "--policy", spec, *SCENARIOS, "--out", str(tmp_path / "e")]) == 0
+    entry = json.loads((tmp_path / "e" / "summary.json").read_text())[spec]
+    values = list(entry["J_per_seed"].values())
+    assert len(set(values)) == 1
+    low, high = entry["J_iqm_ci95"]
+    assert low <= min(values) <= max(values) <= high and entry["J_iqm"] == values[0]
+
+
+def test_a_bad_seeds_json_is_one_line(seeds_run, tmp_path, capsys) -> None:
+    _, out = seeds_run
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad)
+    for content, needle in (('{"seeds": [0, "1"]}', "'seeds'"), ('{"seeds": [0, 7]}', "seed_7: missing"),
+                            ("[0, 1]", "'seeds'"), ("{", "seeds.json: corrupt")):
+        (bad / "seeds.json").write_text(content)
+        assert main(["evaluate", "--policy", f"ppo:{bad}", "--scenario", "paper", "--out",
+                     str(tmp_path / "e")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and needle in err[0], err
+
+
+def test_seeds_refuse_a_folder_holding_a_seed_run(seeds_run, capsys) -> None:
+    root, out = seeds_run
+    assert main(["train", "--config", str(root / "tiny.yml"), "--seeds", "1,2", "--out", str(out)]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+
+
+def test_iqm_is_the_25_percent_trimmed_mean() -> None:
+    assert iqm(np.array([[1.0], [2.0], [3.0], [4.0], [100.0]])) == pytest.approx(3.0)
+    assert iqm(np.arange(8.0)[:, None]) == pytest.approx(np.mean([2, 3, 4, 5]))
+
+
+def test_bootstrap_interval_is_reproducible_and_stratified() -> None:
+    rng = np.random.default_rng(3)
+    scores = rng.normal(size=(10, 1))
+    low, high = iqm_interval(scores)
+    assert (low, high) == iqm_interval(scores) and low < iqm(scores) < high
+    assert iqm_interval(np.full((5, 1), 0.04)) == (0.04, 0.04)
+    # stratified: each replication draws runs within each task, so a task's column keeps its own
+    # values; with two tasks far apart, every replication's IQM mixes both and stays between them
+    two = np.column_stack([rng.normal(0.0, 0.01, 8), rng.normal(10.0, 0.01, 8)])
+    low, high = iqm_interval(two, reps=2000)
+    assert 4.0 < low < high < 6.0
+
+
+def test_probability_of_improvement_is_mann_whitney() -> None:
+    x, y = np.array([0.1, 0.2, 0.3, 0.35]), np.array([0.15, 0.3, 0.4])
+    expected = mannwhitneyu(-x, -y, alternative="greater").statistic / (len(x) * len(y))
+    assert probability_lower(x[:, None], y[:, None]) == pytest.approx(expected)
+    assert probability_lower(np.array([[1.0], [1.0]]), np.array([[1.0]])) == 0.5
+    assert probability_lower(np.array([[0.5]]), np.array([[1.0]])) == 1.0
