@@ -391,3 +391,25 @@ def test_resume_says_it_trusts_the_folder(capsys) -> None:
         main(["train", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "--resume" in text and "can run code" in text and "you trust" in text
+
+
+def test_lqr_cost_to_go_is_the_riccati_solution_behind_the_gain() -> None:
+    """One Riccati solve: the shaping's cost-to-go is the action map's own solution, which solves
+    A^T X + X A - X B R^-1 B^T X + P = 0 and gives the clipped-LQR gain K = B^T X / R."""
+    from jointgym.agents.actions import ActionMap
+    from jointgym.agents.lqr import DEFAULT_R, lqr_gain
+    from jointgym.envs import make_sb3_vec_env
+    from jointgym.training.actions import lqr_cost_to_go
+
+    base = make_sb3_vec_env("jointgym/TwoBeam-v0", 1, seed=0)
+    system = base.system
+    action_map = ActionMap("lqr-residual", system, base.N_max, base.dt)
+    X = lqr_cost_to_go(action_map)
+    assert X is action_map.lqr.cost_to_go
+    B = system.B[:, None]
+    residual = system.A.T @ X + X @ system.A - X @ B @ B.T @ X / DEFAULT_R + system.P
+    assert np.max(np.abs(residual)) < 1e-8 * np.max(np.abs(system.P))
+    np.testing.assert_array_equal(action_map.lqr.gain, lqr_gain(system))
+    np.testing.assert_allclose(action_map.lqr.gain, (B.T @ X / DEFAULT_R)[0], rtol=1e-12)
+    # a map without an LQR of its own gets the same solution for its model
+    np.testing.assert_array_equal(lqr_cost_to_go(ActionMap("residual", system, base.N_max, base.dt)), X)

@@ -35,8 +35,8 @@ def seeds_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("seeds")
     (root / "tiny.yml").write_text(yaml.safe_dump(TINY))
     out = root / "out"
-    code = main(["train", "--config", str(root / "tiny.yml"), "--seeds", "0,1", "--jobs", "2", "--out", str(out),
-                 "--eval-freq", "100000", "--no-progress"])
+    code = main(["train", "--config", str(root / "tiny.yml"), "--seeds", "0,1", "--jobs", "2",
+                 "--out", str(out), "--eval-freq", "100000", "--no-progress"])
     assert code == 0
     return root, out
 
@@ -65,7 +65,8 @@ def test_the_same_seed_gives_the_same_weights_in_a_worker_process_and_alone(seed
 def test_a_seeds_folder_is_scored_seed_by_seed_with_iqm_and_interval(seeds_run, tmp_path) -> None:
     _, out = seeds_run
     spec = f"ppo:{out}"
-    assert main(["evaluate", "--policy", spec, "--policy", "zero", *SCENARIOS, "--out", str(tmp_path / "e")]) == 0
+    out_dir = str(tmp_path / "e")
+    assert main(["evaluate", "--policy", spec, "--policy", "zero", *SCENARIOS, "--out", out_dir]) == 0
     summary = json.loads((tmp_path / "e" / "summary.json").read_text())
     entry = summary[spec]
     per_seed = [summary[f"{spec}#seed_{k}"]["J_mean"] for k in (0, 1)]

@@ -9,10 +9,10 @@ import numpy as np
 import torch
 from stable_baselines3 import SAC
 
+from jointgym.agents.actions import ActionMap, VectorActionParametrization, map_params
 from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import parse_scenario, standard_suite
-from jointgym.agents.actions import ActionMap, VectorActionParametrization, map_params
 from jointgym.training.config import load_config
 from jointgym.training.train import VALIDATION_SEED, VALIDATION_SPEC, build_env
 
