@@ -33,6 +33,7 @@ from jointgym.agents.actions import (
     map_params,
 )
 from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
+from jointgym.envs.batched import OBS_MODES
 
 META_FILE = "policy.json"
 WEIGHTS_FILE = "weights.pt"
@@ -40,7 +41,6 @@ OBS_STATS_FILE = "obs_stats.npz"
 SEEDS_FILE = "seeds.json"
 #: the files a policy folder is read from (``obs_stats.npz`` only with observation normalisation)
 POLICY_FILES = (META_FILE, WEIGHTS_FILE, OBS_STATS_FILE)
-OBS_MODES = ("full", "normalized", "sensors")
 _OBS_STATS_KEYS = ("mean", "var", "clip_obs", "epsilon")
 
 

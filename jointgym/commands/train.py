@@ -9,10 +9,6 @@ from pathlib import Path
 from jointgym.commands.common import CLIError
 from jointgym.dynamics import validation as check
 
-#: what makes a folder hold a run (results to keep): a saved policy or checkpoint. A train that
-#: fails before saving one leaves only config.yml, eval.csv and tb/, and the retry goes ahead.
-RUN_MARKERS = ("policy.json", "model.zip", "weights.pt", "checkpoints", "best", "seeds.json")
-
 
 def _count(text: str) -> int:
     """An integer count, also written like 2e5."""
@@ -68,8 +64,10 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 
 def _check_resume(checkpoint: Path, config) -> None:
-    meta_path = checkpoint / "policy.json"
-    needed = ("policy.json", "model.zip", "vecnormalize.pkl")
+    from jointgym.training.train import META_FILE, MODEL_FILE, NORMALIZE_FILE
+
+    meta_path = checkpoint / META_FILE
+    needed = (META_FILE, MODEL_FILE, NORMALIZE_FILE)
     if not all((checkpoint / name).is_file() for name in needed):
         raise CLIError(f"--resume {checkpoint}: not a checkpoint (needs {', '.join(needed)})")
     try:
@@ -94,7 +92,7 @@ def _check_resume(checkpoint: Path, config) -> None:
 def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
     """The run folder (or seeds folder), refused if it holds a run that is not being resumed."""
     from jointgym.agents.trained import seed_dir
-    from jointgym.training.train import next_run_dir
+    from jointgym.training.train import RUN_MARKERS, next_run_dir
 
     default_run = None
     if resume is not None:

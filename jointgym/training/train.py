@@ -32,6 +32,7 @@ import yaml
 from jointgym.agents.trained import (
     META_FILE,
     OBS_STATS_FILE,
+    SEEDS_FILE,
     WEIGHTS_FILE,
     NetworkSpec,
     TrainedPolicy,
@@ -45,6 +46,9 @@ VALIDATION_SEED = 7
 #: stable-baselines3's own files: the full training state that ``--resume`` reads (pickles)
 MODEL_FILE = "model.zip"
 NORMALIZE_FILE = "vecnormalize.pkl"
+#: what makes a folder hold a run (results to keep): a saved policy or checkpoint. A train that
+#: fails before saving one leaves only config.yml, eval.csv and tb/, and the retry goes ahead.
+RUN_MARKERS = (META_FILE, MODEL_FILE, WEIGHTS_FILE, "checkpoints", "best", SEEDS_FILE)
 #: torch threads while training unless told otherwise: torch's default (one per core) stalls
 #: small-network PPO 5-10x on a 2-core machine
 DEFAULT_TORCH_THREADS = 1
