@@ -33,7 +33,7 @@ from jointgym.agents.actions import (
     map_params,
 )
 from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
-from jointgym.envs.batched import OBS_MODES
+from jointgym.envs.config import OBS_MODES
 
 META_FILE = "policy.json"
 WEIGHTS_FILE = "weights.pt"

@@ -19,21 +19,20 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-ENV_IDS = ("jointgym/TwoBeam-v0", "jointgym/TwoBeam-normalized-v0", "jointgym/SDOFJoint-v0")
+from jointgym.envs.tasks import TASKS
 
 _TWO_BEAM = ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv")
 _ENTRY_POINTS = {
-    "jointgym/TwoBeam-v0": _TWO_BEAM,
-    "jointgym/TwoBeam-normalized-v0": _TWO_BEAM,
-    "jointgym/SDOFJoint-v0": ("jointgym.envs.sdof:SDOFJointEnv", "jointgym.envs.sdof:SDOFJointVectorEnv"),
+    **{task: (*_TWO_BEAM, settings) for task, settings in TASKS.items()},
+    # not a task: TwoBeam-v0 observed through obs="normalized" by default (module docstring)
+    "jointgym/TwoBeam-normalized-v0": (*_TWO_BEAM, {"obs": "normalized"}),
+    "jointgym/SDOFJoint-v0": ("jointgym.envs.sdof:SDOFJointEnv", "jointgym.envs.sdof:SDOFJointVectorEnv", {}),
 }
-#: the defaults an id sets (``gymnasium.make(id, **kwargs)`` overrides them)
-_DEFAULT_KWARGS = {"jointgym/TwoBeam-normalized-v0": {"obs": "normalized"}}
+ENV_IDS = tuple(_ENTRY_POINTS)
 
 
 def register_envs() -> None:
     """Register every jointgym environment once (later calls do nothing)."""
-    for env_id, (entry_point, vector_entry_point) in _ENTRY_POINTS.items():
+    for env_id, (entry_point, vector_entry_point, kwargs) in _ENTRY_POINTS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point,
-                     kwargs=dict(_DEFAULT_KWARGS.get(env_id, {})))
+            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point, kwargs=kwargs)

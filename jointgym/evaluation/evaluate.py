@@ -11,7 +11,7 @@ from tqdm import tqdm
 
 from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.report import EvaluationWriter
-from jointgym.evaluation.rollout import rollout
+from jointgym.evaluation.rollout import rollout, with_twin_ratios
 from jointgym.evaluation.scenarios import Scenario
 from jointgym.evaluation.seeds import add_seed_statistics, members
 
@@ -48,17 +48,21 @@ def evaluate_policies(
     env_kwargs = dict(env_kwargs or {})
     steps = int(round(env_kwargs.get("T", 1.0) / env_kwargs.get("dt", 1e-3)))
     need_reference = PAPER_SPEC not in policies
-    total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference)
+    total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference + 1)
     writer = EvaluationWriter(out, labels)
     trace_names = ("paper",)
     try:
         with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
                   leave=False) as bar:
+            bar.set_postfix_str("free joint (twin)")
+            twin = rollout(parse_policy("zero"), scenarios, env_kwargs, seed, mu, (), bar.update)
             for spec, policy in policies.items():
                 for name, member in members(spec, policy):  # a seeds folder: each seed
                     bar.set_postfix_str(name[:30])
                     result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
-                    writer.add(name, scenarios, result)
+                    if getattr(member, "oracle", False):  # bound to a task that does not observe the state
+                        writer.labels[name] = f"{writer.labels.get(name, name)} (oracle, not realisable)"
+                    writer.add(name, scenarios, with_twin_ratios(result, twin))
             if need_reference:
                 bar.set_postfix_str("paper (reference)")
                 reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)
