@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from jointgym.agents.ppo import SHIPPED_POLICY_DIR
 from jointgym.agents.trained import TrainedPolicy
@@ -50,13 +52,19 @@ def run(tmp_path_factory) -> Path:
 
 
 def plant_in_zip(path: Path, payload: bytes) -> None:
-    """Rewrite SB3's model.zip with the payload in its pickled ``data`` entry and as policy.pth."""
+    """Rewrite SB3's model.zip with the payload in every pickled ``data`` entry and as every
+    ``.pth`` entry (the policy, the optimizer, the torch variables)."""
     with zipfile.ZipFile(path) as archive:
         entries = {name: archive.read(name) for name in archive.namelist()}
     data = json.loads(entries["data"])
-    data["observation_space"][":serialized:"] = base64.b64encode(payload).decode()
+    serialized = [value for value in data.values() if isinstance(value, dict) and ":serialized:" in value]
+    assert serialized  # SB3 pickles part of its state here
+    for value in serialized:
+        value[":serialized:"] = base64.b64encode(payload).decode()
     entries["data"] = json.dumps(data).encode()
-    entries["policy.pth"] = payload
+    for name in entries:
+        if name.endswith(".pth"):
+            entries[name] = payload
     with zipfile.ZipFile(path, "w") as archive:
         for name, content in entries.items():
             archive.writestr(name, content)
@@ -156,3 +164,33 @@ def test_the_shipped_policy_is_data_only() -> None:
     assert sorted(p.name for p in SHIPPED_POLICY_DIR.iterdir()) == ["policy.json", "weights.pt"]
     policy = TrainedPolicy.load(SHIPPED_POLICY_DIR)
     assert policy.action["kind"] == "lqr-residual" and policy.obs_stats is None
+
+
+JSON = st.recursive(st.none() | st.booleans() | st.integers(-10**12, 10**12) | st.floats(allow_nan=False)
+                    | st.text(max_size=8), lambda inner: st.lists(inner, max_size=3)
+                    | st.dictionaries(st.text(max_size=6), inner, max_size=3), max_leaves=6)
+KEYS = ("action", "env_kwargs", "normalize", "network", "kind", "obs", "norm_obs", "class", "policy_kwargs",
+        "use_sde", "observation_shape", "net_arch", "log_std_init", "repeat", "res_base")
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(path=st.lists(st.sampled_from(KEYS), min_size=1, max_size=3), value=JSON)
+def test_any_json_in_policy_json_loads_or_is_one_line_naming_it(run, tmp_path, path, value) -> None:
+    """Whatever valid JSON sits at any key: a loaded policy or one ValueError line, never
+    another exception."""
+    folder = tmp_path / "fuzz"
+    if not folder.exists():
+        shutil.copytree(run, folder)
+    meta = json.loads((run / "policy.json").read_text())
+    node = meta
+    for key in path[:-1]:
+        if not isinstance(node.get(key), dict):
+            node[key] = {}
+        node = node[key]
+    node[path[-1]] = value
+    (folder / "policy.json").write_text(json.dumps(meta))
+    try:
+        TrainedPolicy.load(folder)
+    except ValueError as error:
+        message = str(error)
+        assert len(message.splitlines()) == 1 and ("policy.json" in message or "weights.pt" in message)

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.stats import mannwhitneyu
 
 from jointgym.cli import main
@@ -140,3 +142,18 @@ def test_probability_of_improvement_is_mann_whitney() -> None:
     assert probability_lower(x[:, None], y[:, None]) == pytest.approx(expected)
     assert probability_lower(np.array([[1.0], [1.0]]), np.array([[1.0]])) == 0.5
     assert probability_lower(np.array([[0.5]]), np.array([[1.0]])) == 1.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(x=st.lists(st.floats(1e-4, 10.0), min_size=1, max_size=7),
+       y=st.lists(st.floats(1e-4, 10.0), min_size=1, max_size=4))
+def test_seed_statistics_invariants(x, y) -> None:
+    """IQM and its interval lie within the seeds' range, the interval holds the IQM, and
+    P(x < y) + P(y < x) = 1 (ties split)."""
+    X, Y = np.array(x)[:, None], np.array(y)[:, None]
+    value = iqm(X)
+    low, high = iqm_interval(X, reps=500)
+    slack = 1e-12 * max(x)
+    assert min(x) - slack <= low <= value + slack and value - slack <= high <= max(x) + slack
+    p, q = probability_lower(X, Y), probability_lower(Y, X)
+    assert 0.0 <= p <= 1.0 and p + q == pytest.approx(1.0)

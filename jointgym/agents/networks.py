@@ -46,7 +46,7 @@ NETWORK_CLASSES = ("MlpPolicy", POLICY_NAME)
 POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init", "squash_output", "full_std", "use_expln")
 #: the largest hidden layer and the most hidden layers per network: beyond them building the
 #: network takes minutes and gigabytes, for no benefit on a problem with a few dozen inputs
-MAX_LAYER_SIZE = 4096
+MAX_LAYER_SIZE = 1024
 MAX_LAYERS = 8
 
 
