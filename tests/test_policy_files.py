@@ -166,7 +166,7 @@ def test_the_shipped_policy_is_data_only() -> None:
     assert policy.action["kind"] == "lqr-residual" and policy.obs_stats is None
 
 
-JSON = st.recursive(st.none() | st.booleans() | st.integers(-10**12, 10**12) | st.floats(allow_nan=False)
+JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False)
                     | st.text(max_size=8), lambda inner: st.lists(inner, max_size=3)
                     | st.dictionaries(st.text(max_size=6), inner, max_size=3), max_leaves=6)
 KEYS = ("action", "env_kwargs", "normalize", "network", "kind", "obs", "norm_obs", "class", "policy_kwargs",

@@ -314,7 +314,7 @@ def test_energy_scaled_critic_multiplies_the_network_by_the_energy_fraction(tmp_
     ("changes", "needle"),
     [({"policy_kwargs": "dict(activation_fn_name='tanh')"}, "'policy_kwargs.activation_fn_name' is unknown"),
      ({"n_steps": 0}, "'n_steps' must be in [1,"), ({"n_timesteps": float("inf")}, "'n_timesteps' must be"),
-     ({"n_timesteps": float("nan")}, "'n_timesteps' must be"),
+     ({"n_timesteps": float("nan")}, "'n_timesteps' must be"), ({"n_steps": 10**400}, "'n_steps' must be"),
      ({"policy_kwargs": "dict(net_arch=[1000000000])"}, "'policy_kwargs.net_arch' must be"),
      ({"policy_kwargs": "dict(net_arch=dict(pi=[64] * 50))"}, "'policy_kwargs.net_arch.pi' must be"),
      ({"policy_kwargs": "dict(net_arch=dict(qf=[64]))"}, "'policy_kwargs.net_arch' takes"),

@@ -18,6 +18,7 @@ A folder with ``seeds.json`` holds one run per seed, ``seed_<k>/`` (``jointgym t
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -49,6 +50,16 @@ def seed_dir(folder: Path, seed: int) -> Path:
     return Path(folder) / f"seed_{seed}"
 
 
+def finite_number(value: Any) -> bool:
+    """Whether a JSON or YAML value is a finite number (not a bool; a huge integer is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
 def _mapping(meta: dict, key: str, where: str) -> dict:
     value = meta.get(key, {})
     if not isinstance(value, dict):
@@ -70,7 +81,7 @@ def check_action(action: Any, where: str) -> dict[str, Any]:
         name = f"{where}key 'action.{key}'"
         if key not in ACTION_OPTIONS:
             raise ValueError(f"{name} is unknown; allowed: kind, {', '.join(ACTION_OPTIONS)}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        if not finite_number(value):
             raise ValueError(f"{name} must be a finite number, got {value!r}")
         if key == "repeat" and (value != int(value) or value < 1):
             raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")

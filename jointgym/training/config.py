@@ -24,6 +24,7 @@ from stable_baselines3 import PPO
 from jointgym.agents.actions import ACTION_KINDS, ACTION_OPTIONS
 from jointgym.agents.networks import NETWORK_CLASSES, check_policy_kwargs
 from jointgym.agents.networks import POLICY_NAME as ENERGY_POLICY
+from jointgym.agents.trained import finite_number
 
 SHIPPED_CONFIG = Path(__file__).resolve().parent / "configs" / "ppo.yml"
 WRAPPER_NAME = "jointgym.training.actions.ActionParametrization"
@@ -97,7 +98,7 @@ def _number(key: str, value: Any, kind: type) -> Any:
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"config key {key!r} must be a number, got {value!r}")
-    if not math.isfinite(value):
+    if not finite_number(value):
         raise ConfigError(f"config key {key!r} must be a finite number, got {value!r}")
     if kind is int:
         if float(value) != int(value):
