@@ -36,13 +36,13 @@ from jointgym.agents.lqr import LQRSolution, clipped_normal_force, solve_lqr
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import ZOHStepper
 from jointgym.dynamics.model import LinearJointSystem
+from jointgym.dynamics.paper_values import PAPER_K2
 
 ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction", "lqr-residual", "lqr-additive")
 #: wrapper options that are not parameters of :class:`ActionMap`
 WRAPPER_ONLY = ("kind", "repeat", "reward_scale", "lqr_shaping")
 #: the options an action entry may give besides ``kind`` (numbers; ``repeat`` a whole number >= 1)
 ACTION_OPTIONS = ("c_max", "f_max", "add_frac", "res_base", "repeat", "reward_scale", "lqr_shaping")
-PAPER_K2 = 6000.0
 
 
 class ActionMap:
@@ -56,6 +56,7 @@ class ActionMap:
     :param f_max: largest fraction of the sticking force (``stick-fraction``)
     :param add_frac: fraction of ``N_top`` a unit action adds (``lqr-additive``)
     :param res_base: largest factor on the paper's law (``residual``), > 1
+    (the parameters' defaults are those of :meth:`check_params`)
     """
 
     def __init__(
@@ -64,18 +65,14 @@ class ActionMap:
         system: LinearJointSystem,
         N_max: float,
         dt: float,
-        c_max: float = 16000.0,
-        f_max: float = 1.0,
-        add_frac: float = 0.5,
-        res_base: float = 4.0,
+        **params: float,
     ) -> None:
         if kind not in ACTION_KINDS:
             raise ValueError(f"action must be one of {', '.join(ACTION_KINDS)}, got {kind!r}")
         self.kind = kind
         self.system = system
         self.N_max = check.positive("N_max", N_max)
-        params = self.check_params(c_max, f_max, add_frac, res_base)
-        self.c_max, self.f_max, self.add_frac, self.res_base = params
+        self.c_max, self.f_max, self.add_frac, self.res_base = self.check_params(**params)
         #: the LQR of the ``lqr-*`` kinds (None for the others)
         self.lqr: LQRSolution | None = None
         if kind in ("lqr-residual", "lqr-additive"):
@@ -92,7 +89,7 @@ class ActionMap:
     def check_params(
         c_max: float = 16000.0, f_max: float = 1.0, add_frac: float = 0.5, res_base: float = 4.0
     ) -> tuple[float, float, float, float]:
-        """The map's parameters checked (``ValueError`` naming the first bad one)."""
+        """The map's parameters (these defaults) checked: ``ValueError`` naming the first bad one."""
         c_max, f_max, add_frac = (check.positive(name, value) for name, value in
                                   (("c_max", c_max), ("f_max", f_max), ("add_frac", add_frac)))
         if check.finite("res_base", res_base, "a finite number > 1") <= 1.0:

@@ -269,9 +269,7 @@ def check_rollout(n_envs: int, n_steps: int) -> None:
 
 def registered_kwargs(env_id: str) -> dict[str, Any]:
     """The default kwargs the env id registers (``ConfigError`` for an unknown id)."""
-    import gymnasium as gym
-
-    import jointgym  # noqa: F401  (registers the ids)
+    import gymnasium as gym  # the ids are registered: importing jointgym.training ran jointgym/__init__
 
     try:
         return dict(gym.spec(env_id).kwargs)

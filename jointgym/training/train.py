@@ -39,6 +39,7 @@ from jointgym.agents.trained import (
     write_obs_stats,
     write_weights,
 )
+from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.training.config import ConfigError, TrainConfig
 
 VALIDATION_SPEC = "random:16"
@@ -104,7 +105,7 @@ def network_spec(config: TrainConfig, observation_shape: tuple[int, ...]) -> Net
 
 
 def _meta(config: TrainConfig, seed: int, network: NetworkSpec, extra: dict[str, Any]) -> dict[str, Any]:
-    from jointgym import __version__
+    from importlib.metadata import version
 
     return {
         "env_id": config.env_id,
@@ -114,7 +115,7 @@ def _meta(config: TrainConfig, seed: int, network: NetworkSpec, extra: dict[str,
         "network": network.to_json(),
         "seed": seed,
         "config": config.raw,
-        "jointgym_version": __version__,
+        "jointgym_version": version("jointgym"),
         "git_commit": git_commit(),
         **extra,
     }
@@ -210,7 +211,7 @@ def plot_learning_curve(run: Path, paper_J: float) -> None:
     rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(rows[:, 0], rows[:, 1], marker="o", ms=3, label="PPO (validation set)")
-    ax.axhline(paper_J, color="k", ls="--", label="paper law K2 = 6000")
+    ax.axhline(paper_J, color="k", ls="--", label=f"paper law K2 = {PAPER_K2:g}")
     ax.set_xlabel("timesteps")
     ax.set_ylabel("validation J (mean energy fraction)")
     ax.set_yscale("log")
