@@ -28,12 +28,9 @@ TOP = max(LAYERS.values()) + 1
 #: upward imports found on main (Dec 2026) in code other work is changing. Listed, not allowed: the
 #: test fails on any other upward import, and on an entry here that no longer happens (delete it).
 KNOWN_UPWARD = {
-    # issue 10 item 5: the trained policy moves from training/ into agents/
-    ("jointgym.agents.ppo", "jointgym.training.policy"),
     # the package root registers the envs and holds __version__: ``import jointgym`` to register
     # is redundant (importing any submodule runs the root), importlib.metadata gives the version
     ("jointgym.envs.sb3", "jointgym"),
-    ("jointgym.training.train", "jointgym"),
 }
 
 

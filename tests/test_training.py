@@ -62,9 +62,9 @@ def test_train_saves_a_loadable_run(trained) -> None:
 def test_evaluator_reproduces_the_validation_J_of_training(trained) -> None:
     """The evaluator applies the training's observation statistics and action map: the saved
     policy scores exactly the final validation J that training logged."""
+    from jointgym.agents.trained import TrainedPolicy
     from jointgym.evaluation.rollout import rollout
     from jointgym.evaluation.scenarios import parse_scenario
-    from jointgym.training.policy import TrainedPolicy
     from jointgym.training.train import VALIDATION_SEED, VALIDATION_SPEC
 
     _, _, run = trained
@@ -83,8 +83,8 @@ def test_missing_normalisation_statistics_is_an_error(trained, tmp_path) -> None
     _, _, run = trained
     copy = tmp_path / "copy"
     shutil.copytree(run / "checkpoints" / "step_512", copy)
-    (copy / "vecnormalize.pkl").unlink()
-    with pytest.raises(ValueError, match="vecnormalize.pkl: missing"):
+    (copy / "obs_stats.npz").unlink()
+    with pytest.raises(ValueError, match="obs_stats.npz: missing"):
         parse_policy(f"ppo:{copy}")
 
 
@@ -115,7 +115,7 @@ def test_resume_continues_the_timestep_count(trained) -> None:
     assert code == 0
     meta = json.loads((root / "resumed" / "policy.json").read_text())
     assert meta["timesteps"] == 1536
-    from jointgym.training.policy import NORMALIZE_FILE
+    from jointgym.training.train import NORMALIZE_FILE
 
     def count(folder):
         import pickle
@@ -183,9 +183,9 @@ def test_lqr_additive_starts_at_clipped_lqr_and_can_press_where_it_does_not() ->
     """Zero action is exactly the clipped-LQR force; a positive action adds force even where
     clipped-LQR applies none (which the multiplicative residual cannot), in proportion to
     sqrt(E) (the problem is homogeneous in the amplitude)."""
+    from jointgym.agents.actions import ActionMap
     from jointgym.agents.lqr import clipped_normal_force, lqr_gain
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionMap
 
     base = make_sb3_vec_env("jointgym/TwoBeam-v0", 2, seed=0)
     system = base.system
@@ -204,8 +204,9 @@ def test_lqr_additive_starts_at_clipped_lqr_and_can_press_where_it_does_not() ->
 
 
 def test_reward_scale_multiplies_the_training_reward_only() -> None:
+    from jointgym.agents.actions import ActionMap
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionMap, VecActionParametrization
+    from jointgym.training.actions import VecActionParametrization
 
     rewards = []
     for scale in (1.0, 250.0):
@@ -240,8 +241,9 @@ def test_lqr_shaping_leaves_every_episode_return_unchanged(vectorised) -> None:
     return of a whole episode (which starts at rest) is the unshaped one, here for random actions."""
     import gymnasium as gym
 
+    from jointgym.agents.actions import ActionMap
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionMap, ActionParametrization, VecActionParametrization
+    from jointgym.training.actions import ActionParametrization, VecActionParametrization
 
     kwargs = {"obs": "normalized", "T": 0.05}
     returns, differs = [], []
@@ -283,8 +285,8 @@ def test_energy_scaled_critic_multiplies_the_network_by_the_energy_fraction(tmp_
     from stable_baselines3 import PPO
     from stable_baselines3.common.policies import ActorCriticPolicy
 
+    from jointgym.agents.networks import POLICY_NAME, EnergyScaledValuePolicy
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.networks import POLICY_NAME, EnergyScaledValuePolicy
 
     venv = make_sb3_vec_env("jointgym/TwoBeam-v0", 4, seed=0, obs="normalized")
     model = PPO(EnergyScaledValuePolicy, venv, n_steps=8, batch_size=8, seed=0, device="cpu")
@@ -306,3 +308,108 @@ def test_energy_scaled_critic_multiplies_the_network_by_the_energy_fraction(tmp_
     bad = write_config(tmp_path / "full.yml", policy=POLICY_NAME, env_kwargs={"obs": "full", "T": 0.2})
     assert main(["train", "--config", bad, "--out", str(tmp_path / "r")]) == 2
     assert "obs: normalized" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("changes", "needle"),
+    [({"policy_kwargs": "dict(activation_fn_name='tanh')"}, "'policy_kwargs.activation_fn_name' is unknown"),
+     ({"n_steps": 0}, "'n_steps' must be in [1,"), ({"n_timesteps": float("inf")}, "'n_timesteps' must be"),
+     ({"n_timesteps": float("nan")}, "'n_timesteps' must be"), ({"n_steps": 10**400}, "'n_steps' must be"),
+     ({"policy_kwargs": "dict(net_arch=[1000000000])"}, "'policy_kwargs.net_arch' must be"),
+     ({"policy_kwargs": "dict(net_arch=dict(pi=[64] * 50))"}, "'policy_kwargs.net_arch.pi' must be"),
+     ({"policy_kwargs": "dict(net_arch=dict(qf=[64]))"}, "'policy_kwargs.net_arch' takes"),
+     ({"policy_kwargs": "dict(log_std_init='low')"}, "'policy_kwargs.log_std_init'"),
+     ({"policy_kwargs": "dict(squash_output=True)"}, "'policy_kwargs.squash_output' needs use_sde"),
+     ({"n_envs": 16384, "n_steps": 100000}, "'n_envs' x 'n_steps'"),
+     ({"gamma": 1.5}, "'gamma' must be in [0, 1]"), ({"batch_size": 1}, "'batch_size' must be in [2,"),
+     ({"normalize": "{'norm_obs': True, 'clip_obs': -1}"}, "'normalize.clip_obs' must be > 0"),
+     ({"normalize": "{'norm_obs': 'yes'}"}, "'normalize.norm_obs' must be true or false"),
+     ({"env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual",
+                                                                           "res_base": 0.5}}]},
+      "'env_wrapper': res_base must be"),
+     ({"env_kwargs": {"obs": "normalized", "T": 0.2, "N_max": -1}}, "N_max")],
+)
+def test_more_config_errors_are_one_line_and_leave_no_run_behind(changes, needle, tmp_path, capsys) -> None:
+    config = write_config(tmp_path / "bad.yml", **changes)
+    assert main(["train", "--config", config, "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert not (tmp_path / "r").exists()  # refused before anything was written
+
+
+def test_cli_sizes_beyond_the_caps_are_one_line(tmp_path, capsys) -> None:
+    config = write_config(tmp_path / "c.yml")
+    assert main(["train", "--config", config, "--out", str(tmp_path / "r"), "--n-envs", "10000000"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "n_envs" in err[0]
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", "--config", config, "--out", str(tmp_path / "r"), "--timesteps", "inf"])
+    assert exit_.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_a_failed_train_leaves_no_marker_that_blocks_the_retry(tmp_path, capsys, monkeypatch) -> None:
+    from stable_baselines3 import PPO
+
+    config = write_config(tmp_path / "c.yml", n_timesteps=256)
+    run = tmp_path / "run"
+
+    def explode(self, *args, **kwargs):
+        raise ValueError("Expected parameter loc to satisfy the constraint Real(), but found nan")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(PPO, "learn", explode)
+        assert main(["train", "--config", config, "--out", str(run), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "training failed at step 0" in err[0] and "nan" in err[0]
+    assert run.is_dir() and not (run / "policy.json").exists()
+    assert main(["train", "--config", config, "--out", str(run), "--eval-freq", "100000",
+                 "--no-progress"]) == 0
+    assert (run / "policy.json").is_file() and (run / "weights.pt").is_file()
+    rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2)
+    assert rows.shape[0] == 2  # this run's first and final validation, nothing of the failed one
+
+
+def test_train_runs_torch_on_one_thread_unless_told(tmp_path) -> None:
+    import torch
+
+    config = write_config(tmp_path / "c.yml", n_timesteps=256)
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        assert main(["train", "--config", config, "--out", str(tmp_path / "a"), "--eval-freq", "100000",
+                     "--no-progress"]) == 0
+        assert json.loads((tmp_path / "a" / "policy.json").read_text())["torch_threads"] == 1
+        assert main(["train", "--config", config, "--out", str(tmp_path / "b"), "--eval-freq", "100000",
+                     "--torch-threads", "2", "--no-progress"]) == 0
+        assert json.loads((tmp_path / "b" / "policy.json").read_text())["torch_threads"] == 2
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_resume_says_it_trusts_the_folder(capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--resume" in text and "can run code" in text and "you trust" in text
+
+
+def test_lqr_cost_to_go_is_the_riccati_solution_behind_the_gain() -> None:
+    """One Riccati solve: the shaping's cost-to-go is the action map's own solution, which solves
+    A^T X + X A - X B R^-1 B^T X + P = 0 and gives the clipped-LQR gain K = B^T X / R."""
+    from jointgym.agents.actions import ActionMap
+    from jointgym.agents.lqr import DEFAULT_R, lqr_gain
+    from jointgym.envs import make_sb3_vec_env
+    from jointgym.training.actions import lqr_cost_to_go
+
+    base = make_sb3_vec_env("jointgym/TwoBeam-v0", 1, seed=0)
+    system = base.system
+    action_map = ActionMap("lqr-residual", system, base.N_max, base.dt)
+    X = lqr_cost_to_go(action_map)
+    assert X is action_map.lqr.cost_to_go
+    B = system.B[:, None]
+    residual = system.A.T @ X + X @ system.A - X @ B @ B.T @ X / DEFAULT_R + system.P
+    assert np.max(np.abs(residual)) < 1e-8 * np.max(np.abs(system.P))
+    np.testing.assert_array_equal(action_map.lqr.gain, lqr_gain(system))
+    np.testing.assert_allclose(action_map.lqr.gain, (B.T @ X / DEFAULT_R)[0], rtol=1e-12)
+    # a map without an LQR of its own gets the same solution for its model
+    np.testing.assert_array_equal(lqr_cost_to_go(ActionMap("residual", system, base.N_max, base.dt)), X)

@@ -3,6 +3,8 @@ applied through friction only when friction can produce it (when it dissipates).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
@@ -17,8 +19,22 @@ DEFAULT_R = 1e-4
 R_MIN, R_MAX = 1e-10, 1e10
 
 
-def lqr_gain(system: LinearJointSystem, R: float = DEFAULT_R) -> np.ndarray:
-    """``K`` of ``M_d = -K x`` minimising ``int (x^T P x + R M^2) dt`` for ``x' = A x + B M``."""
+@dataclass(frozen=True)
+class LQRSolution:
+    """The Riccati solution ``X`` of the LQR of ``x' = A x + B M`` with cost
+    ``int (x^T P x + R M^2) dt`` and its gain ``K = B^T X / R``.
+
+    :ivar gain: ``K`` of ``M_d = -K x``, shape (s,) [N m per state unit]
+    :ivar cost_to_go: ``X``, shape (s, s): ``x^T X x`` is the optimal cost from ``x`` [J s]
+    """
+
+    gain: np.ndarray
+    cost_to_go: np.ndarray
+
+
+def solve_lqr(system: LinearJointSystem, R: float = DEFAULT_R) -> LQRSolution:
+    """Solve the continuous algebraic Riccati equation of the joint's LQR once (``R`` > 0)."""
+    R = check.positive("R", R)
     B = system.B[:, None]
     try:
         X = solve_continuous_are(system.A, B, system.P, np.array([[R]]))
@@ -28,7 +44,12 @@ def lqr_gain(system: LinearJointSystem, R: float = DEFAULT_R) -> np.ndarray:
     gain = (B.T @ X / R)[0]
     if not np.all(np.isfinite(gain)):
         raise ValueError(f"R = {R:g}: the LQR gain is not finite; try an R nearer {DEFAULT_R:g}")
-    return gain
+    return LQRSolution(gain=gain, cost_to_go=X)
+
+
+def lqr_gain(system: LinearJointSystem, R: float = DEFAULT_R) -> np.ndarray:
+    """``K`` of ``M_d = -K x`` minimising ``int (x^T P x + R M^2) dt`` for ``x' = A x + B M``."""
+    return solve_lqr(system, R).gain
 
 
 def clipped_normal_force(x: np.ndarray, gain: np.ndarray, system: LinearJointSystem) -> np.ndarray:

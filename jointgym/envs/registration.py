@@ -6,6 +6,11 @@ works after the import, ``gymnasium.make("jointgym:jointgym/TwoBeam-v0")`` works
 ``--gym-packages jointgym`` finds the ids. Gymnasium 1.x no longer loads ``gymnasium.envs``
 entry-point plugins, so nothing relies on one.
 
+``jointgym/TwoBeam-normalized-v0`` is ``TwoBeam-v0`` with ``obs="normalized"`` by default (the
+naming of Atari's ``-ram`` observation variants): a training config keyed by it needs no
+``env_kwargs`` to get the observation its policy is built for, which matters under
+rl-baselines3-zoo, whose evaluation env does not receive the config's ``env_kwargs``.
+
 No ``max_episode_steps`` is registered: the environments truncate themselves when ``t`` reaches
 ``T`` (a ``TimeLimit`` of a fixed step count would disagree with a non-default ``T`` or ``dt``,
 and ``make_vec`` would pass it to the native vector env). The single environment fills
@@ -22,6 +27,8 @@ from jointgym.envs.tasks import TASKS
 _TWO_BEAM = ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv")
 _ENTRY_POINTS = {
     **{task: (*_TWO_BEAM, settings) for task, settings in TASKS.items()},
+    # not a task: TwoBeam-v0 observed through obs="normalized" by default (module docstring)
+    "jointgym/TwoBeam-normalized-v0": (*_TWO_BEAM, {"obs": "normalized"}),
     "jointgym/SDOFJoint-v0": ("jointgym.envs.sdof:SDOFJointEnv", "jointgym.envs.sdof:SDOFJointVectorEnv", {}),
 }
 ENV_IDS = tuple(_ENTRY_POINTS)
