@@ -44,8 +44,9 @@ def test_jsonio_writes_null_for_missing_numbers_and_plain_types() -> None:
     text = jsonio.dumps(value)
     assert loads_strict(text) == {"nan": None, "inf": None, "ninf": None, "int": 3, "bool": True,
                                   "array": [1.0, None], "tuple": [1, 2.5], "7": None}
-    with pytest.raises(TypeError, match="no JSON form for a PosixPath"):
-        jsonio.dumps({"path": Path("/x")})
+    with pytest.raises(TypeError, match="no JSON form for a set"):
+        jsonio.dumps({"set": {1, 2}})
+    assert loads_strict(jsonio.dumps({"path": Path("/x")})) == {"path": "/x"}  # run folders in metadata
     with pytest.raises(ValueError, match="not JSON: NaN"):
         loads_strict('{"J": NaN}')
 

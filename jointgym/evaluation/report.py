@@ -112,7 +112,7 @@ class EvaluationWriter:
         pooled = {m: np.concatenate([self.metrics[name][m] for name in names]) for m in METRICS}
         self.summary[spec] = {**summarize(pooled), **extra}
         self.per_scenario[spec] = pooled["J"]
-        (self.out / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n")
+        write_json(self.out / "summary.json", self.summary)
 
     def close(self) -> None:
         self._csv.close()

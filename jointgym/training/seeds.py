@@ -9,7 +9,6 @@ set, which ``jointgym evaluate --policy ppo:OUT`` scores seed by seed
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -17,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from jointgym.agents.trained import SEEDS_FILE, seed_dir
+from jointgym.outfiles import write_json
 from jointgym.training.config import TrainConfig
 from jointgym.training.train import train
 
@@ -58,5 +58,5 @@ def train_seeds(config: TrainConfig, out: Path, seeds: list[int], jobs: int = 1,
         "wall_time_s": time.perf_counter() - started,
         "config": config.raw,
     }
-    (out / SEEDS_FILE).write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    write_json(out / SEEDS_FILE, summary)
     return summary

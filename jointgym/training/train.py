@@ -40,6 +40,8 @@ from jointgym.agents.trained import (
     write_weights,
 )
 from jointgym.dynamics.paper_values import PAPER_K2
+from jointgym.jsonio import dumps
+from jointgym.outfiles import save_figure
 from jointgym.training.config import ConfigError, TrainConfig
 
 VALIDATION_SPEC = "random:16"
@@ -134,7 +136,7 @@ def save_policy(folder: Path, network: Any, obs_stats: tuple | None, meta: dict[
     _replace(folder / WEIGHTS_FILE, lambda path: write_weights(path, network))
     if obs_stats is not None:
         _replace(folder / OBS_STATS_FILE, lambda path: write_obs_stats(path, *obs_stats))
-    _replace(folder / META_FILE, lambda path: path.write_text(json.dumps(meta, indent=2, default=str) + "\n"))
+    _replace(folder / META_FILE, lambda path: path.write_text(dumps(meta)))
 
 
 def obs_stats_of(venv: Any) -> tuple | None:
@@ -218,7 +220,7 @@ def plot_learning_curve(run: Path, paper_J: float) -> None:
     ax.grid(alpha=0.3, which="both")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(run / "learning_curve.png", dpi=90)
+    save_figure(fig, run / "learning_curve.png", dpi=90)
     plt.close(fig)
 
 
