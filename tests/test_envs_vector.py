@@ -128,7 +128,7 @@ def test_ppo_trains_on_the_sb3_adapter() -> None:
 def test_vector_and_single_env_agree_with_three_modes_and_a_long_pulse() -> None:
     """Beside a long pulse (whose reset terms take the exponentials), each environment of a
     vector env gets the numbers it gets alone, bit for bit: E_ref, rewards, observations."""
-    pulses = [PAPER_PULSE, Pulse(beam=2, x=0.6, amp=20.0, dur=0.3), Pulse(beam=1, x=0.8, amp=9.0, dur=0.003)]
+    pulses = [PAPER_PULSE, Pulse(beam=2, x=0.6, amp=20.0, dur=0.2), Pulse(beam=1, x=0.8, amp=9.0, dur=0.003)]
     options = {"pulse": [{"beam": p.beam, "x": p.x, "amp": p.amp, "dur": p.dur} for p in pulses]}
     venv = TwoBeamVectorEnv(num_envs=3, n_modes=3, T=0.1)
     vobs, vinfo = venv.reset(seed=1, options=options)
