@@ -16,6 +16,7 @@ COMMANDS = {
     "benchmark": "jointgym.commands.benchmark",
     "tune-law": "jointgym.commands.tune_law",
     "train": "jointgym.commands.train",
+    "sweep": "jointgym.commands.sweep",
 }
 
 

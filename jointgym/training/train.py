@@ -15,6 +15,7 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -93,8 +94,13 @@ def save_run(folder: Path, model: Any, venv: Any, meta: dict[str, Any]) -> None:
     (folder / META_FILE).write_text(json.dumps(meta, indent=2, default=str) + "\n")
 
 
+#: called after each validation with (timesteps, validation J); returning False stops training
+ValidationHook = Callable[[int, float], bool]
+
+
 def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str, Any], eval_freq: int,
-                  checkpoint_freq: int, validation: list, paper_J: float, started: float):
+                  checkpoint_freq: int, validation: list, paper_J: float, started: float,
+                  on_validation: ValidationHook | None = None):
     from stable_baselines3.common.callbacks import BaseCallback
 
     from jointgym.evaluation.rollout import rollout
@@ -131,12 +137,15 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
                 save_run(run / "best", self.model, venv,
                          {**meta_base, "timesteps": self.num_timesteps, "validation_J": J})
             self.last_J = J
+            self.keep_going = on_validation is None or on_validation(self.num_timesteps, J)
             return J
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self._next_eval:
                 self.validate()
                 self._next_eval += eval_freq
+                if not self.keep_going:
+                    return False
             if self.num_timesteps >= self._next_checkpoint:
                 save_run(run / "checkpoints" / f"step_{self.num_timesteps}", self.model, venv,
                          {**meta_base, "timesteps": self.num_timesteps})
@@ -174,8 +183,13 @@ def train(
     eval_freq: int = 50_000,
     checkpoint_freq: int = 200_000,
     progress_bar: bool = True,
+    on_validation: ValidationHook | None = None,
 ) -> dict[str, Any]:
-    """Train (or resume) a run; returns its metadata. Ctrl-C saves a checkpoint and re-raises."""
+    """Train (or resume) a run; returns its metadata. Ctrl-C saves a checkpoint and re-raises.
+
+    :param on_validation: called after each validation J (``jointgym sweep`` reports it to Optuna);
+        returning False stops training early (a pruned trial), the run is saved as usual
+    """
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
@@ -213,7 +227,7 @@ def train(
     if not (run / "eval.csv").exists():
         (run / "eval.csv").write_text("")
     callback = make_callback(run, config, venv, meta_base, eval_freq, checkpoint_freq, validation,
-                             paper_J, started)
+                             paper_J, started, on_validation)
     remaining = max(config.n_timesteps - done_before, 0)
     interrupted = False
     try:
