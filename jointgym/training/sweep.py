@@ -244,7 +244,8 @@ class _Reporter:
     """Reports a trial's running mean validation J to Optuna after each evaluation of seed ``k``.
 
     The step is the nominal number of timesteps over the trial's seeds (``k T`` plus the
-    evaluation's scheduled timestep), so trials are compared at the same points."""
+    evaluation's scheduled timestep), so trials are compared at the same points; the end of a seed
+    is reported once, with the J of its saved policy (:meth:`finish`)."""
 
     def __init__(self, trial: optuna.Trial, definition: SweepDefinition, k: int, done: list[float],
                  prune: bool) -> None:
@@ -252,14 +253,23 @@ class _Reporter:
         self.last_step = max(trial.storage.get_trial(trial._trial_id).intermediate_values, default=-1)
         self.pruned = False
 
-    def __call__(self, timesteps: int, J: float) -> bool:
-        d = self.definition
-        step = self.k * d.timesteps + min(timesteps // d.eval_freq * d.eval_freq, d.timesteps)
+    def _report(self, step: int, J: float, prunable: bool = True) -> None:
         if step > self.last_step and not self.pruned:
             self.trial.report((sum(self.done) + J) / (len(self.done) + 1), step)
             self.last_step = step
-            self.pruned = self.prune and self.trial.should_prune()
+            self.pruned = prunable and self.prune and self.trial.should_prune()
+
+    def __call__(self, timesteps: int, J: float) -> bool:
+        d = self.definition
+        nominal = timesteps // d.eval_freq * d.eval_freq
+        if nominal < d.timesteps:
+            self._report(self.k * d.timesteps + nominal, J)
         return not self.pruned
+
+    def finish(self, J: float) -> None:
+        """The seed's final J (the trial's last seed is never pruned: it is complete)."""
+        d = self.definition
+        self._report((self.k + 1) * d.timesteps, J, prunable=self.k + 1 < d.seeds)
 
 
 def objective(trial: optuna.Trial, definition: SweepDefinition, options: WorkerOptions) -> float:
@@ -283,9 +293,12 @@ def objective(trial: optuna.Trial, definition: SweepDefinition, options: WorkerO
         J = float(meta["final_validation_J"])
         if not math.isfinite(J):
             raise ValueError(f"seed {k}: validation J is {J}")
-        Js.append(J)
         trial.set_user_attr(seed_J_attr(k), J)
         trial.set_user_attr(seed_run_attr(k), str(run))
+        reporter.finish(J)
+        Js.append(J)
+        if reporter.pruned:
+            raise optuna.TrialPruned(f"pruned after seed {k}")
     return sum(Js) / len(Js)
 
 

@@ -1,0 +1,82 @@
+"""What the sweep tests share: a tiny config and space, worker processes, polling the storage."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import optuna
+import yaml
+
+ENV_ID = "jointgym/TwoBeam-v0"
+TINY = {
+    ENV_ID: {
+        "n_timesteps": 1024,
+        "policy": "MlpPolicy",
+        "n_envs": 4,
+        "normalize": "{'norm_obs': True, 'norm_reward': True}",
+        "env_kwargs": {"obs": "normalized", "T": 0.2},
+        "env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual"}}],
+        "policy_kwargs": "dict(net_arch=[16, 16])",
+        "n_steps": 64,
+        "batch_size": 128,
+        "n_epochs": 2,
+    }
+}
+SPACE = {
+    "learning_rate": {"low": 1.0e-4, "high": 1.0e-3, "log": True},
+    "n_epochs": {"choices": [1, 2]},
+    "wrapper.res_base": {"low": 4, "high": 16, "log": True},
+}
+
+
+def write_inputs(folder: Path, space: dict | None = None) -> tuple[str, str]:
+    """The tiny config and a space file (default :data:`SPACE`) in ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "tiny.yml").write_text(yaml.safe_dump(TINY))
+    (folder / "space.yml").write_text(yaml.safe_dump(SPACE if space is None else space))
+    return str(folder / "tiny.yml"), str(folder / "space.yml")
+
+
+def sweep_command(config: str, space: str, out: Path, *options: str) -> list[str]:
+    return [sys.executable, "-m", "jointgym.cli", "sweep", "--config", config, "--space", space,
+            "--out", str(out), *options]
+
+
+def start(command: list[str], log: Path) -> subprocess.Popen:
+    """A worker process (as on another machine), its stderr and stdout in ``log``."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    return subprocess.Popen(command, stdout=log.open("w"), stderr=subprocess.STDOUT, env=env)
+
+
+def wait_for(condition: Callable[[], object], timeout: float, what: str) -> object:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        result = condition()
+        if result:
+            return result
+        time.sleep(0.2)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def trials(url: str, study: str) -> list[optuna.trial.FrozenTrial]:
+    return optuna.load_study(study_name=study, storage=url).get_trials()
+
+
+def running_with_seed_done(url: str, study: str, pid: int) -> optuna.trial.FrozenTrial | None:
+    """A trial worker ``pid`` is running whose seed 0 is finished (so it is mid-trial, in seed 1)."""
+    if url.startswith("sqlite:///") and not Path(url[len("sqlite:///"):]).is_file():
+        return None  # the worker has not created its storage yet
+    try:
+        all_trials = trials(url, study)
+    except KeyError:  # nor the study
+        return None
+    for trial in all_trials:
+        if (trial.state == optuna.trial.TrialState.RUNNING and "J_seed_0" in trial.user_attrs
+                and trial.user_attrs.get("worker", "").endswith(f":{pid}")):
+            return trial
+    return None
