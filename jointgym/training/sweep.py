@@ -43,7 +43,9 @@ ERROR_ATTR = "error"
 MAX_RETRY = 1
 #: heartbeats a trial may miss before it counts as stale
 GRACE_BEATS = 3
-JOIN_TIMEOUT_S = 60.0
+#: how long a joining worker waits for a new study's definition, and then for its trials
+DEFINITION_WAIT_S = 10.0
+JOIN_TIMEOUT_S = 120.0
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
@@ -109,12 +111,18 @@ def open_storage(url: str, heartbeat: int | None = None) -> RDBStorage:
                   "heartbeat_stale_trial_callback": RetryHeartbeatStaleTrialCallback(
                       max_retry=MAX_RETRY, inherit_intermediate_values=True)}
     engine_kwargs = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}
-    try:
-        return RDBStorage(url, engine_kwargs=engine_kwargs, **kwargs)
-    except (sqlalchemy.exc.SQLAlchemyError, ImportError, ValueError) as error:
-        reason = str(getattr(error, "orig", None) or error).strip().splitlines()
-        raise SweepError(f"--storage {safe_url(url)}: cannot open ({reason[0] if reason else error})") \
-            from None
+    for attempt in range(3):
+        try:
+            return RDBStorage(url, engine_kwargs=engine_kwargs, **kwargs)
+        except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.ProgrammingError) as error:
+            # workers starting at once on a new database race to create Optuna's tables
+            failure = error
+            time.sleep(0.5 + attempt)
+        except (sqlalchemy.exc.SQLAlchemyError, ImportError, ValueError) as error:
+            failure = error
+            break
+    reason = str(getattr(failure, "orig", None) or failure).strip().splitlines()
+    raise SweepError(f"--storage {safe_url(url)}: cannot open ({reason[0] if reason else failure})")
 
 
 def _definition(study: optuna.Study) -> SweepDefinition | None:
@@ -137,10 +145,12 @@ def _join(study: optuna.Study, definition: SweepDefinition) -> None:
         directions = ", ".join(d.name.lower() for d in study.directions)
         raise SweepError(f"--study {name}: exists with direction {directions}; jointgym sweep "
                          "minimises J (choose another --study)")
-    deadline = time.monotonic() + JOIN_TIMEOUT_S
+    # its creator may still be writing the definition (at once) or enqueuing the trials
+    started = time.monotonic()
     theirs = _definition(study)
-    while theirs is None and DEFINITION_ATTR not in study.user_attrs and time.monotonic() < deadline:
-        time.sleep(0.5)  # its creator is still writing the definition
+    while theirs is None and time.monotonic() - started < (
+            JOIN_TIMEOUT_S if DEFINITION_ATTR in study.user_attrs else DEFINITION_WAIT_S):
+        time.sleep(0.2)
         theirs = _definition(study)
     if theirs is None:
         raise SweepError(f"--study {name}: exists but was not created by jointgym sweep "
