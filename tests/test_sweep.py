@@ -254,3 +254,11 @@ def test_space_distributions_follow_the_bounds() -> None:
     check_space(space, TINY[ENV_ID], ENV_ID)  # every bound and choice is a valid config
     with pytest.raises(SpaceError, match="at least one key"):
         parse_space({})
+
+
+def test_the_shipped_space_fits_the_shipped_config() -> None:
+    from jointgym.training.config import load_config
+    from jointgym.training.space import SHIPPED_SPACES, load_space
+
+    config = load_config(None, ENV_ID)
+    check_space(load_space(SHIPPED_SPACES / "actions.yml"), config.raw, ENV_ID)

@@ -29,6 +29,7 @@ from optuna.distributions import (
 
 from jointgym.training.config import WRAPPER_NAME, ConfigError, TrainConfig, parse_config
 
+SHIPPED_SPACES = Path(__file__).resolve().parent / "configs" / "spaces"
 WRAPPER_PREFIX = "wrapper."
 ENV_PREFIX = "env."
 #: plain keys a space may not search: set by --timesteps, or searched through their prefixed keys
