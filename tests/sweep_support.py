@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import subprocess
 import sys
@@ -59,23 +60,29 @@ def wait_for(condition: Callable[[], object], timeout: float, what: str) -> obje
         result = condition()
         if result:
             return result
-        time.sleep(0.2)
+        time.sleep(0.5)
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
+@functools.cache
+def storage(url: str) -> optuna.storages.RDBStorage:
+    """One connection pool per URL for the test's polling (not one per look)."""
+    return optuna.storages.RDBStorage(url)
+
+
 def trials(url: str, study: str) -> list[optuna.trial.FrozenTrial]:
-    return optuna.load_study(study_name=study, storage=url).get_trials()
+    return optuna.load_study(study_name=study, storage=storage(url)).get_trials()
+
+
+def created(log: Path) -> bool:
+    """Whether the worker writing ``log`` has created its study (before that, the test keeps off the
+    storage: it would race the worker creating Optuna's tables)."""
+    return log.is_file() and "created study" in log.read_text()
 
 
 def running_with_seed_done(url: str, study: str, pid: int) -> optuna.trial.FrozenTrial | None:
     """A trial worker ``pid`` is running whose seed 0 is finished (so it is mid-trial, in seed 1)."""
-    if url.startswith("sqlite:///") and not Path(url[len("sqlite:///"):]).is_file():
-        return None  # the worker has not created its storage yet
-    try:
-        all_trials = trials(url, study)
-    except KeyError:  # nor the study
-        return None
-    for trial in all_trials:
+    for trial in trials(url, study):
         if (trial.state == optuna.trial.TrialState.RUNNING and "J_seed_0" in trial.user_attrs
                 and trial.user_attrs.get("worker", "").endswith(f":{pid}")):
             return trial

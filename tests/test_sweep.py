@@ -19,6 +19,7 @@ from sweep_support import (
     ENV_ID,
     SPACE,
     TINY,
+    created,
     running_with_seed_done,
     start,
     sweep_command,
@@ -132,11 +133,12 @@ def test_median_pruner_stops_a_hopeless_trial_through_the_validation_hook(tmp_pa
 def test_ctrl_c_stops_a_worker_cleanly_and_the_trial_resumes_without_its_finished_seed(tmp_path) -> None:
     config, space = write_inputs(tmp_path)
     out = tmp_path / "out"
-    command = sweep_command(config, space, out, "--trials", "1", "--seeds", "2", "--timesteps", "2048",
+    command = sweep_command(config, space, out, "--trials", "1", "--seeds", "2", "--timesteps", "1024",
                             "--heartbeat", "2", "--no-prune")
     url = sqlite_url(out)
     worker = start(command, tmp_path / "first.log")
     try:
+        wait_for(lambda: created(tmp_path / "first.log"), 120, "the worker to create its study")
         wait_for(lambda: running_with_seed_done(url, "sweep", worker.pid), 120, "seed 0 to finish")
         worker.send_signal(signal.SIGINT)
         assert worker.wait(60) == 130

@@ -17,7 +17,15 @@ from pathlib import Path
 
 import pytest
 from optuna.trial import TrialState
-from sweep_support import running_with_seed_done, start, sweep_command, trials, wait_for, write_inputs
+from sweep_support import (
+    created,
+    running_with_seed_done,
+    start,
+    sweep_command,
+    trials,
+    wait_for,
+    write_inputs,
+)
 
 
 def _pg_bin() -> Path | None:
@@ -105,7 +113,7 @@ def test_a_worker_killed_mid_trial_loses_only_its_unfinished_seed(postgres_url, 
     victim = start(command_a, tmp_path / "a.log")
     survivor = None
     try:
-        wait_for(lambda: _exists(postgres_url, "kill"), 120, "worker a to create the study")
+        wait_for(lambda: created(tmp_path / "a.log"), 120, "worker a to create the study")
         survivor = start(command_b, tmp_path / "b.log")
         killed = wait_for(lambda: running_with_seed_done(postgres_url, "kill", victim.pid), 180,
                           "worker a to be in its trial's second seed")
@@ -135,9 +143,3 @@ def test_a_worker_killed_mid_trial_loses_only_its_unfinished_seed(postgres_url, 
     assert sorted(t.user_attrs["slot"] for t in finished) == [0, 1]
     assert [t.number for t in all_trials if t.state == TrialState.FAIL] == [killed.number]
     assert len(all_trials) == 3
-
-
-def _exists(url: str, study: str) -> bool:
-    from optuna.study import get_all_study_names
-
-    return study in get_all_study_names(url)
