@@ -181,4 +181,4 @@ def run(args: argparse.Namespace) -> int:
     best = min(complete, key=lambda t: t.value, default=None)
     best_text = "no complete trial" if best is None else f"best J = {best.value:.4g} (trial {best.number})"
     print(f"study {args.study}: {len(latest)} trials ({counts}); {best_text} -> {out}")
-    return 0
+    return 0 if best is not None else 1  # every trial failed or was pruned: the sweep measured nothing
