@@ -87,3 +87,15 @@ def running_with_seed_done(url: str, study: str, pid: int) -> optuna.trial.Froze
                 and trial.user_attrs.get("worker", "").endswith(f":{pid}")):
             return trial
     return None
+
+
+def claim_all(url: str, study: str, barrier, results) -> None:  # noqa: ANN001 - multiprocessing objects
+    """Claim waiting trials, all claimers starting together, until none is left; put their ids."""
+    from jointgym.training.study_storage import claim, open_storage
+
+    loaded = optuna.load_study(study_name=study, storage=open_storage(url))
+    barrier.wait(120)
+    claimed = []
+    while (trial_id := claim(loaded)) is not None:
+        claimed.append(trial_id)
+    results.put(claimed)

@@ -30,14 +30,8 @@ from sweep_support import (
 
 from jointgym.cli import main
 from jointgym.training.space import SpaceError, apply_params, check_space, parse_space, trial_config
-from jointgym.training.sweep import (
-    SweepDefinition,
-    WorkerOptions,
-    create_or_join,
-    open_storage,
-    run_worker,
-    sqlite_url,
-)
+from jointgym.training.study_storage import open_storage, sqlite_url
+from jointgym.training.sweep import SweepDefinition, WorkerOptions, create_or_join, run_worker
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +42,7 @@ def swept(tmp_path_factory):
     out = root / "out"
     code = main(["sweep", "--config", config, "--space", space, "--trials", "4", "--seeds", "2",
                  "--timesteps", "2048", "--eval-freq", "1024", "--workers", "2", "--out", str(out),
-                 "--sampler", "random", "--seed", "5", "--heartbeat", "2"])
+                 "--sampler", "random", "--seed", "5", "--heartbeat", "10"])
     assert code == 0
     return root, out
 
@@ -157,6 +151,30 @@ def test_ctrl_c_stops_a_worker_cleanly_and_the_trial_resumes_without_its_finishe
     assert done[1].user_attrs["J_seed_0"] == failed.user_attrs["J_seed_0"]
     assert not (out / "trial_1" / "seed_0").exists() and (out / "trial_1" / "seed_1" / "model.zip").is_file()
     assert "sweep: trial 1 complete" in result.stderr
+
+
+def test_concurrent_claims_on_sqlite_take_each_waiting_trial_once(tmp_path) -> None:
+    """Three processes claim 45 waiting trials at the same instant: 45 claims, all distinct (plain
+    pysqlite reads outside a transaction, and two processes could both take one trial)."""
+    import multiprocessing
+
+    from sweep_support import claim_all
+
+    url = sqlite_url(tmp_path)
+    study = optuna.create_study(study_name="race", storage=open_storage(url))
+    for _ in range(45):
+        study.enqueue_trial({})
+    context = multiprocessing.get_context("spawn")
+    results, barrier = context.Queue(), context.Barrier(3)
+    processes = [context.Process(target=claim_all, args=(url, "race", barrier, results)) for _ in range(3)]
+    for process in processes:
+        process.start()
+    claimed = [results.get(timeout=120) for _ in processes]
+    for process in processes:
+        process.join(30)
+    everything = sum(claimed, [])
+    assert len(everything) == 45 and len(set(everything)) == 45
+    assert {t.state for t in study.get_trials()} == {TrialState.RUNNING}
 
 
 def _run_cli(args: list[str], capsys) -> tuple[int, list[str]]:

@@ -65,7 +65,8 @@ def _check_out(out: Path, force: bool) -> None:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from jointgym.training.sweep import load_sweep, open_storage, sqlite_url
+    from jointgym.training.study_storage import open_storage, sqlite_url
+    from jointgym.training.sweep import load_sweep
     from jointgym.training.sweep_report import write_report
 
     folder = Path(args.report)
@@ -127,15 +128,8 @@ def run(args: argparse.Namespace) -> int:
 
     from jointgym.training.config import ConfigError, load_config
     from jointgym.training.space import check_space, load_space
-    from jointgym.training.sweep import (
-        SweepDefinition,
-        WorkerOptions,
-        create_or_join,
-        open_storage,
-        safe_url,
-        slots,
-        sqlite_url,
-    )
+    from jointgym.training.study_storage import open_storage, safe_url, sqlite_url
+    from jointgym.training.sweep import SweepDefinition, WorkerOptions, create_or_join, slots
     from jointgym.training.sweep_report import write_report
 
     for option in ("space", "trials", "out"):

@@ -13,15 +13,12 @@ J of the seeds it finished. A worker returns when no trial is waiting or running
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import socket
 import sys
-import threading
 import time
 import warnings
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,30 +26,29 @@ from typing import Any
 import numpy as np
 import optuna
 from optuna.distributions import BaseDistribution
-from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
+from optuna.storages import RDBStorage
 from optuna.trial import FrozenTrial, TrialState
 
 from jointgym.training.space import space_to_json, suggest, trial_config
+from jointgym.training.study_storage import (
+    RETRY,
+    SweepError,
+    claim,
+    heartbeat,
+    open_storage,
+)
 
 DEFINITION_ATTR = "jointgym_sweep"
 READY_ATTR = "jointgym_sweep_ready"
 SLOT_ATTR = "slot"
 WORKER_ATTR = "worker"
 ERROR_ATTR = "error"
-#: a stale trial is re-queued this many times
-MAX_RETRY = 1
-#: heartbeats a trial may miss before it counts as stale
-GRACE_BEATS = 3
 #: how long a joining worker waits for a new study's definition, and then for its trials
 DEFINITION_WAIT_S = 10.0
 JOIN_TIMEOUT_S = 120.0
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-
-
-class SweepError(ValueError):
-    """A sweep problem reported as one line (storage, study, definition)."""
 
 
 def seed_J_attr(k: int) -> str:
@@ -85,44 +81,6 @@ class SweepDefinition:
     def from_json(cls, data: dict[str, Any]) -> SweepDefinition:
         space = {k: optuna.distributions.json_to_distribution(v) for k, v in data["space"].items()}
         return cls(**{**data, "space": space})
-
-
-def safe_url(url: str) -> str:
-    """``url`` with any password hidden, for messages."""
-    try:
-        from sqlalchemy.engine import make_url
-
-        return make_url(url).render_as_string(hide_password=True)
-    except Exception:  # noqa: BLE001 - an unparsable URL is shown as given
-        return url
-
-
-def sqlite_url(folder: Path) -> str:
-    return f"sqlite:///{(folder / 'study.db').resolve()}"
-
-
-def open_storage(url: str, heartbeat: int | None = None) -> RDBStorage:
-    """Connect to (and if new, initialise) the storage at ``url``; one-line :class:`SweepError`."""
-    import sqlalchemy.exc
-
-    kwargs: dict[str, Any] = {}
-    if heartbeat is not None:
-        kwargs = {"heartbeat_interval": heartbeat, "grace_period": GRACE_BEATS * heartbeat,
-                  "heartbeat_stale_trial_callback": RetryHeartbeatStaleTrialCallback(
-                      max_retry=MAX_RETRY, inherit_intermediate_values=True)}
-    engine_kwargs = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}
-    for attempt in range(3):
-        try:
-            return RDBStorage(url, engine_kwargs=engine_kwargs, **kwargs)
-        except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.ProgrammingError) as error:
-            # workers starting at once on a new database race to create Optuna's tables
-            failure = error
-            time.sleep(0.5 + attempt)
-        except (sqlalchemy.exc.SQLAlchemyError, ImportError, ValueError) as error:
-            failure = error
-            break
-    reason = str(getattr(failure, "orig", None) or failure).strip().splitlines()
-    raise SweepError(f"--storage {safe_url(url)}: cannot open ({reason[0] if reason else failure})")
 
 
 def _definition(study: optuna.Study) -> SweepDefinition | None:
@@ -199,37 +157,6 @@ def slots(study: optuna.Study) -> dict[int, FrozenTrial]:
         if slot is not None and (slot not in latest or trial.number > latest[slot].number):
             latest[slot] = trial
     return latest
-
-
-def _claim(study: optuna.Study) -> int | None:
-    """The id of a waiting trial this worker now owns (the storage's compare-and-set on its state,
-    as :meth:`optuna.Study.ask` pops its queue), or None if none is waiting."""
-    for trial in study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
-        try:
-            if study._storage.set_trial_state_values(trial._trial_id, state=TrialState.RUNNING):
-                return trial._trial_id
-        except optuna.exceptions.UpdateFinishedTrialError:
-            continue
-    return None
-
-
-@contextlib.contextmanager
-def _heartbeat(storage: RDBStorage, trial_id: int, interval: int) -> Iterator[None]:
-    stop = threading.Event()
-
-    def beat() -> None:
-        while True:
-            storage.record_heartbeat(trial_id)
-            if stop.wait(interval):
-                return
-
-    thread = threading.Thread(target=beat, name="optuna-heartbeat", daemon=True)
-    thread.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        thread.join()
 
 
 def make_sampler(kind: str, seed: int) -> optuna.samplers.BaseSampler:
@@ -335,23 +262,25 @@ def _run_trial(study: optuna.Study, trial_id: int, definition: SweepDefinition,
     # a sampler seeded by (seed, trial number): reproducible, and never the same draws on two workers
     study.sampler = make_sampler(options.sampler, int(np.random.SeedSequence([options.seed, number])
                                                       .generate_state(1)[0]))
-    with _heartbeat(storage, trial_id, definition.heartbeat):
+    with heartbeat(storage, trial_id, definition.heartbeat):
         trial = optuna.Trial(study, trial_id)
         trial.set_user_attr(WORKER_ATTR, f"{socket.gethostname()}:{os.getpid()}")
         try:
             value = objective(trial, definition, options)
         except optuna.TrialPruned:
-            return study.tell(trial, state=TrialState.PRUNED)
+            return study.tell(trial, state=TrialState.PRUNED, skip_if_finished=True)
         except KeyboardInterrupt:
-            frozen = study.tell(trial, state=TrialState.FAIL)
-            RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY, inherit_intermediate_values=True)(
-                study, frozen)
+            frozen = study.tell(trial, state=TrialState.FAIL, skip_if_finished=True)
+            RETRY(study, frozen)
             raise
+        except optuna.exceptions.UpdateFinishedTrialError:
+            # another worker failed it as stale (its heartbeat was late) and re-queued it
+            return storage.get_trial(trial_id)
         except Exception as error:  # noqa: BLE001 - a failed trial is recorded, the worker goes on
             message = str(error).splitlines()[0] if str(error) else ""
             trial.set_user_attr(ERROR_ATTR, f"{type(error).__name__}: {message}")
-            return study.tell(trial, state=TrialState.FAIL)
-        return study.tell(trial, value)
+            return study.tell(trial, state=TrialState.FAIL, skip_if_finished=True)
+        return study.tell(trial, value, skip_if_finished=True)
 
 
 def run_worker(url: str, name: str, options: WorkerOptions) -> int:
@@ -366,7 +295,7 @@ def run_worker(url: str, name: str, options: WorkerOptions) -> int:
     ran = 0
     while True:
         optuna.storages.fail_stale_trials(study)
-        trial_id = _claim(study)
+        trial_id = claim(study)
         if trial_id is None:
             if not study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
                 return ran
