@@ -44,7 +44,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    help="trial heartbeat in s; a trial silent for 3 beats is failed and retried (60)")
     p.add_argument("--report", default=None, metavar="DIR",
                    help="only write the report of a study (its storage default sqlite:///DIR/study.db)")
-    p.add_argument("--force", action="store_true", help="use an --out holding other files")
+    p.add_argument("--force", action="store_true",
+                   help="use an --out holding other files (a new study deletes the trial_* runs there)")
     p.set_defaults(func=run)
 
 
