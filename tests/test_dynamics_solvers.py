@@ -13,13 +13,13 @@ import pytest
 from jointgym.dynamics import (
     PAPER_PULSE,
     ActiveLaw,
-    PassiveLaw,
     Pulse,
     TwoBeamModel,
     ZOHStepper,
     simulate_exact,
     simulate_two_beam,
 )
+from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW, PAPER_PASSIVE_JOINTS
 from jointgym.evaluation.metrics import final_stick_time, stuck_intervals
 
 FIG8 = ActiveLaw(K0=25.0)  # constant normal force 25 N: the passive joint with k0 = 25, alpha = 0
@@ -90,7 +90,7 @@ def fitted_order(steps, errors):
 
 @pytest.mark.parametrize(
     "law",
-    [ActiveLaw(K2=6000.0), PassiveLaw(k0=0.0, k1=200_000.0, alpha_deg=10.0)],
+    [PAPER_ACTIVE_LAW, PAPER_PASSIVE_JOINTS[5]],
     ids=["active-K2=6000", "passive-k0=0"],
 )
 def test_first_order_convergence_without_sticking(law):
@@ -105,8 +105,10 @@ def test_first_order_convergence_without_sticking(law):
 
 def test_convergence_with_stick_slip():
     """Fig. 8's stick-slip case converges too (first order on average; individual ratios vary
-    because a stick can be detected one step later at one step size than at the next)."""
-    steps = [2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4]
+    because a stick can be detected one step later at one step size than at the next). Fitted
+    from 1 ms down (a factor of 32): at 2 ms the error (3.1e-3) is below the 1 ms one (5.1e-3),
+    which would make a fit that starts there meaningless (measured: 0.89 from 1 ms, 0.71 from 2 ms)."""
+    steps = [1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5]
     errors = y1_errors(FIG8, steps, t_end=0.5)
     assert fitted_order(steps, errors) > 0.8, errors
     assert errors[-1] < 0.003
@@ -115,7 +117,7 @@ def test_convergence_with_stick_slip():
 @pytest.fixture(scope="module")
 def fig6_runs():
     """Fig. 6: passive joint, k1 = 1e6, alpha = 10 deg, x(0) = [0.01, 0, 0, 0], no pulse."""
-    law = PassiveLaw(k0=0.0, k1=1e6, alpha_deg=10.0)
+    law = PAPER_PASSIVE_JOINTS[6]
     kwargs = dict(pulse=Pulse(amp=0.0, dur=0.0), x0=[0.01, 0, 0, 0], t_end=0.6, dt=5e-4)
     return simulate_two_beam(law, exact=True, **kwargs), simulate_two_beam(law, **kwargs)
 
@@ -146,7 +148,7 @@ def test_no_creep_while_stuck(fig8_exact, fig8_fixed, fig6_runs):
 def test_locked_propagator_does_not_creep():
     """A joint stuck with a large friction capacity, beams vibrating and a pulse acting: theta stays
     constant to round-off over 2000 steps. Holding the step's initial holding moment constant
-    over each step instead (the scheme DESIGN.md warns about) drifts by orders of magnitude more."""
+    over each step instead (the scheme docs/design.md warns about) drifts by orders of magnitude more."""
     model = TwoBeamModel()
     system = model.system()
     h = 1e-4
@@ -159,7 +161,7 @@ def test_locked_propagator_does_not_creep():
     x_held = x.copy()
     theta0 = float(x[0] @ system.D1)
     for k in range(n_steps):
-        x, stuck, _ = stepper.step(x, stuck, bound, 0.0, np.array([k]), forcing)
+        x, stuck, _, _ = stepper.step(x, stuck, bound, 0.0, np.array([k]), forcing)
         assert stuck[0]
         # held-moment variant, no pulse: x' = A x + B u with u frozen at its start-of-step value
         u = system.holding_moment(x_held[0])
@@ -174,7 +176,7 @@ def test_locked_propagator_does_not_creep():
 
 def test_batch_equals_one_at_a_time():
     """A batch of different laws and pulses (fixed-step) equals each run alone, to round-off."""
-    laws = [FIG8, ActiveLaw(K2=6000.0), ActiveLaw(K0=5.0, K1=2000.0, K2=3000.0), ActiveLaw(),
+    laws = [FIG8, PAPER_ACTIVE_LAW, ActiveLaw(K0=5.0, K1=2000.0, K2=3000.0), ActiveLaw(),
             ActiveLaw(K0=10.0, K1=500.0)]
     pulses = [PAPER_PULSE, Pulse(2, 0.6, -30.0, 0.004), Pulse(1, 0.5, 10.0, 0.0137),
               Pulse(2, 0.1, 50.0, 0.02), Pulse(1, 0.9, 5.0, 0.00033)]

@@ -1,19 +1,19 @@
 /* The fixed-step joint solver of jointgym.dynamics.fixed_step, compiled: one call advances a
  * batch of environments by `substeps` solver steps with the normal-force command held.
  *
- * Each solver step is ZOHStepper.step followed by JointCore's bookkeeping, term for term:
- * exact zero-order hold of the linear part (Phi = e^{A h}, Gamma = Psi B), the pulse terms of
- * ZOHStepper.forcing, implicit set-valued friction M_f = clip(-w / g_M, -mu r N, mu r N) on the
- * free end-of-step slip rate w, the locked propagator (Eq. 31) while the joint sticks and its
- * holding moment stays within mu r N, the passive joint's normal force and Sgn(theta) moment
- * (Eqs. 6-7), the first-order actuator lag, the trapezoidal energy integral and the friction
- * work. The numpy ZOHStepper.step is the readable reference; tests hold the two equal to
- * round-off. Every environment gets its own arithmetic in a fixed order (alone, or as one lane of
+ * Each solver step is fixed_step.ReferenceCore's, term for term: exact zero-order hold of the
+ * linear part (Phi = e^{A h}, Gamma = Psi B), the pulse terms of ZOHStepper.forcing, implicit
+ * set-valued friction M_f = clip(-w / g_M, -mu r N, mu r N) on the free end-of-step slip rate w,
+ * the passivity projection of the held moment (passive_window; a projected stick ends with a
+ * plastic impulse), the locked propagator (Eq. 31) while the joint sticks and its holding moment
+ * stays within mu r N, the passive joint's normal force and Sgn(theta) moment (Eqs. 6-7), the
+ * first-order actuator lag, the trapezoidal energy integral and the friction work. ReferenceCore
+ * (numpy) is the readable reference; tests hold the two equal to round-off. Every environment gets its own arithmetic in a fixed order (alone, or as one lane of
  * a block of BLOCK environments stepped together), so its result does not depend on the batch.
  *
  * Layouts (all C-contiguous):
  *   consts  float64  header (HEADER doubles) then Phi (s*s), D2 Phi (s), Phi_locked (s*s),
- *                    hold_row Phi_locked (s), Gamma (s), D1 (s), D2 (s), hold_row (s), P (s*s),
+ *                    hold_row Phi_locked (s), Gamma (s), D1 (s), D2 (s), hold_row (s), B (s), P (s*s),
  *                    output rows (n_out*s), observation rows (n_obs*s), their divisors (n_obs)
  *   state   float64  (E, s + 3): x, mu, applied normal force, stored energy
  *   stuck   bool     (E,)
@@ -46,13 +46,14 @@
 
 enum {
     H_S, H_NOUT, H_H, H_R, H_LAG, H_GM, H_NEG_INV_GM, H_PASSIVE, H_PK0, H_PK1, H_CONS, H_NOBS,
-    H_OBS_IDENTITY, HEADER = 16
+    H_OBS_IDENTITY, H_A, H_INV_SLIP, HEADER = 16
 };
 #define MAX_S 128 /* the largest state: 32 modes per beam */
 #define OUT_PER_ENV 5 /* per-environment results of a block: integral, work, moment, stuck steps, moment sum */
+#define OUT_QUANTITIES 7 /* rows of out before the output rows (OUT_* in core.py) */
 
 typedef struct {
-    const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *P, *Out, *ObsRows, *ObsDiv;
+    const double *Phi, *D2Phi, *PhiL, *holdPhiL, *Gamma, *D1, *D2, *hold_row, *B, *P, *Out, *ObsRows, *ObsDiv;
     int obs_identity;
 } Matrices;
 
@@ -65,6 +66,38 @@ static inline double dot(const double *a, const double *b, int n) {
     double acc = 0.0;
     for (int i = 0; i < n; i++) acc += a[i] * b[i];
     return acc;
+}
+
+/* The interval [lo, hi] of step displacements over which the held joint moment adds no energy
+ * (jointgym.dynamics.fixed_step.passive_window, term for term). */
+static inline void passive_window(const double theta, const double d_free, const double a, const double c,
+                                  double *lo, double *hi) {
+    const double sign = theta < 0.0 ? -1.0 : 1.0;
+    const double t = sign * theta, d = sign * d_free, ac = a * c;
+    const double no_cross = d - ac;
+    const double up = no_cross > 0.0 ? no_cross : 0.0;
+    double down;
+    if (no_cross > -t) {
+        down = no_cross < 0.0 ? no_cross : 0.0;
+    } else {
+        const double b = d + ac, root = sqrt(b * b + 8.0 * ac * t);
+        down = b <= 0.0 ? 0.5 * (b - root) : -4.0 * ac * t / (b + root);
+    }
+    *lo = sign > 0.0 ? down : -up;
+    *hi = sign > 0.0 ? up : -down;
+}
+
+/* The passivity projection of the held moment u_c + *moment (step 3 of fixed_step): returns
+ * whether it moved the moment (then the joint is not stuck at the end of the step). */
+static inline int project_passive(const double theta, const double theta_free, const double a, const double c,
+                                  const double u_c, double *moment) {
+    double lo, hi;
+    const double d_free = theta_free - theta;
+    const double delta = d_free - a * (u_c + *moment);
+    passive_window(theta, d_free, a, c, &lo, &hi);
+    if (!(delta < lo || delta > hi)) return 0;
+    *moment = (d_free - clamp(delta, lo, hi)) / a - u_c;
+    return 1;
 }
 
 static inline double energy_of(const double *P, const double *x, int s) {
@@ -87,6 +120,7 @@ static inline __attribute__((always_inline)) void advance_block(
     int64_t *steps_p, const double *forcing, const double *command, double *out4, const int nb,
     const int substeps, double *scratch) {
     const double h = c[H_H], r = c[H_R], lag = c[H_LAG], g_M = c[H_GM], neg_inv_g_M = c[H_NEG_INV_GM];
+    const double a = c[H_A], inv_slip = c[H_INV_SLIP];
     const int passive = c[H_PASSIVE] != 0.0;
     const double pk0 = c[H_PK0], pk1 = c[H_PK1], cons_gain = c[H_CONS];
     const int S = s + 3, F = 4 * s + 3;
@@ -95,10 +129,10 @@ static inline __attribute__((always_inline)) void advance_block(
     double *full = fl + s * BS, *partial = full + s * BS, *full_l = partial + s * BS;
     double *partial_l = full_l + s * BS;
     double f_hold[BLOCK], tail[BLOCK], mu_r[BLOCK], applied[BLOCK], energy[BLOCK], cmd[BLOCK];
-    double theta[BLOCK], cons[BLOCK], bound[BLOCK], rate[BLOCK], moment[BLOCK], holding[BLOCK];
+    double theta[BLOCK], theta_free[BLOCK], impulse[BLOCK], cons[BLOCK], bound[BLOCK], rate[BLOCK], moment[BLOCK], holding[BLOCK];
     double integral[BLOCK], work_sum[BLOCK], stuck_steps[BLOCK], moment_sum[BLOCK], tmp[BLOCK];
     int64_t k[BLOCK], steps_on[BLOCK];
-    int stuck[BLOCK], stuck_new[BLOCK], on[BLOCK], on_full[BLOCK], pulse_left = 0;
+    int stuck[BLOCK], stuck_new[BLOCK], kicked[BLOCK], on[BLOCK], on_full[BLOCK], pulse_left = 0;
     int b;
     for (b = 0; b < BS; b++) {
         const int e = b < nb ? b : nb - 1;  /* pad a short block with copies of its last row */
@@ -120,7 +154,7 @@ static inline __attribute__((always_inline)) void advance_block(
         k[b] = steps_p[e];
         cmd[b] = command[e];
         integral[b] = work_sum[b] = stuck_steps[b] = moment_sum[b] = 0.0;
-        moment[b] = 0.0;
+        moment[b] = cons[b] = 0.0; /* cons stays 0 for an active joint (cons_gain = 0 too) */
         pulse_left |= k[b] <= steps_on[b];
     }
     for (int j = 0; j < substeps; j++) {
@@ -170,6 +204,11 @@ static inline __attribute__((always_inline)) void advance_block(
                 rate[b] += acc;
             }
         }
+        for (b = 0; b < BS; b++) {
+            double acc = 0.0;
+            for (int i = 0; i < s; i++) acc += M->D1[i] * xf[(i) * BS + b];
+            theta_free[b] = acc;
+        }
         if (passive) {
             for (int i = 0; i < s; i++)
                 for (b = 0; b < BS; b++) xf[(i) * BS + b] += M->Gamma[i] * cons[b];
@@ -179,6 +218,7 @@ static inline __attribute__((always_inline)) void advance_block(
             const double sticking = rate[b] * neg_inv_g_M;
             moment[b] = clamp(sticking, -bound[b], bound[b]);
             stuck_new[b] = fabs(sticking) <= bound[b] && bound[b] > 0.0;
+            kicked[b] = project_passive(theta[b], theta_free[b], a, cons_gain, cons[b], &moment[b]) && stuck_new[b];
         }
         for (int i = 0; i < s; i++)
             for (b = 0; b < BS; b++) xf[(i) * BS + b] += M->Gamma[i] * moment[b];
@@ -213,6 +253,16 @@ static inline __attribute__((always_inline)) void advance_block(
                 for (int i = 0; i < s; i++) xf[(i) * BS + b] = hold ? xl[(i) * BS + b] : xf[(i) * BS + b];
                 moment[b] = hold ? holding[b] : moment[b];
                 stuck_new[b] |= hold;
+                kicked[b] &= !hold;
+            }
+        }
+        for (b = 0; b < BS; b++) { /* the end-of-step impulse of a projected stick (fixed_step step 3) */
+            impulse[b] = 0.0;
+            if (kicked[b]) {
+                double rate_end = 0.0;
+                for (int i = 0; i < s; i++) rate_end += M->D2[i] * xf[(i) * BS + b];
+                for (int i = 0; i < s; i++) xf[(i) * BS + b] -= M->B[i] * (rate_end * inv_slip);
+                impulse[b] = -0.5 * rate_end * rate_end * inv_slip;
             }
         }
         for (b = 0; b < BS; b++) {
@@ -230,7 +280,7 @@ static inline __attribute__((always_inline)) void advance_block(
             double energy_new = 0.5 * acc;
             if (passive) energy_new += cons_gain * fabs(tmp[b]);
             integral[b] += 0.5 * h * (energy[b] + energy_new);
-            work_sum[b] += moment[b] * (tmp[b] - theta[b]);
+            work_sum[b] += moment[b] * (tmp[b] - theta[b]) + impulse[b];
             moment_sum[b] += moment[b];
             stuck_steps[b] += stuck_new[b];
             energy[b] = energy_new;
@@ -268,18 +318,21 @@ static inline __attribute__((always_inline)) void advance_block(
  *   Hmax (s)     max over l of |H[l][q]|: |holding moment of any step| <= Hmax . |x|
  *   Hcum (m, s)  sum of the holding moments of the first l steps of a locked run: Hcum[l-1] . x
  *   lamcum (m + 1) sum_{l=1..i} lam^l
+ *   DT   (m, n)  theta_l - theta_{l-1} of step l of a slip run: DT[l-1] . z (the run holds while
+ *                sigma DT[l-1] . z >= 0: its friction then takes energy out, fixed_step step 3)
  *   then per run length i: LS (s, n) state after a slip run, QS (n, n) h sum_{l<i} E_l of it,
  *   KS (n) sum_l lam^l (theta_l - theta_{l-1}) of it, LL (s, s) state after a locked run,
  *   QL (s, s) h sum_{l<i} E_l of it. */
 #define TABLES_HEADER 3 /* s, m, lag: checked against the call */
 typedef struct {
-    const double *W, *H, *lam, *Hmax, *Hcum, *lamcum, *per_run;
+    const double *W, *H, *lam, *Hmax, *Hcum, *lamcum, *DT, *per_run;
     int m, n, run_size;
 } Tables;
 
 static inline Py_ssize_t tables_size(Py_ssize_t s, Py_ssize_t m) {
     const Py_ssize_t n = s + 2;
-    return TABLES_HEADER + m * n + m * s + (m + 1) + s + m * s + (m + 1) + m * (s * n + n * n + n + 2 * s * s);
+    return TABLES_HEADER + m * n + m * s + (m + 1) + s + m * s + (m + 1) + m * n +
+           m * (s * n + n * n + n + 2 * s * s);
 }
 
 /* One plain solver step of one environment through the block code (a block of one, no outputs);
@@ -308,9 +361,11 @@ static inline __attribute__((always_inline)) void plain_step_free(
     const double applied = lag != 0.0 ? cmd + (st[s + 1] - cmd) * lag : cmd;
     const double bound = st[s] * c[H_R] * applied;
     for (int i = 0; i < s; i++) xf[i] = dot(M->Phi + i * s, x, s);
+    const double theta_free = dot(M->D1, xf, s);
     const double sticking = dot(M->D2Phi, x, s) * neg_inv_g_M;
     double moment = clamp(sticking, -bound, bound);
     int stuck_new = fabs(sticking) <= bound && bound > 0.0;
+    int kicked = project_passive(theta, theta_free, c[H_A], 0.0, 0.0, &moment) && stuck_new;
     for (int i = 0; i < s; i++) xf[i] += M->Gamma[i] * moment;
     if (*stuck_p) {
         const double holding = dot(M->holdPhiL, x, s);
@@ -319,12 +374,19 @@ static inline __attribute__((always_inline)) void plain_step_free(
             memcpy(xf, xl, sizeof(double) * s);
             moment = holding;
             stuck_new = 1;
+            kicked = 0;
         }
+    }
+    double impulse = 0.0;
+    if (kicked) {
+        const double rate_end = dot(M->D2, xf, s), inv_slip = c[H_INV_SLIP];
+        for (int i = 0; i < s; i++) xf[i] -= M->B[i] * (rate_end * inv_slip);
+        impulse = -0.5 * rate_end * rate_end * inv_slip;
     }
     const double theta_new = dot(M->D1, xf, s);
     const double energy_new = energy_of(M->P, xf, s);
     acc[0] += 0.5 * h * (st[s + 2] + energy_new);
-    acc[1] += moment * (theta_new - theta);
+    acc[1] += moment * (theta_new - theta) + impulse;
     acc[2] = moment;
     acc[3] += stuck_new;
     acc[4] += moment;
@@ -404,7 +466,9 @@ static inline __attribute__((always_inline)) void advance_composed(
                 run = R;
             else
                 for (; run < R; run++)
-                    if (!(sigma * dot(T->W + run * n, z, n) > bc + bd * T->lam[run + 1])) break;
+                    if (!(sigma * dot(T->W + run * n, z, n) > bc + bd * T->lam[run + 1]) ||
+                        !(sigma * dot(T->DT + run * n, z, n) >= 0.0))
+                        break;
             if (run) {
                 const double *LS = T->per_run + (run - 1) * T->run_size;
                 const double *QS = LS + s * n, *KS = QS + n * n;
@@ -490,7 +554,8 @@ static int run_all(const int s, const int n_out, const int n_obs, const int m, c
         T.Hmax = T.lam + m + 1;
         T.Hcum = T.Hmax + s;
         T.lamcum = T.Hcum + m * s;
-        T.per_run = T.lamcum + m + 1;
+        T.DT = T.lamcum + m + 1;
+        T.per_run = T.DT + m * n;
         T.run_size = s * n + n * n + n + 2 * s * s;
         for (Py_ssize_t e = 0; e < E; e++) {
             double *st = state + e * S;
@@ -535,47 +600,51 @@ static int run_all(const int s, const int n_out, const int n_obs, const int m, c
     return 0;
 }
 
+/* The buffers of advance, in argument order: name, writable, accepted struct formats, item size.
+ * The first two (consts, tables) have their own layouts; the others hold E rows each. */
+enum { B_CONSTS, B_TABLES, B_STATE, B_STUCK, B_STEPS, B_FORCING, B_COMMAND, B_OUT, B_OBS, N_BUFFERS };
+typedef struct {
+    const char *name;
+    int writable;
+    const char *formats, *type;
+    Py_ssize_t itemsize;
+} BufferSpec;
+static const BufferSpec BUFFERS[N_BUFFERS] = {
+    {"consts", 0, "d", "float64", 8}, {"tables", 0, "d", "float64", 8}, {"state", 1, "d", "float64", 8},
+    {"stuck", 1, "?Bb", "bool", 1},   {"steps", 1, "ql", "int64", 8},   {"forcing", 0, "d", "float64", 8},
+    {"command", 0, "d", "float64", 8}, {"out", 1, "d", "float64", 8},   {"obs", 1, "f", "float32", 4},
+};
+
 static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
-    if (nargs != 10) {
+    if (nargs != N_BUFFERS + 1) {
         PyErr_SetString(PyExc_TypeError,
                         "advance(consts, tables, state, stuck, steps, forcing, command, out, obs, substeps)");
         return NULL;
     }
-    const long substeps = PyLong_AsLong(args[9]);
+    const long substeps = PyLong_AsLong(args[N_BUFFERS]);
     if (substeps == -1 && PyErr_Occurred()) return NULL;
     if (substeps < 1 || substeps > MAX_SUBSTEPS) {
         PyErr_Format(PyExc_ValueError, "substeps must be in [1, %d], got %ld", MAX_SUBSTEPS, substeps);
         return NULL;
     }
-    /* consts, tables, state, stuck, steps, forcing, command, out */
-    const char *names[9] = {"consts", "tables", "state",  "stuck", "steps",
-                            "forcing", "command", "out", "obs"};
-    Py_buffer v[9];
+    Py_buffer v[N_BUFFERS];
     int held = 0, ok = 1;
-    for (; held < 9; held++) {
-        const int writable = held == 2 || held == 3 || held == 4 || held == 7 || held == 8;
-        const int flags = (writable ? PyBUF_WRITABLE : PyBUF_SIMPLE) | PyBUF_FORMAT;
+    for (; held < N_BUFFERS; held++) {
+        const BufferSpec *spec = &BUFFERS[held];
+        const int flags = (spec->writable ? PyBUF_WRITABLE : PyBUF_SIMPLE) | PyBUF_FORMAT;
         if (PyObject_GetBuffer(args[held], &v[held], flags) < 0) {
             PyErr_Clear();
-            PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous%s array", names[held],
-                         writable ? " writable" : "");
+            PyErr_Format(PyExc_ValueError, "%s must be a C-contiguous%s array", spec->name,
+                         spec->writable ? " writable" : "");
             ok = 0;
             break;
         }
         const char *f = v[held].format ? v[held].format : "B";
         if (f[0] == '<' || f[0] == '=' || f[0] == '@') f++;
-        const int fits = held == 3   ? (f[0] == '?' || f[0] == 'B' || f[0] == 'b') && v[held].itemsize == 1
-                         : held == 4 ? (f[0] == 'q' || f[0] == 'l') && v[held].itemsize == 8
-                         : held == 8 ? f[0] == 'f' && v[held].itemsize == 4
-                                     : f[0] == 'd' && v[held].itemsize == 8;
-        if (!fits || f[1] != '\0') {
-            PyErr_Format(PyExc_ValueError, "%s must hold %s, got format '%s'", names[held],
-                         held == 3   ? "bool"
-                         : held == 4 ? "int64"
-                         : held == 8 ? "float32"
-                                     : "float64",
-                         f);
+        if (!(strchr(spec->formats, f[0]) != NULL && f[0] != '\0' && f[1] == '\0' &&
+              v[held].itemsize == spec->itemsize)) {
+            PyErr_Format(PyExc_ValueError, "%s must hold %s, got format '%s'", spec->name, spec->type, f);
             held++;
             ok = 0;
             break;
@@ -584,8 +653,8 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     int s = 0, n_out = 0, n_obs = 0;
     Py_ssize_t E = 0;
     if (ok) {
-        const double *c = (const double *)v[0].buf;
-        if (v[0].len < (Py_ssize_t)(HEADER * sizeof(double))) {
+        const double *c = (const double *)v[B_CONSTS].buf;
+        if (v[B_CONSTS].len < (Py_ssize_t)(HEADER * sizeof(double))) {
             PyErr_SetString(PyExc_ValueError, "consts is too short");
             ok = 0;
         } else {
@@ -597,31 +666,34 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
             n_obs = counts_ok ? (int)c[H_NOBS] : 0;
             const Py_ssize_t S_ = s, no = n_out, nb = n_obs;
             if (!counts_ok ||
-                v[0].len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * S_ * S_ + 6 * S_ + no * S_ + nb * (S_ + 1))) {
+                v[B_CONSTS].len != (Py_ssize_t)sizeof(double) * (HEADER + 3 * S_ * S_ + 7 * S_ + no * S_ + nb * (S_ + 1))) {
                 PyErr_SetString(PyExc_ValueError, "consts does not match its header");
                 ok = 0;
             }
         }
     }
     if (ok) {
-        E = v[6].len / (Py_ssize_t)sizeof(double);
-        Py_ssize_t want[9] = {
-            v[0].len, v[1].len, (Py_ssize_t)sizeof(double) * E * (s + 3), E,
-            (Py_ssize_t)sizeof(int64_t) * E, (Py_ssize_t)sizeof(double) * E * (4 * s + 3),
-            (Py_ssize_t)sizeof(double) * E, (Py_ssize_t)sizeof(double) * E * (7 + n_out),
-            (Py_ssize_t)sizeof(float) * E * n_obs};
-        if (v[8].len == 0) n_obs = 0; /* no observation wanted */
-        want[8] = (Py_ssize_t)sizeof(float) * E * n_obs;
-        for (int i = 2; i < 9 && ok; i++)
-            if (v[i].len != want[i]) {
-                PyErr_Format(PyExc_ValueError, "%s holds %zd bytes, expected %zd", names[i], v[i].len,
-                             want[i]);
+        E = v[B_COMMAND].len / (Py_ssize_t)sizeof(double);
+        if (v[B_OBS].len == 0) n_obs = 0; /* no observation wanted */
+        /* entries per environment of the per-environment buffers */
+        Py_ssize_t per_env[N_BUFFERS] = {0};
+        per_env[B_STATE] = s + 3;
+        per_env[B_STUCK] = per_env[B_STEPS] = per_env[B_COMMAND] = 1;
+        per_env[B_FORCING] = 4 * s + 3;
+        per_env[B_OUT] = OUT_QUANTITIES + n_out;
+        per_env[B_OBS] = n_obs;
+        for (int i = B_STATE; i < N_BUFFERS && ok; i++) {
+            const Py_ssize_t want = BUFFERS[i].itemsize * E * per_env[i];
+            if (v[i].len != want) {
+                PyErr_Format(PyExc_ValueError, "%s holds %zd bytes, expected %zd", BUFFERS[i].name, v[i].len,
+                             want);
                 ok = 0;
             }
-        if (ok && v[1].len != 0) {
-            const double *t = (const double *)v[1].buf;
-            const double *c = (const double *)v[0].buf;
-            if (v[1].len != (Py_ssize_t)sizeof(double) * tables_size(s, substeps) || t[0] != s ||
+        }
+        if (ok && v[B_TABLES].len != 0) {
+            const double *t = (const double *)v[B_TABLES].buf;
+            const double *c = (const double *)v[B_CONSTS].buf;
+            if (v[B_TABLES].len != (Py_ssize_t)sizeof(double) * tables_size(s, substeps) || t[0] != s ||
                 t[1] != (double)substeps || t[2] != c[H_LAG] || c[H_PASSIVE] != 0.0) {
                 PyErr_SetString(PyExc_ValueError,
                                 "tables do not match the constants and substeps (or the joint is passive)");
@@ -629,7 +701,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
             }
         }
         for (Py_ssize_t e = 0; ok && e < E; e++) {
-            const double f = ((const double *)v[6].buf)[e];
+            const double f = ((const double *)v[B_COMMAND].buf)[e];
             if (!(f >= 0.0) || !isfinite(f)) {
                 PyErr_Format(PyExc_ValueError,
                              "command must be finite and >= 0 (normal force [N]); entry %zd is not", e);
@@ -638,7 +710,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         }
     }
     if (ok) {
-        const double *c = (const double *)v[0].buf;
+        const double *c = (const double *)v[B_CONSTS].buf;
         Matrices M;
         const double *p = c + HEADER;
         M.Phi = p; p += s * s;
@@ -649,18 +721,19 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         M.D1 = p; p += s;
         M.D2 = p; p += s;
         M.hold_row = p; p += s;
+        M.B = p; p += s;
         M.P = p; p += s * s;
         M.Out = p; p += n_out * s;
         M.ObsRows = p; p += n_obs * s;
         M.ObsDiv = p;
         M.obs_identity = c[H_OBS_IDENTITY] != 0.0 && n_obs == s;
-        double *state = (double *)v[2].buf, *out = (double *)v[7].buf;
-        uint8_t *stuck = (uint8_t *)v[3].buf;
-        int64_t *steps = (int64_t *)v[4].buf;
-        const double *forcing = (const double *)v[5].buf, *command = (const double *)v[6].buf;
-        const double *tables = v[1].len ? (const double *)v[1].buf : NULL;
+        double *state = (double *)v[B_STATE].buf, *out = (double *)v[B_OUT].buf;
+        uint8_t *stuck = (uint8_t *)v[B_STUCK].buf;
+        int64_t *steps = (int64_t *)v[B_STEPS].buf;
+        const double *forcing = (const double *)v[B_FORCING].buf, *command = (const double *)v[B_COMMAND].buf;
+        const double *tables = v[B_TABLES].len ? (const double *)v[B_TABLES].buf : NULL;
         if (run_all(s, n_out, n_obs, (int)substeps, c, &M, tables, state, stuck, steps, forcing, command,
-                    out, (float *)v[8].buf, E) < 0) {
+                    out, (float *)v[B_OBS].buf, E) < 0) {
             PyErr_NoMemory();
             ok = 0;
         }
@@ -670,61 +743,9 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     Py_RETURN_NONE;
 }
 
-/* clip_forces(actions, out, high): out = min(max(actions, 0), high) for a float32 or float64
- * array; returns False, leaving out unwritten, if any entry is NaN or infinite. */
-static PyObject *clip_forces(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-    (void)self;
-    if (nargs != 3) {
-        PyErr_SetString(PyExc_TypeError, "clip_forces(actions, out, high)");
-        return NULL;
-    }
-    const double high = PyFloat_AsDouble(args[2]);
-    if (high == -1.0 && PyErr_Occurred()) return NULL;
-    if (!(high >= 0.0) || !isfinite(high)) {
-        PyErr_SetString(PyExc_ValueError, "clip_forces: high must be finite and >= 0");
-        return NULL;
-    }
-    Py_buffer a, o;
-    if (PyObject_GetBuffer(args[0], &a, PyBUF_SIMPLE | PyBUF_FORMAT) < 0) return NULL;
-    if (PyObject_GetBuffer(args[1], &o, PyBUF_WRITABLE | PyBUF_FORMAT) < 0) {
-        PyBuffer_Release(&a);
-        return NULL;
-    }
-    const char *fa_s = a.format ? a.format : "B", *fo_s = o.format ? o.format : "B";
-    if (fa_s[0] == '<' || fa_s[0] == '=' || fa_s[0] == '@') fa_s++;
-    if (fo_s[0] == '<' || fo_s[0] == '=' || fo_s[0] == '@') fo_s++;
-    const char fa = fa_s[1] == '\0' ? fa_s[0] : '?', fo = fo_s[1] == '\0' ? fo_s[0] : '?';
-    const Py_ssize_t n = o.len / (Py_ssize_t)sizeof(double);
-    int finite = 1;
-    if (fo != 'd' || !((fa == 'f' && a.len == n * 4) || (fa == 'd' && a.len == n * 8))) {
-        PyBuffer_Release(&a);
-        PyBuffer_Release(&o);
-        PyErr_SetString(PyExc_ValueError, "clip_forces: actions must be float32 or float64 of out's size");
-        return NULL;
-    }
-    double *out = (double *)o.buf;
-    if (fa == 'f') {
-        const float *in = (const float *)a.buf;
-        for (Py_ssize_t i = 0; i < n; i++) finite &= isfinite(in[i]) != 0;
-        if (finite)
-            for (Py_ssize_t i = 0; i < n; i++) out[i] = clamp((double)in[i], 0.0, high);
-    } else {
-        const double *in = (const double *)a.buf;
-        for (Py_ssize_t i = 0; i < n; i++) finite &= isfinite(in[i]) != 0;
-        if (finite)
-            for (Py_ssize_t i = 0; i < n; i++) out[i] = clamp(in[i], 0.0, high);
-    }
-    PyBuffer_Release(&a);
-    PyBuffer_Release(&o);
-    return PyBool_FromLong(finite);
-}
-
 static PyMethodDef methods[] = {
-    {"clip_forces", (PyCFunction)(void (*)(void))clip_forces, METH_FASTCALL,
-     "clip_forces(actions, out, high): clip float32/float64 actions into [0, high] in out; False "
-     "(out untouched) if any is NaN or infinite."},
     {"advance", (PyCFunction)(void (*)(void))advance, METH_FASTCALL,
-     "advance(consts, tables, state, stuck, steps, forcing, command, out, substeps): advance "
+     "advance(consts, tables, state, stuck, steps, forcing, command, out, obs, substeps): advance "
      "every environment by `substeps` solver steps in place (see jointgym.dynamics.core)."},
     {NULL, NULL, 0, NULL},
 };
@@ -733,11 +754,25 @@ static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernel",
                                     "Compiled fixed-step joint solver (jointgym.dynamics.core).",
                                     -1, methods};
 
+/* The constants Python reads by name: the header slots (core.kernel_constants fills the header
+ * with them), its length, the largest state and the number of quantity rows of out. */
+static const struct {
+    const char *name;
+    int value;
+} CONSTANTS[] = {
+    {"H_S", H_S}, {"H_NOUT", H_NOUT}, {"H_H", H_H}, {"H_R", H_R}, {"H_LAG", H_LAG}, {"H_GM", H_GM},
+    {"H_NEG_INV_GM", H_NEG_INV_GM}, {"H_PASSIVE", H_PASSIVE}, {"H_PK0", H_PK0}, {"H_PK1", H_PK1},
+    {"H_CONS", H_CONS}, {"H_NOBS", H_NOBS}, {"H_OBS_IDENTITY", H_OBS_IDENTITY}, {"H_A", H_A},
+    {"H_INV_SLIP", H_INV_SLIP}, {"HEADER", HEADER}, {"MAX_STATE", MAX_S}, {"OUT_QUANTITIES", OUT_QUANTITIES},
+};
+
 PyMODINIT_FUNC PyInit__kernel(void) {
     PyObject *mod = PyModule_Create(&module);
-    if (mod != NULL && PyModule_AddIntConstant(mod, "MAX_STATE", MAX_S) < 0) {
-        Py_DECREF(mod);
-        return NULL;
-    }
+    if (mod == NULL) return NULL;
+    for (size_t i = 0; i < sizeof(CONSTANTS) / sizeof(CONSTANTS[0]); i++)
+        if (PyModule_AddIntConstant(mod, CONSTANTS[i].name, CONSTANTS[i].value) < 0) {
+            Py_DECREF(mod);
+            return NULL;
+        }
     return mod;
 }

@@ -8,12 +8,14 @@ command held over them. Energies are integrated with the trapezoidal rule at sol
 resolution, which is how the benchmark metric ``J`` is defined everywhere.
 
 The solver steps are those of :class:`~jointgym.dynamics.fixed_step.ZOHStepper` (exact zero-order
-hold, implicit set-valued friction, locked propagator while stuck), taken by ``_kernel.c``, a
+hold, implicit set-valued friction, the passivity projection of the held moment, locked propagator
+while stuck; docs/design.md, section 3), taken by ``_kernel.c``, a
 compiled loop over environments and substeps that performs the same operations in the same order
 with the matrices computed here from the stepper. Between stick/slip switches, with the pulse
 over and the command held, it takes a run of substeps as one affine map (:func:`composed_tables`)
-after predicting that every decision in the run comes out the same. ``ZOHStepper.step`` (numpy)
-stays the readable reference; the tests hold the kernel to it at round-off. An environment is
+after predicting that every decision in the run comes out the same.
+:class:`~jointgym.dynamics.fixed_step.ReferenceCore` (numpy) is the readable reference; the tests
+hold the kernel to it at round-off. An environment is
 advanced on its own, so its trajectory does not depend on how many environments share the batch.
 """
 
@@ -29,8 +31,6 @@ from jointgym.dynamics.fixed_step import ZOHStepper, flow
 from jointgym.dynamics.joints import PassiveLaw, clip_normal_force
 from jointgym.dynamics.model import LinearJointSystem
 
-#: the kernel's header length and slots (``_kernel.c``)
-_HEADER = 16
 #: composed tables larger than this (float64 entries) are not built: the plain steps are taken
 _MAX_TABLE_ENTRIES = 8_000_000
 
@@ -41,7 +41,7 @@ def reference_energy(
     """``E_ref``: the energy a disturbance leaves in the system with the joint free (``N = 0``).
 
     The free response is linear, so it is evaluated exactly at the end of the pulse ``t = dur``
-    from the initial state ``x0`` (DESIGN.md, benchmark metric) [J], shape (E,).
+    from the initial state ``x0`` (docs/design.md, section 4) [J], shape (E,).
     """
     G = np.atleast_2d(G)
     amp = np.atleast_1d(np.asarray(amp, dtype=float))
@@ -78,6 +78,8 @@ class AdvanceResult:
 #: rows of the kernel's output, one per quantity (then one per output row); ``OUT_MOMENT_SUM`` is
 #: the sum of the solver steps' friction moments [N m] (divided by the substeps: their mean)
 OUT_INTEGRAL, OUT_WORK, OUT_FRICTION, OUT_STUCK, OUT_ENERGY, OUT_APPLIED, OUT_MOMENT_SUM, OUT_ROWS = range(8)
+if OUT_ROWS != _kernel.OUT_QUANTITIES:
+    raise ImportError(f"core.OUT_* has {OUT_ROWS} quantity rows, _kernel.c {_kernel.OUT_QUANTITIES}: rebuild")
 
 
 def kernel_constants(
@@ -87,17 +89,23 @@ def kernel_constants(
     """The constants of ``_kernel.advance`` (layout in ``_kernel.c``) for ``stepper``'s system."""
     sys = stepper.system
     s = sys.size
-    header = np.zeros(_HEADER)
-    header[:7] = (s, len(output_rows), stepper.h, sys.r, lag, stepper.g_M, -1.0 / stepper.g_M)
-    header[11] = len(obs_rows)
-    header[12] = float(obs_rows.shape == (s, s) and np.array_equal(obs_rows, np.eye(s)))
+    values = {
+        "H_S": s, "H_NOUT": len(output_rows), "H_H": stepper.h, "H_R": sys.r, "H_LAG": lag,
+        "H_GM": stepper.g_M, "H_NEG_INV_GM": stepper.neg_inv_g_M, "H_NOBS": len(obs_rows),
+        "H_OBS_IDENTITY": float(obs_rows.shape == (s, s) and np.array_equal(obs_rows, np.eye(s))),
+        "H_A": stepper.a, "H_INV_SLIP": stepper.inv_slip_gain,
+    }
     if passive is not None:
-        header[7:11] = (
-            1.0, passive.k0, passive.k1 * passive.tan_alpha * sys.r, passive.conservative_moment(1.0, sys.r)
+        values.update(
+            H_PASSIVE=1.0, H_PK0=passive.k0, H_PK1=passive.k1 * passive.tan_alpha * sys.r,
+            H_CONS=passive.conservative_moment(1.0, sys.r),
         )
+    header = np.zeros(_kernel.HEADER)
+    for name, value in values.items():
+        header[getattr(_kernel, name)] = value
     parts = [
         header, stepper.Phi, sys.D2 @ stepper.Phi, stepper.Phi_locked, stepper.hold_row @ stepper.Phi_locked,
-        stepper.Gamma_B, sys.D1, sys.D2, stepper.hold_row, sys.P, output_rows, obs_rows, obs_divisors,
+        stepper.Gamma_B, sys.D1, sys.D2, stepper.hold_row, sys.B, sys.P, output_rows, obs_rows, obs_divisors,
     ]
     return np.ascontiguousarray(np.concatenate([np.ravel(p) for p in parts]), dtype=np.float64)
 
@@ -122,6 +130,7 @@ def composed_tables(stepper: ZOHStepper, lag: float, m: int) -> np.ndarray:
     LS[:, :s] = np.eye(s)
     LL = np.eye(s)
     W = np.zeros((m, n))
+    DT = np.zeros((m, n))
     H = np.zeros((m, s))
     QS = np.zeros((n, n))
     QL = np.zeros((s, s))
@@ -135,13 +144,17 @@ def composed_tables(stepper: ZOHStepper, lag: float, m: int) -> np.ndarray:
         moment[s], moment[s + 1] = 1.0, lam[step]
         LS = Phi @ LS + np.outer(Gamma, moment)
         LL = Phi_l @ LL
-        KS = KS + lam[step] * (sys.D1 @ LS - theta_prev)
+        DT[step - 1] = sys.D1 @ LS - theta_prev
+        KS = KS + lam[step] * DT[step - 1]
         per_run.append(np.concatenate([LS.ravel(), QS.ravel(), KS, LL.ravel(), QL.ravel()]))
         QS = QS + h * 0.5 * (LS.T @ P @ LS)
         QL = QL + h * 0.5 * (LL.T @ P @ LL)
     header = np.array([s, m, lag])
     lam_sums = np.concatenate([[0.0], np.cumsum(lam[1:])])
-    parts = [header, W.ravel(), H.ravel(), lam, np.abs(H).max(axis=0), np.cumsum(H, axis=0).ravel(), lam_sums]
+    parts = [
+        header, W.ravel(), H.ravel(), lam, np.abs(H).max(axis=0), np.cumsum(H, axis=0).ravel(), lam_sums,
+        DT.ravel(),
+    ]
     tables = np.concatenate([*parts, *per_run])
     return np.ascontiguousarray(tables, dtype=np.float64)
 
