@@ -22,6 +22,7 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -154,8 +155,13 @@ def save_run(folder: Path, model: Any, venv: Any, meta: dict[str, Any]) -> None:
     save_policy(folder, model.policy, obs_stats_of(venv), meta)
 
 
+#: called after each validation with (timesteps, validation J); returning False stops training
+ValidationHook = Callable[[int, float], bool]
+
+
 def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str, Any], eval_freq: int,
-                  checkpoint_freq: int, validation: list, paper_J: float, started: float, resumed: bool):
+                  checkpoint_freq: int, validation: list, paper_J: float, started: float, resumed: bool,
+                  on_validation: ValidationHook | None = None):
     from stable_baselines3.common.callbacks import BaseCallback
 
     from jointgym.evaluation.rollout import rollout
@@ -189,12 +195,15 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
                 save_run(run / "best", self.model, venv,
                          {**meta_base, "timesteps": self.num_timesteps, "validation_J": J})
             self.last_J = J
+            self.keep_going = on_validation is None or on_validation(self.num_timesteps, J)
             return J
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self._next_eval:
                 self.validate()
                 self._next_eval += eval_freq
+                if not self.keep_going:
+                    return False
             if self.num_timesteps >= self._next_checkpoint:
                 save_run(run / "checkpoints" / f"step_{self.num_timesteps}", self.model, venv,
                          {**meta_base, "timesteps": self.num_timesteps})
@@ -254,10 +263,13 @@ def train(
     checkpoint_freq: int = 200_000,
     progress_bar: bool = True,
     torch_threads: int = DEFAULT_TORCH_THREADS,
+    on_validation: ValidationHook | None = None,
 ) -> dict[str, Any]:
     """Train (or resume) a run; returns its metadata. Ctrl-C saves a checkpoint and re-raises.
 
     :param torch_threads: torch's intra-op threads while training (default one)
+    :param on_validation: called after each validation J (``jointgym sweep`` reports it to Optuna);
+        returning False stops training early (a pruned trial), the run is saved as usual
     :raises ConfigError: before anything is written, if the env or SB3 refuses the config
     :raises TrainingError: if learning fails (after the run folder was created)
     """
@@ -292,7 +304,7 @@ def train(
     if resume is None or not (run / "eval.csv").exists():
         (run / "eval.csv").write_text("")  # a fresh run's learning curve starts empty
     callback = make_callback(run, config, venv, meta_base, eval_freq, checkpoint_freq, validation,
-                             paper_J, started, resume is not None)
+                             paper_J, started, resume is not None, on_validation)
     remaining = max(config.n_timesteps - done_before, 0)
     interrupted = False
     try:
