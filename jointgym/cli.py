@@ -20,6 +20,7 @@ COMMANDS = {
     "benchmark": "jointgym.commands.benchmark",
     "tune-law": "jointgym.commands.tune_law",
     "train": "jointgym.commands.train",
+    "sweep": "jointgym.commands.sweep",
 }
 
 
