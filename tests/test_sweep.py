@@ -127,9 +127,9 @@ def test_median_pruner_stops_a_hopeless_trial_through_the_validation_hook(tmp_pa
 def test_ctrl_c_stops_a_worker_cleanly_and_the_trial_resumes_without_its_finished_seed(tmp_path) -> None:
     config, space = write_inputs(tmp_path)
     out = tmp_path / "out"
-    # seeds long enough (8192 steps, seconds on an idle machine) that seed 1 is still training
+    # seeds long enough (32768 steps, several seconds on an idle machine) that seed 1 is still training
     # when the test, polling every 0.5 s, sees seed 0 done and sends Ctrl-C
-    command = sweep_command(config, space, out, "--trials", "1", "--seeds", "2", "--timesteps", "8192",
+    command = sweep_command(config, space, out, "--trials", "1", "--seeds", "2", "--timesteps", "32768",
                             "--heartbeat", "2", "--no-prune")
     url = sqlite_url(out)
     worker = start(command, tmp_path / "first.log")
