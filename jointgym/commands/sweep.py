@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import re
 import shutil
+import signal
 import sys
 from pathlib import Path
 
@@ -123,6 +124,9 @@ def _run_workers(url: str, name: str, options, workers: int) -> None:  # noqa: A
 
 
 def run(args: argparse.Namespace) -> int:
+    # Ctrl-C stops a worker cleanly even when its parent started it with SIGINT ignored (a
+    # background job of a non-interactive shell), where Python would install no handler
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     if args.report is not None:
         return _report(args)
     from optuna.study import get_all_study_names

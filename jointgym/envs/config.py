@@ -119,6 +119,9 @@ class JointEnvConfig:
         if self.substeps > 10_000:
             raise ValueError(f"substeps must be in [1, 10000], got {self.substeps!r}")
         put(self, "T", check.positive("T", self.T))
+        if self.T > MAX_STEPS * self.dt:
+            raise ValueError(f"T must be at most {MAX_STEPS} control periods of dt = {self.dt:g} s, "
+                             f"got {self.T!r}")
         steps = round(self.T / self.dt)
         if steps < 1 or steps > MAX_STEPS or abs(steps * self.dt - self.T) > 1e-9 * self.T:
             raise ValueError(
