@@ -56,7 +56,13 @@ def run(args: argparse.Namespace) -> int:
     scenarios = scenarios_from_args(args)
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
+    from jointgym.agents.ppo import task_policy_spec
+
     env_kwargs = task_kwargs(args.task)
+    try:
+        args.policy = [task_policy_spec(spec, args.task) for spec in args.policy]
+    except ValueError as error:
+        raise CLIError(str(error)) from None
     if args.modes is not None:
         env_kwargs["n_modes"] = check.positive_int("modes", args.modes)
     mu = None if args.mu is None else check.nonnegative("mu", args.mu)

@@ -6,6 +6,11 @@ works after the import, ``gymnasium.make("jointgym:jointgym/TwoBeam-v0")`` works
 ``--gym-packages jointgym`` finds the ids. Gymnasium 1.x no longer loads ``gymnasium.envs``
 entry-point plugins, so nothing relies on one.
 
+``jointgym/TwoBeam-normalized-v0`` is ``TwoBeam-v0`` with ``obs="normalized"`` by default (the
+naming of Atari's ``-ram`` observation variants): a training config keyed by it needs no
+``env_kwargs`` to get the observation its policy is built for, which matters under
+rl-baselines3-zoo, whose evaluation env does not receive the config's ``env_kwargs``.
+
 No ``max_episode_steps`` is registered: the environments truncate themselves when ``t`` reaches
 ``T`` (a ``TimeLimit`` of a fixed step count would disagree with a non-default ``T`` or ``dt``).
 """
@@ -19,6 +24,8 @@ from jointgym.envs.tasks import TASKS
 _TWO_BEAM = ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv")
 _ENTRY_POINTS = {
     **{task: (*_TWO_BEAM, settings) for task, settings in TASKS.items()},
+    # TwoBeam-v0 with the normalised observation the shipped configs train on
+    "jointgym/TwoBeam-normalized-v0": (*_TWO_BEAM, {"obs": "normalized"}),
     "jointgym/SDOFJoint-v0": ("jointgym.envs.sdof:SDOFJointEnv", "jointgym.envs.sdof:SDOFJointVectorEnv", {}),
 }
 ENV_IDS = tuple(_ENTRY_POINTS)
@@ -28,4 +35,5 @@ def register_envs() -> None:
     """Register every jointgym environment once (later calls do nothing)."""
     for env_id, (entry_point, vector_entry_point, kwargs) in _ENTRY_POINTS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point, kwargs=kwargs)
+            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point,
+                     kwargs=dict(kwargs))

@@ -13,6 +13,7 @@ from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.report import EvaluationWriter
 from jointgym.evaluation.rollout import rollout, with_twin_ratios
 from jointgym.evaluation.scenarios import Scenario
+from jointgym.evaluation.seeds import add_seed_statistics, members
 
 PAPER_SPEC = "paper"
 
@@ -24,7 +25,8 @@ def check_policies(
     """Build every policy and its environment and reset it on the scenarios, so that a bad spec,
     scenario or policy/environment mismatch fails (ValueError) before anything is written."""
     for spec in specs:
-        rollout(parse_policy(spec), scenarios, env_kwargs, seed, mu, steps=0)
+        for _, policy in members(spec, parse_policy(spec)):
+            rollout(policy, scenarios, env_kwargs, seed, mu, steps=0)
 
 
 def evaluate_policies(
@@ -46,7 +48,7 @@ def evaluate_policies(
     env_kwargs = dict(env_kwargs or {})
     steps = int(round(env_kwargs.get("T", 1.0) / env_kwargs.get("dt", 1e-3)))
     need_reference = PAPER_SPEC not in policies
-    total = steps * (len(policies) + need_reference + 1)
+    total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference + 1)
     writer = EvaluationWriter(out, labels)
     trace_names = ("paper",)
     try:
@@ -55,18 +57,20 @@ def evaluate_policies(
             bar.set_postfix_str("free joint (twin)")
             twin = rollout(parse_policy("zero"), scenarios, env_kwargs, seed, mu, (), bar.update)
             for spec, policy in policies.items():
-                bar.set_postfix_str(spec[:30])
-                result = rollout(policy, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
-                if getattr(policy, "oracle", False):  # bound to a task that does not observe the state
-                    writer.labels[spec] = f"{writer.labels.get(spec, spec)} (oracle, not realisable)"
-                writer.add(spec, scenarios, with_twin_ratios(result, twin))
+                for name, member in members(spec, policy):  # a seeds folder: each seed
+                    bar.set_postfix_str(name[:30])
+                    result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
+                    if getattr(member, "oracle", False):  # bound to a task that does not observe the state
+                        writer.labels[name] = f"{writer.labels.get(name, name)} (oracle, not realisable)"
+                    writer.add(name, scenarios, with_twin_ratios(result, twin))
             if need_reference:
                 bar.set_postfix_str("paper (reference)")
                 reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)
                 reference_J = float(reference.metrics["J"].mean())
             else:
                 reference_J = writer.summary[PAPER_SPEC]["J_mean"]
-        table = writer.finish(reference_J, header)
+        seeds_table = add_seed_statistics(writer, policies, (PAPER_SPEC, reference_J))
+        table = writer.finish(reference_J, header, seeds_table)
     finally:
         writer.close()
     return writer, table

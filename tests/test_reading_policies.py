@@ -1,0 +1,177 @@
+"""Reading-only learned policies: memory features, the reading residual, the asymmetric critic,
+training and evaluation agreeing, and the shipped task policies."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from jointgym.agents.actions import READING_KINDS, action_map_for
+from jointgym.agents.memory import ObservationMemory
+from jointgym.agents.networks import ASYMMETRIC_NAME, build_network
+from jointgym.agents.ppo import POLICIES_DIR, shipped_policy_dir, task_policy_spec
+from jointgym.agents.specs import parse_policy
+from jointgym.agents.trained import TrainedPolicy
+from jointgym.cli import main
+from jointgym.envs.tasks import TASK_IDS, task_name
+from jointgym.evaluation.rollout import rollout
+from jointgym.evaluation.scenarios import parse_scenario
+
+FIELD = "jointgym/TwoBeamField-v0"
+SENSORS = "jointgym/TwoBeamSensors-v0"
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 6), st.integers(1, 4), st.floats(1e-3, 1e3), st.integers(0, 2**31 - 1))
+def test_memory_features_do_not_depend_on_the_amplitude(frames, steps, scale, seed):
+    """Scaling every reading by c leaves the stacked direction as it is and shifts log |S| by log c."""
+    rng = np.random.default_rng(seed)
+    readings = rng.normal(size=(steps, 3, 5))
+    plain, scaled = ObservationMemory(frames, 5), ObservationMemory(frames, 5)
+    for k, y in enumerate(readings):
+        start = np.full(3, k == 0)
+        a, b = plain.push(y, start), scaled.push(scale * y, start)
+    np.testing.assert_allclose(b[:, :-1], a[:, :-1], atol=1e-6)
+    np.testing.assert_allclose(b[:, -1] - a[:, -1], np.log(scale), atol=1e-5)
+    flat = readings[::-1][:frames].transpose(1, 0, 2).reshape(3, -1)
+    np.testing.assert_allclose(np.exp(a[:, -1]), np.linalg.norm(flat, axis=1), rtol=1e-5)
+
+
+def test_memory_forgets_at_episode_start_and_peek_leaves_it():
+    memory = ObservationMemory(3, 2)
+    memory.push(np.ones((2, 2)))
+    peeked = memory.peek(np.full((1, 2), 5.0), np.array([1]))
+    again = memory.push(np.full((2, 2), 5.0), np.array([True, False]))
+    np.testing.assert_array_equal(peeked[0], again[1])
+    fresh = ObservationMemory(3, 2).push(np.full((1, 2), 5.0))
+    np.testing.assert_array_equal(again[0], fresh[0])  # env 0 started over: its past is gone
+
+
+@pytest.mark.parametrize("task", [SENSORS, FIELD])
+def test_reading_residual_at_zero_is_the_paper_law_on_the_readings(task):
+    """a = 0 gives the force the paper's law computes from the same (noisy, late) readings."""
+    env = gym.make_vec(task, num_envs=6)
+    obs, _ = env.reset(seed=3)
+    paper = parse_policy("paper")
+    paper.bind(env.unwrapped)
+    action_map = action_map_for(env.unwrapped, {"kind": "reading-residual", "res_base": 16.0})
+    assert action_map.reads_observation and "reading-residual" in READING_KINDS
+    for _ in range(30):
+        obs, *_ = env.step(paper.predict(obs)[0])
+    expected = paper.predict(obs)[0][:, 0]
+    np.testing.assert_allclose(action_map.to_newtons(np.zeros(6), obs), expected, rtol=1e-6)
+    high = action_map.to_newtons(np.ones(6), obs)
+    np.testing.assert_allclose(high, np.minimum(16 * expected, 500), rtol=1e-6)
+
+
+def test_reading_residual_refuses_a_task_without_theta_dot():
+    env = gym.make_vec("jointgym/TwoBeam-v0", num_envs=1)
+    with pytest.raises(ValueError, match="theta_dot"):
+        action_map_for(env.unwrapped, {"kind": "reading-residual"})
+
+
+def test_asymmetric_actor_ignores_the_privileged_inputs_and_the_critic_reads_them():
+    space = gym.spaces.Box(-np.inf, np.inf, (9,), np.float32)
+    net = build_network(ASYMMETRIC_NAME, space, gym.spaces.Box(-1, 1, (1,), np.float32),
+                        {"privileged": 3, "net_arch": {"pi": [8], "vf": [8]}})
+    torch.manual_seed(0)
+    obs = torch.randn(5, 9)
+    other = obs.clone()
+    other[:, -3:] = torch.randn(5, 3)
+    with torch.no_grad():
+        np.testing.assert_array_equal(net._predict(obs, True).numpy(), net._predict(other, True).numpy())
+        assert not torch.allclose(net.predict_values(obs), net.predict_values(other))
+        # the critic is energy-scaled: V = exp(obs[-1]) MLP(obs)
+        shifted = obs.clone()
+        shifted[:, -1] += 1.0
+        np.testing.assert_allclose(net.predict_values(shifted[:, :]).numpy() / np.e,
+                                   _unscaled(net, shifted).numpy() * np.exp(obs[:, -1:].numpy()), rtol=1e-5)
+
+
+def _unscaled(net, obs):
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    return ActorCriticPolicy.predict_values(net, obs)
+
+
+TINY_FIELD = {
+    FIELD: {
+        "n_timesteps": 512, "policy": ASYMMETRIC_NAME, "n_envs": 4, "frame_stack": 4,
+        "env_kwargs": {"T": 0.1},
+        "env_wrapper": [{"jointgym.training.actions.ActionParametrization":
+                         {"kind": "reading-residual", "res_base": 16, "reward_scale": 100}}],
+        "policy_kwargs": "dict(net_arch=dict(pi=[8], vf=[8]))", "n_steps": 64, "batch_size": 128,
+        "n_epochs": 1, "gamma": 1.0, "gae_lambda": 1.0,
+    }
+}
+
+
+@pytest.fixture(scope="module")
+def field_run(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("field_run")
+    (root / "tiny.yml").write_text(yaml.safe_dump(TINY_FIELD))
+    assert main(["train", "--config", str(root / "tiny.yml"), "--out", str(root / "run"),
+                 "--eval-freq", "256", "--no-progress"]) == 0
+    return root / "run"
+
+
+def test_training_and_the_evaluator_see_the_same_policy(field_run):
+    """The validation J training recorded for its best checkpoint is what the evaluator measures
+    for that folder: the memory and the zeroed privileged inputs are built the same way."""
+    meta = json.loads((field_run / "best" / "policy.json").read_text())
+    assert meta["memory"]["frames"] == 4 and meta["memory"]["privileged"] > 0
+    policy = TrainedPolicy.load(field_run / "best")
+    scenarios = parse_scenario("random:16", 7)
+    J = rollout(policy, scenarios, {**meta["env_kwargs"]}).metrics["J"].mean()
+    assert J == pytest.approx(meta["validation_J"], rel=1e-9)
+
+
+def test_a_description_whose_memory_disagrees_with_its_network_is_refused(field_run, tmp_path):
+    import shutil
+
+    folder = tmp_path / "bad"
+    shutil.copytree(field_run, folder, ignore=shutil.ignore_patterns("checkpoints", "best", "tb"))
+    meta = json.loads((folder / "policy.json").read_text())
+    meta["memory"]["privileged"] += 1
+    (folder / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="memory.privileged"):
+        TrainedPolicy.load(folder)
+
+
+def test_ppo_on_a_task_names_that_tasks_folder():
+    assert task_policy_spec("paper", FIELD) == "paper"
+    for task in TASK_IDS:
+        folder = POLICIES_DIR / task_name(task)
+        if folder.is_dir():
+            assert task_policy_spec("ppo", task) == f"ppo:{folder}"
+            assert shipped_policy_dir(task) == folder
+
+
+SHIPPED_TASK_POLICIES = sorted(p for p in POLICIES_DIR.glob("*-v0/policy.json"))
+
+
+def test_a_learned_policy_is_shipped_for_each_realistic_task():
+    names = {p.parent.name for p in SHIPPED_TASK_POLICIES}
+    assert {"TwoBeamField-v0", "TwoBeamSensors-v0"} <= names
+
+
+@pytest.mark.parametrize("path", SHIPPED_TASK_POLICIES, ids=lambda p: p.parent.name)
+def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
+    """The action of a shipped learned policy contains no clipped-LQR or clipped-LQG term, and its
+    description records what the issue asks for."""
+    meta = json.loads(path.read_text())
+    kind = meta["action"]["kind"]
+    assert "lqr" not in kind.lower() and "lqg" not in kind.lower(), kind
+    assert not meta["action"].get("lqr_shaping", 0.0)
+    for key in ("config", "seed", "timesteps", "wall_time_s", "validation_J"):
+        assert key in meta, key
+    assert meta["env_id"] == f"jointgym/{path.parent.name}"
+    TrainedPolicy.load(path.parent)  # loads as data
