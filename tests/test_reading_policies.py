@@ -175,3 +175,20 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
         assert key in meta, key
     assert meta["env_id"] == f"jointgym/{path.parent.name}"
     TrainedPolicy.load(path.parent)  # loads as data
+
+
+def test_privileged_features_hold_the_true_energy_mu_and_time():
+    from jointgym.envs import make_sb3_vec_env
+    from jointgym.training.memory import privileged_features, privileged_size
+
+    base = make_sb3_vec_env(FIELD, 3, seed=2)
+    base.reset()
+    for _ in range(40):
+        base.step(np.full((3, 1), 20.0, np.float32))
+    features = privileged_features(base)
+    info = base.last_info
+    assert features.shape == (3, privileged_size(base))
+    np.testing.assert_allclose(np.exp(features[:, -1]), info["energy"] / info["energy_ref"], rtol=1e-9)
+    np.testing.assert_allclose(features[:, -2], 40 * base.dt / base.T)
+    np.testing.assert_allclose(features[:, -3], 10 * (info["mu"] - 0.5))
+    assert np.all((0.35 <= info["mu"]) & (info["mu"] <= 0.65))

@@ -11,7 +11,8 @@ evaluator); the training wrappers over SB3's VecEnv and the single env are in
 * ``residual``: ``N = N_paper * B^a`` with ``N_paper = 6000 r |theta_dot|``: the paper's law
   scaled up or down by a factor in [1/B, B] (``res_base = B``, default 4); a zero action is the
   paper's law.
-* ``reading-residual``: ``N = 6000 r |theta_dot_read| * B^a`` with ``theta_dot_read`` the task's
+* ``reading-residual``: ``N = K r |theta_dot_read| * B^a`` (``res_gain = K``, default the paper's
+  6000 N/(m/s), for instance a K-law tuned on a training set) with ``theta_dot_read`` the task's
   encoder-rate reading in the observation the policy just received (noisy and late where the
   task's readings are): the paper's law as the task can realise it, scaled by a factor in
   [1/B, B]; it reads only the observation, never the plant's state.
@@ -48,7 +49,8 @@ READING_KINDS = ("reading-residual",)
 #: wrapper options that are not parameters of :class:`ActionMap`
 WRAPPER_ONLY = ("kind", "repeat", "reward_scale", "lqr_shaping")
 #: the options an action entry may give besides ``kind`` (numbers; ``repeat`` a whole number >= 1)
-ACTION_OPTIONS = ("c_max", "f_max", "add_frac", "res_base", "repeat", "reward_scale", "lqr_shaping")
+ACTION_OPTIONS = ("c_max", "f_max", "add_frac", "res_base", "res_gain", "repeat", "reward_scale",
+                  "lqr_shaping")
 PAPER_K2 = 6000.0
 
 
@@ -63,6 +65,7 @@ class ActionMap:
     :param f_max: largest fraction of the sticking force (``stick-fraction``)
     :param add_frac: fraction of ``N_top`` a unit action adds (``lqr-additive``)
     :param res_base: largest factor on the paper's law (``residual``, ``reading-residual``), > 1
+    :param res_gain: the base law's gain ``K2`` [N/(m/s)] (``reading-residual``), > 0
     :param theta_dot_row: ``theta_dot = obs @ theta_dot_row`` [rad/s] (``reading-residual``)
     """
 
@@ -76,6 +79,7 @@ class ActionMap:
         f_max: float = 1.0,
         add_frac: float = 0.5,
         res_base: float = 4.0,
+        res_gain: float = PAPER_K2,
         theta_dot_row: np.ndarray | None = None,
     ) -> None:
         if kind not in ACTION_KINDS:
@@ -83,7 +87,7 @@ class ActionMap:
         self.kind = kind
         self.system = system
         self.N_max = check.positive("N_max", N_max)
-        params = self.check_params(c_max, f_max, add_frac, res_base)
+        params = self.check_params(c_max, f_max, add_frac, res_base, res_gain)
         self.c_max, self.f_max, self.add_frac, self.res_base = params
         #: the LQR of the ``lqr-*`` kinds (None for the others)
         self.lqr: LQRSolution | None = None
@@ -92,6 +96,7 @@ class ActionMap:
             self._lqr_gain = self.lqr.gain
             # max of |K x| over x^T P x = 2E is |P^-1/2 K| sqrt(2E)
             self._gain_norm = float(np.sqrt(self._lqr_gain @ np.linalg.solve(system.P, self._lqr_gain)))
+        self.res_gain = check.positive("res_gain", res_gain)
         self.theta_dot_row = None if theta_dot_row is None else np.asarray(theta_dot_row, dtype=float)
         if kind in READING_KINDS and self.theta_dot_row is None:
             raise ValueError(f"action {kind!r} needs the observation's theta_dot reading (theta_dot_row)")
@@ -102,9 +107,12 @@ class ActionMap:
 
     @staticmethod
     def check_params(
-        c_max: float = 16000.0, f_max: float = 1.0, add_frac: float = 0.5, res_base: float = 4.0
+        c_max: float = 16000.0, f_max: float = 1.0, add_frac: float = 0.5, res_base: float = 4.0,
+        res_gain: float = PAPER_K2,
     ) -> tuple[float, float, float, float]:
-        """The map's parameters checked (``ValueError`` naming the first bad one)."""
+        """The map's parameters checked (``ValueError`` naming the first bad one); returns
+        ``(c_max, f_max, add_frac, res_base)``."""
+        check.positive("res_gain", res_gain)
         c_max, f_max, add_frac = (check.positive(name, value) for name, value in
                                   (("c_max", c_max), ("f_max", f_max), ("add_frac", add_frac)))
         if check.finite("res_base", res_base, "a finite number > 1") <= 1.0:
@@ -130,7 +138,7 @@ class ActionMap:
             force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * self.res_base**a
         elif self.kind == "reading-residual":
             theta_dot = np.asarray(x, dtype=float) @ self.theta_dot_row
-            force = PAPER_K2 * sys.r * np.abs(theta_dot) * self.res_base**a
+            force = self.res_gain * sys.r * np.abs(theta_dot) * self.res_base**a
         elif self.kind == "lqr-residual":
             force = clipped_normal_force(x, self._lqr_gain, sys) * 4.0**a
         elif self.kind == "lqr-additive":

@@ -94,7 +94,10 @@ class JointReadingPolicy:
     """A collocated law ``N = f(theta, theta_dot)`` on the joint encoder's readings: from the
     state on a full-state task (``theta = D1 x``), else from the task's ``theta`` and ``theta_dot``
     readings (``x`` and ``x_dot`` on the SDOF joint), noisy and late where the task's are. A task
-    without those readings is refused. Subclasses implement :meth:`normal_force`.
+    without those readings is refused. With ``obs="normalized"`` (the full state seen at unit energy,
+    which hides the amplitude a collocated law needs) it reads ``theta`` and ``theta_dot`` of the
+    plant's state through the environment: the same encoder readings a full-state task gives.
+    Subclasses implement :meth:`normal_force`.
     """
 
     env_kwargs: dict[str, Any] = {}
@@ -109,7 +112,8 @@ class JointReadingPolicy:
         system = env.system
         self.r = float(system.r)
         self.N_max = float(env.N_max)
-        if mode == "full":
+        self._env = env if mode == "normalized" else None
+        if mode in ("full", "normalized"):
             scale = np.asarray(env.obs_scale, dtype=float)
             self._full = (scale, system.D1, system.D2)
             self._rows = np.zeros((2, len(scale)))
@@ -135,14 +139,14 @@ class JointReadingPolicy:
         if self._rows is None:
             raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
         observation = np.atleast_2d(np.asarray(observation, dtype=float))
-        if observation.shape[-1] != self._rows.shape[1]:
+        if self._env is None and observation.shape[-1] != self._rows.shape[1]:
             raise ValueError(
                 f"{type(self).__name__}: observation has {observation.shape[-1]} entries, the "
                 f"environment it was bound to gives {self._rows.shape[1]}"
             )
         if self._full is not None:
             scale, D1, D2 = self._full
-            x = observation * scale
+            x = observation * scale if self._env is None else self._env.state
             return x @ D1, x @ D2
         return observation @ self._rows[0], observation @ self._rows[1]
 

@@ -4,7 +4,8 @@
 :class:`jointgym.agents.memory.ObservationMemory` (the last ``frames`` readings, amplitude-free)
 and, for :class:`jointgym.agents.networks.AsymmetricCriticPolicy`, appends what only the critic
 may see while training (:func:`privileged_features`): the plant's true state in the energy-free
-form of ``obs="normalized"``, the episode's friction coefficient and, last, ``log(E / E_ref)``.
+form of ``obs="normalized"``, the episode's friction coefficient, the fraction of the episode
+gone and, last, ``log(E / E_ref)``.
 """
 
 from __future__ import annotations
@@ -24,18 +25,21 @@ _MU_CENTRE, _MU_SCALE = 0.5, 10.0
 
 def privileged_size(base: Any) -> int:
     """Entries of :func:`privileged_features` for the jointgym SB3 adapter ``base``."""
-    return int(base.state.shape[1]) + 2
+    return int(base.state.shape[1]) + 3
 
 
 def privileged_features(base: Any) -> np.ndarray:
-    """``[x / obs_scale * sqrt(E_scale / E), 10 (mu - 0.5), log(E / E_ref)]`` of every env (E, s + 2):
-    the state's direction at unit energy, the friction coefficient and the stored energy."""
+    """``[x / obs_scale * sqrt(E_scale / E), 10 (mu - 0.5), t / T, log(E / E_ref)]`` of every env
+    (E, s + 3): the state's direction at unit energy, the friction coefficient, the time gone and
+    the stored energy."""
     batch = base.batch
     core = batch.core
     safe = np.maximum(core.energy, ENERGY_FLOOR * core.energy_ref)
     direction = core.x / batch.obs_scale * np.sqrt(batch.energy_scale / safe)[:, None]
     mu = _MU_SCALE * (core.mu - _MU_CENTRE)
-    return np.concatenate((direction, mu[:, None], np.log(safe / core.energy_ref)[:, None]), axis=1)
+    gone = batch.steps * batch.dt / batch.T
+    return np.concatenate((direction, mu[:, None], gone[:, None], np.log(safe / core.energy_ref)[:, None]),
+                          axis=1)
 
 
 class VecReadingMemory(VecEnvWrapper):
@@ -82,6 +86,7 @@ class VecReadingMemory(VecEnvWrapper):
             return features
         extra = np.zeros(privileged_size(self.base), dtype=np.float32)
         energy_ref = float(info["energy_ref"])
-        extra[-2] = _MU_SCALE * (float(info["mu"]) - _MU_CENTRE)
+        extra[-3] = _MU_SCALE * (float(info["mu"]) - _MU_CENTRE)
+        extra[-2] = 1.0
         extra[-1] = np.log(max(float(info["energy"]), ENERGY_FLOOR * energy_ref) / energy_ref)
         return np.concatenate((features, extra))
