@@ -41,6 +41,7 @@ from jointgym.agents.lqr import LQRSolution, clipped_normal_force, solve_lqr
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import ZOHStepper
 from jointgym.dynamics.model import LinearJointSystem
+from jointgym.dynamics.paper_values import PAPER_K2
 
 ACTION_KINDS = ("force", "damping-gain", "residual", "reading-residual", "stick-fraction", "lqr-residual",
                 "lqr-additive")
@@ -51,7 +52,6 @@ WRAPPER_ONLY = ("kind", "repeat", "reward_scale", "lqr_shaping")
 #: the options an action entry may give besides ``kind`` (numbers; ``repeat`` a whole number >= 1)
 ACTION_OPTIONS = ("c_max", "f_max", "add_frac", "res_base", "res_gain", "repeat", "reward_scale",
                   "lqr_shaping")
-PAPER_K2 = 6000.0
 
 
 class ActionMap:
