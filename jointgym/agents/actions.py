@@ -67,6 +67,7 @@ class ActionMap:
     :param res_base: largest factor on the paper's law (``residual``, ``reading-residual``), > 1
     :param res_gain: the base law's gain ``K2`` [N/(m/s)] (``reading-residual``), > 0
     :param theta_dot_row: ``theta_dot = obs @ theta_dot_row`` [rad/s] (``reading-residual``)
+    (the parameters' defaults are those of :meth:`check_params`)
     """
 
     def __init__(
@@ -75,20 +76,15 @@ class ActionMap:
         system: LinearJointSystem,
         N_max: float,
         dt: float,
-        c_max: float = 16000.0,
-        f_max: float = 1.0,
-        add_frac: float = 0.5,
-        res_base: float = 4.0,
-        res_gain: float = PAPER_K2,
         theta_dot_row: np.ndarray | None = None,
+        **params: float,
     ) -> None:
         if kind not in ACTION_KINDS:
             raise ValueError(f"action must be one of {', '.join(ACTION_KINDS)}, got {kind!r}")
         self.kind = kind
         self.system = system
         self.N_max = check.positive("N_max", N_max)
-        params = self.check_params(c_max, f_max, add_frac, res_base, res_gain)
-        self.c_max, self.f_max, self.add_frac, self.res_base = params
+        self.c_max, self.f_max, self.add_frac, self.res_base, self.res_gain = self.check_params(**params)
         #: the LQR of the ``lqr-*`` kinds (None for the others)
         self.lqr: LQRSolution | None = None
         if kind in ("lqr-residual", "lqr-additive"):
@@ -96,7 +92,6 @@ class ActionMap:
             self._lqr_gain = self.lqr.gain
             # max of |K x| over x^T P x = 2E is |P^-1/2 K| sqrt(2E)
             self._gain_norm = float(np.sqrt(self._lqr_gain @ np.linalg.solve(system.P, self._lqr_gain)))
-        self.res_gain = check.positive("res_gain", res_gain)
         self.theta_dot_row = None if theta_dot_row is None else np.asarray(theta_dot_row, dtype=float)
         if kind in READING_KINDS and self.theta_dot_row is None:
             raise ValueError(f"action {kind!r} needs the observation's theta_dot reading (theta_dot_row)")
@@ -109,15 +104,14 @@ class ActionMap:
     def check_params(
         c_max: float = 16000.0, f_max: float = 1.0, add_frac: float = 0.5, res_base: float = 4.0,
         res_gain: float = PAPER_K2,
-    ) -> tuple[float, float, float, float]:
-        """The map's parameters checked (``ValueError`` naming the first bad one); returns
-        ``(c_max, f_max, add_frac, res_base)``."""
-        check.positive("res_gain", res_gain)
+    ) -> tuple[float, float, float, float, float]:
+        """The map's parameters (these defaults) checked: ``ValueError`` naming the first bad one;
+        returns ``(c_max, f_max, add_frac, res_base, res_gain)``."""
         c_max, f_max, add_frac = (check.positive(name, value) for name, value in
                                   (("c_max", c_max), ("f_max", f_max), ("add_frac", add_frac)))
         if check.finite("res_base", res_base, "a finite number > 1") <= 1.0:
             raise ValueError(f"res_base must be a finite number > 1, got {res_base}")
-        return c_max, f_max, add_frac, float(res_base)
+        return c_max, f_max, add_frac, float(res_base), check.positive("res_gain", res_gain)
 
     @property
     def reads_observation(self) -> bool:

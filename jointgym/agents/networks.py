@@ -79,7 +79,7 @@ POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init", "squash_output", "ful
                  "privileged")
 #: the largest hidden layer and the most hidden layers per network: beyond them building the
 #: network takes minutes and gigabytes, for no benefit on a problem with a few dozen inputs
-MAX_LAYER_SIZE = 4096
+MAX_LAYER_SIZE = 1024
 MAX_LAYERS = 8
 
 

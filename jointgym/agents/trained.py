@@ -18,6 +18,7 @@ A folder with ``seeds.json`` holds one run per seed, ``seed_<k>/`` (``jointgym t
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,7 @@ from jointgym.agents.actions import (
 )
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
+from jointgym.envs.config import OBS_MODES
 
 META_FILE = "policy.json"
 WEIGHTS_FILE = "weights.pt"
@@ -40,13 +42,22 @@ OBS_STATS_FILE = "obs_stats.npz"
 SEEDS_FILE = "seeds.json"
 #: the files a policy folder is read from (``obs_stats.npz`` only with observation normalisation)
 POLICY_FILES = (META_FILE, WEIGHTS_FILE, OBS_STATS_FILE)
-OBS_MODES = ("full", "normalized", "sensors")
 _OBS_STATS_KEYS = ("mean", "var", "clip_obs", "epsilon")
 
 
 def seed_dir(folder: Path, seed: int) -> Path:
     """The run of one seed in a seeds folder."""
     return Path(folder) / f"seed_{seed}"
+
+
+def finite_number(value: Any) -> bool:
+    """Whether a JSON or YAML value is a finite number (not a bool; a huge integer is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
 
 
 def _mapping(meta: dict, key: str, where: str) -> dict:
@@ -70,7 +81,7 @@ def check_action(action: Any, where: str) -> dict[str, Any]:
         name = f"{where}key 'action.{key}'"
         if key not in ACTION_OPTIONS:
             raise ValueError(f"{name} is unknown; allowed: kind, {', '.join(ACTION_OPTIONS)}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        if not finite_number(value):
             raise ValueError(f"{name} must be a finite number, got {value!r}")
         if key == "repeat" and (value != int(value) or value < 1):
             raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")

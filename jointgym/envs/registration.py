@@ -24,7 +24,7 @@ from jointgym.envs.tasks import TASKS
 _TWO_BEAM = ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv")
 _ENTRY_POINTS = {
     **{task: (*_TWO_BEAM, settings) for task, settings in TASKS.items()},
-    # TwoBeam-v0 with the normalised observation the shipped configs train on
+    # not a task: TwoBeam-v0 observed through obs="normalized" by default (module docstring)
     "jointgym/TwoBeam-normalized-v0": (*_TWO_BEAM, {"obs": "normalized"}),
     "jointgym/SDOFJoint-v0": ("jointgym.envs.sdof:SDOFJointEnv", "jointgym.envs.sdof:SDOFJointVectorEnv", {}),
 }
@@ -35,5 +35,4 @@ def register_envs() -> None:
     """Register every jointgym environment once (later calls do nothing)."""
     for env_id, (entry_point, vector_entry_point, kwargs) in _ENTRY_POINTS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point,
-                     kwargs=dict(kwargs))
+            register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point, kwargs=kwargs)

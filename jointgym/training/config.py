@@ -25,6 +25,7 @@ from jointgym.agents.actions import ACTION_KINDS, ACTION_OPTIONS
 from jointgym.agents.networks import ASYMMETRIC_NAME as ASYMMETRIC_POLICY
 from jointgym.agents.networks import NETWORK_CLASSES, check_policy_kwargs
 from jointgym.agents.networks import POLICY_NAME as ENERGY_POLICY
+from jointgym.agents.trained import finite_number
 
 SHIPPED_CONFIG = Path(__file__).resolve().parent / "configs" / "ppo.yml"
 WRAPPER_NAME = "jointgym.training.actions.ActionParametrization"
@@ -103,7 +104,7 @@ def _number(key: str, value: Any, kind: type) -> Any:
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"config key {key!r} must be a number, got {value!r}")
-    if not math.isfinite(value):
+    if not finite_number(value):
         raise ConfigError(f"config key {key!r} must be a finite number, got {value!r}")
     if kind is int:
         if float(value) != int(value):
@@ -284,9 +285,7 @@ def check_rollout(n_envs: int, n_steps: int) -> None:
 
 def registered_kwargs(env_id: str) -> dict[str, Any]:
     """The default kwargs the env id registers (``ConfigError`` for an unknown id)."""
-    import gymnasium as gym
-
-    import jointgym  # noqa: F401  (registers the ids)
+    import gymnasium as gym  # the ids are registered: importing jointgym.training ran jointgym/__init__
 
     try:
         return dict(gym.spec(env_id).kwargs)
