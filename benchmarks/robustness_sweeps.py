@@ -34,7 +34,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from jointgym.agents.ppo import task_policy_spec  # noqa: E402
 from jointgym.envs.tasks import task_kwargs, task_name  # noqa: E402
 from jointgym.evaluation.evaluate import evaluate_policies  # noqa: E402
-from jointgym.evaluation.scenarios import parse_scenario  # noqa: E402
+from jointgym.evaluation.scenarios import parse_scenario, standard_suite  # noqa: E402
 
 OUT_OF_RANGE = (
     "pulse:beam=1,x=0.5,amp=100,dur=0.03", "pulse:beam=2,x=0.3,amp=80,dur=0.04",
@@ -53,7 +53,7 @@ def point(task: str, specs: list[str], sweep: str, value: Any) -> dict[str, Any]
     """Every policy's J (and seed statistics) at one value of one sweep, paper law included."""
     env_kwargs = task_kwargs(task)
     mu = None
-    scenarios = parse_scenario("standard")
+    scenarios = standard_suite()
     if sweep == "mu":
         env_kwargs.pop("mu_range", None)
         mu = float(value)
@@ -127,7 +127,8 @@ def main() -> None:
     specs = [task_policy_spec(spec, args.task) for spec in args.policy]
     if "paper" not in specs:
         specs = ["paper", *specs]
-    labels = {spec: spec if len(spec) < 40 else "PPO " + Path(spec.split(":", 1)[1]).name for spec in specs}
+    labels = {spec: f"PPO {Path(spec.split(':', 1)[1]).name}" if spec.startswith("ppo:") else spec
+              for spec in specs}
     args.out.mkdir(parents=True, exist_ok=True)
     for sweep in args.sweep.split(","):
         values = SWEEPS[sweep][1]
