@@ -1,5 +1,5 @@
 """The compiled solver kernel (``_kernel.c``, behind :class:`JointCore`) against the numpy
-reference :meth:`ZOHStepper.step` with the core's bookkeeping written out here, on random
+reference :class:`~jointgym.dynamics.fixed_step.ReferenceCore`, on random
 scenarios: both models, several mode counts, pulses that end inside a step, actuator lag, the
 passive joint with its ``Sgn(theta)`` moment, per-environment friction and force sequences that
 stick, slip and switch."""
@@ -12,64 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jointgym.dynamics import JointCore, TwoBeamModel, TwoBeamParams, reference_energy
-from jointgym.dynamics.fixed_step import ZOHStepper
+from jointgym.dynamics.fixed_step import ReferenceCore
 from jointgym.dynamics.joints import PassiveLaw
-from jointgym.dynamics.model import LinearJointSystem, sdof_force_vector, sdof_system
+from jointgym.dynamics.model import sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams
 from jointgym.dynamics.pulse import sample_pulses
-
-
-class NumpyReference:
-    """The core's solver step in numpy: ZOHStepper.step plus the normal force of the plant, the
-    trapezoidal energy integral and the friction work, one solver step at a time."""
-
-    def __init__(self, system: LinearJointSystem, h: float, passive: PassiveLaw | None, tau: float,
-                 x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray, mu: np.ndarray) -> None:
-        self.system, self.passive = system, passive
-        self.stepper = ZOHStepper(system, h)
-        self.lag = float(np.exp(-h / tau)) if tau > 0 else 0.0
-        self.forcing = self.stepper.forcing(G, amp, dur)
-        self.x = x0.copy()
-        E = len(x0)
-        self.stuck = np.zeros(E, dtype=bool)
-        self.steps = np.zeros(E, dtype=np.int64)
-        self.mu = mu
-        self.applied = np.zeros(E)
-        self.energy = self.stored_energy(self.x)
-
-    def stored_energy(self, x: np.ndarray) -> np.ndarray:
-        energy = self.system.linear_energy(x)
-        if self.passive is not None:
-            energy = energy + self.passive.potential(x @ self.system.D1, self.system.r)
-        return energy
-
-    def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
-        sys, h = self.system, self.stepper.h
-        keys = ("integral", "work", "friction", "stuck_steps", "moments")
-        totals = {k: np.zeros(len(self.x)) for k in keys}
-        for _ in range(substeps):
-            theta = self.x @ sys.D1
-            conservative: np.ndarray | float = 0.0
-            if self.passive is not None:
-                self.applied = self.passive.normal_force(theta, 0.0, sys.r)
-                conservative = self.passive.conservative_moment(theta, sys.r)
-            elif self.lag:
-                self.applied = command + (self.applied - command) * self.lag
-            else:
-                self.applied = command.copy()
-            bound = self.mu * sys.r * self.applied
-            x_new, stuck_new, friction = self.stepper.step(
-                self.x, self.stuck, bound, conservative, self.steps, self.forcing
-            )
-            energy = self.stored_energy(x_new)
-            totals["integral"] += 0.5 * h * (self.energy + energy)
-            totals["work"] += friction * (x_new @ sys.D1 - theta)
-            totals["friction"] = friction
-            totals["moments"] += friction
-            totals["stuck_steps"] += stuck_new
-            self.x, self.stuck, self.energy = np.array(x_new), stuck_new, energy
-            self.steps += 1
-        return totals
 
 
 def forces(rng: np.random.Generator, steps: int, E: int) -> np.ndarray:
@@ -84,9 +31,23 @@ def forces(rng: np.random.Generator, steps: int, E: int) -> np.ndarray:
     return out
 
 
-def compare(core: JointCore, ref: NumpyReference, commands: np.ndarray, substeps: int) -> int:
+def assert_moments_agree(got: np.ndarray, want: np.ndarray, vertex_gain: float) -> None:
+    """Friction moments equal to round-off. With a passive joint resting at its vertex
+    (``theta = 0`` to round-off) the held moment splits into friction and ``c Sgn(theta)`` by the
+    round-off sign of theta, so there the two may differ by a whole multiple of ``c``
+    (``vertex_gain``; a sum over substeps by several), with the total joint moment the same (the
+    states are compared separately)."""
+    close = np.isclose(got, want, rtol=1e-7, atol=1e-9)
+    if vertex_gain:
+        multiple = np.abs(got - want) / vertex_gain
+        close |= np.isclose(multiple, np.round(multiple), rtol=0, atol=1e-6)
+    assert close.all(), (got, want)
+
+
+def compare(core: JointCore, ref: ReferenceCore, commands: np.ndarray, substeps: int) -> int:
     """Advance both; assert agreement at round-off every control period; return the number of
     stick/slip switches seen (so a test can require that the scenario exercised them)."""
+    vertex_gain = 0.0 if ref.passive is None else float(ref.passive.conservative_moment(1.0, ref.system.r))
     switches = 0
     for command in commands:
         before = core.stuck.copy()
@@ -98,10 +59,10 @@ def compare(core: JointCore, ref: NumpyReference, commands: np.ndarray, substeps
         np.testing.assert_allclose(got.energy, ref.energy, rtol=1e-10, atol=1e-14 * ref.energy.max())
         np.testing.assert_allclose(got.energy_integral, want["integral"], rtol=1e-10, atol=1e-18)
         np.testing.assert_allclose(got.friction_work, want["work"], rtol=1e-7, atol=1e-12 * ref.energy.max())
-        np.testing.assert_allclose(got.friction_moment, want["friction"], rtol=1e-7, atol=1e-9)
-        np.testing.assert_allclose(got.moment_mean, want["moments"] / substeps, rtol=1e-7, atol=1e-9)
+        assert_moments_agree(got.friction_moment, want["friction"], vertex_gain)
+        assert_moments_agree(got.moment_mean * substeps, want["moments"], vertex_gain)
         np.testing.assert_array_equal(got.stuck_steps, want["stuck_steps"])
-        np.testing.assert_allclose(got.normal_force, ref.applied, rtol=1e-13)
+        np.testing.assert_allclose(got.normal_force, ref.applied, rtol=1e-11)  # theta to round-off
     return switches
 
 
@@ -126,8 +87,66 @@ def test_kernel_equals_the_numpy_reference_two_beam(seed, n_modes, tau, substeps
     mu = rng.uniform(0.2, 0.6, E)
     core = JointCore(system, h, E, actuator_tau=tau)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = NumpyReference(system, h, None, tau, x0, G, amp, dur, mu)
+    ref = ReferenceCore(system, h, None, tau, x0, G, amp, dur, mu)
     compare(core, ref, forces(rng, int(0.15 / (h * substeps)), E), substeps)
+
+
+@pytest.mark.parametrize("substeps", [1, 10])
+def test_kernel_equals_the_numpy_reference_with_unresolved_modes(substeps: int) -> None:
+    """16 modes per beam at h = 0.1 ms (the fastest mode turns 1.8 rad per step): the passivity
+    projection and the end-of-step impulse act in many steps, in the block path (1 substep) and
+    between the composed runs (10), whose slip runs stop where a step would be projected."""
+    rng = np.random.default_rng(16)
+    model = TwoBeamModel(TwoBeamParams(n_modes=16))
+    system = model.system()
+    E = 4
+    pulses = sample_pulses(rng, E)
+    G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
+    amp = np.array([p.amp for p in pulses])
+    dur = np.array([p.dur for p in pulses])
+    x0 = np.zeros((E, system.size))
+    mu = np.full(E, system.mu)
+    core = JointCore(system, 1e-4, E)
+    core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
+    ref = ReferenceCore(system, 1e-4, None, 0.0, x0, G, amp, dur, mu)
+    switches = compare(core, ref, forces(rng, 600 // substeps, E), substeps)
+    assert switches > 10
+
+
+def test_kernel_and_the_numpy_reference_on_a_steep_passive_contour() -> None:
+    """alpha = 80 deg (tan(alpha) > mu): theta swings through the contour's vertex ever faster and
+    the joint comes to rest there, so the projection's crossing branch acts. Until the first rest
+    at the vertex (10 control periods here) the two agree at round-off. Resting there, theta is a
+    round-off residue (1e-18 rad) whose sign picks the held ``c Sgn(theta)``, so the two
+    trajectories part by that much: measured, the states by up to 1.2e-4 of their size over the
+    run, the stored energies by 2e-8 of the peak; asserted: 1e-6 of the peak energy, and neither
+    gains energy after the pulse."""
+    model = TwoBeamModel(TwoBeamParams(n_modes=2))
+    law = PassiveLaw(k0=10.0, k1=2e5, alpha_deg=80.0)
+    system = model.system(joint_stiffness=law.linear_stiffness(model.params.r))
+    E = 4
+    rng = np.random.default_rng(5)
+    pulses = sample_pulses(rng, E)
+    G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
+    amp = np.array([p.amp for p in pulses])
+    dur = np.array([p.dur for p in pulses])
+    x0 = np.zeros((E, system.size))
+    core = JointCore(system, 1e-4, E, passive=law)
+    mu = np.full(E, system.mu)
+    core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
+    ref = ReferenceCore(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
+    compare(core, ref, np.zeros((10, E)), 5)
+    energies = []
+    for _ in range(390):
+        core.advance(np.zeros(E), 5)
+        ref.advance(np.zeros(E), 5)
+        energies.append((core.energy.copy(), ref.energy.copy()))
+    got, want = (np.array(e) for e in zip(*energies, strict=True))
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-6 * want.max())
+    after = int(np.ceil(dur.max() / 5e-4)) - 9  # the first period after every pulse ended
+    assert after < 300
+    for energy in (got, want):
+        assert np.diff(energy[after:], axis=0).max() <= 1e-12 * want.max()
 
 
 @pytest.mark.parametrize("alpha", [0.0, 30.0])
@@ -146,7 +165,7 @@ def test_kernel_equals_the_numpy_reference_passive_joint(alpha: float) -> None:
     core = JointCore(system, 1e-4, E, passive=law)
     mu = np.full(E, system.mu)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = NumpyReference(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
+    ref = ReferenceCore(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
     switches = compare(core, ref, np.zeros((400, E)), 5)
     assert switches > 0
 
@@ -163,7 +182,7 @@ def test_kernel_equals_the_numpy_reference_sdof() -> None:
     mu = np.full(E, system.mu)
     core = JointCore(system, 2.5e-4, E, actuator_tau=0.001)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = NumpyReference(system, 2.5e-4, None, 0.001, x0, G, amp, dur, mu)
+    ref = ReferenceCore(system, 2.5e-4, None, 0.001, x0, G, amp, dur, mu)
     switches = compare(core, ref, forces(rng, 300, E) * 4.0, 4)
     assert switches > 10
 
@@ -185,7 +204,7 @@ def test_kernel_equals_the_numpy_reference_in_several_blocks(substeps: int) -> N
     mu[:5] = 0.0
     core = JointCore(system, 1e-4, E, actuator_tau=0.0015)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = NumpyReference(system, 1e-4, None, 0.0015, x0, G, amp, dur, mu)
+    ref = ReferenceCore(system, 1e-4, None, 0.0015, x0, G, amp, dur, mu)
     switches = compare(core, ref, forces(rng, 1500 // substeps, E), substeps)
     assert switches > 20
 

@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 
 from jointgym.agents.base import ForcePolicy, JointReadingPolicy
-from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.joints import ACTIVE_GAIN_MAX, ActiveLaw, PassiveLaw
 from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
 
 _FIG5 = PAPER_PASSIVE_JOINTS[5]
@@ -30,7 +31,7 @@ class ConstantPolicy(ForcePolicy):
     reads nothing, so it acts on every task."""
 
     def __init__(self, N: float = 0.0) -> None:
-        self.law = ActiveLaw(K0=N)
+        self.law = ActiveLaw(K0=check.nonnegative("N", N, ACTIVE_GAIN_MAX["K0"], " N"))
         self.force = self.law.K0
 
     def bind(self, env: Any) -> None:

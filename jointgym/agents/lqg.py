@@ -18,7 +18,7 @@ import numpy as np
 from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
 
 from jointgym.agents.base import as_action
-from jointgym.agents.lqr import DEFAULT_R, lqr_gain
+from jointgym.agents.lqr import DEFAULT_R, R_MAX, R_MIN, lqr_gain
 from jointgym.dynamics import validation as check
 
 #: ``compensate=`` values: what of the task's delay and lag the design takes into account
@@ -47,14 +47,14 @@ class ClippedLQGPolicy:
     amplitude times the largest mode-shape value at the pulse locations (the unknown pulse and the
     unmodelled modes are what the filter must absorb), held over one period.
 
-    :param R: LQR weight on the squared moment (as ``clipped-lqr``), > 0
+    :param R: LQR weight on the squared moment (as ``clipped-lqr``), in ``[R_MIN, R_MAX]``
     :param compensate: ``"lag+delay"`` (default), ``"delay"`` or ``"none"``
     """
 
     env_kwargs: dict[str, Any] = {}
 
     def __init__(self, R: float = DEFAULT_R, compensate: str = "lag+delay") -> None:
-        self.R = check.positive("R", R)
+        self.R = check.positive("R", R, R_MIN, R_MAX)
         if compensate not in COMPENSATIONS:
             raise ValueError(f"compensate must be one of {', '.join(COMPENSATIONS)}; got {compensate!r}")
         self.compensate = compensate

@@ -5,20 +5,17 @@ all`` does every task and draws one figure of ``J / paper law`` per task and pol
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from jointgym.agents.specs import k_law_spec
-from jointgym.commands.common import CLIError, prepare_out_dir
+from jointgym.commands.common import CLIError, check_out_dir, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
+from jointgym.dynamics.params import MAX_MODES
 from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name
-from jointgym.evaluation.report import OUTPUTS
-from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, standard_suite
-from jointgym.evaluation.tuning import TUNING_SEED, TUNING_SPEC
+from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, TUNING_SEED, TUNING_SPEC
 
 #: the task whose shipped PPO policy the benchmark scores
 PPO_TASK = "jointgym/TwoBeam-v0"
@@ -37,7 +34,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--task", default=PPO_TASK,
                    help=f"a task id ({', '.join(TASK_IDS)}) or 'all' (default {PPO_TASK})")
     p.add_argument("--out", default="reports", help="output folder (default reports)")
-    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
+    p.add_argument("--force", action="store_true",
+                   help="write into a folder that already holds results (same-named files are replaced)")
     p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
     p.add_argument("--tune-evaluations", type=int, default=80, help="K-law tuning budget (80)")
     p.add_argument("--no-ppo", action="store_true", help="leave the shipped PPO policy out")
@@ -49,7 +47,9 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
     returns ``{label: J / paper law}``."""
     from jointgym.agents.lqg import ClippedLQGPolicy
     from jointgym.agents.lqr import ClippedLQRPolicy
+    from jointgym.agents.specs import k_law_spec
     from jointgym.evaluation.evaluate import evaluate_policies
+    from jointgym.evaluation.scenarios import standard_suite
     from jointgym.evaluation.tuning import (
         best_paper_passive,
         tune_constant,
@@ -57,6 +57,7 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         tune_weight,
         tuning_scenarios,
     )
+    from jointgym.outfiles import write_json
 
     train = tuning_scenarios()
     print(f"{task}: tuning on {TUNING_SPEC} (seed {TUNING_SEED}) ...", file=sys.stderr)
@@ -94,7 +95,9 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
             labels[f"clipped-lqg:R={R:.4g},compensate={compensate}"] = label
     if with_ppo:
         labels["ppo"] = "PPO (shipped)"
-    (out / "tuning.json").write_text(json.dumps(tuning, indent=2) + "\n")
+    for name, value in (("constant J", best_force_J), ("passive J", passive_J), ("k-law J", tuned.J)):
+        check.finite(f"tuning: {name}", value, "finite (a tuning run diverged)")
+    write_json(out / "tuning.json", tuning)
     header = (
         f"Task `{task}`. Standard suite: the paper's pulse and {STANDARD_PER_BEAM} seeded pulses on "
         f"each beam (seed {STANDARD_SEED}). Classical laws tuned on {TUNING_SPEC} seed "
@@ -116,6 +119,8 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from jointgym.outfiles import save_figure
+
     policies = list(dict.fromkeys(label for task in ratios.values() for label in task))
     fig, ax = plt.subplots(figsize=(10, 5.2))
     width = 0.8 / len(policies)
@@ -134,14 +139,15 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
     ax.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.08), frameon=False)
     ax.set_title("Standard suite of each task (hatched: the full-state oracle, not realisable)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 
 def run(args: argparse.Namespace) -> int:
     from jointgym.agents.ppo import SHIPPED_POLICY_DIR
     from jointgym.evaluation.evaluate import check_policies
-    from jointgym.evaluation.scenarios import parse_scenario
+    from jointgym.evaluation.scenarios import check_scenarios, parse_scenario, standard_suite
+    from jointgym.evaluation.tuning import tuning_scenarios
 
     tasks = list(TASK_IDS) if args.task == "all" else [args.task]
     kwargs_of = {}
@@ -151,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as error:
             raise CLIError(f"{error} (or 'all')") from None
         if args.modes is not None:
-            kwargs_of[task]["n_modes"] = check.positive_int("modes", args.modes)
+            kwargs_of[task]["n_modes"] = check.positive_int("modes", args.modes, MAX_MODES)
     budget = check.positive_int("tune-evaluations", args.tune_evaluations)
     with_ppo = not args.no_ppo and SHIPPED_POLICY_DIR.exists() and PPO_TASK in tasks
     if with_ppo:
@@ -159,13 +165,14 @@ def run(args: argparse.Namespace) -> int:
             check_policies(["ppo"], parse_scenario("paper"), kwargs_of[PPO_TASK])
         except ValueError as error:
             raise CLIError(f"{error}; pass --no-ppo to benchmark without it") from None
+    check_out_dir(args.out, args.force)
+    for modes in sorted({kwargs.get("n_modes", 1) for kwargs in kwargs_of.values()}):
+        check_scenarios([*tuning_scenarios(), *standard_suite()], modes)
+    out = prepare_out_dir(args.out, args.force)
     if len(tasks) == 1:
-        out = prepare_out_dir(args.out, args.force, (*OUTPUTS, "tuning.json"))
         folders = {tasks[0]: out}
     else:
-        out = prepare_out_dir(args.out, args.force, tuple(task_name(t) for t in tasks) + ("J_by_task.png",))
-        folders = {task: prepare_out_dir(out / task_name(task), args.force, (*OUTPUTS, "tuning.json"))
-                   for task in tasks}
+        folders = {task: prepare_out_dir(out / task_name(task), args.force, inside=True) for task in tasks}
     started = time.perf_counter()
     ratios = {
         task: benchmark_task(task, folders[task], kwargs_of[task], budget, with_ppo and task == PPO_TASK)
