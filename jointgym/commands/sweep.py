@@ -9,10 +9,12 @@ import sys
 from pathlib import Path
 
 from jointgym.commands.common import CLIError
-from jointgym.commands.train import DEFAULT_ENV, _count
+from jointgym.commands.train import _count
 from jointgym.dynamics import validation as check
 
 DEFAULT_STUDY = "sweep"
+#: the shipped config's entry (``jointgym/training/configs/ppo.yml`` is keyed by it)
+DEFAULT_ENV = "jointgym/TwoBeam-normalized-v0"
 #: what a sweep folder may hold besides the report files
 _OWN_ENTRY = re.compile(r"^(study\.db(-journal|-wal|-shm)?|trial_\d+)$")
 
