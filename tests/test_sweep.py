@@ -280,5 +280,6 @@ def test_the_shipped_space_fits_the_shipped_config() -> None:
     from jointgym.training.config import load_config
     from jointgym.training.space import SHIPPED_SPACES, load_space
 
-    config = load_config(None, ENV_ID)
-    check_space(load_space(SHIPPED_SPACES / "actions.yml"), config.raw, ENV_ID)
+    shipped_env = "jointgym/TwoBeam-normalized-v0"  # the shipped config's entry
+    config = load_config(None, shipped_env)
+    check_space(load_space(SHIPPED_SPACES / "actions.yml"), config.raw, shipped_env)

@@ -13,8 +13,6 @@ from jointgym.commands.train import _count
 from jointgym.dynamics import validation as check
 
 DEFAULT_STUDY = "sweep"
-#: the shipped config's entry (``jointgym/training/configs/ppo.yml`` is keyed by it)
-DEFAULT_ENV = "jointgym/TwoBeam-normalized-v0"
 #: what a sweep folder may hold besides the report files
 _OWN_ENTRY = re.compile(r"^(study\.db(-journal|-wal|-shm)?|trial_\d+)$")
 
@@ -28,7 +26,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         "machines share one study through --storage; --trials is the study's total.",
     )
     p.add_argument("--config", default=None, help="jointgym train config (default: the shipped ppo.yml)")
-    p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
+    p.add_argument("--env", default=None, help="env id: the config entry to train (default: the "
+                   "config's only entry)")
     p.add_argument("--space", default=None, help="YAML search space (learning_rate: {low, high, log}, ...)")
     p.add_argument("--trials", type=int, default=None, help="the study's total number of trials")
     p.add_argument("--out", default=None, help="folder of the runs (trial_<n>/seed_<k>/) and the report")
