@@ -26,8 +26,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         "machines share one study through --storage; --trials is the study's total.",
     )
     p.add_argument("--config", default=None, help="jointgym train config (default: the shipped ppo.yml)")
-    p.add_argument("--env", default=None, help="env id: the config entry to train (default: the "
-                   "config's only entry)")
+    p.add_argument("--env", default=None, help="env id: the config entry to search (default: its only one)")
     p.add_argument("--space", default=None, help="YAML search space (learning_rate: {low, high, log}, ...)")
     p.add_argument("--trials", type=int, default=None, help="the study's total number of trials")
     p.add_argument("--out", default=None, help="folder of the runs (trial_<n>/seed_<k>/) and the report")
