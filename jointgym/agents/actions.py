@@ -11,6 +11,11 @@ evaluator); the training wrappers over SB3's VecEnv and the single env are in
 * ``residual``: ``N = N_paper * B^a`` with ``N_paper = 6000 r |theta_dot|``: the paper's law
   scaled up or down by a factor in [1/B, B] (``res_base = B``, default 4); a zero action is the
   paper's law.
+* ``reading-residual``: ``N = K r |theta_dot_read| * B^a`` (``res_gain = K``, default the paper's
+  6000 N/(m/s), for instance a K-law tuned on a training set) with ``theta_dot_read`` the task's
+  encoder-rate reading in the observation the policy just received (noisy and late where the
+  task's readings are): the paper's law as the task can realise it, scaled by a factor in
+  [1/B, B]; it reads only the observation, never the plant's state.
 * ``lqr-residual``: ``N = N_lqr * 4^a`` with ``N_lqr`` the clipped-LQR force
   (:mod:`jointgym.agents.lqr`): a zero action is the clipped-optimal baseline.
 * ``lqr-additive``: ``N = N_lqr + a * add_frac * N_top`` with ``N_top = |K| sqrt(2 E) / (mu r)``
@@ -38,11 +43,15 @@ from jointgym.dynamics.fixed_step import ZOHStepper
 from jointgym.dynamics.model import LinearJointSystem
 from jointgym.dynamics.paper_values import PAPER_K2
 
-ACTION_KINDS = ("force", "damping-gain", "residual", "stick-fraction", "lqr-residual", "lqr-additive")
+ACTION_KINDS = ("force", "damping-gain", "residual", "reading-residual", "stick-fraction", "lqr-residual",
+                "lqr-additive")
+#: kinds computed from the observation's readings rather than the plant's state
+READING_KINDS = ("reading-residual",)
 #: wrapper options that are not parameters of :class:`ActionMap`
 WRAPPER_ONLY = ("kind", "repeat", "reward_scale", "lqr_shaping")
 #: the options an action entry may give besides ``kind`` (numbers; ``repeat`` a whole number >= 1)
-ACTION_OPTIONS = ("c_max", "f_max", "add_frac", "res_base", "repeat", "reward_scale", "lqr_shaping")
+ACTION_OPTIONS = ("c_max", "f_max", "add_frac", "res_base", "res_gain", "repeat", "reward_scale",
+                  "lqr_shaping")
 
 
 class ActionMap:
@@ -55,7 +64,9 @@ class ActionMap:
     :param c_max: largest damping gain [N/(m/s)] (``damping-gain``)
     :param f_max: largest fraction of the sticking force (``stick-fraction``)
     :param add_frac: fraction of ``N_top`` a unit action adds (``lqr-additive``)
-    :param res_base: largest factor on the paper's law (``residual``), > 1
+    :param res_base: largest factor on the paper's law (``residual``, ``reading-residual``), > 1
+    :param res_gain: the base law's gain ``K2`` [N/(m/s)] (``reading-residual``), > 0
+    :param theta_dot_row: ``theta_dot = obs @ theta_dot_row`` [rad/s] (``reading-residual``)
     (the parameters' defaults are those of :meth:`check_params`)
     """
 
@@ -65,6 +76,7 @@ class ActionMap:
         system: LinearJointSystem,
         N_max: float,
         dt: float,
+        theta_dot_row: np.ndarray | None = None,
         **params: float,
     ) -> None:
         if kind not in ACTION_KINDS:
@@ -72,7 +84,7 @@ class ActionMap:
         self.kind = kind
         self.system = system
         self.N_max = check.positive("N_max", N_max)
-        self.c_max, self.f_max, self.add_frac, self.res_base = self.check_params(**params)
+        self.c_max, self.f_max, self.add_frac, self.res_base, self.res_gain = self.check_params(**params)
         #: the LQR of the ``lqr-*`` kinds (None for the others)
         self.lqr: LQRSolution | None = None
         if kind in ("lqr-residual", "lqr-additive"):
@@ -80,6 +92,9 @@ class ActionMap:
             self._lqr_gain = self.lqr.gain
             # max of |K x| over x^T P x = 2E is |P^-1/2 K| sqrt(2E)
             self._gain_norm = float(np.sqrt(self._lqr_gain @ np.linalg.solve(system.P, self._lqr_gain)))
+        self.theta_dot_row = None if theta_dot_row is None else np.asarray(theta_dot_row, dtype=float)
+        if kind in READING_KINDS and self.theta_dot_row is None:
+            raise ValueError(f"action {kind!r} needs the observation's theta_dot reading (theta_dot_row)")
         if kind == "stick-fraction":
             stepper = ZOHStepper(system, dt)
             self._rate_row = system.D2 @ stepper.Phi
@@ -87,17 +102,25 @@ class ActionMap:
 
     @staticmethod
     def check_params(
-        c_max: float = 16000.0, f_max: float = 1.0, add_frac: float = 0.5, res_base: float = 4.0
-    ) -> tuple[float, float, float, float]:
-        """The map's parameters (these defaults) checked: ``ValueError`` naming the first bad one."""
+        c_max: float = 16000.0, f_max: float = 1.0, add_frac: float = 0.5, res_base: float = 4.0,
+        res_gain: float = PAPER_K2,
+    ) -> tuple[float, float, float, float, float]:
+        """The map's parameters (these defaults) checked: ``ValueError`` naming the first bad one;
+        returns ``(c_max, f_max, add_frac, res_base, res_gain)``."""
         c_max, f_max, add_frac = (check.positive(name, value) for name, value in
                                   (("c_max", c_max), ("f_max", f_max), ("add_frac", add_frac)))
         if check.finite("res_base", res_base, "a finite number > 1") <= 1.0:
             raise ValueError(f"res_base must be a finite number > 1, got {res_base}")
-        return c_max, f_max, add_frac, float(res_base)
+        return c_max, f_max, add_frac, float(res_base), check.positive("res_gain", res_gain)
+
+    @property
+    def reads_observation(self) -> bool:
+        """True when :meth:`to_newtons` takes the observation, not the physical state."""
+        return self.kind in READING_KINDS
 
     def to_newtons(self, action: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Normal forces (E,) for actions (E, 1) or (E,) and physical states (E, s)."""
+        """Normal forces (E,) for actions (E, 1) or (E,) and physical states (E, s), or for a
+        :data:`READING_KINDS` kind the observations (E, q) the policy acted on."""
         a = np.clip(np.asarray(action, dtype=float).reshape(len(x), -1)[:, 0], -1.0, 1.0)
         level = 0.5 * (a + 1.0)
         sys = self.system
@@ -107,6 +130,9 @@ class ActionMap:
             force = level * self.c_max * sys.r * np.abs(x @ sys.D2)
         elif self.kind == "residual":
             force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * self.res_base**a
+        elif self.kind == "reading-residual":
+            theta_dot = np.asarray(x, dtype=float) @ self.theta_dot_row
+            force = self.res_gain * sys.r * np.abs(theta_dot) * self.res_base**a
         elif self.kind == "lqr-residual":
             force = clipped_normal_force(x, self._lqr_gain, sys) * 4.0**a
         elif self.kind == "lqr-additive":
@@ -131,6 +157,35 @@ def physical_state(env: Any) -> np.ndarray:
     return base.state
 
 
+def theta_dot_row(env: Any) -> np.ndarray:
+    """``r`` with ``theta_dot = obs @ r`` on a task whose observation holds the ``theta_dot``
+    reading (its scale undone); ``ValueError`` on a task without it."""
+    base = getattr(env, "unwrapped", env)
+    sensors = base.nominal_model.sensors if base.obs_mode == "sensors" else None
+    if sensors is None or "theta_dot" not in sensors.names:
+        raise ValueError("action 'reading-residual' needs a task whose readings include theta_dot "
+                         f"(obs={base.obs_mode!r})")
+    row = np.zeros(len(sensors.names))
+    i = sensors.names.index("theta_dot")
+    row[i] = sensors.scale[i]
+    return row
+
+
+def action_map_for(env: Any, action: dict[str, Any]) -> ActionMap:
+    """The :class:`ActionMap` of a config's or policy's ``action`` entry on ``env``."""
+    base = getattr(env, "unwrapped", env)
+    extra = {"theta_dot_row": theta_dot_row(base)} if action["kind"] in READING_KINDS else {}
+    return ActionMap(action["kind"], base.system, base.N_max, base.dt, **map_params(action), **extra)
+
+
+def map_input(env: Any, action_map: ActionMap) -> np.ndarray:
+    """What ``action_map`` reads on ``env``: the observation the policy last received, or the
+    modal state."""
+    if action_map.reads_observation:
+        return getattr(env, "unwrapped", env).batch.current_observation()
+    return physical_state(env)
+
+
 class VectorActionParametrization(gym.vector.VectorActionWrapper):
     """A Gymnasium vector env whose actions in [-1, 1] are mapped to newtons."""
 
@@ -141,5 +196,5 @@ class VectorActionParametrization(gym.vector.VectorActionWrapper):
         self.action_space = gym.vector.utils.batch_space(UNIT_BOX, env.num_envs)
 
     def actions(self, actions: np.ndarray) -> np.ndarray:
-        force = self.action_map.to_newtons(actions, physical_state(self.env))
+        force = self.action_map.to_newtons(actions, map_input(self.env, self.action_map))
         return force.astype(np.float32)[:, None]

@@ -40,10 +40,43 @@ class EnergyScaledValuePolicy(ActorCriticPolicy):
         return super().predict_values(obs) * energy_fraction(obs.float())
 
 
+class _ActorView(torch.nn.Module):
+    """The actor's features: the observation with its last ``privileged`` entries zeroed, so the
+    actor cannot depend on them (the shape stays that of the critic's input)."""
+
+    def __init__(self, features_dim: int, privileged: int) -> None:
+        super().__init__()
+        self.features_dim = features_dim
+        self.privileged = privileged
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        obs = torch.flatten(obs.float(), start_dim=1)
+        return torch.cat((obs[:, : -self.privileged], torch.zeros_like(obs[:, -self.privileged:])), dim=1)
+
+
+class AsymmetricCriticPolicy(EnergyScaledValuePolicy):
+    """An asymmetric actor-critic: the observation's last ``privileged`` entries are training-time
+    information (the plant's true state, friction coefficient and, last, ``log(E / E_ref)``,
+    :mod:`jointgym.training.memory`) that only the critic reads; the critic is energy-scaled
+    (``V = exp(obs[-1]) * MLP(obs)``). The actor sees them as zeros, so at evaluation, where
+    they do not exist, zeros are passed and the actions are the same."""
+
+    def __init__(self, *args: Any, privileged: int = 1, **kwargs: Any) -> None:
+        if isinstance(privileged, bool) or not isinstance(privileged, int) or privileged < 1:
+            raise ValueError(f"privileged must be a whole number >= 1, got {privileged!r}")
+        self.privileged = privileged
+        super().__init__(*args, share_features_extractor=False, **kwargs)
+        self.pi_features_extractor = _ActorView(self.features_dim, privileged)
+
+
+#: the config name of :class:`AsymmetricCriticPolicy`
+ASYMMETRIC_NAME = "jointgym.agents.networks.AsymmetricCriticPolicy"
 #: the network classes a trained policy may name (config ``policy`` names)
-NETWORK_CLASSES = ("MlpPolicy", POLICY_NAME)
-#: SB3 ``policy_kwargs`` a config or policy description may give
-POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init", "squash_output", "full_std", "use_expln")
+NETWORK_CLASSES = ("MlpPolicy", POLICY_NAME, ASYMMETRIC_NAME)
+#: SB3 ``policy_kwargs`` a config or policy description may give (``privileged``: the
+#: asymmetric critic's count of training-only entries)
+POLICY_KWARGS = ("net_arch", "log_std_init", "ortho_init", "squash_output", "full_std", "use_expln",
+                 "privileged")
 #: the largest hidden layer and the most hidden layers per network: beyond them building the
 #: network takes minutes and gigabytes, for no benefit on a problem with a few dozen inputs
 MAX_LAYER_SIZE = 1024
@@ -81,6 +114,9 @@ def check_policy_kwargs(kwargs: Any, where: str, path: str = "policy_kwargs") ->
                          for part, layers in value.items()}
             else:
                 value = _layers(name, value)
+        elif key == "privileged":
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 4096:
+                raise ValueError(f"{name} must be a whole number in 1..4096, got {value!r}")
         elif key == "log_std_init":
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not -20 <= value <= 5:
                 raise ValueError(f"{name} must be a number in [-20, 5], got {value!r}")
@@ -93,7 +129,8 @@ def check_policy_kwargs(kwargs: Any, where: str, path: str = "policy_kwargs") ->
 
 def network_class(name: str) -> type[ActorCriticPolicy]:
     """The policy class of a :data:`NETWORK_CLASSES` name."""
-    return EnergyScaledValuePolicy if name == POLICY_NAME else ActorCriticPolicy
+    return {POLICY_NAME: EnergyScaledValuePolicy, ASYMMETRIC_NAME: AsymmetricCriticPolicy}.get(
+        name, ActorCriticPolicy)
 
 
 def build_network(name: str, observation_space: Any, action_space: Any, policy_kwargs: dict[str, Any],

@@ -29,10 +29,10 @@ from jointgym.agents.actions import (
     ACTION_KINDS,
     ACTION_OPTIONS,
     UNIT_BOX,
-    ActionMap,
     VectorActionParametrization,
-    map_params,
+    action_map_for,
 )
+from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
 from jointgym.envs.config import OBS_MODES
 
@@ -150,7 +150,26 @@ def read_description(path: Path) -> dict[str, Any]:
         raise ValueError(f"{where}key 'network' is missing (a run of an earlier jointgym: convert it "
                          "with `python -m jointgym.training.export FOLDER`, which trusts its pickles)")
     meta["network"] = NetworkSpec.from_json(meta["network"], where)
+    meta["memory"] = check_memory(meta.get("memory", {}), meta["network"], where)
     return meta
+
+
+def check_memory(memory: Any, network: NetworkSpec, where: str) -> dict[str, int]:
+    """Validate the ``memory`` entry: ``frames`` stacked readings (0: none) and the network's
+    ``privileged`` training-only inputs (:mod:`jointgym.agents.memory`)."""
+    if not isinstance(memory, dict) or set(memory) - {"frames", "privileged"}:
+        raise ValueError(f"{where}key 'memory' must be a mapping with frames and privileged, got {memory!r}")
+    checked = {}
+    for key in ("frames", "privileged"):
+        value = memory.get(key, 0)
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 4096:
+            raise ValueError(f"{where}key 'memory.{key}' must be a whole number in 0..4096, got {value!r}")
+        checked[key] = value
+    if checked["privileged"] != network.policy_kwargs.get("privileged", 0):
+        raise ValueError(f"{where}key 'memory.privileged' must equal 'network.policy_kwargs.privileged'")
+    if checked["privileged"] and not checked["frames"]:
+        raise ValueError(f"{where}key 'memory.privileged' needs memory.frames >= 1")
+    return checked
 
 
 def write_weights(path: Path, network: Any) -> None:
@@ -223,6 +242,10 @@ class TrainedPolicy:
         self.repeat = int(self.action.get("repeat", 1))
         self._held: np.ndarray | None = None
         self._age = 0
+        memory = meta.get("memory", {})
+        self.frames = int(memory.get("frames", 0))
+        self.privileged = int(memory.get("privileged", 0))
+        self.memory: ObservationMemory | None = None
         # only the observation layout comes from training: the evaluation sets everything else
         # (T, dt, N_max, modes, ...), the same for every policy it scores
         trained_with = meta.get("env_kwargs", {})
@@ -263,6 +286,9 @@ class TrainedPolicy:
     def bind(self, env: Any) -> None:
         expected = tuple(self.model.observation_space.shape)
         got = tuple(env.single_observation_space.shape)
+        if self.frames:
+            self.memory = ObservationMemory(self.frames, int(got[0]))
+            got = (self.memory.size + self.privileged,)
         if expected != got:
             raise ValueError(
                 f"PPO policy observation shape {expected} does not match the environment's {got} "
@@ -274,8 +300,19 @@ class TrainedPolicy:
                              f"environment has obs={mode!r}")
 
     def wrap_env(self, env: Any) -> Any:
-        action_map = ActionMap(self.action["kind"], env.system, env.N_max, env.dt, **map_params(self.action))
-        return VectorActionParametrization(env, action_map)
+        return VectorActionParametrization(env, action_map_for(env, self.action))
+
+    def remember(self, observation: np.ndarray, episode_start: np.ndarray | None) -> np.ndarray:
+        """The memory features of the newest readings, zeros for the critic's training-only
+        inputs (the actor does not read them)."""
+        if self.memory is None:
+            self.memory = ObservationMemory(self.frames, int(np.shape(observation)[-1]))
+        single = np.ndim(observation) == 1
+        features = self.memory.push(np.atleast_2d(observation), episode_start)
+        if self.privileged:
+            blank = np.zeros((len(features), self.privileged), np.float32)
+            features = np.concatenate((features, blank), axis=1)
+        return features[0] if single else features
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         if self.obs_stats is None:
@@ -292,6 +329,8 @@ class TrainedPolicy:
     ) -> tuple[np.ndarray, Any]:
         """The network's action in [-1, 1], held for ``repeat`` calls as in training."""
         restart = episode_start is not None and bool(np.any(episode_start))
+        if self.frames:
+            observation = self.remember(observation, episode_start)
         if self._held is None or restart or self._age >= self.repeat:
             self._held, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
             self._age = 0

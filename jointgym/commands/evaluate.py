@@ -70,7 +70,13 @@ def run(args: argparse.Namespace) -> int:
 
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
+    from jointgym.agents.ppo import task_policy_spec
+
     env_kwargs = env_kwargs_from_args(args)
+    try:
+        args.policy = [task_policy_spec(spec, args.task) for spec in args.policy]
+    except ValueError as error:
+        raise CLIError(str(error)) from None
     mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)
     check_out_dir(args.out, args.force)
     scenarios = scenarios_from_args(args, env_kwargs.get("n_modes", 1))

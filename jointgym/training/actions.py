@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from jointgym.agents.actions import UNIT_BOX, ActionMap, physical_state
+from jointgym.agents.actions import UNIT_BOX, ActionMap, action_map_for, map_input, physical_state
 from jointgym.agents.lqr import solve_lqr
 from jointgym.dynamics import validation as check
 
@@ -82,7 +82,7 @@ class VecActionParametrization(VecEnvWrapper):
         total = np.zeros(self.num_envs, dtype=np.float32)
         before = self.potential() if self.lqr_shaping else None
         for _ in range(self.repeat):
-            force = self.action_map.to_newtons(self._actions, physical_state(self.base))
+            force = self.action_map.to_newtons(self._actions, map_input(self.base, self.action_map))
             obs, rewards, dones, infos = self.venv.step(force.astype(np.float32)[:, None])
             total += rewards
             if dones.any():
@@ -104,8 +104,7 @@ class ActionParametrization(gym.ActionWrapper):
     def __init__(self, env: gym.Env, kind: str = "force", reward_scale: float = 1.0, lqr_shaping: float = 0.0,
                  **params: float) -> None:
         super().__init__(env)
-        base = env.unwrapped
-        self.action_map = ActionMap(kind, base.system, base.N_max, base.dt, **params)
+        self.action_map = action_map_for(env, {"kind": kind, **params})
         self.action_space = UNIT_BOX
         self.reward_scale = check.positive("reward_scale", reward_scale)
         self.lqr_shaping = check.nonnegative("lqr_shaping", lqr_shaping)
@@ -124,5 +123,5 @@ class ActionParametrization(gym.ActionWrapper):
         return obs, reward * self.reward_scale, terminated, truncated, info
 
     def action(self, action: np.ndarray) -> np.ndarray:
-        state = np.asarray(self.env.unwrapped.state, dtype=float).reshape(1, -1)
+        state = np.asarray(map_input(self.env, self.action_map), dtype=float).reshape(1, -1)
         return self.action_map.to_newtons(action, state).astype(np.float32)

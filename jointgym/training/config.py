@@ -22,6 +22,7 @@ import yaml
 from stable_baselines3 import PPO
 
 from jointgym.agents.actions import ACTION_KINDS, ACTION_OPTIONS
+from jointgym.agents.networks import ASYMMETRIC_NAME as ASYMMETRIC_POLICY
 from jointgym.agents.networks import NETWORK_CLASSES, check_policy_kwargs
 from jointgym.agents.networks import POLICY_NAME as ENERGY_POLICY
 from jointgym.agents.trained import finite_number
@@ -34,7 +35,10 @@ _PPO_KEYS = {
     if name not in ("self", "policy", "env", "verbose", "seed", "device", "tensorboard_log",
                     "_init_setup_model", "policy_kwargs")
 }
-_ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "env_wrapper", "policy_kwargs"}
+_ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "env_wrapper", "policy_kwargs",
+             "frame_stack"}
+#: the most readings a policy's memory may stack (``frame_stack``)
+MAX_FRAMES = 64
 _FLOAT_KEYS = {"learning_rate", "gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm", "target_kl",
                "clip_range", "clip_range_vf"}
 _INT_KEYS = {"n_steps", "batch_size", "n_epochs", "sde_sample_freq", "stats_window_size"}
@@ -88,6 +92,8 @@ class TrainConfig:
     policy_kwargs: dict[str, Any]
     ppo_kwargs: dict[str, Any] = field(default_factory=dict)
     raw: dict[str, Any] = field(default_factory=dict)
+    #: readings the policy's memory stacks (0: no memory, the observation as it is)
+    frame_stack: int = 0
 
 
 def _number(key: str, value: Any, kind: type) -> Any:
@@ -248,15 +254,25 @@ def parse_config(data: dict[str, Any], env_id: str | None = None) -> TrainConfig
     env_kwargs = {**registered_kwargs(env_id), **env_kwargs}
     if policy == ENERGY_POLICY and env_kwargs.get("obs") != "normalized":
         raise ConfigError(f"config key 'policy' {ENERGY_POLICY!r} needs env_kwargs obs: normalized")
+    frame_stack = _number("frame_stack", entry.get("frame_stack", 0), int)
+    if not 0 <= frame_stack <= MAX_FRAMES:
+        raise ConfigError(f"config key 'frame_stack' must be in [0, {MAX_FRAMES}], got {frame_stack}")
+    action = _parse_wrapper(entry.get("env_wrapper"))
+    if frame_stack and action.get("repeat", 1) != 1:
+        raise ConfigError("config keys 'frame_stack' and 'env_wrapper.repeat' > 1 cannot be combined")
+    if policy == ASYMMETRIC_POLICY and not frame_stack:
+        raise ConfigError(f"config key 'policy' {ASYMMETRIC_POLICY!r} needs frame_stack >= 1")
     policy_kwargs = _parse_policy_kwargs(entry.get("policy_kwargs"))
+    if "privileged" in policy_kwargs:
+        raise ConfigError("config key 'policy_kwargs.privileged' is set by jointgym train, not the config")
     if policy_kwargs.get("squash_output") and not ppo_kwargs.get("use_sde", False):
         raise ConfigError("config key 'policy_kwargs.squash_output' needs use_sde: true")
     return TrainConfig(
         env_id=env_id, n_timesteps=n_timesteps, n_envs=n_envs, policy=policy,
         normalize=_parse_normalize(entry.get("normalize", False)), env_kwargs=env_kwargs,
-        action=_parse_wrapper(entry.get("env_wrapper")),
+        action=action,
         policy_kwargs=policy_kwargs, ppo_kwargs=ppo_kwargs,
-        raw=dict(entry),
+        raw=dict(entry), frame_stack=frame_stack,
     )
 
 

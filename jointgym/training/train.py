@@ -85,25 +85,39 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
     """The SB3 VecEnv stack: batched adapter -> action parametrisation -> VecNormalize."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from jointgym.agents.actions import ActionMap, map_params
+    from jointgym.agents.actions import action_map_for
     from jointgym.envs import make_sb3_vec_env
     from jointgym.training.actions import VecActionParametrization
 
     base = make_sb3_vec_env(config.env_id, n_envs, seed=seed, **config.env_kwargs)
-    action_map = ActionMap(
-        config.action["kind"], base.system, base.N_max, base.dt, **map_params(config.action)
-    )
+    action_map = action_map_for(base, config.action)
     venv = VecMonitor(VecActionParametrization(base, action_map, base, config.action.get("repeat", 1),
                                                config.action.get("reward_scale", 1.0),
                                                config.action.get("lqr_shaping", 0.0)))
+    if config.frame_stack:
+        from jointgym.agents.networks import ASYMMETRIC_NAME
+        from jointgym.training.memory import VecReadingMemory
+
+        venv = VecReadingMemory(venv, base, config.frame_stack, config.policy == ASYMMETRIC_NAME)
     normalize = {"gamma": config.ppo_kwargs.get("gamma", 0.99), **config.normalize}
     venv = VecNormalize(venv, **normalize)
     return venv, base
 
 
-def network_spec(config: TrainConfig, observation_shape: tuple[int, ...]) -> NetworkSpec:
+def policy_kwargs_of(config: TrainConfig, base: Any) -> dict[str, Any]:
+    """The config's ``policy_kwargs``, with the asymmetric critic's count of privileged entries."""
+    from jointgym.agents.networks import ASYMMETRIC_NAME
+    from jointgym.training.memory import privileged_size
+
+    if config.policy == ASYMMETRIC_NAME:
+        return {**config.policy_kwargs, "privileged": privileged_size(base)}
+    return dict(config.policy_kwargs)
+
+
+def network_spec(config: TrainConfig, observation_shape: tuple[int, ...], policy_kwargs: dict[str, Any]
+                 ) -> NetworkSpec:
     """The network a config builds, as the policy description records it."""
-    return NetworkSpec(config.policy, config.policy_kwargs, bool(config.ppo_kwargs.get("use_sde", False)),
+    return NetworkSpec(config.policy, policy_kwargs, bool(config.ppo_kwargs.get("use_sde", False)),
                        tuple(int(n) for n in observation_shape))
 
 
@@ -114,6 +128,7 @@ def _meta(config: TrainConfig, seed: int, network: NetworkSpec, extra: dict[str,
         "env_id": config.env_id,
         "env_kwargs": config.env_kwargs,
         "action": config.action,
+        "memory": {"frames": config.frame_stack, "privileged": network.policy_kwargs.get("privileged", 0)},
         "normalize": {"norm_obs": config.normalize.get("norm_obs", False)},
         "network": network.to_json(),
         "seed": seed,
@@ -233,7 +248,8 @@ def plot_learning_curve(run: Path, paper_J: float) -> None:
     plt.close(fig)
 
 
-def build_model(config: TrainConfig, venv: Any, seed: int, run: Path, resume: Path | None) -> Any:
+def build_model(config: TrainConfig, venv: Any, seed: int, run: Path, resume: Path | None,
+                policy_kwargs: dict[str, Any]) -> Any:
     """The PPO model (resumed from SB3's files, which that trusts); ``ConfigError`` if SB3
     refuses the config."""
     from stable_baselines3 import PPO
@@ -248,7 +264,7 @@ def build_model(config: TrainConfig, venv: Any, seed: int, run: Path, resume: Pa
 
     try:
         return PPO(network_class(config.policy), venv, seed=seed, device="cpu", verbose=0,
-                   tensorboard_log=str(run / "tb"), policy_kwargs=config.policy_kwargs, **config.ppo_kwargs)
+                   tensorboard_log=str(run / "tb"), policy_kwargs=policy_kwargs, **config.ppo_kwargs)
     except (TypeError, ValueError, AssertionError) as error:
         message = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise ConfigError(f"config: PPO refuses the hyperparameters ({message})") from None
@@ -282,7 +298,7 @@ def train(
 
     torch.set_num_threads(torch_threads)
     try:
-        venv, _ = build_env(config, config.n_envs, seed)
+        venv, base = build_env(config, config.n_envs, seed)
     except (TypeError, ValueError) as error:
         raise ConfigError(f"config env_kwargs {config.env_kwargs}: {error}") from None
     if resume is not None:
@@ -291,13 +307,14 @@ def train(
         except Exception as error:  # noqa: BLE001
             raise ConfigError(f"--resume {resume}: SB3 cannot load {NORMALIZE_FILE} "
                               f"({type(error).__name__})") from None
-    model = build_model(config, venv, seed, run, resume)
+    policy_kwargs = policy_kwargs_of(config, base)
+    model = build_model(config, venv, seed, run, resume, policy_kwargs)
     done_before = int(model.num_timesteps) if resume is not None else 0
     validation = parse_scenario(VALIDATION_SPEC, VALIDATION_SEED)
     paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
     run.mkdir(parents=True, exist_ok=True)
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
-    network = network_spec(config, venv.observation_space.shape)
+    network = network_spec(config, venv.observation_space.shape, policy_kwargs)
     meta_base = _meta(config, seed, network, {"validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
                                               "paper_validation_J": paper_J})
     started = time.perf_counter()

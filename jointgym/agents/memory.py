@@ -1,0 +1,82 @@
+"""Memory for a policy that reads only a task's readings: the last ``frames`` observations,
+stacked and made amplitude-free.
+
+The plant is linear and the friction bound scales with the normal force, so with a force that
+scales with the readings (``reading-residual``) the best action depends on the *shape* of the
+recent readings, not on their size, which decays over decades in an episode. The features are
+therefore the stack ``S = [y_t, y_{t-1}, ..., y_{t-k+1}]`` (zeros before the episode's first
+reading) divided by its Euclidean norm ``n = |S|``, followed by ``log n``:
+
+    features = [S / max(n, FLOOR), log max(n, FLOOR)]        (k q + 1 entries)
+
+The same code builds them while training (:mod:`jointgym.training.memory`) and when the
+evaluator runs the policy (:class:`jointgym.agents.trained.TrainedPolicy`), so both see the same
+numbers for the same readings.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jointgym.dynamics import validation as check
+
+#: the smallest stack norm used (readings are O(1) after the default pulses; noise is >= 1e-3)
+FLOOR = 1e-8
+
+
+def stacked_size(frames: int, readings: int) -> int:
+    """Entries of the features of ``frames`` stacked observations of ``readings`` entries."""
+    return frames * readings + 1
+
+
+class ObservationMemory:
+    """The last ``frames`` observations of each of a batch's environments, as features.
+
+    :param frames: observations kept (>= 1)
+    :param readings: entries of one observation
+    """
+
+    def __init__(self, frames: int, readings: int) -> None:
+        self.frames = check.positive_int("frames", frames)
+        self.readings = check.positive_int("readings", readings)
+        self._stack: np.ndarray | None = None
+
+    @property
+    def size(self) -> int:
+        return stacked_size(self.frames, self.readings)
+
+    def reset(self, n_envs: int) -> None:
+        """Forget every environment's past (a new batch of ``n_envs`` episodes)."""
+        self._stack = np.zeros((n_envs, self.frames, self.readings))
+
+    def push(self, observation: np.ndarray, episode_start: np.ndarray | None = None) -> np.ndarray:
+        """Add each environment's newest observation (E, q) and return the features (E, k q + 1),
+        float32; rows with ``episode_start`` forget their past first."""
+        observation = np.atleast_2d(np.asarray(observation, dtype=float))
+        if observation.shape[1] != self.readings:
+            raise ValueError(f"observation must have {self.readings} entries, got {observation.shape[1]}")
+        if self._stack is None or len(self._stack) != len(observation):
+            self.reset(len(observation))
+        stack = self._stack
+        if episode_start is not None:
+            stack[np.asarray(episode_start, dtype=bool)] = 0.0
+        stack[:, 1:] = stack[:, :-1].copy()
+        stack[:, 0] = observation
+        return _features(stack)
+
+    def peek(self, observation: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The features the environments ``rows`` would have after ``observation`` (len(rows), q),
+        their memory left as it is (SB3's terminal observations)."""
+        if self._stack is None:
+            raise RuntimeError("ObservationMemory.peek before any push")
+        stack = self._stack[rows].copy()
+        stack[:, 1:] = stack[:, :-1].copy()
+        stack[:, 0] = np.atleast_2d(np.asarray(observation, dtype=float))
+        return _features(stack)
+
+
+def _features(stack: np.ndarray) -> np.ndarray:
+    """``[S / n, log n]`` of stacks (E, k, q), float32 (module docstring)."""
+    flat = stack.reshape(len(stack), -1)
+    norm = np.maximum(np.sqrt(np.einsum("ei,ei->e", flat, flat)), FLOOR)
+    return np.concatenate((flat / norm[:, None], np.log(norm)[:, None]), axis=1).astype(np.float32)
