@@ -27,11 +27,8 @@ TOP = max(LAYERS.values()) + 1
 
 #: upward imports found on main (Dec 2026) in code other work is changing. Listed, not allowed: the
 #: test fails on any other upward import, and on an entry here that no longer happens (delete it).
-KNOWN_UPWARD = {
-    # the package root registers the envs and holds __version__: ``import jointgym`` to register
-    # is redundant (importing any submodule runs the root), importlib.metadata gives the version
-    ("jointgym.envs.sb3", "jointgym"),
-}
+#: upward imports known and accepted (none remain)
+KNOWN_UPWARD: set[tuple[str, str]] = set()
 
 
 def module_files(package: Path = PACKAGE) -> dict[str, Path]:

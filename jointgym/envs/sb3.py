@@ -22,6 +22,7 @@ from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from jointgym.envs.base import BatchedVectorEnv
+from jointgym.envs.registration import register_envs
 
 
 class JointSB3VecEnv(VecEnv):
@@ -135,7 +136,7 @@ def make_sb3_vec_env(env_id: str, n_envs: int, seed: int | None = None, **kwargs
     :param seed: seed of the first reset (the batch has one generator), default random
     :param kwargs: environment arguments, as for ``gymnasium.make``
     """
-    import jointgym  # noqa: F401  (registers the ids)
+    register_envs()
 
     name = env_id.split(":", 1)[1] if ":" in env_id else env_id
     try:
