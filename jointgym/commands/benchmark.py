@@ -5,6 +5,7 @@ all`` does every task and draws one figure of ``J / paper law`` per task and pol
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -17,8 +18,8 @@ from jointgym.dynamics.params import MAX_MODES
 from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name
 from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, TUNING_SEED, TUNING_SPEC
 
-#: the task whose shipped PPO policy the benchmark scores
-PPO_TASK = "jointgym/TwoBeam-v0"
+#: the default task
+DEFAULT_TASK = "jointgym/TwoBeam-v0"
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -31,8 +32,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         "not observe the state), clipped-lqg (tasks with readings) and the shipped PPO policy on "
         "the standard suite.",
     )
-    p.add_argument("--task", default=PPO_TASK,
-                   help=f"a task id ({', '.join(TASK_IDS)}) or 'all' (default {PPO_TASK})")
+    p.add_argument("--task", default=DEFAULT_TASK,
+                   help=f"a task id ({', '.join(TASK_IDS)}) or 'all' (default {DEFAULT_TASK})")
     p.add_argument("--out", default="reports", help="output folder (default reports)")
     p.add_argument("--force", action="store_true",
                    help="write into a folder that already holds results (same-named files are replaced)")
@@ -42,7 +43,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.set_defaults(func=run)
 
 
-def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int, with_ppo: bool) -> dict:
+def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int, ppo: str | None) -> dict:
     """Tune on the training set, score every baseline on the standard suite, write into ``out``;
     returns ``{label: J / paper law}``."""
     from jointgym.agents.lqg import ClippedLQGPolicy
@@ -93,8 +94,8 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
             tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
             label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
             labels[f"clipped-lqg:R={R:.4g},compensate={compensate}"] = label
-    if with_ppo:
-        labels["ppo"] = "PPO (shipped)"
+    if ppo is not None:
+        labels[ppo] = "PPO (shipped)"
     for name, value in (("constant J", best_force_J), ("passive J", passive_J), ("k-law J", tuned.J)):
         check.finite(f"tuning: {name}", value, "finite (a tuning run diverged)")
     write_json(out / "tuning.json", tuning)
@@ -144,7 +145,7 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from jointgym.agents.ppo import SHIPPED_POLICY_DIR
+    from jointgym.agents.ppo import task_policy_spec
     from jointgym.evaluation.evaluate import check_policies
     from jointgym.evaluation.scenarios import check_scenarios, parse_scenario, standard_suite
     from jointgym.evaluation.tuning import tuning_scenarios
@@ -159,12 +160,22 @@ def run(args: argparse.Namespace) -> int:
         if args.modes is not None:
             kwargs_of[task]["n_modes"] = check.positive_int("modes", args.modes, MAX_MODES)
     budget = check.positive_int("tune-evaluations", args.tune_evaluations)
-    with_ppo = not args.no_ppo and SHIPPED_POLICY_DIR.exists() and PPO_TASK in tasks
-    if with_ppo:
-        try:
-            check_policies(["ppo"], parse_scenario("paper"), kwargs_of[PPO_TASK])
-        except ValueError as error:
-            raise CLIError(f"{error}; pass --no-ppo to benchmark without it") from None
+    # each task's shipped PPO policy (policies/<task name>/), where one is shipped
+    ppo_of: dict[str, str | None] = {task: None for task in tasks}
+    if not args.no_ppo:
+        for task in tasks:
+            try:
+                spec = task_policy_spec("ppo", task)
+            except ValueError:
+                continue
+            # the default task's is plain "ppo"; the others' folders relative to here when inside it
+            folder = Path(spec.split(":", 1)[1])
+            shown = os.path.relpath(folder) if folder.is_relative_to(Path.cwd()) else str(folder)
+            ppo_of[task] = "ppo" if task == DEFAULT_TASK else f"ppo:{shown}"
+            try:
+                check_policies([ppo_of[task]], parse_scenario("paper"), kwargs_of[task])
+            except ValueError as error:
+                raise CLIError(f"{task}: {error}; pass --no-ppo to benchmark without it") from None
     check_out_dir(args.out, args.force)
     for modes in sorted({kwargs.get("n_modes", 1) for kwargs in kwargs_of.values()}):
         check_scenarios([*tuning_scenarios(), *standard_suite()], modes)
@@ -175,7 +186,7 @@ def run(args: argparse.Namespace) -> int:
         folders = {task: prepare_out_dir(out / task_name(task), args.force, inside=True) for task in tasks}
     started = time.perf_counter()
     ratios = {
-        task: benchmark_task(task, folders[task], kwargs_of[task], budget, with_ppo and task == PPO_TASK)
+        task: benchmark_task(task, folders[task], kwargs_of[task], budget, ppo_of[task])
         for task in tasks
     }
     if len(tasks) > 1:
