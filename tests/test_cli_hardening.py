@@ -242,7 +242,7 @@ def test_physical_parameters_are_range_checked_at_once() -> None:
     start = time.perf_counter()
     with pytest.raises(ValueError, match="n_modes"):
         TwoBeamParams(n_modes=1000)
-    assert time.perf_counter() - start < 0.1
+    assert time.perf_counter() - start < 2.0  # milliseconds when idle; minutes before
 
 
 def test_evaluate_and_tune_law_refuse_a_pulse_without_energy(tmp_path, capsys) -> None:

@@ -142,7 +142,7 @@ def test_simulate_sdof_and_stepper():
         start = time.perf_counter()
         with pytest.raises(ValueError, match=r"^n_modes must be in \[1, 32\]"):
             TwoBeamParams(n_modes=n_modes)
-        assert time.perf_counter() - start < 0.1
+        assert time.perf_counter() - start < 2.0  # milliseconds when idle; minutes before
     from jointgym.dynamics import _kernel
     from jointgym.dynamics.params import MAX_MODES
 

@@ -135,3 +135,25 @@ def test_ppo_without_a_model_gives_a_clear_error(tmp_path) -> None:
     (tmp_path / "run" / "policy.json").write_text("{broken")
     with pytest.raises(ValueError, match="policy.json: corrupt"):
         parse_policy(f"ppo:{tmp_path / 'run'}")
+
+
+def test_a_seeds_aggregate_interval_is_over_scenarios_not_pooled_episodes(tmp_path) -> None:
+    """Five identical seeds of 25 scenarios: the interval of the aggregate is the one-seed interval
+    (pooling 125 episodes as independent would make it about sqrt(5) narrower)."""
+    from jointgym.evaluation.report import EvaluationWriter
+    from jointgym.evaluation.rollout import METRICS, RolloutResult
+    from jointgym.evaluation.scenarios import parse_scenario
+
+    scenarios = parse_scenario("random:25", seed=0)
+    J = np.random.default_rng(0).uniform(0.05, 0.3, 25)
+    metrics = {m: np.full(25, 0.5) for m in METRICS}
+    metrics["J"] = J
+    writer = EvaluationWriter(tmp_path)
+    names = [f"ppo:x#seed_{k}" for k in range(5)]
+    for name in names:
+        writer.add(name, scenarios, RolloutResult(dict(metrics), {}))
+    writer.add_aggregate("ppo:x", names, {})
+    writer.close()
+    one, pooled = writer.summary[names[0]]["J_ci95"], writer.summary["ppo:x"]["J_ci95"]
+    np.testing.assert_allclose(pooled, one, rtol=1e-12)
+    assert pooled[1] - pooled[0] > 0.03

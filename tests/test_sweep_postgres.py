@@ -80,7 +80,7 @@ def _machine(tmp_path: Path, name: str, url: str, study: str, *options: str) -> 
     """A worker command with its own folder, as on its own machine."""
     config, space = write_inputs(tmp_path / name)
     out = tmp_path / name / "out"
-    return sweep_command(config, space, out, "--storage", url, "--study", study, "--heartbeat", "1",
+    return sweep_command(config, space, out, "--storage", url, "--study", study, "--heartbeat", "3",
                          *options), out
 
 

@@ -171,3 +171,36 @@ def test_single_vector_and_sb3_envs_agree_bit_for_bit_on_the_tasks(task: str) ->
         assert seen["single"][k][-1] == seen["vector"][k][-1]
         assert np.array_equal(seen["single"][k][:-1], seen["sb3"][k][:-1])
         assert np.float32(seen["single"][k][-1]) == seen["sb3"][k][-1]
+
+
+def test_reading_scales_are_the_peaks_of_the_free_and_the_locked_response() -> None:
+    """Brute force: the free and the locked (Eq. 31) responses to the paper's pulse, at the control
+    period, with each reading computed from its physics (the locked accelerometer carries the
+    holding moment's direct term), against the env's scales."""
+    from scipy.linalg import expm
+
+    from jointgym.dynamics.fixed_step import flow
+    from jointgym.envs.sensors import point_row
+
+    env = TwoBeamEnv(**task_kwargs("jointgym/TwoBeamSensors-v0"))
+    batch = env.batch
+    free = batch.plant.base_system
+    G = batch.plant.force_vector(np.array([1]), np.array([0.25]))
+    x_start = flow(free.A, np.array([0.01]), None, 25.0 * G)[0]
+    holding = -(free.D2 @ free.A) / free.slip_gain
+    n = batch.model.n
+    def velocity(beam: int, fraction: float) -> np.ndarray:
+        return np.concatenate([np.zeros(2 * n), point_row(batch.model, beam, fraction)[: 2 * n]])
+
+    peaks = np.zeros(5)
+    for locked in (False, True):
+        A = free.A + np.outer(free.B, holding) if locked else free.A
+        step, x = expm(A * 1e-3), x_start.copy()
+        for _ in range(1000):
+            moment = holding @ x
+            acc1 = velocity(1, 0.25) @ (A @ x)
+            acc2 = velocity(2, 0.75) @ (A @ x)
+            values = [free.D1 @ x, free.D2 @ x, moment, acc1, acc2]
+            peaks = np.maximum(peaks, np.abs(values))
+            x = step @ x
+    np.testing.assert_allclose(batch.sensors.scale, peaks, rtol=1e-9)

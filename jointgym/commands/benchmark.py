@@ -15,7 +15,7 @@ from jointgym.commands.common import CLIError, check_out_dir, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.dynamics.params import MAX_MODES
-from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name
+from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name, with_modes
 from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, TUNING_SEED, TUNING_SPEC
 
 #: the default task
@@ -158,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as error:
             raise CLIError(f"{error} (or 'all')") from None
         if args.modes is not None:
-            kwargs_of[task]["n_modes"] = check.positive_int("modes", args.modes, MAX_MODES)
+            kwargs_of[task] = with_modes(kwargs_of[task], check.positive_int("modes", args.modes, MAX_MODES))
     budget = check.positive_int("tune-evaluations", args.tune_evaluations)
     # each task's shipped PPO policy (policies/<task name>/), where one is shipped
     ppo_of: dict[str, str | None] = {task: None for task in tasks}

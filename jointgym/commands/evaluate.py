@@ -7,7 +7,7 @@ import argparse
 from jointgym.commands.common import CLIError, check_out_dir, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
-from jointgym.envs.tasks import TASK_IDS, task_kwargs
+from jointgym.envs.tasks import TASK_IDS, task_kwargs, with_modes
 from jointgym.evaluation.scenarios import SCENARIO_FORMS, check_scenarios, parse_scenario, standard_suite
 
 
@@ -17,6 +17,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         help="score policies on scenarios: episodes.csv, summary.json, summary.md, plots",
         description="Score each --policy on the same scenarios with J (mean energy fraction). "
         "Policy specs: paper, k-law:K0=..,K1=..,K2=.., constant:N=.., zero, clipped-lqr[:R=..], "
+        "clipped-lqg[:R=..,compensate=lag+delay|delay|none], "
         f"passive:k0=..,k1=..,alpha=.., ppo[:PATH]. Scenario specs: {SCENARIO_FORMS}.",
     )
     p.add_argument("--policy", action="append", required=True, metavar="SPEC", help="policy spec (repeat)")
@@ -40,7 +41,7 @@ def env_kwargs_from_args(args: argparse.Namespace) -> dict:
     """The settings of ``--task`` with ``--modes`` (modes per beam, 1 to ``MAX_MODES``) on top."""
     env_kwargs = task_kwargs(args.task)
     if args.modes is not None:
-        env_kwargs["n_modes"] = check.positive_int("modes", args.modes, MAX_MODES)
+        env_kwargs = with_modes(env_kwargs, check.positive_int("modes", args.modes, MAX_MODES))
     return env_kwargs
 
 

@@ -168,8 +168,9 @@ def free_response_scales(
 ) -> np.ndarray:
     """Each reading's scale: its peak over ``steps`` control periods of ``dt`` after the state
     ``x_start``, the larger of the two extremes of the joint: free (``free_system``, the beams
-    uncoupled) and locked (Eq. 31, the beams moving as one). A ``moment`` reading takes the peak of
-    the holding moment ``-(D2 A x) / (D2 B)`` along the free response."""
+    uncoupled) and locked (Eq. 31, the beams moving as one, held by the moment
+    ``-(D2 A x) / (D2 B)``, which an accelerometer's direct term carries). A ``moment`` reading
+    takes the peak of that holding moment along both responses."""
     locked = free_system.A - np.outer(free_system.B, free_system.D2 @ free_system.A) / free_system.slip_gain
     holding = -(free_system.D2 @ free_system.A) / free_system.slip_gain
     peak = np.zeros(len(rows.names))
@@ -177,7 +178,7 @@ def free_response_scales(
         step = expm(A * dt)
         x = np.asarray(x_start, dtype=float)
         for _ in range(steps):
-            state_part = rows.C @ x if A is free_system.A else rows.C @ x - rows.last_moment * (holding @ x)
+            state_part = rows.C @ x if A is free_system.A else rows.C @ x + rows.last_moment * (holding @ x)
             values = np.abs(state_part) + np.abs(rows.mean_moment * (holding @ x))
             peak = np.maximum(peak, values)
             x = step @ x

@@ -43,6 +43,15 @@ TASKS: dict[str, dict[str, Any]] = {
 TASK_IDS = tuple(TASKS)
 
 
+def with_modes(kwargs: dict[str, Any], n_modes: int) -> dict[str, Any]:
+    """A task's settings with the plant at ``n_modes`` per beam (the nominal model keeps its modes,
+    at most the plant's)."""
+    changed = {**kwargs, "n_modes": n_modes}
+    if "model_modes" in changed:
+        changed["model_modes"] = min(changed["model_modes"], n_modes)
+    return changed
+
+
 def task_kwargs(task: str) -> dict[str, Any]:
     """The settings of ``task`` (a registered id; a ``jointgym:`` prefix or the bare name such as
     ``TwoBeamField-v0`` is accepted); ``ValueError`` listing the ids otherwise."""

@@ -110,7 +110,12 @@ class EvaluationWriter:
     def add_aggregate(self, spec: str, names: Sequence[str], extra: dict) -> None:
         """One entry over the episodes of several added policies (the seeds of a folder), plus ``extra``."""
         pooled = {m: np.concatenate([self.metrics[name][m] for name in names]) for m in METRICS}
-        self.summary[spec] = {**summarize(pooled), **extra}
+        summary = summarize(pooled)
+        # the seeds repeat the same scenarios: the interval of the mean is over scenarios (each the
+        # mean of its seeds), not over the pooled episodes as if they were independent
+        per_scenario = np.mean([self.metrics[name]["J"] for name in names], axis=0)
+        summary["J_ci95"] = list(bootstrap_mean_interval(per_scenario))
+        self.summary[spec] = {**summary, **extra}
         self.per_scenario[spec] = pooled["J"]
         write_json(self.out / "summary.json", self.summary)
 

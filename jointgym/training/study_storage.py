@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -19,7 +20,9 @@ MAX_RETRY = 1
 #: heartbeats a trial may miss before it counts as stale
 GRACE_BEATS = 3
 #: re-queues a failed trial (once) with its params and user attributes (the finished seeds' J)
-RETRY = RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY, inherit_intermediate_values=True)
+with warnings.catch_warnings():  # Optuna marks the callback experimental; say it once, not per call
+    warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+    RETRY = RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY, inherit_intermediate_values=True)
 
 
 class SweepError(ValueError):
