@@ -43,6 +43,8 @@ def test_with_no_noise_and_the_true_start_its_forces_are_clipped_lqr_s() -> None
         obs, _, _, _, info = env.step(force_lqg)
         slipping &= info["stuck_fraction"] == 0.0
     assert compared >= 20  # the law acted on slipping joints
+
+
 def test_from_zero_the_estimation_error_decays() -> None:
     env, x0 = _free_decay_env(obs_noise=0.01)
     lqg = ClippedLQGPolicy()
@@ -76,3 +78,18 @@ def test_compensation_variants_and_bad_settings() -> None:
         ClippedLQGPolicy().bind(TwoBeamVectorEnv(num_envs=1))
     with pytest.raises(ValueError, match="theta"):
         parse_policy("paper").bind(TwoBeamVectorEnv(num_envs=1, obs="sensors", sensors=("acc:1:0.25",)))
+
+
+def test_delay_compensation_pays_on_a_late_exact_model() -> None:
+    """Readings two periods late on the exact 3-mode model: propagating the estimate over the
+    delay with the commands sent (compensate=delay) beats acting on the stale estimate (none)."""
+    from jointgym.evaluation.rollout import rollout
+    from jointgym.evaluation.scenarios import parse_scenario
+
+    kwargs = {**task_kwargs("jointgym/TwoBeamSensors-v0"), "obs_delay": 2}
+    scenarios = parse_scenario("random:8", seed=5)
+    J = {
+        c: rollout(ClippedLQGPolicy(compensate=c), scenarios, kwargs).metrics["J"].mean()
+        for c in ("delay", "none")
+    }
+    assert J["delay"] < 0.95 * J["none"], J
