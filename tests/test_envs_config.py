@@ -101,3 +101,9 @@ def test_arbitrary_values_give_a_named_error_or_a_finite_env(name: str, value: f
     for _ in range(3):
         obs, reward, _, _, info = env.step(np.array([50.0], dtype=np.float32))
     assert np.all(np.isfinite(obs)) and math.isfinite(reward) and math.isfinite(info["J"])
+
+
+def test_numpy_integers_are_whole_numbers_of_periods() -> None:
+    assert two_beam_config(obs_delay=np.int64(2)).obs_delay == 2
+    with pytest.raises(ValueError, match="obs_delay"):
+        two_beam_config(obs_delay=np.float64(2.0))

@@ -148,8 +148,10 @@ def run(args: argparse.Namespace) -> int:
         config = load_config(args.config, args.env)
     except ConfigError as error:
         raise CLIError(str(error)) from None
-    timesteps = check.positive_int("timesteps", args.timesteps or config.n_timesteps)
-    eval_freq = check.positive_int("eval-freq", args.eval_freq or max(timesteps // 5, 1))
+    timesteps = config.n_timesteps if args.timesteps is None else args.timesteps
+    timesteps = check.positive_int("timesteps", timesteps)
+    eval_freq = max(timesteps // 5, 1) if args.eval_freq is None else args.eval_freq
+    eval_freq = check.positive_int("eval-freq", eval_freq)
     space = load_space(args.space)
     check_space(space, config.raw, config.env_id)
     out = Path(args.out)

@@ -11,7 +11,10 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from numbers import Integral
 from typing import Any
+
+import numpy as np
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import PassiveLaw
@@ -120,8 +123,9 @@ class JointEnvConfig:
             raise ValueError(f"substeps must be in [1, 10000], got {self.substeps!r}")
         put(self, "T", check.positive("T", self.T))
         if self.T > MAX_STEPS * self.dt:
-            raise ValueError(f"T must be at most {MAX_STEPS} control periods of dt = {self.dt:g} s, "
-                             f"got {self.T!r}")
+            raise ValueError(
+                f"T must be at most {MAX_STEPS} control periods of dt = {self.dt:g} s, got {self.T!r}"
+            )
         steps = round(self.T / self.dt)
         if steps < 1 or steps > MAX_STEPS or abs(steps * self.dt - self.T) > 1e-9 * self.T:
             raise ValueError(
@@ -144,13 +148,14 @@ class JointEnvConfig:
                 raise ValueError(f"sensors: each reading at most once, got {names!r}")
             put(self, "sensors", names)
         put(self, "obs_noise", check.in_range("obs_noise", self.obs_noise, 0.0, MAX_OBS_NOISE))
-        if isinstance(self.obs_delay, bool) or not isinstance(self.obs_delay, int):
+        if isinstance(self.obs_delay, (bool, np.bool_)) or not isinstance(self.obs_delay, Integral):
             raise ValueError(
                 f"obs_delay must be a whole number of control periods in [0, {MAX_DELAY}], "
                 f"got {self.obs_delay!r}"
             )
         if not 0 <= self.obs_delay <= MAX_DELAY:
             raise ValueError(f"obs_delay must be in [0, {MAX_DELAY}] control periods, got {self.obs_delay!r}")
+        put(self, "obs_delay", int(self.obs_delay))
         if self.disturbance not in DISTURBANCES:
             raise ValueError(
                 f"disturbance must be one of {', '.join(DISTURBANCES)}; got {self.disturbance!r}"
