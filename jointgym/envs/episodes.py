@@ -34,9 +34,6 @@ class Episodes:
     mu: np.ndarray
     x0: np.ndarray
 
-    def pulse(self, i: int) -> Pulse:
-        return Pulse(int(self.beam[i]), float(self.fraction[i]), float(self.amp[i]), float(self.dur[i]))
-
 
 def pulse_keys(config: JointEnvConfig) -> tuple[str, ...]:
     """The keys a pulse option may have on this plant."""
