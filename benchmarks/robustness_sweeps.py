@@ -31,7 +31,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from jointgym.agents.ppo import task_policy_spec  # noqa: E402
+from jointgym.agents.learned import task_policy_spec  # noqa: E402
 from jointgym.envs.tasks import task_kwargs, task_name  # noqa: E402
 from jointgym.evaluation.evaluate import evaluate_policies  # noqa: E402
 from jointgym.evaluation.scenarios import parse_scenario, standard_suite  # noqa: E402

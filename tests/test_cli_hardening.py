@@ -77,7 +77,8 @@ def test_evaluate_and_benchmark_json_is_strict(tmp_path, capsys) -> None:
     summary = strict_json_files(out)["summary.json"]
     assert summary["zero"]["t_1pct_mean"] is None  # the free joint never gets to 1 %
     bench = tmp_path / "bench"
-    code, _, err = run_cli(["benchmark", "--no-ppo", "--tune-evaluations", "3", "--out", str(bench)], capsys)
+    code, _, err = run_cli(["benchmark", "--no-learned", "--tune-evaluations", "3", "--out", str(bench)],
+                           capsys)
     assert code == 0, err
     files = strict_json_files(bench)
     assert set(files) == {"summary.json", "tuning.json"}
@@ -119,7 +120,7 @@ def test_rerun_of_every_command_into_a_folder_holding_results_is_refused(tmp_pat
         ["evaluate", "--policy", "zero", "--scenario", "paper"],
         [*SIMULATE_FAST],
         ["paper", "--fast", "--quiet"],
-        ["benchmark", "--no-ppo"],
+        ["benchmark", "--no-learned"],
     ):
         code, _, err = run_cli([*argv, "--out", str(out)], capsys)
         assert_one_line_error(code, err, "--force")

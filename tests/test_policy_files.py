@@ -15,7 +15,7 @@ import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jointgym.agents.ppo import SHIPPED_POLICY_DIR
+from jointgym.agents.learned import SHIPPED_POLICY_DIR
 from jointgym.agents.trained import TrainedPolicy
 from jointgym.cli import main
 

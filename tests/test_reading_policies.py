@@ -15,9 +15,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jointgym.agents.actions import READING_KINDS, action_map_for
+from jointgym.agents.learned import POLICIES_DIR, shipped_policy_dir, task_policy_spec
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import ASYMMETRIC_NAME, build_network
-from jointgym.agents.ppo import POLICIES_DIR, shipped_policy_dir, task_policy_spec
 from jointgym.agents.specs import parse_policy
 from jointgym.agents.trained import TrainedPolicy
 from jointgym.cli import main

@@ -1,5 +1,6 @@
 """Policy specs as the CLIs take them: ``paper``, ``k-law:K0=..,K1=..,K2=..``, ``constant:N=..``,
-``zero``, ``clipped-lqr[:R=..]``, ``passive:k0=..,k1=..,alpha=..``, ``ppo[:PATH]``."""
+``zero``, ``clipped-lqr[:R=..]``, ``passive:k0=..,k1=..,alpha=..``, ``learned[:PATH]``,
+``ppo[:PATH]``."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from jointgym.dynamics.paper_values import PAPER_K2
 POLICY_FORMS = (
     "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
     "clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-    "passive:k0=<N>,k1=<N/m>,alpha=<deg>, ppo[:PATH]"
+    "passive:k0=<N>,k1=<N/m>,alpha=<deg>, learned[:PATH], ppo[:PATH]"
 )
 
 
@@ -23,10 +24,10 @@ POLICY_FORMS = (
 TEXT_KEYS = ("compensate",)
 
 
-def _ppo(argument: str) -> Any:
-    from jointgym.agents.ppo import load_ppo_policy
+def _learned(argument: str, kind: str) -> Any:
+    from jointgym.agents.learned import load_learned_policy
 
-    return load_ppo_policy(argument or None)
+    return load_learned_policy(argument or None, kind)
 
 
 _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
@@ -50,8 +51,8 @@ def parse_policy(spec: str) -> Any:
     name = name.strip()
     if colon and not argument.strip():
         raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {POLICY_FORMS}")
-    if name == "ppo":
-        return _ppo(argument.strip())
+    if name in ("learned", "ppo"):
+        return _learned(argument.strip(), name)
     if name not in _FACTORIES:
         raise ValueError(f"unknown policy spec {spec!r}; valid forms: {POLICY_FORMS}")
     keys, factory = _FACTORIES[name]

@@ -32,6 +32,7 @@ from jointgym.agents.actions import (
     VectorActionParametrization,
     action_map_for,
 )
+from jointgym.agents.gain import GAIN_ALGO, load_gain_policy
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
 from jointgym.envs.config import OBS_MODES
@@ -43,6 +44,8 @@ SEEDS_FILE = "seeds.json"
 #: the files a policy folder is read from (``obs_stats.npz`` only with observation normalisation)
 POLICY_FILES = (META_FILE, WEIGHTS_FILE, OBS_STATS_FILE)
 _OBS_STATS_KEYS = ("mean", "var", "clip_obs", "epsilon")
+#: the trainers whose run folders load: ``algo`` of ``policy.json``
+TRAINERS = ("ppo", GAIN_ALGO)
 
 
 def seed_dir(folder: Path, seed: int) -> Path:
@@ -344,7 +347,7 @@ class SeedSet:
 
     folder: Path
     seeds: tuple[int, ...]
-    policies: tuple[TrainedPolicy, ...]
+    policies: tuple[Any, ...]
 
 
 def read_seeds(folder: Path) -> tuple[int, ...]:
@@ -362,8 +365,33 @@ def read_seeds(folder: Path) -> tuple[int, ...]:
     return tuple(seeds)
 
 
+def policy_algo(folder: str | Path) -> str:
+    """The trainer of a run folder: its ``policy.json``'s ``algo`` (``ppo`` when absent, as in
+    every PPO run); ``ValueError`` if there is no readable ``policy.json``."""
+    folder = Path(folder)
+    path = (folder.parent if folder.is_file() else folder) / META_FILE
+    if not path.is_file():
+        raise ValueError(f"{path}: missing (a jointgym policy folder holds {', '.join(POLICY_FILES)})")
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: corrupt ({type(error).__name__}: {error})") from None
+    algo = meta.get("algo", "ppo") if isinstance(meta, dict) else None
+    if algo not in TRAINERS:
+        raise ValueError(f"{path}: key 'algo' must be one of {', '.join(TRAINERS)}, got {algo!r}")
+    return algo
+
+
+def load_policy(folder: str | Path) -> Any:
+    """The policy of a run folder, whichever trainer made it (:data:`TRAINERS`)."""
+    if policy_algo(folder) == GAIN_ALGO:
+        folder = Path(folder)
+        return load_gain_policy(folder.parent if folder.is_file() else folder)
+    return TrainedPolicy.load(folder)
+
+
 def load_seed_set(folder: str | Path) -> SeedSet:
-    """Every seed's policy of a seeds folder (each loaded as :meth:`TrainedPolicy.load`)."""
+    """Every seed's policy of a seeds folder (each loaded as :func:`load_policy`)."""
     folder = Path(folder)
     seeds = read_seeds(folder)
     policies = []
@@ -371,6 +399,6 @@ def load_seed_set(folder: str | Path) -> SeedSet:
         run = seed_dir(folder, seed)
         if not run.is_dir():
             raise ValueError(f"{run}: missing (listed in {folder / SEEDS_FILE})")
-        policies.append(TrainedPolicy.load(run))
+        policies.append(load_policy(run))
     return SeedSet(folder, seeds, tuple(policies))
 

@@ -1,6 +1,7 @@
-"""``jointgym benchmark``: every baseline (and the shipped PPO policy, when there is one) on a
-task's standard suite, with the classical laws tuned first on a disjoint training set; ``--task
-all`` does every task and draws one figure of ``J / paper law`` per task and policy."""
+"""``jointgym benchmark``: every baseline and the task's shipped learned policies (the CMA-ES gain
+policy, and PPO where one is shipped) on a task's standard suite, with the classical laws tuned
+first on a disjoint training set; ``--task all`` does every task and draws one figure of
+``J / paper law`` per task and policy."""
 
 from __future__ import annotations
 
@@ -20,17 +21,19 @@ from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, TUNI
 
 #: the default task
 DEFAULT_TASK = "jointgym/TwoBeam-v0"
+#: the shipped learned policies a benchmark scores, by spec name, and their labels
+LEARNED_LABELS = {"learned": "CMA-ES gain (shipped)", "ppo": "PPO (shipped)"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p = subparsers.add_parser(
         name,
-        help="all baselines (and the shipped PPO policy) on a task's standard suite -> reports/",
+        help="all baselines and the shipped learned policies on a task's standard suite -> reports/",
         description="Tune the constant force, the K-law, clipped-LQG's R and pick the best of the "
         f"paper's passive joints on {TUNING_SPEC} (seed {TUNING_SEED}), then score zero, constant, "
         "passive, paper, k-law (tuned), clipped-lqr (the full-state oracle where the task does "
-        "not observe the state), clipped-lqg (tasks with readings) and the shipped PPO policy on "
-        "the standard suite.",
+        "not observe the state), clipped-lqg (tasks with readings) and the task's shipped learned "
+        "policies (the CMA-ES gain policy, and PPO where one is shipped) on the standard suite.",
     )
     p.add_argument("--task", default=DEFAULT_TASK,
                    help=f"a task id ({', '.join(TASK_IDS)}) or 'all' (default {DEFAULT_TASK})")
@@ -39,13 +42,15 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    help="write into a folder that already holds results (same-named files are replaced)")
     p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
     p.add_argument("--tune-evaluations", type=int, default=80, help="K-law tuning budget (80)")
-    p.add_argument("--no-ppo", action="store_true", help="leave the shipped PPO policy out")
+    p.add_argument("--no-learned", action="store_true", help="leave the shipped learned policies out")
     p.set_defaults(func=run)
 
 
-def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int, ppo: str | None) -> dict:
+def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int,
+                   learned: dict[str, str]) -> dict:
     """Tune on the training set, score every baseline on the standard suite, write into ``out``;
-    returns ``{label: J / paper law}``."""
+    ``learned`` maps the shipped learned policies' specs to their labels; returns
+    ``{label: J / paper law}``."""
     from jointgym.agents.lqg import ClippedLQGPolicy
     from jointgym.agents.lqr import ClippedLQRPolicy
     from jointgym.agents.specs import k_law_spec
@@ -94,8 +99,7 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
             tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
             label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
             labels[f"clipped-lqg:R={R:.4g},compensate={compensate}"] = label
-    if ppo is not None:
-        labels[ppo] = "PPO (shipped)"
+    labels.update(learned)
     for name, value in (("constant J", best_force_J), ("passive J", passive_J), ("k-law J", tuned.J)):
         check.finite(f"tuning: {name}", value, "finite (a tuning run diverged)")
     write_json(out / "tuning.json", tuning)
@@ -145,7 +149,7 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from jointgym.agents.ppo import task_policy_spec
+    from jointgym.agents.learned import task_policy_spec
     from jointgym.evaluation.evaluate import check_policies
     from jointgym.evaluation.scenarios import check_scenarios, parse_scenario, standard_suite
     from jointgym.evaluation.tuning import tuning_scenarios
@@ -160,22 +164,23 @@ def run(args: argparse.Namespace) -> int:
         if args.modes is not None:
             kwargs_of[task] = with_modes(kwargs_of[task], check.positive_int("modes", args.modes, MAX_MODES))
     budget = check.positive_int("tune-evaluations", args.tune_evaluations)
-    # each task's shipped PPO policy (policies/<task name>/), where one is shipped
-    ppo_of: dict[str, str | None] = {task: None for task in tasks}
-    if not args.no_ppo:
-        for task in tasks:
+    # each task's shipped learned policies (policies/<task name>/, policies/ppo/<task name>/)
+    learned_of: dict[str, dict[str, str]] = {task: {} for task in tasks}
+    for task in [] if args.no_learned else tasks:
+        for kind, label in LEARNED_LABELS.items():
             try:
-                spec = task_policy_spec("ppo", task)
+                spec = task_policy_spec(kind, task)
             except ValueError:
                 continue
-            # the default task's is plain "ppo"; the others' folders relative to here when inside it
+            # the default task's is the plain name; the others' folders relative to here when inside it
             folder = Path(spec.split(":", 1)[1])
             shown = os.path.relpath(folder) if folder.is_relative_to(Path.cwd()) else str(folder)
-            ppo_of[task] = "ppo" if task == DEFAULT_TASK else f"ppo:{shown}"
+            spec = kind if task == DEFAULT_TASK else f"{kind}:{shown}"
             try:
-                check_policies([ppo_of[task]], parse_scenario("paper"), kwargs_of[task])
+                check_policies([spec], parse_scenario("paper"), kwargs_of[task])
             except ValueError as error:
-                raise CLIError(f"{task}: {error}; pass --no-ppo to benchmark without it") from None
+                raise CLIError(f"{task}: {error}; pass --no-learned to benchmark without it") from None
+            learned_of[task][spec] = label
     check_out_dir(args.out, args.force)
     for modes in sorted({kwargs.get("n_modes", 1) for kwargs in kwargs_of.values()}):
         check_scenarios([*tuning_scenarios(), *standard_suite()], modes)
@@ -186,7 +191,7 @@ def run(args: argparse.Namespace) -> int:
         folders = {task: prepare_out_dir(out / task_name(task), args.force, inside=True) for task in tasks}
     started = time.perf_counter()
     ratios = {
-        task: benchmark_task(task, folders[task], kwargs_of[task], budget, ppo_of[task])
+        task: benchmark_task(task, folders[task], kwargs_of[task], budget, learned_of[task])
         for task in tasks
     }
     if len(tasks) > 1:

@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
 
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
-    from jointgym.agents.ppo import task_policy_spec
+    from jointgym.agents.learned import task_policy_spec
 
     env_kwargs = env_kwargs_from_args(args)
     try:

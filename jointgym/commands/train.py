@@ -1,9 +1,11 @@
-"""``jointgym train``: PPO on the batched environments from a zoo-format config."""
+"""``jointgym train``: PPO (a zoo-format config) or CMA-ES (the gain policy) on the batched
+environments."""
 
 from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from pathlib import Path
 
 from jointgym.commands.common import CLIError
@@ -32,15 +34,22 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+#: ``--algo`` values
+ALGOS = ("ppo", "cma-es")
+
+
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p = subparsers.add_parser(
         name,
-        help="train PPO (stable-baselines3) on the batched environments",
+        help="train PPO (stable-baselines3) or a CMA-ES gain policy on the batched environments",
         description="Train PPO from an rl-baselines3-zoo format config (default: the shipped "
-        "jointgym/training/configs/ppo.yml) into runs/<env>_<n>/ (or --out). The run folder holds "
-        "the policy as data (policy.json, weights.pt, obs_stats.npz: what evaluate loads, running no "
-        "code) and SB3's own model.zip and vecnormalize.pkl (pickles, for --resume).",
+        "jointgym/training/configs/ppo.yml), or with --algo cma-es the learned gain policy "
+        "(default config jointgym/training/configs/cma-es.yml), into runs/<env>_<n>/ (or --out). "
+        "The run folder holds the policy as data (policy.json, and for PPO weights.pt and "
+        "obs_stats.npz: what evaluate loads, running no code); a PPO run also holds SB3's own "
+        "model.zip and vecnormalize.pkl (pickles, for --resume).",
     )
+    p.add_argument("--algo", choices=ALGOS, default="ppo", help="the trainer (default ppo)")
     p.add_argument("--config", default=None, help="YAML hyperparameters keyed by env id")
     p.add_argument("--env", default=None, help="env id: the config entry to train (default: the "
                    "config's only entry)")
@@ -57,7 +66,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    help="continue from a checkpoint folder. This unpickles its SB3 files (model.zip, "
                    "vecnormalize.pkl), which can run code: resume only from a folder you trust")
     p.add_argument("--force", action="store_true", help="train into a folder that already holds a run")
-    p.add_argument("--eval-freq", type=int, default=50_000, help="validation J every N steps (50000)")
+    p.add_argument("--eval-freq", type=int, default=None,
+                   help="PPO: validation J every N steps (50000); CMA-ES: the config's eval_every")
     p.add_argument("--checkpoint-freq", type=int, default=200_000, help="checkpoint every N steps (200000)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -123,6 +133,8 @@ def run(args: argparse.Namespace) -> int:
     from jointgym.training.config import ConfigError, check_rollout, load_config
     from jointgym.training.train import TrainingError, train
 
+    if args.algo == "cma-es":
+        return run_es(args)
     try:
         config = load_config(args.config, args.env)
         if args.timesteps is not None:
@@ -132,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
             check_rollout(config.n_envs, config.ppo_kwargs.get("n_steps", 2048))
     except ConfigError as error:
         raise CLIError(str(error)) from None
-    eval_freq = check.positive_int("eval-freq", args.eval_freq)
+    eval_freq = check.positive_int("eval-freq", 50_000 if args.eval_freq is None else args.eval_freq)
     checkpoint_freq = check.positive_int("checkpoint-freq", args.checkpoint_freq)
     torch_threads = check.positive_int("torch-threads", args.torch_threads)
     jobs = check.positive_int("jobs", args.jobs)
@@ -166,5 +178,53 @@ def run(args: argparse.Namespace) -> int:
         return 130
     print(f"trained {meta['timesteps']} steps in {meta['wall_time_s']:.0f} s "
           f"({meta['steps_per_second']:.0f} steps/s): validation J = {meta['final_validation_J']:.4f} "
+          f"(paper law {meta['paper_validation_J']:.4f}) -> {run_dir}")
+    return 0
+
+
+def run_es(args: argparse.Namespace) -> int:
+    """``--algo cma-es``: the gain policy's search (:mod:`jointgym.training.es`), one run or one per
+    seed; the PPO-only options are refused by name."""
+    from jointgym.training.config import ConfigError
+    from jointgym.training.es import load_es_config, train_es
+
+    ppo_only = (("--n-envs", args.n_envs), ("--resume", args.resume), ("--eval-freq", args.eval_freq))
+    for flag, value in ppo_only:
+        if value is not None:
+            raise CLIError(f"{flag} is a PPO option; a CMA-ES config sets population, episodes, "
+                           "eval_every")
+    try:
+        config = load_es_config(args.config, args.env)
+        if args.timesteps is not None:
+            per_generation = config.timesteps // config.generations
+            generations = max(1, round(check.positive_int("timesteps", args.timesteps) / per_generation))
+            config = replace(config, generations=generations)
+    except ConfigError as error:
+        raise CLIError(str(error)) from None
+    jobs = check.positive_int("jobs", args.jobs)
+    if jobs > 1 and args.seeds is None:
+        raise CLIError("--jobs needs --seeds (one process per seed)")
+    run_dir = _out_dir(args, config, None)
+    options = {"progress_bar": not args.no_progress}
+    try:
+        if args.seeds is not None:
+            from jointgym.training.seeds import train_seeds
+
+            run_dir.mkdir(parents=True, exist_ok=True)
+            summary = train_seeds(config, run_dir, args.seeds, jobs, trainer=train_es, **options)
+            for seed in args.seeds:
+                entry = summary["runs"][str(seed)]
+                print(f"seed {seed}: {entry['timesteps']} steps in {entry['wall_time_s']:.0f} s, "
+                      f"validation J = {entry['best_validation_J']:.4f}")
+            print(f"trained {len(args.seeds)} seeds in {summary['wall_time_s']:.0f} s "
+                  f"-> {run_dir}/seeds.json")
+            return 0
+        meta = train_es(config, run_dir, seed=args.seed, **options)
+    except (ConfigError, ValueError) as error:
+        raise CLIError(str(error)) from None
+    except KeyboardInterrupt:
+        return 130
+    print(f"trained {meta['generations']} generations ({meta['timesteps']} steps) in "
+          f"{meta['wall_time_s']:.0f} s: validation J = {meta['validation_J']:.4f} "
           f"(paper law {meta['paper_validation_J']:.4f}) -> {run_dir}")
     return 0

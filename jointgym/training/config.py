@@ -295,13 +295,16 @@ def registered_kwargs(env_id: str) -> dict[str, Any]:
 
 def load_config(path: str | Path | None, env_id: str | None = None) -> TrainConfig:
     """Read and validate a YAML config (default: the shipped ``configs/ppo.yml``)."""
-    path = Path(path) if path is not None else SHIPPED_CONFIG
+    return parse_config(read_yaml(Path(path) if path is not None else SHIPPED_CONFIG), env_id)
+
+
+def read_yaml(path: Path) -> Any:
+    """The parsed YAML of a config file (``ConfigError`` if unreadable or not YAML)."""
     try:
         text = path.read_text()
     except OSError as error:
         raise ConfigError(f"--config {path}: cannot read ({error.strerror or error})") from None
     try:
-        data = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as error:
         raise ConfigError(f"--config {path}: not valid YAML ({str(error).splitlines()[0]})") from None
-    return parse_config(data, env_id)

@@ -1,6 +1,7 @@
 """One run per seed: ``OUT/seed_<k>/`` for each seed, then ``OUT/seeds.json``.
 
-The runs are independent :func:`jointgym.training.train.train` calls, one after the other or
+The runs are independent calls of one trainer (:func:`jointgym.training.train.train` for PPO,
+:func:`jointgym.training.es.train_es` for CMA-ES), one after the other or
 ``jobs`` at once in separate processes (each with its own torch threads, one by default).
 ``seeds.json`` is written last, once every seed has finished: a folder holding it is a complete
 set, which ``jointgym evaluate --policy ppo:OUT`` scores seed by seed
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import multiprocessing
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -21,33 +23,36 @@ from jointgym.training.config import TrainConfig
 from jointgym.training.train import train
 
 
-def _train_one(config: TrainConfig, run: Path, seed: int, options: dict[str, Any]) -> dict[str, Any]:
-    return train(config, run, seed=seed, **options)
+def _train_one(trainer: Callable[..., dict[str, Any]], config: Any, run: Path, seed: int,
+               options: dict[str, Any]) -> dict[str, Any]:
+    return trainer(config, run, seed=seed, **options)
 
 
-def train_seeds(config: TrainConfig, out: Path, seeds: list[int], jobs: int = 1,
-                **options: Any) -> dict[str, Any]:
+def train_seeds(config: TrainConfig | Any, out: Path, seeds: list[int], jobs: int = 1,
+                trainer: Callable[..., dict[str, Any]] = train, **options: Any) -> dict[str, Any]:
     """Train one run per seed into ``out/seed_<k>/`` and write ``out/seeds.json``.
 
     :param jobs: runs at once (processes); 1 trains them in this process, one after the other
-    :param options: passed to :func:`train` (``eval_freq``, ``checkpoint_freq``, ``torch_threads``,
-        ``progress_bar``; the progress bar is off with ``jobs > 1``)
+    :param trainer: ``train`` (PPO, a :class:`TrainConfig`) or ``train_es`` (an ``ESConfig``)
+    :param options: passed to the trainer (for PPO ``eval_freq``, ``checkpoint_freq``,
+        ``torch_threads``; ``progress_bar``, which is off with ``jobs > 1``)
     :returns: the contents of ``seeds.json``
     """
     started = time.perf_counter()
     runs = {seed: seed_dir(out, seed) for seed in seeds}
     if jobs == 1:
-        metas = {seed: _train_one(config, run, seed, options) for seed, run in runs.items()}
+        metas = {seed: _train_one(trainer, config, run, seed, options) for seed, run in runs.items()}
     else:
         options = {**options, "progress_bar": False}
         context = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked torch state
         with ProcessPoolExecutor(max_workers=min(jobs, len(seeds)), mp_context=context) as pool:
-            futures = {seed: pool.submit(_train_one, config, run, seed, options)
+            futures = {seed: pool.submit(_train_one, trainer, config, run, seed, options)
                        for seed, run in runs.items()}
             metas = {seed: future.result() for seed, future in futures.items()}
     summary = {
         "seeds": list(seeds),
         "env_id": config.env_id,
+        "algo": metas[seeds[0]].get("algo", "ppo"),
         "runs": {
             str(seed): {"folder": runs[seed].name, "timesteps": meta["timesteps"],
                         "wall_time_s": meta["wall_time_s"], "final_validation_J": meta["final_validation_J"],

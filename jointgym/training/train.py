@@ -228,7 +228,7 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
     return JointgymCallback()
 
 
-def plot_learning_curve(run: Path, paper_J: float) -> None:
+def plot_learning_curve(run: Path, paper_J: float, label: str = "PPO (validation set)") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -236,7 +236,7 @@ def plot_learning_curve(run: Path, paper_J: float) -> None:
 
     rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2)
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(rows[:, 0], rows[:, 1], marker="o", ms=3, label="PPO (validation set)")
+    ax.plot(rows[:, 0], rows[:, 1], marker="o", ms=3, label=label)
     ax.axhline(paper_J, color="k", ls="--", label=f"paper law K2 = {PAPER_K2:g}")
     ax.set_xlabel("timesteps")
     ax.set_ylabel("validation J (mean energy fraction)")

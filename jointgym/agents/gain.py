@@ -1,0 +1,185 @@
+"""A learned semi-active gain on a task's recent readings (``jointgym train --algo cma-es``).
+
+The policy reads the stack of the last ``frames`` observations of its task,
+``z = [y_t, y_{t-1}, ..., y_{t-k+1}]`` (zeros before the episode's first reading), and sets
+
+    N = clip( G (w . z) sgn(u . z), 0, N_max )                                    [N]
+
+``w`` and ``u`` are learned from the episodes' cost alone (CMA-ES, :mod:`jointgym.training.es`),
+with no model of the plant: ``u . z`` is the policy's own estimate of the joint's slip rate, whose
+sign a friction moment must oppose, and ``w . z`` the size of the moment it wants. A friction
+joint can only dissipate, and with ``N`` linear in the readings the closed loop is homogeneous
+(the best action at twice the amplitude is twice the force), so the law has the structure of the
+collocated laws and of clipped-optimal control; what it computes from the readings is learned.
+
+``G = K_REF r |c|`` [N per observation unit], with ``c`` the row that gives the joint's slip rate
+``theta_dot = c . y`` [rad/s] from one observation (the ``theta_dot`` reading's scale on a sensor
+task, ``D2`` times the state scales on a full-state task). The search starts at
+``w = u = c / |c|`` on the newest frame: ``N = K_REF r |theta_dot|``, the K-law with
+``K2 = K_REF`` (Eq. 3 of the paper), so the learned part is everything it moves from there.
+
+A policy is data: ``policy.json`` holds the weights with the description; nothing in it runs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jointgym.agents.base import as_action
+from jointgym.dynamics import validation as check
+
+#: the K-law gain the search starts from [N/(m/s)]: the best K2 of 800-16000 on the tuning set
+#: for both realistic tasks (``docs/training/realistic-tasks.md``)
+K_REF = 2000.0
+#: ``algo`` of a gain policy's ``policy.json``
+GAIN_ALGO = "cma-es"
+#: the most stacked observations and readings of one observation a policy file may describe
+MAX_FRAMES = 64
+MAX_READINGS = 64
+
+
+def slip_rate_row(env: Any) -> tuple[np.ndarray, tuple[str, ...]]:
+    """``c`` with ``theta_dot = c . y`` [rad/s] for an observation ``y`` of ``env``, and the names
+    of the observation's entries; ``ValueError`` for an observation without the joint's rate."""
+    mode = getattr(env, "obs_mode", "full")
+    system = env.system
+    if system.kind != "two-beam":
+        raise ValueError("a gain policy acts on the two-beam tasks")
+    if mode == "full":
+        scale = np.asarray(env.obs_scale, dtype=float)
+        return system.D2 * scale, tuple(f"x[{i}]" for i in range(len(scale)))
+    if mode != "sensors":
+        raise ValueError(f"a gain policy reads the state (obs='full') or readings (obs='sensors'), "
+                         f"not obs={mode!r}")
+    sensors = env.nominal_model.sensors
+    names = tuple(sensors.names)
+    if "theta_dot" not in names:
+        raise ValueError(f"a gain policy needs the theta_dot reading; the task reads {', '.join(names)}")
+    row = np.zeros(len(names))
+    i = names.index("theta_dot")
+    row[i] = sensors.scale[i]
+    return row, names
+
+
+def initial_weights(row: np.ndarray, frames: int) -> np.ndarray:
+    """``[w, u]`` of the K-law with ``K2 = K_REF``: ``c / |c|`` on the newest frame, twice."""
+    newest = np.zeros(frames * len(row))
+    newest[: len(row)] = row / np.linalg.norm(row)
+    return np.concatenate((newest, newest))
+
+
+def gain_forces(stack: np.ndarray, weights: np.ndarray, force_per_unit: float, N_max: float) -> np.ndarray:
+    """The law of the module docstring for a batch: ``stack`` (n, k q) newest frame first,
+    ``weights`` ``[w, u]`` (2 k q,) or one row per environment (n, 2 k q) [N]."""
+    size = stack.shape[1]
+    weights = np.broadcast_to(weights, (len(stack), 2 * size))
+    moment = np.einsum("ei,ei->e", stack, weights[:, :size])
+    rate = np.einsum("ei,ei->e", stack, weights[:, size:])
+    return np.clip(force_per_unit * moment * np.sign(rate), 0.0, N_max)
+
+
+def push_frame(stack: np.ndarray | None, observation: np.ndarray, frames: int,
+               episode_start: np.ndarray | None = None) -> np.ndarray:
+    """A new stack (n, k, q) with ``observation`` (n, q) as its newest frame; rows with
+    ``episode_start`` forget their past first (``stack`` None: every row starts)."""
+    n, q = observation.shape
+    if stack is None or stack.shape != (n, frames, q):
+        stack = np.zeros((n, frames, q))
+    else:
+        stack = stack.copy()
+        if episode_start is not None:
+            stack[np.asarray(episode_start, dtype=bool)] = 0.0
+    stack[:, 1:] = stack[:, :-1].copy()
+    stack[:, 0] = observation
+    return stack
+
+
+@dataclass
+class GainPolicy:
+    """A learned gain policy (module docstring): recurrent, its ``state`` the stack of readings.
+
+    :param weights: ``[w, u]``, (2 frames q,); or one row per environment (n_envs, 2 frames q), as
+        the search scores a population in one batch
+    :param frames: observations stacked (>= 1)
+    :param readings: the names of the observation's entries it was trained on
+    :param meta: the run's ``policy.json`` without its weights (env id, config, seed, ...)
+    """
+
+    weights: np.ndarray
+    frames: int
+    readings: tuple[str, ...]
+    meta: dict[str, Any]
+
+    def __post_init__(self) -> None:
+        self.frames = check.positive_int("frames", self.frames)
+        self.weights = check.finite_array("weights", self.weights)
+        size = 2 * self.frames * len(self.readings)
+        if self.weights.ndim not in (1, 2) or self.weights.shape[-1] != size:
+            raise ValueError(f"weights must have 2 frames readings = {size} entries (or one such row per "
+                             f"environment), got shape {self.weights.shape}")
+        self.env_kwargs: dict[str, Any] = {"obs": "full" if self.readings[0].startswith("x[") else "sensors"}
+        self.force_per_unit: float | None = None
+        self.N_max = np.inf
+
+    def bind(self, env: Any) -> None:
+        row, names = slip_rate_row(env)
+        if names != self.readings:
+            raise ValueError(f"the gain policy was trained on the readings {', '.join(self.readings)}; "
+                             f"this environment gives {', '.join(names)}")
+        self.force_per_unit = K_REF * float(env.system.r) * float(np.linalg.norm(row))
+        self.N_max = float(env.N_max)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Normal force [N] (n_envs, 1) float32 and the new stack of readings."""
+        if self.force_per_unit is None:
+            raise RuntimeError("GainPolicy.bind(env) must be called before predict")
+        single = np.ndim(observation) == 1
+        observation = np.atleast_2d(np.asarray(observation, dtype=float))
+        if observation.shape[1] != len(self.readings):
+            raise ValueError(f"observation has {observation.shape[1]} entries, the policy reads "
+                             f"{len(self.readings)}")
+        stack = push_frame(state, observation, self.frames, episode_start)
+        force = gain_forces(stack.reshape(len(stack), -1), self.weights, self.force_per_unit, self.N_max)
+        return as_action(force, single), stack
+
+
+def load_gain_policy(folder: Path) -> GainPolicy:
+    """The gain policy of a run folder's ``policy.json`` (``algo: cma-es``), every key it reads
+    checked (``ValueError`` naming the key); nothing in the file runs."""
+    path = Path(folder) / "policy.json"
+    where = f"{path}: "
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: corrupt ({type(error).__name__}: {error})") from None
+    if not isinstance(meta, dict) or meta.get("algo") != GAIN_ALGO:
+        raise ValueError(f"{where}not a gain policy (key 'algo' must be {GAIN_ALGO!r})")
+    readings = meta.get("readings")
+    if (not isinstance(readings, list) or not 1 <= len(readings) <= MAX_READINGS
+            or not all(isinstance(name, str) and name for name in readings)):
+        raise ValueError(f"{where}key 'readings' must be a list of 1 to {MAX_READINGS} names, "
+                         f"got {readings!r}")
+    frames = meta.get("frames")
+    if isinstance(frames, bool) or not isinstance(frames, int) or not 1 <= frames <= MAX_FRAMES:
+        raise ValueError(f"{where}key 'frames' must be a whole number in 1..{MAX_FRAMES}, got {frames!r}")
+    weights = meta.get("weights")
+    size = 2 * frames * len(readings)
+    if (not isinstance(weights, list) or len(weights) != size
+            or not all(not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+                       for v in weights)):
+        raise ValueError(f"{where}key 'weights' must be a list of {size} finite numbers "
+                         f"(2 x frames x readings)")
+    body = {key: value for key, value in meta.items() if key != "weights"}
+    return GainPolicy(np.array(weights, dtype=float), frames, tuple(readings), body)

@@ -1,0 +1,27 @@
+# CMA-ES for the learned gain policy (jointgym.agents.gain), keyed by task id:
+#   jointgym train --algo cma-es --env jointgym/TwoBeamField-v0 --seeds 0,1,2,3,4 --out OUT
+# N = clip(G (w . z) sgn(u . z), 0, N_max) on the stack z of the last `frames` observations,
+# w and u searched by CMA-ES from the K-law K2 = 2000 (jointgym.training.es); each generation
+# scores `population` candidates on the same `episodes` fresh episodes. Results and what was
+# tried: docs/training/realistic-tasks.md.
+jointgym/TwoBeamField-v0:
+  frames: 8
+  population: 32
+  episodes: 32
+  sigma: 0.3
+  generations: 200
+  eval_every: 10
+jointgym/TwoBeamSensors-v0:
+  frames: 8
+  population: 32
+  episodes: 32
+  sigma: 0.3
+  generations: 150
+  eval_every: 10
+jointgym/TwoBeam-v0:
+  frames: 1
+  population: 16
+  episodes: 32
+  sigma: 0.3
+  generations: 60
+  eval_every: 5

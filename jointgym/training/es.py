@@ -1,0 +1,241 @@
+"""Train a learned gain policy (:mod:`jointgym.agents.gain`) with CMA-ES, from episode costs alone.
+
+Each generation, the ``cmaes`` library's CMA-ES (Hansen's covariance matrix adaptation, as
+Optuna's ``CmaEsSampler`` uses it) proposes ``population`` weight vectors; every one of them is
+scored on the *same* ``episodes`` fresh episodes (pulses and friction coefficients drawn from the
+task's distribution with the run's seed: common random numbers, so the ranking compares policies,
+not disturbances) by the evaluator's own rollout, all ``population x episodes`` environments in one
+native vector environment. A candidate's cost is its mean ``J``. Every ``eval_every`` generations
+the search mean is scored on the validation set (``random:16`` seed 7, the one PPO uses); the
+policy saved is the mean that scored best there. Neither set is the standard suite.
+
+A run folder holds ``policy.json`` (the policy's weights and description: env id and kwargs,
+readings, frames, seed, config, generations, timesteps, wall time, validation J), ``config.yml``,
+``eval.csv`` (timesteps, validation J) and ``learning_curve.png``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from jointgym.agents.gain import GAIN_ALGO, MAX_FRAMES, GainPolicy, initial_weights, slip_rate_row
+from jointgym.agents.trained import META_FILE, finite_number
+from jointgym.outfiles import write_json
+
+SHIPPED_ES_CONFIG = Path(__file__).resolve().parent / "configs" / "cma-es.yml"
+#: the keys of a CMA-ES config entry and their allowed ranges (inclusive)
+ES_RANGES: dict[str, tuple[type, float, float]] = {
+    "frames": (int, 1, MAX_FRAMES),
+    "population": (int, 4, 1024),
+    "episodes": (int, 1, 1024),
+    "sigma": (float, 1e-6, 10.0),
+    "generations": (int, 1, 100_000),
+    "eval_every": (int, 1, 100_000),
+}
+#: the most environments one generation runs at once (population x episodes)
+MAX_BATCH = 16_384
+
+
+@dataclass(frozen=True)
+class ESConfig:
+    """A validated CMA-ES config for one env id (keys of :data:`ES_RANGES`, plus ``env_kwargs``
+    on top of those the id registers)."""
+
+    env_id: str
+    env_kwargs: dict[str, Any]
+    frames: int = 8
+    population: int = 32
+    episodes: int = 32
+    sigma: float = 0.3
+    generations: int = 300
+    eval_every: int = 10
+    raw: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def timesteps(self) -> int:
+        """Environment steps of the whole search (the validation rollouts not counted)."""
+        steps = round(self.env_kwargs.get("T", 1.0) / self.env_kwargs.get("dt", 1e-3))
+        return self.generations * self.population * self.episodes * steps
+
+
+def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
+    """The entry of ``env_id`` (default the only one) of a parsed YAML config, checked key by key
+    (``ConfigError`` naming the key)."""
+    from jointgym.training.config import ConfigError, registered_kwargs
+
+    if not isinstance(data, dict) or not data:
+        raise ConfigError("config: a mapping of env ids to hyperparameters is expected")
+    if env_id is None:
+        if len(data) != 1:
+            raise ConfigError(f"config has entries {', '.join(map(str, data))}: pick one with --env")
+        env_id = next(iter(data))
+    if env_id not in data:
+        raise ConfigError(f"config has no entry {env_id!r}; entries: {', '.join(map(str, data))}")
+    entry = data[env_id]
+    if not isinstance(entry, dict):
+        raise ConfigError(f"config entry {env_id!r} must be a mapping, got {entry!r}")
+    values: dict[str, Any] = {}
+    for key, value in entry.items():
+        if key == "env_kwargs":
+            if not isinstance(value, dict):
+                raise ConfigError(f"config key 'env_kwargs' must be a mapping, got {value!r}")
+            continue
+        if key not in ES_RANGES:
+            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, {', '.join(ES_RANGES)}")
+        kind, low, high = ES_RANGES[key]
+        if not finite_number(value) or (kind is int and float(value) != int(value)):
+            raise ConfigError(f"config key {key!r} must be a finite {'whole ' if kind is int else ''}number, "
+                              f"got {value!r}")
+        if not low <= value <= high:
+            raise ConfigError(f"config key {key!r} must be in [{low:g}, {high:g}], got {value!r}")
+        values[key] = kind(value)
+    env_kwargs = {**registered_kwargs(str(env_id)), **entry.get("env_kwargs", {})}
+    config = ESConfig(env_id=str(env_id), env_kwargs=env_kwargs, raw=dict(entry), **values)
+    if config.population * config.episodes > MAX_BATCH:
+        raise ConfigError(f"config keys 'population' x 'episodes' = {config.population * config.episodes} "
+                          f"environments at once; at most {MAX_BATCH}")
+    return config
+
+
+def load_es_config(path: str | Path | None, env_id: str | None = None) -> ESConfig:
+    """Read and validate a CMA-ES YAML config (default: the shipped ``configs/cma-es.yml``)."""
+    from jointgym.training.config import read_yaml
+
+    return parse_es_config(read_yaml(Path(path) if path is not None else SHIPPED_ES_CONFIG), env_id)
+
+
+def generation_episodes(config: ESConfig, rng: np.random.Generator) -> tuple[list, list[float] | None]:
+    """``episodes`` scenarios drawn from the task's pulse distribution and, on a task with a
+    ``mu_range``, their friction coefficients (None otherwise)."""
+    from jointgym.dynamics.pulse import sample_pulses
+    from jointgym.evaluation.scenarios import Scenario
+
+    pulses = sample_pulses(rng, config.episodes)
+    scenarios = [Scenario(f"generation#{i}", p) for i, p in enumerate(pulses)]
+    mu_range = config.env_kwargs.get("mu_range")
+    mu = None if mu_range is None else list(rng.uniform(mu_range[0], mu_range[1], config.episodes))
+    return scenarios, mu
+
+
+def candidate_costs(candidates: np.ndarray, template: GainPolicy, config: ESConfig,
+                    rng: np.random.Generator) -> np.ndarray:
+    """Mean J of each candidate (population, 2 k q) on one draw of common episodes."""
+    from jointgym.evaluation.rollout import rollout
+
+    scenarios, mu = generation_episodes(config, rng)
+    n = len(candidates)
+    batch = GainPolicy(np.repeat(candidates, config.episodes, axis=0), template.frames, template.readings,
+                       template.meta)
+    result = rollout(batch, scenarios * n, config.env_kwargs, seed=int(rng.integers(2**31)),
+                     mu=None if mu is None else mu * n)
+    return result.metrics["J"].reshape(n, config.episodes).mean(axis=1)
+
+
+class TrainingCurve:
+    """The validation J of the search mean over training, and the best weights so far."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[int, float]] = []
+        self.best_J = np.inf
+        self.best_weights: np.ndarray | None = None
+
+    def record(self, timesteps: int, J: float, weights: np.ndarray) -> None:
+        if not np.isfinite(J):
+            raise ValueError(f"validation J is {J} at {timesteps} steps")
+        self.rows.append((timesteps, J))
+        if J < self.best_J:
+            self.best_J, self.best_weights = J, weights.copy()
+
+
+def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = True,
+             on_validation: Callable[[int, float], bool] | None = None) -> dict[str, Any]:
+    """Run the search of the module docstring into ``run``; returns the policy's metadata.
+
+    :param on_validation: called with (timesteps, validation J) after each validation; returning
+        False stops the search early (the run is saved as usual)
+    """
+    from cmaes import CMA
+    from tqdm import tqdm
+
+    from jointgym.agents.specs import parse_policy
+    from jointgym.evaluation.rollout import make_env, rollout
+    from jointgym.evaluation.scenarios import parse_scenario
+    from jointgym.training.config import ConfigError
+    from jointgym.training.train import VALIDATION_SEED, VALIDATION_SPEC, git_commit, plot_learning_curve
+
+    try:
+        probe = make_env(1, config.env_kwargs)
+        row, readings = slip_rate_row(probe)
+        probe.close()
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"config entry {config.env_id!r}: {error}") from None
+    x0 = initial_weights(row, config.frames)
+    template = GainPolicy(x0, config.frames, readings, {})
+    validation = parse_scenario(VALIDATION_SPEC, VALIDATION_SEED)
+
+    def validate(weights: np.ndarray) -> float:
+        policy = GainPolicy(weights, config.frames, readings, {})
+        return float(rollout(policy, validation, config.env_kwargs).metrics["J"].mean())
+
+    paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
+    rng = np.random.default_rng(seed)
+    search = CMA(mean=x0, sigma=config.sigma, population_size=config.population, seed=seed)
+    curve = TrainingCurve()
+    curve.record(0, validate(x0), x0)
+    per_generation = config.timesteps // config.generations
+    started = time.perf_counter()
+    generations = 0
+    with tqdm(total=config.generations, desc=f"cma-es seed {seed}", unit="gen", file=sys.stderr,
+              disable=not progress_bar, leave=False) as bar:
+        for generation in range(config.generations):
+            candidates = np.array([search.ask() for _ in range(search.population_size)])
+            costs = candidate_costs(candidates, template, config, rng)
+            if not np.all(np.isfinite(costs)):
+                raise ValueError(f"generation {generation}: a candidate's J is not finite")
+            search.tell(list(zip(candidates, costs, strict=True)))
+            generations += 1
+            bar.update(1)
+            bar.set_postfix_str(f"J {costs.mean():.4f}, validation {curve.best_J:.4f}")
+            if generations % config.eval_every == 0 or generations == config.generations:
+                J = validate(search.mean)
+                curve.record(generations * per_generation, J, search.mean)
+                if on_validation is not None and not on_validation(generations * per_generation, J):
+                    break
+    wall = time.perf_counter() - started
+    from importlib.metadata import version
+
+    meta = {
+        "algo": GAIN_ALGO,
+        "env_id": config.env_id,
+        "env_kwargs": config.env_kwargs,
+        "readings": list(readings),
+        "frames": config.frames,
+        "weights": [float(v) for v in curve.best_weights],
+        "seed": seed,
+        "config": config.raw,
+        "jointgym_version": version("jointgym"),
+        "git_commit": git_commit(),
+        "generations": generations,
+        "timesteps": generations * per_generation,
+        "wall_time_s": wall,
+        "steps_per_second": generations * per_generation / wall if wall > 0 else None,
+        "validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
+        "paper_validation_J": paper_J,
+        "validation_J": curve.best_J,
+        "final_validation_J": curve.rows[-1][1],
+        "best_validation_J": curve.best_J,
+    }
+    run.mkdir(parents=True, exist_ok=True)
+    (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
+    (run / "eval.csv").write_text("".join(f"{steps},{J!r}\n" for steps, J in curve.rows))
+    write_json(run / META_FILE, meta)
+    plot_learning_curve(run, paper_J, label="CMA-ES search mean (validation set)")
+    return meta
