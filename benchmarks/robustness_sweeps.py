@@ -1,7 +1,7 @@
 """Robustness sweeps of issue 12, item 4: the policies fixed, the plant or its readings varied.
 
     python benchmarks/robustness_sweeps.py --task jointgym/TwoBeamField-v0 --out DIR \
-        --policy paper --policy clipped-lqg --policy ppo:SEEDS_FOLDER [--sweep mu,delay,noise,pulses]
+        --policy paper --policy clipped-lqg --policy learned:SEEDS_FOLDER [--sweep mu,delay,noise,pulses]
 
 Every point is ``jointgym evaluate`` on the standard suite (``evaluate_policies``) with one
 setting changed from the task's:
@@ -41,6 +41,7 @@ OUT_OF_RANGE = (
     "pulse:beam=1,x=0.8,amp=150,dur=0.05", "pulse:beam=2,x=0.6,amp=120,dur=0.025",
     "pulse:beam=1,x=0.25,amp=25,dur=0.08", "pulse:beam=2,x=0.5,amp=60,dur=0.1",
 )
+TRAINER_LABELS = {"ppo": "PPO", "learned": "CMA-ES"}
 SWEEPS: dict[str, tuple[str, tuple[Any, ...]]] = {
     "mu": ("plant friction coefficient mu", (0.3, 0.4, 0.5, 0.6, 0.7)),
     "delay": ("measurement delay [control periods]", (0, 1, 2, 3)),
@@ -117,6 +118,14 @@ def table(sweep: str, values: tuple, rows: list[dict[str, Any]], labels: dict[st
     return head + "\n".join(body) + "\n"
 
 
+def label_of(spec: str) -> str:
+    """A learned policy: its trainer and folder name (``PPO seeds``, ``CMA-ES seeds``); others as given."""
+    kind, _, path = spec.partition(":")
+    if kind in TRAINER_LABELS and path:
+        return f"{TRAINER_LABELS[kind]} {Path(path).name}"
+    return spec
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", required=True)
@@ -127,8 +136,7 @@ def main() -> None:
     specs = [task_policy_spec(spec, args.task) for spec in args.policy]
     if "paper" not in specs:
         specs = ["paper", *specs]
-    labels = {spec: f"PPO {Path(spec.split(':', 1)[1]).name}" if spec.startswith("ppo:") else spec
-              for spec in specs}
+    labels = {spec: label_of(spec) for spec in specs}
     args.out.mkdir(parents=True, exist_ok=True)
     for sweep in args.sweep.split(","):
         values = SWEEPS[sweep][1]

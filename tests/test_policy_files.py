@@ -15,7 +15,7 @@ import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jointgym.agents.learned import SHIPPED_POLICY_DIR
+from jointgym.agents.learned import PPO_DIR
 from jointgym.agents.trained import TrainedPolicy
 from jointgym.cli import main
 
@@ -159,11 +159,12 @@ def test_obs_stats_of_the_wrong_shape_is_refused(run, tmp_path, capsys) -> None:
     assert "obs_stats.npz: mean and var must have shape (5,)" in capsys.readouterr().err
 
 
-def test_the_shipped_policy_is_data_only() -> None:
-    """No pickle ships with the package: the folder holds the description and the weights."""
-    assert sorted(p.name for p in SHIPPED_POLICY_DIR.iterdir()) == ["policy.json", "weights.pt"]
-    policy = TrainedPolicy.load(SHIPPED_POLICY_DIR)
-    assert policy.action["kind"] == "lqr-residual" and policy.obs_stats is None
+@pytest.mark.parametrize("folder", sorted(PPO_DIR.iterdir()), ids=lambda p: p.name)
+def test_the_shipped_ppo_policies_are_data_only(folder) -> None:
+    """No pickle ships with the package: each folder holds the description and the weights."""
+    assert sorted(p.name for p in folder.iterdir()) == ["policy.json", "weights.pt"]
+    policy = TrainedPolicy.load(folder)
+    assert policy.action["kind"] == "reading-residual" and policy.obs_stats is None
 
 
 JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False)

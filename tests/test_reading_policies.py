@@ -15,11 +15,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jointgym.agents.actions import READING_KINDS, action_map_for
-from jointgym.agents.learned import POLICIES_DIR, shipped_policy_dir, task_policy_spec
+from jointgym.agents.learned import POLICIES_DIR, PPO_DIR, shipped_policy_dir, task_policy_spec
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import ASYMMETRIC_NAME, build_network
 from jointgym.agents.specs import parse_policy
-from jointgym.agents.trained import TrainedPolicy
+from jointgym.agents.trained import TrainedPolicy, load_policy
 from jointgym.cli import main
 from jointgym.envs.tasks import TASK_IDS, task_name
 from jointgym.evaluation.rollout import rollout
@@ -146,35 +146,43 @@ def test_a_description_whose_memory_disagrees_with_its_network_is_refused(field_
         TrainedPolicy.load(folder)
 
 
-def test_ppo_on_a_task_names_that_tasks_folder():
+def test_learned_and_ppo_on_a_task_name_that_tasks_folders():
     assert task_policy_spec("paper", FIELD) == "paper"
     for task in TASK_IDS:
-        folder = POLICIES_DIR / task_name(task)
-        if folder.is_dir():
-            assert task_policy_spec("ppo", task) == f"ppo:{folder}"
-            assert shipped_policy_dir(task) == folder
+        for kind, root in (("learned", POLICIES_DIR), ("ppo", PPO_DIR)):
+            folder = root / task_name(task)
+            if (folder / "policy.json").is_file():
+                assert task_policy_spec(kind, task) == f"{kind}:{folder}"
+                assert shipped_policy_dir(task, kind) == folder
+            else:
+                with pytest.raises(ValueError, match=f"no {kind} policy is shipped for {task}"):
+                    task_policy_spec(kind, task)
 
 
-SHIPPED_TASK_POLICIES = sorted(p for p in POLICIES_DIR.glob("*-v0/policy.json"))
+SHIPPED_TASK_POLICIES = sorted([*POLICIES_DIR.glob("*-v0/policy.json"), *PPO_DIR.glob("*-v0/policy.json")])
 
 
-def test_a_learned_policy_is_shipped_for_each_realistic_task():
-    names = {p.parent.name for p in SHIPPED_TASK_POLICIES}
-    assert {"TwoBeamField-v0", "TwoBeamSensors-v0"} <= names
+def test_a_learned_policy_is_shipped_for_every_task():
+    assert {p.parent.name for p in POLICIES_DIR.glob("*-v0/policy.json")} == {task_name(t) for t in TASK_IDS}
 
 
-@pytest.mark.parametrize("path", SHIPPED_TASK_POLICIES, ids=lambda p: p.parent.name)
+@pytest.mark.parametrize("path", SHIPPED_TASK_POLICIES,
+                         ids=lambda p: f"{p.parent.parent.name}/{p.parent.name}")
 def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
-    """The action of a shipped learned policy contains no clipped-LQR or clipped-LQG term, and its
+    """No shipped learned policy's action contains a clipped-LQR or clipped-LQG term (a PPO
+    action kind naming either is refused; a CMA-ES gain policy is its weights alone), and each
     description records what the issue asks for."""
     meta = json.loads(path.read_text())
-    kind = meta["action"]["kind"]
-    assert "lqr" not in kind.lower() and "lqg" not in kind.lower(), kind
-    assert not meta["action"].get("lqr_shaping", 0.0)
+    if meta.get("algo") == "cma-es":
+        assert "action" not in meta and set(meta["weights"]) - {0.0}
+    else:
+        kind = meta["action"]["kind"]
+        assert "lqr" not in kind.lower() and "lqg" not in kind.lower(), kind
+        assert not meta["action"].get("lqr_shaping", 0.0)
     for key in ("config", "seed", "timesteps", "wall_time_s", "validation_J"):
         assert key in meta, key
     assert meta["env_id"] == f"jointgym/{path.parent.name}"
-    TrainedPolicy.load(path.parent)  # loads as data
+    load_policy(path.parent)  # loads as data
 
 
 def test_privileged_features_hold_the_true_energy_mu_and_time():

@@ -65,3 +65,9 @@ def train_seeds(config: TrainConfig | Any, out: Path, seeds: list[int], jobs: in
     }
     write_json(out / SEEDS_FILE, summary)
     return summary
+
+
+def best_seed(summary: dict[str, Any]) -> int:
+    """The seed whose run scored the lowest validation J (``seeds.json``'s ``best_validation_J``;
+    the first such seed on a tie): the one to ship, chosen on the validation set."""
+    return min(summary["seeds"], key=lambda seed: summary["runs"][str(seed)]["best_validation_J"])

@@ -1,0 +1,224 @@
+"""The CMA-ES gain policy: its law, its search, its files and its place beside PPO."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from jointgym.agents.gain import (
+    K_REF,
+    GainPolicy,
+    gain_forces,
+    initial_weights,
+    load_gain_policy,
+    slip_rate_row,
+)
+from jointgym.agents.specs import parse_policy
+from jointgym.agents.trained import SeedSet, load_policy
+from jointgym.cli import main
+from jointgym.envs.tasks import task_kwargs
+from jointgym.evaluation.rollout import make_env, rollout
+from jointgym.evaluation.scenarios import parse_scenario
+from jointgym.training.config import ConfigError
+from jointgym.training.es import load_es_config, parse_es_config, train_es
+
+FIELD = "jointgym/TwoBeamField-v0"
+TINY = {"frames": 2, "population": 4, "episodes": 4, "sigma": 0.3, "generations": 3, "eval_every": 2}
+
+
+def start_policy(task: str, frames: int = 2) -> GainPolicy:
+    env = make_env(1, task_kwargs(task))
+    row, names = slip_rate_row(env)
+    env.close()
+    return GainPolicy(initial_weights(row, frames), frames, names, {})
+
+
+@pytest.mark.parametrize("task", ["jointgym/TwoBeam-v0", "jointgym/TwoBeamSensors-v0", FIELD])
+def test_the_search_starts_at_the_k_law(task):
+    """At its starting weights the gain policy is the K-law with K2 = K_REF on the task's own
+    slip-rate reading (or state): the same J on every episode."""
+    scenarios = parse_scenario("random:6", 3)
+    kwargs = task_kwargs(task)
+    gain = rollout(start_policy(task), scenarios, kwargs, seed=5).metrics["J"]
+    k_law = rollout(parse_policy(f"k-law:K2={K_REF}"), scenarios, kwargs, seed=5).metrics["J"]
+    np.testing.assert_allclose(gain, k_law, rtol=1e-9)
+
+
+def test_the_force_opposes_the_estimated_slip_and_stays_in_range():
+    rng = np.random.default_rng(0)
+    stack, weights = rng.normal(size=(200, 6)), rng.normal(size=12)
+    force = gain_forces(stack, weights, 50.0, 300.0)
+    assert force.min() >= 0.0 and force.max() <= 300.0
+    moment, rate = stack @ weights[:6], stack @ weights[6:]
+    wanted = np.clip(50.0 * moment * np.sign(rate), 0.0, 300.0)
+    np.testing.assert_allclose(force, wanted)
+    assert np.all(force[moment * rate < 0] == 0.0)
+    # one row of weights per environment: a population in one batch
+    per_env = np.repeat(weights[None], 200, axis=0)
+    np.testing.assert_array_equal(gain_forces(stack, per_env, 50.0, 300.0), force)
+
+
+def test_the_stack_restarts_with_the_episode():
+    policy = start_policy(FIELD, frames=3)
+    env = make_env(2, task_kwargs(FIELD))
+    policy.bind(env)
+    env.close()
+    observation = np.ones((2, 5))
+    _, state = policy.predict(observation, None, np.ones(2, bool))
+    _, state = policy.predict(2 * observation, state, np.zeros(2, bool))
+    assert state[:, 0, 0].tolist() == [2, 2] and state[:, 1, 0].tolist() == [1, 1]
+    _, state = policy.predict(3 * observation, state, np.array([True, False]))
+    assert state[0, :, 0].tolist() == [3, 0, 0] and state[1, :, 0].tolist() == [3, 2, 1]
+
+
+def test_a_policy_for_other_readings_is_refused():
+    policy = start_policy("jointgym/TwoBeam-v0", frames=1)
+    with pytest.raises(ValueError, match="trained on the readings"):
+        policy.bind(make_env(1, task_kwargs(FIELD)))
+    with pytest.raises(ValueError, match="obs='full'"):
+        slip_rate_row(make_env(1, {"obs": "normalized"}))
+
+
+def test_a_short_search_learns_on_two_beam(tmp_path):
+    """Ten generations move the gain well away from its K-law start, which is poor on the
+    one-mode plant (K2 = 2000 against the paper's 6000): validation J falls by over a fifth."""
+    config = parse_es_config({"jointgym/TwoBeam-v0": {**TINY, "frames": 1, "population": 8, "episodes": 8,
+                                                       "generations": 10, "eval_every": 10}})
+    meta = train_es(config, tmp_path / "run", progress_bar=False)
+    start_J = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", ndmin=2)[0, 1]
+    assert meta["validation_J"] < 0.8 * start_J
+
+
+@pytest.fixture(scope="module")
+def seeds_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cma")
+    (root / "tiny.yml").write_text(yaml.safe_dump({FIELD: TINY}))
+    assert main(["train", "--algo", "cma-es", "--config", str(root / "tiny.yml"), "--seeds", "0,1",
+                 "--out", str(root / "seeds"), "--no-progress"]) == 0
+    assert main(["train", "--algo", "cma-es", "--config", str(root / "tiny.yml"), "--seed", "0",
+                 "--out", str(root / "again"), "--no-progress"]) == 0
+    return root
+
+
+def test_seeds_give_runs_a_summary_and_reproducible_weights(seeds_run):
+    summary = json.loads((seeds_run / "seeds" / "seeds.json").read_text())
+    assert summary["seeds"] == [0, 1] and summary["algo"] == "cma-es" and summary["env_id"] == FIELD
+    zero, one, again = (json.loads((seeds_run / f / "policy.json").read_text())
+                        for f in ("seeds/seed_0", "seeds/seed_1", "again"))
+    assert zero["weights"] == again["weights"]  # the same seed twice: the same policy
+    assert zero["weights"] != one["weights"]
+    for meta in (zero, one):
+        assert meta["timesteps"] == 3 * 4 * 4 * 1000 and meta["generations"] == 3
+        curve = np.loadtxt(seeds_run / "seeds" / f"seed_{meta['seed']}" / "eval.csv", delimiter=",", ndmin=2)
+        assert meta["validation_J"] == curve[:, 1].min()
+    assert (seeds_run / "seeds" / "seed_0" / "learning_curve.png").stat().st_size > 0
+
+
+def test_the_evaluator_measures_the_validation_j_training_recorded(seeds_run):
+    run = seeds_run / "seeds" / "seed_1"
+    meta = json.loads((run / "policy.json").read_text())
+    J = rollout(load_policy(run), parse_scenario("random:16", 7), task_kwargs(FIELD)).metrics["J"].mean()
+    assert J == pytest.approx(meta["validation_J"], rel=1e-12)
+
+
+def test_learned_loads_seeds_and_ppo_refuses_a_cma_es_run(seeds_run):
+    folder = seeds_run / "seeds"
+    loaded = parse_policy(f"learned:{folder}")
+    assert isinstance(loaded, SeedSet) and loaded.seeds == (0, 1)
+    assert all(isinstance(p, GainPolicy) for p in loaded.policies)
+    for path in (folder, folder / "seed_0"):
+        with pytest.raises(ValueError, match="a cma-es run, not PPO; pass learned:"):
+            parse_policy(f"ppo:{path}")
+
+
+def test_evaluating_a_seeds_folder_reports_seed_statistics(seeds_run, tmp_path):
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--task", FIELD, "--policy", f"learned:{seeds_run / 'seeds'}", "--scenario",
+                 "random:4", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    entry = summary[f"learned:{seeds_run / 'seeds'}"]
+    per_seed = list(entry["J_per_seed"].values())
+    assert len(per_seed) == 2 and entry["J_iqm_ci95"][0] <= entry["J_iqm"] <= entry["J_iqm_ci95"][1]
+    assert min(per_seed) <= entry["J_iqm"] <= max(per_seed)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(["algo", "readings", "frames", "weights"]),
+       value=st.none() | st.booleans() | st.integers(-3, 100) | st.floats() | st.text(max_size=5)
+       | st.lists(st.floats() | st.integers(-2, 2) | st.text(max_size=3), max_size=40))
+def test_any_value_in_a_gain_policy_file_loads_or_is_one_line_naming_it(seeds_run, tmp_path, key, value):
+    folder = tmp_path / "fuzz"
+    folder.mkdir(exist_ok=True)
+    meta = json.loads((seeds_run / "again" / "policy.json").read_text())
+    meta[key] = value
+    (folder / "policy.json").write_text(json.dumps(meta))
+    try:
+        policy = load_gain_policy(folder)
+    except ValueError as error:
+        assert len(str(error).splitlines()) == 1 and "policy.json" in str(error)
+    else:
+        assert np.all(np.isfinite(policy.weights))
+
+
+@pytest.mark.parametrize(("entry", "message"), [
+    ({"frames": 0}, "'frames' must be in [1, 64]"),
+    ({"sigma": float("nan")}, "'sigma' must be a finite number"),
+    ({"population": 2.5}, "'population' must be a finite whole number"),
+    ({"lr": 1}, "'lr' is unknown; allowed: env_kwargs, frames"),
+    ({"population": 1024, "episodes": 1024}, "environments at once; at most"),
+    ({"env_kwargs": [1]}, "'env_kwargs' must be a mapping"),
+])
+def test_a_bad_config_is_one_error_naming_the_key(entry, message):
+    with pytest.raises(ConfigError) as raised:
+        parse_es_config({FIELD: entry})
+    assert message in str(raised.value)
+
+
+def test_the_shipped_config_has_every_task():
+    for task in ("jointgym/TwoBeam-v0", "jointgym/TwoBeamSensors-v0", FIELD):
+        config = load_es_config(None, task)
+        assert config.timesteps == config.generations * config.population * config.episodes * 1000
+
+
+@pytest.mark.parametrize("flag", [["--n-envs", "8"], ["--resume", "x"], ["--eval-freq", "10"]])
+def test_ppo_options_are_refused_for_cma_es(flag, tmp_path, capsys):
+    code = main(["train", "--algo", "cma-es", "--env", FIELD, *flag, "--out", str(tmp_path / "r")])
+    assert code == 2 and "is a PPO option" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_cma_es_run_is_not_overwritten_without_force(seeds_run, capsys):
+    kept = (seeds_run / "again" / "policy.json").read_text()
+    code = main(["train", "--algo", "cma-es", "--config", str(seeds_run / "tiny.yml"),
+                 "--out", str(seeds_run / "again")])
+    assert code == 2 and "already holds a run" in capsys.readouterr().err
+    assert (seeds_run / "again" / "policy.json").read_text() == kept
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), size=st.floats(0.1, 30.0))
+def test_any_gain_policy_only_takes_energy_out(seed, size):
+    """Whatever its weights, once the pulse is over the gain policy's joint never adds energy to
+    the field plant (five modes a beam, noisy late readings, actuator lag): a semi-active joint."""
+    rng = np.random.default_rng(seed)
+    policy = start_policy(FIELD, frames=3)
+    policy.weights = size * rng.normal(size=policy.weights.shape)
+    env = make_env(4, task_kwargs(FIELD))
+    policy.bind(env)
+    pulse = {"beam": 1, "x": 0.3, "amp": 40.0, "dur": 0.01}
+    observation, info = env.reset(seed=seed, options={"pulse": pulse})
+    state, energy, forces = None, [], []
+    for _ in range(120):
+        action, state = policy.predict(observation, state)
+        observation, _, _, _, info = env.step(action)
+        energy.append(info["energy"])
+        forces.append(action[:, 0])
+    env.close()
+    after_pulse = np.array(energy)[10:]
+    assert np.all(np.diff(after_pulse, axis=0) <= 1e-12 * after_pulse[:-1])
+    assert np.ptp(forces) > 0  # the law acted
