@@ -31,7 +31,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from jointgym.agents.learned import task_policy_spec  # noqa: E402
+from jointgym.agents.learned import run_algo, task_policy_spec  # noqa: E402
 from jointgym.envs.tasks import task_kwargs, task_name  # noqa: E402
 from jointgym.evaluation.evaluate import evaluate_policies  # noqa: E402
 from jointgym.evaluation.scenarios import parse_scenario, standard_suite  # noqa: E402
@@ -41,7 +41,7 @@ OUT_OF_RANGE = (
     "pulse:beam=1,x=0.8,amp=150,dur=0.05", "pulse:beam=2,x=0.6,amp=120,dur=0.025",
     "pulse:beam=1,x=0.25,amp=25,dur=0.08", "pulse:beam=2,x=0.5,amp=60,dur=0.1",
 )
-TRAINER_LABELS = {"ppo": "PPO", "learned": "CMA-ES"}
+TRAINER_LABELS = {"ppo": "PPO", "cma-es": "CMA-ES", "mixed": "learned"}
 SWEEPS: dict[str, tuple[str, tuple[Any, ...]]] = {
     "mu": ("plant friction coefficient mu", (0.3, 0.4, 0.5, 0.6, 0.7)),
     "delay": ("measurement delay [control periods]", (0, 1, 2, 3)),
@@ -121,8 +121,8 @@ def table(sweep: str, values: tuple, rows: list[dict[str, Any]], labels: dict[st
 def label_of(spec: str) -> str:
     """A learned policy: its trainer and folder name (``PPO seeds``, ``CMA-ES seeds``); others as given."""
     kind, _, path = spec.partition(":")
-    if kind in TRAINER_LABELS and path:
-        return f"{TRAINER_LABELS[kind]} {Path(path).name}"
+    if kind in ("ppo", "learned") and path:
+        return f"{TRAINER_LABELS[run_algo(Path(path))]} {Path(path).name}"
     return spec
 
 

@@ -132,7 +132,7 @@ def test_learned_loads_seeds_and_ppo_refuses_a_cma_es_run(seeds_run):
     assert isinstance(loaded, SeedSet) and loaded.seeds == (0, 1)
     assert all(isinstance(p, GainPolicy) for p in loaded.policies)
     for path in (folder, folder / "seed_0"):
-        with pytest.raises(ValueError, match="a cma-es run, not PPO; pass learned:"):
+        with pytest.raises(ValueError, match="a cma-es run, not a PPO one; pass learned:"):
             parse_policy(f"ppo:{path}")
 
 
@@ -181,11 +181,59 @@ def test_a_bad_config_is_one_error_naming_the_key(entry, message):
 
 def test_the_shipped_config_has_every_task():
     for task in ("jointgym/TwoBeam-v0", "jointgym/TwoBeamSensors-v0", FIELD):
-        config = load_es_config(None, task)
-        assert config.timesteps == config.generations * config.population * config.episodes * 1000
+        assert load_es_config(None, task).env_id == task
 
 
-@pytest.mark.parametrize("flag", [["--n-envs", "8"], ["--resume", "x"], ["--eval-freq", "10"]])
+@pytest.mark.parametrize(("task", "env_kwargs", "message"), [
+    (FIELD, {"dt": 0}, "dt"), (FIELD, {"T": -1}, "T"),
+    ("jointgym/TwoBeam-v0", {"obs": "normalized"}, "obs='full'"),  # no slip rate to read
+])
+def test_env_kwargs_the_environment_refuses_are_one_config_error(task, env_kwargs, message):
+    with pytest.raises(ConfigError, match="config env_kwargs: ") as raised:
+        parse_es_config({task: {"env_kwargs": env_kwargs}})
+    assert message in str(raised.value) and len(str(raised.value).splitlines()) == 1
+
+
+def test_timesteps_become_whole_generations_recorded_in_the_run(tmp_path):
+    (tmp_path / "tiny.yml").write_text(yaml.safe_dump({"jointgym/TwoBeam-v0": {**TINY, "frames": 1}}))
+    assert main(["train", "--algo", "cma-es", "--config", str(tmp_path / "tiny.yml"), "--timesteps", "3.1e4",
+                 "--out", str(tmp_path / "run"), "--no-progress"]) == 0  # 16000 steps a generation
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert meta["generations"] == 2 and meta["timesteps"] == 32_000 and meta["config"]["generations"] == 2
+    saved = yaml.safe_load((tmp_path / "run" / "config.yml").read_text())
+    assert saved["jointgym/TwoBeam-v0"]["generations"] == 2
+    code = main(["train", "--algo", "cma-es", "--config", str(tmp_path / "tiny.yml"), "--timesteps", "1e12",
+                 "--out", str(tmp_path / "huge")])
+    assert code == 2 and not (tmp_path / "huge").exists()
+
+
+def test_a_generation_scores_each_candidate_on_the_same_episodes():
+    """The population is scored in one batch, candidate-major: each candidate's cost is what its
+    own rollout on the generation's episodes gives (a noise-free task with one friction
+    coefficient, so the batch and the separate rollouts meet the same disturbances)."""
+    from jointgym.training.es import candidate_costs, generation_episodes
+
+    config = parse_es_config({"jointgym/TwoBeam-v0": {**TINY, "frames": 1, "population": 4, "episodes": 3}})
+    template = start_policy("jointgym/TwoBeam-v0", frames=1)
+    candidates = template.weights + 0.3 * np.random.default_rng(1).normal(size=(4, template.weights.size))
+    costs = candidate_costs(candidates, template, config, np.random.default_rng(9))
+    scenarios, mu = generation_episodes(config, np.random.default_rng(9))
+    assert mu is None
+    for candidate, cost in zip(candidates, costs, strict=True):
+        own = GainPolicy(candidate, 1, template.readings, {})
+        J = rollout(own, scenarios, config.env_kwargs).metrics["J"].mean()
+        assert cost == pytest.approx(J, rel=1e-12)
+    assert len(set(np.round(costs, 12))) == 4
+
+
+def test_a_seed_out_of_the_searchs_range_is_refused(tmp_path, capsys):
+    code = main(["train", "--algo", "cma-es", "--env", FIELD, "--seed", "-1", "--out", str(tmp_path / "r")])
+    assert code == 2 and "--seed must be a whole number in [0, 4294967295]" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("flag", [["--n-envs", "8"], ["--resume", "x"], ["--eval-freq", "10"],
+                                  ["--checkpoint-freq", "10"], ["--torch-threads", "2"]])
 def test_ppo_options_are_refused_for_cma_es(flag, tmp_path, capsys):
     code = main(["train", "--algo", "cma-es", "--env", FIELD, *flag, "--out", str(tmp_path / "r")])
     assert code == 2 and "is a PPO option" in capsys.readouterr().err

@@ -15,14 +15,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jointgym.agents.actions import READING_KINDS, action_map_for
+from jointgym.agents.gain import K_REF, gain_forces, slip_rate_row
 from jointgym.agents.learned import POLICIES_DIR, PPO_DIR, shipped_policy_dir, task_policy_spec
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import ASYMMETRIC_NAME, build_network
 from jointgym.agents.specs import parse_policy
 from jointgym.agents.trained import TrainedPolicy, load_policy
 from jointgym.cli import main
-from jointgym.envs.tasks import TASK_IDS, task_name
-from jointgym.evaluation.rollout import rollout
+from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name
+from jointgym.evaluation.rollout import make_env, rollout
 from jointgym.evaluation.scenarios import parse_scenario
 
 FIELD = "jointgym/TwoBeamField-v0"
@@ -174,7 +175,18 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
     description records what the issue asks for."""
     meta = json.loads(path.read_text())
     if meta.get("algo") == "cma-es":
-        assert "action" not in meta and set(meta["weights"]) - {0.0}
+        # its action is the gain law of its weights and nothing else: recomputed here from them
+        policy = load_policy(path.parent)
+        env = make_env(3, task_kwargs(meta["env_id"]))
+        policy.bind(env)
+        observation, _ = env.reset(seed=4)
+        env.close()
+        action, stack = policy.predict(observation, None, np.ones(3, bool))
+        row, _ = slip_rate_row(env)
+        expected = gain_forces(stack.reshape(3, -1), np.array(meta["weights"]),
+                               K_REF * env.system.r * np.linalg.norm(row), env.N_max)
+        np.testing.assert_allclose(action[:, 0], expected, rtol=1e-6)
+        assert "action" not in meta
     else:
         kind = meta["action"]["kind"]
         assert "lqr" not in kind.lower() and "lqg" not in kind.lower(), kind
@@ -183,6 +195,21 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
         assert key in meta, key
     assert meta["env_id"] == f"jointgym/{path.parent.name}"
     load_policy(path.parent)  # loads as data
+
+
+@pytest.mark.parametrize("task", TASK_IDS)
+def test_the_shipped_learned_policy_is_the_seed_best_on_validation(task):
+    """Of the five seeds kept in docs/training/cma-es/<task>/, the one shipped is the seed with the
+    lowest validation J (never chosen on the standard suite)."""
+    from jointgym.training.seeds import best_seed
+
+    seeds = Path(__file__).resolve().parent.parent / "docs" / "training" / "cma-es" / task_name(task)
+    summary = json.loads((seeds / "seeds.json").read_text())
+    assert len(summary["seeds"]) == 5
+    shipped = json.loads((POLICIES_DIR / task_name(task) / "policy.json").read_text())
+    chosen = json.loads((seeds / f"seed_{best_seed(summary)}" / "policy.json").read_text())
+    assert shipped == chosen
+    assert shipped["validation_J"] == min(run["best_validation_J"] for run in summary["runs"].values())
 
 
 def test_privileged_features_hold_the_true_energy_mu_and_time():

@@ -117,6 +117,8 @@ class GainPolicy:
     meta: dict[str, Any]
 
     def __post_init__(self) -> None:
+        if not self.readings:
+            raise ValueError("readings must name at least one observation entry")
         self.frames = check.positive_int("frames", self.frames)
         self.weights = check.finite_array("weights", self.weights)
         size = 2 * self.frames * len(self.readings)

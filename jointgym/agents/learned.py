@@ -50,10 +50,11 @@ def task_policy_spec(spec: str, task: str) -> str:
     return f"{kind}:{shipped_policy_dir(task, kind)}"
 
 
-def _algo_of(folder: Path) -> str:
+def run_algo(folder: Path) -> str:
+    """The trainer of a run folder, or of every run of a seeds folder (``mixed`` if they differ)."""
     if folder.is_dir() and (folder / SEEDS_FILE).is_file():
-        seeds = read_seeds(folder)
-        return policy_algo(seed_dir(folder, seeds[0]))
+        algos = {policy_algo(seed_dir(folder, seed)) for seed in read_seeds(folder)}
+        return algos.pop() if len(algos) == 1 else "mixed"
     return policy_algo(folder)
 
 
@@ -65,8 +66,8 @@ def load_learned_policy(path: str | None = None, kind: str = "learned") -> Any:
     folder = Path(path) if path else shipped_policy_dir(DEFAULT_TASK, kind)
     if not folder.exists():
         raise ValueError(f"{kind}:{path}: no such file or folder")
-    if kind == "ppo" and (algo := _algo_of(folder)) != "ppo":
-        raise ValueError(f"ppo:{path}: a {algo} run, not PPO; pass learned:{path}")
+    if kind == "ppo" and (algo := run_algo(folder)) != "ppo":
+        raise ValueError(f"ppo:{path}: a {algo} run, not a PPO one; pass learned:{path}")
     if folder.is_dir() and (folder / SEEDS_FILE).is_file():
         return load_seed_set(folder)
     return load_policy(folder)

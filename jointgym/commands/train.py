@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import replace
 from pathlib import Path
 
 from jointgym.commands.common import CLIError
@@ -55,11 +54,11 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    "config's only entry)")
     p.add_argument("--timesteps", type=_count, default=None, help="total timesteps, e.g. 2e5 (config)")
     p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: config)")
-    p.add_argument("--seed", type=int, default=0, help="seed of PPO and the envs (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the trainer and the envs (default 0)")
     p.add_argument("--seeds", type=_seeds, default=None, metavar="K,K,..",
                    help="one run per seed into OUT/seed_<k>/, then OUT/seeds.json (instead of --seed)")
     p.add_argument("--jobs", type=int, default=1, help="with --seeds: runs at once, in processes (1)")
-    p.add_argument("--torch-threads", type=int, default=1,
+    p.add_argument("--torch-threads", type=int, default=None,
                    help="torch threads per run (default 1: more stall small-network PPO)")
     p.add_argument("--out", default=None, help="run folder (default runs/<env>_<n>/)")
     p.add_argument("--resume", default=None, metavar="CHECKPOINT",
@@ -68,7 +67,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--force", action="store_true", help="train into a folder that already holds a run")
     p.add_argument("--eval-freq", type=int, default=None,
                    help="PPO: validation J every N steps (50000); CMA-ES: the config's eval_every")
-    p.add_argument("--checkpoint-freq", type=int, default=200_000, help="checkpoint every N steps (200000)")
+    p.add_argument("--checkpoint-freq", type=int, default=None, help="PPO: checkpoint every N steps (200000)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -145,8 +144,10 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as error:
         raise CLIError(str(error)) from None
     eval_freq = check.positive_int("eval-freq", 50_000 if args.eval_freq is None else args.eval_freq)
-    checkpoint_freq = check.positive_int("checkpoint-freq", args.checkpoint_freq)
-    torch_threads = check.positive_int("torch-threads", args.torch_threads)
+    checkpoint_freq = check.positive_int("checkpoint-freq", 200_000 if args.checkpoint_freq is None
+                                         else args.checkpoint_freq)
+    torch_threads = check.positive_int("torch-threads",
+                                       1 if args.torch_threads is None else args.torch_threads)
     jobs = check.positive_int("jobs", args.jobs)
     if args.seeds is not None and args.resume:
         raise CLIError("--seeds trains fresh runs; resume each seed's run with --resume on its own")
@@ -186,19 +187,21 @@ def run_es(args: argparse.Namespace) -> int:
     """``--algo cma-es``: the gain policy's search (:mod:`jointgym.training.es`), one run or one per
     seed; the PPO-only options are refused by name."""
     from jointgym.training.config import ConfigError
-    from jointgym.training.es import load_es_config, train_es
+    from jointgym.training.es import MAX_ES_SEED, load_es_config, train_es, with_timesteps
 
-    ppo_only = (("--n-envs", args.n_envs), ("--resume", args.resume), ("--eval-freq", args.eval_freq))
+    ppo_only = (("--n-envs", args.n_envs), ("--resume", args.resume), ("--eval-freq", args.eval_freq),
+                ("--checkpoint-freq", args.checkpoint_freq), ("--torch-threads", args.torch_threads))
     for flag, value in ppo_only:
         if value is not None:
             raise CLIError(f"{flag} is a PPO option; a CMA-ES config sets population, episodes, "
                            "eval_every")
+    for seed in [args.seed] if args.seeds is None else args.seeds:
+        if not 0 <= seed <= MAX_ES_SEED:
+            raise CLIError(f"--seed must be a whole number in [0, {MAX_ES_SEED}] for cma-es, got {seed}")
     try:
         config = load_es_config(args.config, args.env)
         if args.timesteps is not None:
-            per_generation = config.timesteps // config.generations
-            generations = max(1, round(check.positive_int("timesteps", args.timesteps) / per_generation))
-            config = replace(config, generations=generations)
+            config = with_timesteps(config, check.positive_int("timesteps", args.timesteps))
     except ConfigError as error:
         raise CLIError(str(error)) from None
     jobs = check.positive_int("jobs", args.jobs)

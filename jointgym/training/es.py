@@ -3,8 +3,9 @@
 Each generation, the ``cmaes`` library's CMA-ES (Hansen's covariance matrix adaptation, as
 Optuna's ``CmaEsSampler`` uses it) proposes ``population`` weight vectors; every one of them is
 scored on the *same* ``episodes`` fresh episodes (pulses and friction coefficients drawn from the
-task's distribution with the run's seed: common random numbers, so the ranking compares policies,
-not disturbances) by the evaluator's own rollout, all ``population x episodes`` environments in one
+task's distribution with the run's seed: common random numbers, so the ranking compares policies
+on the same disturbances; the readings' noise is drawn per environment, so it differs between
+candidates) by the evaluator's own rollout, all ``population x episodes`` environments in one
 native vector environment. A candidate's cost is its mean ``J``. Every ``eval_every`` generations
 the search mean is scored on the validation set (``random:16`` seed 7, the one PPO uses); the
 policy saved is the mean that scored best there. Neither set is the standard suite.
@@ -19,7 +20,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +43,8 @@ ES_RANGES: dict[str, tuple[type, float, float]] = {
 }
 #: the most environments one generation runs at once (population x episodes)
 MAX_BATCH = 16_384
+#: the largest seed (the ``cmaes`` library's limit)
+MAX_ES_SEED = 2**32 - 1
 
 
 @dataclass(frozen=True)
@@ -58,12 +61,13 @@ class ESConfig:
     generations: int = 300
     eval_every: int = 10
     raw: dict[str, Any] = field(default_factory=dict)
+    #: control steps of one episode (``T / dt`` of the environment ``env_kwargs`` make)
+    episode_steps: int = 1000
 
     @property
     def timesteps(self) -> int:
         """Environment steps of the whole search (the validation rollouts not counted)."""
-        steps = round(self.env_kwargs.get("T", 1.0) / self.env_kwargs.get("dt", 1e-3))
-        return self.generations * self.population * self.episodes * steps
+        return self.generations * self.population * self.episodes * self.episode_steps
 
 
 def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
@@ -98,11 +102,39 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
             raise ConfigError(f"config key {key!r} must be in [{low:g}, {high:g}], got {value!r}")
         values[key] = kind(value)
     env_kwargs = {**registered_kwargs(str(env_id)), **entry.get("env_kwargs", {})}
-    config = ESConfig(env_id=str(env_id), env_kwargs=env_kwargs, raw=dict(entry), **values)
+    config = ESConfig(env_id=str(env_id), env_kwargs=env_kwargs, raw=dict(entry),
+                      episode_steps=episode_steps(env_kwargs), **values)
     if config.population * config.episodes > MAX_BATCH:
         raise ConfigError(f"config keys 'population' x 'episodes' = {config.population * config.episodes} "
                           f"environments at once; at most {MAX_BATCH}")
     return config
+
+
+def episode_steps(env_kwargs: dict[str, Any]) -> int:
+    """Control steps of an episode of the environment ``env_kwargs`` make; ``ConfigError`` naming
+    the problem if the environment refuses them or its observation has no slip rate to read."""
+    from jointgym.evaluation.rollout import make_env
+    from jointgym.training.config import ConfigError
+
+    try:
+        probe = make_env(1, env_kwargs)
+        slip_rate_row(probe)
+        probe.close()
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"config env_kwargs: {error}") from None
+    return int(probe.max_episode_steps)
+
+
+def with_timesteps(config: ESConfig, timesteps: int) -> ESConfig:
+    """``config`` with as many whole generations as come nearest ``timesteps`` environment steps
+    (at least one; ``ConfigError`` beyond the ``generations`` range), recorded in ``raw``."""
+    from jointgym.training.config import ConfigError
+
+    generations = max(1, round(timesteps / (config.population * config.episodes * config.episode_steps)))
+    high = ES_RANGES["generations"][2]
+    if generations > high:
+        raise ConfigError(f"--timesteps {timesteps} is {generations} generations; at most {high:g}")
+    return replace(config, generations=generations, raw={**config.raw, "generations": generations})
 
 
 def load_es_config(path: str | Path | None, env_id: str | None = None) -> ESConfig:
@@ -168,15 +200,11 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     from jointgym.agents.specs import parse_policy
     from jointgym.evaluation.rollout import make_env, rollout
     from jointgym.evaluation.scenarios import parse_scenario
-    from jointgym.training.config import ConfigError
     from jointgym.training.train import VALIDATION_SEED, VALIDATION_SPEC, git_commit, plot_learning_curve
 
-    try:
-        probe = make_env(1, config.env_kwargs)
-        row, readings = slip_rate_row(probe)
-        probe.close()
-    except (TypeError, ValueError) as error:
-        raise ConfigError(f"config entry {config.env_id!r}: {error}") from None
+    probe = make_env(1, config.env_kwargs)  # the kwargs were checked with the config
+    row, readings = slip_rate_row(probe)
+    probe.close()
     x0 = initial_weights(row, config.frames)
     template = GainPolicy(x0, config.frames, readings, {})
     validation = parse_scenario(VALIDATION_SPEC, VALIDATION_SEED)
@@ -190,7 +218,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     search = CMA(mean=x0, sigma=config.sigma, population_size=config.population, seed=seed)
     curve = TrainingCurve()
     curve.record(0, validate(x0), x0)
-    per_generation = config.timesteps // config.generations
+    per_generation = config.population * config.episodes * config.episode_steps
     started = time.perf_counter()
     generations = 0
     with tqdm(total=config.generations, desc=f"cma-es seed {seed}", unit="gen", file=sys.stderr,
@@ -203,7 +231,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
             search.tell(list(zip(candidates, costs, strict=True)))
             generations += 1
             bar.update(1)
-            bar.set_postfix_str(f"J {costs.mean():.4f}, validation {curve.best_J:.4f}")
+            bar.set_postfix_str(f"J {costs.mean():.4f}, best validation {curve.best_J:.4f}")
             if generations % config.eval_every == 0 or generations == config.generations:
                 J = validate(search.mean)
                 curve.record(generations * per_generation, J, search.mean)
