@@ -132,8 +132,9 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
     for k, label in enumerate(policies):
         values = [ratios[task].get(label, np.nan) for task in ratios]
         offset = (k - len(policies) / 2 + 0.5) * width
-        bars = ax.bar(np.arange(len(ratios)) + offset, values, width, label=label)
-        if label == "clipped-lqr":
+        color = plt.get_cmap("tab20")(k % 20)  # more policies than the default cycle's 10 colours
+        bars = ax.bar(np.arange(len(ratios)) + offset, values, width, label=label, color=color)
+        if label.startswith("clipped-lqr"):
             for bar, task in zip(bars, ratios, strict=True):
                 if task_kwargs(task).get("obs") == "sensors":
                     bar.set_hatch("//")

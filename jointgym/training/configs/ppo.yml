@@ -2,7 +2,7 @@
 # `jointgym train` reads this file by default; rl-baselines3-zoo too (`python -m rl_zoo3.train --algo ppo
 # --env jointgym/TwoBeam-normalized-v0 --gym-packages jointgym --conf-file THIS`). The id sets
 # obs="normalized" itself, so the zoo's evaluation env (built without env_kwargs) matches.
-# The shipped policy: a learned residual on the clipped-LQR force (README, "Training PPO").
+# A learned residual on the clipped-LQR force (README, "PPO"), shipped until the CMA-ES gain replaced it.
 jointgym/TwoBeam-normalized-v0:
   n_timesteps: !!float 1e6
   policy: MlpPolicy

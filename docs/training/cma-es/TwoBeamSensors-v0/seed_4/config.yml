@@ -1,0 +1,7 @@
+jointgym/TwoBeamSensors-v0:
+  frames: 8
+  population: 32
+  episodes: 32
+  sigma: 0.3
+  generations: 150
+  eval_every: 10
