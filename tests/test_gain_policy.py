@@ -169,7 +169,7 @@ def test_any_value_in_a_gain_policy_file_loads_or_is_one_line_naming_it(seeds_ru
     ({"frames": 0}, "'frames' must be in [1, 64]"),
     ({"sigma": float("nan")}, "'sigma' must be a finite number"),
     ({"population": 2.5}, "'population' must be a finite whole number"),
-    ({"lr": 1}, "'lr' is unknown; allowed: env_kwargs, frames"),
+    ({"lr": 1}, "'lr' is unknown; allowed: env_kwargs, common_noise, frames"),
     ({"population": 1024, "episodes": 1024}, "environments at once; at most"),
     ({"env_kwargs": [1]}, "'env_kwargs' must be a mapping"),
 ])
@@ -270,3 +270,20 @@ def test_any_gain_policy_only_takes_energy_out(seed, size):
     after_pulse = np.array(energy)[10:]
     assert np.all(np.diff(after_pulse, axis=0) <= 1e-12 * after_pulse[:-1])
     assert np.ptp(forces) > 0  # the law acted
+
+
+def test_common_noise_gives_identical_candidates_identical_costs():
+    """With ``common_noise`` every candidate's copy of an episode reads the same noise, so equal
+    weights score equal costs; the environment's own noise, drawn per environment, does not."""
+    from jointgym.training.es import candidate_costs
+
+    entry = {**TINY, "population": 4, "episodes": 2}
+    template = start_policy(FIELD)
+    same = np.repeat(template.weights[None], 4, axis=0)
+    shared = candidate_costs(same, template, parse_es_config({FIELD: {**entry, "common_noise": True}}),
+                             np.random.default_rng(3))
+    assert np.ptp(shared) == 0.0
+    own = candidate_costs(same, template, parse_es_config({FIELD: entry}), np.random.default_rng(3))
+    assert np.ptp(own) > 0.0
+    with pytest.raises(ConfigError, match="'common_noise' must be true or false"):
+        parse_es_config({FIELD: {"common_noise": 1}})

@@ -60,6 +60,9 @@ class ESConfig:
     sigma: float = 0.3
     generations: int = 300
     eval_every: int = 10
+    #: the readings' noise drawn once per episode and step and shared by every candidate (the
+    #: same statistics as the task's; the environment itself draws it per environment)
+    common_noise: bool = False
     raw: dict[str, Any] = field(default_factory=dict)
     #: control steps of one episode (``T / dt`` of the environment ``env_kwargs`` make)
     episode_steps: int = 1000
@@ -92,8 +95,14 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
             if not isinstance(value, dict):
                 raise ConfigError(f"config key 'env_kwargs' must be a mapping, got {value!r}")
             continue
+        if key == "common_noise":
+            if not isinstance(value, bool):
+                raise ConfigError(f"config key 'common_noise' must be true or false, got {value!r}")
+            values[key] = value
+            continue
         if key not in ES_RANGES:
-            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, {', '.join(ES_RANGES)}")
+            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, common_noise, "
+                              f"{', '.join(ES_RANGES)}")
         kind, low, high = ES_RANGES[key]
         if not finite_number(value) or (kind is int and float(value) != int(value)):
             raise ConfigError(f"config key {key!r} must be a finite {'whole ' if kind is int else ''}number, "
@@ -164,11 +173,35 @@ def candidate_costs(candidates: np.ndarray, template: GainPolicy, config: ESConf
 
     scenarios, mu = generation_episodes(config, rng)
     n = len(candidates)
-    batch = GainPolicy(np.repeat(candidates, config.episodes, axis=0), template.frames, template.readings,
-                       template.meta)
-    result = rollout(batch, scenarios * n, config.env_kwargs, seed=int(rng.integers(2**31)),
+    batch: Any = GainPolicy(np.repeat(candidates, config.episodes, axis=0), template.frames,
+                            template.readings, template.meta)
+    env_kwargs = config.env_kwargs
+    noise = float(env_kwargs.get("obs_noise", 0.0))
+    if config.common_noise and noise:
+        batch = CommonNoise(batch, noise, config.episodes, np.random.default_rng(int(rng.integers(2**31))))
+        env_kwargs = {**env_kwargs, "obs_noise": 0.0}
+    result = rollout(batch, scenarios * n, env_kwargs, seed=int(rng.integers(2**31)),
                      mu=None if mu is None else mu * n)
     return result.metrics["J"].reshape(n, config.episodes).mean(axis=1)
+
+
+class CommonNoise:
+    """Training only: a population's policy reading a noise-free environment, with the task's
+    reading noise (Gaussian, ``noise`` in observation units, as the environment adds it) drawn
+    once per episode and step and added to every candidate's copy of that episode."""
+
+    def __init__(self, policy: Any, noise: float, episodes: int, rng: np.random.Generator) -> None:
+        self.policy, self.noise, self.episodes, self.rng = policy, noise, episodes, rng
+        self.env_kwargs = policy.env_kwargs
+
+    def bind(self, env: Any) -> None:
+        self.policy.bind(env)
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        draw = self.rng.normal(0.0, self.noise, size=(self.episodes, observation.shape[1]))
+        noisy = (observation + np.tile(draw, (len(observation) // self.episodes, 1))).astype(np.float32)
+        return self.policy.predict(noisy, state, episode_start, deterministic)
 
 
 class TrainingCurve:
