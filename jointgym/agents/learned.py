@@ -53,7 +53,11 @@ def task_policy_spec(spec: str, task: str) -> str:
 def run_algo(folder: Path) -> str:
     """The trainer of a run folder, or of every run of a seeds folder (``mixed`` if they differ)."""
     if folder.is_dir() and (folder / SEEDS_FILE).is_file():
-        algos = {policy_algo(seed_dir(folder, seed)) for seed in read_seeds(folder)}
+        runs = [seed_dir(folder, seed) for seed in read_seeds(folder)]
+        for run in runs:
+            if not run.is_dir():
+                raise ValueError(f"{run}: missing (listed in {folder / SEEDS_FILE})")
+        algos = {policy_algo(run) for run in runs}
         return algos.pop() if len(algos) == 1 else "mixed"
     return policy_algo(folder)
 
