@@ -21,6 +21,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -271,8 +272,6 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
                 if on_validation is not None and not on_validation(generations * per_generation, J):
                     break
     wall = time.perf_counter() - started
-    from importlib.metadata import version
-
     meta = {
         "algo": GAIN_ALGO,
         "env_id": config.env_id,
