@@ -128,6 +128,15 @@ def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
     return run_dir
 
 
+def _print_seeds(summary: dict, run_dir: Path, validation_key: str) -> None:
+    """One line per seed of a ``seeds.json`` summary (its ``validation_key`` J), then the total."""
+    for seed in summary["seeds"]:
+        entry = summary["runs"][str(seed)]
+        print(f"seed {seed}: {entry['timesteps']} steps in {entry['wall_time_s']:.0f} s, "
+              f"validation J = {entry[validation_key]:.4f}")
+    print(f"trained {len(summary['seeds'])} seeds in {summary['wall_time_s']:.0f} s -> {run_dir}/seeds.json")
+
+
 def run(args: argparse.Namespace) -> int:
     from jointgym.training.config import ConfigError, check_rollout, load_config
     from jointgym.training.train import TrainingError, train
@@ -165,12 +174,7 @@ def run(args: argparse.Namespace) -> int:
 
             run_dir.mkdir(parents=True, exist_ok=True)
             summary = train_seeds(config, run_dir, args.seeds, jobs, **options)
-            for seed in args.seeds:
-                entry = summary["runs"][str(seed)]
-                print(f"seed {seed}: {entry['timesteps']} steps in {entry['wall_time_s']:.0f} s, "
-                      f"validation J = {entry['final_validation_J']:.4f}")
-            print(f"trained {len(args.seeds)} seeds in {summary['wall_time_s']:.0f} s "
-                  f"-> {run_dir}/seeds.json")
+            _print_seeds(summary, run_dir, "final_validation_J")
             return 0
         meta = train(config, run_dir, seed=args.seed, resume=resume, **options)
     except (ConfigError, TrainingError) as error:
@@ -215,12 +219,7 @@ def run_es(args: argparse.Namespace) -> int:
 
             run_dir.mkdir(parents=True, exist_ok=True)
             summary = train_seeds(config, run_dir, args.seeds, jobs, trainer=train_es, **options)
-            for seed in args.seeds:
-                entry = summary["runs"][str(seed)]
-                print(f"seed {seed}: {entry['timesteps']} steps in {entry['wall_time_s']:.0f} s, "
-                      f"validation J = {entry['best_validation_J']:.4f}")
-            print(f"trained {len(args.seeds)} seeds in {summary['wall_time_s']:.0f} s "
-                  f"-> {run_dir}/seeds.json")
+            _print_seeds(summary, run_dir, "best_validation_J")  # the saved policy is the best one
             return 0
         meta = train_es(config, run_dir, seed=args.seed, **options)
     except (ConfigError, ValueError) as error:
