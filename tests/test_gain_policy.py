@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -31,20 +32,21 @@ FIELD = "jointgym/TwoBeamField-v0"
 TINY = {"frames": 2, "population": 4, "episodes": 4, "sigma": 0.3, "generations": 3, "eval_every": 2}
 
 
-def start_policy(task: str, frames: int = 2) -> GainPolicy:
+def start_policy(task: str, frames: int = 2, filters: tuple[float, ...] = ()) -> GainPolicy:
     env = make_env(1, task_kwargs(task))
     row, names = slip_rate_row(env)
     env.close()
-    return GainPolicy(initial_weights(row, frames), frames, names, {})
+    return GainPolicy(initial_weights(row, frames, len(filters)), frames, names, {}, filters)
 
 
-@pytest.mark.parametrize("task", ["jointgym/TwoBeam-v0", "jointgym/TwoBeamSensors-v0", FIELD])
-def test_the_search_starts_at_the_k_law(task):
+@pytest.mark.parametrize(("task", "filters"), [
+    ("jointgym/TwoBeam-v0", ()), ("jointgym/TwoBeamSensors-v0", ()), (FIELD, ()), (FIELD, (2.0, 30.0))])
+def test_the_search_starts_at_the_k_law(task, filters):
     """At its starting weights the gain policy is the K-law with K2 = K_REF on the task's own
-    slip-rate reading (or state): the same J on every episode."""
+    slip-rate reading (or state): the same J on every episode, with or without a filter bank."""
     scenarios = parse_scenario("random:6", 3)
     kwargs = task_kwargs(task)
-    gain = rollout(start_policy(task), scenarios, kwargs, seed=5).metrics["J"]
+    gain = rollout(start_policy(task, filters=filters), scenarios, kwargs, seed=5).metrics["J"]
     k_law = rollout(parse_policy(f"k-law:K2={K_REF}"), scenarios, kwargs, seed=5).metrics["J"]
     np.testing.assert_allclose(gain, k_law, rtol=1e-9)
 
@@ -74,6 +76,31 @@ def test_the_stack_restarts_with_the_episode():
     assert state[:, 0, 0].tolist() == [2, 2] and state[:, 1, 0].tolist() == [1, 1]
     _, state = policy.predict(3 * observation, state, np.array([True, False]))
     assert state[0, :, 0].tolist() == [3, 0, 0] and state[1, :, 0].tolist() == [3, 2, 1]
+
+
+def test_the_filter_bank_is_first_order_low_pass_from_the_episode_start():
+    """A constant reading y from the first step gives ``(1 - a^t) y`` after t readings,
+    ``a = exp(-1 / tau)``; a sinusoid well above ``1 / tau`` comes out a quarter period late (in
+    phase with its integral) with the gain ``(1 - a) / (1 - a e^{-i w})``."""
+    policy = start_policy(FIELD, frames=2, filters=(4.0, 50.0))
+    env = make_env(2, task_kwargs(FIELD))
+    policy.bind(env)
+    env.close()
+    keep = np.exp(-1.0 / np.array([4.0, 50.0]))
+    state = None
+    for t in range(1, 31):
+        _, state = policy.predict(np.full((2, 5), 3.0), state, np.full(2, t == 1))
+        np.testing.assert_allclose(state[:, 2:, 0], np.tile(3.0 * (1 - keep**t), (2, 1)), rtol=1e-12)
+    omega, state = 2 * np.pi / 40, None  # 40 control periods a cycle, tau = 50
+    for t in range(2000):
+        _, state = policy.predict(np.full((1, 5), np.sin(omega * t)), state, np.array([t == 0]))
+    gain = (1 - keep[1]) / (1 - keep[1] * np.exp(-1j * omega))
+    assert state[0, 3, 0] == pytest.approx(abs(gain) * np.sin(omega * 1999 + np.angle(gain)), abs=1e-9)
+    assert abs(np.angle(gain) + np.pi / 2) < np.radians(15)  # nearly a quarter period late
+    with pytest.raises(ValueError, match=r"at most 16 time constants in \[0.5, 100000\] control periods"):
+        GainPolicy(policy.weights, 2, policy.readings, {}, (0.1,))
+    with pytest.raises(ConfigError, match="config key 'filters': filters must be a list"):
+        parse_es_config({FIELD: {"filters": [1, "x"]}})
 
 
 def test_a_policy_for_other_readings_is_refused():
@@ -122,8 +149,33 @@ def test_seeds_give_runs_a_summary_and_reproducible_weights(seeds_run):
 def test_the_evaluator_measures_the_validation_j_training_recorded(seeds_run):
     run = seeds_run / "seeds" / "seed_1"
     meta = json.loads((run / "policy.json").read_text())
+    assert meta["validation_set"] == "random:16 seed 7"
     J = rollout(load_policy(run), parse_scenario("random:16", 7), task_kwargs(FIELD)).metrics["J"].mean()
     assert J == pytest.approx(meta["validation_J"], rel=1e-12)
+
+
+def test_restarts_search_again_from_the_start_and_the_best_validated_mean_is_kept(tmp_path):
+    """Two restarts of two generations: the means are validated at the start, at the end of
+    each search and on ``eval_every``; the run keeps the best of them, on a validation set of
+    ``validation_episodes`` episodes, which the evaluator reproduces."""
+    config = parse_es_config({FIELD: {**TINY, "generations": 4, "restarts": 2, "eval_every": 3,
+                                      "validation_episodes": 5}})
+    seen: dict[int, float] = {}
+    meta = train_es(config, tmp_path / "run", seed=4, progress_bar=False,
+                    on_validation=lambda steps, J: seen.update({steps: J}) or True)
+    per_generation = 4 * 4 * 1000
+    assert list(seen) == [2 * per_generation, 3 * per_generation, 4 * per_generation]
+    curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", ndmin=2)
+    assert curve[:, 0].tolist() == [0, *seen] and meta["validation_J"] == curve[:, 1].min()
+    assert meta["validation_set"] == "random:5 seed 7" and meta["config"]["restarts"] == 2
+    J = rollout(load_policy(tmp_path / "run"), parse_scenario("random:5", 7), task_kwargs(FIELD)).metrics["J"]
+    assert J.mean() == pytest.approx(meta["validation_J"], rel=1e-12)
+    # one search of four generations: the same as the first restart after two, not after four
+    once: dict[int, float] = {}
+    train_es(replace(config, restarts=1, eval_every=2), tmp_path / "one", seed=4, progress_bar=False,
+             on_validation=lambda steps, J: once.update({steps: J}) or True)
+    assert once[2 * per_generation] == seen[2 * per_generation]
+    assert once[4 * per_generation] != seen[4 * per_generation]
 
 
 def test_learned_loads_seeds_and_ppo_refuses_a_cma_es_run(seeds_run):
@@ -148,7 +200,7 @@ def test_evaluating_a_seeds_folder_reports_seed_statistics(seeds_run, tmp_path):
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(key=st.sampled_from(["algo", "readings", "frames", "weights"]),
+@given(key=st.sampled_from(["algo", "readings", "frames", "filters", "weights"]),
        value=st.none() | st.booleans() | st.integers(-3, 100) | st.floats() | st.text(max_size=5)
        | st.lists(st.floats() | st.integers(-2, 2) | st.text(max_size=3), max_size=40))
 def test_any_value_in_a_gain_policy_file_loads_or_is_one_line_naming_it(seeds_run, tmp_path, key, value):
@@ -169,8 +221,10 @@ def test_any_value_in_a_gain_policy_file_loads_or_is_one_line_naming_it(seeds_ru
     ({"frames": 0}, "'frames' must be in [1, 64]"),
     ({"sigma": float("nan")}, "'sigma' must be a finite number"),
     ({"population": 2.5}, "'population' must be a finite whole number"),
-    ({"lr": 1}, "'lr' is unknown; allowed: env_kwargs, common_noise, frames"),
+    ({"lr": 1}, "'lr' is unknown; allowed: env_kwargs, common_noise, filters, frames"),
     ({"population": 1024, "episodes": 1024}, "environments at once; at most"),
+    ({"restarts": 0}, "'restarts' must be in [1, 100]"),
+    ({"validation_episodes": 2000}, "'validation_episodes' must be in [1, 1024]"),
     ({"env_kwargs": [1]}, "'env_kwargs' must be a mapping"),
 ])
 def test_a_bad_config_is_one_error_naming_the_key(entry, message):

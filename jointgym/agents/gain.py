@@ -1,7 +1,15 @@
 """A learned semi-active gain on a task's recent readings (``jointgym train --algo cma-es``).
 
 The policy reads the stack of the last ``frames`` observations of its task,
-``z = [y_t, y_{t-1}, ..., y_{t-k+1}]`` (zeros before the episode's first reading), and sets
+``y_t, y_{t-1}, ..., y_{t-k+1}`` (zeros before the episode's first reading), and, for each time
+constant ``tau_j`` of ``filters`` [control periods], the readings low-passed since the episode began,
+
+    f_j <- a_j f_j + (1 - a_j) y_t,    a_j = exp(-1 / tau_j),    f_j = 0 before the first reading
+
+(a first-order filter bank, a memory slower than the frames: for a mode well above ``1 / tau_j``
+it turns an accelerometer's reading into one nearly in phase with the mode's velocity; on Field it
+did not lower the cost, ``docs/training/cma-es.md``). With ``z`` the frames and the filters'
+outputs side by side, it sets
 
     N = clip( G (w . z) sgn(u . z), 0, N_max )                                    [N]
 
@@ -42,6 +50,9 @@ GAIN_ALGO = "cma-es"
 #: the most stacked observations and readings of one observation a policy file may describe
 MAX_FRAMES = 64
 MAX_READINGS = 64
+#: the most filters, and the range of their time constants [control periods]
+MAX_FILTERS = 16
+FILTER_RANGE = (0.5, 1.0e5)
 
 
 def slip_rate_row(env: Any) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -67,9 +78,22 @@ def slip_rate_row(env: Any) -> tuple[np.ndarray, tuple[str, ...]]:
     return row, names
 
 
-def initial_weights(row: np.ndarray, frames: int) -> np.ndarray:
-    """``[w, u]`` of the K-law with ``K2 = K_REF``: ``c / |c|`` on the newest frame, twice."""
-    newest = np.zeros(frames * len(row))
+def check_filters(filters: Any) -> tuple[float, ...]:
+    """The filters' time constants [control periods] as a tuple; ``ValueError`` naming the allowed
+    count and range otherwise."""
+    low, high = FILTER_RANGE
+    if (not isinstance(filters, (list, tuple)) or len(filters) > MAX_FILTERS
+            or not all(not isinstance(tau, bool) and isinstance(tau, (int, float)) and low <= tau <= high
+                       for tau in filters)):
+        raise ValueError(f"filters must be a list of at most {MAX_FILTERS} time constants in "
+                         f"[{low:g}, {high:g}] control periods, got {filters!r}")
+    return tuple(float(tau) for tau in filters)
+
+
+def initial_weights(row: np.ndarray, frames: int, filters: int = 0) -> np.ndarray:
+    """``[w, u]`` of the K-law with ``K2 = K_REF``: ``c / |c|`` on the newest frame, twice (zero
+    on the older frames and on the ``filters`` filters' outputs)."""
+    newest = np.zeros((frames + filters) * len(row))
     newest[: len(row)] = row / np.linalg.norm(row)
     return np.concatenate((newest, newest))
 
@@ -85,18 +109,23 @@ def gain_forces(stack: np.ndarray, weights: np.ndarray, force_per_unit: float, N
 
 
 def push_frame(stack: np.ndarray | None, observation: np.ndarray, frames: int,
-               episode_start: np.ndarray | None = None) -> np.ndarray:
-    """A new stack (n, k, q) with ``observation`` (n, q) as its newest frame; rows with
+               episode_start: np.ndarray | None = None, filters: tuple[float, ...] = ()) -> np.ndarray:
+    """The new memory (n, k + m, q): the ``k = frames`` newest observations, ``observation`` (n, q)
+    first, then the ``m`` filters' outputs (module docstring) updated with it; rows with
     ``episode_start`` forget their past first (``stack`` None: every row starts)."""
     n, q = observation.shape
-    if stack is None or stack.shape != (n, frames, q):
-        stack = np.zeros((n, frames, q))
+    rows = frames + len(filters)
+    if stack is None or stack.shape != (n, rows, q):
+        stack = np.zeros((n, rows, q))
     else:
         stack = stack.copy()
         if episode_start is not None:
             stack[np.asarray(episode_start, dtype=bool)] = 0.0
-    stack[:, 1:] = stack[:, :-1].copy()
+    stack[:, 1:frames] = stack[:, : frames - 1].copy()
     stack[:, 0] = observation
+    if filters:
+        keep = np.exp(-1.0 / np.asarray(filters))[None, :, None]
+        stack[:, frames:] = keep * stack[:, frames:] + (1.0 - keep) * observation[:, None, :]
     return stack
 
 
@@ -109,22 +138,25 @@ class GainPolicy:
     :param frames: observations stacked (>= 1)
     :param readings: the names of the observation's entries it was trained on
     :param meta: the run's ``policy.json`` without its weights (env id, config, seed, ...)
+    :param filters: the filter bank's time constants [control periods] (none: frames only)
     """
 
     weights: np.ndarray
     frames: int
     readings: tuple[str, ...]
     meta: dict[str, Any]
+    filters: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.readings:
             raise ValueError("readings must name at least one observation entry")
         self.frames = check.positive_int("frames", self.frames)
+        self.filters = check_filters(self.filters)
         self.weights = check.finite_array("weights", self.weights)
-        size = 2 * self.frames * len(self.readings)
+        size = 2 * (self.frames + len(self.filters)) * len(self.readings)
         if self.weights.ndim not in (1, 2) or self.weights.shape[-1] != size:
-            raise ValueError(f"weights must have 2 frames readings = {size} entries (or one such row per "
-                             f"environment), got shape {self.weights.shape}")
+            raise ValueError(f"weights must have 2 (frames + filters) readings = {size} entries (or one "
+                             f"such row per environment), got shape {self.weights.shape}")
         self.env_kwargs: dict[str, Any] = {"obs": "full" if self.readings[0].startswith("x[") else "sensors"}
         self.force_per_unit: float | None = None
         self.N_max = np.inf
@@ -152,7 +184,7 @@ class GainPolicy:
         if observation.shape[1] != len(self.readings):
             raise ValueError(f"observation has {observation.shape[1]} entries, the policy reads "
                              f"{len(self.readings)}")
-        stack = push_frame(state, observation, self.frames, episode_start)
+        stack = push_frame(state, observation, self.frames, episode_start, self.filters)
         force = gain_forces(stack.reshape(len(stack), -1), self.weights, self.force_per_unit, self.N_max)
         return as_action(force, single), stack
 
@@ -176,12 +208,16 @@ def load_gain_policy(folder: Path) -> GainPolicy:
     frames = meta.get("frames")
     if isinstance(frames, bool) or not isinstance(frames, int) or not 1 <= frames <= MAX_FRAMES:
         raise ValueError(f"{where}key 'frames' must be a whole number in 1..{MAX_FRAMES}, got {frames!r}")
+    try:
+        filters = check_filters(meta.get("filters", []))
+    except ValueError as error:
+        raise ValueError(f"{where}key 'filters': {error}") from None
     weights = meta.get("weights")
-    size = 2 * frames * len(readings)
+    size = 2 * (frames + len(filters)) * len(readings)
     if (not isinstance(weights, list) or len(weights) != size
             or not all(not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
                        for v in weights)):
         raise ValueError(f"{where}key 'weights' must be a list of {size} finite numbers "
-                         f"(2 x frames x readings)")
+                         f"(2 x (frames + filters) x readings)")
     body = {key: value for key, value in meta.items() if key != "weights"}
-    return GainPolicy(np.array(weights, dtype=float), frames, tuple(readings), body)
+    return GainPolicy(np.array(weights, dtype=float), frames, tuple(readings), body, filters)

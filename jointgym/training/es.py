@@ -6,8 +6,9 @@ scored on the *same* ``episodes`` fresh episodes (pulses and friction coefficien
 task's distribution with the run's seed: common random numbers, so the ranking compares policies
 on the same disturbances; the readings' noise is drawn per environment, so it differs between
 candidates) by the evaluator's own rollout, all ``population x episodes`` environments in one
-native vector environment. A candidate's cost is its mean ``J``. Every ``eval_every`` generations
-the search mean is scored on the validation set (``random:16`` seed 7, the one PPO uses); the
+native vector environment. A candidate's cost is its mean ``J``. Every ``eval_every`` generations,
+and at the end of each of ``restarts`` independent searches, the search mean is scored on the
+validation set (``random:<validation_episodes>`` seed 7; 16 episodes is the set PPO uses); the
 policy saved is the mean that scored best there. Neither set is the standard suite.
 
 A run folder holds ``policy.json`` (the policy's weights and description: env id and kwargs,
@@ -28,7 +29,14 @@ from typing import Any
 import numpy as np
 import yaml
 
-from jointgym.agents.gain import GAIN_ALGO, MAX_FRAMES, GainPolicy, initial_weights, slip_rate_row
+from jointgym.agents.gain import (
+    GAIN_ALGO,
+    MAX_FRAMES,
+    GainPolicy,
+    check_filters,
+    initial_weights,
+    slip_rate_row,
+)
 from jointgym.agents.trained import META_FILE, finite_number
 from jointgym.outfiles import write_json
 
@@ -41,6 +49,8 @@ ES_RANGES: dict[str, tuple[type, float, float]] = {
     "sigma": (float, 1e-6, 10.0),
     "generations": (int, 1, 100_000),
     "eval_every": (int, 1, 100_000),
+    "restarts": (int, 1, 100),
+    "validation_episodes": (int, 1, 1024),
 }
 #: the most environments one generation runs at once (population x episodes)
 MAX_BATCH = 16_384
@@ -61,9 +71,16 @@ class ESConfig:
     sigma: float = 0.3
     generations: int = 300
     eval_every: int = 10
+    #: independent searches from the start, ``generations / restarts`` each, one after another;
+    #: the run keeps the best validated mean of all of them
+    restarts: int = 1
+    #: episodes of the validation set (``random:<n>`` seed 7; 16 is PPO's validation set)
+    validation_episodes: int = 16
     #: the readings' noise drawn once per episode and step and shared by every candidate (the
     #: same statistics as the task's; the environment itself draws it per environment)
     common_noise: bool = False
+    #: the policy's filter bank, time constants [control periods] (:mod:`jointgym.agents.gain`)
+    filters: tuple[float, ...] = ()
     raw: dict[str, Any] = field(default_factory=dict)
     #: control steps of one episode (``T / dt`` of the environment ``env_kwargs`` make)
     episode_steps: int = 1000
@@ -98,11 +115,17 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
             continue
         if key == "common_noise":
             if not isinstance(value, bool):
-                raise ConfigError(f"config key 'common_noise' must be true or false, got {value!r}")
+                raise ConfigError(f"config key {key!r} must be true or false, got {value!r}")
             values[key] = value
             continue
+        if key == "filters":
+            try:
+                values[key] = check_filters(value)
+            except ValueError as error:
+                raise ConfigError(f"config key 'filters': {error}") from None
+            continue
         if key not in ES_RANGES:
-            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, common_noise, "
+            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, common_noise, filters, "
                               f"{', '.join(ES_RANGES)}")
         kind, low, high = ES_RANGES[key]
         if not finite_number(value) or (kind is int and float(value) != int(value)):
@@ -175,7 +198,7 @@ def candidate_costs(candidates: np.ndarray, template: GainPolicy, config: ESConf
     scenarios, mu = generation_episodes(config, rng)
     n = len(candidates)
     batch: Any = GainPolicy(np.repeat(candidates, config.episodes, axis=0), template.frames,
-                            template.readings, template.meta)
+                            template.readings, template.meta, template.filters)
     env_kwargs = config.env_kwargs
     noise = float(env_kwargs.get("obs_noise", 0.0))
     if config.common_noise and noise:
@@ -234,22 +257,25 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     from jointgym.agents.specs import parse_policy
     from jointgym.evaluation.rollout import make_env, rollout
     from jointgym.evaluation.scenarios import parse_scenario
-    from jointgym.training.train import VALIDATION_SEED, VALIDATION_SPEC, git_commit, plot_learning_curve
+    from jointgym.training.train import VALIDATION_SEED, git_commit, plot_learning_curve
 
     probe = make_env(1, config.env_kwargs)  # the kwargs were checked with the config
     row, readings = slip_rate_row(probe)
     probe.close()
-    x0 = initial_weights(row, config.frames)
-    template = GainPolicy(x0, config.frames, readings, {})
-    validation = parse_scenario(VALIDATION_SPEC, VALIDATION_SEED)
+    x0 = initial_weights(row, config.frames, len(config.filters))
+    template = GainPolicy(x0, config.frames, readings, {}, config.filters)
+    validation_spec = f"random:{config.validation_episodes}"
+    validation = parse_scenario(validation_spec, VALIDATION_SEED)
 
     def validate(weights: np.ndarray) -> float:
-        policy = GainPolicy(weights, config.frames, readings, {})
+        policy = GainPolicy(weights, config.frames, readings, {}, config.filters)
         return float(rollout(policy, validation, config.env_kwargs).metrics["J"].mean())
 
     paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
     rng = np.random.default_rng(seed)
-    search = CMA(mean=x0, sigma=config.sigma, population_size=config.population, seed=seed)
+    # restart r begins at generation floor(r G / R) with a fresh search (restart 0 seeded by seed)
+    restart_at = {config.generations * r // config.restarts: r for r in range(config.restarts)}
+    restart_ends = {start - 1 for start in restart_at if start > 0} | {config.generations - 1}
     curve = TrainingCurve()
     curve.record(0, validate(x0), x0)
     per_generation = config.population * config.episodes * config.episode_steps
@@ -258,6 +284,10 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     with tqdm(total=config.generations, desc=f"cma-es seed {seed}", unit="gen", file=sys.stderr,
               disable=not progress_bar, leave=False) as bar:
         for generation in range(config.generations):
+            if generation in restart_at:
+                r = restart_at[generation]
+                search = CMA(mean=x0, sigma=config.sigma, population_size=config.population,
+                             seed=seed if r == 0 else int(np.random.default_rng([seed, r]).integers(2**32)))
             candidates = np.array([search.ask() for _ in range(search.population_size)])
             costs = candidate_costs(candidates, template, config, rng)
             if not np.all(np.isfinite(costs)):
@@ -266,7 +296,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
             generations += 1
             bar.update(1)
             bar.set_postfix_str(f"J {costs.mean():.4f}, best validation {curve.best_J:.4f}")
-            if generations % config.eval_every == 0 or generations == config.generations:
+            if generations % config.eval_every == 0 or generation in restart_ends:
                 J = validate(search.mean)
                 curve.record(generations * per_generation, J, search.mean)
                 if on_validation is not None and not on_validation(generations * per_generation, J):
@@ -278,6 +308,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
         "env_kwargs": config.env_kwargs,
         "readings": list(readings),
         "frames": config.frames,
+        "filters": list(config.filters),
         "weights": [float(v) for v in curve.best_weights],
         "seed": seed,
         "config": config.raw,
@@ -287,7 +318,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
         "timesteps": generations * per_generation,
         "wall_time_s": wall,
         "steps_per_second": generations * per_generation / wall if wall > 0 else None,
-        "validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
+        "validation_set": f"{validation_spec} seed {VALIDATION_SEED}",
         "paper_validation_J": paper_J,
         "validation_J": curve.best_J,
         "final_validation_J": curve.rows[-1][1],

@@ -2,8 +2,9 @@
 #   jointgym train --algo cma-es --env jointgym/TwoBeamField-v0 --seeds 0,1,2,3,4 --out OUT
 # N = clip(G (w . z) sgn(u . z), 0, N_max) on the stack z of the last `frames` observations,
 # w and u searched by CMA-ES from the K-law K2 = 2000 (jointgym.training.es); each generation
-# scores `population` candidates on the same `episodes` fresh episodes. Results and what was
-# tried: docs/training/realistic-tasks.md.
+# scores `population` candidates on the same `episodes` fresh episodes; `restarts` searches run
+# one after another and the run keeps the mean that scored best on `validation_episodes`
+# (random:<n> seed 7). Results and what was tried: docs/training/cma-es.md.
 jointgym/TwoBeamField-v0:
   frames: 8
   population: 32
