@@ -341,3 +341,26 @@ def test_common_noise_gives_identical_candidates_identical_costs():
     assert np.ptp(own) > 0.0
     with pytest.raises(ConfigError, match="'common_noise' must be true or false"):
         parse_es_config({FIELD: {"common_noise": 1}})
+
+
+def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path):
+    """An interrupted search (``KeyboardInterrupt`` at its second validation) leaves a run that
+    loads, marked interrupted, holding the best of the means validated before it; the interrupt
+    is raised again."""
+    config = parse_es_config({FIELD: {**TINY, "generations": 6, "eval_every": 1}})
+    seen: list[float] = []
+
+    def stop_at_the_second(steps: int, J: float) -> bool:
+        seen.append(J)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+        return True
+
+    with pytest.raises(KeyboardInterrupt):
+        train_es(config, tmp_path / "run", seed=2, progress_bar=False, on_validation=stop_at_the_second)
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", ndmin=2)
+    assert meta["interrupted"] is True and meta["generations"] == 2 and len(curve) == 3
+    assert meta["validation_J"] == min(curve[:, 1]) and curve[1:, 1].tolist() == seen
+    J = rollout(load_policy(tmp_path / "run"), parse_scenario("random:16", 7), task_kwargs(FIELD)).metrics["J"]
+    assert J.mean() == pytest.approx(meta["validation_J"], rel=1e-12)

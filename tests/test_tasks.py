@@ -204,3 +204,37 @@ def test_reading_scales_are_the_peaks_of_the_free_and_the_locked_response() -> N
             peaks = np.maximum(peaks, np.abs(values))
             x = step @ x
     np.testing.assert_allclose(batch.sensors.scale, peaks, rtol=1e-9)
+
+
+def test_delay_restarts_at_rest_for_the_environments_a_partial_reset_restarts() -> None:
+    """With ``obs_delay = 2``, resetting only environment 0 gives it two periods of readings at
+    rest and then its new episode's readings two periods late, while environment 1 keeps reading
+    its own episode two periods late, unbroken (compared with the same envs on time)."""
+    kwargs = {**task_kwargs("jointgym/TwoBeamSensors-v0"), "obs_noise": 0.0}
+    late = TwoBeamVectorEnv(num_envs=2, **{**kwargs, "obs_delay": 2})
+    now = TwoBeamVectorEnv(num_envs=2, **kwargs)
+    seen: dict[int, list[np.ndarray]] = {2: [], 0: []}
+    for delay, env in ((2, late), (0, now)):
+        obs, _ = env.reset(seed=8)
+        seen[delay].append(obs)
+        for k in range(14):
+            if k == 6:
+                obs, _ = env.reset(options={"reset_mask": np.array([True, False]),
+                                            "pulse": {"beam": 2, "x": 0.6, "amp": 30.0, "dur": 0.004}})
+            else:
+                obs, *_ = env.step(np.full((2, 1), 15.0 * (k % 3), dtype=np.float32))
+            seen[delay].append(obs)
+    late_obs, now_obs = np.array(seen[2]), np.array(seen[0])
+    reset_at = 7  # the observation the partial reset returned
+    assert np.abs(now_obs[reset_at + 1:-2, 0]).min(axis=1).max() > 0  # the new episode is read
+    np.testing.assert_array_equal(late_obs[reset_at:reset_at + 2, 0], 0.0)  # at rest
+    np.testing.assert_array_equal(late_obs[reset_at + 2:, 0], now_obs[reset_at:-2, 0])
+    # environment 1, never reset after the start: the reset is not a period for it (it returns
+    # its last reading again), and over its periods it reads two late throughout, across the reset
+    for obs in (late_obs, now_obs):
+        np.testing.assert_array_equal(obs[reset_at, 1], obs[reset_at - 1, 1])
+    periods = [k for k in range(len(late_obs)) if k != reset_at]
+    late_1, now_1 = late_obs[periods, 1], now_obs[periods, 1]
+    np.testing.assert_array_equal(late_1[2:], now_1[:-2])
+    np.testing.assert_array_equal(late_1[:2], 0.0)
+    assert np.abs(now_1).max() > 0

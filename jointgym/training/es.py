@@ -250,6 +250,9 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
 
     :param on_validation: called with (timesteps, validation J) after each validation; returning
         False stops the search early (the run is saved as usual)
+
+    Ctrl-C (``KeyboardInterrupt``) saves the run as it stands (the best mean validated so far,
+    ``interrupted: true`` in ``policy.json``) and is raised again; a search cannot be resumed.
     """
     from cmaes import CMA
     from tqdm import tqdm
@@ -281,26 +284,31 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     per_generation = config.population * config.episodes * config.episode_steps
     started = time.perf_counter()
     generations = 0
-    with tqdm(total=config.generations, desc=f"cma-es seed {seed}", unit="gen", file=sys.stderr,
-              disable=not progress_bar, leave=False) as bar:
-        for generation in range(config.generations):
-            if generation in restart_at:
-                r = restart_at[generation]
-                search = CMA(mean=x0, sigma=config.sigma, population_size=config.population,
-                             seed=seed if r == 0 else int(np.random.default_rng([seed, r]).integers(2**32)))
-            candidates = np.array([search.ask() for _ in range(search.population_size)])
-            costs = candidate_costs(candidates, template, config, rng)
-            if not np.all(np.isfinite(costs)):
-                raise ValueError(f"generation {generation}: a candidate's J is not finite")
-            search.tell(list(zip(candidates, costs, strict=True)))
-            generations += 1
-            bar.update(1)
-            bar.set_postfix_str(f"J {costs.mean():.4f}, best validation {curve.best_J:.4f}")
-            if generations % config.eval_every == 0 or generation in restart_ends:
-                J = validate(search.mean)
-                curve.record(generations * per_generation, J, search.mean)
-                if on_validation is not None and not on_validation(generations * per_generation, J):
-                    break
+    interrupted = False
+    try:
+        with tqdm(total=config.generations, desc=f"cma-es seed {seed}", unit="gen", file=sys.stderr,
+                  disable=not progress_bar, leave=False) as bar:
+            for generation in range(config.generations):
+                if generation in restart_at:
+                    r = restart_at[generation]
+                    restart_seed = seed if r == 0 else int(np.random.default_rng([seed, r]).integers(2**32))
+                    search = CMA(mean=x0, sigma=config.sigma, population_size=config.population,
+                                 seed=restart_seed)
+                candidates = np.array([search.ask() for _ in range(search.population_size)])
+                costs = candidate_costs(candidates, template, config, rng)
+                if not np.all(np.isfinite(costs)):
+                    raise ValueError(f"generation {generation}: a candidate's J is not finite")
+                search.tell(list(zip(candidates, costs, strict=True)))
+                generations += 1
+                bar.update(1)
+                bar.set_postfix_str(f"J {costs.mean():.4f}, best validation {curve.best_J:.4f}")
+                if generations % config.eval_every == 0 or generation in restart_ends:
+                    J = validate(search.mean)
+                    curve.record(generations * per_generation, J, search.mean)
+                    if on_validation is not None and not on_validation(generations * per_generation, J):
+                        break
+    except KeyboardInterrupt:  # the run so far is saved, as PPO saves a checkpoint
+        interrupted = True
     wall = time.perf_counter() - started
     meta = {
         "algo": GAIN_ALGO,
@@ -323,10 +331,15 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
         "validation_J": curve.best_J,
         "final_validation_J": curve.rows[-1][1],
         "best_validation_J": curve.best_J,
+        "interrupted": interrupted,
     }
     run.mkdir(parents=True, exist_ok=True)
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
     (run / "eval.csv").write_text("".join(f"{steps},{J!r}\n" for steps, J in curve.rows))
     write_json(run / META_FILE, meta)
     plot_learning_curve(run, paper_J, label="CMA-ES search mean (validation set)")
+    if interrupted:
+        print(f"interrupted after {generations} generations: the best validated mean so far saved to {run}",
+              file=sys.stderr)
+        raise KeyboardInterrupt
     return meta
