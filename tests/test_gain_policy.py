@@ -362,5 +362,6 @@ def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path):
     curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", ndmin=2)
     assert meta["interrupted"] is True and meta["generations"] == 2 and len(curve) == 3
     assert meta["validation_J"] == min(curve[:, 1]) and curve[1:, 1].tolist() == seen
-    J = rollout(load_policy(tmp_path / "run"), parse_scenario("random:16", 7), task_kwargs(FIELD)).metrics["J"]
+    validation = parse_scenario("random:16", 7)
+    J = rollout(load_policy(tmp_path / "run"), validation, task_kwargs(FIELD)).metrics["J"]
     assert J.mean() == pytest.approx(meta["validation_J"], rel=1e-12)
