@@ -26,7 +26,7 @@ from jointgym.envs.tasks import task_kwargs
 from jointgym.evaluation.rollout import make_env, rollout
 from jointgym.evaluation.scenarios import parse_scenario
 from jointgym.training.config import ConfigError
-from jointgym.training.es import load_es_config, parse_es_config, train_es
+from jointgym.training.es import load_es_config, parse_es_config, train_es, with_timesteps
 
 FIELD = "jointgym/TwoBeamField-v0"
 TINY = {"frames": 2, "population": 4, "episodes": 4, "sigma": 0.3, "generations": 3, "eval_every": 2}
@@ -91,6 +91,9 @@ def test_the_filter_bank_is_first_order_low_pass_from_the_episode_start():
     for t in range(1, 31):
         _, state = policy.predict(np.full((2, 5), 3.0), state, np.full(2, t == 1))
         np.testing.assert_allclose(state[:, 2:, 0], np.tile(3.0 * (1 - keep**t), (2, 1)), rtol=1e-12)
+    _, state = policy.predict(np.full((2, 5), 1.0), state, np.array([True, False]))  # row 0 restarts
+    np.testing.assert_allclose(state[0, 2:, 0], 1.0 - keep, rtol=1e-12)
+    np.testing.assert_allclose(state[1, 2:, 0], keep * 3.0 * (1 - keep**30) + (1 - keep), rtol=1e-12)
     omega, state = 2 * np.pi / 40, None  # 40 control periods a cycle, tau = 50
     for t in range(2000):
         _, state = policy.predict(np.full((1, 5), np.sin(omega * t)), state, np.array([t == 0]))
@@ -99,7 +102,7 @@ def test_the_filter_bank_is_first_order_low_pass_from_the_episode_start():
     assert abs(np.angle(gain) + np.pi / 2) < np.radians(15)  # nearly a quarter period late
     with pytest.raises(ValueError, match=r"at most 16 time constants in \[0.5, 100000\] control periods"):
         GainPolicy(policy.weights, 2, policy.readings, {}, (0.1,))
-    with pytest.raises(ConfigError, match="config key 'filters': filters must be a list"):
+    with pytest.raises(ConfigError, match="config key 'filters' must be a list"):
         parse_es_config({FIELD: {"filters": [1, "x"]}})
 
 
@@ -178,6 +181,31 @@ def test_restarts_search_again_from_the_start_and_the_best_validated_mean_is_kep
     assert once[4 * per_generation] != seen[4 * per_generation]
 
 
+def test_each_restart_is_a_new_search_from_the_k_law_start(monkeypatch, tmp_path):
+    """Every restart builds a fresh CMA-ES at the starting weights with its own seed (the first
+    with the run's seed); more restarts than generations is refused."""
+    import cmaes
+
+    made = []
+    real = cmaes.CMA
+
+    def recording(**kwargs):
+        made.append(kwargs)
+        return real(**kwargs)
+
+    monkeypatch.setattr(cmaes, "CMA", recording)
+    config = parse_es_config({FIELD: {**TINY, "generations": 3, "restarts": 3, "eval_every": 10}})
+    train_es(config, tmp_path / "run", seed=5, progress_bar=False)
+    start = start_policy(FIELD).weights
+    assert len(made) == 3 and all(np.array_equal(m["mean"], start) for m in made)
+    seeds = [m["seed"] for m in made]
+    assert seeds[0] == 5 and len(set(seeds)) == 3
+    with pytest.raises(ConfigError, match=r"'restarts' \(4\) must be at most 'generations' \(3\)"):
+        parse_es_config({FIELD: {**TINY, "generations": 3, "restarts": 4}})
+    with pytest.raises(ConfigError, match="fewer than the config's 3 restarts"):
+        with_timesteps(config, 16_000)
+
+
 def test_learned_loads_seeds_and_ppo_refuses_a_cma_es_run(seeds_run):
     folder = seeds_run / "seeds"
     loaded = parse_policy(f"learned:{folder}")
@@ -213,6 +241,7 @@ def test_any_value_in_a_gain_policy_file_loads_or_is_one_line_naming_it(seeds_ru
         policy = load_gain_policy(folder)
     except ValueError as error:
         assert len(str(error).splitlines()) == 1 and "policy.json" in str(error)
+        assert f"'{key}'" in str(error) or "'weights'" in str(error), str(error)
     else:
         assert np.all(np.isfinite(policy.weights))
 
@@ -343,25 +372,29 @@ def test_common_noise_gives_identical_candidates_identical_costs():
         parse_es_config({FIELD: {"common_noise": 1}})
 
 
-def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path):
-    """An interrupted search (``KeyboardInterrupt`` at its second validation) leaves a run that
-    loads, marked interrupted, holding the best of the means validated before it; the interrupt
-    is raised again."""
+def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path, monkeypatch):
+    """Ctrl-C in the middle of the third generation leaves a run that loads, marked interrupted,
+    with the two whole generations and the best of the means validated before (the start and
+    after each generation); the interrupt is raised again."""
+    import jointgym.training.es as es
+
     config = parse_es_config({FIELD: {**TINY, "generations": 6, "eval_every": 1}})
-    seen: list[float] = []
+    scored = es.candidate_costs
+    calls = []
 
-    def stop_at_the_second(steps: int, J: float) -> bool:
-        seen.append(J)
-        if len(seen) == 2:
+    def interrupted_on_the_third(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
             raise KeyboardInterrupt
-        return True
+        return scored(*args, **kwargs)
 
+    monkeypatch.setattr(es, "candidate_costs", interrupted_on_the_third)
     with pytest.raises(KeyboardInterrupt):
-        train_es(config, tmp_path / "run", seed=2, progress_bar=False, on_validation=stop_at_the_second)
+        train_es(config, tmp_path / "run", seed=2, progress_bar=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())
     curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", ndmin=2)
-    assert meta["interrupted"] is True and meta["generations"] == 2 and len(curve) == 3
-    assert meta["validation_J"] == min(curve[:, 1]) and curve[1:, 1].tolist() == seen
+    assert meta["interrupted"] is True and meta["generations"] == 2 and meta["timesteps"] == 2 * 4 * 4 * 1000
+    assert curve[:, 0].tolist() == [0, 16_000, 32_000] and meta["validation_J"] == min(curve[:, 1])
     validation = parse_scenario("random:16", 7)
     J = rollout(load_policy(tmp_path / "run"), validation, task_kwargs(FIELD)).metrics["J"]
     assert J.mean() == pytest.approx(meta["validation_J"], rel=1e-12)

@@ -85,7 +85,7 @@ def check_filters(filters: Any) -> tuple[float, ...]:
     if (not isinstance(filters, (list, tuple)) or len(filters) > MAX_FILTERS
             or not all(not isinstance(tau, bool) and isinstance(tau, (int, float)) and low <= tau <= high
                        for tau in filters)):
-        raise ValueError(f"filters must be a list of at most {MAX_FILTERS} time constants in "
+        raise ValueError(f"'filters' must be a list of at most {MAX_FILTERS} time constants in "
                          f"[{low:g}, {high:g}] control periods, got {filters!r}")
     return tuple(float(tau) for tau in filters)
 
@@ -99,8 +99,8 @@ def initial_weights(row: np.ndarray, frames: int, filters: int = 0) -> np.ndarra
 
 
 def gain_forces(stack: np.ndarray, weights: np.ndarray, force_per_unit: float, N_max: float) -> np.ndarray:
-    """The law of the module docstring for a batch: ``stack`` (n, k q) newest frame first,
-    ``weights`` ``[w, u]`` (2 k q,) or one row per environment (n, 2 k q) [N]."""
+    """The law of the module docstring for a batch: ``stack`` (n, m) the flattened memory (frames
+    newest first, then filters), ``weights`` ``[w, u]`` (2 m,) or one row per environment (n, 2 m) [N]."""
     size = stack.shape[1]
     weights = np.broadcast_to(weights, (len(stack), 2 * size))
     moment = np.einsum("ei,ei->e", stack, weights[:, :size])
@@ -133,8 +133,8 @@ def push_frame(stack: np.ndarray | None, observation: np.ndarray, frames: int,
 class GainPolicy:
     """A learned gain policy (module docstring): recurrent, its ``state`` the stack of readings.
 
-    :param weights: ``[w, u]``, (2 frames q,); or one row per environment (n_envs, 2 frames q), as
-        the search scores a population in one batch
+    :param weights: ``[w, u]``, (2 (frames + filters) q,); or one row per environment, as the
+        search scores a population in one batch
     :param frames: observations stacked (>= 1)
     :param readings: the names of the observation's entries it was trained on
     :param meta: the run's ``policy.json`` without its weights (env id, config, seed, ...)
@@ -211,7 +211,7 @@ def load_gain_policy(folder: Path) -> GainPolicy:
     try:
         filters = check_filters(meta.get("filters", []))
     except ValueError as error:
-        raise ValueError(f"{where}key 'filters': {error}") from None
+        raise ValueError(f"{where}key {error}") from None
     weights = meta.get("weights")
     size = 2 * (frames + len(filters)) * len(readings)
     if (not isinstance(weights, list) or len(weights) != size

@@ -12,7 +12,8 @@ validation set (``random:<validation_episodes>`` seed 7; 16 episodes is the set 
 policy saved is the mean that scored best there. Neither set is the standard suite.
 
 A run folder holds ``policy.json`` (the policy's weights and description: env id and kwargs,
-readings, frames, seed, config, generations, timesteps, wall time, validation J), ``config.yml``,
+readings, frames, filters, seed, config, generations, timesteps, wall time, validation J,
+whether it was interrupted), ``config.yml``,
 ``eval.csv`` (timesteps, validation J) and ``learning_curve.png``.
 """
 
@@ -60,8 +61,8 @@ MAX_ES_SEED = 2**32 - 1
 
 @dataclass(frozen=True)
 class ESConfig:
-    """A validated CMA-ES config for one env id (keys of :data:`ES_RANGES`, plus ``env_kwargs``
-    on top of those the id registers)."""
+    """A validated CMA-ES config for one env id (keys of :data:`ES_RANGES`, ``filters``,
+    ``common_noise``, and ``env_kwargs`` on top of those the id registers)."""
 
     env_id: str
     env_kwargs: dict[str, Any]
@@ -71,8 +72,8 @@ class ESConfig:
     sigma: float = 0.3
     generations: int = 300
     eval_every: int = 10
-    #: independent searches from the start, ``generations / restarts`` each, one after another;
-    #: the run keeps the best validated mean of all of them
+    #: independent searches from the start, one after another (search r from generation
+    #: ``floor(r G / R)``; at most ``generations``); the run keeps the best validated mean of all
     restarts: int = 1
     #: episodes of the validation set (``random:<n>`` seed 7; 16 is PPO's validation set)
     validation_episodes: int = 16
@@ -122,7 +123,7 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
             try:
                 values[key] = check_filters(value)
             except ValueError as error:
-                raise ConfigError(f"config key 'filters': {error}") from None
+                raise ConfigError(f"config key {error}") from None
             continue
         if key not in ES_RANGES:
             raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, common_noise, filters, "
@@ -137,6 +138,9 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
     env_kwargs = {**registered_kwargs(str(env_id)), **entry.get("env_kwargs", {})}
     config = ESConfig(env_id=str(env_id), env_kwargs=env_kwargs, raw=dict(entry),
                       episode_steps=episode_steps(env_kwargs), **values)
+    if config.restarts > config.generations:
+        raise ConfigError(f"config key 'restarts' ({config.restarts}) must be at most 'generations' "
+                          f"({config.generations})")
     if config.population * config.episodes > MAX_BATCH:
         raise ConfigError(f"config keys 'population' x 'episodes' = {config.population * config.episodes} "
                           f"environments at once; at most {MAX_BATCH}")
@@ -167,6 +171,9 @@ def with_timesteps(config: ESConfig, timesteps: int) -> ESConfig:
     high = ES_RANGES["generations"][2]
     if generations > high:
         raise ConfigError(f"--timesteps {timesteps} is {generations} generations; at most {high:g}")
+    if generations < config.restarts:
+        raise ConfigError(f"--timesteps {timesteps} is {generations} generations, fewer than the config's "
+                          f"{config.restarts} restarts")
     return replace(config, generations=generations, raw={**config.raw, "generations": generations})
 
 
@@ -192,7 +199,8 @@ def generation_episodes(config: ESConfig, rng: np.random.Generator) -> tuple[lis
 
 def candidate_costs(candidates: np.ndarray, template: GainPolicy, config: ESConfig,
                     rng: np.random.Generator) -> np.ndarray:
-    """Mean J of each candidate (population, 2 k q) on one draw of common episodes."""
+    """Mean J of each candidate (population, 2 m: ``[w, u]`` on the memory) on one draw of common
+    episodes."""
     from jointgym.evaluation.rollout import rollout
 
     scenarios, mu = generation_episodes(config, rng)
@@ -307,7 +315,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
                     curve.record(generations * per_generation, J, search.mean)
                     if on_validation is not None and not on_validation(generations * per_generation, J):
                         break
-    except KeyboardInterrupt:  # the run so far is saved, as PPO saves a checkpoint
+    except KeyboardInterrupt:  # the run so far is saved in the run folder itself, marked interrupted
         interrupted = True
     wall = time.perf_counter() - started
     meta = {

@@ -1,6 +1,7 @@
 # CMA-ES for the learned gain policy (jointgym.agents.gain), keyed by task id:
 #   jointgym train --algo cma-es --env jointgym/TwoBeamField-v0 --seeds 0,1,2,3,4 --out OUT
-# N = clip(G (w . z) sgn(u . z), 0, N_max) on the stack z of the last `frames` observations,
+# N = clip(G (w . z) sgn(u . z), 0, N_max) on the memory z: the last `frames` observations
+# (and, with `filters`, low-passed readings),
 # w and u searched by CMA-ES from the K-law K2 = 2000 (jointgym.training.es); each generation
 # scores `population` candidates on the same `episodes` fresh episodes; `restarts` searches run
 # one after another and the run keeps the mean that scored best on `validation_episodes`
