@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -157,3 +158,68 @@ def test_seed_statistics_invariants(x, y) -> None:
     assert min(x) - slack <= low <= value + slack and value - slack <= high <= max(x) + slack
     p, q = probability_lower(X, Y), probability_lower(Y, X)
     assert 0.0 <= p <= 1.0 and p + q == pytest.approx(1.0)
+
+
+
+def _state(pid: int) -> str | None:
+    """The process's state letter from ``/proc`` (``Z`` a zombie), None once it is gone."""
+    from pathlib import Path
+
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return None
+
+
+def _children(parent: int) -> list[int]:
+    """The live processes whose parent is ``parent`` (Linux ``/proc``)."""
+    from pathlib import Path
+
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if int(fields[1]) == parent and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="reads /proc")
+def test_the_workers_of_jobs_end_when_their_parent_is_killed(tmp_path) -> None:
+    """``kill`` of ``train --seeds --jobs 2`` (SIGTERM, which only the parent gets) leaves no
+    worker training on: each ends within seconds of its parent."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "long.yml").write_text(yaml.safe_dump({"jointgym/TwoBeam-v0": {
+        "frames": 1, "population": 4, "episodes": 4, "generations": 100_000, "eval_every": 100_000}}))
+    parent = subprocess.Popen([sys.executable, "-m", "jointgym.cli", "train", "--algo", "cma-es", "--config",
+                               str(tmp_path / "long.yml"), "--seeds", "0,1", "--jobs", "2",
+                               "--out", str(tmp_path / "out")], stderr=subprocess.DEVNULL)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 60
+        while len(workers := _children(parent.pid)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert len(workers) >= 2, "the workers did not start"
+        time.sleep(2.0)  # the workers are searching
+        os.kill(parent.pid, signal.SIGTERM)
+        parent.wait(timeout=30)
+        deadline = time.monotonic() + 20
+        def running() -> list[int]:
+            return [pid for pid in workers if _state(pid) not in (None, "Z")]
+
+        while (alive := running()) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not alive, f"workers {alive} outlived their parent"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+        for pid in workers:
+            if _state(pid) not in (None, "Z"):
+                os.kill(pid, signal.SIGKILL)

@@ -11,6 +11,8 @@ set, which ``jointgym evaluate --policy ppo:OUT`` scores seed by seed
 from __future__ import annotations
 
 import multiprocessing
+import os
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -21,6 +23,19 @@ from jointgym.agents.trained import SEEDS_FILE, seed_dir
 from jointgym.outfiles import write_json
 from jointgym.training.config import TrainConfig
 from jointgym.training.train import train
+
+
+def _exit_with_parent(parent: int) -> None:
+    """In a worker process: end it within a second of its parent ending, however the parent ended
+    (Ctrl-C in a terminal reaches every process, a ``kill`` of the parent only the parent), so
+    no run goes on training and writing unseen."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _train_one(trainer: Callable[..., dict[str, Any]], config: Any, run: Path, seed: int,
@@ -45,7 +60,8 @@ def train_seeds(config: TrainConfig | Any, out: Path, seeds: list[int], jobs: in
     else:
         options = {**options, "progress_bar": False}
         context = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked torch state
-        with ProcessPoolExecutor(max_workers=min(jobs, len(seeds)), mp_context=context) as pool:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(seeds)), mp_context=context,
+                                 initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
             futures = {seed: pool.submit(_train_one, trainer, config, run, seed, options)
                        for seed, run in runs.items()}
             metas = {seed: future.result() for seed, future in futures.items()}
