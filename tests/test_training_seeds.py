@@ -161,28 +161,28 @@ def test_seed_statistics_invariants(x, y) -> None:
 
 
 
-def _state(pid: int) -> str | None:
-    """The process's state letter from ``/proc`` (``Z`` a zombie), None once it is gone."""
-    from pathlib import Path
-
+def _stat(pid: int | str) -> list[str] | None:
+    """The fields of ``/proc/<pid>/stat`` after the command name (state, parent pid, ...), None
+    once the process is gone."""
     try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     except (OSError, IndexError):
         return None
 
 
-def _children(parent: int) -> list[int]:
-    """The live processes whose parent is ``parent`` (Linux ``/proc``)."""
-    from pathlib import Path
+def _state(pid: int) -> str | None:
+    """The process's state letter (``Z`` a zombie), None once it is gone."""
+    fields = _stat(pid)
+    return fields[0] if fields else None
 
+
+def _children(parent: int) -> list[int]:
+    """The live processes whose parent is ``parent``."""
     found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except (OSError, IndexError):
-            continue
-        if int(fields[1]) == parent and fields[0] != "Z":
-            found.append(int(stat.parent.name))
+    for entry in Path("/proc").glob("[0-9]*"):
+        fields = _stat(entry.name)
+        if fields and int(fields[1]) == parent and fields[0] != "Z":
+            found.append(int(entry.name))
     return found
 
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +91,15 @@ def check_filters(filters: Any) -> tuple[float, ...]:
     return tuple(float(tau) for tau in filters)
 
 
+@lru_cache(maxsize=64)
+def filter_decays(filters: tuple[float, ...]) -> np.ndarray:
+    """``a_j = exp(-1 / tau_j)`` of the filters, shaped (1, m, 1) to update a memory (n, m, q);
+    computed once per filter bank, not at every control step."""
+    decays = np.exp(-1.0 / np.asarray(filters, dtype=float))[None, :, None]
+    decays.flags.writeable = False
+    return decays
+
+
 def initial_weights(row: np.ndarray, frames: int, filters: int = 0) -> np.ndarray:
     """``[w, u]`` of the K-law with ``K2 = K_REF``: ``c / |c|`` on the newest frame, twice (zero
     on the older frames and on the ``filters`` filters' outputs)."""
@@ -124,7 +134,7 @@ def push_frame(stack: np.ndarray | None, observation: np.ndarray, frames: int,
     stack[:, 1:frames] = stack[:, : frames - 1].copy()
     stack[:, 0] = observation
     if filters:
-        keep = np.exp(-1.0 / np.asarray(filters))[None, :, None]
+        keep = filter_decays(tuple(filters))
         stack[:, frames:] = keep * stack[:, frames:] + (1.0 - keep) * observation[:, None, :]
     return stack
 
