@@ -32,21 +32,27 @@ FIELD = "jointgym/TwoBeamField-v0"
 TINY = {"frames": 2, "population": 4, "episodes": 4, "sigma": 0.3, "generations": 3, "eval_every": 2}
 
 
-def start_policy(task: str, frames: int = 2, filters: tuple[float, ...] = ()) -> GainPolicy:
-    env = make_env(1, task_kwargs(task))
+def start_policy(task: str, frames: int = 2, filters: tuple[float, ...] = (), observer: bool = False,
+                 **env_kwargs) -> GainPolicy:
+    env = make_env(1, {**task_kwargs(task), **env_kwargs})
     row, names = slip_rate_row(env)
+    states = env.nominal_model.system.size if observer else 0
     env.close()
-    return GainPolicy(initial_weights(row, frames, len(filters)), frames, names, {}, filters)
+    return GainPolicy(initial_weights(row, frames, len(filters), states), frames, names, {}, filters,
+                      np.ones(states) if observer else None)
 
 
-@pytest.mark.parametrize(("task", "filters"), [
-    ("jointgym/TwoBeam-v0", ()), ("jointgym/TwoBeamSensors-v0", ()), (FIELD, ()), (FIELD, (2.0, 30.0))])
-def test_the_search_starts_at_the_k_law(task, filters):
+@pytest.mark.parametrize(("task", "filters", "observer"), [
+    ("jointgym/TwoBeam-v0", (), False), ("jointgym/TwoBeamSensors-v0", (), False), (FIELD, (), False),
+    (FIELD, (2.0, 30.0), False), (FIELD, (), True)])
+def test_the_search_starts_at_the_k_law(task, filters, observer):
     """At its starting weights the gain policy is the K-law with K2 = K_REF on the task's own
-    slip-rate reading (or state): the same J on every episode, with or without a filter bank."""
+    slip-rate reading (or state): the same J on every episode, with or without a filter bank or
+    observer features."""
     scenarios = parse_scenario("random:6", 3)
     kwargs = task_kwargs(task)
-    gain = rollout(start_policy(task, filters=filters), scenarios, kwargs, seed=5).metrics["J"]
+    start = start_policy(task, filters=filters, observer=observer)
+    gain = rollout(start, scenarios, kwargs, seed=5).metrics["J"]
     k_law = rollout(parse_policy(f"k-law:K2={K_REF}"), scenarios, kwargs, seed=5).metrics["J"]
     np.testing.assert_allclose(gain, k_law, rtol=1e-9)
 
@@ -104,6 +110,85 @@ def test_the_filter_bank_is_first_order_low_pass_from_the_episode_start():
         GainPolicy(policy.weights, 2, policy.readings, {}, (0.1,))
     with pytest.raises(ConfigError, match="config key 'filters' must be a list"):
         parse_es_config({FIELD: {"filters": [1, "x"]}})
+
+
+def test_the_observer_features_estimate_the_plants_state_at_the_next_commands_period():
+    """On Sensors (the nominal model is the plant) with nearly noise-free readings two periods late,
+    the observer's features times their scales track the plant's modal state at the step the
+    command acts on: 100-150 ms into the free decay of a slipping joint the error is a few percent
+    of the state's size (measured: 5.5 %, still falling), far below that of the filter's own
+    estimate of the period the readings describe, which is two periods old (32 %)."""
+    settings = {"obs_noise": 1e-4, "obs_delay": 2}
+    policy = start_policy("jointgym/TwoBeamSensors-v0", frames=1, observer=True, **settings)
+    env = make_env(4, {**task_kwargs("jointgym/TwoBeamSensors-v0"), **settings})
+    policy.bind(env)
+    assert policy.observer is not None and policy.observer.delay == env.config.obs_delay == 2
+    policy.weights = np.zeros_like(policy.weights)  # no force from the law: a free, slipping joint
+    observation, _ = env.reset(seed=0, options={"pulse": {"beam": 1, "x": 0.3, "amp": 40.0, "dur": 0.01}})
+    state, ahead_error, late_error = None, [], []
+    for step in range(150):
+        action, state = policy.predict(observation, state)
+        assert np.all(action == 0.0)
+        if step >= 100:
+            size = np.linalg.norm(env.state / env.obs_scale, axis=1)
+            ahead = policy.observer_features(state[1]) * policy.observer_scale
+            ahead_error.append(np.linalg.norm((ahead - env.state) / env.obs_scale, axis=1) / size)
+            late_error.append(np.linalg.norm((state[1]["x"] - env.state) / env.obs_scale, axis=1) / size)
+        observation, *_ = env.step(np.full((4, 1), 20.0, dtype=np.float32))
+    assert np.mean(ahead_error) < 0.1 and np.mean(ahead_error) < 0.3 * np.mean(late_error), (
+        np.mean(ahead_error), np.mean(late_error))
+
+
+def test_observer_settings_that_do_not_fit_are_refused():
+    with pytest.raises(ValueError, match="observer has 3 states; this task's nominal model has 12"):
+        GainPolicy(np.zeros(2 * (2 * 5 + 3)), 2, start_policy(FIELD).readings, {}, (),
+                   np.ones(3)).bind(make_env(1, task_kwargs(FIELD)))
+    with pytest.raises(ValueError, match="observer_scale must be a list of positive numbers"):
+        GainPolicy(np.zeros(2 * (2 * 5 + 3)), 2, start_policy(FIELD).readings, {}, (), np.array([1, 0, 1]))
+    with pytest.raises(ConfigError, match="config key 'observer' must be one of kalman or null"):
+        parse_es_config({FIELD: {"observer": "luenberger"}})
+    with pytest.raises(ConfigError, match="config env_kwargs: a Kalman observer reads sensors"):
+        parse_es_config({"jointgym/TwoBeam-v0": {"observer": "kalman"}})
+
+
+def test_a_run_with_an_observer_records_its_scales_and_reproduces_its_validation_j(tmp_path):
+    """The feature scales measured at the start are saved in ``policy.json``; the policy loaded
+    from the file scores the validation J the search recorded; the scales make every feature
+    vary as much as the slip-rate reading on the scale set."""
+    from jointgym.training.es import SCALE_SET, observer_scale
+
+    (tmp_path / "tiny.yml").write_text(yaml.safe_dump({FIELD: {**TINY, "observer": "kalman"}}))
+    assert main(["train", "--algo", "cma-es", "--config", str(tmp_path / "tiny.yml"), "--seed", "0",
+                 "--out", str(tmp_path / "run"), "--no-progress"]) == 0
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert meta["observer"]["kind"] == "kalman" and len(meta["observer"]["scale"]) == 12
+    assert len(meta["weights"]) == 2 * (2 * 5 + 12)
+    policy = load_policy(tmp_path / "run")
+    J = rollout(policy, parse_scenario("random:16", 7), task_kwargs(FIELD)).metrics["J"].mean()
+    assert J == pytest.approx(meta["validation_J"], rel=1e-12)
+    start = start_policy(FIELD, frames=2, observer=True)
+    scale = observer_scale(start, task_kwargs(FIELD))
+    np.testing.assert_allclose(scale, meta["observer"]["scale"], rtol=1e-12)
+    recorder = []
+    measured = replace(start, observer_scale=scale)
+
+    class Record:
+        env_kwargs = measured.env_kwargs
+
+        def bind(self, env):
+            measured.bind(env)
+            self.rate = slip_rate_row(env)[0]
+
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            action, state = measured.predict(observation, state, episode_start)
+            rate = np.asarray(observation) @ self.rate / np.linalg.norm(self.rate)
+            recorder.append((measured.observer_features(state[1]), rate))
+            return action, state
+
+    rollout(Record(), parse_scenario(*SCALE_SET), task_kwargs(FIELD))
+    features = np.concatenate([f for f, _ in recorder])
+    rate = np.concatenate([r for _, r in recorder])
+    np.testing.assert_allclose(np.sqrt(np.mean(features**2, axis=0)), np.sqrt(np.mean(rate**2)), rtol=1e-9)
 
 
 def test_a_policy_for_other_readings_is_refused():
@@ -228,7 +313,7 @@ def test_evaluating_a_seeds_folder_reports_seed_statistics(seeds_run, tmp_path):
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(key=st.sampled_from(["algo", "readings", "frames", "filters", "weights"]),
+@given(key=st.sampled_from(["algo", "readings", "frames", "filters", "observer", "weights"]),
        value=st.none() | st.booleans() | st.integers(-3, 100) | st.floats() | st.text(max_size=5)
        | st.lists(st.floats() | st.integers(-2, 2) | st.text(max_size=3), max_size=40))
 def test_any_value_in_a_gain_policy_file_loads_or_is_one_line_naming_it(seeds_run, tmp_path, key, value):
@@ -250,7 +335,7 @@ def test_any_value_in_a_gain_policy_file_loads_or_is_one_line_naming_it(seeds_ru
     ({"frames": 0}, "'frames' must be in [1, 64]"),
     ({"sigma": float("nan")}, "'sigma' must be a finite number"),
     ({"population": 2.5}, "'population' must be a finite whole number"),
-    ({"lr": 1}, "'lr' is unknown; allowed: env_kwargs, common_noise, filters, frames"),
+    ({"lr": 1}, "'lr' is unknown; allowed: env_kwargs, common_noise, filters, observer, frames"),
     ({"population": 1024, "episodes": 1024}, "environments at once; at most"),
     ({"restarts": 0}, "'restarts' must be in [1, 100]"),
     ({"validation_episodes": 2000}, "'validation_episodes' must be in [1, 1024]"),

@@ -19,6 +19,7 @@ from jointgym.agents.gain import K_REF, gain_forces, slip_rate_row
 from jointgym.agents.learned import POLICIES_DIR, PPO_DIR, shipped_policy_dir, task_policy_spec
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import ASYMMETRIC_NAME, build_network
+from jointgym.agents.observer import KalmanObserver
 from jointgym.agents.specs import parse_policy
 from jointgym.agents.trained import TrainedPolicy, load_policy
 from jointgym.cli import main
@@ -175,17 +176,35 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
     description records what the issue asks for."""
     meta = json.loads(path.read_text())
     if meta.get("algo") == "cma-es":
-        # its action is the gain law of its weights and nothing else: recomputed here from them
+        # its action is the gain law of its weights on its memory and nothing else, recomputed
+        # here over 40 steps of an episode: the stacked readings and, with an observer, a Kalman
+        # filter's estimate (a filter, no control gain) run beside it on the same commands
         policy = load_policy(path.parent)
         env = make_env(3, task_kwargs(meta["env_id"]))
         policy.bind(env)
-        observation, _ = env.reset(seed=4)
-        env.close()
-        action, stack = policy.predict(observation, None, np.ones(3, bool))
         row, _ = slip_rate_row(env)
-        expected = gain_forces(stack.reshape(3, -1), np.array(meta["weights"]),
-                               K_REF * env.system.r * np.linalg.norm(row), env.N_max)
-        np.testing.assert_allclose(action[:, 0], expected, rtol=1e-6)
+        observer = None
+        if meta.get("observer") is not None:
+            observer = KalmanObserver(compensate_delay=True)
+            observer.bind(env)
+        observation, _ = env.reset(seed=4)
+        state, filtered, forces = None, None, []
+        for step in range(40):
+            action, state = policy.predict(observation, state, np.full(3, step == 0))
+            memory = (state if observer is None else state[0]).reshape(3, -1)
+            if observer is not None:
+                filtered = observer.update(observation, filtered)
+                features = observer.ahead(filtered)[0] / np.array(meta["observer"]["scale"])
+                memory = np.concatenate((memory, features), axis=1)
+            expected = gain_forces(memory, np.array(meta["weights"]),
+                                   K_REF * env.system.r * np.linalg.norm(row), env.N_max)
+            np.testing.assert_allclose(action[:, 0], expected, rtol=1e-6, atol=1e-9)
+            if observer is not None:
+                filtered = observer.sent(filtered, action[:, 0].astype(float))
+            forces.append(action[:, 0])
+            observation, *_ = env.step(action)
+        env.close()
+        assert np.ptp(forces) > 0  # the law acted
         assert "action" not in meta
     else:
         kind = meta["action"]["kind"]

@@ -8,8 +8,12 @@ constant ``tau_j`` of ``filters`` [control periods], the readings low-passed sin
 
 (a first-order filter bank, a memory slower than the frames: for a mode well above ``1 / tau_j``
 it turns an accelerometer's reading into one nearly in phase with the mode's velocity; on Field it
-did not lower the cost, ``docs/training/cma-es.md``). With ``z`` the frames and the filters'
-outputs side by side, it sets
+did not lower the cost, ``docs/training/cma-es.md``) and, with an ``observer``, the nominal
+model's Kalman estimate of the modal state propagated over the readings' delay,
+``x_hat / observer_scale`` (:class:`jointgym.agents.observer.KalmanObserver`, the filter of
+clipped-LQG: fixed features of the readings' whole history, computed from the task's nominal
+model, not learned; its weights start at zero). With ``z`` the frames, the filters' outputs and
+the observer's features side by side, it sets
 
     N = clip( G (w . z) sgn(u . z), 0, N_max )                                    [N]
 
@@ -41,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.agents.base import as_action
+from jointgym.agents.observer import KalmanObserver
 from jointgym.dynamics import validation as check
 
 #: the K-law gain the search starts from [N/(m/s)]: the best K2 of 800-16000 on the tuning set
@@ -54,6 +59,10 @@ MAX_READINGS = 64
 #: the most filters, and the range of their time constants [control periods]
 MAX_FILTERS = 16
 FILTER_RANGE = (0.5, 1.0e5)
+#: ``observer`` kinds of a gain policy (``policy.json`` key ``observer.kind``, config key ``observer``)
+OBSERVERS = ("kalman",)
+#: the most observer features (the nominal model's state size) a policy file may describe
+MAX_OBSERVER_STATES = 64
 
 
 def slip_rate_row(env: Any) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -100,10 +109,11 @@ def filter_decays(filters: tuple[float, ...]) -> np.ndarray:
     return decays
 
 
-def initial_weights(row: np.ndarray, frames: int, filters: int = 0) -> np.ndarray:
+def initial_weights(row: np.ndarray, frames: int, filters: int = 0, observer_states: int = 0) -> np.ndarray:
     """``[w, u]`` of the K-law with ``K2 = K_REF``: ``c / |c|`` on the newest frame, twice (zero
-    on the older frames and on the ``filters`` filters' outputs)."""
-    newest = np.zeros((frames + filters) * len(row))
+    on the older frames, on the ``filters`` filters' outputs and on the ``observer_states``
+    observer features)."""
+    newest = np.zeros((frames + filters) * len(row) + observer_states)
     newest[: len(row)] = row / np.linalg.norm(row)
     return np.concatenate((newest, newest))
 
@@ -149,6 +159,8 @@ class GainPolicy:
     :param readings: the names of the observation's entries it was trained on
     :param meta: the run's ``policy.json`` without its weights (env id, config, seed, ...)
     :param filters: the filter bank's time constants [control periods] (none: frames only)
+    :param observer_scale: with a Kalman observer, the scale of each of its features (the nominal
+        model's modal state units per feature unit, all > 0); None: no observer
     """
 
     weights: np.ndarray
@@ -156,6 +168,7 @@ class GainPolicy:
     readings: tuple[str, ...]
     meta: dict[str, Any]
     filters: tuple[float, ...] = ()
+    observer_scale: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not self.readings:
@@ -163,10 +176,16 @@ class GainPolicy:
         self.frames = check.positive_int("frames", self.frames)
         self.filters = check_filters(self.filters)
         self.weights = check.finite_array("weights", self.weights)
-        size = 2 * (self.frames + len(self.filters)) * len(self.readings)
+        states = 0
+        if self.observer_scale is not None:
+            self.observer_scale = check.finite_array("observer_scale", self.observer_scale)
+            if self.observer_scale.ndim != 1 or not np.all(self.observer_scale > 0):
+                raise ValueError("observer_scale must be a list of positive numbers, one per modal state")
+            states = len(self.observer_scale)
+        size = 2 * ((self.frames + len(self.filters)) * len(self.readings) + states)
         if self.weights.ndim not in (1, 2) or self.weights.shape[-1] != size:
-            raise ValueError(f"weights must have 2 (frames + filters) readings = {size} entries (or one "
-                             f"such row per environment), got shape {self.weights.shape}")
+            raise ValueError(f"weights must have 2 ((frames + filters) readings + observer states) = {size} "
+                             f"entries (or one such row per environment), got shape {self.weights.shape}")
         self.env_kwargs: dict[str, Any] = {"obs": "full" if self.readings[0].startswith("x[") else "sensors"}
         self.force_per_unit: float | None = None
         self.N_max = np.inf
@@ -178,6 +197,13 @@ class GainPolicy:
                              f"this environment gives {', '.join(names)}")
         self.force_per_unit = K_REF * float(env.system.r) * float(np.linalg.norm(row))
         self.N_max = float(env.N_max)
+        self.observer: KalmanObserver | None = None
+        if self.observer_scale is not None:
+            self.observer = KalmanObserver(compensate_delay=True)
+            self.observer.bind(env)
+            if self.observer.size != len(self.observer_scale):
+                raise ValueError(f"the gain policy's observer has {len(self.observer_scale)} states; this "
+                                 f"task's nominal model has {self.observer.size}")
 
     def predict(
         self,
@@ -186,7 +212,8 @@ class GainPolicy:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Normal force [N] (n_envs, 1) float32 and the new stack of readings."""
+        """Normal force [N] (n_envs, 1) float32 and the new memory: the stack of readings, or
+        with an observer ``(stack, filter state)``."""
         if self.force_per_unit is None:
             raise RuntimeError("GainPolicy.bind(env) must be called before predict")
         single = np.ndim(observation) == 1
@@ -194,9 +221,22 @@ class GainPolicy:
         if observation.shape[1] != len(self.readings):
             raise ValueError(f"observation has {observation.shape[1]} entries, the policy reads "
                              f"{len(self.readings)}")
-        stack = push_frame(state, observation, self.frames, episode_start, self.filters)
-        force = gain_forces(stack.reshape(len(stack), -1), self.weights, self.force_per_unit, self.N_max)
-        return as_action(force, single), stack
+        if self.observer is None:
+            stack = push_frame(state, observation, self.frames, episode_start, self.filters)
+            force = gain_forces(stack.reshape(len(stack), -1), self.weights, self.force_per_unit, self.N_max)
+            return as_action(force, single), stack
+        stack, filtered = (None, None) if state is None else state
+        stack = push_frame(stack, observation, self.frames, episode_start, self.filters)
+        filtered = self.observer.update(observation, filtered, episode_start)
+        features = self.observer_features(filtered)
+        memory = np.concatenate((stack.reshape(len(stack), -1), features), axis=1)
+        force = gain_forces(memory, self.weights, self.force_per_unit, self.N_max)
+        return as_action(force, single), (stack, self.observer.sent(filtered, force))
+
+    def observer_features(self, filtered: dict[str, np.ndarray]) -> np.ndarray:
+        """The observer's features (n, s): its estimate propagated over the delay, scaled."""
+        assert self.observer is not None and self.observer_scale is not None
+        return self.observer.ahead(filtered)[0] / self.observer_scale
 
 
 def load_gain_policy(folder: Path) -> GainPolicy:
@@ -222,12 +262,25 @@ def load_gain_policy(folder: Path) -> GainPolicy:
         filters = check_filters(meta.get("filters", []))
     except ValueError as error:
         raise ValueError(f"{where}key {error}") from None
+    observer = meta.get("observer")
+    scale = None
+    if observer is not None:
+        scale = observer.get("scale") if isinstance(observer, dict) else None
+        if (not isinstance(observer, dict) or set(observer) != {"kind", "scale"}
+                or observer.get("kind") not in OBSERVERS or not isinstance(scale, list)
+                or not 1 <= len(scale) <= MAX_OBSERVER_STATES
+                or not all(_finite(v) and v > 0 for v in scale)):
+            raise ValueError(f"{where}key 'observer' must be null or {{kind: {' | '.join(OBSERVERS)}, scale: "
+                             f"a list of 1 to {MAX_OBSERVER_STATES} positive numbers}}, got {observer!r}")
     weights = meta.get("weights")
-    size = 2 * (frames + len(filters)) * len(readings)
-    if (not isinstance(weights, list) or len(weights) != size
-            or not all(not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
-                       for v in weights)):
+    size = 2 * ((frames + len(filters)) * len(readings) + (0 if scale is None else len(scale)))
+    if not isinstance(weights, list) or len(weights) != size or not all(_finite(v) for v in weights):
         raise ValueError(f"{where}key 'weights' must be a list of {size} finite numbers "
-                         f"(2 x (frames + filters) x readings)")
+                         f"(2 x ((frames + filters) x readings + observer states))")
     body = {key: value for key, value in meta.items() if key != "weights"}
-    return GainPolicy(np.array(weights, dtype=float), frames, tuple(readings), body, filters)
+    return GainPolicy(np.array(weights, dtype=float), frames, tuple(readings), body, filters,
+                      None if scale is None else np.array(scale, dtype=float))
+
+
+def _finite(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)

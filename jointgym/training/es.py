@@ -12,9 +12,10 @@ validation set (``random:<validation_episodes>`` seed 7; 16 episodes is the set 
 policy saved is the mean that scored best there. Neither set is the standard suite.
 
 A run folder holds ``policy.json`` (the policy's weights and description: env id and kwargs,
-readings, frames, filters, seed, config, generations, timesteps, wall time, validation J,
-whether it was interrupted), ``config.yml``,
-``eval.csv`` (timesteps, validation J) and ``learning_curve.png``.
+readings, frames, filters, observer (kind and feature scales), seed, config, generations,
+timesteps, wall time, validation J, whether it was interrupted), ``config.yml``, ``eval.csv``
+(timesteps, validation J) and ``learning_curve.png``. With ``observer: kalman`` the features'
+scales are measured first, under the start policy on :data:`SCALE_SET`.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import yaml
 from jointgym.agents.gain import (
     GAIN_ALGO,
     MAX_FRAMES,
+    OBSERVERS,
     GainPolicy,
     check_filters,
     initial_weights,
@@ -82,6 +84,8 @@ class ESConfig:
     common_noise: bool = False
     #: the policy's filter bank, time constants [control periods] (:mod:`jointgym.agents.gain`)
     filters: tuple[float, ...] = ()
+    #: the policy's observer features (``"kalman"``: the nominal model's Kalman estimate), or None
+    observer: str | None = None
     raw: dict[str, Any] = field(default_factory=dict)
     #: control steps of one episode (``T / dt`` of the environment ``env_kwargs`` make)
     episode_steps: int = 1000
@@ -119,6 +123,12 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
                 raise ConfigError(f"config key {key!r} must be true or false, got {value!r}")
             values[key] = value
             continue
+        if key == "observer":
+            if value not in (*OBSERVERS, None):
+                raise ConfigError(f"config key 'observer' must be one of {', '.join(OBSERVERS)} or null, "
+                                  f"got {value!r}")
+            values[key] = value
+            continue
         if key == "filters":
             try:
                 values[key] = check_filters(value)
@@ -127,7 +137,7 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
             continue
         if key not in ES_RANGES:
             raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, common_noise, filters, "
-                              f"{', '.join(ES_RANGES)}")
+                              f"observer, {', '.join(ES_RANGES)}")
         kind, low, high = ES_RANGES[key]
         if not finite_number(value) or (kind is int and float(value) != int(value)):
             raise ConfigError(f"config key {key!r} must be a finite {'whole ' if kind is int else ''}number, "
@@ -137,7 +147,7 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
         values[key] = kind(value)
     env_kwargs = {**registered_kwargs(str(env_id)), **entry.get("env_kwargs", {})}
     config = ESConfig(env_id=str(env_id), env_kwargs=env_kwargs, raw=dict(entry),
-                      episode_steps=episode_steps(env_kwargs), **values)
+                      episode_steps=episode_steps(env_kwargs, values.get("observer")), **values)
     if config.restarts > config.generations:
         raise ConfigError(f"config key 'restarts' ({config.restarts}) must be at most 'generations' "
                           f"({config.generations})")
@@ -147,15 +157,19 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
     return config
 
 
-def episode_steps(env_kwargs: dict[str, Any]) -> int:
+def episode_steps(env_kwargs: dict[str, Any], observer: str | None = None) -> int:
     """Control steps of an episode of the environment ``env_kwargs`` make; ``ConfigError`` naming
-    the problem if the environment refuses them or its observation has no slip rate to read."""
+    the problem if the environment refuses them, its observation has no slip rate to read, or it
+    has no readings for the ``observer`` to filter."""
+    from jointgym.agents.observer import KalmanObserver
     from jointgym.evaluation.rollout import make_env
     from jointgym.training.config import ConfigError
 
     try:
         probe = make_env(1, env_kwargs)
         slip_rate_row(probe)
+        if observer is not None:
+            KalmanObserver().bind(probe)
         probe.close()
     except (TypeError, ValueError) as error:
         raise ConfigError(f"config env_kwargs: {error}") from None
@@ -205,8 +219,7 @@ def candidate_costs(candidates: np.ndarray, template: GainPolicy, config: ESConf
 
     scenarios, mu = generation_episodes(config, rng)
     n = len(candidates)
-    batch: Any = GainPolicy(np.repeat(candidates, config.episodes, axis=0), template.frames,
-                            template.readings, template.meta, template.filters)
+    batch: Any = replace(template, weights=np.repeat(candidates, config.episodes, axis=0))
     env_kwargs = config.env_kwargs
     noise = float(env_kwargs.get("obs_noise", 0.0))
     if config.common_noise and noise:
@@ -215,6 +228,48 @@ def candidate_costs(candidates: np.ndarray, template: GainPolicy, config: ESConf
     result = rollout(batch, scenarios * n, env_kwargs, seed=int(rng.integers(2**31)),
                      mu=None if mu is None else mu * n)
     return result.metrics["J"].reshape(n, config.episodes).mean(axis=1)
+
+
+#: the scenarios on which an observer's feature scales are measured (neither the validation set nor the suite)
+SCALE_SET = ("random:16", 3)
+
+
+def observer_scale(template: GainPolicy, env_kwargs: dict[str, Any]) -> np.ndarray:
+    """Each observer feature's scale: the rms of the estimated modal state under ``template``
+    (its start, with zero weight on the features) on :data:`SCALE_SET`, over the rms of the
+    slip-rate reading there, so that each feature varies as much as the rate reading does."""
+    from jointgym.evaluation.rollout import rollout
+    from jointgym.evaluation.scenarios import parse_scenario
+
+    assert template.observer_scale is not None
+    recorder = _FeatureRecorder(replace(template, observer_scale=np.ones_like(template.observer_scale)))
+    rollout(recorder, parse_scenario(*SCALE_SET), env_kwargs)
+    features, readings = np.concatenate(recorder.features), np.concatenate(recorder.readings)
+    rate = readings @ recorder.rate_row / np.linalg.norm(recorder.rate_row)
+    scale = np.sqrt(np.mean(features**2, axis=0)) / np.sqrt(np.mean(rate**2))
+    if not np.all(np.isfinite(scale) & (scale > 0)):
+        raise ValueError(f"an observer feature does not vary on the scale set: scales {scale}")
+    return scale
+
+
+class _FeatureRecorder:
+    """A gain policy that records its observer features and its readings at every step."""
+
+    def __init__(self, policy: GainPolicy) -> None:
+        self.policy, self.env_kwargs = policy, policy.env_kwargs
+        self.features: list[np.ndarray] = []
+        self.readings: list[np.ndarray] = []
+
+    def bind(self, env: Any) -> None:
+        self.policy.bind(env)
+        self.rate_row = slip_rate_row(env)[0]
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        action, state = self.policy.predict(observation, state, episode_start, deterministic)
+        self.readings.append(np.asarray(observation, dtype=float))
+        self.features.append(self.policy.observer_features(state[1]))
+        return action, state
 
 
 class CommonNoise:
@@ -272,14 +327,18 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
 
     probe = make_env(1, config.env_kwargs)  # the kwargs were checked with the config
     row, readings = slip_rate_row(probe)
+    states = probe.nominal_model.system.size if config.observer else 0
     probe.close()
-    x0 = initial_weights(row, config.frames, len(config.filters))
-    template = GainPolicy(x0, config.frames, readings, {}, config.filters)
+    x0 = initial_weights(row, config.frames, len(config.filters), states)
+    template = GainPolicy(x0, config.frames, readings, {}, config.filters,
+                          np.ones(states) if config.observer else None)
+    if config.observer:
+        template = replace(template, observer_scale=observer_scale(template, config.env_kwargs))
     validation_spec = f"random:{config.validation_episodes}"
     validation = parse_scenario(validation_spec, VALIDATION_SEED)
 
     def validate(weights: np.ndarray) -> float:
-        policy = GainPolicy(weights, config.frames, readings, {}, config.filters)
+        policy = replace(template, weights=weights)
         return float(rollout(policy, validation, config.env_kwargs).metrics["J"].mean())
 
     paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
@@ -325,6 +384,8 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
         "readings": list(readings),
         "frames": config.frames,
         "filters": list(config.filters),
+        "observer": None if template.observer_scale is None else {
+            "kind": config.observer, "scale": [float(v) for v in template.observer_scale]},
         "weights": [float(v) for v in curve.best_weights],
         "seed": seed,
         "config": config.raw,
