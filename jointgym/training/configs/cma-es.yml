@@ -1,17 +1,20 @@
 # CMA-ES for the learned gain policy (jointgym.agents.gain), keyed by task id:
 #   jointgym train --algo cma-es --env jointgym/TwoBeamField-v0 --seeds 0,1,2,3,4 --out OUT
 # N = clip(G (w . z) sgn(u . z), 0, N_max) on the memory z: the last `frames` observations
-# (and, with `filters`, low-passed readings),
+# (and, with `filters`, low-passed readings; with `observer: kalman`, the nominal model's Kalman
+# estimate of the modal state propagated over the delay, fixed features; Field's readings-only
+# gain, shipped until the sixth session: cma-es-readings-only.yml),
 # w and u searched by CMA-ES from the K-law K2 = 2000 (jointgym.training.es); each generation
 # scores `population` candidates on the same `episodes` fresh episodes; `restarts` searches run
 # one after another and the run keeps the mean that scored best on `validation_episodes`
 # (random:<n> seed 7). Results and what was tried: docs/training/cma-es.md.
 jointgym/TwoBeamField-v0:
   frames: 8
+  observer: kalman
   population: 32
   episodes: 32
   sigma: 0.3
-  generations: 200
+  generations: 150
   eval_every: 10
 jointgym/TwoBeamSensors-v0:
   frames: 8
