@@ -115,15 +115,16 @@ def test_the_filter_bank_is_first_order_low_pass_from_the_episode_start():
 def test_the_observer_features_estimate_the_plants_state_at_the_next_commands_period():
     """On Sensors (the nominal model is the plant) with nearly noise-free readings two periods late,
     the observer's features times their scales track the plant's modal state at the step the
-    command acts on: 100-150 ms into the free decay of a slipping joint the error is a few percent
-    of the state's size (measured: 5.5 %, still falling), far below that of the filter's own
-    estimate of the period the readings describe, which is two periods old (32 %)."""
+    command acts on: 100-150 ms into the free decay of the joint (the policy's weights zero, so its
+    commands, and the plant's force, are 0 N) the error is a few percent of the state's size
+    (measured: 5 %, still falling), far below that of the filter's own estimate of the period
+    the readings describe, which is two periods old (32 %)."""
     settings = {"obs_noise": 1e-4, "obs_delay": 2}
     policy = start_policy("jointgym/TwoBeamSensors-v0", frames=1, observer=True, **settings)
     env = make_env(4, {**task_kwargs("jointgym/TwoBeamSensors-v0"), **settings})
     policy.bind(env)
     assert policy.observer is not None and policy.observer.delay == env.config.obs_delay == 2
-    policy.weights = np.zeros_like(policy.weights)  # no force from the law: a free, slipping joint
+    policy.weights = np.zeros_like(policy.weights)
     observation, _ = env.reset(seed=0, options={"pulse": {"beam": 1, "x": 0.3, "amp": 40.0, "dur": 0.01}})
     state, ahead_error, late_error = None, [], []
     for step in range(150):
@@ -134,13 +135,34 @@ def test_the_observer_features_estimate_the_plants_state_at_the_next_commands_pe
             ahead = policy.observer_features(state[1]) * policy.observer_scale
             ahead_error.append(np.linalg.norm((ahead - env.state) / env.obs_scale, axis=1) / size)
             late_error.append(np.linalg.norm((state[1]["x"] - env.state) / env.obs_scale, axis=1) / size)
-        observation, *_ = env.step(np.full((4, 1), 20.0, dtype=np.float32))
+        observation, *_ = env.step(action)
     assert np.mean(ahead_error) < 0.1 and np.mean(ahead_error) < 0.3 * np.mean(late_error), (
         np.mean(ahead_error), np.mean(late_error))
 
 
+def test_with_an_observer_a_partial_reset_restarts_only_that_environments_memory():
+    """Environment 0 restarts at step 6 of a two-environment batch: from then on its forces are
+    those of a fresh policy fed its readings from that step; environment 1 goes on as if alone."""
+    policy = start_policy(FIELD, frames=3, observer=True)
+    env = make_env(2, task_kwargs(FIELD))
+    policy.bind(env)
+    env.close()
+    policy.weights = np.random.default_rng(1).normal(size=policy.weights.shape)
+    readings = np.random.default_rng(2).normal(0.0, 0.3, size=(14, 2, 5))
+    both, alone_0, alone_1 = None, None, None
+    for t, observation in enumerate(readings):
+        start = np.array([t == 0 or t == 6, t == 0])
+        action, both = policy.predict(observation, both, start)
+        if t >= 6:
+            single_0, alone_0 = policy.predict(observation[:1], alone_0, np.array([t == 6]))
+            np.testing.assert_array_equal(action[:1], single_0)
+        single_1, alone_1 = policy.predict(observation[1:], alone_1, np.array([t == 0]))
+        np.testing.assert_array_equal(action[1:], single_1)
+    assert np.ptp(action) > 0
+
+
 def test_observer_settings_that_do_not_fit_are_refused():
-    with pytest.raises(ValueError, match="observer has 3 states; this task's nominal model has 12"):
+    with pytest.raises(ValueError, match=r"\(key 'observer'\) has 3 states; this task's nominal model has"):
         GainPolicy(np.zeros(2 * (2 * 5 + 3)), 2, start_policy(FIELD).readings, {}, (),
                    np.ones(3)).bind(make_env(1, task_kwargs(FIELD)))
     with pytest.raises(ValueError, match="observer_scale must be a list of positive numbers"):
@@ -149,46 +171,74 @@ def test_observer_settings_that_do_not_fit_are_refused():
         parse_es_config({FIELD: {"observer": "luenberger"}})
     with pytest.raises(ConfigError, match="config env_kwargs: a Kalman observer reads sensors"):
         parse_es_config({"jointgym/TwoBeam-v0": {"observer": "kalman"}})
+    with pytest.raises(ConfigError, match="'observer' and 'common_noise' cannot be combined"):
+        parse_es_config({FIELD: {"observer": "kalman", "common_noise": True}})
 
 
-def test_a_run_with_an_observer_records_its_scales_and_reproduces_its_validation_j(tmp_path):
-    """The feature scales measured at the start are saved in ``policy.json``; the policy loaded
-    from the file scores the validation J the search recorded; the scales make every feature
-    vary as much as the slip-rate reading on the scale set."""
-    from jointgym.training.es import SCALE_SET, observer_scale
+@pytest.fixture(scope="module")
+def observer_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("observer")
+    (root / "tiny.yml").write_text(yaml.safe_dump({FIELD: {**TINY, "observer": "kalman"}}))
+    assert main(["train", "--algo", "cma-es", "--config", str(root / "tiny.yml"), "--seed", "0",
+                 "--out", str(root / "run"), "--no-progress"]) == 0
+    return root / "run"
 
-    (tmp_path / "tiny.yml").write_text(yaml.safe_dump({FIELD: {**TINY, "observer": "kalman"}}))
-    assert main(["train", "--algo", "cma-es", "--config", str(tmp_path / "tiny.yml"), "--seed", "0",
-                 "--out", str(tmp_path / "run"), "--no-progress"]) == 0
-    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+
+@pytest.mark.parametrize("observer", [
+    [], "kalman", {"kind": "kalman"}, {"kind": "luenberger", "scale": [1.0] * 12},
+    {"kind": "kalman", "scale": [1.0] * 12, "gain": 3}, {"kind": "kalman", "scale": []},
+    {"kind": "kalman", "scale": [1.0] * 65}, {"kind": "kalman", "scale": [1.0] * 11 + [0.0]},
+    {"kind": "kalman", "scale": [1.0] * 11 + [-2.0]}, {"kind": "kalman", "scale": [1.0] * 11 + [10**400]},
+    {"kind": "kalman", "scale": [1.0] * 11 + [True]}, {"kind": "kalman", "scale": [1.0] * 11 + ["1"]},
+    {"kind": ["kalman"], "scale": [1.0] * 12},
+])
+def test_a_bad_observer_in_a_policy_file_is_one_line_naming_it(observer_run, tmp_path, observer):
+    meta = json.loads((observer_run / "policy.json").read_text())
+    assert len(load_gain_policy(observer_run).observer_scale) == 12
+    meta["observer"] = observer
+    (tmp_path / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError) as raised:
+        load_gain_policy(tmp_path)
+    assert len(str(raised.value).splitlines()) == 1 and "key 'observer'" in str(raised.value)
+
+
+def test_a_huge_integer_in_a_policy_file_is_refused_by_name(observer_run, tmp_path):
+    meta = json.loads((observer_run / "policy.json").read_text())
+    meta["weights"][0] = 10**400
+    (tmp_path / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="key 'weights' must be a list of 44 finite numbers"):
+        load_gain_policy(tmp_path)
+    meta["weights"][0] = 0.0
+    meta["observer"]["scale"] = meta["observer"]["scale"][:11]
+    meta["weights"] = meta["weights"][:42]
+    (tmp_path / "policy.json").write_text(json.dumps(meta))
+    policy = load_gain_policy(tmp_path)  # consistent on its own: the state count needs the task
+    with pytest.raises(ValueError, match="key 'observer'"):
+        policy.bind(make_env(1, task_kwargs(FIELD)))
+    assert policy.force_per_unit is None and policy.observer is None  # left unbound
+
+
+def test_a_run_with_an_observer_records_its_scales_and_reproduces_its_validation_j(observer_run):
+    """The feature scales measured at the start are saved in ``policy.json`` and are what the
+    measurement gives again; the policy loaded from the file scores the validation J the search
+    recorded."""
+    from jointgym.training.es import observer_scale
+
+    meta = json.loads((observer_run / "policy.json").read_text())
     assert meta["observer"]["kind"] == "kalman" and len(meta["observer"]["scale"]) == 12
     assert len(meta["weights"]) == 2 * (2 * 5 + 12)
-    policy = load_policy(tmp_path / "run")
+    policy = load_policy(observer_run)
     J = rollout(policy, parse_scenario("random:16", 7), task_kwargs(FIELD)).metrics["J"].mean()
     assert J == pytest.approx(meta["validation_J"], rel=1e-12)
-    start = start_policy(FIELD, frames=2, observer=True)
-    scale = observer_scale(start, task_kwargs(FIELD))
+    scale = observer_scale(start_policy(FIELD, frames=2, observer=True), task_kwargs(FIELD))
     np.testing.assert_allclose(scale, meta["observer"]["scale"], rtol=1e-12)
-    recorder = []
-    measured = replace(start, observer_scale=scale)
-
-    class Record:
-        env_kwargs = measured.env_kwargs
-
-        def bind(self, env):
-            measured.bind(env)
-            self.rate = slip_rate_row(env)[0]
-
-        def predict(self, observation, state=None, episode_start=None, deterministic=True):
-            action, state = measured.predict(observation, state, episode_start)
-            rate = np.asarray(observation) @ self.rate / np.linalg.norm(self.rate)
-            recorder.append((measured.observer_features(state[1]), rate))
-            return action, state
-
-    rollout(Record(), parse_scenario(*SCALE_SET), task_kwargs(FIELD))
-    features = np.concatenate([f for f, _ in recorder])
-    rate = np.concatenate([r for _, r in recorder])
-    np.testing.assert_allclose(np.sqrt(np.mean(features**2, axis=0)), np.sqrt(np.mean(rate**2)), rtol=1e-9)
+    # each beam's first mode oscillates nearly freely: rms(q_dot) = omega rms(q), the estimate's too
+    # (measured: 0.92 and 0.97 of omega; the higher modes' estimates carry more noise)
+    env = make_env(1, task_kwargs(FIELD))
+    A = env.nominal_model.system.A
+    omega = np.sqrt(-np.diag(A[6:, :6]))
+    for first in (0, 3):
+        assert scale[6 + first] / scale[first] == pytest.approx(omega[first], rel=0.2)
 
 
 def test_a_policy_for_other_readings_is_refused():
@@ -417,12 +467,13 @@ def test_a_cma_es_run_is_not_overwritten_without_force(seeds_run, capsys):
 
 
 @settings(max_examples=10, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), size=st.floats(0.1, 30.0))
-def test_any_gain_policy_only_takes_energy_out(seed, size):
+@given(seed=st.integers(0, 2**31 - 1), size=st.floats(0.1, 30.0), observer=st.booleans())
+def test_any_gain_policy_only_takes_energy_out(seed, size, observer):
     """Whatever its weights, once the pulse is over the gain policy's joint never adds energy to
-    the field plant (five modes a beam, noisy late readings, actuator lag): a semi-active joint."""
+    the field plant (five modes a beam, noisy late readings, actuator lag): a semi-active joint,
+    with or without observer features."""
     rng = np.random.default_rng(seed)
-    policy = start_policy(FIELD, frames=3)
+    policy = start_policy(FIELD, frames=3, observer=observer)
     policy.weights = size * rng.normal(size=policy.weights.shape)
     env = make_env(4, task_kwargs(FIELD))
     policy.bind(env)

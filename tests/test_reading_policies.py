@@ -172,7 +172,8 @@ def test_a_learned_policy_is_shipped_for_every_task():
                          ids=lambda p: f"{p.parent.parent.name}/{p.parent.name}")
 def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
     """No shipped learned policy's action contains a clipped-LQR or clipped-LQG term (a PPO
-    action kind naming either is refused; a CMA-ES gain policy is its weights alone), and each
+    action kind naming either is refused; a CMA-ES gain policy's force is its weights' law on its
+    memory, which with an observer holds a Kalman filter's estimate but no control gain), and each
     description records what the issue asks for."""
     meta = json.loads(path.read_text())
     if meta.get("algo") == "cma-es":

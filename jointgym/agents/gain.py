@@ -17,11 +17,13 @@ the observer's features side by side, it sets
 
     N = clip( G (w . z) sgn(u . z), 0, N_max )                                    [N]
 
-``w`` and ``u`` are learned from the episodes' cost alone (CMA-ES, :mod:`jointgym.training.es`),
-with no model of the plant: ``u . z`` is the policy's own estimate of the joint's slip rate, whose
+``w`` and ``u`` are learned from the episodes' cost alone (CMA-ES, :mod:`jointgym.training.es`);
+no model of the plant is used to learn them (the observer's features, when present, are the only
+model in the policy): ``u . z`` is the policy's own estimate of the joint's slip rate, whose
 sign a friction moment must oppose, and ``w . z`` the size of the moment it wants. A friction
 joint can only dissipate, and with ``N`` linear in the readings the closed loop is homogeneous
-(the best action at twice the amplitude is twice the force), so the law has the structure of the
+(the best action at twice the amplitude is twice the force; the observer's estimate scales with
+the readings and the commands, so this holds with it too), so the law has the structure of the
 collocated laws and of clipped-optimal control; what it computes from the readings is learned.
 
 ``G = K_REF r |c|`` [N per observation unit], with ``c`` the row that gives the joint's slip rate
@@ -151,7 +153,8 @@ def push_frame(stack: np.ndarray | None, observation: np.ndarray, frames: int,
 
 @dataclass
 class GainPolicy:
-    """A learned gain policy (module docstring): recurrent, its ``state`` the stack of readings.
+    """A learned gain policy (module docstring): recurrent, its ``state`` the stack of readings
+    (with an observer, the pair of the stack and the observer's filter state).
 
     :param weights: ``[w, u]``, (2 (frames + filters) q,); or one row per environment, as the
         search scores a population in one batch
@@ -189,21 +192,26 @@ class GainPolicy:
         self.env_kwargs: dict[str, Any] = {"obs": "full" if self.readings[0].startswith("x[") else "sensors"}
         self.force_per_unit: float | None = None
         self.N_max = np.inf
+        self.observer: KalmanObserver | None = None
 
     def bind(self, env: Any) -> None:
+        """Bind to ``env`` (``ValueError`` if it gives other readings, or its nominal model has
+        another number of states than the observer's; the policy is left unbound then)."""
         row, names = slip_rate_row(env)
         if names != self.readings:
             raise ValueError(f"the gain policy was trained on the readings {', '.join(self.readings)}; "
                              f"this environment gives {', '.join(names)}")
+        observer = None
+        if self.observer_scale is not None:
+            observer = KalmanObserver(compensate_delay=True)
+            observer.bind(env)
+            if observer.size != len(self.observer_scale):
+                states = len(self.observer_scale)
+                raise ValueError(f"the gain policy's observer (key 'observer') has {states} states; "
+                                 f"this task's nominal model has {observer.size}")
+        self.observer = observer
         self.force_per_unit = K_REF * float(env.system.r) * float(np.linalg.norm(row))
         self.N_max = float(env.N_max)
-        self.observer: KalmanObserver | None = None
-        if self.observer_scale is not None:
-            self.observer = KalmanObserver(compensate_delay=True)
-            self.observer.bind(env)
-            if self.observer.size != len(self.observer_scale):
-                raise ValueError(f"the gain policy's observer has {len(self.observer_scale)} states; this "
-                                 f"task's nominal model has {self.observer.size}")
 
     def predict(
         self,
@@ -211,7 +219,7 @@ class GainPolicy:
         state: Any = None,
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, Any]:
         """Normal force [N] (n_envs, 1) float32 and the new memory: the stack of readings, or
         with an observer ``(stack, filter state)``."""
         if self.force_per_unit is None:
@@ -283,4 +291,10 @@ def load_gain_policy(folder: Path) -> GainPolicy:
 
 
 def _finite(value: Any) -> bool:
-    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+    """A JSON number that is a finite float (an integer too large for a float is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False

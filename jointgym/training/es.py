@@ -148,6 +148,10 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
     env_kwargs = {**registered_kwargs(str(env_id)), **entry.get("env_kwargs", {})}
     config = ESConfig(env_id=str(env_id), env_kwargs=env_kwargs, raw=dict(entry),
                       episode_steps=episode_steps(env_kwargs, values.get("observer")), **values)
+    if config.observer and config.common_noise:
+        raise ConfigError("config keys 'observer' and 'common_noise' cannot be combined: with "
+                          "common_noise the candidates read a noise-free environment, for which the "
+                          "observer's filter would be designed, not for the task's noise")
     if config.restarts > config.generations:
         raise ConfigError(f"config key 'restarts' ({config.restarts}) must be at most 'generations' "
                           f"({config.generations})")
