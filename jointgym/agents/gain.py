@@ -38,7 +38,6 @@ A policy is data: ``policy.json`` holds the weights with the description; nothin
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -277,24 +276,16 @@ def load_gain_policy(folder: Path) -> GainPolicy:
         if (not isinstance(observer, dict) or set(observer) != {"kind", "scale"}
                 or observer.get("kind") not in OBSERVERS or not isinstance(scale, list)
                 or not 1 <= len(scale) <= MAX_OBSERVER_STATES
-                or not all(_finite(v) and v > 0 for v in scale)):
+                or not all(check.finite_number(v) and v > 0 for v in scale)):
             raise ValueError(f"{where}key 'observer' must be null or {{kind: {' | '.join(OBSERVERS)}, scale: "
                              f"a list of 1 to {MAX_OBSERVER_STATES} positive numbers}}, got {observer!r}")
     weights = meta.get("weights")
     size = 2 * ((frames + len(filters)) * len(readings) + (0 if scale is None else len(scale)))
-    if not isinstance(weights, list) or len(weights) != size or not all(_finite(v) for v in weights):
+    if (not isinstance(weights, list) or len(weights) != size
+            or not all(check.finite_number(v) for v in weights)):
         raise ValueError(f"{where}key 'weights' must be a list of {size} finite numbers "
                          f"(2 x ((frames + filters) x readings + observer states))")
     body = {key: value for key, value in meta.items() if key != "weights"}
     return GainPolicy(np.array(weights, dtype=float), frames, tuple(readings), body, filters,
                       None if scale is None else np.array(scale, dtype=float))
 
-
-def _finite(value: Any) -> bool:
-    """A JSON number that is a finite float (an integer too large for a float is not)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
-    try:
-        return math.isfinite(value)
-    except OverflowError:
-        return False

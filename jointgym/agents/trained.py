@@ -18,7 +18,6 @@ A folder with ``seeds.json`` holds one run per seed, ``seed_<k>/`` (``jointgym t
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,6 +34,7 @@ from jointgym.agents.actions import (
 from jointgym.agents.gain import GAIN_ALGO, load_gain_policy
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
+from jointgym.dynamics.validation import finite_number
 from jointgym.envs.config import OBS_MODES
 
 META_FILE = "policy.json"
@@ -52,15 +52,6 @@ def seed_dir(folder: Path, seed: int) -> Path:
     """The run of one seed in a seeds folder."""
     return Path(folder) / f"seed_{seed}"
 
-
-def finite_number(value: Any) -> bool:
-    """Whether a JSON or YAML value is a finite number (not a bool; a huge integer is not)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return False
-    try:
-        return math.isfinite(float(value))
-    except OverflowError:
-        return False
 
 
 def _mapping(meta: dict, key: str, where: str) -> dict:

@@ -16,6 +16,16 @@ import numpy as np
 STATE_MAX = 1e3
 
 
+def finite_number(value: Any) -> bool:
+    """Whether a JSON or YAML value is a finite number (not a bool; a huge integer is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
 def finite(name: str, value: Any, allowed: str = "a finite real number") -> float:
     """Return ``value`` as a float, or raise if it is not a finite real number.
 

@@ -25,7 +25,7 @@ from jointgym.agents.actions import ACTION_KINDS, ACTION_OPTIONS
 from jointgym.agents.networks import ASYMMETRIC_NAME as ASYMMETRIC_POLICY
 from jointgym.agents.networks import NETWORK_CLASSES, check_policy_kwargs
 from jointgym.agents.networks import POLICY_NAME as ENERGY_POLICY
-from jointgym.agents.trained import finite_number
+from jointgym.dynamics.validation import finite_number
 
 SHIPPED_CONFIG = Path(__file__).resolve().parent / "configs" / "ppo.yml"
 WRAPPER_NAME = "jointgym.training.actions.ActionParametrization"

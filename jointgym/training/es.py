@@ -40,7 +40,8 @@ from jointgym.agents.gain import (
     initial_weights,
     slip_rate_row,
 )
-from jointgym.agents.trained import META_FILE, finite_number
+from jointgym.agents.trained import META_FILE
+from jointgym.dynamics.validation import finite_number
 from jointgym.outfiles import write_json
 
 SHIPPED_ES_CONFIG = Path(__file__).resolve().parent / "configs" / "cma-es.yml"
