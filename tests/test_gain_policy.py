@@ -454,7 +454,7 @@ def test_a_seed_out_of_the_searchs_range_is_refused(tmp_path, capsys):
                                   ["--checkpoint-freq", "10"], ["--torch-threads", "2"]])
 def test_ppo_options_are_refused_for_cma_es(flag, tmp_path, capsys):
     code = main(["train", "--algo", "cma-es", "--env", FIELD, *flag, "--out", str(tmp_path / "r")])
-    assert code == 2 and "is a PPO option" in capsys.readouterr().err
+    assert code == 2 and "is an option of --algo ppo" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
 
 

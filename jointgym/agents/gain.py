@@ -52,8 +52,18 @@ from jointgym.dynamics import validation as check
 #: the K-law gain the search starts from [N/(m/s)]: the best K2 of 800-16000 on the tuning set
 #: for both realistic tasks (``docs/training/realistic-tasks.md``)
 K_REF = 2000.0
-#: ``algo`` of a gain policy's ``policy.json``
+#: ``algo`` of a gain policy's ``policy.json`` written by CMA-ES (always a gain policy)
 GAIN_ALGO = "cma-es"
+#: ``law`` of a ``policy.json`` holding a gain policy whatever trained it (PPO's gain runs,
+#: ``algo: ppo``); a CMA-ES file may omit it
+GAIN_LAW = "gain"
+#: the trainers that write gain policies
+GAIN_TRAINERS = (GAIN_ALGO, "ppo")
+
+
+def is_gain_file(meta: Any) -> bool:
+    """Whether a parsed ``policy.json`` describes a gain policy (``algo: cma-es``, or ``law: gain``)."""
+    return isinstance(meta, dict) and (meta.get("algo") == GAIN_ALGO or meta.get("law") == GAIN_LAW)
 #: the most stacked observations and readings of one observation a policy file may describe
 MAX_FRAMES = 64
 MAX_READINGS = 64
@@ -255,8 +265,9 @@ def load_gain_policy(folder: Path) -> GainPolicy:
         meta = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
         raise ValueError(f"{path}: corrupt ({type(error).__name__}: {error})") from None
-    if not isinstance(meta, dict) or meta.get("algo") != GAIN_ALGO:
-        raise ValueError(f"{where}not a gain policy (key 'algo' must be {GAIN_ALGO!r})")
+    if not is_gain_file(meta) or meta.get("algo") not in GAIN_TRAINERS:
+        raise ValueError(f"{where}not a gain policy (key 'algo' must be {GAIN_ALGO!r}, or key 'law' "
+                         f"{GAIN_LAW!r} with 'algo' one of {', '.join(GAIN_TRAINERS)})")
     readings = meta.get("readings")
     if (not isinstance(readings, list) or not 1 <= len(readings) <= MAX_READINGS
             or not all(isinstance(name, str) and name for name in readings)):

@@ -31,7 +31,7 @@ from jointgym.agents.actions import (
     VectorActionParametrization,
     action_map_for,
 )
-from jointgym.agents.gain import GAIN_ALGO, load_gain_policy
+from jointgym.agents.gain import GAIN_ALGO, is_gain_file, load_gain_policy
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
 from jointgym.dynamics.validation import finite_number
@@ -374,10 +374,13 @@ def policy_algo(folder: str | Path) -> str:
 
 
 def load_policy(folder: str | Path) -> Any:
-    """The policy of a run folder, whichever trainer made it (:data:`TRAINERS`)."""
-    if policy_algo(folder) == GAIN_ALGO:
-        folder = Path(folder)
-        return load_gain_policy(folder.parent if folder.is_file() else folder)
+    """The policy of a run folder, whichever trainer made it (:data:`TRAINERS`): a gain policy
+    (CMA-ES's, or PPO's with ``law: gain``) or a PPO network."""
+    policy_algo(folder)
+    folder = Path(folder)
+    run = folder.parent if folder.is_file() else folder
+    if is_gain_file(json.loads((run / META_FILE).read_text())):
+        return load_gain_policy(run)
     return TrainedPolicy.load(folder)
 
 

@@ -33,8 +33,8 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
-#: ``--algo`` values
-ALGOS = ("ppo", "cma-es")
+#: ``--algo`` values: PPO on a zoo-format config, and the two trainers of the gain policy
+ALGOS = ("ppo", "cma-es", "ppo-gain")
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -42,8 +42,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         name,
         help="train PPO (stable-baselines3) or a CMA-ES gain policy on the batched environments",
         description="Train PPO from an rl-baselines3-zoo format config (default: the shipped "
-        "jointgym/training/configs/ppo.yml), or with --algo cma-es the learned gain policy "
-        "(default config jointgym/training/configs/cma-es.yml), into runs/<env>_<n>/ (or --out). "
+        "jointgym/training/configs/ppo.yml), or the learned gain policy with --algo cma-es (default "
+        "config jointgym/training/configs/cma-es.yml) or with --algo ppo-gain (PPO deciding the "
+        "episode's gain; configs/ppo-gain.yml), into runs/<env>_<n>/ (or --out). "
         "The run folder holds the policy as data (policy.json, and for PPO weights.pt and "
         "obs_stats.npz: what evaluate loads, running no code); a PPO run also holds SB3's own "
         "model.zip and vecnormalize.pkl (pickles, for --resume).",
@@ -141,8 +142,8 @@ def run(args: argparse.Namespace) -> int:
     from jointgym.training.config import ConfigError, check_rollout, load_config
     from jointgym.training.train import TrainingError, train
 
-    if args.algo == "cma-es":
-        return run_es(args)
+    if args.algo != "ppo":
+        return run_gain(args)
     try:
         config = load_config(args.config, args.env)
         if args.timesteps is not None:
@@ -187,23 +188,42 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_es(args: argparse.Namespace) -> int:
-    """``--algo cma-es``: the gain policy's search (:mod:`jointgym.training.es`), one run or one per
-    seed; the PPO-only options are refused by name."""
-    from jointgym.training.config import ConfigError
-    from jointgym.training.es import MAX_ES_SEED, load_es_config, train_es, with_timesteps
+def _gain_trainer(algo: str) -> tuple:
+    """``(load_config, with_timesteps, trainer, options)`` of a gain policy's trainer: the CMA-ES
+    search or PPO on the episode's gain; ``options`` the flags it takes beyond the common ones."""
+    if algo == "cma-es":
+        from jointgym.training import es
 
+        return es.load_es_config, es.with_timesteps, es.train_es, ()
+    from jointgym.training import ppo_gain
+
+    return ppo_gain.load_ppo_gain_config, ppo_gain.with_timesteps, ppo_gain.train_ppo_gain, ("torch_threads",)
+
+
+def run_gain(args: argparse.Namespace) -> int:
+    """``--algo cma-es`` or ``ppo-gain``: a gain policy's trainer (:mod:`jointgym.training.es`,
+    :mod:`jointgym.training.ppo_gain`), one run or one per seed; the options of the zoo-format
+    PPO trainer are refused by name."""
+    from jointgym.training.config import ConfigError
+    from jointgym.training.es import MAX_ES_SEED
+
+    load_config, with_timesteps, trainer, takes = _gain_trainer(args.algo)
+    sets = "population, episodes, eval_every" if args.algo == "cma-es" else "n_envs, updates, eval_every"
     ppo_only = (("--n-envs", args.n_envs), ("--resume", args.resume), ("--eval-freq", args.eval_freq),
-                ("--checkpoint-freq", args.checkpoint_freq), ("--torch-threads", args.torch_threads))
+                ("--checkpoint-freq", args.checkpoint_freq),
+                *((("--torch-threads", args.torch_threads),) if "torch_threads" not in takes else ()))
     for flag, value in ppo_only:
         if value is not None:
-            raise CLIError(f"{flag} is a PPO option; a CMA-ES config sets population, episodes, "
-                           "eval_every")
+            raise CLIError(f"{flag} is an option of --algo ppo; a {args.algo} config sets {sets}")
     for seed in [args.seed] if args.seeds is None else args.seeds:
         if not 0 <= seed <= MAX_ES_SEED:
-            raise CLIError(f"--seed must be a whole number in [0, {MAX_ES_SEED}] for cma-es, got {seed}")
+            raise CLIError(f"--seed must be a whole number in [0, {MAX_ES_SEED}] for {args.algo}, got {seed}")
+    options: dict = {"progress_bar": not args.no_progress}
+    if "torch_threads" in takes:
+        options["torch_threads"] = check.positive_int(
+            "torch-threads", 1 if args.torch_threads is None else args.torch_threads)
     try:
-        config = load_es_config(args.config, args.env)
+        config = load_config(args.config, args.env)
         if args.timesteps is not None:
             config = with_timesteps(config, check.positive_int("timesteps", args.timesteps))
     except ConfigError as error:
@@ -212,21 +232,20 @@ def run_es(args: argparse.Namespace) -> int:
     if jobs > 1 and args.seeds is None:
         raise CLIError("--jobs needs --seeds (one process per seed)")
     run_dir = _out_dir(args, config, None)
-    options = {"progress_bar": not args.no_progress}
     try:
         if args.seeds is not None:
             from jointgym.training.seeds import train_seeds
 
             run_dir.mkdir(parents=True, exist_ok=True)
-            summary = train_seeds(config, run_dir, args.seeds, jobs, trainer=train_es, **options)
+            summary = train_seeds(config, run_dir, args.seeds, jobs, trainer=trainer, **options)
             _print_seeds(summary, run_dir, "best_validation_J")  # the saved policy is the best one
             return 0
-        meta = train_es(config, run_dir, seed=args.seed, **options)
+        meta = trainer(config, run_dir, seed=args.seed, **options)
     except (ConfigError, ValueError) as error:
         raise CLIError(str(error)) from None
     except KeyboardInterrupt:
         return 130
-    print(f"trained {meta['generations']} generations ({meta['timesteps']} steps) in "
-          f"{meta['wall_time_s']:.0f} s: validation J = {meta['validation_J']:.4f} "
-          f"(paper law {meta['paper_validation_J']:.4f}) -> {run_dir}")
+    rounds = f"{meta['generations']} generations" if args.algo == "cma-es" else f"{meta['updates']} updates"
+    print(f"trained {rounds} ({meta['timesteps']} steps) in {meta['wall_time_s']:.0f} s: validation J = "
+          f"{meta['validation_J']:.4f} (paper law {meta['paper_validation_J']:.4f}) -> {run_dir}")
     return 0

@@ -97,10 +97,10 @@ class ESConfig:
         return self.generations * self.population * self.episodes * self.episode_steps
 
 
-def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
-    """The entry of ``env_id`` (default the only one) of a parsed YAML config, checked key by key
-    (``ConfigError`` naming the key)."""
-    from jointgym.training.config import ConfigError, registered_kwargs
+def config_entry(data: Any, env_id: str | None) -> tuple[str, dict[str, Any]]:
+    """``(env_id, entry)`` of a parsed YAML config keyed by env id (``env_id`` None: its only
+    entry); ``ConfigError`` naming what is missing."""
+    from jointgym.training.config import ConfigError
 
     if not isinstance(data, dict) or not data:
         raise ConfigError("config: a mapping of env ids to hyperparameters is expected")
@@ -113,6 +113,29 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
     entry = data[env_id]
     if not isinstance(entry, dict):
         raise ConfigError(f"config entry {env_id!r} must be a mapping, got {entry!r}")
+    return str(env_id), entry
+
+
+def check_ranged(key: str, value: Any, kind: type, low: float, high: float) -> Any:
+    """``value`` of config key ``key`` as ``kind`` (int or float), finite and in ``[low, high]``;
+    ``ConfigError`` naming the key and its range otherwise."""
+    from jointgym.training.config import ConfigError
+
+    if (isinstance(value, bool) or not finite_number(value)
+            or (kind is int and float(value) != int(value))):
+        raise ConfigError(f"config key {key!r} must be a finite {'whole ' if kind is int else ''}number, "
+                          f"got {value!r}")
+    if not low <= value <= high:
+        raise ConfigError(f"config key {key!r} must be in [{low:g}, {high:g}], got {value!r}")
+    return kind(value)
+
+
+def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
+    """The entry of ``env_id`` (default the only one) of a parsed YAML config, checked key by key
+    (``ConfigError`` naming the key)."""
+    from jointgym.training.config import ConfigError, registered_kwargs
+
+    env_id, entry = config_entry(data, env_id)
     values: dict[str, Any] = {}
     for key, value in entry.items():
         if key == "env_kwargs":
@@ -139,15 +162,9 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
         if key not in ES_RANGES:
             raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, common_noise, filters, "
                               f"observer, {', '.join(ES_RANGES)}")
-        kind, low, high = ES_RANGES[key]
-        if not finite_number(value) or (kind is int and float(value) != int(value)):
-            raise ConfigError(f"config key {key!r} must be a finite {'whole ' if kind is int else ''}number, "
-                              f"got {value!r}")
-        if not low <= value <= high:
-            raise ConfigError(f"config key {key!r} must be in [{low:g}, {high:g}], got {value!r}")
-        values[key] = kind(value)
-    env_kwargs = {**registered_kwargs(str(env_id)), **entry.get("env_kwargs", {})}
-    config = ESConfig(env_id=str(env_id), env_kwargs=env_kwargs, raw=dict(entry),
+        values[key] = check_ranged(key, value, *ES_RANGES[key])
+    env_kwargs = {**registered_kwargs(env_id), **entry.get("env_kwargs", {})}
+    config = ESConfig(env_id=env_id, env_kwargs=env_kwargs, raw=dict(entry),
                       episode_steps=episode_steps(env_kwargs, values.get("observer")), **values)
     if config.observer and config.common_noise:
         raise ConfigError("config keys 'observer' and 'common_noise' cannot be combined: with "
@@ -203,17 +220,23 @@ def load_es_config(path: str | Path | None, env_id: str | None = None) -> ESConf
     return parse_es_config(read_yaml(Path(path) if path is not None else SHIPPED_ES_CONFIG), env_id)
 
 
-def generation_episodes(config: ESConfig, rng: np.random.Generator) -> tuple[list, list[float] | None]:
-    """``episodes`` scenarios drawn from the task's pulse distribution and, on a task with a
+def draw_episodes(env_kwargs: dict[str, Any], n: int, rng: np.random.Generator
+                  ) -> tuple[list, list[float] | None]:
+    """``n`` scenarios drawn from the task's pulse distribution and, on a task with a
     ``mu_range``, their friction coefficients (None otherwise)."""
     from jointgym.dynamics.pulse import sample_pulses
     from jointgym.evaluation.scenarios import Scenario
 
-    pulses = sample_pulses(rng, config.episodes)
+    pulses = sample_pulses(rng, n)
     scenarios = [Scenario(f"generation#{i}", p) for i, p in enumerate(pulses)]
-    mu_range = config.env_kwargs.get("mu_range")
-    mu = None if mu_range is None else list(rng.uniform(mu_range[0], mu_range[1], config.episodes))
+    mu_range = env_kwargs.get("mu_range")
+    mu = None if mu_range is None else list(rng.uniform(mu_range[0], mu_range[1], n))
     return scenarios, mu
+
+
+def generation_episodes(config: ESConfig, rng: np.random.Generator) -> tuple[list, list[float] | None]:
+    """One generation's ``episodes`` common episodes (:func:`draw_episodes`)."""
+    return draw_episodes(config.env_kwargs, config.episodes, rng)
 
 
 def candidate_costs(candidates: np.ndarray, template: GainPolicy, config: ESConfig,
@@ -312,6 +335,24 @@ class TrainingCurve:
             self.best_J, self.best_weights = J, weights.copy()
 
 
+def start_policy(config: Any) -> tuple[GainPolicy, np.ndarray]:
+    """The gain policy template of a config with ``env_kwargs``, ``frames``, ``filters`` and
+    ``observer`` (with an observer, its feature scales measured under the start), and its K-law
+    start ``x0`` (:func:`jointgym.agents.gain.initial_weights`)."""
+    from jointgym.evaluation.rollout import make_env
+
+    probe = make_env(1, config.env_kwargs)  # the kwargs were checked with the config
+    row, readings = slip_rate_row(probe)
+    states = probe.nominal_model.system.size if config.observer else 0
+    probe.close()
+    x0 = initial_weights(row, config.frames, len(config.filters), states)
+    template = GainPolicy(x0, config.frames, readings, {}, config.filters,
+                          np.ones(states) if config.observer else None)
+    if config.observer:
+        template = replace(template, observer_scale=observer_scale(template, config.env_kwargs))
+    return template, x0
+
+
 def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = True,
              on_validation: Callable[[int, float], bool] | None = None) -> dict[str, Any]:
     """Run the search of the module docstring into ``run``; returns the policy's metadata.
@@ -326,19 +367,12 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     from tqdm import tqdm
 
     from jointgym.agents.specs import parse_policy
-    from jointgym.evaluation.rollout import make_env, rollout
+    from jointgym.evaluation.rollout import rollout
     from jointgym.evaluation.scenarios import parse_scenario
     from jointgym.training.train import VALIDATION_SEED, git_commit, plot_learning_curve
 
-    probe = make_env(1, config.env_kwargs)  # the kwargs were checked with the config
-    row, readings = slip_rate_row(probe)
-    states = probe.nominal_model.system.size if config.observer else 0
-    probe.close()
-    x0 = initial_weights(row, config.frames, len(config.filters), states)
-    template = GainPolicy(x0, config.frames, readings, {}, config.filters,
-                          np.ones(states) if config.observer else None)
-    if config.observer:
-        template = replace(template, observer_scale=observer_scale(template, config.env_kwargs))
+    template, x0 = start_policy(config)
+    readings = template.readings
     validation_spec = f"random:{config.validation_episodes}"
     validation = parse_scenario(validation_spec, VALIDATION_SEED)
 

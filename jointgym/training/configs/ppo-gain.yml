@@ -1,0 +1,38 @@
+# PPO on the gain policy's weights (jointgym.training.ppo_gain), keyed by task id:
+#   jointgym train --algo ppo-gain --env jointgym/TwoBeamField-v0 --seeds 0,1,2,3,4 --jobs 2 --out OUT
+# stable-baselines3's PPO decides, once per episode, the gain [w, u] = x0 + a of the law
+# N = clip(G (w . z) sgn(u . z), 0, N_max) on the last `frames` readings (and with `observer: kalman`
+# the nominal model's Kalman estimate), starting at the K-law (a = 0). Each rollout runs `n_envs`
+# episodes in groups of `group` that share pulse and friction; an episode's advantage is its return
+# minus the mean of the rest of its group. Results and what was tried: docs/training/ppo.md.
+jointgym/TwoBeamSensors-v0:
+  frames: 8
+  n_envs: 1024
+  group: 2
+  updates: 150
+  learning_rate: 0.003
+  n_epochs: 5
+  batch_size: 1024
+  log_std_init: -1.6
+  eval_every: 1
+jointgym/TwoBeamField-v0:
+  frames: 8
+  observer: kalman
+  n_envs: 1024
+  group: 2
+  updates: 150
+  learning_rate: 0.003
+  n_epochs: 5
+  batch_size: 1024
+  log_std_init: -1.6
+  eval_every: 1
+jointgym/TwoBeam-v0:
+  frames: 1
+  n_envs: 1024
+  group: 2
+  updates: 60
+  learning_rate: 0.003
+  n_epochs: 5
+  batch_size: 1024
+  log_std_init: -1.6
+  eval_every: 1
