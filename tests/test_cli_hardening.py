@@ -321,3 +321,20 @@ def test_policy_spec_errors_name_the_parameter(spec, needle, tmp_path, capsys) -
     out = tmp_path / "x"
     code, _, err = run_cli(["evaluate", "--policy", spec, "--scenario", "paper", "--out", str(out)], capsys)
     assert_one_line_error(code, err, needle)
+
+
+@pytest.mark.parametrize(("flags", "message"), [
+    (["--timesteps", "1e30"], "--timesteps must be in [1, 1e+10]"),
+    (["--timesteps", "1e13"], "--timesteps must be in [1, 1e+10]"),
+    (["--n-envs", "100000"], "--n-envs must be in [1, 16384]"),
+    (["--torch-threads", "100000"], "--torch-threads must be a whole number in [1, 64]"),
+])
+def test_train_overrides_pass_the_checks_of_the_config_keys_they_override(flags, message, tmp_path, capsys):
+    """A command-line override is checked as the config key it overrides, before anything is
+    written: a budget beyond what a user can wait for is refused, not trained without end."""
+    from jointgym.cli import main
+
+    code = main(["train", *flags, "--out", str(tmp_path / "run"), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "run").exists()

@@ -248,6 +248,24 @@ def test_torchrl_check_env_specs_passes_for_every_id(env_id: str, mode) -> None:
     assert np.isfinite(td["next", "observation"].numpy()).all()
 
 
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_torchrl_gym_env_builds_every_id_by_name(env_id: str) -> None:
+    """torchrl's ``GymEnv(id)`` passes ``frameskip`` to ``gymnasium.make`` and retries without it
+    only on a ``TypeError``: an unknown setting is one (and still names the setting)."""
+    pytest.importorskip("torchrl")
+    from torchrl.envs.libs.gym import GymEnv
+    from torchrl.envs.utils import check_env_specs
+
+    env = GymEnv(env_id, T=0.004)
+    check_env_specs(env, seed=0)
+    td = env.rollout(6, break_when_any_done=False)
+    size = env.observation_spec["observation"].shape[-1]
+    assert td["next", "observation"].shape == (6, size) and td["action"].shape == (6, 1)
+    assert td["next", "done"].squeeze(-1).sum().item() == 1  # T = 0.004 s: one episode end in 6 steps
+    with pytest.raises(TypeError, match=r"unknown settings \['frameskip'\]; allowed: params"):
+        gym.make(env_id, frameskip=2)
+
+
 # -- seeding ------------------------------------------------------------------------------------
 def pulses_of(venv, n: int) -> list[dict]:
     if hasattr(venv, "envs"):  # SyncVectorEnv

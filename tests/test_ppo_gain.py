@@ -150,3 +150,12 @@ def test_timesteps_become_whole_updates_and_a_huge_budget_is_refused(tmp_path, c
     assert meta["updates"] == 2 and meta["timesteps"] == 128_000 and meta["config"]["updates"] == 2
     assert main([*args, "--timesteps", "1e30", "--out", str(tmp_path / "huge")]) == 2
     assert "PPO updates; at most" in capsys.readouterr().err and not (tmp_path / "huge").exists()
+
+
+def test_a_bad_config_file_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys):
+    (tmp_path / "bad.yml").write_text(yaml.safe_dump({TWO_BEAM: {**TINY, "clip_range": -1}}))
+    code = main(["train", "--algo", "ppo-gain", "--config", str(tmp_path / "bad.yml"),
+                 "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "'clip_range' must be in [1e-06, 10]" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "run").exists()

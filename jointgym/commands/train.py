@@ -33,6 +33,29 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+#: the most torch threads a run may take (the machine has 2 cores; more only stall it)
+MAX_TORCH_THREADS = 64
+
+
+def _torch_threads(value: int | None) -> int:
+    """``--torch-threads`` (default one) in ``[1, MAX_TORCH_THREADS]``."""
+    threads = 1 if value is None else value
+    if not 1 <= threads <= MAX_TORCH_THREADS:
+        raise CLIError(f"--torch-threads must be a whole number in [1, {MAX_TORCH_THREADS}], got {threads}")
+    return threads
+
+
+def _override(flag: str, key: str, value: int) -> int:
+    """A command-line override of the PPO config key ``key``, through that key's own check
+    (range included), the message naming the flag."""
+    from jointgym.training.config import ConfigError, check_key
+
+    try:
+        return check_key(key, value, int)
+    except ConfigError as error:
+        raise CLIError(str(error).replace(f"config key {key!r}", flag)) from None
+
+
 #: ``--algo`` values: PPO on a zoo-format config, and the two trainers of the gain policy
 ALGOS = ("ppo", "cma-es", "ppo-gain")
 
@@ -147,17 +170,16 @@ def run(args: argparse.Namespace) -> int:
     try:
         config = load_config(args.config, args.env)
         if args.timesteps is not None:
-            config.n_timesteps = check.positive_int("timesteps", args.timesteps)
+            config.n_timesteps = _override("--timesteps", "n_timesteps", args.timesteps)
         if args.n_envs is not None:
-            config.n_envs = check.positive_int("n-envs", args.n_envs)
+            config.n_envs = _override("--n-envs", "n_envs", args.n_envs)
             check_rollout(config.n_envs, config.ppo_kwargs.get("n_steps", 2048))
     except ConfigError as error:
         raise CLIError(str(error)) from None
     eval_freq = check.positive_int("eval-freq", 50_000 if args.eval_freq is None else args.eval_freq)
     checkpoint_freq = check.positive_int("checkpoint-freq", 200_000 if args.checkpoint_freq is None
                                          else args.checkpoint_freq)
-    torch_threads = check.positive_int("torch-threads",
-                                       1 if args.torch_threads is None else args.torch_threads)
+    torch_threads = _torch_threads(args.torch_threads)
     jobs = check.positive_int("jobs", args.jobs)
     if args.seeds is not None and args.resume:
         raise CLIError("--seeds trains fresh runs; resume each seed's run with --resume on its own")
@@ -220,8 +242,7 @@ def run_gain(args: argparse.Namespace) -> int:
             raise CLIError(f"--seed must be a whole number in [0, {MAX_ES_SEED}] for {args.algo}, got {seed}")
     options: dict = {"progress_bar": not args.no_progress}
     if "torch_threads" in takes:
-        options["torch_threads"] = check.positive_int(
-            "torch-threads", 1 if args.torch_threads is None else args.torch_threads)
+        options["torch_threads"] = _torch_threads(args.torch_threads)
     try:
         config = load_config(args.config, args.env)
         if args.timesteps is not None:

@@ -214,6 +214,12 @@ class JointEnvConfig:
         return dataclasses.replace(self, **changes)
 
 
+class UnknownSettingError(TypeError, ValueError):
+    """An environment setting that does not exist: a ``TypeError``, as Python gives for an unknown
+    keyword argument (clients such as torchrl's ``GymEnv`` retry without a keyword they added
+    when they get one), and a ``ValueError``, as every other bad setting is."""
+
+
 _SETTINGS = tuple(f.name for f in dataclasses.fields(JointEnvConfig) if f.name not in ("params", "passive"))
 #: defaults of the SDOF joint where they differ (``mu N_max = 50 N`` stops the largest default pulse)
 _SDOF_DEFAULTS = {"N_max": 100.0, "beams": (1,), "x_range": (0.5, 0.5)}
@@ -223,7 +229,7 @@ def _split(kwargs: Mapping[str, Any], plant_fields: tuple[str, ...], env_id: str
     unknown = set(kwargs) - set(plant_fields) - set(_SETTINGS) - {"params", "passive"}
     if unknown:
         allowed = ", ".join(("params", *plant_fields, "passive", *_SETTINGS))
-        raise ValueError(f"{env_id}: unknown settings {sorted(unknown)}; allowed: {allowed}")
+        raise UnknownSettingError(f"{env_id}: unknown settings {sorted(unknown)}; allowed: {allowed}")
     plant = {k: v for k, v in kwargs.items() if k in plant_fields and v is not None}
     settings = {k: v for k, v in kwargs.items() if k in _SETTINGS}
     return plant, settings

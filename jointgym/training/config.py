@@ -46,13 +46,15 @@ _BOOL_KEYS = {"use_sde", "normalize_advantage"}
 
 
 _SCHEDULE_KEYS = {"learning_rate", "clip_range"}
+#: the largest PPO budget [environment steps]: about a day at this machine's 1e5 steps/s
+MAX_TIMESTEPS = 10**10
 #: allowed ranges (inclusive) of the numeric PPO keys; a key not listed takes any finite value
 _RANGES = {
     "learning_rate": (1e-12, 1.0), "gamma": (0.0, 1.0), "gae_lambda": (0.0, 1.0), "ent_coef": (0.0, 1e3),
     "vf_coef": (0.0, 1e3), "max_grad_norm": (1e-12, 1e12), "target_kl": (1e-12, 1e3),
     "clip_range": (1e-12, 1e3), "clip_range_vf": (1e-12, 1e3), "n_steps": (1, 1_000_000),
     "batch_size": (2, 10_000_000), "n_epochs": (1, 10_000), "sde_sample_freq": (-1, 1_000_000),
-    "stats_window_size": (1, 1_000_000), "n_timesteps": (1, 10**12), "n_envs": (1, 16384),
+    "stats_window_size": (1, 1_000_000), "n_timesteps": (1, MAX_TIMESTEPS), "n_envs": (1, 16384),
 }
 #: the largest rollout buffer, n_envs * n_steps transitions (memory and minutes beyond it)
 MAX_ROLLOUT = 10_000_000
@@ -114,6 +116,12 @@ def _number(key: str, value: Any, kind: type) -> Any:
     if not low <= value <= high:
         raise ConfigError(f"config key {key!r} must be in [{low:g}, {high:g}], got {value!r}")
     return kind(value)
+
+
+def check_key(key: str, value: Any, kind: type) -> Any:
+    """``value`` of the config key ``key`` as ``kind``, through the key's own check and range
+    (:data:`_RANGES`): what a command-line override of the key must pass too."""
+    return _number(key, value, kind)
 
 
 def _parse_normalize(value: Any) -> dict[str, Any]:
