@@ -262,7 +262,7 @@ def test_torchrl_gym_env_builds_every_id_by_name(env_id: str) -> None:
     size = env.observation_spec["observation"].shape[-1]
     assert td["next", "observation"].shape == (6, size) and td["action"].shape == (6, 1)
     assert td["next", "done"].squeeze(-1).sum().item() == 1  # T = 0.004 s: one episode end in 6 steps
-    with pytest.raises(TypeError, match=r"unknown settings \['frameskip'\]; allowed: params"):
+    with pytest.raises(TypeError, match=r"unknown settings \['frameskip'\] .*; allowed: params"):
         gym.make(env_id, frameskip=2)
 
 

@@ -215,9 +215,9 @@ class JointEnvConfig:
 
 
 class UnknownSettingError(TypeError, ValueError):
-    """An environment setting that does not exist: a ``TypeError``, as Python gives for an unknown
-    keyword argument (clients such as torchrl's ``GymEnv`` retry without a keyword they added
-    when they get one), and a ``ValueError``, as every other bad setting is."""
+    """An environment setting that does not exist: a ``TypeError`` whose message holds Python's
+    words for an unknown keyword argument (torchrl's ``GymEnv`` passes ``frameskip`` and retries
+    without it when it gets one), and a ``ValueError``, as every other bad setting is."""
 
 
 _SETTINGS = tuple(f.name for f in dataclasses.fields(JointEnvConfig) if f.name not in ("params", "passive"))
@@ -229,7 +229,9 @@ def _split(kwargs: Mapping[str, Any], plant_fields: tuple[str, ...], env_id: str
     unknown = set(kwargs) - set(plant_fields) - set(_SETTINGS) - {"params", "passive"}
     if unknown:
         allowed = ", ".join(("params", *plant_fields, "passive", *_SETTINGS))
-        raise UnknownSettingError(f"{env_id}: unknown settings {sorted(unknown)}; allowed: {allowed}")
+        first = sorted(unknown)[0]  # Python's own words for it, which clients match on
+        raise UnknownSettingError(f"{env_id}: unknown settings {sorted(unknown)} (got an unexpected keyword "
+                                  f"argument {first!r}); allowed: {allowed}")
     plant = {k: v for k, v in kwargs.items() if k in plant_fields and v is not None}
     settings = {k: v for k, v in kwargs.items() if k in _SETTINGS}
     return plant, settings
