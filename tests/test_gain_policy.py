@@ -462,7 +462,9 @@ def test_a_cma_es_run_is_not_overwritten_without_force(seeds_run, capsys):
     kept = (seeds_run / "again" / "policy.json").read_text()
     code = main(["train", "--algo", "cma-es", "--config", str(seeds_run / "tiny.yml"),
                  "--out", str(seeds_run / "again")])
-    assert code == 2 and "already holds a run" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert code == 2 and "already holds a run (a cma-es run cannot be resumed)" in err
+    assert "--resume" not in err
     assert (seeds_run / "again" / "policy.json").read_text() == kept
 
 

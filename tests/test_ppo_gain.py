@@ -159,3 +159,11 @@ def test_a_bad_config_file_exits_2_with_one_line_and_writes_nothing(tmp_path, ca
     err = capsys.readouterr().err.strip()
     assert code == 2 and "'clip_range' must be in [1e-06, 10]" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "run").exists()
+
+
+def test_a_file_that_is_not_a_config_is_named_as_such(tmp_path, capsys):
+    (tmp_path / "readme.txt").write_text("Train with jointgym.\n")
+    code = main(["train", "--algo", "ppo-gain", "--config", str(tmp_path / "readme.txt"),
+                 "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "readme.txt: not a YAML or JSON config" in err and "holds str" in err

@@ -341,7 +341,7 @@ def test_cli_sizes_beyond_the_caps_are_one_line(tmp_path, capsys) -> None:
     config = write_config(tmp_path / "c.yml")
     assert main(["train", "--config", config, "--out", str(tmp_path / "r"), "--n-envs", "10000000"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "n_envs" in err[0]
+    assert len(err) == 1 and "--n-envs must be in [1, 16384]" in err[0]
     with pytest.raises(SystemExit) as exit_:
         main(["train", "--config", config, "--out", str(tmp_path / "r"), "--timesteps", "inf"])
     assert exit_.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1

@@ -147,7 +147,12 @@ def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
     holds_run = any(folder.is_dir() and any((folder / m).exists() for m in RUN_MARKERS) for folder in folders)
     own_run = default_run is not None and run_dir.resolve() == default_run.resolve()
     if holds_run and not own_run and not args.force:
-        hint = "it is not the checkpoint's own run" if resume is not None else "pass --resume CHECKPOINT"
+        if resume is not None:
+            hint = "it is not the checkpoint's own run"
+        elif getattr(args, "algo", "ppo") == "ppo":
+            hint = "pass --resume CHECKPOINT to continue it"
+        else:
+            hint = f"a {args.algo} run cannot be resumed"
         raise CLIError(f"--out {run_dir}: already holds a run ({hint}); pass --force to train into it")
     return run_dir
 

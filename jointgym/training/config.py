@@ -307,12 +307,18 @@ def load_config(path: str | Path | None, env_id: str | None = None) -> TrainConf
 
 
 def read_yaml(path: Path) -> Any:
-    """The parsed YAML of a config file (``ConfigError`` if unreadable or not YAML)."""
+    """The parsed YAML of a config file (``ConfigError`` if unreadable, not YAML, or not a
+    mapping of env ids)."""
     try:
         text = path.read_text()
     except OSError as error:
         raise ConfigError(f"--config {path}: cannot read ({error.strerror or error})") from None
     try:
-        return yaml.safe_load(text)
+        data = yaml.safe_load(text)
     except yaml.YAMLError as error:
         raise ConfigError(f"--config {path}: not valid YAML ({str(error).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        held = "nothing" if data is None else type(data).__name__
+        raise ConfigError(f"--config {path}: not a YAML or JSON config (a config maps env ids to "
+                          f"hyperparameters; this file holds {held})")
+    return data
