@@ -161,10 +161,15 @@ def test_obs_stats_of_the_wrong_shape_is_refused(run, tmp_path, capsys) -> None:
 
 @pytest.mark.parametrize("folder", sorted(PPO_DIR.iterdir()), ids=lambda p: p.name)
 def test_the_shipped_ppo_policies_are_data_only(folder) -> None:
-    """No pickle ships with the package: each folder holds the description and the weights."""
-    assert sorted(p.name for p in folder.iterdir()) == ["policy.json", "weights.pt"]
-    policy = TrainedPolicy.load(folder)
-    assert policy.action["kind"] == "reading-residual" and policy.obs_stats is None
+    """No pickle ships with the package: each folder holds one description, a gain policy PPO
+    trained (``algo: ppo``, ``law: gain``), which loads without torch."""
+    from jointgym.agents.gain import GainPolicy
+    from jointgym.agents.trained import load_policy
+
+    assert sorted(p.name for p in folder.iterdir()) == ["policy.json"]
+    meta = json.loads((folder / "policy.json").read_text())
+    assert meta["algo"] == "ppo" and meta["law"] == "gain"
+    assert isinstance(load_policy(folder), GainPolicy)
 
 
 JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False)

@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jointgym.agents.actions import READING_KINDS, action_map_for
-from jointgym.agents.gain import K_REF, gain_forces, slip_rate_row
+from jointgym.agents.gain import K_REF, gain_forces, is_gain_file, slip_rate_row
 from jointgym.agents.learned import POLICIES_DIR, PPO_DIR, shipped_policy_dir, task_policy_spec
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import ASYMMETRIC_NAME, build_network
@@ -176,7 +176,7 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
     memory, which with an observer holds a Kalman filter's estimate but no control gain), and each
     description records what the issue asks for."""
     meta = json.loads(path.read_text())
-    if meta.get("algo") == "cma-es":
+    if is_gain_file(meta):
         # its action is the gain law of its weights on its memory and nothing else, recomputed
         # here over 40 steps of an episode: the stacked readings and, with an observer, a Kalman
         # filter's estimate (a filter, no control gain) run beside it on the same commands
@@ -217,16 +217,17 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
     load_policy(path.parent)  # loads as data
 
 
-@pytest.mark.parametrize("task", TASK_IDS)
-def test_the_shipped_learned_policy_is_the_seed_best_on_validation(task):
-    """Of the five seeds kept in docs/training/cma-es/<task>/, the one shipped is the seed with the
-    lowest validation J (never chosen on the standard suite)."""
+@pytest.mark.parametrize(("task", "trainer", "root"), [
+    *((task, "cma-es", POLICIES_DIR) for task in TASK_IDS), *((task, "ppo", PPO_DIR) for task in TASK_IDS)])
+def test_the_shipped_learned_policy_is_the_seed_best_on_validation(task, trainer, root):
+    """Of the five seeds kept in docs/training/<trainer>/<task>/, the one shipped is the seed with
+    the lowest validation J (never chosen on the standard suite)."""
     from jointgym.training.seeds import best_seed
 
-    seeds = Path(__file__).resolve().parent.parent / "docs" / "training" / "cma-es" / task_name(task)
+    seeds = Path(__file__).resolve().parent.parent / "docs" / "training" / trainer / task_name(task)
     summary = json.loads((seeds / "seeds.json").read_text())
-    assert len(summary["seeds"]) == 5
-    shipped = json.loads((POLICIES_DIR / task_name(task) / "policy.json").read_text())
+    assert len(summary["seeds"]) == 5 and summary["algo"] == trainer
+    shipped = json.loads((root / task_name(task) / "policy.json").read_text())
     chosen = json.loads((seeds / f"seed_{best_seed(summary)}" / "policy.json").read_text())
     assert shipped == chosen
     assert shipped["validation_J"] == min(run["best_validation_J"] for run in summary["runs"].values())
