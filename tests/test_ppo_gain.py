@@ -19,10 +19,10 @@ from jointgym.evaluation.scenarios import parse_scenario, standard_suite
 from jointgym.training.config import ConfigError
 from jointgym.training.es import start_policy
 from jointgym.training.ppo_gain import (
-    _gain_episodes_class,
-    _group_buffer_class,
     build_model,
+    gain_episodes_class,
     group_draws,
+    group_rollout_buffer_class,
     load_ppo_gain_config,
     mean_action,
     parse_ppo_gain_config,
@@ -42,7 +42,7 @@ def test_the_policy_starts_at_the_k_law_on_every_episode_of_the_suite(task, entr
     with K2 = K_REF: the same J as ``k-law:K2=2000`` on each of the standard suite's episodes."""
     config = parse_ppo_gain_config({task: {**entry, "n_envs": 4, "batch_size": 4}})
     template, x0 = start_policy(config)
-    model = build_model(config, _gain_episodes_class()(config, template, x0, seed=0), seed=0)
+    model = build_model(config, gain_episodes_class()(config, template, x0, seed=0), seed=0)
     assert np.array_equal(mean_action(model), np.zeros_like(x0))
     suite, kwargs = standard_suite(), task_kwargs(task)
     learned = rollout(GainPolicy(x0 + mean_action(model), config.frames, template.readings, {}, (),
@@ -58,7 +58,7 @@ def test_each_episodes_advantage_is_its_return_against_the_rest_of_its_group():
     import gymnasium as gym
     import torch
 
-    buffer = _group_buffer_class()(1, gym.spaces.Box(-1, 1, (1,)), gym.spaces.Box(-1, 1, (1,)),
+    buffer = group_rollout_buffer_class()(1, gym.spaces.Box(-1, 1, (1,)), gym.spaces.Box(-1, 1, (1,)),
                                    device="cpu", n_envs=6, group=3)
     rewards = np.array([1.0, 2.0, 6.0, 0.0, 0.0, 3.0])
     buffer.add(np.zeros((6, 1)), np.zeros((6, 1)), rewards, np.ones(6), torch.zeros(6), torch.zeros(6))

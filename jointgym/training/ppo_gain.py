@@ -32,6 +32,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from importlib.metadata import version
 from pathlib import Path
 from typing import Any
@@ -170,7 +171,10 @@ def group_draws(config: PPOGainConfig, rng: np.random.Generator) -> tuple[list, 
     return scenarios, None if mu is None else [m for m in mu for _ in range(config.group)]
 
 
-def _gain_episodes_class() -> type:
+@lru_cache(maxsize=1)
+def gain_episodes_class() -> type:
+    """:class:`GainEpisodes`, built on first use (stable-baselines3 is imported then, not when this
+    module is: a config error answers before torch loads)."""
     from gymnasium import spaces
     from stable_baselines3.common.vec_env import VecEnv
 
@@ -190,7 +194,6 @@ def _gain_episodes_class() -> type:
             action = spaces.Box(-ACTION_BOUND, ACTION_BOUND, (len(x0),), np.float32)
             super().__init__(config.n_envs, observation, action)
             self._actions: np.ndarray | None = None
-            self.episodes = 0
 
         def reset(self) -> np.ndarray:
             return np.zeros((self.num_envs, 1), dtype=np.float32)
@@ -205,7 +208,6 @@ def _gain_episodes_class() -> type:
                         mu=mu).metrics["J"]
             if not np.all(np.isfinite(J)):
                 raise ValueError("an episode's J is not finite")
-            self.episodes += self.num_envs
             obs = self.reset()
             infos = [{"terminal_observation": obs[i], "J": float(J[i])} for i in range(self.num_envs)]
             return obs, (-J).astype(np.float32), np.ones(self.num_envs, dtype=bool), infos
@@ -228,7 +230,9 @@ def _gain_episodes_class() -> type:
     return GainEpisodes
 
 
-def _group_buffer_class() -> type:
+@lru_cache(maxsize=1)
+def group_rollout_buffer_class() -> type:
+    """:class:`GroupRolloutBuffer`, built on first use (as :func:`gain_episodes_class`)."""
     from stable_baselines3.common.buffers import RolloutBuffer
 
     class GroupRolloutBuffer(RolloutBuffer):
@@ -268,7 +272,7 @@ def build_model(config: PPOGainConfig, venv: Any, seed: int) -> Any:
         "MlpPolicy", venv, n_steps=1, batch_size=config.batch_size, n_epochs=config.n_epochs,
         learning_rate=config.learning_rate, clip_range=config.clip_range, target_kl=config.target_kl,
         gamma=1.0, gae_lambda=1.0, ent_coef=0.0, seed=seed, device="cpu", verbose=0,
-        rollout_buffer_class=_group_buffer_class(), rollout_buffer_kwargs={"group": config.group},
+        rollout_buffer_class=group_rollout_buffer_class(), rollout_buffer_kwargs={"group": config.group},
         policy_kwargs={"net_arch": {"pi": [], "vf": []}, "log_std_init": config.log_std_init},
     )
     import torch
@@ -308,7 +312,7 @@ def train_ppo_gain(config: PPOGainConfig, run: Path, seed: int = 0, progress_bar
                      .metrics["J"].mean())
 
     paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
-    venv = _gain_episodes_class()(config, template, x0, seed)
+    venv = gain_episodes_class()(config, template, x0, seed)
     model = build_model(config, venv, seed)
     per_update = config.n_envs * config.episode_steps
     curve = TrainingCurve()
