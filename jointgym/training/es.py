@@ -130,6 +130,20 @@ def check_ranged(key: str, value: Any, kind: type, low: float, high: float) -> A
     return kind(value)
 
 
+def check_gain_key(key: str, value: Any) -> Any:
+    """The keys every gain policy trainer's config takes: ``env_kwargs`` (a mapping) and
+    ``observer`` (one of :data:`~jointgym.agents.gain.OBSERVERS` or null); ``ConfigError``
+    naming the key otherwise."""
+    from jointgym.training.config import ConfigError
+
+    if key == "env_kwargs" and not isinstance(value, dict):
+        raise ConfigError(f"config key 'env_kwargs' must be a mapping, got {value!r}")
+    if key == "observer" and value not in (*OBSERVERS, None):
+        raise ConfigError(f"config key 'observer' must be one of {', '.join(OBSERVERS)} or null, "
+                          f"got {value!r}")
+    return value
+
+
 def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
     """The entry of ``env_id`` (default the only one) of a parsed YAML config, checked key by key
     (``ConfigError`` naming the key)."""
@@ -138,19 +152,12 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
     env_id, entry = config_entry(data, env_id)
     values: dict[str, Any] = {}
     for key, value in entry.items():
-        if key == "env_kwargs":
-            if not isinstance(value, dict):
-                raise ConfigError(f"config key 'env_kwargs' must be a mapping, got {value!r}")
+        if key in ("env_kwargs", "observer"):
+            values[key] = check_gain_key(key, value)
             continue
         if key == "common_noise":
             if not isinstance(value, bool):
                 raise ConfigError(f"config key {key!r} must be true or false, got {value!r}")
-            values[key] = value
-            continue
-        if key == "observer":
-            if value not in (*OBSERVERS, None):
-                raise ConfigError(f"config key 'observer' must be one of {', '.join(OBSERVERS)} or null, "
-                                  f"got {value!r}")
             values[key] = value
             continue
         if key == "filters":
@@ -163,7 +170,7 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
             raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, common_noise, filters, "
                               f"observer, {', '.join(ES_RANGES)}")
         values[key] = check_ranged(key, value, *ES_RANGES[key])
-    env_kwargs = {**registered_kwargs(env_id), **entry.get("env_kwargs", {})}
+    env_kwargs = {**registered_kwargs(env_id), **values.pop("env_kwargs", {})}
     config = ESConfig(env_id=env_id, env_kwargs=env_kwargs, raw=dict(entry),
                       episode_steps=episode_steps(env_kwargs, values.get("observer")), **values)
     if config.observer and config.common_noise:

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from jointgym.agents.gain import GAIN_LAW, MAX_FRAMES, OBSERVERS, GainPolicy
+from jointgym.agents.gain import GAIN_LAW, MAX_FRAMES, GainPolicy
 from jointgym.agents.trained import META_FILE
 from jointgym.outfiles import write_json
 
@@ -109,19 +109,13 @@ def parse_ppo_gain_config(data: Any, env_id: str | None = None) -> PPOGainConfig
     """The entry of ``env_id`` (default the only one) of a parsed YAML config, checked key by key
     (``ConfigError`` naming the key)."""
     from jointgym.training.config import ConfigError, registered_kwargs
-    from jointgym.training.es import check_ranged, config_entry, episode_steps
+    from jointgym.training.es import check_gain_key, check_ranged, config_entry, episode_steps
 
     env_id, entry = config_entry(data, env_id)
     values: dict[str, Any] = {}
     for key, value in entry.items():
-        if key == "env_kwargs":
-            if not isinstance(value, dict):
-                raise ConfigError(f"config key 'env_kwargs' must be a mapping, got {value!r}")
-        elif key == "observer":
-            if value not in (*OBSERVERS, None):
-                raise ConfigError(f"config key 'observer' must be one of {', '.join(OBSERVERS)} or null, "
-                                  f"got {value!r}")
-            values[key] = value
+        if key in ("env_kwargs", "observer"):
+            values[key] = check_gain_key(key, value)
         elif key == "target_kl" and value is None:
             values[key] = None
         elif key in PPO_GAIN_RANGES:
@@ -129,7 +123,7 @@ def parse_ppo_gain_config(data: Any, env_id: str | None = None) -> PPOGainConfig
         else:
             raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, observer, "
                               f"{', '.join(PPO_GAIN_RANGES)}")
-    env_kwargs = {**registered_kwargs(env_id), **entry.get("env_kwargs", {})}
+    env_kwargs = {**registered_kwargs(env_id), **values.pop("env_kwargs", {})}
     config = PPOGainConfig(env_id=env_id, env_kwargs=env_kwargs, raw=dict(entry),
                            episode_steps=episode_steps(env_kwargs, values.get("observer")), **values)
     if config.n_envs % config.group:
