@@ -167,3 +167,25 @@ def test_a_file_that_is_not_a_config_is_named_as_such(tmp_path, capsys):
                  "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "readme.txt: not a YAML or JSON config" in err and "holds str" in err
+
+
+def test_ctrl_c_saves_the_best_validated_gain_so_far(tmp_path):
+    """A KeyboardInterrupt during training (here at the second validation) writes the run as it
+    stands, marked interrupted, and is raised again."""
+    from jointgym.training.ppo_gain import train_ppo_gain
+
+    config = parse_ppo_gain_config({TWO_BEAM: {**TINY, "eval_every": 1}})
+    calls = []
+
+    def interrupt(steps, J):
+        calls.append((steps, J))
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return True
+
+    with pytest.raises(KeyboardInterrupt):
+        train_ppo_gain(config, tmp_path / "run", progress_bar=False, on_validation=interrupt)
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    rows = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert meta["interrupted"] is True and meta["updates"] == 2 and len(rows) == 3
+    assert meta["validation_J"] == rows[:, 1].min()
