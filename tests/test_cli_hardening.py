@@ -328,6 +328,8 @@ def test_policy_spec_errors_name_the_parameter(spec, needle, tmp_path, capsys) -
     (["--timesteps", "1e13"], "--timesteps must be in [1, 1e+10]"),
     (["--n-envs", "100000"], "--n-envs must be in [1, 16384]"),
     (["--torch-threads", "100000"], "--torch-threads must be a whole number in [1, 64]"),
+    (["--seed", "-1"], "--seed must be a whole number in [0, 4294967295], got -1"),
+    (["--seeds", "0,4294967296"], "--seed must be a whole number in [0, 4294967295], got 4294967296"),
 ])
 def test_train_overrides_pass_the_checks_of_the_config_keys_they_override(flags, message, tmp_path, capsys):
     """A command-line override is checked as the config key it overrides, before anything is

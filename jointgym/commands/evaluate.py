@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from jointgym.agents.specs import POLICY_FORMS
 from jointgym.commands.common import CLIError, check_out_dir, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
@@ -20,8 +21,10 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         "clipped-lqg[:R=..,compensate=lag+delay|delay|none], "
         f"passive:k0=..,k1=..,alpha=.., ppo[:PATH]. Scenario specs: {SCENARIO_FORMS}.",
     )
-    p.add_argument("--policy", action="append", required=True, metavar="SPEC", help="policy spec (repeat)")
-    p.add_argument("--scenario", action="append", default=[], metavar="SPEC", help="scenario spec (repeat)")
+    p.add_argument("--policy", action="append", required=True, metavar="SPEC",
+                   help=f"policy spec (repeat): {POLICY_FORMS}")
+    p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
+                   help=f"scenario spec (repeat): {SCENARIO_FORMS}")
     p.add_argument("--suite", choices=["standard"], help="the fixed standard suite (README results)")
     p.add_argument("--episodes", type=int, default=16,
                    help="random pulses when no --scenario/--suite is given (default 16)")

@@ -170,6 +170,7 @@ def run(args: argparse.Namespace) -> int:
     from jointgym.training.config import ConfigError, check_rollout, load_config
     from jointgym.training.train import TrainingError, train
 
+    _check_seeds(args)
     if args.algo != "ppo":
         return run_gain(args)
     try:
@@ -215,6 +216,17 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+#: the largest seed of every trainer (numpy's legacy seeding in SB3, the ``cmaes`` library)
+MAX_SEED = 2**32 - 1
+
+
+def _check_seeds(args: argparse.Namespace) -> None:
+    """``--seed`` or each of ``--seeds`` in ``[0, MAX_SEED]``."""
+    for seed in [args.seed] if args.seeds is None else args.seeds:
+        if not 0 <= seed <= MAX_SEED:
+            raise CLIError(f"--seed must be a whole number in [0, {MAX_SEED}], got {seed}")
+
+
 def _gain_trainer(algo: str) -> tuple:
     """``(load_config, with_timesteps, trainer, options)`` of a gain policy's trainer: the CMA-ES
     search or PPO on the episode's gain; ``options`` the flags it takes beyond the common ones."""
@@ -232,7 +244,6 @@ def run_gain(args: argparse.Namespace) -> int:
     :mod:`jointgym.training.ppo_gain`), one run or one per seed; the options of the zoo-format
     PPO trainer are refused by name."""
     from jointgym.training.config import ConfigError
-    from jointgym.training.es import MAX_ES_SEED
 
     load_config, with_timesteps, trainer, takes = _gain_trainer(args.algo)
     sets = "population, episodes, eval_every" if args.algo == "cma-es" else "n_envs, updates, eval_every"
@@ -242,9 +253,6 @@ def run_gain(args: argparse.Namespace) -> int:
     for flag, value in ppo_only:
         if value is not None:
             raise CLIError(f"{flag} is an option of --algo ppo; a {args.algo} config sets {sets}")
-    for seed in [args.seed] if args.seeds is None else args.seeds:
-        if not 0 <= seed <= MAX_ES_SEED:
-            raise CLIError(f"--seed must be a whole number in [0, {MAX_ES_SEED}] for {args.algo}, got {seed}")
     options: dict = {"progress_bar": not args.no_progress}
     if "torch_threads" in takes:
         options["torch_threads"] = _torch_threads(args.torch_threads)

@@ -11,7 +11,7 @@ from jointgym.commands.evaluate import env_kwargs_from_args, scenarios_from_args
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.envs.tasks import TASK_IDS
-from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC
+from jointgym.evaluation.scenarios import SCENARIO_FORMS, TUNING_SEED, TUNING_SPEC
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -22,7 +22,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         f"from the paper's K2 = {PAPER_K2:g}) on a scenario set (default {TUNING_SPEC} with seed "
         f"{TUNING_SEED}, disjoint from the standard suite), and print the gains with their J.",
     )
-    p.add_argument("--scenario", action="append", default=[], metavar="SPEC")
+    p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
+                   help=f"scenario spec to tune on (repeat): {SCENARIO_FORMS}")
     p.add_argument("--suite", choices=["standard"])
     p.add_argument("--episodes", type=int, default=32, help="random pulses if no --scenario (32)")
     p.add_argument("--seed", type=int, default=TUNING_SEED, help=f"seed of random:N ({TUNING_SEED})")

@@ -58,8 +58,6 @@ ES_RANGES: dict[str, tuple[type, float, float]] = {
 }
 #: the most environments one generation runs at once (population x episodes)
 MAX_BATCH = 16_384
-#: the largest seed (the ``cmaes`` library's limit)
-MAX_ES_SEED = 2**32 - 1
 
 
 @dataclass(frozen=True)
