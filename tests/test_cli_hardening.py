@@ -340,3 +340,16 @@ def test_train_overrides_pass_the_checks_of_the_config_keys_they_override(flags,
     err = capsys.readouterr().err.strip()
     assert code == 2 and message in err and len(err.splitlines()) == 1
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("force", ["600", "1e6"])
+def test_a_constant_force_above_n_max_is_refused_not_clipped(force, tmp_path, capsys):
+    """``constant:N`` above the task's 500 N would be clipped while the table named the asked-for
+    force: it is refused by name before anything is written, as ``N=-1`` is."""
+    code = cli.main(["evaluate", "--policy", f"constant:N={force}", "--scenario", "paper",
+                     "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "allowed 0 <= N <= N_max = 500 N" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+    assert cli.main(["evaluate", "--policy", "constant:N=500", "--scenario", "paper",
+                     "--out", str(tmp_path / "ok")]) == 0

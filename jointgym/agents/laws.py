@@ -35,6 +35,10 @@ class ConstantPolicy(ForcePolicy):
         self.force = self.law.K0
 
     def bind(self, env: Any) -> None:
+        """``ValueError`` for a force above the task's ``N_max`` (it would be clipped unseen)."""
+        if self.force > float(env.N_max):
+            raise ValueError(f"constant: N = {self.force:g} N is above the task's largest normal force; "
+                             f"allowed 0 <= N <= N_max = {float(env.N_max):g} N")
         self.N_max = float(env.N_max)
 
     def forces(self, observation: np.ndarray) -> np.ndarray:
