@@ -114,7 +114,8 @@ def test_the_saved_policy_reloads_as_the_gain_it_validated(runs):
 
 
 @pytest.mark.parametrize(("entry", "message"), [
-    ({"lr": 1}, "config key 'lr' is unknown; allowed: env_kwargs, observer, frames"),
+    ({"lr": 1}, "config key 'lr' is unknown; allowed: env_kwargs, observer, learn_std, frames"),
+    ({"learn_std": 1}, "config key 'learn_std' must be true or false"),
     ({"n_envs": 10, "group": 4}, "'n_envs' (10) must be a multiple of 'group' (4)"),
     ({"n_envs": 64, "batch_size": 128}, "'batch_size' (128) must be at most 'n_envs' (64)"),
     ({"group": 0}, "'group' must be in [1, 1024]"),

@@ -91,6 +91,8 @@ class PPOGainConfig:
     target_kl: float | None = None
     #: log of the exploration's standard deviation at the start, per weight
     log_std_init: float = -1.6
+    #: whether PPO learns that standard deviation (false: it stays at ``exp(log_std_init)``)
+    learn_std: bool = True
     eval_every: int = 10
     validation_episodes: int = 16
     raw: dict[str, Any] = field(default_factory=dict)
@@ -116,12 +118,16 @@ def parse_ppo_gain_config(data: Any, env_id: str | None = None) -> PPOGainConfig
     for key, value in entry.items():
         if key in ("env_kwargs", "observer"):
             values[key] = check_gain_key(key, value)
+        elif key == "learn_std":
+            if not isinstance(value, bool):
+                raise ConfigError(f"config key 'learn_std' must be true or false, got {value!r}")
+            values[key] = value
         elif key == "target_kl" and value is None:
             values[key] = None
         elif key in PPO_GAIN_RANGES:
             values[key] = check_ranged(key, value, *PPO_GAIN_RANGES[key])
         else:
-            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, observer, "
+            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, observer, learn_std, "
                               f"{', '.join(PPO_GAIN_RANGES)}")
     env_kwargs = {**registered_kwargs(env_id), **values.pop("env_kwargs", {})}
     config = PPOGainConfig(env_id=env_id, env_kwargs=env_kwargs, raw=dict(entry),
@@ -274,6 +280,7 @@ def build_model(config: PPOGainConfig, venv: Any, seed: int) -> Any:
     with torch.no_grad():  # the K-law start exactly: a zero mean whatever the input
         model.policy.action_net.weight.zero_()
         model.policy.action_net.bias.zero_()
+    model.policy.log_std.requires_grad_(config.learn_std)
     return model
 
 
