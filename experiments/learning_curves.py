@@ -57,7 +57,7 @@ def main() -> None:
     parser.add_argument("--learner", action="append", required=True, metavar="LABEL=FOLDER")
     parser.add_argument("--out", required=True, help="the PNG to write")
     args = parser.parse_args()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2 + 0.3 * len(args.learner)), sharey=True)
     for entry in args.learner:
         label, _, folder = entry.partition("=")
         curves = learner_curves(Path(folder))
@@ -74,8 +74,8 @@ def main() -> None:
     fig.suptitle(f"{args.task}: validation J of each learner (random:16 seed 7); "
                  "band: lowest to highest seed")
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False)
-    fig.tight_layout(rect=(0, 0.08, 1, 0.95))
+    fig.legend(handles, labels, loc="lower center", ncol=2, frameon=False)
+    fig.tight_layout(rect=(0, 0.05 + 0.035 * len(labels), 1, 0.95))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=90)
     print(f"wrote {args.out}")
