@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from jointgym.agents.specs import POLICY_FORMS
 from jointgym.commands.common import CLIError, check_out_dir, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
@@ -22,7 +21,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         f"passive:k0=..,k1=..,alpha=.., ppo[:PATH]. Scenario specs: {SCENARIO_FORMS}.",
     )
     p.add_argument("--policy", action="append", required=True, metavar="SPEC",
-                   help=f"policy spec (repeat): {POLICY_FORMS}")
+                   help="policy spec (repeat): a classical law (paper, k-law:.., clipped-lqg, ...), "
+                   "learned[:PATH] or ppo[:PATH] (a run or seeds folder; without PATH the task's "
+                   "shipped policy); a bad spec is answered with every form")
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
                    help=f"scenario spec (repeat): {SCENARIO_FORMS}")
     p.add_argument("--suite", choices=["standard"], help="the fixed standard suite (README results)")
