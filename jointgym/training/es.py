@@ -61,33 +61,41 @@ MAX_BATCH = 16_384
 
 
 @dataclass(frozen=True)
-class ESConfig:
-    """A validated CMA-ES config for one env id (keys of :data:`ES_RANGES`, ``filters``,
-    ``common_noise``, and ``env_kwargs`` on top of those the id registers)."""
+class GainTrainingConfig:
+    """What every trainer of the gain policy reads: the task, the policy's memory (``frames``,
+    ``filters``, ``observer``) and the validation, with the entry as written (``raw``)."""
 
     env_id: str
     env_kwargs: dict[str, Any]
     frames: int = 8
-    population: int = 32
-    episodes: int = 32
-    sigma: float = 0.3
-    generations: int = 300
-    eval_every: int = 10
-    #: independent searches from the start, one after another (search r from generation
-    #: ``floor(r G / R)``; at most ``generations``); the run keeps the best validated mean of all
-    restarts: int = 1
-    #: episodes of the validation set (``random:<n>`` seed 7; 16 is PPO's validation set)
-    validation_episodes: int = 16
-    #: the readings' noise drawn once per episode and step and shared by every candidate (the
-    #: same statistics as the task's; the environment itself draws it per environment)
-    common_noise: bool = False
     #: the policy's filter bank, time constants [control periods] (:mod:`jointgym.agents.gain`)
     filters: tuple[float, ...] = ()
     #: the policy's observer features (``"kalman"``: the nominal model's Kalman estimate), or None
     observer: str | None = None
+    #: validate every this many generations or updates
+    eval_every: int = 10
+    #: episodes of the validation set (``random:<n>`` seed 7; 16 is PPO's validation set)
+    validation_episodes: int = 16
     raw: dict[str, Any] = field(default_factory=dict)
     #: control steps of one episode (``T / dt`` of the environment ``env_kwargs`` make)
     episode_steps: int = 1000
+
+
+@dataclass(frozen=True)
+class ESConfig(GainTrainingConfig):
+    """A validated CMA-ES config for one env id (keys of :data:`ES_RANGES`, ``filters``,
+    ``common_noise``, and ``env_kwargs`` on top of those the id registers)."""
+
+    population: int = 32
+    episodes: int = 32
+    sigma: float = 0.3
+    generations: int = 300
+    #: independent searches from the start, one after another (search r from generation
+    #: ``floor(r G / R)``; at most ``generations``); the run keeps the best validated mean of all
+    restarts: int = 1
+    #: the readings' noise drawn once per episode and step and shared by every candidate (the
+    #: same statistics as the task's; the environment itself draws it per environment)
+    common_noise: bool = False
 
     @property
     def timesteps(self) -> int:

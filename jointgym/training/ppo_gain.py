@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from importlib.metadata import version
 from pathlib import Path
@@ -43,6 +43,7 @@ import yaml
 from jointgym.agents.gain import GAIN_LAW, MAX_FRAMES, GainPolicy
 from jointgym.agents.trained import META_FILE
 from jointgym.outfiles import write_json
+from jointgym.training.es import GainTrainingConfig
 
 SHIPPED_PPO_GAIN_CONFIG = Path(__file__).resolve().parent / "configs" / "ppo-gain.yml"
 #: ``algo`` of the policy file (the ``ppo`` spec loads it)
@@ -70,14 +71,11 @@ ACTION_BOUND = 10.0
 
 
 @dataclass(frozen=True)
-class PPOGainConfig:
+class PPOGainConfig(GainTrainingConfig):
     """A validated ``ppo-gain`` config for one env id (keys of :data:`PPO_GAIN_RANGES`,
-    ``observer``, and ``env_kwargs`` on top of those the id registers)."""
+    ``observer``, ``learn_std``, and ``env_kwargs`` on top of those the id registers; no
+    ``filters``)."""
 
-    env_id: str
-    env_kwargs: dict[str, Any]
-    frames: int = 8
-    observer: str | None = None
     #: episodes per rollout (one PPO decision each), a multiple of ``group``
     n_envs: int = 1024
     #: episodes sharing one pulse and friction coefficient (1: none, the critic is the baseline)
@@ -93,13 +91,6 @@ class PPOGainConfig:
     log_std_init: float = -1.6
     #: whether PPO learns that standard deviation (false: it stays at ``exp(log_std_init)``)
     learn_std: bool = True
-    eval_every: int = 10
-    validation_episodes: int = 16
-    raw: dict[str, Any] = field(default_factory=dict)
-    #: control steps of one episode (``T / dt`` of the environment ``env_kwargs`` make)
-    episode_steps: int = 1000
-    #: a gain policy reads no filter bank here (the field the gain policy's template takes)
-    filters: tuple[float, ...] = ()
 
     @property
     def timesteps(self) -> int:
