@@ -246,12 +246,14 @@ def group_rollout_buffer_class() -> type:
 
 
 def mean_action(model: Any) -> np.ndarray:
-    """The policy's deterministic action (its Gaussian's mean) at the constant observation."""
+    """The policy's deterministic action (its Gaussian's mean) at the constant observation,
+    clipped to the action box as SB3 clips the actions the episodes are played with."""
     import torch
 
     obs = torch.zeros((1, 1), dtype=torch.float32)
     with torch.no_grad():
-        return model.policy.get_distribution(obs).mode().numpy()[0].astype(float)
+        mean = model.policy.get_distribution(obs).mode().numpy()[0].astype(float)
+    return np.clip(mean, -ACTION_BOUND, ACTION_BOUND)
 
 
 def build_model(config: PPOGainConfig, venv: Any, seed: int) -> Any:
