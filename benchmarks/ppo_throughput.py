@@ -27,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import jointgym  # noqa: F401  (registers the ids)
-from jointgym.training.ppo_gain import load_ppo_gain_config, train_ppo_gain
+from jointgym.training.ppo.gain import load_ppo_gain_config, train_ppo_gain
 
 TASK = "jointgym/TwoBeamField-v0"
 ENVS = 1024

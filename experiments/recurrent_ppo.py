@@ -55,7 +55,7 @@ def main() -> None:
     from jointgym.envs.tasks import task_kwargs
     from jointgym.evaluation.rollout import rollout
     from jointgym.evaluation.scenarios import parse_scenario
-    from jointgym.training.actions import VecActionParametrization
+    from jointgym.training.ppo.action_wrappers import VecActionParametrization
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="jointgym/TwoBeamSensors-v0")

@@ -13,6 +13,8 @@ from pathlib import Path
 import optuna
 import yaml
 
+from jointgym.training.ppo.config import WRAPPER_NAME
+
 ENV_ID = "jointgym/TwoBeam-v0"
 TINY = {
     ENV_ID: {
@@ -21,7 +23,7 @@ TINY = {
         "n_envs": 4,
         "normalize": "{'norm_obs': True, 'norm_reward': True}",
         "env_kwargs": {"obs": "normalized", "T": 0.2},
-        "env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual"}}],
+        "env_wrapper": [{WRAPPER_NAME: {"kind": "residual"}}],
         "policy_kwargs": "dict(net_arch=[16, 16])",
         "n_steps": 64,
         "batch_size": 128,
@@ -91,7 +93,7 @@ def running_with_seed_done(url: str, study: str, pid: int) -> optuna.trial.Froze
 
 def claim_all(url: str, study: str, barrier, results) -> None:  # noqa: ANN001 - multiprocessing objects
     """Claim waiting trials, all claimers starting together, until none is left; put their ids."""
-    from jointgym.training.study_storage import claim, open_storage
+    from jointgym.training.sweep.storage import claim, open_storage
 
     loaded = optuna.load_study(study_name=study, storage=open_storage(url))
     barrier.wait(120)

@@ -1,4 +1,4 @@
-"""The CLIs under careless or hostile use (issue 14): strict JSON, no rerun deleting results, no
+"""The CLIs under careless or hostile use: strict JSON, no rerun deleting results, no
 write through a planted symlink, one-line errors for bad numbers, and spec parsers that never
 let a NaN or a traceback through."""
 

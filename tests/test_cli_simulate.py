@@ -45,7 +45,7 @@ def test_exact_solver_and_rerun_needs_force(tmp_path):
             "--out", str(out)]
     assert cli.main(args) == 0
     first = (out / "trajectory.csv").read_text()
-    assert cli.main(args) == 2  # issue 14: a rerun never replaces earlier results unasked
+    assert cli.main(args) == 2  # a rerun never replaces earlier results unasked
     assert (out / "trajectory.csv").read_text() == first
     assert cli.main([*args, "--force"]) == 0
     lines = (out / "trajectory.csv").read_text().splitlines()

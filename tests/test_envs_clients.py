@@ -1,4 +1,4 @@
-"""What outside clients read from the environments (issue 14): the episode length through the
+"""What outside clients read from the environments: the episode length through the
 spec (Gymnasium's ``TimeAwareObservation``, sb3-contrib's ``TimeFeatureWrapper``), the three
 Gymnasium autoreset modes (against Gymnasium's ``SyncVectorEnv`` of the same id, and torchrl's
 ``GymWrapper``), seeding, rendering and ``RecordVideo``, and stepping after truncation."""

@@ -25,8 +25,8 @@ from jointgym.cli import main
 from jointgym.envs.tasks import task_kwargs
 from jointgym.evaluation.rollout import make_env, rollout
 from jointgym.evaluation.scenarios import parse_scenario
-from jointgym.training.config import ConfigError
-from jointgym.training.es import load_es_config, parse_es_config, train_es, with_timesteps
+from jointgym.training.cma_es import load_es_config, parse_es_config, train_es, with_timesteps
+from jointgym.training.ppo.config import ConfigError
 
 FIELD = "jointgym/TwoBeamField-v0"
 TINY = {"frames": 2, "population": 4, "episodes": 4, "sigma": 0.3, "generations": 3, "eval_every": 2}
@@ -222,7 +222,7 @@ def test_a_run_with_an_observer_records_its_scales_and_reproduces_its_validation
     """The feature scales measured at the start are saved in ``policy.json`` and are what the
     measurement gives again; the policy loaded from the file scores the validation J the search
     recorded."""
-    from jointgym.training.es import observer_scale
+    from jointgym.training.gain_task import observer_scale
 
     meta = json.loads((observer_run / "policy.json").read_text())
     assert meta["observer"]["kind"] == "kalman" and len(meta["observer"]["scale"]) == 12
@@ -384,7 +384,7 @@ def test_any_value_in_a_gain_policy_file_loads_or_is_one_line_naming_it(seeds_ru
 @pytest.mark.parametrize(("entry", "message"), [
     ({"frames": 0}, "'frames' must be in [1, 64]"),
     ({"sigma": float("nan")}, "'sigma' must be a finite number"),
-    ({"population": 2.5}, "'population' must be a finite whole number"),
+    ({"population": 2.5}, "'population' must be an integer"),
     ({"lr": 1}, "'lr' is unknown; allowed: env_kwargs, common_noise, filters, observer, frames"),
     ({"population": 1024, "episodes": 1024}, "environments at once; at most"),
     ({"restarts": 0}, "'restarts' must be in [1, 100]"),
@@ -429,7 +429,7 @@ def test_a_generation_scores_each_candidate_on_the_same_episodes():
     """The population is scored in one batch, candidate-major: each candidate's cost is what its
     own rollout on the generation's episodes gives (a noise-free task with one friction
     coefficient, so the batch and the separate rollouts meet the same disturbances)."""
-    from jointgym.training.es import candidate_costs, generation_episodes
+    from jointgym.training.cma_es import candidate_costs, generation_episodes
 
     config = parse_es_config({"jointgym/TwoBeam-v0": {**TINY, "frames": 1, "population": 4, "episodes": 3}})
     template = start_policy("jointgym/TwoBeam-v0", frames=1)
@@ -496,7 +496,7 @@ def test_any_gain_policy_only_takes_energy_out(seed, size, observer):
 def test_common_noise_gives_identical_candidates_identical_costs():
     """With ``common_noise`` every candidate's copy of an episode reads the same noise, so equal
     weights score equal costs; the environment's own noise, drawn per environment, does not."""
-    from jointgym.training.es import candidate_costs
+    from jointgym.training.cma_es import candidate_costs
 
     entry = {**TINY, "population": 4, "episodes": 2}
     template = start_policy(FIELD)
@@ -514,7 +514,7 @@ def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path, monkeypatch):
     """Ctrl-C in the middle of the third generation leaves a run that loads, marked interrupted,
     with the two whole generations and the best of the means validated before (the start and
     after each generation); the interrupt is raised again."""
-    import jointgym.training.es as es
+    import jointgym.training.cma_es as es
 
     config = parse_es_config({FIELD: {**TINY, "generations": 6, "eval_every": 1}})
     scored = es.candidate_costs

@@ -18,13 +18,14 @@ from hypothesis import strategies as st
 from jointgym.agents.learned import PPO_DIR
 from jointgym.agents.trained import TrainedPolicy
 from jointgym.cli import main
+from jointgym.training.ppo.config import WRAPPER_NAME
 
 TINY = {
     "jointgym/TwoBeam-v0": {
         "n_timesteps": 256, "policy": "MlpPolicy", "n_envs": 4,
         "normalize": "{'norm_obs': True, 'norm_reward': False}",
         "env_kwargs": {"obs": "normalized", "T": 0.2},
-        "env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual"}}],
+        "env_wrapper": [{WRAPPER_NAME: {"kind": "residual"}}],
         "policy_kwargs": "dict(net_arch=[8])", "n_steps": 64, "batch_size": 128, "n_epochs": 1,
     }
 }

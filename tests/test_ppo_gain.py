@@ -16,9 +16,9 @@ from jointgym.cli import main
 from jointgym.envs.tasks import task_kwargs
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import parse_scenario, standard_suite
-from jointgym.training.config import ConfigError
-from jointgym.training.es import start_policy
-from jointgym.training.ppo_gain import (
+from jointgym.training.gain_task import start_policy
+from jointgym.training.ppo.config import ConfigError
+from jointgym.training.ppo.gain import (
     build_model,
     gain_episodes_class,
     group_draws,
@@ -120,9 +120,9 @@ def test_the_saved_policy_reloads_as_the_gain_it_validated(runs):
     ({"n_envs": 64, "batch_size": 128}, "'batch_size' (128) must be at most 'n_envs' (64)"),
     ({"group": 0}, "'group' must be in [1, 1024]"),
     ({"learning_rate": float("nan")}, "'learning_rate' must be a finite number"),
-    ({"updates": 2.5}, "'updates' must be a finite whole number"),
+    ({"updates": 2.5}, "'updates' must be an integer"),
     ({"observer": "luenberger"}, "'observer' must be one of kalman or null"),
-    ({"frames": True}, "'frames' must be a finite whole number"),
+    ({"frames": True}, "'frames' must be a number"),
 ])
 def test_a_bad_config_is_one_line_naming_the_key(entry, message):
     with pytest.raises(ConfigError) as raised:
@@ -173,7 +173,7 @@ def test_a_file_that_is_not_a_config_is_named_as_such(tmp_path, capsys):
 def test_ctrl_c_saves_the_best_validated_gain_so_far(tmp_path):
     """A KeyboardInterrupt during training (here at the second validation) writes the run as it
     stands, marked interrupted, and is raised again."""
-    from jointgym.training.ppo_gain import train_ppo_gain
+    from jointgym.training.ppo.gain import train_ppo_gain
 
     config = parse_ppo_gain_config({TWO_BEAM: {**TINY, "eval_every": 1}})
     calls = []

@@ -108,7 +108,7 @@ TINY_FIELD = {
     FIELD: {
         "n_timesteps": 512, "policy": ASYMMETRIC_NAME, "n_envs": 4, "frame_stack": 4,
         "env_kwargs": {"T": 0.1},
-        "env_wrapper": [{"jointgym.training.actions.ActionParametrization":
+        "env_wrapper": [{"jointgym.training.ppo.action_wrappers.ActionParametrization":
                          {"kind": "reading-residual", "res_base": 16, "reward_scale": 100}}],
         "policy_kwargs": "dict(net_arch=dict(pi=[8], vf=[8]))", "n_steps": 64, "batch_size": 128,
         "n_epochs": 1, "gamma": 1.0, "gae_lambda": 1.0,
@@ -174,7 +174,7 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
     """No shipped learned policy's action contains a clipped-LQR or clipped-LQG term (a PPO
     action kind naming either is refused; a CMA-ES gain policy's force is its weights' law on its
     memory, which with an observer holds a Kalman filter's estimate but no control gain), and each
-    description records what the issue asks for."""
+    description records its config, seed, timesteps, wall time and validation J."""
     meta = json.loads(path.read_text())
     if is_gain_file(meta):
         # its action is the gain law of its weights on its memory and nothing else, recomputed
@@ -235,7 +235,7 @@ def test_the_shipped_learned_policy_is_the_seed_best_on_validation(task, trainer
 
 def test_privileged_features_hold_the_true_energy_mu_and_time():
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.memory import privileged_features, privileged_size
+    from jointgym.training.ppo.memory_wrappers import privileged_features, privileged_size
 
     base = make_sb3_vec_env(FIELD, 3, seed=2)
     base.reset()

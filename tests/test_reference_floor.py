@@ -1,4 +1,4 @@
-"""The floor on ``E_ref`` (issue 14): the largest free-joint energy during a pulse, checked against
+"""The floor on ``E_ref``: the largest free-joint energy during a pulse, checked against
 the analytic oscillator and an independent solver, and the scenarios it refuses and accepts."""
 
 from __future__ import annotations

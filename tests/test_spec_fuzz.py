@@ -1,4 +1,4 @@
-"""Every spec parser of the CLIs driven with arbitrary text and numbers (issue 14): the outcome is
+"""Every spec parser of the CLIs driven with arbitrary text and numbers: the outcome is
 a one-line ``ValueError`` (exit status 2 at the CLI) or something whose results are finite --
 never another exception, never a NaN."""
 

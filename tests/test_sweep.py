@@ -29,9 +29,10 @@ from sweep_support import (
 )
 
 from jointgym.cli import main
-from jointgym.training.space import SpaceError, apply_params, check_space, parse_space, trial_config
-from jointgym.training.study_storage import open_storage, sqlite_url
-from jointgym.training.sweep import SweepDefinition, WorkerOptions, create_or_join, run_worker
+from jointgym.training.ppo.config import WRAPPER_NAME
+from jointgym.training.sweep.space import SpaceError, apply_params, check_space, parse_space, trial_config
+from jointgym.training.sweep.storage import open_storage, sqlite_url
+from jointgym.training.sweep.study import SweepDefinition, WorkerOptions, create_or_join, run_worker
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +72,7 @@ def test_local_workers_complete_exactly_the_budget_each_trial_with_every_seed(sw
         # the config the trial trained is the space's draw applied to the config
         saved = yaml.safe_load((out / f"trial_{trial.number}" / "seed_0" / "config.yml").read_text())[ENV_ID]
         assert saved["learning_rate"] == trial.params["learning_rate"]
-        assert saved["env_wrapper"][0]["jointgym.training.actions.ActionParametrization"]["res_base"] \
+        assert saved["env_wrapper"][0][WRAPPER_NAME]["res_base"] \
             == trial.params["wrapper.res_base"]
 
 
@@ -279,8 +280,8 @@ def test_space_distributions_follow_the_bounds() -> None:
 
 
 def test_the_shipped_space_fits_the_shipped_config() -> None:
-    from jointgym.training.config import load_config
-    from jointgym.training.space import SHIPPED_SPACES, load_space
+    from jointgym.training.ppo.config import load_config
+    from jointgym.training.sweep.space import SHIPPED_SPACES, load_space
 
     config = load_config(None)  # the shipped config's only entry
     check_space(load_space(SHIPPED_SPACES / "actions.yml"), config.raw, config.env_id)

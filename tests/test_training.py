@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from jointgym.cli import main
+from jointgym.training.ppo.config import WRAPPER_NAME
 
 TINY = {
     "jointgym/TwoBeam-v0": {
@@ -17,7 +18,7 @@ TINY = {
         "n_envs": 4,
         "normalize": "{'norm_obs': True, 'norm_reward': True}",
         "env_kwargs": {"obs": "normalized", "T": 0.2},
-        "env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual"}}],
+        "env_wrapper": [{WRAPPER_NAME: {"kind": "residual"}}],
         "policy_kwargs": "dict(net_arch=[16, 16])",
         "n_steps": 64,
         "batch_size": 128,
@@ -65,7 +66,7 @@ def test_evaluator_reproduces_the_validation_J_of_training(trained) -> None:
     from jointgym.agents.trained import TrainedPolicy
     from jointgym.evaluation.rollout import rollout
     from jointgym.evaluation.scenarios import parse_scenario
-    from jointgym.training.train import VALIDATION_SEED, VALIDATION_SPEC
+    from jointgym.training.records import VALIDATION_SEED, VALIDATION_SPEC
 
     _, _, run = trained
     meta = json.loads((run / "policy.json").read_text())
@@ -115,7 +116,7 @@ def test_resume_continues_the_timestep_count(trained) -> None:
     assert code == 0
     meta = json.loads((root / "resumed" / "policy.json").read_text())
     assert meta["timesteps"] == 1536
-    from jointgym.training.train import NORMALIZE_FILE
+    from jointgym.training.ppo.train import NORMALIZE_FILE
 
     def count(folder):
         import pickle
@@ -143,7 +144,7 @@ def test_same_seed_gives_the_same_policy(tmp_path) -> None:
 @pytest.mark.parametrize(
     ("changes", "needle"),
     [({"learning_rat": 0.1}, "'learning_rat' is unknown"), ({"n_steps": "many"}, "'n_steps' must be"),
-     ({"env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "magic"}}]},
+     ({"env_wrapper": [{WRAPPER_NAME: {"kind": "magic"}}]},
       "env_wrapper.kind"),
      ({"policy_kwargs": "dict(net_arch=__import__('os'))"}, "policy_kwargs")],
 )
@@ -206,7 +207,7 @@ def test_lqr_additive_starts_at_clipped_lqr_and_can_press_where_it_does_not() ->
 def test_reward_scale_multiplies_the_training_reward_only() -> None:
     from jointgym.agents.actions import ActionMap
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import VecActionParametrization
+    from jointgym.training.ppo.action_wrappers import VecActionParametrization
 
     rewards = []
     for scale in (1.0, 250.0):
@@ -223,7 +224,7 @@ def test_reward_scale_multiplies_the_training_reward_only() -> None:
 
 
 def test_linear_learning_rate_schedule_and_its_config_error(tmp_path, capsys) -> None:
-    from jointgym.training.config import LinearSchedule, load_config
+    from jointgym.training.ppo.config import LinearSchedule, load_config
 
     config = load_config(write_config(tmp_path / "lin.yml", learning_rate="lin_3e-4"), "jointgym/TwoBeam-v0")
     schedule = config.ppo_kwargs["learning_rate"]
@@ -243,7 +244,7 @@ def test_lqr_shaping_leaves_every_episode_return_unchanged(vectorised) -> None:
 
     from jointgym.agents.actions import ActionMap
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import ActionParametrization, VecActionParametrization
+    from jointgym.training.ppo.action_wrappers import ActionParametrization, VecActionParametrization
 
     kwargs = {"obs": "normalized", "T": 0.05}
     returns, differs = [], []
@@ -324,7 +325,7 @@ def test_energy_scaled_critic_multiplies_the_network_by_the_energy_fraction(tmp_
      ({"gamma": 1.5}, "'gamma' must be in [0, 1]"), ({"batch_size": 1}, "'batch_size' must be in [2,"),
      ({"normalize": "{'norm_obs': True, 'clip_obs': -1}"}, "'normalize.clip_obs' must be > 0"),
      ({"normalize": "{'norm_obs': 'yes'}"}, "'normalize.norm_obs' must be true or false"),
-     ({"env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual",
+     ({"env_wrapper": [{WRAPPER_NAME: {"kind": "residual",
                                                                            "res_base": 0.5}}]},
       "'env_wrapper': res_base must be"),
      ({"env_kwargs": {"obs": "normalized", "T": 0.2, "N_max": -1}}, "N_max")],
@@ -399,7 +400,7 @@ def test_lqr_cost_to_go_is_the_riccati_solution_behind_the_gain() -> None:
     from jointgym.agents.actions import ActionMap
     from jointgym.agents.lqr import DEFAULT_R, lqr_gain
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import lqr_cost_to_go
+    from jointgym.training.ppo.action_wrappers import lqr_cost_to_go
 
     base = make_sb3_vec_env("jointgym/TwoBeam-v0", 1, seed=0)
     system = base.system

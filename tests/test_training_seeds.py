@@ -16,13 +16,14 @@ from scipy.stats import mannwhitneyu
 
 from jointgym.cli import main
 from jointgym.evaluation.seeds import iqm, iqm_interval, probability_lower
+from jointgym.training.ppo.config import WRAPPER_NAME
 
 TINY = {
     "jointgym/TwoBeam-v0": {
         "n_timesteps": 512, "policy": "MlpPolicy", "n_envs": 4,
         "normalize": "{'norm_obs': True, 'norm_reward': True}",
         "env_kwargs": {"obs": "normalized", "T": 0.2},
-        "env_wrapper": [{"jointgym.training.actions.ActionParametrization": {"kind": "residual"}}],
+        "env_wrapper": [{WRAPPER_NAME: {"kind": "residual"}}],
         "policy_kwargs": "dict(net_arch=[16, 16])", "n_steps": 64, "batch_size": 128, "n_epochs": 2,
     }
 }

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from jointgym.training.config import SHIPPED_CONFIG, load_config
+from jointgym.training.ppo.config import SHIPPED_CONFIG, load_config
 
 pytest.importorskip("rl_zoo3")
 CONFIGS = sorted([SHIPPED_CONFIG, *SHIPPED_CONFIG.parent.glob("variants/*.yml")])

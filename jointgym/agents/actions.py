@@ -3,7 +3,7 @@
 Each is a pure function of the action and the physical modal state, :class:`ActionMap`, applied
 over the env's newtons by :class:`VectorActionParametrization` (Gymnasium vector env, used by the
 evaluator); the training wrappers over SB3's VecEnv and the single env are in
-:mod:`jointgym.training.actions`.
+:mod:`jointgym.training.ppo.action_wrappers`.
 
 * ``force``: ``N = (a + 1) / 2 * N_max`` (raw newtons, rescaled).
 * ``damping-gain``: an equivalent viscous gain ``c = (a + 1) / 2 * c_max`` [N/(m/s)],

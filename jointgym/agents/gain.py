@@ -17,7 +17,7 @@ the observer's features side by side, it sets
 
     N = clip( G (w . z) sgn(u . z), 0, N_max )                                    [N]
 
-``w`` and ``u`` are learned from the episodes' cost alone (CMA-ES, :mod:`jointgym.training.es`);
+``w`` and ``u`` are learned from the episodes' cost alone (CMA-ES, :mod:`jointgym.training.cma_es`);
 no model of the plant is used to learn them (the observer's features, when present, are the only
 model in the policy): ``u . z`` is the policy's own estimate of the joint's slip rate, whose
 sign a friction moment must oppose, and ``w . z`` the size of the moment it wants. A friction
@@ -50,7 +50,7 @@ from jointgym.agents.observer import KalmanObserver
 from jointgym.dynamics import validation as check
 
 #: the K-law gain the search starts from [N/(m/s)]: the best K2 of 800-16000 on the tuning set
-#: for both realistic tasks (``docs/training/realistic-tasks.md``)
+#: for both realistic tasks (``docs/training/ppo-per-step.md``)
 K_REF = 2000.0
 #: ``algo`` of a gain policy's ``policy.json`` written by CMA-ES (always a gain policy)
 GAIN_ALGO = "cma-es"

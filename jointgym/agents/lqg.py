@@ -15,7 +15,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
 
 from jointgym.agents.base import as_action
 from jointgym.agents.lqr import DEFAULT_R, R_MAX, R_MIN, lqr_gain
@@ -69,6 +68,8 @@ class ClippedLQGPolicy:
             B_z[s, 0] = 1.0 / tau
             Q_z = np.zeros((s + 1, s + 1))
             Q_z[:s, :s] = system.P
+            from scipy.linalg import solve_continuous_are  # scipy.linalg: only once a controller is designed
+
             X = solve_continuous_are(A_z, B_z, Q_z, np.array([[self.R]]))
             self.gain = (B_z.T @ X / self.R)[0]
         else:

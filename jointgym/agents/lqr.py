@@ -6,7 +6,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
 
 from jointgym.agents.base import StateFeedbackPolicy
 from jointgym.dynamics import validation as check
@@ -37,6 +36,8 @@ def solve_lqr(system: LinearJointSystem, R: float = DEFAULT_R) -> LQRSolution:
     R = check.positive("R", R)
     B = system.B[:, None]
     try:
+        from scipy.linalg import solve_continuous_are  # scipy.linalg: only once a controller is designed
+
         X = solve_continuous_are(system.A, B, system.P, np.array([[R]]))
     except (ValueError, np.linalg.LinAlgError):
         raise ValueError(f"R = {R:g}: the LQR's Riccati equation has no solution the solver can find "

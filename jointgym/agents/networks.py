@@ -57,7 +57,7 @@ class _ActorView(torch.nn.Module):
 class AsymmetricCriticPolicy(EnergyScaledValuePolicy):
     """An asymmetric actor-critic: the observation's last ``privileged`` entries are training-time
     information (the plant's true state, friction coefficient and, last, ``log(E / E_ref)``,
-    :mod:`jointgym.training.memory`) that only the critic reads; the critic is energy-scaled
+    :mod:`jointgym.training.ppo.memory_wrappers`) that only the critic reads; the critic is energy-scaled
     (``V = exp(obs[-1]) * MLP(obs)``). The actor sees them as zeros, so at evaluation, where
     they do not exist, zeros are passed and the actions are the same."""
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm, solve_discrete_are
 
 #: the measurement noise floor (observation units) when the task's readings are noise-free
 NOISE_FLOOR = 1e-3
@@ -34,6 +33,8 @@ def discretise(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.
     block = np.zeros((s + 1, s + 1))
     block[:s, :s] = A
     block[:s, s] = B
+    from scipy.linalg import expm  # scipy.linalg: only once a model is discretised
+
     E = expm(block * dt)
     return E[:s, :s], E[:s, s]
 
@@ -89,6 +90,8 @@ class KalmanObserver:
         W = np.zeros((s, half))
         W[half:] = np.eye(half) * force * config.dt
         process = W @ W.T
+        from scipy.linalg import solve_discrete_are
+
         P = solve_discrete_are(self.Ad.T, self.C.T, process, noise)
         self.L = P @ self.C.T @ np.linalg.inv(self.C @ P @ self.C.T + noise)
         self._bound = True

@@ -33,7 +33,6 @@ from jointgym.agents.actions import (
 )
 from jointgym.agents.gain import GAIN_ALGO, is_gain_file, load_gain_policy
 from jointgym.agents.memory import ObservationMemory
-from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
 from jointgym.dynamics.validation import finite_number
 from jointgym.envs.config import OBS_MODES
 
@@ -98,6 +97,8 @@ class NetworkSpec:
 
     @classmethod
     def from_json(cls, data: Any, where: str) -> NetworkSpec:
+        from jointgym.agents.networks import NETWORK_CLASSES, check_policy_kwargs  # torch: networks only
+
         if not isinstance(data, dict):
             raise ValueError(f"{where}key 'network' must be a mapping, got {data!r}")
         name = data.get("class")
@@ -117,6 +118,8 @@ class NetworkSpec:
 
     def build(self) -> Any:
         import gymnasium as gym
+
+        from jointgym.agents.networks import build_network
 
         space = gym.spaces.Box(-np.inf, np.inf, self.observation_shape, np.float32)
         return build_network(self.name, space, UNIT_BOX, self.policy_kwargs, self.use_sde)
@@ -142,7 +145,7 @@ def read_description(path: Path) -> dict[str, Any]:
                          f"got {normalize['norm_obs']!r}")
     if "network" not in meta:
         raise ValueError(f"{where}key 'network' is missing (a run of an earlier jointgym: convert it "
-                         "with `python -m jointgym.training.export FOLDER`, which trusts its pickles)")
+                         "with `python -m jointgym.training.ppo.export FOLDER`, which trusts its pickles)")
     meta["network"] = NetworkSpec.from_json(meta["network"], where)
     meta["memory"] = check_memory(meta.get("memory", {}), meta["network"], where)
     return meta

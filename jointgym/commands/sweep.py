@@ -51,7 +51,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 
 def _check_out(out: Path, force: bool) -> None:
-    from jointgym.training.sweep_report import REPORT_FILES
+    from jointgym.training.sweep.report import REPORT_FILES
 
     if out.exists() and not out.is_dir():
         raise CLIError(f"--out {out}: exists and is not a folder")
@@ -67,9 +67,9 @@ def _check_out(out: Path, force: bool) -> None:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from jointgym.training.study_storage import open_storage, sqlite_url
-    from jointgym.training.sweep import load_sweep
-    from jointgym.training.sweep_report import write_report
+    from jointgym.training.sweep.report import write_report
+    from jointgym.training.sweep.storage import open_storage, sqlite_url
+    from jointgym.training.sweep.study import load_sweep
 
     folder = Path(args.report)
     url = args.storage
@@ -84,7 +84,7 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _worker_process(url: str, name: str, options) -> None:  # noqa: ANN001 - spawned target
-    from jointgym.training.sweep import run_worker
+    from jointgym.training.sweep.study import run_worker
 
     try:
         run_worker(url, name, options)
@@ -97,7 +97,7 @@ def _worker_process(url: str, name: str, options) -> None:  # noqa: ANN001 - spa
 
 def _run_workers(url: str, name: str, options, workers: int) -> None:  # noqa: ANN001
     """``workers`` local processes (one runs in this process); raises KeyboardInterrupt on Ctrl-C."""
-    from jointgym.training.sweep import run_worker
+    from jointgym.training.sweep.study import run_worker
 
     if workers == 1:
         run_worker(url, name, options)
@@ -131,11 +131,11 @@ def run(args: argparse.Namespace) -> int:
         return _report(args)
     from optuna.study import get_all_study_names
 
-    from jointgym.training.config import ConfigError, load_config
-    from jointgym.training.space import check_space, load_space
-    from jointgym.training.study_storage import open_storage, safe_url, sqlite_url
-    from jointgym.training.sweep import SweepDefinition, WorkerOptions, create_or_join, slots
-    from jointgym.training.sweep_report import write_report
+    from jointgym.training.ppo.config import ConfigError, load_config
+    from jointgym.training.sweep.report import write_report
+    from jointgym.training.sweep.space import check_space, load_space
+    from jointgym.training.sweep.storage import open_storage, safe_url, sqlite_url
+    from jointgym.training.sweep.study import SweepDefinition, WorkerOptions, create_or_join, slots
 
     for option in ("space", "trials", "out"):
         if getattr(args, option) is None:

@@ -48,7 +48,8 @@ def _torch_threads(value: int | None) -> int:
 def _override(flag: str, key: str, value: int) -> int:
     """A command-line override of the PPO config key ``key``, through that key's own check
     (range included), the message naming the flag."""
-    from jointgym.training.config import ConfigError, check_key
+    from jointgym.training.entries import ConfigError
+    from jointgym.training.ppo.config import check_key
 
     try:
         return check_key(key, value, int)
@@ -97,7 +98,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 
 def _check_resume(checkpoint: Path, config) -> None:
-    from jointgym.training.train import META_FILE, MODEL_FILE, NORMALIZE_FILE
+    from jointgym.training.ppo.train import META_FILE, MODEL_FILE, NORMALIZE_FILE
 
     meta_path = checkpoint / META_FILE
     needed = (META_FILE, MODEL_FILE, NORMALIZE_FILE)
@@ -125,7 +126,7 @@ def _check_resume(checkpoint: Path, config) -> None:
 def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
     """The run folder (or seeds folder), refused if it holds a run that is not being resumed."""
     from jointgym.agents.trained import seed_dir
-    from jointgym.training.train import RUN_MARKERS, next_run_dir
+    from jointgym.training.ppo.train import RUN_MARKERS, next_run_dir
 
     default_run = None
     if resume is not None:
@@ -167,12 +168,12 @@ def _print_seeds(summary: dict, run_dir: Path, validation_key: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from jointgym.training.config import ConfigError, check_rollout, load_config
-    from jointgym.training.train import TrainingError, train
-
     _check_seeds(args)
     if args.algo != "ppo":
         return run_gain(args)
+    from jointgym.training.entries import ConfigError
+    from jointgym.training.ppo.config import check_rollout, load_config
+    from jointgym.training.ppo.train import TrainingError, train
     try:
         config = load_config(args.config, args.env)
         if args.timesteps is not None:
@@ -231,19 +232,19 @@ def _gain_trainer(algo: str) -> tuple:
     """``(load_config, with_timesteps, trainer, options)`` of a gain policy's trainer: the CMA-ES
     search or PPO on the episode's gain; ``options`` the flags it takes beyond the common ones."""
     if algo == "cma-es":
-        from jointgym.training import es
+        from jointgym.training import cma_es
 
-        return es.load_es_config, es.with_timesteps, es.train_es, ()
-    from jointgym.training import ppo_gain
+        return cma_es.load_es_config, cma_es.with_timesteps, cma_es.train_es, ()
+    from jointgym.training.ppo import gain as ppo_gain
 
     return ppo_gain.load_ppo_gain_config, ppo_gain.with_timesteps, ppo_gain.train_ppo_gain, ("torch_threads",)
 
 
 def run_gain(args: argparse.Namespace) -> int:
-    """``--algo cma-es`` or ``ppo-gain``: a gain policy's trainer (:mod:`jointgym.training.es`,
-    :mod:`jointgym.training.ppo_gain`), one run or one per seed; the options of the zoo-format
+    """``--algo cma-es`` or ``ppo-gain``: a gain policy's trainer (:mod:`jointgym.training.cma_es`,
+    :mod:`jointgym.training.ppo.gain`), one run or one per seed; the options of the zoo-format
     PPO trainer are refused by name."""
-    from jointgym.training.config import ConfigError
+    from jointgym.training.entries import ConfigError
 
     load_config, with_timesteps, trainer, takes = _gain_trainer(args.algo)
     sets = "population, episodes, eval_every" if args.algo == "cma-es" else "n_envs, updates, eval_every"

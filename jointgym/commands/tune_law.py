@@ -6,12 +6,11 @@ import argparse
 import math
 import sys
 
+from jointgym.commands.arguments import add_task_arguments, env_kwargs_from_args, scenarios_from_args
 from jointgym.commands.common import CLIError
-from jointgym.commands.evaluate import env_kwargs_from_args, scenarios_from_args
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
-from jointgym.envs.tasks import TASK_IDS
-from jointgym.evaluation.scenarios import SCENARIO_FORMS, TUNING_SEED, TUNING_SPEC
+from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -22,14 +21,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         f"from the paper's K2 = {PAPER_K2:g}) on a scenario set (default {TUNING_SPEC} with seed "
         f"{TUNING_SEED}, disjoint from the standard suite), and print the gains with their J.",
     )
-    p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
-                   help=f"scenario spec to tune on (repeat): {SCENARIO_FORMS}")
-    p.add_argument("--suite", choices=["standard"])
-    p.add_argument("--episodes", type=int, default=32, help="random pulses if no --scenario (32)")
-    p.add_argument("--seed", type=int, default=TUNING_SEED, help=f"seed of random:N ({TUNING_SEED})")
-    p.add_argument("--task", default="jointgym/TwoBeam-v0",
-                   help=f"the task whose plant and readings the law acts on: {', '.join(TASK_IDS)}")
-    p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
+    add_task_arguments(p, "scenario spec to tune on (repeat)", episodes=32, seed=TUNING_SEED,
+                       seed_help="seed of random:N scenarios")
     p.add_argument("--max-evaluations", type=int, default=120, help="objective evaluations (120)")
     p.set_defaults(func=run)
 

@@ -64,7 +64,7 @@ PAPER_PULSE = Pulse()
 NO_PULSE = Pulse(beam=1, x=0.25, amp=0.0, dur=0.0)
 
 
-#: the environments' default pulse distribution (issue 4): beam, location, amplitude, duration
+#: the environments' default pulse distribution: beam, location, amplitude, duration
 DEFAULT_BEAMS: tuple[int, ...] = (1, 2)
 DEFAULT_X_RANGE: tuple[float, float] = (0.1, 0.9)
 DEFAULT_AMP_RANGE: tuple[float, float] = (5.0, 50.0)

@@ -1,4 +1,5 @@
-"""Plots shared by ``jointgym simulate``, ``paper`` and ``evaluate``: time responses."""
+"""Plots shared by ``jointgym simulate``, ``paper``, ``evaluate`` and ``benchmark``: time responses and
+the benchmark's ``J / paper law`` per task."""
 
 from __future__ import annotations
 
@@ -60,3 +61,31 @@ def plot_responses(responses: Sequence[Response], path: str | Path, title: str =
     save_figure(fig, path, dpi=90)
     plt.close(fig)
     return Path(path)
+
+
+def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
+    """One group of bars per task: each policy's ``J / paper law`` (clipped-LQR hatched where it is
+    the full-state oracle: on the tasks that observe readings)."""
+    from jointgym.envs.tasks import task_kwargs, task_name
+
+    policies = list(dict.fromkeys(label for task in ratios.values() for label in task))
+    fig, ax = plt.subplots(figsize=(10, 5.2))
+    width = 0.8 / len(policies)
+    for k, label in enumerate(policies):
+        values = [ratios[task].get(label, np.nan) for task in ratios]
+        offset = (k - len(policies) / 2 + 0.5) * width
+        color = plt.get_cmap("tab20")(k % 20)  # more policies than the default cycle's 10 colours
+        bars = ax.bar(np.arange(len(ratios)) + offset, values, width, label=label, color=color)
+        if label.startswith("clipped-lqr"):
+            for bar, task in zip(bars, ratios, strict=True):
+                if task_kwargs(task).get("obs") == "sensors":
+                    bar.set_hatch("//")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xticks(np.arange(len(ratios)), [task_name(task) for task in ratios])
+    ax.set_yscale("log")
+    ax.set_ylabel("J / paper law (lower is better)")
+    ax.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.08), frameon=False)
+    ax.set_title("Standard suite of each task (hatched: the full-state oracle, not realisable)")
+    fig.tight_layout()
+    save_figure(fig, path, dpi=120)
+    plt.close(fig)

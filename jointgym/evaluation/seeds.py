@@ -24,7 +24,6 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from scipy.stats import trim_mean
 
 from jointgym.agents.trained import SeedSet
 
@@ -44,12 +43,16 @@ def members(spec: str, policy: Any) -> list[tuple[str, Any]]:
 
 def iqm(scores: np.ndarray) -> float:
     """Interquartile mean over every run and task of ``scores`` (runs, tasks)."""
+    from scipy.stats import trim_mean
+
     return float(trim_mean(np.asarray(scores, dtype=float), proportiontocut=0.25, axis=None))
 
 
 def iqm_interval(scores: np.ndarray, reps: int = BOOTSTRAP_REPS, seed: int = BOOTSTRAP_SEED,
                  size: float = 0.95) -> tuple[float, float]:
     """Percentile interval of the IQM under the stratified bootstrap of ``scores`` (runs, tasks)."""
+    from scipy.stats import trim_mean
+
     scores = np.asarray(scores, dtype=float)
     runs, tasks = scores.shape
     rng = np.random.default_rng(seed)

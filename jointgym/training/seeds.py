@@ -1,7 +1,7 @@
 """One run per seed: ``OUT/seed_<k>/`` for each seed, then ``OUT/seeds.json``.
 
-The runs are independent calls of one trainer (:func:`jointgym.training.train.train` for PPO,
-:func:`jointgym.training.es.train_es` for CMA-ES), one after the other or
+The runs are independent calls of one trainer (:func:`jointgym.training.ppo.train.train` for PPO,
+:func:`jointgym.training.cma_es.train_es` for CMA-ES), one after the other or
 ``jobs`` at once in separate processes (each with its own torch threads, one by default).
 ``seeds.json`` is written last, once every seed has finished: a folder holding it is a complete
 set, which ``jointgym evaluate --policy ppo:OUT`` scores seed by seed
@@ -21,8 +21,8 @@ from typing import Any
 
 from jointgym.agents.trained import SEEDS_FILE, seed_dir
 from jointgym.outfiles import write_json
-from jointgym.training.config import TrainConfig
-from jointgym.training.train import train
+from jointgym.training.ppo.config import TrainConfig
+from jointgym.training.ppo.train import train
 
 
 def _exit_with_parent(parent: int) -> None:

@@ -4,7 +4,7 @@
 # (and, with `filters`, low-passed readings; with `observer: kalman`, the nominal model's Kalman
 # estimate of the modal state propagated over the delay, fixed features; Field's readings-only
 # gain, shipped until the sixth session: cma-es-readings-only.yml),
-# w and u searched by CMA-ES from the K-law K2 = 2000 (jointgym.training.es); each generation
+# w and u searched by CMA-ES from the K-law K2 = 2000 (jointgym.training.cma_es); each generation
 # scores `population` candidates on the same `episodes` fresh episodes; `restarts` searches run
 # one after another and the run keeps the mean that scored best on `validation_episodes`
 # (random:<n> seed 7). Results and what was tried: docs/training/cma-es.md.

@@ -1,4 +1,4 @@
-# PPO on the gain policy's weights (jointgym.training.ppo_gain), keyed by task id:
+# PPO on the gain policy's weights (jointgym.training.ppo.gain), keyed by task id:
 #   jointgym train --algo ppo-gain --env jointgym/TwoBeamField-v0 --seeds 0,1,2,3,4 --jobs 2 --out OUT
 # stable-baselines3's PPO decides, once per episode, the gain [w, u] = x0 + a of the law
 # N = clip(G (w . z) sgn(u . z), 0, N_max) on the last `frames` readings (and with `observer: kalman`

@@ -1,4 +1,4 @@
-# PPO for the realistic tasks (issue 12), in rl-baselines3-zoo's format keyed by task id:
+# PPO for the realistic tasks, in rl-baselines3-zoo's format keyed by task id:
 #   jointgym train --config THIS --env jointgym/TwoBeamField-v0 --seeds 0,1,2,3,4 --out OUT
 # The policy reads only the task's readings: the last 8 of them, stacked and made amplitude-free
 # (frame_stack, jointgym.agents.memory). Its action is a residual on a collocated K-law computed
@@ -8,7 +8,7 @@
 # (jointgym.agents.networks.AsymmetricCriticPolicy): at training time only it also reads the
 # plant's true state, mu, the time gone and log(E/E_ref), and is energy-scaled. Monte-Carlo
 # advantages (gamma = GAE lambda = 1) on whole 1 s episodes, one episode per env per rollout.
-# Results and what was tried: docs/training/realistic-tasks.md.
+# Results and what was tried: docs/training/ppo-per-step.md.
 jointgym/TwoBeamField-v0: &realistic
   n_timesteps: !!float 1e6
   policy: jointgym.agents.networks.AsymmetricCriticPolicy
@@ -25,7 +25,7 @@ jointgym/TwoBeamField-v0: &realistic
   ent_coef: 0.0
   clip_range: 0.2
   env_wrapper:
-    - jointgym.training.actions.ActionParametrization:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
         kind: reading-residual
         reward_scale: 100
         res_base: 8

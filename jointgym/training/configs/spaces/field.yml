@@ -1,4 +1,4 @@
-# Which action and memory setup wins on TwoBeamField-v0 (issue 13's real study): the K-law gain and
+# Which action and memory setup wins on TwoBeamField-v0: the K-law gain and
 # range of the reading-residual action, the readings' memory and the learning rate
 # (keys of jointgym/training/configs/realistic.yml).
 wrapper.res_gain: {low: 800.0, high: 8000.0, log: true}

@@ -14,5 +14,5 @@ jointgym/TwoBeam-normalized-v0:
   ent_coef: 0.0
   clip_range: 0.2
   env_wrapper:
-    - jointgym.training.actions.ActionParametrization:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
         kind: damping-gain

@@ -7,5 +7,5 @@ jointgym/TwoBeam-v0:
   env_kwargs:
     obs: full
   env_wrapper:
-    - jointgym.training.actions.ActionParametrization:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
         kind: force

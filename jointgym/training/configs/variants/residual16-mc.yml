@@ -1,11 +1,11 @@
 # PPO choosing a residual on the paper's law, N = 6000 r |theta_dot| * 16^a, on energy-normalised
-# observations, with the fixes of docs/training/ppo-lab.md: 0.3 s training episodes (one per
+# observations, with the fixes of docs/training/ppo-per-step.md: 0.3 s training episodes (one per
 # rollout), reward x 100, Monte-Carlo advantages (gamma 1, GAE lambda 1) and a critic homogeneous
 # in the energy (V = E/E_ref * MLP). Seed 0, suite J/paper (final / best validation checkpoint):
 #   jointgym train --config THIS --seed 0 --out R6                          6.0e6 steps, 343 s: 0.851 / 0.828
 #   jointgym train --config THIS --seed 0 --resume R6 --timesteps 12e6 --out R12   +413 s: 0.776 / 0.763
 #   jointgym train --config THIS --seed 0 --resume R12 --timesteps 20e6 --out R20  +572 s: 0.770 / 0.757
-# (each resume restarts lin_3e-4 at 3e-4 * (1 - done/total)); 22 min in all. docs/training/ppo-lab.md
+# (each resume restarts lin_3e-4 at 3e-4 * (1 - done/total)); 22 min in all. docs/training/ppo-per-step.md
 jointgym/TwoBeam-normalized-v0:
   n_timesteps: !!float 6e6
   policy: jointgym.agents.networks.EnergyScaledValuePolicy
@@ -23,7 +23,7 @@ jointgym/TwoBeam-normalized-v0:
   env_kwargs:
     T: 0.3
   env_wrapper:
-    - jointgym.training.actions.ActionParametrization:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
         kind: residual
         reward_scale: 100
         lqr_shaping: 0.0

@@ -13,8 +13,9 @@ from jointgym.agents.actions import ActionMap, VectorActionParametrization, map_
 from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import parse_scenario, standard_suite
-from jointgym.training.config import load_config
-from jointgym.training.train import VALIDATION_SEED, VALIDATION_SPEC, build_env
+from jointgym.training.ppo.config import load_config
+from jointgym.training.ppo.train import build_env
+from jointgym.training.records import VALIDATION_SEED, VALIDATION_SPEC
 
 torch.set_num_threads(1)
 cfg_path, out, steps = sys.argv[1], Path(sys.argv[2]), int(float(sys.argv[3]))

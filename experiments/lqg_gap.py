@@ -5,7 +5,7 @@ task's standard suite and splits each episode's ``J`` (the sum of the per-step c
 rewards) into the first ``--early`` seconds and the rest, so the part of the gap made while the
 estimate starts at rest and the unknown pulse acts is seen apart from the rest.
 
-Run: ``.venv/bin/python benchmarks/lqg_gap.py [--task jointgym/TwoBeamSensors-v0] [--R 1e-4]
+Run: ``.venv/bin/python experiments/lqg_gap.py [--task jointgym/TwoBeamSensors-v0] [--R 1e-4]
 [--early 0.02]``.
 """
 

@@ -1,6 +1,6 @@
-"""Robustness sweeps of issue 12, item 4: the policies fixed, the plant or its readings varied.
+"""Robustness sweeps: the policies fixed, the plant or its readings varied.
 
-    python benchmarks/robustness_sweeps.py --task jointgym/TwoBeamField-v0 --out DIR \
+    python experiments/robustness_sweeps.py --task jointgym/TwoBeamField-v0 --out DIR \
         --policy paper --policy clipped-lqg --policy learned:SEEDS_FOLDER [--sweep mu,delay,noise,pulses]
 
 Every point is ``jointgym evaluate`` on the standard suite (``evaluate_policies``) with one

@@ -23,7 +23,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from importlib.metadata import version
 from pathlib import Path
 from typing import Any
@@ -34,17 +34,30 @@ import yaml
 from jointgym.agents.gain import (
     GAIN_ALGO,
     MAX_FRAMES,
-    OBSERVERS,
     GainPolicy,
     check_filters,
-    initial_weights,
-    slip_rate_row,
 )
 from jointgym.agents.trained import META_FILE
-from jointgym.dynamics.validation import finite_number
 from jointgym.outfiles import write_json
+from jointgym.training.entries import (
+    CONFIGS_DIR,
+    ConfigError,
+    check_number,
+    config_entry,
+    read_yaml,
+    registered_kwargs,
+)
+from jointgym.training.gain_task import (
+    GainTrainingConfig,
+    TrainingCurve,
+    check_gain_key,
+    draw_episodes,
+    episode_steps,
+    start_policy,
+)
+from jointgym.training.records import VALIDATION_SEED, git_commit, plot_learning_curve
 
-SHIPPED_ES_CONFIG = Path(__file__).resolve().parent / "configs" / "cma-es.yml"
+SHIPPED_ES_CONFIG = CONFIGS_DIR / "cma-es.yml"
 #: the keys of a CMA-ES config entry and their allowed ranges (inclusive)
 ES_RANGES: dict[str, tuple[type, float, float]] = {
     "frames": (int, 1, MAX_FRAMES),
@@ -58,27 +71,6 @@ ES_RANGES: dict[str, tuple[type, float, float]] = {
 }
 #: the most environments one generation runs at once (population x episodes)
 MAX_BATCH = 16_384
-
-
-@dataclass(frozen=True)
-class GainTrainingConfig:
-    """What every trainer of the gain policy reads: the task, the policy's memory (``frames``,
-    ``filters``, ``observer``) and the validation, with the entry as written (``raw``)."""
-
-    env_id: str
-    env_kwargs: dict[str, Any]
-    frames: int = 8
-    #: the policy's filter bank, time constants [control periods] (:mod:`jointgym.agents.gain`)
-    filters: tuple[float, ...] = ()
-    #: the policy's observer features (``"kalman"``: the nominal model's Kalman estimate), or None
-    observer: str | None = None
-    #: validate every this many generations or updates
-    eval_every: int = 10
-    #: episodes of the validation set (``random:<n>`` seed 7; 16 is PPO's validation set)
-    validation_episodes: int = 16
-    raw: dict[str, Any] = field(default_factory=dict)
-    #: control steps of one episode (``T / dt`` of the environment ``env_kwargs`` make)
-    episode_steps: int = 1000
 
 
 @dataclass(frozen=True)
@@ -103,57 +95,9 @@ class ESConfig(GainTrainingConfig):
         return self.generations * self.population * self.episodes * self.episode_steps
 
 
-def config_entry(data: Any, env_id: str | None) -> tuple[str, dict[str, Any]]:
-    """``(env_id, entry)`` of a parsed YAML config keyed by env id (``env_id`` None: its only
-    entry); ``ConfigError`` naming what is missing."""
-    from jointgym.training.config import ConfigError
-
-    if not isinstance(data, dict) or not data:
-        raise ConfigError("config: a mapping of env ids to hyperparameters is expected")
-    if env_id is None:
-        if len(data) != 1:
-            raise ConfigError(f"config has entries {', '.join(map(str, data))}: pick one with --env")
-        env_id = next(iter(data))
-    if env_id not in data:
-        raise ConfigError(f"config has no entry {env_id!r}; entries: {', '.join(map(str, data))}")
-    entry = data[env_id]
-    if not isinstance(entry, dict):
-        raise ConfigError(f"config entry {env_id!r} must be a mapping, got {entry!r}")
-    return str(env_id), entry
-
-
-def check_ranged(key: str, value: Any, kind: type, low: float, high: float) -> Any:
-    """``value`` of config key ``key`` as ``kind`` (int or float), finite and in ``[low, high]``;
-    ``ConfigError`` naming the key and its range otherwise."""
-    from jointgym.training.config import ConfigError
-
-    if (isinstance(value, bool) or not finite_number(value)
-            or (kind is int and float(value) != int(value))):
-        raise ConfigError(f"config key {key!r} must be a finite {'whole ' if kind is int else ''}number, "
-                          f"got {value!r}")
-    if not low <= value <= high:
-        raise ConfigError(f"config key {key!r} must be in [{low:g}, {high:g}], got {value!r}")
-    return kind(value)
-
-
-def check_gain_key(key: str, value: Any) -> Any:
-    """The keys every gain policy trainer's config takes: ``env_kwargs`` (a mapping) and
-    ``observer`` (one of :data:`~jointgym.agents.gain.OBSERVERS` or null); ``ConfigError``
-    naming the key otherwise."""
-    from jointgym.training.config import ConfigError
-
-    if key == "env_kwargs" and not isinstance(value, dict):
-        raise ConfigError(f"config key 'env_kwargs' must be a mapping, got {value!r}")
-    if key == "observer" and value not in (*OBSERVERS, None):
-        raise ConfigError(f"config key 'observer' must be one of {', '.join(OBSERVERS)} or null, "
-                          f"got {value!r}")
-    return value
-
-
 def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
     """The entry of ``env_id`` (default the only one) of a parsed YAML config, checked key by key
     (``ConfigError`` naming the key)."""
-    from jointgym.training.config import ConfigError, registered_kwargs
 
     env_id, entry = config_entry(data, env_id)
     values: dict[str, Any] = {}
@@ -175,7 +119,7 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
         if key not in ES_RANGES:
             raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, common_noise, filters, "
                               f"observer, {', '.join(ES_RANGES)}")
-        values[key] = check_ranged(key, value, *ES_RANGES[key])
+        values[key] = check_number(key, value, *ES_RANGES[key])
     env_kwargs = {**registered_kwargs(env_id), **values.pop("env_kwargs", {})}
     config = ESConfig(env_id=env_id, env_kwargs=env_kwargs, raw=dict(entry),
                       episode_steps=episode_steps(env_kwargs, values.get("observer")), **values)
@@ -192,30 +136,9 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
     return config
 
 
-def episode_steps(env_kwargs: dict[str, Any], observer: str | None = None) -> int:
-    """Control steps of an episode of the environment ``env_kwargs`` make; ``ConfigError`` naming
-    the problem if the environment refuses them, its observation has no slip rate to read, or it
-    has no readings for the ``observer`` to filter."""
-    from jointgym.agents.observer import KalmanObserver
-    from jointgym.evaluation.rollout import make_env
-    from jointgym.training.config import ConfigError
-
-    try:
-        probe = make_env(1, env_kwargs)
-        slip_rate_row(probe)
-        if observer is not None:
-            KalmanObserver().bind(probe)
-        probe.close()
-    except (TypeError, ValueError) as error:
-        raise ConfigError(f"config env_kwargs: {error}") from None
-    return int(probe.max_episode_steps)
-
-
 def with_timesteps(config: ESConfig, timesteps: int) -> ESConfig:
     """``config`` with as many whole generations as come nearest ``timesteps`` environment steps
     (at least one; ``ConfigError`` beyond the ``generations`` range), recorded in ``raw``."""
-    from jointgym.training.config import ConfigError
-
     generations = max(1, round(timesteps / (config.population * config.episodes * config.episode_steps)))
     high = ES_RANGES["generations"][2]
     if generations > high:
@@ -228,23 +151,7 @@ def with_timesteps(config: ESConfig, timesteps: int) -> ESConfig:
 
 def load_es_config(path: str | Path | None, env_id: str | None = None) -> ESConfig:
     """Read and validate a CMA-ES YAML config (default: the shipped ``configs/cma-es.yml``)."""
-    from jointgym.training.config import read_yaml
-
     return parse_es_config(read_yaml(Path(path) if path is not None else SHIPPED_ES_CONFIG), env_id)
-
-
-def draw_episodes(env_kwargs: dict[str, Any], n: int, rng: np.random.Generator
-                  ) -> tuple[list, list[float] | None]:
-    """``n`` scenarios drawn from the task's pulse distribution and, on a task with a
-    ``mu_range``, their friction coefficients (None otherwise)."""
-    from jointgym.dynamics.pulse import sample_pulses
-    from jointgym.evaluation.scenarios import Scenario
-
-    pulses = sample_pulses(rng, n)
-    scenarios = [Scenario(f"generation#{i}", p) for i, p in enumerate(pulses)]
-    mu_range = env_kwargs.get("mu_range")
-    mu = None if mu_range is None else list(rng.uniform(mu_range[0], mu_range[1], n))
-    return scenarios, mu
 
 
 def generation_episodes(config: ESConfig, rng: np.random.Generator) -> tuple[list, list[float] | None]:
@@ -271,48 +178,6 @@ def candidate_costs(candidates: np.ndarray, template: GainPolicy, config: ESConf
     return result.metrics["J"].reshape(n, config.episodes).mean(axis=1)
 
 
-#: the scenarios on which an observer's feature scales are measured (neither the validation set nor the suite)
-SCALE_SET = ("random:16", 3)
-
-
-def observer_scale(template: GainPolicy, env_kwargs: dict[str, Any]) -> np.ndarray:
-    """Each observer feature's scale: the rms of the estimated modal state under ``template``
-    (its start, with zero weight on the features) on :data:`SCALE_SET`, over the rms of the
-    slip-rate reading there, so that each feature varies as much as the rate reading does."""
-    from jointgym.evaluation.rollout import rollout
-    from jointgym.evaluation.scenarios import parse_scenario
-
-    assert template.observer_scale is not None
-    recorder = _FeatureRecorder(replace(template, observer_scale=np.ones_like(template.observer_scale)))
-    rollout(recorder, parse_scenario(*SCALE_SET), env_kwargs)
-    features, readings = np.concatenate(recorder.features), np.concatenate(recorder.readings)
-    rate = readings @ recorder.rate_row / np.linalg.norm(recorder.rate_row)
-    scale = np.sqrt(np.mean(features**2, axis=0)) / np.sqrt(np.mean(rate**2))
-    if not np.all(np.isfinite(scale) & (scale > 0)):
-        raise ValueError(f"an observer feature does not vary on the scale set: scales {scale}")
-    return scale
-
-
-class _FeatureRecorder:
-    """A gain policy that records its observer features and its readings at every step."""
-
-    def __init__(self, policy: GainPolicy) -> None:
-        self.policy, self.env_kwargs = policy, policy.env_kwargs
-        self.features: list[np.ndarray] = []
-        self.readings: list[np.ndarray] = []
-
-    def bind(self, env: Any) -> None:
-        self.policy.bind(env)
-        self.rate_row = slip_rate_row(env)[0]
-
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        action, state = self.policy.predict(observation, state, episode_start, deterministic)
-        self.readings.append(np.asarray(observation, dtype=float))
-        self.features.append(self.policy.observer_features(state[1]))
-        return action, state
-
-
 class CommonNoise:
     """Training only: a population's policy reading a noise-free environment, with the task's
     reading noise (Gaussian, ``noise`` in observation units, as the environment adds it) drawn
@@ -332,40 +197,6 @@ class CommonNoise:
         return self.policy.predict(noisy, state, episode_start, deterministic)
 
 
-class TrainingCurve:
-    """The validation J of the search mean over training, and the best weights so far."""
-
-    def __init__(self) -> None:
-        self.rows: list[tuple[int, float]] = []
-        self.best_J = np.inf
-        self.best_weights: np.ndarray | None = None
-
-    def record(self, timesteps: int, J: float, weights: np.ndarray) -> None:
-        if not np.isfinite(J):
-            raise ValueError(f"validation J is {J} at {timesteps} steps")
-        self.rows.append((timesteps, J))
-        if J < self.best_J:
-            self.best_J, self.best_weights = J, weights.copy()
-
-
-def start_policy(config: Any) -> tuple[GainPolicy, np.ndarray]:
-    """The gain policy template of a config with ``env_kwargs``, ``frames``, ``filters`` and
-    ``observer`` (with an observer, its feature scales measured under the start), and its K-law
-    start ``x0`` (:func:`jointgym.agents.gain.initial_weights`)."""
-    from jointgym.evaluation.rollout import make_env
-
-    probe = make_env(1, config.env_kwargs)  # the kwargs were checked with the config
-    row, readings = slip_rate_row(probe)
-    states = probe.nominal_model.system.size if config.observer else 0
-    probe.close()
-    x0 = initial_weights(row, config.frames, len(config.filters), states)
-    template = GainPolicy(x0, config.frames, readings, {}, config.filters,
-                          np.ones(states) if config.observer else None)
-    if config.observer:
-        template = replace(template, observer_scale=observer_scale(template, config.env_kwargs))
-    return template, x0
-
-
 def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = True,
              on_validation: Callable[[int, float], bool] | None = None) -> dict[str, Any]:
     """Run the search of the module docstring into ``run``; returns the policy's metadata.
@@ -382,7 +213,6 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     from jointgym.agents.specs import parse_policy
     from jointgym.evaluation.rollout import rollout
     from jointgym.evaluation.scenarios import parse_scenario
-    from jointgym.training.train import VALIDATION_SEED, git_commit, plot_learning_curve
 
     template, x0 = start_policy(config)
     readings = template.readings

@@ -1,7 +1,7 @@
 """Convert a run folder of an earlier jointgym (SB3's ``model.zip`` and ``vecnormalize.pkl``
 only) to the policy-as-data files the evaluator loads (:mod:`jointgym.agents.trained`).
 
-    python -m jointgym.training.export FOLDER [FOLDER ...]
+    python -m jointgym.training.ppo.export FOLDER [FOLDER ...]
 
 This unpickles the folder's SB3 files, which can run code: convert only folders you trust. It
 writes ``weights.pt`` and ``obs_stats.npz`` beside them and adds the ``network`` entry to
@@ -18,8 +18,8 @@ import torch
 
 from jointgym.agents.networks import NETWORK_CLASSES
 from jointgym.agents.trained import META_FILE, NetworkSpec, TrainedPolicy
-from jointgym.training.config import _LEGACY_POLICY_NAMES
-from jointgym.training.train import MODEL_FILE, NORMALIZE_FILE, save_policy
+from jointgym.training.ppo.config import _LEGACY_POLICY_NAMES
+from jointgym.training.ppo.train import MODEL_FILE, NORMALIZE_FILE, save_policy
 
 
 def convert_run(folder: Path) -> Path:
@@ -52,7 +52,7 @@ def convert_run(folder: Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     folders = [Path(arg) for arg in (sys.argv[1:] if argv is None else argv)]
     if not folders:
-        print("usage: python -m jointgym.training.export FOLDER [FOLDER ...]", file=sys.stderr)
+        print("usage: python -m jointgym.training.ppo.export FOLDER [FOLDER ...]", file=sys.stderr)
         return 2
     for folder in folders:
         print(f"converted {convert_run(folder)}")

@@ -2,7 +2,7 @@
 candidate force rules held for D ms, the one whose continuation with clipped-LQR for H ms stores
 the least energy; the remaining pulse is a pulse of the remaining duration.
 
-Run: PYTHONPATH=. python benchmarks/ppo_lab/rollout_improvement.py D H LAST [SPEC] [--post-pulse]
+Run: PYTHONPATH=. python experiments/ppo_lab/rollout_improvement.py D H LAST [SPEC] [--post-pulse]
 (SPEC defaults to random:16, seed 7). From t = 0, pulse included, with 10 rules; ``--post-pulse``
 decides from 25 ms on (after every pulse) with the 8 rules that are not low constant forces."""
 

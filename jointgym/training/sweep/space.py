@@ -27,9 +27,10 @@ from optuna.distributions import (
     IntDistribution,
 )
 
-from jointgym.training.config import WRAPPER_NAME, ConfigError, TrainConfig, parse_config
+from jointgym.training.entries import CONFIGS_DIR, ConfigError
+from jointgym.training.ppo.config import WRAPPER_NAME, TrainConfig, parse_config
 
-SHIPPED_SPACES = Path(__file__).resolve().parent / "configs" / "spaces"
+SHIPPED_SPACES = CONFIGS_DIR / "spaces"
 WRAPPER_PREFIX = "wrapper."
 ENV_PREFIX = "env."
 #: plain keys a space may not search: set by --timesteps, or searched through their prefixed keys
@@ -129,7 +130,7 @@ def check_space(space: dict[str, BaseDistribution], entry: dict[str, Any], env_i
     Each key is set alone to its bounds (or each choice) on the config; wrapper and env keys also
     build one environment, which checks the environment's own arguments.
     """
-    from jointgym.training.train import build_env
+    from jointgym.training.ppo.train import build_env
 
     for key, distribution in space.items():
         for value in _extremes(distribution):

@@ -1,7 +1,7 @@
 """Validation J of clipped-LQR scaled by a constant, with other R, plus a viscous or constant term (how
 flat J is around clipped-LQR).
 
-Run: PYTHONPATH=. python benchmarks/ppo_lab/lqr_scale.py (a few seconds)."""
+Run: PYTHONPATH=. python experiments/ppo_lab/lqr_scale.py (a few seconds)."""
 
 import numpy as np
 

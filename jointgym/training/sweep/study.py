@@ -29,8 +29,8 @@ from optuna.distributions import BaseDistribution
 from optuna.storages import RDBStorage
 from optuna.trial import FrozenTrial, TrialState
 
-from jointgym.training.space import space_to_json, suggest, trial_config
-from jointgym.training.study_storage import (
+from jointgym.training.sweep.space import space_to_json, suggest, trial_config
+from jointgym.training.sweep.storage import (
     RETRY,
     SweepError,
     claim,
@@ -211,7 +211,7 @@ class _Reporter:
 
 def objective(trial: optuna.Trial, definition: SweepDefinition, options: WorkerOptions) -> float:
     """Train the trial's seeds (those a retried trial has not finished) and return their mean J."""
-    from jointgym.training.train import train
+    from jointgym.training.ppo.train import train
 
     config = trial_config(definition.config, definition.env_id, suggest(trial, definition.space))
     config.n_timesteps = definition.timesteps

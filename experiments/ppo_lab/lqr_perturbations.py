@@ -1,7 +1,7 @@
 """Validation J of clipped-LQR under simple perturbations: full force during the first steps or the
 pulse, Gaussian noise on the lqr-additive action, a constant additive action.
 
-Run: PYTHONPATH=. python benchmarks/ppo_lab/lqr_perturbations.py (a few seconds)."""
+Run: PYTHONPATH=. python experiments/ppo_lab/lqr_perturbations.py (a few seconds)."""
 
 import numpy as np
 

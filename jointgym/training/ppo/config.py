@@ -3,7 +3,7 @@
 A file maps env ids to hyperparameters; besides PPO's own arguments it takes the zoo's
 ``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, ``env_kwargs``, ``env_wrapper`` and
 ``policy_kwargs`` (a Python ``dict(...)`` expression, as in the zoo). The action parametrisation is
-the zoo-style ``env_wrapper`` ``jointgym.training.actions.ActionParametrization`` with a ``kind``.
+the zoo-style ``env_wrapper`` ``jointgym.training.ppo.action_wrappers.ActionParametrization`` with a ``kind``.
 ``env_kwargs`` are applied on top of the defaults the env id registers (so an entry for
 ``jointgym/TwoBeam-normalized-v0`` needs none for its observation). Every value is checked here,
 before anything is built: a problem is one :class:`ConfigError` naming the key.
@@ -18,17 +18,25 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
 from stable_baselines3 import PPO
 
 from jointgym.agents.actions import ACTION_KINDS, ACTION_OPTIONS
 from jointgym.agents.networks import ASYMMETRIC_NAME as ASYMMETRIC_POLICY
 from jointgym.agents.networks import NETWORK_CLASSES, check_policy_kwargs
 from jointgym.agents.networks import POLICY_NAME as ENERGY_POLICY
-from jointgym.dynamics.validation import finite_number
+from jointgym.training.entries import (
+    CONFIGS_DIR,
+    ConfigError,
+    check_number,
+    config_entry,
+    read_yaml,
+    registered_kwargs,
+)
 
-SHIPPED_CONFIG = Path(__file__).resolve().parent / "configs" / "ppo.yml"
-WRAPPER_NAME = "jointgym.training.actions.ActionParametrization"
+SHIPPED_CONFIG = CONFIGS_DIR / "ppo.yml"
+WRAPPER_NAME = "jointgym.training.ppo.action_wrappers.ActionParametrization"
+#: the wrapper's name before the PPO trainer had a package of its own, still accepted in configs
+LEGACY_WRAPPER_NAME = "jointgym.training.actions.ActionParametrization"
 
 _PPO_KEYS = {
     name: param for name, param in inspect.signature(PPO.__init__).parameters.items()
@@ -72,10 +80,6 @@ class LinearSchedule:
         return progress_remaining * self.initial
 
 
-class ConfigError(ValueError):
-    """A config problem, reported as one line naming the key."""
-
-
 def _unknown(key: str, allowed: set[str]) -> ConfigError:
     return ConfigError(f"config key {key!r} is unknown; allowed: {', '.join(sorted(allowed))}")
 
@@ -100,22 +104,7 @@ class TrainConfig:
 
 def _number(key: str, value: Any, kind: type) -> Any:
     """``value`` as ``kind`` (bool, int or float), finite and in ``_RANGES[key]`` if listed."""
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"config key {key!r} must be true or false, got {value!r}")
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"config key {key!r} must be a number, got {value!r}")
-    if not finite_number(value):
-        raise ConfigError(f"config key {key!r} must be a finite number, got {value!r}")
-    if kind is int:
-        if float(value) != int(value):
-            raise ConfigError(f"config key {key!r} must be an integer, got {value!r}")
-        value = int(value)
-    low, high = _RANGES.get(key, (-math.inf, math.inf))
-    if not low <= value <= high:
-        raise ConfigError(f"config key {key!r} must be in [{low:g}, {high:g}], got {value!r}")
-    return kind(value)
+    return check_number(key, value, kind, *_RANGES.get(key, (-math.inf, math.inf)))
 
 
 def check_key(key: str, value: Any, kind: type) -> Any:
@@ -186,7 +175,7 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
         raise ConfigError(f"config key 'env_wrapper' takes one wrapper, {WRAPPER_NAME}")
     item = items[0]
     name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
-    if name != WRAPPER_NAME or not isinstance(kwargs, dict):
+    if name not in (WRAPPER_NAME, LEGACY_WRAPPER_NAME) or not isinstance(kwargs, dict):
         raise ConfigError(f"config key 'env_wrapper' must be {WRAPPER_NAME} with kind=..., got {item!r}")
     allowed = {"kind", *ACTION_OPTIONS}
     for key in kwargs:
@@ -216,18 +205,7 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
 
 def parse_config(data: dict[str, Any], env_id: str | None = None) -> TrainConfig:
     """Validate the hyperparameters of ``env_id`` in a zoo-format mapping (``None``: its only entry)."""
-    if env_id is None and isinstance(data, dict) and len(data) == 1:
-        env_id = next(iter(data))
-    if env_id is None:
-        known = ", ".join(map(str, data)) if isinstance(data, dict) else "none"
-        raise ConfigError(f"config has {'several entries' if isinstance(data, dict) and data else 'no entry'}"
-                          f" (entries: {known or 'none'}); pick one with --env")
-    if not isinstance(data, dict) or env_id not in data:
-        known = ", ".join(data) if isinstance(data, dict) else "none"
-        raise ConfigError(f"config has no entry for env {env_id!r} (entries: {known})")
-    entry = data[env_id]
-    if not isinstance(entry, dict):
-        raise ConfigError(f"config entry {env_id!r} must be a mapping of hyperparameters")
+    env_id, entry = config_entry(data, env_id)
     ppo_kwargs: dict[str, Any] = {}
     for key, value in entry.items():
         if key in _ZOO_KEYS:
@@ -291,34 +269,6 @@ def check_rollout(n_envs: int, n_steps: int) -> None:
                           f"transitions per rollout; at most {MAX_ROLLOUT}")
 
 
-def registered_kwargs(env_id: str) -> dict[str, Any]:
-    """The default kwargs the env id registers (``ConfigError`` for an unknown id)."""
-    import gymnasium as gym  # the ids are registered: importing jointgym.training ran jointgym/__init__
-
-    try:
-        return dict(gym.spec(env_id).kwargs)
-    except gym.error.Error as error:
-        raise ConfigError(f"config entry {env_id!r}: not a registered env id ({error})") from None
-
-
 def load_config(path: str | Path | None, env_id: str | None = None) -> TrainConfig:
     """Read and validate a YAML config (default: the shipped ``configs/ppo.yml``)."""
     return parse_config(read_yaml(Path(path) if path is not None else SHIPPED_CONFIG), env_id)
-
-
-def read_yaml(path: Path) -> Any:
-    """The parsed YAML of a config file (``ConfigError`` if unreadable, not YAML, or not a
-    mapping of env ids)."""
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise ConfigError(f"--config {path}: cannot read ({error.strerror or error})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise ConfigError(f"--config {path}: not valid YAML ({str(error).splitlines()[0]})") from None
-    if not isinstance(data, dict):
-        held = "nothing" if data is None else type(data).__name__
-        raise ConfigError(f"--config {path}: not a YAML or JSON config (a config maps env ids to "
-                          f"hyperparameters; this file holds {held})")
-    return data

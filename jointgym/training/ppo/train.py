@@ -19,7 +19,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -40,13 +39,11 @@ from jointgym.agents.trained import (
     write_obs_stats,
     write_weights,
 )
-from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.jsonio import dumps
-from jointgym.outfiles import save_figure
-from jointgym.training.config import ConfigError, TrainConfig
+from jointgym.training.entries import ConfigError
+from jointgym.training.ppo.config import TrainConfig
+from jointgym.training.records import VALIDATION_SEED, VALIDATION_SPEC, git_commit, plot_learning_curve
 
-VALIDATION_SPEC = "random:16"
-VALIDATION_SEED = 7
 #: stable-baselines3's own files: the full training state that ``--resume`` reads (pickles)
 MODEL_FILE = "model.zip"
 NORMALIZE_FILE = "vecnormalize.pkl"
@@ -60,16 +57,6 @@ DEFAULT_TORCH_THREADS = 1
 
 class TrainingError(RuntimeError):
     """Training failed after it started (one line: the step and the cause)."""
-
-
-def git_commit() -> str | None:
-    try:
-        return subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-            cwd=Path(__file__).resolve().parent,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
 
 
 def next_run_dir(root: Path, env_id: str) -> Path:
@@ -87,7 +74,7 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
 
     from jointgym.agents.actions import action_map_for
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.training.actions import VecActionParametrization
+    from jointgym.training.ppo.action_wrappers import VecActionParametrization
 
     base = make_sb3_vec_env(config.env_id, n_envs, seed=seed, **config.env_kwargs)
     action_map = action_map_for(base, config.action)
@@ -96,7 +83,7 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
                                                config.action.get("lqr_shaping", 0.0)))
     if config.frame_stack:
         from jointgym.agents.networks import ASYMMETRIC_NAME
-        from jointgym.training.memory import VecReadingMemory
+        from jointgym.training.ppo.memory_wrappers import VecReadingMemory
 
         venv = VecReadingMemory(venv, base, config.frame_stack, config.policy == ASYMMETRIC_NAME)
     normalize = {"gamma": config.ppo_kwargs.get("gamma", 0.99), **config.normalize}
@@ -107,7 +94,7 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
 def policy_kwargs_of(config: TrainConfig, base: Any) -> dict[str, Any]:
     """The config's ``policy_kwargs``, with the asymmetric critic's count of privileged entries."""
     from jointgym.agents.networks import ASYMMETRIC_NAME
-    from jointgym.training.memory import privileged_size
+    from jointgym.training.ppo.memory_wrappers import privileged_size
 
     if config.policy == ASYMMETRIC_NAME:
         return {**config.policy_kwargs, "privileged": privileged_size(base)}
@@ -226,27 +213,6 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
             return True
 
     return JointgymCallback()
-
-
-def plot_learning_curve(run: Path, paper_J: float, label: str = "PPO (validation set)") -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    first = (run / "eval.csv").read_text().split("\n", 1)[0]
-    rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2, skiprows=0 if first[:1].isdigit() else 1)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(rows[:, 0], rows[:, 1], marker="o", ms=3, label=label)
-    ax.axhline(paper_J, color="k", ls="--", label=f"paper law K2 = {PAPER_K2:g}")
-    ax.set_xlabel("timesteps")
-    ax.set_ylabel("validation J (mean energy fraction)")
-    ax.set_yscale("log")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend()
-    fig.tight_layout()
-    save_figure(fig, run / "learning_curve.png", dpi=90)
-    plt.close(fig)
 
 
 def build_model(config: TrainConfig, venv: Any, seed: int, run: Path, resume: Path | None,

@@ -3,7 +3,7 @@ range (residual on the paper law with base B, damping gain up to c_max).
 
 Also with the residual's decision held for several control periods.
 
-Run: PYTHONPATH=. python benchmarks/ppo_lab/representable.py (a few seconds)."""
+Run: PYTHONPATH=. python experiments/ppo_lab/representable.py (a few seconds)."""
 
 import numpy as np
 

@@ -43,9 +43,25 @@ import yaml
 from jointgym.agents.gain import GAIN_LAW, MAX_FRAMES, GainPolicy
 from jointgym.agents.trained import META_FILE
 from jointgym.outfiles import write_json
-from jointgym.training.es import GainTrainingConfig
+from jointgym.training.entries import (
+    CONFIGS_DIR,
+    ConfigError,
+    check_number,
+    config_entry,
+    read_yaml,
+    registered_kwargs,
+)
+from jointgym.training.gain_task import (
+    GainTrainingConfig,
+    TrainingCurve,
+    check_gain_key,
+    draw_episodes,
+    episode_steps,
+    start_policy,
+)
+from jointgym.training.records import VALIDATION_SEED, git_commit, plot_learning_curve
 
-SHIPPED_PPO_GAIN_CONFIG = Path(__file__).resolve().parent / "configs" / "ppo-gain.yml"
+SHIPPED_PPO_GAIN_CONFIG = CONFIGS_DIR / "ppo-gain.yml"
 #: ``algo`` of the policy file (the ``ppo`` spec loads it)
 PPO_ALGO = "ppo"
 #: the keys of a config entry and their allowed ranges (inclusive)
@@ -101,8 +117,6 @@ class PPOGainConfig(GainTrainingConfig):
 def parse_ppo_gain_config(data: Any, env_id: str | None = None) -> PPOGainConfig:
     """The entry of ``env_id`` (default the only one) of a parsed YAML config, checked key by key
     (``ConfigError`` naming the key)."""
-    from jointgym.training.config import ConfigError, registered_kwargs
-    from jointgym.training.es import check_gain_key, check_ranged, config_entry, episode_steps
 
     env_id, entry = config_entry(data, env_id)
     values: dict[str, Any] = {}
@@ -116,7 +130,7 @@ def parse_ppo_gain_config(data: Any, env_id: str | None = None) -> PPOGainConfig
         elif key == "target_kl" and value is None:
             values[key] = None
         elif key in PPO_GAIN_RANGES:
-            values[key] = check_ranged(key, value, *PPO_GAIN_RANGES[key])
+            values[key] = check_number(key, value, *PPO_GAIN_RANGES[key])
         else:
             raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, observer, learn_std, "
                               f"{', '.join(PPO_GAIN_RANGES)}")
@@ -134,8 +148,6 @@ def parse_ppo_gain_config(data: Any, env_id: str | None = None) -> PPOGainConfig
 
 def load_ppo_gain_config(path: str | Path | None, env_id: str | None = None) -> PPOGainConfig:
     """Read and validate a ``ppo-gain`` YAML config (default: the shipped ``configs/ppo-gain.yml``)."""
-    from jointgym.training.config import read_yaml
-
     return parse_ppo_gain_config(read_yaml(Path(path) if path is not None else SHIPPED_PPO_GAIN_CONFIG),
                                  env_id)
 
@@ -143,8 +155,6 @@ def load_ppo_gain_config(path: str | Path | None, env_id: str | None = None) -> 
 def with_timesteps(config: PPOGainConfig, timesteps: int) -> PPOGainConfig:
     """``config`` with as many whole updates as come nearest ``timesteps`` environment steps (at
     least one; ``ConfigError`` beyond the ``updates`` range), recorded in ``raw``."""
-    from jointgym.training.config import ConfigError
-
     updates = max(1, round(timesteps / (config.n_envs * config.episode_steps)))
     high = PPO_GAIN_RANGES["updates"][2]
     if updates > high:
@@ -155,7 +165,6 @@ def with_timesteps(config: PPOGainConfig, timesteps: int) -> PPOGainConfig:
 def group_draws(config: PPOGainConfig, rng: np.random.Generator) -> tuple[list, list[float] | None]:
     """The episodes of one rollout: ``n_envs / group`` draws of pulse (and friction coefficient,
     on a task with ``mu_range``), each repeated for the ``group`` episodes next to each other."""
-    from jointgym.training.es import draw_episodes
 
     scenarios, mu = draw_episodes(config.env_kwargs, config.n_envs // config.group, rng)
     scenarios = [s for s in scenarios for _ in range(config.group)]
@@ -293,8 +302,6 @@ def train_ppo_gain(config: PPOGainConfig, run: Path, seed: int = 0, progress_bar
     from jointgym.agents.specs import parse_policy
     from jointgym.evaluation.rollout import rollout
     from jointgym.evaluation.scenarios import parse_scenario
-    from jointgym.training.es import TrainingCurve, start_policy
-    from jointgym.training.train import VALIDATION_SEED, git_commit, plot_learning_curve
 
     torch.set_num_threads(torch_threads)
     template, x0 = start_policy(config)

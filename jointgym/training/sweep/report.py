@@ -12,8 +12,8 @@ import optuna
 import yaml
 from optuna.trial import TrialState
 
-from jointgym.training.space import apply_params
-from jointgym.training.sweep import (
+from jointgym.training.sweep.space import apply_params
+from jointgym.training.sweep.study import (
     ERROR_ATTR,
     SLOT_ATTR,
     SweepDefinition,

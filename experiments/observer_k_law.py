@@ -7,7 +7,7 @@ slip rate, ``N = K2 r |D2 . x_hat|`` (``w = u`` = the slip-rate row on the featu
 readings), ``K2`` tuned over a grid on ``random:32`` seed 1 (the classical laws' tuning set), then
 scores it on the standard suite beside clipped-LQG (delay compensated, the tuned ``R``).
 
-Run: ``.venv/bin/python benchmarks/observer_k_law.py``.
+Run: ``.venv/bin/python experiments/observer_k_law.py``.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 after, against the cost-to-go of an unconstrained (active) LQR with R -> 0 from the same post-pulse
 state.
 
-Run: PYTHONPATH=. python benchmarks/ppo_lab/active_bound.py (a few seconds)."""
+Run: PYTHONPATH=. python experiments/ppo_lab/active_bound.py (a few seconds)."""
 
 import numpy as np
 from scipy.linalg import solve_continuous_are

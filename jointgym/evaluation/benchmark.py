@@ -1,0 +1,91 @@
+"""The benchmark protocol of ``jointgym benchmark``: tune the classical laws on the training set,
+then score every baseline and the task's shipped learned policies on the standard suite.
+
+Rules: the constant force, the K-law and the R of clipped-LQR/LQG are tuned on
+:data:`~jointgym.evaluation.scenarios.TUNING_SPEC` (seed
+:data:`~jointgym.evaluation.scenarios.TUNING_SEED`), disjoint from the standard suite; the best of
+the paper's passive joints is picked there too. On a task that observes readings, clipped-LQR is
+the full-state oracle (not realisable) and clipped-LQG is tuned for each delay/lag compensation.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.paper_values import PAPER_K2
+from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, TUNING_SEED, TUNING_SPEC
+
+#: the shipped learned policies a benchmark scores, by spec name, and their labels
+LEARNED_LABELS = {"learned": "CMA-ES gain (shipped)", "ppo": "PPO (shipped)"}
+
+
+def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int,
+                   learned: dict[str, str]) -> dict:
+    """Tune on the training set, score every baseline on the standard suite, write into ``out``;
+    ``learned`` maps the shipped learned policies' specs to their labels; returns
+    ``{label: J / paper law}``."""
+    from jointgym.agents.lqg import ClippedLQGPolicy
+    from jointgym.agents.lqr import ClippedLQRPolicy
+    from jointgym.agents.specs import k_law_spec
+    from jointgym.evaluation.evaluate import evaluate_policies
+    from jointgym.evaluation.scenarios import standard_suite
+    from jointgym.evaluation.tuning import (
+        best_paper_passive,
+        tune_constant,
+        tune_k_law,
+        tune_weight,
+        tuning_scenarios,
+    )
+    from jointgym.outfiles import write_json
+
+    train = tuning_scenarios()
+    print(f"{task}: tuning on {TUNING_SPEC} (seed {TUNING_SEED}) ...", file=sys.stderr)
+    best_force, best_force_J = tune_constant(train, env_kwargs)
+    figure, (k0, k1, alpha), passive_J = best_paper_passive(train, env_kwargs)
+    tuned = tune_k_law(train, env_kwargs, max_evaluations=budget)
+    tuning: dict[str, Any] = {
+        "task": task,
+        "training_set": f"{TUNING_SPEC} seed {TUNING_SEED}",
+        "constant": {"N": best_force, "J": best_force_J},
+        "passive": {"figure": figure, "k0": k0, "k1": k1, "alpha": alpha, "J": passive_J},
+        "k_law": {"K0": tuned.K0, "K1": tuned.K1, "K2": tuned.K2, "J": tuned.J,
+                  "paper_J": tuned.start_J, "evaluations": tuned.evaluations},
+    }
+    labels = {
+        "zero": "zero (free joint)",
+        f"constant:N={best_force:.4g}": "constant (best)",
+        f"passive:k0={k0:g},k1={k1:g},alpha={alpha:g}": f"passive (paper's best, {figure})",
+        "paper": f"paper law (K2 = {PAPER_K2:g})",
+        k_law_spec(tuned.K0, tuned.K1, tuned.K2): "k-law (tuned)",
+        "clipped-lqr": "clipped-lqr",
+    }
+    if env_kwargs.get("obs") == "sensors":
+        # the oracle's R is tuned like clipped-LQG's, so the gap between them is the estimation's
+        R, J = tune_weight(ClippedLQRPolicy, train, env_kwargs)
+        tuning["clipped_lqr"] = {"R": R, "J": J}
+        del labels["clipped-lqr"]
+        labels[f"clipped-lqr:R={R:.4g}"] = "clipped-lqr"
+        delayed_or_lagged = env_kwargs.get("actuator_tau") or env_kwargs.get("obs_delay")
+        tuning["clipped_lqg"] = {}
+        for compensate in ["lag+delay", "delay", "none"] if delayed_or_lagged else ["lag+delay"]:
+            R, J = tune_weight(lambda R, c=compensate: ClippedLQGPolicy(R, c), train, env_kwargs)
+            tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
+            label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
+            labels[f"clipped-lqg:R={R:.4g},compensate={compensate}"] = label
+    labels.update(learned)
+    for name, value in (("constant J", best_force_J), ("passive J", passive_J), ("k-law J", tuned.J)):
+        check.finite(f"tuning: {name}", value, "finite (a tuning run diverged)")
+    write_json(out / "tuning.json", tuning)
+    header = (
+        f"Task `{task}`. Standard suite: the paper's pulse and {STANDARD_PER_BEAM} seeded pulses on "
+        f"each beam (seed {STANDARD_SEED}). Classical laws tuned on {TUNING_SPEC} seed "
+        f"{TUNING_SEED}.\n"
+    )
+    writer, table = evaluate_policies(list(labels), standard_suite(), out, env_kwargs, labels=labels,
+                                      header=header)
+    print(table, end="")
+    reference = writer.summary["paper"]["J_mean"]
+    return {labels[spec]: s["J_mean"] / reference for spec, s in writer.summary.items()}

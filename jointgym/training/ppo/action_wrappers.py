@@ -1,0 +1,127 @@
+"""Training wrappers for the action parametrisations of :mod:`jointgym.agents.actions`:
+:class:`VecActionParametrization` over stable-baselines3's VecEnv (what ``jointgym train`` uses)
+and :class:`ActionParametrization` over a single env (rl-baselines3-zoo's ``env_wrapper``).
+
+Two options shape the training reward only (evaluation always scores the unscaled, unshaped J):
+
+``reward_scale`` multiplies the training reward by a constant: the env's per-step reward is ~1e-3
+E/E_ref, too small for the value function's default initialisation and learning rate.
+
+``lqr_shaping = w`` adds the potential-based shaping term ``Phi(x_{t+1}) - Phi(x_t)`` with
+``Phi(x) = -w x^T X x / (2 E_ref T)``, ``x^T X x`` the LQR cost-to-go (``jointgym.agents.lqr``,
+about ``2 int E dt`` from ``x`` on) and ``Phi = 0`` at the end of an episode: every episode's
+return is unchanged (the terms telescope to ``Phi(x_T) - Phi(x_0) = 0``, the episode starting at
+rest), so the optimal policy is the same, but each step's reward now says how much worse than the
+LQR cost-to-go the step did, which takes most of the variance (and, with a learned value, the
+bias) out of the advantages.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+from jointgym.agents.actions import UNIT_BOX, ActionMap, action_map_for, map_input, physical_state
+from jointgym.agents.lqr import solve_lqr
+from jointgym.dynamics import validation as check
+
+
+def lqr_cost_to_go(action_map: ActionMap) -> np.ndarray:
+    """``X`` with ``x^T X x`` the LQR cost ``int (x^T P x + R M^2) dt`` from ``x`` [J s]: the
+    Riccati solution the action map already holds (``lqr-*`` kinds), else solved for its model."""
+    return (action_map.lqr or solve_lqr(action_map.system)).cost_to_go
+
+
+def shaping_potential(batch: Any, x: np.ndarray, cost_to_go: np.ndarray, weight: float) -> np.ndarray:
+    """``Phi = -w x^T X x / (2 E_ref T)`` of a jointgym batch's envs (reward units), shape (E,)."""
+    cost = np.einsum("ei,ij,ej->e", x, cost_to_go, x)
+    return -weight * cost / (2.0 * batch.core.energy_ref * batch.T)
+
+
+class VecActionParametrization(VecEnvWrapper):
+    """An SB3 VecEnv whose actions in [-1, 1] are mapped to the wrapped env's newtons.
+
+    With ``repeat > 1`` one agent decision is held for ``repeat`` env steps (the force is still
+    recomputed from the state every step) and their rewards are summed; episodes must last a
+    multiple of ``repeat`` steps. Rewards are multiplied by ``reward_scale``; ``lqr_shaping > 0``
+    adds the potential-based term of the module docstring (``base`` must be the jointgym SB3
+    adapter, whose batch holds ``E_ref`` and ``T``).
+    """
+
+    def __init__(
+        self, venv: VecEnv, action_map: ActionMap, base: Any, repeat: int = 1, reward_scale: float = 1.0,
+        lqr_shaping: float = 0.0,
+    ) -> None:
+        super().__init__(venv, action_space=UNIT_BOX)
+        self.action_map = action_map
+        self.base = base
+        self.repeat = check.positive_int("repeat", repeat)
+        self.reward_scale = check.positive("reward_scale", reward_scale)
+        self.lqr_shaping = check.nonnegative("lqr_shaping", lqr_shaping)
+        self._cost_to_go = lqr_cost_to_go(action_map) if self.lqr_shaping else None
+        steps = int(getattr(base, "max_episode_steps", repeat))
+        if steps % self.repeat:
+            raise ValueError(f"repeat must divide the episode's {steps} steps, got {repeat}")
+        self._actions: np.ndarray | None = None
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()
+
+    def potential(self) -> np.ndarray:
+        """``Phi`` of every env's current state, in reward units (before ``reward_scale``)."""
+        x = physical_state(self.base)
+        return shaping_potential(self.base.batch, x, self._cost_to_go, self.lqr_shaping)
+
+    def step_wait(self):
+        total = np.zeros(self.num_envs, dtype=np.float32)
+        before = self.potential() if self.lqr_shaping else None
+        for _ in range(self.repeat):
+            force = self.action_map.to_newtons(self._actions, map_input(self.base, self.action_map))
+            obs, rewards, dones, infos = self.venv.step(force.astype(np.float32)[:, None])
+            total += rewards
+            if dones.any():
+                break
+        if before is not None:  # a finished episode's last state has Phi = 0 (the env is reset)
+            total += np.where(dones, 0.0, self.potential()) - before
+        return obs, (total * self.reward_scale).astype(np.float32), dones, infos
+
+
+class ActionParametrization(gym.ActionWrapper):
+    """Single-env version (rl-baselines3-zoo's ``env_wrapper``): actions in [-1, 1] -> newtons.
+
+    :param kind: one of :data:`ACTION_KINDS`; ``c_max``, ``f_max``, ``add_frac`` as in
+        :class:`jointgym.agents.actions.ActionMap`
+    :param reward_scale: constant factor on the reward (training only)
+    :param lqr_shaping: weight of the potential-based shaping term (module docstring)
+    """
+
+    def __init__(self, env: gym.Env, kind: str = "force", reward_scale: float = 1.0, lqr_shaping: float = 0.0,
+                 **params: float) -> None:
+        super().__init__(env)
+        self.action_map = action_map_for(env, {"kind": kind, **params})
+        self.action_space = UNIT_BOX
+        self.reward_scale = check.positive("reward_scale", reward_scale)
+        self.lqr_shaping = check.nonnegative("lqr_shaping", lqr_shaping)
+        self._cost_to_go = lqr_cost_to_go(self.action_map) if self.lqr_shaping else None
+
+    def _potential(self) -> float:
+        base = self.env.unwrapped
+        state = np.asarray(base.state, dtype=float).reshape(1, -1)
+        return float(shaping_potential(base.batch, state, self._cost_to_go, self.lqr_shaping)[0])
+
+    def step(self, action: Any):
+        before = self._potential() if self.lqr_shaping else 0.0
+        obs, reward, terminated, truncated, info = super().step(action)
+        if self.lqr_shaping:
+            reward = reward + (0.0 if terminated or truncated else self._potential()) - before
+        return obs, reward * self.reward_scale, terminated, truncated, info
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        state = np.asarray(map_input(self.env, self.action_map), dtype=float).reshape(1, -1)
+        return self.action_map.to_newtons(action, state).astype(np.float32)

@@ -1,0 +1,51 @@
+"""What every trainer records beside its policy: the validation set it selects on, where the code
+came from, and the learning-curve plot of its ``eval.csv``."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from jointgym.dynamics.paper_values import PAPER_K2
+from jointgym.outfiles import save_figure
+
+#: the validation set every trainer selects on (``random:16`` seed 7): neither a training
+#: episode nor the standard suite
+VALIDATION_SPEC = "random:16"
+VALIDATION_SEED = 7
+
+
+def git_commit() -> str | None:
+    """The commit of the checkout jointgym runs from (None outside a git checkout)."""
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+            cwd=Path(__file__).resolve().parent,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def plot_learning_curve(run: Path, paper_J: float, label: str = "PPO (validation set)") -> None:
+    """``run/learning_curve.png``: validation J of ``run/eval.csv`` against timesteps, beside the
+    paper law's ``paper_J``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    first = (run / "eval.csv").read_text().split("\n", 1)[0]
+    rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2, skiprows=0 if first[:1].isdigit() else 1)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(rows[:, 0], rows[:, 1], marker="o", ms=3, label=label)
+    ax.axhline(paper_J, color="k", ls="--", label=f"paper law K2 = {PAPER_K2:g}")
+    ax.set_xlabel("timesteps")
+    ax.set_ylabel("validation J (mean energy fraction)")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    fig.tight_layout()
+    save_figure(fig, run / "learning_curve.png", dpi=90)
+    plt.close(fig)

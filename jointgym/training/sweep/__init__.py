@@ -1,0 +1,1 @@
+"""``jointgym sweep``: search spaces, Optuna storages, the study and its workers, and its report."""
