@@ -6,14 +6,14 @@ STAMP := $(VENV)/.installed
 # The CPU build of torch: an unpinned torch pulls a multi-GB CUDA build.
 TORCH_SPEC ?= torch==2.13.0
 
-.PHONY: install demo test lint bench clean
+.PHONY: install demo test lint bench docs clean
 
 install: $(STAMP)
 
 $(STAMP): pyproject.toml jointgym/dynamics/_kernel.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -c "import torch" 2>/dev/null || $(BIN)/python -m pip install "$(TORCH_SPEC)"
-	$(BIN)/python -m pip install -e ".[dev]"
+	$(BIN)/python -m pip install -e ".[dev,docs]"
 	touch $(STAMP)
 
 demo: install
@@ -32,5 +32,10 @@ bench: install
 	$(BIN)/python benchmarks/env_substeps.py
 	$(BIN)/python benchmarks/ppo_throughput.py
 
+# the site in site/ (strict: a broken link or a missing page fails); the home page is the README
+docs: install
+	sed 's#](docs/#](#g' README.md > docs/index.md
+	$(BIN)/mkdocs build --strict --clean
+
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build site *.egg-info docs/index.md

@@ -9,8 +9,9 @@ placed at ``wall_time_s * steps / timesteps`` (each generation costs the same). 
 median over seeds at each validation, the band the lowest to the highest seed.
 
 Run: ``.venv/bin/python experiments/learning_curves.py --task jointgym/TwoBeamSensors-v0
---learner CMA-ES=docs/training/cma-es/TwoBeamSensors-v0 --learner PPO=docs/training/ppo/TwoBeamSensors-v0
---out docs/training/curves/TwoBeamSensors-v0.png``
+--learner CMA-ES=docs/results/training/cma-es/TwoBeamSensors-v0
+--learner PPO=docs/results/training/ppo/TwoBeamSensors-v0
+--out docs/results/training/curves/TwoBeamSensors-v0.png``
 """
 
 from __future__ import annotations

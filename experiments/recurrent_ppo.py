@@ -10,7 +10,7 @@ or ``--timesteps``. Prints one row per validation and writes them to ``--out`` (
 validation J, J / paper law, wall seconds, approximate KL, explained variance).
 
 Run: ``.venv/bin/python experiments/recurrent_ppo.py --task jointgym/TwoBeamSensors-v0 --minutes 15
---out docs/training/ppo/recurrent_ppo_sensors.csv``
+--out docs/results/training/ppo/recurrent_ppo_sensors.csv``
 """
 
 from __future__ import annotations

@@ -15,8 +15,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         help="reproduce the paper's figures and check its claims",
         description="Simulate Figs. 4-11 of the paper, the K study and the modes study, and write "
         "DIR/fig4.png ... DIR/fig11.png, DIR/k_study.png, DIR/modes.png, DIR/summary.json, "
-        "DIR/report.md and DIR/claims.md (the claims table). `jointgym paper --out docs/paper --force` "
-        "regenerates the committed copy.",
+        "DIR/report.md and DIR/claims.md (the claims table). "
+        "`jointgym paper --out docs/results/paper --force` regenerates the committed copy.",
     )
     p.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
     p.add_argument("--fast", action="store_true",

@@ -301,7 +301,9 @@ class ReferenceCore:
     :param passive: the passive joint's law if it is the plant (commands are then ignored)
     :param tau: actuator time constant [s], 0 for none
     :param x0: initial states (E, s)
-    :param G, amp, dur: pulses ``amp G`` on ``[0, dur)``, (E, s), (E,), (E,)
+    :param G: pulse shape on the state, (E, s); the pulse is ``amp G`` on ``[0, dur)``
+    :param amp: pulse amplitudes, (E,)
+    :param dur: pulse durations [s], (E,)
     :param mu: friction coefficients (E,)
     """
 

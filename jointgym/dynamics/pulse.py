@@ -161,7 +161,9 @@ def check_reference_energy(
     finite number > 0 and ``E_ref >= REFERENCE_ENERGY_FLOOR * peak``, ``peak`` the largest energy
     of the free response during the pulse (:func:`peak_pulse_energy`; ``E(x0)`` without a pulse).
 
-    :param system, x0, G, amp, dur: as :func:`~jointgym.dynamics.core.reference_energy` takes them
+    ``system``, ``x0``, ``G``, ``amp`` and ``dur`` are as
+    :func:`~jointgym.dynamics.core.reference_energy` takes them.
+
     :param energy_ref: ``E_ref`` if already computed (else computed here) [J], (E,)
     :param names: the scenarios' names, for the message
     :returns: ``E_ref`` [J], (E,)

@@ -2,7 +2,7 @@
 
 Every claim has a fixed criterion written down here before it is evaluated (a verdict is never
 tuned to the result): ``"yes"`` if the measurement satisfies it, ``"no"`` if not, ``"partly"``
-where the claim has parts that go different ways. ``tests/test_paper_claims.py`` asserts each
+where the claim has parts that go different ways. ``tests/paper/test_claims.py`` asserts each
 verdict and the measurement behind it.
 """
 

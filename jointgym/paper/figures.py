@@ -1,6 +1,6 @@
 """The PNGs of ``jointgym paper``: Fig. 4, Figs. 5-11, the K-study heat map and the modes study.
 
-Small files (80 dpi): they are committed under ``docs/paper``.
+Small files (80 dpi): they are committed under ``docs/results/paper``.
 """
 
 from __future__ import annotations

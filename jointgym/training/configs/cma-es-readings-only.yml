@@ -1,5 +1,5 @@
 # The readings-only CMA-ES gain on Field (no observer features), kept for comparison:
-# its five seeds are in docs/training/cma-es/TwoBeamField-v0-readings-only/:
+# its five seeds are in docs/results/training/cma-es/TwoBeamField-v0-readings-only/:
 #   jointgym train --algo cma-es --config jointgym/training/configs/cma-es-readings-only.yml \
 #       --seeds 0,1,2,3,4 --jobs 2 --out OUT
 # The same law as cma-es.yml's Field entry on the last 8 readings alone, without the Kalman

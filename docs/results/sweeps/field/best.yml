@@ -15,7 +15,7 @@ jointgym/TwoBeamField-v0:
   ent_coef: 0.0
   clip_range: 0.2
   env_wrapper:
-  - jointgym.training.actions.ActionParametrization:
+  - jointgym.training.ppo.action_wrappers.ActionParametrization:
       kind: reading-residual
       reward_scale: 100
       res_base: 25.14379656481875

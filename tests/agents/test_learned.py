@@ -220,11 +220,12 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
 @pytest.mark.parametrize(("task", "trainer", "root"), [
     *((task, "cma-es", POLICIES_DIR) for task in TASK_IDS), *((task, "ppo", PPO_DIR) for task in TASK_IDS)])
 def test_the_shipped_learned_policy_is_the_seed_best_on_validation(task, trainer, root):
-    """Of the five seeds kept in docs/training/<trainer>/<task>/, the one shipped is the seed with
+    """Of the five seeds kept in docs/results/training/<trainer>/<task>/, the one shipped is the seed with
     the lowest validation J (never chosen on the standard suite)."""
     from jointgym.training.seeds import best_seed
 
-    seeds = Path(__file__).resolve().parent.parent / "docs" / "training" / trainer / task_name(task)
+    results = Path(__file__).resolve().parents[2] / "docs" / "results"
+    seeds = results / "training" / trainer / task_name(task)
     summary = json.loads((seeds / "seeds.json").read_text())
     assert len(summary["seeds"]) == 5 and summary["algo"] == trainer
     shipped = json.loads((root / task_name(task) / "policy.json").read_text())

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 from optuna.trial import TrialState
-from sweep_support import (
+
+from tests.training.sweep_support import (
     created,
     running_with_seed_done,
     start,

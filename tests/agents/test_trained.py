@@ -18,17 +18,7 @@ from hypothesis import strategies as st
 from jointgym.agents.learned import PPO_DIR
 from jointgym.agents.trained import TrainedPolicy
 from jointgym.cli import main
-from jointgym.training.ppo.config import WRAPPER_NAME
-
-TINY = {
-    "jointgym/TwoBeam-v0": {
-        "n_timesteps": 256, "policy": "MlpPolicy", "n_envs": 4,
-        "normalize": "{'norm_obs': True, 'norm_reward': False}",
-        "env_kwargs": {"obs": "normalized", "T": 0.2},
-        "env_wrapper": [{WRAPPER_NAME: {"kind": "residual"}}],
-        "policy_kwargs": "dict(net_arch=[8])", "n_steps": 64, "batch_size": 128, "n_epochs": 1,
-    }
-}
+from tests.conftest import write_tiny_config
 
 
 class Payload:
@@ -43,10 +33,10 @@ class Payload:
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory) -> Path:
-    import yaml
 
     root = tmp_path_factory.mktemp("policy_files")
-    (root / "tiny.yml").write_text(yaml.safe_dump(TINY))
+    write_tiny_config(root / "tiny.yml", n_timesteps=256, n_epochs=1, policy_kwargs="dict(net_arch=[8])",
+                      normalize="{'norm_obs': True, 'norm_reward': False}")
     assert main(["train", "--config", str(root / "tiny.yml"), "--out", str(root / "run"), "--eval-freq",
                  "100000", "--no-progress"]) == 0
     return root / "run"

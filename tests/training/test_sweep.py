@@ -15,10 +15,16 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from optuna.trial import TrialState
-from sweep_support import (
-    ENV_ID,
+
+from jointgym.cli import main
+from jointgym.training.ppo.config import WRAPPER_NAME
+from jointgym.training.sweep.space import SpaceError, apply_params, check_space, parse_space, trial_config
+from jointgym.training.sweep.storage import open_storage, sqlite_url
+from jointgym.training.sweep.study import SweepDefinition, WorkerOptions, create_or_join, run_worker
+from tests.conftest import TINY_CONFIG as TINY
+from tests.conftest import TINY_ENV_ID as ENV_ID
+from tests.training.sweep_support import (
     SPACE,
-    TINY,
     created,
     running_with_seed_done,
     start,
@@ -27,12 +33,6 @@ from sweep_support import (
     wait_for,
     write_inputs,
 )
-
-from jointgym.cli import main
-from jointgym.training.ppo.config import WRAPPER_NAME
-from jointgym.training.sweep.space import SpaceError, apply_params, check_space, parse_space, trial_config
-from jointgym.training.sweep.storage import open_storage, sqlite_url
-from jointgym.training.sweep.study import SweepDefinition, WorkerOptions, create_or_join, run_worker
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +161,7 @@ def test_concurrent_claims_on_sqlite_take_each_waiting_trial_once(tmp_path) -> N
     pysqlite reads outside a transaction, and two processes could both take one trial)."""
     import multiprocessing
 
-    from sweep_support import claim_all
+    from tests.training.sweep_support import claim_all
 
     url = sqlite_url(tmp_path)
     study = optuna.create_study(study_name="race", storage=open_storage(url))

@@ -13,23 +13,8 @@ from pathlib import Path
 import optuna
 import yaml
 
-from jointgym.training.ppo.config import WRAPPER_NAME
+from tests.conftest import TINY_CONFIG as TINY
 
-ENV_ID = "jointgym/TwoBeam-v0"
-TINY = {
-    ENV_ID: {
-        "n_timesteps": 1024,
-        "policy": "MlpPolicy",
-        "n_envs": 4,
-        "normalize": "{'norm_obs': True, 'norm_reward': True}",
-        "env_kwargs": {"obs": "normalized", "T": 0.2},
-        "env_wrapper": [{WRAPPER_NAME: {"kind": "residual"}}],
-        "policy_kwargs": "dict(net_arch=[16, 16])",
-        "n_steps": 64,
-        "batch_size": 128,
-        "n_epochs": 2,
-    }
-}
 SPACE = {
     "learning_rate": {"low": 1.0e-4, "high": 1.0e-3, "log": True},
     "n_epochs": {"choices": [1, 2]},

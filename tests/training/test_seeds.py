@@ -16,17 +16,8 @@ from scipy.stats import mannwhitneyu
 
 from jointgym.cli import main
 from jointgym.evaluation.seeds import iqm, iqm_interval, probability_lower
-from jointgym.training.ppo.config import WRAPPER_NAME
+from tests.conftest import write_tiny_config
 
-TINY = {
-    "jointgym/TwoBeam-v0": {
-        "n_timesteps": 512, "policy": "MlpPolicy", "n_envs": 4,
-        "normalize": "{'norm_obs': True, 'norm_reward': True}",
-        "env_kwargs": {"obs": "normalized", "T": 0.2},
-        "env_wrapper": [{WRAPPER_NAME: {"kind": "residual"}}],
-        "policy_kwargs": "dict(net_arch=[16, 16])", "n_steps": 64, "batch_size": 128, "n_epochs": 2,
-    }
-}
 SCENARIOS = ["--scenario", "paper", "--scenario", "random:3"]
 
 
@@ -37,7 +28,7 @@ def weights(folder) -> dict:
 @pytest.fixture(scope="module")
 def seeds_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("seeds")
-    (root / "tiny.yml").write_text(yaml.safe_dump(TINY))
+    write_tiny_config(root / "tiny.yml", n_timesteps=512)
     out = root / "out"
     code = main(["train", "--config", str(root / "tiny.yml"), "--seeds", "0,1", "--jobs", "2",
                  "--out", str(out), "--eval-freq", "100000", "--no-progress"])

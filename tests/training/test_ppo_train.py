@@ -6,33 +6,14 @@ import json
 
 import numpy as np
 import pytest
-import yaml
 
 from jointgym.cli import main
 from jointgym.training.ppo.config import WRAPPER_NAME
-
-TINY = {
-    "jointgym/TwoBeam-v0": {
-        "n_timesteps": 1024,
-        "policy": "MlpPolicy",
-        "n_envs": 4,
-        "normalize": "{'norm_obs': True, 'norm_reward': True}",
-        "env_kwargs": {"obs": "normalized", "T": 0.2},
-        "env_wrapper": [{WRAPPER_NAME: {"kind": "residual"}}],
-        "policy_kwargs": "dict(net_arch=[16, 16])",
-        "n_steps": 64,
-        "batch_size": 128,
-        "n_epochs": 2,
-        "gamma": 0.99,
-    }
-}
+from tests.conftest import write_tiny_config
 
 
 def write_config(path, **changes) -> str:
-    data = json.loads(json.dumps(TINY))
-    data["jointgym/TwoBeam-v0"].update(changes)
-    path.write_text(yaml.safe_dump(data))
-    return str(path)
+    return write_tiny_config(path, gamma=0.99, **changes)
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,43 @@
+"""What the tests share: the tiny PPO training config, a run of a few seconds."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from jointgym.training.ppo.config import WRAPPER_NAME
+
+#: the env id of the tiny config
+TINY_ENV_ID = "jointgym/TwoBeam-v0"
+#: a PPO config that trains in seconds: 0.2 s episodes, 4 envs, a 16x16 network, 1024 steps
+TINY_CONFIG: dict[str, dict[str, Any]] = {
+    TINY_ENV_ID: {
+        "n_timesteps": 1024,
+        "policy": "MlpPolicy",
+        "n_envs": 4,
+        "normalize": "{'norm_obs': True, 'norm_reward': True}",
+        "env_kwargs": {"obs": "normalized", "T": 0.2},
+        "env_wrapper": [{WRAPPER_NAME: {"kind": "residual"}}],
+        "policy_kwargs": "dict(net_arch=[16, 16])",
+        "n_steps": 64,
+        "batch_size": 128,
+        "n_epochs": 2,
+    }
+}
+
+
+def tiny_config(**changes: Any) -> dict[str, dict[str, Any]]:
+    """A copy of :data:`TINY_CONFIG` with ``changes`` to its entry."""
+    data = copy.deepcopy(TINY_CONFIG)
+    data[TINY_ENV_ID].update(changes)
+    return data
+
+
+def write_tiny_config(path: Path, **changes: Any) -> str:
+    """Write :func:`tiny_config` with ``changes`` to ``path``; returns the path as a string."""
+    Path(path).write_text(yaml.safe_dump(tiny_config(**changes)))
+    return str(path)
+
