@@ -1,8 +1,10 @@
-"""What the tests share: the tiny PPO training config, a run of a few seconds."""
+"""What the tests share: the tiny PPO training config (a run of a few seconds) and the reader of
+an evaluation table."""
 
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 from typing import Any
 
@@ -41,3 +43,17 @@ def write_tiny_config(path: Path, **changes: Any) -> str:
     Path(path).write_text(yaml.safe_dump(tiny_config(**changes)))
     return str(path)
 
+
+
+#: a policy row of a ``summary.md``: its label if any, the spec in backticks, then J mean
+_ROW = re.compile(r"^\| (?:[^`]*\()?`(?P<spec>[^`]+)`\)? \| (?P<J>[0-9.]+) \|")
+
+
+def table_rows(summary_md: Path) -> dict[str, float]:
+    """``{spec: J mean}`` of each policy row of an evaluation's ``summary.md``."""
+    rows = {}
+    for line in Path(summary_md).read_text().splitlines():
+        match = _ROW.match(line)
+        if match:
+            rows[match["spec"]] = float(match["J"])
+    return rows

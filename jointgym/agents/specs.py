@@ -74,4 +74,4 @@ def parse_policy(spec: str) -> Any:
 
 def k_law_spec(K0: float, K1: float, K2: float) -> str:
     """The spec of a K-law, round-tripping through :func:`parse_policy`."""
-    return f"k-law:K0={K0:.6g},K1={K1:.6g},K2={K2:.6g}"
+    return f"k-law:K0={float(K0)!r},K1={float(K1)!r},K2={float(K2)!r}"

@@ -6,9 +6,7 @@ first on a disjoint training set; ``--task all`` does every task and draws one f
 from __future__ import annotations
 
 import argparse
-import os
 import time
-from pathlib import Path
 
 from jointgym.commands.common import CLIError, check_out_dir, prepare_out_dir
 from jointgym.dynamics import validation as check
@@ -60,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
     from jointgym.evaluation.scenarios import check_scenarios, parse_scenario, standard_suite
     from jointgym.evaluation.tuning import tuning_scenarios
 
-    # each task's shipped learned policies (policies/<task name>/, policies/ppo/<task name>/)
+    # each task's shipped learned policies (policies/<task name>/, policies/ppo/<task name>/), by
+    # the spec a user types on that task: `learned`, `ppo`
     learned_of: dict[str, dict[str, str]] = {task: {} for task in tasks}
     for task in [] if args.no_learned else tasks:
         for kind, label in LEARNED_LABELS.items():
@@ -68,15 +67,11 @@ def run(args: argparse.Namespace) -> int:
                 spec = task_policy_spec(kind, task)
             except ValueError:
                 continue
-            # the default task's is the plain name; the others' folders relative to here when inside it
-            folder = Path(spec.split(":", 1)[1])
-            shown = os.path.relpath(folder) if folder.is_relative_to(Path.cwd()) else str(folder)
-            spec = kind if task == DEFAULT_TASK else f"{kind}:{shown}"
             try:
                 check_policies([spec], parse_scenario("paper"), kwargs_of[task])
             except ValueError as error:
                 raise CLIError(f"{task}: {error}; pass --no-learned to benchmark without it") from None
-            learned_of[task][spec] = label
+            learned_of[task][kind] = label
     for modes in sorted({kwargs.get("n_modes", 1) for kwargs in kwargs_of.values()}):
         check_scenarios([*tuning_scenarios(), *standard_suite()], modes)
     out = prepare_out_dir(args.out, args.force)

@@ -42,8 +42,11 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError("a policy is given twice; each --policy must be unique")
     env_kwargs = env_kwargs_from_args(args)
     try:
-        args.policy = [task_policy_spec(spec, args.task) for spec in args.policy]
-        for spec in args.policy:  # a bad spec is answered before the evaluator's libraries load
+        # learned, ppo: the task's shipped policy, shown by the name typed (no machine's path)
+        shown = {task_policy_spec(spec, args.task): spec for spec in args.policy}
+        if len(shown) != len(args.policy):
+            raise CLIError("two --policy specs name the same policy; give each once")
+        for spec in shown:  # a bad spec is answered before the evaluator's libraries load
             parse_policy(spec)
     except ValueError as error:
         raise CLIError(str(error)) from None
@@ -53,9 +56,9 @@ def run(args: argparse.Namespace) -> int:
     from jointgym.evaluation.evaluate import check_policies, evaluate_policies
     from jointgym.evaluation.report import OUTPUTS
 
-    check_policies(args.policy, scenarios, env_kwargs, args.seed, mu)
+    check_policies(list(shown), scenarios, env_kwargs, args.seed, mu)
     out = prepare_out_dir(args.out, args.force)
-    _, table = evaluate_policies(args.policy, scenarios, out, env_kwargs, args.seed, mu)
+    _, table = evaluate_policies(list(shown), scenarios, out, env_kwargs, args.seed, mu, shown=shown)
     print(table, end="")
     written = [name for name in OUTPUTS if (out / name).exists()]
     print(f"-> {out}/: {', '.join(written)}")

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
+import threading
 from pathlib import Path
 
 from jointgym.commands.common import CLIError
@@ -123,19 +125,21 @@ def _check_resume(checkpoint: Path, config) -> None:
                        f"differs from the config's {config.action}")
 
 
+def _checkpoint_run(checkpoint: Path) -> Path:
+    """The run folder a checkpoint belongs to: ``RUN/checkpoints/<name>``, ``RUN/best`` or ``RUN``."""
+    if checkpoint.parent.name == "checkpoints":
+        return checkpoint.parents[1]
+    if checkpoint.name == "best":
+        return checkpoint.parent
+    return checkpoint
+
+
 def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
     """The run folder (or seeds folder), refused if it holds a run that is not being resumed."""
     from jointgym.agents.trained import seed_dir
     from jointgym.training.ppo.train import RUN_MARKERS, next_run_dir
 
-    default_run = None
-    if resume is not None:
-        if resume.parent.name == "checkpoints":
-            default_run = resume.parents[1]
-        elif resume.name == "best":
-            default_run = resume.parent
-        else:
-            default_run = resume
+    default_run = None if resume is None else _checkpoint_run(resume)
     if args.out:
         run_dir = Path(args.out)
     elif default_run is not None:
@@ -167,15 +171,34 @@ def _print_seeds(summary: dict, run_dir: Path, validation_key: str) -> None:
     print(f"trained {len(summary['seeds'])} seeds in {summary['wall_time_s']:.0f} s -> {run_dir}/seeds.json")
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    """SIGTERM (``kill PID``) ends a run as Ctrl-C does: saved, with a message."""
+    raise KeyboardInterrupt
+
+
 def run(args: argparse.Namespace) -> int:
+    if threading.current_thread() is not threading.main_thread():
+        return _run(args)
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        return _run(args)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
     _check_seeds(args)
     if args.algo != "ppo":
         return run_gain(args)
     from jointgym.training.entries import ConfigError
     from jointgym.training.ppo.config import check_rollout, load_config
     from jointgym.training.ppo.train import TrainingError, train
+    resume = Path(args.resume) if args.resume else None
+    config_path = args.config
+    if config_path is None and resume is not None and (_checkpoint_run(resume) / "config.yml").is_file():
+        config_path = _checkpoint_run(resume) / "config.yml"  # the run's own config and budget
     try:
-        config = load_config(args.config, args.env)
+        config = load_config(config_path, args.env)
         if args.timesteps is not None:
             config.n_timesteps = _override("--timesteps", "n_timesteps", args.timesteps)
         if args.n_envs is not None:
@@ -183,6 +206,8 @@ def run(args: argparse.Namespace) -> int:
             check_rollout(config.n_envs, config.ppo_kwargs.get("n_steps", 2048))
     except ConfigError as error:
         raise CLIError(str(error)) from None
+    # the run's config.yml and policy.json record the budget and envs used, overrides included
+    config.raw = {**config.raw, "n_timesteps": config.n_timesteps, "n_envs": config.n_envs}
     eval_freq = check.positive_int("eval-freq", 50_000 if args.eval_freq is None else args.eval_freq)
     checkpoint_freq = check.positive_int("checkpoint-freq", 200_000 if args.checkpoint_freq is None
                                          else args.checkpoint_freq)
@@ -192,7 +217,6 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError("--seeds trains fresh runs; resume each seed's run with --resume on its own")
     if jobs > 1 and args.seeds is None:
         raise CLIError("--jobs needs --seeds (one process per seed)")
-    resume = Path(args.resume) if args.resume else None
     if resume is not None:
         _check_resume(resume, config)
     run_dir = _out_dir(args, config, resume)

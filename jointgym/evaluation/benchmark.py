@@ -25,8 +25,10 @@ LEARNED_LABELS = {"learned": "CMA-ES gain (shipped)", "ppo": "PPO (shipped)"}
 def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int,
                    learned: dict[str, str]) -> dict:
     """Tune on the training set, score every baseline on the standard suite, write into ``out``;
-    ``learned`` maps the shipped learned policies' specs to their labels; returns
-    ``{label: J / paper law}``."""
+    ``learned`` maps the shipped learned policies' spec names (``learned``, ``ppo``: the task's
+    shipped policy) to their labels; returns ``{label: J / paper law}``. Each row carries the
+    full-precision spec it ran, so that it can be re-run by copying it."""
+    from jointgym.agents.learned import task_policy_spec
     from jointgym.agents.lqg import ClippedLQGPolicy
     from jointgym.agents.lqr import ClippedLQRPolicy
     from jointgym.agents.specs import k_law_spec
@@ -56,7 +58,7 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
     }
     labels = {
         "zero": "zero (free joint)",
-        f"constant:N={best_force:.4g}": "constant (best)",
+        f"constant:N={float(best_force)!r}": "constant (best)",
         f"passive:k0={k0:g},k1={k1:g},alpha={alpha:g}": f"passive (paper's best, {figure})",
         "paper": f"paper law (K2 = {PAPER_K2:g})",
         k_law_spec(tuned.K0, tuned.K1, tuned.K2): "k-law (tuned)",
@@ -67,14 +69,14 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         R, J = tune_weight(ClippedLQRPolicy, train, env_kwargs)
         tuning["clipped_lqr"] = {"R": R, "J": J}
         del labels["clipped-lqr"]
-        labels[f"clipped-lqr:R={R:.4g}"] = "clipped-lqr"
+        labels[f"clipped-lqr:R={float(R)!r}"] = "clipped-lqr"
         delayed_or_lagged = env_kwargs.get("actuator_tau") or env_kwargs.get("obs_delay")
         tuning["clipped_lqg"] = {}
         for compensate in ["lag+delay", "delay", "none"] if delayed_or_lagged else ["lag+delay"]:
             R, J = tune_weight(lambda R, c=compensate: ClippedLQGPolicy(R, c), train, env_kwargs)
             tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
             label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
-            labels[f"clipped-lqg:R={R:.4g},compensate={compensate}"] = label
+            labels[f"clipped-lqg:R={float(R)!r},compensate={compensate}"] = label
     labels.update(learned)
     for name, value in (("constant J", best_force_J), ("passive J", passive_J), ("k-law J", tuned.J)):
         check.finite(f"tuning: {name}", value, "finite (a tuning run diverged)")
@@ -84,8 +86,10 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         f"each beam (seed {STANDARD_SEED}). Classical laws tuned on {TUNING_SPEC} seed "
         f"{TUNING_SEED}.\n"
     )
-    writer, table = evaluate_policies(list(labels), standard_suite(), out, env_kwargs, labels=labels,
-                                      header=header)
+    shown = {task_policy_spec(kind, task): kind for kind in learned}
+    specs = [spec for spec in labels if spec not in learned] + list(shown)
+    writer, table = evaluate_policies(specs, standard_suite(), out, env_kwargs, labels=dict(labels),
+                                      header=header, shown=shown)
     print(table, end="")
     reference = writer.summary["paper"]["J_mean"]
     return {labels[spec]: s["J_mean"] / reference for spec, s in writer.summary.items()}

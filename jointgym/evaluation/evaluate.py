@@ -39,12 +39,18 @@ def evaluate_policies(
     labels: dict[str, str] | None = None,
     header: str = "",
     show_progress: bool = True,
+    shown: dict[str, str] | None = None,
 ) -> tuple[EvaluationWriter, str]:
     """Evaluate every spec (parsed up front, so a bad one fails before any run) on ``scenarios``.
 
+    :param labels: a row's label by its name
+    :param shown: the name a spec's rows carry in the tables, files and legends, where it is not
+        the spec itself (``learned`` for the task's shipped policy, not the folder's path on this
+        machine)
     :returns: the writer (with ``summary``) and the markdown table it wrote to summary.md
     """
-    policies = {spec: parse_policy(spec) for spec in specs}
+    shown = shown or {}
+    policies = {shown.get(spec, spec): parse_policy(spec) for spec in specs}
     env_kwargs = dict(env_kwargs or {})
     steps = int(round(env_kwargs.get("T", 1.0) / env_kwargs.get("dt", 1e-3)))
     need_reference = PAPER_SPEC not in policies

@@ -33,14 +33,16 @@ class Response:
 def plot_responses(responses: Sequence[Response], path: str | Path, title: str = "") -> Path:
     """y1, theta, normal force and energy (log scale) against time, runs overlaid; stuck
     intervals shaded when there is a single run."""
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9 + 0.18 * len(responses) * (len(responses) > 1)), sharex=True)
     peak_energy = max(float(np.max(r.energy)) for r in responses)
     floor = peak_energy * 1e-10 if peak_energy > 0 else 1e-300
-    for response in responses:
-        axes[0].plot(response.t, 1e3 * response.y1, lw=1, label=response.label)
-        axes[1].plot(response.t, 1e3 * response.theta, lw=1)
-        axes[2].plot(response.t, response.normal_force, lw=1)
-        axes[3].semilogy(response.t, np.maximum(response.energy, floor), lw=1)
+    colors = plt.get_cmap("tab20" if len(responses) > 10 else "tab10")
+    for k, response in enumerate(responses):
+        style = {"lw": 1, "color": colors(k % colors.N)}
+        axes[0].plot(response.t, 1e3 * response.y1, label=response.label, **style)
+        axes[1].plot(response.t, 1e3 * response.theta, **style)
+        axes[2].plot(response.t, response.normal_force, **style)
+        axes[3].semilogy(response.t, np.maximum(response.energy, floor), **style)
     if len(responses) == 1 and responses[0].stuck is not None:
         for start, end in stuck_intervals(responses[0].t, responses[0].stuck):
             for ax in axes:
@@ -51,16 +53,29 @@ def plot_responses(responses: Sequence[Response], path: str | Path, title: str =
     axes[3].set_ylabel("energy [J]")
     axes[3].set_ylim(bottom=floor)
     axes[3].set_xlabel("time [s]")
-    if len(responses) > 1:
-        axes[0].legend(fontsize=8, ncol=2)
     for ax in axes:
         ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
+    if len(responses) > 1:  # below the axes, off the curves
+        rows = -(-len(responses) // 2)
+        fig.subplots_adjust(bottom=0.06 + 0.028 * rows)
+        fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=8,
+                   frameon=False)
     save_figure(fig, path, dpi=90)
     plt.close(fig)
     return Path(path)
+
+
+#: the order of a benchmark's controllers in its figures, by the start of their labels
+_ROW_ORDER = ("zero", "constant", "passive", "paper", "k-law", "clipped-lqg", "clipped-lqr", "CMA-ES", "PPO")
+
+
+def _row_rank(label: str) -> tuple[int, str]:
+    """Where ``label`` goes in :data:`_ROW_ORDER` (unknown labels last), then by name."""
+    ranks = [k for k, start in enumerate(_ROW_ORDER) if label.startswith(start)]
+    return (ranks[0] if ranks else len(_ROW_ORDER), label)
 
 
 def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
@@ -68,7 +83,7 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
     the full-state oracle: on the tasks that observe readings)."""
     from jointgym.envs.tasks import task_kwargs, task_name
 
-    policies = list(dict.fromkeys(label for task in ratios.values() for label in task))
+    policies = sorted(dict.fromkeys(label for task in ratios.values() for label in task), key=_row_rank)
     fig, ax = plt.subplots(figsize=(10, 5.2))
     width = 0.8 / len(policies)
     for k, label in enumerate(policies):
@@ -82,10 +97,11 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path) -> None:
                     bar.set_hatch("//")
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
     ax.set_xticks(np.arange(len(ratios)), [task_name(task) for task in ratios])
+    ax.set_xlabel("task (standard suite: the paper's pulse and 24 seeded pulses)")
     ax.set_yscale("log")
     ax.set_ylabel("J / paper law (lower is better)")
-    ax.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.08), frameon=False)
-    ax.set_title("Standard suite of each task (hatched: the full-state oracle, not realisable)")
+    ax.legend(fontsize=8, ncol=5, loc="upper center", bbox_to_anchor=(0.5, -0.14), frameon=False)
+    ax.set_title("Every controller's J against the paper law's, per task (hatched: the full-state oracle)")
     fig.tight_layout()
     save_figure(fig, path, dpi=120)
     plt.close(fig)

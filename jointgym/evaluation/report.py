@@ -162,7 +162,8 @@ class EvaluationWriter:
                 for spec, tr in self.traces.items()
             ]
             p = PAPER_PULSE
-            title = f"paper pulse: {p.amp:g} N, {1e3 * p.dur:g} ms at {p.x:g} L{p.beam}"
+            title = (f"Every policy's response to the paper's pulse ({p.amp:g} N, {1e3 * p.dur:g} ms at "
+                     f"{p.x:g} L{p.beam})")
             plot_responses(responses, self.out / "paper_response.png", title)
         return table
 
@@ -178,8 +179,9 @@ class EvaluationWriter:
         ax.set_xticks(range(len(specs)))
         ax.set_xticklabels([self.labels.get(s, s) for s in specs], rotation=20, ha="right", fontsize=8)
         ax.set_yscale("log")
+        ax.set_xlabel("policy")
         ax.set_ylabel("J (mean energy fraction), log scale")
-        ax.set_title("J per policy across scenarios (bar: mean)")
+        ax.set_title("J of each policy on every scenario (dots; bar: the mean)")
         ax.grid(alpha=0.3, which="both", axis="y")
         fig.tight_layout()
         save_figure(fig, self.out / "J_per_policy.png", dpi=90)

@@ -58,6 +58,8 @@ from jointgym.training.gain_task import (
 from jointgym.training.records import VALIDATION_SEED, git_commit, plot_learning_curve
 
 SHIPPED_ES_CONFIG = CONFIGS_DIR / "cma-es.yml"
+#: the columns of ``eval.csv``: environment steps, validation J of the search mean, wall time [s]
+EVAL_HEADER = "timesteps,validation_J,wall_s\n"
 #: the keys of a CMA-ES config entry and their allowed ranges (inclusive)
 ES_RANGES: dict[str, tuple[type, float, float]] = {
     "frames": (int, 1, MAX_FRAMES),
@@ -229,9 +231,10 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     restart_at = {config.generations * r // config.restarts: r for r in range(config.restarts)}
     restart_ends = {start - 1 for start in restart_at if start > 0} | {config.generations - 1}
     curve = TrainingCurve()
-    curve.record(0, validate(x0), x0)
-    per_generation = config.population * config.episodes * config.episode_steps
     started = time.perf_counter()
+    curve.record(0, validate(x0), x0)
+    walls = [0.0]  # seconds from the start to each validation of the curve
+    per_generation = config.population * config.episodes * config.episode_steps
     generations = 0
     interrupted = False
     try:
@@ -250,12 +253,16 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
                 search.tell(list(zip(candidates, costs, strict=True)))
                 generations += 1
                 bar.update(1)
-                bar.set_postfix_str(f"J {costs.mean():.4f}, best validation {curve.best_J:.4f}")
+                stop = False
                 if generations % config.eval_every == 0 or generation in restart_ends:
                     J = validate(search.mean)
-                    curve.record(generations * per_generation, J, search.mean)
-                    if on_validation is not None and not on_validation(generations * per_generation, J):
-                        break
+                    walls.append(time.perf_counter() - started)  # before the row: a Ctrl-C between
+                    curve.record(generations * per_generation, J, search.mean)  # leaves no row short
+                    stop = on_validation is not None and not on_validation(generations * per_generation, J)
+                # the best validation so far: the figure the run saves and reports if it ends here
+                bar.set_postfix_str(f"J {costs.mean():.4f}, best validation {curve.best_J:.4f}")
+                if stop:
+                    break
     except KeyboardInterrupt:  # the run so far is saved in the run folder itself, marked interrupted
         interrupted = True
     wall = time.perf_counter() - started
@@ -286,7 +293,8 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     }
     run.mkdir(parents=True, exist_ok=True)
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
-    (run / "eval.csv").write_text("".join(f"{steps},{J!r}\n" for steps, J in curve.rows))
+    rows = "".join(f"{steps},{J!r},{wall:.1f}\n" for (steps, J), wall in zip(curve.rows, walls, strict=False))
+    (run / "eval.csv").write_text(EVAL_HEADER + rows)
     write_json(run / META_FILE, meta)
     plot_learning_curve(run, paper_J, label="CMA-ES search mean (validation set)")
     if interrupted:

@@ -255,7 +255,7 @@ def test_a_short_search_learns_on_two_beam(tmp_path):
     config = parse_es_config({"jointgym/TwoBeam-v0": {**TINY, "frames": 1, "population": 8, "episodes": 8,
                                                        "generations": 10, "eval_every": 10}})
     meta = train_es(config, tmp_path / "run", progress_bar=False)
-    start_J = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", ndmin=2)[0, 1]
+    start_J = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)[0, 1]
     assert meta["validation_J"] < 0.8 * start_J
 
 
@@ -279,7 +279,8 @@ def test_seeds_give_runs_a_summary_and_reproducible_weights(seeds_run):
     assert zero["weights"] != one["weights"]
     for meta in (zero, one):
         assert meta["timesteps"] == 3 * 4 * 4 * 1000 and meta["generations"] == 3
-        curve = np.loadtxt(seeds_run / "seeds" / f"seed_{meta['seed']}" / "eval.csv", delimiter=",", ndmin=2)
+        curve = np.loadtxt(seeds_run / "seeds" / f"seed_{meta['seed']}" / "eval.csv", delimiter=",",
+                           skiprows=1, ndmin=2)
         assert meta["validation_J"] == curve[:, 1].min()
     assert (seeds_run / "seeds" / "seed_0" / "learning_curve.png").stat().st_size > 0
 
@@ -303,8 +304,11 @@ def test_restarts_search_again_from_the_start_and_the_best_validated_mean_is_kep
                     on_validation=lambda steps, J: seen.update({steps: J}) or True)
     per_generation = 4 * 4 * 1000
     assert list(seen) == [2 * per_generation, 3 * per_generation, 4 * per_generation]
-    curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", ndmin=2)
+    text = (tmp_path / "run" / "eval.csv").read_text()
+    assert text.splitlines()[0] == "timesteps,validation_J,wall_s"
+    curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
     assert curve[:, 0].tolist() == [0, *seen] and meta["validation_J"] == curve[:, 1].min()
+    assert curve[0, 2] == 0 and np.all(np.diff(curve[:, 2]) >= 0) and curve[-1, 2] <= meta["wall_time_s"]
     assert meta["validation_set"] == "random:5 seed 7" and meta["config"]["restarts"] == 2
     J = rollout(load_policy(tmp_path / "run"), parse_scenario("random:5", 7), task_kwargs(FIELD)).metrics["J"]
     assert J.mean() == pytest.approx(meta["validation_J"], rel=1e-12)
@@ -530,7 +534,7 @@ def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         train_es(config, tmp_path / "run", seed=2, progress_bar=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())
-    curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", ndmin=2)
+    curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
     assert meta["interrupted"] is True and meta["generations"] == 2 and meta["timesteps"] == 2 * 4 * 4 * 1000
     assert curve[:, 0].tolist() == [0, 16_000, 32_000] and meta["validation_J"] == min(curve[:, 1])
     validation = parse_scenario("random:16", 7)

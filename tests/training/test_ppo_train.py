@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 
 from jointgym.cli import main
 from jointgym.training.ppo.config import WRAPPER_NAME
@@ -13,7 +14,7 @@ from tests.conftest import write_tiny_config
 
 
 def write_config(path, **changes) -> str:
-    return write_tiny_config(path, gamma=0.99, **changes)
+    return write_tiny_config(path, **{"gamma": 0.99, **changes})
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +38,8 @@ def test_train_saves_a_loadable_run(trained) -> None:
     assert meta["action"] == {"kind": "residual"}
     assert meta["final_validation_J"] > 0 and meta["wall_time_s"] > 0
     assert (run / "checkpoints" / "step_512" / "model.zip").is_file()
-    rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2)
+    assert (run / "eval.csv").read_text().splitlines()[0] == "timesteps,validation_J,wall_s"
+    rows = np.loadtxt(run / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
     assert rows.shape[0] >= 2 and np.all(rows[:, 1] > 0)
 
 
@@ -347,7 +349,7 @@ def test_a_failed_train_leaves_no_marker_that_blocks_the_retry(tmp_path, capsys,
     assert main(["train", "--config", config, "--out", str(run), "--eval-freq", "100000",
                  "--no-progress"]) == 0
     assert (run / "policy.json").is_file() and (run / "weights.pt").is_file()
-    rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2)
+    rows = np.loadtxt(run / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
     assert rows.shape[0] == 2  # this run's first and final validation, nothing of the failed one
 
 
@@ -395,3 +397,47 @@ def test_lqr_cost_to_go_is_the_riccati_solution_behind_the_gain() -> None:
     np.testing.assert_allclose(action_map.lqr.gain, (B.T @ X / DEFAULT_R)[0], rtol=1e-12)
     # a map without an LQR of its own gets the same solution for its model
     np.testing.assert_array_equal(lqr_cost_to_go(ActionMap("residual", system, base.N_max, base.dt)), X)
+
+
+def test_a_resumed_run_reads_its_own_config_and_budget(tmp_path) -> None:
+    """The command a Ctrl-C prints, ``--resume CHECKPOINT`` alone, continues the run with the run's
+    own config (not the shipped one) to the budget it was started with (``--timesteps``
+    included), and the run's records hold that budget."""
+    config = write_config(tmp_path / "tiny.yml")
+    run = tmp_path / "run"
+    assert main(["train", "--config", config, "--timesteps", "1536", "--out", str(run), "--eval-freq", "512",
+                 "--checkpoint-freq", "512", "--no-progress"]) == 0
+    recorded = yaml.safe_load((run / "config.yml").read_text())["jointgym/TwoBeam-v0"]
+    assert recorded["n_timesteps"] == 1536
+    resumed = tmp_path / "resumed"
+    assert main(["train", "--resume", str(run / "checkpoints" / "step_512"), "--out", str(resumed),
+                 "--eval-freq", "512", "--no-progress"]) == 0
+    meta = json.loads((resumed / "policy.json").read_text())
+    assert meta["env_id"] == "jointgym/TwoBeam-v0" and meta["timesteps"] == 1536
+    assert yaml.safe_load((resumed / "config.yml").read_text())["jointgym/TwoBeam-v0"]["n_timesteps"] == 1536
+
+
+def test_sigterm_ends_a_run_like_ctrl_c(tmp_path) -> None:
+    """``kill PID`` saves a checkpoint, says where, and exits 130, as Ctrl-C does."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    config = write_config(tmp_path / "tiny.yml")
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "jointgym.cli", "train", "--config", config, "--timesteps", "1e8",
+               "--out", str(run), "--eval-freq", "256", "--no-progress"]
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True,
+                               env={**os.environ, "OMP_NUM_THREADS": "1"})
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len((run / "eval.csv").read_text().splitlines()
+                                              if (run / "eval.csv").exists() else []) < 3:
+        time.sleep(0.2)
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err[-2000:]
+    assert "interrupted: checkpoint saved to" in err
+    (checkpoint,) = (run / "checkpoints").glob("interrupted_*")
+    assert (checkpoint / "model.zip").is_file()

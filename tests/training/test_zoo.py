@@ -56,3 +56,45 @@ def test_the_zoo_trains_the_energy_scaled_variant(tmp_path) -> None:
                        "n_envs:4", "n_steps:300", "batch_size:600")
     assert result.returncode == 0, result.stderr[-2000:]
     assert "Eval num_timesteps=1200" in result.stdout
+
+
+def test_what_the_zoo_prints_is_the_task_reward_and_only_training_is_scaled() -> None:
+    """rl-zoo3's ``enjoy`` wraps its env in the config's ``env_wrapper`` and nothing else: an
+    episode's rewards there sum to ``-J``. The reward scale is the ``vec_env_wrapper``, which the
+    zoo applies to its training envs only."""
+    from rl_zoo3.utils import get_wrapper_class
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    path = SHIPPED_CONFIG.parent / "realistic.yml"
+    hyperparams = yaml.safe_load(path.read_text())["jointgym/TwoBeamSensors-v0"]
+    env = get_wrapper_class(hyperparams)(gym.make("jointgym/TwoBeamSensors-v0", disturbance="paper"))
+    env.reset(seed=0)
+    total, done = 0.0, False
+    while not done:
+        _, reward, terminated, truncated, info = env.step(np.zeros(1, dtype=np.float32))
+        total, done = total + reward, terminated or truncated
+    assert total == pytest.approx(-info["J"], rel=1e-9)
+    make = get_wrapper_class(hyperparams)
+    training = get_wrapper_class(hyperparams, "vec_env_wrapper")(
+        DummyVecEnv([lambda: make(gym.make("jointgym/TwoBeamSensors-v0", disturbance="paper"))]))
+    training.seed(0)  # the next reset is the env's reset(seed=0)
+    training.reset()
+    _, scaled, _, _ = training.step(np.zeros((1, 1), dtype=np.float32))
+    env.reset(seed=0)
+    _, plain, *_ = env.step(np.zeros(1, dtype=np.float32))
+    assert scaled[0] == pytest.approx(100 * plain, rel=1e-6)
+
+
+def test_a_reward_scale_in_the_env_wrapper_is_refused_with_where_it_goes() -> None:
+    from jointgym.training.entries import ConfigError
+    from jointgym.training.ppo.action_wrappers import ActionParametrization
+    from jointgym.training.ppo.config import WRAPPER_NAME, parse_config
+
+    with pytest.raises(ValueError, match=r"vec_env_wrapper jointgym\.training\.ppo\.action_wrappers\.VecRew"):
+        ActionParametrization(gym.make("jointgym/TwoBeam-v0"), kind="residual", reward_scale=100)
+    entry = {"env_wrapper": [{WRAPPER_NAME: {"kind": "residual", "reward_scale": 100}}]}
+    with pytest.raises(ConfigError, match="'env_wrapper.reward_scale' is a training detail"):
+        parse_config({"jointgym/TwoBeam-v0": entry})
+    with pytest.raises(ConfigError, match="'vec_env_wrapper.scale' must be > 0"):
+        parse_config({"jointgym/TwoBeam-v0": {"vec_env_wrapper": [
+            {"jointgym.training.ppo.action_wrappers.VecRewardScale": {"scale": -1}}]}})

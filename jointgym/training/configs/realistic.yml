@@ -24,10 +24,12 @@ jointgym/TwoBeamField-v0: &realistic
   learning_rate: !!float 1e-4
   ent_coef: 0.0
   clip_range: 0.2
+  vec_env_wrapper:
+    - jointgym.training.ppo.action_wrappers.VecRewardScale:
+        scale: 100
   env_wrapper:
     - jointgym.training.ppo.action_wrappers.ActionParametrization:
         kind: reading-residual
-        reward_scale: 100
         res_base: 8
         res_gain: 2000
 jointgym/TwoBeamSensors-v0: *realistic

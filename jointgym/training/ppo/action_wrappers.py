@@ -5,7 +5,9 @@ and :class:`ActionParametrization` over a single env (rl-baselines3-zoo's ``env_
 Two options shape the training reward only (evaluation always scores the unscaled, unshaped J):
 
 ``reward_scale`` multiplies the training reward by a constant: the env's per-step reward is ~1e-3
-E/E_ref, too small for the value function's default initialisation and learning rate.
+E/E_ref, too small for the value function's default initialisation and learning rate. A config
+gives it as ``vec_env_wrapper`` :class:`VecRewardScale` (``scale``), which rl-baselines3-zoo
+applies to its training envs only, so that what its ``enjoy`` prints is the task's reward.
 
 ``lqr_shaping = w`` adds the potential-based shaping term ``Phi(x_{t+1}) - Phi(x_t)`` with
 ``Phi(x) = -w x^T X x / (2 E_ref T)``, ``x^T X x`` the LQR cost-to-go (``jointgym.agents.lqr``,
@@ -27,6 +29,9 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from jointgym.agents.actions import UNIT_BOX, ActionMap, action_map_for, map_input, physical_state
 from jointgym.agents.lqr import solve_lqr
 from jointgym.dynamics import validation as check
+
+#: the dotted name of :class:`VecRewardScale`, as a zoo config's ``vec_env_wrapper`` gives it
+REWARD_SCALE_NAME = "jointgym.training.ppo.action_wrappers.VecRewardScale"
 
 
 def lqr_cost_to_go(action_map: ActionMap) -> np.ndarray:
@@ -92,21 +97,48 @@ class VecActionParametrization(VecEnvWrapper):
         return obs, (total * self.reward_scale).astype(np.float32), dones, infos
 
 
+class VecRewardScale(VecEnvWrapper):
+    """rl-baselines3-zoo's ``vec_env_wrapper`` for ``reward_scale``: the training reward times
+    ``scale``. The zoo's ``enjoy`` and its evaluation do not apply it, so what they print and log
+    is the task's own reward, whose episode sum is ``-J``.
+
+    :param scale: constant factor on the reward, > 0
+    """
+
+    def __init__(self, venv: VecEnv, scale: float = 1.0) -> None:
+        self.scale = check.positive("scale", scale)
+        super().__init__(venv)
+
+    def reset(self) -> Any:
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        return obs, (rewards * self.scale).astype(np.float32), dones, infos
+
+
 class ActionParametrization(gym.ActionWrapper):
     """Single-env version (rl-baselines3-zoo's ``env_wrapper``): actions in [-1, 1] -> newtons.
 
+    The zoo applies this wrapper in ``enjoy`` too, so it leaves the reward as the task gives it;
+    a reward scale for training goes in ``vec_env_wrapper`` (:class:`VecRewardScale`).
+
     :param kind: one of :data:`ACTION_KINDS`; ``c_max``, ``f_max``, ``add_frac`` as in
         :class:`jointgym.agents.actions.ActionMap`
-    :param reward_scale: constant factor on the reward (training only)
+    :param reward_scale: refused unless 1 (a training detail: :class:`VecRewardScale`)
     :param lqr_shaping: weight of the potential-based shaping term (module docstring)
     """
 
     def __init__(self, env: gym.Env, kind: str = "force", reward_scale: float = 1.0, lqr_shaping: float = 0.0,
                  **params: float) -> None:
+        if reward_scale != 1.0:
+            raise ValueError(f"env_wrapper reward_scale={reward_scale!r}: give the training reward's "
+                             f"scale as vec_env_wrapper {REWARD_SCALE_NAME} with scale=..., so that "
+                             "what rl-zoo3 prints and logs stays the task's reward")
         super().__init__(env)
         self.action_map = action_map_for(env, {"kind": kind, **params})
         self.action_space = UNIT_BOX
-        self.reward_scale = check.positive("reward_scale", reward_scale)
+        self.reward_scale = 1.0
         self.lqr_shaping = check.nonnegative("lqr_shaping", lqr_shaping)
         self._cost_to_go = lqr_cost_to_go(self.action_map) if self.lqr_shaping else None
 

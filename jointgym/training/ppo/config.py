@@ -32,6 +32,7 @@ from jointgym.training.entries import (
     read_yaml,
     registered_kwargs,
 )
+from jointgym.training.ppo.action_wrappers import REWARD_SCALE_NAME
 
 SHIPPED_CONFIG = CONFIGS_DIR / "ppo.yml"
 WRAPPER_NAME = "jointgym.training.ppo.action_wrappers.ActionParametrization"
@@ -44,7 +45,7 @@ _PPO_KEYS = {
                     "_init_setup_model", "policy_kwargs")
 }
 _ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "env_wrapper", "policy_kwargs",
-             "frame_stack"}
+             "frame_stack", "vec_env_wrapper"}
 #: the most readings a policy's memory may stack (``frame_stack``)
 MAX_FRAMES = 64
 _FLOAT_KEYS = {"learning_rate", "gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm", "target_kl",
@@ -177,8 +178,11 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
     if name not in (WRAPPER_NAME, LEGACY_WRAPPER_NAME) or not isinstance(kwargs, dict):
         raise ConfigError(f"config key 'env_wrapper' must be {WRAPPER_NAME} with kind=..., got {item!r}")
-    allowed = {"kind", *ACTION_OPTIONS}
+    allowed = {"kind", *ACTION_OPTIONS} - {"reward_scale"}
     for key in kwargs:
+        if key == "reward_scale":
+            raise ConfigError(f"config key 'env_wrapper.reward_scale' is a training detail: give it as "
+                              f"vec_env_wrapper {REWARD_SCALE_NAME} with scale=...")
         if key not in allowed:
             raise _unknown(f"env_wrapper.{key}", allowed)
     kind = kwargs.get("kind", "force")
@@ -201,6 +205,45 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     except ValueError as error:
         raise ConfigError(f"config key 'env_wrapper': {error}") from None
     return action
+
+
+def migrate_entry(entry: dict[str, Any]) -> dict[str, Any]:
+    """A config entry written for an earlier jointgym, in today's form: the wrapper's former dotted
+    name (:data:`LEGACY_WRAPPER_NAME`) replaced, and an ``env_wrapper`` reward scale moved to
+    ``vec_env_wrapper`` (:data:`REWARD_SCALE_NAME`). Anything else is returned as it is."""
+    wrappers = entry.get("env_wrapper")
+    if not isinstance(wrappers, list) or len(wrappers) != 1 or not isinstance(wrappers[0], dict):
+        return entry
+    ((name, kwargs),) = wrappers[0].items() if len(wrappers[0]) == 1 else ((None, None),)
+    if name not in (WRAPPER_NAME, LEGACY_WRAPPER_NAME) or not isinstance(kwargs, dict):
+        return entry
+    kwargs = dict(kwargs)
+    migrated = {**entry, "env_wrapper": [{WRAPPER_NAME: kwargs}]}
+    scale = kwargs.pop("reward_scale", None)
+    if scale is not None and "vec_env_wrapper" not in entry:
+        migrated["vec_env_wrapper"] = [{REWARD_SCALE_NAME: {"scale": scale}}]
+    elif scale is not None:
+        kwargs["reward_scale"] = scale  # both given: left for the parser to refuse
+    return migrated
+
+
+def _parse_reward_scale(value: Any) -> float:
+    """The ``scale`` of a ``vec_env_wrapper`` entry (:data:`REWARD_SCALE_NAME` only), 1 without one."""
+    if value is None:
+        return 1.0
+    items = value if isinstance(value, list) else [value]
+    kwargs: Any = None
+    if len(items) == 1 and items[0] == REWARD_SCALE_NAME:
+        kwargs = {}
+    elif len(items) == 1 and isinstance(items[0], dict) and list(items[0]) == [REWARD_SCALE_NAME]:
+        kwargs = items[0][REWARD_SCALE_NAME]
+    if not isinstance(kwargs, dict) or set(kwargs) - {"scale"}:
+        raise ConfigError(f"config key 'vec_env_wrapper' must be {REWARD_SCALE_NAME} with scale=..., "
+                          f"got {value!r}")
+    scale = _number("vec_env_wrapper.scale", kwargs.get("scale", 1.0), float)
+    if scale <= 0:
+        raise ConfigError(f"config key 'vec_env_wrapper.scale' must be > 0, got {scale!r}")
+    return scale
 
 
 def parse_config(data: dict[str, Any], env_id: str | None = None) -> TrainConfig:
@@ -244,6 +287,9 @@ def parse_config(data: dict[str, Any], env_id: str | None = None) -> TrainConfig
     if not 0 <= frame_stack <= MAX_FRAMES:
         raise ConfigError(f"config key 'frame_stack' must be in [0, {MAX_FRAMES}], got {frame_stack}")
     action = _parse_wrapper(entry.get("env_wrapper"))
+    scale = _parse_reward_scale(entry.get("vec_env_wrapper"))
+    if scale != 1.0:
+        action["reward_scale"] = scale
     if frame_stack and action.get("repeat", 1) != 1:
         raise ConfigError("config keys 'frame_stack' and 'env_wrapper.repeat' > 1 cannot be combined")
     if policy == ASYMMETRIC_POLICY and not frame_stack:

@@ -45,6 +45,8 @@ from jointgym.training.ppo.config import TrainConfig
 from jointgym.training.records import VALIDATION_SEED, VALIDATION_SPEC, git_commit, plot_learning_curve
 
 #: stable-baselines3's own files: the full training state that ``--resume`` reads (pickles)
+#: the columns of ``eval.csv``: environment steps, validation J, wall time [s]
+EVAL_HEADER = "timesteps,validation_J,wall_s\n"
 MODEL_FILE = "model.zip"
 NORMALIZE_FILE = "vecnormalize.pkl"
 #: what makes a folder hold a run (results to keep): a saved policy or checkpoint. A train that
@@ -286,7 +288,7 @@ def train(
                                               "paper_validation_J": paper_J})
     started = time.perf_counter()
     if resume is None or not (run / "eval.csv").exists():
-        (run / "eval.csv").write_text("")  # a fresh run's learning curve starts empty
+        (run / "eval.csv").write_text(EVAL_HEADER)  # a fresh run's learning curve: its header only
     callback = make_callback(run, config, venv, meta_base, eval_freq, checkpoint_freq, validation,
                              paper_J, started, resume is not None, on_validation)
     remaining = max(config.n_timesteps - done_before, 0)
@@ -311,7 +313,7 @@ def train(
             "interrupted": interrupted, "hyperparameters": asdict(config) | {"raw": None}}
     target = run / "checkpoints" / f"interrupted_{model.num_timesteps}" if interrupted else run
     save_run(target, model, venv, meta)
-    if (run / "eval.csv").stat().st_size:
+    if any(line[:1].isdigit() for line in (run / "eval.csv").read_text().splitlines()):
         plot_learning_curve(run, paper_J)
     venv.close()
     if interrupted:

@@ -12,9 +12,12 @@ import optuna
 import yaml
 from optuna.trial import TrialState
 
+from jointgym.outfiles import save_figure
+from jointgym.training.ppo.config import migrate_entry
 from jointgym.training.sweep.space import apply_params
 from jointgym.training.sweep.study import (
     ERROR_ATTR,
+    PAPER_J_ATTR,
     SLOT_ATTR,
     SweepDefinition,
     seed_J_attr,
@@ -22,12 +25,14 @@ from jointgym.training.sweep.study import (
 
 TRIALS_FILE = "trials.csv"
 BEST_FILE = "best.yml"
-#: figure file -> Optuna matplotlib plot
+#: figure file -> Optuna matplotlib plot (``history.png`` is jointgym's own: J / paper law per trial)
 FIGURES = {
-    "history.png": "plot_optimization_history",
+    "history.png": "history",
     "importances.png": "plot_param_importances",
     "parallel_coordinates.png": "plot_parallel_coordinate",
 }
+#: what a trial's value is, on the axes of Optuna's figures
+TARGET_NAME = "mean validation J (energy fraction)"
 REPORT_FILES = (TRIALS_FILE, BEST_FILE, *FIGURES)
 
 
@@ -55,14 +60,38 @@ def trial_rows(study: optuna.Study, definition: SweepDefinition) -> list[dict[st
 
 
 def best_config(study: optuna.Study, definition: SweepDefinition) -> dict[str, Any]:
-    """The best complete trial's ``jointgym train`` config (zoo format, keyed by env id)."""
-    entry = apply_params(definition.config, study.best_trial.params)
+    """The best complete trial's ``jointgym train`` config (zoo format, keyed by env id), in
+    today's form where the study was made by an earlier jointgym."""
+    entry = migrate_entry(apply_params(definition.config, study.best_trial.params))
     entry["n_timesteps"] = definition.timesteps
     return {definition.env_id: entry}
 
 
+def _history(study: optuna.Study) -> Any:
+    """Each complete trial's mean validation J over the paper law's on the same validation set
+    (the trial's value alone where a study did not record the paper law's), and the best so far."""
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    ratio = all(PAPER_J_ATTR in t.user_attrs for t in trials)
+    numbers = [t.number for t in trials]
+    values = [t.value / t.user_attrs[PAPER_J_ATTR] if ratio else t.value for t in trials]
+    fig, ax = plt.subplots()
+    ax.plot(numbers, values, "o", ms=5, label="trial")
+    ax.step(numbers, [min(values[: k + 1]) for k in range(len(values))], where="post", color="k", lw=1,
+            label="best so far")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("trial")
+    ax.set_ylabel("J / paper law (validation set; lower is better)" if ratio else TARGET_NAME)
+    ax.set_title(f"Study {study.study_name!r}: each trial's mean over its seeds")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    return ax
+
+
 def _figure(study: optuna.Study, plot: str, path: Path) -> str | None:
-    """Save one Optuna figure; returns why it could not be drawn, or None."""
+    """Save one figure; returns why it could not be drawn, or None."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -71,13 +100,16 @@ def _figure(study: optuna.Study, plot: str, path: Path) -> str | None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            result = getattr(optuna.visualization.matplotlib, plot)(study)
+            if plot == "history":
+                result = _history(study)
+            else:
+                result = getattr(optuna.visualization.matplotlib, plot)(study, target_name=TARGET_NAME)
         except (ValueError, RuntimeError) as error:
             return str(error).splitlines()[0] if str(error) else type(error).__name__
     figure = (result.flat[0] if hasattr(result, "flat") else result).figure
     figure.set_size_inches(8, 5)
     figure.tight_layout()
-    figure.savefig(path, dpi=90)
+    save_figure(figure, path, dpi=90)
     plt.close(figure)
     return None
 

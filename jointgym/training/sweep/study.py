@@ -43,6 +43,8 @@ READY_ATTR = "jointgym_sweep_ready"
 SLOT_ATTR = "slot"
 WORKER_ATTR = "worker"
 ERROR_ATTR = "error"
+#: the paper law's J on the validation set of a trial's task (the reference of its J / paper law)
+PAPER_J_ATTR = "paper_validation_J"
 #: how long a joining worker waits for a new study's definition, and then for its trials
 DEFINITION_WAIT_S = 10.0
 JOIN_TIMEOUT_S = 120.0
@@ -232,6 +234,7 @@ def objective(trial: optuna.Trial, definition: SweepDefinition, options: WorkerO
             raise ValueError(f"seed {k}: validation J is {J}")
         trial.set_user_attr(seed_J_attr(k), J)
         trial.set_user_attr(seed_run_attr(k), str(run))
+        trial.set_user_attr(PAPER_J_ATTR, float(meta["paper_validation_J"]))
         reporter.finish(J)
         Js.append(J)
         if reporter.pruned:

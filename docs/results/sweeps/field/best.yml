@@ -17,6 +17,8 @@ jointgym/TwoBeamField-v0:
   env_wrapper:
   - jointgym.training.ppo.action_wrappers.ActionParametrization:
       kind: reading-residual
-      reward_scale: 100
       res_base: 25.14379656481875
       res_gain: 2411.367928828669
+  vec_env_wrapper:
+  - jointgym.training.ppo.action_wrappers.VecRewardScale:
+      scale: 100

@@ -22,9 +22,11 @@ jointgym/TwoBeam-normalized-v0:
   clip_range: 0.2
   env_kwargs:
     T: 0.3
+  vec_env_wrapper:
+    - jointgym.training.ppo.action_wrappers.VecRewardScale:
+        scale: 100
   env_wrapper:
     - jointgym.training.ppo.action_wrappers.ActionParametrization:
         kind: residual
-        reward_scale: 100
         lqr_shaping: 0.0
         res_base: 16
