@@ -41,6 +41,37 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
 }
 
 
+#: spec names that load a policy from files (``NAME[:PATH]``), not a law with settings
+FILE_SPECS = ("learned", "ppo")
+
+
+def law_settings(spec: str) -> tuple[str, dict[str, Any]]:
+    """The law a spec names and the settings it gives (``{}`` for a bare name), keys and numbers
+    checked as :func:`parse_policy` checks them (ranges are the law's); ``ValueError`` listing the
+    valid forms. Not for the specs of :data:`FILE_SPECS`."""
+    name, colon, argument = spec.strip().partition(":")
+    name = name.strip()
+    if colon and not argument.strip():
+        raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {POLICY_FORMS}")
+    if name not in _FACTORIES:
+        raise ValueError(f"unknown policy spec {spec!r}; valid forms: {POLICY_FORMS}")
+    keys = _FACTORIES[name][0]
+    if not keys and colon:
+        raise ValueError(f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {POLICY_FORMS}")
+    values = check.key_values(f"policy spec {name}", argument, keys, f"valid forms: {POLICY_FORMS}",
+                              TEXT_KEYS) if colon else {}
+    return name, values
+
+
+def law_spec(name: str, settings: dict[str, Any]) -> str:
+    """The spec of the law ``name`` with ``settings``, numbers at full precision (``repr``), so
+    that :func:`parse_policy` builds exactly that law."""
+    if not settings:
+        return name
+    items = (f"{key}={value if key in TEXT_KEYS else repr(float(value))}" for key, value in settings.items())
+    return f"{name}:{','.join(items)}"
+
+
 def parse_policy(spec: str) -> Any:
     """Build the policy a spec names; ``ValueError`` listing the valid forms if it is malformed.
 
@@ -49,21 +80,12 @@ def parse_policy(spec: str) -> Any:
     """
     name, colon, argument = spec.strip().partition(":")
     name = name.strip()
-    if colon and not argument.strip():
-        raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {POLICY_FORMS}")
-    if name in ("learned", "ppo"):
+    if name in FILE_SPECS:
+        if colon and not argument.strip():
+            raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {POLICY_FORMS}")
         return _learned(argument.strip(), name)
-    if name not in _FACTORIES:
-        raise ValueError(f"unknown policy spec {spec!r}; valid forms: {POLICY_FORMS}")
-    keys, factory = _FACTORIES[name]
-    if not keys:
-        if colon:
-            raise ValueError(
-                f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {POLICY_FORMS}"
-            )
-        return factory()
-    values = check.key_values(f"policy spec {name}", argument, keys, f"valid forms: {POLICY_FORMS}",
-                              TEXT_KEYS) if colon else {}
+    name, values = law_settings(spec)
+    factory = _FACTORIES[name][1]
     if name == "constant" and "N" not in values:
         raise ValueError(f"policy spec constant needs N=<newtons>, got {spec!r}; valid forms: {POLICY_FORMS}")
     try:

@@ -76,19 +76,26 @@ def run(args: argparse.Namespace) -> int:
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
     from jointgym.agents.learned import task_policy_spec
+    from jointgym.agents.tuned import tuned_spec
 
     env_kwargs = env_kwargs_from_args(args)
     try:
-        args.policy = [task_policy_spec(spec, args.task) for spec in args.policy]
+        runs = [tuned_spec(task_policy_spec(spec, args.task), args.task) for spec in args.policy]
     except ValueError as error:
         raise CLIError(str(error)) from None
+    args.policy = [run.spec for run in runs]
+    if len(set(args.policy)) != len(args.policy):
+        raise CLIError("two --policy specs run the same law (a bare name is the task's tuned baseline: "
+                       + "; ".join(run.note() for run in runs if run.tuned) + ")")
+    labels = {run.spec: f"{run.given} (tuned for this task)" for run in runs if run.tuned}
+    notes = "".join(f"{run.note()}\n" for run in runs if run.tuned)
     mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)
     check_out_dir(args.out, args.force)
     scenarios = scenarios_from_args(args, env_kwargs.get("n_modes", 1))
     check_policies(args.policy, scenarios, env_kwargs, args.seed, mu)
     out = prepare_out_dir(args.out, args.force)
-    _, table = evaluate_policies(args.policy, scenarios, out, env_kwargs, args.seed, mu)
-    print(table, end="")
+    _, table = evaluate_policies(args.policy, scenarios, out, env_kwargs, args.seed, mu, labels, notes)
+    print(notes + ("\n" if notes else "") + table, end="")
     written = [name for name in OUTPUTS if (out / name).exists()]
     print(f"-> {out}/: {', '.join(written)}")
     return 0

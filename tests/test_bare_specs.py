@@ -1,0 +1,78 @@
+"""A bare law name on a task with a shipped tuning is the task's tuned baseline (issue 23, item 4)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from jointgym import cli
+from jointgym.agents.specs import law_spec, parse_policy
+from jointgym.agents.tuned import TUNINGS_DIR, tuned_spec
+from jointgym.envs.tasks import TASK_IDS, task_name
+
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "tasks"
+FIELD = "jointgym/TwoBeamField-v0"
+
+
+def docs_tuning(task: str) -> dict:
+    return json.loads((DOCS / task_name(task) / "tuning.json").read_text())
+
+
+@pytest.mark.parametrize("task", TASK_IDS)
+def test_the_shipped_tunings_are_the_task_pages(task: str) -> None:
+    shipped = TUNINGS_DIR / f"{task_name(task)}.json"
+    assert shipped.read_text() == (DOCS / task_name(task) / "tuning.json").read_text(), (
+        f"copy docs/tasks/{task_name(task)}/tuning.json to {shipped} after `jointgym benchmark`")
+
+
+def test_bare_names_take_the_tasks_tuned_numbers_and_explicit_ones_win() -> None:
+    tuning = docs_tuning(FIELD)
+    lqg = tuned_spec("clipped-lqg", FIELD)
+    assert lqg.tuned and parse_policy(lqg.spec).R == tuning["clipped_lqg"]["lag+delay"]["R"]
+    assert parse_policy(lqg.spec).compensate == "lag+delay"
+    none = parse_policy(tuned_spec("clipped-lqg:compensate=none", FIELD).spec)
+    assert (none.R, none.compensate) == (tuning["clipped_lqg"]["none"]["R"], "none")
+    law = parse_policy(tuned_spec("k-law", FIELD).spec).law
+    assert (law.K0, law.K1, law.K2) == tuple(tuning["k_law"][k] for k in ("K0", "K1", "K2"))
+    assert parse_policy(tuned_spec("constant", FIELD).spec).force == tuning["constant"]["N"]
+    for explicit in ("clipped-lqg:R=0.001", "k-law:K2=7000", "constant:N=25", "paper", "zero"):
+        run = tuned_spec(explicit, FIELD)
+        assert run.spec == explicit and not run.tuned and run.note() == ""
+
+
+def test_a_task_without_a_tuned_entry_keeps_the_default() -> None:
+    # TwoBeam-v0's tuning has no clipped-LQR entry (its default R was tuned there)
+    assert tuned_spec("clipped-lqr", "jointgym/TwoBeam-v0").spec == "clipped-lqr"
+    assert tuned_spec("clipped-lqr", FIELD).tuned
+
+
+def test_law_spec_is_full_precision() -> None:
+    value = 0.1 + 0.2  # 0.30000000000000004: lost by %g
+    assert parse_policy(law_spec("clipped-lqr", {"R": value})).R == value
+
+
+def test_evaluate_runs_and_prints_the_tuned_spec_that_reruns(tmp_path: Path, capsys) -> None:
+    args = ["evaluate", "--task", FIELD, "--scenario", "paper", "--policy", "clipped-lqg"]
+    assert cli.main([*args, "--out", str(tmp_path / "bare")]) == 0
+    printed = capsys.readouterr().out
+    run = tuned_spec("clipped-lqg", FIELD)
+    assert "the task's tuned baseline" in printed and f"`{run.spec}`" in printed
+    assert "tuned" in (tmp_path / "bare" / "summary.md").read_text()
+    bare = json.loads((tmp_path / "bare" / "summary.json").read_text())
+    assert list(bare) == [run.spec]
+    # the spec the table prints, copied, runs the same law
+    again = ["evaluate", "--task", FIELD, "--scenario", "paper", "--policy", run.spec]
+    assert cli.main([*again, "--out", str(tmp_path / "copied")]) == 0
+    copied = json.loads((tmp_path / "copied" / "summary.json").read_text())
+    assert copied[run.spec]["J_mean"] == bare[run.spec]["J_mean"]
+
+
+def test_a_bare_name_and_its_tuned_spec_together_are_one_policy(tmp_path: Path, capsys) -> None:
+    spec = tuned_spec("k-law", FIELD).spec
+    code = cli.main(["evaluate", "--task", FIELD, "--scenario", "paper", "--policy", "k-law",
+                     "--policy", spec, "--out", str(tmp_path / "out")])
+    error = capsys.readouterr().err.strip()
+    assert code == 2 and "same law" in error and len(error.splitlines()) == 1
+    assert not (tmp_path / "out").exists()
