@@ -47,6 +47,7 @@ import numpy as np
 
 from jointgym.agents.base import as_action
 from jointgym.agents.observer import KalmanObserver
+from jointgym.agents.provenance import check_trained_env
 from jointgym.dynamics import validation as check
 
 #: the K-law gain the search starts from [N/(m/s)]: the best K2 of 800-16000 on the tuning set
@@ -268,6 +269,7 @@ def load_gain_policy(folder: Path) -> GainPolicy:
     if not is_gain_file(meta) or meta.get("algo") not in GAIN_TRAINERS:
         raise ValueError(f"{where}not a gain policy (key 'algo' must be {GAIN_ALGO!r}, or key 'law' "
                          f"{GAIN_LAW!r} with 'algo' one of {', '.join(GAIN_TRAINERS)})")
+    check_trained_env(meta, where)
     readings = meta.get("readings")
     if (not isinstance(readings, list) or not 1 <= len(readings) <= MAX_READINGS
             or not all(isinstance(name, str) and name for name in readings)):

@@ -49,7 +49,10 @@ class ClippedLQGPolicy:
     def bind(self, env: Any) -> None:
         nominal = env.nominal_model
         if nominal.sensors is None:
-            raise ValueError("clipped-lqg reads sensors (obs='sensors'); on a full-state task, clipped-lqr")
+            mode = getattr(env, "obs_mode", "full")
+            raise ValueError(f"clipped-lqg estimates the modal state from a task's readings (obs='sensors'); "
+                             f"this task observes the state itself (obs={mode!r}), so there is nothing to "
+                             "estimate: use clipped-lqr, the same clipped-optimal rule on the observed state")
         self.observer = KalmanObserver(compensate_delay="delay" in self.compensate)
         self.observer.bind(env)
         config = nominal.config

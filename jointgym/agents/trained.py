@@ -34,6 +34,7 @@ from jointgym.agents.actions import (
 from jointgym.agents.gain import GAIN_ALGO, is_gain_file, load_gain_policy
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_policy_kwargs
+from jointgym.agents.provenance import check_trained_env
 from jointgym.dynamics.validation import finite_number
 from jointgym.envs.config import OBS_MODES
 
@@ -132,7 +133,7 @@ def read_description(path: Path) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise ValueError(f"{path}: corrupt (a JSON object is expected, got {type(meta).__name__})")
     meta["action"] = check_action(meta.get("action"), where)
-    env_kwargs = _mapping(meta, "env_kwargs", where)
+    _, env_kwargs = check_trained_env(meta, where)
     obs = env_kwargs.get("obs", "full")
     if obs not in OBS_MODES:
         raise ValueError(f"{where}key 'env_kwargs.obs' must be one of {', '.join(OBS_MODES)}, got {obs!r}")

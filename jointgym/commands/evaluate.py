@@ -35,6 +35,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
     p.add_argument("--mu", type=float, default=None,
                    help="friction coefficient of the plant (default 0.5; policies keep the nominal model)")
+    p.add_argument("--any-task", action="store_true",
+                   help="score learned policies on --task although they were trained for another task")
     p.add_argument("--out", default="out/evaluate", help="output folder (default out/evaluate)")
     p.add_argument("--force", action="store_true",
                    help="write into a folder that already holds results (same-named files are replaced)")
@@ -92,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)
     check_out_dir(args.out, args.force)
     scenarios = scenarios_from_args(args, env_kwargs.get("n_modes", 1))
-    check_policies(args.policy, scenarios, env_kwargs, args.seed, mu)
+    check_policies(args.policy, scenarios, env_kwargs, args.seed, mu, None if args.any_task else args.task)
     out = prepare_out_dir(args.out, args.force)
     _, table = evaluate_policies(args.policy, scenarios, out, env_kwargs, args.seed, mu, labels, notes)
     print(notes + ("\n" if notes else "") + table, end="")

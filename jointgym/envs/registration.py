@@ -39,3 +39,10 @@ def register_envs() -> None:
     for env_id, (entry_point, vector_entry_point, kwargs) in _ENTRY_POINTS.items():
         if env_id not in registry:
             register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point, kwargs=kwargs)
+
+
+def registered_kwargs(env_id: str) -> dict:
+    """The settings ``env_id`` registers (a copy); ``ValueError`` listing the ids for another id."""
+    if env_id not in _ENTRY_POINTS:
+        raise ValueError(f"unknown env id {env_id!r}; jointgym ids: {', '.join(ENV_IDS)}")
+    return dict(_ENTRY_POINTS[env_id][2])

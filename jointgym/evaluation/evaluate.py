@@ -9,6 +9,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from jointgym.agents.provenance import check_policy_task
 from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.report import EvaluationWriter
 from jointgym.evaluation.rollout import rollout, with_twin_ratios
@@ -20,12 +21,17 @@ PAPER_SPEC = "paper"
 
 def check_policies(
     specs: Sequence[str], scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None,
-    seed: int = 0, mu: float | None = None,
+    seed: int = 0, mu: float | None = None, task: str | None = None,
 ) -> None:
     """Build every policy and its environment and reset it on the scenarios, so that a bad spec,
-    scenario or policy/environment mismatch fails (ValueError) before anything is written."""
+    scenario or policy/environment mismatch fails (ValueError) before anything is written.
+
+    :param task: refuse a learned policy trained for another task than this one (None: any task)
+    """
     for spec in specs:
-        for _, policy in members(spec, parse_policy(spec)):
+        for name, policy in members(spec, parse_policy(spec)):
+            if task is not None:
+                check_policy_task(name, policy, task)
             rollout(policy, scenarios, env_kwargs, seed, mu, steps=0)
 
 
