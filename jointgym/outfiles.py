@@ -1,38 +1,77 @@
-"""Creating output files without following symlinks.
+"""Creating output files atomically, without following symlinks.
 
-An output folder may hold a link planted (or left) under the name of an output, pointing at a file
-elsewhere. Every file jointgym writes into an output folder is created by :func:`open_output`:
-whatever entry holds the name (a file or a link) is removed, and the new file is created with
-``O_CREAT | O_EXCL | O_NOFOLLOW``, so a link is replaced, never written through. Whether an
-existing folder may be written into at all is the caller's decision (``--force``).
+Every file jointgym writes is created by :func:`open_output`: the content goes to a new temporary
+file in the same folder (``.<name>.<random>.tmp``, created with ``O_CREAT | O_EXCL | O_NOFOLLOW``)
+which is renamed to the file's name once it is complete. A reader never sees half a file, and a
+write that fails (a full disk, ...) removes its temporary file, leaves the name with what it held
+before, and raises an ``OSError`` naming the file. An output folder may hold a link planted (or
+left) under the name of an output, pointing at a file elsewhere: the rename replaces the link,
+never writes through it. Whether an existing folder may be written into at all is the caller's
+decision (``--force``).
 """
 
 from __future__ import annotations
 
+import errno
 import os
+import secrets
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
 from jointgym import jsonio
 
 _CREATE = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+#: the most characters of the final name kept in a temporary name (a file name has at most 255 bytes)
+_NAME_KEPT = 200
 
 
-def open_output(path: str | os.PathLike, binary: bool = False, newline: str | None = None) -> IO[Any]:
-    """A new, empty file at ``path`` open for writing (text unless ``binary``).
+def _create_temporary(path: Path) -> tuple[int, Path]:
+    """A new file beside ``path``, open for writing: its descriptor and name."""
+    while True:
+        temporary = path.with_name(f".{path.name[:_NAME_KEPT]}.{secrets.token_hex(4)}.tmp")
+        try:
+            return os.open(temporary, _CREATE, 0o666), temporary
+        except FileExistsError:
+            continue
 
-    An existing file or symlink of that name is removed first (the link, not its target); a
-    folder of that name raises ``IsADirectoryError``.
+
+def _naming(error: OSError, path: Path) -> OSError:
+    """``error`` naming ``path`` (the file being written, not its temporary name)."""
+    if error.errno is None:
+        return error
+    return type(error)(error.errno, error.strerror, str(path))
+
+
+@contextmanager
+def open_output(
+    path: str | os.PathLike, binary: bool = False, newline: str | None = None
+) -> Iterator[IO[Any]]:
+    """A handle to write the new content of ``path`` into (text unless ``binary``); when the block
+    ends the content replaces whatever file or link held the name (module docstring).
+
+    A folder of that name raises ``IsADirectoryError`` before anything is created. If the block or
+    the writing fails, the temporary file is removed and the error propagates (an ``OSError``
+    naming ``path``).
     """
     path = Path(path)
-    if path.is_symlink() or path.is_file():
-        path.unlink()
-    elif path.exists():
-        raise IsADirectoryError(f"{path} exists and is not a file")
-    fd = os.open(path, _CREATE, 0o666)
-    if binary:
-        return os.fdopen(fd, "wb")
-    return os.fdopen(fd, "w", encoding="utf-8", newline=newline)
+    if path.exists() and not (path.is_symlink() or path.is_file()):
+        raise IsADirectoryError(errno.EISDIR, "exists and is not a file", str(path))
+    try:
+        fd, temporary = _create_temporary(path)
+    except OSError as error:
+        raise _naming(error, path) from None
+    try:
+        handle = os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline=newline)
+        with handle:
+            yield handle
+        os.replace(temporary, path)
+    except BaseException as error:
+        temporary.unlink(missing_ok=True)
+        if isinstance(error, OSError):
+            raise _naming(error, path) from None
+        raise
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:

@@ -128,7 +128,7 @@ def test_ppo_without_a_model_gives_a_clear_error(tmp_path) -> None:
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "weights.pt").write_bytes(b"not a zip")
     network = {"class": "MlpPolicy", "observation_shape": [4]}
-    description = {"action": {"kind": "force"}, "network": network}
+    description = {"action": {"kind": "force"}, "env_id": "jointgym/TwoBeam-v0", "network": network}
     (tmp_path / "run" / "policy.json").write_text(json.dumps(description))
     with pytest.raises(ValueError, match="weights.pt: not a readable weights file"):
         parse_policy(f"ppo:{tmp_path / 'run'}")
@@ -153,7 +153,6 @@ def test_a_seeds_aggregate_interval_is_over_scenarios_not_pooled_episodes(tmp_pa
     for name in names:
         writer.add(name, scenarios, RolloutResult(dict(metrics), {}))
     writer.add_aggregate("ppo:x", names, {})
-    writer.close()
     one, pooled = writer.summary[names[0]]["J_ci95"], writer.summary["ppo:x"]["J_ci95"]
     np.testing.assert_allclose(pooled, one, rtol=1e-12)
     assert pooled[1] - pooled[0] > 0.03

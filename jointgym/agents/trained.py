@@ -37,6 +37,7 @@ from jointgym.agents.networks import NETWORK_CLASSES, build_network, check_polic
 from jointgym.agents.provenance import check_trained_env
 from jointgym.dynamics.validation import finite_number
 from jointgym.envs.config import OBS_MODES
+from jointgym.outfiles import open_output
 
 META_FILE = "policy.json"
 WEIGHTS_FILE = "weights.pt"
@@ -133,10 +134,10 @@ def read_description(path: Path) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise ValueError(f"{path}: corrupt (a JSON object is expected, got {type(meta).__name__})")
     meta["action"] = check_action(meta.get("action"), where)
-    _, env_kwargs = check_trained_env(meta, where)
-    obs = env_kwargs.get("obs", "full")
+    obs = _mapping(meta, "env_kwargs", where).get("obs", "full")
     if obs not in OBS_MODES:
         raise ValueError(f"{where}key 'env_kwargs.obs' must be one of {', '.join(OBS_MODES)}, got {obs!r}")
+    check_trained_env(meta, where)
     normalize = _mapping(meta, "normalize", where)
     if not isinstance(normalize.get("norm_obs", False), bool):
         raise ValueError(f"{where}key 'normalize.norm_obs' must be true or false, "
@@ -171,7 +172,8 @@ def write_weights(path: Path, network: Any) -> None:
     """The network's ``state_dict`` as tensors only (what :func:`read_weights` accepts)."""
     import torch
 
-    torch.save({k: v.detach().cpu().clone() for k, v in network.state_dict().items()}, path)
+    with open_output(path, binary=True) as handle:
+        torch.save({k: v.detach().cpu().clone() for k, v in network.state_dict().items()}, handle)
 
 
 def read_weights(path: Path, network: Any) -> None:
@@ -193,7 +195,7 @@ def read_weights(path: Path, network: Any) -> None:
 
 def write_obs_stats(path: Path, mean: np.ndarray, var: np.ndarray, clip_obs: float, epsilon: float) -> None:
     """Observation statistics as plain arrays (what :func:`read_obs_stats` accepts)."""
-    with open(path, "wb") as handle:
+    with open_output(path, binary=True) as handle:
         np.savez(handle, mean=np.asarray(mean, dtype=np.float64), var=np.asarray(var, dtype=np.float64),
                  clip_obs=np.float64(clip_obs), epsilon=np.float64(epsilon))
 

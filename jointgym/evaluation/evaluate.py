@@ -57,26 +57,23 @@ def evaluate_policies(
     total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference + 1)
     writer = EvaluationWriter(out, labels)
     trace_names = ("paper",)
-    try:
-        with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
-                  leave=False) as bar:
-            bar.set_postfix_str("free joint (twin)")
-            twin = rollout(parse_policy("zero"), scenarios, env_kwargs, seed, mu, (), bar.update)
-            for spec, policy in policies.items():
-                for name, member in members(spec, policy):  # a seeds folder: each seed
-                    bar.set_postfix_str(name[:30])
-                    result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
-                    if getattr(member, "oracle", False):  # bound to a task that does not observe the state
-                        writer.labels[name] = f"{writer.labels.get(name, name)} (oracle, not realisable)"
-                    writer.add(name, scenarios, with_twin_ratios(result, twin))
-            if need_reference:
-                bar.set_postfix_str("paper (reference)")
-                reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)
-                reference_J = float(reference.metrics["J"].mean())
-            else:
-                reference_J = writer.summary[PAPER_SPEC]["J_mean"]
-        seeds_table = add_seed_statistics(writer, policies, (PAPER_SPEC, reference_J))
-        table = writer.finish(reference_J, header, seeds_table)
-    finally:
-        writer.close()
+    with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
+              leave=False) as bar:
+        bar.set_postfix_str("free joint (twin)")
+        twin = rollout(parse_policy("zero"), scenarios, env_kwargs, seed, mu, (), bar.update)
+        for spec, policy in policies.items():
+            for name, member in members(spec, policy):  # a seeds folder: each seed
+                bar.set_postfix_str(name[:30])
+                result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
+                if getattr(member, "oracle", False):  # bound to a task that does not observe the state
+                    writer.labels[name] = f"{writer.labels.get(name, name)} (oracle, not realisable)"
+                writer.add(name, scenarios, with_twin_ratios(result, twin))
+        if need_reference:
+            bar.set_postfix_str("paper (reference)")
+            reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)
+            reference_J = float(reference.metrics["J"].mean())
+        else:
+            reference_J = writer.summary[PAPER_SPEC]["J_mean"]
+    seeds_table = add_seed_statistics(writer, policies, (PAPER_SPEC, reference_J))
+    table = writer.finish(reference_J, header, seeds_table)
     return writer, table

@@ -89,17 +89,19 @@ class EvaluationWriter:
             path = self.out / name
             if path.is_symlink() or path.is_file():
                 path.unlink()
-        self._csv = open_output(self.out / "episodes.csv", newline="")
-        self._writer = csv.writer(self._csv)
-        self._writer.writerow(["policy", "scenario", *METRICS])
-        self._csv.flush()
+        self.rows: list[list[str]] = [["policy", "scenario", *METRICS]]
+        self.write_episodes()
+
+    def write_episodes(self) -> None:
+        """episodes.csv with every row so far (rewritten whole, as each file is, atomically)."""
+        with open_output(self.out / "episodes.csv", newline="") as handle:
+            csv.writer(handle).writerows(self.rows)
 
     def add(self, spec: str, scenarios: Sequence[Scenario], result: RolloutResult) -> None:
         check_finite(spec, scenarios, result.metrics)
         for i, scenario in enumerate(scenarios):
-            row = [f"{result.metrics[m][i]:.6g}" for m in METRICS]
-            self._writer.writerow([spec, scenario.name, *row])
-        self._csv.flush()
+            self.rows.append([spec, scenario.name, *(f"{result.metrics[m][i]:.6g}" for m in METRICS)])
+        self.write_episodes()
         self.summary[spec] = summarize(result.metrics)
         self.per_scenario[spec] = result.metrics["J"]
         self.metrics[spec] = result.metrics
@@ -118,9 +120,6 @@ class EvaluationWriter:
         self.summary[spec] = {**summary, **extra}
         self.per_scenario[spec] = pooled["J"]
         write_json(self.out / "summary.json", self.summary)
-
-    def close(self) -> None:
-        self._csv.close()
 
     def table(self, reference_J: float | None) -> str:
         """Markdown table: one row per policy, J relative to the paper law."""
