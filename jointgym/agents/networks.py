@@ -83,7 +83,7 @@ MAX_LAYER_SIZE = 1024
 MAX_LAYERS = 8
 
 
-def _layers(name: str, value: Any) -> list[int]:
+def layer_sizes(name: str, value: Any) -> list[int]:
     if (not isinstance(value, (list, tuple)) or len(value) > MAX_LAYERS
             or any(isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_LAYER_SIZE
                    for n in value)):
@@ -110,10 +110,10 @@ def check_policy_kwargs(kwargs: Any, where: str, path: str = "policy_kwargs") ->
             if isinstance(value, dict):
                 if not value or set(value) - {"pi", "vf"}:
                     raise ValueError(f"{name} takes the keys pi and vf, got {sorted(value)}")
-                value = {part: _layers(f"{where}key '{path}.{key}.{part}'", layers)
+                value = {part: layer_sizes(f"{where}key '{path}.{key}.{part}'", layers)
                          for part, layers in value.items()}
             else:
-                value = _layers(name, value)
+                value = layer_sizes(name, value)
         elif key == "privileged":
             if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 4096:
                 raise ValueError(f"{name} must be a whole number in 1..4096, got {value!r}")

@@ -1,6 +1,6 @@
 """Policy specs as the CLIs take them: ``paper``, ``k-law:K0=..,K1=..,K2=..``, ``constant:N=..``,
 ``zero``, ``clipped-lqr[:R=..]``, ``passive:k0=..,k1=..,alpha=..``, ``learned[:PATH]``,
-``ppo[:PATH]``."""
+``ppo[:PATH]``, ``sb3:PATH[,algo=..][,vecnormalize=FILE.npz]``."""
 
 from __future__ import annotations
 
@@ -10,13 +10,14 @@ from typing import Any
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
 from jointgym.agents.lqg import ClippedLQGPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
+from jointgym.agents.sb3_form import SB3_FORM
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
 
 POLICY_FORMS = (
     "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
     "clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-    "passive:k0=<N>,k1=<N/m>,alpha=<deg>, learned[:PATH], ppo[:PATH]"
+    f"passive:k0=<N>,k1=<N/m>,alpha=<deg>, learned[:PATH], ppo[:PATH], {SB3_FORM}"
 )
 
 
@@ -24,7 +25,11 @@ POLICY_FORMS = (
 TEXT_KEYS = ("compensate",)
 
 
-def _learned(argument: str, kind: str) -> Any:
+def _from_files(argument: str, kind: str) -> Any:
+    if kind == "sb3":
+        from jointgym.agents.sb3_zip import load_sb3_policy
+
+        return load_sb3_policy(argument)
     from jointgym.agents.learned import load_learned_policy
 
     return load_learned_policy(argument or None, kind)
@@ -42,7 +47,7 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
 
 
 #: spec names that load a policy from files (``NAME[:PATH]``), not a law with settings
-FILE_SPECS = ("learned", "ppo")
+FILE_SPECS = ("learned", "ppo", "sb3")
 
 
 def law_settings(spec: str) -> tuple[str, dict[str, Any]]:
@@ -83,7 +88,7 @@ def parse_policy(spec: str) -> Any:
     if name in FILE_SPECS:
         if colon and not argument.strip():
             raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {POLICY_FORMS}")
-        return _learned(argument.strip(), name)
+        return _from_files(argument.strip(), name)
     name, values = law_settings(spec)
     factory = _FACTORIES[name][1]
     if name == "constant" and "N" not in values:

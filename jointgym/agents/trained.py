@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -176,21 +176,46 @@ def write_weights(path: Path, network: Any) -> None:
         torch.save({k: v.detach().cpu().clone() for k, v in network.state_dict().items()}, handle)
 
 
-def read_weights(path: Path, network: Any) -> None:
-    """Load ``weights.pt`` into ``network`` without running code from it."""
+def _reason(error: BaseException) -> str:
+    """The first line of ``error`` (at most 160 characters), for a one-line message."""
+    text = str(error).strip().splitlines()[0] if str(error).strip() else ""
+    return f"{type(error).__name__}{': ' + text[:160] if text else ''}"
+
+
+def load_tensors(source: str | Path | IO[bytes], name: str) -> dict[str, Any]:
+    """A ``state_dict`` of finite tensors from ``source`` (a path or a binary file), read with
+    ``torch.load(weights_only=True)``: a pickle of anything but tensors and plain containers is
+    refused, never run. ``ValueError`` naming ``name`` otherwise."""
+    import pickle
+
     import torch
 
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        state = torch.load(source, map_location="cpu", weights_only=True)
         if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
             raise TypeError("not a mapping of tensors")
         if not all(bool(torch.isfinite(v).all()) for v in state.values()):
             raise ValueError("weights that are NaN or inf")
-        network.load_state_dict(state, strict=True)
+    except pickle.UnpicklingError:
+        raise ValueError(f"{name}: not a readable weights file (it pickles objects other than tensors, "
+                         "whose loading would run code: refused)") from None
     except Exception as error:  # noqa: BLE001 - any failure to read it is a corrupt file
-        reason = str(error).strip().splitlines()[0] if str(error).strip() else ""
-        raise ValueError(f"{path}: not a readable weights file ({type(error).__name__}"
-                         f"{': ' + reason[:160] if reason else ''})") from None
+        raise ValueError(f"{name}: not a readable weights file ({_reason(error)})") from None
+    return state
+
+
+def load_into(network: Any, state: dict[str, Any], name: str) -> None:
+    """``network.load_state_dict(state, strict=True)``; ``ValueError`` naming ``name`` when the
+    tensors do not fit the network (missing, unexpected or differently shaped)."""
+    try:
+        network.load_state_dict(state, strict=True)
+    except Exception as error:  # noqa: BLE001
+        raise ValueError(f"{name}: not a readable weights file ({_reason(error)})") from None
+
+
+def read_weights(path: Path, network: Any) -> None:
+    """Load ``weights.pt`` into ``network`` without running code from it."""
+    load_into(network, load_tensors(path, str(path)), str(path))
 
 
 def write_obs_stats(path: Path, mean: np.ndarray, var: np.ndarray, clip_obs: float, epsilon: float) -> None:
@@ -219,6 +244,15 @@ def read_obs_stats(path: Path, shape: tuple[int, ...]) -> tuple[np.ndarray, np.n
         if value.shape != () or not np.isfinite(value) or value <= 0:
             raise ValueError(f"{path}: {name} must be one finite number > 0, got {value!r}")
     return mean, var, float(clip_obs), float(epsilon)
+
+
+def normalize_observation(observation: np.ndarray, stats: tuple | None) -> np.ndarray:
+    """``observation`` as VecNormalize shows it to the network: ``(obs - mean) / sqrt(var + epsilon)``
+    clipped to ``[-clip, clip]``, with ``stats = (mean, var, clip, epsilon)``; as it is when None."""
+    if stats is None:
+        return observation
+    mean, var, clip, epsilon = stats
+    return np.clip((observation - mean) / np.sqrt(var + epsilon), -clip, clip).astype(np.float32)
 
 
 class TrainedPolicy:
@@ -312,10 +346,7 @@ class TrainedPolicy:
         return features[0] if single else features
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
-        if self.obs_stats is None:
-            return observation
-        mean, var, clip, epsilon = self.obs_stats
-        return np.clip((observation - mean) / np.sqrt(var + epsilon), -clip, clip).astype(np.float32)
+        return normalize_observation(observation, self.obs_stats)
 
     def predict(
         self,
