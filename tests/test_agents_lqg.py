@@ -74,8 +74,8 @@ def test_compensation_variants_and_bad_settings() -> None:
         ClippedLQGPolicy(compensate="both")
     with pytest.raises(ValueError, match="R"):
         ClippedLQGPolicy(R=-1.0)
-    with pytest.raises(ValueError, match="sensors"):
-        ClippedLQGPolicy().bind(TwoBeamVectorEnv(num_envs=1))
+    with pytest.raises(ValueError, match="not obs='normalized'"):
+        ClippedLQGPolicy().bind(TwoBeamVectorEnv(num_envs=1, obs="normalized"))
     with pytest.raises(ValueError, match="theta"):
         parse_policy("paper").bind(TwoBeamVectorEnv(num_envs=1, obs="sensors", sensors=("acc:1:0.25",)))
 

@@ -1,5 +1,5 @@
 """What a policy file says it was trained on is checked, and a policy is scored only on its own task
-unless asked (issue 23, item 14); clipped-LQG on the full-state task says why not (item 8)."""
+unless asked (issue 23, item 14)."""
 
 from __future__ import annotations
 
@@ -87,11 +87,3 @@ def test_the_normalized_view_is_the_same_task() -> None:
 
     assert trained_task("jointgym/TwoBeam-normalized-v0") == "jointgym/TwoBeam-v0"
     assert trained_task("jointgym/SDOFJoint-v0") is None
-
-
-def test_clipped_lqg_on_the_full_state_task_says_why_and_what_to_use(tmp_path, capsys) -> None:
-    assert evaluate("clipped-lqg", "jointgym/TwoBeam-v0", tmp_path / "out") == 2
-    error = one_line_error(capsys)
-    assert "observes the state itself" in error and "nothing to estimate" in error
-    assert "use clipped-lqr" in error
-    assert not (tmp_path / "out").exists()

@@ -8,6 +8,10 @@ compensated by propagating the estimate forward over the delayed periods with th
 already sent; the known actuator lag is part of the design model (the applied moment a first-order state). The
 clipped-optimal rule of ``clipped-lqr`` then acts on the estimate: the LQR's desired moment is
 applied through friction when friction can produce it (when it dissipates), else ``N = 0``.
+
+On a task that observes the modal state (``TwoBeam-v0``) the readings are the state itself (identity
+rows, :func:`jointgym.agents.observer.state_readings`): clipped-LQG is then clipped-LQR behind a
+Kalman filter of the observed state.
 """
 
 from __future__ import annotations
@@ -48,12 +52,7 @@ class ClippedLQGPolicy:
     # -- design ------------------------------------------------------------------------------------
     def bind(self, env: Any) -> None:
         nominal = env.nominal_model
-        if nominal.sensors is None:
-            mode = getattr(env, "obs_mode", "full")
-            raise ValueError(f"clipped-lqg estimates the modal state from a task's readings (obs='sensors'); "
-                             f"this task observes the state itself (obs={mode!r}), so there is nothing to "
-                             "estimate: use clipped-lqr, the same clipped-optimal rule on the observed state")
-        self.observer = KalmanObserver(compensate_delay="delay" in self.compensate)
+        self.observer = KalmanObserver(compensate_delay="delay" in self.compensate, reads_state=True)
         self.observer.bind(env)
         config = nominal.config
         system = nominal.system

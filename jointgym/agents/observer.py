@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
+from jointgym.envs.sensors import SensorRows
+
 #: the measurement noise floor (observation units) when the task's readings are noise-free
 NOISE_FLOOR = 1e-3
 
@@ -38,6 +40,19 @@ def discretise(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.
     return E[:s, :s], E[:s, s]
 
 
+def state_readings(env: Any) -> Any:
+    """The readings of a task that observes the modal state (``obs="full"``: ``x / obs_scale``) as
+    sensor rows: the identity on the state, each divided by its scale, with no moment reading.
+    ``ValueError`` for another observation (``obs="normalized"`` is not linear in the state)."""
+    mode = getattr(env, "obs_mode", "full")
+    if mode != "full":
+        raise ValueError(f"a Kalman observer reads the task's readings or its modal state, not obs={mode!r}")
+    scale = np.asarray(env.obs_scale, dtype=float)
+    size = len(scale)
+    return SensorRows(tuple(f"x[{i}]" for i in range(size)), np.eye(size), np.zeros(size), np.zeros(size),
+                      np.zeros((size, size)), scale)
+
+
 class KalmanObserver:
     """The filter of the module docstring for a batch of episodes; its state is a dict of arrays
     (``x`` the estimate of the period the readings describe, ``applied`` the force applied then
@@ -45,19 +60,23 @@ class KalmanObserver:
 
     :param compensate_delay: propagate :meth:`ahead` over the task's delay (else the estimate of
         the period the readings describe)
+    :param reads_state: on a task that observes the modal state, filter it as identity readings
     """
 
-    def __init__(self, compensate_delay: bool = True) -> None:
+    def __init__(self, compensate_delay: bool = True, reads_state: bool = False) -> None:
         self.compensate_delay = compensate_delay
+        self.reads_state = reads_state
         self._bound = False
 
     def bind(self, env: Any) -> None:
-        """Design the filter for ``env``'s nominal model; ``ValueError`` on a full-state task."""
+        """Design the filter for ``env``'s nominal model and readings; on a task that observes the
+        state, the identity readings (:func:`state_readings`) with ``reads_state``, else ``ValueError``."""
         nominal = env.nominal_model
-        if nominal.sensors is None:
+        if nominal.sensors is None and not self.reads_state:
             raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
+        rows = nominal.sensors if nominal.sensors is not None else state_readings(env)
         config = nominal.config
-        system, rows = nominal.system, nominal.sensors
+        system = nominal.system
         self.system = system
         self.size = system.size
         self.mu_r = nominal.mu * system.r

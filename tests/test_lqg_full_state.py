@@ -1,0 +1,38 @@
+"""clipped-LQG runs on the task that observes the state: clipped-LQR behind a filter of the
+observed state (issue 23, item 8)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from jointgym.agents.lqg import ClippedLQGPolicy
+from jointgym.cli import main
+from jointgym.envs.two_beam import TwoBeamVectorEnv
+
+
+def test_the_filter_of_identity_readings_follows_the_observed_state() -> None:
+    env = TwoBeamVectorEnv(num_envs=3)
+    policy = ClippedLQGPolicy()
+    policy.bind(env)
+    observation, _ = env.reset(seed=0)
+    state = None
+    starts = np.ones(3, dtype=bool)
+    errors = []
+    for step in range(50):
+        action, state = policy.predict(observation, state, starts)
+        starts = np.zeros(3, dtype=bool)
+        if step >= 10:  # the pulse has moved the beams (the state is zero before it)
+            errors.append(np.abs(state["x"] - env.state).max(axis=1) / np.abs(env.state).max(axis=1))
+        observation, *_ = env.step(action)
+    assert np.max(errors) < 1e-2, np.max(errors)  # measured: 5e-4
+
+
+def test_clipped_lqg_on_two_beam_scores_as_clipped_lqr_within_a_few_percent(tmp_path) -> None:
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--task", "jointgym/TwoBeam-v0", "--policy", "clipped-lqg", "--policy",
+                 "clipped-lqr", "--scenario", "paper", "--scenario", "random:4", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    lqg, lqr = summary["clipped-lqg"]["J_mean"], summary["clipped-lqr"]["J_mean"]
+    assert abs(lqg / lqr - 1) < 0.05, (lqg, lqr)
