@@ -28,6 +28,8 @@ from jointgym.dynamics import validation as check
 
 #: ``compensate=`` values: what of the task's delay and lag the design takes into account
 COMPENSATIONS = ("lag+delay", "delay", "none")
+#: what the design compensates when ``compensate`` is not given
+DEFAULT_COMPENSATION = COMPENSATIONS[0]
 
 
 class ClippedLQGPolicy:
@@ -42,7 +44,7 @@ class ClippedLQGPolicy:
 
     env_kwargs: dict[str, Any] = {}
 
-    def __init__(self, R: float = DEFAULT_R, compensate: str = "lag+delay") -> None:
+    def __init__(self, R: float = DEFAULT_R, compensate: str = DEFAULT_COMPENSATION) -> None:
         self.R = check.positive("R", R, R_MIN, R_MAX)
         if compensate not in COMPENSATIONS:
             raise ValueError(f"compensate must be one of {', '.join(COMPENSATIONS)}; got {compensate!r}")

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from jointgym import jsonio
+from jointgym.agents.lqg import DEFAULT_COMPENSATION
 from jointgym.agents.specs import FILE_SPECS, TEXT_KEYS, law_settings, law_spec
 from jointgym.dynamics import validation as check
 
@@ -46,7 +47,7 @@ TUNED_LAWS: dict[str, TunedLaw] = {
     "k-law": TunedLaw(("k_law",), ("K0", "K1", "K2")),
     "passive": TunedLaw(("passive",), ("k0", "k1", "alpha")),
     "clipped-lqr": TunedLaw(("clipped_lqr",), ("R",)),
-    "clipped-lqg": TunedLaw(("clipped_lqg", "{compensate}"), ("R",), (("compensate", "lag+delay"),)),
+    "clipped-lqg": TunedLaw(("clipped_lqg", "{compensate}"), ("R",), (("compensate", DEFAULT_COMPENSATION),)),
 }
 
 
