@@ -31,6 +31,7 @@ bench: install
 	$(BIN)/python benchmarks/env_throughput.py
 	$(BIN)/python benchmarks/env_substeps.py
 	$(BIN)/python benchmarks/ppo_throughput.py
+	$(BIN)/python benchmarks/cli_errors.py
 
 # the site in site/ (strict: a broken link or a missing page fails); the home page is the README
 docs: install

@@ -8,6 +8,10 @@ compensated by propagating the estimate forward over the delayed periods with th
 already sent; the known actuator lag is part of the design model (the applied moment a first-order state). The
 clipped-optimal rule of ``clipped-lqr`` then acts on the estimate: the LQR's desired moment is
 applied through friction when friction can produce it (when it dissipates), else ``N = 0``.
+
+On a task that observes the modal state (``TwoBeam-v0``) the readings are the state itself (identity
+rows, :func:`jointgym.agents.observer.state_readings`): clipped-LQG is then clipped-LQR behind a
+Kalman filter of the observed state.
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ from jointgym.dynamics import validation as check
 
 #: ``compensate=`` values: what of the task's delay and lag the design takes into account
 COMPENSATIONS = ("lag+delay", "delay", "none")
+#: what the design compensates when ``compensate`` is not given
+DEFAULT_COMPENSATION = COMPENSATIONS[0]
 
 
 class ClippedLQGPolicy:
@@ -37,7 +43,7 @@ class ClippedLQGPolicy:
 
     env_kwargs: dict[str, Any] = {}
 
-    def __init__(self, R: float = DEFAULT_R, compensate: str = "lag+delay") -> None:
+    def __init__(self, R: float = DEFAULT_R, compensate: str = DEFAULT_COMPENSATION) -> None:
         self.R = check.positive("R", R, R_MIN, R_MAX)
         if compensate not in COMPENSATIONS:
             raise ValueError(f"compensate must be one of {', '.join(COMPENSATIONS)}; got {compensate!r}")
@@ -47,9 +53,7 @@ class ClippedLQGPolicy:
     # -- design ------------------------------------------------------------------------------------
     def bind(self, env: Any) -> None:
         nominal = env.nominal_model
-        if nominal.sensors is None:
-            raise ValueError("clipped-lqg reads sensors (obs='sensors'); on a full-state task, clipped-lqr")
-        self.observer = KalmanObserver(compensate_delay="delay" in self.compensate)
+        self.observer = KalmanObserver(compensate_delay="delay" in self.compensate, reads_state=True)
         self.observer.bind(env)
         config = nominal.config
         system = nominal.system

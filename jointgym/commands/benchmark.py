@@ -25,8 +25,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         description="Tune the constant force, the K-law, clipped-LQG's R and pick the best of the "
         f"paper's passive joints on {TUNING_SPEC} (seed {TUNING_SEED}), then score zero, constant, "
         "passive, paper, k-law (tuned), clipped-lqr (the full-state oracle where the task does "
-        "not observe the state), clipped-lqg (tasks with readings) and the task's shipped learned "
-        "policies (the CMA-ES gain policy, and PPO where one is shipped) on the standard suite.",
+        "not observe the state), clipped-lqg (on a full-state task, behind a filter on the state) and "
+        "the task's shipped learned policies (the CMA-ES gain policy, and PPO where one is shipped) "
+        "on the standard suite.",
     )
     p.add_argument("--task", default=DEFAULT_TASK,
                    help=f"a task id ({', '.join(TASK_IDS)}) or 'all' (default {DEFAULT_TASK})")

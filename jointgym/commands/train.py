@@ -172,7 +172,12 @@ def _print_seeds(summary: dict, run_dir: Path, validation_key: str) -> None:
 
 
 def _interrupt(signum: int, frame: object) -> None:
-    """SIGTERM (``kill PID``) ends a run as Ctrl-C does: saved, with a message."""
+    """SIGTERM (``kill PID``) ends a run as Ctrl-C does: saved, with a message. The workers of
+    ``--jobs`` get it too, and each saves its own run before the command ends."""
+    import multiprocessing
+
+    for child in multiprocessing.active_children():
+        child.terminate()
     raise KeyboardInterrupt
 
 

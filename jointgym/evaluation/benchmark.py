@@ -5,7 +5,8 @@ Rules: the constant force, the K-law and the R of clipped-LQR/LQG are tuned on
 :data:`~jointgym.evaluation.scenarios.TUNING_SPEC` (seed
 :data:`~jointgym.evaluation.scenarios.TUNING_SEED`), disjoint from the standard suite; the best of
 the paper's passive joints is picked there too. On a task that observes readings, clipped-LQR is
-the full-state oracle (not realisable) and clipped-LQG is tuned for each delay/lag compensation.
+the full-state oracle (not realisable); clipped-LQG (a Kalman filter on the readings, on a
+full-state task on the state) is tuned for each delay/lag compensation the task calls for.
 """
 
 from __future__ import annotations
@@ -70,13 +71,14 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         tuning["clipped_lqr"] = {"R": R, "J": J}
         del labels["clipped-lqr"]
         labels[f"clipped-lqr:R={float(R)!r}"] = "clipped-lqr"
-        delayed_or_lagged = env_kwargs.get("actuator_tau") or env_kwargs.get("obs_delay")
-        tuning["clipped_lqg"] = {}
-        for compensate in ["lag+delay", "delay", "none"] if delayed_or_lagged else ["lag+delay"]:
-            R, J = tune_weight(lambda R, c=compensate: ClippedLQGPolicy(R, c), train, env_kwargs)
-            tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
-            label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
-            labels[f"clipped-lqg:R={float(R)!r},compensate={compensate}"] = label
+    # on a task that observes the state, clipped-LQG's readings are that state (a filter on it)
+    delayed_or_lagged = env_kwargs.get("actuator_tau") or env_kwargs.get("obs_delay")
+    tuning["clipped_lqg"] = {}
+    for compensate in ["lag+delay", "delay", "none"] if delayed_or_lagged else ["lag+delay"]:
+        R, J = tune_weight(lambda R, c=compensate: ClippedLQGPolicy(R, c), train, env_kwargs)
+        tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
+        label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
+        labels[f"clipped-lqg:R={float(R)!r},compensate={compensate}"] = label
     labels.update(learned)
     for name, value in (("constant J", best_force_J), ("passive J", passive_J), ("k-law J", tuned.J)):
         check.finite(f"tuning: {name}", value, "finite (a tuning run diverged)")

@@ -9,6 +9,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from jointgym.agents.provenance import check_policy_task
 from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.report import EvaluationWriter
 from jointgym.evaluation.rollout import rollout, with_twin_ratios
@@ -20,12 +21,17 @@ PAPER_SPEC = "paper"
 
 def check_policies(
     specs: Sequence[str], scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None,
-    seed: int = 0, mu: float | None = None,
+    seed: int = 0, mu: float | None = None, task: str | None = None,
 ) -> None:
     """Build every policy and its environment and reset it on the scenarios, so that a bad spec,
-    scenario or policy/environment mismatch fails (ValueError) before anything is written."""
+    scenario or policy/environment mismatch fails (ValueError) before anything is written.
+
+    :param task: refuse a learned policy trained for another task than this one (None: any task)
+    """
     for spec in specs:
-        for _, policy in members(spec, parse_policy(spec)):
+        for name, policy in members(spec, parse_policy(spec)):
+            if task is not None:
+                check_policy_task(name, policy, task)
             rollout(policy, scenarios, env_kwargs, seed, mu, steps=0)
 
 
@@ -57,26 +63,23 @@ def evaluate_policies(
     total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference + 1)
     writer = EvaluationWriter(out, labels)
     trace_names = ("paper",)
-    try:
-        with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
-                  leave=False) as bar:
-            bar.set_postfix_str("free joint (twin)")
-            twin = rollout(parse_policy("zero"), scenarios, env_kwargs, seed, mu, (), bar.update)
-            for spec, policy in policies.items():
-                for name, member in members(spec, policy):  # a seeds folder: each seed
-                    bar.set_postfix_str(name[:30])
-                    result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
-                    if getattr(member, "oracle", False):  # bound to a task that does not observe the state
-                        writer.labels[name] = f"{writer.labels.get(name, name)} (oracle, not realisable)"
-                    writer.add(name, scenarios, with_twin_ratios(result, twin))
-            if need_reference:
-                bar.set_postfix_str("paper (reference)")
-                reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)
-                reference_J = float(reference.metrics["J"].mean())
-            else:
-                reference_J = writer.summary[PAPER_SPEC]["J_mean"]
-        seeds_table = add_seed_statistics(writer, policies, (PAPER_SPEC, reference_J))
-        table = writer.finish(reference_J, header, seeds_table)
-    finally:
-        writer.close()
+    with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
+              leave=False) as bar:
+        bar.set_postfix_str("free joint (twin)")
+        twin = rollout(parse_policy("zero"), scenarios, env_kwargs, seed, mu, (), bar.update)
+        for spec, policy in policies.items():
+            for name, member in members(spec, policy):  # a seeds folder: each seed
+                bar.set_postfix_str(name[:30])
+                result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
+                if getattr(member, "oracle", False):  # bound to a task that does not observe the state
+                    writer.labels[name] = f"{writer.labels.get(name, name)} (oracle, not realisable)"
+                writer.add(name, scenarios, with_twin_ratios(result, twin))
+        if need_reference:
+            bar.set_postfix_str("paper (reference)")
+            reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)
+            reference_J = float(reference.metrics["J"].mean())
+        else:
+            reference_J = writer.summary[PAPER_SPEC]["J_mean"]
+    seeds_table = add_seed_statistics(writer, policies, (PAPER_SPEC, reference_J))
+    table = writer.finish(reference_J, header, seeds_table)
     return writer, table

@@ -33,7 +33,9 @@ class Response:
 def plot_responses(responses: Sequence[Response], path: str | Path, title: str = "") -> Path:
     """y1, theta, normal force and energy (log scale) against time, runs overlaid; stuck
     intervals shaded when there is a single run."""
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9 + 0.18 * len(responses) * (len(responses) > 1)), sharex=True)
+    rows = -(-len(responses) // 2) if len(responses) > 1 else 0  # legend rows, two runs a row
+    legend_height = 0.25 + 0.17 * rows if rows else 0.0  # [inches]
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9 + legend_height), sharex=True)
     peak_energy = max(float(np.max(r.energy)) for r in responses)
     floor = peak_energy * 1e-10 if peak_energy > 0 else 1e-300
     colors = plt.get_cmap("tab20" if len(responses) > 10 else "tab10")
@@ -58,9 +60,8 @@ def plot_responses(responses: Sequence[Response], path: str | Path, title: str =
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    if len(responses) > 1:  # below the axes, off the curves
-        rows = -(-len(responses) // 2)
-        fig.subplots_adjust(bottom=0.06 + 0.028 * rows)
+    if rows:  # below the axes, off the curves
+        fig.subplots_adjust(bottom=(legend_height + 0.5) / (9 + legend_height))
         fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=8,
                    frameon=False)
     save_figure(fig, path, dpi=90)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable
@@ -36,6 +37,12 @@ def _exit_with_parent(parent: int) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+    signal.signal(signal.SIGTERM, _interrupt)  # the parent's kill reaches its workers: saved as Ctrl-C
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    """SIGTERM in a worker: end its run as Ctrl-C does (the run is saved, marked interrupted)."""
+    raise KeyboardInterrupt
 
 
 def _train_one(trainer: Callable[..., dict[str, Any]], config: Any, run: Path, seed: int,

@@ -308,7 +308,8 @@ def test_restarts_search_again_from_the_start_and_the_best_validated_mean_is_kep
     assert text.splitlines()[0] == "timesteps,validation_J,wall_s"
     curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
     assert curve[:, 0].tolist() == [0, *seen] and meta["validation_J"] == curve[:, 1].min()
-    assert curve[0, 2] == 0 and np.all(np.diff(curve[:, 2]) >= 0) and curve[-1, 2] <= meta["wall_time_s"]
+    walls = curve[:, 2]  # seconds, rounded to 0.1
+    assert walls[0] == 0 and np.all(np.diff(walls) >= 0) and walls[-1] <= meta["wall_time_s"] + 0.05
     assert meta["validation_set"] == "random:5 seed 7" and meta["config"]["restarts"] == 2
     J = rollout(load_policy(tmp_path / "run"), parse_scenario("random:5", 7), task_kwargs(FIELD)).metrics["J"]
     assert J.mean() == pytest.approx(meta["validation_J"], rel=1e-12)

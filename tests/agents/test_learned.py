@@ -109,7 +109,8 @@ TINY_FIELD = {
         "n_timesteps": 512, "policy": ASYMMETRIC_NAME, "n_envs": 4, "frame_stack": 4,
         "env_kwargs": {"T": 0.1},
         "env_wrapper": [{"jointgym.training.ppo.action_wrappers.ActionParametrization":
-                         {"kind": "reading-residual", "res_base": 16, "reward_scale": 100}}],
+                         {"kind": "reading-residual", "res_base": 16}}],
+        "vec_env_wrapper": [{"jointgym.training.ppo.action_wrappers.VecRewardScale": {"scale": 100}}],
         "policy_kwargs": "dict(net_arch=dict(pi=[8], vf=[8]))", "n_steps": 64, "batch_size": 128,
         "n_epochs": 1, "gamma": 1.0, "gae_lambda": 1.0,
     }

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -247,7 +248,7 @@ def test_lqr_shaping_leaves_every_episode_return_unchanged(vectorised) -> None:
             assert dones.all()
         else:
             env = ActionParametrization(gym.make("jointgym/TwoBeam-v0", **kwargs), kind="lqr-additive",
-                                        lqr_shaping=shaping, reward_scale=10.0)
+                                        lqr_shaping=shaping)
             env.reset(seed=9)
             total, rewards = 0.0, []
             for a in np.random.default_rng(2).uniform(-0.3, 0.3, size=(50, 1)):
@@ -441,3 +442,20 @@ def test_sigterm_ends_a_run_like_ctrl_c(tmp_path) -> None:
     assert "interrupted: checkpoint saved to" in err
     (checkpoint,) = (run / "checkpoints").glob("interrupted_*")
     assert (checkpoint / "model.zip").is_file()
+
+
+def test_a_failed_save_names_the_file_and_leaves_nothing_partial(tmp_path) -> None:
+    """A full disk while saving: the error names the file, the partial file is removed and the
+    folder the save created is gone, so a retry is not refused for them."""
+    import errno
+
+    from jointgym.training.ppo.train import TrainingError, save_run
+
+    class FullDisk:
+        def save(self, path) -> None:
+            Path(path).write_bytes(b"half a model")
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(TrainingError, match=r"best/model\.zip: cannot write \(No space left on device\)"):
+        save_run(tmp_path / "best", FullDisk(), venv=None, meta={})
+    assert not (tmp_path / "best").exists()

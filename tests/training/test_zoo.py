@@ -98,3 +98,14 @@ def test_a_reward_scale_in_the_env_wrapper_is_refused_with_where_it_goes() -> No
     with pytest.raises(ConfigError, match="'vec_env_wrapper.scale' must be > 0"):
         parse_config({"jointgym/TwoBeam-v0": {"vec_env_wrapper": [
             {"jointgym.training.ppo.action_wrappers.VecRewardScale": {"scale": -1}}]}})
+
+
+def test_the_search_config_runs_the_zoo_optimiser(tmp_path) -> None:
+    """``zoo-search.yml`` under rl-zoo3's ``-optimize`` (one trial of a cut budget here; the full
+    10-trial search is timed in docs/commands.md)."""
+    path = SHIPPED_CONFIG.parent / "zoo-search.yml"
+    (env_id,) = yaml.safe_load(path.read_text())
+    result = zoo_train(path, env_id, tmp_path, "-optimize", "--n-trials", "1", "--n-jobs", "1", "-n", "2048",
+                       "--sampler", "random", "--pruner", "none", "--n-evaluations", "1")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "Number of finished trials:  1" in result.stdout or "Number of finished trials: 1" in result.stdout

@@ -3,7 +3,7 @@
 # N = clip(G (w . z) sgn(u . z), 0, N_max) on the memory z: the last `frames` observations
 # (and, with `filters`, low-passed readings; with `observer: kalman`, the nominal model's Kalman
 # estimate of the modal state propagated over the delay, fixed features; Field's readings-only
-# gain, shipped until the sixth session: cma-es-readings-only.yml),
+# gain without the observer: cma-es-readings-only.yml),
 # w and u searched by CMA-ES from the K-law K2 = 2000 (jointgym.training.cma_es); each generation
 # scores `population` candidates on the same `episodes` fresh episodes; `restarts` searches run
 # one after another and the run keeps the mean that scored best on `validation_episodes`

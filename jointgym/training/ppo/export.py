@@ -28,7 +28,14 @@ def convert_run(folder: Path) -> Path:
 
     from stable_baselines3 import PPO
 
-    meta = json.loads((folder / META_FILE).read_text())
+    if not (folder / META_FILE).is_file() or not (folder / MODEL_FILE).is_file():
+        raise ValueError(f"{folder}: not a run folder of an earlier jointgym (needs {META_FILE} and "
+                         f"{MODEL_FILE}); a model.zip saved by plain stable-baselines3 is scored as it is "
+                         "with --policy sb3:PATH")
+    try:
+        meta = json.loads((folder / META_FILE).read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{folder / META_FILE}: corrupt ({error})") from None
     model = PPO.load(folder / MODEL_FILE, device="cpu")
     name = meta.get("config", {}).get("policy", "MlpPolicy")
     name = _LEGACY_POLICY_NAMES.get(name, name)
@@ -55,7 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         print("usage: python -m jointgym.training.ppo.export FOLDER [FOLDER ...]", file=sys.stderr)
         return 2
     for folder in folders:
-        print(f"converted {convert_run(folder)}")
+        try:
+            print(f"converted {convert_run(folder)}")
+        except ValueError as error:
+            print(f"jointgym export: error: {error}", file=sys.stderr)
+            return 2
     return 0
 
 

@@ -129,10 +129,16 @@ def _meta(config: TrainConfig, seed: int, network: NetworkSpec, extra: dict[str,
 
 
 def _replace(path: Path, write: Any) -> None:
-    """``write(tmp)``, then move ``tmp`` onto ``path``: a reader never sees half a file."""
+    """``write(tmp)``, then move ``tmp`` onto ``path``: a reader never sees half a file. If the
+    writing fails (a full disk), the partial ``tmp`` is removed and :class:`TrainingError` names
+    ``path``."""
     tmp = path.with_name("tmp-" + path.name)
-    write(tmp)
-    os.replace(tmp, path)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as error:
+        tmp.unlink(missing_ok=True)
+        raise TrainingError(f"{path}: cannot write ({error.strerror or error})") from None
 
 
 def save_policy(folder: Path, network: Any, obs_stats: tuple | None, meta: dict[str, Any]) -> None:
@@ -152,11 +158,18 @@ def obs_stats_of(venv: Any) -> tuple | None:
 
 
 def save_run(folder: Path, model: Any, venv: Any, meta: dict[str, Any]) -> None:
-    """SB3's model and normalisation (for ``--resume``) and the policy as data beside them."""
+    """SB3's model and normalisation (for ``--resume``) and the policy as data beside them. A
+    failed save leaves no folder it created empty (a retry is not refused for it)."""
+    created = not folder.exists()
     folder.mkdir(parents=True, exist_ok=True)
-    _replace(folder / MODEL_FILE, model.save)
-    _replace(folder / NORMALIZE_FILE, lambda path: venv.save(str(path)))
-    save_policy(folder, model.policy, obs_stats_of(venv), meta)
+    try:
+        _replace(folder / MODEL_FILE, model.save)
+        _replace(folder / NORMALIZE_FILE, lambda path: venv.save(str(path)))
+        save_policy(folder, model.policy, obs_stats_of(venv), meta)
+    except TrainingError:
+        if created and not any(folder.iterdir()):
+            folder.rmdir()
+        raise
 
 
 #: called after each validation with (timesteps, validation J); returning False stops training
