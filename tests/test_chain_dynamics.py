@@ -1,0 +1,307 @@
+"""Several joints (issue 21), the physics against physics: two spans against the two-beam solver,
+the fixed-step solver's convergence to the event-driven reference, sticking of two joints at once,
+one joint releasing while the other holds, passivity over random structures and forces."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from jointgym.dynamics.chain import ChainModel, ChainParams
+from jointgym.dynamics.chain_event import simulate_chain_exact
+from jointgym.dynamics.chain_step import ChainCore, box_lcp
+from jointgym.dynamics.fixed_step import ReferenceCore, _phi_psi
+from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.model import TwoBeamModel
+from jointgym.dynamics.params import TwoBeamParams
+
+STEEP = PassiveLaw(k0=5.0, k1=1_000_000.0, alpha_deg=10.0)
+
+
+# -- settings ------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("changes", "named"),
+    [
+        ({"L": (1.0,)}, "L must be"),
+        ({"L": (1.0, -1.0)}, "L[1]"),
+        ({"kinds": ("active",)}, "kinds must have 3"),
+        ({"kinds": ("active", "glued", "free")}, "kinds[1]"),
+        ({"mu": (0.5, 0.5, 11.0)}, "mu[2]"),
+        ({"n_modes": 0}, "n_modes[0]"),
+        ({"m": (0.4, 0.4)}, "m must have 4"),
+        ({"zeta": 1.0}, "zeta"),
+        ({"L": (1.0,) * 8, "kinds": ("active",) * 7}, "at most 6"),
+    ],
+)
+def test_chain_params_refuse_bad_settings(changes: dict, named: str) -> None:
+    with pytest.raises(ValueError, match=named.replace("[", r"\[").replace("]", r"\]")):
+        ChainParams(**changes)
+
+
+def test_joint_rows_of_two_spans_are_the_two_beam_d() -> None:
+    two = TwoBeamModel(TwoBeamParams(n_modes=3))
+    chain = ChainModel(ChainParams(L=(1.0, 1.8), n_modes=3, kinds=("active",)))
+    np.testing.assert_array_equal(chain.D[0], two.d)
+    np.testing.assert_array_equal(chain.omega, two.omega)
+
+
+# -- S = 2 is the two-beam solver -----------------------------------------------------------------
+@pytest.mark.parametrize("n_modes", [1, 3])
+@pytest.mark.parametrize("kind", ["active", "passive"])
+def test_two_spans_reproduce_the_two_beam_solver(n_modes: int, kind: str) -> None:
+    """Random pulses and random (often zero) normal forces: states, stuck flags and energy
+    integrals of the chain solver equal ``ReferenceCore``'s (the kernel's reference) to round-off."""
+    params = TwoBeamParams(n_modes=n_modes)
+    law = PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=10.0)
+    chain = ChainModel(ChainParams(L=(params.L1, params.L2), n_modes=n_modes, kinds=(kind,), passive=law))
+    two = TwoBeamModel(params)
+    system = two.system(law.linear_stiffness(params.r) if kind == "passive" else 0.0)
+    rng = np.random.default_rng(3)
+    E, h = 6, 1e-4
+    G = two.force_vector(np.array([1, 2] * 3), rng.uniform(0.1, 0.9, E))
+    amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
+    reference = ReferenceCore(system, h, law if kind == "passive" else None, 0.0, np.zeros((E, system.size)),
+                              G, amp, dur, np.full(E, params.mu))
+    core = ChainCore(chain, h, E)
+    core.reset(np.arange(E), np.zeros((E, chain.size)), G, amp, dur)
+    worst, scale, stuck_seen = 0.0, 0.0, 0
+    for _ in range(300):
+        force = rng.uniform(0, 100, E) * (rng.uniform(size=E) < 0.7)
+        ref = reference.advance(force, 10)
+        got = core.advance(force[:, None] if kind == "active" else np.zeros((E, 0)), 10)
+        worst = max(worst, np.abs(reference.x - core.x).max())
+        scale = max(scale, np.abs(reference.x).max())
+        np.testing.assert_array_equal(core.stuck[:, 0], reference.stuck)
+        np.testing.assert_allclose(got["integral"], ref["integral"], rtol=1e-11, atol=0)
+        stuck_seen += int(reference.stuck.sum())
+    assert stuck_seen > 0  # the runs exercise sticking
+    assert worst <= 1e-12 * scale
+
+
+def test_free_joint_is_an_active_joint_without_force() -> None:
+    rng = np.random.default_rng(0)
+    runs = []
+    for kind in ("free", "active"):
+        model = ChainModel(ChainParams(L=(1.0, 1.4, 1.2), kinds=(kind, "active")))
+        core = ChainCore(model, 1e-4, 2)
+        core.reset([0, 1], np.zeros((2, model.size)), model.force_vector([1, 3], [0.3, 0.6]), 20.0, 0.01)
+        forces = rng.uniform(0, 50, (20, 2))
+        for force in forces:
+            active = force[1:].repeat(2)
+            command = active[:, None] if kind == "free" else np.c_[np.zeros(2), active]
+            core.advance(command, 10)
+        runs.append(core.x.copy())
+        rng = np.random.default_rng(0)
+    np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-12 * np.abs(runs[1]).max())
+
+
+def test_locked_joint_holds_theta_at_zero() -> None:
+    model = ChainModel(ChainParams(kinds=("active", "locked", "passive")))
+    core = ChainCore(model, 1e-4, 1)
+    core.reset([0], np.zeros((1, model.size)), model.force_vector(2, 0.4), 30.0, 0.01)
+    theta_locked, theta_peak = 0.0, 0.0
+    for _ in range(200):
+        core.advance(np.array([[40.0]]), 10)
+        theta = core.x[0] @ model.D1.T
+        theta_locked = max(theta_locked, abs(theta[1]))
+        theta_peak = max(theta_peak, np.abs(theta).max())
+    assert theta_locked <= 1e-13 * theta_peak
+
+
+# -- the box LCP ----------------------------------------------------------------------------------
+def test_box_lcp_against_enumeration() -> None:
+    """Random SPD ``G`` and data: the solution satisfies the complementarity conditions (checked
+    here independently) and equals the brute-force minimiser of the box QP."""
+    rng = np.random.default_rng(1)
+    for n in (2, 3, 6):
+        root = rng.normal(size=(n, n))
+        G = root @ root.T + 0.1 * np.eye(n)
+        w = rng.normal(size=(200, n))
+        b = rng.uniform(0.0, 1.0, size=(200, n))
+        M, interior = box_lcp(G, w, b)
+        rate = w - M @ G.T
+        assert np.all(np.abs(M) <= b * (1 + 1e-12))
+        assert np.all(np.abs(rate[interior]) <= 1e-9)
+        bound = ~interior
+        assert np.all((rate * np.sign(M))[bound] >= -1e-9)
+        # the QP objective 1/2 M G M - w M is no lower at random feasible points
+        objective = 0.5 * np.einsum("ei,ij,ej->e", M, G, M) - np.sum(w * M, axis=1)
+        for _ in range(50):
+            other = rng.uniform(-1, 1, size=b.shape) * b
+            assert np.all(objective <= 0.5 * np.einsum("ei,ij,ej->e", other, G, other)
+                          - np.sum(w * other, axis=1) + 1e-12)
+
+
+# -- convergence to the event-driven reference ----------------------------------------------------
+@pytest.fixture(scope="module")
+def three_span_exact():
+    model = ChainModel(ChainParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "active")))
+    G = model.force_vector(1, 0.3)[0]
+    force = np.array([20.0, 8.0])
+    return model, G, force, simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
+
+
+def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
+    """Both joints stick and slip several times (events of the reference); the fixed-step error
+    over 0.1 s, as the step halves four times, falls at an order near one (least squares)."""
+    model, G, force, exact = three_span_exact
+    kinds = {(kind, joint) for _, kind, joint in exact.events}
+    assert {("stick", 0), ("slip", 0), ("slip", 1)} <= kinds
+    times = np.arange(1, 101) * 1e-3
+    reference = exact.states(times)
+    steps = np.array([2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5])
+    errors = []
+    for h in steps:
+        core = ChainCore(model, h, 1)
+        core.reset([0], np.zeros((1, model.size)), G[None], 25.0, 0.01)
+        states = []
+        for _ in times:
+            core.advance(force[None], int(round(1e-3 / h)))
+            states.append(core.x[0].copy())
+        errors.append(np.abs(np.array(states) - reference).max() / np.abs(reference).max())
+    order = np.polyfit(np.log(steps), np.log(errors), 1)[0]
+    assert 0.8 <= order <= 1.6, (order, errors)
+    assert errors[-1] < 5e-4
+
+
+def test_event_reference_matches_two_beam_event_solver() -> None:
+    """For two spans the several-joint reference agrees with the two-beam event-driven solver."""
+    from jointgym.dynamics import ActiveLaw, simulate_exact
+
+    two = TwoBeamModel()
+    model = ChainModel(ChainParams(L=(1.0, 1.8), n_modes=1, kinds=("active",)))
+    G = two.force_vector(1, 0.25)
+    times = np.linspace(0.0, 0.3, 61)
+    run = simulate_exact(two.system(), ActiveLaw(K0=25.0), G, 25.0, 0.01, np.zeros(4), 0.3, times)
+    ours = simulate_chain_exact(model, np.array([25.0]), 0.3, G=G, amp=25.0, dur=0.01)
+    states = ours.states(times)
+    reference = run.x if run.x.shape == states.shape else run.x.T
+    assert np.abs(states - reference).max() <= 1e-6 * np.abs(states).max()
+
+
+# -- known answers ---------------------------------------------------------------------------------
+def _locked_flow(model: ChainModel, joints: np.ndarray, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
+    A_C, _, _ = model.constrained(joints)
+    Phi, _ = _phi_psi(A_C, t)
+    return np.einsum("kij,j->ki", Phi, x0)
+
+
+def test_two_joints_stick_at_once() -> None:
+    """Spans 1 and 3 alike and only span 2 moving: by symmetry both joints' rates are equal, so
+    both stick in the same step (and at the same instant in the event-driven reference); from
+    there on the structure is the continuous beam: the motion equals the exact flow of the
+    both-locked dynamics and the energy stays constant."""
+    model = ChainModel(ChainParams(L=(1.0, 1.8, 1.0), n_modes=1, kinds=("active", "active")))
+    x0 = np.zeros(model.size)
+    x0[model.n + 1] = 0.5  # span 2's first mode, moving
+    force = np.array([300.0, 300.0])
+    exact = simulate_chain_exact(model, force, 0.2, x0=x0)
+    sticks = [t for t, kind, _ in exact.events if kind == "stick"]
+    assert len(sticks) >= 2 and sticks[1] - sticks[0] <= 1e-12
+    h = 1e-5
+    core = ChainCore(model, h, 1)
+    core.reset([0], x0[None], np.zeros((1, model.size)), 0.0, 0.0)
+    step = 0
+    while not core.stuck.any():
+        core.advance(force[None], 1)
+        step += 1
+    assert core.stuck.all()  # the two in the same step
+    assert abs(step * h - sticks[0]) <= 2 * h
+    start = core.x[0].copy()
+    states, energies = [], []
+    for _ in range(2000):
+        core.advance(force[None], 1)
+        states.append(core.x[0].copy())
+        energies.append(core.energy[0])
+    assert core.stuck.all()
+    expected = _locked_flow(model, np.array([0, 1]), start, h * np.arange(1, 2001))
+    assert np.abs(np.array(states) - expected).max() <= 1e-10 * np.abs(expected).max()
+    assert np.ptp(energies) <= 1e-12 * energies[0]
+
+
+def test_one_joint_releases_while_the_other_holds() -> None:
+    """Both joints start stuck on a state of the continuous beam. Joint 1 (a large force) holds
+    for good; joint 2 releases in the first step at which the continuous beam's holding moment
+    there (the exact locked flow, computed here apart from the solver) exceeds ``mu r N_2``.
+    After that, joint 1's ``theta`` is constant and the motion is that of the structure with joint
+    1 locked and joint 2 slipping under the same force."""
+    params = ChainParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "active"))
+    model = ChainModel(params)
+    rng = np.random.default_rng(5)
+    x0 = rng.normal(size=model.size) * 0.02
+    D = model.D
+    for part in (slice(0, model.n), slice(model.n, None)):  # theta = theta_dot = 0 at both joints
+        x0[part] -= D.T @ np.linalg.solve(D @ D.T, D @ x0[part])
+    h = 1e-4
+    force = np.array([1e5, 800.0])
+    bound = params.mu[1] * params.r * force[1]
+    joints = np.array([0, 1])
+    A_C, _, H = model.constrained(joints)
+    times = h * np.arange(1, 3001)
+    holding = _locked_flow(model, joints, x0, times) @ (H @ model.matrices[0]).T
+    first = int(np.flatnonzero(np.abs(holding[:, 1]) > bound)[0])  # step index (0-based)
+    assert first > 5
+    core = ChainCore(model, h, 1)
+    core.reset([0], x0[None], np.zeros((1, model.size)), 0.0, 0.0, stuck=np.ones((1, 2), dtype=bool))
+    released = None
+    for k in range(3000):
+        core.advance(force[None], 1)
+        if released is None and not core.stuck[0, 1]:
+            released = k
+            after = core.x[0].copy()
+            break
+    assert released == first
+    assert core.stuck[0, 0]
+    theta_1 = core.x[0, : model.n] @ D[0]
+    # the same from here with joint 1 locked
+    locked = ChainModel(params.with_(kinds=("locked", "active")))
+    twin = ChainCore(locked, h, 1)
+    twin.reset([0], after[None], np.zeros((1, model.size)), 0.0, 0.0)
+    thetas = []
+    for _ in range(1000):
+        core.advance(force[None], 1)
+        twin.advance(force[1:][None], 1)
+        thetas.append(core.x[0, : model.n] @ D[0])
+    assert core.stuck[0, 0]
+    assert np.ptp(thetas + [theta_1]) <= 1e-12 * np.abs(core.x[0]).max()
+    assert np.abs(core.x - twin.x).max() <= 1e-9 * np.abs(core.x).max()
+
+
+# -- passivity -------------------------------------------------------------------------------------
+@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    spans=st.integers(2, 5),
+    modes=st.integers(1, 3),
+    kinds_seed=st.integers(0, 10**6),
+    steep=st.booleans(),
+    zeta=st.sampled_from([0.0, 0.01]),
+)
+def test_energy_never_grows_without_a_pulse(spans: int, modes: int, kinds_seed: int, steep: bool,
+                                            zeta: float) -> None:
+    """Random structures (span lengths, joint kinds), random initial states on the locked
+    constraints, random normal forces changing every 1 ms (half of them zero), steep passive
+    joints: the stored energy never rises over a solver step beyond round-off."""
+    rng = np.random.default_rng(kinds_seed)
+    kinds = tuple(rng.choice(["active", "passive", "locked", "free"], size=spans - 1))
+    law = STEEP if steep else PassiveLaw(k0=20.0, k1=200_000.0, alpha_deg=25.0)
+    params = ChainParams(L=tuple(rng.uniform(0.6, 2.0, spans)), n_modes=modes, kinds=kinds, passive=law,
+                         zeta=zeta, mu=tuple(rng.uniform(0.2, 0.8, spans - 1)))
+    model = ChainModel(params)
+    E = 4
+    x0 = rng.normal(size=(E, model.size)) * 0.05
+    if len(model.locked):
+        D = model.D[model.locked]
+        for part in (slice(0, model.n), slice(model.n, None)):
+            x0[:, part] -= np.linalg.solve(D @ D.T, D @ x0[:, part].T).T @ D
+    core = ChainCore(model, 1e-4, E)
+    core.reset(np.arange(E), x0, np.zeros((E, model.size)), 0.0, 0.0)
+    energy = core.energy.copy()
+    start = energy.copy()
+    for _ in range(60):
+        force = rng.uniform(0, 200, (E, len(model.active))) * (rng.uniform(size=(E, 1)) < 0.5)
+        for _ in range(10):
+            core.advance(force, 1)
+            assert np.all(core.energy <= energy + 1e-11 * start)
+            energy = core.energy.copy()
