@@ -22,7 +22,11 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
+from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.envs.tasks import TASKS
+
+#: the several-joint tasks (issue 21), registered beside ENV_IDS (whose clients assume one joint)
+_CHAIN = ("jointgym.envs.chain:ChainEnv", "jointgym.envs.chain:ChainVectorEnv")
 
 _TWO_BEAM = ("jointgym.envs.two_beam:TwoBeamEnv", "jointgym.envs.two_beam:TwoBeamVectorEnv")
 _ENTRY_POINTS = {
@@ -33,9 +37,12 @@ _ENTRY_POINTS = {
 }
 ENV_IDS = tuple(_ENTRY_POINTS)
 
+_CHAIN_ENTRY_POINTS = {task: (*_CHAIN, settings) for task, settings in CHAIN_TASKS.items()}
+CHAIN_ENV_IDS = tuple(_CHAIN_ENTRY_POINTS)
+
 
 def register_envs() -> None:
     """Register every jointgym environment once (later calls do nothing)."""
-    for env_id, (entry_point, vector_entry_point, kwargs) in _ENTRY_POINTS.items():
+    for env_id, (entry_point, vector_entry_point, kwargs) in {**_ENTRY_POINTS, **_CHAIN_ENTRY_POINTS}.items():
         if env_id not in registry:
             register(id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point, kwargs=kwargs)

@@ -1,0 +1,593 @@
+"""``jointgym/BeamChain-v0`` and ``jointgym/BeamChainField-v0``: a beam over several spans with a
+friction joint at every interior support, several of them semi-active (issue 21).
+
+## Description
+
+The structure of :mod:`jointgym.dynamics.chain`: ``S`` pinned-pinned spans, joint ``j`` between
+spans ``j`` and ``j + 1``, each joint ``active`` (its normal force is one entry of the action),
+``passive`` (the paper's Eqs. 6-7), ``locked`` or ``free``. A force pulse hits one span at the
+start of each episode; the task is to take the vibration energy out as fast as possible with the
+active joints' normal forces. Sticking is exact for all joints at once (the box LCP of
+:mod:`jointgym.dynamics.chain_step`).
+
+- ``jointgym/BeamChain-v0``: 4 spans (the paper's ``L1, L2, L1, L2``), 3 active joints, 2 modes per
+  span, the modal state observed.
+- ``jointgym/BeamChainField-v0``: the same structure with 3 modes per span, 0.5 % modal damping,
+  ``mu`` drawn per joint and episode in [0.35, 0.65], a 2 ms actuator lag; it observes per friction
+  joint ``theta``, ``theta_dot`` and ``moment`` (the mean friction moment over the period) and one
+  accelerometer per span (at 0.25 of the span), with 2 % noise, one control period late; the
+  nominal model has 2 modes per span, ``mu = 0.5`` and ``zeta = 0``.
+
+## Action Space
+
+``Box(0, N_max, (n_active,), float32)``: the commanded normal force of each active joint [N], in
+joint order; default ``N_max = 500``. Actions outside the box are clipped into it; NaN, inf or a
+wrong shape raises ``ValueError`` and changes nothing.
+
+## Observation Space
+
+``Box(-1000, 1000, float32)``. ``obs="full"``: ``x / obs_scale`` (shape ``(2 m,)``, ``m`` the modes
+in total), ``obs_scale = sqrt(2 E_s diag(P^-1))`` with ``E_s`` the energy the paper's pulse (25 N
+for 10 ms at 0.25 of span 1) leaves with the friction joints free. ``obs="sensors"``: the readings
+``theta_j, theta_dot_j, moment_j`` for each friction joint, then ``acc_s`` for each span, each divided
+by a fixed scale (``sqrt(2 E_s c P^-1 c)`` for a reading ``c . x``; ``mu r N_max`` for a moment).
+
+## Rewards
+
+Per step ``-(int E dt over the step) / (E_ref T) - force_penalty mean_j (N_j / N_max)^2 dt / T``; with
+no penalty the return is ``-J``, ``J = (1 / (E_ref T)) int_0^T E dt`` (docs/design.md), ``E_ref`` the
+energy the episode's pulse leaves at its end with the active and passive joints free (locked ones
+stay locked).
+
+## Starting State
+
+At rest with a pulse drawn from ``np_random``: a span from ``spans`` (default all), location
+``x_range`` fraction of it, amplitude ``amp_range`` [N], duration ``dur_range`` [s]; or
+``disturbance="paper"``. ``reset(options={"pulse": {"beam": s, "x": .., "amp": .., "dur": ..}})``
+gives the pulse (``beam`` the span number), ``{"x0": array}`` a start state (no pulse unless
+given), ``{"mu": value or per-joint list}`` the friction coefficients.
+
+## Episode End
+
+No termination; truncated when ``t`` reaches ``T`` (default 1 s).
+
+## Info
+
+``t`` [s], ``energy``, ``energy_ref`` [J], ``J``; per joint ``theta`` [rad], ``theta_dot`` [rad/s]
+(J,); per active joint ``normal_force`` (applied) and ``normal_force_command`` [N] (nA,); per
+friction joint ``friction_moment`` [N m], ``stuck``, ``stuck_fraction``, ``mu`` (nF,).
+
+## Arguments
+
+``params`` (a :class:`~jointgym.dynamics.chain.ChainParams`) or its fields (``L``, ``m``, ``EI``,
+``n_modes``, ``kinds``, ``mu``, ``r``, ``k_r``, ``zeta``, ``passive``) and the settings of
+:class:`ChainEnvConfig`; every one validated (``ValueError`` naming it and its range).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from numbers import Integral
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from jointgym.dynamics import validation as check
+from jointgym.dynamics.chain import ChainModel, ChainParams
+from jointgym.dynamics.chain_step import ChainCore
+from jointgym.dynamics.fixed_step import flow, row_products
+from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE, PAPER_PULSE, Pulse
+from jointgym.envs.base import OBS_BOUND, BatchedSingleEnv, BatchedVectorEnv
+from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of this env)
+from jointgym.envs.config import DEFAULT_SUBSTEPS, MAX_DELAY, MAX_N, MAX_OBS_NOISE, MAX_STEPS, _pair
+
+CHAIN_OBS_MODES = ("full", "sensors")
+#: where each span's accelerometer sits (fraction of the span), as Field's ``acc:1:0.25``
+ACCELEROMETER_AT = 0.25
+
+@dataclass(frozen=True)
+class ChainEnvConfig:
+    """The settings of a chain environment (meaning and units in the module docstring).
+
+    :param params: the structure; ``N_max`` (0, 1e6] N; ``dt`` (0, 1] s; ``substeps`` [1, 10000];
+        ``T`` a whole number of periods; ``obs`` ``"full"`` or ``"sensors"``; ``obs_noise`` [0, 10];
+        ``obs_delay`` [0, 1000] periods; ``disturbance`` ``"random"`` or ``"paper"``; ``spans`` the
+        spans pulses may hit (1-based); ``x_range``, ``amp_range`` [N], ``dur_range`` [s];
+        ``mu_range`` ``(low, high)`` drawn per joint and episode, or ``None``; ``actuator_tau`` [s];
+        ``force_penalty`` >= 0; ``model_modes`` modes per span of the nominal model (default the
+        plant's, at most the plant's fewest)
+    """
+
+    params: ChainParams = field(default_factory=ChainParams)
+    N_max: float = 500.0
+    dt: float = 1e-3
+    substeps: int = DEFAULT_SUBSTEPS
+    T: float = 1.0
+    obs: str = "full"
+    obs_noise: float = 0.0
+    obs_delay: int = 0
+    disturbance: str = "random"
+    spans: tuple[int, ...] | None = None
+    x_range: tuple[float, float] = DEFAULT_X_RANGE
+    amp_range: tuple[float, float] = DEFAULT_AMP_RANGE
+    dur_range: tuple[float, float] = DEFAULT_DUR_RANGE
+    mu_range: tuple[float, float] | None = None
+    actuator_tau: float = 0.0
+    force_penalty: float = 0.0
+    model_modes: int | None = None
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        if not isinstance(self.params, ChainParams):
+            raise ValueError(f"params must be a ChainParams, got {type(self.params).__name__}")
+        if not any(kind == "active" for kind in self.params.kinds):
+            raise ValueError("kinds must hold at least one 'active' joint (the action's entries)")
+        N_max = check.finite("N_max", self.N_max, f"in (0, {MAX_N:g}] N")
+        if not 0.0 < N_max <= MAX_N:
+            raise ValueError(f"N_max must be in (0, {MAX_N:g}] N, got {self.N_max!r}")
+        put(self, "N_max", N_max)
+        put(self, "dt", check.in_range("dt", check.positive("dt", self.dt), 0.0, 1.0))
+        put(self, "substeps", check.positive_int("substeps", self.substeps, 10_000))
+        put(self, "T", check.positive("T", self.T))
+        steps = round(self.T / self.dt)
+        if steps < 1 or steps > MAX_STEPS or abs(steps * self.dt - self.T) > 1e-9 * self.T:
+            raise ValueError(f"T must be a positive multiple of dt ({self.dt:g} s), at most {MAX_STEPS} "
+                             f"periods; got {self.T!r}")
+        if self.obs not in CHAIN_OBS_MODES:
+            raise ValueError(f"obs must be one of {', '.join(CHAIN_OBS_MODES)}; got {self.obs!r}")
+        put(self, "obs_noise", check.in_range("obs_noise", self.obs_noise, 0.0, MAX_OBS_NOISE))
+        if isinstance(self.obs_delay, (bool, np.bool_)) or not isinstance(self.obs_delay, Integral) \
+                or not 0 <= self.obs_delay <= MAX_DELAY:
+            raise ValueError(f"obs_delay must be a whole number of control periods in [0, {MAX_DELAY}], "
+                             f"got {self.obs_delay!r}")
+        put(self, "obs_delay", int(self.obs_delay))
+        if self.disturbance not in ("random", "paper"):
+            raise ValueError(f"disturbance must be 'random' or 'paper'; got {self.disturbance!r}")
+        S = self.params.n_spans
+        spans = tuple(range(1, S + 1)) if self.spans is None else self.spans
+        try:
+            spans = tuple(spans)
+        except TypeError:
+            spans = ()
+        if not spans or any(isinstance(s, bool) or s not in range(1, S + 1) for s in spans):
+            raise ValueError(f"spans must be a non-empty sequence of span numbers in [1, {S}], "
+                             f"got {self.spans!r}")
+        put(self, "spans", tuple(int(s) for s in spans))
+        put(self, "x_range", _pair("x_range", self.x_range, 0.0, 1.0))
+        put(self, "amp_range", _pair("amp_range", self.amp_range, -1e6, 1e6))
+        put(self, "dur_range", _pair("dur_range", self.dur_range, 0.0, 1e3))
+        if self.mu_range is not None:
+            put(self, "mu_range", _pair("mu_range", self.mu_range, 0.0, 10.0))
+        put(self, "actuator_tau", check.in_range("actuator_tau", self.actuator_tau, 0.0, 1e3))
+        put(self, "force_penalty", check.in_range("force_penalty", self.force_penalty, 0.0, 1e6))
+        fewest = min(self.params.n_modes)
+        if self.model_modes is None:
+            put(self, "model_modes", fewest)
+        else:
+            put(self, "model_modes", check.positive_int("model_modes", self.model_modes, fewest))
+
+    @property
+    def max_episode_steps(self) -> int:
+        return int(round(self.T / self.dt))
+
+    @property
+    def nominal_mu(self) -> float:
+        """The nominal model's friction coefficient: the middle of ``mu_range``, else joint 1's."""
+        if self.mu_range is None:
+            return float(self.params.mu[0])
+        return 0.5 * (self.mu_range[0] + self.mu_range[1])
+
+    def replace(self, **changes: Any) -> ChainEnvConfig:
+        return dataclasses.replace(self, **changes)
+
+
+_PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(ChainParams))
+_SETTINGS = tuple(f.name for f in dataclasses.fields(ChainEnvConfig) if f.name != "params")
+
+
+def chain_config(**kwargs: Any) -> ChainEnvConfig:
+    """The config from ``gymnasium.make`` keyword arguments: ``params`` or its fields, and the
+    :class:`ChainEnvConfig` settings; an unknown name raises ``ValueError`` listing the allowed."""
+    unknown = set(kwargs) - set(_PARAM_FIELDS) - set(_SETTINGS) - {"params"}
+    if unknown:
+        raise ValueError(f"BeamChain: unknown settings {sorted(unknown)}; allowed: "
+                         f"{', '.join(('params', *_PARAM_FIELDS, *_SETTINGS))}")
+    params = kwargs.get("params")
+    if params is not None and not isinstance(params, ChainParams):
+        raise ValueError(f"params must be a ChainParams or None, got {type(params).__name__}")
+    params = params if params is not None else ChainParams()
+    changes = {k: v for k, v in kwargs.items() if k in _PARAM_FIELDS and v is not None}
+    if changes:
+        params = params.with_(**changes)
+    return ChainEnvConfig(params=params, **{k: v for k, v in kwargs.items() if k in _SETTINGS})
+
+
+@dataclass(frozen=True)
+class ChainReadings:
+    """The readings of ``obs="sensors"`` as maps on the state: ``value = C x + Dm M + Dg (G F)``
+    with ``M`` the friction joints' moments, each divided by ``scale``.
+
+    :param names: ``theta:j``, ``theta_dot:j``, ``moment:j`` per friction joint (1-based joint
+        numbers), then ``acc:s`` per span
+    """
+
+    names: tuple[str, ...]
+    C: np.ndarray
+    Dm: np.ndarray
+    Dg: np.ndarray
+    mean_moment: np.ndarray
+    scale: np.ndarray
+
+
+def chain_readings(model: ChainModel, energy_scale: float, moment_scale: float) -> ChainReadings:
+    """The readings of a chain (:class:`ChainReadings`) and their scales."""
+    A, B, P = model.matrices
+    s, m = model.size, model.n
+    P_inv = np.linalg.inv(P)
+    names, C, Dm, Dg, mean = [], [], [], [], []
+    nF = len(model.friction)
+    for pos, j in enumerate(model.friction):
+        for kind, row in (("theta", model.D1[j]), ("theta_dot", model.D2[j])):
+            names.append(f"{kind}:{j + 1}")
+            C.append(row)
+            Dm.append(np.zeros(nF))
+            Dg.append(np.zeros(s))
+            mean.append(False)
+        names.append(f"moment:{j + 1}")
+        C.append(np.zeros(s))
+        unit = np.zeros(nF)
+        unit[pos] = 1.0
+        Dm.append(unit)
+        Dg.append(np.zeros(s))
+        mean.append(True)
+    for span in range(model.params.n_spans):
+        c = np.zeros(s)
+        c[m:] = model.point_row(span, ACCELEROMETER_AT)
+        names.append(f"acc:{span + 1}")
+        C.append(c @ A)  # the acceleration c . q'' = c . (A x + B M + G F) on the velocity rows
+        Dm.append(c @ B[:, model.friction])
+        Dg.append(c)
+        mean.append(False)
+    C, Dm = np.array(C), np.array(Dm)
+    scale = np.sqrt(2.0 * energy_scale * np.einsum("ij,jk,ik->i", C, P_inv, C))
+    scale[np.array(mean)] = moment_scale
+    return ChainReadings(tuple(names), C, Dm, np.array(Dg), np.array(mean), scale)
+
+
+@dataclass(frozen=True)
+class ChainNominalModel:
+    """What a model-based controller may know: the model with ``model_modes`` per span, the
+    nominal ``mu`` and ``zeta = 0``, the readings on it and the task's settings."""
+
+    model: ChainModel
+    readings: ChainReadings | None
+    obs_scale: np.ndarray
+    config: ChainEnvConfig
+
+
+class ChainBatch:
+    """``num_envs`` chain environments of one :class:`ChainEnvConfig` as arrays: what
+    :class:`~jointgym.envs.batched.JointBatch` is for one joint (the same interface to the
+    Gymnasium shells)."""
+
+    def __init__(self, config: ChainEnvConfig, num_envs: int) -> None:
+        if not isinstance(config, ChainEnvConfig):
+            raise ValueError(f"config must be a ChainEnvConfig, got {type(config).__name__}")
+        self.config = config
+        self.num_envs = E = check.positive_int("num_envs", num_envs)
+        self.N_max, self.dt, self.substeps, self.T = config.N_max, config.dt, config.substeps, config.T
+        self.max_episode_steps = config.max_episode_steps
+        self.obs_mode, self.obs_noise, self.force_penalty = config.obs, config.obs_noise, config.force_penalty
+        params = config.params
+        self.model = model = ChainModel(params)
+        self.plant = self  # the shells read ``plant.params``
+        self.params = params
+        self.system = model
+        self.passive = None
+        base_kinds = tuple("free" if kind == "passive" else kind for kind in params.kinds)
+        self.base_model = ChainModel(params.with_(kinds=base_kinds)) if base_kinds != params.kinds else model
+        self._base_A, self._base_Pr, _ = self.base_model.constrained(self.base_model.locked)
+        self.core = ChainCore(model, self.dt / self.substeps, E, actuator_tau=config.actuator_tau)
+        self.n_active, self.n_friction = len(model.active), len(model.friction)
+        self.n_joints = params.n_joints
+        self.state_size = s = model.size
+        paper = model.force_vector(PAPER_PULSE.beam, PAPER_PULSE.x)
+        self.energy_scale = float(self.reference_energy(np.zeros((1, s)), paper, np.array([PAPER_PULSE.amp]),
+                                                        np.array([PAPER_PULSE.dur]))[0])
+        _, _, P = model.matrices
+        self.obs_scale = np.sqrt(2.0 * self.energy_scale * np.diag(np.linalg.inv(P)))
+        self.readings: ChainReadings | None = None
+        if config.obs == "sensors":
+            moment_scale = config.nominal_mu * params.r * self.N_max
+            self.readings = chain_readings(model, self.energy_scale, moment_scale)
+            self.obs_size = len(self.readings.names)
+        else:
+            self.obs_size = s
+        self.info_keys = ("t", "theta", "theta_dot", "energy", "energy_ref", "normal_force",
+                          "normal_force_command", "friction_moment", "stuck", "J", "stuck_fraction", "mu")
+        self.steps = np.zeros(E, dtype=np.int64)
+        self.J = np.zeros(E)
+        self.energy_ref = np.ones(E)
+        self.command = np.zeros((E, self.n_active))
+        self._all = np.arange(E)
+        self._pulses = np.zeros((4, E))
+        self._AG = np.zeros((E, s))
+        self._last_moment = np.zeros((E, self.n_friction))
+        self._mean_moment = np.zeros((E, self.n_friction))
+        self._last_stuck_fraction = np.zeros((E, self.n_friction))
+        self._delay = config.obs_delay
+        self._history = np.zeros((self._delay + 1, E, self.obs_size)) if self._delay else None
+        self._clock = 0
+        self._last_obs = np.zeros((E, self.obs_size), dtype=np.float32)
+        self._nominal: ChainNominalModel | None = None
+
+    # -- E_ref --------------------------------------------------------------------------------------
+    def reference_energy(self, x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray) -> np.ndarray:
+        """``E_ref`` [J] (E,): the energy each pulse leaves at its end ``t = dur`` with the active
+        and passive joints free (the locked ones locked), exactly (the response is linear)."""
+        force = np.atleast_1d(amp)[:, None] * np.atleast_2d(G)
+        x0 = np.broadcast_to(np.atleast_2d(x0), force.shape)
+        if len(self.base_model.locked):
+            force = row_products(force, self._base_Pr.T)
+        return self.base_model.stored_energy(flow(self._base_A, np.atleast_1d(dur), x0, force))
+
+    @property
+    def nominal_model(self) -> ChainNominalModel:
+        if self._nominal is None:
+            config = self.config
+            params = config.params.with_(n_modes=config.model_modes, mu=config.nominal_mu, zeta=0.0)
+            model = ChainModel(params)
+            readings = None
+            if self.readings is not None:
+                readings = chain_readings(model, self.energy_scale, config.nominal_mu * params.r * self.N_max)
+                readings = dataclasses.replace(readings, scale=self.readings.scale)
+            _, _, P = model.matrices
+            self._nominal = ChainNominalModel(model, readings, np.sqrt(2.0 * self.energy_scale
+                                                                       * np.diag(np.linalg.inv(P))), config)
+        return self._nominal
+
+    # -- actions ----------------------------------------------------------------------------------
+    def normal_force(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
+        """The commanded normal forces (E, nA) from an action of ``shape``, clipped into
+        ``[0, N_max]``; a wrong shape or NaN/inf raises ``ValueError`` (nothing changes)."""
+        array = np.asarray(action, dtype=np.float64)
+        if array.shape != shape:
+            raise ValueError(f"action must have shape {shape} (normal forces [N]), got shape {array.shape}")
+        if not np.isfinite(array).all():
+            raise ValueError(f"action must be finite (no NaN or inf); allowed range [0, {self.N_max:g}] N")
+        return np.clip(array.reshape(self.num_envs, self.n_active), 0.0, self.N_max)
+
+    def normal_force_one(self, action: Any) -> np.ndarray:
+        """:meth:`normal_force` for a batch of one: (1, nA)."""
+        return self.normal_force(action, (self.n_active,))
+
+    # -- reset ------------------------------------------------------------------------------------
+    def _episodes(self, n: int, rng: np.random.Generator, options: Mapping[str, Any] | None):
+        """Pulses, ``x0`` and ``mu`` of ``n`` episodes, validated before anything is drawn."""
+        options = dict(options or {})
+        unknown = set(options) - {"pulse", "x0", "mu"}
+        if unknown:
+            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: pulse, x0, mu")
+        s, nF = self.state_size, self.n_friction
+        given_x0 = options.get("x0") is not None
+        x0 = np.zeros((n, s))
+        if given_x0:
+            value = check.finite_array("x0", options["x0"])
+            if value.shape not in ((s,), (n, s)):
+                raise ValueError(f"options['x0'] must have shape ({s},) or ({n}, {s}), got {value.shape}")
+            x0 = np.array(np.broadcast_to(value, (n, s)))
+        pulses = options.get("pulse")
+        pulses = pulses if isinstance(pulses, (list, tuple)) else [pulses] * n
+        if len(pulses) != n:
+            raise ValueError(f"options['pulse'] as a list must have one entry per environment ({n})")
+        S = self.params.n_spans
+        beam, frac, amp, dur = np.ones(n, dtype=np.int64), np.zeros(n), np.zeros(n), np.zeros(n)
+        draw = np.zeros(n, dtype=bool)
+        for i, spec in enumerate(pulses):
+            if spec is None:
+                draw[i] = not given_x0 or options.get("pulse") is not None
+                continue
+            if not isinstance(spec, Mapping):
+                raise ValueError(f"options['pulse'] must be a dict with keys beam, x, amp, dur; got {spec!r}")
+            extra = set(spec) - {"beam", "x", "amp", "dur"}
+            if extra:
+                raise ValueError(f"options['pulse']: unknown keys {sorted(extra)}; "
+                                 "allowed: beam, x, amp, dur")
+            values = {"beam": PAPER_PULSE.beam, "x": PAPER_PULSE.x, "amp": PAPER_PULSE.amp,
+                      "dur": PAPER_PULSE.dur, **spec}
+            span = values["beam"]
+            if isinstance(span, bool) or span not in range(1, S + 1):
+                raise ValueError(f"options['pulse']['beam'] (the span) must be in [1, {S}], got {span!r}")
+            p = Pulse(1, values["x"], values["amp"], values["dur"])
+            beam[i], frac[i], amp[i], dur[i] = int(span), p.x, p.amp, p.dur
+        mu = np.full((n, nF), np.nan)
+        if options.get("mu") is not None:
+            value = np.asarray(options["mu"], dtype=float)
+            if value.shape not in ((), (nF,), (n, nF)) or not np.all(np.isfinite(value)) or np.any(value < 0):
+                raise ValueError(f"options['mu'] must be a number >= 0 or one per friction joint ({nF},) "
+                                 f"or ({n}, {nF}), got {options['mu']!r}")
+            mu[:] = value
+        count = int(draw.sum())
+        if count:
+            config = self.config
+            if config.disturbance == "paper":
+                p = PAPER_PULSE
+                beam[draw], frac[draw], amp[draw], dur[draw] = p.beam, p.x, p.amp, p.dur
+            else:
+                beam[draw] = rng.choice(np.array(config.spans), size=count)
+                frac[draw] = rng.uniform(*config.x_range, size=count)
+                amp[draw] = rng.uniform(*config.amp_range, size=count)
+                dur[draw] = rng.uniform(*config.dur_range, size=count)
+        todo = np.isnan(mu)
+        if todo.any():
+            if self.config.mu_range is not None:
+                mu[todo] = rng.uniform(*self.config.mu_range, size=int(todo.sum()))
+            else:
+                mu[todo] = np.broadcast_to(np.array(self.params.mu)[self.model.friction], (n, nF))[todo]
+        return beam, frac, amp, dur, mu, x0
+
+    def reset(self, index: np.ndarray, rng: np.random.Generator, options: Mapping[str, Any] | None = None):
+        """Start the environments ``index``; returns their observations and infos."""
+        index = np.asarray(index, dtype=np.int64)
+        beam, frac, amp, dur, mu, x0 = self._episodes(len(index), rng, options)
+        G = self.model.force_vector(beam, frac)
+        energy_ref = self.reference_energy(x0, G, amp, dur)
+        if np.any(energy_ref <= 0.0):
+            raise ValueError("the scenario leaves no energy in the system (E_ref = 0): give a pulse with "
+                             "amp != 0 or a nonzero options['x0']")
+        self.core.reset(index, x0, G, amp, dur, mu)
+        self.energy_ref[index] = energy_ref
+        self.steps[index] = 0
+        self.J[index] = 0.0
+        self.command[index] = 0.0
+        self._pulses[:, index] = beam, frac, amp, dur
+        self._AG[index] = amp[:, None] * G
+        self._last_moment[index] = 0.0
+        self._mean_moment[index] = 0.0
+        self._last_stuck_fraction[index] = 0.0
+        obs = self._observe(index)
+        last = self._last_obs.copy()
+        last[index] = obs
+        self._last_obs = last
+        return obs, self.current_info(index)
+
+    # -- step -------------------------------------------------------------------------------------
+    def step(self, normal_force: np.ndarray, rng: np.random.Generator):
+        """Advance every environment by ``dt`` holding ``normal_force`` (E, nA) [N] (validated);
+        returns observations, rewards, truncation flags and infos."""
+        out = self.core.advance(normal_force, self.substeps)
+        self.steps += 1
+        self._clock += 1
+        self.command = normal_force
+        cost = out["integral"] / (self.energy_ref * self.T)
+        self.J = self.J + cost
+        reward = -cost
+        if self.force_penalty:
+            effort = np.mean((normal_force / self.N_max) ** 2, axis=1)
+            reward = reward - self.force_penalty * effort * (self.dt / self.T)
+        self._last_moment = out["moment"]
+        self._mean_moment = out["moment_mean"]
+        self._last_stuck_fraction = out["stuck_steps"] / self.substeps
+        obs = self._observe(self._all, rng)
+        self._last_obs = obs
+        return obs, reward, self.steps >= self.max_episode_steps, self.current_info()
+
+    def step_one(self, normal_force: np.ndarray, rng: np.random.Generator):
+        """:meth:`step` for a batch of one, with Python values in the info."""
+        obs, reward, truncated, info = self.step(normal_force, rng)
+        return obs[0], float(reward[0]), bool(truncated[0]), ChainEnv._python(info)
+
+    def _pulse_overlap(self, index: np.ndarray) -> np.ndarray:
+        """The fraction of the last solver step the pulse acted in."""
+        h = self.core.h
+        start = self.steps[index] * self.dt - h
+        return np.clip((self._pulses[3, index] - start) / h, 0.0, 1.0)
+
+    def _observe(self, index: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
+        x = self.core.x[index]
+        if self.readings is None:
+            obs = x / self.obs_scale
+        else:
+            rd = self.readings
+            joint_moment = self._last_moment[index] + self.model.conservative_gain * np.sign(
+                row_products(x, self.core.stepper.D1F.T))
+            moment = row_products(joint_moment, rd.Dm.T)
+            mean_rows = rd.mean_moment
+            moment[:, mean_rows] = row_products(self._mean_moment[index], rd.Dm[mean_rows].T)
+            pulse = row_products(self._AG[index], rd.Dg.T) * self._pulse_overlap(index)[:, None]
+            obs = (row_products(x, rd.C.T) + moment + pulse) / rd.scale
+        if self._history is not None:
+            d = self._delay
+            now = self._clock % (d + 1)
+            self._history[now, index] = obs
+            obs = self._history[(self._clock - d) % (d + 1), index].copy()
+            obs[self.steps[index] < d] = 0.0
+        if self.obs_noise and rng is not None:
+            obs = obs + rng.normal(0.0, self.obs_noise, size=obs.shape)
+        return obs.astype(np.float32)
+
+    def current_observation(self) -> np.ndarray:
+        return self._last_obs.copy()
+
+    def current_info(self, index: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        rows = self._all if index is None else np.asarray(index, dtype=np.int64)
+        core, model = self.core, self.model
+        x = core.x[rows]
+        values = (
+            self.steps[rows] * self.dt, row_products(x, model.D1.T), row_products(x, model.D2.T),
+            core.energy[rows], self.energy_ref[rows], core.applied[rows], self.command[rows],
+            self._last_moment[rows], core.stuck[rows], self.J[rows], self._last_stuck_fraction[rows],
+            core.mu[rows],
+        )
+        return {key: np.array(value) for key, value in zip(self.info_keys, values, strict=True)}
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.core.x.copy()
+
+
+def _action_space(batch: ChainBatch) -> tuple[spaces.Box, spaces.Box]:
+    action = spaces.Box(0.0, batch.N_max, shape=(batch.n_active,), dtype=np.float32)
+    observation = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(batch.obs_size,), dtype=np.float32)
+    return action, observation
+
+
+def _no_render(render_mode: str | None) -> None:
+    if render_mode is not None:
+        raise ValueError(f"render_mode must be None for the chain environments (no renderer yet), got "
+                         f"{render_mode!r}")
+
+
+class ChainEnv(BatchedSingleEnv):
+    """``jointgym/BeamChain-v0`` (module docstring); infos hold Python floats and, per joint,
+    float arrays."""
+
+    metadata = {"render_modes": [], "render_fps": 50}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        _no_render(render_mode)
+        super().__init__(ChainBatch(chain_config(**kwargs), 1), render_mode=None)
+        self.action_space, self.observation_space = _action_space(self.batch)
+
+    @staticmethod
+    def _python(info: dict[str, np.ndarray]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, value in info.items():
+            entry = value[0]
+            if np.ndim(entry):
+                out[key] = entry.copy()
+            else:
+                out[key] = bool(entry) if value.dtype == bool else float(entry)
+        return out
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.batch.core.x[0].copy()
+
+    def render(self) -> None:
+        return None
+
+
+class ChainVectorEnv(BatchedVectorEnv):
+    """``num_envs`` chain environments as one batched numpy implementation
+    (``gymnasium.make_vec("jointgym/BeamChain-v0", num_envs=1024)``)."""
+
+    metadata = {"render_modes": [], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
+        _no_render(render_mode)
+        mode = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)
+        super().__init__(ChainBatch(chain_config(**kwargs), num_envs), None, autoreset_mode=mode)
+        self.single_action_space, self.single_observation_space = _action_space(self.batch)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._shape = (self.num_envs, self.batch.n_active)
+
+    def render(self) -> None:
+        return None
+
