@@ -42,9 +42,20 @@ from jointgym.dynamics.fixed_step import _phi_psi, flow, row_products
 
 #: relative tolerance of the complementarity check of :func:`box_lcp`
 LCP_TOLERANCE = 1e-10
+#: a passive joint with ``|theta|`` at most this [rad] is at the vertex of its contour, where
+#: ``Sgn(theta)`` is set-valued: its conservative moment is taken as 0. Without it a joint stuck at
+#: ``theta = 0`` since the start would get ``+-c_j`` from the rounding of a sum (``1e-25`` rad),
+#: which differs between two correct implementations; no physical rotation is this small.
+THETA_VERTEX = 1e-18
 #: projected Gauss-Seidel sweeps between exact finishes, and the rounds of them
 PGS_SWEEPS = 6
 PGS_ROUNDS = 4
+
+
+def conservative_moments(c: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """The passive joints' moments ``c_j Sgn(theta_j)`` [N m] (Eq. 6), 0 at the vertex
+    (``|theta_j| <= THETA_VERTEX``); ``theta`` (E, nF) [rad]."""
+    return c * np.where(np.abs(theta) > THETA_VERTEX, np.sign(theta), 0.0)
 
 
 def _kkt_ok(G: np.ndarray, w: np.ndarray, b: np.ndarray, M: np.ndarray, free: np.ndarray) -> np.ndarray:
@@ -84,8 +95,8 @@ def box_lcp(G: np.ndarray, w: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np
     result = np.empty_like(M)
     interior = np.zeros((E, n), dtype=bool)
     open_rows = np.arange(E)
-    for _ in range(PGS_ROUNDS):
-        for _ in range(PGS_SWEEPS):
+    for round_ in range(PGS_ROUNDS + 1):
+        for _ in range(PGS_SWEEPS if round_ else 0):  # round 0 checks the clipped guess
             for j in range(n):
                 rest = w[open_rows, j] - M[open_rows] @ G[j] + G[j, j] * M[open_rows, j]
                 M[open_rows, j] = np.clip(rest * inv_diag[j], -b[open_rows, j], b[open_rows, j])
@@ -246,19 +257,25 @@ class ChainCore:
         self._lag = float(np.exp(-self.h / self.actuator_tau)) if self.actuator_tau > 0 else 0.0
         s, nF = model.size, len(model.friction)
         self.nF, self.nA = nF, len(model.active)
-        self.x = np.zeros((E, s))
+        n_sets = self.stepper.n_sets
+        # one row per environment (the compiled kernel's layout): x, mu, applied forces, energy
+        self._state = np.zeros((E, s + nF + self.nA + 1))
+        self.x = self._state[:, :s]
+        self.mu = self._state[:, s : s + nF]
+        self.applied = self._state[:, s + nF : s + nF + self.nA]
+        self.energy = self._state[:, -1]
         self.stuck = np.zeros((E, nF), dtype=bool)
         self.step_count = np.zeros(E, dtype=np.int64)
         p = model.params
-        self.mu = np.tile(np.array(p.mu)[model.friction], (E, 1))
-        self.applied = np.zeros((E, self.nA))
-        self.energy = np.zeros(E)
-        # pulses: amp G (E, s), steps wholly inside, tail fraction, per-set forcing (E, sets, s)
-        self._AG = np.zeros((E, s))
-        self._steps_on = np.zeros(E, dtype=np.int64)
-        self._tail = np.zeros(E)
-        self._full = np.zeros((E, self.stepper.n_sets, s))
-        self._partial = np.zeros((E, self.stepper.n_sets, s))
+        self.mu[:] = np.array(p.mu)[model.friction]
+        # pulses, one row per environment: per-set forcing over a whole and the ending step
+        # (n_sets, s) each, amp G (s), steps wholly inside the pulse, tail fraction of the ending step
+        self._forcing = np.zeros((E, 2 * n_sets * s + s + 2))
+        self._full = self._forcing[:, : n_sets * s].reshape(E, n_sets, s)
+        self._partial = self._forcing[:, n_sets * s : 2 * n_sets * s].reshape(E, n_sets, s)
+        self._AG = self._forcing[:, 2 * n_sets * s : 2 * n_sets * s + s]
+        self._steps_on = self._forcing[:, -2]
+        self._tail = self._forcing[:, -1]
         self._passive_pos = np.flatnonzero(np.isin(model.friction, model.passive))
         self._laws = [p.passive[j] for j in model.friction[self._passive_pos]]
 
@@ -352,7 +369,7 @@ class ChainCore:
         on = (k <= steps_on)[:, None]
         force = np.where(on_full, self._full[idx, mask], np.where(on, self._partial[idx, mask], 0.0))
         theta = row_products(x, st.D1F.T)
-        cons = st.c * np.sign(theta)
+        cons = conservative_moments(st.c, theta)
         x_free = row_products(x, table.Phi.T) + force
         moment = np.zeros((n, nF))
         stuck = np.zeros((n, nF), dtype=bool)
@@ -435,15 +452,90 @@ class ChainCore:
                   "stuck_steps": np.zeros((E, self.nF), dtype=np.int64)}
         moment = np.zeros((E, self.nF))
         for _ in range(check.positive_int("substeps", substeps)):
-            self.applied = command + (self.applied - command) * self._lag if self._lag else command.copy()
+            self.applied[:] = command + (self.applied - command) * self._lag if self._lag else command
             x_new, stuck_new, moment, work = self.step(self.bounds(command))
             energy = self.stored_energy(x_new)
             totals["integral"] += 0.5 * h * (self.energy + energy)
             totals["work"] += work
             totals["moment_mean"] += moment
             totals["stuck_steps"] += stuck_new
-            self.x, self.stuck, self.energy = x_new, stuck_new, energy
+            self.x[:], self.stuck[:], self.energy[:] = x_new, stuck_new, energy
             self.step_count += 1
         totals["moment_mean"] /= substeps
         totals.update(moment=moment, energy=self.energy.copy(), applied=self.applied.copy())
         return totals
+
+
+def kernel_constants(stepper: ChainStepper, lag: float) -> np.ndarray:
+    """The constants of ``_chain_kernel.advance`` (layout in ``_chain_kernel.c``): the model's rows,
+    then every stuck set's tables (all ``2^nF`` of them are built)."""
+    from jointgym.dynamics import _chain_kernel
+
+    model = stepper.model
+    s, m, nF = model.size, model.n, stepper.n_friction
+    width = _chain_kernel.MAX_FRICTION
+    header = np.zeros(_chain_kernel.HEADER)
+    header[:11] = (s, nF, len(model.active), model.params.n_joints, m, len(model.locked), stepper.n_sets,
+                   stepper.h, lag, model.params.r, THETA_VERTEX)
+    passive = np.isin(model.friction, model.passive).astype(float)
+    pk0, pk1 = np.zeros(nF), np.zeros(nF)
+    for pos, j in enumerate(model.friction):
+        if passive[pos]:
+            law = model.params.passive[j]
+            pk0[pos], pk1[pos] = law.k0, law.k1 * law.tan_alpha * model.params.r
+    _, _, P = model.matrices
+    parts = [header, stepper.D1F, stepper.D2F, stepper.c, P, model.D, model.friction.astype(float),
+             model.locked.astype(float), passive, pk0, pk1]
+    for mask in range(stepper.n_sets):
+        t = stepper.tables(mask)
+        nR, nS = len(t.slipping), len(t.stuck)
+        ids = np.zeros(12)
+        ids[:nR], ids[6 : 6 + nS] = t.slipping, t.stuck
+        block = lambda rows, cols, values: _padded(rows, cols, values)  # noqa: E731
+        G = np.zeros(36)
+        G[: nR * nR] = t.G.ravel()
+        parts += [
+            np.array([nR, nS]), ids, t.Phi.T, block(s, width, t.Gamma), G, block(width, width, t.Adisp),
+            block(width, width, t.Adisp_inv), block(width, s, t.hold_x), block(width, width, t.hold_u),
+            block(width, s, t.hold_g),
+        ]
+    return np.ascontiguousarray(np.concatenate([np.ravel(p) for p in parts]), dtype=np.float64)
+
+
+def _padded(rows: int, cols: int, values: np.ndarray) -> np.ndarray:
+    """``values`` in the top-left corner of a zero (rows, cols) array."""
+    out = np.zeros((rows, cols))
+    out[: values.shape[0], : values.shape[1]] = values
+    return out
+
+
+class ChainKernelCore(ChainCore):
+    """:class:`ChainCore` with the solver steps taken by the compiled kernel (``_chain_kernel.c``):
+    the same state, the same results to round-off (the tests hold the two together), much faster."""
+
+    def __init__(self, model: ChainModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
+        from jointgym.dynamics import _chain_kernel
+
+        super().__init__(model, h, n_envs, actuator_tau)
+        if model.size > _chain_kernel.MAX_STATE:
+            raise ValueError(f"the model's state has {model.size} entries; the chain kernel takes at most "
+                             f"{_chain_kernel.MAX_STATE}")
+        self._kernel = _chain_kernel
+        self._consts = kernel_constants(self.stepper, self._lag)
+        self._out = np.zeros((self.n_envs, 2 + 3 * self.nF))
+
+    def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
+        """As :meth:`ChainCore.advance` (same arguments and results)."""
+        command = np.ascontiguousarray(
+            np.maximum(np.broadcast_to(np.asarray(command, dtype=float), (self.n_envs, self.nA)), 0.0))
+        substeps = check.positive_int("substeps", substeps)
+        out = self._out
+        self._kernel.advance(self._consts, self._state, self.stuck, self.step_count, self._forcing, command,
+                             out, substeps)
+        nF = self.nF
+        return {
+            "integral": out[:, 0].copy(), "work": out[:, 1].copy(), "moment": out[:, 2 : 2 + nF].copy(),
+            "moment_mean": out[:, 2 + nF : 2 + 2 * nF] / substeps,
+            "stuck_steps": out[:, 2 + 2 * nF :].astype(np.int64), "energy": self.energy.copy(),
+            "applied": self.applied.copy(),
+        }

@@ -79,7 +79,7 @@ from gymnasium.vector.utils import batch_space
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.chain import ChainModel, ChainParams
-from jointgym.dynamics.chain_step import ChainCore
+from jointgym.dynamics.chain_step import ChainKernelCore, conservative_moments
 from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE, PAPER_PULSE, Pulse
 from jointgym.envs.base import OBS_BOUND, BatchedSingleEnv, BatchedVectorEnv
@@ -292,7 +292,7 @@ class ChainBatch:
         base_kinds = tuple("free" if kind == "passive" else kind for kind in params.kinds)
         self.base_model = ChainModel(params.with_(kinds=base_kinds)) if base_kinds != params.kinds else model
         self._base_A, self._base_Pr, _ = self.base_model.constrained(self.base_model.locked)
-        self.core = ChainCore(model, self.dt / self.substeps, E, actuator_tau=config.actuator_tau)
+        self.core = ChainKernelCore(model, self.dt / self.substeps, E, actuator_tau=config.actuator_tau)
         self.n_active, self.n_friction = len(model.active), len(model.friction)
         self.n_joints = params.n_joints
         self.state_size = s = model.size
@@ -494,8 +494,9 @@ class ChainBatch:
             obs = x / self.obs_scale
         else:
             rd = self.readings
-            joint_moment = self._last_moment[index] + self.model.conservative_gain * np.sign(
-                row_products(x, self.core.stepper.D1F.T))
+            theta = row_products(x, self.core.stepper.D1F.T)
+            cons = conservative_moments(self.model.conservative_gain, theta)
+            joint_moment = self._last_moment[index] + cons
             moment = row_products(joint_moment, rd.Dm.T)
             mean_rows = rd.mean_moment
             moment[:, mean_rows] = row_products(self._mean_moment[index], rd.Dm[mean_rows].T)

@@ -1,0 +1,61 @@
+"""The compiled several-joint kernel (``_chain_kernel.c``) against its numpy reference
+(:class:`~jointgym.dynamics.chain_step.ChainCore`): the same states, flags and results to round-off
+over joint kinds, passive joints, an actuator lag, random pulses and random forces."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jointgym.dynamics.chain import ChainModel, ChainParams
+from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore
+from jointgym.dynamics.joints import PassiveLaw
+
+
+@pytest.mark.parametrize(
+    ("kinds", "tau"),
+    [
+        (("active", "active", "active"), 0.0),
+        (("active", "passive", "locked"), 0.002),
+        (("passive", "active", "free"), 0.0),
+        (("active",), 0.0),
+        (("active", "active", "passive", "active", "locked"), 0.001),
+    ],
+)
+def test_kernel_equals_numpy_reference(kinds: tuple[str, ...], tau: float) -> None:
+    L = (1.0, 1.8, 1.0, 1.8, 1.3, 0.9)[: len(kinds) + 1]
+    law = PassiveLaw(k0=5, k1=1e6, alpha_deg=10)
+    model = ChainModel(ChainParams(L=L, kinds=kinds, n_modes=2, passive=law))
+    E = 12
+    rng = np.random.default_rng(len(kinds))
+    G = model.force_vector(rng.integers(1, len(L) + 1, E), rng.uniform(0.1, 0.9, E))
+    amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
+    numpy_core = ChainCore(model, 1e-4, E, actuator_tau=tau)
+    kernel_core = ChainKernelCore(model, 1e-4, E, actuator_tau=tau)
+    for core in (numpy_core, kernel_core):
+        core.reset(np.arange(E), np.zeros((E, model.size)), G, amp, dur)
+    stuck_seen = 0
+    for _ in range(200):
+        force = rng.uniform(0, 100, (E, numpy_core.nA)) * (rng.uniform(size=(E, 1)) < 0.7)
+        a = numpy_core.advance(force, 10)
+        b = kernel_core.advance(force, 10)
+        np.testing.assert_array_equal(kernel_core.stuck, numpy_core.stuck)
+        scale = np.abs(numpy_core.x).max()
+        assert np.abs(kernel_core.x - numpy_core.x).max() <= 1e-12 * scale
+        for key in ("integral", "work", "energy"):
+            np.testing.assert_allclose(b[key], a[key], rtol=1e-9, atol=1e-12 * np.abs(a[key]).max())
+        np.testing.assert_array_equal(b["stuck_steps"], a["stuck_steps"])
+        np.testing.assert_allclose(b["moment_mean"], a["moment_mean"], rtol=0, atol=1e-10)
+        stuck_seen += int(numpy_core.stuck.sum())
+    assert stuck_seen > 0
+
+
+def test_kernel_refuses_a_bad_buffer() -> None:
+    model = ChainModel()
+    core = ChainKernelCore(model, 1e-4, 2)
+    with pytest.raises(ValueError, match="size"):
+        core._kernel.advance(core._consts, core._state, core.stuck, core.step_count, core._forcing,
+                             np.zeros((3, core.nA)), core._out, 1)
+    with pytest.raises(ValueError, match="header"):
+        core._kernel.advance(core._consts[:-1], core._state, core.stuck, core.step_count, core._forcing,
+                             np.zeros((2, core.nA)), core._out, 1)
