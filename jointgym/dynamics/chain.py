@@ -139,6 +139,9 @@ class ChainParams:
             if name not in known:
                 raise ValueError(f"unknown parameter {name!r}; allowed: {', '.join(sorted(known))}")
         values = {f.name: getattr(self, f.name) for f in fields(self)}
+        for name in ("m", "EI", "n_modes", "mu", "passive"):  # uniform settings follow a new span count
+            if len(set(values[name])) == 1:
+                values[name] = values[name][0]
         values.update(changes)
         return ChainParams(**values)
 

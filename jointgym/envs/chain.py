@@ -500,7 +500,9 @@ class ChainBatch:
             moment = row_products(joint_moment, rd.Dm.T)
             mean_rows = rd.mean_moment
             moment[:, mean_rows] = row_products(self._mean_moment[index], rd.Dm[mean_rows].T)
-            pulse = row_products(self._AG[index], rd.Dg.T) * self._pulse_overlap(index)[:, None]
+            # the pulse's direct term over the last solver step (none at a reset: the readings at rest)
+            overlap = np.where(self.steps[index] > 0, self._pulse_overlap(index), 0.0)
+            pulse = row_products(self._AG[index], rd.Dg.T) * overlap[:, None]
             obs = (row_products(x, rd.C.T) + moment + pulse) / rd.scale
         if self._history is not None:
             d = self._delay

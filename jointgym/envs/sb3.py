@@ -67,7 +67,7 @@ class JointSB3VecEnv(VecEnv):
         if actions.ndim == 1:
             actions = actions[:, None]
         batch = self.batch
-        force = batch.normal_force(actions, (self.num_envs, 1))
+        force = batch.normal_force(actions, self.vector_env._shape)  # (n_envs, entries of the action)
         rng = self.vector_env.np_random
         obs, rewards, dones, info = batch.step(force, rng)
         self.last_info = info
@@ -79,7 +79,7 @@ class JointSB3VecEnv(VecEnv):
             reset_obs, _ = batch.reset(index, rng, None)
             obs[index] = reset_obs
             for k, i in enumerate(index):
-                entry = {key: value[k].item() for key, value in final.items()}
+                entry = {key: value[k].tolist() for key, value in final.items()}  # per-joint entries: lists
                 entry["terminal_observation"] = terminal[k]
                 entry["TimeLimit.truncated"] = True
                 infos[i] = entry

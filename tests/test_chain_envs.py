@@ -1,0 +1,137 @@
+"""The several-joint environments: Gymnasium's checker, the return is -J, the vector and single
+environments agree, bad settings and actions are refused, the SB3 adapter, the Field readings."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import jointgym  # noqa: F401  (registers the ids)
+from jointgym.envs import make_sb3_vec_env
+from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+PULSE = {"beam": 3, "x": 0.4, "amp": 30.0, "dur": 0.008}
+
+
+@pytest.mark.parametrize("env_id", CHAIN_TASK_IDS)
+def test_gymnasium_checker_passes(env_id: str) -> None:
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    assert env.action_space.shape == (3,)
+    assert env.spec.max_episode_steps == 1000
+
+
+def test_return_is_minus_J_and_zero_force_scores_about_one() -> None:
+    env = gym.make("jointgym/BeamChain-v0", T=0.2)
+    rng = np.random.default_rng(0)
+    for forces in (lambda: rng.uniform(0, 200, 3), lambda: np.zeros(3)):
+        _, info = env.reset(seed=1, options={"pulse": PULSE})
+        total, truncated = 0.0, False
+        while not truncated:
+            _, reward, _, truncated, info = env.step(forces().astype(np.float32))
+            total += reward
+        assert total == pytest.approx(-info["J"], rel=1e-12)
+    # with every joint free the pulse's energy stays: J is just under 1 (the pulse's own rise)
+    assert 0.95 < info["J"] < 1.0
+    assert info["energy"] == pytest.approx(info["energy_ref"], rel=1e-9)
+
+
+def test_friction_takes_energy_out() -> None:
+    env = gym.make("jointgym/BeamChain-v0", T=0.3)
+    env.reset(seed=0, options={"pulse": PULSE})
+    for _ in range(300):
+        _, _, _, _, info = env.step(np.full(3, 30.0, dtype=np.float32))
+    assert info["J"] < 0.8
+    assert info["energy"] < 0.5 * info["energy_ref"]
+
+
+def test_vector_env_equals_single_env() -> None:
+    n = 3
+    pulses = [PULSE, {"beam": 1, "x": 0.25, "amp": 25.0, "dur": 0.01},
+              {"beam": 4, "x": 0.7, "amp": -15.0, "dur": 0.004}]
+    venv = gym.make_vec("jointgym/BeamChain-v0", num_envs=n, vectorization_mode="vector_entry_point")
+    obs_v, _ = venv.reset(seed=0, options={"pulse": pulses})
+    rng = np.random.default_rng(2)
+    actions = rng.uniform(0, 100, (50, n, 3)).astype(np.float32)
+    singles = [gym.make("jointgym/BeamChain-v0") for _ in range(n)]
+    obs_s = [env.reset(options={"pulse": p})[0] for env, p in zip(singles, pulses, strict=True)]
+    np.testing.assert_array_equal(obs_v, np.array(obs_s))
+    for action in actions:
+        obs_v, reward_v, _, _, info_v = venv.step(action)
+        for i, env in enumerate(singles):
+            obs, reward, _, _, info = env.step(action[i])
+            np.testing.assert_array_equal(obs_v[i], obs)
+            assert reward_v[i] == reward
+            np.testing.assert_array_equal(info_v["theta"][i], info["theta"])
+
+
+def test_bad_actions_and_settings_are_refused() -> None:
+    env = gym.make("jointgym/BeamChain-v0")
+    env.reset(seed=0)
+    state = env.unwrapped.state
+    for action in (np.zeros(2), np.array([1.0, np.nan, 2.0]), np.zeros((1, 3))):
+        with pytest.raises(ValueError, match="action"):
+            env.step(action)
+    np.testing.assert_array_equal(env.unwrapped.state, state)
+    for kwargs, named in (
+        ({"kinds": ("passive", "locked", "free")}, "active"),
+        ({"spans": (0, 2)}, "spans"),
+        ({"N_max": -1.0}, "N_max"),
+        ({"model_modes": 5}, "model_modes"),
+        ({"mu_range": (0.6, 0.4)}, "mu_range"),
+        ({"L": (1.0, 2.0)}, "kinds must have 1"),
+        ({"colour": "red"}, "unknown settings"),
+    ):
+        with pytest.raises(ValueError, match=named):
+            gym.make("jointgym/BeamChain-v0", **kwargs)
+    with pytest.raises(ValueError, match="beam"):
+        env.reset(options={"pulse": {"beam": 5}})
+
+
+def test_kinds_and_placement_settings_change_the_action() -> None:
+    env = gym.make("jointgym/BeamChain-v0", kinds=("active", "passive", "free"))
+    assert env.action_space.shape == (1,)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([20.0], dtype=np.float32))
+    assert info["stuck"].shape == (2,) and info["theta"].shape == (3,)
+
+
+def test_sb3_adapter_steps_and_resets() -> None:
+    venv = make_sb3_vec_env("jointgym/BeamChain-v0", 4, seed=0, T=0.005)
+    obs = venv.reset()
+    assert obs.shape == (4, 16)
+    for _ in range(5):
+        obs, rewards, dones, infos = venv.step(np.full((4, 3), 20.0, dtype=np.float32))
+    assert dones.all() and infos[0]["TimeLimit.truncated"] and len(infos[0]["theta"]) == 3
+    assert rewards.dtype == np.float32
+
+
+def test_field_readings_and_delay() -> None:
+    env = gym.make("jointgym/BeamChainField-v0")
+    names = env.unwrapped.batch.readings.names
+    assert names[:3] == ("theta:1", "theta_dot:1", "moment:1")
+    assert names[-4:] == ("acc:1", "acc:2", "acc:3", "acc:4")
+    obs, _ = env.reset(seed=0, options={"pulse": PULSE})
+    assert obs.shape == (13,)
+    # one period late: the first step shows the readings at rest, plus noise only
+    first, *_ = env.step(np.full(3, 20.0, dtype=np.float32))
+    assert np.abs(first).max() < 0.15
+    # without noise or delay: theta and the moment reading are the state's and the mean moment's
+    clean = gym.make("jointgym/BeamChainField-v0", obs_noise=0.0, obs_delay=0)
+    clean.reset(seed=0, options={"pulse": PULSE})
+    for _ in range(20):
+        obs, _, _, _, info = clean.step(np.full(3, 20.0, dtype=np.float32))
+    batch = clean.unwrapped.batch
+    scale = batch.readings.scale
+    np.testing.assert_allclose(obs[0] * scale[0], info["theta"][0], rtol=1e-6)
+    np.testing.assert_allclose(obs[2] * scale[2], batch._mean_moment[0, 0], rtol=1e-6)
+    assert clean.unwrapped.nominal_model.model.params.n_modes == (2, 2, 2, 2)
+
+
+def test_mu_is_drawn_per_joint_in_field() -> None:
+    env = gym.make("jointgym/BeamChainField-v0")
+    _, info = env.reset(seed=3)
+    assert info["mu"].shape == (3,) and len(set(info["mu"].tolist())) == 3
+    assert np.all((info["mu"] >= 0.35) & (info["mu"] <= 0.65))
