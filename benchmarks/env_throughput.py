@@ -8,7 +8,10 @@
   autoreset included;
 * the SB3 adapter ``make_sb3_vec_env`` with the same number of environments;
 * the realistic tasks' vector environments (``TwoBeamSensors-v0``: 3 modes per beam,
-  ``TwoBeamField-v0``: 5 modes, lag, delay; target for Field: above 0.5 M steps/s).
+  ``TwoBeamField-v0``: 5 modes, lag, delay; target for Field: above 0.5 M steps/s);
+* the several-joint tasks' vector environments (``BeamChain-v0``: 4 spans, 3 active joints, 2 modes
+  per span, target above 3e5 steps/s at 1024 environments; ``BeamChainField-v0``: 3 modes per span,
+  lag, delay, noise), with actions of three normal forces; ``--chain`` measures only these.
 
 TwoBeam-v0 runs with its defaults (one mode per beam, ``substeps = 10``). Actions are drawn in
 advance (uniform in the action space, or ``--policy constant`` for a held 25 N), so the figures
@@ -16,7 +19,7 @@ are the environments' cost alone. The environments are measured in turns, ``--ro
 each round gives a ratio of TwoBeam to CartPole measured seconds apart, and the script prints
 the median and range of those ratios (and the best round's rate of each environment).
 
-Run: ``.venv/bin/python benchmarks/env_throughput.py [--envs 1024] [--seconds 0.5] [--rounds 7]``.
+Run: ``.venv/bin/python benchmarks/env_throughput.py [--envs 1024] [--seconds 0.5] [--rounds 7] [--chain]``.
 """
 
 from __future__ import annotations
@@ -86,13 +89,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=0.5, help="time per measurement [s]")
     parser.add_argument("--rounds", type=int, default=7, help="measurements per environment")
     parser.add_argument("--policy", choices=["random", "constant"], default="random")
+    parser.add_argument("--chain", action="store_true", help="only the several-joint tasks (and CartPole)")
     args = parser.parse_args(argv)
     n = args.envs
     rng = np.random.default_rng(0)
     if args.policy == "random":
         beam_single = rng.uniform(0.0, 500.0, (4000, 1)).astype(np.float32)
         beam_vector = rng.uniform(0.0, 500.0, (200, n, 1)).astype(np.float32)
+        chain_vector = rng.uniform(0.0, 500.0, (200, n, 3)).astype(np.float32)
     else:
+        chain_vector = np.full((1, n, 3), 25.0, dtype=np.float32)
         beam_single = np.full((1, 1), 25.0, dtype=np.float32)
         beam_vector = np.full((1, n, 1), 25.0, dtype=np.float32)
     cart_single = rng.integers(0, 2, 4000)
@@ -105,6 +111,8 @@ def main(argv: list[str] | None = None) -> int:
         f"TwoBeam SB3 adapter ({n})": sb3(n, beam_vector),
         f"TwoBeamSensors-v0 ({n})": vector("jointgym/TwoBeamSensors-v0", n, beam_vector),
         f"TwoBeamField-v0 ({n})": vector("jointgym/TwoBeamField-v0", n, beam_vector),
+        f"BeamChain-v0 ({n})": vector("jointgym/BeamChain-v0", n, chain_vector),
+        f"BeamChainField-v0 ({n})": vector("jointgym/BeamChainField-v0", n, chain_vector),
     }
     pairs = {
         "single env ratio TwoBeam-v0 / CartPole-v1:": ("TwoBeam-v0 (make)", "CartPole-v1 (make)", 0.7),
@@ -116,7 +124,12 @@ def main(argv: list[str] | None = None) -> int:
             f"TwoBeamSensors-v0 ({n})", f"CartPoleVectorEnv ({n})", None
         ),
         "TwoBeamField-v0 / CartPoleVectorEnv:": (f"TwoBeamField-v0 ({n})", f"CartPoleVectorEnv ({n})", None),
+        "BeamChain-v0 / CartPoleVectorEnv:": (f"BeamChain-v0 ({n})", f"CartPoleVectorEnv ({n})", None),
     }
+    if args.chain:
+        keep = [name for name in runs if "Chain" in name or name.startswith("CartPoleVector")]
+        runs = {name: runs[name] for name in keep}
+        pairs = {label: pair for label, pair in pairs.items() if pair[0] in runs and pair[1] in runs}
     best = {name: 0.0 for name in runs}
     ratios: dict[str, list[float]] = {label: [] for label in pairs}
     for _ in range(args.rounds):
@@ -134,6 +147,9 @@ def main(argv: list[str] | None = None) -> int:
         goal = f" (target >= {target:g})" if target is not None else ""
         spread = f"range {values.min():.2f}-{values.max():.2f}"
         print(f"  {label:56s} median {np.median(values):.2f}, {spread}{goal}")
+    chain = f"BeamChain-v0 ({n})"
+    if chain in best:
+        print(f"  {chain}: best round {best[chain]:,.0f} env steps/s (target >= 300,000 at 1024 envs)")
     return 0
 
 
