@@ -1,0 +1,58 @@
+"""The chain controllers: the paper's law at each joint from its own slip, the clipped LQR only
+where its moment dissipates, and what each does to J on the same pulses."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import jointgym  # noqa: F401
+from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy
+from jointgym.dynamics.joints import ActiveLaw
+from jointgym.evaluation.chain import chain_scores, placements
+
+
+def test_paper_law_reads_each_joints_own_slip() -> None:
+    env = gym.make("jointgym/BeamChain-v0")
+    policy = ChainLawPolicy(ActiveLaw(K0=1.0, K1=10.0, K2=6000.0))
+    policy.bind(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        obs, _, _, _, info = env.step(np.full(3, 5.0, dtype=np.float32))
+    force, _ = policy.predict(obs)
+    r = env.unwrapped.batch.params.r
+    expected = 1.0 + 10.0 * r * np.abs(info["theta"]) + 6000.0 * r * np.abs(info["theta_dot"])
+    np.testing.assert_allclose(force, expected, rtol=1e-5)
+
+
+def test_clipped_lqr_presses_only_where_its_moment_dissipates() -> None:
+    env = gym.make("jointgym/BeamChain-v0")
+    policy = ChainClippedLQR()
+    policy.bind(env)
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(200, env.unwrapped.batch.state_size)) * 0.01
+    force, _ = policy.predict(x / policy.obs_scale)
+    desired = -(x @ policy.gain.T)
+    theta_dot = x @ policy.model.D2.T
+    pressing = force > 0
+    assert pressing.any() and (~pressing).any()
+    assert np.all(desired[pressing] * theta_dot[pressing] > 0)
+    with pytest.raises(ValueError, match="locked"):
+        ChainClippedLQR().bind(gym.make("jointgym/BeamChain-v0", kinds=("active", "locked", "active")))
+
+
+def test_friction_laws_beat_a_free_structure_and_lqr_beats_the_paper_law() -> None:
+    """Same 16 pulses for each: a free structure keeps J near 1; the paper's law takes most energy
+    out; the centralised clipped LQR (an oracle reading the full state) takes out more."""
+    J = {name: chain_scores(policy, 16, seed=4).mean() for name, policy in (
+        ("free", ChainConstantPolicy(0.0)), ("paper", ChainLawPolicy()), ("lqr", ChainClippedLQR()))}
+    assert J["free"] > 0.95
+    assert J["paper"] < 0.3
+    assert J["lqr"] < J["paper"]
+
+
+def test_placements_enumerate_13() -> None:
+    kinds = placements(3)
+    assert len(kinds) == len(set(kinds)) == 13
+    assert all(k.count("active") >= 1 for k in kinds)
