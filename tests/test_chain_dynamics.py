@@ -144,11 +144,11 @@ def three_span_exact():
 
 
 def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
-    """Both joints stick and slip several times (events of the reference); the fixed-step error
+    """Joint 1 reverses and joint 2 sticks and slips several times (events of the reference); the error
     over 0.1 s, as the step halves four times, falls at an order near one (least squares)."""
     model, G, force, exact = three_span_exact
     kinds = {(kind, joint) for _, kind, joint in exact.events}
-    assert {("stick", 0), ("slip", 0), ("slip", 1)} <= kinds
+    assert {("reverse", 0), ("stick", 1), ("slip", 1)} <= kinds  # joint 1 reverses; joint 2 sticks, slips
     times = np.arange(1, 101) * 1e-3
     reference = exact.states(times)
     steps = np.array([2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5])

@@ -55,8 +55,10 @@ class Phase:
 
 @dataclass
 class ExactChain:
-    """The phases of a run and its events ``(t, kind, joint)`` (``kind`` ``"stick"``, ``"slip"``
-    or ``"pulse"``; ``joint`` the friction-joint position)."""
+    """The phases of a run and its events ``(t, kind, joint)``: ``kind`` ``"stick"`` (a joint's rate
+    reached 0 and it stays), ``"slip"`` (a stuck joint breaks away), ``"reverse"`` (a rate reached 0
+    and the joint slips back at once) or ``"pulse"`` (its end); ``joint`` the friction-joint position
+    (-1 for the pulse)."""
 
     phases: list[Phase]
     events: list[tuple[float, str, int]] = field(default_factory=list)
@@ -144,11 +146,15 @@ def simulate_chain_exact(
             a = D2F[Z] @ accel
             G_acc = -(D2F[Z] @ B_Z)
             M, interior = box_lcp(G_acc, a[None], bound[Z][None])
+            was_stuck = stuck
             stuck = {int(j) for j, inside in zip(Z, interior[0], strict=True) if inside}
             for j, m in zip(Z, M[0], strict=True):
-                if int(j) not in stuck:
+                if int(j) in stuck and int(j) not in was_stuck:
+                    result.events.append((t, "stick", int(j)))
+                elif int(j) not in stuck:  # a breakaway, or a reversal of a joint whose rate reached 0
+                    reverses = int(j) not in was_stuck and sigma[j] != 0.0 and np.sign(m) != sigma[j]
                     sigma[j] = np.sign(m)
-                    result.events.append((t, "slip", int(j)))
+                    result.events.append((t, "reverse" if reverses else "slip", int(j)))
         S = np.array(sorted(stuck), dtype=np.int64)
         R = np.array([j for j in range(len(model.friction)) if j not in stuck], dtype=np.int64)
         joints = np.concatenate([model.locked, model.friction[S]]).astype(np.int64)
@@ -191,7 +197,6 @@ def simulate_chain_exact(
                 if root <= t_event + 1e-15:
                     if col < n_slip:
                         at_rest.add(int(slipping[col]))
-                        result.events.append((t_event, "stick", int(slipping[col])))
                     else:  # a holding moment reached its bound: that joint slips its way
                         j = int(S[(col - n_slip) % n_stuck])
                         stuck.discard(j)

@@ -1,0 +1,47 @@
+"""Convergence of the several-joint fixed-step solver to the event-driven reference (issue 21).
+
+Three spans (1.0, 1.8, 1.2 m), two active joints at constant normal forces (20 N and 8 N), two modes
+per span, the paper's pulse on span 1 at 0.3 of its length; both joints stick and slip several
+times in the 0.1 s. The error is the largest state difference on the 1 ms grid over the largest
+state entry of the reference; the order is the least-squares slope of log error against log h.
+
+Run: ``.venv/bin/python benchmarks/chain_convergence.py``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jointgym.dynamics.chain import ChainModel, ChainParams
+from jointgym.dynamics.chain_event import simulate_chain_exact
+from jointgym.dynamics.chain_step import ChainKernelCore
+
+STEPS = (2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
+
+
+def main() -> int:
+    model = ChainModel(ChainParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "active")))
+    G = model.force_vector(1, 0.3)[0]
+    force = np.array([20.0, 8.0])
+    exact = simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
+    events = [(round(t, 5), kind, joint + 1) for t, kind, joint in exact.events if kind != "pulse"]
+    print(f"reference: {len(exact.phases)} phases; events (t [s], kind, joint): {events}")
+    times = np.arange(1, 101) * 1e-3
+    reference = exact.states(times)
+    errors = []
+    for h in STEPS:
+        core = ChainKernelCore(model, h, 1)
+        core.reset([0], np.zeros((1, model.size)), G[None], 25.0, 0.01)
+        states = []
+        for _ in times:
+            core.advance(force[None], int(round(1e-3 / h)))
+            states.append(core.x[0].copy())
+        errors.append(np.abs(np.array(states) - reference).max() / np.abs(reference).max())
+        print(f"h = {h:.3e} s: relative error {errors[-1]:.3e}")
+    order = np.polyfit(np.log(STEPS), np.log(errors), 1)[0]
+    print(f"least-squares order: {order:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
