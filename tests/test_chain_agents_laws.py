@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import jointgym  # noqa: F401
-from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy
+from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy, ChainReadingLawPolicy
 from jointgym.dynamics.joints import ActiveLaw
 from jointgym.evaluation.chain import chain_scores, placements
 
@@ -56,3 +56,25 @@ def test_placements_enumerate_13() -> None:
     kinds = placements(3)
     assert len(kinds) == len(set(kinds)) == 13
     assert all(k.count("active") >= 1 for k in kinds)
+
+
+def test_reading_law_equals_the_state_law_and_reads_the_field_encoders() -> None:
+    env = gym.make("jointgym/BeamChain-v0")
+    by_state, by_reading = ChainLawPolicy(), ChainReadingLawPolicy()
+    by_state.bind(env)
+    by_reading.bind(env)
+    obs, _ = env.reset(seed=2)
+    for _ in range(30):
+        obs, *_ = env.step(np.full(3, 10.0, dtype=np.float32))
+    np.testing.assert_allclose(by_reading.predict(obs)[0], by_state.predict(obs)[0], rtol=1e-5)
+    field = gym.make("jointgym/BeamChainField-v0", obs_noise=0.0, obs_delay=0)
+    law = ChainReadingLawPolicy()
+    law.bind(field)
+    obs, _ = field.reset(seed=2)
+    for _ in range(30):
+        obs, _, _, _, info = field.step(np.full(3, 10.0, dtype=np.float32))
+    r = field.unwrapped.batch.params.r
+    np.testing.assert_allclose(law.predict(obs)[0], 6000.0 * r * np.abs(info["theta_dot"]), rtol=1e-5)
+    oracle = ChainLawPolicy()
+    oracle.bind(field)
+    assert oracle.oracle

@@ -26,6 +26,8 @@ class ChainStatePolicy:
     env_kwargs: dict[str, Any] = {}
 
     def __init__(self) -> None:
+        self.oracle = False
+        self._batch: Any = None
         self.model: ChainModel | None = None
         self.obs_scale: np.ndarray | None = None
         self.mu = np.zeros(0)
@@ -33,11 +35,12 @@ class ChainStatePolicy:
 
     def bind(self, env: Any) -> None:
         """Take the model, the observation scales, ``N_max`` and the nominal ``mu`` of ``env`` (a
-        chain environment, single or vector, with ``obs="full"``)."""
+        chain environment, single or vector). With ``obs="sensors"`` the law is an **oracle**
+        (``oracle`` True): it reads the plant's true state through the environment, which no
+        realisable controller can."""
         batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
-        if batch.obs_mode != "full":
-            raise ValueError(f"{type(self).__name__} reads the modal state: obs must be 'full', got "
-                             f"{batch.obs_mode!r}")
+        self.oracle = batch.obs_mode != "full"
+        self._batch = batch if self.oracle else None
         self.model = batch.model
         self.obs_scale = np.asarray(batch.obs_scale, dtype=float)
         self.N_max = float(batch.N_max)
@@ -55,7 +58,10 @@ class ChainStatePolicy:
         if self.obs_scale is None:
             raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
         single = np.ndim(observation) == 1
-        x = np.atleast_2d(np.asarray(observation, dtype=float)) * self.obs_scale
+        if self.oracle:  # the oracle channel: the plant's true state, not the observation
+            x = self._batch.core.x.copy()
+        else:
+            x = np.atleast_2d(np.asarray(observation, dtype=float)) * self.obs_scale
         force = np.clip(self.normal_forces(x), 0.0, self.N_max).astype(np.float32)
         return (force[0] if single else force), None
 
@@ -126,3 +132,60 @@ class ChainConstantPolicy(ChainStatePolicy):
 
     def normal_forces(self, x: np.ndarray) -> np.ndarray:
         return np.full((len(x), len(self.model.active)), self.force)
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """The force at every active joint, whatever the observation (it reads nothing: no oracle)."""
+        if self.model is None:
+            raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
+        self.oracle = False
+        force = np.clip(self.normal_forces(np.atleast_2d(observation)), 0.0, self.N_max).astype(np.float32)
+        return (force[0] if np.ndim(observation) == 1 else force), None
+
+
+class ChainReadingLawPolicy:
+    """The paper's law at every active joint from that joint's own encoder readings (``theta:j``,
+    ``theta_dot:j`` of ``obs="sensors"``, noisy and late where the task's are; on ``obs="full"``
+    from the state): ``N_j = K0 + K1 r |theta_j| + K2 r |theta_dot_j|``. Realisable and collocated.
+
+    :param law: the gains (default the paper's Fig. 11 law)
+    """
+
+    env_kwargs: dict[str, Any] = {}
+
+    def __init__(self, law: ActiveLaw = PAPER_ACTIVE_LAW) -> None:
+        if not isinstance(law, ActiveLaw):
+            raise ValueError(f"law must be an ActiveLaw, got {type(law).__name__}")
+        self.law = law
+        self._theta: np.ndarray | None = None  # (n_obs, nA): theta of each active joint from an observation
+        self._rate: np.ndarray | None = None
+        self.r = 0.0
+        self.N_max = np.inf
+
+    def bind(self, env: Any) -> None:
+        batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
+        model = batch.model
+        self.r, self.N_max = model.params.r, float(batch.N_max)
+        n_obs, nA = batch.obs_size, len(model.active)
+        self._theta, self._rate = np.zeros((n_obs, nA)), np.zeros((n_obs, nA))
+        if batch.obs_mode == "full":
+            self._theta[:] = (model.D1[model.active] * batch.obs_scale).T
+            self._rate[:] = (model.D2[model.active] * batch.obs_scale).T
+            return
+        names, scale = batch.readings.names, batch.readings.scale
+        for col, j in enumerate(model.active):
+            for rows, kind in ((self._theta, "theta"), (self._rate, "theta_dot")):
+                name = f"{kind}:{j + 1}"
+                if name not in names:
+                    raise ValueError(f"{type(self).__name__} reads {name}; the task's readings are {names}")
+                rows[names.index(name), col] = scale[names.index(name)]
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        if self._theta is None:
+            raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
+        single = np.ndim(observation) == 1
+        obs = np.atleast_2d(np.asarray(observation, dtype=float))
+        force = self.law.normal_force(obs @ self._theta, obs @ self._rate, self.r)
+        force = np.clip(force, 0.0, self.N_max).astype(np.float32)
+        return (force[0] if single else force), None

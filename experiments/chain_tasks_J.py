@@ -1,0 +1,39 @@
+"""``J`` of the chain controllers on ``jointgym/BeamChain-v0`` and ``jointgym/BeamChainField-v0``
+(issue 21), over the same 64 pulses of each task (``reset(seed=0)``): no force, the paper's law at
+each joint from its own encoder readings (realisable), the same law on the plant's true state and
+the centralised clipped LQR (``R = 1e-4``, the one-joint default; designed on the plant's model with
+the nominal ``mu``). On the Field task the last two read the true state: oracles, not realisable.
+
+Run: ``.venv/bin/python experiments/chain_tasks_J.py [--episodes 64]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy, ChainReadingLawPolicy
+from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+from jointgym.evaluation.chain import chain_scores
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=int, default=64)
+    args = parser.parse_args(argv)
+    print("| task | controller | oracle | J mean | J median |")
+    print("|---|---|---|---:|---:|")
+    for task in CHAIN_TASK_IDS:
+        for name, policy in (("zero force", ChainConstantPolicy(0.0)),
+                             ("paper law, own readings", ChainReadingLawPolicy()),
+                             ("paper law, true state", ChainLawPolicy()),
+                             ("clipped LQR, true state", ChainClippedLQR())):
+            J = chain_scores(policy, args.episodes, seed=0, task=task)
+            oracle = "yes" if getattr(policy, "oracle", False) else "no"
+            print(f"| {task} | {name} | {oracle} | {J.mean():.4f} | {np.median(J):.4f} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
