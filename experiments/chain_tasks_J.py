@@ -4,7 +4,10 @@ each joint from its own encoder readings (realisable), the same law on the plant
 the centralised clipped LQR (``R = 1e-4``, the one-joint default; designed on the plant's model with
 the nominal ``mu``). On the Field task the last two read the true state: oracles, not realisable.
 
-Run: ``.venv/bin/python experiments/chain_tasks_J.py [--episodes 64]``.
+``--field-ablation`` also runs the two true-state laws on the Field task without the actuator lag,
+without the ``mu`` spread, and without both.
+
+Run: ``.venv/bin/python experiments/chain_tasks_J.py [--episodes 64] [--field-ablation]``.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from jointgym.evaluation.chain import chain_scores
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=64)
+    parser.add_argument("--field-ablation", action="store_true")
     args = parser.parse_args(argv)
     print("| task | controller | oracle | J mean | J median |")
     print("|---|---|---|---:|---:|")
@@ -32,6 +36,15 @@ def main(argv: list[str] | None = None) -> int:
             J = chain_scores(policy, args.episodes, seed=0, task=task)
             oracle = "yes" if getattr(policy, "oracle", False) else "no"
             print(f"| {task} | {name} | {oracle} | {J.mean():.4f} | {np.median(J):.4f} |", flush=True)
+    if args.field_ablation:
+        print("\n| BeamChainField-v0 with | paper law, true state | clipped LQR, true state |")
+        print("|---|---:|---:|")
+        for label, changes in (("the task's settings", {}), ("no actuator lag", {"actuator_tau": 0.0}),
+                               ("no mu spread", {"mu_range": None}),
+                               ("neither", {"actuator_tau": 0.0, "mu_range": None})):
+            law, lqr = (chain_scores(policy, args.episodes, seed=0, task="jointgym/BeamChainField-v0",
+                                     **changes).mean() for policy in (ChainLawPolicy(), ChainClippedLQR()))
+            print(f"| {label} | {law:.4f} | {lqr:.4f} |", flush=True)
     return 0
 
 
