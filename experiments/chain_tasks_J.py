@@ -2,7 +2,9 @@
 (issue 21), over the same 64 pulses of each task (``reset(seed=0)``): no force, the paper's law at
 each joint from its own encoder readings (realisable), the same law on the plant's true state and
 the centralised clipped LQR (``R = 1e-4``, the one-joint default; designed on the plant's model with
-the nominal ``mu``). On the Field task the last two read the true state: oracles, not realisable.
+the nominal ``mu``); on the Field task also the clipped LQG on the readings (a Kalman filter on the
+2-mode nominal model, delay and lag compensated; :mod:`jointgym.agents.chain_lqg`). On the Field task
+the true-state laws are oracles, not realisable.
 
 ``--field-ablation`` also runs the two true-state laws on the Field task without the actuator lag,
 without the ``mu`` spread, and without both.
@@ -17,6 +19,7 @@ import argparse
 import numpy as np
 
 from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy, ChainReadingLawPolicy
+from jointgym.agents.chain_lqg import ChainClippedLQG
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.evaluation.chain import chain_scores
 
@@ -32,7 +35,8 @@ def main(argv: list[str] | None = None) -> int:
         for name, policy in (("zero force", ChainConstantPolicy(0.0)),
                              ("paper law, own readings", ChainReadingLawPolicy()),
                              ("paper law, true state", ChainLawPolicy()),
-                             ("clipped LQR, true state", ChainClippedLQR())):
+                             ("clipped LQR, true state", ChainClippedLQR()),
+                             *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
             J = chain_scores(policy, args.episodes, seed=0, task=task)
             oracle = "yes" if getattr(policy, "oracle", False) else "no"
             print(f"| {task} | {name} | {oracle} | {J.mean():.4f} | {np.median(J):.4f} |", flush=True)

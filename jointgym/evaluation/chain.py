@@ -16,8 +16,9 @@ from jointgym.dynamics import validation as check
 
 def chain_scores(policy: Any, n_episodes: int = 32, seed: int = 0, task: str = "jointgym/BeamChain-v0",
                  **settings: Any) -> np.ndarray:
-    """``J`` of ``policy`` (``bind`` / ``predict``) on ``n_episodes`` episodes of ``task`` whose
-    pulses are drawn from ``reset(seed=seed)`` of one native vector environment, (n_episodes,)."""
+    """``J`` of ``policy`` (``bind`` / ``predict(obs, state, episode_start)``, recurrent or not) on
+    ``n_episodes`` episodes of ``task`` whose pulses are drawn from ``reset(seed=seed)`` of one native
+    vector environment, (n_episodes,)."""
     n = check.positive_int("n_episodes", n_episodes)
     env = gym.make_vec(task, num_envs=n, vectorization_mode="vector_entry_point",
                        autoreset_mode=AutoresetMode.DISABLED, **settings)
@@ -25,8 +26,10 @@ def chain_scores(policy: Any, n_episodes: int = 32, seed: int = 0, task: str = "
     obs, _ = env.reset(seed=seed)
     truncated = np.zeros(n, dtype=bool)
     info: dict[str, np.ndarray] = {}
+    state, start = None, np.ones(n, dtype=bool)  # a recurrent policy's state (a filter), as SB3's
     while not truncated.all():
-        action, _ = policy.predict(obs)
+        action, state = policy.predict(obs, state, start)
+        start = np.zeros(n, dtype=bool)
         obs, _, _, truncated, info = env.step(action)
     env.close()
     return np.asarray(info["J"], dtype=float)

@@ -1,0 +1,47 @@
+"""Clipped-LQG on the chain's readings: the filter converges to the plant's state on ideal
+readings, the controller comes near the true-state clipped LQR there, and bad uses are refused."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import jointgym  # noqa: F401
+from jointgym.agents.chain import ChainClippedLQR
+from jointgym.agents.chain_lqg import ChainClippedLQG
+from jointgym.evaluation.chain import chain_scores
+
+#: readings without noise, delay or lag, the nominal model the plant (3 modes, mu and zeta known)
+IDEAL = {"obs_noise": 0.0, "obs_delay": 0, "actuator_tau": 0.0, "model_modes": 3, "mu_range": None,
+         "zeta": 0.0}
+PAPER = {"beam": 1, "x": 0.25, "amp": 25.0, "dur": 0.01}
+
+
+def test_filter_converges_on_ideal_readings_without_friction() -> None:
+    env = gym.make("jointgym/BeamChainField-v0", **IDEAL)
+    policy = ChainClippedLQG()
+    policy.bind(env)
+    obs, _ = env.reset(seed=0, options={"pulse": PAPER})
+    state, start, errors = None, np.array([True]), []
+    for _ in range(300):
+        x = env.unwrapped.state  # the state the readings describe (no delay)
+        _, state = policy.predict(obs[None], state, start)
+        start = np.array([False])
+        errors.append(np.abs(state["x"][0] - x).max() / np.abs(x).max())
+        obs, *_ = env.step(np.zeros(3, dtype=np.float32))
+    assert errors[1] > 1.0  # the pulse is unknown to the filter at first
+    assert max(errors[-50:]) < 0.01
+
+
+def test_lqg_on_ideal_readings_comes_near_the_true_state_lqr() -> None:
+    lqg = chain_scores(ChainClippedLQG(), 32, seed=0, task="jointgym/BeamChainField-v0", **IDEAL).mean()
+    lqr = chain_scores(ChainClippedLQR(), 32, seed=0, task="jointgym/BeamChainField-v0", **IDEAL).mean()
+    assert lqr < lqg < 1.3 * lqr
+
+
+def test_lqg_refuses_a_state_task_and_bad_settings() -> None:
+    with pytest.raises(ValueError, match="readings"):
+        ChainClippedLQG().bind(gym.make("jointgym/BeamChain-v0"))
+    with pytest.raises(ValueError, match="compensate"):
+        ChainClippedLQG(compensate="magic")
