@@ -5,6 +5,9 @@ per span, the paper's pulse on span 1 at 0.3 of its length; both joints stick an
 times in the 0.1 s. The error is the largest state difference on the 1 ms grid over the largest
 state entry of the reference; the order is the least-squares slope of log error against log h.
 
+A second case replaces joint 2 by a steep passive joint (``k1 = 1e6 N/m``, ``alpha = 10 deg``,
+``k0 = 0``) with joint 1 at 10 N.
+
 Run: ``.venv/bin/python benchmarks/chain_convergence.py``.
 """
 
@@ -15,14 +18,13 @@ import numpy as np
 from jointgym.dynamics.chain import ChainModel, ChainParams
 from jointgym.dynamics.chain_event import simulate_chain_exact
 from jointgym.dynamics.chain_step import ChainKernelCore
+from jointgym.dynamics.joints import PassiveLaw
 
 STEPS = (2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
 
 
-def main() -> int:
-    model = ChainModel(ChainParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "active")))
+def measure(model: ChainModel, force: np.ndarray) -> None:
     G = model.force_vector(1, 0.3)[0]
-    force = np.array([20.0, 8.0])
     exact = simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
     events = [(round(t, 5), kind, joint + 1) for t, kind, joint in exact.events if kind != "pulse"]
     print(f"reference: {len(exact.phases)} phases; events (t [s], kind, joint): {events}")
@@ -40,6 +42,16 @@ def main() -> int:
         print(f"h = {h:.3e} s: relative error {errors[-1]:.3e}")
     order = np.polyfit(np.log(STEPS), np.log(errors), 1)[0]
     print(f"least-squares order: {order:.2f}")
+
+
+def main() -> int:
+    spans = (1.0, 1.8, 1.2)
+    print("two active joints, 20 N and 8 N")
+    measure(ChainModel(ChainParams(L=spans, n_modes=2, kinds=("active", "active"))), np.array([20.0, 8.0]))
+    print("an active joint at 10 N and a steep passive joint")
+    law = PassiveLaw(k0=0.0, k1=1_000_000.0, alpha_deg=10.0)
+    measure(ChainModel(ChainParams(L=spans, n_modes=2, kinds=("active", "passive"), passive=law)),
+            np.array([10.0]))
     return 0
 
 

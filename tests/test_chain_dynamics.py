@@ -166,6 +166,34 @@ def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
     assert errors[-1] < 5e-4
 
 
+def test_fixed_step_converges_with_a_steep_passive_joint() -> None:
+    """An active joint (10 N) and a steep passive joint (``k1 = 1e6 N/m``, ``alpha = 10 deg``,
+    ``k0 = 0``: its normal force follows ``|theta|``): the passive joint sticks, breaks away, reverses
+    and crosses ``theta = 0`` in the reference; the fixed-step error falls as the step halves."""
+    law = PassiveLaw(k0=0.0, k1=1_000_000.0, alpha_deg=10.0)
+    model = ChainModel(ChainParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "passive"), passive=law))
+    G = model.force_vector(1, 0.3)[0]
+    force = np.array([10.0])
+    exact = simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
+    kinds = {(kind, joint) for _, kind, joint in exact.events}
+    assert {("stick", 1), ("slip", 1), ("reverse", 1), ("zero", 1)} <= kinds
+    times = np.arange(1, 101) * 1e-3
+    reference = exact.states(times)
+    steps = np.array([2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5])
+    errors = []
+    for h in steps:
+        core = ChainCore(model, h, 1)
+        core.reset([0], np.zeros((1, model.size)), G[None], 25.0, 0.01)
+        states = []
+        for _ in times:
+            core.advance(force[None], int(round(1e-3 / h)))
+            states.append(core.x[0].copy())
+        errors.append(np.abs(np.array(states) - reference).max() / np.abs(reference).max())
+    assert np.all(np.diff(errors) < 0)
+    order = np.polyfit(np.log(steps), np.log(errors), 1)[0]
+    assert 0.6 <= order <= 1.6, (order, errors)
+
+
 def test_event_reference_matches_two_beam_event_solver() -> None:
     """For two spans the several-joint reference agrees with the two-beam event-driven solver."""
     from jointgym.dynamics import ActiveLaw, simulate_exact

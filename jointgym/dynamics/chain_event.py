@@ -15,8 +15,8 @@ decide together which stick: the acceleration-level box LCP ``theta_ddot_Z = a -
 ``|M_j| <= mu_j r N_j`` (:func:`~jointgym.dynamics.chain_step.box_lcp`), whose interior joints
 stick and whose joints at a bound slip in the direction of their moment (docs/design.md, "Checks").
 
-Passive joints are not covered here (their normal force follows ``theta``); the fixed-step solver
-is checked on them by the two-beam comparison and the passivity property.
+Passive joints (Eqs. 6-7) are covered: between crossings of ``theta_j = 0`` their moment is affine
+in the state, so every phase stays linear and exact.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from scipy.optimize import brentq
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.chain import ChainModel
-from jointgym.dynamics.chain_step import box_lcp
+from jointgym.dynamics.chain_step import THETA_VERTEX, box_lcp
 from jointgym.dynamics.fixed_step import _phi_psi
 
 #: a slip rate below this fraction of the state's rate scale counts as at rest at an event
@@ -109,11 +109,14 @@ def simulate_chain_exact(
     """The exact response over ``[0, T]`` [s] with constant normal forces ``normal_force`` (nA,) [N]
     on the active joints, from ``x0`` (s,) (default rest), with the pulse ``amp G`` on ``[0, dur)``.
 
+    Passive joints (Eqs. 6-7): while one slips with ``Sgn(theta_j) = s_j`` fixed, its moment
+    ``c_j s_j + sigma_j mu_j r (k0_j + k1_j tan(alpha_j) r s_j theta_j)`` is affine in the state, so a
+    phase stays linear; ``theta_j`` reaching 0 ends the phase (event ``"zero"``). A joint at
+    ``theta_j = 0`` (the vertex) has no conservative moment, as in the fixed-step solver.
+
     :param sample: spacing of the grid events are searched on [s]; an event pair closer than that
         (a rate touching zero and leaving again within it) can be missed
     """
-    if len(model.passive):
-        raise ValueError("simulate_chain_exact covers active, locked and free joints (kinds: no 'passive')")
     T = check.positive("T", T)
     s = model.size
     x = np.zeros(s) if x0 is None else check.finite_array("x0", x0, (s,)).copy()
@@ -122,53 +125,89 @@ def simulate_chain_exact(
     if np.any(force < 0.0):
         raise ValueError("normal_force must be >= 0 [N]")
     p = model.params
-    mu = np.array(p.mu)[model.friction]
-    bound = mu * p.r * force
-    tracked = np.flatnonzero(bound > 0.0)  # joints without a bound never stick
+    nF = len(model.friction)
+    mu_r = np.array(p.mu)[model.friction] * p.r
+    passive = np.isin(model.friction, model.passive)
+    # normal force of each friction joint: N = k0 + k1t |theta| (active: k0 the force, k1t = 0)
+    k0, k1t = np.zeros(nF), np.zeros(nF)
+    k0[: len(model.active)] = force
+    for pos in np.flatnonzero(passive):
+        law = p.passive[model.friction[pos]]
+        k0[pos], k1t[pos] = law.k0, law.k1 * law.tan_alpha * p.r
+    c = model.conservative_gain
+    tracked = np.flatnonzero((k0 > 0.0) | (k1t > 0.0))  # joints that never press never stick
     A, B, _ = model.matrices
-    D2F = model.D2[model.friction]
+    D1F, D2F = model.D1[model.friction], model.D2[model.friction]
     A_L, Pr_L, _ = model.constrained(model.locked)
     result = ExactChain([])
     t = 0.0
     stuck: set[int] = set()
     sigma = np.sign(D2F @ x)  # the slip direction of each joint
+
+    def signs(x: np.ndarray) -> np.ndarray:
+        """``Sgn(theta_j)``, 0 at the vertex (as ``chain_step.conservative_moments``)."""
+        theta = D1F @ x
+        return np.where(np.abs(theta) > THETA_VERTEX, np.sign(theta), 0.0)
+
+    def moment_map(joints: np.ndarray, sign: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``u = u0 + U1 x`` of slipping joints ``joints`` (their moments, conservative included)."""
+        u0 = c[joints] * sign[joints] + sigma[joints] * mu_r[joints] * k0[joints]
+        U1 = (sigma[joints] * mu_r[joints] * k1t[joints] * sign[joints])[:, None] * D1F[joints]
+        return u0, U1
+
     at_rest = set(int(j) for j in tracked if abs(D2F[j] @ x) <= REST_TOLERANCE * (np.abs(x).max() + 1e-30))
+    forced: dict[int, float] = {}
     while t < T:
         pulse_on = t < dur
         g = GF if pulse_on else np.zeros(s)
+        sign = signs(x)
+        for j, value in forced.items():  # a theta that just reached 0 (to the root's precision)
+            sign[j] = value
+        # a slipping passive joint at the vertex leaves it the way it slips
+        sign = np.where((sign == 0.0) & passive, sigma, sign)
+        bound = mu_r * (k0 + k1t * np.abs(D1F @ x))
         # the joints at rest decide together which of them stick (acceleration-level box LCP)
         Z = np.array(sorted(stuck | at_rest), dtype=np.int64)
         if len(Z):
-            others = np.array([j for j in range(len(model.friction)) if j not in set(Z)], dtype=np.int64)
-            u_other = sigma[others] * bound[others]
+            others = np.array([j for j in range(nF) if j not in set(Z)], dtype=np.int64)
+            u0, U1 = moment_map(others, sign)
+            sign_Z = sign[Z]
             B_Z, B_o = Pr_L @ B[:, model.friction[Z]], Pr_L @ B[:, model.friction[others]]
-            accel = A_L @ x + B_o @ u_other + Pr_L @ g
+            accel = A_L @ x + B_o @ (u0 + U1 @ x) + B_Z @ (c[Z] * sign_Z) + Pr_L @ g
             a = D2F[Z] @ accel
             G_acc = -(D2F[Z] @ B_Z)
             M, interior = box_lcp(G_acc, a[None], bound[Z][None])
             was_stuck = stuck
-            stuck = {int(j) for j, inside in zip(Z, interior[0], strict=True) if inside}
-            for j, m in zip(Z, M[0], strict=True):
+            stuck = {int(j) for j, inside in zip(Z, interior[0], strict=True) if inside and bound[j] > 0.0}
+            residual = a - G_acc @ M[0]  # theta_ddot of the joints that slip: the way they go
+            for j, m, going in zip(Z, M[0], residual, strict=True):
+                if m == 0.0:  # no friction to tell (no bound): the acceleration does
+                    m = going
                 if int(j) in stuck and int(j) not in was_stuck:
                     result.events.append((t, "stick", int(j)))
                 elif int(j) not in stuck:  # a breakaway, or a reversal of a joint whose rate reached 0
                     reverses = int(j) not in was_stuck and sigma[j] != 0.0 and np.sign(m) != sigma[j]
                     sigma[j] = np.sign(m)
                     result.events.append((t, "reverse" if reverses else "slip", int(j)))
+            sign = np.where((sign == 0.0) & passive, sigma, sign)
         S = np.array(sorted(stuck), dtype=np.int64)
-        R = np.array([j for j in range(len(model.friction)) if j not in stuck], dtype=np.int64)
+        R = np.array([j for j in range(nF) if j not in stuck], dtype=np.int64)
         joints = np.concatenate([model.locked, model.friction[S]]).astype(np.int64)
         A_C, Pr, H = model.constrained(joints)
-        u_R = sigma[R] * bound[R]
-        v = Pr @ (B[:, model.friction[R]] @ u_R + g)
+        u0, U1 = moment_map(R, sign)
+        B_R = B[:, model.friction[R]]
+        A_phase = A_C + Pr @ B_R @ U1
+        v = Pr @ (B_R @ u0 + g)
         rows = slice(len(model.locked), None)
-        hold_x, hold_c = (H @ A)[rows], (H @ (B[:, model.friction[R]] @ u_R + g))[rows]
+        hold_x = (H @ (A + B_R @ U1))[rows]
+        hold_c = (H @ (B_R @ u0 + g))[rows] - c[S] * sign[S]
         slipping = np.array([j for j in R if j in set(tracked)], dtype=np.int64)
+        crossing = np.array([j for j in R if passive[j] and sign[j] != 0.0], dtype=np.int64)
         t_end = min(T, dur) if pulse_on else T
-
-        events = _EventFunctions(D2F[slipping], sigma[slipping].copy(), hold_x, hold_c, bound[S])
-
-        Phi_d, Psi_d = _phi_psi(A_C, sample)
+        rate_rows = np.vstack([D2F[slipping], D1F[crossing]])
+        rate_signs = np.concatenate([sigma[slipping], sign[crossing]])
+        events = _EventFunctions(rate_rows, rate_signs, hold_x, hold_c, bound[S])
+        Phi_d, Psi_d = _phi_psi(A_phase, sample)
         step_v = Psi_d @ v
         n_samples = int(np.ceil((t_end - t) / sample))
         xs = np.empty((n_samples + 1, s))
@@ -179,8 +218,8 @@ def simulate_chain_exact(
         armed = np.maximum.accumulate(values > 0.0, axis=0)  # a rate must have left zero first
         hits = (values <= 0.0) & np.vstack([np.zeros((1, values.shape[1]), dtype=bool), armed[:-1]])
         hit_rows = np.flatnonzero(hits.any(axis=1))
-        phase = Phase(t, t_end, x.copy(), A_C, v, tuple(int(j) for j in S))
-        at_rest = set()
+        phase = Phase(t, t_end, x.copy(), A_phase, v, tuple(int(j) for j in S))
+        at_rest, forced = set(), {}
         if len(hit_rows) and t + hit_rows[0] * sample <= t_end + sample:
             i = int(hit_rows[0])
             t_lo, t_hi = t + (i - 1) * sample, min(t + i * sample, t_end)
@@ -192,15 +231,20 @@ def simulate_chain_exact(
             t_event = min(r for r, _ in roots)
             x = phase.state(np.array([t_event]))[0]
             phase.t1 = t_event
-            n_slip, n_stuck = len(slipping), len(S)
+            n_slip, n_cross, n_stuck = len(slipping), len(crossing), len(S)
             for root, col in roots:
                 if root <= t_event + 1e-15:
                     if col < n_slip:
                         at_rest.add(int(slipping[col]))
+                    elif col < n_slip + n_cross:  # theta reached 0: the passive moment flips
+                        j = int(crossing[col - n_slip])
+                        forced[j] = sigma[j]  # theta leaves 0 the way the joint slips
+                        result.events.append((t_event, "zero", j))
                     else:  # a holding moment reached its bound: that joint slips its way
-                        j = int(S[(col - n_slip) % n_stuck])
+                        k = col - n_slip - n_cross
+                        j = int(S[k % n_stuck])
                         stuck.discard(j)
-                        sigma[j] = 1.0 if col - n_slip < n_stuck else -1.0
+                        sigma[j] = 1.0 if k < n_stuck else -1.0
                         result.events.append((t_event, "slip", j))
             t = t_event
         else:
