@@ -6,10 +6,12 @@ the nominal ``mu``); on the Field task also the clipped LQG on the readings (a K
 2-mode nominal model, delay and lag compensated; :mod:`jointgym.agents.chain_lqg`). On the Field task
 the true-state laws are oracles, not realisable.
 
+``--criteria`` prints instead the benchmark's figures beside ``J`` (means over the episodes; the
+``*_ratio`` columns against the same episodes with the friction joints free, at 0.25 of every span).
 ``--field-ablation`` also runs the two true-state laws on the Field task without the actuator lag,
 without the ``mu`` spread, and without both.
 
-Run: ``.venv/bin/python experiments/chain_tasks_J.py [--episodes 64] [--field-ablation]``.
+Run: ``.venv/bin/python experiments/chain_tasks_J.py [--episodes 64] [--criteria] [--field-ablation]``.
 """
 
 from __future__ import annotations
@@ -21,14 +23,17 @@ import numpy as np
 from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy, ChainReadingLawPolicy
 from jointgym.agents.chain_lqg import ChainClippedLQG
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-from jointgym.evaluation.chain import chain_scores
+from jointgym.evaluation.chain import chain_rollout, chain_scores
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=64)
     parser.add_argument("--field-ablation", action="store_true")
+    parser.add_argument("--criteria", action="store_true")
     args = parser.parse_args(argv)
+    if args.criteria:
+        return criteria(args.episodes)
     print("| task | controller | oracle | J mean | J median |")
     print("|---|---|---|---:|---:|")
     for task in CHAIN_TASK_IDS:
@@ -49,6 +54,28 @@ def main(argv: list[str] | None = None) -> int:
             law, lqr = (chain_scores(policy, args.episodes, seed=0, task="jointgym/BeamChainField-v0",
                                      **changes).mean() for policy in (ChainLawPolicy(), ChainClippedLQR()))
             print(f"| {label} | {law:.4f} | {lqr:.4f} |", flush=True)
+    return 0
+
+
+def criteria(episodes: int) -> int:
+    keys = ("J", "t_1pct", "final_fraction", "peak_force", "mean_force", "stuck_fraction", "peak_disp_ratio",
+            "rms_disp_ratio", "peak_acc_ratio", "rms_acc_ratio")
+    print("| task | controller | " + " | ".join(keys) + " |")
+    print("|---|---|" + "---:|" * len(keys))
+    for task in CHAIN_TASK_IDS:
+        for name, policy in (("paper law, own readings", ChainReadingLawPolicy()),
+                             ("clipped LQR, true state", ChainClippedLQR()),
+                             *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
+            m = chain_rollout(policy, episodes, seed=0, task=task)
+            reached = np.isfinite(m["t_1pct"])
+            cells = []
+            for key in keys:
+                if key == "t_1pct":
+                    mean = np.mean(m[key][reached]) if reached.any() else float("nan")
+                    cells.append(f"{mean:.3f} ({reached.sum()}/{len(reached)})")
+                else:
+                    cells.append(f"{np.mean(m[key]):.4g}")
+            print(f"| {task.split('/')[1]} | {name} | " + " | ".join(cells) + " |", flush=True)
     return 0
 
 

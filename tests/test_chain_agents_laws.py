@@ -78,3 +78,16 @@ def test_reading_law_equals_the_state_law_and_reads_the_field_encoders() -> None
     oracle = ChainLawPolicy()
     oracle.bind(field)
     assert oracle.oracle
+
+
+def test_rollout_figures_and_twin_criteria() -> None:
+    from jointgym.evaluation.chain import chain_rollout
+
+    free = chain_rollout(ChainConstantPolicy(0.0), 8, seed=3)
+    for ratio in ("peak_disp_ratio", "rms_disp_ratio", "peak_acc_ratio", "rms_acc_ratio"):
+        np.testing.assert_array_equal(free[ratio], 1.0)
+    assert np.all(np.isnan(free["t_1pct"])) and np.all(free["peak_force"] == 0.0)
+    law = chain_rollout(ChainLawPolicy(), 8, seed=3)
+    np.testing.assert_allclose(law["J"], chain_scores(ChainLawPolicy(), 8, seed=3), rtol=1e-12)
+    assert np.all(law["rms_disp_ratio"] < 1.0) and np.all(law["rms_acc_ratio"] < 1.0)
+    assert np.all(law["peak_force"] <= 500.0) and np.all(law["final_fraction"] < 0.2)

@@ -302,12 +302,23 @@ class ChainBatch:
         _, _, P = model.matrices
         self.obs_scale = np.sqrt(2.0 * self.energy_scale * np.diag(np.linalg.inv(P)))
         self.readings: ChainReadings | None = None
+        moment_scale = config.nominal_mu * params.r * self.N_max
+        every_reading = chain_readings(model, self.energy_scale, moment_scale)
         if config.obs == "sensors":
-            moment_scale = config.nominal_mu * params.r * self.N_max
-            self.readings = chain_readings(model, self.energy_scale, moment_scale)
+            self.readings = every_reading
             self.obs_size = len(self.readings.names)
         else:
             self.obs_size = s
+        # the response points (one per span, where its accelerometer is): displacement and acceleration
+        acc = np.array([name.startswith("acc:") for name in every_reading.names])
+        rd = every_reading
+        self._points = dataclasses.replace(
+            rd, names=tuple(np.array(rd.names)[acc]), C=rd.C[acc], Dm=rd.Dm[acc], Dg=rd.Dg[acc],
+            mean_moment=rd.mean_moment[acc], scale=rd.scale[acc],
+        )
+        zeros = np.zeros(model.n)
+        self._disp_rows = np.array([np.concatenate([model.point_row(span, ACCELEROMETER_AT), zeros])
+                                    for span in range(params.n_spans)])
         self.info_keys = ("t", "theta", "theta_dot", "energy", "energy_ref", "normal_force",
                           "normal_force_command", "friction_moment", "stuck", "J", "stuck_fraction", "mu")
         self.steps = np.zeros(E, dtype=np.int64)
@@ -513,6 +524,19 @@ class ChainBatch:
         if self.obs_noise and rng is not None:
             obs = obs + rng.normal(0.0, self.obs_noise, size=obs.shape)
         return obs.astype(np.float32)
+
+    def point_responses(self) -> tuple[np.ndarray, np.ndarray]:
+        """Displacement [m] and absolute acceleration [m/s^2] at 0.25 of every span at the end of
+        the last step (the acceleration with the joints' moments and the pulse of that solver step),
+        (E, S) each: the response points of the twin criteria."""
+        x = self.core.x
+        theta = row_products(x, self.core.stepper.D1F.T)
+        moment = self._last_moment + conservative_moments(self.model.conservative_gain, theta)
+        overlap = np.where(self.steps > 0, self._pulse_overlap(self._all), 0.0)
+        rows = self._points
+        acc = row_products(x, rows.C.T) + row_products(moment, rows.Dm.T)
+        acc = acc + row_products(self._AG, rows.Dg.T) * overlap[:, None]
+        return row_products(x, self._disp_rows.T), acc
 
     def current_observation(self) -> np.ndarray:
         return self._last_obs.copy()
