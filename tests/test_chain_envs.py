@@ -156,3 +156,15 @@ def test_two_spans_one_joint_is_TwoBeam(n_modes: int) -> None:
         assert reward_c == pytest.approx(reward_t, rel=1e-9, abs=1e-15)
         assert bool(info_c["stuck"][0]) == info_t["stuck"]
     assert info_c["J"] == pytest.approx(info_t["J"], rel=1e-11)
+
+
+def test_ppo_learns_on_the_sb3_adapter_with_vector_actions() -> None:
+    """A smoke test: stable-baselines3's PPO trains a few updates on BeamChain-v0 through the SB3
+    adapter, its actions of three normal forces, and predicts in the action box."""
+    from stable_baselines3 import PPO
+
+    venv = make_sb3_vec_env("jointgym/BeamChain-v0", 8, seed=0, T=0.05)
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=512)
+    action, _ = model.predict(venv.reset(), deterministic=True)
+    assert action.shape == (8, 3)
