@@ -59,3 +59,33 @@ def test_kernel_refuses_a_bad_buffer() -> None:
     with pytest.raises(ValueError, match="header"):
         core._kernel.advance(core._consts[:-1], core._state, core.stuck, core.step_count, core._forcing,
                              np.zeros((2, core.nA)), core._out, 1)
+
+
+@pytest.mark.parametrize("substeps", [10, 37])
+def test_kernel_composed_stuck_runs_equal_the_plain_steps(substeps: int) -> None:
+    """Large forces hold every joint for many solver steps (the kernel then takes composed runs of
+    up to KERNEL_RUN steps), small ones release them: the same as the numpy reference's plain steps,
+    with a passive joint, an actuator lag and periods longer than one run."""
+    law = PassiveLaw(k0=20, k1=1e6, alpha_deg=10)
+    params = ChainParams(L=(1.0, 1.8, 1.0, 1.8), kinds=("active", "passive", "active"), passive=law)
+    model = ChainModel(params)
+    E = 6
+    rng = np.random.default_rng(substeps)
+    G = model.force_vector(rng.integers(1, 5, E), rng.uniform(0.1, 0.9, E))
+    amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
+    numpy_core = ChainCore(model, 1e-4, E, actuator_tau=0.002)
+    kernel_core = ChainKernelCore(model, 1e-4, E, actuator_tau=0.002)
+    for core in (numpy_core, kernel_core):
+        core.reset(np.arange(E), np.zeros((E, model.size)), G, amp, dur)
+    all_stuck = 0
+    for period in range(60):
+        force = np.full((E, 2), 400.0 if (period // 10) % 2 == 0 else 3.0)
+        a = numpy_core.advance(force, substeps)
+        b = kernel_core.advance(force, substeps)
+        np.testing.assert_array_equal(kernel_core.stuck, numpy_core.stuck)
+        assert np.abs(kernel_core.x - numpy_core.x).max() <= 1e-11 * np.abs(numpy_core.x).max()
+        np.testing.assert_allclose(b["integral"], a["integral"], rtol=1e-10)
+        np.testing.assert_array_equal(b["stuck_steps"], a["stuck_steps"])
+        np.testing.assert_allclose(b["moment_mean"], a["moment_mean"], rtol=0, atol=1e-10)
+        all_stuck += int(np.all(a["stuck_steps"] == substeps, axis=1).sum())
+    assert all_stuck >= 20  # periods with every joint held throughout: composed runs were taken

@@ -28,7 +28,7 @@
 #include <stdint.h>
 #include <string.h>
 
-enum { C_S, C_NF, C_NA, C_NJ, C_M, C_NL, C_NSETS, C_H, C_LAG, C_R, C_VERTEX, C_HEADER = 12 };
+enum { C_S, C_NF, C_NA, C_NJ, C_M, C_NL, C_NSETS, C_H, C_LAG, C_R, C_VERTEX, C_RUN, C_HEADER = 12 };
 #define MAXF 6
 #define MAXJ 8
 #define MAXS 128
@@ -47,6 +47,8 @@ typedef struct {
 typedef struct Model_ {
     int s, nF, nA, nJ, m, nL, nsets;
     int lo[MAXF], hi[MAXF]; /* the q entries of friction joint j's row: [lo, hi) */
+    int run; /* composed runs of the all-stuck set: tables for 1..run steps (0: none) */
+    const double *runs; /* per run length k: (Phi^k)^T (s*s), hold_x Phi^k (6*s), Q_k (s*s) */
     double h, lag, r, vertex;
     const double *D1F, *D2F, *c, *P, *D, *passive, *pk0, *pk1;
     int friction[MAXF], locked[MAXJ];
@@ -59,7 +61,7 @@ static double clampd(double x, double lo, double hi) { return x < lo ? lo : (x >
 static double sgn(double x) { return (x > 0.0) - (x < 0.0); }
 
 /* a . b with four partial sums (independent chains of additions: not bound by the add latency) */
-static double dot(const double *a, const double *b, int n) {
+static double dot(const double *restrict a, const double *restrict b, int n) {
     double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
     int i = 0;
     for (; i + 4 <= n; i += 4) {
@@ -73,7 +75,8 @@ static double dot(const double *a, const double *b, int n) {
 }
 
 /* y = M x + f for M given by its transpose MT (s x s, row j = column j of M): axpy by columns */
-static void matvec_t(const double *MT, const double *x, const double *f, double *y, int s) {
+static void matvec_t(const double *restrict MT, const double *restrict x, const double *restrict f,
+                     double *restrict y, int s) {
     for (int i = 0; i < s; i++) y[i] = 0.0;
     for (int j = 0; j < s; j++) {
         const double xj = x[j];
@@ -438,7 +441,9 @@ static int read_model(const double *c, Py_ssize_t len, Model *md) {
     md->passive = c + at; at += nF;
     md->pk0 = c + at; at += nF;
     md->pk1 = c + at; at += nF;
-    if (len != at + md->nsets * set_size(s)) return 0;
+    md->run = (int)c[C_RUN];
+    md->runs = c + at + md->nsets * set_size(s);
+    if (md->run < 0 || len != at + md->nsets * set_size(s) + (Py_ssize_t)md->run * (2 * s * s + 6 * s)) return 0;
     for (int k = 0; k < md->nsets; k++) {
         const double *b = c + at + k * set_size(s);
         Set *st = &md->sets[k];
@@ -515,7 +520,67 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
         memset(o, 0, sizeof(double) * out_w);
         double x_new[MAXS], moment[MAXF], bound[MAXF], trial_x[MAXS], trial_moment[MAXF];
         int stuck_new[MAXF], trial_stuck[MAXF];
+        int try_run = 1;
         for (long sub = 0; sub < substeps; sub++) {
+            int all_stuck = nF > 0;
+            for (int j = 0; j < nF; j++) all_stuck &= st[j] != 0;
+            const double steps_on = fc[2 * md.nsets * s + s];
+            if (try_run && all_stuck && md.run > 0 && (double)steps[e] > steps_on) {
+                /* a run of steps in which every joint stays stuck, the pulse over: one composed map */
+                const long most = substeps - sub < md.run ? substeps - sub : md.run;
+                const Py_ssize_t per = 2 * (Py_ssize_t)s * s + 6 * s;
+                double theta0[MAXF], cons0[MAXF], applied_k[MAXF], hold[MAXF], hold_sum[MAXF], pot = 0.0;
+                for (int j = 0; j < nF; j++) {
+                    theta0[j] = theta_of(&md, x, j);
+                    cons0[j] = md.c[j] * (fabs(theta0[j]) > md.vertex ? sgn(theta0[j]) : 0.0);
+                    if (md.c[j] != 0.0) pot += fabs(theta0[j]) * md.c[j];
+                    hold_sum[j] = 0.0;
+                }
+                for (int a = 0; a < nA; a++) applied_k[a] = applied[a];
+                long r = 0;
+                for (long l = 1; l <= most; l++) {
+                    double next_applied[MAXF], hold_l[MAXF];
+                    int ok = 1;
+                    for (int a = 0; a < nA; a++)
+                        next_applied[a] = md.lag ? cmd[a] + (applied_k[a] - cmd[a]) * md.lag : cmd[a];
+                    const double *rows = md.runs + (l - 1) * per + (Py_ssize_t)s * s;
+                    for (int j = 0; j < nF && ok; j++) {
+                        const double N = md.passive[j] != 0.0 ? md.pk0[j] + md.pk1[j] * fabs(theta0[j])
+                                                              : next_applied[j];
+                        hold_l[j] = dot(rows + j * s, x, s) - cons0[j];
+                        ok = fabs(hold_l[j]) <= mu[j] * md.r * N;
+                    }
+                    if (!ok) break;
+                    for (int a = 0; a < nA; a++) applied_k[a] = next_applied[a];
+                    for (int j = 0; j < nF; j++) {
+                        hold[j] = hold_l[j];
+                        hold_sum[j] += hold_l[j];
+                    }
+                    r = l;
+                }
+                if (r > 0) {
+                    const double *PhiT = md.runs + (r - 1) * per, *Q = PhiT + s * s + 6 * s;
+                    double quad = 0.0;
+                    for (int i = 0; i < s; i++) quad += x[i] * dot(Q + i * s, x, s);
+                    static const double zeros[MAXS];
+                    matvec_t(PhiT, x, zeros, x_new, s);
+                    memcpy(x, x_new, sizeof(double) * s);
+                    o[0] += quad + md.h * (double)r * pot;
+                    for (int j = 0; j < nF; j++) {
+                        o[2 + j] = hold[j];
+                        o[2 + nF + j] += hold_sum[j];
+                        o[2 + 2 * nF + j] += (double)r;
+                    }
+                    for (int a = 0; a < nA; a++) applied[a] = applied_k[a];
+                    *energy = stored_energy(&md, x);
+                    steps[e] += r;
+                    sub += r - 1;
+                    try_run = r == most; /* a joint releases next: take that step plainly */
+                    continue;
+                }
+                try_run = 0;
+            }
+            try_run = 1;
             for (int a = 0; a < nA; a++) applied[a] = md.lag ? cmd[a] + (applied[a] - cmd[a]) * md.lag : cmd[a];
             for (int j = 0; j < nF; j++) {
                 double N;

@@ -47,6 +47,8 @@ LCP_TOLERANCE = 1e-10
 #: ``theta = 0`` since the start would get ``+-c_j`` from the rounding of a sum (``1e-25`` rad),
 #: which differs between two correct implementations; no physical rotation is this small.
 THETA_VERTEX = 1e-18
+#: the longest run of all-stuck solver steps the kernel takes as one composed map
+KERNEL_RUN = 16
 #: projected Gauss-Seidel sweeps between exact finishes, and the rounds of them
 PGS_SWEEPS = 6
 PGS_ROUNDS = 4
@@ -475,8 +477,9 @@ def kernel_constants(stepper: ChainStepper, lag: float) -> np.ndarray:
     s, m, nF = model.size, model.n, stepper.n_friction
     width = _chain_kernel.MAX_FRICTION
     header = np.zeros(_chain_kernel.HEADER)
-    header[:11] = (s, nF, len(model.active), model.params.n_joints, m, len(model.locked), stepper.n_sets,
-                   stepper.h, lag, model.params.r, THETA_VERTEX)
+    run = KERNEL_RUN if nF else 0
+    header[:12] = (s, nF, len(model.active), model.params.n_joints, m, len(model.locked), stepper.n_sets,
+                   stepper.h, lag, model.params.r, THETA_VERTEX, run)
     passive = np.isin(model.friction, model.passive).astype(float)
     pk0, pk1 = np.zeros(nF), np.zeros(nF)
     for pos, j in enumerate(model.friction):
@@ -499,6 +502,16 @@ def kernel_constants(stepper: ChainStepper, lag: float) -> np.ndarray:
             block(width, width, t.Adisp_inv), block(width, s, t.hold_x), block(width, width, t.hold_u),
             block(width, s, t.hold_g),
         ]
+    if run:  # composed runs of the all-stuck set (every friction joint held): Phi^k, hold_x Phi^k, Q_k
+        t = stepper.tables(stepper.n_sets - 1)
+        power = np.eye(s)
+        energy_sum = 0.5 * P  # h/2 (P/2 + sum_{i<k} Phi_i^T P Phi_i + Phi_k^T P Phi_k / 2), E = x^T P x / 2
+        for _ in range(run):
+            power = t.Phi @ power
+            term = power.T @ P @ power
+            Q = 0.5 * stepper.h * (energy_sum + 0.5 * term)
+            energy_sum = energy_sum + term
+            parts += [power.T, _padded(width, s, t.hold_x @ power), 0.5 * Q + 0.5 * Q.T]
     return np.ascontiguousarray(np.concatenate([np.ravel(p) for p in parts]), dtype=np.float64)
 
 
