@@ -6,7 +6,8 @@ times in the 0.1 s. The error is the largest state difference on the 1 ms grid o
 state entry of the reference; the order is the least-squares slope of log error against log h.
 
 A second case replaces joint 2 by a steep passive joint (``k1 = 1e6 N/m``, ``alpha = 10 deg``,
-``k0 = 0``) with joint 1 at 10 N.
+``k0 = 0``) with joint 1 at 10 N; a third by the paper's Fig. 9 joint (``k0 = 5 N``, ``k1 = 2e5 N/m``,
+``alpha = 10 deg``), held at its vertex from the start until it breaks away.
 
 Run: ``.venv/bin/python benchmarks/chain_convergence.py``.
 """
@@ -50,6 +51,10 @@ def main() -> int:
     measure(ChainModel(ChainParams(L=spans, n_modes=2, kinds=("active", "active"))), np.array([20.0, 8.0]))
     print("an active joint at 10 N and a steep passive joint")
     law = PassiveLaw(k0=0.0, k1=1_000_000.0, alpha_deg=10.0)
+    measure(ChainModel(ChainParams(L=spans, n_modes=2, kinds=("active", "passive"), passive=law)),
+            np.array([10.0]))
+    print("an active joint at 10 N and the Fig. 9 passive joint")
+    law = PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=10.0)
     measure(ChainModel(ChainParams(L=spans, n_modes=2, kinds=("active", "passive"), passive=law)),
             np.array([10.0]))
     return 0

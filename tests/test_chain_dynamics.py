@@ -166,17 +166,23 @@ def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
     assert errors[-1] < 5e-4
 
 
-def test_fixed_step_converges_with_a_steep_passive_joint() -> None:
-    """An active joint (10 N) and a steep passive joint (``k1 = 1e6 N/m``, ``alpha = 10 deg``,
-    ``k0 = 0``: its normal force follows ``|theta|``): the passive joint sticks, breaks away, reverses
-    and crosses ``theta = 0`` in the reference; the fixed-step error falls as the step halves."""
-    law = PassiveLaw(k0=0.0, k1=1_000_000.0, alpha_deg=10.0)
+@pytest.mark.parametrize(
+    ("law", "events"),
+    [
+        # steep, no preload: its normal force follows |theta|; it sticks, breaks away, reverses, crosses 0
+        (PassiveLaw(k0=0.0, k1=1_000_000.0, alpha_deg=10.0), {"stick", "slip", "reverse", "zero"}),
+        # with a preload and its conservative moment: held at its vertex from the start, breaks away
+        (PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=10.0), {"stick", "slip"}),
+    ],
+)
+def test_fixed_step_converges_with_a_passive_joint(law: PassiveLaw, events: set[str]) -> None:
+    """An active joint (10 N) and a passive joint: the fixed-step error falls at every halving of the
+    step, at an order near one, against the event-driven reference."""
     model = ChainModel(ChainParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "passive"), passive=law))
     G = model.force_vector(1, 0.3)[0]
     force = np.array([10.0])
     exact = simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
-    kinds = {(kind, joint) for _, kind, joint in exact.events}
-    assert {("stick", 1), ("slip", 1), ("reverse", 1), ("zero", 1)} <= kinds
+    assert events <= {kind for _, kind, joint in exact.events if joint == 1}
     times = np.arange(1, 101) * 1e-3
     reference = exact.states(times)
     steps = np.array([2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5])

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from jointgym.dynamics.chain import ChainModel, ChainParams
 from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore
@@ -20,10 +22,11 @@ from jointgym.dynamics.joints import PassiveLaw
         (("passive", "active", "free"), 0.0),
         (("active",), 0.0),
         (("active", "active", "passive", "active", "locked"), 0.001),
+        (("active", "passive", "active", "active", "passive", "active"), 0.0),  # 6 friction joints
     ],
 )
 def test_kernel_equals_numpy_reference(kinds: tuple[str, ...], tau: float) -> None:
-    L = (1.0, 1.8, 1.0, 1.8, 1.3, 0.9)[: len(kinds) + 1]
+    L = (1.0, 1.8, 1.0, 1.8, 1.3, 0.9, 1.5)[: len(kinds) + 1]
     law = PassiveLaw(k0=5, k1=1e6, alpha_deg=10)
     model = ChainModel(ChainParams(L=L, kinds=kinds, n_modes=2, passive=law))
     E = 12
@@ -89,3 +92,31 @@ def test_kernel_composed_stuck_runs_equal_the_plain_steps(substeps: int) -> None
         np.testing.assert_allclose(b["moment_mean"], a["moment_mean"], rtol=0, atol=1e-10)
         all_stuck += int(np.all(a["stuck_steps"] == substeps, axis=1).sum())
     assert all_stuck >= 20  # periods with every joint held throughout: composed runs were taken
+
+
+@settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(spans=st.integers(2, 7), modes=st.integers(1, 2), seed=st.integers(0, 10**6))
+def test_kernel_equals_numpy_on_random_structures(spans: int, modes: int, seed: int) -> None:
+    """Random structures up to 7 spans (up to 6 friction joints: 64 stuck sets, the 3^6 enumeration
+    as the fallback), random kinds, pulses and forces: the kernel is the numpy reference."""
+    rng = np.random.default_rng(seed)
+    kinds = tuple(rng.choice(["active", "active", "passive", "locked", "free"], size=spans - 1))
+    if "active" not in kinds:
+        kinds = ("active", *kinds[1:])
+    params = ChainParams(L=tuple(rng.uniform(0.6, 2.0, spans)), n_modes=modes, kinds=kinds,
+                         passive=PassiveLaw(k0=5, k1=1e6, alpha_deg=10),
+                         mu=tuple(rng.uniform(0.2, 0.8, spans - 1)))
+    model = ChainModel(params)
+    E = 4
+    G = model.force_vector(rng.integers(1, spans + 1, E), rng.uniform(0.1, 0.9, E))
+    amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
+    cores = (ChainCore(model, 1e-4, E, actuator_tau=0.001),
+             ChainKernelCore(model, 1e-4, E, actuator_tau=0.001))
+    for core in cores:
+        core.reset(np.arange(E), np.zeros((E, model.size)), G, amp, dur)
+    for _ in range(40):
+        force = rng.uniform(0, 150, (E, cores[0].nA)) * (rng.uniform(size=(E, 1)) < 0.8)
+        a, b = (core.advance(force, 10) for core in cores)
+        np.testing.assert_array_equal(cores[1].stuck, cores[0].stuck)
+        assert np.abs(cores[1].x - cores[0].x).max() <= 1e-11 * np.abs(cores[0].x).max()
+        np.testing.assert_allclose(b["integral"], a["integral"], rtol=1e-9)

@@ -91,6 +91,14 @@ static double theta_of(const Model *md, const double *x, int j) {
     return dot(x + md->lo[j], md->D1F + j * md->s + md->lo[j], md->hi[j] - md->lo[j]);
 }
 
+/* sum_i |d_ji x_i|: the rounding scale of theta_j (chain_step.theta_scales) */
+static double theta_scale_of(const Model *md, const double *x, int j) {
+    const double *row = md->D1F + j * md->s;
+    double t = 0.0;
+    for (int i = md->lo[j]; i < md->hi[j]; i++) t += fabs(row[i] * x[i]);
+    return t;
+}
+
 static double rate_of(const Model *md, const double *x, int j) {
     const int m = md->m;
     return dot(x + m + md->lo[j], md->D2F + j * md->s + m + md->lo[j], md->hi[j] - md->lo[j]);
@@ -276,7 +284,8 @@ static int step_set(const Model *md, int mask, const double *x, const double *bo
     double theta[MAXF], cons[MAXF];
     for (int j = 0; j < nF; j++) {
         theta[j] = theta_of(md, x, j);
-        cons[j] = md->c[j] * (fabs(theta[j]) > md->vertex ? sgn(theta[j]) : 0.0);
+        cons[j] = md->c[j] != 0.0 && fabs(theta[j]) > md->vertex * theta_scale_of(md, x, j)
+                      ? md->c[j] * sgn(theta[j]) : 0.0;
         moment[j] = 0.0;
         stuck_new[j] = 0;
     }
@@ -375,7 +384,8 @@ static int step_set(const Model *md, int mask, const double *x, const double *bo
             double holding = dot(x_new, st->hold_x + q * s, s) - cons[j];
             if (nR) holding += dot(u, st->hold_u + q * MAXF, nR);
             if (ends_in_pulse) holding += dot(AG, st->hold_g + q * s, s);
-            if (fabs(holding) > bound[j]) violated |= 1 << j;
+            const double vertex = cons[j] == 0.0 ? md->c[j] : 0.0; /* the set-valued contour there */
+            if (fabs(holding) > bound[j] + vertex) violated |= 1 << j;
             moment[j] = holding;
             stuck_new[j] = 1;
         }
@@ -532,7 +542,8 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
                 double theta0[MAXF], cons0[MAXF], applied_k[MAXF], hold[MAXF], hold_sum[MAXF], pot = 0.0;
                 for (int j = 0; j < nF; j++) {
                     theta0[j] = theta_of(&md, x, j);
-                    cons0[j] = md.c[j] * (fabs(theta0[j]) > md.vertex ? sgn(theta0[j]) : 0.0);
+                    cons0[j] = md.c[j] != 0.0 && fabs(theta0[j]) > md.vertex * theta_scale_of(&md, x, j)
+                                   ? md.c[j] * sgn(theta0[j]) : 0.0;
                     if (md.c[j] != 0.0) pot += fabs(theta0[j]) * md.c[j];
                     hold_sum[j] = 0.0;
                 }
@@ -548,7 +559,7 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
                         const double N = md.passive[j] != 0.0 ? md.pk0[j] + md.pk1[j] * fabs(theta0[j])
                                                               : next_applied[j];
                         hold_l[j] = dot(rows + j * s, x, s) - cons0[j];
-                        ok = fabs(hold_l[j]) <= mu[j] * md.r * N;
+                        ok = fabs(hold_l[j]) <= mu[j] * md.r * N + (cons0[j] == 0.0 ? md.c[j] : 0.0);
                     }
                     if (!ok) break;
                     for (int a = 0; a < nA; a++) applied_k[a] = next_applied[a];

@@ -29,7 +29,7 @@ from scipy.optimize import brentq
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.chain import ChainModel
-from jointgym.dynamics.chain_step import THETA_VERTEX, box_lcp
+from jointgym.dynamics.chain_step import VERTEX_TOLERANCE, box_lcp
 from jointgym.dynamics.fixed_step import _phi_psi
 
 #: a slip rate below this fraction of the state's rate scale counts as at rest at an event
@@ -147,7 +147,7 @@ def simulate_chain_exact(
     def signs(x: np.ndarray) -> np.ndarray:
         """``Sgn(theta_j)``, 0 at the vertex (as ``chain_step.conservative_moments``)."""
         theta = D1F @ x
-        return np.where(np.abs(theta) > THETA_VERTEX, np.sign(theta), 0.0)
+        return np.where(np.abs(theta) > VERTEX_TOLERANCE * (np.abs(D1F) @ np.abs(x)), np.sign(theta), 0.0)
 
     def moment_map(joints: np.ndarray, sign: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``u = u0 + U1 x`` of slipping joints ``joints`` (their moments, conservative included)."""
@@ -160,25 +160,28 @@ def simulate_chain_exact(
     while t < T:
         pulse_on = t < dur
         g = GF if pulse_on else np.zeros(s)
-        sign = signs(x)
+        raw = signs(x)
         for j, value in forced.items():  # a theta that just reached 0 (to the root's precision)
-            sign[j] = value
-        # a slipping passive joint at the vertex leaves it the way it slips
-        sign = np.where((sign == 0.0) & passive, sigma, sign)
-        bound = mu_r * (k0 + k1t * np.abs(D1F @ x))
+            raw[j] = value
+        # at its vertex a passive joint's contour reaction is set-valued: held, it holds up to c_j
+        # more (and its conservative moment is part of that reaction); slipping, it leaves the vertex
+        # the way it slips
+        vertex = passive & (raw == 0.0)
+        capacity = mu_r * (k0 + k1t * np.abs(D1F @ x)) + np.where(vertex, c, 0.0)
+        sign = np.where(vertex, sigma, raw)
         # the joints at rest decide together which of them stick (acceleration-level box LCP)
         Z = np.array(sorted(stuck | at_rest), dtype=np.int64)
         if len(Z):
             others = np.array([j for j in range(nF) if j not in set(Z)], dtype=np.int64)
             u0, U1 = moment_map(others, sign)
-            sign_Z = sign[Z]
+            sign_Z = raw[Z]
             B_Z, B_o = Pr_L @ B[:, model.friction[Z]], Pr_L @ B[:, model.friction[others]]
             accel = A_L @ x + B_o @ (u0 + U1 @ x) + B_Z @ (c[Z] * sign_Z) + Pr_L @ g
             a = D2F[Z] @ accel
             G_acc = -(D2F[Z] @ B_Z)
-            M, interior = box_lcp(G_acc, a[None], bound[Z][None])
+            M, interior = box_lcp(G_acc, a[None], capacity[Z][None])
             was_stuck = stuck
-            stuck = {int(j) for j, inside in zip(Z, interior[0], strict=True) if inside and bound[j] > 0.0}
+            stuck = {int(j) for j, inside in zip(Z, interior[0], strict=True) if inside and capacity[j] > 0.0}
             residual = a - G_acc @ M[0]  # theta_ddot of the joints that slip: the way they go
             for j, m, going in zip(Z, M[0], residual, strict=True):
                 if m == 0.0:  # no friction to tell (no bound): the acceleration does
@@ -189,7 +192,7 @@ def simulate_chain_exact(
                     reverses = int(j) not in was_stuck and sigma[j] != 0.0 and np.sign(m) != sigma[j]
                     sigma[j] = np.sign(m)
                     result.events.append((t, "reverse" if reverses else "slip", int(j)))
-            sign = np.where((sign == 0.0) & passive, sigma, sign)
+            sign = np.where(vertex, sigma, raw)
         S = np.array(sorted(stuck), dtype=np.int64)
         R = np.array([j for j in range(nF) if j not in stuck], dtype=np.int64)
         joints = np.concatenate([model.locked, model.friction[S]]).astype(np.int64)
@@ -200,13 +203,13 @@ def simulate_chain_exact(
         v = Pr @ (B_R @ u0 + g)
         rows = slice(len(model.locked), None)
         hold_x = (H @ (A + B_R @ U1))[rows]
-        hold_c = (H @ (B_R @ u0 + g))[rows] - c[S] * sign[S]
+        hold_c = (H @ (B_R @ u0 + g))[rows] - c[S] * raw[S]
         slipping = np.array([j for j in R if j in set(tracked)], dtype=np.int64)
         crossing = np.array([j for j in R if passive[j] and sign[j] != 0.0], dtype=np.int64)
         t_end = min(T, dur) if pulse_on else T
         rate_rows = np.vstack([D2F[slipping], D1F[crossing]])
         rate_signs = np.concatenate([sigma[slipping], sign[crossing]])
-        events = _EventFunctions(rate_rows, rate_signs, hold_x, hold_c, bound[S])
+        events = _EventFunctions(rate_rows, rate_signs, hold_x, hold_c, capacity[S])
         Phi_d, Psi_d = _phi_psi(A_phase, sample)
         step_v = Psi_d @ v
         n_samples = int(np.ceil((t_end - t) / sample))

@@ -21,9 +21,11 @@ for an environment whose friction joints ``S0`` are stuck at the start:
    which it does not (:func:`passivity_scale`; for one joint this is exactly the window of
    :func:`~jointgym.dynamics.fixed_step.passive_window`), and joints that stuck in 2 get the plastic
    impulse that stops them.
-4. The holding moments of ``S0`` at the end of the step are checked against their bounds; the
-   joints that exceed them are released and the step is taken again with the smaller ``S0``
-   (for one joint: the locked step or the free step, as in the two-beam solver).
+4. The holding moments of ``S0`` at the end of the step are checked against their bounds (a
+   passive joint stuck at its vertex ``theta = 0``, where ``Sgn(theta)`` is set-valued, holds up to
+   ``mu_j r N_j + c_j``); the joints that exceed them are released and the step is taken again
+   with the smaller ``S0`` (for one joint: the locked step or the free step, as in the two-beam
+   solver, which has no vertex rule: the two agree while no passive joint is held at its vertex).
 
 :class:`ChainCore` keeps a batch of such environments and advances them by a number of steps with
 the commands held, as :class:`~jointgym.dynamics.core.JointCore` does for one joint.
@@ -42,11 +44,12 @@ from jointgym.dynamics.fixed_step import _phi_psi, flow, row_products
 
 #: relative tolerance of the complementarity check of :func:`box_lcp`
 LCP_TOLERANCE = 1e-10
-#: a passive joint with ``|theta|`` at most this [rad] is at the vertex of its contour, where
-#: ``Sgn(theta)`` is set-valued: its conservative moment is taken as 0. Without it a joint stuck at
-#: ``theta = 0`` since the start would get ``+-c_j`` from the rounding of a sum (``1e-25`` rad),
-#: which differs between two correct implementations; no physical rotation is this small.
-THETA_VERTEX = 1e-18
+#: a passive joint with ``|theta_j|`` at most this fraction of ``sum_i |d_ji x_i|`` (the rounding
+#: scale of the sum that gives it) is at the vertex of its contour, where ``Sgn(theta)`` is
+#: set-valued: its conservative moment is taken as 0. Without it a joint stuck at ``theta = 0``
+#: since the start would get ``+-c_j`` from the rounding of that sum, which differs between two
+#: correct implementations (numpy's and the kernel's order of additions).
+VERTEX_TOLERANCE = 1e-12
 #: the longest run of all-stuck solver steps the kernel takes as one composed map
 KERNEL_RUN = 16
 #: projected Gauss-Seidel sweeps between exact finishes, and the rounds of them
@@ -54,10 +57,16 @@ PGS_SWEEPS = 6
 PGS_ROUNDS = 4
 
 
-def conservative_moments(c: np.ndarray, theta: np.ndarray) -> np.ndarray:
+def conservative_moments(c: np.ndarray, theta: np.ndarray, theta_scale: np.ndarray) -> np.ndarray:
     """The passive joints' moments ``c_j Sgn(theta_j)`` [N m] (Eq. 6), 0 at the vertex
-    (``|theta_j| <= THETA_VERTEX``); ``theta`` (E, nF) [rad]."""
-    return c * np.where(np.abs(theta) > THETA_VERTEX, np.sign(theta), 0.0)
+    (``|theta_j| <= VERTEX_TOLERANCE theta_scale_j``); ``theta`` [rad] and ``theta_scale``
+    (``sum_i |d_ji x_i|``, :func:`theta_scales`) (E, nF)."""
+    return c * np.where(np.abs(theta) > VERTEX_TOLERANCE * theta_scale, np.sign(theta), 0.0)
+
+
+def theta_scales(x: np.ndarray, D1F: np.ndarray) -> np.ndarray:
+    """``sum_i |d_ji x_i|`` [rad] (E, nF): the size of the terms whose sum is ``theta_j``."""
+    return row_products(np.abs(x), np.abs(D1F).T)
 
 
 def _kkt_ok(G: np.ndarray, w: np.ndarray, b: np.ndarray, M: np.ndarray, free: np.ndarray) -> np.ndarray:
@@ -371,7 +380,7 @@ class ChainCore:
         on = (k <= steps_on)[:, None]
         force = np.where(on_full, self._full[idx, mask], np.where(on, self._partial[idx, mask], 0.0))
         theta = row_products(x, st.D1F.T)
-        cons = conservative_moments(st.c, theta)
+        cons = conservative_moments(st.c, theta, theta_scales(x, st.D1F))
         x_free = row_products(x, table.Phi.T) + force
         moment = np.zeros((n, nF))
         stuck = np.zeros((n, nF), dtype=bool)
@@ -415,7 +424,9 @@ class ChainCore:
             if len(R):
                 holding = holding + row_products(u, table.hold_u.T)
             holding = holding + ends_in_pulse * row_products(self._AG[idx], table.hold_g.T)
-            violated[:, S] = np.abs(holding) > bound[:, S]
+            # at the vertex the contour's reaction is set-valued too: it holds up to c_j more (Eq. 6)
+            vertex = (cons[:, S] == 0.0) * st.c[S]
+            violated[:, S] = np.abs(holding) > bound[:, S] + vertex
             moment[:, S] = holding
             stuck[:, S] = True
         return x_new, stuck, moment, work, violated
@@ -479,7 +490,7 @@ def kernel_constants(stepper: ChainStepper, lag: float) -> np.ndarray:
     header = np.zeros(_chain_kernel.HEADER)
     run = KERNEL_RUN if nF else 0
     header[:12] = (s, nF, len(model.active), model.params.n_joints, m, len(model.locked), stepper.n_sets,
-                   stepper.h, lag, model.params.r, THETA_VERTEX, run)
+                   stepper.h, lag, model.params.r, VERTEX_TOLERANCE, run)
     passive = np.isin(model.friction, model.passive).astype(float)
     pk0, pk1 = np.zeros(nF), np.zeros(nF)
     for pos, j in enumerate(model.friction):

@@ -79,7 +79,7 @@ from gymnasium.vector.utils import batch_space
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.chain import ChainModel, ChainParams
-from jointgym.dynamics.chain_step import ChainKernelCore, conservative_moments
+from jointgym.dynamics.chain_step import ChainKernelCore, conservative_moments, theta_scales
 from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE, PAPER_PULSE, Pulse
 from jointgym.envs.base import OBS_BOUND, BatchedSingleEnv, BatchedVectorEnv
@@ -506,7 +506,8 @@ class ChainBatch:
         else:
             rd = self.readings
             theta = row_products(x, self.core.stepper.D1F.T)
-            cons = conservative_moments(self.model.conservative_gain, theta)
+            D1F = self.core.stepper.D1F
+            cons = conservative_moments(self.model.conservative_gain, theta, theta_scales(x, D1F))
             joint_moment = self._last_moment[index] + cons
             moment = row_products(joint_moment, rd.Dm.T)
             mean_rows = rd.mean_moment
@@ -531,7 +532,8 @@ class ChainBatch:
         (E, S) each: the response points of the twin criteria."""
         x = self.core.x
         theta = row_products(x, self.core.stepper.D1F.T)
-        moment = self._last_moment + conservative_moments(self.model.conservative_gain, theta)
+        scale = theta_scales(x, self.core.stepper.D1F)
+        moment = self._last_moment + conservative_moments(self.model.conservative_gain, theta, scale)
         overlap = np.where(self.steps > 0, self._pulse_overlap(self._all), 0.0)
         rows = self._points
         acc = row_products(x, rows.C.T) + row_products(moment, rows.Dm.T)
