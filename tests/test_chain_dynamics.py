@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from jointgym.dynamics.chain import ChainModel, ChainParams
 from jointgym.dynamics.chain_event import simulate_chain_exact
-from jointgym.dynamics.chain_step import ChainCore, box_lcp
+from jointgym.dynamics.chain_step import VERTEX_TOLERANCE, ChainCore, box_lcp, theta_scales
 from jointgym.dynamics.fixed_step import ReferenceCore, _phi_psi
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import TwoBeamModel
@@ -76,6 +76,10 @@ def test_two_spans_reproduce_the_two_beam_solver(n_modes: int, kind: str) -> Non
         np.testing.assert_array_equal(core.stuck[:, 0], reference.stuck)
         np.testing.assert_allclose(got["integral"], ref["integral"], rtol=1e-11, atol=0)
         stuck_seen += int(reference.stuck.sum())
+        if kind == "passive":  # the vertex rule (which the two-beam solver lacks) never comes in here
+            theta = core.x @ core.stepper.D1F.T
+            at_vertex = np.abs(theta) <= VERTEX_TOLERANCE * theta_scales(core.x, core.stepper.D1F)
+            assert not np.any(at_vertex & core.stuck)
     assert stuck_seen > 0  # the runs exercise sticking
     assert worst <= 1e-12 * scale
 
