@@ -1,5 +1,7 @@
 """The physics of jointgym: the paper's modal two-beam model and SDOF joint, joint laws,
-the batched fixed-step solver and the event-driven reference solver. Knows nothing of Gymnasium.
+the batched fixed-step solver and the event-driven reference solver, and their several-joint
+versions (``ChainParams``, ``ChainModel``, ``ChainCore``, ``ChainKernelCore``,
+``simulate_chain_exact``). Knows nothing of Gymnasium.
 
 The names below load on first use (PEP 562), so importing a light submodule such as
 ``jointgym.dynamics.pulse`` or ``jointgym.dynamics.validation`` does not load the solvers.
@@ -12,6 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 #: public name -> submodule defining it
 _EXPORTS = {
+    "ChainModel": "chain", "ChainParams": "chain", "ChainCore": "chain_step", "ChainKernelCore": "chain_step",
+    "simulate_chain_exact": "chain_event",
     "JointCore": "core", "reference_energy": "core",
     "simulate_exact": "event_driven",
     "ZOHStepper": "fixed_step",
@@ -26,6 +30,9 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 if TYPE_CHECKING:
+    from jointgym.dynamics.chain import ChainModel, ChainParams  # noqa: F401
+    from jointgym.dynamics.chain_event import simulate_chain_exact  # noqa: F401
+    from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore  # noqa: F401
     from jointgym.dynamics.core import JointCore, reference_energy  # noqa: F401
     from jointgym.dynamics.event_driven import simulate_exact  # noqa: F401
     from jointgym.dynamics.fixed_step import ZOHStepper  # noqa: F401
