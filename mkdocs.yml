@@ -13,6 +13,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Tasks and environments: tasks.md
+  - Several joints (BeamChain): beam-chain.md
   - Commands: commands.md
   - Results: results.md
   - Learned controllers: learned.md

@@ -30,7 +30,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         "on the standard suite.",
     )
     p.add_argument("--task", default=DEFAULT_TASK,
-                   help=f"a task id ({', '.join(TASK_IDS)}) or 'all' (default {DEFAULT_TASK})")
+                   help=f"a task id ({', '.join(TASK_IDS)}), 'all' of those, or a several-joint task "
+                   f"(jointgym/BeamChain-v0, jointgym/BeamChainField-v0: every placement) "
+                   f"(default {DEFAULT_TASK})")
     p.add_argument("--out", default="reports", help="output folder (default reports)")
     p.add_argument("--force", action="store_true",
                    help="write into a folder that already holds results (same-named files are replaced)")
@@ -40,7 +42,37 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.set_defaults(func=run)
 
 
+def run_chain(args: argparse.Namespace) -> int:
+    """A several-joint task: every controller on every placement
+    (:mod:`jointgym.evaluation.chain_benchmark`)."""
+    if args.modes is not None or args.no_learned:
+        raise CLIError(f"--task {args.task}: --modes and --no-learned are options of the one-joint tasks")
+    check_out_dir(args.out, args.force)
+    from tqdm import tqdm
+
+    from jointgym.evaluation.chain_benchmark import benchmark_chain, chain_table, plot_placements
+    from jointgym.outfiles import write_json, write_text
+
+    out = prepare_out_dir(args.out, args.force)
+    started = time.perf_counter()
+    with tqdm(total=13, desc="placements", unit="placement", leave=False) as bar:
+        result = benchmark_chain(args.task,
+                                 progress=lambda label: (bar.update(1), bar.set_postfix_str(label)))
+    write_json(out / "summary.json", result)
+    table = chain_table(result)
+    write_text(out / "summary.md", table)
+    plot_placements(result, out / "placement.png")
+    print(table, end="")
+    print(f"benchmark done in {time.perf_counter() - started:.0f} s -> {out}/: summary.md, summary.json, "
+          "placement.png")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    if args.task in CHAIN_TASK_IDS:
+        return run_chain(args)
     tasks = list(TASK_IDS) if args.task == "all" else [args.task]
     kwargs_of = {}
     for task in tasks:

@@ -1,0 +1,174 @@
+"""The benchmark of the several-joint tasks (``jointgym benchmark --task jointgym/BeamChain-v0`` or
+``jointgym/BeamChainField-v0``): decentralised collocated laws against centralised clipped-optimal
+control, on the task as registered and for every placement of active joints.
+
+Protocol:
+
+- **Episodes.** Every controller is scored on the same :data:`EPISODES` pulses of the task
+  (``reset(seed=STANDARD_SEED)`` of one native vector env, pulses on any span); the K-law's gain
+  is tuned on :data:`TUNE_EPISODES` others (``reset(seed=TUNING_SEED)``), from :data:`K2_GRID`.
+- **Decentralised** (each active joint reads only its own encoder, noisy and late where the
+  task's readings are): the paper's law and the tuned K-law (:class:`ChainReadingLawPolicy`).
+- **Centralised**: clipped-LQR on the full state (:class:`ChainClippedLQR`; an oracle on the
+  Field task, which does not observe the state) and, on a task with readings, clipped-LQG on
+  them (:class:`ChainClippedLQG`: a Kalman filter on the nominal model, delay and lag compensated).
+- **Placements** (:func:`~jointgym.evaluation.chain.placements`): ``k`` active joints among the 3
+  supports, the others all passive (Fig. 9's joint) or all free; each scored with every controller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jointgym.dynamics.joints import ActiveLaw
+from jointgym.dynamics.paper_values import PAPER_K2
+from jointgym.envs.chain_tasks import CHAIN_TASKS
+from jointgym.evaluation.chain import chain_scores, placements
+from jointgym.evaluation.report import bootstrap_mean_interval
+from jointgym.evaluation.scenarios import STANDARD_SEED, TUNING_SEED
+
+#: episodes each controller is scored on, and the K-law's tuning episodes
+EPISODES = 64
+TUNE_EPISODES = 32
+#: the K2 values the tuned K-law chooses from [N/(m/s)]
+K2_GRID = (750.0, 1500.0, 3000.0, 6000.0, 12000.0)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """One controller of the chain benchmark: its label, whether it coordinates the joints, and
+    whether it reads only what the task gives (``realisable``)."""
+
+    label: str
+    centralised: bool
+    realisable: bool
+
+
+def _controllers(task: str) -> list[Controller]:
+    readings = CHAIN_TASKS[task].get("obs") == "sensors"
+    rows = [Controller("paper law (own readings)", False, True),
+            Controller("K-law (tuned, own readings)", False, True),
+            Controller("clipped-LQR (full state)", True, not readings)]
+    if readings:
+        rows.append(Controller("clipped-LQG (readings)", True, True))
+    return rows
+
+
+def _policy(controller: Controller, K2: float) -> Any:
+    from jointgym.agents.chain import ChainClippedLQR, ChainReadingLawPolicy
+    from jointgym.agents.chain_lqg import ChainClippedLQG
+
+    if controller.label.startswith("paper"):
+        return ChainReadingLawPolicy(ActiveLaw(K2=PAPER_K2))
+    if controller.label.startswith("K-law"):
+        return ChainReadingLawPolicy(ActiveLaw(K2=K2))
+    if controller.label.startswith("clipped-LQR"):
+        return ChainClippedLQR()
+    return ChainClippedLQG()
+
+
+def tune_K2(task: str, kinds: tuple[str, ...]) -> float:
+    """The K2 of :data:`K2_GRID` with the lowest mean J of the collocated law on the tuning episodes."""
+    from jointgym.agents.chain import ChainReadingLawPolicy
+
+    scores = {K2: float(chain_scores(ChainReadingLawPolicy(ActiveLaw(K2=K2)), TUNE_EPISODES, TUNING_SEED,
+                                     task, kinds=kinds).mean()) for K2 in K2_GRID}
+    return min(scores, key=scores.get)
+
+
+def placement_label(kinds: tuple[str, ...]) -> str:
+    """``A P F``: the joint kind at each support (active, passive, free)."""
+    return " ".join({"active": "A", "passive": "P", "free": "F"}[k] for k in kinds)
+
+
+def benchmark_chain(task: str, progress: Any = None) -> dict[str, Any]:
+    """Every controller on every placement of ``task`` (the first placement is all active, the
+    task as registered), and the free structure there; ``progress(label)`` is called before each
+    placement. Returns the rows: per placement its kinds, tuned K2 and each controller's J (mean,
+    95 % bootstrap interval), and the gain of coordination (best centralised realisable over best
+    decentralised J)."""
+    from jointgym.agents.chain import ChainConstantPolicy
+
+    controllers = _controllers(task)
+    layouts = sorted(placements(3), key=lambda kinds: -kinds.count("active"))
+    rows = []
+    for kinds in layouts:
+        if progress is not None:
+            progress(placement_label(kinds))
+        K2 = tune_K2(task, kinds)
+        scores = {}
+        for controller in controllers:
+            J = chain_scores(_policy(controller, K2), EPISODES, STANDARD_SEED, task, kinds=kinds)
+            if not np.all(np.isfinite(J)):
+                raise ValueError(f"{task} {placement_label(kinds)}: {controller.label} gave a J that is "
+                                 "not finite")
+            low, high = bootstrap_mean_interval(J)
+            scores[controller.label] = {"J_mean": float(J.mean()), "J_ci95": [low, high]}
+        decentralised = min(scores[c.label]["J_mean"] for c in controllers if not c.centralised)
+        centralised = [scores[c.label]["J_mean"] for c in controllers if c.centralised and c.realisable]
+        rows.append({"kinds": list(kinds), "label": placement_label(kinds), "tuned_K2": K2,
+                     "controllers": scores,
+                     "coordination_gain": min(centralised) / decentralised if centralised else None})
+    free = chain_scores(ChainConstantPolicy(0.0), EPISODES, STANDARD_SEED, task)
+    return {"task": task, "episodes": EPISODES, "episodes_seed": STANDARD_SEED,
+            "tune_episodes": TUNE_EPISODES, "tune_seed": TUNING_SEED, "K2_grid": list(K2_GRID),
+            "free_J": float(free.mean()),
+            "controllers": [{"label": c.label, "centralised": c.centralised, "realisable": c.realisable}
+                            for c in controllers],
+            "placements": rows}
+
+
+def chain_table(result: dict[str, Any]) -> str:
+    """The markdown of :func:`benchmark_chain`'s result: one row per placement, J per controller
+    (oracles marked) and what coordination buys."""
+    labels = [c["label"] + ("" if c["realisable"] else " (oracle)") for c in result["controllers"]]
+    lines = [f"Task `{result['task']}`: J (mean over {result['episodes']} pulses, "
+             f"seed {result['episodes_seed']}; "
+             f"the K-law's K2 tuned on {result['tune_episodes']} others, seed {result['tune_seed']}). "
+             f"The free structure scores J = {result['free_J']:.4f}. Placement: the joint at supports 1-3, "
+             "A active, P passive (Fig. 9), F free. 'coordination' is the best realisable centralised J "
+             "over the best decentralised one (below 1: coordinating the joints pays).\n",
+             "| placement | K2 tuned | " + " | ".join(labels) + " | coordination |",
+             "|---|---:|" + "---:|" * len(labels) + "---:|"]
+    for row in result["placements"]:
+        cells = [f"{row['controllers'][c['label']]['J_mean']:.4f}" for c in result["controllers"]]
+        gain = "-" if row["coordination_gain"] is None else f"{row['coordination_gain']:.3f}"
+        lines.append(f"| {row['label']} | {row['tuned_K2']:g} | " + " | ".join(cells) + f" | {gain} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_placements(result: dict[str, Any], path: Path) -> None:
+    """J per placement and controller, with the 95 % interval of the mean."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from jointgym.outfiles import save_figure
+
+    rows, controllers = result["placements"], result["controllers"]
+    fig, ax = plt.subplots(figsize=(11, 4.6))
+    width = 0.8 / len(controllers)
+    x = np.arange(len(rows))
+    for i, controller in enumerate(controllers):
+        cells = [row["controllers"][controller["label"]] for row in rows]
+        means = np.array([c["J_mean"] for c in cells])
+        low = np.array([c["J_ci95"][0] for c in cells])
+        high = np.array([c["J_ci95"][1] for c in cells])
+        label = controller["label"] + ("" if controller["realisable"] else " (oracle)")
+        ax.bar(x + (i - (len(controllers) - 1) / 2) * width, means, width, yerr=[means - low, high - means],
+               capsize=2, label=label, hatch="" if controller["realisable"] else "//")
+    ax.axhline(result["free_J"], color="k", ls="--", lw=0.8, label="free structure")
+    ax.set_xticks(x, [row["label"] for row in rows], fontsize=8)
+    ax.set_xlabel("joint kinds at supports 1-3 (A active, P passive Fig. 9, F free)")
+    ax.set_ylabel("J (mean energy fraction, lower is better)")
+    ax.set_title(f"{result['task']}: J per placement and controller ({result['episodes']} pulses, "
+                 "95 % interval of the mean)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,51 @@
+"""``jointgym benchmark`` on a several-joint task: every placement scored by every controller on
+the same pulses, the coordination figure recomputed from the rows, the files written."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import jointgym.evaluation.chain_benchmark as chain_benchmark
+from jointgym.cli import main
+
+
+@pytest.fixture(scope="module")
+def field(tmp_path_factory):
+    patch = pytest.MonkeyPatch()
+    patch.setattr(chain_benchmark, "EPISODES", 6)  # the protocol on fewer pulses: seconds, not a minute
+    patch.setattr(chain_benchmark, "TUNE_EPISODES", 3)
+    out = tmp_path_factory.mktemp("chain") / "field"
+    try:
+        assert main(["benchmark", "--task", "jointgym/BeamChainField-v0", "--out", str(out)]) == 0
+    finally:
+        patch.undo()
+    return out
+
+
+def test_every_placement_is_scored_by_every_controller(field) -> None:
+    result = json.loads((field / "summary.json").read_text())
+    labels = [c["label"] for c in result["controllers"]]
+    assert labels == ["paper law (own readings)", "K-law (tuned, own readings)", "clipped-LQR (full state)",
+                      "clipped-LQG (readings)"]
+    # Field observes readings only: the full-state clipped-LQR is the oracle
+    assert [c["realisable"] for c in result["controllers"]] == [True, True, False, True]
+    rows = result["placements"]
+    assert len(rows) == 13 and rows[0]["kinds"] == ["active"] * 3 and result["episodes"] == 6
+    assert len({tuple(row["kinds"]) for row in rows}) == 13
+    for row in rows:
+        J = {label: row["controllers"][label]["J_mean"] for label in labels}
+        assert all(0 < value < result["free_J"] for value in J.values()), row
+        assert row["tuned_K2"] in chain_benchmark.K2_GRID
+        decentralised = min(J["paper law (own readings)"], J["K-law (tuned, own readings)"])
+        assert row["coordination_gain"] == pytest.approx(J["clipped-LQG (readings)"] / decentralised)
+    table = (field / "summary.md").read_text()
+    assert "| A P A |" in table and "clipped-LQR (full state) (oracle)" in table
+    assert (field / "placement.png").stat().st_size > 0
+
+
+def test_one_joint_options_are_refused_on_a_chain_task(tmp_path, capsys) -> None:
+    out = tmp_path / "o"
+    assert main(["benchmark", "--task", "jointgym/BeamChain-v0", "--modes", "2", "--out", str(out)]) == 2
+    assert "--modes" in capsys.readouterr().err and not out.exists()
