@@ -285,3 +285,20 @@ def test_the_shipped_space_fits_the_shipped_config() -> None:
 
     config = load_config(None)  # the shipped config's only entry
     check_space(load_space(SHIPPED_SPACES / "actions.yml"), config.raw, config.env_id)
+
+
+def test_a_failed_trial_always_says_why_in_the_report() -> None:
+    """A trial its worker failed records its error; one Optuna failed when its heartbeat stopped
+    records none, and the report says that instead of leaving the column empty."""
+    from jointgym.training.sweep.report import STALE_ERROR, trial_rows
+    from jointgym.training.sweep.study import ERROR_ATTR
+
+    study = optuna.create_study()
+    stale = study.ask()
+    study.tell(stale, state=TrialState.FAIL)
+    failed = study.ask()
+    failed.set_user_attr(ERROR_ATTR, "ValueError: seed 0: validation J is nan")
+    study.tell(failed, state=TrialState.FAIL)
+    study.tell(study.ask(), 0.5)
+    errors = [row["error"] for row in trial_rows(study, _definition())]
+    assert errors == [STALE_ERROR, "ValueError: seed 0: validation J is nan", None]

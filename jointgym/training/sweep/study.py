@@ -273,6 +273,7 @@ def _run_trial(study: optuna.Study, trial_id: int, definition: SweepDefinition,
         except optuna.TrialPruned:
             return study.tell(trial, state=TrialState.PRUNED, skip_if_finished=True)
         except KeyboardInterrupt:
+            trial.set_user_attr(ERROR_ATTR, "interrupted (Ctrl-C or SIGTERM); re-queued")
             frozen = study.tell(trial, state=TrialState.FAIL, skip_if_finished=True)
             RETRY(study, frozen)
             raise
