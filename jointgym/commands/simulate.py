@@ -129,14 +129,15 @@ def summarize(trajectory: Any, law: ActiveLaw | PassiveLaw, pulse: Pulse, args: 
 
 
 def run(args: argparse.Namespace) -> int:
-    from jointgym.dynamics.simulate import simulate_two_beam, time_grid
-    from jointgym.evaluation.plots import Response, plot_responses
-    from jointgym.outfiles import open_output, write_json
-
     params = TwoBeamParams(n_modes=args.modes, k_r=args.kr, zeta=args.zeta, mu=args.mu)
     law = law_from_args(args)
     pulse = Pulse.parse(args.pulse)
     x0 = initial_state(args.x0, args.modes)
+    # the solvers and the plots load once the settings are known good: a bad one answers at once
+    from jointgym.dynamics.simulate import simulate_two_beam, time_grid
+    from jointgym.evaluation.plots import Response, plot_responses
+    from jointgym.outfiles import open_output, write_json
+
     if pulse.amp == 0.0 and (x0 is None or not np.any(x0)):
         raise CLIError("nothing to simulate: the pulse has amp=0 and --x0 is zero")
     check_disturbance(params, pulse, x0)
