@@ -541,3 +541,14 @@ def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path, monkeypatch):
     validation = parse_scenario("random:16", 7)
     J = rollout(load_policy(tmp_path / "run"), validation, task_kwargs(FIELD)).metrics["J"]
     assert J.mean() == pytest.approx(meta["validation_J"], rel=1e-12)
+
+
+def test_the_progress_line_ends_on_the_validation_j_the_run_reports(tmp_path, capsys):
+    """The progress bar's "best validation" after the last generation is the figure the run saves
+    and the command prints (the last validation comes before the line is drawn)."""
+    import re
+
+    config = parse_es_config({FIELD: {**TINY, "generations": 3, "eval_every": 2, "validation_episodes": 3}})
+    meta = train_es(config, tmp_path / "run", seed=2, progress_bar=True)
+    shown = re.findall(r"best validation ([0-9.]+)", capsys.readouterr().err)
+    assert shown and float(shown[-1]) == pytest.approx(meta["validation_J"], abs=5e-5)
