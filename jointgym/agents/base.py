@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
@@ -175,3 +176,18 @@ class JointReadingPolicy(ForcePolicy):
 
     def forces(self, observation: np.ndarray) -> np.ndarray:
         return self.normal_force(*self.joint_readings(observation))
+
+
+def restart_rows(state: dict[str, np.ndarray] | None, n: int, episode_start: np.ndarray | None,
+                 initial: Callable[[int], dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """A recurrent policy's state of ``n`` rows (a dict of arrays, one row per environment):
+    ``initial(n)`` when ``state`` is None, else a copy whose rows with ``episode_start`` start
+    afresh (as SB3's ``predict(obs, state, episode_start)`` asks)."""
+    if state is None:
+        return initial(n)
+    state = {key: value.copy() for key, value in state.items()}
+    if episode_start is not None and np.any(episode_start):
+        fresh = initial(n)
+        for key in state:
+            state[key][episode_start] = fresh[key][episode_start]
+    return state

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
 
+from jointgym.agents.base import restart_rows
 from jointgym.agents.lqr import DEFAULT_R, R_MAX, R_MIN
 from jointgym.agents.observer import NOISE_FLOOR
 from jointgym.dynamics import validation as check
@@ -145,14 +146,7 @@ class ChainClippedLQG:
         single = np.ndim(observation) == 1
         y = np.atleast_2d(np.asarray(observation, dtype=float)) * self.scale
         n = len(y)
-        if state is None:
-            state = self.initial_state(n)
-        else:
-            state = {key: value.copy() for key, value in state.items()}
-            if episode_start is not None and np.any(episode_start):
-                fresh = self.initial_state(n)
-                for key in state:
-                    state[key][episode_start] = fresh[key][episode_start]
+        state = restart_rows(state, n, episode_start, self.initial_state)
         x, applied, commands, fresh = state["x"], state["applied"], state["commands"], state["fresh"]
         applied = np.where(fresh[:, None], applied, self._next_applied(applied, commands[:, 0]))
         moment = np.where(fresh[:, None], 0.0, y[:, self.moment_columns])

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from jointgym.agents.base import restart_rows
 from jointgym.envs.sensors import SensorRows
 
 #: the measurement noise floor (observation units) when the task's readings are noise-free
@@ -143,14 +144,7 @@ class KalmanObserver:
             raise RuntimeError("KalmanObserver.bind(env) must be called before update")
         y = np.atleast_2d(np.asarray(observation, dtype=float)) * self.scale
         n = len(y)
-        if state is None:
-            state = self.initial_state(n)
-        else:
-            state = {key: value.copy() for key, value in state.items()}
-            if episode_start is not None and np.any(episode_start):
-                fresh = self.initial_state(n)
-                for key in state:
-                    state[key][episode_start] = fresh[key][episode_start]
+        state = restart_rows(state, n, episode_start, self.initial_state)
         x, applied, commands, fresh = state["x"], state["applied"], state["commands"], state["fresh"]
         # the period the readings describe: its command is the oldest in the queue
         applied = np.where(fresh, applied, self.next_applied(applied, commands[:, 0]))
