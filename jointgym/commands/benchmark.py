@@ -50,12 +50,13 @@ def run_chain(args: argparse.Namespace) -> int:
     check_out_dir(args.out, args.force)
     from tqdm import tqdm
 
+    from jointgym.evaluation.chain import placements
     from jointgym.evaluation.chain_benchmark import benchmark_chain, chain_table, plot_placements
     from jointgym.outfiles import write_json, write_text
 
     out = prepare_out_dir(args.out, args.force)
     started = time.perf_counter()
-    with tqdm(total=13, desc="placements", unit="placement", leave=False) as bar:
+    with tqdm(total=len(placements(3)), desc="placements", unit="placement", leave=False) as bar:
         result = benchmark_chain(args.task,
                                  progress=lambda label: (bar.update(1), bar.set_postfix_str(label)))
     write_json(out / "summary.json", result)

@@ -94,7 +94,7 @@ def benchmark_chain(task: str, progress: Any = None) -> dict[str, Any]:
     from jointgym.agents.chain import ChainConstantPolicy
 
     controllers = _controllers(task)
-    layouts = sorted(placements(3), key=lambda kinds: -kinds.count("active"))
+    layouts = sorted(placements(3), key=lambda kinds: -kinds.count("active"))  # all active first
     rows = []
     for kinds in layouts:
         if progress is not None:
