@@ -16,7 +16,6 @@ Run: ``.venv/bin/python experiments/chain_cma_es.py --task jointgym/BeamChain-v0
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -28,12 +27,10 @@ VALIDATION_EPISODES, VALIDATION_SEED = 32, 7
 
 def train_seed(task: str, seed: int, frames: int, K2: float, population: int, episodes: int,
                generations: int, eval_every: int, sigma: float) -> dict:
-    import gymnasium as gym
     from cmaes import CMA
-    from gymnasium.vector import AutoresetMode
 
     from jointgym.agents.chain_gain import ChainGainPolicy, initial_weights
-    from jointgym.evaluation.chain import chain_scores
+    from jointgym.evaluation.chain import chain_scores, draw_episodes
     from jointgym.evaluation.chain_benchmark import EPISODES
     from jointgym.evaluation.scenarios import STANDARD_SEED
 
@@ -44,31 +41,16 @@ def train_seed(task: str, seed: int, frames: int, K2: float, population: int, ep
         return float(chain_scores(ChainGainPolicy(weights.reshape(shape), frames, K2), n, reset_seed,
                                   task).mean())
 
-    env = gym.make_vec(task, num_envs=population * episodes, vectorization_mode="vector_entry_point",
-                       autoreset_mode=AutoresetMode.DISABLED)
-    batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
-    config, n_friction = batch.config, len(batch.model.friction)
-
     def costs(candidates: list[np.ndarray], rng: np.random.Generator) -> list[float]:
         """Each candidate's mean J on the same ``episodes`` pulses (and friction coefficients)."""
-        pulses = [{"beam": int(rng.choice(config.spans)), "x": float(rng.uniform(*config.x_range)),
-                   "amp": float(rng.uniform(*config.amp_range)), "dur": float(rng.uniform(*config.dur_range))}
-                  for _ in range(episodes)]
-        options: dict = {"pulse": pulses * len(candidates)}
-        if config.mu_range is not None:
-            mu = rng.uniform(*config.mu_range, size=(episodes, n_friction))
-            options["mu"] = np.tile(mu, (len(candidates), 1))
+        drawn = draw_episodes(task, episodes, rng)
+        options = {"pulse": drawn["pulse"] * len(candidates)}
+        if "mu" in drawn:
+            options["mu"] = np.tile(drawn["mu"], (len(candidates), 1))
         weights = np.repeat(np.array([c.reshape(shape) for c in candidates]), episodes, axis=0)
-        policy = ChainGainPolicy(weights, frames, K2)
-        policy.bind(env)
-        obs, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
-        state, start = None, np.ones(len(weights), dtype=bool)
-        truncated = np.zeros(len(weights), dtype=bool)
-        while not truncated.all():
-            action, state = policy.predict(obs, state, start)
-            start[:] = False
-            obs, _, _, truncated, info = env.step(action)
-        return list(np.asarray(info["J"]).reshape(len(candidates), episodes).mean(axis=1))
+        J = chain_scores(ChainGainPolicy(weights, frames, K2), len(weights), int(rng.integers(2**31)), task,
+                         options=options)
+        return list(J.reshape(len(candidates), episodes).mean(axis=1))
 
     rng = np.random.default_rng(seed)
     search = CMA(mean=x0, sigma=sigma, population_size=population, seed=seed)
@@ -103,7 +85,7 @@ def _rows(task: str) -> np.ndarray:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from jointgym.evaluation.seeds import iqm, iqm_interval
+    from chain_seeds import write_summary
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="jointgym/BeamChain-v0")
@@ -124,19 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = list(pool.map(train_seed, [args.task] * len(seeds), seeds,
                              *([value] * len(seeds) for value in settings)))
-    suite = np.array([[run["suite_J"]] for run in runs])
-    low, high = iqm_interval(suite)
-    result = {"task": args.task, "frames": args.frames, "K2": args.K2, "population": args.population,
-              "episodes": args.episodes, "generations": args.generations, "seeds": seeds,
-              "suite_J_iqm": iqm(suite), "suite_J_iqm_ci95": [low, high],
-              "suite_J_worst_seed": float(suite.max()), "runs": runs}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=1) + "\n")
-    for run in runs:
-        print(f"seed {run['seed']}: validation J {run['validation_J']:.4f}, suite J {run['suite_J']:.4f}, "
-              f"{run['wall_time_s']:.0f} s")
-    print(f"suite J: IQM {result['suite_J_iqm']:.4f} [{low:.4f}, {high:.4f}], worst seed "
-          f"{result['suite_J_worst_seed']:.4f} -> {args.out}")
+    settings_of = {"task": args.task, "frames": args.frames, "K2": args.K2, "population": args.population,
+                   "episodes": args.episodes, "generations": args.generations, "seeds": seeds}
+    write_summary(runs, settings_of, args.out)
     return 0
 
 

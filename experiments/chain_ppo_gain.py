@@ -16,7 +16,6 @@ Run: ``.venv/bin/python experiments/chain_ppo_gain.py --task jointgym/BeamChain-
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -33,24 +32,21 @@ def train_seed(task: str, seed: int, frames: int, K2: float, n_envs: int, group:
     import gymnasium as gym
     import torch
     from gymnasium import spaces
-    from gymnasium.vector import AutoresetMode
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecEnv
 
     import jointgym  # noqa: F401  (registers the ids)
     from jointgym.agents.chain_gain import ChainGainPolicy, initial_weights, rate_rows
-    from jointgym.evaluation.chain import chain_scores
+    from jointgym.evaluation.chain import chain_scores, draw_episodes
     from jointgym.evaluation.chain_benchmark import EPISODES
     from jointgym.evaluation.scenarios import STANDARD_SEED
     from jointgym.training.ppo.gain import build_model, mean_action
 
     torch.set_num_threads(1)
-    env = gym.make_vec(task, num_envs=n_envs, vectorization_mode="vector_entry_point",
-                       autoreset_mode=AutoresetMode.DISABLED)
+    env = gym.make(task)
     start = initial_weights(rate_rows(env), frames)
+    env.close()
     shape, x0 = start.shape, start.ravel()
-    batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
-    config, n_friction = batch.config, len(batch.model.friction)
 
     class ChainGainEpisodes(VecEnv):
         """Each step one whole episode per env under the gain ``x0 + action``; reward ``-J``."""
@@ -70,23 +66,12 @@ def train_seed(task: str, seed: int, frames: int, K2: float, n_envs: int, group:
 
         def step_wait(self):
             rng = self.rng
-            pulses = [{"beam": int(rng.choice(config.spans)), "x": float(rng.uniform(*config.x_range)),
-                       "amp": float(rng.uniform(*config.amp_range)),
-                       "dur": float(rng.uniform(*config.dur_range))} for _ in range(n_envs // group)]
-            options: dict = {"pulse": [p for p in pulses for _ in range(group)]}
-            if config.mu_range is not None:
-                options["mu"] = np.repeat(rng.uniform(*config.mu_range, size=(n_envs // group, n_friction)),
-                                          group, axis=0)
+            drawn = draw_episodes(task, n_envs // group, rng)  # each pair of envs shares one
+            options = {"pulse": [pulse for pulse in drawn["pulse"] for _ in range(group)]}
+            if "mu" in drawn:
+                options["mu"] = np.repeat(drawn["mu"], group, axis=0)
             policy = ChainGainPolicy((x0 + self._actions).reshape(n_envs, *shape), frames, K2)
-            policy.bind(env)
-            obs, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
-            state, first = None, np.ones(n_envs, dtype=bool)
-            truncated = np.zeros(n_envs, dtype=bool)
-            while not truncated.all():
-                action, state = policy.predict(obs, state, first)
-                first[:] = False
-                obs, _, _, truncated, info = env.step(action)
-            J = np.asarray(info["J"], dtype=float)
+            J = chain_scores(policy, n_envs, int(rng.integers(2**31)), task, options=options)
             if not np.all(np.isfinite(J)):
                 raise ValueError("an episode's J is not finite")
             done = self.reset()
@@ -140,13 +125,12 @@ def train_seed(task: str, seed: int, frames: int, K2: float, n_envs: int, group:
     model.learn(total_timesteps=updates * n_envs + n_envs, callback=Validation())
     gain = best[1].reshape(shape)
     suite = chain_scores(ChainGainPolicy(gain, frames, K2), EPISODES, STANDARD_SEED, task)
-    env.close()
     return {"seed": seed, "validation_J": best[0], "curve": curve, "suite_J": float(suite.mean()),
             "weights": gain.tolist(), "wall_time_s": time.perf_counter() - started}
 
 
 def main(argv: list[str] | None = None) -> int:
-    from jointgym.evaluation.seeds import iqm, iqm_interval
+    from chain_seeds import write_summary
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="jointgym/BeamChain-v0")
@@ -168,18 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = list(pool.map(train_seed, [args.task] * len(seeds), seeds,
                              *([value] * len(seeds) for value in settings)))
-    suite = np.array([[run["suite_J"]] for run in runs])
-    low, high = iqm_interval(suite)
-    result = {"task": args.task, **{k: v for k, v in vars(args).items() if k not in ("out", "jobs")},
-              "suite_J_iqm": iqm(suite), "suite_J_iqm_ci95": [low, high],
-              "suite_J_worst_seed": float(suite.max()), "runs": runs}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=1, default=str) + "\n")
-    for run in runs:
-        print(f"seed {run['seed']}: validation J {run['validation_J']:.4f}, suite J {run['suite_J']:.4f}, "
-              f"{run['wall_time_s']:.0f} s")
-    print(f"suite J: IQM {result['suite_J_iqm']:.4f} [{low:.4f}, {high:.4f}], worst seed "
-          f"{result['suite_J_worst_seed']:.4f} -> {args.out}")
+    settings_of = {key: value for key, value in vars(args).items() if key not in ("out", "jobs")}
+    write_summary(runs, settings_of, args.out)
     return 0
 
 

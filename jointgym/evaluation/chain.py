@@ -16,16 +16,33 @@ from jointgym.evaluation.metrics import time_to_fraction
 from jointgym.evaluation.rollout import RATIOS, RESPONSE_SIZES
 
 
+def draw_episodes(task: str, n: int, rng: np.random.Generator, **settings: Any) -> dict[str, Any]:
+    """``reset`` options of ``n`` episodes drawn from ``task``'s distribution with ``rng``: a pulse
+    each and, on a task with a ``mu_range``, every friction joint's coefficient. Given to several
+    policies, they see the same disturbances (common random numbers)."""
+    env = gym.make(task, **settings)
+    batch = env.unwrapped.batch
+    config, n_friction = batch.config, len(batch.model.friction)
+    env.close()
+    options: dict[str, Any] = {"pulse": [
+        {"beam": int(rng.choice(config.spans)), "x": float(rng.uniform(*config.x_range)),
+         "amp": float(rng.uniform(*config.amp_range)), "dur": float(rng.uniform(*config.dur_range))}
+        for _ in range(n)]}
+    if config.mu_range is not None:
+        options["mu"] = rng.uniform(*config.mu_range, size=(n, n_friction))
+    return options
+
+
 def chain_scores(policy: Any, n_episodes: int = 32, seed: int = 0, task: str = "jointgym/BeamChain-v0",
-                 **settings: Any) -> np.ndarray:
+                 options: dict[str, Any] | None = None, **settings: Any) -> np.ndarray:
     """``J`` of ``policy`` (``bind`` / ``predict(obs, state, episode_start)``, recurrent or not) on
     ``n_episodes`` episodes of ``task`` whose pulses are drawn from ``reset(seed=seed)`` of one native
-    vector environment, (n_episodes,)."""
+    vector environment, or given by ``options`` (:func:`draw_episodes`), (n_episodes,)."""
     n = check.positive_int("n_episodes", n_episodes)
     env = gym.make_vec(task, num_envs=n, vectorization_mode="vector_entry_point",
                        autoreset_mode=AutoresetMode.DISABLED, **settings)
     policy.bind(env)
-    obs, _ = env.reset(seed=seed)
+    obs, _ = env.reset(seed=seed, options=options)
     truncated = np.zeros(n, dtype=bool)
     info: dict[str, np.ndarray] = {}
     state, start = None, np.ones(n, dtype=bool)  # a recurrent policy's state (a filter), as SB3's

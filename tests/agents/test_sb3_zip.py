@@ -179,7 +179,7 @@ def test_a_payload_in_policy_pth_is_refused_and_never_runs(models, tmp_path, cap
     weights = io.BytesIO()
     torch.save({"log_std": SystemPayload(marker)}, weights)  # a real torch file around the payload
     planted = rewrite_zip(models["PPO"], tmp_path / "planted.zip", **{"policy.pth": weights.getvalue()})
-    # the payload is live: an unsafe load runs it
+    # the control: the payload is live, an unsafe load (this test's own, never jointgym's) runs it
     with zipfile.ZipFile(planted) as archive:
         torch.load(io.BytesIO(archive.read("policy.pth")), weights_only=False)
     assert marker.exists()

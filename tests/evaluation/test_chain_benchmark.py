@@ -49,3 +49,21 @@ def test_one_joint_options_are_refused_on_a_chain_task(tmp_path, capsys) -> None
     out = tmp_path / "o"
     assert main(["benchmark", "--task", "jointgym/BeamChain-v0", "--modes", "2", "--out", str(out)]) == 2
     assert "--modes" in capsys.readouterr().err and not out.exists()
+
+
+def test_drawn_episodes_are_the_same_disturbances_for_every_policy() -> None:
+    """Episodes given as reset options (a pulse each, and each joint's mu on Field) do not depend
+    on the reset seed; the reset seed alone draws other ones."""
+    import numpy as np
+
+    from jointgym.agents.chain import ChainReadingLawPolicy
+    from jointgym.evaluation.chain import chain_scores, draw_episodes
+
+    task = "jointgym/BeamChain-v0"
+    options = draw_episodes(task, 4, np.random.default_rng(3))
+    first = chain_scores(ChainReadingLawPolicy(), 4, 1, task, options=options)
+    again = chain_scores(ChainReadingLawPolicy(), 4, 2, task, options=options)
+    np.testing.assert_array_equal(first, again)
+    assert not np.array_equal(first, chain_scores(ChainReadingLawPolicy(), 4, 1, task))
+    field = draw_episodes("jointgym/BeamChainField-v0", 4, np.random.default_rng(3))
+    assert field["mu"].shape == (4, 3) and np.all((field["mu"] >= 0.35) & (field["mu"] <= 0.65))
