@@ -13,11 +13,23 @@ the joints: the law is centralised as soon as ``w_j`` reads another joint's read
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from jointgym.dynamics import validation as check
+
+#: ``law`` of a chain gain policy's ``policy.json`` (its ``algo`` the trainer: cma-es or ppo)
+CHAIN_GAIN_LAW = "chain-gain"
+#: the trainers that write chain gain policies
+CHAIN_GAIN_TRAINERS = ("cma-es", "ppo")
+#: the most frames, and the range of ``K2`` [N/(m/s)], a chain gain policy takes
+MAX_FRAMES = 64
+K2_RANGE = (1.0, 1.0e6)
+#: ``K2`` of the start when none is given (the tuned collocated K-law's on BeamChain-v0)
+DEFAULT_K2 = 3000.0
 
 
 def rate_rows(env: Any) -> np.ndarray:
@@ -52,9 +64,14 @@ class ChainGainPolicy:
 
     env_kwargs: dict[str, Any] = {}
 
-    def __init__(self, weights: np.ndarray, frames: int = 1, K2: float = 3000.0) -> None:
-        self.frames = check.positive_int("frames", frames, 64)
+    def __init__(self, weights: np.ndarray, frames: int = 1, K2: float = DEFAULT_K2,
+                 meta: dict[str, Any] | None = None) -> None:
+        self.frames = check.positive_int("frames", frames, MAX_FRAMES)
         self.K2 = check.positive("K2", K2)
+        if not K2_RANGE[0] <= self.K2 <= K2_RANGE[1]:
+            raise ValueError(f"K2 must be in [{K2_RANGE[0]:g}, {K2_RANGE[1]:g}] N/(m/s), got {K2!r}")
+        #: the ``policy.json`` it was loaded from, weights aside (None when built in code)
+        self.meta = meta
         self.weights = np.asarray(weights, dtype=float)
         if self.weights.ndim not in (3, 4) or self.weights.shape[-2] != 2:
             raise ValueError(f"weights must be (nA, 2, n) or (n_envs, nA, 2, n), got {self.weights.shape}")
@@ -89,3 +106,41 @@ class ChainGainPolicy:
         ask = np.einsum("eajn,en->eaj", np.broadcast_to(weights, (len(obs), *weights.shape[1:])), state)
         force = self.gain * ask[..., 0] * np.sign(ask[..., 1])
         return np.clip(force, 0.0, self.N_max).astype(np.float32), state
+
+
+def is_chain_gain_file(meta: Any) -> bool:
+    """Whether a parsed ``policy.json`` describes a chain gain policy (``law: chain-gain``)."""
+    return isinstance(meta, dict) and meta.get("law") == CHAIN_GAIN_LAW
+
+
+def load_chain_gain_policy(folder: str | Path) -> ChainGainPolicy:
+    """The chain gain policy of a run folder's ``policy.json``, every key it reads checked
+    (``ValueError`` naming the key and what is allowed); nothing in the file runs. Whether the
+    weights fit the task's joints and observations is checked when the policy is bound."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    path = Path(folder) / "policy.json"
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: corrupt ({type(error).__name__}: {error})") from None
+    if not is_chain_gain_file(meta) or meta.get("algo") not in CHAIN_GAIN_TRAINERS:
+        raise ValueError(f"{path}: not a chain gain policy (key 'law' must be {CHAIN_GAIN_LAW!r} and 'algo' "
+                         f"one of {', '.join(CHAIN_GAIN_TRAINERS)})")
+    if meta.get("env_id") not in CHAIN_TASK_IDS:
+        raise ValueError(f"{path}: key 'env_id' must be one of {', '.join(CHAIN_TASK_IDS)}, "
+                         f"got {meta.get('env_id')!r}")
+    frames, K2 = meta.get("frames"), meta.get("K2")
+    if isinstance(frames, bool) or not isinstance(frames, int) or not 1 <= frames <= MAX_FRAMES:
+        raise ValueError(f"{path}: key 'frames' must be a whole number in 1..{MAX_FRAMES}, got {frames!r}")
+    if not check.finite_number(K2) or not K2_RANGE[0] <= K2 <= K2_RANGE[1]:
+        raise ValueError(f"{path}: key 'K2' must be a number in [{K2_RANGE[0]:g}, {K2_RANGE[1]:g}] "
+                         f"N/(m/s), got {K2!r}")
+    try:
+        weights = np.array(meta.get("weights"), dtype=float)
+    except (TypeError, ValueError):
+        weights = np.zeros(0)
+    if weights.ndim != 3 or weights.shape[1] != 2 or weights.size == 0 or not np.all(np.isfinite(weights)):
+        raise ValueError(f"{path}: key 'weights' must be finite numbers nested as (active joints, 2, "
+                         f"frames x observations)")
+    return ChainGainPolicy(weights, frames, float(K2), {k: v for k, v in meta.items() if k != "weights"})

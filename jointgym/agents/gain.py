@@ -63,8 +63,11 @@ GAIN_TRAINERS = (GAIN_ALGO, "ppo")
 
 
 def is_gain_file(meta: Any) -> bool:
-    """Whether a parsed ``policy.json`` describes a gain policy (``algo: cma-es``, or ``law: gain``)."""
-    return isinstance(meta, dict) and (meta.get("algo") == GAIN_ALGO or meta.get("law") == GAIN_LAW)
+    """Whether a parsed ``policy.json`` describes a gain policy (``law: gain``, or ``algo: cma-es``
+    without a ``law``; a chain gain's file says ``law: chain-gain``)."""
+    if not isinstance(meta, dict):
+        return False
+    return meta.get("law") == GAIN_LAW or (meta.get("algo") == GAIN_ALGO and "law" not in meta)
 #: the most stacked observations and readings of one observation a policy file may describe
 MAX_FRAMES = 64
 MAX_READINGS = 64

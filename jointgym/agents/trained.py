@@ -31,6 +31,7 @@ from jointgym.agents.actions import (
     VectorActionParametrization,
     action_map_for,
 )
+from jointgym.agents.chain_gain import is_chain_gain_file, load_chain_gain_policy
 from jointgym.agents.gain import GAIN_ALGO, is_gain_file, load_gain_policy
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.provenance import check_trained_env
@@ -412,11 +413,15 @@ def policy_algo(folder: str | Path) -> str:
 
 def load_policy(folder: str | Path) -> Any:
     """The policy of a run folder, whichever trainer made it (:data:`TRAINERS`): a gain policy
-    (CMA-ES's, or PPO's with ``law: gain``) or a PPO network."""
+    (CMA-ES's, or PPO's with ``law: gain``), a chain gain policy (``law: chain-gain``) or a PPO
+    network."""
     policy_algo(folder)
     folder = Path(folder)
     run = folder.parent if folder.is_file() else folder
-    if is_gain_file(json.loads((run / META_FILE).read_text())):
+    meta = json.loads((run / META_FILE).read_text())
+    if is_chain_gain_file(meta):
+        return load_chain_gain_policy(run)
+    if is_gain_file(meta):
         return load_gain_policy(run)
     return TrainedPolicy.load(folder)
 

@@ -24,7 +24,8 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
                    help=f"random pulses when no --scenario/--suite is given (default {episodes})")
     p.add_argument("--seed", type=int, default=seed, help=f"{seed_help} (default {seed})")
     p.add_argument("--task", default=DEFAULT_TASK,
-                   help=f"the task (registered id): {', '.join(TASK_IDS)} (default {DEFAULT_TASK})")
+                   help=f"the task (registered id): {', '.join(TASK_IDS)}, or a several-joint task "
+                   f"(jointgym/BeamChain-v0, jointgym/BeamChainField-v0) (default {DEFAULT_TASK})")
     p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
 
 

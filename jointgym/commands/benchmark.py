@@ -45,8 +45,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 def run_chain(args: argparse.Namespace) -> int:
     """A several-joint task: every controller on every placement
     (:mod:`jointgym.evaluation.chain_benchmark`)."""
-    if args.modes is not None or args.no_learned:
-        raise CLIError(f"--task {args.task}: --modes and --no-learned are options of the one-joint tasks")
+    if args.modes is not None:
+        raise CLIError(f"--task {args.task}: --modes is an option of the one-joint tasks")
     check_out_dir(args.out, args.force)
     from tqdm import tqdm
 
@@ -57,7 +57,7 @@ def run_chain(args: argparse.Namespace) -> int:
     out = prepare_out_dir(args.out, args.force)
     started = time.perf_counter()
     with tqdm(total=len(placements(3)), desc="placements", unit="placement", leave=False) as bar:
-        result = benchmark_chain(args.task,
+        result = benchmark_chain(args.task, learned=not args.no_learned,
                                  progress=lambda label: (bar.update(1), bar.set_postfix_str(label)))
     write_json(out / "summary.json", result)
     table = chain_table(result)

@@ -31,6 +31,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                        seed_help="seed of random:N scenarios and the env")
     p.add_argument("--mu", type=float, default=None,
                    help="friction coefficient of the plant (default 0.5; policies keep the nominal model)")
+    p.add_argument("--kinds", default=None, metavar="K,K,K",
+                   help="several-joint tasks: the joint at each support, active, passive, locked or free "
+                   "(default the task's: all active)")
     p.add_argument("--any-task", action="store_true",
                    help="score learned policies on --task although they were trained for another task")
     p.add_argument("--out", default="out/evaluate", help="output folder (default out/evaluate)")
@@ -39,7 +42,73 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.set_defaults(func=run)
 
 
+def run_chain(args: argparse.Namespace) -> int:
+    """``--task`` a several-joint task (:mod:`jointgym.evaluation.chain_evaluate`)."""
+    for flag, value in (("--scenario", args.scenario), ("--modes", args.modes), ("--mu", args.mu)):
+        if value:
+            raise CLIError(f"{flag} is an option of the one-joint tasks; on {args.task} the episodes are "
+                           "--episodes N pulses of --seed S (or --suite standard), the joints --kinds")
+    from jointgym.agents.learned import task_policy_spec
+
+    if len(set(args.policy)) != len(args.policy):
+        raise CLIError("a policy is given twice; each --policy must be unique")
+    n_episodes = check.positive_int("episodes", args.episodes, 4096)
+    if args.seed < 0:
+        raise CLIError(f"--seed must be >= 0, got {args.seed}")
+    kinds = None
+    if args.kinds is not None:
+        kinds = tuple(part.strip() for part in args.kinds.split(","))
+    try:
+        if args.suite == "standard":
+            from jointgym.evaluation.chain_benchmark import EPISODES
+            from jointgym.evaluation.scenarios import STANDARD_SEED
+
+            n_episodes, args.seed = EPISODES, STANDARD_SEED
+        from jointgym.evaluation.chain_evaluate import (
+            check_chain_policies,
+            evaluate_chain_policies,
+            resolve_k_law,
+        )
+
+        typed = list(args.policy)
+        resolved = [resolve_k_law(task_policy_spec(spec, args.task), args.task, kinds) for spec in typed]
+        specs = [spec for spec, _ in resolved]
+        check_chain_policies(specs, args.task, args.any_task, kinds)
+    except ValueError as error:
+        raise CLIError(str(error)) from None
+    if len(set(specs)) != len(specs):
+        raise CLIError("two --policy specs run the same law (a bare k-law is the task's tuned one)")
+    notes = "".join(f"{note}\n" for _, note in resolved if note)
+    labels = {spec: f"{given} (tuned for this placement)" for given, (spec, note) in zip(typed, resolved,
+                                                                                         strict=True) if note}
+    shown = {spec: given for given, (spec, note) in zip(typed, resolved, strict=True)
+             if spec != given and not note}
+    check_out_dir(args.out, args.force)
+    out = prepare_out_dir(args.out, args.force)
+    where = f"{n_episodes} episodes of reset(seed={args.seed})"
+    header = (f"Task `{args.task}`" + (f", joints {','.join(kinds)}" if kinds else "") + f": {where}.\n")
+    from tqdm import tqdm
+
+    with tqdm(desc="evaluate", unit="policy", leave=False) as bar:
+        try:
+            _, table = evaluate_chain_policies(specs, args.task, n_episodes, args.seed, out, kinds, labels,
+                                               header + notes, shown, args.any_task,
+                                               progress=lambda name: (bar.update(1),
+                                                                      bar.set_postfix_str(name[:30])))
+        except ValueError as error:
+            raise CLIError(str(error)) from None
+    print(notes + ("\n" if notes else "") + table, end="")
+    print(f"-> {out}/: episodes.csv, summary.json, summary.md, J_per_policy.png")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    if args.task in CHAIN_TASK_IDS:
+        return run_chain(args)
+    if args.kinds is not None:
+        raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
     from jointgym.agents.learned import task_policy_spec
     from jointgym.agents.specs import parse_policy
     from jointgym.agents.tuned import tuned_spec

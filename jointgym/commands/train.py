@@ -70,7 +70,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         description="Train PPO from an rl-baselines3-zoo format config (default: the shipped "
         "jointgym/training/configs/ppo.yml), or the learned gain policy with --algo cma-es (default "
         "config jointgym/training/configs/cma-es.yml) or with --algo ppo-gain (PPO deciding the "
-        "episode's gain; configs/ppo-gain.yml), into runs/<env>_<n>/ (or --out). "
+        "episode's gain; configs/ppo-gain.yml), into runs/<env>_<n>/ (or --out). On the several-joint "
+        "tasks (jointgym/BeamChain-v0, jointgym/BeamChainField-v0) the two gain trainers train the "
+        "centralised chain gain of every active joint. "
         "The run folder holds the policy as data (policy.json, and for PPO weights.pt and "
         "obs_stats.npz: what evaluate loads, running no code); a PPO run also holds SB3's own "
         "model.zip and vecnormalize.pkl (pickles, for --resume).",
@@ -202,6 +204,12 @@ def _run(args: argparse.Namespace) -> int:
     config_path = args.config
     if config_path is None and resume is not None and (_checkpoint_run(resume) / "config.yml").is_file():
         config_path = _checkpoint_run(resume) / "config.yml"  # the run's own config and budget
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    if args.env in CHAIN_TASK_IDS:
+        raise CLIError(f"--env {args.env}: per-step PPO trains the one-joint tasks; on the several-joint "
+                       "tasks train the chain gain with --algo ppo-gain (PPO, one vector action per episode) "
+                       "or --algo cma-es")
     try:
         config = load_config(config_path, args.env)
         if args.timesteps is not None:

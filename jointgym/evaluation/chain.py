@@ -16,6 +16,14 @@ from jointgym.evaluation.metrics import time_to_fraction
 from jointgym.evaluation.rollout import RATIOS, RESPONSE_SIZES
 
 
+def registered_kinds(task: str) -> tuple[str, ...]:
+    """The joint kind at each support of ``task`` as registered."""
+    env = gym.make(task)
+    kinds = tuple(env.unwrapped.batch.model.params.kinds)
+    env.close()
+    return kinds
+
+
 def draw_episodes(task: str, n: int, rng: np.random.Generator, **settings: Any) -> dict[str, Any]:
     """``reset`` options of ``n`` episodes drawn from ``task``'s distribution with ``rng``: a pulse
     each and, on a task with a ``mu_range``, every friction joint's coefficient. Given to several

@@ -12,8 +12,12 @@ Protocol:
 - **Centralised**: clipped-LQR on the full state (:class:`ChainClippedLQR`; an oracle on the
   Field task, which does not observe the state) and, on a task with readings, clipped-LQG on
   them (:class:`ChainClippedLQG`: a Kalman filter on the nominal model, delay and lag compensated).
+- **Learned** (centralised, realisable): the task's shipped chain gain policies
+  (:mod:`jointgym.agents.chain_gain`, trained by ``jointgym train --algo cma-es`` and
+  ``--algo ppo-gain``), on the placement they were trained for, the task as registered.
 - **Placements** (:func:`~jointgym.evaluation.chain.placements`): ``k`` active joints among the 3
-  supports, the others all passive (Fig. 9's joint) or all free; each scored with every controller.
+  supports, the others all passive (Fig. 9's joint) or all free; each scored with every designed
+  controller.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import numpy as np
 from jointgym.dynamics.joints import ActiveLaw
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.envs.chain_tasks import CHAIN_TASKS
-from jointgym.evaluation.chain import chain_scores, placements
+from jointgym.evaluation.chain import chain_scores, placements, registered_kinds
 from jointgym.evaluation.report import bootstrap_mean_interval
 from jointgym.evaluation.scenarios import STANDARD_SEED, TUNING_SEED
 
@@ -40,28 +44,47 @@ K2_GRID = (750.0, 1500.0, 3000.0, 6000.0, 12000.0)
 
 @dataclass(frozen=True)
 class Controller:
-    """One controller of the chain benchmark: its label, whether it coordinates the joints, and
-    whether it reads only what the task gives (``realisable``)."""
+    """One controller of the chain benchmark: its label, whether it coordinates the joints,
+    whether it reads only what the task gives (``realisable``) and, for a learned one, the spec
+    of its shipped policy (scored on the placement it was trained for only)."""
 
     label: str
     centralised: bool
     realisable: bool
+    learned: str | None = None
 
 
-def _controllers(task: str) -> list[Controller]:
+#: the learned controllers: (spec of the shipped policy, label)
+LEARNED = (("learned", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)"))
+
+
+def _controllers(task: str, learned: bool = True) -> list[Controller]:
+    from jointgym.agents.learned import shipped_policy_dir
+
     readings = CHAIN_TASKS[task].get("obs") == "sensors"
     rows = [Controller("paper law (own readings)", False, True),
             Controller("K-law (tuned, own readings)", False, True),
             Controller("clipped-LQR (full state)", True, not readings)]
     if readings:
         rows.append(Controller("clipped-LQG (readings)", True, True))
+    for kind, label in LEARNED if learned else ():
+        try:
+            shipped_policy_dir(task, kind)
+        except ValueError:  # none shipped for this task
+            continue
+        rows.append(Controller(label, True, True, kind))
     return rows
 
 
-def _policy(controller: Controller, K2: float) -> Any:
+def _policy(controller: Controller, K2: float, task: str) -> Any:
     from jointgym.agents.chain import ChainClippedLQR, ChainReadingLawPolicy
     from jointgym.agents.chain_lqg import ChainClippedLQG
 
+    if controller.learned is not None:
+        from jointgym.agents.chain_specs import parse_chain_policy
+        from jointgym.agents.learned import task_policy_spec
+
+        return parse_chain_policy(task_policy_spec(controller.learned, task))
     if controller.label.startswith("paper"):
         return ChainReadingLawPolicy(ActiveLaw(K2=PAPER_K2))
     if controller.label.startswith("K-law"):
@@ -85,15 +108,19 @@ def placement_label(kinds: tuple[str, ...]) -> str:
     return " ".join({"active": "A", "passive": "P", "free": "F"}[k] for k in kinds)
 
 
-def benchmark_chain(task: str, progress: Any = None) -> dict[str, Any]:
+def benchmark_chain(task: str, progress: Any = None, learned: bool = True) -> dict[str, Any]:
     """Every controller on every placement of ``task`` (the first placement is all active, the
     task as registered), and the free structure there; ``progress(label)`` is called before each
     placement. Returns the rows: per placement its kinds, tuned K2 and each controller's J (mean,
-    95 % bootstrap interval), and the gain of coordination (best centralised realisable over best
-    decentralised J)."""
+    95 % bootstrap interval; the learned ones on the registered placement only), and the gain of
+    coordination (best designed centralised realisable over best decentralised J).
+
+    :param learned: score the task's shipped learned policies too
+    """
     from jointgym.agents.chain import ChainConstantPolicy
 
-    controllers = _controllers(task)
+    controllers = _controllers(task, learned)
+    registered = registered_kinds(task)
     layouts = sorted(placements(3), key=lambda kinds: -kinds.count("active"))  # all active first
     rows = []
     for kinds in layouts:
@@ -102,14 +129,17 @@ def benchmark_chain(task: str, progress: Any = None) -> dict[str, Any]:
         K2 = tune_K2(task, kinds)
         scores = {}
         for controller in controllers:
-            J = chain_scores(_policy(controller, K2), EPISODES, STANDARD_SEED, task, kinds=kinds)
+            if controller.learned is not None and kinds != registered:
+                continue
+            J = chain_scores(_policy(controller, K2, task), EPISODES, STANDARD_SEED, task, kinds=kinds)
             if not np.all(np.isfinite(J)):
                 raise ValueError(f"{task} {placement_label(kinds)}: {controller.label} gave a J that is "
                                  "not finite")
             low, high = bootstrap_mean_interval(J)
             scores[controller.label] = {"J_mean": float(J.mean()), "J_ci95": [low, high]}
         decentralised = min(scores[c.label]["J_mean"] for c in controllers if not c.centralised)
-        centralised = [scores[c.label]["J_mean"] for c in controllers if c.centralised and c.realisable]
+        centralised = [scores[c.label]["J_mean"] for c in controllers
+                       if c.centralised and c.realisable and c.learned is None]
         rows.append({"kinds": list(kinds), "label": placement_label(kinds), "tuned_K2": K2,
                      "controllers": scores,
                      "coordination_gain": min(centralised) / decentralised if centralised else None})
@@ -117,8 +147,8 @@ def benchmark_chain(task: str, progress: Any = None) -> dict[str, Any]:
     return {"task": task, "episodes": EPISODES, "episodes_seed": STANDARD_SEED,
             "tune_episodes": TUNE_EPISODES, "tune_seed": TUNING_SEED, "K2_grid": list(K2_GRID),
             "free_J": float(free.mean()),
-            "controllers": [{"label": c.label, "centralised": c.centralised, "realisable": c.realisable}
-                            for c in controllers],
+            "controllers": [{"label": c.label, "centralised": c.centralised, "realisable": c.realisable,
+                             "learned": c.learned} for c in controllers],
             "placements": rows}
 
 
@@ -130,12 +160,16 @@ def chain_table(result: dict[str, Any]) -> str:
              f"seed {result['episodes_seed']}; "
              f"the K-law's K2 tuned on {result['tune_episodes']} others, seed {result['tune_seed']}). "
              f"The free structure scores J = {result['free_J']:.4f}. Placement: the joint at supports 1-3, "
-             "A active, P passive (Fig. 9), F free. 'coordination' is the best realisable centralised J "
-             "over the best decentralised one (below 1: coordinating the joints pays).\n",
+             "A active, P passive (Fig. 9), F free. 'coordination' is the best realisable designed "
+             "centralised J over the best decentralised one (below 1: coordinating the joints pays). "
+             "The learned policies (shipped, one seed chosen on validation episodes) are scored on "
+             "the placement they were trained for.\n",
              "| placement | K2 tuned | " + " | ".join(labels) + " | coordination |",
              "|---|---:|" + "---:|" * len(labels) + "---:|"]
     for row in result["placements"]:
-        cells = [f"{row['controllers'][c['label']]['J_mean']:.4f}" for c in result["controllers"]]
+        scored = row["controllers"]
+        cells = [f"{scored[c['label']]['J_mean']:.4f}" if c["label"] in scored else "-"
+                 for c in result["controllers"]]
         gain = "-" if row["coordination_gain"] is None else f"{row['coordination_gain']:.3f}"
         lines.append(f"| {row['label']} | {row['tuned_K2']:g} | " + " | ".join(cells) + f" | {gain} |")
     return "\n".join(lines) + "\n"
@@ -155,7 +189,8 @@ def plot_placements(result: dict[str, Any], path: Path) -> None:
     width = 0.8 / len(controllers)
     x = np.arange(len(rows))
     for i, controller in enumerate(controllers):
-        cells = [row["controllers"][controller["label"]] for row in rows]
+        nan = {"J_mean": np.nan, "J_ci95": [np.nan, np.nan]}  # not scored on that placement
+        cells = [row["controllers"].get(controller["label"], nan) for row in rows]
         means = np.array([c["J_mean"] for c in cells])
         low = np.array([c["J_ci95"][0] for c in cells])
         high = np.array([c["J_ci95"][1] for c in cells])

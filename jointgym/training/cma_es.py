@@ -31,31 +31,19 @@ from typing import Any
 import numpy as np
 import yaml
 
-from jointgym.agents.gain import (
-    GAIN_ALGO,
-    MAX_FRAMES,
-    GainPolicy,
-    check_filters,
-)
+from jointgym.agents.gain import GAIN_ALGO, MAX_FRAMES, check_filters
 from jointgym.agents.trained import META_FILE
+from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.outfiles import write_json
-from jointgym.training.entries import (
-    CONFIGS_DIR,
-    ConfigError,
-    check_number,
-    config_entry,
-    read_yaml,
-    registered_kwargs,
-)
+from jointgym.training.entries import CONFIGS_DIR, ConfigError, check_number, config_entry, read_yaml
 from jointgym.training.gain_task import (
     GainTrainingConfig,
     TrainingCurve,
     check_gain_key,
-    draw_episodes,
-    episode_steps,
-    start_policy,
+    gain_problem,
+    task_settings,
 )
-from jointgym.training.records import VALIDATION_SEED, git_commit, plot_learning_curve
+from jointgym.training.records import git_commit, plot_learning_curve
 
 SHIPPED_ES_CONFIG = CONFIGS_DIR / "cma-es.yml"
 #: the columns of ``eval.csv``: environment steps, validation J of the search mean, wall time [s]
@@ -118,13 +106,15 @@ def parse_es_config(data: Any, env_id: str | None = None) -> ESConfig:
             except ValueError as error:
                 raise ConfigError(f"config key {error}") from None
             continue
+        if key == "K2":
+            values[key] = value  # a several-joint task's key, checked with the task
+            continue
         if key not in ES_RANGES:
-            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, common_noise, filters, "
-                              f"observer, {', '.join(ES_RANGES)}")
+            task_keys = "K2" if env_id in CHAIN_TASK_IDS else "common_noise, filters, observer"
+            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, {task_keys}, "
+                              f"{', '.join(ES_RANGES)}")
         values[key] = check_number(key, value, *ES_RANGES[key])
-    env_kwargs = {**registered_kwargs(env_id), **values.pop("env_kwargs", {})}
-    config = ESConfig(env_id=env_id, env_kwargs=env_kwargs, raw=dict(entry),
-                      episode_steps=episode_steps(env_kwargs, values.get("observer")), **values)
+    config = ESConfig(env_id=env_id, raw=dict(entry), **task_settings(env_id, entry, values), **values)
     if config.observer and config.common_noise:
         raise ConfigError("config keys 'observer' and 'common_noise' cannot be combined: with "
                           "common_noise the candidates read a noise-free environment, for which the "
@@ -156,49 +146,6 @@ def load_es_config(path: str | Path | None, env_id: str | None = None) -> ESConf
     return parse_es_config(read_yaml(Path(path) if path is not None else SHIPPED_ES_CONFIG), env_id)
 
 
-def generation_episodes(config: ESConfig, rng: np.random.Generator) -> tuple[list, list[float] | None]:
-    """One generation's ``episodes`` common episodes (:func:`draw_episodes`)."""
-    return draw_episodes(config.env_kwargs, config.episodes, rng)
-
-
-def candidate_costs(candidates: np.ndarray, template: GainPolicy, config: ESConfig,
-                    rng: np.random.Generator) -> np.ndarray:
-    """Mean J of each candidate (population, 2 m: ``[w, u]`` on the memory) on one draw of common
-    episodes."""
-    from jointgym.evaluation.rollout import rollout
-
-    scenarios, mu = generation_episodes(config, rng)
-    n = len(candidates)
-    batch: Any = replace(template, weights=np.repeat(candidates, config.episodes, axis=0))
-    env_kwargs = config.env_kwargs
-    noise = float(env_kwargs.get("obs_noise", 0.0))
-    if config.common_noise and noise:
-        batch = CommonNoise(batch, noise, config.episodes, np.random.default_rng(int(rng.integers(2**31))))
-        env_kwargs = {**env_kwargs, "obs_noise": 0.0}
-    result = rollout(batch, scenarios * n, env_kwargs, seed=int(rng.integers(2**31)),
-                     mu=None if mu is None else mu * n)
-    return result.metrics["J"].reshape(n, config.episodes).mean(axis=1)
-
-
-class CommonNoise:
-    """Training only: a population's policy reading a noise-free environment, with the task's
-    reading noise (Gaussian, ``noise`` in observation units, as the environment adds it) drawn
-    once per episode and step and added to every candidate's copy of that episode."""
-
-    def __init__(self, policy: Any, noise: float, episodes: int, rng: np.random.Generator) -> None:
-        self.policy, self.noise, self.episodes, self.rng = policy, noise, episodes, rng
-        self.env_kwargs = policy.env_kwargs
-
-    def bind(self, env: Any) -> None:
-        self.policy.bind(env)
-
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        draw = self.rng.normal(0.0, self.noise, size=(self.episodes, observation.shape[1]))
-        noisy = (observation + np.tile(draw, (len(observation) // self.episodes, 1))).astype(np.float32)
-        return self.policy.predict(noisy, state, episode_start, deterministic)
-
-
 def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = True,
              on_validation: Callable[[int, float], bool] | None = None) -> dict[str, Any]:
     """Run the search of the module docstring into ``run``; returns the policy's metadata.
@@ -212,27 +159,16 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
     from cmaes import CMA
     from tqdm import tqdm
 
-    from jointgym.agents.specs import parse_policy
-    from jointgym.evaluation.rollout import rollout
-    from jointgym.evaluation.scenarios import parse_scenario
-
-    template, x0 = start_policy(config)
-    readings = template.readings
-    validation_spec = f"random:{config.validation_episodes}"
-    validation = parse_scenario(validation_spec, VALIDATION_SEED)
-
-    def validate(weights: np.ndarray) -> float:
-        policy = replace(template, weights=weights)
-        return float(rollout(policy, validation, config.env_kwargs).metrics["J"].mean())
-
-    paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
+    problem = gain_problem(config)
+    x0 = problem.x0
+    paper_J = problem.reference_J()
     rng = np.random.default_rng(seed)
     # restart r begins at generation floor(r G / R) with a fresh search (restart 0 seeded by seed)
     restart_at = {config.generations * r // config.restarts: r for r in range(config.restarts)}
     restart_ends = {start - 1 for start in restart_at if start > 0} | {config.generations - 1}
     curve = TrainingCurve()
     started = time.perf_counter()
-    curve.record(0, validate(x0), x0)
+    curve.record(0, problem.validate(x0), x0)
     walls = [0.0]  # seconds from the start to each validation of the curve
     per_generation = config.population * config.episodes * config.episode_steps
     generations = 0
@@ -247,7 +183,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
                     search = CMA(mean=x0, sigma=config.sigma, population_size=config.population,
                                  seed=restart_seed)
                 candidates = np.array([search.ask() for _ in range(search.population_size)])
-                costs = candidate_costs(candidates, template, config, rng)
+                costs = problem.costs(candidates, config.episodes, rng, config.common_noise)
                 if not np.all(np.isfinite(costs)):
                     raise ValueError(f"generation {generation}: a candidate's J is not finite")
                 search.tell(list(zip(candidates, costs, strict=True)))
@@ -255,7 +191,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
                 bar.update(1)
                 stop = False
                 if generations % config.eval_every == 0 or generation in restart_ends:
-                    J = validate(search.mean)
+                    J = problem.validate(search.mean)
                     walls.append(time.perf_counter() - started)  # before the row: a Ctrl-C between
                     curve.record(generations * per_generation, J, search.mean)  # leaves no row short
                     stop = on_validation is not None and not on_validation(generations * per_generation, J)
@@ -270,12 +206,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
         "algo": GAIN_ALGO,
         "env_id": config.env_id,
         "env_kwargs": config.env_kwargs,
-        "readings": list(readings),
-        "frames": config.frames,
-        "filters": list(config.filters),
-        "observer": None if template.observer_scale is None else {
-            "kind": config.observer, "scale": [float(v) for v in template.observer_scale]},
-        "weights": [float(v) for v in curve.best_weights],
+        **problem.policy_fields(curve.best_weights),
         "seed": seed,
         "config": config.raw,
         "jointgym_version": version("jointgym"),
@@ -284,7 +215,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
         "timesteps": generations * per_generation,
         "wall_time_s": wall,
         "steps_per_second": generations * per_generation / wall if wall > 0 else None,
-        "validation_set": f"{validation_spec} seed {VALIDATION_SEED}",
+        "validation_set": problem.validation_set,
         "paper_validation_J": paper_J,
         "validation_J": curve.best_J,
         "final_validation_J": curve.rows[-1][1],

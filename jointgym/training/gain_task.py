@@ -2,7 +2,11 @@
 validation settings of its config, the episodes it draws, its K-law start and its training curve.
 
 The trainers are CMA-ES (:mod:`jointgym.training.cma_es`) and PPO on the gain
-(:mod:`jointgym.training.ppo.gain`).
+(:mod:`jointgym.training.ppo.gain`). They see the task through a *gain problem*
+(:func:`gain_problem`): :class:`OneJointGain` on the two-beam tasks, the centralised chain gain
+(:class:`jointgym.training.chain_gain.ChainGainProblem`) on the several-joint tasks. A problem
+gives the K-law start ``x0`` (a flat weight vector), scores batches of weights on episodes it
+draws, validates one weight vector, and writes the law's keys of ``policy.json``.
 """
 
 from __future__ import annotations
@@ -13,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from jointgym.agents.gain import OBSERVERS, GainPolicy, initial_weights, slip_rate_row
-from jointgym.training.entries import ConfigError
+from jointgym.training.entries import ConfigError, check_number, registered_kwargs
+from jointgym.training.records import VALIDATION_SEED
 
 
 @dataclass(frozen=True)
@@ -35,6 +40,16 @@ class GainTrainingConfig:
     raw: dict[str, Any] = field(default_factory=dict)
     #: control steps of one episode (``T / dt`` of the environment ``env_kwargs`` make)
     episode_steps: int = 1000
+    #: the several-joint tasks' gain scale ``K2`` [N/(m/s)] of the start, the collocated K-law
+    #: (:mod:`jointgym.agents.chain_gain`); None on the two-beam tasks (their start is ``K_REF``)
+    K2: float | None = None
+
+    @property
+    def is_chain(self) -> bool:
+        """Whether the task has several joints (the chain gain law is trained)."""
+        from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+        return self.env_id in CHAIN_TASK_IDS
 
 def check_gain_key(key: str, value: Any) -> Any:
     """The keys every gain policy trainer's config takes: ``env_kwargs`` (a mapping) and
@@ -46,6 +61,40 @@ def check_gain_key(key: str, value: Any) -> Any:
         raise ConfigError(f"config key 'observer' must be one of {', '.join(OBSERVERS)} or null, "
                           f"got {value!r}")
     return value
+
+#: config keys only a one-joint task takes, and only a several-joint task takes
+ONE_JOINT_KEYS = ("filters", "observer", "common_noise")
+CHAIN_KEYS = ("K2",)
+
+
+def task_settings(env_id: str, entry: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
+    """The task part of a gain trainer's config: ``env_kwargs`` (the id's registered ones with
+    the entry's on top), ``episode_steps`` and, on a several-joint task, ``K2``; ``ConfigError``
+    for a key the task does not take (``filters``, ``observer``, ``common_noise`` are one-joint
+    keys, ``K2`` a several-joint key)."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    chain = env_id in CHAIN_TASK_IDS
+    refused = [key for key in (ONE_JOINT_KEYS if chain else CHAIN_KEYS) if key in entry]
+    if refused:
+        kind = "one-joint (two-beam)" if chain else "several-joint (BeamChain)"
+        raise ConfigError(f"config key {refused[0]!r} is for the {kind} tasks, not {env_id}")
+    env_kwargs = {**registered_kwargs(env_id), **values.pop("env_kwargs", {})}
+    if not chain:
+        return {"env_kwargs": env_kwargs, "episode_steps": episode_steps(env_kwargs, values.get("observer"))}
+    import gymnasium as gym
+
+    from jointgym.agents.chain_gain import DEFAULT_K2, K2_RANGE
+
+    try:
+        probe = gym.make(env_id, **entry.get("env_kwargs", {}))
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"config env_kwargs: {error}") from None
+    steps = int(probe.unwrapped.batch.max_episode_steps)
+    probe.close()
+    return {"env_kwargs": env_kwargs, "episode_steps": steps,
+            "K2": check_number("K2", values.pop("K2", DEFAULT_K2), float, *K2_RANGE)}
+
 
 def episode_steps(env_kwargs: dict[str, Any], observer: str | None = None) -> int:
     """Control steps of an episode of the environment ``env_kwargs`` make; ``ConfigError`` naming
@@ -149,3 +198,98 @@ def start_policy(config: Any) -> tuple[GainPolicy, np.ndarray]:
     if config.observer:
         template = replace(template, observer_scale=observer_scale(template, config.env_kwargs))
     return template, x0
+
+
+class OneJointGain:
+    """The gain law of :mod:`jointgym.agents.gain` on a two-beam task, as its trainers see it
+    (the module docstring): the K-law start, batched scores by the evaluator's rollout, the
+    validation set ``random:<validation_episodes>`` seed 7 and the policy file's law keys."""
+
+    def __init__(self, config: GainTrainingConfig) -> None:
+        from jointgym.evaluation.scenarios import parse_scenario
+
+        self.config = config
+        self.template, self.x0 = start_policy(config)
+        self.validation_spec = f"random:{config.validation_episodes}"
+        self.validation = parse_scenario(self.validation_spec, VALIDATION_SEED)
+        self.validation_set = f"{self.validation_spec} seed {VALIDATION_SEED}"
+
+    def _J(self, policy: Any, scenarios: list, seed: int = 0, mu: list[float] | None = None,
+           env_kwargs: dict[str, Any] | None = None) -> np.ndarray:
+        from jointgym.evaluation.rollout import rollout
+
+        env_kwargs = self.config.env_kwargs if env_kwargs is None else env_kwargs
+        return rollout(policy, scenarios, env_kwargs, seed=seed, mu=mu).metrics["J"]
+
+    def validate(self, weights: np.ndarray) -> float:
+        """Mean J of ``weights`` on the validation set."""
+        return float(self._J(replace(self.template, weights=weights), self.validation).mean())
+
+    def reference_J(self) -> float:
+        """The paper's law's mean J on the validation set."""
+        from jointgym.agents.specs import parse_policy
+
+        return float(self._J(parse_policy("paper"), self.validation).mean())
+
+    def costs(self, candidates: np.ndarray, episodes: int, rng: np.random.Generator,
+              common_noise: bool = False) -> np.ndarray:
+        """Mean J of each candidate (population, 2 m) on the same ``episodes`` episodes drawn with
+        ``rng`` (:func:`draw_episodes`; with ``common_noise`` the readings' noise too,
+        :class:`CommonNoise`)."""
+        scenarios, mu = draw_episodes(self.config.env_kwargs, episodes, rng)
+        n = len(candidates)
+        batch: Any = replace(self.template, weights=np.repeat(candidates, episodes, axis=0))
+        env_kwargs = self.config.env_kwargs
+        noise = float(env_kwargs.get("obs_noise", 0.0))
+        if common_noise and noise:
+            batch = CommonNoise(batch, noise, episodes, np.random.default_rng(int(rng.integers(2**31))))
+            env_kwargs = {**env_kwargs, "obs_noise": 0.0}
+        mu = None if mu is None else mu * n
+        J = self._J(batch, scenarios * n, int(rng.integers(2**31)), mu, env_kwargs)
+        return J.reshape(n, episodes).mean(axis=1)
+
+    def grouped_J(self, weights: np.ndarray, group: int, rng: np.random.Generator) -> np.ndarray:
+        """J of each row of ``weights`` (n, 2 m), the rows in groups of ``group`` next to each other
+        sharing one drawn pulse and friction coefficient (the readings' noise drawn per episode)."""
+        scenarios, mu = draw_episodes(self.config.env_kwargs, len(weights) // group, rng)
+        scenarios = [s for s in scenarios for _ in range(group)]
+        mu = None if mu is None else [m for m in mu for _ in range(group)]
+        return self._J(replace(self.template, weights=weights), scenarios, int(rng.integers(2**31)), mu)
+
+    def policy_fields(self, weights: np.ndarray) -> dict[str, Any]:
+        """The keys of ``policy.json`` that describe the law with ``weights``."""
+        observer = self.template.observer_scale
+        return {"readings": list(self.template.readings), "frames": self.config.frames,
+                "filters": list(self.config.filters),
+                "observer": None if observer is None else {
+                    "kind": self.config.observer, "scale": [float(v) for v in observer]},
+                "weights": [float(v) for v in weights]}
+
+
+class CommonNoise:
+    """Training only: a population's policy reading a noise-free environment, with the task's
+    reading noise (Gaussian, ``noise`` in observation units, as the environment adds it) drawn
+    once per episode and step and added to every candidate's copy of that episode."""
+
+    def __init__(self, policy: Any, noise: float, episodes: int, rng: np.random.Generator) -> None:
+        self.policy, self.noise, self.episodes, self.rng = policy, noise, episodes, rng
+        self.env_kwargs = policy.env_kwargs
+
+    def bind(self, env: Any) -> None:
+        self.policy.bind(env)
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        draw = self.rng.normal(0.0, self.noise, size=(self.episodes, observation.shape[1]))
+        noisy = (observation + np.tile(draw, (len(observation) // self.episodes, 1))).astype(np.float32)
+        return self.policy.predict(noisy, state, episode_start, deterministic)
+
+
+def gain_problem(config: GainTrainingConfig) -> Any:
+    """The gain problem of ``config``'s task: :class:`OneJointGain`, or on a several-joint task
+    :class:`jointgym.training.chain_gain.ChainGainProblem`."""
+    if config.is_chain:
+        from jointgym.training.chain_gain import ChainGainProblem
+
+        return ChainGainProblem(config)
+    return OneJointGain(config)

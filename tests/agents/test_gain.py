@@ -434,13 +434,13 @@ def test_a_generation_scores_each_candidate_on_the_same_episodes():
     """The population is scored in one batch, candidate-major: each candidate's cost is what its
     own rollout on the generation's episodes gives (a noise-free task with one friction
     coefficient, so the batch and the separate rollouts meet the same disturbances)."""
-    from jointgym.training.cma_es import candidate_costs, generation_episodes
+    from jointgym.training.gain_task import OneJointGain, draw_episodes
 
     config = parse_es_config({"jointgym/TwoBeam-v0": {**TINY, "frames": 1, "population": 4, "episodes": 3}})
     template = start_policy("jointgym/TwoBeam-v0", frames=1)
     candidates = template.weights + 0.3 * np.random.default_rng(1).normal(size=(4, template.weights.size))
-    costs = candidate_costs(candidates, template, config, np.random.default_rng(9))
-    scenarios, mu = generation_episodes(config, np.random.default_rng(9))
+    costs = OneJointGain(config).costs(candidates, config.episodes, np.random.default_rng(9))
+    scenarios, mu = draw_episodes(config.env_kwargs, config.episodes, np.random.default_rng(9))
     assert mu is None
     for candidate, cost in zip(candidates, costs, strict=True):
         own = GainPolicy(candidate, 1, template.readings, {})
@@ -501,15 +501,14 @@ def test_any_gain_policy_only_takes_energy_out(seed, size, observer):
 def test_common_noise_gives_identical_candidates_identical_costs():
     """With ``common_noise`` every candidate's copy of an episode reads the same noise, so equal
     weights score equal costs; the environment's own noise, drawn per environment, does not."""
-    from jointgym.training.cma_es import candidate_costs
+    from jointgym.training.gain_task import OneJointGain
 
     entry = {**TINY, "population": 4, "episodes": 2}
-    template = start_policy(FIELD)
-    same = np.repeat(template.weights[None], 4, axis=0)
-    shared = candidate_costs(same, template, parse_es_config({FIELD: {**entry, "common_noise": True}}),
-                             np.random.default_rng(3))
+    problem = OneJointGain(parse_es_config({FIELD: entry}))
+    same = np.repeat(problem.x0[None], 4, axis=0)
+    shared = problem.costs(same, 2, np.random.default_rng(3), common_noise=True)
     assert np.ptp(shared) == 0.0
-    own = candidate_costs(same, template, parse_es_config({FIELD: entry}), np.random.default_rng(3))
+    own = problem.costs(same, 2, np.random.default_rng(3))
     assert np.ptp(own) > 0.0
     with pytest.raises(ConfigError, match="'common_noise' must be true or false"):
         parse_es_config({FIELD: {"common_noise": 1}})
@@ -519,10 +518,10 @@ def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path, monkeypatch):
     """Ctrl-C in the middle of the third generation leaves a run that loads, marked interrupted,
     with the two whole generations and the best of the means validated before (the start and
     after each generation); the interrupt is raised again."""
-    import jointgym.training.cma_es as es
+    from jointgym.training.gain_task import OneJointGain
 
     config = parse_es_config({FIELD: {**TINY, "generations": 6, "eval_every": 1}})
-    scored = es.candidate_costs
+    scored = OneJointGain.costs
     calls = []
 
     def interrupted_on_the_third(*args, **kwargs):
@@ -531,7 +530,7 @@ def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return scored(*args, **kwargs)
 
-    monkeypatch.setattr(es, "candidate_costs", interrupted_on_the_third)
+    monkeypatch.setattr(OneJointGain, "costs", interrupted_on_the_third)
     with pytest.raises(KeyboardInterrupt):
         train_es(config, tmp_path / "run", seed=2, progress_bar=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())

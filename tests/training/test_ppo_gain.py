@@ -16,12 +16,11 @@ from jointgym.cli import main
 from jointgym.envs.tasks import task_kwargs
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import parse_scenario, standard_suite
-from jointgym.training.gain_task import start_policy
+from jointgym.training.gain_task import OneJointGain, draw_episodes
 from jointgym.training.ppo.config import ConfigError
 from jointgym.training.ppo.gain import (
     build_model,
     gain_episodes_class,
-    group_draws,
     group_rollout_buffer_class,
     load_ppo_gain_config,
     mean_action,
@@ -41,8 +40,9 @@ def test_the_policy_starts_at_the_k_law_on_every_episode_of_the_suite(task, entr
     """The untrained PPO model's deterministic action is exactly zero, so its gain is the K-law
     with K2 = K_REF: the same J as ``k-law:K2=2000`` on each of the standard suite's episodes."""
     config = parse_ppo_gain_config({task: {**entry, "n_envs": 4, "batch_size": 4}})
-    template, x0 = start_policy(config)
-    model = build_model(config, gain_episodes_class()(config, template, x0, seed=0), seed=0)
+    problem = OneJointGain(config)
+    template, x0 = problem.template, problem.x0
+    model = build_model(config, gain_episodes_class()(problem, config.n_envs, config.group, seed=0), seed=0)
     assert np.array_equal(mean_action(model), np.zeros_like(x0))
     suite, kwargs = standard_suite(), task_kwargs(task)
     learned = rollout(GainPolicy(x0 + mean_action(model), config.frames, template.readings, {}, (),
@@ -67,12 +67,27 @@ def test_each_episodes_advantage_is_its_return_against_the_rest_of_its_group():
     np.testing.assert_allclose(buffer.returns[0], rewards)  # the critic's target is the return
 
 
-def test_episodes_of_a_group_share_their_pulse_and_friction_and_groups_differ():
+def test_episodes_of_a_group_share_their_pulse_and_friction_and_groups_differ(monkeypatch):
+    """The grouped episodes are the draws of the rollout's generator, each repeated ``group`` times
+    next to itself: what the rollout is given shows it."""
+    from jointgym.evaluation import rollout as rollout_module
+
     config = parse_ppo_gain_config({FIELD: {"n_envs": 8, "group": 4, "batch_size": 8}})
-    scenarios, mu = group_draws(config, np.random.default_rng(0))
-    pulses = [s.pulse for s in scenarios]
-    assert pulses[:4] == [pulses[0]] * 4 and pulses[4:] == [pulses[4]] * 4 and pulses[0] != pulses[4]
-    assert mu[:4] == [mu[0]] * 4 and mu[4:] == [mu[4]] * 4 and mu[0] != mu[4]
+    problem = OneJointGain(config)
+    given = {}
+    played = rollout_module.rollout
+
+    def recorded(policy, scenarios, env_kwargs, seed=0, mu=None, **kwargs):
+        given.update(scenarios=scenarios, mu=mu)
+        return played(policy, scenarios, env_kwargs, seed=seed, mu=mu, **kwargs)
+
+    monkeypatch.setattr(rollout_module, "rollout", recorded)
+    J = problem.grouped_J(np.repeat(problem.x0[None], 8, axis=0), 4, np.random.default_rng(0))
+    scenarios, mu = draw_episodes(config.env_kwargs, 2, np.random.default_rng(0))
+    pulses = [s.pulse for s in given["scenarios"]]
+    assert pulses == [scenarios[0].pulse] * 4 + [scenarios[1].pulse] * 4 and pulses[0] != pulses[4]
+    assert given["mu"] == [mu[0]] * 4 + [mu[1]] * 4 and mu[0] != mu[1]
+    assert J.shape == (8,) and np.all(np.isfinite(J))
 
 
 @pytest.fixture(scope="module")

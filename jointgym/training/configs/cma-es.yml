@@ -8,6 +8,10 @@
 # scores `population` candidates on the same `episodes` fresh episodes; `restarts` searches run
 # one after another and the run keeps the mean that scored best on `validation_episodes`
 # (random:<n> seed 7). Results and what was tried: docs/training/cma-es.md.
+# On the several-joint tasks (jointgym/BeamChain*-v0) the law is the centralised chain gain
+# (jointgym.agents.chain_gain): every active joint's w_j, u_j on the whole structure's stacked
+# observations, from the collocated K-law with gain scale K2 [N/(m/s)]; the validation set is
+# the task's episodes of reset(seed=7). Results: docs/beam-chain.md.
 jointgym/TwoBeamField-v0:
   frames: 8
   observer: kalman
@@ -30,3 +34,21 @@ jointgym/TwoBeam-v0:
   sigma: 0.3
   generations: 60
   eval_every: 5
+jointgym/BeamChain-v0:
+  frames: 1
+  K2: 3000.0
+  population: 16
+  episodes: 16
+  sigma: 0.3
+  generations: 60
+  eval_every: 10
+  validation_episodes: 32
+jointgym/BeamChainField-v0:
+  frames: 4
+  K2: 1500.0
+  population: 24
+  episodes: 16
+  sigma: 0.3
+  generations: 100
+  eval_every: 10
+  validation_episodes: 32

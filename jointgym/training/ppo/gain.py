@@ -40,26 +40,19 @@ from typing import Any
 import numpy as np
 import yaml
 
-from jointgym.agents.gain import GAIN_LAW, MAX_FRAMES, GainPolicy
+from jointgym.agents.gain import GAIN_LAW, MAX_FRAMES
 from jointgym.agents.trained import META_FILE
+from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.outfiles import write_json
-from jointgym.training.entries import (
-    CONFIGS_DIR,
-    ConfigError,
-    check_number,
-    config_entry,
-    read_yaml,
-    registered_kwargs,
-)
+from jointgym.training.entries import CONFIGS_DIR, ConfigError, check_number, config_entry, read_yaml
 from jointgym.training.gain_task import (
     GainTrainingConfig,
     TrainingCurve,
     check_gain_key,
-    draw_episodes,
-    episode_steps,
-    start_policy,
+    gain_problem,
+    task_settings,
 )
-from jointgym.training.records import VALIDATION_SEED, git_commit, plot_learning_curve
+from jointgym.training.records import git_commit, plot_learning_curve
 
 SHIPPED_PPO_GAIN_CONFIG = CONFIGS_DIR / "ppo-gain.yml"
 #: ``algo`` of the policy file (the ``ppo`` spec loads it)
@@ -131,12 +124,13 @@ def parse_ppo_gain_config(data: Any, env_id: str | None = None) -> PPOGainConfig
             values[key] = None
         elif key in PPO_GAIN_RANGES:
             values[key] = check_number(key, value, *PPO_GAIN_RANGES[key])
+        elif key == "K2":
+            values[key] = value  # a several-joint task's key, checked with the task
         else:
-            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, observer, learn_std, "
+            task_keys = "learn_std, K2" if env_id in CHAIN_TASK_IDS else "observer, learn_std"
+            raise ConfigError(f"config key {key!r} is unknown; allowed: env_kwargs, {task_keys}, "
                               f"{', '.join(PPO_GAIN_RANGES)}")
-    env_kwargs = {**registered_kwargs(env_id), **values.pop("env_kwargs", {})}
-    config = PPOGainConfig(env_id=env_id, env_kwargs=env_kwargs, raw=dict(entry),
-                           episode_steps=episode_steps(env_kwargs, values.get("observer")), **values)
+    config = PPOGainConfig(env_id=env_id, raw=dict(entry), **task_settings(env_id, entry, values), **values)
     if config.n_envs % config.group:
         raise ConfigError(f"config key 'n_envs' ({config.n_envs}) must be a multiple of 'group' "
                           f"({config.group})")
@@ -162,15 +156,6 @@ def with_timesteps(config: PPOGainConfig, timesteps: int) -> PPOGainConfig:
     return replace(config, updates=updates, raw={**config.raw, "updates": updates})
 
 
-def group_draws(config: PPOGainConfig, rng: np.random.Generator) -> tuple[list, list[float] | None]:
-    """The episodes of one rollout: ``n_envs / group`` draws of pulse (and friction coefficient,
-    on a task with ``mu_range``), each repeated for the ``group`` episodes next to each other."""
-
-    scenarios, mu = draw_episodes(config.env_kwargs, config.n_envs // config.group, rng)
-    scenarios = [s for s in scenarios for _ in range(config.group)]
-    return scenarios, None if mu is None else [m for m in mu for _ in range(config.group)]
-
-
 @lru_cache(maxsize=1)
 def gain_episodes_class() -> type:
     """:class:`GainEpisodes`, built on first use (stable-baselines3 is imported then, not when this
@@ -178,21 +163,20 @@ def gain_episodes_class() -> type:
     from gymnasium import spaces
     from stable_baselines3.common.vec_env import VecEnv
 
-    from jointgym.evaluation.rollout import rollout
-
     class GainEpisodes(VecEnv):
         """An SB3 VecEnv whose step is one whole episode per env under the gain ``x0 + action``:
         the observation is a constant (the decision is taken before the first reading), the
-        reward the episode's ``-J``, every step ends the episode. Episodes come in groups that
-        share their pulse and friction (:func:`group_draws`); the evaluator's rollout runs them."""
+        reward the episode's ``-J``, every step ends the episode. Episodes come in groups of
+        ``group`` that share their pulse and friction; the gain problem plays them
+        (:meth:`~jointgym.training.gain_task.OneJointGain.grouped_J`)."""
 
-        def __init__(self, config: PPOGainConfig, template: GainPolicy, x0: np.ndarray, seed: int) -> None:
-            self.config, self.template, self.x0 = config, template, x0
+        def __init__(self, problem: Any, n_envs: int, group: int, seed: int) -> None:
+            self.problem, self.group = problem, group
             self.rng = np.random.default_rng(seed)
             self.render_mode = None
             observation = spaces.Box(-1.0, 1.0, (1,), np.float32)
-            action = spaces.Box(-ACTION_BOUND, ACTION_BOUND, (len(x0),), np.float32)
-            super().__init__(config.n_envs, observation, action)
+            action = spaces.Box(-ACTION_BOUND, ACTION_BOUND, (len(problem.x0),), np.float32)
+            super().__init__(n_envs, observation, action)
             self._actions: np.ndarray | None = None
 
         def reset(self) -> np.ndarray:
@@ -202,10 +186,7 @@ def gain_episodes_class() -> type:
             self._actions = np.asarray(actions, dtype=float)
 
         def step_wait(self):
-            scenarios, mu = group_draws(self.config, self.rng)
-            policy = replace(self.template, weights=self.x0 + self._actions)
-            J = rollout(policy, scenarios, self.config.env_kwargs, seed=int(self.rng.integers(2**31)),
-                        mu=mu).metrics["J"]
+            J = self.problem.grouped_J(self.problem.x0 + self._actions, self.group, self.rng)
             if not np.all(np.isfinite(J)):
                 raise ValueError("an episode's J is not finite")
             obs = self.reset()
@@ -299,21 +280,12 @@ def train_ppo_gain(config: PPOGainConfig, run: Path, seed: int = 0, progress_bar
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
 
-    from jointgym.agents.specs import parse_policy
-    from jointgym.evaluation.rollout import rollout
-    from jointgym.evaluation.scenarios import parse_scenario
-
     torch.set_num_threads(torch_threads)
-    template, x0 = start_policy(config)
-    validation_spec = f"random:{config.validation_episodes}"
-    validation = parse_scenario(validation_spec, VALIDATION_SEED)
-
-    def validate(weights: np.ndarray) -> float:
-        return float(rollout(replace(template, weights=weights), validation, config.env_kwargs)
-                     .metrics["J"].mean())
-
-    paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
-    venv = gain_episodes_class()(config, template, x0, seed)
+    problem = gain_problem(config)
+    x0 = problem.x0
+    validate = problem.validate
+    paper_J = problem.reference_J()
+    venv = gain_episodes_class()(problem, config.n_envs, config.group, seed)
     model = build_model(config, venv, seed)
     per_update = config.n_envs * config.episode_steps
     curve = TrainingCurve()
@@ -382,12 +354,7 @@ def train_ppo_gain(config: PPOGainConfig, run: Path, seed: int = 0, progress_bar
         "law": GAIN_LAW,
         "env_id": config.env_id,
         "env_kwargs": config.env_kwargs,
-        "readings": list(template.readings),
-        "frames": config.frames,
-        "filters": [],
-        "observer": None if template.observer_scale is None else {
-            "kind": config.observer, "scale": [float(v) for v in template.observer_scale]},
-        "weights": [float(v) for v in curve.best_weights],
+        **problem.policy_fields(curve.best_weights),
         "seed": seed,
         "config": config.raw,
         "jointgym_version": version("jointgym"),
@@ -398,7 +365,7 @@ def train_ppo_gain(config: PPOGainConfig, run: Path, seed: int = 0, progress_bar
         "wall_time_s": wall,
         "steps_per_second": updates * per_update / wall if wall > 0 else None,
         "torch_threads": torch.get_num_threads(),
-        "validation_set": f"{validation_spec} seed {VALIDATION_SEED}",
+        "validation_set": problem.validation_set,
         "paper_validation_J": paper_J,
         "validation_J": curve.best_J,
         "final_validation_J": curve.rows[-1][1],

@@ -1,0 +1,125 @@
+"""``jointgym evaluate`` on a several-joint task: the same episodes for every policy, the one-joint
+evaluator's files, a bare k-law tuned as the benchmark tunes it, trained chain gains and their
+seeds, and one-line errors that write nothing."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+from jointgym.agents.chain import ChainClippedLQR, ChainReadingLawPolicy
+from jointgym.cli import main
+from jointgym.dynamics.joints import ActiveLaw
+from jointgym.evaluation.chain import chain_scores
+
+CHAIN = "jointgym/BeamChain-v0"
+FIELD = "jointgym/BeamChainField-v0"
+TINY_ES = {"frames": 1, "K2": 1500.0, "population": 4, "episodes": 2, "generations": 1, "eval_every": 1,
+           "validation_episodes": 4}
+
+
+@pytest.fixture(scope="module")
+def seeds_run(tmp_path_factory):
+    """Two seeds of a one-generation CMA-ES chain gain: each keeps its validated best."""
+    root = tmp_path_factory.mktemp("chain_seeds")
+    (root / "es.yml").write_text(yaml.safe_dump({CHAIN: TINY_ES}))
+    assert main(["train", "--algo", "cma-es", "--config", str(root / "es.yml"), "--seeds", "0,1",
+                 "--out", str(root / "seeds"), "--no-progress"]) == 0
+    return root / "seeds"
+
+
+def test_every_policy_meets_the_same_episodes(tmp_path, seeds_run, capsys):
+    """Each row's J is what the policy scores alone on the episodes of reset(seed); a seeds
+    folder gets a row per seed and its seed statistics."""
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--task", CHAIN, "--policy", "paper", "--policy", "k-law:K2=1500",
+                 "--policy", "clipped-lqr", "--policy", f"learned:{seeds_run}", "--episodes", "5",
+                 "--seed", "11", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    expected = {"paper": ChainReadingLawPolicy(), "clipped-lqr": ChainClippedLQR(),
+                "k-law:K2=1500": ChainReadingLawPolicy(ActiveLaw(K2=1500.0))}
+    for spec, policy in expected.items():
+        assert summary[spec]["J_mean"] == pytest.approx(chain_scores(policy, 5, 11, CHAIN).mean(), rel=1e-12)
+        assert summary[spec]["episodes"] == 5
+    seeds = [f"learned:{seeds_run}#seed_{k}" for k in (0, 1)]
+    assert all(name in summary for name in seeds) and "J_iqm" in summary[f"learned:{seeds_run}"]
+    rows = (out / "episodes.csv").read_text().splitlines()
+    assert rows[0].startswith("policy,scenario,J,") and len(rows) == 1 + 5 * 5
+    table = (out / "summary.md").read_text()
+    assert f"Task `{CHAIN}`: 5 episodes of reset(seed=11)" in table and "Seeds (J of a seed" in table
+    assert (out / "J_per_policy.png").stat().st_size > 0
+    assert "-> " in capsys.readouterr().out
+
+
+def test_a_bare_k_law_is_the_k2_the_chain_benchmark_tunes(tmp_path, capsys):
+    from jointgym.evaluation.chain_benchmark import tune_K2
+
+    out = tmp_path / "ev"
+    kinds = ("active", "passive", "active")
+    assert main(["evaluate", "--task", CHAIN, "--policy", "k-law", "--kinds", ",".join(kinds),
+                 "--episodes", "3", "--out", str(out)]) == 0
+    K2 = tune_K2(CHAIN, kinds)
+    assert f"k-law: K2 = {K2:g} N/(m/s), tuned on" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    J = chain_scores(ChainReadingLawPolicy(ActiveLaw(K2=K2)), 3, 0, CHAIN, kinds=kinds).mean()
+    assert summary[f"k-law:K2={K2!r}"]["J_mean"] == pytest.approx(J, rel=1e-12)
+    assert "joints active,passive,active" in (out / "summary.md").read_text()
+
+
+def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
+    from jointgym.evaluation.chain_benchmark import EPISODES
+    from jointgym.evaluation.scenarios import STANDARD_SEED
+
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--task", CHAIN, "--policy", "zero", "--suite", "standard",
+                 "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["zero"]["episodes"] == EPISODES
+    assert f"{EPISODES} episodes of reset(seed={STANDARD_SEED})" in (out / "summary.md").read_text()
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--task", CHAIN, "--policy", "passive:k0=1,k1=1,alpha=10"], "not one of the several-joint tasks'"),
+    (["--task", CHAIN, "--policy", "k-law:K9=1"], "valid forms: paper, k-law[:K0="),
+    (["--task", CHAIN, "--policy", "paper", "--scenario", "paper"], "--scenario is an option of"),
+    (["--task", CHAIN, "--policy", "paper", "--mu", "0.4"], "--mu is an option of the one-joint"),
+    (["--task", CHAIN, "--policy", "paper", "--kinds", "active,glued,active"], "kinds"),
+    (["--task", "jointgym/TwoBeam-v0", "--policy", "paper", "--kinds", "active"], "--kinds is an option of"),
+    (["--task", CHAIN, "--policy", "learned:jointgym/policies/TwoBeam-v0"], "was trained for jointgym/"),
+    (["--task", CHAIN, "--policy", "constant"], "constant needs N=<newtons>"),
+])
+def test_a_bad_chain_evaluation_is_one_line_and_writes_nothing(argv, message, tmp_path, capsys):
+    out = tmp_path / "ev"
+    assert main(["evaluate", *argv, "--episodes", "2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_chain_gain_of_another_task_is_refused_and_does_not_fit(seeds_run, tmp_path, capsys):
+    """A BeamChain-v0 gain on Field: refused by its record; with --any-task, by its shape (13
+    readings per frame on Field, 16 state entries on the idealised chain)."""
+    run = seeds_run / "seed_0"
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--task", FIELD, "--policy", f"learned:{run}", "--out", str(out)]) == 2
+    assert f"was trained for {CHAIN}, not {FIELD}" in capsys.readouterr().err
+    assert main(["evaluate", "--task", FIELD, "--policy", f"learned:{run}", "--any-task",
+                 "--out", str(out)]) == 2
+    assert "do not fit 3 active joints and 1 frames of 13 observations" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_chain_gain_policy_file_is_checked_key_by_key(seeds_run, tmp_path, capsys):
+    meta = json.loads((seeds_run / "seed_0" / "policy.json").read_text())
+    for key, value, message in (("K2", -1, "key 'K2' must be a number in [1, 1e+06]"),
+                                ("frames", 0, "key 'frames' must be a whole number in 1..64"),
+                                ("weights", [[1.0]], "key 'weights' must be finite numbers nested as"),
+                                ("env_id", "jointgym/TwoBeam-v0", "key 'env_id' must be one of")):
+        run = tmp_path / key
+        run.mkdir()
+        (run / "policy.json").write_text(json.dumps({**meta, key: value}))
+        out = tmp_path / "o"
+        assert main(["evaluate", "--task", CHAIN, "--policy", f"learned:{run}", "--out", str(out)]) == 2
+        assert message in capsys.readouterr().err
