@@ -7,7 +7,9 @@ the same names as on one joint, each law applied at every active joint.
 - ``clipped-lqr[:R=..]``: clipped-LQR on the full state (an oracle on a task with readings);
 - ``clipped-lqg[:R=..,compensate=..]``: clipped-LQG on the readings (tasks with readings);
 - ``learned[:PATH]``, ``ppo[:PATH]``: a chain gain policy (:mod:`jointgym.agents.chain_gain`) of a
-  run or seeds folder, default the task's shipped one.
+  run or seeds folder, default the task's shipped one;
+- ``sb3:PATH[,algo=..][,vecnormalize=FILE.npz]``: a model trained with plain stable-baselines3 on
+  the task (:mod:`jointgym.agents.sb3_zip`, read without unpickling).
 
 A bare ``k-law`` is the K-law tuned for the task; its tuning is the evaluator's
 (:func:`jointgym.evaluation.chain_benchmark.tune_K2`), which resolves it before parsing.
@@ -23,7 +25,7 @@ from jointgym.dynamics.paper_values import PAPER_K2
 
 CHAIN_POLICY_FORMS = ("paper, k-law[:K0=<N>,K1=<N/m>,K2=<N/(m/s)>], constant:N=<N>, zero, "
                       "clipped-lqr[:R=<weight>], clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-                      "learned[:PATH], ppo[:PATH]")
+                      "learned[:PATH], ppo[:PATH], sb3:PATH[,algo=..][,vecnormalize=FILE.npz]")
 #: the law names a chain task takes
 CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
 
@@ -43,6 +45,10 @@ def parse_chain_policy(spec: str) -> Any:
         from jointgym.agents.learned import load_learned_policy
 
         return load_learned_policy(argument.strip() or None, name)
+    if name == "sb3":
+        from jointgym.agents.sb3_zip import load_sb3_policy
+
+        return load_sb3_policy(argument.strip())
     if name not in CHAIN_LAWS:
         raise ValueError(f"policy spec {spec!r} is not one of the several-joint tasks'; valid forms: "
                          f"{CHAIN_POLICY_FORMS}")

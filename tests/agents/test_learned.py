@@ -23,6 +23,7 @@ from jointgym.agents.observer import KalmanObserver
 from jointgym.agents.specs import parse_policy
 from jointgym.agents.trained import TrainedPolicy, load_policy
 from jointgym.cli import main
+from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name
 from jointgym.evaluation.rollout import make_env, rollout
 from jointgym.evaluation.scenarios import parse_scenario
@@ -151,7 +152,7 @@ def test_a_description_whose_memory_disagrees_with_its_network_is_refused(field_
 
 def test_learned_and_ppo_on_a_task_name_that_tasks_folders():
     assert task_policy_spec("paper", FIELD) == "paper"
-    for task in TASK_IDS:
+    for task in (*TASK_IDS, *CHAIN_TASK_IDS):
         for kind, root in (("learned", POLICIES_DIR), ("ppo", PPO_DIR)):
             folder = root / task_name(task)
             if (folder / "policy.json").is_file():
@@ -162,11 +163,51 @@ def test_learned_and_ppo_on_a_task_name_that_tasks_folders():
                     task_policy_spec(kind, task)
 
 
-SHIPPED_TASK_POLICIES = sorted([*POLICIES_DIR.glob("*-v0/policy.json"), *PPO_DIR.glob("*-v0/policy.json")])
+def _one_joint(path: Path) -> bool:
+    return f"jointgym/{path.parent.name}" in TASK_IDS
+
+
+SHIPPED = sorted([*POLICIES_DIR.glob("*-v0/policy.json"), *PPO_DIR.glob("*-v0/policy.json")])
+SHIPPED_TASK_POLICIES = [path for path in SHIPPED if _one_joint(path)]
+SHIPPED_CHAIN_POLICIES = [path for path in SHIPPED if not _one_joint(path)]
 
 
 def test_a_learned_policy_is_shipped_for_every_task():
-    assert {p.parent.name for p in POLICIES_DIR.glob("*-v0/policy.json")} == {task_name(t) for t in TASK_IDS}
+    shipped = {p.parent.name for p in POLICIES_DIR.glob("*-v0/policy.json")}
+    assert shipped == {task_name(t) for t in (*TASK_IDS, *CHAIN_TASK_IDS)}
+    assert {p.parent.name for p in SHIPPED_CHAIN_POLICIES} == {task_name(t) for t in CHAIN_TASK_IDS}
+
+
+@pytest.mark.parametrize("path", SHIPPED_CHAIN_POLICIES,
+                         ids=lambda p: f"{p.parent.parent.name}/{p.parent.name}")
+def test_shipped_chain_policies_are_the_gain_law_of_their_weights(path):
+    """A shipped chain gain's forces are ``clip(G_j (w_j . z) sgn(u_j . z), 0, N_max)`` of its
+    file's weights on the stacked observations, recomputed here over 40 steps, and nothing else
+    (no model, no control gain); its file records how it was trained."""
+    from jointgym.agents.chain_gain import rate_rows
+
+    meta = json.loads(path.read_text())
+    assert meta["law"] == "chain-gain" and meta["env_id"] == f"jointgym/{path.parent.name}"
+    policy = load_policy(path.parent)
+    env = gym.make_vec(meta["env_id"], num_envs=3, vectorization_mode="vector_entry_point")
+    policy.bind(env)
+    batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
+    weights, frames = np.array(meta["weights"]), meta["frames"]
+    gain = meta["K2"] * batch.model.params.r * np.linalg.norm(rate_rows(env), axis=1)
+    observation, _ = env.reset(seed=4)
+    state, stacked, forces = None, np.zeros((3, weights.shape[2])), []
+    for step in range(40):
+        action, state = policy.predict(observation, state, np.full(3, step == 0))
+        stacked = np.concatenate((observation, stacked[:, : (frames - 1) * observation.shape[1]]), axis=1)
+        ask = np.einsum("ajn,en->eaj", weights, stacked)
+        expected = np.clip(gain * ask[..., 0] * np.sign(ask[..., 1]), 0.0, batch.N_max)
+        np.testing.assert_allclose(action, expected, rtol=1e-5, atol=1e-6)
+        forces.append(action)
+        observation, *_ = env.step(action)
+    env.close()
+    assert np.ptp(forces) > 0
+    for key in ("config", "seed", "timesteps", "wall_time_s", "validation_J", "K2", "frames"):
+        assert key in meta, key
 
 
 @pytest.mark.parametrize("path", SHIPPED_TASK_POLICIES,
@@ -219,7 +260,8 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
 
 
 @pytest.mark.parametrize(("task", "trainer", "root"), [
-    *((task, "cma-es", POLICIES_DIR) for task in TASK_IDS), *((task, "ppo", PPO_DIR) for task in TASK_IDS)])
+    *((task, "cma-es", POLICIES_DIR) for task in (*TASK_IDS, *CHAIN_TASK_IDS)),
+    *((task, "ppo", PPO_DIR) for task in (*TASK_IDS, *CHAIN_TASK_IDS))])
 def test_the_shipped_learned_policy_is_the_seed_best_on_validation(task, trainer, root):
     """Of the five seeds kept in docs/results/training/<trainer>/<task>/, the one shipped is the seed with
     the lowest validation J (never chosen on the standard suite)."""

@@ -27,13 +27,18 @@ def field(tmp_path_factory):
 def test_every_placement_is_scored_by_every_controller(field) -> None:
     result = json.loads((field / "summary.json").read_text())
     labels = [c["label"] for c in result["controllers"]]
-    assert labels == ["paper law (own readings)", "K-law (tuned, own readings)", "clipped-LQR (full state)",
-                      "clipped-LQG (readings)"]
+    designed = ["paper law (own readings)", "K-law (tuned, own readings)", "clipped-LQR (full state)",
+                "clipped-LQG (readings)"]
+    assert labels == [*designed, "CMA-ES gain (learned)", "PPO gain (learned)"]
     # Field observes readings only: the full-state clipped-LQR is the oracle
-    assert [c["realisable"] for c in result["controllers"]] == [True, True, False, True]
+    assert [c["realisable"] for c in result["controllers"]] == [True, True, False, True, True, True]
     rows = result["placements"]
     assert len(rows) == 13 and rows[0]["kinds"] == ["active"] * 3 and result["episodes"] == 6
     assert len({tuple(row["kinds"]) for row in rows}) == 13
+    # the learned policies on the placement they were trained for only
+    assert list(rows[0]["controllers"]) == labels
+    assert all(list(row["controllers"]) == designed for row in rows[1:])
+    labels = designed
     for row in rows:
         J = {label: row["controllers"][label]["J_mean"] for label in labels}
         assert all(0 < value < result["free_J"] for value in J.values()), row
@@ -42,6 +47,7 @@ def test_every_placement_is_scored_by_every_controller(field) -> None:
         assert row["coordination_gain"] == pytest.approx(J["clipped-LQG (readings)"] / decentralised)
     table = (field / "summary.md").read_text()
     assert "| A P A |" in table and "clipped-LQR (full state) (oracle)" in table
+    assert table.count(" | - | - |") == 12
     assert (field / "placement.png").stat().st_size > 0
 
 
@@ -67,3 +73,16 @@ def test_drawn_episodes_are_the_same_disturbances_for_every_policy() -> None:
     assert not np.array_equal(first, chain_scores(ChainReadingLawPolicy(), 4, 1, task))
     field = draw_episodes("jointgym/BeamChainField-v0", 4, np.random.default_rng(3))
     assert field["mu"].shape == (4, 3) and np.all((field["mu"] >= 0.35) & (field["mu"] <= 0.65))
+
+
+def test_the_learned_rows_are_the_shipped_policies_on_the_same_pulses(field) -> None:
+    from jointgym.agents.learned import shipped_policy_dir
+    from jointgym.agents.trained import load_policy
+    from jointgym.evaluation.chain import chain_scores
+    from jointgym.evaluation.scenarios import STANDARD_SEED
+
+    task = "jointgym/BeamChainField-v0"
+    row = json.loads((field / "summary.json").read_text())["placements"][0]["controllers"]
+    for kind, label in (("learned", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)")):
+        J = chain_scores(load_policy(shipped_policy_dir(task, kind)), 6, STANDARD_SEED, task).mean()
+        assert row[label]["J_mean"] == pytest.approx(J, rel=1e-12)

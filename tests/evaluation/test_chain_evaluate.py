@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 import yaml
 
@@ -123,3 +124,31 @@ def test_a_chain_gain_policy_file_is_checked_key_by_key(seeds_run, tmp_path, cap
         out = tmp_path / "o"
         assert main(["evaluate", "--task", CHAIN, "--policy", f"learned:{run}", "--out", str(out)]) == 2
         assert message in capsys.readouterr().err
+
+
+def test_a_plain_sb3_model_of_a_chain_task_is_scored_as_it_acts(tmp_path):
+    """A PPO model trained with plain stable-baselines3 on the chain's SB3 adapter (vector
+    actions) and saved as a zip: ``sb3:PATH`` scores what the model itself does, its mean action
+    clipped to the force box, on the same episodes."""
+    from stable_baselines3 import PPO
+
+    from jointgym.envs import make_sb3_vec_env
+
+    model = PPO("MlpPolicy", make_sb3_vec_env(CHAIN, 8, seed=0), n_steps=16, batch_size=64, n_epochs=1,
+                seed=0, device="cpu")
+    model.learn(128)
+    model.save(tmp_path / "model.zip")
+
+    class Own:
+        def bind(self, env):
+            self.high = env.single_action_space.high
+
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            action, _ = model.predict(observation, deterministic=True)
+            return np.clip(action, 0.0, self.high), None
+
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--task", CHAIN, "--policy", f"sb3:{tmp_path / 'model.zip'}", "--episodes", "3",
+                 "--out", str(out)]) == 0
+    J = json.loads((out / "summary.json").read_text())[f"sb3:{tmp_path / 'model.zip'}"]["J_mean"]
+    assert J == pytest.approx(chain_scores(Own(), 3, 0, CHAIN).mean(), rel=1e-6)

@@ -31,3 +31,27 @@ def test_a_task_page_re_runs_to_its_numbers(task: str, tmp_path) -> None:
                                   shown=shown, show_progress=False)
     for spec, J in rows.items():
         assert round(writer.summary[spec]["J_mean"], 4) == J, f"{task}: {spec}"
+
+
+CHAIN_PAGES = PAGES.parent / "beam-chain"
+
+
+@pytest.mark.parametrize("task", ["jointgym/BeamChain-v0", "jointgym/BeamChainField-v0"])
+def test_a_chain_learned_page_re_runs_to_its_numbers(task: str, tmp_path) -> None:
+    """``docs/results/beam-chain/<task>/learned/summary.md``: every row (the seeds of both learners
+    and the baselines) re-runs on the chain benchmark's pulses to the J it prints, and the seeds
+    it scores are the training folders of ``docs/results/training/``."""
+    from jointgym.evaluation.chain_benchmark import EPISODES
+    from jointgym.evaluation.chain_evaluate import evaluate_chain_policies
+    from jointgym.evaluation.scenarios import STANDARD_SEED
+
+    rows = table_rows(CHAIN_PAGES / task_name(task) / "learned" / "summary.md")
+    folders = [spec for spec in rows if spec.startswith(("learned:", "ppo:")) and "#seed_" not in spec]
+    assert sorted(folders) == [f"learned:docs/results/training/cma-es/{task_name(task)}",
+                               f"ppo:docs/results/training/ppo/{task_name(task)}"]
+    root = PAGES.parents[2]
+    specs = [spec.replace(":docs/", f":{root}/docs/") for spec in rows if "#seed_" not in spec]
+    shown = {spec: spec.replace(f":{root}/docs/", ":docs/") for spec in specs}
+    writer, _ = evaluate_chain_policies(specs, task, EPISODES, STANDARD_SEED, tmp_path, shown=shown)
+    for spec, J in rows.items():
+        assert round(writer.summary[spec]["J_mean"], 4) == J, f"{task}: {spec}"

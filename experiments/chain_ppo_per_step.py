@@ -1,0 +1,191 @@
+"""Per-step PPO with vector actions on ``jointgym/BeamChain-v0``: plain stable-baselines3 ``PPO``
+choosing all three normal forces every control period, through the task's SB3 adapter
+(``jointgym.envs.make_sb3_vec_env``), scored like the chain benchmark (its 64 pulses,
+``reset(seed=2026)``) beside the chain gain that PPO learns once per episode.
+
+Two action maps, ``a`` in ``[-1, 1]^3`` (SB3 clips its Gaussian's draw to the box):
+
+- ``raw``: ``N_j = N_max (a_j + 1) / 2``, what an outside user's first PPO run does;
+- ``residual``: ``N_j = clip(K2 r |theta_dot_j| + N_max a_j / 2, 0, N_max)`` on joint ``j``'s own
+  slip rate (``K2 = 3000``, the tuned collocated K-law): PPO's zero-mean start is that K-law.
+
+Observations and rewards go through SB3's ``VecNormalize`` (the policy scored with the frozen
+statistics); the network is SB3's default 64 x 64 MLP; every ``--eval-every`` updates the policy's
+mean action is scored on 32 validation pulses (``reset(seed=7)``) and the best is kept.
+
+Run: ``.venv/bin/python experiments/chain_ppo_per_step.py --action residual --seeds 0,1,2
+--timesteps 2e7 --out docs/results/beam-chain/BeamChain-v0/ppo-per-step-residual.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+TASK = "jointgym/BeamChain-v0"
+K2 = 3000.0
+VALIDATION_EPISODES, VALIDATION_SEED = 32, 7
+
+
+def make_wrapper(action: str):
+    from gymnasium import spaces
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class ForceMap(VecEnvWrapper):
+        """PPO's ``a`` in [-1, 1]^3 to the normal forces (module docstring)."""
+
+        def __init__(self, venv) -> None:
+            from jointgym.agents.chain_gain import rate_rows
+
+            super().__init__(venv, action_space=spaces.Box(-1.0, 1.0, venv.action_space.shape, np.float32))
+            batch = venv.vector_env.batch
+            self.N_max = float(batch.N_max)
+            self.rows = rate_rows(venv.vector_env)
+            self.gain = K2 * batch.model.params.r
+            self.last = None
+
+        def forces(self, a: np.ndarray, obs: np.ndarray) -> np.ndarray:
+            a = np.clip(a, -1.0, 1.0)
+            if action == "raw":
+                return self.N_max * (a + 1.0) / 2.0
+            return np.clip(self.gain * np.abs(obs @ self.rows.T) + self.N_max * a / 2.0, 0.0, self.N_max)
+
+        def reset(self):
+            self.last = self.venv.reset()
+            return self.last
+
+        def step_async(self, actions):
+            self.venv.step_async(self.forces(actions, self.last).astype(np.float32))
+
+        def step_wait(self):
+            obs, rewards, dones, infos = self.venv.step_wait()
+            self.last = obs
+            return obs, rewards, dones, infos
+
+    return ForceMap
+
+
+class Scored:
+    """The PPO model as a chain policy for ``chain_scores``: its mean action on the frozen
+    normalisation of the observation, mapped to forces as in training."""
+
+    def __init__(self, model, normalize, wrapper_class, action: str) -> None:
+        self.model, self.normalize, self.action = model, normalize, action
+        self.wrapper_class = wrapper_class
+
+    def bind(self, env) -> None:
+        from jointgym.agents.chain_gain import rate_rows
+
+        batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
+        self.N_max, self.rows = float(batch.N_max), rate_rows(env)
+        self.gain = K2 * batch.model.params.r
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation, dtype=np.float32)
+        a, _ = self.model.predict(self.normalize.normalize_obs(obs), deterministic=True)
+        a = np.clip(a, -1.0, 1.0)
+        if self.action == "raw":
+            return (self.N_max * (a + 1.0) / 2.0).astype(np.float32), None
+        forces = self.gain * np.abs(obs @ self.rows.T) + self.N_max * a / 2.0
+        return np.clip(forces, 0.0, self.N_max).astype(np.float32), None
+
+
+def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int, eval_every: int) -> dict:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from jointgym.envs import make_sb3_vec_env
+    from jointgym.evaluation.chain import chain_scores
+    from jointgym.evaluation.chain_benchmark import EPISODES
+    from jointgym.evaluation.scenarios import STANDARD_SEED
+
+    torch.set_num_threads(1)
+    wrapper = make_wrapper(action)
+    venv = VecNormalize(wrapper(make_sb3_vec_env(TASK, n_envs, seed=seed)), gamma=0.99)
+    model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=n_envs * n_steps // 8, n_epochs=5,
+                learning_rate=3e-4, gamma=0.99, seed=seed, device="cpu", verbose=0,
+                policy_kwargs={"log_std_init": -1.0})
+    curve, best = [], [np.inf, None]
+
+    def validate() -> float:
+        venv.training = False
+        J = float(chain_scores(Scored(model, venv, wrapper, action), VALIDATION_EPISODES, VALIDATION_SEED,
+                               TASK).mean())
+        venv.training = True
+        return J
+
+    class Validation(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.rollouts = 0
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_start(self) -> None:
+            done = self.rollouts
+            self.rollouts += 1
+            if done % eval_every == 0:
+                J = validate()
+                curve.append((self.num_timesteps, J))
+                if J < best[0]:
+                    best[:] = [J, (model.policy.state_dict(), venv.obs_rms.mean.copy(), venv.obs_rms.var.copy())]
+
+    started = time.perf_counter()
+    model.learn(timesteps, callback=Validation())
+    J = validate()
+    curve.append((model.num_timesteps, J))
+    if J < best[0]:
+        best[:] = [J, (model.policy.state_dict(), venv.obs_rms.mean.copy(), venv.obs_rms.var.copy())]
+    weights, mean, var = best[1]
+    model.policy.load_state_dict(weights)
+    venv.obs_rms.mean, venv.obs_rms.var = mean, var
+    venv.training = False
+    suite = chain_scores(Scored(model, venv, wrapper, action), EPISODES, STANDARD_SEED, TASK)
+    return {"seed": seed, "validation_J": best[0], "suite_J": float(suite.mean()), "curve": curve,
+            "timesteps": int(model.num_timesteps), "wall_time_s": time.perf_counter() - started}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from jointgym.evaluation.seeds import iqm, iqm_interval
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--action", choices=("raw", "residual"), default="residual")
+    parser.add_argument("--timesteps", type=float, default=2e7)
+    parser.add_argument("--n-envs", type=int, default=1024)
+    parser.add_argument("--n-steps", type=int, default=64)
+    parser.add_argument("--eval-every", type=int, default=20)
+    parser.add_argument("--seeds", default="0,1,2")
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+    seeds = [int(s) for s in args.seeds.split(",")]
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        runs = list(pool.map(train_seed, seeds, [args.action] * len(seeds), [int(args.timesteps)] * len(seeds),
+                             [args.n_envs] * len(seeds), [args.n_steps] * len(seeds),
+                             [args.eval_every] * len(seeds)))
+    suite = np.array([[run["suite_J"]] for run in runs])
+    low, high = iqm_interval(suite)
+    result = {"task": TASK, "action": args.action, "timesteps": int(args.timesteps), "n_envs": args.n_envs,
+              "n_steps": args.n_steps, "seeds": seeds, "suite_J_iqm": iqm(suite), "suite_J_iqm_ci95": [low, high],
+              "suite_J_worst_seed": float(suite.max()), "runs": runs}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=1) + "\n")
+    for run in runs:
+        print(f"seed {run['seed']}: validation J {run['validation_J']:.4f}, suite J {run['suite_J']:.4f}, "
+              f"{run['wall_time_s']:.0f} s")
+    print(f"suite J: IQM {result['suite_J_iqm']:.4f} [{low:.4f}, {high:.4f}], worst seed "
+          f"{result['suite_J_worst_seed']:.4f} -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
