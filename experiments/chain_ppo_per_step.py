@@ -113,6 +113,11 @@ def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int
                 policy_kwargs={"log_std_init": -1.0})
     curve, best = [], [np.inf, None]
 
+    def snapshot() -> tuple:
+        """The policy's weights and the normalisation's statistics, as they are now."""
+        state = {key: value.clone() for key, value in model.policy.state_dict().items()}
+        return state, venv.obs_rms.mean.copy(), venv.obs_rms.var.copy()
+
     def validate() -> float:
         venv.training = False
         J = float(chain_scores(Scored(model, venv, wrapper, action), VALIDATION_EPISODES, VALIDATION_SEED,
@@ -135,14 +140,14 @@ def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int
                 J = validate()
                 curve.append((self.num_timesteps, J))
                 if J < best[0]:
-                    best[:] = [J, (model.policy.state_dict(), venv.obs_rms.mean.copy(), venv.obs_rms.var.copy())]
+                    best[:] = [J, snapshot()]
 
     started = time.perf_counter()
     model.learn(timesteps, callback=Validation())
     J = validate()
     curve.append((model.num_timesteps, J))
     if J < best[0]:
-        best[:] = [J, (model.policy.state_dict(), venv.obs_rms.mean.copy(), venv.obs_rms.var.copy())]
+        best[:] = [J, snapshot()]
     weights, mean, var = best[1]
     model.policy.load_state_dict(weights)
     venv.obs_rms.mean, venv.obs_rms.var = mean, var
@@ -169,14 +174,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     seeds = [int(s) for s in args.seeds.split(",")]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        runs = list(pool.map(train_seed, seeds, [args.action] * len(seeds), [int(args.timesteps)] * len(seeds),
-                             [args.n_envs] * len(seeds), [args.n_steps] * len(seeds),
-                             [args.eval_every] * len(seeds)))
+        settings = (args.action, int(args.timesteps), args.n_envs, args.n_steps, args.eval_every)
+        runs = list(pool.map(train_seed, seeds, *([value] * len(seeds) for value in settings)))
     suite = np.array([[run["suite_J"]] for run in runs])
     low, high = iqm_interval(suite)
     result = {"task": TASK, "action": args.action, "timesteps": int(args.timesteps), "n_envs": args.n_envs,
-              "n_steps": args.n_steps, "seeds": seeds, "suite_J_iqm": iqm(suite), "suite_J_iqm_ci95": [low, high],
-              "suite_J_worst_seed": float(suite.max()), "runs": runs}
+              "n_steps": args.n_steps, "seeds": seeds, "suite_J_iqm": iqm(suite),
+              "suite_J_iqm_ci95": [low, high], "suite_J_worst_seed": float(suite.max()), "runs": runs}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1) + "\n")
     for run in runs:

@@ -50,9 +50,10 @@ _ROW = re.compile(r"^\| (?:[^`]*\()?`(?P<spec>[^`]+)`\)? \| (?P<J>[0-9.]+) \|")
 
 
 def table_rows(summary_md: Path) -> dict[str, float]:
-    """``{spec: J mean}`` of each policy row of an evaluation's ``summary.md``."""
+    """``{spec: J mean}`` of each policy row of an evaluation's ``summary.md`` (its first table;
+    the seeds table after it holds seed counts, not J)."""
     rows = {}
-    for line in Path(summary_md).read_text().splitlines():
+    for line in Path(summary_md).read_text().split("\nSeeds (")[0].splitlines():
         match = _ROW.match(line)
         if match:
             rows[match["spec"]] = float(match["J"])

@@ -19,14 +19,13 @@ from typing import Any
 
 import numpy as np
 
+from jointgym.agents.gain import GAIN_TRAINERS as CHAIN_GAIN_TRAINERS
+from jointgym.agents.gain import MAX_FRAMES
 from jointgym.dynamics import validation as check
 
 #: ``law`` of a chain gain policy's ``policy.json`` (its ``algo`` the trainer: cma-es or ppo)
 CHAIN_GAIN_LAW = "chain-gain"
-#: the trainers that write chain gain policies
-CHAIN_GAIN_TRAINERS = ("cma-es", "ppo")
-#: the most frames, and the range of ``K2`` [N/(m/s)], a chain gain policy takes
-MAX_FRAMES = 64
+#: the range of ``K2`` [N/(m/s)] a chain gain policy takes (its frames: at most ``MAX_FRAMES``)
 K2_RANGE = (1.0, 1.0e6)
 #: ``K2`` of the start when none is given (the tuned collocated K-law's on BeamChain-v0)
 DEFAULT_K2 = 3000.0

@@ -30,9 +30,9 @@ CHAIN_POLICY_FORMS = ("paper, k-law[:K0=<N>,K1=<N/m>,K2=<N/(m/s)>], constant:N=<
 CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
 
 
-def parse_chain_policy(spec: str) -> Any:
-    """The policy of ``spec`` on a several-joint task (module docstring); ``ValueError`` listing
-    the valid forms if it is malformed, or naming the parameter out of range."""
+def parse_chain_policy(spec: str, task: str) -> Any:
+    """The policy of ``spec`` on the several-joint task ``task`` (module docstring); ``ValueError``
+    listing the valid forms if it is malformed, or naming the parameter out of range."""
     from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainReadingLawPolicy
     from jointgym.agents.chain_lqg import ChainClippedLQG
 
@@ -42,9 +42,9 @@ def parse_chain_policy(spec: str) -> Any:
         if colon and not argument.strip():
             raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: "
                              f"{CHAIN_POLICY_FORMS}")
-        from jointgym.agents.learned import load_learned_policy
+        from jointgym.agents.learned import load_learned_policy, shipped_policy_dir
 
-        return load_learned_policy(argument.strip() or None, name)
+        return load_learned_policy(argument.strip() or str(shipped_policy_dir(task, name)), name)
     if name == "sb3":
         from jointgym.agents.sb3_zip import load_sb3_policy
 

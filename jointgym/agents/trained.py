@@ -31,8 +31,8 @@ from jointgym.agents.actions import (
     VectorActionParametrization,
     action_map_for,
 )
-from jointgym.agents.chain_gain import is_chain_gain_file, load_chain_gain_policy
-from jointgym.agents.gain import GAIN_ALGO, is_gain_file, load_gain_policy
+from jointgym.agents.chain_gain import CHAIN_GAIN_LAW, is_chain_gain_file, load_chain_gain_policy
+from jointgym.agents.gain import GAIN_ALGO, GAIN_LAW, is_gain_file, load_gain_policy
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.provenance import check_trained_env
 from jointgym.dynamics.validation import finite_number
@@ -419,6 +419,9 @@ def load_policy(folder: str | Path) -> Any:
     folder = Path(folder)
     run = folder.parent if folder.is_file() else folder
     meta = json.loads((run / META_FILE).read_text())
+    law = meta.get("law") if isinstance(meta, dict) else None
+    if law is not None and law not in (GAIN_LAW, CHAIN_GAIN_LAW):
+        raise ValueError(f"{run / META_FILE}: key 'law' must be {GAIN_LAW} or {CHAIN_GAIN_LAW}, got {law!r}")
     if is_chain_gain_file(meta):
         return load_chain_gain_policy(run)
     if is_gain_file(meta):

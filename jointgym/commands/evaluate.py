@@ -44,8 +44,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 def run_chain(args: argparse.Namespace) -> int:
     """``--task`` a several-joint task (:mod:`jointgym.evaluation.chain_evaluate`)."""
-    for flag, value in (("--scenario", args.scenario), ("--modes", args.modes), ("--mu", args.mu)):
-        if value:
+    for flag, value in (("--scenario", args.scenario or None), ("--modes", args.modes), ("--mu", args.mu)):
+        if value is not None:
             raise CLIError(f"{flag} is an option of the one-joint tasks; on {args.task} the episodes are "
                            "--episodes N pulses of --seed S (or --suite standard), the joints --kinds")
     from jointgym.agents.learned import task_policy_spec
@@ -73,11 +73,12 @@ def run_chain(args: argparse.Namespace) -> int:
         typed = list(args.policy)
         resolved = [resolve_k_law(task_policy_spec(spec, args.task), args.task, kinds) for spec in typed]
         specs = [spec for spec, _ in resolved]
-        check_chain_policies(specs, args.task, args.any_task, kinds)
+        policies = check_chain_policies(specs, args.task, args.any_task, kinds)
     except ValueError as error:
         raise CLIError(str(error)) from None
     if len(set(specs)) != len(specs):
-        raise CLIError("two --policy specs run the same law (a bare k-law is the task's tuned one)")
+        raise CLIError("two --policy specs run the same policy (a bare k-law is the task's tuned one; "
+                       "learned and ppo without a path are its shipped ones)")
     notes = "".join(f"{note}\n" for _, note in resolved if note)
     labels = {spec: f"{given} (tuned for this placement)" for given, (spec, note) in zip(typed, resolved,
                                                                                          strict=True) if note}
@@ -94,7 +95,8 @@ def run_chain(args: argparse.Namespace) -> int:
             _, table = evaluate_chain_policies(specs, args.task, n_episodes, args.seed, out, kinds, labels,
                                                header + notes, shown, args.any_task,
                                                progress=lambda name: (bar.update(1),
-                                                                      bar.set_postfix_str(name[:30])))
+                                                                      bar.set_postfix_str(name[:30])),
+                                               policies=policies)
         except ValueError as error:
             raise CLIError(str(error)) from None
     print(notes + ("\n" if notes else "") + table, end="")

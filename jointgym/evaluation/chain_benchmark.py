@@ -82,9 +82,8 @@ def _policy(controller: Controller, K2: float, task: str) -> Any:
 
     if controller.learned is not None:
         from jointgym.agents.chain_specs import parse_chain_policy
-        from jointgym.agents.learned import task_policy_spec
 
-        return parse_chain_policy(task_policy_spec(controller.learned, task))
+        return parse_chain_policy(controller.learned, task)
     if controller.label.startswith("paper"):
         return ChainReadingLawPolicy(ActiveLaw(K2=PAPER_K2))
     if controller.label.startswith("K-law"):

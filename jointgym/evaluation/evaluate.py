@@ -9,7 +9,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from jointgym.agents.provenance import check_policy_task
+from jointgym.agents.provenance import check_policy_task, policy_env_id
 from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.report import EvaluationWriter
 from jointgym.evaluation.rollout import rollout, with_twin_ratios
@@ -28,8 +28,14 @@ def check_policies(
 
     :param task: refuse a learned policy trained for another task than this one (None: any task)
     """
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
     for spec in specs:
         for name, policy in members(spec, parse_policy(spec)):
+            trained = policy_env_id(policy)
+            if trained in CHAIN_TASK_IDS:  # whatever --any-task says: its action has several entries
+                raise ValueError(f"policy {name} is a several-joint policy, trained for {trained}; score it "
+                                 f"with --task {trained}")
             if task is not None:
                 check_policy_task(name, policy, task)
             rollout(policy, scenarios, env_kwargs, seed, mu, steps=0)

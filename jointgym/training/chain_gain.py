@@ -33,8 +33,8 @@ class ChainGainProblem:
 
         self.config = config
         self.task = config.env_id
-        self.settings = dict(config.raw.get("env_kwargs", {}))  # on top of the task's own
-        env = gym.make(self.task, **self.settings)
+        self.settings = dict(config.env_kwargs)  # the task's registered settings and the config's
+        env = gym.make_vec(self.task, num_envs=1, vectorization_mode="vector_entry_point", **self.settings)
         start = initial_weights(rate_rows(env), config.frames)
         env.close()
         self.shape = start.shape

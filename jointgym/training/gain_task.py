@@ -86,11 +86,12 @@ def task_settings(env_id: str, entry: dict[str, Any], values: dict[str, Any]) ->
 
     from jointgym.agents.chain_gain import DEFAULT_K2, K2_RANGE
 
-    try:
-        probe = gym.make(env_id, **entry.get("env_kwargs", {}))
+    try:  # the native vector env the trainers play the episodes in
+        probe = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point",
+                             **entry.get("env_kwargs", {}))
     except (TypeError, ValueError) as error:
         raise ConfigError(f"config env_kwargs: {error}") from None
-    steps = int(probe.unwrapped.batch.max_episode_steps)
+    steps = int(probe.batch.max_episode_steps)
     probe.close()
     return {"env_kwargs": env_kwargs, "episode_steps": steps,
             "K2": check_number("K2", values.pop("K2", DEFAULT_K2), float, *K2_RANGE)}

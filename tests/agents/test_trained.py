@@ -153,14 +153,18 @@ def test_obs_stats_of_the_wrong_shape_is_refused(run, tmp_path, capsys) -> None:
 @pytest.mark.parametrize("folder", sorted(PPO_DIR.iterdir()), ids=lambda p: p.name)
 def test_the_shipped_ppo_policies_are_data_only(folder) -> None:
     """No pickle ships with the package: each folder holds one description, a gain policy PPO
-    trained (``algo: ppo``, ``law: gain``), which loads without torch."""
+    trained (``algo: ppo``, ``law: gain``, or on a several-joint task ``law: chain-gain``), which
+    loads without torch."""
+    from jointgym.agents.chain_gain import ChainGainPolicy
     from jointgym.agents.gain import GainPolicy
     from jointgym.agents.trained import load_policy
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 
     assert sorted(p.name for p in folder.iterdir()) == ["policy.json"]
     meta = json.loads((folder / "policy.json").read_text())
-    assert meta["algo"] == "ppo" and meta["law"] == "gain"
-    assert isinstance(load_policy(folder), GainPolicy)
+    chain = meta["env_id"] in CHAIN_TASK_IDS
+    assert meta["algo"] == "ppo" and meta["law"] == ("chain-gain" if chain else "gain")
+    assert isinstance(load_policy(folder), ChainGainPolicy if chain else GainPolicy)
 
 
 JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False)

@@ -86,9 +86,17 @@ def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
     (["--task", CHAIN, "--policy", "k-law:K9=1"], "valid forms: paper, k-law[:K0="),
     (["--task", CHAIN, "--policy", "paper", "--scenario", "paper"], "--scenario is an option of"),
     (["--task", CHAIN, "--policy", "paper", "--mu", "0.4"], "--mu is an option of the one-joint"),
-    (["--task", CHAIN, "--policy", "paper", "--kinds", "active,glued,active"], "kinds"),
+    (["--task", CHAIN, "--policy", "paper", "--kinds", "active,glued,active"],
+     "kinds[1] must be one of active, passive, locked, free, got 'glued'"),
+    (["--task", CHAIN, "--policy", "paper", "--mu", "0"], "--mu is an option of the one-joint"),
+    (["--task", CHAIN, "--policy", "learned", "--kinds", "active,free,active"],
+     "was trained with the settings {}, not {'kinds': ['active', 'free', 'active']}"),
+    (["--task", CHAIN, "--policy", "learned:jointgym/policies/TwoBeam-v0", "--any-task"],
+     "is a one-joint policy"),
+    (["--task", "jointgym/TwoBeam-v0", "--policy", "learned:jointgym/policies/BeamChain-v0", "--any-task"],
+     "is a several-joint policy, trained for jointgym/BeamChain-v0; score it with --task"),
     (["--task", "jointgym/TwoBeam-v0", "--policy", "paper", "--kinds", "active"], "--kinds is an option of"),
-    (["--task", CHAIN, "--policy", "learned:jointgym/policies/TwoBeam-v0"], "was trained for jointgym/"),
+    (["--task", CHAIN, "--policy", "learned:jointgym/policies/TwoBeam-v0"], "is a one-joint policy"),
     (["--task", CHAIN, "--policy", "constant"], "constant needs N=<newtons>"),
 ])
 def test_a_bad_chain_evaluation_is_one_line_and_writes_nothing(argv, message, tmp_path, capsys):
@@ -108,7 +116,8 @@ def test_a_chain_gain_of_another_task_is_refused_and_does_not_fit(seeds_run, tmp
     assert f"was trained for {CHAIN}, not {FIELD}" in capsys.readouterr().err
     assert main(["evaluate", "--task", FIELD, "--policy", f"learned:{run}", "--any-task",
                  "--out", str(out)]) == 2
-    assert "do not fit 3 active joints and 1 frames of 13 observations" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "does not act on" in err and "do not fit 3 active joints and 1 frames of 13 observations" in err
     assert not out.exists()
 
 

@@ -34,7 +34,7 @@ def runs(tmp_path_factory):
     (root / "es.yml").write_text(yaml.safe_dump({CHAIN: TINY_ES}))
     (root / "ppo.yml").write_text(yaml.safe_dump({FIELD: {**TINY_PPO, "frames": 2}}))
     for algo, config, seed, name in (("cma-es", "es.yml", 0, "es"), ("cma-es", "es.yml", 0, "es_again"),
-                                     ("ppo-gain", "ppo.yml", 3, "ppo")):
+                                     ("cma-es", "es.yml", 1, "es_other"), ("ppo-gain", "ppo.yml", 3, "ppo")):
         assert main(["train", "--algo", algo, "--config", str(root / config), "--seed", str(seed),
                      "--out", str(root / name), "--no-progress"]) == 0
     return root
@@ -92,7 +92,12 @@ def test_a_cma_es_run_writes_a_chain_gain_that_reloads_as_validated(runs):
     assert (runs / "es" / "learning_curve.png").stat().st_size > 0
 
 
-def test_the_same_seed_gives_the_same_chain_gain(runs):
+def test_the_same_seed_gives_the_same_search_and_another_seed_another(runs):
+    """The searches move off the start (each validation a new J) and repeat exactly with the same seed."""
+    curves = {name: np.loadtxt(runs / name / "eval.csv", delimiter=",", skiprows=1, ndmin=2)[:, 1]
+              for name in ("es", "es_again", "es_other")}
+    assert len(set(curves["es"])) == 3 and len(set(curves["es_other"])) == 3
+    assert list(curves["es"]) == list(curves["es_again"]) and list(curves["es"]) != list(curves["es_other"])
     a, b = (json.loads((runs / name / "policy.json").read_text())["weights"] for name in ("es", "es_again"))
     assert a == b
 
@@ -102,6 +107,8 @@ def test_a_ppo_gain_run_moves_the_vector_action_and_reloads(runs):
     run's best mean gain reloads and scores its validation J."""
     meta = json.loads((runs / "ppo" / "policy.json").read_text())
     assert meta["algo"] == "ppo" and meta["law"] == "chain-gain" and meta["updates"] == 2
+    rows = np.loadtxt(runs / "ppo" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert len(set(rows[:, 1])) == 3  # each update moved the mean gain: each validation a new J
     policy = load_policy(runs / "ppo")
     assert policy.weights.shape == (3, 2, 2 * 13)
     assert chain_scores(policy, 4, 7, FIELD).mean() == pytest.approx(meta["validation_J"], rel=1e-12)
