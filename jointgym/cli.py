@@ -6,9 +6,11 @@ libraries load inside each command's ``run``, so ``jointgym -h`` stays fast.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from jointgym.commands.common import CLIError, OneLineParser, fail
 
@@ -52,6 +54,26 @@ def _one_line(error: BaseException) -> str:
     return text.splitlines()[0] if text else type(error).__name__
 
 
+@contextlib.contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """numpy's BLAS on one thread in this process and in the processes it starts (``--jobs``): the
+    small products of the batched environments give the same bits whatever the machine's core
+    count (on the Field tasks a last-bit difference can change a switching law's episode), and
+    are no slower. Torch's threads are ``--torch-threads``'s."""
+    from threadpoolctl import threadpool_limits
+
+    before = os.environ.get("OPENBLAS_NUM_THREADS")
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    try:
+        with threadpool_limits(limits=1, user_api="blas"):
+            yield
+    finally:
+        if before is None:
+            os.environ.pop("OPENBLAS_NUM_THREADS", None)
+        else:
+            os.environ["OPENBLAS_NUM_THREADS"] = before
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         parser = build_parser()
@@ -61,7 +83,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     prog = f"jointgym {args.command}"
     try:
-        return int(args.func(args) or 0)
+        with one_blas_thread():
+            return int(args.func(args) or 0)
     except (CLIError, ValueError) as error:
         return fail(prog, _one_line(error))
     except OSError as error:  # a write that failed midway: disk full, folder removed, ...

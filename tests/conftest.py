@@ -1,5 +1,6 @@
-"""What the tests share: the tiny PPO training config (a run of a few seconds) and the reader of
-an evaluation table."""
+"""What the tests share: the tiny PPO training config (a run of a few seconds), the reader of
+an evaluation table, and the commands' one BLAS thread for every test (so that a test computes
+the bits a command computes, as the generated pages were)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,11 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from threadpoolctl import threadpool_limits
 
 from jointgym.training.ppo.config import WRAPPER_NAME
+
+threadpool_limits(limits=1, user_api="blas")  # as jointgym.cli.one_blas_thread, for the whole session
 
 #: the env id of the tiny config
 TINY_ENV_ID = "jointgym/TwoBeam-v0"

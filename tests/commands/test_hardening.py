@@ -353,3 +353,33 @@ def test_a_constant_force_above_n_max_is_refused_not_clipped(force, tmp_path, ca
     assert not (tmp_path / "out").exists()
     assert cli.main(["evaluate", "--policy", "constant:N=500", "--scenario", "paper",
                      "--out", str(tmp_path / "ok")]) == 0
+
+
+def test_commands_run_blas_on_one_thread_and_restore_it(monkeypatch, tmp_path) -> None:
+    """Every command runs numpy's BLAS on one thread, in its process and (through the environment)
+    in the processes it starts, and leaves the caller's setting as it was."""
+    import contextlib
+    import os
+
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import jointgym.cli as cli
+
+    def blas_threads() -> set[int]:
+        return {info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"}
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    with threadpool_limits(limits=2, user_api="blas"):  # a caller with two BLAS threads
+        with cli.one_blas_thread():
+            assert blas_threads() == {1} and os.environ["OPENBLAS_NUM_THREADS"] == "1"
+        assert blas_threads() == {2} and "OPENBLAS_NUM_THREADS" not in os.environ
+    seen = []
+
+    @contextlib.contextmanager
+    def recorded():
+        seen.append("entered")
+        yield
+
+    monkeypatch.setattr(cli, "one_blas_thread", recorded)
+    assert cli.main(["evaluate", "--policy", "paper", "--episodes", "1", "--out", str(tmp_path / "o")]) == 0
+    assert seen == ["entered"]
