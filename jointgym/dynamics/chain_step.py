@@ -186,8 +186,8 @@ class StuckSetTables:
     :param Psi: ``int_0^h e^{A_C s} ds`` (s, s); ``A`` the constrained matrix ``A_C``
     :param Gamma: ``Psi Pr B_R`` (s, nR); ``G`` the slip gain ``-D2_R Gamma`` (nR, nR);
         ``Adisp`` ``-D1_R Gamma`` (nR, nR) and its inverse ``Adisp_inv``
-    :param hold_x, hold_u, hold_g: the holding moments of the stuck joints ``hold_x x + hold_u u_R +
-        hold_g (G F)`` [N m] (nS, s), (nS, nR), (nS, s)
+    :param hold_x: with ``hold_u`` and ``hold_g``, the holding moments of the stuck joints
+        ``hold_x x + hold_u u_R + hold_g (G F)`` [N m]; (nS, s), (nS, nR), (nS, s)
     """
 
     stuck: np.ndarray
