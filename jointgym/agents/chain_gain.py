@@ -13,14 +13,13 @@ the joints: the law is centralised as soon as ``w_j`` reads another joint's read
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from jointgym.agents.gain import GAIN_TRAINERS as CHAIN_GAIN_TRAINERS
-from jointgym.agents.gain import MAX_FRAMES
+from jointgym.agents.gain import MAX_FRAMES, read_policy_json
 from jointgym.dynamics import validation as check
 
 #: ``law`` of a chain gain policy's ``policy.json`` (its ``algo`` the trainer: cma-es or ppo)
@@ -118,11 +117,7 @@ def load_chain_gain_policy(folder: str | Path) -> ChainGainPolicy:
     weights fit the task's joints and observations is checked when the policy is bound."""
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 
-    path = Path(folder) / "policy.json"
-    try:
-        meta = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise ValueError(f"{path}: corrupt ({type(error).__name__}: {error})") from None
+    path, meta = read_policy_json(folder)
     if not is_chain_gain_file(meta) or meta.get("algo") not in CHAIN_GAIN_TRAINERS:
         raise ValueError(f"{path}: not a chain gain policy (key 'law' must be {CHAIN_GAIN_LAW!r} and 'algo' "
                          f"one of {', '.join(CHAIN_GAIN_TRAINERS)})")

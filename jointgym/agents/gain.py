@@ -260,15 +260,20 @@ class GainPolicy:
         return self.observer.ahead(filtered)[0] / self.observer_scale
 
 
+def read_policy_json(folder: str | Path) -> tuple[Path, Any]:
+    """A run folder's ``policy.json`` path and parsed contents (``ValueError`` if unreadable)."""
+    path = Path(folder) / "policy.json"
+    try:
+        return path, json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: corrupt ({type(error).__name__}: {error})") from None
+
+
 def load_gain_policy(folder: Path) -> GainPolicy:
     """The gain policy of a run folder's ``policy.json`` (``algo: cma-es``), every key it reads
     checked (``ValueError`` naming the key); nothing in the file runs."""
-    path = Path(folder) / "policy.json"
+    path, meta = read_policy_json(folder)
     where = f"{path}: "
-    try:
-        meta = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise ValueError(f"{path}: corrupt ({type(error).__name__}: {error})") from None
     if not is_gain_file(meta) or meta.get("algo") not in GAIN_TRAINERS:
         raise ValueError(f"{where}not a gain policy (key 'algo' must be {GAIN_ALGO!r}, or key 'law' "
                          f"{GAIN_LAW!r} with 'algo' one of {', '.join(GAIN_TRAINERS)})")
