@@ -16,6 +16,10 @@ readings, frames, filters, observer (kind and feature scales), seed, config, gen
 timesteps, wall time, validation J, whether it was interrupted), ``config.yml``, ``eval.csv``
 (timesteps, validation J) and ``learning_curve.png``. With ``observer: kalman`` the features'
 scales are measured first, under the start policy on :data:`SCALE_SET`.
+
+On a several-joint task (``jointgym/BeamChain-v0``, ``BeamChainField-v0``) the same search trains the
+centralised chain gain of every active joint (:mod:`jointgym.training.chain_gain`: the chain's
+episodes, its validation set ``reset(seed=7)`` and its ``policy.json``, ``law: chain-gain``).
 """
 
 from __future__ import annotations

@@ -25,6 +25,9 @@ The policy saved is the mean gain that scored best on the validation set (``rand
 7), in the gain policy's own ``policy.json`` (``algo: ppo``, ``law: gain``): evaluating it needs
 neither torch nor stable-baselines3. Neither the training draws nor the validation set are the
 standard suite.
+
+On a several-joint task the action is every active joint's gain at once (a vector of
+``2 x joints x frames x readings``), through :mod:`jointgym.training.chain_gain`.
 """
 
 from __future__ import annotations
