@@ -14,7 +14,7 @@ from threadpoolctl import threadpool_limits
 
 from jointgym.training.ppo.config import WRAPPER_NAME
 
-threadpool_limits(limits=1, user_api="blas")  # as jointgym.cli.one_blas_thread, for the whole session
+threadpool_limits(limits=1, user_api="blas")  # as jointgym.cli.one_blas_thread, for every test
 
 #: the env id of the tiny config
 TINY_ENV_ID = "jointgym/TwoBeam-v0"
