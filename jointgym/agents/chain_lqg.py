@@ -24,9 +24,9 @@ import numpy as np
 from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
 
 from jointgym.agents.base import restart_rows
-from jointgym.agents.lqr import DEFAULT_R, R_MAX, R_MIN
+from jointgym.agents.lqg import check_lqg_settings
+from jointgym.agents.lqr import DEFAULT_R
 from jointgym.agents.observer import NOISE_FLOOR
-from jointgym.dynamics import validation as check
 from jointgym.dynamics.chain_step import box_lcp
 
 COMPENSATIONS = ("lag+delay", "delay")
@@ -53,11 +53,8 @@ class ChainClippedLQG:
     env_kwargs: dict[str, Any] = {}
     oracle = False
 
-    def __init__(self, R: float = DEFAULT_R, compensate: str = "lag+delay") -> None:
-        self.R = check.positive("R", R, R_MIN, R_MAX)
-        if compensate not in COMPENSATIONS:
-            raise ValueError(f"compensate must be one of {', '.join(COMPENSATIONS)}; got {compensate!r}")
-        self.compensate = compensate
+    def __init__(self, R: float = DEFAULT_R, compensate: str = COMPENSATIONS[0]) -> None:
+        self.R, self.compensate = check_lqg_settings(R, compensate, COMPENSATIONS)
         self._bound = False
 
     def bind(self, env: Any) -> None:

@@ -31,6 +31,16 @@ COMPENSATIONS = ("lag+delay", "delay", "none")
 DEFAULT_COMPENSATION = COMPENSATIONS[0]
 
 
+def check_lqg_settings(R: float, compensate: str,
+                       allowed: tuple[str, ...] = COMPENSATIONS) -> tuple[float, str]:
+    """A clipped-LQG's control weight ``R`` (in ``[R_MIN, R_MAX]``) and compensation (one of
+    ``allowed``), checked; ``ValueError`` naming the setting otherwise."""
+    R = check.positive("R", R, R_MIN, R_MAX)
+    if compensate not in allowed:
+        raise ValueError(f"compensate must be one of {', '.join(allowed)}; got {compensate!r}")
+    return R, compensate
+
+
 class ClippedLQGPolicy:
     """Clipped-LQG on a task's readings (a recurrent policy: its filter is the ``state`` of
     ``predict(obs, state, episode_start)``, reset at ``episode_start``).
@@ -44,10 +54,7 @@ class ClippedLQGPolicy:
     env_kwargs: dict[str, Any] = {}
 
     def __init__(self, R: float = DEFAULT_R, compensate: str = DEFAULT_COMPENSATION) -> None:
-        self.R = check.positive("R", R, R_MIN, R_MAX)
-        if compensate not in COMPENSATIONS:
-            raise ValueError(f"compensate must be one of {', '.join(COMPENSATIONS)}; got {compensate!r}")
-        self.compensate = compensate
+        self.R, self.compensate = check_lqg_settings(R, compensate)
         self._bound = False
 
     # -- design ------------------------------------------------------------------------------------
