@@ -23,7 +23,9 @@ import numpy as np
 from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy, ChainReadingLawPolicy
 from jointgym.agents.chain_lqg import ChainClippedLQG
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-from jointgym.evaluation.chain import chain_rollout, chain_scores
+from jointgym.evaluation.chain import chain_scores
+from jointgym.evaluation.rollout import rollout, with_twin_ratios
+from jointgym.evaluation.scenarios import Scenario
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,7 +68,9 @@ def criteria(episodes: int) -> int:
         for name, policy in (("paper law, own readings", ChainReadingLawPolicy()),
                              ("clipped LQR, true state", ChainClippedLQR()),
                              *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
-            m = chain_rollout(policy, episodes, seed=0, task=task)
+            drawn = [Scenario(f"e{i}", None) for i in range(episodes)]
+            free = rollout(ChainConstantPolicy(0.0), drawn, {}, seed=0, task=task)
+            m = with_twin_ratios(rollout(policy, drawn, {}, seed=0, task=task), free).metrics
             reached = np.isfinite(m["t_1pct"])
             cells = []
             for key in keys:

@@ -11,10 +11,10 @@ from, relative to the repository, with their SHA-256, so that a test can tell a 
 that is no longer shipped.
 
 Every point is ``jointgym evaluate`` on the standard suite (``evaluate_policies``) with one
-setting changed from the task's:
+setting changed from the task's, on a one-joint or a several-joint task:
 
-* ``mu``: the plant's friction coefficient fixed at 0.3 ... 0.7 (``--mu``: the policies keep the
-  nominal model, and a task's ``mu_range`` is replaced by the value);
+* ``mu``: the plant's friction coefficient (every joint's) fixed at 0.3 ... 0.7 (``--mu``: the
+  policies keep the nominal model, and a task's ``mu_range`` is replaced by the value);
 * ``delay``: the readings 0 ... 3 control periods late (``obs_delay``);
 * ``noise``: the readings' noise 0 ... 0.05 of their scales (``obs_noise``);
 * ``pulses``: the README's six pulses outside the training range (60-150 N, 25-100 ms), one
@@ -44,8 +44,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 from jointgym.agents.learned import shipped_policy_dir  # noqa: E402
 from jointgym.agents.tuned import tuned_spec, tuning_path  # noqa: E402
 from jointgym.envs.tasks import task_kwargs, task_name  # noqa: E402
+from jointgym.evaluation.chain_benchmark import resolve_k_law  # noqa: E402
 from jointgym.evaluation.evaluate import evaluate_policies  # noqa: E402
-from jointgym.evaluation.scenarios import parse_scenario, standard_suite  # noqa: E402
+from jointgym.evaluation.rollout import is_several_joint, make_env  # noqa: E402
+from jointgym.evaluation.scenarios import STANDARD_SEED, parse_scenario, standard_suite  # noqa: E402
 
 OUT_OF_RANGE = (
     "pulse:beam=1,x=0.5,amp=100,dur=0.03", "pulse:beam=2,x=0.3,amp=80,dur=0.04",
@@ -65,21 +67,26 @@ SWEEPS: dict[str, tuple[str, tuple[Any, ...]]] = {
 
 
 def point(task: str, specs: list[str], sweep: str, value: Any) -> dict[str, Any]:
-    """Every policy's J (and seed statistics) at one value of one sweep, paper law included."""
-    env_kwargs = task_kwargs(task)
+    """Every policy's J (and seed statistics) at one value of one sweep, paper law included. On a
+    several-joint task the settings are those the sweep changes and the standard suite is the
+    task's (``reset(seed=STANDARD_SEED)``), every joint at the swept ``mu``."""
+    several = is_several_joint(task)
+    env_kwargs, seed = ({}, STANDARD_SEED) if several else (task_kwargs(task), 0)
     mu = None
-    scenarios = standard_suite()
+    scenarios = standard_suite(several_joint=several)
     if sweep == "mu":
-        env_kwargs.pop("mu_range", None)
+        env_kwargs.pop("mu_range", None)  # (a several-joint task's is not drawn when mu is given)
         mu = float(value)
     elif sweep == "delay":
         env_kwargs["obs_delay"] = int(value)
     elif sweep == "noise":
         env_kwargs["obs_noise"] = float(value)
     else:
-        scenarios = parse_scenario(OUT_OF_RANGE[int(value)])
+        n_spans = make_env(1, {}, task).batch.params.n_spans if several else None
+        scenarios = parse_scenario(OUT_OF_RANGE[int(value)], n_spans=n_spans)
     with tempfile.TemporaryDirectory() as out:
-        writer, _ = evaluate_policies(specs, scenarios, Path(out), env_kwargs, 0, mu, show_progress=False)
+        writer, _ = evaluate_policies(specs, scenarios, Path(out), env_kwargs, seed, mu, show_progress=False,
+                                      task=task)
         summary = writer.summary
     paper_J = summary["paper"]["J_mean"]
     return {spec: {"J": summary[spec]["J_mean"], "J_over_paper": summary[spec]["J_mean"] / paper_J}
@@ -87,9 +94,12 @@ def point(task: str, specs: list[str], sweep: str, value: Any) -> dict[str, Any]
 
 
 def resolve(name: str, task: str) -> tuple[str, list[Path]]:
-    """The spec ``evaluate`` runs for the shipped policy ``name`` on ``task`` and the files it reads."""
+    """The spec ``evaluate`` runs for the shipped policy ``name`` on ``task`` and the files it reads
+    (a several-joint task's K-law is tuned when it runs, from no file)."""
     if name == "paper":
         return "paper", []
+    if is_several_joint(task) and name in ("k-law", "clipped-lqg"):
+        return resolve_k_law(name, task, None)[0], []
     if name in ("k-law", "clipped-lqg"):
         return tuned_spec(name, task).spec, [tuning_path(task)]
     folder = shipped_policy_dir(task, name)

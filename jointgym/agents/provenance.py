@@ -54,11 +54,53 @@ def policy_env_id(policy: Any) -> str | None:
     return meta.get("env_id") if isinstance(meta, dict) else None
 
 
-def check_policy_task(spec: str, policy: Any, task: str) -> None:
+def check_policy_structure(spec: str, policy: Any, task: str) -> None:
+    """``ValueError`` if ``policy`` (of ``spec``) was trained on a structure with another number
+    of joints than ``task``'s, whatever ``--any-task`` says: its action would not fit."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    trained = policy_env_id(policy)
+    if trained is None or (trained in CHAIN_TASK_IDS) == (task in CHAIN_TASK_IDS):
+        return
+    if task in CHAIN_TASK_IDS:
+        raise ValueError(f"policy {spec} is a one-joint policy, trained for {trained}; the several-joint "
+                         f"tasks take chain policies (--task {trained} scores it)")
+    raise ValueError(f"policy {spec} is a several-joint policy, trained for {trained}; score it with "
+                     f"--task {trained}")
+
+
+def _chain_settings(settings: dict[str, Any], task: str) -> dict[str, Any]:
+    """A chain task's settings as JSON records them (tuples as lists), the task's own joint kinds
+    and the training reward's option left out."""
+    import json
+
+    from jointgym.envs.chain import chain_config
+    from jointgym.envs.chain_tasks import CHAIN_TASKS
+
+    out = json.loads(json.dumps(task_reward_settings(settings)))
+    if tuple(out.get("kinds", ())) == chain_config(**CHAIN_TASKS[task]).params.kinds:
+        out.pop("kinds")
+    return out
+
+
+def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any] | None = None) -> None:
     """``ValueError`` if ``policy`` (of ``spec``) was trained on another task than ``task``,
-    naming the task it was trained for; laws and policies without a record pass."""
+    naming the task it was trained for (on a several-joint task, also with other ``settings``
+    than the evaluation's, its joint kinds included); laws and policies without a record pass."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS, CHAIN_TASKS
+
     env_id = policy_env_id(policy)
     if env_id is None:
+        return
+    if task in CHAIN_TASK_IDS:
+        if env_id != task:
+            raise ValueError(f"policy {spec} was trained for {env_id}, not {task}; pass --any-task to score "
+                             "it here anyway")
+        recorded = _chain_settings(policy.meta.get("env_kwargs", {}), task)
+        evaluated = _chain_settings({**CHAIN_TASKS[task], **(settings or {})}, task)
+        if recorded != evaluated:
+            raise ValueError(f"policy {spec} was trained with the settings {recorded}, not {evaluated} "
+                             "(--kinds included); pass --any-task to score it here anyway")
         return
     task = f"jointgym/{task_name(task)}"
     trained = trained_task(env_id)

@@ -77,12 +77,21 @@ def law_spec(name: str, settings: dict[str, Any]) -> str:
     return f"{name}:{','.join(items)}"
 
 
-def parse_policy(spec: str) -> Any:
+def parse_policy(spec: str, task: str | None = None) -> Any:
     """Build the policy a spec names; ``ValueError`` listing the valid forms if it is malformed.
 
     A colon must be followed by arguments (``k-law:`` is refused), each key given once; every
     value is range-checked by the policy it builds (a message naming the parameter).
+
+    :param task: a several-joint task takes its own forms (``jointgym.agents.chain_specs``); None
+        or a one-joint task, these
     """
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    if task in CHAIN_TASK_IDS:
+        from jointgym.agents.chain_specs import parse_chain_policy
+
+        return parse_chain_policy(spec, task)
     name, colon, argument = spec.strip().partition(":")
     name = name.strip()
     if name in FILE_SPECS:

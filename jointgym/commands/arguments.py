@@ -8,7 +8,13 @@ from jointgym.commands.common import CLIError
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
 from jointgym.envs.tasks import TASK_IDS, task_kwargs, with_modes
-from jointgym.evaluation.scenarios import SCENARIO_FORMS, check_scenarios, parse_scenario, standard_suite
+from jointgym.evaluation.scenarios import (
+    MAX_RANDOM,
+    SCENARIO_FORMS,
+    check_scenarios,
+    parse_scenario,
+    standard_suite,
+)
 
 #: the task of a command given no ``--task``
 DEFAULT_TASK = "jointgym/TwoBeam-v0"
@@ -37,20 +43,23 @@ def env_kwargs_from_args(args: argparse.Namespace) -> dict:
     return env_kwargs
 
 
-def scenarios_from_args(args: argparse.Namespace, n_modes: int = 1) -> list:
-    """The scenarios of ``--scenario``/``--suite``/``--episodes``, each leaving enough energy for J
-    (``check_scenarios`` on ``n_modes`` modes per beam)."""
+def scenarios_from_args(args: argparse.Namespace, n_modes: int = 1, n_spans: int | None = None) -> list:
+    """The scenarios of ``--scenario``/``--suite``/``--episodes``: on one joint each leaving enough
+    energy for J (``check_scenarios`` on ``n_modes`` modes per beam); on a structure of ``n_spans``
+    spans (several joints) the episodes the env draws and the pulses on its spans, which its reset
+    checks."""
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     if args.suite and args.scenario:
         raise CLIError("give --scenario or --suite, not both")
     if args.suite == "standard":
-        scenarios = standard_suite()
+        scenarios = standard_suite(several_joint=n_spans is not None)
     else:
-        specs = args.scenario or [f"random:{check.positive_int('episodes', args.episodes)}"]
-        scenarios = [s for spec in specs for s in parse_scenario(spec, args.seed)]
+        specs = args.scenario or [f"random:{check.positive_int('episodes', args.episodes, MAX_RANDOM)}"]
+        scenarios = [s for spec in specs for s in parse_scenario(spec, args.seed, n_spans)]
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         raise CLIError("a scenario is given twice; each scenario spec must be unique")
-    check_scenarios(scenarios, n_modes)
+    if n_spans is None:
+        check_scenarios(scenarios, n_modes)
     return scenarios

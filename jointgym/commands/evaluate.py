@@ -30,8 +30,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     add_task_arguments(p, "scenario spec (repeat)", episodes=16, seed=0,
                        seed_help="seed of random:N scenarios and the env")
     p.add_argument("--mu", type=float, default=None,
-                   help="the plant's friction coefficient in every episode (default: the task's, 0.5 or "
-                   "drawn per episode from its mu_range; policies keep the nominal model)")
+                   help="the plant's friction coefficient at every joint in every episode (default: the "
+                   "task's, 0.5 or drawn per episode from its mu_range; policies keep the nominal model)")
     p.add_argument("--kinds", default=None, metavar="K,K,K",
                    help="several-joint tasks: the joint at each support, active, passive, locked or free "
                    "(default the task's: all active)")
@@ -44,109 +44,100 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.set_defaults(func=run)
 
 
-def run_chain(args: argparse.Namespace) -> int:
-    """``--task`` a several-joint task (``jointgym.evaluation.chain_evaluate``)."""
-    for flag, value in (("--scenario", args.scenario or None), ("--modes", args.modes), ("--mu", args.mu)):
-        if value is not None:
-            raise CLIError(f"{flag} is an option of the one-joint tasks; on {args.task} the episodes are "
-                           "--episodes N pulses of --seed S (or --suite standard), the joints --kinds")
+def _resolve(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, str | None]:
+    """The spec ``spec`` runs on ``task`` (a bare law name is the task's tuned baseline, a bare
+    ``learned``/``ppo``/``per-step`` its shipped policy) and the note of a tuned law (else None)."""
     from jointgym.agents.learned import task_policy_spec
+    from jointgym.evaluation.rollout import is_several_joint
 
-    if len(set(args.policy)) != len(args.policy):
-        raise CLIError("a policy is given twice; each --policy must be unique")
-    n_episodes = check.positive_int("episodes", args.episodes, 4096)
-    if args.seed < 0:
-        raise CLIError(f"--seed must be >= 0, got {args.seed}")
+    spec = task_policy_spec(spec, task)
+    if is_several_joint(task):
+        from jointgym.evaluation.chain_benchmark import resolve_k_law
+
+        return resolve_k_law(spec, task, kinds)
+    from jointgym.agents.tuned import tuned_spec
+
+    run = tuned_spec(spec, task)
+    return run.spec, run.note() if run.tuned else None
+
+
+def _settings(args: argparse.Namespace, several: bool) -> tuple[dict, tuple[str, ...] | None]:
+    """The environment settings ``--task``, ``--modes`` and ``--kinds`` give, and the kinds."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    if not several:
+        if args.kinds is not None:
+            raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
+        return env_kwargs_from_args(args), None
+    settings: dict = {}
     kinds = None
     if args.kinds is not None:
         kinds = tuple(part.strip() for part in args.kinds.split(","))
-    try:
-        if args.suite == "standard":
-            from jointgym.evaluation.chain_benchmark import EPISODES
-            from jointgym.evaluation.scenarios import STANDARD_SEED
+        settings["kinds"] = kinds
+    if args.modes is not None:
+        from jointgym.dynamics.chain import MAX_SPAN_MODES
 
-            n_episodes, args.seed = EPISODES, STANDARD_SEED
-        from jointgym.evaluation.chain_evaluate import (
-            check_chain_policies,
-            evaluate_chain_policies,
-            resolve_k_law,
-        )
-
-        typed = list(args.policy)
-        resolved = [resolve_k_law(task_policy_spec(spec, args.task), args.task, kinds) for spec in typed]
-        specs = [spec for spec, _ in resolved]
-        policies = check_chain_policies(specs, args.task, args.any_task, kinds)
-    except ValueError as error:
-        raise CLIError(str(error)) from None
-    if len(set(specs)) != len(specs):
-        raise CLIError("two --policy specs run the same policy (a bare k-law is the task's tuned one; "
-                       "learned and ppo without a path are its shipped ones)")
-    notes = "".join(f"{note}\n" for _, note in resolved if note)
-    labels = {spec: f"{given} (tuned for this placement)" for given, (spec, note) in zip(typed, resolved,
-                                                                                         strict=True) if note}
-    shown = {spec: given for given, (spec, note) in zip(typed, resolved, strict=True)
-             if spec != given and not note}
-    check_out_dir(args.out, args.force)
-    out = prepare_out_dir(args.out, args.force)
-    where = f"{n_episodes} episodes of reset(seed={args.seed})"
-    header = (f"Task `{args.task}`" + (f", joints {','.join(kinds)}" if kinds else "") + f": {where}.\n")
-    from tqdm import tqdm
-
-    with tqdm(desc="evaluate", unit="policy", leave=False) as bar:
-        try:
-            _, table = evaluate_chain_policies(specs, args.task, n_episodes, args.seed, out, kinds, labels,
-                                               header + notes, shown, args.any_task,
-                                               progress=lambda name: (bar.update(1),
-                                                                      bar.set_postfix_str(name[:30])),
-                                               policies=policies)
-        except ValueError as error:
-            raise CLIError(str(error)) from None
-    print(notes + ("\n" if notes else "") + table, end="")
-    print(f"-> {out}/: episodes.csv, summary.json, summary.md, J_per_policy.png")
-    return 0
+        settings["n_modes"] = check.positive_int("modes", args.modes, MAX_SPAN_MODES)
+    return settings, kinds
 
 
 def run(args: argparse.Namespace) -> int:
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-
-    if args.task in CHAIN_TASK_IDS:
-        return run_chain(args)
-    if args.kinds is not None:
-        raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
-    from jointgym.agents.learned import task_policy_spec
-    from jointgym.agents.specs import parse_policy
-    from jointgym.agents.tuned import tuned_spec
     from jointgym.dynamics.params import MU_MAX
+    from jointgym.evaluation.rollout import is_several_joint, make_env
 
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
+    several = is_several_joint(args.task)
     typed = list(args.policy)
-    env_kwargs = env_kwargs_from_args(args)
+    settings, kinds = _settings(args, several)
+    n_spans = None
     try:
-        runs = [tuned_spec(task_policy_spec(spec, args.task), args.task) for spec in args.policy]
-        for run in runs:  # a bad spec is answered before the evaluator's libraries load
-            parse_policy(run.spec)
+        if several:
+            probe = make_env(1, settings, args.task)  # a bad --kinds or --modes is refused here
+            n_spans = probe.batch.params.n_spans
+            probe.close()
+        resolved = [_resolve(spec, args.task, kinds) for spec in typed]
+        specs = [spec for spec, _ in resolved]
+        from jointgym.agents.specs import parse_policy
+
+        for spec in specs:  # a bad spec is answered before the evaluator's libraries load
+            parse_policy(spec, args.task)
     except ValueError as error:
         raise CLIError(str(error)) from None
-    args.policy = [run.spec for run in runs]
-    if len(set(args.policy)) != len(args.policy):
-        raise CLIError("two --policy specs run the same law (a bare name is the task's tuned baseline: "
-                       + "; ".join(run.note() for run in runs if run.tuned) + ")")
-    labels = {run.spec: f"{run.given} (tuned for this task)" for run in runs if run.tuned}
-    notes = "".join(f"{run.note()}\n" for run in runs if run.tuned)
+    if len(set(specs)) != len(specs):
+        raise CLIError("two --policy specs run the same policy (a bare law name is the task's tuned "
+                       "baseline; learned, ppo and per-step without a path are its shipped ones)")
+    labels = {spec: f"{given} (tuned for this {'placement' if several else 'task'})"
+              for given, (spec, note) in zip(typed, resolved, strict=True) if note}
+    notes = "".join(f"{note}\n" for _, note in resolved if note)
+    # learned, ppo: the task's shipped policy, shown by the name typed (no machine's path)
+    shown = {spec: given for given, (spec, note) in zip(typed, resolved, strict=True)
+             if spec != given and not note}
     mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)
     check_out_dir(args.out, args.force)
-    scenarios = scenarios_from_args(args, env_kwargs.get("n_modes", 1))
+    if several and args.suite == "standard":
+        from jointgym.evaluation.scenarios import STANDARD_SEED
+
+        args.seed = STANDARD_SEED  # the suite is the episodes the env draws from this seed
+    scenarios = scenarios_from_args(args, settings.get("n_modes", 1), n_spans)
+    header = notes
+    if several:
+        drawn = sum(s.pulse is None for s in scenarios)
+        where = [f"{drawn} episodes of reset(seed={args.seed})"] if drawn else []
+        where += [s.name for s in scenarios if s.pulse is not None]
+        header = (f"Task `{args.task}`" + (f", joints {','.join(kinds)}" if kinds else "")
+                  + (f", mu = {mu:g} at every joint" if mu is not None else "")
+                  + f": {', '.join(where)}.\n" + notes)
     from jointgym.evaluation.evaluate import check_policies, evaluate_policies
     from jointgym.evaluation.report import OUTPUTS
 
-    # learned, ppo: the task's shipped policy, shown by the name typed (no machine's path)
-    shown = {run.spec: given for given, run in zip(typed, runs, strict=True)
-             if run.spec != given and not run.tuned}
-    check_policies(args.policy, scenarios, env_kwargs, args.seed, mu, None if args.any_task else args.task)
+    try:
+        check_policies(specs, scenarios, settings, args.seed, mu, args.task, args.any_task)
+    except ValueError as error:
+        raise CLIError(str(error)) from None
     out = prepare_out_dir(args.out, args.force)
-    _, table = evaluate_policies(args.policy, scenarios, out, env_kwargs, args.seed, mu, labels, notes,
-                                 shown=shown)
+    _, table = evaluate_policies(specs, scenarios, out, settings, args.seed, mu, labels, header,
+                                 shown=shown, task=args.task)
     print(notes + ("\n" if notes else "") + table, end="")
     written = [name for name in OUTPUTS if (out / name).exists()]
     print(f"-> {out}/: {', '.join(written)}")

@@ -30,12 +30,10 @@ import numpy as np
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import PassiveLaw
-from jointgym.dynamics.params import K_R_MAX, MU_MAX, TWO_BEAM_RANGES, TwoBeamParams
+from jointgym.dynamics.params import K_R_MAX, MAX_SPANS, MU_MAX, TWO_BEAM_RANGES, TwoBeamParams
 
 #: the joint kinds of a chain
 JOINT_KINDS = ("active", "passive", "locked", "free")
-#: the most spans (so the most joints is 7, of which at most ``MAX_FRICTION_JOINTS`` frictional)
-MAX_SPANS = 8
 #: the most active plus passive joints: the exact step enumerates up to 2^6 stuck sets
 MAX_FRICTION_JOINTS = 6
 #: the most modes per span

@@ -19,6 +19,10 @@ from jointgym.dynamics import validation as check
 #: ``_kernel.MAX_STATE``, kept out of this module so the parameters load without the kernel)
 MAX_MODES = 32
 
+#: the most spans of a structure (so the most joints is 7, at most ``MAX_FRICTION_JOINTS`` of them
+#: frictional: ``jointgym.dynamics.chain``)
+MAX_SPANS = 8
+
 #: allowed ``(low, high, unit)`` of the positive two-beam parameters
 TWO_BEAM_RANGES: dict[str, tuple[float, float, str]] = {
     "m1": (1e-3, 1e3, " kg/m"), "m2": (1e-3, 1e3, " kg/m"),

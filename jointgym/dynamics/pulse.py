@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from jointgym.dynamics import validation as check
+from jointgym.dynamics.params import MAX_SPANS
 
 if TYPE_CHECKING:
     from jointgym.dynamics.model import LinearJointSystem
@@ -24,7 +25,7 @@ class Pulse:
     """A rectangular force pulse ``F(t) = amp`` for ``0 <= t < dur`` at ``x`` (fraction of span);
     the defaults are the paper's pulse (Sec. IV).
 
-    :param beam: 1 or 2
+    :param beam: the span hit, 1 or 2 on the two beams (1 to ``MAX_SPANS`` on a chain)
     :param x: location as a fraction of the beam's span, in [0, 1]
     :param amp: amplitude [N], in ``[-AMP_MAX, AMP_MAX]``
     :param dur: duration [s], in ``[0, DUR_MAX]``; > 0 unless ``amp = 0``
@@ -36,8 +37,9 @@ class Pulse:
     dur: float = 0.01
 
     def __post_init__(self) -> None:
-        if self.beam not in (1, 2) or isinstance(self.beam, bool):
-            raise ValueError(f"beam must be 1 or 2, got {self.beam!r}")
+        if self.beam not in range(1, MAX_SPANS + 1) or isinstance(self.beam, bool):
+            raise ValueError(f"beam must be a span number in 1..{MAX_SPANS} (1 or 2 on the two beams), "
+                             f"got {self.beam!r}")
         object.__setattr__(self, "beam", int(self.beam))
         object.__setattr__(self, "x", check.in_range("x", self.x, 0.0, 1.0))
         object.__setattr__(self, "amp", check.magnitude_at_most("amp", self.amp, AMP_MAX, " N"))
@@ -46,13 +48,15 @@ class Pulse:
             raise ValueError(f"dur must be > 0 for a pulse with amp != 0, got dur=0 with amp={self.amp:g}")
 
     @classmethod
-    def parse(cls, text: str) -> Pulse:
-        """Parse ``"beam=1,x=0.25,amp=25,dur=0.01"`` (keys optional, paper's values default)."""
+    def parse(cls, text: str, n_spans: int = 2) -> Pulse:
+        """Parse ``"beam=1,x=0.25,amp=25,dur=0.01"`` (keys optional, paper's values default);
+        ``beam`` is the span, 1 to ``n_spans`` (1 or 2 on the two beams)."""
+        allowed = "1 or 2" if n_spans == 2 else f"a span in 1..{n_spans}"
         values = check.key_values("pulse", text, ("beam", "x", "amp", "dur"),
-                                  "expected beam=1|2,x=<0..1>,amp=<N>,dur=<s>")
+                                  f"expected beam=<{allowed}>,x=<0..1>,amp=<N>,dur=<s>")
         if "beam" in values:
-            if values["beam"] not in (1.0, 2.0):
-                raise ValueError(f"pulse: beam must be 1 or 2, got {values['beam']:g}")
+            if values["beam"] not in [float(k) for k in range(1, n_spans + 1)]:
+                raise ValueError(f"pulse: beam must be {allowed}, got {values['beam']:g}")
             values["beam"] = int(values["beam"])
         return cls(**values)
 

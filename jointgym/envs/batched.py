@@ -557,6 +557,12 @@ class JointBatch:
         values = row_products(self.core.x, self._accelerometers.C.T)
         return readings(self._accelerometers, values, moment, self._no_command, pulse_term)
 
+    def point_responses(self, info: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Displacement [m] and absolute acceleration [m/s^2] at the ``y1, y2`` points at the end
+        of the last step, (E, 2) each, from that step's ``info``: the response points of the twin
+        criteria. Two-beam plants only."""
+        return np.stack((info["y1"], info["y2"]), axis=1), self.accelerations(info["friction_moment"])
+
     @property
     def state(self) -> np.ndarray:
         """The modal states, (E, s) (a copy)."""

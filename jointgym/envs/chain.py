@@ -542,10 +542,11 @@ class ChainBatch:
             obs = obs + rng.normal(0.0, self.obs_noise, size=obs.shape)
         return obs.astype(np.float32)
 
-    def point_responses(self) -> tuple[np.ndarray, np.ndarray]:
+    def point_responses(self, info: Mapping[str, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Displacement [m] and absolute acceleration [m/s^2] at 0.25 of every span at the end of
         the last step (the acceleration with the joints' moments and the pulse of that solver step),
-        (E, S) each: the response points of the twin criteria."""
+        (E, S) each: the response points of the twin criteria (``info``, the step's, is not needed:
+        the batch keeps the step's moments)."""
         x = self.core.x
         theta = row_products(x, self.core.stepper.D1F.T)
         scale = theta_scales(x, self.core.stepper.D1F)

@@ -43,6 +43,8 @@ def pulse_keys(config: JointEnvConfig) -> tuple[str, ...]:
 def parse_pulse(spec: Any, keys: tuple[str, ...]) -> Pulse:
     """A pulse option (a dict, missing keys the paper's values, or a ``Pulse``)."""
     if isinstance(spec, Pulse):
+        if "beam" in keys and spec.beam not in (1, 2):
+            raise ValueError(f"options['pulse']: beam must be 1 or 2, got {spec.beam!r}")
         return spec
     if not isinstance(spec, Mapping):
         raise ValueError(f"options['pulse'] must be a dict with keys {', '.join(keys)}, got {spec!r}")
@@ -55,6 +57,8 @@ def parse_pulse(spec: Any, keys: tuple[str, ...]) -> Pulse:
         fields["beam"] = int(fields["beam"])
     if isinstance(fields["beam"], np.integer):
         fields["beam"] = int(fields["beam"])
+    if "beam" in keys and (isinstance(fields["beam"], bool) or fields["beam"] not in (1, 2)):
+        raise ValueError(f"options['pulse']: beam must be 1 or 2, got {fields['beam']!r}")
     return Pulse(**fields)
 
 

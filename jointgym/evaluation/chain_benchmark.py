@@ -33,10 +33,10 @@ from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.evaluation.chain import chain_scores, placements, registered_kinds
 from jointgym.evaluation.report import bootstrap_mean_interval
-from jointgym.evaluation.scenarios import STANDARD_SEED, TUNING_SEED
+from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, TUNING_SEED
 
 #: episodes each controller is scored on, and the K-law's tuning episodes
-EPISODES = 64
+EPISODES = CHAIN_STANDARD_EPISODES
 TUNE_EPISODES = 32
 #: the K2 values the tuned K-law chooses from [N/(m/s)]
 K2_GRID = (750.0, 1500.0, 3000.0, 6000.0, 12000.0)
@@ -100,6 +100,16 @@ def tune_K2(task: str, kinds: tuple[str, ...]) -> float:
     scores = {K2: float(chain_scores(ChainReadingLawPolicy(ActiveLaw(K2=K2)), TUNE_EPISODES, TUNING_SEED,
                                      task, kinds=kinds).mean()) for K2 in K2_GRID}
     return min(scores, key=scores.get)
+
+
+def resolve_k_law(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, str | None]:
+    """``spec``, with a bare ``k-law`` made the tuned collocated K-law at full precision, and the
+    note that says so (None for any other spec)."""
+    if spec.strip() != "k-law":
+        return spec, None
+    K2 = tune_K2(task, kinds or registered_kinds(task))
+    return (f"k-law:K2={K2!r}", f"k-law: K2 = {K2:g} N/(m/s), tuned on {TUNE_EPISODES} episodes of "
+            f"reset(seed={TUNING_SEED}) as the chain benchmark tunes it")
 
 
 def placement_label(kinds: tuple[str, ...]) -> str:

@@ -1,4 +1,5 @@
-"""Score a list of policies on a list of scenarios and write the report as it goes."""
+"""Score a list of policies on a list of scenarios and write the report as it goes: one evaluator
+for every task, one joint or several."""
 
 from __future__ import annotations
 
@@ -9,10 +10,10 @@ from typing import Any
 
 from tqdm import tqdm
 
-from jointgym.agents.provenance import check_policy_task, policy_env_id
+from jointgym.agents.provenance import check_policy_structure, check_policy_task
 from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.report import EvaluationWriter
-from jointgym.evaluation.rollout import rollout, with_twin_ratios
+from jointgym.evaluation.rollout import PolicyMismatch, is_several_joint, rollout, with_twin_ratios
 from jointgym.evaluation.scenarios import Scenario
 from jointgym.evaluation.seeds import add_seed_statistics, members
 
@@ -21,24 +22,25 @@ PAPER_SPEC = "paper"
 
 def check_policies(
     specs: Sequence[str], scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None,
-    seed: int = 0, mu: float | None = None, task: str | None = None,
+    seed: int = 0, mu: float | None = None, task: str | None = None, any_task: bool = False,
 ) -> None:
     """Build every policy and its environment and reset it on the scenarios, so that a bad spec,
     scenario or policy/environment mismatch fails (ValueError) before anything is written.
 
-    :param task: refuse a learned policy trained for another task than this one (None: any task)
+    :param task: the task scored (None: the one-joint env of ``env_kwargs``, any policy's task);
+        a learned policy trained for another task is refused unless ``any_task``, one trained on
+        a structure with another number of joints always
     """
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-
     for spec in specs:
-        for name, policy in members(spec, parse_policy(spec)):
-            trained = policy_env_id(policy)
-            if trained in CHAIN_TASK_IDS:  # whatever --any-task says: its action has several entries
-                raise ValueError(f"policy {name} is a several-joint policy, trained for {trained}; score it "
-                                 f"with --task {trained}")
+        for name, policy in members(spec, parse_policy(spec, task)):
             if task is not None:
-                check_policy_task(name, policy, task)
-            rollout(policy, scenarios, env_kwargs, seed, mu, steps=0)
+                check_policy_structure(name, policy, task)
+                if not any_task:
+                    check_policy_task(name, policy, task, env_kwargs if is_several_joint(task) else None)
+            try:
+                rollout(policy, scenarios, env_kwargs, seed, mu, steps=0, task=task)
+            except PolicyMismatch as error:
+                raise ValueError(f"policy {name} {error}") from None
 
 
 def evaluate_policies(
@@ -52,6 +54,7 @@ def evaluate_policies(
     header: str = "",
     show_progress: bool = True,
     shown: dict[str, str] | None = None,
+    task: str | None = None,
 ) -> tuple[EvaluationWriter, str]:
     """Evaluate every spec (parsed up front, so a bad one fails before any run) on ``scenarios``.
 
@@ -59,10 +62,12 @@ def evaluate_policies(
     :param shown: the name a spec's rows carry in the tables, files and legends, where it is not
         the spec itself (``learned`` for the task's shipped policy, not the folder's path on this
         machine)
+    :param task: a several-joint task (``env_kwargs`` then the settings it changes); None: the
+        one-joint env of ``env_kwargs``
     :returns: the writer (with ``summary``) and the markdown table it wrote to summary.md
     """
     shown = shown or {}
-    policies = {shown.get(spec, spec): parse_policy(spec) for spec in specs}
+    policies = {shown.get(spec, spec): parse_policy(spec, task) for spec in specs}
     env_kwargs = dict(env_kwargs or {})
     steps = int(round(env_kwargs.get("T", 1.0) / env_kwargs.get("dt", 1e-3)))
     need_reference = PAPER_SPEC not in policies
@@ -72,12 +77,13 @@ def evaluate_policies(
     with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
               leave=False) as bar:
         bar.set_postfix_str("free joint (twin)")
-        twin = rollout(parse_policy("zero"), scenarios, env_kwargs, seed, mu, (), bar.update)
+        twin = rollout(parse_policy("zero", task), scenarios, env_kwargs, seed, mu, (), bar.update, task=task)
         for spec, policy in policies.items():
             for name, member in members(spec, policy):  # a seeds folder: each seed
                 bar.set_postfix_str(name[:30])
                 try:
-                    result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update)
+                    result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update,
+                                     task=task)
                 except ValueError as error:
                     raise ValueError(f"policy {name}: {error}") from None
                 if getattr(member, "oracle", False):  # bound to a task that does not observe the state
@@ -85,7 +91,8 @@ def evaluate_policies(
                 writer.add(name, scenarios, with_twin_ratios(result, twin))
         if need_reference:
             bar.set_postfix_str("paper (reference)")
-            reference = rollout(parse_policy(PAPER_SPEC), scenarios, env_kwargs, seed, mu, (), bar.update)
+            paper = parse_policy(PAPER_SPEC, task)
+            reference = rollout(paper, scenarios, env_kwargs, seed, mu, (), bar.update, task=task)
             reference_J = float(reference.metrics["J"].mean())
         else:
             reference_J = writer.summary[PAPER_SPEC]["J_mean"]

@@ -28,9 +28,15 @@ METRICS = ("J", "t_1pct", "final_fraction", "peak_force", "mean_force", "stuck_f
 RESPONSE_SIZES = ("peak_disp", "rms_disp", "peak_acc", "rms_acc")
 
 
+class PolicyMismatch(ValueError):
+    """A policy that does not act on the environment it is bound to (its ``bind`` refused it)."""
+
+
 @dataclass
 class Trace:
-    """Time response of one episode at control-step resolution (t = 0 included)."""
+    """Time response of one episode at control-step resolution (t = 0 included): ``y1`` the
+    displacement at the first response point [m], ``theta`` [rad], ``normal_force`` [N] and
+    ``stuck`` of the first joint (the active one on one joint), ``energy`` [J]."""
 
     t: np.ndarray
     y1: np.ndarray
@@ -57,10 +63,37 @@ def with_twin_ratios(result: RolloutResult, twin: RolloutResult) -> RolloutResul
     return RolloutResult(metrics, result.traces)
 
 
-def make_env(num_envs: int, env_kwargs: dict[str, Any]) -> Any:
+def is_several_joint(task: str | None) -> bool:
+    """Whether ``task`` is a structure with several joints (a chain task)."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    return task in CHAIN_TASK_IDS
+
+
+def make_env(num_envs: int, env_kwargs: dict[str, Any], task: str | None = None) -> Any:
+    """The native vector environment of ``num_envs`` episodes: ``task``'s settings with
+    ``env_kwargs`` on top for a several-joint task, else the two-beam env of ``env_kwargs``
+    (a one-joint task's whole settings)."""
+    if is_several_joint(task):
+        from jointgym.envs.chain import ChainVectorEnv
+        from jointgym.envs.chain_tasks import CHAIN_TASKS
+
+        return ChainVectorEnv(num_envs=num_envs, **{**CHAIN_TASKS[task], **env_kwargs})
     from jointgym.envs.two_beam import TwoBeamVectorEnv
 
     return TwoBeamVectorEnv(num_envs=num_envs, **env_kwargs)
+
+
+def _by_episode(series: np.ndarray) -> np.ndarray:
+    """A per-step, per-joint series (n, steps, joints) as (n, steps * joints), the one-joint
+    series kept (n, steps) so that its sums run as they always have."""
+    return series[:, :, 0] if series.shape[2] == 1 else series.reshape(len(series), -1)
+
+
+def _force_and_stuck(info: dict[str, np.ndarray], n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A step's applied normal forces and stuck fractions, (n, joints) each."""
+    return (np.asarray(info["normal_force"]).reshape(n, -1),
+            np.asarray(info["stuck_fraction"]).reshape(n, -1))
 
 
 def rollout(
@@ -68,17 +101,25 @@ def rollout(
     scenarios: Sequence[Scenario],
     env_kwargs: dict[str, Any] | None = None,
     seed: int = 0,
-    mu: float | None = None,
+    mu: float | np.ndarray | None = None,
     trace_names: Sequence[str] = (),
     progress: Callable[[int], None] | None = None,
     steps: int | None = None,
+    task: str | None = None,
+    only_J: bool = False,
 ) -> RolloutResult:
-    """Run ``policy`` for one episode on each scenario, all in one vector environment.
+    """Run ``policy`` for one episode on each scenario, all in one vector environment, on any
+    structure: per step, the applied forces and stuck fractions of every joint and the
+    displacement and acceleration at the structure's response points (``batch.point_responses``).
 
-    :param env_kwargs: environment settings (the policy's own ``env_kwargs`` are applied on top)
+    :param env_kwargs: environment settings (the policy's own ``env_kwargs`` are applied on top):
+        a one-joint task's whole settings, or the settings a several-joint ``task`` changes
+    :param task: a several-joint task (None: the one-joint env of ``env_kwargs``)
+    :param only_J: the metrics hold ``J`` alone (no per-step figures are kept: faster)
     :param seed: seed of the environment (observation noise, friction draws)
-    :param mu: friction coefficient of the plant in every episode (default the model's); the
-        policy still sees the nominal model
+    :param mu: friction coefficient of the plant (every joint) in every episode (default the
+        task's), or on a several-joint task one per episode and friction joint; the policy still
+        sees the nominal model
     :param trace_names: scenarios whose time responses to keep
     :param progress: called with the number of control steps done after each step
     :param steps: control steps to run (default the whole episode; 0 only binds and resets)
@@ -87,18 +128,16 @@ def rollout(
     if kwargs.get("obs") == "normalized" and getattr(policy, "reads_physical", False):
         kwargs["obs"] = "full"  # the normalized view is a learner's device; a law reads the plant
     kwargs["force_penalty"] = 0.0  # J, whatever reward trained the policy
-    base_env = make_env(len(scenarios), kwargs)
+    base_env = make_env(len(scenarios), kwargs, task)
     env = base_env
     try:
-        policy.bind(base_env)
+        try:
+            policy.bind(base_env)
+        except (ValueError, TypeError, AttributeError) as error:
+            raise PolicyMismatch(f"does not act on {task or 'this task'}: {error}") from None
         if hasattr(policy, "wrap_env"):
             env = policy.wrap_env(base_env)
-        options: dict[str, Any] = {
-            "pulse": [
-                {"beam": s.pulse.beam, "x": s.pulse.x, "amp": s.pulse.amp, "dur": s.pulse.dur}
-                for s in scenarios
-            ]
-        }
+        options: dict[str, Any] = {"pulse": [s.reset_pulse() for s in scenarios]}
         if mu is not None:
             options["mu"] = mu
         observation, info = env.reset(seed=seed, options=options)
@@ -107,16 +146,18 @@ def rollout(
             return RolloutResult({}, {})
         n = len(scenarios)
         energy_ref = np.asarray(info["energy_ref"], dtype=float) if "energy_ref" in info else None
+        batch = base_env.batch
         returns = np.zeros(n)
         t = np.zeros(steps + 1)
         energy = np.zeros((n, steps + 1))
-        force = np.zeros((n, steps))
-        stuck_fraction = np.zeros((n, steps))
-        y1 = np.zeros((n, steps + 1))
-        disp = np.zeros((n, steps + 1, 2))
-        acc = np.zeros((n, steps + 1, 2))
+        force0, stuck0 = _force_and_stuck(info, n)
+        force = np.zeros((n, steps, force0.shape[1]))
+        stuck_fraction = np.zeros((n, steps, stuck0.shape[1]))
         theta = np.zeros((n, steps + 1))
         stuck = np.zeros((n, steps + 1), dtype=bool)
+        disp0, _ = batch.point_responses(info)
+        disp = np.zeros((n, steps + 1, disp0.shape[1]))
+        acc = np.zeros_like(disp)
         if "energy" in info:
             energy[:, 0] = info["energy"]
         state = None
@@ -127,21 +168,24 @@ def rollout(
             observation, reward, terminated, truncated, info = env.step(action)
             episode_start = np.zeros(n, dtype=bool)
             returns += reward
-            t[k + 1] = info["t"][0]
-            energy[:, k + 1] = info["energy"]
-            force[:, k] = info["normal_force"]
-            stuck_fraction[:, k] = info["stuck_fraction"]
-            y1[:, k + 1] = info["y1"]
-            disp[:, k + 1, 0], disp[:, k + 1, 1] = info["y1"], info["y2"]
-            acc[:, k + 1] = base_env.batch.accelerations(info["friction_moment"])
-            theta[:, k + 1] = info["theta"]
-            stuck[:, k + 1] = info["stuck"]
             if progress is not None:
                 progress(1)
+            if only_J:
+                continue
+            t[k + 1] = info["t"][0]
+            energy[:, k + 1] = info["energy"]
+            force[:, k], stuck_fraction[:, k] = _force_and_stuck(info, n)
+            disp[:, k + 1], acc[:, k + 1] = batch.point_responses(info)
+            theta[:, k + 1] = np.asarray(info["theta"]).reshape(n, -1)[:, 0]
+            stuck[:, k + 1] = np.asarray(info["stuck"]).reshape(n, -1)[:, 0]
         if energy_ref is None:
             energy_ref = np.asarray(info["energy_ref"], dtype=float)
     finally:
         env.close()
+    if only_J:
+        return RolloutResult({"J": -returns}, {})
+    trace_force = force[:, :, 0]
+    force, stuck_fraction = (_by_episode(a) for a in (force, stuck_fraction))
     metrics = {
         "J": -returns,
         "t_1pct": time_to_fraction(t, energy, energy_ref),
@@ -158,6 +202,7 @@ def rollout(
     for i, scenario in enumerate(scenarios):
         if scenario.name in trace_names:
             traces[scenario.name] = Trace(
-                t, y1[i], theta[i], np.append(force[i], force[i, -1]), energy[i], stuck[i]
+                t, disp[i, :, 0], theta[i], np.append(trace_force[i], trace_force[i, -1]), energy[i],
+                stuck[i]
             )
     return RolloutResult(metrics, traces)

@@ -1,5 +1,11 @@
 """Scenario specs: ``paper``, ``pulse:beam=..,x=..,amp=..,dur=..``, ``random:N``, and the fixed
-``standard`` suite the README's results use."""
+``standard`` suite the README's results use, on any structure.
+
+On one joint ``random:N`` and the standard suite are pulses drawn here from the environments'
+distribution (``beam`` 1 or 2). On a several-joint task they are episodes the environment draws
+itself from ``reset(seed=...)`` (a pulse on any span and, on a task with a ``mu_range``, every
+joint's friction coefficient): ``Scenario.pulse`` is None. Its standard suite is
+``CHAIN_STANDARD_EPISODES`` episodes of ``reset(seed=STANDARD_SEED)``, the seed of the rollout."""
 
 from __future__ import annotations
 
@@ -10,7 +16,8 @@ import numpy as np
 
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, check_reference_energy, sample_pulses
 
-SCENARIO_FORMS = "paper, pulse:beam=1|2,x=<fraction of span>,amp=<N>,dur=<s>, random:<N>"
+SCENARIO_FORMS = ("paper, pulse:beam=<span: 1|2 on one joint>,x=<fraction of span>,amp=<N>,dur=<s>, "
+                  "random:<N>")
 
 #: the standard suite: the paper's pulse plus this many seeded pulses on each beam
 STANDARD_PER_BEAM = 12
@@ -20,20 +27,29 @@ TUNING_SPEC = "random:32"
 TUNING_SEED = 1
 #: the most pulses one ``random:N`` spec draws
 MAX_RANDOM = 10_000
+#: the standard suite of a several-joint task: this many episodes of ``reset(seed=STANDARD_SEED)``
+CHAIN_STANDARD_EPISODES = 64
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """One disturbance: ``name`` is the spec as given (``random:N`` episodes get ``#i``)."""
+    """One disturbance: ``name`` is the spec as given (``random:N`` episodes get ``#i``);
+    ``pulse`` None on a several-joint task is an episode the environment draws."""
 
     name: str
-    pulse: Pulse
+    pulse: Pulse | None
+
+    def reset_pulse(self) -> dict[str, float] | None:
+        """The pulse as ``reset(options={"pulse": [...]})`` takes it (None: drawn by the env)."""
+        p = self.pulse
+        return None if p is None else {"beam": p.beam, "x": p.x, "amp": p.amp, "dur": p.dur}
 
 
-def parse_scenario(spec: str, seed: int = 0) -> list[Scenario]:
+def parse_scenario(spec: str, seed: int = 0, n_spans: int | None = None) -> list[Scenario]:
     """The scenarios one spec stands for; ``ValueError`` listing the valid forms if malformed.
 
-    ``random:N`` draws ``N`` pulses from the environments' pulse distribution with ``seed``.
+    ``random:N`` draws ``N`` pulses from the environments' pulse distribution with ``seed``; on a
+    several-joint structure (``n_spans`` spans) it is ``N`` episodes the environment draws.
     """
     text = spec.strip()
     name, _, argument = text.partition(":")
@@ -41,7 +57,7 @@ def parse_scenario(spec: str, seed: int = 0) -> list[Scenario]:
         return [Scenario("paper", PAPER_PULSE)]
     if name == "pulse" and argument:
         try:
-            return [Scenario(text, Pulse.parse(argument))]
+            return [Scenario(text, Pulse.parse(argument, n_spans or 2))]
         except ValueError as error:
             raise ValueError(f"scenario {spec!r}: {error}; valid forms: {SCENARIO_FORMS}") from None
     if name == "random":
@@ -52,15 +68,21 @@ def parse_scenario(spec: str, seed: int = 0) -> list[Scenario]:
         if not 1 <= count <= MAX_RANDOM:
             raise ValueError(f"scenario {spec!r}: N must be an integer in [1, {MAX_RANDOM}]; "
                              f"valid forms: {SCENARIO_FORMS}")
+        if n_spans is not None:
+            return [Scenario(f"{text}#{i}", None) for i in range(count)]
         pulses = sample_pulses(np.random.default_rng(seed), count)
         return [Scenario(f"{text}#{i}", p) for i, p in enumerate(pulses)]
     raise ValueError(f"unknown scenario spec {spec!r}; valid forms: {SCENARIO_FORMS}")
 
 
-def standard_suite() -> list[Scenario]:
+def standard_suite(several_joint: bool = False) -> list[Scenario]:
     """The paper's pulse and ``STANDARD_PER_BEAM`` pulses on each beam drawn with
     ``STANDARD_SEED`` from the environments' distribution (location 0.1-0.9 of the span,
-    5-50 N, 2-20 ms). Fixed: it does not depend on ``--seed``."""
+    5-50 N, 2-20 ms). Fixed: it does not depend on ``--seed``. With ``several_joint``:
+    ``CHAIN_STANDARD_EPISODES`` episodes the environment draws (rolled out with
+    ``seed=STANDARD_SEED``)."""
+    if several_joint:
+        return [Scenario(f"episode#{i}", None) for i in range(CHAIN_STANDARD_EPISODES)]
     rng = np.random.default_rng(STANDARD_SEED)
     scenarios = [Scenario("paper", PAPER_PULSE)]
     for beam in (1, 2):
@@ -77,7 +99,9 @@ def check_scenarios(scenarios: Sequence[Scenario], n_modes: int = 1) -> None:
     from jointgym.dynamics.params import TwoBeamParams
 
     model = TwoBeamModel(TwoBeamParams(n_modes=n_modes))
-    pulses = [s.pulse for s in scenarios]
+    pulses = [s.pulse for s in scenarios if s.pulse is not None]
+    if len(pulses) < len(scenarios):
+        raise ValueError("check_scenarios checks given pulses: a drawn episode is checked by its env")
     G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
     check_reference_energy(model.system(), np.zeros(G.shape[1]), G, np.array([p.amp for p in pulses]),
                            np.array([p.dur for p in pulses]), names=[s.name for s in scenarios])

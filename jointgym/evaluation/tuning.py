@@ -24,7 +24,7 @@ def tuning_scenarios(spec: str = TUNING_SPEC, seed: int = TUNING_SEED) -> list[S
 
 
 def mean_J(policy: Any, scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None) -> float:
-    return float(rollout(policy, scenarios, env_kwargs).metrics["J"].mean())
+    return float(rollout(policy, scenarios, env_kwargs, only_J=True).metrics["J"].mean())
 
 
 @dataclass

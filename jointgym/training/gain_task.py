@@ -220,7 +220,7 @@ class OneJointGain:
         from jointgym.evaluation.rollout import rollout
 
         env_kwargs = self.config.env_kwargs if env_kwargs is None else env_kwargs
-        return rollout(policy, scenarios, env_kwargs, seed=seed, mu=mu).metrics["J"]
+        return rollout(policy, scenarios, env_kwargs, seed=seed, mu=mu, only_J=True).metrics["J"]
 
     def validate(self, weights: np.ndarray) -> float:
         """Mean J of ``weights`` on the validation set."""

@@ -81,13 +81,19 @@ def test_reading_law_equals_the_state_law_and_reads_the_field_encoders() -> None
 
 
 def test_rollout_figures_and_twin_criteria() -> None:
-    from jointgym.evaluation.chain import chain_rollout
+    """The one rollout on a chain: per-episode figures over every joint and span, the twin
+    ratios 1 for the free structure itself, J its info's."""
+    from jointgym.evaluation.rollout import rollout, with_twin_ratios
+    from jointgym.evaluation.scenarios import Scenario
 
-    free = chain_rollout(ChainConstantPolicy(0.0), 8, seed=3)
+    drawn = [Scenario(f"e{i}", None) for i in range(8)]
+    free_run = rollout(ChainConstantPolicy(0.0), drawn, {}, seed=3, task="jointgym/BeamChain-v0")
+    free = with_twin_ratios(free_run, free_run).metrics
     for ratio in ("peak_disp_ratio", "rms_disp_ratio", "peak_acc_ratio", "rms_acc_ratio"):
         np.testing.assert_array_equal(free[ratio], 1.0)
     assert np.all(np.isnan(free["t_1pct"])) and np.all(free["peak_force"] == 0.0)
-    law = chain_rollout(ChainLawPolicy(), 8, seed=3)
+    law = with_twin_ratios(rollout(ChainLawPolicy(), drawn, {}, seed=3, task="jointgym/BeamChain-v0"),
+                           free_run).metrics
     np.testing.assert_allclose(law["J"], chain_scores(ChainLawPolicy(), 8, seed=3), rtol=1e-12)
     assert np.all(law["rms_disp_ratio"] < 1.0) and np.all(law["rms_acc_ratio"] < 1.0)
     assert np.all(law["peak_force"] <= 500.0) and np.all(law["final_fraction"] < 0.2)

@@ -96,7 +96,7 @@ def test_passive_law(kwargs, pattern):
 
 
 @pytest.mark.parametrize("kwargs, pattern", [
-    (dict(beam=3), "beam must be 1 or 2"),
+    (dict(beam=9), "beam must be a span number in 1..8"),
     (dict(x=1.5), r"^x must be in \[0, 1\]"),
     (dict(amp=NAN), "^amp must be"),
     (dict(dur=-0.01), "^dur must be >= 0"),

@@ -54,6 +54,32 @@ def test_every_policy_meets_the_same_episodes(tmp_path, seeds_run, capsys):
     assert "-> " in capsys.readouterr().out
 
 
+def test_the_paper_pulse_and_mu_run_on_a_chain_as_on_one_joint(tmp_path):
+    """``--scenario`` and ``--mu`` mean on a chain what they mean on one joint: the paper's pulse
+    (span 1 at 0.25, 25 N for 10 ms) or a pulse on any span, every joint at ``mu``; a pulse
+    scenario beside drawn episodes; the rows are the one rollout's (``rollout`` with the task)."""
+    from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
+    from jointgym.evaluation.rollout import rollout
+    from jointgym.evaluation.scenarios import Scenario
+
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--task", FIELD, "--policy", "paper", "--policy", "zero", "--scenario", "paper",
+                 "--scenario", "pulse:beam=4,x=0.5,amp=30,dur=0.005", "--scenario", "random:2", "--mu", "0.4",
+                 "--seed", "3", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    scenarios = [Scenario("paper", PAPER_PULSE), Scenario("b4", Pulse(4, 0.5, 30.0, 0.005)),
+                 Scenario("d0", None), Scenario("d1", None)]
+    J = rollout(ChainReadingLawPolicy(), scenarios, {}, seed=3, mu=0.4, task=FIELD).metrics["J"]
+    assert summary["paper"]["J_mean"] == pytest.approx(J.mean(), rel=1e-12)
+    assert summary["paper"]["episodes"] == 4 and summary["zero"]["J_mean"] > 2 * summary["paper"]["J_mean"]
+    rows = (out / "episodes.csv").read_text().splitlines()
+    assert any(row.startswith("paper,paper,") for row in rows) and (out / "paper_response.png").exists()
+    table = (out / "summary.md").read_text()
+    assert f"Task `{FIELD}`, mu = 0.4 at every joint: 2 episodes of reset(seed=3), paper, pulse:" in table
+    other = rollout(ChainReadingLawPolicy(), scenarios, {}, seed=3, mu=0.6, task=FIELD).metrics["J"]
+    assert not np.allclose(J, other)  # mu reaches the plant
+
+
 def test_a_bare_k_law_is_the_k2_the_chain_benchmark_tunes(tmp_path, capsys):
     from jointgym.evaluation.chain_benchmark import tune_K2
 
@@ -84,11 +110,8 @@ def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
 @pytest.mark.parametrize(("argv", "message"), [
     (["--task", CHAIN, "--policy", "passive:k0=1,k1=1,alpha=10"], "not one of the several-joint tasks'"),
     (["--task", CHAIN, "--policy", "k-law:K9=1"], "valid forms: paper, k-law[:K0="),
-    (["--task", CHAIN, "--policy", "paper", "--scenario", "paper"], "--scenario is an option of"),
-    (["--task", CHAIN, "--policy", "paper", "--mu", "0.4"], "--mu is an option of the one-joint"),
     (["--task", CHAIN, "--policy", "paper", "--kinds", "active,glued,active"],
      "kinds[1] must be one of active, passive, locked, free, got 'glued'"),
-    (["--task", CHAIN, "--policy", "paper", "--mu", "0"], "--mu is an option of the one-joint"),
     (["--task", CHAIN, "--policy", "learned", "--kinds", "active,free,active"],
      "was trained with the settings {}, not {'kinds': ['active', 'free', 'active']}"),
     (["--task", CHAIN, "--policy", "learned:jointgym/policies/TwoBeam-v0", "--any-task"],
@@ -98,6 +121,10 @@ def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
     (["--task", "jointgym/TwoBeam-v0", "--policy", "paper", "--kinds", "active"], "--kinds is an option of"),
     (["--task", CHAIN, "--policy", "learned:jointgym/policies/TwoBeam-v0"], "is a one-joint policy"),
     (["--task", CHAIN, "--policy", "constant"], "constant needs N=<newtons>"),
+    (["--task", CHAIN, "--policy", "paper", "--scenario", "pulse:beam=5"], "beam must be a span in 1..4"),
+    (["--task", CHAIN, "--policy", "paper", "--mu", "11"], "mu must be"),
+    (["--task", CHAIN, "--policy", "paper", "--modes", "9"], "modes must be"),
+    (["--task", CHAIN, "--policy", "paper", "--scenario", "pulse:amp=0"], "leaves no energy"),
 ])
 def test_a_bad_chain_evaluation_is_one_line_and_writes_nothing(argv, message, tmp_path, capsys):
     out = tmp_path / "ev"

@@ -41,8 +41,6 @@ def test_a_chain_learned_page_re_runs_to_its_numbers(task: str, tmp_path) -> Non
     """``docs/results/beam-chain/<task>/learned/summary.md``: every row (the seeds of both learners
     and the baselines) re-runs on the chain benchmark's pulses to the J it prints, and the seeds
     it scores are the training folders of ``docs/results/training/``."""
-    from jointgym.evaluation.chain_benchmark import EPISODES
-    from jointgym.evaluation.chain_evaluate import evaluate_chain_policies
     from jointgym.evaluation.scenarios import STANDARD_SEED
 
     rows = table_rows(CHAIN_PAGES / task_name(task) / "learned" / "summary.md")
@@ -52,6 +50,7 @@ def test_a_chain_learned_page_re_runs_to_its_numbers(task: str, tmp_path) -> Non
     root = PAGES.parents[2]
     specs = [spec.replace(":docs/", f":{root}/docs/") for spec in rows if "#seed_" not in spec]
     shown = {spec: spec.replace(f":{root}/docs/", ":docs/") for spec in specs}
-    writer, _ = evaluate_chain_policies(specs, task, EPISODES, STANDARD_SEED, tmp_path, shown=shown)
+    writer, _ = evaluate_policies(specs, standard_suite(several_joint=True), tmp_path, seed=STANDARD_SEED,
+                                  shown=shown, show_progress=False, task=task)
     for spec, J in rows.items():
         assert round(writer.summary[spec]["J_mean"], 4) == J, f"{task}: {spec}"

@@ -13,8 +13,9 @@ REPOSITORY = Path(__file__).resolve().parents[2]
 SWEEPS = sorted((REPOSITORY / "docs/results/training/robustness").glob("*/*.json"))
 
 
-def test_there_are_sweeps_for_the_three_one_joint_tasks() -> None:
-    assert {path.parent.name for path in SWEEPS} == {"TwoBeam-v0", "TwoBeamSensors-v0", "TwoBeamField-v0"}
+def test_there_are_sweeps_for_the_three_one_joint_tasks_and_the_field_chain() -> None:
+    assert {path.parent.name for path in SWEEPS} == {"TwoBeam-v0", "TwoBeamSensors-v0", "TwoBeamField-v0",
+                                                     "BeamChainField-v0"}
 
 
 @pytest.mark.parametrize("path", SWEEPS, ids=lambda p: f"{p.parent.name}/{p.stem}")
@@ -23,8 +24,11 @@ def test_a_sweep_records_the_shipped_files_of_every_policy_it_plots(path: Path) 
     assert sweep["command"].startswith("python experiments/robustness_sweeps.py --task " + sweep["task"])
     policies = sweep["policies"]
     assert "paper" in policies and len(policies) >= 4
+    chain = sweep["task"].startswith("jointgym/BeamChain")
     for name, entry in policies.items():
-        if name != "paper":
+        if chain and name in ("k-law", "clipped-lqg"):  # from no file: tuned when it runs, or its defaults
+            assert not entry["files"] and (name != "k-law" or entry["spec"].startswith("k-law:K2="))
+        elif name != "paper":
             assert entry["files"], f"{name}: no files recorded"
         for relative, digest in entry["files"].items():
             file = REPOSITORY / relative

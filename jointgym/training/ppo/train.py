@@ -210,7 +210,7 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
 
         def validate(self) -> float:
             policy = TrainedPolicy(self.model, dict(meta_base), obs_stats_of(venv))
-            J = float(rollout(policy, validation, config.env_kwargs).metrics["J"].mean())
+            J = float(rollout(policy, validation, config.env_kwargs, only_J=True).metrics["J"].mean())
             self.logger.record("eval/J", J)
             self.logger.record("eval/J_over_paper", J / paper_J)
             with open(run / "eval.csv", "a", newline="") as handle:
