@@ -93,6 +93,13 @@ def point(task: str, specs: list[str], sweep: str, value: Any) -> dict[str, Any]
             for spec in specs}
 
 
+def label_of(name: str, task: str) -> str:
+    """The short label of a shipped policy (a several-joint task's clipped-LQG is its defaults)."""
+    if name == "clipped-lqg" and is_several_joint(task):
+        return "clipped-LQG (defaults)"
+    return POLICY_LABELS[name]
+
+
 def resolve(name: str, task: str) -> tuple[str, list[Path]]:
     """The spec ``evaluate`` runs for the shipped policy ``name`` on ``task`` and the files it reads
     (a several-joint task's K-law is tuned when it runs, from no file)."""
@@ -188,7 +195,7 @@ def main(argv: list[str] | None = None) -> None:
         values = SWEEPS[sweep][1]
         rows = [point(args.task, specs, sweep, value) for value in values]
         rows = [{name: row[names[name]] for name in names} for row in rows]
-        by_name = {name: POLICY_LABELS[name] for name in names}
+        by_name = {name: label_of(name, args.task) for name in names}
         (args.out / f"{sweep}.json").write_text(json.dumps(
             {"task": args.task, "sweep": sweep, "command": command, "policies": recorded,
              "values": list(values), "rows": rows}, indent=2) + "\n")

@@ -5,7 +5,7 @@ A bare ``k-law`` or ``clipped-lqg`` is the task's tuned baseline (``jointgym.age
 the environment's settings must be a registered task's, whose shipped tuning gives the numbers);
 ``zero`` (the free joint) and ``paper`` have nothing to tune; a spec with numbers is taken as it
 is. On the several-joint tasks each law acts at every active joint
-(``jointgym.agents.chain_specs``). Trained policies are not references: the shadow plant must
+(``jointgym.agents.specs``). Trained policies are not references: the shadow plant must
 not depend on anything that learns.
 """
 
@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from jointgym.agents.chain_specs import parse_chain_policy
 from jointgym.agents.specs import FILE_SPECS, TEXT_KEYS, law_settings, parse_policy
 from jointgym.agents.tuned import TUNED_LAWS, tuned_spec
 from jointgym.envs.chain import ChainEnvConfig
@@ -46,6 +45,4 @@ def reference_policy(spec: str, batch: Any) -> Any:
                 raise ValueError(f"a bare {name} is the task's tuned baseline, and these settings are no "
                                  f"registered task's with a tuning; give its numbers ({allowed})")
             spec = resolved.spec
-    if chain:
-        return parse_chain_policy(spec, task or _CHAIN_DEFAULT_TASK)
-    return parse_policy(spec)
+    return parse_policy(spec, (task or _CHAIN_DEFAULT_TASK) if chain else None)

@@ -1,6 +1,14 @@
 """Policy specs as the CLIs take them: ``paper``, ``k-law:K0=..,K1=..,K2=..``, ``constant:N=..``,
 ``zero``, ``clipped-lqr[:R=..]``, ``passive:k0=..,k1=..,alpha=..``, ``learned[:PATH]``,
-``ppo[:PATH]``, ``per-step[:PATH]``, ``sb3:PATH[,algo=..][,vecnormalize=FILE.npz]``."""
+``ppo[:PATH]``, ``per-step[:PATH]``, ``sb3:PATH[,algo=..][,vecnormalize=FILE.npz]``.
+
+On a several-joint task the same names, each law at every active joint (``jointgym.agents.chain``):
+``paper`` and ``k-law`` at each active joint from its own readings (collocated), ``constant`` and
+``zero`` the same force at every active joint, ``clipped-lqr`` on the full state (an oracle on a
+task with readings), ``clipped-lqg`` on the readings, ``learned``/``ppo`` a chain gain policy of a
+run or seeds folder (default the task's shipped one) and ``sb3``. A bare ``k-law`` there is the
+K-law the chain benchmark tunes, which the evaluator resolves before parsing
+(``jointgym.evaluation.chain_benchmark.resolve_k_law``)."""
 
 from __future__ import annotations
 
@@ -19,6 +27,11 @@ POLICY_FORMS = (
     "clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
     f"passive:k0=<N>,k1=<N/m>,alpha=<deg>, learned[:PATH], ppo[:PATH], per-step[:PATH], {SB3_FORM}"
 )
+
+
+CHAIN_POLICY_FORMS = ("paper, k-law[:K0=<N>,K1=<N/m>,K2=<N/(m/s)>], constant:N=<N>, zero, "
+                      "clipped-lqr[:R=<weight>], clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
+                      f"learned[:PATH], ppo[:PATH], {SB3_FORM}")
 
 
 #: spec keys whose values are words, not numbers
@@ -46,24 +59,43 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
 }
 
 
+def _chain_factories() -> dict[str, Callable[..., Any]]:
+    """The laws of the several-joint tasks, by name (their keys are the one-joint laws')."""
+    from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainReadingLawPolicy
+    from jointgym.agents.chain_lqg import ChainClippedLQG
+    from jointgym.dynamics.joints import ActiveLaw
+
+    return {
+        "paper": lambda: ChainReadingLawPolicy(ActiveLaw(K2=PAPER_K2)),
+        "k-law": lambda **kw: ChainReadingLawPolicy(ActiveLaw(**kw)),
+        "constant": lambda **kw: ChainConstantPolicy(kw["N"]),
+        "zero": lambda: ChainConstantPolicy(0.0),
+        "clipped-lqr": lambda **kw: ChainClippedLQR(**kw),
+        "clipped-lqg": lambda **kw: ChainClippedLQG(**kw),
+    }
+
+
 #: spec names that load a policy from files (``NAME[:PATH]``), not a law with settings
 FILE_SPECS = ("learned", "ppo", "per-step", "sb3")
+#: the file specs and laws of the several-joint tasks
+CHAIN_FILE_SPECS = ("learned", "ppo", "sb3")
+CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
 
 
-def law_settings(spec: str) -> tuple[str, dict[str, Any]]:
+def law_settings(spec: str, forms: str = POLICY_FORMS) -> tuple[str, dict[str, Any]]:
     """The law a spec names and the settings it gives (``{}`` for a bare name), keys and numbers
     checked as ``parse_policy`` checks them (ranges are the law's); ``ValueError`` listing the
     valid forms. Not for the specs of ``FILE_SPECS``."""
     name, colon, argument = spec.strip().partition(":")
     name = name.strip()
     if colon and not argument.strip():
-        raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {POLICY_FORMS}")
+        raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {forms}")
     if name not in _FACTORIES:
-        raise ValueError(f"unknown policy spec {spec!r}; valid forms: {POLICY_FORMS}")
+        raise ValueError(f"unknown policy spec {spec!r}; valid forms: {forms}")
     keys = _FACTORIES[name][0]
     if not keys and colon:
-        raise ValueError(f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {POLICY_FORMS}")
-    values = check.key_values(f"policy spec {name}", argument, keys, f"valid forms: {POLICY_FORMS}",
+        raise ValueError(f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {forms}")
+    values = check.key_values(f"policy spec {name}", argument, keys, f"valid forms: {forms}",
                               TEXT_KEYS) if colon else {}
     return name, values
 
@@ -83,25 +115,29 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
     A colon must be followed by arguments (``k-law:`` is refused), each key given once; every
     value is range-checked by the policy it builds (a message naming the parameter).
 
-    :param task: a several-joint task takes its own forms (``jointgym.agents.chain_specs``); None
-        or a one-joint task, these
+    :param task: on a several-joint task the spec names that task's policies (module docstring);
+        None or a one-joint task, the one-joint ones
     """
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 
-    if task in CHAIN_TASK_IDS:
-        from jointgym.agents.chain_specs import parse_chain_policy
-
-        return parse_chain_policy(spec, task)
+    several = task in CHAIN_TASK_IDS
+    forms = CHAIN_POLICY_FORMS if several else POLICY_FORMS
     name, colon, argument = spec.strip().partition(":")
     name = name.strip()
-    if name in FILE_SPECS:
+    if name in (CHAIN_FILE_SPECS if several else FILE_SPECS):
         if colon and not argument.strip():
-            raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {POLICY_FORMS}")
+            raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {forms}")
+        if several and name != "sb3" and not argument.strip():
+            from jointgym.agents.learned import shipped_policy_dir
+
+            argument = str(shipped_policy_dir(task, name))
         return _from_files(argument.strip(), name)
-    name, values = law_settings(spec)
-    factory = _FACTORIES[name][1]
+    if several and name not in CHAIN_LAWS:
+        raise ValueError(f"policy spec {spec!r} is not one of the several-joint tasks'; valid forms: {forms}")
+    name, values = law_settings(spec, forms)
+    factory = _chain_factories()[name] if several else _FACTORIES[name][1]
     if name == "constant" and "N" not in values:
-        raise ValueError(f"policy spec constant needs N=<newtons>, got {spec!r}; valid forms: {POLICY_FORMS}")
+        raise ValueError(f"policy spec constant needs N=<newtons>, got {spec!r}; valid forms: {forms}")
     try:
         return factory(**values)
     except ValueError as error:

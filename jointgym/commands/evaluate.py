@@ -105,8 +105,10 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise CLIError(str(error)) from None
     if len(set(specs)) != len(specs):
-        raise CLIError("two --policy specs run the same policy (a bare law name is the task's tuned "
-                       "baseline; learned, ppo and per-step without a path are its shipped ones)")
+        tuned = "; ".join(note for _, note in resolved if note)
+        raise CLIError("two --policy specs run the same law or policy (a bare law name is the task's tuned "
+                       f"baseline{': ' + tuned if tuned else ''}; learned, ppo and per-step without a path "
+                       "are its shipped ones)")
     labels = {spec: f"{given} (tuned for this {'placement' if several else 'task'})"
               for given, (spec, note) in zip(typed, resolved, strict=True) if note}
     notes = "".join(f"{note}\n" for _, note in resolved if note)

@@ -81,9 +81,9 @@ def _policy(controller: Controller, K2: float, task: str) -> Any:
     from jointgym.agents.chain_lqg import ChainClippedLQG
 
     if controller.learned is not None:
-        from jointgym.agents.chain_specs import parse_chain_policy
+        from jointgym.agents.specs import parse_policy
 
-        return parse_chain_policy(controller.learned, task)
+        return parse_policy(controller.learned, task)
     if controller.label.startswith("paper"):
         return ChainReadingLawPolicy(ActiveLaw(K2=PAPER_K2))
     if controller.label.startswith("K-law"):

@@ -57,12 +57,12 @@ def test_every_compensation_the_spec_lists_is_accepted_and_none_ignores_the_dela
     """``compensate=none`` acts on the estimate of the delayed period as it is: on ideal readings
     (no delay, no lag) every compensation is the same controller; with the task's delay and lag
     compensating both is best, compensating none worst (16 pulses)."""
-    from jointgym.agents.chain_specs import parse_chain_policy
+    from jointgym.agents.specs import parse_policy
 
     task = "jointgym/BeamChainField-v0"
     ideal = {c: chain_scores(ChainClippedLQG(compensate=c), 8, seed=0, task=task, **IDEAL)
              for c in ("lag+delay", "delay", "none")}
     assert np.array_equal(ideal["none"], ideal["delay"]) and np.array_equal(ideal["none"], ideal["lag+delay"])
-    real = {c: chain_scores(parse_chain_policy(f"clipped-lqg:compensate={c}", task), 16, seed=0,
+    real = {c: chain_scores(parse_policy(f"clipped-lqg:compensate={c}", task), 16, seed=0,
                             task=task).mean() for c in ("lag+delay", "delay", "none")}
     assert real["lag+delay"] < real["delay"] < real["none"]
