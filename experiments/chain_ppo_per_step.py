@@ -77,7 +77,7 @@ def make_wrapper(action: str, K2: float = K2):
 
 
 class Scored:
-    """The PPO model as a chain policy for ``chain_scores``: its mean action on the frozen
+    """The PPO model as a chain policy for ``drawn_J``: its mean action on the frozen
     normalisation of the observation, mapped to forces as in training."""
 
     def __init__(self, model, normalize, wrapper_class, action: str, K2: float = K2) -> None:
@@ -109,8 +109,8 @@ def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int
     from stable_baselines3.common.vec_env import VecNormalize
 
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.evaluation.chain import chain_scores
     from jointgym.evaluation.chain_benchmark import EPISODES
+    from jointgym.evaluation.rollout import drawn_J
     from jointgym.evaluation.scenarios import STANDARD_SEED
 
     torch.set_num_threads(1)
@@ -130,7 +130,7 @@ def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int
     def validate() -> float:
         venv.training = False
         scored = Scored(model, venv, wrapper, action, K2_task)
-        J = float(chain_scores(scored, VALIDATION_EPISODES, VALIDATION_SEED, task).mean())
+        J = float(drawn_J(scored, VALIDATION_EPISODES, VALIDATION_SEED, task).mean())
         venv.training = True
         return J
 
@@ -161,7 +161,7 @@ def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int
     model.policy.load_state_dict(weights)
     venv.obs_rms.mean, venv.obs_rms.var = mean, var
     venv.training = False
-    suite = chain_scores(Scored(model, venv, wrapper, action, K2_task), EPISODES, STANDARD_SEED, task)
+    suite = drawn_J(Scored(model, venv, wrapper, action, K2_task), EPISODES, STANDARD_SEED, task)
     return {"seed": seed, "validation_J": best[0], "suite_J": float(suite.mean()), "curve": curve,
             "timesteps": int(model.num_timesteps), "wall_time_s": time.perf_counter() - started}
 

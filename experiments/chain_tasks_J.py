@@ -23,8 +23,7 @@ import numpy as np
 from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy, ChainReadingLawPolicy
 from jointgym.agents.chain_lqg import ChainClippedLQG
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-from jointgym.evaluation.chain import chain_scores
-from jointgym.evaluation.rollout import rollout, with_twin_ratios
+from jointgym.evaluation.rollout import drawn_J, rollout, with_twin_ratios
 from jointgym.evaluation.scenarios import Scenario
 
 
@@ -44,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
                              ("paper law, true state", ChainLawPolicy()),
                              ("clipped LQR, true state", ChainClippedLQR()),
                              *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
-            J = chain_scores(policy, args.episodes, seed=0, task=task)
+            J = drawn_J(policy, args.episodes, seed=0, task=task)
             oracle = "yes" if getattr(policy, "oracle", False) else "no"
             print(f"| {task} | {name} | {oracle} | {J.mean():.4f} | {np.median(J):.4f} |", flush=True)
     if args.field_ablation:
@@ -53,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         for label, changes in (("the task's settings", {}), ("no actuator lag", {"actuator_tau": 0.0}),
                                ("no mu spread", {"mu_range": None}),
                                ("neither", {"actuator_tau": 0.0, "mu_range": None})):
-            law, lqr = (chain_scores(policy, args.episodes, seed=0, task="jointgym/BeamChainField-v0",
+            law, lqr = (drawn_J(policy, args.episodes, seed=0, task="jointgym/BeamChainField-v0",
                                      **changes).mean() for policy in (ChainLawPolicy(), ChainClippedLQR()))
             print(f"| {label} | {law:.4f} | {lqr:.4f} |", flush=True)
     return 0

@@ -20,8 +20,9 @@ from jointgym.agents.gain import K_REF, GainPolicy, slip_rate_row
 from jointgym.agents.learned import shipped_policy_dir
 from jointgym.agents.specs import parse_policy
 from jointgym.agents.trained import load_policy
+from jointgym.envs.task_env import make_env
 from jointgym.envs.tasks import task_kwargs
-from jointgym.evaluation.rollout import make_env, rollout
+from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import parse_scenario, standard_suite
 
 TASK = "jointgym/TwoBeamField-v0"

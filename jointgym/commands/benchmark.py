@@ -56,8 +56,7 @@ def run_chain(args: argparse.Namespace) -> int:
     check_out_dir(args.out, args.force)
     from tqdm import tqdm
 
-    from jointgym.evaluation.chain import placements
-    from jointgym.evaluation.chain_benchmark import benchmark_chain, chain_table, plot_placements
+    from jointgym.evaluation.chain_benchmark import benchmark_chain, chain_table, placements, plot_placements
     from jointgym.outfiles import write_json, write_text
 
     out = prepare_out_dir(args.out, args.force)

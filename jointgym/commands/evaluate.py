@@ -48,7 +48,7 @@ def _resolve(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, 
     """The spec ``spec`` runs on ``task`` (a bare law name is the task's tuned baseline, a bare
     ``learned``/``ppo``/``per-step`` its shipped policy) and the note of a tuned law (else None)."""
     from jointgym.agents.learned import task_policy_spec
-    from jointgym.evaluation.rollout import is_several_joint
+    from jointgym.envs.task_env import is_several_joint
 
     spec = task_policy_spec(spec, task)
     if is_several_joint(task):
@@ -83,7 +83,7 @@ def _settings(args: argparse.Namespace, several: bool) -> tuple[dict, tuple[str,
 
 def run(args: argparse.Namespace) -> int:
     from jointgym.dynamics.params import MU_MAX
-    from jointgym.evaluation.rollout import is_several_joint, make_env
+    from jointgym.envs.task_env import is_several_joint, make_env
 
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")

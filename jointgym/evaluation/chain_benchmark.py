@@ -22,6 +22,7 @@ Protocol:
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,8 +32,8 @@ import numpy as np
 from jointgym.dynamics.joints import ActiveLaw
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.envs.chain_tasks import CHAIN_TASKS
-from jointgym.evaluation.chain import chain_scores, placements, registered_kinds
 from jointgym.evaluation.report import bootstrap_mean_interval
+from jointgym.evaluation.rollout import drawn_J
 from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, TUNING_SEED
 
 #: episodes each controller is scored on, and the K-law's tuning episodes
@@ -97,9 +98,27 @@ def tune_K2(task: str, kinds: tuple[str, ...]) -> float:
     """The K2 of ``K2_GRID`` with the lowest mean J of the collocated law on the tuning episodes."""
     from jointgym.agents.chain import ChainReadingLawPolicy
 
-    scores = {K2: float(chain_scores(ChainReadingLawPolicy(ActiveLaw(K2=K2)), TUNE_EPISODES, TUNING_SEED,
+    scores = {K2: float(drawn_J(ChainReadingLawPolicy(ActiveLaw(K2=K2)), TUNE_EPISODES, TUNING_SEED,
                                      task, kinds=kinds).mean()) for K2 in K2_GRID}
     return min(scores, key=scores.get)
+
+
+def registered_kinds(task: str) -> tuple[str, ...]:
+    """The joint kind at each support of ``task`` as registered."""
+    from jointgym.envs.chain import chain_config
+
+    return chain_config(**CHAIN_TASKS[task]).params.kinds
+
+
+def placements(n_sites: int = 3) -> list[tuple[str, ...]]:
+    """Every placement of ``k >= 1`` active joints among ``n_sites`` sites with the others all
+    ``passive`` or all ``free`` (the all-active placement once)."""
+    out: list[tuple[str, ...]] = []
+    for k in range(1, n_sites + 1):
+        for sites in itertools.combinations(range(n_sites), k):
+            for other in (("passive", "free") if k < n_sites else ("free",)):
+                out.append(tuple("active" if i in sites else other for i in range(n_sites)))
+    return out
 
 
 def resolve_k_law(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, str | None]:
@@ -140,7 +159,7 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True) -> di
         for controller in controllers:
             if controller.learned is not None and kinds != registered:
                 continue
-            J = chain_scores(_policy(controller, K2, task), EPISODES, STANDARD_SEED, task, kinds=kinds)
+            J = drawn_J(_policy(controller, K2, task), EPISODES, STANDARD_SEED, task, kinds=kinds)
             if not np.all(np.isfinite(J)):
                 raise ValueError(f"{task} {placement_label(kinds)}: {controller.label} gave a J that is "
                                  "not finite")
@@ -152,7 +171,7 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True) -> di
         rows.append({"kinds": list(kinds), "label": placement_label(kinds), "tuned_K2": K2,
                      "controllers": scores,
                      "coordination_gain": min(centralised) / decentralised if centralised else None})
-    free = chain_scores(ChainConstantPolicy(0.0), EPISODES, STANDARD_SEED, task)
+    free = drawn_J(ChainConstantPolicy(0.0), EPISODES, STANDARD_SEED, task)
     return {"task": task, "episodes": EPISODES, "episodes_seed": STANDARD_SEED,
             "tune_episodes": TUNE_EPISODES, "tune_seed": TUNING_SEED, "K2_grid": list(K2_GRID),
             "free_J": float(free.mean()),

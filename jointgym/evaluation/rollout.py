@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.envs.reward import task_reward_settings
+from jointgym.envs.task_env import make_env
 from jointgym.evaluation.metrics import time_to_fraction
 from jointgym.evaluation.scenarios import Scenario
 
@@ -61,27 +62,6 @@ def with_twin_ratios(result: RolloutResult, twin: RolloutResult) -> RolloutResul
     for ratio, size in zip(RATIOS, RESPONSE_SIZES, strict=True):
         metrics[ratio] = result.metrics[size] / twin.metrics[size]
     return RolloutResult(metrics, result.traces)
-
-
-def is_several_joint(task: str | None) -> bool:
-    """Whether ``task`` is a structure with several joints (a chain task)."""
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-
-    return task in CHAIN_TASK_IDS
-
-
-def make_env(num_envs: int, env_kwargs: dict[str, Any], task: str | None = None) -> Any:
-    """The native vector environment of ``num_envs`` episodes: ``task``'s settings with
-    ``env_kwargs`` on top for a several-joint task, else the two-beam env of ``env_kwargs``
-    (a one-joint task's whole settings)."""
-    if is_several_joint(task):
-        from jointgym.envs.chain import ChainVectorEnv
-        from jointgym.envs.chain_tasks import CHAIN_TASKS
-
-        return ChainVectorEnv(num_envs=num_envs, **{**CHAIN_TASKS[task], **env_kwargs})
-    from jointgym.envs.two_beam import TwoBeamVectorEnv
-
-    return TwoBeamVectorEnv(num_envs=num_envs, **env_kwargs)
 
 
 def _by_episode(series: np.ndarray) -> np.ndarray:
@@ -206,3 +186,20 @@ def rollout(
                 stuck[i]
             )
     return RolloutResult(metrics, traces)
+
+
+def drawn_J(policy: Any, n_episodes: int = 32, seed: int = 0, task: str = "jointgym/BeamChain-v0",
+            episodes: tuple[Sequence[Scenario], np.ndarray | None] | None = None,
+            **settings: Any) -> np.ndarray:
+    """``J`` of ``policy`` on ``n_episodes`` episodes of the several-joint ``task`` (with
+    ``settings``) that its environment draws from ``reset(seed=seed)``, or on the ``episodes``
+    of ``jointgym.evaluation.scenarios.draw_episodes`` (scenarios and friction coefficients),
+    (n_episodes,): the rollout's, with no per-step figures kept."""
+    from jointgym.dynamics import validation as check
+
+    n = check.positive_int("n_episodes", n_episodes)
+    scenarios, mu = episodes if episodes is not None else ([Scenario(f"episode#{i}", None) for i in range(n)],
+                                                           None)
+    if len(scenarios) != n:
+        raise ValueError(f"episodes must hold n_episodes ({n}) scenarios, got {len(scenarios)}")
+    return rollout(policy, scenarios, settings, seed, mu, task=task, only_J=True).metrics["J"]

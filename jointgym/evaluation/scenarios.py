@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, check_reference_energy, sample_pulses
+from jointgym.envs.task_env import make_env
 
 SCENARIO_FORMS = ("paper, pulse:beam=<span: 1|2 on one joint>,x=<fraction of span>,amp=<N>,dur=<s>, "
                   "random:<N>")
@@ -105,3 +106,30 @@ def check_scenarios(scenarios: Sequence[Scenario], n_modes: int = 1) -> None:
     G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
     check_reference_energy(model.system(), np.zeros(G.shape[1]), G, np.array([p.amp for p in pulses]),
                            np.array([p.dur for p in pulses]), names=[s.name for s in scenarios])
+
+
+def draw_episodes(n: int, rng: np.random.Generator, task: str | None = None,
+                  env_kwargs: dict | None = None) -> tuple[list[Scenario], np.ndarray | None]:
+    """``n`` episodes of a task's distribution drawn with ``rng``, and their friction coefficients
+    (None on a task with no ``mu_range``): given to several policies they meet the same
+    disturbances (common random numbers).
+
+    On one joint (``task`` None, ``env_kwargs`` the task's settings) the pulses of the
+    environments' distribution and ``mu`` (n,); on a several-joint ``task`` (``env_kwargs`` the
+    settings it changes) a pulse on one of its ``spans`` each and every friction joint's
+    ``mu`` (n, joints)."""
+    env_kwargs = env_kwargs or {}
+    if task is None:
+        pulses = sample_pulses(rng, n)
+        mu_range = env_kwargs.get("mu_range")
+        mu = None if mu_range is None else rng.uniform(mu_range[0], mu_range[1], n)
+        return [Scenario(f"generation#{i}", p) for i, p in enumerate(pulses)], mu
+    env = make_env(1, env_kwargs, task)
+    config, n_friction = env.batch.config, len(env.batch.model.friction)
+    env.close()
+    pulses = [Pulse(int(rng.choice(config.spans)), float(rng.uniform(*config.x_range)),
+                    float(rng.uniform(*config.amp_range)), float(rng.uniform(*config.dur_range)))
+              for _ in range(n)]
+    scenarios = [Scenario(f"episode#{i}", p) for i, p in enumerate(pulses)]
+    mu = None if config.mu_range is None else rng.uniform(*config.mu_range, size=(n, n_friction))
+    return scenarios, mu

@@ -18,7 +18,7 @@ timesteps, wall time, validation J, whether it was interrupted), ``config.yml``,
 scales are measured first, under the start policy on ``SCALE_SET``.
 
 On a several-joint task (``jointgym/BeamChain-v0``, ``BeamChainField-v0``) the same search trains the
-centralised chain gain of every active joint (``jointgym.training.chain_gain``: the chain's
+centralised chain gain of every active joint (``jointgym.training.gain_task.GainProblem``: the chain's
 episodes, its validation set ``reset(seed=7)`` and its ``policy.json``, ``law: chain-gain``).
 """
 

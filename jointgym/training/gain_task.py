@@ -3,10 +3,10 @@ validation settings of its config, the episodes it draws, its K-law start and it
 
 The trainers are CMA-ES (``jointgym.training.cma_es``) and PPO on the gain
 (``jointgym.training.ppo.gain``). They see the task through a *gain problem*
-(``gain_problem``): ``OneJointGain`` on the two-beam tasks, the centralised chain gain
-(``jointgym.training.chain_gain.ChainGainProblem``) on the several-joint tasks. A problem
-gives the K-law start ``x0`` (a flat weight vector), scores batches of weights on episodes it
-draws, validates one weight vector, and writes the law's keys of ``policy.json``.
+(``GainProblem``): the gain law on the two-beam tasks, the centralised chain gain on the
+several-joint tasks. A problem gives the K-law start ``x0`` (a flat weight vector), scores
+batches of weights on episodes it draws, validates one weight vector, and writes the law's keys
+of ``policy.json``.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.agents.gain import OBSERVERS, GainPolicy, initial_weights, slip_rate_row
+from jointgym.envs.task_env import make_env
 from jointgym.training.entries import ConfigError, check_number, registered_kwargs
 from jointgym.training.records import VALIDATION_SEED
 
@@ -102,7 +103,6 @@ def episode_steps(env_kwargs: dict[str, Any], observer: str | None = None) -> in
     the problem if the environment refuses them, its observation has no slip rate to read, or it
     has no readings for the ``observer`` to filter."""
     from jointgym.agents.observer import KalmanObserver
-    from jointgym.evaluation.rollout import make_env
     try:
         probe = make_env(1, env_kwargs)
         slip_rate_row(probe)
@@ -112,19 +112,6 @@ def episode_steps(env_kwargs: dict[str, Any], observer: str | None = None) -> in
     except (TypeError, ValueError) as error:
         raise ConfigError(f"config env_kwargs: {error}") from None
     return int(probe.max_episode_steps)
-
-def draw_episodes(env_kwargs: dict[str, Any], n: int, rng: np.random.Generator
-                  ) -> tuple[list, list[float] | None]:
-    """``n`` scenarios drawn from the task's pulse distribution and, on a task with a
-    ``mu_range``, their friction coefficients (None otherwise)."""
-    from jointgym.dynamics.pulse import sample_pulses
-    from jointgym.evaluation.scenarios import Scenario
-
-    pulses = sample_pulses(rng, n)
-    scenarios = [Scenario(f"generation#{i}", p) for i, p in enumerate(pulses)]
-    mu_range = env_kwargs.get("mu_range")
-    mu = None if mu_range is None else list(rng.uniform(mu_range[0], mu_range[1], n))
-    return scenarios, mu
 
 #: the scenarios on which an observer's feature scales are measured (neither the validation set nor the suite)
 SCALE_SET = ("random:16", 3)
@@ -187,7 +174,6 @@ def start_policy(config: Any) -> tuple[GainPolicy, np.ndarray]:
     """The gain policy template of a config with ``env_kwargs``, ``frames``, ``filters`` and
     ``observer`` (with an observer, its feature scales measured under the start), and its K-law
     start ``x0`` (``jointgym.agents.gain.initial_weights``)."""
-    from jointgym.evaluation.rollout import make_env
 
     probe = make_env(1, config.env_kwargs)  # the kwargs were checked with the config
     row, readings = slip_rate_row(probe)
@@ -201,64 +187,111 @@ def start_policy(config: Any) -> tuple[GainPolicy, np.ndarray]:
     return template, x0
 
 
-class OneJointGain:
-    """The gain law of ``jointgym.agents.gain`` on a two-beam task, as its trainers see it
-    (the module docstring): the K-law start, batched scores by the evaluator's rollout, the
-    validation set ``random:<validation_episodes>`` seed 7 and the policy file's law keys."""
+class GainProblem:
+    """The gain law on one task, as its trainers see it (the module docstring): the K-law start
+    ``x0``, batched scores by the evaluator's rollout on episodes drawn from the task
+    (``jointgym.evaluation.scenarios.draw_episodes``), the validation set and the policy file's
+    law keys.
+
+    On a two-beam task the law is ``jointgym.agents.gain``'s and the validation set
+    ``random:<validation_episodes>`` seed 7; on a several-joint task it is the centralised chain
+    gain (``jointgym.agents.chain_gain``: the collocated K-law ``N_j = K2 r |theta_dot_j|`` at
+    every active joint to start, the weights coupling the joints) and the validation set the
+    task's episodes of ``reset(seed=7)`` (the benchmark scores on ``reset(seed=2026)``, the K-law
+    tunes on ``seed=1``).
+    """
 
     def __init__(self, config: GainTrainingConfig) -> None:
-        from jointgym.evaluation.scenarios import parse_scenario
+        from jointgym.evaluation.scenarios import Scenario, parse_scenario
 
         self.config = config
-        self.template, self.x0 = start_policy(config)
-        self.validation_spec = f"random:{config.validation_episodes}"
-        self.validation = parse_scenario(self.validation_spec, VALIDATION_SEED)
-        self.validation_set = f"{self.validation_spec} seed {VALIDATION_SEED}"
+        n = config.validation_episodes
+        if config.is_chain:
+            from jointgym.agents.chain_gain import initial_weights as chain_start
+            from jointgym.agents.chain_gain import rate_rows
 
-    def _J(self, policy: Any, scenarios: list, seed: int = 0, mu: list[float] | None = None,
+            self.task: str | None = config.env_id
+            env = make_env(1, config.env_kwargs, self.task)
+            start = chain_start(rate_rows(env), config.frames)
+            env.close()
+            self.shape = start.shape
+            self.x0 = start.ravel()
+            self.validation = [Scenario(f"episode#{i}", None) for i in range(n)]
+            self.validation_seed = VALIDATION_SEED
+            self.validation_set = f"{n} episodes of reset(seed={VALIDATION_SEED})"
+        else:
+            self.task = None
+            self.template, self.x0 = start_policy(config)
+            validation_spec = f"random:{n}"
+            self.validation = parse_scenario(validation_spec, VALIDATION_SEED)
+            self.validation_seed = 0
+            self.validation_set = f"{validation_spec} seed {VALIDATION_SEED}"
+
+    def policy(self, weights: np.ndarray) -> Any:
+        """The gain policy of flat ``weights`` (d,), or of one row per env (n, d)."""
+        weights = np.asarray(weights, dtype=float)
+        if self.task is None:
+            return replace(self.template, weights=weights)
+        from jointgym.agents.chain_gain import ChainGainPolicy
+
+        shape = self.shape if weights.ndim == 1 else (len(weights), *self.shape)
+        return ChainGainPolicy(weights.reshape(shape), self.config.frames, self.config.K2)
+
+    def _J(self, policy: Any, scenarios: list, seed: int = 0, mu: np.ndarray | None = None,
            env_kwargs: dict[str, Any] | None = None) -> np.ndarray:
         from jointgym.evaluation.rollout import rollout
 
         env_kwargs = self.config.env_kwargs if env_kwargs is None else env_kwargs
-        return rollout(policy, scenarios, env_kwargs, seed=seed, mu=mu, only_J=True).metrics["J"]
+        result = rollout(policy, scenarios, env_kwargs, seed=seed, mu=mu, task=self.task, only_J=True)
+        return result.metrics["J"]
+
+    def _draw(self, n: int, rng: np.random.Generator) -> tuple[list, np.ndarray | None]:
+        from jointgym.evaluation.scenarios import draw_episodes
+
+        return draw_episodes(n, rng, self.task, self.config.env_kwargs)
 
     def validate(self, weights: np.ndarray) -> float:
         """Mean J of ``weights`` on the validation set."""
-        return float(self._J(replace(self.template, weights=weights), self.validation).mean())
+        return float(self._J(self.policy(weights), self.validation, self.validation_seed).mean())
 
     def reference_J(self) -> float:
-        """The paper's law's mean J on the validation set."""
+        """The paper's law's (at every active joint, from its own readings) mean J on the
+        validation set."""
         from jointgym.agents.specs import parse_policy
 
-        return float(self._J(parse_policy("paper"), self.validation).mean())
+        return float(self._J(parse_policy("paper", self.task), self.validation, self.validation_seed).mean())
 
     def costs(self, candidates: np.ndarray, episodes: int, rng: np.random.Generator,
               common_noise: bool = False) -> np.ndarray:
-        """Mean J of each candidate (population, 2 m) on the same ``episodes`` episodes drawn with
-        ``rng`` (``draw_episodes``; with ``common_noise`` the readings' noise too,
-        ``CommonNoise``)."""
-        scenarios, mu = draw_episodes(self.config.env_kwargs, episodes, rng)
+        """Mean J of each candidate (population, d) on the same ``episodes`` episodes drawn with
+        ``rng`` (with ``common_noise``, on one joint, the readings' noise too: ``CommonNoise``)."""
+        scenarios, mu = self._draw(episodes, rng)
         n = len(candidates)
-        batch: Any = replace(self.template, weights=np.repeat(candidates, episodes, axis=0))
+        batch: Any = self.policy(np.repeat(candidates, episodes, axis=0))
         env_kwargs = self.config.env_kwargs
         noise = float(env_kwargs.get("obs_noise", 0.0))
         if common_noise and noise:
             batch = CommonNoise(batch, noise, episodes, np.random.default_rng(int(rng.integers(2**31))))
             env_kwargs = {**env_kwargs, "obs_noise": 0.0}
-        mu = None if mu is None else mu * n
+        mu = None if mu is None else np.concatenate([mu] * n)
         J = self._J(batch, scenarios * n, int(rng.integers(2**31)), mu, env_kwargs)
         return J.reshape(n, episodes).mean(axis=1)
 
     def grouped_J(self, weights: np.ndarray, group: int, rng: np.random.Generator) -> np.ndarray:
-        """J of each row of ``weights`` (n, 2 m), the rows in groups of ``group`` next to each other
-        sharing one drawn pulse and friction coefficient (the readings' noise drawn per episode)."""
-        scenarios, mu = draw_episodes(self.config.env_kwargs, len(weights) // group, rng)
+        """J of each row of ``weights`` (n, d), the rows in groups of ``group`` next to each other
+        sharing one drawn episode (the readings' noise drawn per episode)."""
+        scenarios, mu = self._draw(len(weights) // group, rng)
         scenarios = [s for s in scenarios for _ in range(group)]
-        mu = None if mu is None else [m for m in mu for _ in range(group)]
-        return self._J(replace(self.template, weights=weights), scenarios, int(rng.integers(2**31)), mu)
+        mu = None if mu is None else np.repeat(mu, group, axis=0)
+        return self._J(self.policy(weights), scenarios, int(rng.integers(2**31)), mu)
 
     def policy_fields(self, weights: np.ndarray) -> dict[str, Any]:
         """The keys of ``policy.json`` that describe the law with ``weights``."""
+        if self.task is not None:
+            from jointgym.agents.chain_gain import CHAIN_GAIN_LAW
+
+            return {"law": CHAIN_GAIN_LAW, "frames": self.config.frames, "K2": self.config.K2,
+                    "weights": np.asarray(weights, dtype=float).reshape(self.shape).tolist()}
         observer = self.template.observer_scale
         return {"readings": list(self.template.readings), "frames": self.config.frames,
                 "filters": list(self.config.filters),
@@ -286,11 +319,6 @@ class CommonNoise:
         return self.policy.predict(noisy, state, episode_start, deterministic)
 
 
-def gain_problem(config: GainTrainingConfig) -> Any:
-    """The gain problem of ``config``'s task: ``OneJointGain``, or on a several-joint task
-    ``jointgym.training.chain_gain.ChainGainProblem``."""
-    if config.is_chain:
-        from jointgym.training.chain_gain import ChainGainProblem
-
-        return ChainGainProblem(config)
-    return OneJointGain(config)
+def gain_problem(config: GainTrainingConfig) -> GainProblem:
+    """The gain problem of ``config``'s task (``GainProblem``: one joint or several)."""
+    return GainProblem(config)

@@ -10,7 +10,8 @@ import pytest
 import jointgym  # noqa: F401
 from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy, ChainReadingLawPolicy
 from jointgym.dynamics.joints import ActiveLaw
-from jointgym.evaluation.chain import chain_scores, placements
+from jointgym.evaluation.chain_benchmark import placements
+from jointgym.evaluation.rollout import drawn_J
 
 
 def test_paper_law_reads_each_joints_own_slip() -> None:
@@ -45,7 +46,7 @@ def test_clipped_lqr_presses_only_where_its_moment_dissipates() -> None:
 def test_friction_laws_beat_a_free_structure_and_lqr_beats_the_paper_law() -> None:
     """Same 16 pulses for each: a free structure keeps J near 1; the paper's law takes most energy
     out; the centralised clipped LQR (an oracle reading the full state) takes out more."""
-    J = {name: chain_scores(policy, 16, seed=4).mean() for name, policy in (
+    J = {name: drawn_J(policy, 16, seed=4).mean() for name, policy in (
         ("free", ChainConstantPolicy(0.0)), ("paper", ChainLawPolicy()), ("lqr", ChainClippedLQR()))}
     assert J["free"] > 0.95
     assert J["paper"] < 0.3
@@ -94,6 +95,6 @@ def test_rollout_figures_and_twin_criteria() -> None:
     assert np.all(np.isnan(free["t_1pct"])) and np.all(free["peak_force"] == 0.0)
     law = with_twin_ratios(rollout(ChainLawPolicy(), drawn, {}, seed=3, task="jointgym/BeamChain-v0"),
                            free_run).metrics
-    np.testing.assert_allclose(law["J"], chain_scores(ChainLawPolicy(), 8, seed=3), rtol=1e-12)
+    np.testing.assert_allclose(law["J"], drawn_J(ChainLawPolicy(), 8, seed=3), rtol=1e-12)
     assert np.all(law["rms_disp_ratio"] < 1.0) and np.all(law["rms_acc_ratio"] < 1.0)
     assert np.all(law["peak_force"] <= 500.0) and np.all(law["final_fraction"] < 0.2)

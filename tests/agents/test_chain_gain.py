@@ -11,7 +11,7 @@ import jointgym  # noqa: F401  (registers the ids)
 from jointgym.agents.chain import ChainReadingLawPolicy
 from jointgym.agents.chain_gain import ChainGainPolicy, initial_weights, rate_rows
 from jointgym.dynamics.joints import ActiveLaw
-from jointgym.evaluation.chain import chain_scores
+from jointgym.evaluation.rollout import drawn_J
 
 
 @pytest.mark.parametrize(("task", "frames"),
@@ -20,8 +20,8 @@ def test_the_start_is_the_collocated_k_law(task: str, frames: int) -> None:
     env = gym.make(task)
     start = initial_weights(rate_rows(env), frames)
     env.close()
-    J = chain_scores(ChainGainPolicy(start, frames, K2=3000.0), 8, 5, task)
-    expected = chain_scores(ChainReadingLawPolicy(ActiveLaw(K2=3000.0)), 8, 5, task)
+    J = drawn_J(ChainGainPolicy(start, frames, K2=3000.0), 8, 5, task)
+    expected = drawn_J(ChainReadingLawPolicy(ActiveLaw(K2=3000.0)), 8, 5, task)
     np.testing.assert_allclose(J, expected, rtol=1e-12)
 
 

@@ -11,7 +11,7 @@ import jointgym  # noqa: F401
 from jointgym.agents.chain import ChainClippedLQR, ChainReadingLawPolicy
 from jointgym.agents.chain_lqg import ChainClippedLQG
 from jointgym.dynamics.joints import ActiveLaw
-from jointgym.evaluation.chain import chain_scores
+from jointgym.evaluation.rollout import drawn_J
 
 #: readings without noise, delay or lag, the nominal model the plant (3 modes, mu and zeta known)
 IDEAL = {"obs_noise": 0.0, "obs_delay": 0, "actuator_tau": 0.0, "model_modes": 3, "mu_range": None,
@@ -40,9 +40,9 @@ def test_lqg_on_ideal_readings_comes_near_the_true_state_lqr() -> None:
     1.60 x (the filter takes the period's mean friction moment as its input, which stick-slip
     within a period makes inexact)."""
     task = "jointgym/BeamChainField-v0"
-    lqg = chain_scores(ChainClippedLQG(), 32, seed=0, task=task, **IDEAL).mean()
-    lqr = chain_scores(ChainClippedLQR(), 32, seed=0, task=task, **IDEAL).mean()
-    k_law = chain_scores(ChainReadingLawPolicy(ActiveLaw(K2=1500.0)), 32, seed=0, task=task, **IDEAL).mean()
+    lqg = drawn_J(ChainClippedLQG(), 32, seed=0, task=task, **IDEAL).mean()
+    lqr = drawn_J(ChainClippedLQR(), 32, seed=0, task=task, **IDEAL).mean()
+    k_law = drawn_J(ChainReadingLawPolicy(ActiveLaw(K2=1500.0)), 32, seed=0, task=task, **IDEAL).mean()
     assert lqr < lqg < 1.4 * lqr and lqg < k_law
 
 
@@ -60,9 +60,9 @@ def test_every_compensation_the_spec_lists_is_accepted_and_none_ignores_the_dela
     from jointgym.agents.specs import parse_policy
 
     task = "jointgym/BeamChainField-v0"
-    ideal = {c: chain_scores(ChainClippedLQG(compensate=c), 8, seed=0, task=task, **IDEAL)
+    ideal = {c: drawn_J(ChainClippedLQG(compensate=c), 8, seed=0, task=task, **IDEAL)
              for c in ("lag+delay", "delay", "none")}
     assert np.array_equal(ideal["none"], ideal["delay"]) and np.array_equal(ideal["none"], ideal["lag+delay"])
-    real = {c: chain_scores(parse_policy(f"clipped-lqg:compensate={c}", task), 16, seed=0,
+    real = {c: drawn_J(parse_policy(f"clipped-lqg:compensate={c}", task), 16, seed=0,
                             task=task).mean() for c in ("lag+delay", "delay", "none")}
     assert real["lag+delay"] < real["delay"] < real["none"]

@@ -22,8 +22,9 @@ from jointgym.agents.gain import (
 from jointgym.agents.specs import parse_policy
 from jointgym.agents.trained import SeedSet, load_policy
 from jointgym.cli import main
+from jointgym.envs.task_env import make_env
 from jointgym.envs.tasks import task_kwargs
-from jointgym.evaluation.rollout import make_env, rollout
+from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import parse_scenario
 from jointgym.training.cma_es import load_es_config, parse_es_config, train_es, with_timesteps
 from jointgym.training.ppo.config import ConfigError
@@ -434,13 +435,14 @@ def test_a_generation_scores_each_candidate_on_the_same_episodes():
     """The population is scored in one batch, candidate-major: each candidate's cost is what its
     own rollout on the generation's episodes gives (a noise-free task with one friction
     coefficient, so the batch and the separate rollouts meet the same disturbances)."""
-    from jointgym.training.gain_task import OneJointGain, draw_episodes
+    from jointgym.evaluation.scenarios import draw_episodes
+    from jointgym.training.gain_task import GainProblem
 
     config = parse_es_config({"jointgym/TwoBeam-v0": {**TINY, "frames": 1, "population": 4, "episodes": 3}})
     template = start_policy("jointgym/TwoBeam-v0", frames=1)
     candidates = template.weights + 0.3 * np.random.default_rng(1).normal(size=(4, template.weights.size))
-    costs = OneJointGain(config).costs(candidates, config.episodes, np.random.default_rng(9))
-    scenarios, mu = draw_episodes(config.env_kwargs, config.episodes, np.random.default_rng(9))
+    costs = GainProblem(config).costs(candidates, config.episodes, np.random.default_rng(9))
+    scenarios, mu = draw_episodes(config.episodes, np.random.default_rng(9), env_kwargs=config.env_kwargs)
     assert mu is None
     for candidate, cost in zip(candidates, costs, strict=True):
         own = GainPolicy(candidate, 1, template.readings, {})
@@ -501,10 +503,10 @@ def test_any_gain_policy_only_takes_energy_out(seed, size, observer):
 def test_common_noise_gives_identical_candidates_identical_costs():
     """With ``common_noise`` every candidate's copy of an episode reads the same noise, so equal
     weights score equal costs; the environment's own noise, drawn per environment, does not."""
-    from jointgym.training.gain_task import OneJointGain
+    from jointgym.training.gain_task import GainProblem
 
     entry = {**TINY, "population": 4, "episodes": 2}
-    problem = OneJointGain(parse_es_config({FIELD: entry}))
+    problem = GainProblem(parse_es_config({FIELD: entry}))
     same = np.repeat(problem.x0[None], 4, axis=0)
     shared = problem.costs(same, 2, np.random.default_rng(3), common_noise=True)
     assert np.ptp(shared) == 0.0
@@ -518,10 +520,10 @@ def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path, monkeypatch):
     """Ctrl-C in the middle of the third generation leaves a run that loads, marked interrupted,
     with the two whole generations and the best of the means validated before (the start and
     after each generation); the interrupt is raised again."""
-    from jointgym.training.gain_task import OneJointGain
+    from jointgym.training.gain_task import GainProblem
 
     config = parse_es_config({FIELD: {**TINY, "generations": 6, "eval_every": 1}})
-    scored = OneJointGain.costs
+    scored = GainProblem.costs
     calls = []
 
     def interrupted_on_the_third(*args, **kwargs):
@@ -530,7 +532,7 @@ def test_ctrl_c_saves_the_best_validated_mean_so_far(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return scored(*args, **kwargs)
 
-    monkeypatch.setattr(OneJointGain, "costs", interrupted_on_the_third)
+    monkeypatch.setattr(GainProblem, "costs", interrupted_on_the_third)
     with pytest.raises(KeyboardInterrupt):
         train_es(config, tmp_path / "run", seed=2, progress_bar=False)
     meta = json.loads((tmp_path / "run" / "policy.json").read_text())

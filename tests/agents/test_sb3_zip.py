@@ -18,8 +18,9 @@ import torch
 import jointgym  # noqa: F401 - registers the ids
 from jointgym.agents.sb3_zip import SB3ZipPolicy, load_sb3_policy
 from jointgym.cli import main
+from jointgym.envs.task_env import make_env
 from jointgym.envs.tasks import task_kwargs
-from jointgym.evaluation.rollout import make_env, rollout
+from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import parse_scenario
 
 TASK = "jointgym/TwoBeam-v0"

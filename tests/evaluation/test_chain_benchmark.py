@@ -63,26 +63,27 @@ def test_drawn_episodes_are_the_same_disturbances_for_every_policy() -> None:
     import numpy as np
 
     from jointgym.agents.chain import ChainReadingLawPolicy
-    from jointgym.evaluation.chain import chain_scores, draw_episodes
+    from jointgym.evaluation.rollout import drawn_J
+    from jointgym.evaluation.scenarios import draw_episodes
 
     task = "jointgym/BeamChain-v0"
-    options = draw_episodes(task, 4, np.random.default_rng(3))
-    first = chain_scores(ChainReadingLawPolicy(), 4, 1, task, options=options)
-    again = chain_scores(ChainReadingLawPolicy(), 4, 2, task, options=options)
+    episodes = draw_episodes(4, np.random.default_rng(3), task)
+    first = drawn_J(ChainReadingLawPolicy(), 4, 1, task, episodes)
+    again = drawn_J(ChainReadingLawPolicy(), 4, 2, task, episodes)
     np.testing.assert_array_equal(first, again)
-    assert not np.array_equal(first, chain_scores(ChainReadingLawPolicy(), 4, 1, task))
-    field = draw_episodes("jointgym/BeamChainField-v0", 4, np.random.default_rng(3))
-    assert field["mu"].shape == (4, 3) and np.all((field["mu"] >= 0.35) & (field["mu"] <= 0.65))
+    assert not np.array_equal(first, drawn_J(ChainReadingLawPolicy(), 4, 1, task))
+    _, mu = draw_episodes(4, np.random.default_rng(3), "jointgym/BeamChainField-v0")
+    assert mu.shape == (4, 3) and np.all((mu >= 0.35) & (mu <= 0.65))
 
 
 def test_the_learned_rows_are_the_shipped_policies_on_the_same_pulses(field) -> None:
     from jointgym.agents.learned import shipped_policy_dir
     from jointgym.agents.trained import load_policy
-    from jointgym.evaluation.chain import chain_scores
+    from jointgym.evaluation.rollout import drawn_J
     from jointgym.evaluation.scenarios import STANDARD_SEED
 
     task = "jointgym/BeamChainField-v0"
     row = json.loads((field / "summary.json").read_text())["placements"][0]["controllers"]
     for kind, label in (("learned", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)")):
-        J = chain_scores(load_policy(shipped_policy_dir(task, kind)), 6, STANDARD_SEED, task).mean()
+        J = drawn_J(load_policy(shipped_policy_dir(task, kind)), 6, STANDARD_SEED, task).mean()
         assert row[label]["J_mean"] == pytest.approx(J, rel=1e-12)

@@ -13,7 +13,7 @@ import yaml
 from jointgym.agents.chain import ChainClippedLQR, ChainReadingLawPolicy
 from jointgym.cli import main
 from jointgym.dynamics.joints import ActiveLaw
-from jointgym.evaluation.chain import chain_scores
+from jointgym.evaluation.rollout import drawn_J
 
 CHAIN = "jointgym/BeamChain-v0"
 FIELD = "jointgym/BeamChainField-v0"
@@ -42,7 +42,7 @@ def test_every_policy_meets_the_same_episodes(tmp_path, seeds_run, capsys):
     expected = {"paper": ChainReadingLawPolicy(), "clipped-lqr": ChainClippedLQR(),
                 "k-law:K2=1500": ChainReadingLawPolicy(ActiveLaw(K2=1500.0))}
     for spec, policy in expected.items():
-        assert summary[spec]["J_mean"] == pytest.approx(chain_scores(policy, 5, 11, CHAIN).mean(), rel=1e-12)
+        assert summary[spec]["J_mean"] == pytest.approx(drawn_J(policy, 5, 11, CHAIN).mean(), rel=1e-12)
         assert summary[spec]["episodes"] == 5
     seeds = [f"learned:{seeds_run}#seed_{k}" for k in (0, 1)]
     assert all(name in summary for name in seeds) and "J_iqm" in summary[f"learned:{seeds_run}"]
@@ -90,7 +90,7 @@ def test_a_bare_k_law_is_the_k2_the_chain_benchmark_tunes(tmp_path, capsys):
     K2 = tune_K2(CHAIN, kinds)
     assert f"k-law: K2 = {K2:g} N/(m/s), tuned on" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
-    J = chain_scores(ChainReadingLawPolicy(ActiveLaw(K2=K2)), 3, 0, CHAIN, kinds=kinds).mean()
+    J = drawn_J(ChainReadingLawPolicy(ActiveLaw(K2=K2)), 3, 0, CHAIN, kinds=kinds).mean()
     assert summary[f"k-law:K2={K2!r}"]["J_mean"] == pytest.approx(J, rel=1e-12)
     assert "joints active,passive,active" in (out / "summary.md").read_text()
 
@@ -187,4 +187,4 @@ def test_a_plain_sb3_model_of_a_chain_task_is_scored_as_it_acts(tmp_path):
     assert main(["evaluate", "--task", CHAIN, "--policy", f"sb3:{tmp_path / 'model.zip'}", "--episodes", "3",
                  "--out", str(out)]) == 0
     J = json.loads((out / "summary.json").read_text())[f"sb3:{tmp_path / 'model.zip'}"]["J_mean"]
-    assert J == pytest.approx(chain_scores(Own(), 3, 0, CHAIN).mean(), rel=1e-6)
+    assert J == pytest.approx(drawn_J(Own(), 3, 0, CHAIN).mean(), rel=1e-6)

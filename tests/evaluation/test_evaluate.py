@@ -11,8 +11,9 @@ from jointgym.agents import ClippedLQRPolicy, ConstantPolicy, KLawPolicy, parse_
 from jointgym.agents.specs import k_law_spec
 from jointgym.dynamics import PAPER_PULSE, ActiveLaw, Pulse, simulate_two_beam
 from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW, PAPER_K2
+from jointgym.envs.task_env import make_env
 from jointgym.evaluation.metrics import energy_fraction_integral
-from jointgym.evaluation.rollout import make_env, rollout
+from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import Scenario, parse_scenario, standard_suite
 
 PAPER = [Scenario("paper", PAPER_PULSE)]

@@ -14,10 +14,11 @@ from jointgym.agents.chain_gain import ChainGainPolicy
 from jointgym.agents.trained import load_policy
 from jointgym.cli import main
 from jointgym.dynamics.joints import ActiveLaw
-from jointgym.evaluation.chain import chain_scores, draw_episodes
-from jointgym.training.chain_gain import ChainGainProblem
+from jointgym.evaluation.rollout import drawn_J
+from jointgym.evaluation.scenarios import draw_episodes
 from jointgym.training.cma_es import parse_es_config
 from jointgym.training.entries import ConfigError
+from jointgym.training.gain_task import GainProblem
 from jointgym.training.ppo.gain import parse_ppo_gain_config
 
 CHAIN = "jointgym/BeamChain-v0"
@@ -45,37 +46,38 @@ def test_the_problem_starts_at_the_collocated_k_law_with_its_K2(task, frames):
     """The problem's start, validated, is the collocated K-law with the config's K2 on the same
     episodes (to round-off), and its reference is the paper's law at every joint."""
     config = parse_es_config({task: {**TINY_ES, "frames": frames}})
-    problem = ChainGainProblem(config)
-    k_law = chain_scores(ChainReadingLawPolicy(ActiveLaw(K2=1500.0)), 4, 7, task).mean()
+    problem = GainProblem(config)
+    k_law = drawn_J(ChainReadingLawPolicy(ActiveLaw(K2=1500.0)), 4, 7, task).mean()
     assert problem.validate(problem.x0) == pytest.approx(k_law, rel=1e-9)
-    paper = chain_scores(ChainReadingLawPolicy(), 4, 7, task).mean()
+    paper = drawn_J(ChainReadingLawPolicy(), 4, 7, task).mean()
     assert problem.reference_J() == pytest.approx(paper, rel=1e-12) and paper != pytest.approx(k_law)
 
 
 def test_a_generation_scores_each_candidate_on_the_same_episodes():
     """Candidate-major batch: on the noise-free chain each candidate's cost is its own mean J on
     the generation's drawn episodes, to round-off."""
-    problem = ChainGainProblem(parse_es_config({CHAIN: {**TINY_ES, "episodes": 3}}))
+    problem = GainProblem(parse_es_config({CHAIN: {**TINY_ES, "episodes": 3}}))
     candidates = problem.x0 + 0.2 * np.random.default_rng(1).normal(size=(3, problem.x0.size))
     costs = problem.costs(candidates, 3, np.random.default_rng(9))
     rng = np.random.default_rng(9)
-    options = draw_episodes(CHAIN, 3, rng)
+    episodes = draw_episodes(3, rng, CHAIN)
     seed = int(rng.integers(2**31))
     assert len(set(np.round(costs, 12))) == 3
     for cost, candidate in zip(costs, candidates, strict=True):
-        own = chain_scores(problem.policy(candidate), 3, seed, CHAIN, options=options).mean()
+        own = drawn_J(problem.policy(candidate), 3, seed, CHAIN, episodes).mean()
         assert cost == pytest.approx(own, rel=1e-9)
 
 
 def test_field_draws_every_joints_friction_per_episode():
-    options = draw_episodes(FIELD, 5, np.random.default_rng(0))
-    assert options["mu"].shape == (5, 3) and np.all((0.35 <= options["mu"]) & (options["mu"] <= 0.65))
+    scenarios, mu = draw_episodes(5, np.random.default_rng(0), FIELD)
+    assert mu.shape == (5, 3) and np.all((0.35 <= mu) & (mu <= 0.65))
+    assert {s.pulse.beam for s in scenarios} <= {1, 2, 3, 4}
 
 
 def test_a_group_shares_its_episode_and_groups_differ():
     """On the noise-free chain, the rows of one group with equal weights score the same J, and
     the next group (another drawn pulse) another."""
-    problem = ChainGainProblem(parse_ppo_gain_config({CHAIN: TINY_PPO}))
+    problem = GainProblem(parse_ppo_gain_config({CHAIN: TINY_PPO}))
     J = problem.grouped_J(np.repeat(problem.x0[None], 4, axis=0), 2, np.random.default_rng(0))
     assert J[0] == J[1] and J[2] == J[3] and J[0] != J[2]
 
@@ -88,7 +90,7 @@ def test_a_cma_es_run_writes_a_chain_gain_that_reloads_as_validated(runs):
     assert list(rows[:, 0]) == [0, 8000, 16000] and meta["validation_J"] == rows[:, 1].min()
     policy = load_policy(runs / "es")
     assert isinstance(policy, ChainGainPolicy) and policy.weights.shape == (3, 2, 16) and policy.K2 == 1500.0
-    assert chain_scores(policy, 4, 7, CHAIN).mean() == pytest.approx(meta["validation_J"], rel=1e-12)
+    assert drawn_J(policy, 4, 7, CHAIN).mean() == pytest.approx(meta["validation_J"], rel=1e-12)
     assert (runs / "es" / "learning_curve.png").stat().st_size > 0
 
 
@@ -111,7 +113,7 @@ def test_a_ppo_gain_run_moves_the_vector_action_and_reloads(runs):
     assert len(set(rows[:, 1])) == 3  # each update moved the mean gain: each validation a new J
     policy = load_policy(runs / "ppo")
     assert policy.weights.shape == (3, 2, 2 * 13)
-    assert chain_scores(policy, 4, 7, FIELD).mean() == pytest.approx(meta["validation_J"], rel=1e-12)
+    assert drawn_J(policy, 4, 7, FIELD).mean() == pytest.approx(meta["validation_J"], rel=1e-12)
 
 
 @pytest.mark.parametrize(("parse", "task", "entry", "message"), [

@@ -15,8 +15,8 @@ from jointgym.agents.trained import load_policy
 from jointgym.cli import main
 from jointgym.envs.tasks import task_kwargs
 from jointgym.evaluation.rollout import rollout
-from jointgym.evaluation.scenarios import parse_scenario, standard_suite
-from jointgym.training.gain_task import OneJointGain, draw_episodes
+from jointgym.evaluation.scenarios import draw_episodes, parse_scenario, standard_suite
+from jointgym.training.gain_task import GainProblem
 from jointgym.training.ppo.config import ConfigError
 from jointgym.training.ppo.gain import (
     build_model,
@@ -40,7 +40,7 @@ def test_the_policy_starts_at_the_k_law_on_every_episode_of_the_suite(task, entr
     """The untrained PPO model's deterministic action is exactly zero, so its gain is the K-law
     with K2 = K_REF: the same J as ``k-law:K2=2000`` on each of the standard suite's episodes."""
     config = parse_ppo_gain_config({task: {**entry, "n_envs": 4, "batch_size": 4}})
-    problem = OneJointGain(config)
+    problem = GainProblem(config)
     template, x0 = problem.template, problem.x0
     model = build_model(config, gain_episodes_class()(problem, config.n_envs, config.group, seed=0), seed=0)
     assert np.array_equal(mean_action(model), np.zeros_like(x0))
@@ -73,7 +73,7 @@ def test_episodes_of_a_group_share_their_pulse_and_friction_and_groups_differ(mo
     from jointgym.evaluation import rollout as rollout_module
 
     config = parse_ppo_gain_config({FIELD: {"n_envs": 8, "group": 4, "batch_size": 8}})
-    problem = OneJointGain(config)
+    problem = GainProblem(config)
     given = {}
     played = rollout_module.rollout
 
@@ -83,10 +83,10 @@ def test_episodes_of_a_group_share_their_pulse_and_friction_and_groups_differ(mo
 
     monkeypatch.setattr(rollout_module, "rollout", recorded)
     J = problem.grouped_J(np.repeat(problem.x0[None], 8, axis=0), 4, np.random.default_rng(0))
-    scenarios, mu = draw_episodes(config.env_kwargs, 2, np.random.default_rng(0))
+    scenarios, mu = draw_episodes(2, np.random.default_rng(0), env_kwargs=config.env_kwargs)
     pulses = [s.pulse for s in given["scenarios"]]
     assert pulses == [scenarios[0].pulse] * 4 + [scenarios[1].pulse] * 4 and pulses[0] != pulses[4]
-    assert given["mu"] == [mu[0]] * 4 + [mu[1]] * 4 and mu[0] != mu[1]
+    assert list(given["mu"]) == [mu[0]] * 4 + [mu[1]] * 4 and mu[0] != mu[1]
     assert J.shape == (8,) and np.all(np.isfinite(J))
 
 

@@ -27,7 +27,7 @@ neither torch nor stable-baselines3. Neither the training draws nor the validati
 standard suite.
 
 On a several-joint task the action is every active joint's gain at once (a vector of
-``2 x joints x frames x readings``), through ``jointgym.training.chain_gain``.
+``2 x joints x frames x readings``), through ``jointgym.training.gain_task.GainProblem``.
 """
 
 from __future__ import annotations

@@ -1,0 +1,27 @@
+"""The native vector environment of any task, one joint or several: the one place the
+evaluator, the scenario draws and the experiments build a task's environment."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def is_several_joint(task: str | None) -> bool:
+    """Whether ``task`` is a structure with several joints (a chain task)."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
+    return task in CHAIN_TASK_IDS
+
+
+def make_env(num_envs: int, env_kwargs: dict[str, Any], task: str | None = None) -> Any:
+    """The native vector environment of ``num_envs`` episodes: ``task``'s settings with
+    ``env_kwargs`` on top for a several-joint task, else the two-beam env of ``env_kwargs``
+    (a one-joint task's whole settings)."""
+    if is_several_joint(task):
+        from jointgym.envs.chain import ChainVectorEnv
+        from jointgym.envs.chain_tasks import CHAIN_TASKS
+
+        return ChainVectorEnv(num_envs=num_envs, **{**CHAIN_TASKS[task], **env_kwargs})
+    from jointgym.envs.two_beam import TwoBeamVectorEnv
+
+    return TwoBeamVectorEnv(num_envs=num_envs, **env_kwargs)
