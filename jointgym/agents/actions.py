@@ -45,6 +45,7 @@ import gymnasium as gym
 import numpy as np
 
 from jointgym.agents.lqr import LQRSolution, clipped_normal_force, solve_lqr
+from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import ZOHStepper
 from jointgym.dynamics.model import LinearJointSystem
@@ -152,17 +153,17 @@ class ActionMap:
         elif self.kind == "damping-gain":
             force = level * self.c_max * sys.r * np.abs(x @ sys.D2)
         elif self.kind == "residual":
-            force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * self.res_base**a
+            force = PAPER_K2 * sys.r * np.abs(x @ sys.D2) * libm.power(self.res_base, a)
         elif self.kind == "reading-residual":
             theta_dot = np.asarray(x, dtype=float) @ self.theta_dot_row
-            force = self.res_gain * sys.r * np.abs(theta_dot) * self.res_base**a
+            force = self.res_gain * sys.r * np.abs(theta_dot) * libm.power(self.res_base, a)
         elif self.kind == "reading-gain":
             readings = np.asarray(x, dtype=float)
             theta_dot = readings @ self.theta_dot_row
             linear = np.einsum("ei,ei->e", actions[:, 1:], readings) * self.lin_gain * self._rate_scale
-            force = self.res_gain * sys.r * (np.abs(theta_dot) * self.res_base**a + linear)
+            force = self.res_gain * sys.r * (np.abs(theta_dot) * libm.power(self.res_base, a) + linear)
         elif self.kind == "lqr-residual":
-            force = clipped_normal_force(x, self._lqr_gain, sys) * 4.0**a
+            force = clipped_normal_force(x, self._lqr_gain, sys) * libm.power(4.0, a)
         elif self.kind == "lqr-additive":
             top = self._gain_norm * np.sqrt(2.0 * sys.linear_energy(x)) / (sys.mu * sys.r)
             force = clipped_normal_force(x, self._lqr_gain, sys) + a * self.add_frac * top

@@ -19,6 +19,7 @@ version is ``jointgym.agents.lqg``, whose design this follows).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -76,7 +77,7 @@ class ChainClippedLQG:
         self.N_max = float(config.N_max)
         self.delay = config.obs_delay
         self.ahead = self.delay if "delay" in self.compensate else 0  # periods the estimate is propagated
-        self.lag = float(np.exp(-config.dt / config.actuator_tau)) if config.actuator_tau > 0 else 0.0
+        self.lag = math.exp(-config.dt / config.actuator_tau) if config.actuator_tau > 0 else 0.0
         self.Ad, self.Bd = discretise(A, B[:, friction], config.dt)
         self.D2F = model.D2[friction]
         self.slip_gain = -(self.D2F @ self.Bd)  # the period-resolution G of the box LCP

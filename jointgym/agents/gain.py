@@ -47,6 +47,7 @@ import numpy as np
 from jointgym.agents.base import as_action
 from jointgym.agents.observer import KalmanObserver
 from jointgym.agents.provenance import check_trained_env
+from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
 from jointgym.jsonio import read_json
 
@@ -119,7 +120,7 @@ def check_filters(filters: Any) -> tuple[float, ...]:
 def filter_decays(filters: tuple[float, ...]) -> np.ndarray:
     """``a_j = exp(-1 / tau_j)`` of the filters, shaped (1, m, 1) to update a memory (n, m, q);
     computed once per filter bank, not at every control step."""
-    decays = np.exp(-1.0 / np.asarray(filters, dtype=float))[None, :, None]
+    decays = libm.exp(-1.0 / np.asarray(filters, dtype=float))[None, :, None]
     decays.flags.writeable = False
     return decays
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
 
 #: the smallest stack norm used (readings are O(1) after the default pulses; noise is >= 1e-3)
@@ -79,4 +80,4 @@ def _features(stack: np.ndarray) -> np.ndarray:
     """``[S / n, log n]`` of stacks (E, k, q), float32 (module docstring)."""
     flat = stack.reshape(len(stack), -1)
     norm = np.maximum(np.sqrt(np.einsum("ei,ei->e", flat, flat)), FLOOR)
-    return np.concatenate((flat / norm[:, None], np.log(norm)[:, None]), axis=1).astype(np.float32)
+    return np.concatenate((flat / norm[:, None], libm.log(norm)[:, None]), axis=1).astype(np.float32)

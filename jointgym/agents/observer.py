@@ -19,6 +19,7 @@ are what the filter must absorb), held over one period.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -84,7 +85,7 @@ class KalmanObserver:
         self.mu_r = nominal.mu * system.r
         self.delay = config.obs_delay if self.compensate_delay else 0
         self.queue_length = config.obs_delay + 1
-        self.lag = float(np.exp(-config.dt / config.actuator_tau)) if config.actuator_tau > 0 else 0.0
+        self.lag = math.exp(-config.dt / config.actuator_tau) if config.actuator_tau > 0 else 0.0
         self.Ad, self.Bd = discretise(system.A, system.B, config.dt)
         self.slip_gain = float(system.D2 @ self.Bd)
         # readings: the moment (if measured) is the input; the others are measurements

@@ -34,6 +34,7 @@ the commands held, as ``JointCore`` does for one joint.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -266,7 +267,7 @@ class ChainCore:
         self.h = self.stepper.h
         self.n_envs = E = check.positive_int("n_envs", n_envs)
         self.actuator_tau = check.nonnegative("actuator_tau", actuator_tau, unit=" s")
-        self._lag = float(np.exp(-self.h / self.actuator_tau)) if self.actuator_tau > 0 else 0.0
+        self._lag = math.exp(-self.h / self.actuator_tau) if self.actuator_tau > 0 else 0.0
         s, nF = model.size, len(model.friction)
         self.nF, self.nA = nF, len(model.active)
         n_sets = self.stepper.n_sets

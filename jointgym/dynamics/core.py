@@ -21,10 +21,12 @@ advanced on its own, so its trajectory does not depend on how many environments 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.compiled import compiled
 from jointgym.dynamics.fixed_step import ZOHStepper, flow
@@ -123,7 +125,7 @@ def composed_tables(stepper: ZOHStepper, lag: float, m: int) -> np.ndarray:
     s = sys.size
     n = s + 2
     h = stepper.h
-    lam = lag ** np.arange(m + 1) if lag else np.zeros(m + 1)
+    lam = libm.power(lag, np.arange(m + 1)) if lag else np.zeros(m + 1)
     lam[0] = 1.0
     Phi, Phi_l, Gamma, P = stepper.Phi, stepper.Phi_locked, stepper.Gamma_B, sys.P
     rate_row = -(sys.D2 @ Phi) / stepper.g_M
@@ -194,7 +196,7 @@ class JointCore:
         self.n_envs = check.positive_int("n_envs", n_envs)
         self.passive = passive
         self.actuator_tau = check.nonnegative("actuator_tau", actuator_tau)
-        self._lag = float(np.exp(-self.h / self.actuator_tau)) if self.actuator_tau > 0 else 0.0
+        self._lag = math.exp(-self.h / self.actuator_tau) if self.actuator_tau > 0 else 0.0
         s = system.size
         E = self.n_envs
         if s > _kernel.MAX_STATE:

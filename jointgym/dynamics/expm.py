@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from jointgym.dynamics import libm
+
 #: Padé-13 coefficients b_0..b_13 and the 1-norm bound below which no scaling is needed
 _B = (
     64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
@@ -34,7 +36,7 @@ def expm_batch(M: np.ndarray) -> np.ndarray:
     A = M.reshape(-1, n, n)
     norm = np.abs(A).sum(axis=1).max(axis=1)  # 1-norm of each matrix
     with np.errstate(divide="ignore"):
-        squarings = np.maximum(0, np.ceil(np.log2(norm / _THETA_13))).astype(np.int64)
+        squarings = np.maximum(0, np.ceil(libm.log2(norm / _THETA_13))).astype(np.int64)
     squarings[norm == 0.0] = 0
     A = A / (2.0 ** squarings)[:, None, None]
     eye = np.eye(n)

@@ -36,6 +36,7 @@ environments.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -311,7 +312,7 @@ class ReferenceCore:
                  x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray, mu: np.ndarray) -> None:
         self.system, self.passive = system, passive
         self.stepper = ZOHStepper(system, h)
-        self.lag = float(np.exp(-h / tau)) if tau > 0 else 0.0
+        self.lag = math.exp(-h / tau) if tau > 0 else 0.0
         self.forcing = self.stepper.forcing(G, amp, dur)
         self.x = np.array(x0, dtype=float)
         E = len(self.x)

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.core import (
     OUT_APPLIED,
@@ -503,7 +504,7 @@ class JointBatch:
             if mode == "normalized":
                 safe = np.maximum(energy, ENERGY_FLOOR * energy_ref)
                 obs = np.concatenate(
-                    (obs * np.sqrt(self.energy_scale / safe)[:, None], np.log(safe / energy_ref)[:, None]),
+                    (obs * np.sqrt(self.energy_scale / safe)[:, None], libm.log(safe / energy_ref)[:, None]),
                     axis=1,
                 )
         if self._history is not None:

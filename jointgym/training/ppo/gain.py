@@ -45,6 +45,7 @@ import yaml
 
 from jointgym.agents.gain import GAIN_LAW, MAX_FRAMES
 from jointgym.agents.trained import META_FILE
+from jointgym.dynamics import libm
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.outfiles import write_json
 from jointgym.training.entries import CONFIGS_DIR, ConfigError, check_number, config_entry, read_yaml
@@ -373,7 +374,7 @@ def train_ppo_gain(config: PPOGainConfig, run: Path, seed: int = 0, progress_bar
         "validation_J": curve.best_J,
         "final_validation_J": curve.rows[-1][1],
         "best_validation_J": curve.best_J,
-        "final_std": float(np.exp(model.policy.log_std.detach().numpy()).mean()),
+        "final_std": float(libm.exp(model.policy.log_std.detach().numpy()).mean()),
         "interrupted": interrupted,
     }
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))

@@ -10,6 +10,7 @@ gone and, last, ``log(E / E_ref)``.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -17,6 +18,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from jointgym.agents.memory import ObservationMemory
+from jointgym.dynamics import libm
 from jointgym.envs.batched import ENERGY_FLOOR
 
 #: the friction coefficient's offset and scale in the privileged features
@@ -38,7 +40,7 @@ def privileged_features(base: Any) -> np.ndarray:
     direction = core.x / batch.obs_scale * np.sqrt(batch.energy_scale / safe)[:, None]
     mu = _MU_SCALE * (core.mu - _MU_CENTRE)
     gone = batch.steps * batch.dt / batch.T
-    return np.concatenate((direction, mu[:, None], gone[:, None], np.log(safe / core.energy_ref)[:, None]),
+    return np.concatenate((direction, mu[:, None], gone[:, None], libm.log(safe / core.energy_ref)[:, None]),
                           axis=1)
 
 
@@ -88,5 +90,5 @@ class VecReadingMemory(VecEnvWrapper):
         energy_ref = float(info["energy_ref"])
         extra[-3] = _MU_SCALE * (float(info["mu"]) - _MU_CENTRE)
         extra[-2] = 1.0
-        extra[-1] = np.log(max(float(info["energy"]), ENERGY_FLOOR * energy_ref) / energy_ref)
+        extra[-1] = math.log(max(float(info["energy"]), ENERGY_FLOOR * energy_ref) / energy_ref)
         return np.concatenate((features, extra))
