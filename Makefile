@@ -10,7 +10,7 @@ TORCH_SPEC ?= torch==2.13.0
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml jointgym/dynamics/_kernel.c jointgym/dynamics/_chain_kernel.c
+$(STAMP): pyproject.toml jointgym/dynamics/_kernel.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -c "import torch" 2>/dev/null || $(BIN)/python -m pip install "$(TORCH_SPEC)"
 	$(BIN)/python -m pip install -e ".[dev,docs]"

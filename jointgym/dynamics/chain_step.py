@@ -482,14 +482,14 @@ class ChainCore:
 
 
 def kernel_constants(stepper: ChainStepper, lag: float) -> np.ndarray:
-    """The constants of ``_chain_kernel.advance`` (layout in ``_chain_kernel.c``): the model's rows,
-    then every stuck set's tables (all ``2^nF`` of them are built)."""
-    _chain_kernel = compiled("_chain_kernel")
+    """The constants of ``_kernel.advance_joints`` (layout in ``_kernel.c``, section "Several
+    joints"): the model's rows, then every stuck set's tables (all ``2^nF`` of them are built)."""
+    kernel = compiled("_kernel")
 
     model = stepper.model
     s, m, nF = model.size, model.n, stepper.n_friction
-    width = _chain_kernel.MAX_FRICTION
-    header = np.zeros(_chain_kernel.HEADER)
+    width = kernel.MAX_FRICTION
+    header = np.zeros(kernel.JOINTS_HEADER)
     run = KERNEL_RUN if nF else 0
     header[:12] = (s, nF, len(model.active), model.params.n_joints, m, len(model.locked), stepper.n_sets,
                    stepper.h, lag, model.params.r, VERTEX_TOLERANCE, run)
@@ -536,17 +536,18 @@ def _padded(rows: int, cols: int, values: np.ndarray) -> np.ndarray:
 
 
 class ChainKernelCore(ChainCore):
-    """``ChainCore`` with the solver steps taken by the compiled kernel (``_chain_kernel.c``):
-    the same state, the same results to round-off (the tests hold the two together), much faster."""
+    """``ChainCore`` with the solver steps taken by the compiled kernel (``_kernel.c``, section
+    "Several joints"): the same state, the same results to round-off (the tests hold the two
+    together), much faster."""
 
     def __init__(self, model: ChainModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
-        _chain_kernel = compiled("_chain_kernel")
+        kernel = compiled("_kernel")
 
         super().__init__(model, h, n_envs, actuator_tau)
-        if model.size > _chain_kernel.MAX_STATE:
+        if model.size > kernel.MAX_STATE:
             raise ValueError(f"the model's state has {model.size} entries; the chain kernel takes at most "
-                             f"{_chain_kernel.MAX_STATE}")
-        self._kernel = _chain_kernel
+                             f"{kernel.MAX_STATE}")
+        self._kernel = kernel
         self._consts = kernel_constants(self.stepper, self._lag)
         self._out = np.zeros((self.n_envs, 2 + 3 * self.nF))
 
@@ -556,8 +557,8 @@ class ChainKernelCore(ChainCore):
             np.maximum(np.broadcast_to(np.asarray(command, dtype=float), (self.n_envs, self.nA)), 0.0))
         substeps = check.positive_int("substeps", substeps)
         out = self._out
-        self._kernel.advance(self._consts, self._state, self.stuck, self.step_count, self._forcing, command,
-                             out, substeps)
+        self._kernel.advance_joints(self._consts, self._state, self.stuck, self.step_count, self._forcing,
+                                    command, out, substeps)
         nF = self.nF
         return {
             "integral": out[:, 0].copy(), "work": out[:, 1].copy(), "moment": out[:, 2 : 2 + nF].copy(),

@@ -1,5 +1,5 @@
-"""The compiled solver kernels (``_kernel.c``, ``_chain_kernel.c``), with an error that says how to
-build them when a clone is used without installing it."""
+"""The compiled solver kernel (``_kernel.c``: one joint and several joints), with an error that
+says how to build it when a clone is used without installing it."""
 
 from __future__ import annotations
 

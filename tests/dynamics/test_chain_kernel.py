@@ -1,6 +1,6 @@
-"""The compiled several-joint kernel (``_chain_kernel.c``) against its numpy reference
-(:class:`~jointgym.dynamics.chain_step.ChainCore`): the same states, flags and results to round-off
-over joint kinds, passive joints, an actuator lag, random pulses and random forces."""
+"""The compiled several-joint solver (``_kernel.c``, its section "Several joints") against its
+numpy reference (:class:`~jointgym.dynamics.chain_step.ChainCore`): the same states, flags and
+results to round-off over joint kinds, passive joints, an actuator lag, random pulses and random forces."""
 
 from __future__ import annotations
 
@@ -57,11 +57,11 @@ def test_kernel_refuses_a_bad_buffer() -> None:
     model = ChainModel()
     core = ChainKernelCore(model, 1e-4, 2)
     with pytest.raises(ValueError, match="size"):
-        core._kernel.advance(core._consts, core._state, core.stuck, core.step_count, core._forcing,
-                             np.zeros((3, core.nA)), core._out, 1)
+        core._kernel.advance_joints(core._consts, core._state, core.stuck, core.step_count, core._forcing,
+                                    np.zeros((3, core.nA)), core._out, 1)
     with pytest.raises(ValueError, match="header"):
-        core._kernel.advance(core._consts[:-1], core._state, core.stuck, core.step_count, core._forcing,
-                             np.zeros((2, core.nA)), core._out, 1)
+        core._kernel.advance_joints(core._consts[:-1], core._state, core.stuck, core.step_count,
+                                    core._forcing, np.zeros((2, core.nA)), core._out, 1)
 
 
 @pytest.mark.parametrize("substeps", [10, 37])

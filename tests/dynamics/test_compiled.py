@@ -8,7 +8,7 @@ from jointgym.dynamics.compiled import compiled
 
 
 def test_the_built_kernels_load() -> None:
-    assert hasattr(compiled("_kernel"), "__file__") and hasattr(compiled("_chain_kernel"), "MAX_FRICTION")
+    assert hasattr(compiled("_kernel"), "advance") and hasattr(compiled("_kernel"), "advance_joints")
 
 
 def test_a_kernel_that_is_not_built_names_the_command_that_builds_it() -> None:
