@@ -20,8 +20,9 @@ import argparse
 
 import numpy as np
 
-from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy, ChainReadingLawPolicy
+from jointgym.agents.chain import ChainClippedLQR, ChainLawPolicy
 from jointgym.agents.chain_lqg import ChainClippedLQG
+from jointgym.agents.laws import ConstantPolicy, KLawPolicy
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.evaluation.rollout import drawn_J, rollout, with_twin_ratios
 from jointgym.evaluation.scenarios import Scenario
@@ -38,8 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     print("| task | controller | oracle | J mean | J median |")
     print("|---|---|---|---:|---:|")
     for task in CHAIN_TASK_IDS:
-        for name, policy in (("zero force", ChainConstantPolicy(0.0)),
-                             ("paper law, own readings", ChainReadingLawPolicy()),
+        for name, policy in (("zero force", ConstantPolicy(0.0)),
+                             ("paper law, own readings", KLawPolicy()),
                              ("paper law, true state", ChainLawPolicy()),
                              ("clipped LQR, true state", ChainClippedLQR()),
                              *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
@@ -64,11 +65,11 @@ def criteria(episodes: int) -> int:
     print("| task | controller | " + " | ".join(keys) + " |")
     print("|---|---|" + "---:|" * len(keys))
     for task in CHAIN_TASK_IDS:
-        for name, policy in (("paper law, own readings", ChainReadingLawPolicy()),
+        for name, policy in (("paper law, own readings", KLawPolicy()),
                              ("clipped LQR, true state", ChainClippedLQR()),
                              *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
             drawn = [Scenario(f"e{i}", None) for i in range(episodes)]
-            free = rollout(ChainConstantPolicy(0.0), drawn, {}, seed=0, task=task)
+            free = rollout(ConstantPolicy(0.0), drawn, {}, seed=0, task=task)
             m = with_twin_ratios(rollout(policy, drawn, {}, seed=0, task=task), free).metrics
             reached = np.isfinite(m["t_1pct"])
             cells = []

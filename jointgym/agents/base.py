@@ -29,9 +29,20 @@ class Policy(Protocol):
 
 
 def as_action(force: np.ndarray, single: bool) -> np.ndarray:
-    """Normal forces (n,) [N] as the action: (n, 1) float32, or (1,) for a single observation."""
-    action = np.asarray(force).astype(np.float32)[:, None]
+    """Normal forces [N] as the action, float32: one joint's (n,) as (n, 1), several joints'
+    (n, joints) as they are; the first row for a single observation."""
+    action = np.asarray(force).astype(np.float32)
+    if action.ndim == 1:
+        action = action[:, None]
     return action[0] if single else action
+
+
+def chain_batch(env: Any) -> Any:
+    """The batch of a several-joint environment (single, vector or wrapped), None for one joint."""
+    from jointgym.envs.chain import ChainBatch
+
+    batch = getattr(getattr(env, "unwrapped", env), "batch", None)
+    return batch if isinstance(batch, ChainBatch) else None
 
 
 class ForcePolicy:
@@ -118,6 +129,8 @@ class JointReadingPolicy(ForcePolicy):
     without those readings is refused. With ``obs="normalized"`` (the full state seen at unit energy,
     which hides the amplitude a collocated law needs) it reads ``theta`` and ``theta_dot`` of the
     plant's state through the environment: the same encoder readings a full-state task gives.
+    On a several-joint task the law acts at every active joint ``j`` from that joint's own
+    readings (``theta:j``, ``theta_dot:j``; on ``obs="full"`` from the state): one force each.
     Subclasses implement ``normal_force``.
     """
 
@@ -127,8 +140,14 @@ class JointReadingPolicy(ForcePolicy):
         self.r = 1.0
         self.N_max = np.inf
         self._rows: np.ndarray | None = None  # (2, n_obs): theta, theta_dot from an observation
+        self._joints: tuple[np.ndarray, np.ndarray] | None = None  # several joints: (n_obs, joints) each
 
     def bind(self, env: Any) -> None:
+        batch = chain_batch(env)
+        if batch is not None:
+            self._bind_joints(batch)
+            return
+        self._joints = None
         mode = getattr(env, "obs_mode", "full")
         system = env.system
         self.r = float(system.r)
@@ -155,8 +174,31 @@ class JointReadingPolicy(ForcePolicy):
             rows[k, i] = sensors.scale[i]
         self._rows = rows
 
+    def _bind_joints(self, batch: Any) -> None:
+        """The rows (n_obs, active joints) of each active joint's ``theta`` and ``theta_dot``."""
+        model = batch.model
+        self.r, self.N_max = model.params.r, float(batch.N_max)
+        n_obs, n_active = batch.obs_size, len(model.active)
+        theta, rate = np.zeros((n_obs, n_active)), np.zeros((n_obs, n_active))
+        self._joints = (theta, rate)
+        if batch.obs_mode == "full":
+            theta[:] = (model.D1[model.active] * batch.obs_scale).T
+            rate[:] = (model.D2[model.active] * batch.obs_scale).T
+            return
+        names, scale = batch.readings.names, batch.readings.scale
+        for col, j in enumerate(model.active):
+            for rows, kind in ((theta, "theta"), (rate, "theta_dot")):
+                name = f"{kind}:{j + 1}"
+                if name not in names:
+                    raise ValueError(f"{type(self).__name__} reads {name}; the task's readings are {names}")
+                rows[names.index(name), col] = scale[names.index(name)]
+
     def joint_readings(self, observation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``theta`` [rad] and ``theta_dot`` [rad/s] of each environment from its observation."""
+        """``theta`` [rad] and ``theta_dot`` [rad/s] of each environment from its observation,
+        (n,) each, or (n, active joints) on a several-joint task."""
+        if self._joints is not None:
+            observation = np.atleast_2d(np.asarray(observation, dtype=float))
+            return observation @ self._joints[0], observation @ self._joints[1]
         if self._rows is None:
             raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
         observation = np.atleast_2d(np.asarray(observation, dtype=float))

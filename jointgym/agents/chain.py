@@ -1,8 +1,9 @@
-"""Controllers of the several-joint tasks: the paper's law at each active joint from its
-own joint's state (decentralised, collocated), and the clipped-optimal LQR on the full state
-(centralised). Both read the modal state of ``jointgym/BeamChain-v0`` (``obs="full"``:
-``x = obs * obs_scale``) and return one normal force per active joint, as the environment's action.
-"""
+"""State-feedback controllers of the several-joint tasks: the paper's law at each active joint
+from its own joint's true state, and the clipped-optimal LQR on the full state (centralised). Both
+read the modal state of ``jointgym/BeamChain-v0`` (``obs="full"``: ``x = obs * obs_scale``; an
+oracle on a task with readings) and return one normal force per active joint, as the
+environment's action. The laws that read each joint's own encoder, and the constant force, are
+the one-joint ones (``jointgym.agents.laws``), which act at every active joint."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import numpy as np
 from jointgym.agents.lqr import DEFAULT_R, R_MAX, R_MIN, solve_care
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.chain import ChainModel
-from jointgym.dynamics.joints import ACTIVE_GAIN_MAX, ActiveLaw
+from jointgym.dynamics.joints import ActiveLaw
 from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW
 
 
@@ -120,71 +121,3 @@ class ChainClippedLQR(ChainStatePolicy):
         theta_dot = x @ model.D2[model.active].T
         dissipates = desired * theta_dot > 0.0
         return np.where(dissipates, np.abs(desired) / (self.mu * model.params.r), 0.0)
-
-
-class ChainConstantPolicy(ChainStatePolicy):
-    """The same constant normal force ``force`` [N] at every active joint (classic dry friction)."""
-
-    def __init__(self, force: float) -> None:
-        super().__init__()
-        self.force = check.nonnegative("N", force, ACTIVE_GAIN_MAX["K0"], " N")  # as on one joint
-
-    def normal_forces(self, x: np.ndarray) -> np.ndarray:
-        return np.full((len(x), len(self.model.active)), self.force)
-
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        """The force at every active joint, whatever the observation (it reads nothing: no oracle)."""
-        if self.model is None:
-            raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
-        self.oracle = False
-        force = np.clip(self.normal_forces(np.atleast_2d(observation)), 0.0, self.N_max).astype(np.float32)
-        return (force[0] if np.ndim(observation) == 1 else force), None
-
-
-class ChainReadingLawPolicy:
-    """The paper's law at every active joint from that joint's own encoder readings (``theta:j``,
-    ``theta_dot:j`` of ``obs="sensors"``, noisy and late where the task's are; on ``obs="full"``
-    from the state): ``N_j = K0 + K1 r |theta_j| + K2 r |theta_dot_j|``. Realisable and collocated.
-
-    :param law: the gains (default the paper's Fig. 11 law)
-    """
-
-    env_kwargs: dict[str, Any] = {}
-
-    def __init__(self, law: ActiveLaw = PAPER_ACTIVE_LAW) -> None:
-        if not isinstance(law, ActiveLaw):
-            raise ValueError(f"law must be an ActiveLaw, got {type(law).__name__}")
-        self.law = law
-        self._theta: np.ndarray | None = None  # (n_obs, nA): theta of each active joint from an observation
-        self._rate: np.ndarray | None = None
-        self.r = 0.0
-        self.N_max = np.inf
-
-    def bind(self, env: Any) -> None:
-        batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
-        model = batch.model
-        self.r, self.N_max = model.params.r, float(batch.N_max)
-        n_obs, nA = batch.obs_size, len(model.active)
-        self._theta, self._rate = np.zeros((n_obs, nA)), np.zeros((n_obs, nA))
-        if batch.obs_mode == "full":
-            self._theta[:] = (model.D1[model.active] * batch.obs_scale).T
-            self._rate[:] = (model.D2[model.active] * batch.obs_scale).T
-            return
-        names, scale = batch.readings.names, batch.readings.scale
-        for col, j in enumerate(model.active):
-            for rows, kind in ((self._theta, "theta"), (self._rate, "theta_dot")):
-                name = f"{kind}:{j + 1}"
-                if name not in names:
-                    raise ValueError(f"{type(self).__name__} reads {name}; the task's readings are {names}")
-                rows[names.index(name), col] = scale[names.index(name)]
-
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        if self._theta is None:
-            raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
-        single = np.ndim(observation) == 1
-        obs = np.atleast_2d(np.asarray(observation, dtype=float))
-        force = self.law.normal_force(obs @ self._theta, obs @ self._rate, self.r)
-        force = np.clip(force, 0.0, self.N_max).astype(np.float32)
-        return (force[0] if single else force), None

@@ -33,11 +33,11 @@ DEFAULT_K2 = 3000.0
 def rate_rows(env: Any) -> np.ndarray:
     """``e_j`` of every active joint, (nA, n_obs): ``theta_dot_j = obs @ e_j`` (the joint's encoder
     rate reading on ``obs="sensors"``, the modal state's rate on ``obs="full"``)."""
-    from jointgym.agents.chain import ChainReadingLawPolicy
+    from jointgym.agents.laws import KLawPolicy
 
-    probe = ChainReadingLawPolicy()
+    probe = KLawPolicy()
     probe.bind(env)
-    return np.asarray(probe._rate, dtype=float).T
+    return np.asarray(probe._joints[1], dtype=float).T
 
 
 def initial_weights(rows: np.ndarray, frames: int) -> np.ndarray:

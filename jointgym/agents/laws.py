@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.agents.base import ForcePolicy, JointReadingPolicy
+from jointgym.agents.base import ForcePolicy, JointReadingPolicy, chain_batch
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import ACTIVE_GAIN_MAX, ActiveLaw, PassiveLaw
 from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
@@ -16,7 +16,8 @@ _FIG5 = PAPER_PASSIVE_JOINTS[5]
 
 class KLawPolicy(JointReadingPolicy):
     """``N = K0 + K1 |x| + K2 |x_dot|`` with ``x = r theta`` (Eq. 3); the paper's best law is
-    ``K2 = 6000 N/(m/s)``, ``K0 = K1 = 0`` (Fig. 11)."""
+    ``K2 = 6000 N/(m/s)``, ``K0 = K1 = 0`` (Fig. 11). On a several-joint task it acts at every
+    active joint from that joint's own readings (decentralised and collocated)."""
 
     def __init__(self, K0: float = 0.0, K1: float = 0.0, K2: float = PAPER_K2) -> None:
         super().__init__()
@@ -28,21 +29,27 @@ class KLawPolicy(JointReadingPolicy):
 
 class ConstantPolicy(ForcePolicy):
     """A constant normal force ``N`` [N] (classic dry friction); ``N = 0`` is the free joint. It
-    reads nothing, so it acts on every task."""
+    reads nothing, so it acts on every task; on a several-joint task every active joint presses
+    ``N``."""
 
     def __init__(self, N: float = 0.0) -> None:
         self.law = ActiveLaw(K0=check.nonnegative("N", N, ACTIVE_GAIN_MAX["K0"], " N"))
         self.force = self.law.K0
+        self.joints: int | None = None  # active joints of a several-joint task; None on one joint
 
     def bind(self, env: Any) -> None:
         """``ValueError`` for a force above the task's ``N_max`` (it would be clipped unseen)."""
-        if self.force > float(env.N_max):
+        batch = chain_batch(env)
+        N_max = float(env.N_max if batch is None else batch.N_max)
+        if self.force > N_max:
             raise ValueError(f"constant: N = {self.force:g} N is above the task's largest normal force; "
-                             f"allowed 0 <= N <= N_max = {float(env.N_max):g} N")
-        self.N_max = float(env.N_max)
+                             f"allowed 0 <= N <= N_max = {N_max:g} N")
+        self.N_max = N_max
+        self.joints = None if batch is None else len(batch.model.active)
 
     def forces(self, observation: np.ndarray) -> np.ndarray:
-        return np.full(len(observation), self.force)
+        shape = len(observation) if self.joints is None else (len(observation), self.joints)
+        return np.full(shape, self.force)
 
 
 class PassivePolicy(ForcePolicy):

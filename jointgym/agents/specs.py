@@ -2,8 +2,8 @@
 ``zero``, ``clipped-lqr[:R=..]``, ``passive:k0=..,k1=..,alpha=..``, ``learned[:PATH]``,
 ``ppo[:PATH]``, ``per-step[:PATH]``, ``sb3:PATH[,algo=..][,vecnormalize=FILE.npz]``.
 
-On a several-joint task the same names, each law at every active joint (``jointgym.agents.chain``):
-``paper`` and ``k-law`` at each active joint from its own readings (collocated), ``constant`` and
+On a several-joint task the same names, each law at every active joint: ``paper`` and ``k-law``
+(the one-joint laws) at each active joint from its own readings (collocated), ``constant`` and
 ``zero`` the same force at every active joint, ``clipped-lqr`` on the full state (an oracle on a
 task with readings), ``clipped-lqg`` on the readings, ``learned``/``ppo`` a chain gain policy of a
 run or seeds folder (default the task's shipped one) and ``sb3``. A bare ``k-law`` there is the
@@ -61,15 +61,11 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
 
 def _chain_factories() -> dict[str, Callable[..., Any]]:
     """The laws of the several-joint tasks, by name (their keys are the one-joint laws')."""
-    from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainReadingLawPolicy
+    from jointgym.agents.chain import ChainClippedLQR
     from jointgym.agents.chain_lqg import ChainClippedLQG
-    from jointgym.dynamics.joints import ActiveLaw
 
     return {
-        "paper": lambda: ChainReadingLawPolicy(ActiveLaw(K2=PAPER_K2)),
-        "k-law": lambda **kw: ChainReadingLawPolicy(ActiveLaw(**kw)),
-        "constant": lambda **kw: ChainConstantPolicy(kw["N"]),
-        "zero": lambda: ChainConstantPolicy(0.0),
+        **{name: _FACTORIES[name][1] for name in ("paper", "k-law", "constant", "zero")},
         "clipped-lqr": lambda **kw: ChainClippedLQR(**kw),
         "clipped-lqg": lambda **kw: ChainClippedLQG(**kw),
     }

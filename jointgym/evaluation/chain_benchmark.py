@@ -8,7 +8,7 @@ Protocol:
   (``reset(seed=STANDARD_SEED)`` of one native vector env, pulses on any span); the K-law's gain
   is tuned on ``TUNE_EPISODES`` others (``reset(seed=TUNING_SEED)``), from ``K2_GRID``.
 - **Decentralised** (each active joint reads only its own encoder, noisy and late where the
-  task's readings are): the paper's law and the tuned K-law (``ChainReadingLawPolicy``).
+  task's readings are): the paper's law and the tuned K-law (``jointgym.agents.laws.KLawPolicy``).
 - **Centralised**: clipped-LQR on the full state (``ChainClippedLQR``; an oracle on the
   Field task, which does not observe the state) and, on a task with readings, clipped-LQG on
   them (``ChainClippedLQG``: a Kalman filter on the nominal model, delay and lag compensated).
@@ -29,7 +29,6 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.dynamics.joints import ActiveLaw
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.evaluation.report import bootstrap_mean_interval
@@ -78,17 +77,18 @@ def _controllers(task: str, learned: bool = True) -> list[Controller]:
 
 
 def _policy(controller: Controller, K2: float, task: str) -> Any:
-    from jointgym.agents.chain import ChainClippedLQR, ChainReadingLawPolicy
+    from jointgym.agents.chain import ChainClippedLQR
     from jointgym.agents.chain_lqg import ChainClippedLQG
+    from jointgym.agents.laws import KLawPolicy
 
     if controller.learned is not None:
         from jointgym.agents.specs import parse_policy
 
         return parse_policy(controller.learned, task)
     if controller.label.startswith("paper"):
-        return ChainReadingLawPolicy(ActiveLaw(K2=PAPER_K2))
+        return KLawPolicy(K2=PAPER_K2)
     if controller.label.startswith("K-law"):
-        return ChainReadingLawPolicy(ActiveLaw(K2=K2))
+        return KLawPolicy(K2=K2)
     if controller.label.startswith("clipped-LQR"):
         return ChainClippedLQR()
     return ChainClippedLQG()
@@ -96,9 +96,9 @@ def _policy(controller: Controller, K2: float, task: str) -> Any:
 
 def tune_K2(task: str, kinds: tuple[str, ...]) -> float:
     """The K2 of ``K2_GRID`` with the lowest mean J of the collocated law on the tuning episodes."""
-    from jointgym.agents.chain import ChainReadingLawPolicy
+    from jointgym.agents.laws import KLawPolicy
 
-    scores = {K2: float(drawn_J(ChainReadingLawPolicy(ActiveLaw(K2=K2)), TUNE_EPISODES, TUNING_SEED,
+    scores = {K2: float(drawn_J(KLawPolicy(K2=K2), TUNE_EPISODES, TUNING_SEED,
                                      task, kinds=kinds).mean()) for K2 in K2_GRID}
     return min(scores, key=scores.get)
 
@@ -145,7 +145,7 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True) -> di
 
     :param learned: score the task's shipped learned policies too
     """
-    from jointgym.agents.chain import ChainConstantPolicy
+    from jointgym.agents.laws import ConstantPolicy
 
     controllers = _controllers(task, learned)
     registered = registered_kinds(task)
@@ -171,7 +171,7 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True) -> di
         rows.append({"kinds": list(kinds), "label": placement_label(kinds), "tuned_K2": K2,
                      "controllers": scores,
                      "coordination_gain": min(centralised) / decentralised if centralised else None})
-    free = drawn_J(ChainConstantPolicy(0.0), EPISODES, STANDARD_SEED, task)
+    free = drawn_J(ConstantPolicy(0.0), EPISODES, STANDARD_SEED, task)
     return {"task": task, "episodes": EPISODES, "episodes_seed": STANDARD_SEED,
             "tune_episodes": TUNE_EPISODES, "tune_seed": TUNING_SEED, "K2_grid": list(K2_GRID),
             "free_J": float(free.mean()),

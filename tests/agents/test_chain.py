@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import jointgym  # noqa: F401
-from jointgym.agents.chain import ChainClippedLQR, ChainConstantPolicy, ChainLawPolicy, ChainReadingLawPolicy
+from jointgym.agents.chain import ChainClippedLQR, ChainLawPolicy
+from jointgym.agents.laws import ConstantPolicy, KLawPolicy
 from jointgym.dynamics.joints import ActiveLaw
 from jointgym.evaluation.chain_benchmark import placements
 from jointgym.evaluation.rollout import drawn_J
@@ -47,7 +48,7 @@ def test_friction_laws_beat_a_free_structure_and_lqr_beats_the_paper_law() -> No
     """Same 16 pulses for each: a free structure keeps J near 1; the paper's law takes most energy
     out; the centralised clipped LQR (an oracle reading the full state) takes out more."""
     J = {name: drawn_J(policy, 16, seed=4).mean() for name, policy in (
-        ("free", ChainConstantPolicy(0.0)), ("paper", ChainLawPolicy()), ("lqr", ChainClippedLQR()))}
+        ("free", ConstantPolicy(0.0)), ("paper", ChainLawPolicy()), ("lqr", ChainClippedLQR()))}
     assert J["free"] > 0.95
     assert J["paper"] < 0.3
     assert J["lqr"] < J["paper"]
@@ -61,7 +62,7 @@ def test_placements_enumerate_13() -> None:
 
 def test_reading_law_equals_the_state_law_and_reads_the_field_encoders() -> None:
     env = gym.make("jointgym/BeamChain-v0")
-    by_state, by_reading = ChainLawPolicy(), ChainReadingLawPolicy()
+    by_state, by_reading = ChainLawPolicy(), KLawPolicy()
     by_state.bind(env)
     by_reading.bind(env)
     obs, _ = env.reset(seed=2)
@@ -69,7 +70,7 @@ def test_reading_law_equals_the_state_law_and_reads_the_field_encoders() -> None
         obs, *_ = env.step(np.full(3, 10.0, dtype=np.float32))
     np.testing.assert_allclose(by_reading.predict(obs)[0], by_state.predict(obs)[0], rtol=1e-5)
     field = gym.make("jointgym/BeamChainField-v0", obs_noise=0.0, obs_delay=0)
-    law = ChainReadingLawPolicy()
+    law = KLawPolicy()
     law.bind(field)
     obs, _ = field.reset(seed=2)
     for _ in range(30):
@@ -88,7 +89,7 @@ def test_rollout_figures_and_twin_criteria() -> None:
     from jointgym.evaluation.scenarios import Scenario
 
     drawn = [Scenario(f"e{i}", None) for i in range(8)]
-    free_run = rollout(ChainConstantPolicy(0.0), drawn, {}, seed=3, task="jointgym/BeamChain-v0")
+    free_run = rollout(ConstantPolicy(0.0), drawn, {}, seed=3, task="jointgym/BeamChain-v0")
     free = with_twin_ratios(free_run, free_run).metrics
     for ratio in ("peak_disp_ratio", "rms_disp_ratio", "peak_acc_ratio", "rms_acc_ratio"):
         np.testing.assert_array_equal(free[ratio], 1.0)

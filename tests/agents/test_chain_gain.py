@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 import jointgym  # noqa: F401  (registers the ids)
-from jointgym.agents.chain import ChainReadingLawPolicy
 from jointgym.agents.chain_gain import ChainGainPolicy, initial_weights, rate_rows
-from jointgym.dynamics.joints import ActiveLaw
+from jointgym.agents.laws import KLawPolicy
 from jointgym.evaluation.rollout import drawn_J
 
 
@@ -21,7 +20,7 @@ def test_the_start_is_the_collocated_k_law(task: str, frames: int) -> None:
     start = initial_weights(rate_rows(env), frames)
     env.close()
     J = drawn_J(ChainGainPolicy(start, frames, K2=3000.0), 8, 5, task)
-    expected = drawn_J(ChainReadingLawPolicy(ActiveLaw(K2=3000.0)), 8, 5, task)
+    expected = drawn_J(KLawPolicy(K2=3000.0), 8, 5, task)
     np.testing.assert_allclose(J, expected, rtol=1e-12)
 
 

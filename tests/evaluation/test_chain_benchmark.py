@@ -62,16 +62,16 @@ def test_drawn_episodes_are_the_same_disturbances_for_every_policy() -> None:
     on the reset seed; the reset seed alone draws other ones."""
     import numpy as np
 
-    from jointgym.agents.chain import ChainReadingLawPolicy
+    from jointgym.agents.laws import KLawPolicy
     from jointgym.evaluation.rollout import drawn_J
     from jointgym.evaluation.scenarios import draw_episodes
 
     task = "jointgym/BeamChain-v0"
     episodes = draw_episodes(4, np.random.default_rng(3), task)
-    first = drawn_J(ChainReadingLawPolicy(), 4, 1, task, episodes)
-    again = drawn_J(ChainReadingLawPolicy(), 4, 2, task, episodes)
+    first = drawn_J(KLawPolicy(), 4, 1, task, episodes)
+    again = drawn_J(KLawPolicy(), 4, 2, task, episodes)
     np.testing.assert_array_equal(first, again)
-    assert not np.array_equal(first, drawn_J(ChainReadingLawPolicy(), 4, 1, task))
+    assert not np.array_equal(first, drawn_J(KLawPolicy(), 4, 1, task))
     _, mu = draw_episodes(4, np.random.default_rng(3), "jointgym/BeamChainField-v0")
     assert mu.shape == (4, 3) and np.all((mu >= 0.35) & (mu <= 0.65))
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import yaml
 
-from jointgym.agents.chain import ChainClippedLQR, ChainReadingLawPolicy
+from jointgym.agents.chain import ChainClippedLQR
+from jointgym.agents.laws import KLawPolicy
 from jointgym.cli import main
-from jointgym.dynamics.joints import ActiveLaw
 from jointgym.evaluation.rollout import drawn_J
 
 CHAIN = "jointgym/BeamChain-v0"
@@ -39,8 +39,8 @@ def test_every_policy_meets_the_same_episodes(tmp_path, seeds_run, capsys):
                  "--policy", "clipped-lqr", "--policy", f"learned:{seeds_run}", "--episodes", "5",
                  "--seed", "11", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    expected = {"paper": ChainReadingLawPolicy(), "clipped-lqr": ChainClippedLQR(),
-                "k-law:K2=1500": ChainReadingLawPolicy(ActiveLaw(K2=1500.0))}
+    expected = {"paper": KLawPolicy(), "clipped-lqr": ChainClippedLQR(),
+                "k-law:K2=1500": KLawPolicy(K2=1500.0)}
     for spec, policy in expected.items():
         assert summary[spec]["J_mean"] == pytest.approx(drawn_J(policy, 5, 11, CHAIN).mean(), rel=1e-12)
         assert summary[spec]["episodes"] == 5
@@ -69,14 +69,14 @@ def test_the_paper_pulse_and_mu_run_on_a_chain_as_on_one_joint(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     scenarios = [Scenario("paper", PAPER_PULSE), Scenario("b4", Pulse(4, 0.5, 30.0, 0.005)),
                  Scenario("d0", None), Scenario("d1", None)]
-    J = rollout(ChainReadingLawPolicy(), scenarios, {}, seed=3, mu=0.4, task=FIELD).metrics["J"]
+    J = rollout(KLawPolicy(), scenarios, {}, seed=3, mu=0.4, task=FIELD).metrics["J"]
     assert summary["paper"]["J_mean"] == pytest.approx(J.mean(), rel=1e-12)
     assert summary["paper"]["episodes"] == 4 and summary["zero"]["J_mean"] > 2 * summary["paper"]["J_mean"]
     rows = (out / "episodes.csv").read_text().splitlines()
     assert any(row.startswith("paper,paper,") for row in rows) and (out / "paper_response.png").exists()
     table = (out / "summary.md").read_text()
     assert f"Task `{FIELD}`, mu = 0.4 at every joint: 2 episodes of reset(seed=3), paper, pulse:" in table
-    other = rollout(ChainReadingLawPolicy(), scenarios, {}, seed=3, mu=0.6, task=FIELD).metrics["J"]
+    other = rollout(KLawPolicy(), scenarios, {}, seed=3, mu=0.6, task=FIELD).metrics["J"]
     assert not np.allclose(J, other)  # mu reaches the plant
 
 
@@ -90,7 +90,7 @@ def test_a_bare_k_law_is_the_k2_the_chain_benchmark_tunes(tmp_path, capsys):
     K2 = tune_K2(CHAIN, kinds)
     assert f"k-law: K2 = {K2:g} N/(m/s), tuned on" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
-    J = drawn_J(ChainReadingLawPolicy(ActiveLaw(K2=K2)), 3, 0, CHAIN, kinds=kinds).mean()
+    J = drawn_J(KLawPolicy(K2=K2), 3, 0, CHAIN, kinds=kinds).mean()
     assert summary[f"k-law:K2={K2!r}"]["J_mean"] == pytest.approx(J, rel=1e-12)
     assert "joints active,passive,active" in (out / "summary.md").read_text()
 

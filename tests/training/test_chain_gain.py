@@ -9,11 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from jointgym.agents.chain import ChainReadingLawPolicy
 from jointgym.agents.chain_gain import ChainGainPolicy
+from jointgym.agents.laws import KLawPolicy
 from jointgym.agents.trained import load_policy
 from jointgym.cli import main
-from jointgym.dynamics.joints import ActiveLaw
 from jointgym.evaluation.rollout import drawn_J
 from jointgym.evaluation.scenarios import draw_episodes
 from jointgym.training.cma_es import parse_es_config
@@ -47,9 +46,9 @@ def test_the_problem_starts_at_the_collocated_k_law_with_its_K2(task, frames):
     episodes (to round-off), and its reference is the paper's law at every joint."""
     config = parse_es_config({task: {**TINY_ES, "frames": frames}})
     problem = GainProblem(config)
-    k_law = drawn_J(ChainReadingLawPolicy(ActiveLaw(K2=1500.0)), 4, 7, task).mean()
+    k_law = drawn_J(KLawPolicy(K2=1500.0), 4, 7, task).mean()
     assert problem.validate(problem.x0) == pytest.approx(k_law, rel=1e-9)
-    paper = drawn_J(ChainReadingLawPolicy(), 4, 7, task).mean()
+    paper = drawn_J(KLawPolicy(), 4, 7, task).mean()
     assert problem.reference_J() == pytest.approx(paper, rel=1e-12) and paper != pytest.approx(k_law)
 
 
