@@ -20,9 +20,10 @@ import argparse
 
 import numpy as np
 
-from jointgym.agents.chain import ChainClippedLQR, ChainLawPolicy
+from jointgym.agents.chain import ChainLawPolicy
 from jointgym.agents.chain_lqg import ChainClippedLQG
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy
+from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.evaluation.rollout import drawn_J, rollout, with_twin_ratios
 from jointgym.evaluation.scenarios import Scenario
@@ -42,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
         for name, policy in (("zero force", ConstantPolicy(0.0)),
                              ("paper law, own readings", KLawPolicy()),
                              ("paper law, true state", ChainLawPolicy()),
-                             ("clipped LQR, true state", ChainClippedLQR()),
+                             ("clipped LQR, true state", ClippedLQRPolicy()),
                              *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
             J = drawn_J(policy, args.episodes, seed=0, task=task)
             oracle = "yes" if getattr(policy, "oracle", False) else "no"
@@ -54,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
                                ("no mu spread", {"mu_range": None}),
                                ("neither", {"actuator_tau": 0.0, "mu_range": None})):
             law, lqr = (drawn_J(policy, args.episodes, seed=0, task="jointgym/BeamChainField-v0",
-                                     **changes).mean() for policy in (ChainLawPolicy(), ChainClippedLQR()))
+                                     **changes).mean() for policy in (ChainLawPolicy(), ClippedLQRPolicy()))
             print(f"| {label} | {law:.4f} | {lqr:.4f} |", flush=True)
     return 0
 
@@ -66,7 +67,7 @@ def criteria(episodes: int) -> int:
     print("|---|---|" + "---:|" * len(keys))
     for task in CHAIN_TASK_IDS:
         for name, policy in (("paper law, own readings", KLawPolicy()),
-                             ("clipped LQR, true state", ChainClippedLQR()),
+                             ("clipped LQR, true state", ClippedLQRPolicy()),
                              *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
             drawn = [Scenario(f"e{i}", None) for i in range(episodes)]
             free = rollout(ConstantPolicy(0.0), drawn, {}, seed=0, task=task)

@@ -77,26 +77,40 @@ class StateFeedbackPolicy(ForcePolicy):
     ``N_max``; the commanded force is clipped to ``[0, N_max]`` as the environment would.
     ``reads_physical``: the evaluator shows it the plant's full state where a learner would see
     the normalized view (``obs="normalized"``).
+
+    On a several-joint task it knows the chain's model instead (``model``, ``system`` None) and
+    the nominal ``mu`` of each active joint, and returns one force per active joint.
     """
 
     reads_physical = True
 
     def __init__(self) -> None:
         self.system = None
+        self.model = None  # a several-joint task's structure (jointgym.dynamics.chain.ChainModel)
+        self.mu = np.zeros(0)  # a several-joint task's nominal mu at each active joint
         self.obs_scale: np.ndarray | None = None
         self.N_max = np.inf
         self.oracle = False
-        self._env: Any = None
+        self._true_state: Callable[[], np.ndarray] | None = None
 
     def bind(self, env: Any) -> None:
+        batch = chain_batch(env)
+        if batch is not None:
+            mode, self.system, self.model = batch.obs_mode, None, batch.model
+            self.obs_scale, self.N_max = np.asarray(batch.obs_scale, dtype=float), float(batch.N_max)
+            self.mu = np.full(len(self.model.active), batch.config.nominal_mu)
+            self.oracle = mode != "full"
+            self._true_state = (lambda: batch.core.x.copy()) if self.oracle else None
+            self.on_bind()
+            return
         mode = getattr(env, "obs_mode", "full")
         if mode == "normalized":
             raise ValueError(f"{type(self).__name__} reads the state: obs must be 'full' or 'sensors'")
-        self.system = env.system
+        self.system, self.model = env.system, None
         self.obs_scale = np.asarray(env.obs_scale, dtype=float)
         self.N_max = float(env.N_max)
         self.oracle = mode != "full"
-        self._env = env if self.oracle else None
+        self._true_state = (lambda: np.atleast_2d(env.state)) if self.oracle else None
         self.on_bind()
 
     def on_bind(self) -> None:
@@ -105,8 +119,8 @@ class StateFeedbackPolicy(ForcePolicy):
     def state_from_obs(self, observation: np.ndarray) -> np.ndarray:
         if self.obs_scale is None:
             raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
-        if self.oracle:  # the oracle channel: the plant's true state, not the observation
-            return np.atleast_2d(self._env.state)
+        if self._true_state is not None:  # the oracle channel: the plant's true state, not the observation
+            return self._true_state()
         observation = np.atleast_2d(np.asarray(observation, dtype=float))
         if observation.shape[-1] != self.obs_scale.shape[0]:
             raise ValueError(

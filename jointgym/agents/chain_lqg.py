@@ -1,6 +1,6 @@
 """Clipped-LQG for the several-joint tasks: a steady-state Kalman filter on the task's nominal
 chain model estimates the modal state from the readings, and the centralised clipped-optimal rule
-of ``ChainClippedLQR`` acts on the estimate (the one-joint
+of ``ClippedLQRPolicy`` acts on the estimate (the one-joint
 version is ``jointgym.agents.lqg``, whose design this follows).
 
 - Filter: the zero-order-hold discretisation of the nominal model (``x_{k+1} = Ad x_k + Bd M_k`` with
@@ -64,7 +64,7 @@ class ChainClippedLQG:
         nominal = batch.nominal_model
         if nominal.readings is None:
             raise ValueError("ChainClippedLQG reads the readings (obs='sensors'); on the modal state, "
-                             "use ChainClippedLQR")
+                             "use clipped-lqr")
         config, model, rows = nominal.config, nominal.model, nominal.readings
         if len(model.locked):
             raise ValueError("ChainClippedLQG: the design model has no locked joints; use passive or free "

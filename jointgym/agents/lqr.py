@@ -4,6 +4,7 @@ applied through friction only when friction can produce it (when it dissipates).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -80,13 +81,33 @@ def clipped_normal_force(x: np.ndarray, gain: np.ndarray, system: LinearJointSys
     return np.where(dissipates, np.abs(desired) / (system.mu * system.r), 0.0)
 
 
+def joints_lqr_gain(model: Any, R: float = DEFAULT_R) -> np.ndarray:
+    """``K`` (active joints, s) of ``M_d = -K x`` for a structure with several joints: the LQR of
+    ``x' = A x + B_a M`` (``B_a`` the active joints' inputs; the passive joints' linear stiffness
+    in ``A``, their friction left out) with cost ``int (x^T P x + R |M|^2) dt``. ``ValueError``
+    for a model with locked joints (their constraint leaves uncontrollable zero modes)."""
+    if len(model.locked):
+        raise ValueError("ClippedLQRPolicy: the design model has no locked joints (their constraint "
+                         "leaves uncontrollable zero modes); use passive or free joints")
+    A, B, P = model.matrices
+    B_a = B[:, model.active]
+    try:
+        X = solve_care(A, B_a, P, R * np.eye(B_a.shape[1]))
+    except (ValueError, np.linalg.LinAlgError):
+        raise ValueError(f"R = {R:g}: the chain LQR's Riccati equation has no solution the solver "
+                         f"can find") from None
+    return B_a.T @ X / R
+
+
 class ClippedLQRPolicy(StateFeedbackPolicy):
     """``M_d = -K x`` from the LQR of ``x' = A x + B M`` with cost ``int (x^T P x + R M^2) dt``
     (``P`` the energy matrix, so the state cost is twice the stored energy [J]).
 
     A friction joint can only produce a moment that opposes the slip: the moment ``M`` dissipates
     when ``M theta_dot > 0``. Then ``N = |M_d| / (mu r)`` (nominal ``mu``), clipped to ``N_max``;
-    otherwise ``N = 0``.
+    otherwise ``N = 0``. On a several-joint task the LQR is centralised (``joints_lqr_gain``: one
+    desired moment per active joint from the full state) and each active joint presses by the
+    same rule.
 
     :param R: weight on the squared moment [J/(N m)^2 s^-1 scale], in ``[R_MIN, R_MAX]``
     """
@@ -97,7 +118,15 @@ class ClippedLQRPolicy(StateFeedbackPolicy):
         self.gain: np.ndarray | None = None
 
     def on_bind(self) -> None:
-        self.gain = lqr_gain(self.system, self.R)
+        if self.model is None:
+            self.gain = lqr_gain(self.system, self.R)
+        else:
+            self.gain = joints_lqr_gain(self.model, self.R)
 
     def normal_force(self, x: np.ndarray) -> np.ndarray:
-        return clipped_normal_force(x, self.gain, self.system)
+        if self.model is None:
+            return clipped_normal_force(x, self.gain, self.system)
+        model = self.model
+        desired = -(x @ self.gain.T)
+        dissipates = desired * (x @ model.D2[model.active].T) > 0.0
+        return np.where(dissipates, np.abs(desired) / (self.mu * model.params.r), 0.0)

@@ -61,12 +61,10 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
 
 def _chain_factories() -> dict[str, Callable[..., Any]]:
     """The laws of the several-joint tasks, by name (their keys are the one-joint laws')."""
-    from jointgym.agents.chain import ChainClippedLQR
     from jointgym.agents.chain_lqg import ChainClippedLQG
 
     return {
-        **{name: _FACTORIES[name][1] for name in ("paper", "k-law", "constant", "zero")},
-        "clipped-lqr": lambda **kw: ChainClippedLQR(**kw),
+        **{name: _FACTORIES[name][1] for name in ("paper", "k-law", "constant", "zero", "clipped-lqr")},
         "clipped-lqg": lambda **kw: ChainClippedLQG(**kw),
     }
 

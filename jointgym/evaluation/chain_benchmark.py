@@ -9,7 +9,7 @@ Protocol:
   is tuned on ``TUNE_EPISODES`` others (``reset(seed=TUNING_SEED)``), from ``K2_GRID``.
 - **Decentralised** (each active joint reads only its own encoder, noisy and late where the
   task's readings are): the paper's law and the tuned K-law (``jointgym.agents.laws.KLawPolicy``).
-- **Centralised**: clipped-LQR on the full state (``ChainClippedLQR``; an oracle on the
+- **Centralised**: clipped-LQR on the full state (``ClippedLQRPolicy``; an oracle on the
   Field task, which does not observe the state) and, on a task with readings, clipped-LQG on
   them (``ChainClippedLQG``: a Kalman filter on the nominal model, delay and lag compensated).
 - **Learned** (centralised, realisable): the task's shipped chain gain policies
@@ -77,9 +77,9 @@ def _controllers(task: str, learned: bool = True) -> list[Controller]:
 
 
 def _policy(controller: Controller, K2: float, task: str) -> Any:
-    from jointgym.agents.chain import ChainClippedLQR
     from jointgym.agents.chain_lqg import ChainClippedLQG
     from jointgym.agents.laws import KLawPolicy
+    from jointgym.agents.lqr import ClippedLQRPolicy
 
     if controller.learned is not None:
         from jointgym.agents.specs import parse_policy
@@ -90,7 +90,7 @@ def _policy(controller: Controller, K2: float, task: str) -> Any:
     if controller.label.startswith("K-law"):
         return KLawPolicy(K2=K2)
     if controller.label.startswith("clipped-LQR"):
-        return ChainClippedLQR()
+        return ClippedLQRPolicy()
     return ChainClippedLQG()
 
 

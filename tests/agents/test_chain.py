@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import jointgym  # noqa: F401
-from jointgym.agents.chain import ChainClippedLQR, ChainLawPolicy
+from jointgym.agents.chain import ChainLawPolicy
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy
+from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.dynamics.joints import ActiveLaw
 from jointgym.evaluation.chain_benchmark import placements
 from jointgym.evaluation.rollout import drawn_J
@@ -30,7 +31,7 @@ def test_paper_law_reads_each_joints_own_slip() -> None:
 
 def test_clipped_lqr_presses_only_where_its_moment_dissipates() -> None:
     env = gym.make("jointgym/BeamChain-v0")
-    policy = ChainClippedLQR()
+    policy = ClippedLQRPolicy()
     policy.bind(env)
     rng = np.random.default_rng(0)
     x = rng.normal(size=(200, env.unwrapped.batch.state_size)) * 0.01
@@ -41,14 +42,14 @@ def test_clipped_lqr_presses_only_where_its_moment_dissipates() -> None:
     assert pressing.any() and (~pressing).any()
     assert np.all(desired[pressing] * theta_dot[pressing] > 0)
     with pytest.raises(ValueError, match="locked"):
-        ChainClippedLQR().bind(gym.make("jointgym/BeamChain-v0", kinds=("active", "locked", "active")))
+        ClippedLQRPolicy().bind(gym.make("jointgym/BeamChain-v0", kinds=("active", "locked", "active")))
 
 
 def test_friction_laws_beat_a_free_structure_and_lqr_beats_the_paper_law() -> None:
     """Same 16 pulses for each: a free structure keeps J near 1; the paper's law takes most energy
     out; the centralised clipped LQR (an oracle reading the full state) takes out more."""
     J = {name: drawn_J(policy, 16, seed=4).mean() for name, policy in (
-        ("free", ConstantPolicy(0.0)), ("paper", ChainLawPolicy()), ("lqr", ChainClippedLQR()))}
+        ("free", ConstantPolicy(0.0)), ("paper", ChainLawPolicy()), ("lqr", ClippedLQRPolicy()))}
     assert J["free"] > 0.95
     assert J["paper"] < 0.3
     assert J["lqr"] < J["paper"]

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import jointgym  # noqa: F401
-from jointgym.agents.chain import ChainClippedLQR
 from jointgym.agents.chain_lqg import ChainClippedLQG
 from jointgym.agents.laws import KLawPolicy
+from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.evaluation.rollout import drawn_J
 
 #: readings without noise, delay or lag, the nominal model the plant (3 modes, mu and zeta known)
@@ -41,7 +41,7 @@ def test_lqg_on_ideal_readings_comes_near_the_true_state_lqr() -> None:
     within a period makes inexact)."""
     task = "jointgym/BeamChainField-v0"
     lqg = drawn_J(ChainClippedLQG(), 32, seed=0, task=task, **IDEAL).mean()
-    lqr = drawn_J(ChainClippedLQR(), 32, seed=0, task=task, **IDEAL).mean()
+    lqr = drawn_J(ClippedLQRPolicy(), 32, seed=0, task=task, **IDEAL).mean()
     k_law = drawn_J(KLawPolicy(K2=1500.0), 32, seed=0, task=task, **IDEAL).mean()
     assert lqr < lqg < 1.4 * lqr and lqg < k_law
 

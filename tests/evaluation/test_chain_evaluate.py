@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from jointgym.agents.chain import ChainClippedLQR
 from jointgym.agents.laws import KLawPolicy
+from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.cli import main
 from jointgym.evaluation.rollout import drawn_J
 
@@ -39,7 +39,7 @@ def test_every_policy_meets_the_same_episodes(tmp_path, seeds_run, capsys):
                  "--policy", "clipped-lqr", "--policy", f"learned:{seeds_run}", "--episodes", "5",
                  "--seed", "11", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    expected = {"paper": KLawPolicy(), "clipped-lqr": ChainClippedLQR(),
+    expected = {"paper": KLawPolicy(), "clipped-lqr": ClippedLQRPolicy(),
                 "k-law:K2=1500": KLawPolicy(K2=1500.0)}
     for spec, policy in expected.items():
         assert summary[spec]["J_mean"] == pytest.approx(drawn_J(policy, 5, 11, CHAIN).mean(), rel=1e-12)
