@@ -13,6 +13,14 @@ Observations and rewards go through SB3's ``VecNormalize`` (the policy scored wi
 statistics); the network is SB3's default 64 x 64 MLP; every ``--eval-every`` updates the policy's
 mean action is scored on 32 validation pulses (``reset(seed=7)``) and the best is kept.
 
+``--recipe one-joint`` trains instead with the recipe that learns on the one-joint tasks
+(``jointgym/training/configs/per-step.yml``): ``N_j = K2 r |theta_dot_j| B^a_j`` on joint ``j``'s
+own rate reading (``B = 8``, the task's tuned ``K2``), each decision held 4 periods (their rewards
+summed, times 100), the last 8 readings stacked and made amplitude-free
+(``jointgym.agents.memory``), 64 x 64 networks with ``log_std_init = -2``, Monte-Carlo advantages
+(``gamma = GAE lambda = 1``) on whole episodes (``n_steps = 250`` decisions), batches of 4000, 10
+epochs, no ``VecNormalize``; use it with ``--reward difference --n-envs 64``.
+
 Run: ``.venv/bin/python experiments/chain_ppo_per_step.py --action residual --seeds 0,1,2
 --timesteps 2e7 --out docs/results/beam-chain/BeamChain-v0/ppo-per-step-residual.json``.
 """
@@ -101,8 +109,142 @@ class Scored:
         return np.clip(forces, 0.0, self.N_max).astype(np.float32), None
 
 
+#: the one-joint recipe's settings (module docstring)
+RECIPE = {"res_base": 8.0, "repeat": 4, "frames": 8, "reward_scale": 100.0}
+
+
+def recipe_forces(gain: float, rows: np.ndarray, readings: np.ndarray, a: np.ndarray,
+                  N_max: float) -> np.ndarray:
+    """``N_j = gain |theta_dot_j| B^a_j`` from the raw readings (E, q), clipped to ``[0, N_max]``."""
+    from jointgym.dynamics import libm
+
+    scale = libm.power(RECIPE["res_base"], np.clip(np.asarray(a, dtype=float), -1.0, 1.0))
+    return np.clip(gain * np.abs(readings @ rows.T) * scale, 0.0, N_max)
+
+
+def make_recipe_env(task: str, n_envs: int, seed: int, reward: str, K2: float):
+    """The one-joint recipe's VecEnv on a chain task: adapter -> memory -> held residual."""
+    from gymnasium import spaces
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    from jointgym.agents.chain_gain import rate_rows
+    from jointgym.envs import make_sb3_vec_env
+    from jointgym.training.ppo.memory_wrappers import VecReadingMemory
+
+    base = make_sb3_vec_env(task, n_envs, seed=seed, reward=reward)
+    batch = base.vector_env.batch
+    rows, gain, N_max = rate_rows(base.vector_env), K2 * batch.model.params.r, float(batch.N_max)
+
+    class HeldResidual(VecEnvWrapper):
+        def __init__(self, venv) -> None:
+            super().__init__(venv, action_space=spaces.Box(-1.0, 1.0, (len(rows),), np.float32))
+
+        def reset(self):
+            return self.venv.reset()
+
+        def step_async(self, actions) -> None:
+            self.actions = np.asarray(actions)
+
+        def step_wait(self):
+            total = np.zeros(self.num_envs)
+            for _ in range(RECIPE["repeat"]):
+                forces = recipe_forces(gain, rows, batch.current_observation(), self.actions, N_max)
+                self.venv.step_async(forces.astype(np.float32))
+                obs, rewards, dones, infos = self.venv.step_wait()
+                total += rewards
+                if dones.any():  # every episode lasts a multiple of the hold and ends together
+                    break
+            return obs, (RECIPE["reward_scale"] * total).astype(np.float32), dones, infos
+
+    return HeldResidual(VecReadingMemory(base, base, RECIPE["frames"], False))
+
+
+class RecipeScored:
+    """A recipe-trained model as a chain policy: the memory and the hold of training."""
+
+    def __init__(self, model, K2: float) -> None:
+        self.model, self.K2 = model, K2
+
+    def bind(self, env) -> None:
+        from jointgym.agents.chain_gain import rate_rows
+        from jointgym.agents.memory import ObservationMemory
+
+        batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
+        self.N_max, self.rows = float(batch.N_max), rate_rows(env)
+        self.gain = self.K2 * batch.model.params.r
+        self.memory = ObservationMemory(RECIPE["frames"], batch.obs_size)
+        self.age, self.held = RECIPE["repeat"], None
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.atleast_2d(np.asarray(observation, dtype=float))
+        features = self.memory.push(obs, episode_start)
+        if episode_start is not None and np.any(episode_start):
+            self.age = RECIPE["repeat"]
+        if self.age >= RECIPE["repeat"]:
+            self.held, _ = self.model.predict(features, deterministic=True)
+            self.age = 0
+        self.age += 1
+        return recipe_forces(self.gain, self.rows, obs, self.held, self.N_max).astype(np.float32), None
+
+
+def train_recipe_seed(seed: int, timesteps: int, n_envs: int, eval_every: int, task: str, reward: str,
+                      minutes: float) -> dict:
+    """One seed of the one-joint recipe (module docstring); ``timesteps`` counts decisions."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from jointgym.evaluation.chain_benchmark import EPISODES
+    from jointgym.evaluation.rollout import drawn_J
+    from jointgym.evaluation.scenarios import STANDARD_SEED
+
+    torch.set_num_threads(1)
+    K2_task = tuned_K2(task)
+    venv = make_recipe_env(task, n_envs, seed, reward, K2_task)
+    model = PPO("MlpPolicy", venv, n_steps=250, batch_size=4000, n_epochs=10, learning_rate=3e-4, gamma=1.0,
+                gae_lambda=1.0, ent_coef=0.0, clip_range=0.2, seed=seed, device="cpu", verbose=0,
+                policy_kwargs={"net_arch": {"pi": [64, 64], "vf": [64, 64]}, "log_std_init": -2.0})
+    curve, best = [], [np.inf, None]
+
+    def validate() -> float:
+        return float(drawn_J(RecipeScored(model, K2_task), VALIDATION_EPISODES, VALIDATION_SEED, task).mean())
+
+    class Validation(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.rollouts = 0
+
+        def _on_step(self) -> bool:
+            return time.perf_counter() - started < 60 * minutes
+
+        def _on_rollout_start(self) -> None:
+            done = self.rollouts
+            self.rollouts += 1
+            if done % eval_every == 0:
+                J = validate()
+                curve.append((self.num_timesteps, J))
+                print(f"seed {seed}: {self.num_timesteps:>9d} decisions  validation J {J:.4f}  "
+                      f"{time.perf_counter() - started:.0f} s", flush=True)
+                if J < best[0]:
+                    best[:] = [J, {k: v.clone() for k, v in model.policy.state_dict().items()}]
+
+    started = time.perf_counter()
+    model.learn(timesteps, callback=Validation())
+    J = validate()
+    curve.append((model.num_timesteps, J))
+    if J < best[0]:
+        best[:] = [J, {k: v.clone() for k, v in model.policy.state_dict().items()}]
+    model.policy.load_state_dict(best[1])
+    suite = drawn_J(RecipeScored(model, K2_task), EPISODES, STANDARD_SEED, task)
+    return {"seed": seed, "validation_J": best[0], "suite_J": float(suite.mean()), "curve": curve,
+            "timesteps": int(model.num_timesteps), "wall_time_s": time.perf_counter() - started}
+
+
 def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int, eval_every: int,
-               task: str = TASK, reward: str = "task", minutes: float = float("inf")) -> dict:
+               task: str = TASK, reward: str = "task", minutes: float = float("inf"),
+               recipe: str = "plain") -> dict:
+    if recipe == "one-joint":
+        return train_recipe_seed(seed, timesteps, n_envs, eval_every, task, reward, minutes)
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -173,6 +315,8 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--action", choices=("raw", "residual"), default="residual")
+    parser.add_argument("--recipe", choices=("plain", "one-joint"), default="plain",
+                        help="plain SB3 PPO, or the one-joint tasks' per-step recipe (module docstring)")
     parser.add_argument("--task", default=TASK, help="a chain task (default %(default)s)")
     parser.add_argument("--reward", choices=("task", "difference"), default="task",
                         help="the task's reward, or its difference to the tuned K-law's shadow plant")
@@ -188,11 +332,11 @@ def main(argv: list[str] | None = None) -> int:
     seeds = [int(s) for s in args.seeds.split(",")]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         settings = (args.action, int(args.timesteps), args.n_envs, args.n_steps, args.eval_every, args.task,
-                    args.reward, args.minutes)
+                    args.reward, args.minutes, args.recipe)
         runs = list(pool.map(train_seed, seeds, *([value] * len(seeds) for value in settings)))
     suite = np.array([[run["suite_J"]] for run in runs])
     low, high = iqm_interval(suite)
-    result = {"task": args.task, "reward": args.reward, "action": args.action,
+    result = {"task": args.task, "reward": args.reward, "action": args.action, "recipe": args.recipe,
               "timesteps": int(args.timesteps), "n_envs": args.n_envs, "n_steps": args.n_steps,
               "seeds": seeds, "suite_J_iqm": iqm(suite),
               "suite_J_iqm_ci95": [low, high], "suite_J_worst_seed": float(suite.max()), "runs": runs}

@@ -38,11 +38,12 @@ def as_action(force: np.ndarray, single: bool) -> np.ndarray:
 
 
 def chain_batch(env: Any) -> Any:
-    """The batch of a several-joint environment (single, vector or wrapped), None for one joint."""
-    from jointgym.envs.chain import ChainBatch
+    """The batch of a several-joint environment (single, vector, wrapped, or with the difference
+    reward's shadow beside it), None for one joint."""
+    from jointgym.dynamics.chain import ChainModel
 
     batch = getattr(getattr(env, "unwrapped", env), "batch", None)
-    return batch if isinstance(batch, ChainBatch) else None
+    return batch if isinstance(getattr(batch, "model", None), ChainModel) else None
 
 
 class ForcePolicy:

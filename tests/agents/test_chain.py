@@ -100,3 +100,23 @@ def test_rollout_figures_and_twin_criteria() -> None:
     np.testing.assert_allclose(law["J"], drawn_J(ChainLawPolicy(), 8, seed=3), rtol=1e-12)
     assert np.all(law["rms_disp_ratio"] < 1.0) and np.all(law["rms_acc_ratio"] < 1.0)
     assert np.all(law["peak_force"] <= 500.0) and np.all(law["final_fraction"] < 0.2)
+
+
+@pytest.mark.parametrize("make", [lambda: KLawPolicy(K2=1500.0), lambda: ConstantPolicy(20.0),
+                                  lambda: ClippedLQRPolicy()], ids=["k-law", "constant", "clipped-lqr"])
+def test_the_one_joint_laws_act_at_every_joint_also_beside_the_difference_reward_s_shadow(make) -> None:
+    """Bound to a several-joint task with and without ``reward="difference"`` (whose batch is the
+    shadow's wrapper), a law gives one force per active joint, the same for the same readings."""
+    task = "jointgym/BeamChainField-v0"
+    plain, shadowed = (gym.make_vec(task, num_envs=3, **kwargs) for kwargs in ({}, {"reward": "difference"}))
+    forces = []
+    for env in (plain, shadowed):
+        policy = make()
+        policy.bind(env)
+        obs, _ = env.reset(seed=5)
+        for _ in range(40):
+            obs, *_ = env.step(np.full((3, 3), 10.0, dtype=np.float32))
+        forces.append(policy.predict(obs)[0])
+        env.close()
+    assert forces[0].shape == (3, 3) and forces[0].dtype == np.float32
+    np.testing.assert_array_equal(forces[0], forces[1])
