@@ -39,9 +39,10 @@ jointgym/TwoBeamSensors-v0: &per-step
         repeat: 4
 jointgym/TwoBeamField-v0: *per-step
 # TwoBeam-v0 reads the plant's modal state: the linear term is a law on the state, the base law
-# the tuned K-law's K2 (jointgym/policies/tuned/TwoBeam-v0.json).
+# the tuned K-law's K2 (jointgym/policies/tuned/TwoBeam-v0.json); it trains twice as long.
 jointgym/TwoBeam-v0:
   <<: *per-step
+  n_timesteps: !!float 8e6
   env_wrapper:
     - jointgym.training.ppo.action_wrappers.ActionParametrization:
         kind: reading-gain

@@ -1,5 +1,5 @@
 jointgym/TwoBeam-v0:
-  n_timesteps: 4000000
+  n_timesteps: 8000000
   policy: jointgym.agents.networks.AsymmetricCriticPolicy
   n_envs: 64
   frame_stack: 8
