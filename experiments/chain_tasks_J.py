@@ -20,9 +20,8 @@ import argparse
 
 import numpy as np
 
-from jointgym.agents.chain import ChainLawPolicy
 from jointgym.agents.chain_lqg import ChainClippedLQG
-from jointgym.agents.laws import ConstantPolicy, KLawPolicy
+from jointgym.agents.laws import ConstantPolicy, KLawPolicy, StateKLawPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.evaluation.rollout import drawn_J, rollout, with_twin_ratios
@@ -42,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     for task in CHAIN_TASK_IDS:
         for name, policy in (("zero force", ConstantPolicy(0.0)),
                              ("paper law, own readings", KLawPolicy()),
-                             ("paper law, true state", ChainLawPolicy()),
+                             ("paper law, true state", StateKLawPolicy()),
                              ("clipped LQR, true state", ClippedLQRPolicy()),
                              *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
             J = drawn_J(policy, args.episodes, seed=0, task=task)
@@ -55,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
                                ("no mu spread", {"mu_range": None}),
                                ("neither", {"actuator_tau": 0.0, "mu_range": None})):
             law, lqr = (drawn_J(policy, args.episodes, seed=0, task="jointgym/BeamChainField-v0",
-                                     **changes).mean() for policy in (ChainLawPolicy(), ClippedLQRPolicy()))
+                                     **changes).mean() for policy in (StateKLawPolicy(), ClippedLQRPolicy()))
             print(f"| {label} | {law:.4f} | {lqr:.4f} |", flush=True)
     return 0
 

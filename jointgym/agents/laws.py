@@ -1,4 +1,5 @@
-"""The paper's law and the simple baselines: K-law (Eq. 3), constant force, free joint, passive."""
+"""The paper's law and the simple baselines: K-law (Eq. 3) on the joint's readings or on the
+plant's state, constant force, free joint, passive."""
 
 from __future__ import annotations
 
@@ -6,10 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.agents.base import ForcePolicy, JointReadingPolicy, chain_batch
+from jointgym.agents.base import ForcePolicy, JointReadingPolicy, StateFeedbackPolicy, chain_batch
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import ACTIVE_GAIN_MAX, ActiveLaw, PassiveLaw
-from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
+from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW, PAPER_K2, PAPER_PASSIVE_JOINTS
 
 _FIG5 = PAPER_PASSIVE_JOINTS[5]
 
@@ -25,6 +26,31 @@ class KLawPolicy(JointReadingPolicy):
 
     def normal_force(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
         return self.law.normal_force(theta, theta_dot, self.r)
+
+
+class StateKLawPolicy(StateFeedbackPolicy):
+    """The K-law, Eq. 3, on the plant's modal state: ``N = K0 + K1 r |theta| + K2 r |theta_dot|``
+    with ``theta = D1 x``, at every active joint from its own joint's state on a several-joint
+    task (decentralised and collocated). On a task with readings it is an oracle (it reads the
+    plant's true state), beside ``KLawPolicy``, which reads the joint's encoder.
+
+    :param law: the gains (default the paper's Fig. 11 law, ``K2 = 6000 N/(m/s)``)
+    """
+
+    def __init__(self, law: ActiveLaw = PAPER_ACTIVE_LAW) -> None:
+        super().__init__()
+        if not isinstance(law, ActiveLaw):
+            raise ValueError(f"law must be an ActiveLaw, got {type(law).__name__}")
+        self.law = law
+
+    def normal_force(self, x: np.ndarray) -> np.ndarray:
+        if self.model is None:
+            system = self.system
+            return self.law.normal_force(x @ system.D1, x @ system.D2, system.r)
+        model = self.model
+        theta = x @ model.D1[model.active].T
+        theta_dot = x @ model.D2[model.active].T
+        return self.law.normal_force(theta, theta_dot, model.params.r)
 
 
 class ConstantPolicy(ForcePolicy):

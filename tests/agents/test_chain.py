@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 import jointgym  # noqa: F401
-from jointgym.agents.chain import ChainLawPolicy
-from jointgym.agents.laws import ConstantPolicy, KLawPolicy
+from jointgym.agents.laws import ConstantPolicy, KLawPolicy, StateKLawPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.dynamics.joints import ActiveLaw
 from jointgym.evaluation.chain_benchmark import placements
@@ -18,7 +17,7 @@ from jointgym.evaluation.rollout import drawn_J
 
 def test_paper_law_reads_each_joints_own_slip() -> None:
     env = gym.make("jointgym/BeamChain-v0")
-    policy = ChainLawPolicy(ActiveLaw(K0=1.0, K1=10.0, K2=6000.0))
+    policy = StateKLawPolicy(ActiveLaw(K0=1.0, K1=10.0, K2=6000.0))
     policy.bind(env)
     obs, _ = env.reset(seed=0)
     for _ in range(20):
@@ -49,7 +48,7 @@ def test_friction_laws_beat_a_free_structure_and_lqr_beats_the_paper_law() -> No
     """Same 16 pulses for each: a free structure keeps J near 1; the paper's law takes most energy
     out; the centralised clipped LQR (an oracle reading the full state) takes out more."""
     J = {name: drawn_J(policy, 16, seed=4).mean() for name, policy in (
-        ("free", ConstantPolicy(0.0)), ("paper", ChainLawPolicy()), ("lqr", ClippedLQRPolicy()))}
+        ("free", ConstantPolicy(0.0)), ("paper", StateKLawPolicy()), ("lqr", ClippedLQRPolicy()))}
     assert J["free"] > 0.95
     assert J["paper"] < 0.3
     assert J["lqr"] < J["paper"]
@@ -63,7 +62,7 @@ def test_placements_enumerate_13() -> None:
 
 def test_reading_law_equals_the_state_law_and_reads_the_field_encoders() -> None:
     env = gym.make("jointgym/BeamChain-v0")
-    by_state, by_reading = ChainLawPolicy(), KLawPolicy()
+    by_state, by_reading = StateKLawPolicy(), KLawPolicy()
     by_state.bind(env)
     by_reading.bind(env)
     obs, _ = env.reset(seed=2)
@@ -78,7 +77,7 @@ def test_reading_law_equals_the_state_law_and_reads_the_field_encoders() -> None
         obs, _, _, _, info = field.step(np.full(3, 10.0, dtype=np.float32))
     r = field.unwrapped.batch.params.r
     np.testing.assert_allclose(law.predict(obs)[0], 6000.0 * r * np.abs(info["theta_dot"]), rtol=1e-5)
-    oracle = ChainLawPolicy()
+    oracle = StateKLawPolicy()
     oracle.bind(field)
     assert oracle.oracle
 
@@ -95,9 +94,9 @@ def test_rollout_figures_and_twin_criteria() -> None:
     for ratio in ("peak_disp_ratio", "rms_disp_ratio", "peak_acc_ratio", "rms_acc_ratio"):
         np.testing.assert_array_equal(free[ratio], 1.0)
     assert np.all(np.isnan(free["t_1pct"])) and np.all(free["peak_force"] == 0.0)
-    law = with_twin_ratios(rollout(ChainLawPolicy(), drawn, {}, seed=3, task="jointgym/BeamChain-v0"),
+    law = with_twin_ratios(rollout(StateKLawPolicy(), drawn, {}, seed=3, task="jointgym/BeamChain-v0"),
                            free_run).metrics
-    np.testing.assert_allclose(law["J"], drawn_J(ChainLawPolicy(), 8, seed=3), rtol=1e-12)
+    np.testing.assert_allclose(law["J"], drawn_J(StateKLawPolicy(), 8, seed=3), rtol=1e-12)
     assert np.all(law["rms_disp_ratio"] < 1.0) and np.all(law["rms_acc_ratio"] < 1.0)
     assert np.all(law["peak_force"] <= 500.0) and np.all(law["final_fraction"] < 0.2)
 
@@ -120,3 +119,16 @@ def test_the_one_joint_laws_act_at_every_joint_also_beside_the_difference_reward
         env.close()
     assert forces[0].shape == (3, 3) and forces[0].dtype == np.float32
     np.testing.assert_array_equal(forces[0], forces[1])
+
+
+def test_the_state_k_law_on_one_joint_is_the_k_law_on_the_modal_state() -> None:
+    """On TwoBeam-v0 (the modal state observed) the state K-law and the reading K-law are one law."""
+    env = gym.make_vec("jointgym/TwoBeam-v0", num_envs=4)
+    by_state, by_reading = StateKLawPolicy(ActiveLaw(K0=2.0, K2=4000.0)), KLawPolicy(K0=2.0, K2=4000.0)
+    by_state.bind(env)
+    by_reading.bind(env)
+    obs, _ = env.reset(seed=1)
+    for _ in range(25):
+        obs, *_ = env.step(np.full((4, 1), 15.0, dtype=np.float32))
+    np.testing.assert_allclose(by_state.predict(obs)[0], by_reading.predict(obs)[0], rtol=1e-12)
+    assert by_state.predict(obs)[0].shape == (4, 1)
