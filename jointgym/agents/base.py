@@ -192,27 +192,30 @@ class JointReadingPolicy(ForcePolicy):
     def _bind_joints(self, batch: Any) -> None:
         """The rows (n_obs, active joints) of each active joint's ``theta`` and ``theta_dot``."""
         model = batch.model
-        self.r, self.N_max = model.params.r, float(batch.N_max)
         n_obs, n_active = batch.obs_size, len(model.active)
         theta, rate = np.zeros((n_obs, n_active)), np.zeros((n_obs, n_active))
-        self._joints = (theta, rate)
         if batch.obs_mode == "full":
             theta[:] = (model.D1[model.active] * batch.obs_scale).T
             rate[:] = (model.D2[model.active] * batch.obs_scale).T
-            return
-        names, scale = batch.readings.names, batch.readings.scale
-        for col, j in enumerate(model.active):
-            for rows, kind in ((theta, "theta"), (rate, "theta_dot")):
-                name = f"{kind}:{j + 1}"
-                if name not in names:
-                    raise ValueError(f"{type(self).__name__} reads {name}; the task's readings are {names}")
-                rows[names.index(name), col] = scale[names.index(name)]
+        else:
+            names, scale = batch.readings.names, batch.readings.scale
+            for col, j in enumerate(model.active):
+                for rows, kind in ((theta, "theta"), (rate, "theta_dot")):
+                    name = f"{kind}:{j + 1}"
+                    if name not in names:
+                        raise ValueError(f"{type(self).__name__} reads {name}; the task's readings are "
+                                         f"{names}")
+                    rows[names.index(name), col] = scale[names.index(name)]
+        self.r, self.N_max, self._joints = model.params.r, float(batch.N_max), (theta, rate)
 
     def joint_readings(self, observation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``theta`` [rad] and ``theta_dot`` [rad/s] of each environment from its observation,
         (n,) each, or (n, active joints) on a several-joint task."""
         if self._joints is not None:
             observation = np.atleast_2d(np.asarray(observation, dtype=float))
+            if observation.shape[-1] != len(self._joints[0]):
+                raise ValueError(f"{type(self).__name__}: observation has {observation.shape[-1]} entries, "
+                                 f"the environment it was bound to gives {len(self._joints[0])}")
             return observation @ self._joints[0], observation @ self._joints[1]
         if self._rows is None:
             raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
