@@ -187,12 +187,41 @@ class RecipeScored:
         return recipe_forces(self.gain, self.rows, obs, self.held, self.N_max).astype(np.float32), None
 
 
+def validation_callback(validate, snapshot, curve: list, best: list, eval_every: int, started: float,
+                        minutes: float, label: str | None = None):
+    """SB3's callback of a seed: every ``eval_every`` rollouts ``validate()`` appends
+    ``(steps, J)`` to ``curve`` and keeps ``[J, snapshot()]`` in ``best`` when ``J`` is the lowest
+    yet (printed with ``label``); training stops ``minutes`` after ``started``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Validation(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.rollouts = 0
+
+        def _on_step(self) -> bool:
+            return time.perf_counter() - started < 60 * minutes
+
+        def _on_rollout_start(self) -> None:
+            done = self.rollouts
+            self.rollouts += 1
+            if done % eval_every == 0:
+                J = validate()
+                curve.append((self.num_timesteps, J))
+                if label is not None:
+                    print(f"{label}: {self.num_timesteps:>9d} decisions  validation J {J:.4f}  "
+                          f"{time.perf_counter() - started:.0f} s", flush=True)
+                if J < best[0]:
+                    best[:] = [J, snapshot()]
+
+    return Validation()
+
+
 def train_recipe_seed(seed: int, timesteps: int, n_envs: int, eval_every: int, task: str, reward: str,
                       minutes: float) -> dict:
     """One seed of the one-joint recipe (module docstring); ``timesteps`` counts decisions."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
 
     from jointgym.evaluation.chain_benchmark import EPISODES
     from jointgym.evaluation.rollout import drawn_J
@@ -209,31 +238,16 @@ def train_recipe_seed(seed: int, timesteps: int, n_envs: int, eval_every: int, t
     def validate() -> float:
         return float(drawn_J(RecipeScored(model, K2_task), VALIDATION_EPISODES, VALIDATION_SEED, task).mean())
 
-    class Validation(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.rollouts = 0
-
-        def _on_step(self) -> bool:
-            return time.perf_counter() - started < 60 * minutes
-
-        def _on_rollout_start(self) -> None:
-            done = self.rollouts
-            self.rollouts += 1
-            if done % eval_every == 0:
-                J = validate()
-                curve.append((self.num_timesteps, J))
-                print(f"seed {seed}: {self.num_timesteps:>9d} decisions  validation J {J:.4f}  "
-                      f"{time.perf_counter() - started:.0f} s", flush=True)
-                if J < best[0]:
-                    best[:] = [J, {k: v.clone() for k, v in model.policy.state_dict().items()}]
+    def snapshot() -> dict:
+        return {key: value.clone() for key, value in model.policy.state_dict().items()}
 
     started = time.perf_counter()
-    model.learn(timesteps, callback=Validation())
+    model.learn(timesteps, callback=validation_callback(validate, snapshot, curve, best, eval_every, started,
+                                                        minutes, f"seed {seed}"))
     J = validate()
     curve.append((model.num_timesteps, J))
     if J < best[0]:
-        best[:] = [J, {k: v.clone() for k, v in model.policy.state_dict().items()}]
+        best[:] = [J, snapshot()]
     model.policy.load_state_dict(best[1])
     suite = drawn_J(RecipeScored(model, K2_task), EPISODES, STANDARD_SEED, task)
     return {"seed": seed, "validation_J": best[0], "suite_J": float(suite.mean()), "curve": curve,
@@ -247,7 +261,6 @@ def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int
         return train_recipe_seed(seed, timesteps, n_envs, eval_every, task, reward, minutes)
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
     from jointgym.envs import make_sb3_vec_env
@@ -276,25 +289,9 @@ def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int
         venv.training = True
         return J
 
-    class Validation(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.rollouts = 0
-
-        def _on_step(self) -> bool:
-            return time.perf_counter() - started < 60 * minutes
-
-        def _on_rollout_start(self) -> None:
-            done = self.rollouts
-            self.rollouts += 1
-            if done % eval_every == 0:
-                J = validate()
-                curve.append((self.num_timesteps, J))
-                if J < best[0]:
-                    best[:] = [J, snapshot()]
-
     started = time.perf_counter()
-    model.learn(timesteps, callback=Validation())
+    model.learn(timesteps, callback=validation_callback(validate, snapshot, curve, best, eval_every, started,
+                                                        minutes))
     J = validate()
     curve.append((model.num_timesteps, J))
     if J < best[0]:
