@@ -920,6 +920,19 @@ static int kkt_ok(const double *G, const double *w, const double *b, const doubl
     return 1;
 }
 
+/* the exact solve on one pattern (free joints, signs of the sliding ones); when it meets the
+ * complementarity conditions, M and interior take it and 1 is returned */
+static int accept_pattern(const double *G, const double *w, const double *b, const double *sign,
+                          const int *free_, int n, double *exact, double *M, int *interior) {
+    solve_pattern(G, w, b, sign, free_, n, exact);
+    if (!kkt_ok(G, w, b, exact, free_, n)) return 0;
+    for (int j = 0; j < n; j++) {
+        M[j] = clamp(exact[j], -b[j], b[j]);
+        interior[j] = free_[j];
+    }
+    return 1;
+}
+
 /* the box LCP of chain_step.box_lcp for one environment */
 static void box_lcp(const double *G, const double *w, const double *b, int n, double *M, int *interior) {
     if (n == 1) {
@@ -944,14 +957,7 @@ static void box_lcp(const double *G, const double *w, const double *b, int n, do
             free_[j] = fabs(M[j]) < b[j];
             sign[j] = sgn(M[j]);
         }
-        solve_pattern(G, w, b, sign, free_, n, exact);
-        if (kkt_ok(G, w, b, exact, free_, n)) {
-            for (int j = 0; j < n; j++) {
-                M[j] = clamp(exact[j], -b[j], b[j]);
-                interior[j] = free_[j];
-            }
-            return;
-        }
+        if (accept_pattern(G, w, b, sign, free_, n, exact, M, interior)) return;
     }
     int total = 1;
     for (int j = 0; j < n; j++) total *= 3;
@@ -963,14 +969,7 @@ static void box_lcp(const double *G, const double *w, const double *b, int n, do
             free_[j] = digit == 0;
             sign[j] = digit == 1 ? 1.0 : (digit == 2 ? -1.0 : 0.0);
         }
-        solve_pattern(G, w, b, sign, free_, n, exact);
-        if (kkt_ok(G, w, b, exact, free_, n)) {
-            for (int j = 0; j < n; j++) {
-                M[j] = clamp(exact[j], -b[j], b[j]);
-                interior[j] = free_[j];
-            }
-            return;
-        }
+        if (accept_pattern(G, w, b, sign, free_, n, exact, M, interior)) return;
     }
     for (int j = 0; j < n; j++) interior[j] = fabs(M[j]) < b[j]; /* the last PGS iterate */
 }
