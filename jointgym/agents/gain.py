@@ -255,6 +255,14 @@ class GainPolicy:
         force = gain_forces(memory, self.weights, self.force_per_unit, self.N_max)
         return as_action(force, single), (stack, self.observer.sent(filtered, force))
 
+    def commanded(self, state: Any, force: np.ndarray) -> Any:
+        """The memory after ``predict`` when the force [N] (n,) applied was another's (the
+        observer's command queue holds it; the stack of readings does not depend on it)."""
+        if self.observer is None:
+            return state
+        stack, filtered = state
+        return stack, self.observer.resent(filtered, force)
+
     def observer_features(self, filtered: dict[str, np.ndarray]) -> np.ndarray:
         """The observer's features (n, s): its estimate propagated over the delay, scaled."""
         assert self.observer is not None and self.observer_scale is not None

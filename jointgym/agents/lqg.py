@@ -111,3 +111,7 @@ class ClippedLQGPolicy:
         force = np.where(desired * rate > 0.0, np.abs(desired) / self.mu_r, 0.0)
         force = np.clip(force, 0.0, self.N_max)
         return as_action(force, single), self.observer.sent(state, force)
+
+    def commanded(self, state: dict[str, np.ndarray], force: np.ndarray) -> dict[str, np.ndarray]:
+        """The filter after ``predict`` when the force [N] (n,) applied was another's."""
+        return self.observer.resent(state, force)

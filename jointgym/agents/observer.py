@@ -175,3 +175,11 @@ class KalmanObserver:
         """``state`` with the command ``force`` [N] (n,) sent: the queue shifted by one period."""
         commands = np.concatenate([state["commands"][:, 1:], np.asarray(force, dtype=float)[:, None]], axis=1)
         return {**state, "commands": commands}
+
+    @staticmethod
+    def resent(state: dict[str, np.ndarray], force: np.ndarray) -> dict[str, np.ndarray]:
+        """``state`` just after ``sent``, with ``force`` [N] (n,) as the command last sent instead:
+        another controller drove the plant that period."""
+        commands = state["commands"].copy()
+        commands[:, -1] = np.asarray(force, dtype=float)
+        return {**state, "commands": commands}

@@ -48,7 +48,7 @@ _PPO_KEYS = {
                     "_init_setup_model", "policy_kwargs")
 }
 _ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "env_wrapper", "policy_kwargs",
-             "frame_stack", "vec_env_wrapper"}
+             "frame_stack", "vec_env_wrapper", "callback"}
 #: the most readings a policy's memory may stack (``frame_stack``)
 MAX_FRAMES = 64
 _FLOAT_KEYS = {"learning_rate", "gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm", "target_kl",
@@ -104,6 +104,8 @@ class TrainConfig:
     raw: dict[str, Any] = field(default_factory=dict)
     #: readings the policy's memory stacks (0: no memory, the observation as it is)
     frame_stack: int = 0
+    #: the options of a teacher before PPO learns (``callback`` ``TeacherCallback``), or None
+    teacher: dict[str, Any] | None = None
 
 
 def _number(key: str, value: Any, kind: type) -> Any:
@@ -191,6 +193,30 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     except ValueError as error:
         raise ConfigError(f"config key 'env_wrapper': {error}") from None
     return action
+
+
+def _parse_callback(value: Any, action: dict[str, Any]) -> dict[str, Any] | None:
+    """The teacher's options of a ``callback`` entry (``TEACHER_NAME`` only), None without one."""
+    from jointgym.training.ppo.teacher import TEACHER_KINDS, TEACHER_NAME, check_teacher_options
+
+    if value is None:
+        return None
+    items = value if isinstance(value, list) else [value]
+    options: Any = None
+    if len(items) == 1 and items[0] == TEACHER_NAME:
+        options = {}
+    elif len(items) == 1 and isinstance(items[0], dict) and list(items[0]) == [TEACHER_NAME]:
+        options = items[0][TEACHER_NAME] or {}
+    if not isinstance(options, dict):
+        raise ConfigError(f"config key 'callback' must be {TEACHER_NAME} with its options, got {value!r}")
+    try:
+        options = check_teacher_options(options)
+    except ValueError as error:
+        raise ConfigError(f"config key 'callback': {error}") from None
+    if action["kind"] not in TEACHER_KINDS:
+        raise ConfigError(f"config key 'callback': a teacher fits the actions {', '.join(TEACHER_KINDS)}; "
+                          f"env_wrapper.kind is {action['kind']!r}")
+    return options
 
 
 def migrate_entry(entry: dict[str, Any]) -> dict[str, Any]:
@@ -288,7 +314,7 @@ def parse_config(data: dict[str, Any], env_id: str | None = None) -> TrainConfig
         normalize=_parse_normalize(entry.get("normalize", False)), env_kwargs=env_kwargs,
         action=action,
         policy_kwargs=policy_kwargs, ppo_kwargs=ppo_kwargs,
-        raw=dict(entry), frame_stack=frame_stack,
+        raw=dict(entry), frame_stack=frame_stack, teacher=_parse_callback(entry.get("callback"), action),
     )
 
 

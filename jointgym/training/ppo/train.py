@@ -281,11 +281,13 @@ def train(
     :raises TrainingError: if learning fails (after the run folder was created)
     """
     import torch
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
     from jointgym.agents.specs import parse_policy
     from jointgym.evaluation.rollout import rollout
     from jointgym.evaluation.scenarios import parse_scenario
+    from jointgym.training.ppo.teacher import TeacherCallback
 
     torch.set_num_threads(torch_threads)
     try:
@@ -303,11 +305,24 @@ def train(
     done_before = int(model.num_timesteps) if resume is not None else 0
     validation = parse_scenario(VALIDATION_SPEC, VALIDATION_SEED)
     paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
+    meta_base: dict[str, Any] = {}
+    teacher = None
+    if config.teacher is not None and resume is None:  # a resumed run has had its teacher
+        def validate_student() -> float:
+            policy = TrainedPolicy(model, dict(meta_base), obs_stats_of(venv))
+            return float(rollout(policy, validation, config.env_kwargs, only_J=True).metrics["J"].mean())
+
+        teacher = TeacherCallback(config.env_id, validate_student, **config.teacher)
+        try:
+            teacher.prepare(venv)
+        except ValueError as error:
+            raise ConfigError(f"config key 'callback': {error}") from None
     run.mkdir(parents=True, exist_ok=True)
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
     network = network_spec(config, venv.observation_space.shape, policy_kwargs, venv.action_space.shape[0])
-    meta_base = _meta(config, seed, network, {"validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
-                                              "paper_validation_J": paper_J})
+    meta_base.update(_meta(config, seed, network,
+                           {"validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
+                            "paper_validation_J": paper_J}))
     started = time.perf_counter()
     if resume is None or not (run / "eval.csv").exists():
         (run / "eval.csv").write_text(EVAL_HEADER)  # a fresh run's learning curve: its header only
@@ -316,9 +331,10 @@ def train(
     callback = make_callback(run, config, venv, meta_base, eval_freq, checkpoint_freq, validation,
                              paper_J, started, resume is not None, on_validation)
     remaining = max(config.n_timesteps - done_before, 0)
+    callbacks: Any = callback if teacher is None else CallbackList([teacher, callback])
     interrupted = False
     try:
-        model.learn(remaining, callback=callback, reset_num_timesteps=resume is None,
+        model.learn(remaining, callback=callbacks, reset_num_timesteps=resume is None,
                     progress_bar=progress_bar, tb_log_name="ppo")
     except KeyboardInterrupt:
         interrupted = True
@@ -335,6 +351,8 @@ def train(
             "torch_threads": torch.get_num_threads(),
             "final_validation_J": final_J, "best_validation_J": callback.best_J,
             "interrupted": interrupted, "hyperparameters": asdict(config) | {"raw": None}}
+    if teacher is not None:
+        meta["teacher"] = {"options": teacher.options, "rounds": teacher.history}
     target = run / "checkpoints" / f"interrupted_{model.num_timesteps}" if interrupted else run
     save_run(target, model, venv, meta)
     if any(line[:1].isdigit() for line in (run / "eval.csv").read_text().splitlines()):

@@ -1,0 +1,54 @@
+# Per-step PPO with a teacher at training time only, in rl-baselines3-zoo's format keyed by task id:
+#   jointgym train --config THIS --env jointgym/TwoBeamSensors-v0 --seeds 0,1,2,3,4 --out OUT
+# The shipped per-step recipe (per-step.yml: the difference reward, the reading-gain action held 4
+# periods, 8 stacked readings, the asymmetric critic), preceded by DAgger from the task's shipped
+# gain policy (callback jointgym.training.ppo.teacher.TeacherCallback): 10 rounds of one episode
+# per env, the first driven by the teacher, the others by the policy, each followed by 30 epochs
+# fitting the policy's forces to the teacher's. The deployed policy is the network on the readings:
+# it never reads the teacher (nor, on Field, the teacher's Kalman observer).
+# Results and what was tried: docs/training/ppo-per-step.md.
+jointgym/TwoBeamSensors-v0: &teacher
+  n_timesteps: !!float 4e6
+  policy: jointgym.agents.networks.AsymmetricCriticPolicy
+  n_envs: 64
+  frame_stack: 8
+  env_kwargs:
+    reward: difference
+  normalize: "{'norm_obs': False, 'norm_reward': False}"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)"
+  n_steps: 250
+  batch_size: 4000
+  gamma: 1.0
+  gae_lambda: 1.0
+  n_epochs: 10
+  learning_rate: !!float 3e-4
+  ent_coef: 0.0
+  clip_range: 0.2
+  vec_env_wrapper:
+    - jointgym.training.ppo.action_wrappers.VecRewardScale:
+        scale: 100
+  env_wrapper:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
+        kind: reading-gain
+        res_base: 8
+        res_gain: 2000
+        repeat: 4
+  callback:
+    - jointgym.training.ppo.teacher.TeacherCallback:
+        policy: learned
+        iterations: 10
+        epochs: 30
+# Field keeps improving under PPO after the teacher: it trains twice as long.
+jointgym/TwoBeamField-v0:
+  <<: *teacher
+  n_timesteps: !!float 8e6
+# TwoBeam-v0 reads the plant's modal state: the base law is the tuned K-law's K2.
+jointgym/TwoBeam-v0:
+  <<: *teacher
+  n_timesteps: !!float 8e6
+  env_wrapper:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
+        kind: reading-gain
+        res_base: 8
+        res_gain: 6500
+        repeat: 4

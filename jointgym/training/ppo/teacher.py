@@ -1,0 +1,228 @@
+"""A teacher at training time only: DAgger (Ross et al. 2011) from a controller that may read what
+the deployed policy never does, before PPO learns on its own.
+
+``jointgym train`` runs it when the config's ``callback`` names ``TeacherCallback``: before the
+first rollout, for ``iterations`` rounds, the environments run one episode each, driven by the
+teacher in the first round and by the policy being trained (its mean action) after it; at every
+control period the teacher is asked for the force it would command on the readings so far
+(its memory, an observer's command queue included, follows the force that was applied), and
+the policy's mean action is then fitted to all the rounds' data by Adam on
+
+    loss = mean_i mean_k (N_k(a(o_i)) - N_k^teacher)^2 / s_i,
+    s_i = mean_k ((N_k^teacher)^2 + (K r theta_dot_k)^2)                                   [-]
+
+with ``o_i`` the observation of decision ``i`` (what the policy acts on), ``N_k(a)`` the force of
+the action map (``jointgym.agents.actions``) on period ``k`` of the ``repeat`` periods the action
+is held (the map reads that period's readings), and ``s_i`` the decision's scale, so that a
+decision late in a decaying episode counts as much as an early one (the closed loop is
+homogeneous: the best force at twice the amplitude is twice the force). Only the actor is
+fitted; the critic and the action's standard deviation are left to PPO.
+
+The teacher is any policy spec of ``jointgym evaluate`` (``learned``: the task's shipped gain
+policy, whose observer reads the nominal model; ``clipped-lqr``: the full-state oracle); the
+deployed policy is the network alone, so it never reads the teacher's inputs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from jointgym.agents.actions import ActionMap, map_input
+from jointgym.dynamics import validation as check
+
+#: the config's dotted name of the callback (``callback`` key)
+TEACHER_NAME = "jointgym.training.ppo.teacher.TeacherCallback"
+#: the action kinds a teacher can fit (their forces are written in torch below)
+TEACHER_KINDS = ("reading-gain", "reading-residual")
+#: the callback's options and their defaults
+TEACHER_DEFAULTS: dict[str, Any] = {"policy": "learned", "iterations": 6, "epochs": 20,
+                                    "learning_rate": 1e-3, "batch_size": 4096}
+#: the most DAgger rounds and fitting epochs a config may ask for
+MAX_ITERATIONS = 100
+MAX_EPOCHS = 1000
+
+
+def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
+    """The callback's options with their defaults, each checked (``ValueError`` naming it)."""
+    unknown = set(options) - set(TEACHER_DEFAULTS)
+    if unknown:
+        raise ValueError(f"teacher option {sorted(unknown)[0]!r} is unknown; allowed: "
+                         f"{', '.join(TEACHER_DEFAULTS)}")
+    merged = {**TEACHER_DEFAULTS, **options}
+    if not isinstance(merged["policy"], str) or not merged["policy"].strip():
+        raise ValueError(f"teacher option 'policy' must be a policy spec such as 'learned', "
+                         f"got {merged['policy']!r}")
+    for name, most in (("iterations", MAX_ITERATIONS), ("epochs", MAX_EPOCHS)):
+        value = check.positive_int(name, merged[name])
+        if value > most:
+            raise ValueError(f"teacher option {name!r} must be a whole number in 1..{most}, got {value}")
+        merged[name] = value
+    merged["learning_rate"] = check.positive("learning_rate", merged["learning_rate"])
+    merged["batch_size"] = check.positive_int("batch_size", merged["batch_size"])
+    return merged
+
+
+def torch_newtons(action_map: ActionMap, actions: Any, readings: Any) -> Any:
+    """``ActionMap.to_newtons`` in torch, differentiable in ``actions``: forces (n, k) [N] of
+    actions (n, a) held over ``k`` periods whose readings are (n, k, q)."""
+    import torch
+
+    if action_map.kind not in TEACHER_KINDS:
+        raise ValueError(f"a teacher fits the actions {', '.join(TEACHER_KINDS)}, not {action_map.kind!r}")
+    a = torch.clamp(actions, -1.0, 1.0)
+    row = torch.as_tensor(action_map.theta_dot_row, dtype=readings.dtype)
+    theta_dot = readings @ row
+    gain = action_map.res_gain * float(action_map.system.r)
+    force = torch.abs(theta_dot) * action_map.res_base ** a[:, :1]
+    if action_map.kind == "reading-gain":
+        scale = action_map.lin_gain * float(np.abs(action_map.theta_dot_row).max())
+        force = force + scale * torch.einsum("na,nka->nk", a[:, 1:], readings)
+    return torch.clamp(gain * force, 0.0, float(action_map.N_max))
+
+
+def find_parametrization(venv: Any) -> Any:
+    """The ``VecActionParametrization`` in an SB3 wrapper stack (``ValueError`` without one)."""
+    from jointgym.training.ppo.action_wrappers import VecActionParametrization
+
+    layer = venv
+    while layer is not None:
+        if isinstance(layer, VecActionParametrization):
+            return layer
+        layer = getattr(layer, "venv", None)
+    raise ValueError("the teacher runs under jointgym train, whose environments map the policy's "
+                     "actions to forces (VecActionParametrization)")
+
+
+class TeacherCallback(BaseCallback):
+    """DAgger from ``policy`` before PPO's first rollout (module docstring).
+
+    :param policy: the teacher's policy spec (``learned``: the task's shipped gain policy)
+    :param iterations: DAgger rounds (the first driven by the teacher), one episode per env each
+    :param epochs: passes over the data gathered so far after each round
+    :param learning_rate: Adam's step size for the fit
+    :param batch_size: decisions per gradient step
+    :param task: the environment id, whose shipped policies ``learned`` and ``ppo`` name
+        (default: the id the environments were made with)
+    :param validate: called after each round, returns the policy's validation J (logged)
+    """
+
+    def __init__(self, task: str | None = None, validate: Callable[[], float] | None = None,
+                 **options: Any) -> None:
+        super().__init__()
+        self.options = check_teacher_options(options)
+        self.task = task
+        self.validate = validate
+        #: per round: the fit's final loss and the validation J after it
+        self.history: list[dict[str, float]] = []
+        self._param: Any = None
+        self._teacher: Any = None
+
+    def prepare(self, venv: Any) -> None:
+        """Find the action map in ``venv``'s stack and bind the teacher to its environments
+        (``ValueError`` if either cannot be done): before anything is written."""
+        from jointgym.agents.learned import task_policy_spec
+        from jointgym.agents.specs import parse_policy
+
+        param = find_parametrization(venv)
+        if param.action_map.kind not in TEACHER_KINDS:
+            raise ValueError(f"a teacher fits the actions {', '.join(TEACHER_KINDS)}, "
+                             f"not {param.action_map.kind!r}")
+        task = self.task or param.base.vector_env.spec.id
+        teacher = parse_policy(task_policy_spec(self.options["policy"], task))
+        teacher.bind(param.base.vector_env)
+        self._param, self._teacher = param, teacher
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_start(self) -> None:
+        if self.history:  # a resumed or continued run has had its teacher
+            return
+        self.teach()
+        # the rounds stepped the environments: PPO starts from fresh episodes
+        self.model._last_obs = self.training_env.reset()
+        self.model._last_episode_starts = np.ones((self.training_env.num_envs,), dtype=bool)
+
+    def teach(self) -> None:
+        import torch
+
+        if self._param is None:
+            self.prepare(self.training_env)
+        param, teacher = self._param, self._teacher
+        policy = self.model.policy
+        optimizer = torch.optim.Adam(policy.parameters(), lr=self.options["learning_rate"])
+        data: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        generator = torch.Generator().manual_seed(int(self.model.seed or 0))
+        for iteration in range(self.options["iterations"]):
+            data.append(self.collect(param, teacher, by_teacher=iteration == 0))
+            loss = self.fit(param.action_map, data, optimizer, generator)
+            record = {"iteration": iteration, "loss": loss}
+            if self.validate is not None:
+                record["validation_J"] = float(self.validate())
+            self.history.append(record)
+            print("teacher " + ", ".join(f"{k} {v:.4g}" for k, v in record.items()), flush=True)
+
+    def collect(self, param: Any, teacher: Any, by_teacher: bool) -> tuple[np.ndarray, ...]:
+        """One episode of every env: the decisions' observations (D, f), the readings of the
+        periods each holds (D, repeat, q) and the teacher's forces on them (D, repeat)."""
+        base, inner, repeat = param.base, param.venv, param.repeat
+        normalize = getattr(self.training_env, "normalize_obs", lambda o: o)
+        obs = normalize(inner.reset())
+        starts = np.ones(inner.num_envs, dtype=bool)
+        state = None
+        observations, readings, forces = [], [], []
+        for _ in range(int(base.max_episode_steps) // repeat):
+            action, _ = self.model.policy.predict(obs, deterministic=True)
+            observations.append(obs)
+            held_readings, held_forces = [], []
+            for _ in range(repeat):
+                y = map_input(base, param.action_map)
+                wanted, state = teacher.predict(base.batch.current_observation(), state, starts)
+                wanted = np.asarray(wanted, dtype=float).reshape(len(y))
+                force = (wanted if by_teacher else param.action_map.to_newtons(action, y)).astype(np.float32)
+                if not by_teacher and hasattr(teacher, "commanded"):
+                    state = teacher.commanded(state, force)
+                held_readings.append(y)
+                held_forces.append(wanted)
+                obs, _, dones, _ = inner.step(force[:, None])
+                starts = dones
+            obs = normalize(obs)
+            readings.append(np.stack(held_readings, axis=1))
+            forces.append(np.stack(held_forces, axis=1))
+        return np.concatenate(observations), np.concatenate(readings), np.concatenate(forces)
+
+    def fit(self, action_map: ActionMap, data: list, optimizer: Any, generator: Any) -> float:
+        """Adam on the loss of the module docstring over every round's data; the last epoch's
+        mean loss."""
+        import torch
+
+        policy = self.model.policy
+        obs = torch.as_tensor(np.concatenate([d[0] for d in data]), dtype=torch.float32)
+        readings = torch.as_tensor(np.concatenate([d[1] for d in data]), dtype=torch.float64)
+        wanted = torch.as_tensor(np.concatenate([d[2] for d in data]), dtype=torch.float64)
+        k_law = action_map.res_gain * float(action_map.system.r) * (
+            readings @ torch.as_tensor(action_map.theta_dot_row, dtype=torch.float64))
+        scale = (wanted**2 + k_law**2).mean(dim=1) + 1e-12
+        size = self.options["batch_size"]
+        policy.set_training_mode(True)
+        loss_value = float("nan")
+        for _ in range(self.options["epochs"]):
+            order = torch.randperm(len(obs), generator=generator)
+            total = 0.0
+            for start in range(0, len(obs), size):
+                index = order[start:start + size]
+                mean = policy.get_distribution(obs[index]).distribution.mean.double()
+                force = torch_newtons(action_map, mean, readings[index])
+                loss = (((force - wanted[index]) ** 2).mean(dim=1) / scale[index]).mean()
+                loss = loss + torch.relu(mean.abs() - 1.0).pow(2).mean()  # keep it inside the box
+                optimizer.zero_grad()
+                loss.backward()
+                optimizer.step()
+                total += float(loss.detach()) * len(index)
+            loss_value = total / len(obs)
+        policy.set_training_mode(False)
+        return loss_value
