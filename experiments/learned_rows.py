@@ -30,6 +30,7 @@ LEARNERS = {
     "cma-es": ("learned", "cma-es", "CMA-ES gain"),
     "ppo-gain": ("ppo", "ppo", "PPO gain"),
     "per-step": ("per-step", "per-step", "per-step PPO"),
+    "per-step-teacher": ("per-step", "per-step-teacher", "per-step PPO, teacher"),
 }
 #: rows the learner pages quote beside the README's: (task, row name) -> (spec kind, seeds folder)
 FIELD = "jointgym/TwoBeamField-v0"

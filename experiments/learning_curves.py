@@ -24,14 +24,31 @@ from pathlib import Path
 import numpy as np
 
 
+def teacher_steps(meta: dict) -> int:
+    """The control periods a run's teacher stepped before PPO: one episode of every env a round."""
+    if "teacher" not in meta:
+        return 0
+    import gymnasium as gym
+
+    import jointgym  # noqa: F401 - registers the ids
+
+    env = gym.make_vec(meta["env_id"], num_envs=1, vectorization_mode="vector_entry_point",
+                       **meta["env_kwargs"])
+    episode = int(env.max_episode_steps)
+    env.close()
+    return len(meta["teacher"]["rounds"]) * int(meta["hyperparameters"]["n_envs"]) * episode
+
+
 def seed_curve(run: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(steps, wall seconds, J / paper law)`` of one seed's run folder; a per-step PPO run's
-    ``timesteps`` count its decisions, each held for the action's ``repeat`` control periods."""
+    ``timesteps`` count its decisions, each held for the action's ``repeat`` control periods, after
+    the periods its teacher stepped, if it had one (whose wall time the first row holds)."""
     meta = json.loads((run / "policy.json").read_text())
     text = (run / "eval.csv").read_text()
     header = not text[:1].isdigit()
     rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2, skiprows=int(header))
-    steps, J = rows[:, 0] * int((meta.get("action") or {}).get("repeat", 1)), rows[:, 1]
+    repeat = int((meta.get("action") or {}).get("repeat", 1))
+    steps, J = rows[:, 0] * repeat + teacher_steps(meta), rows[:, 1]
     wall = rows[:, 2] if header else meta["wall_time_s"] * steps / max(meta["timesteps"], 1)
     return steps, wall, J / meta["paper_validation_J"]
 

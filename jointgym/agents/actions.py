@@ -127,9 +127,23 @@ class ActionMap:
                 check.positive("lin_gain", lin_gain))
 
     @property
+    def lever(self) -> float:
+        """The joints' radius ``r`` [m] (the moment per unit of friction force)."""
+        params = getattr(self.system, "params", None)
+        return float(params.r if params is not None else self.system.r)
+
+    @property
+    def joints(self) -> int:
+        """Active joints the map commands: the rows of a several-joint ``theta_dot_row``, else 1."""
+        return 1 if self.theta_dot_row is None or self.theta_dot_row.ndim == 1 else len(self.theta_dot_row)
+
+    @property
     def action_size(self) -> int:
-        """Entries of the action: ``1 + q`` for ``reading-gain`` on ``q`` readings, else 1."""
-        return 1 + len(self.theta_dot_row) if self.kind == "reading-gain" else 1
+        """Entries of the action: ``1 + q`` for ``reading-gain`` on ``q`` readings, one per active
+        joint for ``reading-residual``, else 1."""
+        if self.kind == "reading-gain":
+            return 1 + len(self.theta_dot_row)
+        return self.joints
 
     @property
     def action_space(self) -> gym.spaces.Box:
@@ -143,8 +157,14 @@ class ActionMap:
 
     def to_newtons(self, action: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Normal forces (E,) for actions (E, 1) or (E,) and physical states (E, s), or for a
-        ``READING_KINDS`` kind the observations (E, q) the policy acted on."""
+        ``READING_KINDS`` kind the observations (E, q) the policy acted on; on several joints
+        (``reading-residual``) the forces (E, joints) of actions (E, joints)."""
         actions = np.clip(np.asarray(action, dtype=float).reshape(len(x), -1), -1.0, 1.0)
+        if self.joints > 1:  # N_j = K r |theta_dot_j| B^a_j, joint j's own rate reading
+            theta_dot = np.asarray(x, dtype=float) @ self.theta_dot_row.T
+            scale = libm.power(self.res_base, actions)
+            force = self.res_gain * self.lever * np.abs(theta_dot) * scale
+            return np.clip(force, 0.0, self.N_max)
         a = actions[:, 0]
         level = 0.5 * (a + 1.0)
         sys = self.system
@@ -194,7 +214,14 @@ def physical_state(env: Any) -> np.ndarray:
 def theta_dot_row(env: Any) -> np.ndarray:
     """``r`` with ``theta_dot = obs @ r`` on a task whose observation holds the ``theta_dot``
     reading (its scale undone) or is the plant's state (``obs="full"``: ``theta_dot = D2 x``);
-    ``ValueError`` on a task without it."""
+    on several joints the rows (joints, q) of every active joint's rate; ``ValueError`` on a task
+    without it."""
+    from jointgym.agents.base import chain_batch
+
+    if chain_batch(env) is not None:
+        from jointgym.agents.chain_gain import rate_rows
+
+        return rate_rows(env)
     base = getattr(env, "unwrapped", env)
     if base.obs_mode == "full":  # the observation is the state over its scales: x = obs * obs_scale
         nominal = base.nominal_model
@@ -209,8 +236,17 @@ def theta_dot_row(env: Any) -> np.ndarray:
     return row
 
 
+#: the action kinds of the several-joint tasks (one entry per active joint)
+SEVERAL_JOINT_KINDS = ("reading-residual",)
+
+
 def action_map_for(env: Any, action: dict[str, Any]) -> ActionMap:
     """The ``ActionMap`` of a config's or policy's ``action`` entry on ``env``."""
+    from jointgym.agents.base import chain_batch
+
+    if chain_batch(env) is not None and action["kind"] not in SEVERAL_JOINT_KINDS:
+        raise ValueError(f"action {action['kind']!r} commands one joint; on several joints the action is "
+                         f"{' or '.join(SEVERAL_JOINT_KINDS)} (one entry per active joint)")
     base = getattr(env, "unwrapped", env)
     extra = {"theta_dot_row": theta_dot_row(base)} if action["kind"] in READING_KINDS else {}
     return ActionMap(action["kind"], base.system, base.N_max, base.dt, **map_params(action), **extra)
@@ -235,4 +271,4 @@ class VectorActionParametrization(gym.vector.VectorActionWrapper):
 
     def actions(self, actions: np.ndarray) -> np.ndarray:
         force = self.action_map.to_newtons(actions, map_input(self.env, self.action_map))
-        return force.astype(np.float32)[:, None]
+        return force.astype(np.float32).reshape(len(force), -1)

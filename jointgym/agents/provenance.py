@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from jointgym.envs.chain import chain_config
 from jointgym.envs.config import sdof_config, two_beam_config
+from jointgym.envs.registration import CHAIN_ENV_IDS as CHAIN_TASK_IDS
 from jointgym.envs.registration import ENV_IDS, registered_kwargs
 from jointgym.envs.reward import RewardOption, task_reward_settings
 from jointgym.envs.tasks import TASKS, task_name
@@ -21,15 +23,19 @@ def check_trained_env(meta: dict[str, Any], where: str) -> tuple[str, dict[str, 
     """``env_id`` and ``env_kwargs`` of a parsed ``policy.json``, checked; ``ValueError`` naming the
     key and what is allowed (``where`` prefixes the message: the file)."""
     env_id = meta.get("env_id")
-    if env_id not in ENV_IDS:
-        raise ValueError(f"{where}key 'env_id' must be one of {', '.join(ENV_IDS)}, got {env_id!r}")
+    if env_id not in (*ENV_IDS, *CHAIN_TASK_IDS):
+        raise ValueError(f"{where}key 'env_id' must be one of {', '.join((*ENV_IDS, *CHAIN_TASK_IDS))}, "
+                         f"got {env_id!r}")
     env_kwargs = meta.get("env_kwargs", {})
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"{where}key 'env_kwargs' must be a mapping, got {env_kwargs!r}")
     settings = {**registered_kwargs(env_id), **env_kwargs}
     try:
         RewardOption.pop(dict(settings))  # the training reward's option, checked and left out
-        (sdof_config if env_id == SDOF_ID else two_beam_config)(**task_reward_settings(settings))
+        if env_id in CHAIN_TASK_IDS:
+            chain_config(**task_reward_settings(settings))
+        else:
+            (sdof_config if env_id == SDOF_ID else two_beam_config)(**task_reward_settings(settings))
     except (TypeError, ValueError) as error:
         reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise ValueError(f"{where}key 'env_kwargs': {reason}") from None
@@ -57,7 +63,6 @@ def policy_env_id(policy: Any) -> str | None:
 def check_policy_structure(spec: str, policy: Any, task: str) -> None:
     """``ValueError`` if ``policy`` (of ``spec``) was trained on a structure with another number
     of joints than ``task``'s, whatever ``--any-task`` says: its action would not fit."""
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 
     trained = policy_env_id(policy)
     if trained is None or (trained in CHAIN_TASK_IDS) == (task in CHAIN_TASK_IDS):

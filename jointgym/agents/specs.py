@@ -31,7 +31,7 @@ POLICY_FORMS = (
 
 CHAIN_POLICY_FORMS = ("paper, k-law[:K0=<N>,K1=<N/m>,K2=<N/(m/s)>], constant:N=<N>, zero, "
                       "clipped-lqr[:R=<weight>], clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-                      f"learned[:PATH], ppo[:PATH], {SB3_FORM}")
+                      f"learned[:PATH], ppo[:PATH], per-step[:PATH], {SB3_FORM}")
 
 
 #: spec keys whose values are words, not numbers
@@ -72,7 +72,7 @@ def _chain_factories() -> dict[str, Callable[..., Any]]:
 #: spec names that load a policy from files (``NAME[:PATH]``), not a law with settings
 FILE_SPECS = ("learned", "ppo", "per-step", "sb3")
 #: the file specs and laws of the several-joint tasks
-CHAIN_FILE_SPECS = ("learned", "ppo", "sb3")
+CHAIN_FILE_SPECS = ("learned", "ppo", "per-step", "sb3")
 CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
 
 

@@ -216,12 +216,6 @@ def _run(args: argparse.Namespace) -> int:
     from jointgym.training.ppo.config import check_rollout, load_config, parse_config
     from jointgym.training.ppo.train import TrainingError, train
     resume = Path(args.resume) if args.resume else None
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-
-    if args.env in CHAIN_TASK_IDS:
-        raise CLIError(f"--env {args.env}: per-step PPO trains the one-joint tasks; on the several-joint "
-                       "tasks train the chain gain with --algo ppo-gain (PPO, one vector action per episode) "
-                       "or --algo cma-es")
     try:
         own = _checkpoint_config(resume) if resume is not None and args.config is None else None
         # a resume continues the checkpoint's own config and budget (what it recorded, not the

@@ -52,9 +52,10 @@ def register_envs() -> None:
 
 def registered_kwargs(env_id: str) -> dict:
     """The settings ``env_id`` registers (a copy); ``ValueError`` listing the ids for another id."""
-    if env_id not in _ENTRY_POINTS:
-        raise ValueError(f"unknown env id {env_id!r}; jointgym ids: {', '.join(ENV_IDS)}")
-    return dict(_ENTRY_POINTS[env_id][2])
+    entry = _ENTRY_POINTS.get(env_id) or _CHAIN_ENTRY_POINTS.get(env_id)
+    if entry is None:
+        raise ValueError(f"unknown env id {env_id!r}; jointgym ids: {', '.join((*ENV_IDS, *CHAIN_ENV_IDS))}")
+    return dict(entry[2])
 
 
 #: settings of the episode or of the observation's layout, not of the plant, its sensors' noise and

@@ -19,7 +19,7 @@ import numpy as np
 from jointgym.agents.gain import OBSERVERS, GainPolicy, initial_weights, slip_rate_row
 from jointgym.envs.task_env import make_env
 from jointgym.training.entries import ConfigError, check_number, registered_kwargs
-from jointgym.training.records import VALIDATION_SEED
+from jointgym.training.records import validation_set
 
 
 @dataclass(frozen=True)
@@ -202,30 +202,23 @@ class GainProblem:
     """
 
     def __init__(self, config: GainTrainingConfig) -> None:
-        from jointgym.evaluation.scenarios import Scenario, parse_scenario
-
         self.config = config
-        n = config.validation_episodes
+        validation = validation_set(config.env_id, config.validation_episodes)
+        self.task: str | None = validation.task
         if config.is_chain:
             from jointgym.agents.chain_gain import initial_weights as chain_start
             from jointgym.agents.chain_gain import rate_rows
 
-            self.task: str | None = config.env_id
             env = make_env(1, config.env_kwargs, self.task)
             start = chain_start(rate_rows(env), config.frames)
             env.close()
             self.shape = start.shape
             self.x0 = start.ravel()
-            self.validation = [Scenario(f"episode#{i}", None) for i in range(n)]
-            self.validation_seed = VALIDATION_SEED
-            self.validation_set = f"{n} episodes of reset(seed={VALIDATION_SEED})"
         else:
-            self.task = None
             self.template, self.x0 = start_policy(config)
-            validation_spec = f"random:{n}"
-            self.validation = parse_scenario(validation_spec, VALIDATION_SEED)
-            self.validation_seed = 0
-            self.validation_set = f"{validation_spec} seed {VALIDATION_SEED}"
+        self.validation = validation.scenarios
+        self.validation_seed = validation.seed
+        self.validation_set = validation.description
 
     def policy(self, weights: np.ndarray) -> Any:
         """The gain policy of flat ``weights`` (d,), or of one row per env (n, d)."""

@@ -4,7 +4,9 @@ came from, and the learning-curve plot of its ``eval.csv``."""
 from __future__ import annotations
 
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -15,6 +17,46 @@ from jointgym.outfiles import save_figure
 #: episode nor the standard suite
 VALIDATION_SPEC = "random:16"
 VALIDATION_SEED = 7
+
+
+@dataclass(frozen=True)
+class ValidationSet:
+    """The episodes a trainer selects on: on a one-joint task the pulses of ``random:<n>`` seed 7,
+    on a several-joint task the ``n`` episodes its environment draws from ``reset(seed=7)``."""
+
+    #: the episodes' scenarios (``jointgym.evaluation.scenarios.Scenario``)
+    scenarios: list
+    #: the environment's seed at the reset
+    seed: int
+    #: the several-joint task, None for one joint
+    task: str | None
+    #: what ``policy.json`` records as its ``validation_set``
+    description: str
+
+    def J(self, policy: Any, env_kwargs: dict[str, Any]) -> np.ndarray:
+        """``J`` of ``policy`` on every episode (n,)."""
+        from jointgym.evaluation.rollout import rollout
+
+        result = rollout(policy, self.scenarios, env_kwargs, seed=self.seed, task=self.task, only_J=True)
+        return result.metrics["J"]
+
+    def paper_J(self, env_kwargs: dict[str, Any]) -> float:
+        """The paper's law's mean ``J`` (at every active joint, from its own readings)."""
+        from jointgym.agents.specs import parse_policy
+
+        return float(self.J(parse_policy("paper", self.task), env_kwargs).mean())
+
+
+def validation_set(env_id: str, n: int = 16) -> ValidationSet:
+    """The validation set of ``env_id`` with ``n`` episodes (16: ``VALIDATION_SPEC``)."""
+    from jointgym.envs.task_env import is_several_joint
+    from jointgym.evaluation.scenarios import Scenario, parse_scenario
+
+    if is_several_joint(env_id):
+        return ValidationSet([Scenario(f"episode#{i}", None) for i in range(n)], VALIDATION_SEED, env_id,
+                             f"{n} episodes of reset(seed={VALIDATION_SEED})")
+    spec = f"random:{n}"
+    return ValidationSet(parse_scenario(spec, VALIDATION_SEED), 0, None, f"{spec} seed {VALIDATION_SEED}")
 
 
 def git_commit() -> str | None:

@@ -148,7 +148,8 @@ def open_config(name: str) -> str:
     return (CONFIGS_DIR / name).read_text()
 
 
-def test_per_step_ppo_on_a_chain_task_points_to_the_chain_gain(tmp_path, capsys):
+def test_ppo_without_a_config_for_a_chain_task_points_to_the_shipped_ones(tmp_path, capsys):
     assert main(["train", "--env", CHAIN, "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
+    assert "configs/per-step.yml" in err and "configs/per-step-teacher.yml" in err
     assert "--algo ppo-gain" in err and "--algo cma-es" in err and not (tmp_path / "r").exists()

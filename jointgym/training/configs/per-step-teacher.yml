@@ -38,17 +38,24 @@ jointgym/TwoBeamSensors-v0: &teacher
         policy: learned
         iterations: 10
         epochs: 30
-# Field keeps improving under PPO after the teacher: it trains twice as long.
-jointgym/TwoBeamField-v0:
+jointgym/TwoBeamField-v0: *teacher
+# The several-joint tasks: per-step.yml's chain recipe (one entry of the action per active joint,
+# N_j = K2 r |theta_dot_j| 8^a_j on joint j's own rate reading, K2 the task's tuned K-law; the
+# critic on the memory), the teacher their shipped chain gain, 4e6 decisions.
+jointgym/BeamChainField-v0: &chain
   <<: *teacher
-  n_timesteps: !!float 8e6
-# TwoBeam-v0 reads the plant's modal state: the base law is the tuned K-law's K2.
-jointgym/TwoBeam-v0:
-  <<: *teacher
-  n_timesteps: !!float 8e6
+  policy: MlpPolicy
   env_wrapper:
     - jointgym.training.ppo.action_wrappers.ActionParametrization:
-        kind: reading-gain
+        kind: reading-residual
         res_base: 8
-        res_gain: 6500
+        res_gain: 1500
+        repeat: 4
+jointgym/BeamChain-v0:
+  <<: *chain
+  env_wrapper:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
+        kind: reading-residual
+        res_base: 8
+        res_gain: 3000
         repeat: 4

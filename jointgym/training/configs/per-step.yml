@@ -49,3 +49,25 @@ jointgym/TwoBeam-v0:
         res_base: 8
         res_gain: 6500
         repeat: 4
+# The several-joint tasks: one entry of the action per active joint, N_j = K2 r |theta_dot_j| 8^a_j
+# on joint j's own rate reading (kind reading-residual, K2 the task's tuned collocated K-law:
+# jointgym/policies/tuned/<task>.json), the same memory, hold and Monte-Carlo advantages; the
+# critic reads the memory too (MlpPolicy). 1e7 decisions (4e7 control periods).
+jointgym/BeamChainField-v0: &chain
+  <<: *per-step
+  n_timesteps: !!float 1e7
+  policy: MlpPolicy
+  env_wrapper:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
+        kind: reading-residual
+        res_base: 8
+        res_gain: 1500
+        repeat: 4
+jointgym/BeamChain-v0:
+  <<: *chain
+  env_wrapper:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
+        kind: reading-residual
+        res_base: 8
+        res_gain: 3000
+        repeat: 4

@@ -88,7 +88,7 @@ class VecActionParametrization(VecEnvWrapper):
         before = self.potential() if self.lqr_shaping else None
         for _ in range(self.repeat):
             force = self.action_map.to_newtons(self._actions, map_input(self.base, self.action_map))
-            obs, rewards, dones, infos = self.venv.step(force.astype(np.float32)[:, None])
+            obs, rewards, dones, infos = self.venv.step(force.astype(np.float32).reshape(len(force), -1))
             total += rewards
             if dones.any():
                 break
@@ -156,4 +156,4 @@ class ActionParametrization(gym.ActionWrapper):
 
     def action(self, action: np.ndarray) -> np.ndarray:
         state = np.asarray(map_input(self.env, self.action_map), dtype=float).reshape(1, -1)
-        return self.action_map.to_newtons(action, state).astype(np.float32)
+        return self.action_map.to_newtons(action, state).astype(np.float32).reshape(-1)

@@ -304,6 +304,11 @@ def parse_config(data: dict[str, Any], env_id: str | None = None) -> TrainConfig
         action["reward_scale"] = scale
     if policy == ASYMMETRIC_POLICY and not frame_stack:
         raise ConfigError(f"config key 'policy' {ASYMMETRIC_POLICY!r} needs frame_stack >= 1")
+    from jointgym.envs.task_env import is_several_joint
+
+    if policy == ASYMMETRIC_POLICY and is_several_joint(env_id):
+        raise ConfigError(f"config key 'policy' {ASYMMETRIC_POLICY!r}: its critic reads one joint's plant; "
+                          "on the several-joint tasks the policy is MlpPolicy")
     policy_kwargs = _parse_policy_kwargs(entry.get("policy_kwargs"))
     if "privileged" in policy_kwargs:
         raise ConfigError("config key 'policy_kwargs.privileged' is set by jointgym train, not the config")
@@ -325,6 +330,27 @@ def check_rollout(n_envs: int, n_steps: int) -> None:
                           f"transitions per rollout; at most {MAX_ROLLOUT}")
 
 
+def shipped_configs_with(env_id: str) -> list[Path]:
+    """The shipped PPO configs (``configs/*.yml``) with an entry for ``env_id``."""
+    found = []
+    for path in sorted(CONFIGS_DIR.glob("*.yml")):
+        try:
+            data = read_yaml(path)
+        except ConfigError:
+            continue
+        if isinstance(data, dict) and env_id in data and path.name not in ("cma-es.yml", "ppo-gain.yml"):
+            found.append(path)
+    return found
+
+
 def load_config(path: str | Path | None, env_id: str | None = None) -> TrainConfig:
-    """Read and validate a YAML config (default: the shipped ``configs/ppo.yml``)."""
-    return parse_config(read_yaml(Path(path) if path is not None else SHIPPED_CONFIG), env_id)
+    """Read and validate a YAML config (default: the shipped ``configs/ppo.yml``); without a
+    path and an entry for ``env_id`` there, the error names the shipped configs that have one."""
+    data = read_yaml(Path(path) if path is not None else SHIPPED_CONFIG)
+    if path is None and env_id is not None and isinstance(data, dict) and env_id not in data:
+        others = [f"jointgym/training/configs/{p.name}" for p in shipped_configs_with(env_id)]
+        where = (f"shipped configs with one: {', '.join(others)} (pass --config)" if others
+                 else "no shipped config has one")
+        raise ConfigError(f"the default config ({SHIPPED_CONFIG.name}) has no entry {env_id!r}; {where}; "
+                          "or train the gain law with --algo cma-es or --algo ppo-gain")
+    return parse_config(data, env_id)

@@ -68,15 +68,19 @@ def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
 
 def torch_newtons(action_map: ActionMap, actions: Any, readings: Any) -> Any:
     """``ActionMap.to_newtons`` in torch, differentiable in ``actions``: forces (n, k) [N] of
-    actions (n, a) held over ``k`` periods whose readings are (n, k, q)."""
+    actions (n, a) held over ``k`` periods whose readings are (n, k, q); on several joints
+    (n, k, joints)."""
     import torch
 
     if action_map.kind not in TEACHER_KINDS:
         raise ValueError(f"a teacher fits the actions {', '.join(TEACHER_KINDS)}, not {action_map.kind!r}")
     a = torch.clamp(actions, -1.0, 1.0)
     row = torch.as_tensor(action_map.theta_dot_row, dtype=readings.dtype)
+    gain = action_map.res_gain * action_map.lever
+    if action_map.joints > 1:  # (n, k, joints): joint j's own rate, its own entry of the action
+        force = torch.abs(readings @ row.T) * action_map.res_base ** a[:, None, :]
+        return torch.clamp(gain * force, 0.0, float(action_map.N_max))
     theta_dot = readings @ row
-    gain = action_map.res_gain * float(action_map.system.r)
     force = torch.abs(theta_dot) * action_map.res_base ** a[:, :1]
     if action_map.kind == "reading-gain":
         scale = action_map.lin_gain * float(np.abs(action_map.theta_dot_row).max())
@@ -132,7 +136,7 @@ class TeacherCallback(BaseCallback):
             raise ValueError(f"a teacher fits the actions {', '.join(TEACHER_KINDS)}, "
                              f"not {param.action_map.kind!r}")
         task = self.task or param.base.vector_env.spec.id
-        teacher = parse_policy(task_policy_spec(self.options["policy"], task))
+        teacher = parse_policy(task_policy_spec(self.options["policy"], task), task)
         teacher.bind(param.base.vector_env)
         self._param, self._teacher = param, teacher
 
@@ -182,13 +186,14 @@ class TeacherCallback(BaseCallback):
             for _ in range(repeat):
                 y = map_input(base, param.action_map)
                 wanted, state = teacher.predict(base.batch.current_observation(), state, starts)
-                wanted = np.asarray(wanted, dtype=float).reshape(len(y))
+                wanted = np.asarray(wanted, dtype=float).reshape(len(y), -1)[:, : param.action_map.joints]
+                wanted = wanted[:, 0] if param.action_map.joints == 1 else wanted
                 force = (wanted if by_teacher else param.action_map.to_newtons(action, y)).astype(np.float32)
                 if not by_teacher and hasattr(teacher, "commanded"):
                     state = teacher.commanded(state, force)
                 held_readings.append(y)
                 held_forces.append(wanted)
-                obs, _, dones, _ = inner.step(force[:, None])
+                obs, _, dones, _ = inner.step(force.reshape(len(force), -1))
                 starts = dones
             obs = normalize(obs)
             readings.append(np.stack(held_readings, axis=1))
@@ -204,9 +209,10 @@ class TeacherCallback(BaseCallback):
         obs = torch.as_tensor(np.concatenate([d[0] for d in data]), dtype=torch.float32)
         readings = torch.as_tensor(np.concatenate([d[1] for d in data]), dtype=torch.float64)
         wanted = torch.as_tensor(np.concatenate([d[2] for d in data]), dtype=torch.float64)
-        k_law = action_map.res_gain * float(action_map.system.r) * (
-            readings @ torch.as_tensor(action_map.theta_dot_row, dtype=torch.float64))
-        scale = (wanted**2 + k_law**2).mean(dim=1) + 1e-12
+        rows = torch.as_tensor(action_map.theta_dot_row, dtype=torch.float64)
+        rates = readings @ (rows.T if action_map.joints > 1 else rows)
+        k_law = action_map.res_gain * action_map.lever * rates
+        scale = (wanted**2 + k_law**2).reshape(len(obs), -1).mean(dim=1) + 1e-12
         size = self.options["batch_size"]
         policy.set_training_mode(True)
         loss_value = float("nan")
@@ -217,7 +223,8 @@ class TeacherCallback(BaseCallback):
                 index = order[start:start + size]
                 mean = policy.get_distribution(obs[index]).distribution.mean.double()
                 force = torch_newtons(action_map, mean, readings[index])
-                loss = (((force - wanted[index]) ** 2).mean(dim=1) / scale[index]).mean()
+                error = ((force - wanted[index]) ** 2).reshape(len(index), -1).mean(dim=1)
+                loss = (error / scale[index]).mean()
                 loss = loss + torch.relu(mean.abs() - 1.0).pow(2).mean()  # keep it inside the box
                 optimizer.zero_grad()
                 loss.backward()

@@ -42,7 +42,7 @@ from jointgym.agents.trained import (
 from jointgym.jsonio import dumps
 from jointgym.training.entries import ConfigError
 from jointgym.training.ppo.config import TrainConfig
-from jointgym.training.records import VALIDATION_SEED, VALIDATION_SPEC, git_commit, plot_learning_curve
+from jointgym.training.records import git_commit, plot_learning_curve, validation_set
 
 #: stable-baselines3's own files: the full training state that ``--resume`` reads (pickles)
 #: the columns of ``eval.csv``: environment steps, validation J, wall time [s]
@@ -186,11 +186,9 @@ def trim_curve(path: Path, timesteps: int) -> None:
 
 
 def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str, Any], eval_freq: int,
-                  checkpoint_freq: int, validation: list, paper_J: float, started: float, resumed: bool,
+                  checkpoint_freq: int, validation: Any, paper_J: float, started: float, resumed: bool,
                   on_validation: ValidationHook | None = None):
     from stable_baselines3.common.callbacks import BaseCallback
-
-    from jointgym.evaluation.rollout import rollout
 
     class JointgymCallback(BaseCallback):
         """Validation J every ``eval_freq`` steps (logged, eval.csv, best model), checkpoints."""
@@ -210,7 +208,7 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
 
         def validate(self) -> float:
             policy = TrainedPolicy(self.model, dict(meta_base), obs_stats_of(venv))
-            J = float(rollout(policy, validation, config.env_kwargs, only_J=True).metrics["J"].mean())
+            J = float(validation.J(policy, config.env_kwargs).mean())
             self.logger.record("eval/J", J)
             self.logger.record("eval/J_over_paper", J / paper_J)
             with open(run / "eval.csv", "a", newline="") as handle:
@@ -284,9 +282,6 @@ def train(
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from jointgym.agents.specs import parse_policy
-    from jointgym.evaluation.rollout import rollout
-    from jointgym.evaluation.scenarios import parse_scenario
     from jointgym.training.ppo.teacher import TeacherCallback
 
     torch.set_num_threads(torch_threads)
@@ -303,14 +298,14 @@ def train(
     policy_kwargs = policy_kwargs_of(config, base)
     model = build_model(config, venv, seed, run, resume, policy_kwargs)
     done_before = int(model.num_timesteps) if resume is not None else 0
-    validation = parse_scenario(VALIDATION_SPEC, VALIDATION_SEED)
-    paper_J = float(rollout(parse_policy("paper"), validation, config.env_kwargs).metrics["J"].mean())
+    validation = validation_set(config.env_id)
+    paper_J = validation.paper_J(config.env_kwargs)
     meta_base: dict[str, Any] = {}
     teacher = None
     if config.teacher is not None and resume is None:  # a resumed run has had its teacher
         def validate_student() -> float:
             policy = TrainedPolicy(model, dict(meta_base), obs_stats_of(venv))
-            return float(rollout(policy, validation, config.env_kwargs, only_J=True).metrics["J"].mean())
+            return float(validation.J(policy, config.env_kwargs).mean())
 
         teacher = TeacherCallback(config.env_id, validate_student, **config.teacher)
         try:
@@ -321,7 +316,7 @@ def train(
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
     network = network_spec(config, venv.observation_space.shape, policy_kwargs, venv.action_space.shape[0])
     meta_base.update(_meta(config, seed, network,
-                           {"validation_set": f"{VALIDATION_SPEC} seed {VALIDATION_SEED}",
+                           {"validation_set": validation.description,
                             "paper_validation_J": paper_J}))
     started = time.perf_counter()
     if resume is None or not (run / "eval.csv").exists():
