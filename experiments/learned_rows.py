@@ -37,6 +37,8 @@ FIELD = "jointgym/TwoBeamField-v0"
 VARIANTS = {
     (FIELD, "cma-es, readings only"): ("learned", "cma-es/TwoBeamField-v0-readings-only"),
     (FIELD, "ppo-gain, readings only"): ("ppo", "ppo/TwoBeamField-v0-readings-only"),
+    ("jointgym/TwoBeamSensors-v0", "per-step-teacher, CMA-ES teacher"):
+        ("per-step", "per-step-teacher/TwoBeamSensors-v0-cma-es-teacher"),
 }
 OUT_JSON = REPOSITORY / "docs/results/learned_rows.json"
 OUT_FIGURE = REPOSITORY / "docs/results/J_by_task.png"

@@ -42,14 +42,22 @@ def teacher_steps(meta: dict) -> int:
 def seed_curve(run: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(steps, wall seconds, J / paper law)`` of one seed's run folder; a per-step PPO run's
     ``timesteps`` count its decisions, each held for the action's ``repeat`` control periods, after
-    the periods its teacher stepped, if it had one (whose wall time the first row holds)."""
+    the periods its teacher stepped, if it had one (whose wall time the first row holds): its rounds'
+    validation J come first."""
     meta = json.loads((run / "policy.json").read_text())
     text = (run / "eval.csv").read_text()
     header = not text[:1].isdigit()
     rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2, skiprows=int(header))
     repeat = int((meta.get("action") or {}).get("repeat", 1))
-    steps, J = rows[:, 0] * repeat + teacher_steps(meta), rows[:, 1]
+    taught = teacher_steps(meta)
+    steps, J = rows[:, 0] * repeat + taught, rows[:, 1]
     wall = rows[:, 2] if header else meta["wall_time_s"] * steps / max(meta["timesteps"], 1)
+    if taught:  # the teacher's rounds, placed evenly over the steps and the wall time before PPO's first row
+        rounds = meta["teacher"]["rounds"]
+        share = np.arange(1, len(rounds) + 1) / len(rounds)
+        steps = np.concatenate((taught * share, steps))
+        wall = np.concatenate((wall[0] * share, wall))
+        J = np.concatenate(([r["validation_J"] for r in rounds], J))
     return steps, wall, J / meta["paper_validation_J"]
 
 

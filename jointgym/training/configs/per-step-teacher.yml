@@ -7,7 +7,7 @@
 # fitting the policy's forces to the teacher's. The deployed policy is the network on the readings:
 # it never reads the teacher (nor, on Field, the teacher's Kalman observer).
 # Results and what was tried: docs/training/ppo-per-step.md.
-jointgym/TwoBeamSensors-v0: &teacher
+jointgym/TwoBeamField-v0: &teacher
   n_timesteps: !!float 4e6
   policy: jointgym.agents.networks.AsymmetricCriticPolicy
   n_envs: 64
@@ -38,7 +38,15 @@ jointgym/TwoBeamSensors-v0: &teacher
         policy: learned
         iterations: 10
         epochs: 30
-jointgym/TwoBeamField-v0: *teacher
+# On Sensors the teacher is the shipped PPO gain (--policy ppo): its student scores lower on the
+# validation set after the rounds (0.0893 against 0.0912 with the CMA-ES gain).
+jointgym/TwoBeamSensors-v0:
+  <<: *teacher
+  callback:
+    - jointgym.training.ppo.teacher.TeacherCallback:
+        policy: ppo
+        iterations: 10
+        epochs: 30
 # The several-joint tasks: per-step.yml's chain recipe (one entry of the action per active joint,
 # N_j = K2 r |theta_dot_j| 8^a_j on joint j's own rate reading, K2 the task's tuned K-law; the
 # critic on the memory), the teacher their shipped chain gain, 4e6 decisions.
