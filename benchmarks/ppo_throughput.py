@@ -59,10 +59,10 @@ def per_step_rate(updates: int) -> float:
     from jointgym.training.ppo.train import train
 
     config = load_config(SHIPPED_PER_STEP_CONFIG, PER_STEP_TASK)
-    n_steps = int(config.ppo_kwargs["n_steps"])
+    n_steps = int(config.algo_kwargs["n_steps"])
     decisions = updates * ENVS * n_steps
     config = replace(config, n_envs=ENVS, n_timesteps=decisions,
-                     ppo_kwargs={**config.ppo_kwargs, "batch_size": ENVS * n_steps // 8})
+                     algo_kwargs={**config.algo_kwargs, "batch_size": ENVS * n_steps // 8})
     with tempfile.TemporaryDirectory() as folder:
         started = time.perf_counter()
         meta = train(config, Path(folder) / "run", seed=0, eval_freq=10 * decisions, progress_bar=False)

@@ -50,8 +50,8 @@ model = SAC(
     learning_rate=3e-4,
     buffer_size=300_000,
     batch_size=256,
-    gamma=float(config.ppo_kwargs.get("gamma", 0.995))
-    if config.ppo_kwargs.get("gamma", 0.995) < 1
+    gamma=float(config.algo_kwargs.get("gamma", 0.995))
+    if config.algo_kwargs.get("gamma", 0.995) < 1
     else 0.998,
     train_freq=1,
     gradient_steps=2,

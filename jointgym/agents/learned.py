@@ -77,8 +77,10 @@ def load_learned_policy(path: str | None = None, kind: str = "learned") -> Any:
     folder = Path(path) if path else shipped_policy_dir(DEFAULT_TASK, kind)
     if not folder.exists():
         raise ValueError(f"{kind}:{path}: no such file or folder")
-    if kind in _PPO_ONLY and (algo := run_algo(folder)) != "ppo":
-        raise ValueError(f"{kind}:{path}: a {algo} run, not a PPO one; pass learned:{path}")
+    allowed = ("ppo", "sac") if kind == "per-step" else ("ppo",)
+    if kind in _PPO_ONLY and (algo := run_algo(folder)) not in allowed:
+        raise ValueError(f"{kind}:{path}: a {algo} run, not a {' or '.join(a.upper() for a in allowed)} one; "
+                         f"pass learned:{path}")
     if folder.is_dir() and (folder / SEEDS_FILE).is_file():
         return load_seed_set(folder)
     return load_policy(folder)

@@ -133,8 +133,17 @@ def network_class(name: str) -> type[ActorCriticPolicy]:
         name, ActorCriticPolicy)
 
 
+#: the learners whose networks a policy file may describe (``network.algo``)
+NETWORK_ALGOS = ("ppo", "sac")
+
+
 def build_network(name: str, observation_space: Any, action_space: Any, policy_kwargs: dict[str, Any],
-                  use_sde: bool = False) -> ActorCriticPolicy:
-    """The actor-critic SB3's PPO builds for these arguments (weights still to be loaded)."""
+                  use_sde: bool = False, algo: str = "ppo") -> Any:
+    """The actor-critic SB3's PPO (or SAC, whose ``MlpPolicy`` is its actor and twin critics)
+    builds for these arguments (weights still to be loaded)."""
+    if algo == "sac":
+        from stable_baselines3.sac.policies import SACPolicy
+
+        return SACPolicy(observation_space, action_space, lambda _: 0.0, use_sde=use_sde, **policy_kwargs)
     return network_class(name)(observation_space, action_space, lambda _: 0.0, use_sde=use_sde,
                                **policy_kwargs)

@@ -49,7 +49,7 @@ SEEDS_FILE = "seeds.json"
 POLICY_FILES = (META_FILE, WEIGHTS_FILE, OBS_STATS_FILE)
 _OBS_STATS_KEYS = ("mean", "var", "clip_obs", "epsilon")
 #: the trainers whose run folders load: ``algo`` of ``policy.json``
-TRAINERS = ("ppo", GAIN_ALGO)
+TRAINERS = ("ppo", "sac", GAIN_ALGO)
 
 
 def seed_dir(folder: Path, seed: int) -> Path:
@@ -103,17 +103,25 @@ class NetworkSpec:
     observation_shape: tuple[int, ...]
     #: entries of the action (more than one for the ``reading-gain`` action)
     action_size: int = 1
+    #: the learner whose network it is (``ppo``: an actor-critic; ``sac``: SAC's actor and critics)
+    algo: str = "ppo"
 
     def to_json(self) -> dict[str, Any]:
         data = {"class": self.name, "policy_kwargs": self.policy_kwargs, "use_sde": self.use_sde,
                 "observation_shape": list(self.observation_shape)}
         if self.action_size != 1:
             data["action_size"] = self.action_size
+        if self.algo != "ppo":
+            data["algo"] = self.algo
         return data
 
     @classmethod
     def from_json(cls, data: Any, where: str) -> NetworkSpec:
-        from jointgym.agents.networks import NETWORK_CLASSES, check_policy_kwargs  # torch: networks only
+        from jointgym.agents.networks import (  # torch: networks only
+            NETWORK_ALGOS,
+            NETWORK_CLASSES,
+            check_policy_kwargs,
+        )
 
         if not isinstance(data, dict):
             raise ValueError(f"{where}key 'network' must be a mapping, got {data!r}")
@@ -134,7 +142,11 @@ class NetworkSpec:
         if isinstance(size, bool) or not isinstance(size, int) or not 1 <= size <= MAX_ACTION_SIZE:
             raise ValueError(f"{where}key 'network.action_size' must be a whole number in "
                              f"1..{MAX_ACTION_SIZE}, got {str(size)[:40]}")
-        return cls(name, kwargs, use_sde, tuple(shape), size)
+        algo = data.get("algo", "ppo")
+        if algo not in NETWORK_ALGOS:
+            raise ValueError(f"{where}key 'network.algo' must be one of {', '.join(NETWORK_ALGOS)}, "
+                             f"got {str(algo)[:40]!r}")
+        return cls(name, kwargs, use_sde, tuple(shape), size, algo)
 
     def build(self) -> Any:
         import gymnasium as gym
@@ -142,7 +154,8 @@ class NetworkSpec:
         from jointgym.agents.networks import build_network
 
         space = gym.spaces.Box(-np.inf, np.inf, self.observation_shape, np.float32)
-        return build_network(self.name, space, unit_box(self.action_size), self.policy_kwargs, self.use_sde)
+        return build_network(self.name, space, unit_box(self.action_size), self.policy_kwargs, self.use_sde,
+                             self.algo)
 
 
 def read_description(path: Path) -> dict[str, Any]:

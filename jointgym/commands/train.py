@@ -58,8 +58,10 @@ def _override(flag: str, key: str, value: int) -> int:
         raise CLIError(str(error).replace(f"config key {key!r}", flag)) from None
 
 
-#: ``--algo`` values: PPO on a zoo-format config, and the two trainers of the gain policy
-ALGOS = ("ppo", "cma-es", "ppo-gain")
+#: ``--algo`` values: PPO or SAC per step on a zoo-format config, and the two trainers of the gain policy
+ALGOS = ("ppo", "sac", "cma-es", "ppo-gain")
+#: the per-step learners (``jointgym.training.ppo.train``)
+PER_STEP_ALGOS = ("ppo", "sac")
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -69,7 +71,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         description="Train PPO from an rl-baselines3-zoo format config (default: the shipped "
         "jointgym/training/configs/ppo.yml), or the learned gain policy with --algo cma-es (default "
         "config jointgym/training/configs/cma-es.yml) or with --algo ppo-gain (PPO deciding the "
-        "episode's gain; configs/ppo-gain.yml), into runs/<env>_<n>/ (or --out). On the several-joint "
+        "episode's gain; configs/ppo-gain.yml), or SAC per step with --algo sac (configs/sac.yml), "
+        "into runs/<env>_<n>/ (or --out). On the several-joint "
         "tasks (jointgym/BeamChain-v0, jointgym/BeamChainField-v0) the two gain trainers train the "
         "centralised chain gain of every active joint. "
         "The run folder holds the policy as data (policy.json, and for PPO weights.pt and "
@@ -171,7 +174,7 @@ def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
     if holds_run and not own_run and not args.force:
         if resume is not None:
             hint = "it is not the checkpoint's own run"
-        elif getattr(args, "algo", "ppo") == "ppo":
+        elif getattr(args, "algo", "ppo") in PER_STEP_ALGOS:
             hint = "pass --resume CHECKPOINT to continue it"
         else:
             hint = f"a {args.algo} run cannot be resumed"
@@ -210,7 +213,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     _check_seeds(args)
-    if args.algo != "ppo":
+    if args.algo not in PER_STEP_ALGOS:
         return run_gain(args)
     from jointgym.training.entries import ConfigError
     from jointgym.training.ppo.config import check_rollout, load_config, parse_config
@@ -220,12 +223,14 @@ def _run(args: argparse.Namespace) -> int:
         own = _checkpoint_config(resume) if resume is not None and args.config is None else None
         # a resume continues the checkpoint's own config and budget (what it recorded, not the
         # run's config.yml, which a later resume of the same run may have rewritten)
-        config = load_config(args.config, args.env) if own is None else parse_config(own, args.env)
+        config = (load_config(args.config, args.env, args.algo) if own is None
+                  else parse_config(own, args.env, args.algo))
         if args.timesteps is not None:
             config.n_timesteps = _override("--timesteps", "n_timesteps", args.timesteps)
         if args.n_envs is not None:
             config.n_envs = _override("--n-envs", "n_envs", args.n_envs)
-            check_rollout(config.n_envs, config.ppo_kwargs.get("n_steps", 2048))
+            if config.algo == "ppo":
+                check_rollout(config.n_envs, config.algo_kwargs.get("n_steps", 2048))
     except ConfigError as error:
         raise CLIError(str(error)) from None
     # the run's config.yml and policy.json record the budget and envs used, overrides included

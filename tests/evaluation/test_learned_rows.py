@@ -44,12 +44,13 @@ def test_a_learned_row_re_scores_to_its_recorded_numbers(task: str, learner: str
 def test_the_readme_table_quotes_every_learned_row_as_recorded() -> None:
     text = _script().row_text
     readme = (REPOSITORY / "README.md").read_text().replace("**", "")
-    labels = {"cma-es": "| CMA-ES gain", "ppo-gain": "| PPO gain", "per-step": "| per-step PPO"}
+    labels = {"cma-es": "| CMA-ES gain", "ppo-gain": "| PPO gain", "per-step": "| per-step PPO (difference",
+              "per-step-teacher": "| per-step PPO with a teacher"}
     tasks = ["jointgym/TwoBeam-v0", "jointgym/TwoBeamSensors-v0", "jointgym/TwoBeamField-v0"]
     for learner, label in labels.items():
         line = next(line for line in readme.splitlines() if line.startswith(label))
         cells = [cell.strip() for cell in line.strip("|").split("|")[1:]]
-        assert cells == [text(ROWS[task][learner]) for task in tasks], line
+        assert cells == [text(ROWS[task][learner]) if learner in ROWS[task] else "-" for task in tasks], line
 
 
 def test_no_page_quotes_a_learned_ratio_with_another_interval() -> None:

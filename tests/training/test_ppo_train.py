@@ -211,7 +211,7 @@ def test_linear_learning_rate_schedule_and_its_config_error(tmp_path, capsys) ->
     from jointgym.training.ppo.config import LinearSchedule, load_config
 
     config = load_config(write_config(tmp_path / "lin.yml", learning_rate="lin_3e-4"), "jointgym/TwoBeam-v0")
-    schedule = config.ppo_kwargs["learning_rate"]
+    schedule = config.algo_kwargs["learning_rate"]
     assert isinstance(schedule, LinearSchedule)
     assert schedule(1.0) == pytest.approx(3e-4) and schedule(0.25) == pytest.approx(7.5e-5)
     bad = write_config(tmp_path / "bad.yml", learning_rate="lin_fast")

@@ -296,10 +296,10 @@ def test_applied_params_reach_the_parsed_config_and_leave_the_rest(lr, res_base,
     entry = TINY[ENV_ID]
     params = {"learning_rate": lr, "wrapper.res_base": res_base, "env.T": T, "n_epochs": epochs}
     config = trial_config(entry, ENV_ID, params)
-    assert config.ppo_kwargs["learning_rate"] == lr and config.ppo_kwargs["n_epochs"] == epochs
+    assert config.algo_kwargs["learning_rate"] == lr and config.algo_kwargs["n_epochs"] == epochs
     assert config.action == {"kind": "residual", "res_base": float(res_base)}
     assert config.env_kwargs == {"obs": "normalized", "T": T}
-    assert config.ppo_kwargs["batch_size"] == entry["batch_size"] and config.n_envs == entry["n_envs"]
+    assert config.algo_kwargs["batch_size"] == entry["batch_size"] and config.n_envs == entry["n_envs"]
     assert apply_params(entry, {}) == entry and entry == TINY[ENV_ID]  # the config itself untouched
 
 

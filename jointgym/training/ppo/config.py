@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from stable_baselines3 import PPO
+from stable_baselines3 import PPO, SAC
 
 from jointgym.agents.actions import ACTION_KINDS, ACTION_OPTIONS
 from jointgym.agents.networks import ASYMMETRIC_NAME as ASYMMETRIC_POLICY
@@ -38,23 +38,33 @@ from jointgym.training.ppo.action_wrappers import REWARD_SCALE_NAME
 SHIPPED_CONFIG = CONFIGS_DIR / "ppo.yml"
 #: per-step PPO on the readings with the difference reward (the realistic tasks)
 SHIPPED_PER_STEP_CONFIG = CONFIGS_DIR / "per-step.yml"
+#: SAC per step on the readings with the difference reward
+SHIPPED_SAC_CONFIG = CONFIGS_DIR / "sac.yml"
 WRAPPER_NAME = "jointgym.training.ppo.action_wrappers.ActionParametrization"
 #: the wrapper's name before the PPO trainer had a package of its own, still accepted in configs
 LEGACY_WRAPPER_NAME = "jointgym.training.actions.ActionParametrization"
 
-_PPO_KEYS = {
-    name: param for name, param in inspect.signature(PPO.__init__).parameters.items()
-    if name not in ("self", "policy", "env", "verbose", "seed", "device", "tensorboard_log",
-                    "_init_setup_model", "policy_kwargs")
+_NOT_CONFIG = ("self", "policy", "env", "verbose", "seed", "device", "tensorboard_log", "_init_setup_model",
+               "policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs", "action_noise")
+#: the per-step learners ``jointgym train`` runs on a zoo-format config: PPO, and SAC off-policy
+ALGORITHMS = {"ppo": PPO, "sac": SAC}
+#: each learner's own arguments a config may give
+_ALGO_KEYS = {
+    algo: {name for name in inspect.signature(cls.__init__).parameters if name not in _NOT_CONFIG}
+    for algo, cls in ALGORITHMS.items()
 }
+_PPO_KEYS = _ALGO_KEYS["ppo"]
 _ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "env_wrapper", "policy_kwargs",
              "frame_stack", "vec_env_wrapper", "callback"}
 #: the most readings a policy's memory may stack (``frame_stack``)
 MAX_FRAMES = 64
 _FLOAT_KEYS = {"learning_rate", "gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm", "target_kl",
-               "clip_range", "clip_range_vf"}
-_INT_KEYS = {"n_steps", "batch_size", "n_epochs", "sde_sample_freq", "stats_window_size"}
-_BOOL_KEYS = {"use_sde", "normalize_advantage"}
+               "clip_range", "clip_range_vf", "tau"}
+_INT_KEYS = {"n_steps", "batch_size", "n_epochs", "sde_sample_freq", "stats_window_size", "buffer_size",
+             "learning_starts", "train_freq", "gradient_steps", "target_update_interval"}
+_BOOL_KEYS = {"use_sde", "normalize_advantage", "use_sde_at_warmup", "optimize_memory_usage"}
+#: SAC's keys that take ``auto`` (or ``auto_<initial value>`` for ``ent_coef``) besides a number
+_AUTO_KEYS = {"ent_coef", "target_entropy"}
 
 
 _SCHEDULE_KEYS = {"learning_rate", "clip_range"}
@@ -67,6 +77,8 @@ _RANGES = {
     "clip_range": (1e-12, 1e3), "clip_range_vf": (1e-12, 1e3), "n_steps": (1, 1_000_000),
     "batch_size": (2, 10_000_000), "n_epochs": (1, 10_000), "sde_sample_freq": (-1, 1_000_000),
     "stats_window_size": (1, 1_000_000), "n_timesteps": (1, MAX_TIMESTEPS), "n_envs": (1, 16384),
+    "tau": (0.0, 1.0), "buffer_size": (1, 2_000_000), "learning_starts": (0, 10**9),
+    "train_freq": (1, 1_000_000), "gradient_steps": (1, 10_000), "target_update_interval": (1, 1_000_000),
 }
 #: the largest rollout buffer, n_envs * n_steps transitions (memory and minutes beyond it)
 MAX_ROLLOUT = 10_000_000
@@ -100,12 +112,14 @@ class TrainConfig:
     env_kwargs: dict[str, Any]
     action: dict[str, Any]
     policy_kwargs: dict[str, Any]
-    ppo_kwargs: dict[str, Any] = field(default_factory=dict)
+    algo_kwargs: dict[str, Any] = field(default_factory=dict)
     raw: dict[str, Any] = field(default_factory=dict)
     #: readings the policy's memory stacks (0: no memory, the observation as it is)
     frame_stack: int = 0
     #: the options of a teacher before PPO learns (``callback`` ``TeacherCallback``), or None
     teacher: dict[str, Any] | None = None
+    #: the learner (``ALGORITHMS``); ``algo_kwargs`` are its own arguments
+    algo: str = "ppo"
 
 
 def _number(key: str, value: Any, kind: type) -> Any:
@@ -195,12 +209,14 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     return action
 
 
-def _parse_callback(value: Any, action: dict[str, Any]) -> dict[str, Any] | None:
+def _parse_callback(value: Any, action: dict[str, Any], algo: str = "ppo") -> dict[str, Any] | None:
     """The teacher's options of a ``callback`` entry (``TEACHER_NAME`` only), None without one."""
     from jointgym.training.ppo.teacher import TEACHER_KINDS, TEACHER_NAME, check_teacher_options
 
     if value is None:
         return None
+    if algo != "ppo":
+        raise ConfigError("config key 'callback': the teacher fits PPO's actor; SAC trains without one")
     items = value if isinstance(value, list) else [value]
     options: Any = None
     if len(items) == 1 and items[0] == TEACHER_NAME:
@@ -258,35 +274,59 @@ def _parse_reward_scale(value: Any) -> float:
     return scale
 
 
-def parse_config(data: dict[str, Any], env_id: str | None = None) -> TrainConfig:
-    """Validate the hyperparameters of ``env_id`` in a zoo-format mapping (``None``: its only entry)."""
+def _auto_or_number(key: str, value: Any) -> Any:
+    """SAC's ``ent_coef`` (``auto``, ``auto_<number>`` or a number > 0) or ``target_entropy``
+    (``auto`` or a number)."""
+    if value == "auto":
+        return value
+    if key == "ent_coef" and isinstance(value, str) and value.startswith("auto_"):
+        try:
+            if float(value[5:]) > 0 and math.isfinite(float(value[5:])):
+                return value
+        except ValueError:
+            pass
+        raise ConfigError(f"config key 'ent_coef' must be a number, auto or auto_<number > 0>, got {value!r}")
+    return _number(key, value, float)
+
+
+def parse_config(data: dict[str, Any], env_id: str | None = None, algo: str = "ppo") -> TrainConfig:
+    """Validate the hyperparameters of ``env_id`` in a zoo-format mapping (``None``: its only entry)
+    for the learner ``algo`` (``ALGORITHMS``)."""
+    if algo not in ALGORITHMS:
+        raise ConfigError(f"algo must be one of {', '.join(ALGORITHMS)}, got {algo!r}")
     env_id, entry = config_entry(data, env_id)
-    ppo_kwargs: dict[str, Any] = {}
+    algo_kwargs: dict[str, Any] = {}
     for key, value in entry.items():
         if key in _ZOO_KEYS:
             continue
-        if key not in _PPO_KEYS:
-            raise ConfigError(f"config key {key!r} is unknown (not a PPO argument nor a zoo key)")
-        if key in _SCHEDULE_KEYS and isinstance(value, str) and value.startswith("lin_"):
+        if key not in _ALGO_KEYS[algo]:
+            raise ConfigError(f"config key {key!r} is unknown (not a {algo.upper()} argument nor a zoo key)")
+        if algo == "sac" and key in _AUTO_KEYS:
+            algo_kwargs[key] = _auto_or_number(key, value)
+        elif key in _SCHEDULE_KEYS and isinstance(value, str) and value.startswith("lin_"):
             try:
-                ppo_kwargs[key] = LinearSchedule(float(value[4:]))
+                algo_kwargs[key] = LinearSchedule(float(value[4:]))
             except ValueError:
                 raise ConfigError(
                     f"config key {key!r} must be a number or lin_<number>, got {value!r}"
                 ) from None
         elif key in _FLOAT_KEYS:
-            ppo_kwargs[key] = _number(key, value, float)
+            algo_kwargs[key] = _number(key, value, float)
         elif key in _INT_KEYS:
-            ppo_kwargs[key] = _number(key, value, int)
+            algo_kwargs[key] = _number(key, value, int)
         elif key in _BOOL_KEYS:
-            ppo_kwargs[key] = _number(key, value, bool)
+            algo_kwargs[key] = _number(key, value, bool)
         else:
             raise ConfigError(f"config key {key!r} is not supported by jointgym train")
     n_timesteps = _number("n_timesteps", entry.get("n_timesteps", 1_000_000), int)
     n_envs = _number("n_envs", entry.get("n_envs", 8), int)
-    check_rollout(n_envs, ppo_kwargs.get("n_steps", 2048))
+    if algo == "ppo":
+        check_rollout(n_envs, algo_kwargs.get("n_steps", 2048))
     policy = entry.get("policy", "MlpPolicy")
     policy = _LEGACY_POLICY_NAMES.get(policy, policy) if isinstance(policy, str) else policy
+    if algo == "sac" and policy != "MlpPolicy":
+        raise ConfigError(f"config key 'policy' of SAC must be MlpPolicy (SAC's own actor and critics), "
+                          f"got {policy!r}")
     if policy not in NETWORK_CLASSES:
         raise ConfigError(f"config key 'policy' must be one of {', '.join(NETWORK_CLASSES)}, got {policy!r}")
     env_kwargs = entry.get("env_kwargs") or {}
@@ -312,14 +352,21 @@ def parse_config(data: dict[str, Any], env_id: str | None = None) -> TrainConfig
     policy_kwargs = _parse_policy_kwargs(entry.get("policy_kwargs"))
     if "privileged" in policy_kwargs:
         raise ConfigError("config key 'policy_kwargs.privileged' is set by jointgym train, not the config")
-    if policy_kwargs.get("squash_output") and not ppo_kwargs.get("use_sde", False):
+    if algo == "sac":
+        extra = sorted(set(policy_kwargs) - {"net_arch", "log_std_init", "use_expln"})
+        if extra or isinstance(policy_kwargs.get("net_arch"), dict):
+            raise ConfigError(f"config key 'policy_kwargs' of SAC takes net_arch (a list of layer sizes, "
+                              f"shared by the actor and the critics), log_std_init and use_expln; got "
+                              f"{', '.join(extra) or 'net_arch as a mapping'}")
+    if policy_kwargs.get("squash_output") and not algo_kwargs.get("use_sde", False):
         raise ConfigError("config key 'policy_kwargs.squash_output' needs use_sde: true")
     return TrainConfig(
         env_id=env_id, n_timesteps=n_timesteps, n_envs=n_envs, policy=policy,
         normalize=_parse_normalize(entry.get("normalize", False)), env_kwargs=env_kwargs,
         action=action,
-        policy_kwargs=policy_kwargs, ppo_kwargs=ppo_kwargs,
-        raw=dict(entry), frame_stack=frame_stack, teacher=_parse_callback(entry.get("callback"), action),
+        policy_kwargs=policy_kwargs, algo_kwargs=algo_kwargs,
+        raw=dict(entry), frame_stack=frame_stack,
+        teacher=_parse_callback(entry.get("callback"), action, algo), algo=algo,
     )
 
 
@@ -331,7 +378,7 @@ def check_rollout(n_envs: int, n_steps: int) -> None:
 
 
 def shipped_configs_with(env_id: str) -> list[Path]:
-    """The shipped PPO configs (``configs/*.yml``) with an entry for ``env_id``."""
+    """The shipped per-step configs (``configs/*.yml``, PPO's and SAC's) with an entry for ``env_id``."""
     found = []
     for path in sorted(CONFIGS_DIR.glob("*.yml")):
         try:
@@ -343,14 +390,16 @@ def shipped_configs_with(env_id: str) -> list[Path]:
     return found
 
 
-def load_config(path: str | Path | None, env_id: str | None = None) -> TrainConfig:
-    """Read and validate a YAML config (default: the shipped ``configs/ppo.yml``); without a
-    path and an entry for ``env_id`` there, the error names the shipped configs that have one."""
-    data = read_yaml(Path(path) if path is not None else SHIPPED_CONFIG)
+def load_config(path: str | Path | None, env_id: str | None = None, algo: str = "ppo") -> TrainConfig:
+    """Read and validate a YAML config (default: the shipped ``configs/ppo.yml``, for SAC
+    ``configs/sac.yml``); without a path and an entry for ``env_id`` there, the error names the
+    shipped configs that have one."""
+    default = SHIPPED_SAC_CONFIG if algo == "sac" else SHIPPED_CONFIG
+    data = read_yaml(Path(path) if path is not None else default)
     if path is None and env_id is not None and isinstance(data, dict) and env_id not in data:
         others = [f"jointgym/training/configs/{p.name}" for p in shipped_configs_with(env_id)]
         where = (f"shipped configs with one: {', '.join(others)} (pass --config)" if others
                  else "no shipped config has one")
-        raise ConfigError(f"the default config ({SHIPPED_CONFIG.name}) has no entry {env_id!r}; {where}; "
+        raise ConfigError(f"the default config ({default.name}) has no entry {env_id!r}; {where}; "
                           "or train the gain law with --algo cma-es or --algo ppo-gain")
-    return parse_config(data, env_id)
+    return parse_config(data, env_id, algo)

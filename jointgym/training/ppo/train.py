@@ -90,7 +90,7 @@ def build_env(config: TrainConfig, n_envs: int, seed: int) -> tuple[Any, Any]:
     venv = VecMonitor(VecActionParametrization(venv, action_map, base, config.action.get("repeat", 1),
                                                config.action.get("reward_scale", 1.0),
                                                config.action.get("lqr_shaping", 0.0)))
-    normalize = {"gamma": config.ppo_kwargs.get("gamma", 0.99), **config.normalize}
+    normalize = {"gamma": config.algo_kwargs.get("gamma", 0.99), **config.normalize}
     venv = VecNormalize(venv, **normalize)
     return venv, base
 
@@ -108,14 +108,15 @@ def policy_kwargs_of(config: TrainConfig, base: Any) -> dict[str, Any]:
 def network_spec(config: TrainConfig, observation_shape: tuple[int, ...], policy_kwargs: dict[str, Any],
                  action_size: int = 1) -> NetworkSpec:
     """The network a config builds, as the policy description records it."""
-    return NetworkSpec(config.policy, policy_kwargs, bool(config.ppo_kwargs.get("use_sde", False)),
-                       tuple(int(n) for n in observation_shape), int(action_size))
+    return NetworkSpec(config.policy, policy_kwargs, bool(config.algo_kwargs.get("use_sde", False)),
+                       tuple(int(n) for n in observation_shape), int(action_size), config.algo)
 
 
 def _meta(config: TrainConfig, seed: int, network: NetworkSpec, extra: dict[str, Any]) -> dict[str, Any]:
     from importlib.metadata import version
 
     return {
+        **({"algo": config.algo} if config.algo != "ppo" else {}),
         "env_id": config.env_id,
         "env_kwargs": config.env_kwargs,
         "action": config.action,
@@ -239,24 +240,26 @@ def make_callback(run: Path, config: TrainConfig, venv: Any, meta_base: dict[str
 
 def build_model(config: TrainConfig, venv: Any, seed: int, run: Path, resume: Path | None,
                 policy_kwargs: dict[str, Any]) -> Any:
-    """The PPO model (resumed from SB3's files, which that trusts); ``ConfigError`` if SB3
+    """The PPO (or SAC) model (resumed from SB3's files, which that trusts); ``ConfigError`` if SB3
     refuses the config."""
-    from stable_baselines3 import PPO
+    from jointgym.training.ppo.config import ALGORITHMS
 
+    learner = ALGORITHMS[config.algo]
     if resume is not None:
         try:
-            return PPO.load(resume / MODEL_FILE, env=venv, device="cpu", tensorboard_log=str(run / "tb"))
+            return learner.load(resume / MODEL_FILE, env=venv, device="cpu", tensorboard_log=str(run / "tb"))
         except Exception as error:  # noqa: BLE001 - any failure to read it is a corrupt checkpoint
             raise ConfigError(f"--resume {resume}: SB3 cannot load {MODEL_FILE} "
                               f"({type(error).__name__})") from None
     from jointgym.agents.networks import network_class
 
+    network = network_class(config.policy) if config.algo == "ppo" else config.policy
     try:
-        return PPO(network_class(config.policy), venv, seed=seed, device="cpu", verbose=0,
-                   tensorboard_log=str(run / "tb"), policy_kwargs=policy_kwargs, **config.ppo_kwargs)
+        return learner(network, venv, seed=seed, device="cpu", verbose=0, tensorboard_log=str(run / "tb"),
+                       policy_kwargs=dict(policy_kwargs), **config.algo_kwargs)
     except (TypeError, ValueError, AssertionError) as error:
         message = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise ConfigError(f"config: PPO refuses the hyperparameters ({message})") from None
+        raise ConfigError(f"config: {config.algo.upper()} refuses the hyperparameters ({message})") from None
 
 
 def train(
@@ -330,7 +333,7 @@ def train(
     interrupted = False
     try:
         model.learn(remaining, callback=callbacks, reset_num_timesteps=resume is None,
-                    progress_bar=progress_bar, tb_log_name="ppo")
+                    progress_bar=progress_bar, tb_log_name=config.algo)
     except KeyboardInterrupt:
         interrupted = True
     except Exception as error:  # noqa: BLE001 - reported as one line, the run folder kept

@@ -1,0 +1,84 @@
+"""SAC per step through ``jointgym train --algo sac``: the shipped config parses, a saved run reloads
+and scores its recorded validation J, the same seed gives the same weights, and what SAC cannot
+take is refused in one line before anything is written."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from jointgym.cli import main
+from jointgym.training.entries import ConfigError
+from jointgym.training.ppo.config import SHIPPED_SAC_CONFIG, parse_config
+
+TASK = "jointgym/TwoBeamSensors-v0"
+SMALL = {"n_timesteps": 1600, "n_envs": 8, "learning_starts": 400, "batch_size": 64, "gradient_steps": 1,
+         "buffer_size": 10_000}
+
+
+def entry(**changes) -> dict:
+    item = copy.deepcopy(yaml.safe_load(SHIPPED_SAC_CONFIG.read_text())[TASK])
+    item.update({**SMALL, **changes})
+    return item
+
+
+@pytest.mark.parametrize("task", [TASK, "jointgym/TwoBeamField-v0"])
+def test_the_shipped_sac_config_parses(task: str) -> None:
+    config = parse_config(yaml.safe_load(SHIPPED_SAC_CONFIG.read_text()), task, "sac")
+    assert config.algo == "sac" and config.env_kwargs["reward"] == "difference"
+    assert config.algo_kwargs["ent_coef"] == "auto_0.01" and config.frame_stack == 8
+
+
+@pytest.fixture(scope="module")
+def sac_runs(tmp_path_factory) -> tuple[Path, Path]:
+    root = tmp_path_factory.mktemp("sac")
+    (root / "config.yml").write_text(yaml.safe_dump({TASK: entry()}))
+    runs = []
+    for name in ("a", "b"):
+        code = main(["train", "--algo", "sac", "--config", str(root / "config.yml"), "--env", TASK,
+                     "--out", str(root / name), "--seed", "4", "--eval-freq", "800", "--no-progress"])
+        assert code == 0
+        runs.append(root / name)
+    return runs[0], runs[1]
+
+
+def test_a_saved_sac_run_scores_its_recorded_validation_J(sac_runs: tuple[Path, Path]) -> None:
+    from jointgym.agents.specs import parse_policy
+    from jointgym.training.records import validation_set
+
+    run, _ = sac_runs
+    meta = json.loads((run / "policy.json").read_text())
+    assert meta["algo"] == "sac" and meta["network"]["algo"] == "sac"
+    J = validation_set(TASK).J(parse_policy(f"per-step:{run}"), meta["env_kwargs"]).mean()
+    assert J == pytest.approx(meta["final_validation_J"], rel=1e-12)
+
+
+def test_the_same_seed_gives_the_same_sac_weights(sac_runs: tuple[Path, Path]) -> None:
+    a, b = sac_runs
+    assert (a / "weights.pt").read_bytes() == (b / "weights.pt").read_bytes()
+    assert (a / "eval.csv").read_text().split("\n")[1].split(",")[:2] == \
+        (b / "eval.csv").read_text().split("\n")[1].split(",")[:2]
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"policy": "jointgym.agents.networks.AsymmetricCriticPolicy"}, "policy' of SAC must be MlpPolicy"),
+    ({"ent_coef": "auto_x"}, "ent_coef"),
+    ({"n_epochs": 3}, "'n_epochs' is unknown .not a SAC argument"),
+    ({"buffer_size": 10**8}, "buffer_size"),
+    ({"policy_kwargs": "dict(net_arch=[64], ortho_init=False)"}, "policy_kwargs' of SAC"),
+    ({"callback": ["jointgym.training.ppo.teacher.TeacherCallback"]}, "SAC trains without one"),
+])
+def test_what_sac_cannot_take_is_one_line(changes: dict, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        parse_config({TASK: entry(**changes)}, TASK, "sac")
+
+
+def test_a_ppo_only_key_through_the_cli_exits_2_and_writes_nothing(tmp_path: Path, capsys) -> None:
+    (tmp_path / "config.yml").write_text(yaml.safe_dump({TASK: entry(clip_range=0.2)}))
+    code = main(["train", "--algo", "sac", "--config", str(tmp_path / "config.yml"), "--env", TASK,
+                 "--out", str(tmp_path / "run")])
+    assert code == 2 and "clip_range" in capsys.readouterr().err and not (tmp_path / "run").exists()
