@@ -105,7 +105,7 @@ def test_a_bad_teacher_option_is_one_line_naming_it(options: dict, names: str) -
         parse_config({TASK: entry(**options)})
 
 
-@pytest.mark.parametrize("task", [TASK, "jointgym/TwoBeamField-v0"])
+@pytest.mark.parametrize("task", ["jointgym/TwoBeam-v0", TASK, "jointgym/TwoBeamField-v0"])
 def test_the_shipped_teacher_config_parses(task: str) -> None:
     from jointgym.training.entries import CONFIGS_DIR
 

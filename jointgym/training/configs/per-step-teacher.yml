@@ -67,3 +67,13 @@ jointgym/BeamChain-v0:
         res_base: 8
         res_gain: 3000
         repeat: 4
+# TwoBeam-v0 reads the plant's modal state: the base law is the tuned K-law's K2 (6500); the
+# teacher is the CMA-ES gain on the state, which its student fits closely (loss 0.03).
+jointgym/TwoBeam-v0:
+  <<: *teacher
+  env_wrapper:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
+        kind: reading-gain
+        res_base: 8
+        res_gain: 6500
+        repeat: 4
