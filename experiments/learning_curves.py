@@ -66,6 +66,13 @@ def learner_curves(folder: Path) -> list[tuple[np.ndarray, np.ndarray, np.ndarra
     return [seed_curve(folder / summary["runs"][str(seed)]["folder"]) for seed in summary["seeds"]]
 
 
+def validation_set(folder: Path) -> str:
+    """The validation set the seeds of ``folder`` were scored on (their first run's record)."""
+    summary = json.loads((folder / "seeds.json").read_text())
+    first = folder / summary["runs"][str(summary["seeds"][0])]["folder"] / "policy.json"
+    return str(json.loads(first.read_text()).get("validation_set", "random:16 seed 7"))
+
+
 def band(curves: list, column: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(x, median, low, high)`` over seeds, on the rows all seeds have (x: the median seed's)."""
     n = min(len(c[0]) for c in curves)
@@ -85,24 +92,26 @@ def main() -> None:
     parser.add_argument("--learner", action="append", required=True, metavar="LABEL=FOLDER")
     parser.add_argument("--out", required=True, help="the PNG to write")
     args = parser.parse_args()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2 + 0.3 * len(args.learner)), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2 + 0.45 * len(args.learner)), sharey=True)
     for entry in args.learner:
         label, _, folder = entry.partition("=")
         curves = learner_curves(Path(folder))
+        validated_on = validation_set(Path(folder))
         for ax, column in zip(axes, (0, 1), strict=True):
             x, median, low, high = band(curves, column)
             scale = 1e6 if column == 0 else 60.0
-            (line,) = ax.plot(x / scale, median, label=f"{label} (median of {len(curves)} seeds)")
+            (line,) = ax.plot(x / scale, median,
+                              label=f"{label} (median of {len(curves)} seeds; validation: {validated_on})")
             ax.fill_between(x / scale, low, high, color=line.get_color(), alpha=0.2, lw=0)
     axes[0].set_xlabel("environment steps [millions]")
     axes[1].set_xlabel("wall time [min] (two seeds training at once on 2 cores)")
     axes[0].set_ylabel("validation J / paper law")
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{args.task}: validation J of each learner (random:16 seed 7); "
+    fig.suptitle(f"{args.task}: validation J of each learner on its validation set; "
                  "band: lowest to highest seed")
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=2, frameon=False)
+    fig.legend(handles, labels, loc="lower center", ncol=1, frameon=False)
     fig.tight_layout(rect=(0, 0.05 + 0.035 * len(labels), 1, 0.95))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=90)

@@ -1,13 +1,15 @@
 # Per-step PPO with a teacher at training time only, in rl-baselines3-zoo's format keyed by task id:
 #   jointgym train --config THIS --env jointgym/TwoBeamSensors-v0 --seeds 0,1,2,3,4 --out OUT
 # The shipped per-step recipe (per-step.yml: the difference reward, the reading-gain action held 4
-# periods, 8 stacked readings, the asymmetric critic), preceded by DAgger from the task's shipped
-# gain policy (callback jointgym.training.ppo.teacher.TeacherCallback): 10 rounds of one episode
-# per env, the first driven by the teacher, the others by the policy, each followed by 30 epochs
-# fitting the policy's forces to the teacher's. The deployed policy is the network on the readings:
-# it never reads the teacher (nor, on Field, the teacher's Kalman observer).
+# periods, the stacked readings, the asymmetric critic), preceded by DAgger from a shipped gain
+# policy of the task (callback jointgym.training.ppo.teacher.TeacherCallback): 10 rounds of one
+# episode per env, the first driven by the teacher, the others by the policy, each followed by 30
+# epochs fitting the policy's forces to the teacher's. The deployed policy is the network on the
+# readings: it never reads the teacher (nor, on Field, the teacher's Kalman observer).
 # Results and what was tried: docs/training/ppo-per-step.md.
-jointgym/TwoBeamField-v0: &teacher
+# On Sensors the teacher is the shipped PPO gain (policy: ppo): its student scores lower on the
+# validation set after the rounds (0.0893 against 0.0912 with the CMA-ES gain).
+jointgym/TwoBeamSensors-v0: &teacher
   n_timesteps: !!float 4e6
   policy: jointgym.agents.networks.AsymmetricCriticPolicy
   n_envs: 64
@@ -35,21 +37,23 @@ jointgym/TwoBeamField-v0: &teacher
         repeat: 4
   callback:
     - jointgym.training.ppo.teacher.TeacherCallback:
-        policy: learned
+        policy: ppo
         iterations: 10
         epochs: 30
-# On Sensors the teacher is the shipped PPO gain (--policy ppo): its student scores lower on the
-# validation set after the rounds (0.0893 against 0.0912 with the CMA-ES gain).
-jointgym/TwoBeamSensors-v0:
+# On Field the teacher is the shipped CMA-ES gain, which reads the nominal model's Kalman
+# estimate; the policy's memory holds the last 64 readings (its student after the rounds: 0.1109 on
+# the validation set, against 0.1119 with 32 and 0.1206 with 8).
+jointgym/TwoBeamField-v0:
   <<: *teacher
+  frame_stack: 64
   callback:
     - jointgym.training.ppo.teacher.TeacherCallback:
-        policy: ppo
+        policy: learned
         iterations: 10
         epochs: 30
 # The several-joint tasks: per-step.yml's chain recipe (one entry of the action per active joint,
 # N_j = K2 r |theta_dot_j| 8^a_j on joint j's own rate reading, K2 the task's tuned K-law; the
-# critic on the memory), the teacher their shipped chain gain, 4e6 decisions.
+# critic on the memory), the teacher their shipped CMA-ES chain gain.
 jointgym/BeamChainField-v0: &chain
   <<: *teacher
   policy: MlpPolicy
@@ -59,6 +63,11 @@ jointgym/BeamChainField-v0: &chain
         res_base: 8
         res_gain: 1500
         repeat: 4
+  callback:
+    - jointgym.training.ppo.teacher.TeacherCallback:
+        policy: learned
+        iterations: 10
+        epochs: 30
 jointgym/BeamChain-v0:
   <<: *chain
   env_wrapper:
@@ -77,3 +86,8 @@ jointgym/TwoBeam-v0:
         res_base: 8
         res_gain: 6500
         repeat: 4
+  callback:
+    - jointgym.training.ppo.teacher.TeacherCallback:
+        policy: learned
+        iterations: 10
+        epochs: 30
