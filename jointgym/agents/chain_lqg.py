@@ -170,3 +170,11 @@ class ChainClippedLQG:
         new_state = {"x": x, "applied": applied, "commands": commands, "fresh": np.zeros(n, dtype=bool)}
         force = force.astype(np.float32)
         return (force[0] if single else force), new_state
+
+    @staticmethod
+    def commanded(state: dict[str, np.ndarray], force: np.ndarray) -> dict[str, np.ndarray]:
+        """The filter after ``predict`` when the forces [N] (n, active joints) applied were
+        another's: the last command of its queue replaced."""
+        commands = state["commands"].copy()
+        commands[:, -1] = np.asarray(force, dtype=float).reshape(len(commands), -1)
+        return {**state, "commands": commands}

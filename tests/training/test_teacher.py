@@ -151,3 +151,23 @@ def test_the_teachers_observer_follows_the_force_applied() -> None:
     other = policy.commanded(state, force[:, 0] + 1.0)
     np.testing.assert_array_equal(other[1]["commands"][:, :-1], state[1]["commands"][:, :-1])
     np.testing.assert_allclose(other[1]["commands"][:, -1], force[:, 0] + 1.0)
+
+
+def test_the_chain_clipped_lqg_teacher_follows_the_forces_applied() -> None:
+    import gymnasium as gym
+
+    from jointgym.agents.specs import parse_policy
+
+    task = "jointgym/BeamChainField-v0"
+    env = gym.make_vec(task, num_envs=2, vectorization_mode="vector_entry_point")
+    policy = parse_policy("clipped-lqg", task)
+    policy.bind(env)
+    obs, _ = env.reset(seed=1)
+    state = None
+    for step in range(4):
+        force, state = policy.predict(obs, state, np.full(2, step == 0))
+        obs, *_ = env.step(force)
+    np.testing.assert_allclose(policy.commanded(state, force)["commands"], state["commands"], rtol=1e-6)
+    other = policy.commanded(state, force + 2.0)
+    np.testing.assert_array_equal(other["commands"][:, :-1], state["commands"][:, :-1])
+    np.testing.assert_allclose(other["commands"][:, -1], force + 2.0, rtol=1e-6)

@@ -20,7 +20,9 @@ fitted; the critic and the action's standard deviation are left to PPO.
 
 The teacher is any policy spec of ``jointgym evaluate`` (``learned``: the task's shipped gain
 policy, whose observer reads the nominal model; ``clipped-lqr``: the full-state oracle); the
-deployed policy is the network alone, so it never reads the teacher's inputs.
+deployed policy is the network alone, so it never reads the teacher's inputs. A teacher that keeps
+the commands it sent (a Kalman observer's queue) is told the force applied when the policy drove
+(its ``commanded(state, force)``).
 """
 
 from __future__ import annotations
