@@ -104,16 +104,16 @@ def find_parametrization(venv: Any) -> Any:
 
 
 class TeacherCallback(BaseCallback):
-    """DAgger from ``policy`` before PPO's first rollout (module docstring).
+    """DAgger from a teacher before PPO's first rollout (module docstring).
 
-    :param policy: the teacher's policy spec (``learned``: the task's shipped gain policy)
-    :param iterations: DAgger rounds (the first driven by the teacher), one episode per env each
-    :param epochs: passes over the data gathered so far after each round
-    :param learning_rate: Adam's step size for the fit
-    :param batch_size: decisions per gradient step
     :param task: the environment id, whose shipped policies ``learned`` and ``ppo`` name
         (default: the id the environments were made with)
     :param validate: called after each round, returns the policy's validation J (logged)
+    :param options: ``TEACHER_DEFAULTS``' keys: ``policy``, the teacher's policy spec
+        (``learned``: the task's shipped gain policy); ``iterations``, DAgger rounds (the first
+        driven by the teacher), one episode per env each; ``epochs``, passes over the data
+        gathered so far after each round; ``learning_rate``, Adam's step size for the fit;
+        ``batch_size``, decisions per gradient step
     """
 
     def __init__(self, task: str | None = None, validate: Callable[[], float] | None = None,
