@@ -216,6 +216,7 @@ class GainProblem:
             self.x0 = start.ravel()
         else:
             self.template, self.x0 = start_policy(config)
+        self._validation = validation
         self.validation = validation.scenarios
         self.validation_seed = validation.seed
         self.validation_set = validation.description
@@ -250,9 +251,7 @@ class GainProblem:
     def reference_J(self) -> float:
         """The paper's law's (at every active joint, from its own readings) mean J on the
         validation set."""
-        from jointgym.agents.specs import parse_policy
-
-        return float(self._J(parse_policy("paper", self.task), self.validation, self.validation_seed).mean())
+        return self._validation.paper_J(self.config.env_kwargs)
 
     def costs(self, candidates: np.ndarray, episodes: int, rng: np.random.Generator,
               common_noise: bool = False) -> np.ndarray:
