@@ -41,10 +41,11 @@ jointgym/TwoBeamSensors-v0: &teacher
         iterations: 10
         epochs: 30
 # On Field the teacher is the shipped CMA-ES gain, which reads the nominal model's Kalman
-# estimate. (A longer memory fits it better: after the rounds 0.1109 on the validation set with
-# frame_stack 64, 0.1119 with 32, 0.1206 with these 8; not trained further.)
+# estimate; the policy's memory holds the last 64 readings, which fit it better (after the rounds
+# 0.1109 on the validation set, against 0.1119 with 32 and 0.1206 with 8).
 jointgym/TwoBeamField-v0:
   <<: *teacher
+  frame_stack: 64
   callback:
     - jointgym.training.ppo.teacher.TeacherCallback:
         policy: learned

@@ -2,7 +2,7 @@ jointgym/TwoBeamField-v0:
   n_timesteps: 4000000
   policy: jointgym.agents.networks.AsymmetricCriticPolicy
   n_envs: 64
-  frame_stack: 8
+  frame_stack: 64
   env_kwargs:
     reward: difference
   normalize: '{''norm_obs'': False, ''norm_reward'': False}'
