@@ -128,46 +128,34 @@ def test_a_teacher_that_does_not_act_on_the_task_writes_nothing(tmp_path: Path) 
     assert not (tmp_path / "run").exists()
 
 
-def test_the_teachers_observer_follows_the_force_applied() -> None:
-    """A gain policy with an observer (Field's): told the force it commanded, its memory is what
-    ``predict`` left; told another, only the last command of its queue differs."""
+def _queue(state):
+    """The command queue of a teacher's memory: the filter's, or the gain policy's (stack, filter)."""
+    return (state[1] if isinstance(state, tuple) else state)["commands"]
+
+
+@pytest.mark.parametrize(("task", "spec"), [("jointgym/TwoBeamField-v0", "learned"),
+                                             ("jointgym/BeamChainField-v0", "clipped-lqg")])
+def test_a_teachers_observer_follows_the_force_applied(task: str, spec: str) -> None:
+    """A teacher with a command queue (Field's gain policy, the chain's clipped-LQG): told the
+    force it commanded, its memory is what ``predict`` left; told another, only the last command
+    of its queue differs."""
     import gymnasium as gym
 
     from jointgym.agents.learned import task_policy_spec
     from jointgym.agents.specs import parse_policy
 
-    task = "jointgym/TwoBeamField-v0"
     env = gym.make_vec(task, num_envs=3, vectorization_mode="vector_entry_point")
-    policy = parse_policy(task_policy_spec("learned", task))
+    policy = parse_policy(task_policy_spec(spec, task), task)
     policy.bind(env)
     obs, _ = env.reset(seed=0)
     state = None
     for step in range(5):
         force, state = policy.predict(obs, state, np.full(3, step == 0))
         obs, *_ = env.step(force)
-    same = policy.commanded(state, force[:, 0])
+    applied = force.reshape(3, -1).squeeze(1) if force.shape[1] == 1 else force
     # (predict's own record keeps the force before its float32 cast)
-    np.testing.assert_allclose(same[1]["commands"], state[1]["commands"], rtol=1e-6)
-    other = policy.commanded(state, force[:, 0] + 1.0)
-    np.testing.assert_array_equal(other[1]["commands"][:, :-1], state[1]["commands"][:, :-1])
-    np.testing.assert_allclose(other[1]["commands"][:, -1], force[:, 0] + 1.0)
-
-
-def test_the_chain_clipped_lqg_teacher_follows_the_forces_applied() -> None:
-    import gymnasium as gym
-
-    from jointgym.agents.specs import parse_policy
-
-    task = "jointgym/BeamChainField-v0"
-    env = gym.make_vec(task, num_envs=2, vectorization_mode="vector_entry_point")
-    policy = parse_policy("clipped-lqg", task)
-    policy.bind(env)
-    obs, _ = env.reset(seed=1)
-    state = None
-    for step in range(4):
-        force, state = policy.predict(obs, state, np.full(2, step == 0))
-        obs, *_ = env.step(force)
-    np.testing.assert_allclose(policy.commanded(state, force)["commands"], state["commands"], rtol=1e-6)
-    other = policy.commanded(state, force + 2.0)
-    np.testing.assert_array_equal(other["commands"][:, :-1], state["commands"][:, :-1])
-    np.testing.assert_allclose(other["commands"][:, -1], force + 2.0, rtol=1e-6)
+    np.testing.assert_allclose(_queue(policy.commanded(state, applied)), _queue(state), rtol=1e-6)
+    other = _queue(policy.commanded(state, applied + 1.0))
+    np.testing.assert_array_equal(other[:, :-1], _queue(state)[:, :-1])
+    np.testing.assert_allclose(other[:, -1], applied + 1.0, rtol=1e-6)
+    assert not np.allclose(other[:, -1], _queue(state)[:, -1])  # the replacement is seen

@@ -53,7 +53,6 @@ _ALGO_KEYS = {
     algo: {name for name in inspect.signature(cls.__init__).parameters if name not in _NOT_CONFIG}
     for algo, cls in ALGORITHMS.items()
 }
-_PPO_KEYS = _ALGO_KEYS["ppo"]
 _ZOO_KEYS = {"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "env_wrapper", "policy_kwargs",
              "frame_stack", "vec_env_wrapper", "callback"}
 #: the most readings a policy's memory may stack (``frame_stack``)
