@@ -54,12 +54,12 @@ def make_wrapper(action: str, K2: float = K2):
         """PPO's ``a`` in [-1, 1]^3 to the normal forces (module docstring)."""
 
         def __init__(self, venv) -> None:
-            from jointgym.agents.chain_gain import rate_rows
+            from jointgym.agents.gain import slip_rate_rows
 
             super().__init__(venv, action_space=spaces.Box(-1.0, 1.0, venv.action_space.shape, np.float32))
             batch = venv.vector_env.batch
             self.N_max = float(batch.N_max)
-            self.rows = rate_rows(venv.vector_env)
+            self.rows = slip_rate_rows(venv.vector_env)[0]
             self.gain = K2 * batch.model.params.r
             self.last = None
 
@@ -93,10 +93,10 @@ class Scored:
         self.wrapper_class = wrapper_class
 
     def bind(self, env) -> None:
-        from jointgym.agents.chain_gain import rate_rows
+        from jointgym.agents.gain import slip_rate_rows
 
         batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
-        self.N_max, self.rows = float(batch.N_max), rate_rows(env)
+        self.N_max, self.rows = float(batch.N_max), slip_rate_rows(env)[0]
         self.gain = self.K2 * batch.model.params.r
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
@@ -127,13 +127,13 @@ def make_recipe_env(task: str, n_envs: int, seed: int, reward: str, K2: float):
     from gymnasium import spaces
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
-    from jointgym.agents.chain_gain import rate_rows
+    from jointgym.agents.gain import slip_rate_rows
     from jointgym.envs import make_sb3_vec_env
     from jointgym.training.ppo.memory_wrappers import VecReadingMemory
 
     base = make_sb3_vec_env(task, n_envs, seed=seed, reward=reward)
     batch = base.vector_env.batch
-    rows, gain, N_max = rate_rows(base.vector_env), K2 * batch.model.params.r, float(batch.N_max)
+    rows, gain, N_max = slip_rate_rows(base.vector_env)[0], K2 * batch.model.params.r, float(batch.N_max)
 
     class HeldResidual(VecEnvWrapper):
         def __init__(self, venv) -> None:
@@ -166,11 +166,11 @@ class RecipeScored:
         self.model, self.K2 = model, K2
 
     def bind(self, env) -> None:
-        from jointgym.agents.chain_gain import rate_rows
+        from jointgym.agents.gain import slip_rate_rows
         from jointgym.agents.memory import ObservationMemory
 
         batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
-        self.N_max, self.rows = float(batch.N_max), rate_rows(env)
+        self.N_max, self.rows = float(batch.N_max), slip_rate_rows(env)[0]
         self.gain = self.K2 * batch.model.params.r
         self.memory = ObservationMemory(RECIPE["frames"], batch.obs_size)
         self.age, self.held = RECIPE["repeat"], None

@@ -219,9 +219,9 @@ def theta_dot_row(env: Any) -> np.ndarray:
     from jointgym.agents.base import chain_batch
 
     if chain_batch(env) is not None:
-        from jointgym.agents.chain_gain import rate_rows
+        from jointgym.agents.gain import slip_rate_rows
 
-        return rate_rows(env)
+        return slip_rate_rows(env)[0]
     base = getattr(env, "unwrapped", env)
     if base.obs_mode == "full":  # the observation is the state over its scales: x = obs * obs_scale
         nominal = base.nominal_model

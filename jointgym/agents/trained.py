@@ -31,8 +31,7 @@ from jointgym.agents.actions import (
     action_map_for,
     unit_box,
 )
-from jointgym.agents.chain_gain import CHAIN_GAIN_LAW, is_chain_gain_file, load_chain_gain_policy
-from jointgym.agents.gain import GAIN_ALGO, GAIN_LAW, is_gain_file, load_gain_policy
+from jointgym.agents.gain import GAIN_ALGO, GAIN_LAW, JOINTS_GAIN_LAW, is_gain_file, load_gain_policy
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.provenance import check_trained_env
 from jointgym.archives import ArchiveError, check_archive, read_npz
@@ -436,17 +435,15 @@ def policy_algo(folder: str | Path) -> str:
 
 def load_policy(folder: str | Path) -> Any:
     """The policy of a run folder, whichever trainer made it (``TRAINERS``): a gain policy
-    (CMA-ES's, or PPO's with ``law: gain``), a chain gain policy (``law: chain-gain``) or a PPO
+    (CMA-ES's, or PPO's, with ``law: gain``, or ``chain-gain`` on several joints) or a PPO
     network."""
     policy_algo(folder)
     folder = Path(folder)
     run = folder.parent if folder.is_file() else folder
     meta = read_json(run / META_FILE)
     law = meta.get("law") if isinstance(meta, dict) else None
-    if law is not None and law not in (GAIN_LAW, CHAIN_GAIN_LAW):
-        raise ValueError(f"{run / META_FILE}: key 'law' must be {GAIN_LAW} or {CHAIN_GAIN_LAW}, got {law!r}")
-    if is_chain_gain_file(meta):
-        return load_chain_gain_policy(run)
+    if law is not None and law not in (GAIN_LAW, JOINTS_GAIN_LAW):
+        raise ValueError(f"{run / META_FILE}: key 'law' must be {GAIN_LAW} or {JOINTS_GAIN_LAW}, got {law!r}")
     if is_gain_file(meta):
         return load_gain_policy(run)
     return TrainedPolicy.load(folder)

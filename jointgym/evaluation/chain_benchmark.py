@@ -13,7 +13,7 @@ Protocol:
   Field task, which does not observe the state) and, on a task with readings, clipped-LQG on
   them (``ChainClippedLQG``: a Kalman filter on the nominal model, delay and lag compensated).
 - **Learned** (centralised, realisable): the task's shipped chain gain policies
-  (``jointgym.agents.chain_gain``, trained by ``jointgym train --algo cma-es`` and
+  (``jointgym.agents.gain`` on several joints, trained by ``jointgym train --algo cma-es`` and
   ``--algo ppo-gain``), on the placement they were trained for, the task as registered.
 - **Placements** (``placements``): ``k`` active joints among the 3
   supports, the others all passive (Fig. 9's joint) or all free; each scored with every designed

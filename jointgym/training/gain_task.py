@@ -3,10 +3,9 @@ validation settings of its config, the episodes it draws, its K-law start and it
 
 The trainers are CMA-ES (``jointgym.training.cma_es``) and PPO on the gain
 (``jointgym.training.ppo.gain``). They see the task through a *gain problem*
-(``GainProblem``): the gain law on the two-beam tasks, the centralised chain gain on the
-several-joint tasks. A problem gives the K-law start ``x0`` (a flat weight vector), scores
-batches of weights on episodes it draws, validates one weight vector, and writes the law's keys
-of ``policy.json``.
+(``GainProblem``): the gain law, on one joint or centralised over several. A problem gives
+the K-law start ``x0`` (a flat weight vector), scores batches of weights on episodes it draws,
+validates one weight vector, and writes the law's keys of ``policy.json``.
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.agents.gain import OBSERVERS, GainPolicy, initial_weights, slip_rate_row
+from jointgym.agents.gain import OBSERVERS, GainPolicy, initial_weights, slip_rate_row, slip_rate_rows
 from jointgym.envs.task_env import make_env
 from jointgym.training.entries import ConfigError, check_number, registered_kwargs
 from jointgym.training.records import validation_set
@@ -42,7 +41,7 @@ class GainTrainingConfig:
     #: control steps of one episode (``T / dt`` of the environment ``env_kwargs`` make)
     episode_steps: int = 1000
     #: the several-joint tasks' gain scale ``K2`` [N/(m/s)] of the start, the collocated K-law
-    #: (``jointgym.agents.chain_gain``); None on the two-beam tasks (their start is ``K_REF``)
+    #: (``jointgym.agents.gain``); None on the two-beam tasks (their start is ``K_REF``)
     K2: float | None = None
 
     @property
@@ -85,7 +84,7 @@ def task_settings(env_id: str, entry: dict[str, Any], values: dict[str, Any]) ->
         return {"env_kwargs": env_kwargs, "episode_steps": episode_steps(env_kwargs, values.get("observer"))}
     import gymnasium as gym
 
-    from jointgym.agents.chain_gain import DEFAULT_K2, K2_RANGE
+    from jointgym.agents.gain import DEFAULT_JOINTS_K2, K2_RANGE
 
     try:  # the native vector env the trainers play the episodes in
         probe = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point",
@@ -95,7 +94,7 @@ def task_settings(env_id: str, entry: dict[str, Any], values: dict[str, Any]) ->
     steps = int(probe.batch.max_episode_steps)
     probe.close()
     return {"env_kwargs": env_kwargs, "episode_steps": steps,
-            "K2": check_number("K2", values.pop("K2", DEFAULT_K2), float, *K2_RANGE)}
+            "K2": check_number("K2", values.pop("K2", DEFAULT_JOINTS_K2), float, *K2_RANGE)}
 
 
 def episode_steps(env_kwargs: dict[str, Any], observer: str | None = None) -> int:
@@ -170,12 +169,17 @@ class TrainingCurve:
             self.best_J, self.best_weights = J, weights.copy()
 
 
-def start_policy(config: Any) -> tuple[GainPolicy, np.ndarray]:
+def start_policy(config: Any, task: str | None = None) -> tuple[GainPolicy, np.ndarray]:
     """The gain policy template of a config with ``env_kwargs``, ``frames``, ``filters`` and
-    ``observer`` (with an observer, its feature scales measured under the start), and its K-law
-    start ``x0`` (``jointgym.agents.gain.initial_weights``)."""
-
-    probe = make_env(1, config.env_kwargs)  # the kwargs were checked with the config
+    ``observer`` (with an observer, its feature scales measured under the start) and, on the
+    several-joint ``task``, ``K2``; and its K-law start ``x0``
+    (``jointgym.agents.gain.initial_weights``, flat)."""
+    probe = make_env(1, config.env_kwargs, task)  # the kwargs were checked with the config
+    if task is not None:
+        rows = slip_rate_rows(probe)[0]
+        probe.close()
+        x0 = initial_weights(rows, config.frames)
+        return GainPolicy(x0, config.frames, None, {}, K2=config.K2, joints=len(rows)), x0
     row, readings = slip_rate_row(probe)
     states = probe.nominal_model.system.size if config.observer else 0
     probe.close()
@@ -193,10 +197,9 @@ class GainProblem:
     (``jointgym.evaluation.scenarios.draw_episodes``), the validation set and the policy file's
     law keys.
 
-    On a two-beam task the law is ``jointgym.agents.gain``'s and the validation set
-    ``random:<validation_episodes>`` seed 7; on a several-joint task it is the centralised chain
-    gain (``jointgym.agents.chain_gain``: the collocated K-law ``N_j = K2 r |theta_dot_j|`` at
-    every active joint to start, the weights coupling the joints) and the validation set the
+    On a two-beam task the validation set is ``random:<validation_episodes>`` seed 7; on a
+    several-joint task the law is centralised (the collocated K-law ``N_j = K2 r |theta_dot_j|``
+    at every active joint to start, the weights coupling the joints) and the validation set the
     task's episodes of ``reset(seed=7)`` (the benchmark scores on ``reset(seed=2026)``, the K-law
     tunes on ``seed=1``).
     """
@@ -205,31 +208,15 @@ class GainProblem:
         self.config = config
         validation = validation_set(config.env_id, config.validation_episodes)
         self.task: str | None = validation.task
-        if config.is_chain:
-            from jointgym.agents.chain_gain import initial_weights as chain_start
-            from jointgym.agents.chain_gain import rate_rows
-
-            env = make_env(1, config.env_kwargs, self.task)
-            start = chain_start(rate_rows(env), config.frames)
-            env.close()
-            self.shape = start.shape
-            self.x0 = start.ravel()
-        else:
-            self.template, self.x0 = start_policy(config)
+        self.template, self.x0 = start_policy(config, self.task)
         self._validation = validation
         self.validation = validation.scenarios
         self.validation_seed = validation.seed
         self.validation_set = validation.description
 
-    def policy(self, weights: np.ndarray) -> Any:
+    def policy(self, weights: np.ndarray) -> GainPolicy:
         """The gain policy of flat ``weights`` (d,), or of one row per env (n, d)."""
-        weights = np.asarray(weights, dtype=float)
-        if self.task is None:
-            return replace(self.template, weights=weights)
-        from jointgym.agents.chain_gain import ChainGainPolicy
-
-        shape = self.shape if weights.ndim == 1 else (len(weights), *self.shape)
-        return ChainGainPolicy(weights.reshape(shape), self.config.frames, self.config.K2)
+        return replace(self.template, weights=np.asarray(weights, dtype=float))
 
     def _J(self, policy: Any, scenarios: list, seed: int = 0, mu: np.ndarray | None = None,
            env_kwargs: dict[str, Any] | None = None) -> np.ndarray:
@@ -280,10 +267,10 @@ class GainProblem:
     def policy_fields(self, weights: np.ndarray) -> dict[str, Any]:
         """The keys of ``policy.json`` that describe the law with ``weights``."""
         if self.task is not None:
-            from jointgym.agents.chain_gain import CHAIN_GAIN_LAW
+            from jointgym.agents.gain import JOINTS_GAIN_LAW, law_weights
 
-            return {"law": CHAIN_GAIN_LAW, "frames": self.config.frames, "K2": self.config.K2,
-                    "weights": np.asarray(weights, dtype=float).reshape(self.shape).tolist()}
+            return {"law": JOINTS_GAIN_LAW, "frames": self.config.frames, "K2": self.config.K2,
+                    "weights": law_weights(weights, self.template.joints)[0].tolist()}
         observer = self.template.observer_scale
         return {"readings": list(self.template.readings), "frames": self.config.frames,
                 "filters": list(self.config.filters),

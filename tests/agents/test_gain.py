@@ -16,6 +16,7 @@ from jointgym.agents.gain import (
     GainPolicy,
     gain_forces,
     initial_weights,
+    law_weights,
     load_gain_policy,
     slip_rate_row,
 )
@@ -61,7 +62,7 @@ def test_the_search_starts_at_the_k_law(task, filters, observer):
 def test_the_force_opposes_the_estimated_slip_and_stays_in_range():
     rng = np.random.default_rng(0)
     stack, weights = rng.normal(size=(200, 6)), rng.normal(size=12)
-    force = gain_forces(stack, weights, 50.0, 300.0)
+    force = gain_forces(stack, law_weights(weights, 1), np.array([50.0]), 300.0)[:, 0]
     assert force.min() >= 0.0 and force.max() <= 300.0
     moment, rate = stack @ weights[:6], stack @ weights[6:]
     wanted = np.clip(50.0 * moment * np.sign(rate), 0.0, 300.0)
@@ -69,7 +70,8 @@ def test_the_force_opposes_the_estimated_slip_and_stays_in_range():
     assert np.all(force[moment * rate < 0] == 0.0)
     # one row of weights per environment: a population in one batch
     per_env = np.repeat(weights[None], 200, axis=0)
-    np.testing.assert_array_equal(gain_forces(stack, per_env, 50.0, 300.0), force)
+    np.testing.assert_array_equal(gain_forces(stack, law_weights(per_env, 1), np.array([50.0]), 300.0)[:, 0],
+                                  force)
 
 
 def test_the_stack_restarts_with_the_episode():
@@ -216,7 +218,7 @@ def test_a_huge_integer_in_a_policy_file_is_refused_by_name(observer_run, tmp_pa
     policy = load_gain_policy(tmp_path)  # consistent on its own: the state count needs the task
     with pytest.raises(ValueError, match="key 'observer'"):
         policy.bind(make_env(1, task_kwargs(FIELD)))
-    assert policy.force_per_unit is None and policy.observer is None  # left unbound
+    assert policy.gain is None and policy.observer is None  # left unbound
 
 
 def test_a_run_with_an_observer_records_its_scales_and_reproduces_its_validation_j(observer_run):

@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jointgym.agents.actions import READING_KINDS, action_map_for
-from jointgym.agents.gain import K_REF, gain_forces, is_gain_file, slip_rate_row
+from jointgym.agents.gain import K_REF, is_gain_file, slip_rate_row, slip_rate_rows
 from jointgym.agents.learned import POLICIES_DIR, PPO_DIR, shipped_policy_dir, task_policy_spec
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import ASYMMETRIC_NAME, build_network
@@ -199,8 +199,6 @@ def test_shipped_chain_policies_are_the_gain_law_of_their_weights(path):
     """A shipped chain gain's forces are ``clip(G_j (w_j . z) sgn(u_j . z), 0, N_max)`` of its
     file's weights on the stacked observations, recomputed here over 40 steps, and nothing else
     (no model, no control gain); its file records how it was trained."""
-    from jointgym.agents.chain_gain import rate_rows
-
     meta = json.loads(path.read_text())
     assert meta["law"] == "chain-gain" and meta["env_id"] == f"jointgym/{path.parent.name}"
     policy = load_policy(path.parent)
@@ -208,7 +206,7 @@ def test_shipped_chain_policies_are_the_gain_law_of_their_weights(path):
     policy.bind(env)
     batch = env.unwrapped.batch if hasattr(env, "unwrapped") else env.batch
     weights, frames = np.array(meta["weights"]), meta["frames"]
-    gain = meta["K2"] * batch.model.params.r * np.linalg.norm(rate_rows(env), axis=1)
+    gain = meta["K2"] * batch.model.params.r * np.linalg.norm(slip_rate_rows(env)[0], axis=1)
     observation, _ = env.reset(seed=4)
     state, stacked, forces = None, np.zeros((3, weights.shape[2])), []
     for step in range(40):
@@ -254,8 +252,10 @@ def test_shipped_task_policies_learn_without_lqr_or_lqg(path):
                 filtered = observer.update(observation, filtered)
                 features = observer.ahead(filtered)[0] / np.array(meta["observer"]["scale"])
                 memory = np.concatenate((memory, features), axis=1)
-            expected = gain_forces(memory, np.array(meta["weights"]),
-                                   K_REF * env.system.r * np.linalg.norm(row), env.N_max)
+            w = np.array(meta["weights"])
+            moment, rate = memory @ w[: len(w) // 2], memory @ w[len(w) // 2:]
+            G = K_REF * env.system.r * np.linalg.norm(row)
+            expected = np.clip(G * moment * np.sign(rate), 0.0, env.N_max)
             np.testing.assert_allclose(action[:, 0], expected, rtol=1e-6, atol=1e-9)
             if observer is not None:
                 filtered = observer.sent(filtered, action[:, 0].astype(float))

@@ -155,7 +155,6 @@ def test_the_shipped_ppo_policies_are_data_only(folder) -> None:
     """No pickle ships with the package: each folder holds one description, a gain policy PPO
     trained (``algo: ppo``, ``law: gain``, or on a several-joint task ``law: chain-gain``), which
     loads without torch."""
-    from jointgym.agents.chain_gain import ChainGainPolicy
     from jointgym.agents.gain import GainPolicy
     from jointgym.agents.trained import load_policy
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
@@ -164,7 +163,8 @@ def test_the_shipped_ppo_policies_are_data_only(folder) -> None:
     meta = json.loads((folder / "policy.json").read_text())
     chain = meta["env_id"] in CHAIN_TASK_IDS
     assert meta["algo"] == "ppo" and meta["law"] == ("chain-gain" if chain else "gain")
-    assert isinstance(load_policy(folder), ChainGainPolicy if chain else GainPolicy)
+    policy = load_policy(folder)
+    assert isinstance(policy, GainPolicy) and policy.joints == (3 if chain else 1)
 
 
 JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False)

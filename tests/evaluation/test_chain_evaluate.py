@@ -153,8 +153,10 @@ def test_a_chain_gain_policy_file_is_checked_key_by_key(seeds_run, tmp_path, cap
     for key, value, message in (("K2", -1, "key 'K2' must be a number in [1, 1e+06]"),
                                 ("frames", 0, "key 'frames' must be a whole number in 1..64"),
                                 ("weights", [[1.0]], "key 'weights' must be finite numbers nested as"),
-                                ("env_id", "jointgym/TwoBeam-v0", "key 'env_id' must be one of")):
-        run = tmp_path / key
+                                ("env_id", "jointgym/TwoBeam-v0",
+                                 "key 'law' 'chain-gain' does not describe the task jointgym/TwoBeam-v0"),
+                                ("env_id", "jointgym/Nope-v0", "key 'env_id' must be one of")):
+        run = tmp_path / f"{key}_{len(message)}"
         run.mkdir()
         (run / "policy.json").write_text(json.dumps({**meta, key: value}))
         out = tmp_path / "o"

@@ -9,7 +9,7 @@
 # one after another and the run keeps the mean that scored best on `validation_episodes`
 # (random:<n> seed 7). Results and what was tried: docs/training/cma-es.md.
 # On the several-joint tasks (jointgym/BeamChain*-v0) the law is the centralised chain gain
-# (jointgym.agents.chain_gain): every active joint's w_j, u_j on the whole structure's stacked
+# (jointgym.agents.gain on several joints): every active joint's w_j, u_j on the whole structure's stacked
 # observations, from the collocated K-law with gain scale K2 [N/(m/s)]; the validation set is
 # the task's episodes of reset(seed=7). Results: docs/beam-chain.md.
 jointgym/TwoBeamField-v0:

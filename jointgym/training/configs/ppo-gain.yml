@@ -6,7 +6,7 @@
 # episodes in groups of `group` that share pulse and friction; an episode's advantage is its return
 # minus the mean of the rest of its group. Results and what was tried: docs/training/ppo.md.
 # On the several-joint tasks (jointgym/BeamChain*-v0) the action is the centralised chain gain of
-# every active joint (jointgym.agents.chain_gain; a vector of 2 x joints x frames x readings),
+# every active joint (jointgym.agents.gain on several joints; a vector of 2 x joints x frames x readings),
 # from the collocated K-law with gain scale K2 [N/(m/s)]. Results: docs/beam-chain.md.
 jointgym/TwoBeamSensors-v0:
   frames: 8

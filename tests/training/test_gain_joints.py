@@ -1,5 +1,5 @@
-"""``jointgym train --algo cma-es | ppo-gain`` on the several-joint tasks: the centralised chain gain
-as a gain problem, its runs and files, and its config checks."""
+"""``jointgym train --algo cma-es | ppo-gain`` on the several-joint tasks: the gain law, centralised
+over the joints, as a gain problem, its runs and files, and its config checks."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from jointgym.agents.chain_gain import ChainGainPolicy
+from jointgym.agents.gain import GainPolicy
 from jointgym.agents.laws import KLawPolicy
 from jointgym.agents.trained import load_policy
 from jointgym.cli import main
@@ -88,7 +88,7 @@ def test_a_cma_es_run_writes_a_chain_gain_that_reloads_as_validated(runs):
     rows = np.loadtxt(runs / "es" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
     assert list(rows[:, 0]) == [0, 8000, 16000] and meta["validation_J"] == rows[:, 1].min()
     policy = load_policy(runs / "es")
-    assert isinstance(policy, ChainGainPolicy) and policy.weights.shape == (3, 2, 16) and policy.K2 == 1500.0
+    assert isinstance(policy, GainPolicy) and policy.weights.shape == (3, 2, 16) and policy.K2 == 1500.0
     assert drawn_J(policy, 4, 7, CHAIN).mean() == pytest.approx(meta["validation_J"], rel=1e-12)
     assert (runs / "es" / "learning_curve.png").stat().st_size > 0
 
