@@ -3,7 +3,7 @@ over the same 64 pulses of each task (``reset(seed=0)``): no force, the paper's 
 each joint from its own encoder readings (realisable), the same law on the plant's true state and
 the centralised clipped LQR (``R = 1e-4``, the one-joint default; designed on the plant's model with
 the nominal ``mu``); on the Field task also the clipped LQG on the readings (a Kalman filter on the
-2-mode nominal model, delay and lag compensated; :mod:`jointgym.agents.chain_lqg`). On the Field task
+2-mode nominal model, delay and lag compensated; :mod:`jointgym.agents.lqg`). On the Field task
 the true-state laws are oracles, not realisable.
 
 ``--criteria`` prints instead the benchmark's figures beside ``J`` (means over the episodes; the
@@ -20,8 +20,8 @@ import argparse
 
 import numpy as np
 
-from jointgym.agents.chain_lqg import ChainClippedLQG
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, StateKLawPolicy
+from jointgym.agents.lqg import ClippedLQGPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.evaluation.rollout import drawn_J, rollout, with_twin_ratios
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
                              ("paper law, own readings", KLawPolicy()),
                              ("paper law, true state", StateKLawPolicy()),
                              ("clipped LQR, true state", ClippedLQRPolicy()),
-                             *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
+                             *((("clipped LQG, readings", ClippedLQGPolicy()),) if "Field" in task else ())):
             J = drawn_J(policy, args.episodes, seed=0, task=task)
             oracle = "yes" if getattr(policy, "oracle", False) else "no"
             print(f"| {task} | {name} | {oracle} | {J.mean():.4f} | {np.median(J):.4f} |", flush=True)
@@ -67,7 +67,7 @@ def criteria(episodes: int) -> int:
     for task in CHAIN_TASK_IDS:
         for name, policy in (("paper law, own readings", KLawPolicy()),
                              ("clipped LQR, true state", ClippedLQRPolicy()),
-                             *((("clipped LQG, readings", ChainClippedLQG()),) if "Field" in task else ())):
+                             *((("clipped LQG, readings", ClippedLQGPolicy()),) if "Field" in task else ())):
             drawn = [Scenario(f"e{i}", None) for i in range(episodes)]
             free = rollout(ConstantPolicy(0.0), drawn, {}, seed=0, task=task)
             m = with_twin_ratios(rollout(policy, drawn, {}, seed=0, task=task), free).metrics

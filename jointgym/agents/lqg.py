@@ -1,17 +1,20 @@
 """Clipped-optimal control on a Kalman estimate (clipped-LQG): the output-feedback baseline of the
-realistic tasks, Dyke et al.'s clipped-optimal control (1996) for a friction joint.
+realistic tasks, Dyke et al.'s clipped-optimal control (1996) for friction joints, on one active
+joint or centralised over several.
 
 A steady-state Kalman filter on the zero-order-hold discretisation of the task's nominal model
 (``jointgym.agents.observer.KalmanObserver``) estimates the modal state from the task's
-readings, with the measured joint moment as the known input; the known observation delay is
+readings, with the measured joint moments as the known input; the known observation delay is
 compensated by propagating the estimate forward over the delayed periods with the commands
-already sent; the known actuator lag is part of the design model (the applied moment a first-order state). The
-clipped-optimal rule of ``clipped-lqr`` then acts on the estimate: the LQR's desired moment is
-applied through friction when friction can produce it (when it dissipates), else ``N = 0``.
+already sent; the known actuator lag is part of the design model (the applied moments first-order
+states of time constant ``actuator_tau``). The clipped-optimal rule of ``clipped-lqr`` then acts
+on the estimate: each active joint's desired LQR moment is applied through friction when friction
+can produce it (when it dissipates), else ``N = 0``.
 
 On a task that observes the modal state (``TwoBeam-v0``) the readings are the state itself (identity
 rows, ``jointgym.agents.observer.state_readings``): clipped-LQG is then clipped-LQR behind a
-Kalman filter of the observed state.
+Kalman filter of the observed state. On several joints it reads the task's readings (a moment
+reading at every friction joint); the passive joints' friction enters the filter's prediction.
 """
 
 from __future__ import annotations
@@ -41,17 +44,32 @@ def check_lqg_settings(R: float, compensate: str,
     return R, compensate
 
 
+def lag_design(A: np.ndarray, B: np.ndarray, P: np.ndarray, tau: float) -> tuple[np.ndarray, ...]:
+    """``(A_z, B_z, Q_z)`` of ``x' = A x + B m``, ``m' = (u - m) / tau``: the design model with the
+    applied moments ``m`` (one per column of ``B``) as first-order states, the state cost ``P``."""
+    s, p = B.shape
+    A_z = np.zeros((s + p, s + p))
+    A_z[:s, :s], A_z[:s, s:] = A, B
+    A_z[s:, s:] = -np.eye(p) / tau
+    B_z = np.zeros((s + p, p))
+    B_z[s:] = np.eye(p) / tau
+    Q_z = np.zeros((s + p, s + p))
+    Q_z[:s, :s] = P
+    return A_z, B_z, Q_z
+
+
 class ClippedLQGPolicy:
     """Clipped-LQG on a task's readings (a recurrent policy: its filter is the ``state`` of
     ``predict(obs, state, episode_start)``, reset at ``episode_start``).
 
     The filter and its noise weights are ``jointgym.agents.observer.KalmanObserver``'s.
 
-    :param R: LQR weight on the squared moment (as ``clipped-lqr``), in ``[R_MIN, R_MAX]``
+    :param R: LQR weight on the squared moments (as ``clipped-lqr``), in ``[R_MIN, R_MAX]``
     :param compensate: ``"lag+delay"`` (default), ``"delay"`` or ``"none"``
     """
 
     env_kwargs: dict[str, Any] = {}
+    oracle = False
 
     def __init__(self, R: float = DEFAULT_R, compensate: str = DEFAULT_COMPENSATION) -> None:
         self.R, self.compensate = check_lqg_settings(R, compensate)
@@ -59,35 +77,44 @@ class ClippedLQGPolicy:
 
     # -- design ------------------------------------------------------------------------------------
     def bind(self, env: Any) -> None:
-        nominal = env.nominal_model
-        self.observer = KalmanObserver(compensate_delay="delay" in self.compensate, reads_state=True)
-        self.observer.bind(env)
-        config = nominal.config
-        system = nominal.system
-        self.system = system
-        self.mu_r = self.observer.mu_r
-        self.N_max = float(config.N_max)
-        tau = config.actuator_tau if "lag" in self.compensate else 0.0
-        # control: the LQR on the nominal model, with the actuator's first-order state when designed
-        s = system.size
-        if tau > 0:
-            A_z = np.zeros((s + 1, s + 1))
-            A_z[:s, :s] = system.A
-            A_z[:s, s] = system.B
-            A_z[s, s] = -1.0 / tau
-            B_z = np.zeros((s + 1, 1))
-            B_z[s, 0] = 1.0 / tau
-            Q_z = np.zeros((s + 1, s + 1))
-            Q_z[:s, :s] = system.P
-            X = solve_care(A_z, B_z, Q_z, np.array([[self.R]]))
-            self.gain = (B_z.T @ X / self.R)[0]
+        observer = KalmanObserver(compensate_delay="delay" in self.compensate, reads_state=True)
+        observer.bind(env)
+        self.observer = observer
+        design = observer.design
+        self.system = design.system
+        self.mu_r = observer.mu_r
+        self.N_max = float(design.config.N_max)
+        self.nA = design.n_active
+        self.rate_rows = design.D2[: self.nA]
+        tau = design.config.actuator_tau if "lag" in self.compensate else 0.0
+        # control: the LQR on the nominal model, with the actuators' first-order states when designed
+        B_a = design.B[:, : self.nA]
+        if self.system is not None and not tau:
+            self.gain = lqr_gain(self.system, self.R)[None]
         else:
-            self.gain = lqr_gain(system, self.R)
+            A, B, Q = lag_design(design.A, B_a, design.P, tau) if tau > 0 else (design.A, B_a, design.P)
+            X = solve_care(A, B, Q, self.R * np.eye(self.nA))
+            self.gain = B.T @ X / self.R
         self._bound = True
 
     def initial_state(self, n: int, x0: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The filter of ``n`` episodes (``KalmanObserver.initial_state``)."""
         return self.observer.initial_state(n, x0)
+
+    def desired_moments(self, ahead: np.ndarray, applied: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """The LQR's moments (n, active joints) [N m] on the estimate ``ahead`` (and, when the lag
+        is designed, the applied moments the forces ``applied`` transmit against ``rate``)."""
+        s = ahead.shape[1]
+        if self.nA == 1:  # one joint: the products of a gain vector
+            gain = self.gain[0]
+            if len(gain) > s:
+                applied_moment = self.mu_r * applied[:, 0] * np.sign(rate[:, 0])
+                return -(ahead @ gain[:-1] + applied_moment * gain[-1])[:, None]
+            return -(ahead @ gain)[:, None]
+        if self.gain.shape[1] > s:  # the applied moments are states of the design
+            applied_moment = self.mu_r * applied * np.sign(rate)
+            return -(ahead @ self.gain[:, :s].T + applied_moment @ self.gain[:, s:].T)
+        return -(ahead @ self.gain.T)
 
     def predict(
         self,
@@ -96,22 +123,22 @@ class ClippedLQGPolicy:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Normal force [N] (n_envs, 1) float32 and the updated filter."""
+        """Normal forces [N] (n_envs, active joints) float32 and the updated filter."""
         if not self._bound:
             raise RuntimeError("ClippedLQGPolicy.bind(env) must be called before predict")
         single = np.ndim(observation) == 1
         state = self.observer.update(observation, state, episode_start)
         ahead, ahead_applied = self.observer.ahead(state)
-        rate = ahead @ self.system.D2
-        if len(self.gain) > self.system.size:  # the applied moment is a state of the design
-            applied_moment = self.mu_r * ahead_applied * np.sign(rate)
-            desired = -(ahead @ self.gain[:-1] + applied_moment * self.gain[-1])
+        if self.system is not None:  # one joint: the product of its rate vector
+            rate = (ahead @ self.system.D2)[:, None]
         else:
-            desired = -(ahead @ self.gain)
+            rate = ahead @ self.rate_rows.T
+        desired = self.desired_moments(ahead, ahead_applied, rate)
         force = np.where(desired * rate > 0.0, np.abs(desired) / self.mu_r, 0.0)
         force = np.clip(force, 0.0, self.N_max)
         return as_action(force, single), self.observer.sent(state, force)
 
     def commanded(self, state: dict[str, np.ndarray], force: np.ndarray) -> dict[str, np.ndarray]:
-        """The filter after ``predict`` when the force [N] (n,) applied was another's."""
+        """The filter after ``predict`` when the forces [N] (n,) or (n, active joints) applied
+        were another's."""
         return self.observer.resent(state, force)

@@ -1,14 +1,15 @@
 """A steady-state Kalman filter on a task's nominal model: the estimate of the modal state from the
 task's readings, shared by clipped-LQG (``jointgym.agents.lqg``) and the learned gain's
-observer features (``jointgym.agents.gain``).
+observer features (``jointgym.agents.gain``), for one friction joint or several.
 
 The filter runs on the zero-order-hold discretisation of the nominal model
 (``env.unwrapped.nominal_model``: the modes the task's designer knows, its nominal friction
-coefficient), with the measured joint moment as the known input (or, without a moment reading,
-the moment the model's friction law transmits with the commanded force). The readings of step
-``t`` describe period ``t - d`` (``d = obs_delay``); ``KalmanObserver.ahead`` propagates the
-estimate over the ``d`` delayed periods with the commands already sent, so that it describes the
-period the next command acts on.
+coefficient), with the measured joint moments as the known input (or, without moment readings,
+the moments the model's friction law transmits with the commanded forces: on several joints the
+box LCP of ``jointgym.dynamics.chain_step.box_lcp`` at period resolution, on one joint its
+closed form). The readings of step ``t`` describe period ``t - d`` (``d = obs_delay``);
+``KalmanObserver.ahead`` propagates the estimate over the ``d`` delayed periods with the commands
+already sent, so that it describes the period the next command acts on.
 
 Noise weights follow from the task: the measurement noise of reading ``i`` has the standard
 deviation ``max(obs_noise, 1e-3) * scale_i`` (the task's noise in its units); the process noise
@@ -20,11 +21,12 @@ are what the filter must absorb), held over one period.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from jointgym.agents.base import restart_rows
+from jointgym.agents.base import chain_batch, restart_rows
 from jointgym.envs.sensors import SensorRows
 
 #: the measurement noise floor (observation units) when the task's readings are noise-free
@@ -32,15 +34,16 @@ NOISE_FLOOR = 1e-3
 
 
 def discretise(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """``Ad = e^{A dt}``, ``Bd = int_0^dt e^{A s} ds B``: an input held over the period."""
-    s = A.shape[0]
-    block = np.zeros((s + 1, s + 1))
+    """``Ad = e^{A dt}``, ``Bd = int_0^dt e^{A s} ds B`` for the inputs (columns of ``B``, (s, p))
+    held over the period."""
+    s, p = B.shape
+    block = np.zeros((s + p, s + p))
     block[:s, :s] = A
-    block[:s, s] = B
+    block[:s, s:] = B
     from scipy.linalg import expm  # scipy.linalg: only once a model is discretised
 
     E = expm(block * dt)
-    return E[:s, :s], E[:s, s]
+    return E[:s, :s], E[:s, s:]
 
 
 def state_readings(env: Any) -> Any:
@@ -56,10 +59,98 @@ def state_readings(env: Any) -> Any:
                       np.zeros((size, size)), scale)
 
 
+@dataclass(frozen=True)
+class ObserverDesign:
+    """The nominal structure as a filter and a controller on it see it, for ``nF`` friction
+    joints of which the first ``n_active`` are active (the others passive).
+
+    :param A: state matrix (s, s); ``B`` the friction joints' moment inputs (s, nF)
+    :param D1: the friction joints' ``theta = D1 x`` rows (nF, s); ``D2`` their ``theta_dot`` rows
+    :param P: energy matrix (s, s)
+    :param passive: (position among the friction joints, its ``PassiveLaw``) of each passive joint
+    :param mu_r: nominal ``mu`` times the lever ``r`` [m]
+    :param r: the lever [m]
+    :param rows: the readings as maps on the state (moment columns: ``moment_columns``)
+    :param feedthrough: each reading's coefficient of the friction moments (q, nF)
+    :param moment_columns: the reading of each friction joint's mean moment, or None (no moment
+        reading: the filter predicts the moments by the friction law)
+    :param shape_max: the largest mode-shape value at the pulse locations (process noise)
+    :param config: the task's settings (period, delay, lag, noise, pulse ranges, ``N_max``)
+    :param system: the one-joint linear model (None on several joints)
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    D1: np.ndarray
+    D2: np.ndarray
+    P: np.ndarray
+    n_active: int
+    passive: tuple[tuple[int, Any], ...]
+    mu_r: float
+    r: float
+    rows: Any
+    feedthrough: np.ndarray
+    moment_columns: np.ndarray | None
+    shape_max: float
+    config: Any
+    system: Any = None
+
+    @property
+    def size(self) -> int:
+        return self.A.shape[0]
+
+
+def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
+    """The ``ObserverDesign`` of ``env``'s nominal model and readings; on a one-joint task that
+    observes the state, the identity readings (``state_readings``) with ``reads_state``; else
+    ``ValueError`` naming what the task lacks."""
+    base = getattr(env, "unwrapped", env)
+    nominal = getattr(base, "nominal_model", None) or base.batch.nominal_model
+    config = nominal.config
+    if chain_batch(env) is None:
+        if nominal.sensors is None and not reads_state:
+            raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
+        rows = nominal.sensors if nominal.sensors is not None else state_readings(base)
+        system, model = nominal.system, nominal.model
+        moments = np.flatnonzero(rows.mean_moment)
+        if model is not None:
+            fractions = np.linspace(config.x_range[0], config.x_range[1], 9)
+            shape_max = float(np.abs(model.force_vector(np.repeat([1, 2], 9), np.tile(fractions, 2))).max())
+        else:
+            shape_max = float(np.abs(system.B).max())
+        return ObserverDesign(system.A, system.B[:, None], system.D1[None], system.D2[None], system.P, 1, (),
+                              nominal.mu * system.r, float(system.r), rows,
+                              (rows.last_moment + rows.mean_moment)[:, None],
+                              moments[:1] if len(moments) else None, shape_max, config, system)
+    model, rows = nominal.model, nominal.readings
+    if rows is None:
+        raise ValueError("clipped-LQG on several joints reads the readings (obs='sensors'); on the modal "
+                         "state, use clipped-lqr")
+    if len(model.locked):
+        raise ValueError("clipped-LQG: the design model has no locked joints; use passive or free joints")
+    A, B, P = model.matrices
+    friction = model.friction
+    names = rows.names
+    missing = [f"moment:{j + 1}" for j in friction if f"moment:{j + 1}" not in names]
+    if missing:
+        raise ValueError(f"clipped-LQG on several joints needs a moment reading at every friction joint "
+                         f"(missing {', '.join(missing)})")
+    columns = np.array([names.index(f"moment:{j + 1}") for j in friction])
+    fractions = np.linspace(config.x_range[0], config.x_range[1], 9)
+    spans = np.repeat(np.arange(1, model.params.n_spans + 1), 9)
+    shape_max = float(np.abs(model.force_vector(spans, np.tile(fractions, model.params.n_spans))).max())
+    passive = tuple((pos, model.params.passive[j]) for pos, j in enumerate(friction)
+                    if model.params.kinds[j] == "passive")
+    return ObserverDesign(A, B[:, friction], model.D1[friction], model.D2[friction], P, len(model.active),
+                          passive, config.nominal_mu * model.params.r, float(model.params.r), rows, rows.Dm,
+                          columns, shape_max, config)
+
+
 class KalmanObserver:
     """The filter of the module docstring for a batch of episodes; its state is a dict of arrays
-    (``x`` the estimate of the period the readings describe, ``applied`` the force applied then
-    [N], ``commands`` the last ``d + 1`` commands [N], ``fresh`` before an episode's first reading).
+    (``x`` the estimate of the period the readings describe, ``applied`` the forces applied then
+    (n, active joints) [N], ``commands`` the last ``d + 1`` commands (n, d + 1, active joints)
+    [N], ``fresh`` before an episode's first reading).
 
     :param compensate_delay: propagate ``ahead`` over the task's delay (else the estimate of
         the period the readings describe)
@@ -72,42 +163,35 @@ class KalmanObserver:
         self._bound = False
 
     def bind(self, env: Any) -> None:
-        """Design the filter for ``env``'s nominal model and readings; on a task that observes the
-        state, the identity readings (``state_readings``) with ``reads_state``, else ``ValueError``."""
-        nominal = env.nominal_model
-        if nominal.sensors is None and not self.reads_state:
-            raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
-        rows = nominal.sensors if nominal.sensors is not None else state_readings(env)
-        config = nominal.config
-        system = nominal.system
-        self.system = system
-        self.size = system.size
-        self.mu_r = nominal.mu * system.r
+        """Design the filter for ``env``'s nominal model and readings (``observer_design``)."""
+        design = observer_design(env, self.reads_state)
+        config, rows = design.config, design.rows
+        self.design = design
+        self.system = design.system
+        self.size = s = design.size
+        self.n_active = design.n_active
+        self.mu_r = design.mu_r
         self.delay = config.obs_delay if self.compensate_delay else 0
         self.queue_length = config.obs_delay + 1
         self.lag = math.exp(-config.dt / config.actuator_tau) if config.actuator_tau > 0 else 0.0
-        self.Ad, self.Bd = discretise(system.A, system.B, config.dt)
-        self.slip_gain = float(system.D2 @ self.Bd)
-        # readings: the moment (if measured) is the input; the others are measurements
-        moment_rows = np.flatnonzero(rows.mean_moment)
-        self.moment_index = int(moment_rows[0]) if len(moment_rows) else None
-        measured = np.array([i for i in range(len(rows.names)) if i != self.moment_index])
+        self.Ad, self.Bd = discretise(design.A, design.B, config.dt)
+        #: one friction joint: the closed form of its period-resolution law (no LCP)
+        self.single = design.B.shape[1] == 1 and not design.passive
+        self.D2 = design.D2
+        self.slip_gain = -(design.D2 @ self.Bd)  # the period-resolution G of the box LCP (> 0)
+        self._single_slip = float(design.D2[0] @ self.Bd[:, 0])  # one joint's D2 Bd (< 0)
+        # readings: the moments (if measured) are the input; the others are measurements
+        self.moment_columns = design.moment_columns
+        skip = set() if design.moment_columns is None else set(design.moment_columns.tolist())
+        measured = np.array([i for i in range(len(rows.names)) if i not in skip])
         self.measured = measured
         self.scale = rows.scale
         self.C = rows.C[measured]
-        self.D = (rows.last_moment + rows.mean_moment)[measured]
+        self.D = design.feedthrough[measured]
         sigma = max(config.obs_noise, NOISE_FLOOR) * rows.scale[measured]
         noise = np.diag(sigma**2)
-        s = system.size
         half = s // 2
-        model = nominal.model
-        if model is not None:
-            fractions = np.linspace(config.x_range[0], config.x_range[1], 9)
-            shapes = np.abs(model.force_vector(np.repeat([1, 2], 9), np.tile(fractions, 2)))
-            shape_max = float(shapes.max())
-        else:
-            shape_max = float(np.abs(system.B).max())
-        force = 0.5 * (abs(config.amp_range[0]) + abs(config.amp_range[1])) * shape_max
+        force = 0.5 * (abs(config.amp_range[0]) + abs(config.amp_range[1])) * design.shape_max
         W = np.zeros((s, half))
         W[half:] = np.eye(half) * force * config.dt
         process = W @ W.T
@@ -122,19 +206,33 @@ class KalmanObserver:
         their first reading (which it corrects without a prediction: ``fresh``)."""
         x = np.zeros((n, self.size)) if x0 is None else np.array(x0, dtype=float).reshape(n, self.size)
         return {
-            "x": x, "applied": np.zeros(n), "commands": np.zeros((n, self.queue_length)),
-            "fresh": np.ones(n, dtype=bool),
+            "x": x, "applied": np.zeros((n, self.n_active)),
+            "commands": np.zeros((n, self.queue_length, self.n_active)), "fresh": np.ones(n, dtype=bool),
         }
 
     def friction(self, x: np.ndarray, applied: np.ndarray) -> np.ndarray:
-        """The moment the joint transmits over one period from ``x`` with the applied force: the
-        implicit set-valued law at period resolution (the one that stops the slip, within the bound)."""
-        free_rate = (x @ self.Ad.T) @ self.system.D2
-        bound = self.mu_r * applied
-        return np.clip(-free_rate / self.slip_gain, -bound, bound)
+        """The moments (n, nF) the friction joints transmit over one period from ``x`` with the
+        applied forces (n, active joints): the implicit set-valued law at period resolution (the
+        moments that stop the slip, within the bounds; the passive joints' bounds from their law)."""
+        if self.single:
+            free_rate = (x @ self.Ad.T) @ self.D2[0]
+            bound = self.mu_r * applied[:, 0]
+            return np.clip(-free_rate / self._single_slip, -bound, bound)[:, None]
+        from jointgym.dynamics.chain_step import box_lcp
+
+        bound = np.zeros((len(x), self.D2.shape[0]))
+        bound[:, : self.n_active] = self.mu_r * applied
+        for pos, law in self.design.passive:
+            bound[:, pos] = self.mu_r * law.normal_force(x @ self.design.D1[pos], 0.0, self.design.r)
+        moment, _ = box_lcp(self.slip_gain, (x @ self.Ad.T) @ self.D2.T, bound)
+        return moment
+
+    def _input(self, moment: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """``moment @ B.T`` (n, rows of ``B``) of the moments (n, nF); one joint's as an outer product."""
+        return np.outer(moment[:, 0], B[:, 0]) if self.single else moment @ B.T
 
     def next_applied(self, applied: np.ndarray, command: np.ndarray) -> np.ndarray:
-        """The force applied over the next period [N]: the actuator's first-order lag."""
+        """The forces applied over the next period [N]: the actuator's first-order lag."""
         return command + (applied - command) * self.lag if self.lag else command
 
     def update(self, observation: np.ndarray, state: Any = None,
@@ -148,38 +246,39 @@ class KalmanObserver:
         state = restart_rows(state, n, episode_start, self.initial_state)
         x, applied, commands, fresh = state["x"], state["applied"], state["commands"], state["fresh"]
         # the period the readings describe: its command is the oldest in the queue
-        applied = np.where(fresh, applied, self.next_applied(applied, commands[:, 0]))
-        if self.moment_index is not None:
-            moment = y[:, self.moment_index]
+        applied = np.where(fresh[:, None], applied, self.next_applied(applied, commands[:, 0]))
+        if self.moment_columns is not None:
+            moment = y[:, self.moment_columns]
         else:
             moment = self.friction(x, applied)
-        moment = np.where(fresh, 0.0, moment)
-        prior = np.where(fresh[:, None], x, x @ self.Ad.T + np.outer(moment, self.Bd))
-        innovation = y[:, self.measured] - prior @ self.C.T - np.outer(moment, self.D)
+        moment = np.where(fresh[:, None], 0.0, moment)
+        prior = np.where(fresh[:, None], x, x @ self.Ad.T + self._input(moment, self.Bd))
+        innovation = y[:, self.measured] - prior @ self.C.T - self._input(moment, self.D)
         x = prior + innovation @ self.L.T
         return {"x": x, "applied": applied, "commands": commands, "fresh": np.zeros(n, dtype=bool)}
 
     def ahead(self, state: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """The estimate propagated over the compensated delay with the commands sent since, and
-        the force applied then [N]: ``(x, applied)`` of the period the next command acts on."""
+        the forces applied then [N]: ``(x, applied)`` of the period the next command acts on."""
         ahead, ahead_applied = state["x"], state["applied"]
         commands = state["commands"]
         for k in range(1, self.delay + 1):
             ahead_applied = self.next_applied(ahead_applied, commands[:, k])
-            moment = self.friction(ahead, ahead_applied)
-            ahead = ahead @ self.Ad.T + np.outer(moment, self.Bd)
+            ahead = ahead @ self.Ad.T + self._input(self.friction(ahead, ahead_applied), self.Bd)
         return ahead, ahead_applied
 
     @staticmethod
     def sent(state: dict[str, np.ndarray], force: np.ndarray) -> dict[str, np.ndarray]:
-        """``state`` with the command ``force`` [N] (n,) sent: the queue shifted by one period."""
-        commands = np.concatenate([state["commands"][:, 1:], np.asarray(force, dtype=float)[:, None]], axis=1)
-        return {**state, "commands": commands}
+        """``state`` with the commands ``force`` [N] (n,) or (n, active joints) sent: the queue
+        shifted by one period."""
+        commands = state["commands"]
+        force = np.asarray(force, dtype=float).reshape(len(commands), 1, -1)
+        return {**state, "commands": np.concatenate([commands[:, 1:], force], axis=1)}
 
     @staticmethod
     def resent(state: dict[str, np.ndarray], force: np.ndarray) -> dict[str, np.ndarray]:
-        """``state`` just after ``sent``, with ``force`` [N] (n,) as the command last sent instead:
-        another controller drove the plant that period."""
+        """``state`` just after ``sent``, with ``force`` [N] (n,) or (n, active joints) as the
+        commands last sent instead: another controller drove the plant that period."""
         commands = state["commands"].copy()
-        commands[:, -1] = np.asarray(force, dtype=float)
+        commands[:, -1] = np.asarray(force, dtype=float).reshape(len(commands), -1)
         return {**state, "commands": commands}

@@ -59,20 +59,9 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
 }
 
 
-def _chain_factories() -> dict[str, Callable[..., Any]]:
-    """The laws of the several-joint tasks, by name (their keys are the one-joint laws')."""
-    from jointgym.agents.chain_lqg import ChainClippedLQG
-
-    return {
-        **{name: _FACTORIES[name][1] for name in ("paper", "k-law", "constant", "zero", "clipped-lqr")},
-        "clipped-lqg": lambda **kw: ChainClippedLQG(**kw),
-    }
-
-
 #: spec names that load a policy from files (``NAME[:PATH]``), not a law with settings
 FILE_SPECS = ("learned", "ppo", "per-step", "sb3")
-#: the file specs and laws of the several-joint tasks
-CHAIN_FILE_SPECS = ("learned", "ppo", "per-step", "sb3")
+#: the laws of the several-joint tasks (every file spec is theirs too)
 CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
 
 
@@ -118,7 +107,7 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
     forms = CHAIN_POLICY_FORMS if several else POLICY_FORMS
     name, colon, argument = spec.strip().partition(":")
     name = name.strip()
-    if name in (CHAIN_FILE_SPECS if several else FILE_SPECS):
+    if name in FILE_SPECS:
         if colon and not argument.strip():
             raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {forms}")
         if several and name != "sb3" and not argument.strip():
@@ -129,7 +118,7 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
     if several and name not in CHAIN_LAWS:
         raise ValueError(f"policy spec {spec!r} is not one of the several-joint tasks'; valid forms: {forms}")
     name, values = law_settings(spec, forms)
-    factory = _chain_factories()[name] if several else _FACTORIES[name][1]
+    factory = _FACTORIES[name][1]
     if name == "constant" and "N" not in values:
         raise ValueError(f"policy spec constant needs N=<newtons>, got {spec!r}; valid forms: {forms}")
     try:

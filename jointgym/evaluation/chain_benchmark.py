@@ -11,7 +11,7 @@ Protocol:
   task's readings are): the paper's law and the tuned K-law (``jointgym.agents.laws.KLawPolicy``).
 - **Centralised**: clipped-LQR on the full state (``ClippedLQRPolicy``; an oracle on the
   Field task, which does not observe the state) and, on a task with readings, clipped-LQG on
-  them (``ChainClippedLQG``: a Kalman filter on the nominal model, delay and lag compensated).
+  them (``ClippedLQGPolicy``: a Kalman filter on the nominal model, delay and lag compensated).
 - **Learned** (centralised, realisable): the task's shipped chain gain policies
   (``jointgym.agents.gain`` on several joints, trained by ``jointgym train --algo cma-es`` and
   ``--algo ppo-gain``), on the placement they were trained for, the task as registered.
@@ -77,8 +77,8 @@ def _controllers(task: str, learned: bool = True) -> list[Controller]:
 
 
 def _policy(controller: Controller, K2: float, task: str) -> Any:
-    from jointgym.agents.chain_lqg import ChainClippedLQG
     from jointgym.agents.laws import KLawPolicy
+    from jointgym.agents.lqg import ClippedLQGPolicy
     from jointgym.agents.lqr import ClippedLQRPolicy
 
     if controller.learned is not None:
@@ -91,7 +91,7 @@ def _policy(controller: Controller, K2: float, task: str) -> Any:
         return KLawPolicy(K2=K2)
     if controller.label.startswith("clipped-LQR"):
         return ClippedLQRPolicy()
-    return ChainClippedLQG()
+    return ClippedLQGPolicy()
 
 
 def tune_K2(task: str, kinds: tuple[str, ...]) -> float:

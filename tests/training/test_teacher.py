@@ -157,5 +157,5 @@ def test_a_teachers_observer_follows_the_force_applied(task: str, spec: str) -> 
     np.testing.assert_allclose(_queue(policy.commanded(state, applied)), _queue(state), rtol=1e-6)
     other = _queue(policy.commanded(state, applied + 1.0))
     np.testing.assert_array_equal(other[:, :-1], _queue(state)[:, :-1])
-    np.testing.assert_allclose(other[:, -1], applied + 1.0, rtol=1e-6)
+    np.testing.assert_allclose(other[:, -1].reshape(applied.shape), applied + 1.0, rtol=1e-6)
     assert not np.allclose(other[:, -1], _queue(state)[:, -1])  # the replacement is seen

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import jointgym  # noqa: F401
-from jointgym.agents.chain_lqg import ChainClippedLQG
 from jointgym.agents.laws import KLawPolicy
+from jointgym.agents.lqg import ClippedLQGPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.evaluation.rollout import drawn_J
 
@@ -21,7 +21,7 @@ PAPER = {"beam": 1, "x": 0.25, "amp": 25.0, "dur": 0.01}
 
 def test_filter_converges_on_ideal_readings_without_friction() -> None:
     env = gym.make("jointgym/BeamChainField-v0", **IDEAL)
-    policy = ChainClippedLQG()
+    policy = ClippedLQGPolicy()
     policy.bind(env)
     obs, _ = env.reset(seed=0, options={"pulse": PAPER})
     state, start, errors = None, np.array([True]), []
@@ -40,7 +40,7 @@ def test_lqg_on_ideal_readings_comes_near_the_true_state_lqr() -> None:
     1.60 x (the filter takes the period's mean friction moment as its input, which stick-slip
     within a period makes inexact)."""
     task = "jointgym/BeamChainField-v0"
-    lqg = drawn_J(ChainClippedLQG(), 32, seed=0, task=task, **IDEAL).mean()
+    lqg = drawn_J(ClippedLQGPolicy(), 32, seed=0, task=task, **IDEAL).mean()
     lqr = drawn_J(ClippedLQRPolicy(), 32, seed=0, task=task, **IDEAL).mean()
     k_law = drawn_J(KLawPolicy(K2=1500.0), 32, seed=0, task=task, **IDEAL).mean()
     assert lqr < lqg < 1.4 * lqr and lqg < k_law
@@ -48,9 +48,9 @@ def test_lqg_on_ideal_readings_comes_near_the_true_state_lqr() -> None:
 
 def test_lqg_refuses_a_state_task_and_bad_settings() -> None:
     with pytest.raises(ValueError, match="readings"):
-        ChainClippedLQG().bind(gym.make("jointgym/BeamChain-v0"))
+        ClippedLQGPolicy().bind(gym.make("jointgym/BeamChain-v0"))
     with pytest.raises(ValueError, match="compensate"):
-        ChainClippedLQG(compensate="magic")
+        ClippedLQGPolicy(compensate="magic")
 
 
 def test_every_compensation_the_spec_lists_is_accepted_and_none_ignores_the_delay() -> None:
@@ -60,7 +60,7 @@ def test_every_compensation_the_spec_lists_is_accepted_and_none_ignores_the_dela
     from jointgym.agents.specs import parse_policy
 
     task = "jointgym/BeamChainField-v0"
-    ideal = {c: drawn_J(ChainClippedLQG(compensate=c), 8, seed=0, task=task, **IDEAL)
+    ideal = {c: drawn_J(ClippedLQGPolicy(compensate=c), 8, seed=0, task=task, **IDEAL)
              for c in ("lag+delay", "delay", "none")}
     assert np.array_equal(ideal["none"], ideal["delay"]) and np.array_equal(ideal["none"], ideal["lag+delay"])
     real = {c: drawn_J(parse_policy(f"clipped-lqg:compensate={c}", task), 16, seed=0,
