@@ -223,7 +223,7 @@ def train_recipe_seed(seed: int, timesteps: int, n_envs: int, eval_every: int, t
     import torch
     from stable_baselines3 import PPO
 
-    from jointgym.evaluation.chain_benchmark import EPISODES
+    from jointgym.evaluation.placements import EPISODES
     from jointgym.evaluation.rollout import drawn_J
     from jointgym.evaluation.scenarios import STANDARD_SEED
 
@@ -264,7 +264,7 @@ def train_seed(seed: int, action: str, timesteps: int, n_envs: int, n_steps: int
     from stable_baselines3.common.vec_env import VecNormalize
 
     from jointgym.envs import make_sb3_vec_env
-    from jointgym.evaluation.chain_benchmark import EPISODES
+    from jointgym.evaluation.placements import EPISODES
     from jointgym.evaluation.rollout import drawn_J
     from jointgym.evaluation.scenarios import STANDARD_SEED
 

@@ -45,8 +45,8 @@ from jointgym.agents.learned import shipped_policy_dir  # noqa: E402
 from jointgym.agents.tuned import tuned_spec, tuning_path  # noqa: E402
 from jointgym.envs.task_env import is_several_joint, make_env  # noqa: E402
 from jointgym.envs.tasks import task_kwargs, task_name  # noqa: E402
-from jointgym.evaluation.chain_benchmark import resolve_k_law  # noqa: E402
 from jointgym.evaluation.evaluate import evaluate_policies  # noqa: E402
+from jointgym.evaluation.placements import resolve_k_law  # noqa: E402
 from jointgym.evaluation.scenarios import STANDARD_SEED, parse_scenario, standard_suite  # noqa: E402
 
 OUT_OF_RANGE = (

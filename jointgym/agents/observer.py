@@ -101,9 +101,9 @@ class ObserverDesign:
 
 
 def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
-    """The ``ObserverDesign`` of ``env``'s nominal model and readings; on a one-joint task that
-    observes the state, the identity readings (``state_readings``) with ``reads_state``; else
-    ``ValueError`` naming what the task lacks."""
+    """The ``ObserverDesign`` of ``env``'s nominal model and readings; on a task that observes the
+    state, the identity readings (``state_readings``) with ``reads_state``; else ``ValueError``
+    naming what the task lacks."""
     base = getattr(env, "unwrapped", env)
     nominal = getattr(base, "nominal_model", None) or base.batch.nominal_model
     config = nominal.config
@@ -123,27 +123,30 @@ def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
                               (rows.last_moment + rows.mean_moment)[:, None],
                               moments[:1] if len(moments) else None, shape_max, config, system)
     model, rows = nominal.model, nominal.readings
-    if rows is None:
-        raise ValueError("clipped-LQG on several joints reads the readings (obs='sensors'); on the modal "
-                         "state, use clipped-lqr")
     if len(model.locked):
-        raise ValueError("clipped-LQG: the design model has no locked joints; use passive or free joints")
+        raise ValueError("a Kalman observer's design model has no locked joints; use passive or free joints")
     A, B, P = model.matrices
     friction = model.friction
-    names = rows.names
-    missing = [f"moment:{j + 1}" for j in friction if f"moment:{j + 1}" not in names]
-    if missing:
-        raise ValueError(f"clipped-LQG on several joints needs a moment reading at every friction joint "
-                         f"(missing {', '.join(missing)})")
-    columns = np.array([names.index(f"moment:{j + 1}") for j in friction])
+    if rows is None:
+        if not reads_state:
+            raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
+        rows = state_readings(chain_batch(env))
+        feedthrough, columns = np.zeros((len(rows.names), len(friction))), None
+    else:
+        names = rows.names
+        missing = [f"moment:{j + 1}" for j in friction if f"moment:{j + 1}" not in names]
+        if missing:
+            raise ValueError(f"a Kalman observer on several joints needs a moment reading at every friction "
+                             f"joint (missing {', '.join(missing)})")
+        feedthrough, columns = rows.Dm, np.array([names.index(f"moment:{j + 1}") for j in friction])
     fractions = np.linspace(config.x_range[0], config.x_range[1], 9)
     spans = np.repeat(np.arange(1, model.params.n_spans + 1), 9)
     shape_max = float(np.abs(model.force_vector(spans, np.tile(fractions, model.params.n_spans))).max())
     passive = tuple((pos, model.params.passive[j]) for pos, j in enumerate(friction)
                     if model.params.kinds[j] == "passive")
     return ObserverDesign(A, B[:, friction], model.D1[friction], model.D2[friction], P, len(model.active),
-                          passive, config.nominal_mu * model.params.r, float(model.params.r), rows, rows.Dm,
-                          columns, shape_max, config)
+                          passive, config.nominal_mu * model.params.r, float(model.params.r), rows,
+                          feedthrough, columns, shape_max, config)
 
 
 class KalmanObserver:

@@ -8,7 +8,7 @@ On a several-joint task the same names, each law at every active joint: ``paper`
 task with readings), ``clipped-lqg`` on the readings, ``learned``/``ppo`` a chain gain policy of a
 run or seeds folder (default the task's shipped one) and ``sb3``. A bare ``k-law`` there is the
 K-law the chain benchmark tunes, which the evaluator resolves before parsing
-(``jointgym.evaluation.chain_benchmark.resolve_k_law``)."""
+(``jointgym.evaluation.placements.resolve_k_law``)."""
 
 from __future__ import annotations
 

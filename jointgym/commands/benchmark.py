@@ -45,18 +45,18 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 def run_chain(args: argparse.Namespace) -> int:
     """A several-joint task: every controller on every placement
-    (``jointgym.evaluation.chain_benchmark``)."""
+    (``jointgym.evaluation.placements``)."""
     if args.modes is not None:
         raise CLIError(f"--task {args.task}: --modes is an option of the one-joint tasks")
     if args.tune_evaluations is not None:
-        from jointgym.evaluation.chain_benchmark import K2_GRID
+        from jointgym.evaluation.placements import K2_GRID
 
         raise CLIError(f"--task {args.task}: --tune-evaluations is an option of the one-joint tasks (the "
                        f"chain benchmark tunes K2 on a grid of {len(K2_GRID)} values)")
     check_out_dir(args.out, args.force)
     from tqdm import tqdm
 
-    from jointgym.evaluation.chain_benchmark import benchmark_chain, chain_table, placements, plot_placements
+    from jointgym.evaluation.placements import benchmark_chain, chain_table, placements, plot_placements
     from jointgym.outfiles import write_json, write_text
 
     out = prepare_out_dir(args.out, args.force)

@@ -52,7 +52,7 @@ def _resolve(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, 
 
     spec = task_policy_spec(spec, task)
     if is_several_joint(task):
-        from jointgym.evaluation.chain_benchmark import resolve_k_law
+        from jointgym.evaluation.placements import resolve_k_law
 
         return resolve_k_law(spec, task, kinds)
     from jointgym.agents.tuned import tuned_spec

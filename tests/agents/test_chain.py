@@ -11,7 +11,7 @@ import jointgym  # noqa: F401
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, StateKLawPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
 from jointgym.dynamics.joints import ActiveLaw
-from jointgym.evaluation.chain_benchmark import placements
+from jointgym.evaluation.placements import placements
 from jointgym.evaluation.rollout import drawn_J
 
 

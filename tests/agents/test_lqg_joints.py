@@ -46,9 +46,20 @@ def test_lqg_on_ideal_readings_comes_near_the_true_state_lqr() -> None:
     assert lqr < lqg < 1.4 * lqr and lqg < k_law
 
 
-def test_lqg_refuses_a_state_task_and_bad_settings() -> None:
-    with pytest.raises(ValueError, match="readings"):
-        ClippedLQGPolicy().bind(gym.make("jointgym/BeamChain-v0"))
+def test_on_a_state_task_lqg_filters_the_state_and_comes_near_the_lqr() -> None:
+    """On ``BeamChain-v0`` (the modal state observed) the filter's readings are the state itself,
+    with no moment reading (the moments predicted by the box LCP): measured 1.09 x the true-state
+    LQR's J on 16 pulses, the K-law 1.75 x."""
+    task = "jointgym/BeamChain-v0"
+    lqg = drawn_J(ClippedLQGPolicy(), 16, seed=3, task=task).mean()
+    lqr = drawn_J(ClippedLQRPolicy(), 16, seed=3, task=task).mean()
+    k_law = drawn_J(KLawPolicy(K2=3000.0), 16, seed=3, task=task).mean()
+    assert lqr < lqg < 1.2 * lqr and lqg < 0.7 * k_law
+
+
+def test_lqg_refuses_locked_joints_and_bad_settings() -> None:
+    with pytest.raises(ValueError, match="no locked joints"):
+        ClippedLQGPolicy().bind(gym.make("jointgym/BeamChainField-v0", kinds=("active", "locked", "active")))
     with pytest.raises(ValueError, match="compensate"):
         ClippedLQGPolicy(compensate="magic")
 

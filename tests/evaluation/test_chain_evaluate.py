@@ -81,7 +81,7 @@ def test_the_paper_pulse_and_mu_run_on_a_chain_as_on_one_joint(tmp_path):
 
 
 def test_a_bare_k_law_is_the_k2_the_chain_benchmark_tunes(tmp_path, capsys):
-    from jointgym.evaluation.chain_benchmark import tune_K2
+    from jointgym.evaluation.placements import tune_K2
 
     out = tmp_path / "ev"
     kinds = ("active", "passive", "active")
@@ -96,7 +96,7 @@ def test_a_bare_k_law_is_the_k2_the_chain_benchmark_tunes(tmp_path, capsys):
 
 
 def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
-    from jointgym.evaluation.chain_benchmark import EPISODES
+    from jointgym.evaluation.placements import EPISODES
     from jointgym.evaluation.scenarios import STANDARD_SEED
 
     out = tmp_path / "ev"

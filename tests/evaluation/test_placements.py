@@ -7,15 +7,15 @@ import json
 
 import pytest
 
-import jointgym.evaluation.chain_benchmark as chain_benchmark
+import jointgym.evaluation.placements as placements
 from jointgym.cli import main
 
 
 @pytest.fixture(scope="module")
 def field(tmp_path_factory):
     patch = pytest.MonkeyPatch()
-    patch.setattr(chain_benchmark, "EPISODES", 6)  # the protocol on fewer pulses: seconds, not a minute
-    patch.setattr(chain_benchmark, "TUNE_EPISODES", 3)
+    patch.setattr(placements, "EPISODES", 6)  # the protocol on fewer pulses: seconds, not a minute
+    patch.setattr(placements, "TUNE_EPISODES", 3)
     out = tmp_path_factory.mktemp("chain") / "field"
     try:
         assert main(["benchmark", "--task", "jointgym/BeamChainField-v0", "--out", str(out)]) == 0
@@ -42,7 +42,7 @@ def test_every_placement_is_scored_by_every_controller(field) -> None:
     for row in rows:
         J = {label: row["controllers"][label]["J_mean"] for label in labels}
         assert all(0 < value < result["free_J"] for value in J.values()), row
-        assert row["tuned_K2"] in chain_benchmark.K2_GRID
+        assert row["tuned_K2"] in placements.K2_GRID
         decentralised = min(J["paper law (own readings)"], J["K-law (tuned, own readings)"])
         assert row["coordination_gain"] == pytest.approx(J["clipped-LQG (readings)"] / decentralised)
     table = (field / "summary.md").read_text()
