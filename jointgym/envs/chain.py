@@ -64,6 +64,8 @@ friction joint ``friction_moment`` [N m], ``stuck``, ``stuck_fraction``, ``mu`` 
 ``params`` (a ``ChainParams``) or its fields (``L``, ``m``, ``EI``,
 ``n_modes``, ``kinds``, ``mu``, ``r``, ``k_r``, ``zeta``, ``passive``) and the settings of
 ``ChainEnvConfig``; every one validated (``ValueError`` naming it and its range).
+``render_mode = None | "rgb_array"``: the spans' deflected shape, each joint (an active one sized by
+its normal force, coloured by stick or slip) and the pulse (``jointgym.envs.render``).
 """
 
 from __future__ import annotations
@@ -588,21 +590,12 @@ def _action_space(batch: ChainBatch) -> tuple[spaces.Box, spaces.Box]:
     return action, observation
 
 
-def _no_render(render_mode: str | None) -> None:
-    if render_mode is not None:
-        raise ValueError(f"render_mode must be None for the chain environments (no renderer yet), got "
-                         f"{render_mode!r}")
-
-
 class ChainEnv(BatchedSingleEnv):
     """``jointgym/BeamChain-v0`` (module docstring); infos hold Python floats and, per joint,
     float arrays."""
 
-    metadata = {"render_modes": [], "render_fps": 50}
-
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
-        _no_render(render_mode)
-        super().__init__(make_batch(make_chain_batch, 1, kwargs), render_mode=None)
+        super().__init__(make_batch(make_chain_batch, 1, kwargs), render_mode=render_mode)
         self.action_space, self.observation_space = _action_space(self.batch)
 
     @staticmethod
@@ -620,25 +613,16 @@ class ChainEnv(BatchedSingleEnv):
     def state(self) -> np.ndarray:
         return self.batch.core.x[0].copy()
 
-    def render(self) -> None:
-        return None
-
 
 class ChainVectorEnv(BatchedVectorEnv):
     """``num_envs`` chain environments as one batched numpy implementation
     (``gymnasium.make_vec("jointgym/BeamChain-v0", num_envs=1024)``)."""
 
-    metadata = {"render_modes": [], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
-
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
-        _no_render(render_mode)
         mode = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)
-        super().__init__(make_batch(make_chain_batch, num_envs, kwargs), None, autoreset_mode=mode)
+        super().__init__(make_batch(make_chain_batch, num_envs, kwargs), render_mode, autoreset_mode=mode)
         self.single_action_space, self.single_observation_space = _action_space(self.batch)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._shape = (self.num_envs, self.batch.n_active)
-
-    def render(self) -> None:
-        return None
 

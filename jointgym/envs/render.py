@@ -1,6 +1,7 @@
-"""``render_mode="rgb_array"`` pictures: the deflected beams (each labelled and in its own colour)
-or the SDOF mass, the joint coloured by stick/slip and sized by the normal force, a normal-force
-gauge, and the time, force and energy in words. Drawn with matplotlib's Agg canvas; one figure is
+"""``render_mode="rgb_array"`` pictures: the deflected beams (each labelled and in its own colour),
+the chain of spans or the SDOF mass, each joint coloured by stick/slip (and an active one sized by
+its normal force), a normal-force gauge (on several joints the largest force), and the time,
+forces and energy in words. Drawn with matplotlib's Agg canvas; one figure is
 kept and updated per renderer.
 
 Playback (``playback``): one frame per control period ``dt``, played at
@@ -21,7 +22,9 @@ from jointgym.envs.batched import JointBatch
 WIDTH, HEIGHT, DPI = 640, 320, 80
 STUCK_COLOUR = "#1f4e9c"
 SLIP_COLOUR = "#e07b00"
-BEAM_COLOURS = ("#2b8a3e", "#862e9c")  # beam 1, beam 2
+BEAM_COLOURS = ("#2b8a3e", "#862e9c")  # beam 1, beam 2 (the spans of a chain alternate them)
+#: a passive, locked or free joint of a chain (neither pressed nor sized)
+FIXED_COLOURS = {"passive": "#777777", "locked": "#000000", "free": "#ffffff"}
 #: the highest frame rate a video is written at (players show about 50-60 frames a second)
 MAX_RENDER_FPS = 50.0
 
@@ -38,7 +41,7 @@ class Renderer:
     and the normal-force gauge on the right (its scale outside, right of the bar). The scene is
     drawn once; each frame moves its parts."""
 
-    def __init__(self, batch: JointBatch) -> None:
+    def __init__(self, batch: Any) -> None:
         import matplotlib
 
         matplotlib.use("Agg", force=False)
@@ -55,7 +58,10 @@ class Renderer:
         speed = "real time" if slow_motion == 1.0 else f"video {slow_motion:.3g}\u00d7 slow motion"
         figure.text(0.98, 0.975, speed, fontsize=9, va="top", ha="right", color="#666666")
         self.bar = self._gauge(self.gauge, batch.N_max)
-        if batch.model is not None:
+        self.chain = not isinstance(batch, JointBatch)
+        if self.chain:
+            self._chain_scene(self.axes)
+        elif batch.model is not None:
             self._beams_scene(self.axes)
         else:
             self._mass_scene(self.axes)
@@ -67,19 +73,26 @@ class Renderer:
         """An (HEIGHT, WIDTH, 3) uint8 picture of environment ``i``."""
         batch = self.batch
         core = batch.core
-        force = float(core.applied_force[i])
-        stuck = bool(core.stuck[i])
-        colour = STUCK_COLOUR if stuck else SLIP_COLOUR
         t = float(batch.steps[i] * batch.dt)
-        fraction = float(core.energy[i] / core.energy_ref[i])
-        if batch.model is not None:
-            self._beams_frame(core.x[i], i, t, force, colour)
+        if self.chain:
+            forces, stuck_joints = core.applied[i], core.stuck[i]
+            force, stuck = float(forces.max(initial=0.0)), bool(stuck_joints.all())
+            colour = STUCK_COLOUR if stuck else SLIP_COLOUR
+            fraction = float(core.energy[i] / batch.energy_ref[i])
+            self._chain_frame(core.x[i], i, t, forces, stuck_joints)
+            words = (f"N = {' / '.join(f'{f:.0f}' for f in forces)} N    E/E_ref = {fraction:6.3f}    "
+                     f"{int(stuck_joints.sum())} of {len(stuck_joints)} joints stuck")
         else:
-            self._mass_frame(core.x[i])
-        self.status.set_text(
-            f"t = {t:5.3f} s    N = {force:6.1f} N    E/E_ref = {fraction:6.3f}    "
-            f"{'STUCK' if stuck else 'slipping'}"
-        )
+            force = float(core.applied_force[i])
+            stuck = bool(core.stuck[i])
+            colour = STUCK_COLOUR if stuck else SLIP_COLOUR
+            fraction = float(core.energy[i] / core.energy_ref[i])
+            if batch.model is not None:
+                self._beams_frame(core.x[i], i, t, force, colour)
+            else:
+                self._mass_frame(core.x[i])
+            words = f"N = {force:6.1f} N    E/E_ref = {fraction:6.3f}    {'STUCK' if stuck else 'slipping'}"
+        self.status.set_text(f"t = {t:5.3f} s    {words}")
         self.status.set_color(colour)
         self.bar.set_height(min(force / batch.N_max, 1.0))
         self.bar.set_color(colour)
@@ -140,6 +153,65 @@ class Renderer:
             self.arrow.xy = (at, 0.05)
             self.arrow.set_position((at, 0.6))
         self.arrow.set_visible(active)
+
+    def _chain_scene(self, ax: Any) -> None:
+        batch = self.batch
+        model, params = batch.model, batch.params
+        ends = np.concatenate([[0.0], np.cumsum(params.L)])
+        ax.axhline(0.0, color="#bbbbbb", lw=0.8, zorder=0)
+        self.stations, self.beam_lines = [], []
+        for span, (start, length) in enumerate(zip(ends[:-1], params.L, strict=True)):
+            s = np.linspace(0.0, length, 60)
+            colour = BEAM_COLOURS[span % 2]
+            (line,) = ax.plot(start + s, np.zeros(len(s)), color=colour, lw=3)
+            self.stations.append(s)
+            self.beam_lines.append(line)
+            ax.text(start + length / 2, 0.8, f"span {span + 1}", color=colour, fontsize=9, ha="center")
+        for support in ends:
+            ax.plot([support], [-0.06], marker="^", markersize=12, color="#777777")
+        self.joint_markers = []
+        for j, kind in enumerate(params.kinds):
+            (marker,) = ax.plot([ends[j + 1]], [0.0], marker="o", markeredgecolor="black", markersize=8,
+                                color=FIXED_COLOURS.get(kind, SLIP_COLOUR))
+            self.joint_markers.append(marker)
+            ax.text(ends[j + 1], -0.3, f"joint {j + 1}\n{kind}", fontsize=8, ha="center", va="top",
+                    color="#444444")
+        self.arrow = ax.annotate(
+            "", xy=(0.0, 0.05), xytext=(0.0, 0.6), arrowprops={"arrowstyle": "->", "color": "red", "lw": 2}
+        )
+        # the displacement at a response point of every span at the energy the paper's pulse leaves
+        P_inv = np.linalg.inv(model.matrices[2])
+        rows = batch._disp_rows
+        self.deflection_scale = 0.4 / float(np.sqrt(2.0 * batch.energy_scale
+                                                    * np.einsum("ij,jk,ik->i", rows, P_inv, rows).max()))
+        self.span_starts = ends
+        ax.set_xlim(-0.1, ends[-1] + 0.1)
+        ax.set_ylim(-1.0, 1.0)
+        ax.set_yticks([])
+        ax.set_xlabel("position along the chain [m] (deflection exaggerated)", fontsize=9)
+
+    def _chain_frame(self, x: np.ndarray, i: int, t: float, forces: np.ndarray, stuck: np.ndarray) -> None:
+        batch = self.batch
+        model, params = batch.model, batch.params
+        q = x[: model.n]
+        for span, (line, s) in enumerate(zip(self.beam_lines, self.stations, strict=True)):
+            modes = slice(model.offsets[span], model.offsets[span + 1])
+            line.set_ydata(model.shapes(span, s) @ q[modes] * self.deflection_scale)
+        flags = dict(zip(model.friction.tolist(), stuck.tolist(), strict=True))
+        pressed = dict(zip(model.active.tolist(), forces.tolist(), strict=True))
+        for j, marker in enumerate(self.joint_markers):
+            if j in flags:
+                marker.set_color(STUCK_COLOUR if flags[j] else SLIP_COLOUR)
+            if j in pressed:
+                marker.set_markersize(8.0 + 22.0 * min(pressed[j] / batch.N_max, 1.0))
+        span, fraction, amp, dur = batch._pulses[:, i]
+        active = amp != 0.0 and t < dur
+        if active:
+            k = int(span) - 1
+            at = self.span_starts[k] + fraction * params.L[k]
+            self.arrow.xy = (at, 0.05)
+            self.arrow.set_position((at, 0.6))
+        self.arrow.set_visible(bool(active))
 
     def _mass_scene(self, ax: Any) -> None:
         from matplotlib.patches import Rectangle

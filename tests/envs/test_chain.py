@@ -17,10 +17,31 @@ PULSE = {"beam": 3, "x": 0.4, "amp": 30.0, "dur": 0.008}
 
 @pytest.mark.parametrize("env_id", CHAIN_TASK_IDS)
 def test_gymnasium_checker_passes(env_id: str) -> None:
-    env = gym.make(env_id)
-    check_env(env.unwrapped, skip_render_check=True)
+    env = gym.make(env_id, render_mode="rgb_array")
+    check_env(env.unwrapped)
     assert env.action_space.shape == (3,)
     assert env.spec.max_episode_steps == 1000
+
+
+def test_render_draws_the_chain_and_its_joints() -> None:
+    """A frame of each environment of a vector env: the picture moves with the pulse's response,
+    and environments pressed differently are drawn differently; ``human`` is refused."""
+    env = gym.make_vec("jointgym/BeamChain-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                       render_mode="rgb_array", kinds=("active", "passive", "free"))
+    env.reset(seed=0, options={"pulse": PULSE})
+    at_rest = env.render()
+    for _ in range(20):
+        env.step(np.array([[0.0], [400.0]], dtype=np.float32))
+    frames = env.render()
+    assert len(frames) == 2 and all(f.shape == (320, 640, 3) and f.dtype == np.uint8 for f in frames)
+    assert frames[0].std() > 5.0
+    assert np.abs(frames[0].astype(int) - at_rest[0]).sum() > 0  # the response moved the spans
+    assert np.abs(frames[0].astype(int) - frames[1]).sum() > 0  # a free joint against a pressed one
+    env.close()
+    from jointgym.envs.chain import ChainEnv
+
+    with pytest.raises(ValueError, match="render_mode"):
+        ChainEnv(render_mode="human")  # (gymnasium.make wraps an rgb_array env in HumanRendering)
 
 
 def test_return_is_minus_J_and_zero_force_scores_about_one() -> None:
