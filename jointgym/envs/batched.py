@@ -41,6 +41,7 @@ from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, check_reference_energy
+from jointgym.envs.channel import ReadingChannel, checked_forces
 from jointgym.envs.config import JointEnvConfig
 from jointgym.envs.episodes import draw_episodes, pulse_arrays
 from jointgym.envs.sensors import OUTPUT_POINTS, SensorRows, free_response_scales, readings, sensor_rows
@@ -247,10 +248,7 @@ class JointBatch:
             names = tuple(f"acc:{beam}:{fraction}" for beam, fraction in OUTPUT_POINTS)
             self._accelerometers = sensor_rows(names, plant.kind, plant.system, plant.model)
             self._pulse_accel = np.zeros((E, 2))
-        # the delay line: the noise-free observations of the last obs_delay + 1 batch steps, the
-        # batch step counted by _clock (a ring: row k holds every environment's at _clock = k mod d+1)
-        self._history = np.zeros((self._delay + 1, E, self.obs_size)) if self._delay else None
-        self._clock = 0
+        self._channel = ReadingChannel(self._delay, self.obs_noise, E, self.obs_size)
         self._last_obs = np.zeros((E, self.obs_size), dtype=np.float32)
         self._nominal: NominalModel | None = None
 
@@ -284,12 +282,7 @@ class JointBatch:
         """The commanded normal force (E,) from an action of ``shape``: clipped into
         ``[0, N_max]``; a wrong shape or a NaN/inf raises ``ValueError`` (nothing changes).
         Returns a new array."""
-        array = action if type(action) is np.ndarray and action.dtype.kind == "f" else check.real_array(
-            "action", action, f"normal forces in [0, {self.N_max:g}] N")
-        if array.shape != shape:
-            raise ValueError(f"action must have shape {shape} (normal force [N]), got shape {array.shape}")
-        if not np.isfinite(array).all():
-            raise ValueError(f"action must be finite (no NaN or inf); allowed range [0, {self.N_max:g}] N")
+        array = checked_forces(action, shape, self.N_max)
         return np.clip(array.reshape(self.num_envs), 0.0, self.N_max, dtype=np.float64)
 
     def normal_force_one(self, action: Any) -> float:
@@ -364,7 +357,7 @@ class JointBatch:
         obs = np.empty((self.num_envs, self.obs_size), dtype=np.float32) if self._plain_obs else None
         out = core.advance_into(command, self.substeps, obs)
         self.steps += 1
-        self._clock += 1
+        self._channel.tick()
         self.command = command
         reward, J, values = self._settle(
             out, command, self.J, core.energy_ref.copy(), self._mu.copy(), core.stuck.copy(), self.steps
@@ -398,7 +391,7 @@ class JointBatch:
         out = core.advance_into(command, self.substeps, obs)
         steps = int(self.steps[0]) + 1
         self.steps[0] = steps
-        self._clock += 1
+        self._channel.tick()
         self.command[0] = command[0]
         reward, J, values = self._settle(
             out[:, 0].tolist(),
@@ -507,19 +500,7 @@ class JointBatch:
                     (obs * np.sqrt(self.energy_scale / safe)[:, None], libm.log(safe / energy_ref)[:, None]),
                     axis=1,
                 )
-        if self._history is not None:
-            d = self._delay
-            now = self._clock % (d + 1)
-            if len(index) == self.num_envs:
-                self._history[now] = obs
-                obs = self._history[(self._clock - d) % (d + 1)].copy()
-            else:
-                self._history[now, index] = obs
-                obs = self._history[(self._clock - d) % (d + 1), index]
-            obs[self.steps[index] < d] = 0.0  # the readings at rest
-        if self.obs_noise:
-            obs = obs + rng.normal(0.0, self.obs_noise, size=obs.shape)
-        return obs.astype(np.float32)
+        return self._channel.observe(obs, index, self.steps[index], rng)
 
     def current_observation(self) -> np.ndarray:
         """The observation each environment last returned, (E, obs_size) float32 (a copy)."""

@@ -73,8 +73,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from numbers import Integral
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -86,55 +85,31 @@ from jointgym.dynamics.chain import ChainModel, ChainParams
 from jointgym.dynamics.chain_step import ChainKernelCore, conservative_moments, theta_scales
 from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.params import MU_MAX
-from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE, PAPER_PULSE, Pulse
+from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
 from jointgym.envs.base import OBS_BOUND, BatchedSingleEnv, BatchedVectorEnv
 from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of this env)
-from jointgym.envs.config import (
-    DEFAULT_SUBSTEPS,
-    MAX_DELAY,
-    MAX_N,
-    MAX_OBS_NOISE,
-    MAX_STEPS,
-    UnknownSettingError,
-    _pair,
-    amplitude_range,
-)
+from jointgym.envs.channel import ReadingChannel, checked_forces
+from jointgym.envs.config import TaskSettings, UnknownSettingError
 from jointgym.envs.reward import make_batch
 
 CHAIN_OBS_MODES = ("full", "sensors")
 #: where each span's accelerometer sits (fraction of the span), as Field's ``acc:1:0.25``
 ACCELEROMETER_AT = 0.25
 
-@dataclass(frozen=True)
-class ChainEnvConfig:
-    """The settings of a chain environment (meaning and units in the module docstring).
+@dataclass(frozen=True, kw_only=True)
+class ChainEnvConfig(TaskSettings):
+    """The settings of a chain environment (meaning and units in the module docstring):
+    ``jointgym.envs.config.TaskSettings`` (``obs`` ``"full"`` or ``"sensors"``; ``mu_range`` drawn
+    per joint and episode; ``model_modes`` per span, at most the plant's fewest) and
 
-    :param params: the structure; ``N_max`` (0, 1e6] N; ``dt`` (0, 1] s; ``substeps`` [1, 10000];
-        ``T`` a whole number of periods; ``obs`` ``"full"`` or ``"sensors"``; ``obs_noise`` [0, 10];
-        ``obs_delay`` [0, 1000] periods; ``disturbance`` ``"random"`` or ``"paper"``; ``spans`` the
-        spans pulses may hit (1-based); ``x_range``, ``amp_range`` [N], ``dur_range`` [s];
-        ``mu_range`` ``(low, high)`` drawn per joint and episode, or ``None``; ``actuator_tau`` [s];
-        ``force_penalty`` >= 0; ``model_modes`` modes per span of the nominal model (default the
-        plant's, at most the plant's fewest)
+    :param params: the structure
+    :param spans: the spans pulses may hit (1-based; default all)
     """
 
     params: ChainParams = field(default_factory=ChainParams)
-    N_max: float = 500.0
-    dt: float = 1e-3
-    substeps: int = DEFAULT_SUBSTEPS
-    T: float = 1.0
-    obs: str = "full"
-    obs_noise: float = 0.0
-    obs_delay: int = 0
-    disturbance: str = "random"
     spans: tuple[int, ...] | None = None
-    x_range: tuple[float, float] = DEFAULT_X_RANGE
-    amp_range: tuple[float, float] = DEFAULT_AMP_RANGE
-    dur_range: tuple[float, float] = DEFAULT_DUR_RANGE
-    mu_range: tuple[float, float] | None = None
-    actuator_tau: float = 0.0
-    force_penalty: float = 0.0
-    model_modes: int | None = None
+
+    obs_modes: ClassVar[tuple[str, ...]] = CHAIN_OBS_MODES
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -142,27 +117,7 @@ class ChainEnvConfig:
             raise ValueError(f"params must be a ChainParams, got {type(self.params).__name__}")
         if not any(kind == "active" for kind in self.params.kinds):
             raise ValueError("kinds must hold at least one 'active' joint (the action's entries)")
-        N_max = check.finite("N_max", self.N_max, f"in (0, {MAX_N:g}] N")
-        if not 0.0 < N_max <= MAX_N:
-            raise ValueError(f"N_max must be in (0, {MAX_N:g}] N, got {self.N_max!r}")
-        put(self, "N_max", N_max)
-        put(self, "dt", check.in_range("dt", check.positive("dt", self.dt), 0.0, 1.0))
-        put(self, "substeps", check.positive_int("substeps", self.substeps, 10_000))
-        put(self, "T", check.positive("T", self.T))
-        steps = round(self.T / self.dt)
-        if steps < 1 or steps > MAX_STEPS or abs(steps * self.dt - self.T) > 1e-9 * self.T:
-            raise ValueError(f"T must be a positive multiple of dt ({self.dt:g} s), at most {MAX_STEPS} "
-                             f"periods; got {self.T!r}")
-        if self.obs not in CHAIN_OBS_MODES:
-            raise ValueError(f"obs must be one of {', '.join(CHAIN_OBS_MODES)}; got {self.obs!r}")
-        put(self, "obs_noise", check.in_range("obs_noise", self.obs_noise, 0.0, MAX_OBS_NOISE))
-        if isinstance(self.obs_delay, (bool, np.bool_)) or not isinstance(self.obs_delay, Integral) \
-                or not 0 <= self.obs_delay <= MAX_DELAY:
-            raise ValueError(f"obs_delay must be a whole number of control periods in [0, {MAX_DELAY}], "
-                             f"got {self.obs_delay!r}")
-        put(self, "obs_delay", int(self.obs_delay))
-        if self.disturbance not in ("random", "paper"):
-            raise ValueError(f"disturbance must be 'random' or 'paper'; got {self.disturbance!r}")
+        self.check_settings(min(self.params.n_modes))
         S = self.params.n_spans
         spans = tuple(range(1, S + 1)) if self.spans is None else self.spans
         try:
@@ -173,32 +128,11 @@ class ChainEnvConfig:
             raise ValueError(f"spans must be a non-empty sequence of span numbers in [1, {S}], "
                              f"got {self.spans!r}")
         put(self, "spans", tuple(int(s) for s in spans))
-        put(self, "x_range", _pair("x_range", self.x_range, 0.0, 1.0))
-        put(self, "amp_range", amplitude_range(self.amp_range, 1e6))
-        put(self, "dur_range", _pair("dur_range", self.dur_range, 0.0, 1e3))
-        if self.mu_range is not None:
-            put(self, "mu_range", _pair("mu_range", self.mu_range, 0.0, 10.0))
-        put(self, "actuator_tau", check.in_range("actuator_tau", self.actuator_tau, 0.0, 1e3))
-        put(self, "force_penalty", check.in_range("force_penalty", self.force_penalty, 0.0, 1e6))
-        fewest = min(self.params.n_modes)
-        if self.model_modes is None:
-            put(self, "model_modes", fewest)
-        else:
-            put(self, "model_modes", check.positive_int("model_modes", self.model_modes, fewest))
-
-    @property
-    def max_episode_steps(self) -> int:
-        return int(round(self.T / self.dt))
 
     @property
     def nominal_mu(self) -> float:
         """The nominal model's friction coefficient: the middle of ``mu_range``, else joint 1's."""
-        if self.mu_range is None:
-            return float(self.params.mu[0])
-        return 0.5 * (self.mu_range[0] + self.mu_range[1])
-
-    def replace(self, **changes: Any) -> ChainEnvConfig:
-        return dataclasses.replace(self, **changes)
+        return self.nominal_friction(self.params.mu[0])
 
 
 _PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(ChainParams))
@@ -349,8 +283,7 @@ class ChainBatch:
         self._mean_moment = np.zeros((E, self.n_friction))
         self._last_stuck_fraction = np.zeros((E, self.n_friction))
         self._delay = config.obs_delay
-        self._history = np.zeros((self._delay + 1, E, self.obs_size)) if self._delay else None
-        self._clock = 0
+        self._channel = ReadingChannel(self._delay, self.obs_noise, E, self.obs_size)
         self._last_obs = np.zeros((E, self.obs_size), dtype=np.float32)
         self._nominal: ChainNominalModel | None = None
 
@@ -383,12 +316,8 @@ class ChainBatch:
     def normal_force(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
         """The commanded normal forces (E, nA) from an action of ``shape``, clipped into
         ``[0, N_max]``; a wrong shape or NaN/inf raises ``ValueError`` (nothing changes)."""
-        array = check.real_array("action", action, f"normal forces in [0, {self.N_max:g}] N")
-        if array.shape != shape:
-            raise ValueError(f"action must have shape {shape} (normal forces [N]), got shape {array.shape}")
-        if not np.isfinite(array).all():
-            raise ValueError(f"action must be finite (no NaN or inf); allowed range [0, {self.N_max:g}] N")
-        return np.clip(array.reshape(self.num_envs, self.n_active), 0.0, self.N_max)
+        array = checked_forces(action, shape, self.N_max)
+        return np.clip(array.reshape(self.num_envs, self.n_active), 0.0, self.N_max, dtype=np.float64)
 
     def normal_force_one(self, action: Any) -> np.ndarray:
         """``normal_force`` for a batch of one: (1, nA)."""
@@ -491,7 +420,7 @@ class ChainBatch:
         returns observations, rewards, truncation flags and infos."""
         out = self.core.advance(normal_force, self.substeps)
         self.steps += 1
-        self._clock += 1
+        self._channel.tick()
         self.command = normal_force
         cost = out["integral"] / (self.energy_ref * self.T)
         self.J = self.J + cost
@@ -534,15 +463,7 @@ class ChainBatch:
             overlap = np.where(self.steps[index] > 0, self._pulse_overlap(index), 0.0)
             pulse = row_products(self._AG[index], rd.Dg.T) * overlap[:, None]
             obs = (row_products(x, rd.C.T) + moment + pulse) / rd.scale
-        if self._history is not None:
-            d = self._delay
-            now = self._clock % (d + 1)
-            self._history[now, index] = obs
-            obs = self._history[(self._clock - d) % (d + 1), index].copy()
-            obs[self.steps[index] < d] = 0.0
-        if self.obs_noise and rng is not None:
-            obs = obs + rng.normal(0.0, self.obs_noise, size=obs.shape)
-        return obs.astype(np.float32)
+        return self._channel.observe(obs, index, self.steps[index], rng)
 
     def point_responses(self, info: Mapping[str, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Displacement [m] and absolute acceleration [m/s^2] at 0.25 of every span at the end of

@@ -1,4 +1,6 @@
-"""Every setting of a jointgym environment, declared once: ``JointEnvConfig``.
+"""Every setting of a jointgym environment, declared once: ``TaskSettings`` (what every structure
+takes) and, for one joint, ``JointEnvConfig`` (the several-joint config is
+``jointgym.envs.chain.ChainEnvConfig``).
 
 The single environment, the native vector environment and the SB3 adapter all hold one
 (``env.unwrapped.config``); ``gymnasium.make(id, **kwargs)`` builds it from keyword arguments
@@ -12,7 +14,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from numbers import Integral
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -73,40 +75,36 @@ def passive_law(passive: Mapping[str, float] | PassiveLaw | None) -> PassiveLaw 
     )
 
 
-@dataclass(frozen=True)
-class JointEnvConfig:
-    """The settings of a jointgym environment (units and meaning in the environments' docstrings).
+@dataclass(frozen=True, kw_only=True)
+class TaskSettings:
+    """The settings every structure's environment takes, declared once (the one-joint
+    ``JointEnvConfig`` and the several-joint ``jointgym.envs.chain.ChainEnvConfig`` add their plant
+    and the targets of the pulses).
 
-    :param params: the plant's physical parameters (``TwoBeamParams``: two beams; ``SDOFParams``:
-        the SDOF joint), including ``n_modes`` and ``zeta``
-    :param passive: the passive joint's law (the plant is then the passive joint), else ``None``
     :param N_max: largest normal force [N], (0, 1e6]
-    :param dt: control period [s]; ``substeps`` solver steps per period; ``T`` episode length [s],
-        a whole number of periods
-    :param obs: ``"full"``, ``"normalized"`` or ``"sensors"``; ``sensors`` the readings of
-        ``obs="sensors"`` (catalogue in ``jointgym.envs.sensors``)
+    :param dt: control period [s], (0, 1]; ``substeps`` solver steps per period, [1, 10000];
+        ``T`` episode length [s], a whole number of periods (at most ``MAX_STEPS``)
+    :param obs: one of the structure's ``obs_modes``
     :param obs_noise: standard deviation of the Gaussian noise on every observation entry, [0, 10]
     :param obs_delay: whole control periods between a reading and its observation, [0, 1000]
     :param disturbance: ``"random"`` (pulses drawn from the ranges) or ``"paper"``
-    :param mu_range: ``(low, high)``: the friction coefficient drawn per episode, else ``None``
-    :param actuator_tau: first-order lag of the applied normal force [s]
-    :param force_penalty: weight of the normal-force penalty in the reward
-    :param model_modes: modes per beam of the nominal model handed to model-based controllers
-        (default the plant's ``n_modes``), at most ``n_modes``
+    :param x_range: where along its span a pulse acts (fractions in [0, 1]); ``amp_range`` its
+        amplitude [N] (not (0, 0)); ``dur_range`` its duration [s]
+    :param mu_range: ``(low, high)``: the friction coefficients drawn per episode, else ``None``
+    :param actuator_tau: first-order lag of the applied normal force [s], [0, 1000]
+    :param force_penalty: weight of the normal-force penalty in the reward, [0, 1e6]
+    :param model_modes: modes per span of the nominal model handed to model-based controllers
+        (default, and at most, the plant's)
     """
 
-    params: TwoBeamParams | SDOFParams = field(default_factory=TwoBeamParams)
-    passive: PassiveLaw | None = None
     N_max: float = 500.0
     dt: float = 1e-3
     substeps: int = DEFAULT_SUBSTEPS
     T: float = 1.0
     obs: str = "full"
-    sensors: tuple[str, ...] | None = None
     obs_noise: float = 0.0
     obs_delay: int = 0
     disturbance: str = "random"
-    beams: tuple[int, ...] = DEFAULT_BEAMS
     x_range: tuple[float, float] = DEFAULT_X_RANGE
     amp_range: tuple[float, float] = DEFAULT_AMP_RANGE
     dur_range: tuple[float, float] = DEFAULT_DUR_RANGE
@@ -115,13 +113,13 @@ class JointEnvConfig:
     force_penalty: float = 0.0
     model_modes: int | None = None
 
-    def __post_init__(self) -> None:
+    #: the observations the structure offers
+    obs_modes: ClassVar[tuple[str, ...]] = OBS_MODES
+
+    def check_settings(self, plant_modes: int) -> None:
+        """Validate and normalise the shared settings (``ValueError`` naming the first bad one and
+        its range); ``plant_modes``: the plant's modes per span, the bound of ``model_modes``."""
         put = object.__setattr__
-        if not isinstance(self.params, (TwoBeamParams, SDOFParams)):
-            raise ValueError(
-                f"params must be a TwoBeamParams or an SDOFParams, got {type(self.params).__name__}"
-            )
-        put(self, "passive", passive_law(self.passive))
         put(self, "N_max", check.in_range("N_max", self.N_max, 0.0, MAX_N))
         if self.N_max <= 0.0:
             raise ValueError(f"N_max must be in (0, {MAX_N:g}] N, got {self.N_max!r}")
@@ -142,21 +140,8 @@ class JointEnvConfig:
                 f"T must be a positive multiple of dt ({self.dt:g} s), at most {MAX_STEPS} periods; "
                 f"got {self.T!r}"
             )
-        if self.obs not in OBS_MODES:
-            raise ValueError(f"obs must be one of {', '.join(OBS_MODES)}; got {self.obs!r}")
-        if self.sensors is not None:
-            if self.obs != "sensors":
-                raise ValueError(f"sensors are read with obs='sensors'; got obs={self.obs!r}")
-            if isinstance(self.sensors, str) or not hasattr(self.sensors, "__iter__"):
-                raise ValueError(f"sensors must be a non-empty tuple of sensor names, got {self.sensors!r}")
-            names = tuple(self.sensors)
-            if not names:
-                raise ValueError("sensors must name at least one reading")
-            for name in names:
-                parse_sensor(name, self.plant_kind)
-            if len(set(names)) != len(names):
-                raise ValueError(f"sensors: each reading at most once, got {names!r}")
-            put(self, "sensors", names)
+        if self.obs not in self.obs_modes:
+            raise ValueError(f"obs must be one of {', '.join(self.obs_modes)}; got {self.obs!r}")
         put(self, "obs_noise", check.in_range("obs_noise", self.obs_noise, 0.0, MAX_OBS_NOISE))
         if isinstance(self.obs_delay, (bool, np.bool_)) or not isinstance(self.obs_delay, Integral):
             raise ValueError(
@@ -170,6 +155,75 @@ class JointEnvConfig:
             raise ValueError(
                 f"disturbance must be one of {', '.join(DISTURBANCES)}; got {self.disturbance!r}"
             )
+        put(self, "x_range", _pair("x_range", self.x_range, 0.0, 1.0))
+        put(self, "amp_range", amplitude_range(self.amp_range, MAX_PULSE_AMP))
+        put(self, "dur_range", _pair("dur_range", self.dur_range, 0.0, 1e3))
+        if self.mu_range is not None:
+            put(self, "mu_range", _pair("mu_range", self.mu_range, 0.0, 10.0))
+        put(self, "actuator_tau", check.in_range("actuator_tau", self.actuator_tau, 0.0, 1e3))
+        put(self, "force_penalty", check.in_range("force_penalty", self.force_penalty, 0.0, 1e6))
+        if self.model_modes is None:
+            put(self, "model_modes", plant_modes)
+        else:
+            modes = check.positive_int("model_modes", self.model_modes)
+            if modes > plant_modes:
+                raise ValueError(f"model_modes must be in [1, n_modes = {plant_modes}], got {modes}")
+            put(self, "model_modes", modes)
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Control periods per episode, ``round(T / dt)``."""
+        return int(round(self.T / self.dt))
+
+    def nominal_friction(self, plant_mu: float) -> float:
+        """The friction coefficient of the nominal model: the middle of ``mu_range``, else the plant's."""
+        if self.mu_range is None:
+            return float(plant_mu)
+        return 0.5 * (self.mu_range[0] + self.mu_range[1])
+
+    def replace(self, **changes: Any) -> Any:
+        """A copy with ``changes`` (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True, kw_only=True)
+class JointEnvConfig(TaskSettings):
+    """The settings of a one-joint environment (units and meaning in the environments' docstrings):
+    ``TaskSettings`` and
+
+    :param params: the plant's physical parameters (``TwoBeamParams``: two beams; ``SDOFParams``:
+        the SDOF joint), including ``n_modes`` and ``zeta``
+    :param passive: the passive joint's law (the plant is then the passive joint), else ``None``
+    :param sensors: the readings of ``obs="sensors"`` (catalogue in ``jointgym.envs.sensors``)
+    :param beams: the beams pulses may hit (1, 2)
+    """
+
+    params: TwoBeamParams | SDOFParams = field(default_factory=TwoBeamParams)
+    passive: PassiveLaw | None = None
+    sensors: tuple[str, ...] | None = None
+    beams: tuple[int, ...] = DEFAULT_BEAMS
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        if not isinstance(self.params, (TwoBeamParams, SDOFParams)):
+            raise ValueError(
+                f"params must be a TwoBeamParams or an SDOFParams, got {type(self.params).__name__}"
+            )
+        put(self, "passive", passive_law(self.passive))
+        self.check_settings(self.params.n_modes if isinstance(self.params, TwoBeamParams) else 1)
+        if self.sensors is not None:
+            if self.obs != "sensors":
+                raise ValueError(f"sensors are read with obs='sensors'; got obs={self.obs!r}")
+            if isinstance(self.sensors, str) or not hasattr(self.sensors, "__iter__"):
+                raise ValueError(f"sensors must be a non-empty tuple of sensor names, got {self.sensors!r}")
+            names = tuple(self.sensors)
+            if not names:
+                raise ValueError("sensors must name at least one reading")
+            for name in names:
+                parse_sensor(name, self.plant_kind)
+            if len(set(names)) != len(names):
+                raise ValueError(f"sensors: each reading at most once, got {names!r}")
+            put(self, "sensors", names)
         try:
             beams = tuple(self.beams)
         except TypeError:
@@ -179,21 +233,6 @@ class JointEnvConfig:
                 f"beams must be a non-empty sequence of beam numbers 1 and 2, got {self.beams!r}"
             )
         put(self, "beams", tuple(int(b) for b in beams))
-        put(self, "x_range", _pair("x_range", self.x_range, 0.0, 1.0))
-        put(self, "amp_range", amplitude_range(self.amp_range, MAX_PULSE_AMP))
-        put(self, "dur_range", _pair("dur_range", self.dur_range, 0.0, 1e3))
-        if self.mu_range is not None:
-            put(self, "mu_range", _pair("mu_range", self.mu_range, 0.0, 10.0))
-        put(self, "actuator_tau", check.in_range("actuator_tau", self.actuator_tau, 0.0, 1e3))
-        put(self, "force_penalty", check.in_range("force_penalty", self.force_penalty, 0.0, 1e6))
-        n_modes = self.params.n_modes if isinstance(self.params, TwoBeamParams) else 1
-        if self.model_modes is None:
-            put(self, "model_modes", n_modes)
-        else:
-            modes = check.positive_int("model_modes", self.model_modes)
-            if modes > n_modes:
-                raise ValueError(f"model_modes must be in [1, n_modes = {n_modes}], got {modes}")
-            put(self, "model_modes", modes)
 
     @property
     def plant_kind(self) -> str:
@@ -208,20 +247,9 @@ class JointEnvConfig:
         return DEFAULT_TWO_BEAM_SENSORS if self.plant_kind == "two-beam" else DEFAULT_SDOF_SENSORS
 
     @property
-    def max_episode_steps(self) -> int:
-        """Control periods per episode, ``round(T / dt)``."""
-        return int(round(self.T / self.dt))
-
-    @property
     def nominal_mu(self) -> float:
         """The friction coefficient of the nominal model: the middle of ``mu_range``, else the plant's."""
-        if self.mu_range is None:
-            return float(self.params.mu)
-        return 0.5 * (self.mu_range[0] + self.mu_range[1])
-
-    def replace(self, **changes: Any) -> JointEnvConfig:
-        """A copy with ``changes`` (validated again)."""
-        return dataclasses.replace(self, **changes)
+        return self.nominal_friction(self.params.mu)
 
 
 class UnknownSettingError(TypeError, ValueError):
@@ -231,6 +259,8 @@ class UnknownSettingError(TypeError, ValueError):
 
 
 _SETTINGS = tuple(f.name for f in dataclasses.fields(JointEnvConfig) if f.name not in ("params", "passive"))
+#: the settings every structure takes (``TaskSettings``)
+TASK_SETTINGS = tuple(f.name for f in dataclasses.fields(TaskSettings))
 #: defaults of the SDOF joint where they differ (``mu N_max = 50 N`` stops the largest default pulse)
 _SDOF_DEFAULTS = {"N_max": 100.0, "beams": (1,), "x_range": (0.5, 0.5)}
 
