@@ -167,10 +167,16 @@ def initial_weights(row: np.ndarray, frames: int, filters: int = 0, observer_sta
     rows = np.atleast_2d(np.asarray(row, dtype=float))
     n_joints, q = rows.shape
     weights = np.zeros((n_joints, 2, (frames + filters) * q + observer_states))
-    unit = rows / np.linalg.norm(rows, axis=1, keepdims=True)
+    unit = rows / row_norms(rows)[:, None]
     weights[:, 0, :q] = unit
     weights[:, 1, :q] = unit
     return weights.ravel()
+
+
+def row_norms(rows: np.ndarray) -> np.ndarray:
+    """``|c_j|`` of each row (joints, q): one row's as a vector norm, several rows' along the rows
+    (the sums each structure's policies were trained with)."""
+    return np.array([np.linalg.norm(rows[0])]) if len(rows) == 1 else np.linalg.norm(rows, axis=1)
 
 
 def law_weights(weights: np.ndarray, joints: int) -> np.ndarray:
@@ -243,7 +249,7 @@ class GainPolicy:
     def __post_init__(self) -> None:
         if self.readings is not None and not self.readings:
             raise ValueError("readings must name at least one observation entry")
-        self.frames = check.positive_int("frames", self.frames)
+        self.frames = check.positive_int("frames", self.frames, MAX_FRAMES)
         self.filters = check_filters(self.filters)
         self.K2 = check.positive("K2", self.K2, *K2_RANGE)
         self.weights = check.finite_array("weights", self.weights)
@@ -268,9 +274,9 @@ class GainPolicy:
                 raise ValueError(f"weights must have 2 ((frames + filters) readings + observer states) = "
                                  f"{size} entries (or one such row per environment), got shape "
                                  f"{self.weights.shape}")
-        elif self.weights.ndim == 1 and self.weights.size % (2 * self.joints):
+        elif self.weights.ndim <= 2 and self.weights.shape[-1] % (2 * self.joints):
             raise ValueError(f"weights of {self.joints} joints must have a multiple of {2 * self.joints} "
-                             f"entries, got {self.weights.size}")
+                             f"entries (per environment), got shape {self.weights.shape}")
         self.env_kwargs: dict[str, Any] = {} if self.readings is None else {
             "obs": "full" if self.readings[0].startswith("x[") else "sensors"}
         self.gain: np.ndarray | None = None
@@ -302,7 +308,7 @@ class GainPolicy:
                 raise ValueError(f"the gain policy's observer (key 'observer') has {states} states; "
                                  f"this task's nominal model has {observer.size}")
         self.observer = observer
-        self.gain = self.K2 * r * np.linalg.norm(rows, axis=1)
+        self.gain = self.K2 * r * row_norms(rows)
         self.N_max = N_max
 
     def predict(

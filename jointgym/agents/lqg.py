@@ -13,8 +13,9 @@ can produce it (when it dissipates), else ``N = 0``.
 
 On a task that observes the modal state (``TwoBeam-v0``) the readings are the state itself (identity
 rows, ``jointgym.agents.observer.state_readings``): clipped-LQG is then clipped-LQR behind a
-Kalman filter of the observed state. On several joints it reads the task's readings (a moment
-reading at every friction joint); the passive joints' friction enters the filter's prediction.
+Kalman filter of the observed state, on one joint or several. On several joints with readings
+it needs a moment reading at every friction joint; the passive joints' friction enters the
+filter's prediction.
 """
 
 from __future__ import annotations
@@ -105,7 +106,7 @@ class ClippedLQGPolicy:
         """The LQR's moments (n, active joints) [N m] on the estimate ``ahead`` (and, when the lag
         is designed, the applied moments the forces ``applied`` transmit against ``rate``)."""
         s = ahead.shape[1]
-        if self.nA == 1:  # one joint: the products of a gain vector
+        if self.system is not None:  # one joint: the products of a gain vector
             gain = self.gain[0]
             if len(gain) > s:
                 applied_moment = self.mu_r * applied[:, 0] * np.sign(rate[:, 0])

@@ -178,8 +178,8 @@ class KalmanObserver:
         self.queue_length = config.obs_delay + 1
         self.lag = math.exp(-config.dt / config.actuator_tau) if config.actuator_tau > 0 else 0.0
         self.Ad, self.Bd = discretise(design.A, design.B, config.dt)
-        #: one friction joint: the closed form of its period-resolution law (no LCP)
-        self.single = design.B.shape[1] == 1 and not design.passive
+        #: the one-joint structures: the closed form of the joint's period-resolution law (no LCP)
+        self.single = design.system is not None
         self.D2 = design.D2
         self.slip_gain = -(design.D2 @ self.Bd)  # the period-resolution G of the box LCP (> 0)
         self._single_slip = float(design.D2[0] @ self.Bd[:, 0])  # one joint's D2 Bd (< 0)

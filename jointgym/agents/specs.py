@@ -5,9 +5,10 @@
 On a several-joint task the same names, each law at every active joint: ``paper`` and ``k-law``
 (the one-joint laws) at each active joint from its own readings (collocated), ``constant`` and
 ``zero`` the same force at every active joint, ``clipped-lqr`` on the full state (an oracle on a
-task with readings), ``clipped-lqg`` on the readings, ``learned``/``ppo`` a chain gain policy of a
-run or seeds folder (default the task's shipped one) and ``sb3``. A bare ``k-law`` there is the
-K-law the chain benchmark tunes, which the evaluator resolves before parsing
+task with readings), ``clipped-lqg`` on the readings (on a task that observes the state, on the
+state), ``learned``/``ppo`` the gain policy of several joints of a run or seeds folder (default
+the task's shipped one) and ``sb3``. A bare ``k-law`` there is the K-law the chain benchmark
+tunes, which the evaluator resolves before parsing
 (``jointgym.evaluation.placements.resolve_k_law``)."""
 
 from __future__ import annotations

@@ -116,13 +116,18 @@ class TaskSettings:
     #: the observations the structure offers
     obs_modes: ClassVar[tuple[str, ...]] = OBS_MODES
 
+    def __post_init__(self) -> None:
+        raise TypeError("TaskSettings is the part every structure's config shares; build a JointEnvConfig "
+                        "or a jointgym.envs.chain.ChainEnvConfig")
+
     def check_settings(self, plant_modes: int) -> None:
         """Validate and normalise the shared settings (``ValueError`` naming the first bad one and
         its range); ``plant_modes``: the plant's modes per span, the bound of ``model_modes``."""
         put = object.__setattr__
-        put(self, "N_max", check.in_range("N_max", self.N_max, 0.0, MAX_N))
-        if self.N_max <= 0.0:
+        N_max = check.finite("N_max", self.N_max, f"in (0, {MAX_N:g}] N")
+        if not 0.0 < N_max <= MAX_N:
             raise ValueError(f"N_max must be in (0, {MAX_N:g}] N, got {self.N_max!r}")
+        put(self, "N_max", N_max)
         put(self, "dt", check.positive("dt", self.dt))
         if self.dt > 1.0:
             raise ValueError(f"dt must be in (0, 1] s, got {self.dt!r}")

@@ -9,8 +9,9 @@ joint is an agent that reads its own joint and sets its own normal force.
 - Reward: the shared reward of the task (every agent gets the same number; the return is ``-J``).
 - Episodes truncate at ``T`` for every agent at once; no termination.
 
-``ChainAgentsEnv(task="jointgym/BeamChain-v0", **settings)``; the settings are the task's
-(``jointgym.envs.chain``), except ``obs``, which this view sets to the readings.
+``ChainAgentsEnv(task="jointgym/BeamChain-v0", render_mode=None, **settings)``; the settings are
+the task's (``jointgym.envs.chain``), except ``obs``, which this view sets to the readings;
+``render_mode="rgb_array"`` draws the whole structure (the chain env's frame).
 """
 
 from __future__ import annotations
@@ -29,18 +30,16 @@ from jointgym.envs.chain_tasks import CHAIN_TASKS
 class ChainAgentsEnv(ParallelEnv):
     """Each active joint of a chain task an agent (module docstring)."""
 
-    metadata = {"name": "jointgym_beam_chain_agents_v0", "render_modes": []}
+    metadata = {"name": "jointgym_beam_chain_agents_v0", "render_modes": ["rgb_array"]}
 
     def __init__(self, task: str = "jointgym/BeamChain-v0", render_mode: str | None = None,
                  **settings: Any) -> None:
         if task not in CHAIN_TASKS:
             raise ValueError(f"task must be one of {', '.join(CHAIN_TASKS)}, got {task!r}")
-        if render_mode is not None:
-            raise ValueError(f"render_mode must be None (no renderer), got {render_mode!r}")
         if "obs" in settings:
             raise ValueError("obs is set by the multi-agent view (each agent reads its own joint)")
-        self.render_mode = None
-        self.env = ChainEnv(**{**CHAIN_TASKS[task], **settings, "obs": "sensors"})
+        self.env = ChainEnv(render_mode=render_mode, **{**CHAIN_TASKS[task], **settings, "obs": "sensors"})
+        self.render_mode = render_mode
         batch = self.env.batch
         model = batch.model
         names = batch.readings.names
@@ -95,8 +94,9 @@ class ChainAgentsEnv(ParallelEnv):
             self.agents = []
         return observations, rewards, terminations, truncations, infos
 
-    def render(self) -> None:
-        return None
+    def render(self) -> np.ndarray | None:
+        """The structure's frame (``render_mode="rgb_array"``; ``jointgym.envs.render``), else None."""
+        return self.env.render() if self.render_mode is not None else None
 
     def close(self) -> None:
         self.env.close()
