@@ -40,6 +40,8 @@ VARIANTS = {
     ("jointgym/TwoBeamSensors-v0", "per-step-teacher, CMA-ES teacher"):
         ("per-step", "per-step-teacher/TwoBeamSensors-v0-cma-es-teacher"),
     (FIELD, "per-step-teacher, 8 readings"): ("per-step", "per-step-teacher/TwoBeamField-v0-8-readings"),
+    (FIELD, "per-step-teacher, CMA-ES teacher"):
+        ("per-step", "per-step-teacher/TwoBeamField-v0-gain-teacher"),
 }
 OUT_JSON = REPOSITORY / "docs/results/learned_rows.json"
 OUT_FIGURE = REPOSITORY / "docs/results/J_by_task.png"

@@ -110,7 +110,7 @@ def test_the_shipped_teacher_config_parses(task: str) -> None:
     from jointgym.training.entries import CONFIGS_DIR
 
     config = parse_config(yaml.safe_load((CONFIGS_DIR / "per-step-teacher.yml").read_text()), task)
-    assert config.teacher is not None and config.teacher["policy"] in ("learned", "ppo")
+    assert config.teacher is not None and config.teacher["policy"] in ("learned", "ppo", "clipped-lqr")
     assert config.env_kwargs["reward"] == "difference" and config.action["kind"] == "reading-gain"
 
 

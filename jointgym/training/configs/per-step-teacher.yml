@@ -40,16 +40,20 @@ jointgym/TwoBeamSensors-v0: &teacher
         policy: ppo
         iterations: 10
         epochs: 30
-# On Field the teacher is the shipped CMA-ES gain, which reads the nominal model's Kalman
-# estimate; the policy's memory holds the last 64 readings, which fit it better (after the rounds
-# 0.1109 on the validation set, against 0.1119 with 32 and 0.1206 with 8).
+# On Field the teacher is the full-state oracle (the task's tuned clipped-LQR, which reads the
+# plant's state; the policy never does), 20 rounds, then 1e6 decisions of PPO, which moves the
+# imitation little: the five seeds' final validation J 0.1044-0.1063 against 0.1069-0.1104 with
+# the CMA-ES gain as teacher (10 rounds, 4e6 decisions). The policy's memory holds the last 64
+# readings, which fit a teacher that sums the readings' history better (after the rounds with the
+# CMA-ES gain: 0.1109 on the validation set, against 0.1119 with 32 and 0.1206 with 8).
 jointgym/TwoBeamField-v0:
   <<: *teacher
   frame_stack: 64
+  n_timesteps: !!float 1e6
   callback:
     - jointgym.training.ppo.teacher.TeacherCallback:
-        policy: learned
-        iterations: 10
+        policy: clipped-lqr
+        iterations: 20
         epochs: 30
 # The several-joint tasks: per-step.yml's chain recipe (one entry of the action per active joint,
 # N_j = K2 r |theta_dot_j| 8^a_j on joint j's own rate reading, K2 the task's tuned K-law; the

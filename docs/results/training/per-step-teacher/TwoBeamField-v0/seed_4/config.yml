@@ -1,5 +1,5 @@
 jointgym/TwoBeamField-v0:
-  n_timesteps: 4000000
+  n_timesteps: 1000000
   policy: jointgym.agents.networks.AsymmetricCriticPolicy
   n_envs: 64
   frame_stack: 64
@@ -26,6 +26,6 @@ jointgym/TwoBeamField-v0:
       repeat: 4
   callback:
   - jointgym.training.ppo.teacher.TeacherCallback:
-      policy: learned
-      iterations: 10
+      policy: clipped-lqr
+      iterations: 20
       epochs: 30
