@@ -129,8 +129,9 @@ def slip_rate_rows(env: Any) -> tuple[np.ndarray, tuple[str, ...] | None, float,
 
     batch = chain_batch(env)
     if batch is None:
-        row, names = slip_rate_row(env)
-        return row[None], names, float(env.system.r), float(env.N_max)
+        base = getattr(env, "unwrapped", env)
+        row, names = slip_rate_row(base)
+        return row[None], names, float(base.system.r), float(base.N_max)
     from jointgym.agents.laws import KLawPolicy
 
     probe = KLawPolicy()
@@ -292,8 +293,9 @@ class GainPolicy:
         model has another number of states than the observer's; the policy is left unbound then)."""
         rows, names, r, N_max = slip_rate_rows(env)
         if self.readings is not None and names != self.readings:
-            raise ValueError(f"the gain policy was trained on the readings {', '.join(self.readings or ())}; "
-                             f"this environment gives {', '.join(names or ())}")
+            given = "has several joints" if names is None else f"gives {', '.join(names)}"
+            raise ValueError(f"the gain policy was trained on the readings {', '.join(self.readings)} of "
+                             f"one joint; this environment {given}")
         n_joints, q = rows.shape
         if self.readings is None and (self._law.shape[-3] != n_joints
                                       or self._law.shape[-1] != (self.frames + len(self.filters)) * q):
