@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.agents.base import chain_batch, restart_rows
+from jointgym.dynamics.chain_step import box_lcp
 from jointgym.envs.sensors import SensorRows
 
 #: the measurement noise floor (observation units) when the task's readings are noise-free
@@ -221,8 +222,6 @@ class KalmanObserver:
             free_rate = (x @ self.Ad.T) @ self.D2[0]
             bound = self.mu_r * applied[:, 0]
             return np.clip(-free_rate / self._single_slip, -bound, bound)[:, None]
-        from jointgym.dynamics.chain_step import box_lcp
-
         bound = np.zeros((len(x), self.D2.shape[0]))
         bound[:, : self.n_active] = self.mu_r * applied
         for pos, law in self.design.passive:
