@@ -16,15 +16,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from jointgym.dynamics.chain import ChainModel, ChainParams
 from jointgym.dynamics.chain_event import simulate_chain_exact
 from jointgym.dynamics.chain_step import ChainKernelCore
 from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.structure import StructureModel, StructureParams
 
 STEPS = (2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
 
 
-def measure(model: ChainModel, force: np.ndarray) -> None:
+def measure(model: StructureModel, force: np.ndarray) -> None:
     G = model.force_vector(1, 0.3)[0]
     exact = simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
     events = [(round(t, 5), kind, joint + 1) for t, kind, joint in exact.events if kind != "pulse"]
@@ -48,14 +48,14 @@ def measure(model: ChainModel, force: np.ndarray) -> None:
 def main() -> int:
     spans = (1.0, 1.8, 1.2)
     print("two active joints, 20 N and 8 N")
-    measure(ChainModel(ChainParams(L=spans, n_modes=2, kinds=("active", "active"))), np.array([20.0, 8.0]))
+    measure(StructureModel(StructureParams(L=spans, n_modes=2, kinds=("active", "active"))), np.array([20.0, 8.0]))
     print("an active joint at 10 N and a steep passive joint")
     law = PassiveLaw(k0=0.0, k1=1_000_000.0, alpha_deg=10.0)
-    measure(ChainModel(ChainParams(L=spans, n_modes=2, kinds=("active", "passive"), passive=law)),
+    measure(StructureModel(StructureParams(L=spans, n_modes=2, kinds=("active", "passive"), passive=law)),
             np.array([10.0]))
     print("an active joint at 10 N and the Fig. 9 passive joint")
     law = PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=10.0)
-    measure(ChainModel(ChainParams(L=spans, n_modes=2, kinds=("active", "passive"), passive=law)),
+    measure(StructureModel(StructureParams(L=spans, n_modes=2, kinds=("active", "passive"), passive=law)),
             np.array([10.0]))
     return 0
 

@@ -40,10 +40,10 @@ def as_action(force: np.ndarray, single: bool) -> np.ndarray:
 def chain_batch(env: Any) -> Any:
     """The batch of a several-joint environment (single, vector, wrapped, or with the difference
     reward's shadow beside it), None for one joint."""
-    from jointgym.dynamics.chain import ChainModel
+    from jointgym.dynamics.structure import StructureModel
 
     batch = getattr(getattr(env, "unwrapped", env), "batch", None)
-    return batch if isinstance(getattr(batch, "model", None), ChainModel) else None
+    return batch if isinstance(getattr(batch, "model", None), StructureModel) else None
 
 
 class ForcePolicy:
@@ -87,7 +87,7 @@ class StateFeedbackPolicy(ForcePolicy):
 
     def __init__(self) -> None:
         self.system = None
-        self.model = None  # a several-joint task's structure (jointgym.dynamics.chain.ChainModel)
+        self.model = None  # a several-joint task's structure (jointgym.dynamics.structure.StructureModel)
         self.mu = np.zeros(0)  # a several-joint task's nominal mu at each active joint
         self.obs_scale: np.ndarray | None = None
         self.N_max = np.inf

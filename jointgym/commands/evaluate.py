@@ -75,9 +75,9 @@ def _settings(args: argparse.Namespace, several: bool) -> tuple[dict, tuple[str,
         kinds = tuple(part.strip() for part in args.kinds.split(","))
         settings["kinds"] = kinds
     if args.modes is not None:
-        from jointgym.dynamics.chain import MAX_SPAN_MODES
+        from jointgym.dynamics.params import MAX_MODES
 
-        settings["n_modes"] = check.positive_int("modes", args.modes, MAX_SPAN_MODES)
+        settings["n_modes"] = check.positive_int("modes", args.modes, MAX_MODES)
     return settings, kinds
 
 

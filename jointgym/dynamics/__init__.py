@@ -1,6 +1,6 @@
 """The physics of jointgym: the paper's modal two-beam model and SDOF joint, joint laws,
 the batched fixed-step solver and the event-driven reference solver, and their several-joint
-versions (``ChainParams``, ``ChainModel``, ``ChainCore``, ``ChainKernelCore``,
+versions (``StructureParams``, ``StructureModel``, ``ChainCore``, ``ChainKernelCore``,
 ``simulate_chain_exact``). Knows nothing of Gymnasium.
 
 The names below load on first use (PEP 562), so importing a light submodule such as
@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 #: public name -> submodule defining it
 _EXPORTS = {
-    "ChainModel": "chain", "ChainParams": "chain", "ChainCore": "chain_step", "ChainKernelCore": "chain_step",
+    "StructureModel": "structure", "StructureParams": "structure", "ChainCore": "chain_step", "ChainKernelCore": "chain_step",
     "simulate_chain_exact": "chain_event",
     "JointCore": "core", "reference_energy": "core",
     "simulate_exact": "event_driven",
@@ -30,7 +30,6 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 if TYPE_CHECKING:
-    from jointgym.dynamics.chain import ChainModel, ChainParams  # noqa: F401
     from jointgym.dynamics.chain_event import simulate_chain_exact  # noqa: F401
     from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore  # noqa: F401
     from jointgym.dynamics.core import JointCore, reference_energy  # noqa: F401
@@ -46,6 +45,7 @@ if TYPE_CHECKING:
     from jointgym.dynamics.params import SDOFParams, TwoBeamParams  # noqa: F401
     from jointgym.dynamics.pulse import NO_PULSE, PAPER_PULSE, Pulse  # noqa: F401
     from jointgym.dynamics.simulate import Trajectory, simulate_sdof, simulate_two_beam  # noqa: F401
+    from jointgym.dynamics.structure import StructureModel, StructureParams  # noqa: F401
 
 
 def __getattr__(name: str) -> Any:

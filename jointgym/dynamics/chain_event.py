@@ -28,9 +28,9 @@ import numpy as np
 from scipy.optimize import brentq
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.chain import ChainModel
 from jointgym.dynamics.chain_step import VERTEX_TOLERANCE, box_lcp
 from jointgym.dynamics.fixed_step import _phi_psi
+from jointgym.dynamics.structure import StructureModel
 
 #: a slip rate below this fraction of the state's rate scale counts as at rest at an event
 REST_TOLERANCE = 1e-12
@@ -97,7 +97,7 @@ class _EventFunctions:
 
 
 def simulate_chain_exact(
-    model: ChainModel,
+    model: StructureModel,
     normal_force: np.ndarray,
     T: float,
     x0: np.ndarray | None = None,

@@ -40,9 +40,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.chain import ChainModel
 from jointgym.dynamics.compiled import compiled
+from jointgym.dynamics.core import OUT_FRICTION, OUT_INTEGRAL, OUT_MOMENT_SUM, OUT_STUCK, OUT_WORK, JointCore
 from jointgym.dynamics.fixed_step import _phi_psi, flow, row_products
+from jointgym.dynamics.model import one_joint_system
+from jointgym.dynamics.structure import StructureModel
 
 #: relative tolerance of the complementarity check of ``box_lcp``
 LCP_TOLERANCE = 1e-10
@@ -208,9 +210,9 @@ class StuckSetTables:
 
 
 class ChainStepper:
-    """The stuck-set tables of a ``ChainModel`` at step ``h`` [s], built on first use."""
+    """The stuck-set tables of a ``StructureModel`` at step ``h`` [s], built on first use."""
 
-    def __init__(self, model: ChainModel, h: float) -> None:
+    def __init__(self, model: StructureModel, h: float) -> None:
         self.model = model
         self.h = check.positive("h", h)
         self.n_friction = len(model.friction)
@@ -253,7 +255,7 @@ class ChainStepper:
 
 
 class ChainCore:
-    """A batch of ``n_envs`` chains on one ``ChainModel`` at solver step ``h`` [s]: the numpy
+    """A batch of ``n_envs`` chains on one ``StructureModel`` at solver step ``h`` [s]: the numpy
     reference of the several-joint scheme (module docstring).
 
     Per environment: the state ``x`` (E, s), the stuck flags of the friction joints (E, nF), the
@@ -261,7 +263,7 @@ class ChainCore:
     (E, nA; through a first-order lag of time constant ``actuator_tau`` [s]) and the pulse.
     """
 
-    def __init__(self, model: ChainModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
+    def __init__(self, model: StructureModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
         self.model = model
         self.stepper = ChainStepper(model, h)
         self.h = self.stepper.h
@@ -540,7 +542,7 @@ class ChainKernelCore(ChainCore):
     "Several joints"): the same state, the same results to round-off (the tests hold the two
     together), much faster."""
 
-    def __init__(self, model: ChainModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
+    def __init__(self, model: StructureModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
         kernel = compiled("_kernel")
 
         super().__init__(model, h, n_envs, actuator_tau)
@@ -566,3 +568,58 @@ class ChainKernelCore(ChainCore):
             "stuck_steps": out[:, 2 + 2 * nF :].astype(np.int64), "energy": self.energy.copy(),
             "applied": self.applied.copy(),
         }
+
+
+class SingleJointCore:
+    """A structure with one active joint (the others free pins) on the one-joint kernel
+    (``JointCore``, no LCP: its closed-form friction step, composed slip and stuck runs): the
+    interface and state of ``ChainCore`` (one friction joint), the speed of the two-beam tasks.
+    The scheme is the same; the results equal ``ChainKernelCore``'s to round-off (the order of the
+    sums differs), and bit for bit those of ``TwoBeamModel``'s system when the structure is the
+    two beams."""
+
+    def __init__(self, model: StructureModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
+        if len(model.active) != 1 or len(model.passive) or len(model.locked):
+            raise ValueError(f"SingleJointCore takes one active joint and free ones, got kinds {model.params.kinds}")
+        self.model = model
+        self._core = core = JointCore(one_joint_system(model, model.linear_stiffness, "structure"), h, n_envs,
+                                      actuator_tau=actuator_tau)
+        self.h, self.n_envs, self.actuator_tau = core.h, core.n_envs, core.actuator_tau
+        self.nF = self.nA = 1
+        # views of the one-joint core's state, in ``ChainCore``'s shapes (E, 1)
+        self.x, self.energy, self.step_count = core.x, core.energy, core.step_count
+        self.mu, self.applied, self.stuck = core.mu[:, None], core.applied_force[:, None], core.stuck[:, None]
+        self.mu[:] = model.params.mu[int(model.friction[0])]
+
+    def stored_energy(self, x: np.ndarray) -> np.ndarray:
+        return self.model.stored_energy(x)
+
+    def reset(self, index: np.ndarray, x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray,
+              mu: np.ndarray | None = None, stuck: np.ndarray | None = None) -> None:
+        """As ``ChainCore.reset``."""
+        index = np.atleast_1d(np.asarray(index, dtype=np.int64))
+        mu = self.mu[index, 0].copy() if mu is None else np.broadcast_to(np.asarray(mu, float), (len(index), 1))[:, 0]
+        self._core.reset(index, x0, G, amp, dur, mu, np.ones(len(index)))
+        if stuck is not None:
+            self.stuck[index] = stuck
+
+    def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
+        """As ``ChainCore.advance`` (same arguments and results)."""
+        command = np.ascontiguousarray(
+            np.maximum(np.broadcast_to(np.asarray(command, dtype=float), (self.n_envs, 1)), 0.0)[:, 0])
+        substeps = check.positive_int("substeps", substeps)
+        out = self._core.advance_into(command, substeps)
+        return {
+            "integral": out[OUT_INTEGRAL], "work": out[OUT_WORK], "moment": out[OUT_FRICTION][:, None],
+            "moment_mean": out[OUT_MOMENT_SUM][:, None] / substeps,
+            "stuck_steps": out[OUT_STUCK][:, None].astype(np.int64), "energy": self.energy.copy(),
+            "applied": self.applied.copy(),
+        }
+
+
+def structure_core(model: StructureModel, h: float, n_envs: int,
+                   actuator_tau: float = 0.0) -> SingleJointCore | ChainKernelCore:
+    """The compiled core of a structure: the one-joint specialisation (``SingleJointCore``) when one
+    joint is active and the others free, else the box-LCP path (``ChainKernelCore``)."""
+    one_joint = len(model.active) == 1 and not len(model.passive) and not len(model.locked)
+    return (SingleJointCore if one_joint else ChainKernelCore)(model, h, n_envs, actuator_tau)

@@ -1,4 +1,5 @@
-"""Linear models with one friction joint: the paper's modal two-beam model and the SDOF joint.
+"""Linear models with one friction joint: the paper's modal two-beam model (the two-span case of
+``jointgym.dynamics.structure``) and the SDOF joint.
 
 Both are written as ``x' = A x + B u + G F(t)`` (Eq. 20) with ``theta = D1 x`` and
 ``theta_dot = D2 x`` (Eq. 23), ``u`` the joint moment that is not linear (friction plus the
@@ -22,6 +23,7 @@ import numpy as np
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
+from jointgym.dynamics.structure import StructureModel, two_beam_structure
 
 
 @dataclass(frozen=True)
@@ -95,22 +97,15 @@ class LinearJointSystem:
 
 
 class TwoBeamModel:
-    """The paper's modal two-beam model (Eqs. 9-23) for ``params.n_modes`` modes per beam."""
+    """The paper's modal two-beam model (Eqs. 9-23) for ``params.n_modes`` modes per beam: the
+    two-span ``StructureModel`` (``structure``) with the paper's names for its parts."""
 
     def __init__(self, params: TwoBeamParams | None = None) -> None:
         self.params = params if params is not None else TwoBeamParams()
-        p = self.params
-        n = p.n_modes
-        j = np.arange(1, n + 1, dtype=float)
-        self.omega1 = j**2 * np.pi**2 * np.sqrt(p.EI1 / (p.m1 * p.L1**4))
-        self.omega2 = j**2 * np.pi**2 * np.sqrt(p.EI2 / (p.m2 * p.L2**4))
-        self._amp1 = np.sqrt(2.0 / (p.m1 * p.L1))
-        self._amp2 = np.sqrt(2.0 / (p.m2 * p.L2))
-        self._j = j
-        slope1_at_L1 = self._amp1 * (j * np.pi / p.L1) * np.cos(j * np.pi)
-        slope2_at_0 = self._amp2 * (j * np.pi / p.L2)
-        self.d = np.concatenate([-slope1_at_L1, slope2_at_0])
-        self.n = n
+        self.structure = StructureModel(two_beam_structure(self.params))
+        n = self.n = self.params.n_modes
+        self.omega1, self.omega2 = self.structure.omega[:n], self.structure.omega[n:]
+        self.d = self.structure.D[0]
 
     @property
     def omega(self) -> np.ndarray:
@@ -119,13 +114,11 @@ class TwoBeamModel:
 
     def phi(self, x1: float | np.ndarray) -> np.ndarray:
         """Mode shapes of beam 1 at ``x1`` [m] (Eq. 10a), shape (..., n) [1/sqrt(kg)]."""
-        x1 = np.asarray(x1, dtype=float)[..., None]
-        return self._amp1 * np.sin(self._j * np.pi * x1 / self.params.L1)
+        return self.structure.shapes(0, x1)
 
     def psi(self, x2: float | np.ndarray) -> np.ndarray:
         """Mode shapes of beam 2 at ``x2`` [m] (Eq. 10b), shape (..., n) [1/sqrt(kg)]."""
-        x2 = np.asarray(x2, dtype=float)[..., None]
-        return self._amp2 * np.sin(self._j * np.pi * x2 / self.params.L2)
+        return self.structure.shapes(1, x2)
 
     def force_vector(self, beam: int | np.ndarray, fraction: float | np.ndarray) -> np.ndarray:
         """``G`` for a unit force on ``beam`` (1 or 2) at ``fraction`` of its span, shape (..., 4n).
@@ -165,19 +158,22 @@ class TwoBeamModel:
         :param joint_stiffness: linear stiffness added by the joint law [N m/rad]
         """
         p = self.params
-        m = 2 * self.n
         k_lin = p.k_r + check.nonnegative("joint_stiffness", joint_stiffness)
-        W = np.diag(self.omega)
-        K = W @ W + k_lin * np.outer(self.d, self.d)
-        Cd = 2.0 * p.zeta * W
-        A = np.block([[np.zeros((m, m)), np.eye(m)], [-K, -Cd]])
-        zeros = np.zeros(m)
-        B = np.concatenate([zeros, -self.d])
-        D1 = np.concatenate([self.d, zeros])
-        D2 = np.concatenate([zeros, self.d])
-        P = np.block([[K, np.zeros((m, m))], [np.zeros((m, m)), np.eye(m)]])
-        Q = np.block([[np.zeros((m, m)), np.zeros((m, m))], [np.zeros((m, m)), Cd]])
-        return LinearJointSystem(A, B, D1, D2, P, Q, p.r, p.mu, "two-beam")
+        return one_joint_system(self.structure, np.array([k_lin]), "two-beam")
+
+
+def one_joint_system(structure: StructureModel, stiffness: np.ndarray, kind: str) -> LinearJointSystem:
+    """A structure whose one friction joint moves (the others free pins, none locked) as a
+    ``LinearJointSystem`` of that joint's moment, with the joints' linear rotational stiffness
+    ``stiffness`` (J,) [N m/rad]."""
+    if len(structure.friction) != 1 or len(structure.locked):
+        raise ValueError(f"one_joint_system: the structure's joints are {structure.params.kinds}; it takes "
+                         "one active or passive joint, the others free")
+    j = int(structure.friction[0])
+    A, B, P, Q = structure.state_space(stiffness)
+    p = structure.params
+    return LinearJointSystem(A, np.ascontiguousarray(B[:, j]), structure.D1[j], structure.D2[j], P, Q,
+                             p.r, p.mu[j], kind)
 
 
 def sdof_system(params: SDOFParams | None = None, joint_stiffness: float = 0.0) -> LinearJointSystem:

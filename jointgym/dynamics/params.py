@@ -20,7 +20,7 @@ from jointgym.dynamics import validation as check
 MAX_MODES = 32
 
 #: the most spans of a structure (so the most joints is 7, at most ``MAX_FRICTION_JOINTS`` of them
-#: frictional: ``jointgym.dynamics.chain``)
+#: frictional: ``jointgym.dynamics.structure``)
 MAX_SPANS = 8
 
 #: allowed ``(low, high, unit)`` of the positive two-beam parameters

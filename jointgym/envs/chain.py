@@ -3,7 +3,7 @@ friction joint at every interior support, several of them semi-active.
 
 ## Description
 
-The structure of ``jointgym.dynamics.chain``: ``S`` pinned-pinned spans, joint ``j`` between
+The structure of ``jointgym.dynamics.structure``: ``S`` pinned-pinned spans, joint ``j`` between
 spans ``j`` and ``j + 1``, each joint ``active`` (its normal force is one entry of the action),
 ``passive`` (the paper's Eqs. 6-7), ``locked`` or ``free``. A force pulse hits one span at the
 start of each episode; the task is to take the vibration energy out as fast as possible with the
@@ -61,7 +61,7 @@ friction joint ``friction_moment`` [N m], ``stuck``, ``stuck_fraction``, ``mu`` 
 
 ## Arguments
 
-``params`` (a ``ChainParams``) or its fields (``L``, ``m``, ``EI``,
+``params`` (a ``StructureParams``) or its fields (``L``, ``m``, ``EI``,
 ``n_modes``, ``kinds``, ``mu``, ``r``, ``k_r``, ``zeta``, ``passive``) and the settings of
 ``ChainEnvConfig``; every one validated (``ValueError`` naming it and its range).
 ``render_mode = None | "rgb_array"``: the spans' deflected shape, each joint (an active one sized by
@@ -81,11 +81,11 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.chain import ChainModel, ChainParams
-from jointgym.dynamics.chain_step import ChainKernelCore, conservative_moments, theta_scales
+from jointgym.dynamics.chain_step import conservative_moments, structure_core, theta_scales
 from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.params import MU_MAX
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
+from jointgym.dynamics.structure import StructureModel, StructureParams
 from jointgym.envs.base import OBS_BOUND, BatchedSingleEnv, BatchedVectorEnv
 from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of this env)
 from jointgym.envs.channel import ReadingChannel, checked_forces
@@ -106,15 +106,15 @@ class ChainEnvConfig(TaskSettings):
     :param spans: the spans pulses may hit (1-based; default all)
     """
 
-    params: ChainParams = field(default_factory=ChainParams)
+    params: StructureParams = field(default_factory=StructureParams)
     spans: tuple[int, ...] | None = None
 
     obs_modes: ClassVar[tuple[str, ...]] = CHAIN_OBS_MODES
 
     def __post_init__(self) -> None:
         put = object.__setattr__
-        if not isinstance(self.params, ChainParams):
-            raise ValueError(f"params must be a ChainParams, got {type(self.params).__name__}")
+        if not isinstance(self.params, StructureParams):
+            raise ValueError(f"params must be a StructureParams, got {type(self.params).__name__}")
         if not any(kind == "active" for kind in self.params.kinds):
             raise ValueError("kinds must hold at least one 'active' joint (the action's entries)")
         self.check_settings(min(self.params.n_modes))
@@ -135,7 +135,7 @@ class ChainEnvConfig(TaskSettings):
         return self.nominal_friction(self.params.mu[0])
 
 
-_PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(ChainParams))
+_PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(StructureParams))
 _SETTINGS = tuple(f.name for f in dataclasses.fields(ChainEnvConfig) if f.name != "params")
 
 
@@ -149,9 +149,9 @@ def chain_config(**kwargs: Any) -> ChainEnvConfig:
                                   f"argument {sorted(unknown)[0]!r}); allowed: "
                                   f"{', '.join(('params', *_PARAM_FIELDS, *_SETTINGS))}")
     params = kwargs.get("params")
-    if params is not None and not isinstance(params, ChainParams):
-        raise ValueError(f"params must be a ChainParams or None, got {type(params).__name__}")
-    params = params if params is not None else ChainParams()
+    if params is not None and not isinstance(params, StructureParams):
+        raise ValueError(f"params must be a StructureParams or None, got {type(params).__name__}")
+    params = params if params is not None else StructureParams()
     changes = {k: v for k, v in kwargs.items() if k in _PARAM_FIELDS and v is not None}
     if changes:
         params = params.with_(**changes)
@@ -175,7 +175,7 @@ class ChainReadings:
     scale: np.ndarray
 
 
-def chain_readings(model: ChainModel, energy_scale: float, moment_scale: float) -> ChainReadings:
+def chain_readings(model: StructureModel, energy_scale: float, moment_scale: float) -> ChainReadings:
     """The readings of a chain (``ChainReadings``) and their scales."""
     A, B, P = model.matrices
     s, m = model.size, model.n
@@ -215,7 +215,7 @@ class ChainNominalModel:
     """What a model-based controller may know: the model with ``model_modes`` per span, the
     nominal ``mu`` and ``zeta = 0``, the readings on it and the task's settings."""
 
-    model: ChainModel
+    model: StructureModel
     readings: ChainReadings | None
     obs_scale: np.ndarray
     config: ChainEnvConfig
@@ -235,15 +235,16 @@ class ChainBatch:
         self.max_episode_steps = config.max_episode_steps
         self.obs_mode, self.obs_noise, self.force_penalty = config.obs, config.obs_noise, config.force_penalty
         params = config.params
-        self.model = model = ChainModel(params)
+        self.model = model = StructureModel(params)
         self.plant = self  # the shells read ``plant.params``
         self.params = params
         self.system = model
         self.passive = None
         base_kinds = tuple("free" if kind == "passive" else kind for kind in params.kinds)
-        self.base_model = ChainModel(params.with_(kinds=base_kinds)) if base_kinds != params.kinds else model
+        self.base_model = StructureModel(params.with_(kinds=base_kinds)) if base_kinds != params.kinds else model
         self._base_A, self._base_Pr, _ = self.base_model.constrained(self.base_model.locked)
-        self.core = ChainKernelCore(model, self.dt / self.substeps, E, actuator_tau=config.actuator_tau)
+        self.core = structure_core(model, self.dt / self.substeps, E, actuator_tau=config.actuator_tau)
+        self._D1F = model.D1[model.friction]
         self.n_active, self.n_friction = len(model.active), len(model.friction)
         self.n_joints = params.n_joints
         self.state_size = s = model.size
@@ -302,7 +303,7 @@ class ChainBatch:
         if self._nominal is None:
             config = self.config
             params = config.params.with_(n_modes=config.model_modes, mu=config.nominal_mu, zeta=0.0)
-            model = ChainModel(params)
+            model = StructureModel(params)
             readings = None
             if self.readings is not None:
                 readings = chain_readings(model, self.energy_scale, config.nominal_mu * params.r * self.N_max)
@@ -452,9 +453,8 @@ class ChainBatch:
             obs = x / self.obs_scale
         else:
             rd = self.readings
-            theta = row_products(x, self.core.stepper.D1F.T)
-            D1F = self.core.stepper.D1F
-            cons = conservative_moments(self.model.conservative_gain, theta, theta_scales(x, D1F))
+            theta = row_products(x, self._D1F.T)
+            cons = conservative_moments(self.model.conservative_gain, theta, theta_scales(x, self._D1F))
             joint_moment = self._last_moment[index] + cons
             moment = row_products(joint_moment, rd.Dm.T)
             mean_rows = rd.mean_moment
@@ -471,8 +471,8 @@ class ChainBatch:
         (E, S) each: the response points of the twin criteria (``info``, the step's, is not needed:
         the batch keeps the step's moments)."""
         x = self.core.x
-        theta = row_products(x, self.core.stepper.D1F.T)
-        scale = theta_scales(x, self.core.stepper.D1F)
+        theta = row_products(x, self._D1F.T)
+        scale = theta_scales(x, self._D1F)
         moment = self._last_moment + conservative_moments(self.model.conservative_gain, theta, scale)
         overlap = np.where(self.steps > 0, self._pulse_overlap(self._all), 0.0)
         rows = self._points

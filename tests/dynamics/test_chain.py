@@ -9,13 +9,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jointgym.dynamics.chain import ChainModel, ChainParams
 from jointgym.dynamics.chain_event import simulate_chain_exact
 from jointgym.dynamics.chain_step import VERTEX_TOLERANCE, ChainCore, box_lcp, theta_scales
 from jointgym.dynamics.fixed_step import ReferenceCore, _phi_psi
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import TwoBeamModel
 from jointgym.dynamics.params import TwoBeamParams
+from jointgym.dynamics.structure import StructureModel, StructureParams
 
 STEEP = PassiveLaw(k0=5.0, k1=1_000_000.0, alpha_deg=10.0)
 
@@ -37,12 +37,12 @@ STEEP = PassiveLaw(k0=5.0, k1=1_000_000.0, alpha_deg=10.0)
 )
 def test_chain_params_refuse_bad_settings(changes: dict, named: str) -> None:
     with pytest.raises(ValueError, match=named.replace("[", r"\[").replace("]", r"\]")):
-        ChainParams(**changes)
+        StructureParams(**changes)
 
 
 def test_joint_rows_of_two_spans_are_the_two_beam_d() -> None:
     two = TwoBeamModel(TwoBeamParams(n_modes=3))
-    chain = ChainModel(ChainParams(L=(1.0, 1.8), n_modes=3, kinds=("active",)))
+    chain = StructureModel(StructureParams(L=(1.0, 1.8), n_modes=3, kinds=("active",)))
     np.testing.assert_array_equal(chain.D[0], two.d)
     np.testing.assert_array_equal(chain.omega, two.omega)
 
@@ -55,7 +55,7 @@ def test_two_spans_reproduce_the_two_beam_solver(n_modes: int, kind: str) -> Non
     integrals of the chain solver equal ``ReferenceCore``'s (the kernel's reference) to round-off."""
     params = TwoBeamParams(n_modes=n_modes)
     law = PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=10.0)
-    chain = ChainModel(ChainParams(L=(params.L1, params.L2), n_modes=n_modes, kinds=(kind,), passive=law))
+    chain = StructureModel(StructureParams(L=(params.L1, params.L2), n_modes=n_modes, kinds=(kind,), passive=law))
     two = TwoBeamModel(params)
     system = two.system(law.linear_stiffness(params.r) if kind == "passive" else 0.0)
     rng = np.random.default_rng(3)
@@ -88,7 +88,7 @@ def test_free_joint_is_an_active_joint_without_force() -> None:
     rng = np.random.default_rng(0)
     runs = []
     for kind in ("free", "active"):
-        model = ChainModel(ChainParams(L=(1.0, 1.4, 1.2), kinds=(kind, "active")))
+        model = StructureModel(StructureParams(L=(1.0, 1.4, 1.2), kinds=(kind, "active")))
         core = ChainCore(model, 1e-4, 2)
         core.reset([0, 1], np.zeros((2, model.size)), model.force_vector([1, 3], [0.3, 0.6]), 20.0, 0.01)
         forces = rng.uniform(0, 50, (20, 2))
@@ -102,7 +102,7 @@ def test_free_joint_is_an_active_joint_without_force() -> None:
 
 
 def test_locked_joint_holds_theta_at_zero() -> None:
-    model = ChainModel(ChainParams(kinds=("active", "locked", "passive")))
+    model = StructureModel(StructureParams(kinds=("active", "locked", "passive")))
     core = ChainCore(model, 1e-4, 1)
     core.reset([0], np.zeros((1, model.size)), model.force_vector(2, 0.4), 30.0, 0.01)
     theta_locked, theta_peak = 0.0, 0.0
@@ -141,7 +141,7 @@ def test_box_lcp_against_enumeration() -> None:
 # -- convergence to the event-driven reference ----------------------------------------------------
 @pytest.fixture(scope="module")
 def three_span_exact():
-    model = ChainModel(ChainParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "active")))
+    model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "active")))
     G = model.force_vector(1, 0.3)[0]
     force = np.array([20.0, 8.0])
     return model, G, force, simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
@@ -182,7 +182,7 @@ def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
 def test_fixed_step_converges_with_a_passive_joint(law: PassiveLaw, events: set[str]) -> None:
     """An active joint (10 N) and a passive joint: the fixed-step error falls at every halving of the
     step, at an order near one, against the event-driven reference."""
-    model = ChainModel(ChainParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "passive"), passive=law))
+    model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "passive"), passive=law))
     G = model.force_vector(1, 0.3)[0]
     force = np.array([10.0])
     exact = simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
@@ -209,7 +209,7 @@ def test_event_reference_matches_two_beam_event_solver() -> None:
     from jointgym.dynamics import ActiveLaw, simulate_exact
 
     two = TwoBeamModel()
-    model = ChainModel(ChainParams(L=(1.0, 1.8), n_modes=1, kinds=("active",)))
+    model = StructureModel(StructureParams(L=(1.0, 1.8), n_modes=1, kinds=("active",)))
     G = two.force_vector(1, 0.25)
     times = np.linspace(0.0, 0.3, 61)
     run = simulate_exact(two.system(), ActiveLaw(K0=25.0), G, 25.0, 0.01, np.zeros(4), 0.3, times)
@@ -220,7 +220,7 @@ def test_event_reference_matches_two_beam_event_solver() -> None:
 
 
 # -- known answers ---------------------------------------------------------------------------------
-def _locked_flow(model: ChainModel, joints: np.ndarray, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
+def _locked_flow(model: StructureModel, joints: np.ndarray, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
     A_C, _, _ = model.constrained(joints)
     Phi, _ = _phi_psi(A_C, t)
     return np.einsum("kij,j->ki", Phi, x0)
@@ -231,7 +231,7 @@ def test_two_joints_stick_at_once() -> None:
     both stick in the same step (and at the same instant in the event-driven reference); from
     there on the structure is the continuous beam: the motion equals the exact flow of the
     both-locked dynamics and the energy stays constant."""
-    model = ChainModel(ChainParams(L=(1.0, 1.8, 1.0), n_modes=1, kinds=("active", "active")))
+    model = StructureModel(StructureParams(L=(1.0, 1.8, 1.0), n_modes=1, kinds=("active", "active")))
     x0 = np.zeros(model.size)
     x0[model.n + 1] = 0.5  # span 2's first mode, moving
     force = np.array([300.0, 300.0])
@@ -265,8 +265,8 @@ def test_one_joint_releases_while_the_other_holds() -> None:
     there (the exact locked flow, computed here apart from the solver) exceeds ``mu r N_2``.
     After that, joint 1's ``theta`` is constant and the motion is that of the structure with joint
     1 locked and joint 2 slipping under the same force."""
-    params = ChainParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "active"))
-    model = ChainModel(params)
+    params = StructureParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "active"))
+    model = StructureModel(params)
     rng = np.random.default_rng(5)
     x0 = rng.normal(size=model.size) * 0.02
     D = model.D
@@ -294,7 +294,7 @@ def test_one_joint_releases_while_the_other_holds() -> None:
     assert core.stuck[0, 0]
     theta_1 = core.x[0, : model.n] @ D[0]
     # the same from here with joint 1 locked
-    locked = ChainModel(params.with_(kinds=("locked", "active")))
+    locked = StructureModel(params.with_(kinds=("locked", "active")))
     twin = ChainCore(locked, h, 1)
     twin.reset([0], after[None], np.zeros((1, model.size)), 0.0, 0.0)
     thetas = []
@@ -324,9 +324,9 @@ def test_energy_never_grows_without_a_pulse(spans: int, modes: int, kinds_seed: 
     rng = np.random.default_rng(kinds_seed)
     kinds = tuple(rng.choice(["active", "passive", "locked", "free"], size=spans - 1))
     law = STEEP if steep else PassiveLaw(k0=20.0, k1=200_000.0, alpha_deg=25.0)
-    params = ChainParams(L=tuple(rng.uniform(0.6, 2.0, spans)), n_modes=modes, kinds=kinds, passive=law,
+    params = StructureParams(L=tuple(rng.uniform(0.6, 2.0, spans)), n_modes=modes, kinds=kinds, passive=law,
                          zeta=zeta, mu=tuple(rng.uniform(0.2, 0.8, spans - 1)))
-    model = ChainModel(params)
+    model = StructureModel(params)
     E = 4
     x0 = rng.normal(size=(E, model.size)) * 0.05
     if len(model.locked):

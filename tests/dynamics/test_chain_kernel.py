@@ -9,9 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jointgym.dynamics.chain import ChainModel, ChainParams
-from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore
+from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore, SingleJointCore, structure_core
 from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.structure import StructureModel, StructureParams
 
 
 @pytest.mark.parametrize(
@@ -28,7 +28,7 @@ from jointgym.dynamics.joints import PassiveLaw
 def test_kernel_equals_numpy_reference(kinds: tuple[str, ...], tau: float) -> None:
     L = (1.0, 1.8, 1.0, 1.8, 1.3, 0.9, 1.5)[: len(kinds) + 1]
     law = PassiveLaw(k0=5, k1=1e6, alpha_deg=10)
-    model = ChainModel(ChainParams(L=L, kinds=kinds, n_modes=2, passive=law))
+    model = StructureModel(StructureParams(L=L, kinds=kinds, n_modes=2, passive=law))
     E = 12
     rng = np.random.default_rng(len(kinds))
     G = model.force_vector(rng.integers(1, len(L) + 1, E), rng.uniform(0.1, 0.9, E))
@@ -54,7 +54,7 @@ def test_kernel_equals_numpy_reference(kinds: tuple[str, ...], tau: float) -> No
 
 
 def test_kernel_refuses_a_bad_buffer() -> None:
-    model = ChainModel()
+    model = StructureModel()
     core = ChainKernelCore(model, 1e-4, 2)
     with pytest.raises(ValueError, match="size"):
         core._kernel.advance_joints(core._consts, core._state, core.stuck, core.step_count, core._forcing,
@@ -70,8 +70,8 @@ def test_kernel_composed_stuck_runs_equal_the_plain_steps(substeps: int) -> None
     up to KERNEL_RUN steps), small ones release them: the same as the numpy reference's plain steps,
     with a passive joint, an actuator lag and periods longer than one run."""
     law = PassiveLaw(k0=20, k1=1e6, alpha_deg=10)
-    params = ChainParams(L=(1.0, 1.8, 1.0, 1.8), kinds=("active", "passive", "active"), passive=law)
-    model = ChainModel(params)
+    params = StructureParams(L=(1.0, 1.8, 1.0, 1.8), kinds=("active", "passive", "active"), passive=law)
+    model = StructureModel(params)
     E = 6
     rng = np.random.default_rng(substeps)
     G = model.force_vector(rng.integers(1, 5, E), rng.uniform(0.1, 0.9, E))
@@ -103,10 +103,10 @@ def test_kernel_equals_numpy_on_random_structures(spans: int, modes: int, seed: 
     kinds = tuple(rng.choice(["active", "active", "passive", "locked", "free"], size=spans - 1))
     if "active" not in kinds:
         kinds = ("active", *kinds[1:])
-    params = ChainParams(L=tuple(rng.uniform(0.6, 2.0, spans)), n_modes=modes, kinds=kinds,
+    params = StructureParams(L=tuple(rng.uniform(0.6, 2.0, spans)), n_modes=modes, kinds=kinds,
                          passive=PassiveLaw(k0=5, k1=1e6, alpha_deg=10),
                          mu=tuple(rng.uniform(0.2, 0.8, spans - 1)))
-    model = ChainModel(params)
+    model = StructureModel(params)
     E = 4
     G = model.force_vector(rng.integers(1, spans + 1, E), rng.uniform(0.1, 0.9, E))
     amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
@@ -120,3 +120,44 @@ def test_kernel_equals_numpy_on_random_structures(spans: int, modes: int, seed: 
         np.testing.assert_array_equal(cores[1].stuck, cores[0].stuck)
         assert np.abs(cores[1].x - cores[0].x).max() <= 1e-11 * np.abs(cores[0].x).max()
         np.testing.assert_allclose(b["integral"], a["integral"], rtol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("kinds", "L"),
+    [(("active",), (1.0, 1.8)), (("free", "active", "free"), (1.0, 1.8, 1.2, 0.9)), (("active", "free"), (1.0, 1.8, 1.3))],
+)
+@pytest.mark.parametrize("tau", [0.0, 0.002])
+def test_one_joint_specialisation_equals_the_lcp_path(kinds: tuple[str, ...], L: tuple[float, ...],
+                                                      tau: float) -> None:
+    """``structure_core`` takes a structure with one active joint (the others free) on the one-joint
+    kernel; it gives the box-LCP path's states, stuck flags and results to round-off, through
+    sticking, releases, the actuator lag and a friction coefficient per environment."""
+    model = StructureModel(StructureParams(L=L, n_modes=2, kinds=kinds, zeta=0.003))
+    E = 8
+    rng = np.random.default_rng(1)
+    G = model.force_vector(rng.integers(1, len(L) + 1, E), rng.uniform(0.1, 0.9, E))
+    amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
+    lcp, single = ChainKernelCore(model, 1e-4, E, tau), structure_core(model, 1e-4, E, tau)
+    assert isinstance(single, SingleJointCore)
+    mu = rng.uniform(0.3, 0.7, (E, 1))
+    for core in (lcp, single):
+        core.reset(np.arange(E), np.zeros((E, model.size)), G, amp, dur, mu)
+    stuck_seen, released = 0, 0
+    for _ in range(300):
+        force = (rng.uniform(0, 100, E) * (rng.uniform(size=E) < 0.7))[:, None]
+        was_stuck = lcp.stuck.copy()
+        a, b = lcp.advance(force, 10), single.advance(force, 10)
+        np.testing.assert_allclose(single.x, lcp.x, rtol=0, atol=1e-12 * np.abs(lcp.x).max())
+        np.testing.assert_array_equal(single.stuck, lcp.stuck)
+        for key in a:
+            assert b[key].shape == a[key].shape, key
+            np.testing.assert_allclose(b[key], a[key], rtol=1e-9, atol=1e-12, err_msg=key)
+        stuck_seen += int(lcp.stuck.sum())
+        released += int((was_stuck & ~lcp.stuck).sum())
+    assert stuck_seen > 100 and released > 0
+
+
+def test_the_structure_core_takes_the_lcp_path_where_joints_interact() -> None:
+    for kinds in (("active", "active"), ("active", "passive"), ("active", "locked")):
+        model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=1, kinds=kinds))
+        assert isinstance(structure_core(model, 1e-4, 2), ChainKernelCore)

@@ -160,23 +160,27 @@ def test_mu_is_drawn_per_joint_in_field() -> None:
 
 @pytest.mark.parametrize("n_modes", [1, 3])
 def test_two_spans_one_joint_is_TwoBeam(n_modes: int) -> None:
-    """A chain of the paper's two spans with one active joint is ``TwoBeam-v0``: the same rewards,
-    ``E_ref`` and ``J`` for the same pulse and forces (to round-off: the two solvers differ in the
-    order of their sums only)."""
+    """A chain of the paper's two spans with one active joint is ``TwoBeam-v0``: one model (the
+    two beams are the two-span structure) on one solver path, so the same rewards, stuck flags,
+    ``E_ref`` and ``J`` bit for bit for the same pulse and forces."""
     pulse = {"beam": 2, "x": 0.6, "amp": 20.0, "dur": 0.007}
     chain = gym.make("jointgym/BeamChain-v0", L=(1.0, 1.8), kinds=("active",), n_modes=n_modes, T=0.3)
     two = gym.make("jointgym/TwoBeam-v0", n_modes=n_modes, T=0.3)
     _, info_c = chain.reset(seed=0, options={"pulse": pulse})
     _, info_t = two.reset(seed=0, options={"pulse": pulse})
-    assert info_c["energy_ref"] == pytest.approx(info_t["energy_ref"], rel=1e-12)
+    assert info_c["energy_ref"] == info_t["energy_ref"]
     rng = np.random.default_rng(7)
+    stuck = 0
     for _ in range(300):
         force = np.array([rng.uniform(0, 60) * (rng.uniform() < 0.7)], dtype=np.float32)
         _, reward_c, _, _, info_c = chain.step(force)
         _, reward_t, _, _, info_t = two.step(force)
-        assert reward_c == pytest.approx(reward_t, rel=1e-9, abs=1e-15)
+        assert reward_c == reward_t
         assert bool(info_c["stuck"][0]) == info_t["stuck"]
-    assert info_c["J"] == pytest.approx(info_t["J"], rel=1e-11)
+        np.testing.assert_array_equal(chain.unwrapped.state, two.unwrapped.state)
+        stuck += info_t["stuck"]
+    assert info_c["J"] == info_t["J"]
+    assert stuck > 0
 
 
 def test_ppo_learns_on_the_sb3_adapter_with_vector_actions() -> None:

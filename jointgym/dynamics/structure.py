@@ -1,5 +1,7 @@
-"""Several joints: a beam over ``S`` pinned-pinned spans with a rotational joint at every interior
-support (docs/design.md, "Several joints (notes)").
+"""The structure of every beam task: a beam over ``S`` pinned-pinned spans with a rotational joint
+at every interior support (docs/design.md, "Several joints (notes)"). The paper's two beams are
+the two-span structure with one active joint (``two_beam_structure``; ``jointgym.dynamics.model``
+names its parts as the paper does).
 
 Span ``s`` (``s = 1..S``) has ``n_s`` mass-normalised pinned-pinned modes (Eq. 10 shapes, Eq. 17
 frequencies); the state is ``x = [q_1 .. q_S, q_1' .. q_S']`` and
@@ -30,14 +32,15 @@ import numpy as np
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import PassiveLaw
-from jointgym.dynamics.params import K_R_MAX, MAX_SPANS, MU_MAX, TWO_BEAM_RANGES, TwoBeamParams
+from jointgym.dynamics.params import K_R_MAX, MAX_MODES, MAX_SPANS, MU_MAX, TWO_BEAM_RANGES, TwoBeamParams
 
 #: the joint kinds of a chain
 JOINT_KINDS = ("active", "passive", "locked", "free")
 #: the most active plus passive joints: the exact step enumerates up to 2^6 stuck sets
 MAX_FRICTION_JOINTS = 6
-#: the most modes per span
-MAX_SPAN_MODES = 8
+#: the most modes of a structure in total (its state of ``4 MAX_MODES`` entries is the solver
+#: kernel's largest: two beams of ``MAX_MODES`` modes each)
+MAX_TOTAL_MODES = 2 * MAX_MODES
 
 _PAPER = {f.name: f.default for f in fields(TwoBeamParams)}
 #: the default spans [m]: the paper's two spans, repeated
@@ -54,13 +57,14 @@ def _per_span(name: str, value: float | tuple[float, ...], n: int) -> tuple:
 
 
 @dataclass(frozen=True)
-class ChainParams:
+class StructureParams:
     """A beam over ``len(L)`` pinned-pinned spans with a friction joint at each interior support.
 
     :param L: span lengths [m], 2 to ``MAX_SPANS`` spans, each in ``TWO_BEAM_RANGES["L1"]``
     :param m: mass per unit length [kg/m], one number or one per span
     :param EI: bending stiffness [N m^2], one number or one per span
-    :param n_modes: modes per span, 1 to ``MAX_SPAN_MODES``, one number or one per span
+    :param n_modes: modes per span, 1 to ``MAX_MODES``, one number or one per span, at most
+        ``MAX_TOTAL_MODES`` in all
     :param kinds: each joint's kind (``JOINT_KINDS``), one per interior support; at most
         ``MAX_FRICTION_JOINTS`` are ``active`` or ``passive``
     :param mu: friction coefficient [-] in ``[0, MU_MAX]``, one number or one per joint
@@ -96,8 +100,11 @@ class ChainParams:
         low, high, unit = TWO_BEAM_RANGES["EI1"]
         put(self, "EI", tuple(check.positive(f"EI[{i}]", v, low, high, unit)
                               for i, v in enumerate(_per_span("EI", self.EI, S))))
-        put(self, "n_modes", tuple(check.positive_int(f"n_modes[{i}]", v, MAX_SPAN_MODES)
+        put(self, "n_modes", tuple(check.positive_int(f"n_modes[{i}]", v, MAX_MODES)
                                    for i, v in enumerate(_per_span("n_modes", self.n_modes, S))))
+        if sum(self.n_modes) > MAX_TOTAL_MODES:
+            raise ValueError(f"n_modes: at most {MAX_TOTAL_MODES} modes in all spans together (the solver "
+                             f"kernel's state), got {sum(self.n_modes)} ({self.n_modes!r})")
         if not isinstance(self.kinds, (tuple, list)) or len(self.kinds) != S - 1:
             raise ValueError(f"kinds must have {S - 1} entries (one per interior support), "
                              f"got {self.kinds!r}")
@@ -130,7 +137,7 @@ class ChainParams:
     def n_joints(self) -> int:
         return len(self.L) - 1
 
-    def with_(self, **changes: object) -> ChainParams:
+    def with_(self, **changes: object) -> StructureParams:
         """A copy with some fields changed (validated again)."""
         known = {f.name for f in fields(self)}
         for name in changes:
@@ -141,11 +148,11 @@ class ChainParams:
             if len(set(values[name])) == 1:
                 values[name] = values[name][0]
         values.update(changes)
-        return ChainParams(**values)
+        return StructureParams(**values)
 
 
-class ChainModel:
-    """The modal model of a ``ChainParams`` structure (module docstring).
+class StructureModel:
+    """The modal model of a ``StructureParams`` structure (module docstring).
 
     Attributes: ``omega`` (m,) uncoupled frequencies [rad/s] (Eq. 17), ``D`` (J, m) the joint rows
     ``d_j``, ``span_of_mode`` (m,), ``n`` (m,) modes in total, index sets ``active``, ``passive``,
@@ -153,8 +160,8 @@ class ChainModel:
     moment is set by friction).
     """
 
-    def __init__(self, params: ChainParams | None = None) -> None:
-        self.params = p = params if params is not None else ChainParams()
+    def __init__(self, params: StructureParams | None = None) -> None:
+        self.params = p = params if params is not None else StructureParams()
         omegas, amps, js, slopes0, slopesL, spans = [], [], [], [], [], []
         for s, (L, m, EI, n) in enumerate(zip(p.L, p.m, p.EI, p.n_modes, strict=True)):
             j = np.arange(1, n + 1, dtype=float)
@@ -233,21 +240,30 @@ class ChainModel:
         return np.array([float(p.passive[j].conservative_moment(1.0, p.r)) if p.kinds[j] == "passive"
                          else 0.0 for j in self.friction])
 
-    @cached_property
-    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``A`` (s, s), ``B`` (s, J) (moment inputs, ``-D^T`` on the velocities) and the energy
-        matrix ``P`` (s, s) of ``x' = A x + B M + G F`` (Eq. 20 for several joints)."""
+    def state_space(self, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``A`` (s, s), ``B`` (s, J) (moment inputs, ``-D^T`` on the velocities), the energy matrix
+        ``P`` (s, s) and the damping power matrix ``Q`` (s, s) (structural dissipation ``x^T Q x``
+        [W]) of ``x' = A x + B M + G F`` (Eq. 20 for several joints) with the joints' linear
+        rotational stiffness ``stiffness`` (J,) [N m/rad]."""
         p = self.params
         m = self.n
         W = np.diag(self.omega)
         K = W @ W
-        for j, k in enumerate(self.linear_stiffness):
+        for j, k in enumerate(stiffness):
             if k:
                 K = K + k * np.outer(self.D[j], self.D[j])
         Cd = 2.0 * p.zeta * W
-        A = np.block([[np.zeros((m, m)), np.eye(m)], [-K, -Cd]])
+        zeros = np.zeros((m, m))
+        A = np.block([[zeros, np.eye(m)], [-K, -Cd]])
         B = np.concatenate([np.zeros((m, p.n_joints)), -self.D.T])
-        P = np.block([[K, np.zeros((m, m))], [np.zeros((m, m)), np.eye(m)]])
+        P = np.block([[K, zeros], [zeros, np.eye(m)]])
+        Q = np.block([[zeros, zeros], [zeros, Cd]])
+        return A, B, P, Q
+
+    @cached_property
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``A``, ``B`` and ``P`` of ``state_space`` with the joints' ``linear_stiffness``."""
+        A, B, P, _ = self.state_space(self.linear_stiffness)
         return A, B, P
 
     @property
@@ -283,3 +299,10 @@ class ChainModel:
         H = -np.linalg.solve(D2c @ Bc, D2c)
         Pr = np.eye(s) + Bc @ H
         return Pr @ A, Pr, H
+
+
+def two_beam_structure(params: TwoBeamParams | None = None) -> StructureParams:
+    """The paper's two beams (Fig. 3) as a structure: spans ``L1, L2`` joined by one active joint."""
+    p = params if params is not None else TwoBeamParams()
+    return StructureParams(L=(p.L1, p.L2), m=(p.m1, p.m2), EI=(p.EI1, p.EI2), n_modes=p.n_modes,
+                           kinds=("active",), mu=p.mu, r=p.r, k_r=p.k_r, zeta=p.zeta)
