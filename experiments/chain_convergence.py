@@ -48,7 +48,8 @@ def measure(model: StructureModel, force: np.ndarray) -> None:
 def main() -> int:
     spans = (1.0, 1.8, 1.2)
     print("two active joints, 20 N and 8 N")
-    measure(StructureModel(StructureParams(L=spans, n_modes=2, kinds=("active", "active"))), np.array([20.0, 8.0]))
+    two_active = StructureParams(L=spans, n_modes=2, kinds=("active", "active"))
+    measure(StructureModel(two_active), np.array([20.0, 8.0]))
     print("an active joint at 10 N and a steep passive joint")
     law = PassiveLaw(k0=0.0, k1=1_000_000.0, alpha_deg=10.0)
     measure(StructureModel(StructureParams(L=spans, n_modes=2, kinds=("active", "passive"), passive=law)),

@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 #: public name -> submodule defining it
 _EXPORTS = {
-    "StructureModel": "structure", "StructureParams": "structure", "ChainCore": "chain_step", "ChainKernelCore": "chain_step",
+    "StructureModel": "structure", "StructureParams": "structure",
+    "ChainCore": "chain_step", "ChainKernelCore": "chain_step", "structure_core": "chain_step",
     "simulate_chain_exact": "chain_event",
     "JointCore": "core", "reference_energy": "core",
     "simulate_exact": "event_driven",
@@ -31,7 +32,7 @@ __all__ = sorted(_EXPORTS)
 
 if TYPE_CHECKING:
     from jointgym.dynamics.chain_event import simulate_chain_exact  # noqa: F401
-    from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore  # noqa: F401
+    from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore, structure_core  # noqa: F401
     from jointgym.dynamics.core import JointCore, reference_energy  # noqa: F401
     from jointgym.dynamics.event_driven import simulate_exact  # noqa: F401
     from jointgym.dynamics.fixed_step import ZOHStepper  # noqa: F401

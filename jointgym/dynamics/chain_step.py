@@ -580,7 +580,8 @@ class SingleJointCore:
 
     def __init__(self, model: StructureModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
         if len(model.active) != 1 or len(model.passive) or len(model.locked):
-            raise ValueError(f"SingleJointCore takes one active joint and free ones, got kinds {model.params.kinds}")
+            raise ValueError(f"SingleJointCore takes one active joint and free ones, got kinds "
+                             f"{model.params.kinds}")
         self.model = model
         self._core = core = JointCore(one_joint_system(model, model.linear_stiffness, "structure"), h, n_envs,
                                       actuator_tau=actuator_tau)
@@ -598,7 +599,8 @@ class SingleJointCore:
               mu: np.ndarray | None = None, stuck: np.ndarray | None = None) -> None:
         """As ``ChainCore.reset``."""
         index = np.atleast_1d(np.asarray(index, dtype=np.int64))
-        mu = self.mu[index, 0].copy() if mu is None else np.broadcast_to(np.asarray(mu, float), (len(index), 1))[:, 0]
+        n = len(index)
+        mu = self.mu[index, 0].copy() if mu is None else np.broadcast_to(np.asarray(mu, float), (n, 1))[:, 0]
         self._core.reset(index, x0, G, amp, dur, mu, np.ones(len(index)))
         if stuck is not None:
             self.stuck[index] = stuck

@@ -55,7 +55,8 @@ def test_two_spans_reproduce_the_two_beam_solver(n_modes: int, kind: str) -> Non
     integrals of the chain solver equal ``ReferenceCore``'s (the kernel's reference) to round-off."""
     params = TwoBeamParams(n_modes=n_modes)
     law = PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=10.0)
-    chain = StructureModel(StructureParams(L=(params.L1, params.L2), n_modes=n_modes, kinds=(kind,), passive=law))
+    chain = StructureModel(StructureParams(L=(params.L1, params.L2), n_modes=n_modes, kinds=(kind,),
+                                           passive=law))
     two = TwoBeamModel(params)
     system = two.system(law.linear_stiffness(params.r) if kind == "passive" else 0.0)
     rng = np.random.default_rng(3)
@@ -182,7 +183,8 @@ def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
 def test_fixed_step_converges_with_a_passive_joint(law: PassiveLaw, events: set[str]) -> None:
     """An active joint (10 N) and a passive joint: the fixed-step error falls at every halving of the
     step, at an order near one, against the event-driven reference."""
-    model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "passive"), passive=law))
+    model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "passive"),
+                                           passive=law))
     G = model.force_vector(1, 0.3)[0]
     force = np.array([10.0])
     exact = simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)

@@ -124,7 +124,8 @@ def test_kernel_equals_numpy_on_random_structures(spans: int, modes: int, seed: 
 
 @pytest.mark.parametrize(
     ("kinds", "L"),
-    [(("active",), (1.0, 1.8)), (("free", "active", "free"), (1.0, 1.8, 1.2, 0.9)), (("active", "free"), (1.0, 1.8, 1.3))],
+    [(("active",), (1.0, 1.8)), (("free", "active", "free"), (1.0, 1.8, 1.2, 0.9)),
+     (("active", "free"), (1.0, 1.8, 1.3))],
 )
 @pytest.mark.parametrize("tau", [0.0, 0.002])
 def test_one_joint_specialisation_equals_the_lcp_path(kinds: tuple[str, ...], L: tuple[float, ...],
