@@ -241,7 +241,8 @@ class ChainBatch:
         self.system = model
         self.passive = None
         base_kinds = tuple("free" if kind == "passive" else kind for kind in params.kinds)
-        self.base_model = model if base_kinds == params.kinds else StructureModel(params.with_(kinds=base_kinds))
+        base = params.with_(kinds=base_kinds)
+        self.base_model = model if base_kinds == params.kinds else StructureModel(base)
         self._base_A, self._base_Pr, _ = self.base_model.constrained(self.base_model.locked)
         self.core = structure_core(model, self.dt / self.substeps, E, actuator_tau=config.actuator_tau)
         self._D1F = model.D1[model.friction]
