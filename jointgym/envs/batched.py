@@ -324,8 +324,9 @@ class JointBatch:
             check_reference_energy(
                 self.plant.base_system, episodes.x0, G, episodes.amp, episodes.dur, energy_ref
             )
-        self.core.reset(index, episodes.x0, G, episodes.amp, episodes.dur, episodes.mu, energy_ref)
-        self._mu[index] = episodes.mu
+        mu = episodes.mu[:, 0]
+        self.core.reset(index, episodes.x0, G, episodes.amp, episodes.dur, mu, energy_ref)
+        self._mu[index] = mu
         self.steps[index] = 0
         self.J[index] = 0.0
         self.command[index] = 0.0

@@ -83,13 +83,13 @@ from gymnasium.vector.utils import batch_space
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.chain_step import conservative_moments, structure_core, theta_scales
 from jointgym.dynamics.fixed_step import flow, row_products
-from jointgym.dynamics.params import MU_MAX
-from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
+from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.dynamics.structure import StructureModel, StructureParams
 from jointgym.envs.base import OBS_BOUND, BatchedSingleEnv, BatchedVectorEnv
 from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of this env)
 from jointgym.envs.channel import ReadingChannel, checked_forces
 from jointgym.envs.config import TaskSettings, UnknownSettingError
+from jointgym.envs.episodes import draw_episodes
 from jointgym.envs.reward import make_batch
 
 CHAIN_OBS_MODES = ("full", "sensors")
@@ -128,6 +128,14 @@ class ChainEnvConfig(TaskSettings):
             raise ValueError(f"spans must be a non-empty sequence of span numbers in [1, {S}], "
                              f"got {self.spans!r}")
         put(self, "spans", tuple(int(s) for s in spans))
+
+    @property
+    def n_spans(self) -> int:
+        return self.params.n_spans
+
+    @property
+    def pulse_spans(self) -> tuple[int, ...]:
+        return self.spans
 
     @property
     def nominal_mu(self) -> float:
@@ -326,75 +334,13 @@ class ChainBatch:
         return self.normal_force(action, (self.n_active,))
 
     # -- reset ------------------------------------------------------------------------------------
-    def _episodes(self, n: int, rng: np.random.Generator, options: Mapping[str, Any] | None):
-        """Pulses, ``x0`` and ``mu`` of ``n`` episodes, validated before anything is drawn."""
-        options = dict(options or {})
-        unknown = set(options) - {"pulse", "x0", "mu"}
-        if unknown:
-            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: pulse, x0, mu")
-        s, nF = self.state_size, self.n_friction
-        given_x0 = options.get("x0") is not None
-        x0 = np.zeros((n, s))
-        if given_x0:
-            value = check.finite_array("x0", options["x0"])
-            if value.shape not in ((s,), (n, s)):
-                raise ValueError(f"options['x0'] must have shape ({s},) or ({n}, {s}), got {value.shape}")
-            x0 = np.array(np.broadcast_to(value, (n, s)))
-        pulses = options.get("pulse")
-        pulses = pulses if isinstance(pulses, (list, tuple)) else [pulses] * n
-        if len(pulses) != n:
-            raise ValueError(f"options['pulse'] as a list must have one entry per environment ({n})")
-        S = self.params.n_spans
-        beam, frac, amp, dur = np.ones(n, dtype=np.int64), np.zeros(n), np.zeros(n), np.zeros(n)
-        draw = np.zeros(n, dtype=bool)
-        for i, spec in enumerate(pulses):
-            if spec is None:
-                draw[i] = not given_x0 or options.get("pulse") is not None
-                continue
-            if not isinstance(spec, Mapping):
-                raise ValueError(f"options['pulse'] must be a dict with keys beam, x, amp, dur; got {spec!r}")
-            extra = set(spec) - {"beam", "x", "amp", "dur"}
-            if extra:
-                raise ValueError(f"options['pulse']: unknown keys {sorted(extra)}; "
-                                 "allowed: beam, x, amp, dur")
-            values = {"beam": PAPER_PULSE.beam, "x": PAPER_PULSE.x, "amp": PAPER_PULSE.amp,
-                      "dur": PAPER_PULSE.dur, **spec}
-            span = values["beam"]
-            if isinstance(span, bool) or span not in range(1, S + 1):
-                raise ValueError(f"options['pulse']['beam'] (the span) must be in [1, {S}], got {span!r}")
-            p = Pulse(1, values["x"], values["amp"], values["dur"])
-            beam[i], frac[i], amp[i], dur[i] = int(span), p.x, p.amp, p.dur
-        mu = np.full((n, nF), np.nan)
-        if options.get("mu") is not None:
-            value = np.asarray(options["mu"], dtype=float)
-            in_range = np.all(np.isfinite(value)) and np.all(value >= 0) and np.all(value <= MU_MAX)
-            if value.shape not in ((), (nF,), (n, nF)) or not in_range:
-                raise ValueError(f"options['mu'] must be a number in [0, {MU_MAX:g}] or one per friction "
-                                 f"joint ({nF},) or ({n}, {nF}), got {check.quote(options['mu'])}")
-            mu[:] = value
-        count = int(draw.sum())
-        if count:
-            config = self.config
-            if config.disturbance == "paper":
-                p = PAPER_PULSE
-                beam[draw], frac[draw], amp[draw], dur[draw] = p.beam, p.x, p.amp, p.dur
-            else:
-                beam[draw] = rng.choice(np.array(config.spans), size=count)
-                frac[draw] = rng.uniform(*config.x_range, size=count)
-                amp[draw] = rng.uniform(*config.amp_range, size=count)
-                dur[draw] = rng.uniform(*config.dur_range, size=count)
-        todo = np.isnan(mu)
-        if todo.any():
-            if self.config.mu_range is not None:
-                mu[todo] = rng.uniform(*self.config.mu_range, size=int(todo.sum()))
-            else:
-                mu[todo] = np.broadcast_to(np.array(self.params.mu)[self.model.friction], (n, nF))[todo]
-        return beam, frac, amp, dur, mu, x0
-
     def reset(self, index: np.ndarray, rng: np.random.Generator, options: Mapping[str, Any] | None = None):
         """Start the environments ``index``; returns their observations and infos."""
         index = np.asarray(index, dtype=np.int64)
-        beam, frac, amp, dur, mu, x0 = self._episodes(len(index), rng, options)
+        episodes = draw_episodes(self.config, self.state_size, len(index), rng, options,
+                                 np.array(self.params.mu)[self.model.friction])
+        beam, frac, amp, dur, mu, x0 = (episodes.beam, episodes.fraction, episodes.amp, episodes.dur,
+                                        episodes.mu, episodes.x0)
         G = self.model.force_vector(beam, frac)
         energy_ref = self.reference_energy(x0, G, amp, dur)
         if np.any(energy_ref <= 0.0):

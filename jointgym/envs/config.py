@@ -245,6 +245,16 @@ class JointEnvConfig(TaskSettings):
         return "two-beam" if isinstance(self.params, TwoBeamParams) else "sdof"
 
     @property
+    def n_spans(self) -> int:
+        """The spans a pulse names (``beam``): the two beams, none on the SDOF mass."""
+        return 2 if self.plant_kind == "two-beam" else 0
+
+    @property
+    def pulse_spans(self) -> tuple[int, ...]:
+        """The spans random pulses hit."""
+        return self.beams
+
+    @property
     def sensor_names(self) -> tuple[str, ...]:
         """The readings of ``obs="sensors"`` (the default tuple when ``sensors`` is not given)."""
         if self.sensors is not None:

@@ -14,8 +14,9 @@ from typing import Any
 import numpy as np
 
 from jointgym.dynamics import validation as check
+from jointgym.dynamics.params import MU_MAX
 from jointgym.dynamics.pulse import NO_PULSE, PAPER_PULSE, Pulse, sample_pulse_arrays
-from jointgym.envs.config import JointEnvConfig
+from jointgym.envs.config import TaskSettings
 
 #: the keys ``reset(options=...)`` takes
 RESET_OPTIONS = ("pulse", "x0", "mu")
@@ -23,9 +24,9 @@ RESET_OPTIONS = ("pulse", "x0", "mu")
 
 @dataclass(frozen=True)
 class Episodes:
-    """The starts of ``n`` episodes: pulse ``beam`` (n,), span ``fraction`` (n,), amplitude ``amp``
-    [N] (n,), duration ``dur`` [s] (n,), friction coefficient ``mu`` (n,) and initial state ``x0``
-    (n, s)."""
+    """The starts of ``n`` episodes: pulse ``beam`` (the span hit, 1-based) (n,), span ``fraction``
+    (n,), amplitude ``amp`` [N] (n,), duration ``dur`` [s] (n,), friction coefficients ``mu`` of
+    the friction joints (n, joints) and initial state ``x0`` (n, s)."""
 
     beam: np.ndarray
     fraction: np.ndarray
@@ -35,16 +36,21 @@ class Episodes:
     x0: np.ndarray
 
 
-def pulse_keys(config: JointEnvConfig) -> tuple[str, ...]:
-    """The keys a pulse option may have on this plant."""
-    return ("beam", "x", "amp", "dur") if config.plant_kind == "two-beam" else ("amp", "dur")
+def pulse_keys(config: TaskSettings) -> tuple[str, ...]:
+    """The keys a pulse option may have on this structure (the SDOF mass has no spans)."""
+    return ("beam", "x", "amp", "dur") if config.n_spans else ("amp", "dur")
 
 
-def parse_pulse(spec: Any, keys: tuple[str, ...]) -> Pulse:
-    """A pulse option (a dict, missing keys the paper's values, or a ``Pulse``)."""
+def _span_rule(n_spans: int) -> str:
+    return "1 or 2" if n_spans == 2 else f"a span in 1..{n_spans}"
+
+
+def parse_pulse(spec: Any, keys: tuple[str, ...], n_spans: int = 2) -> Pulse:
+    """A pulse option (a dict, missing keys the paper's values, or a ``Pulse``); ``beam`` is the
+    span hit, 1 to ``n_spans``."""
     if isinstance(spec, Pulse):
-        if "beam" in keys and spec.beam not in (1, 2):
-            raise ValueError(f"options['pulse']: beam must be 1 or 2, got {spec.beam!r}")
+        if "beam" in keys and spec.beam not in range(1, n_spans + 1):
+            raise ValueError(f"options['pulse']: beam must be {_span_rule(n_spans)}, got {spec.beam!r}")
         return spec
     if not isinstance(spec, Mapping):
         raise ValueError(f"options['pulse'] must be a dict with keys {', '.join(keys)}, got {spec!r}")
@@ -53,12 +59,13 @@ def parse_pulse(spec: Any, keys: tuple[str, ...]) -> Pulse:
         raise ValueError(f"options['pulse']: unknown keys {sorted(unknown)}; allowed: {', '.join(keys)}")
     fields = {"beam": PAPER_PULSE.beam, "x": PAPER_PULSE.x, "amp": PAPER_PULSE.amp, "dur": PAPER_PULSE.dur}
     fields.update(spec)
-    if isinstance(fields["beam"], (float, np.floating)) and float(fields["beam"]) in (1.0, 2.0):
-        fields["beam"] = int(fields["beam"])
-    if isinstance(fields["beam"], np.integer):
-        fields["beam"] = int(fields["beam"])
-    if "beam" in keys and (isinstance(fields["beam"], bool) or fields["beam"] not in (1, 2)):
-        raise ValueError(f"options['pulse']: beam must be 1 or 2, got {fields['beam']!r}")
+    beam = fields["beam"]
+    if isinstance(beam, (float, np.floating)) and float(beam) in range(1, n_spans + 1):
+        fields["beam"] = beam = int(beam)
+    if isinstance(beam, np.integer):
+        fields["beam"] = beam = int(beam)
+    if "beam" in keys and (isinstance(beam, bool) or beam not in range(1, n_spans + 1)):
+        raise ValueError(f"options['pulse']: beam must be {_span_rule(n_spans)}, got {beam!r}")
     return Pulse(**fields)
 
 
@@ -73,15 +80,35 @@ def per_env(name: str, value: Any, n: int) -> list[Any]:
     return [value] * n
 
 
+def _given_mu(value: Any, n: int, joints: int) -> np.ndarray:
+    """The ``mu`` option as (n, joints), ``nan`` where it leaves a coefficient to draw: one number;
+    with one friction joint one per environment (``None`` entries drawn); with several, one per
+    joint or one row per environment."""
+    allowed = (f"a number in [0, {MU_MAX:g}] or one per environment ({n})" if joints == 1 else
+               f"a number in [0, {MU_MAX:g}] or one per friction joint ({joints},) or ({n}, {joints})")
+    if joints == 1:
+        entries = per_env("mu", value, n)
+        return np.array([[np.nan if m is None else check.nonnegative("options['mu']", m, MU_MAX)]
+                         for m in entries])
+    array = check.real_array("options['mu']", value, allowed)
+    if array.shape not in ((), (joints,), (n, joints)) or not (
+            np.all(np.isfinite(array)) and np.all(array >= 0) and np.all(array <= MU_MAX)):
+        raise ValueError(f"options['mu'] must be {allowed}, got {check.quote(value)}")
+    return np.array(np.broadcast_to(array, (n, joints)), dtype=float)
+
+
 def draw_episodes(
-    config: JointEnvConfig,
+    config: TaskSettings,
     state_size: int,
     n: int,
     rng: np.random.Generator,
     options: Mapping[str, Any] | None = None,
+    nominal_mu: np.ndarray | float | None = None,
 ) -> Episodes:
     """The starts of ``n`` episodes under ``config``; ``options`` as ``reset(options=...)`` takes
-    them (``pulse``, ``x0``, ``mu``). Everything is validated before anything is drawn."""
+    them (``pulse``, ``x0``, ``mu``); ``nominal_mu`` the friction joints' coefficients where
+    ``config.mu_range`` draws none (default the plant's one ``mu``). Everything is validated
+    before anything is drawn: pulses first, then friction coefficients, in that order."""
     s = state_size
     options = dict(options or {})
     unknown = set(options) - set(RESET_OPTIONS)
@@ -89,6 +116,8 @@ def draw_episodes(
         raise ValueError(
             f"reset options: unknown keys {sorted(unknown)}; allowed: {', '.join(RESET_OPTIONS)}"
         )
+    nominal = np.atleast_1d(np.asarray(config.params.mu if nominal_mu is None else nominal_mu, dtype=float))
+    joints = len(nominal)
     pulse_specs = per_env("pulse", options.get("pulse"), n)
     if "x0" in options and options["x0"] is not None:
         x0 = check.finite_array("x0", options["x0"])
@@ -101,17 +130,9 @@ def draw_episodes(
         x0 = np.zeros((n, s))
         no_pulse = False
     keys = pulse_keys(config)
-    given = [(i, parse_pulse(p, keys)) for i, p in enumerate(pulse_specs) if p is not None]
+    given = [(i, parse_pulse(p, keys, config.n_spans)) for i, p in enumerate(pulse_specs) if p is not None]
     mu_given = options.get("mu")
-    if mu_given is None:
-        mu = np.full(n, np.nan)
-    else:
-        mu = np.array(
-            [
-                np.nan if m is None else check.nonnegative("options['mu']", m)
-                for m in per_env("mu", mu_given, n)
-            ]
-        )
+    mu = np.full((n, joints), np.nan) if mu_given is None else _given_mu(mu_given, n, joints)
     beam = np.full(n, NO_PULSE.beam, dtype=np.int64)
     frac = np.full(n, NO_PULSE.x)
     amp = np.zeros(n)
@@ -126,7 +147,7 @@ def draw_episodes(
             p = PAPER_PULSE
             beam[missing], frac[missing], amp[missing], dur[missing] = p.beam, p.x, p.amp, p.dur
         elif count:
-            ranges = (config.beams, config.x_range, config.amp_range, config.dur_range)
+            ranges = (config.pulse_spans, config.x_range, config.amp_range, config.dur_range)
             drawn = sample_pulse_arrays(rng, count, *ranges)
             beam[missing], frac[missing], amp[missing], dur[missing] = drawn
     todo = np.isnan(mu)
@@ -134,7 +155,7 @@ def draw_episodes(
         if config.mu_range is not None:
             mu[todo] = rng.uniform(config.mu_range[0], config.mu_range[1], size=int(todo.sum()))
         else:
-            mu[todo] = config.params.mu
+            mu[todo] = np.broadcast_to(nominal, (n, joints))[todo]
     return Episodes(beam, frac, amp, dur, mu, np.array(x0, dtype=float))
 
 

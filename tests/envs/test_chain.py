@@ -107,8 +107,18 @@ def test_bad_actions_and_settings_are_refused() -> None:
     ):
         with pytest.raises(ValueError, match=named):
             gym.make("jointgym/BeamChain-v0", **kwargs)
-    with pytest.raises(ValueError, match="beam"):
-        env.reset(options={"pulse": {"beam": 5}})
+    for options, named in (
+        ({"pulse": {"beam": 5}}, r"beam must be a span in 1\.\.4"),
+        ({"mu": [0.5, 0.5]}, r"one per friction joint \(3,\)"),
+        ({"mu": 11.0}, r"\[0, 10\]"),
+        ({"x0": np.zeros(3)}, "x0"),
+        ({"seed": 1}, "unknown keys"),
+    ):
+        with pytest.raises(ValueError, match=named):
+            env.reset(options=options)
+        np.testing.assert_array_equal(env.unwrapped.state, state)
+    _, info = env.reset(options={"mu": [0.3, 0.4, 0.5], "pulse": {"beam": 4, "x": 0.5}})
+    np.testing.assert_array_equal(info["mu"], [0.3, 0.4, 0.5])
 
 
 def test_kinds_and_placement_settings_change_the_action() -> None:
