@@ -16,24 +16,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from jointgym.dynamics.chain_event import simulate_chain_exact
-from jointgym.dynamics.chain_step import ChainKernelCore
 from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.lcp_step import LCPKernelCore
 from jointgym.dynamics.structure import StructureModel, StructureParams
+from jointgym.dynamics.structure_event import simulate_structure_exact
 
 STEPS = (2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
 
 
 def measure(model: StructureModel, force: np.ndarray) -> None:
     G = model.force_vector(1, 0.3)[0]
-    exact = simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
+    exact = simulate_structure_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
     events = [(round(t, 5), kind, joint + 1) for t, kind, joint in exact.events if kind != "pulse"]
     print(f"reference: {len(exact.phases)} phases; events (t [s], kind, joint): {events}")
     times = np.arange(1, 101) * 1e-3
     reference = exact.states(times)
     errors = []
     for h in STEPS:
-        core = ChainKernelCore(model, h, 1)
+        core = LCPKernelCore(model, h, 1)
         core.reset([0], np.zeros((1, model.size)), G[None], 25.0, 0.01)
         states = []
         for _ in times:

@@ -6,7 +6,7 @@ The filter runs on the zero-order-hold discretisation of the nominal model
 (``env.unwrapped.nominal_model``: the modes the task's designer knows, its nominal friction
 coefficient), with the measured joint moments as the known input (or, without moment readings,
 the moments the model's friction law transmits with the commanded forces: on several joints the
-box LCP of ``jointgym.dynamics.chain_step.box_lcp`` at period resolution, on one joint its
+box LCP of ``jointgym.dynamics.lcp_step.box_lcp`` at period resolution, on one joint its
 closed form). The readings of step ``t`` describe period ``t - d`` (``d = obs_delay``);
 ``KalmanObserver.ahead`` propagates the estimate over the ``d`` delayed periods with the commands
 already sent, so that it describes the period the next command acts on.
@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.agents.base import chain_batch, restart_rows
-from jointgym.dynamics.chain_step import box_lcp
+from jointgym.dynamics.lcp_step import box_lcp
 from jointgym.envs.sensors import SensorRows
 
 #: the measurement noise floor (observation units) when the task's readings are noise-free

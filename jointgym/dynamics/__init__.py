@@ -1,7 +1,7 @@
 """The physics of jointgym: the paper's modal two-beam model and SDOF joint, joint laws,
 the batched fixed-step solver and the event-driven reference solver, and their several-joint
-versions (``StructureParams``, ``StructureModel``, ``ChainCore``, ``ChainKernelCore``,
-``simulate_chain_exact``). Knows nothing of Gymnasium.
+versions (``StructureParams``, ``StructureModel``, ``LCPCore``, ``LCPKernelCore``,
+``simulate_structure_exact``). Knows nothing of Gymnasium.
 
 The names below load on first use (PEP 562), so importing a light submodule such as
 ``jointgym.dynamics.pulse`` or ``jointgym.dynamics.validation`` does not load the solvers.
@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING, Any
 #: public name -> submodule defining it
 _EXPORTS = {
     "StructureModel": "structure", "StructureParams": "structure",
-    "ChainCore": "chain_step", "ChainKernelCore": "chain_step", "structure_core": "chain_step",
-    "simulate_chain_exact": "chain_event",
+    "LCPCore": "lcp_step", "LCPKernelCore": "lcp_step", "structure_core": "lcp_step",
+    "simulate_structure_exact": "structure_event",
     "JointCore": "core", "reference_energy": "core",
     "simulate_exact": "event_driven",
     "ZOHStepper": "fixed_step",
@@ -31,12 +31,11 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 if TYPE_CHECKING:
-    from jointgym.dynamics.chain_event import simulate_chain_exact  # noqa: F401
-    from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore, structure_core  # noqa: F401
     from jointgym.dynamics.core import JointCore, reference_energy  # noqa: F401
     from jointgym.dynamics.event_driven import simulate_exact  # noqa: F401
     from jointgym.dynamics.fixed_step import ZOHStepper  # noqa: F401
     from jointgym.dynamics.joints import ActiveLaw, PassiveLaw, clip_normal_force  # noqa: F401
+    from jointgym.dynamics.lcp_step import LCPCore, LCPKernelCore, structure_core  # noqa: F401
     from jointgym.dynamics.model import (  # noqa: F401
         LinearJointSystem,
         TwoBeamModel,
@@ -47,6 +46,7 @@ if TYPE_CHECKING:
     from jointgym.dynamics.pulse import NO_PULSE, PAPER_PULSE, Pulse  # noqa: F401
     from jointgym.dynamics.simulate import Trajectory, simulate_sdof, simulate_two_beam  # noqa: F401
     from jointgym.dynamics.structure import StructureModel, StructureParams  # noqa: F401
+    from jointgym.dynamics.structure_event import simulate_structure_exact  # noqa: F401
 
 
 def __getattr__(name: str) -> Any:

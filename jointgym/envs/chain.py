@@ -8,7 +8,7 @@ spans ``j`` and ``j + 1``, each joint ``active`` (its normal force is one entry 
 ``passive`` (the paper's Eqs. 6-7), ``locked`` or ``free``. A force pulse hits one span at the
 start of each episode; the task is to take the vibration energy out as fast as possible with the
 active joints' normal forces. Sticking is exact for all joints at once (the box LCP of
-``jointgym.dynamics.chain_step``).
+``jointgym.dynamics.lcp_step``).
 
 - ``jointgym/BeamChain-v0``: 4 spans (the paper's ``L1, L2, L1, L2``), 3 active joints, 2 modes per
   span, the modal state observed.
@@ -81,8 +81,8 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.chain_step import conservative_moments, structure_core, theta_scales
 from jointgym.dynamics.fixed_step import flow, row_products
+from jointgym.dynamics.lcp_step import conservative_moments, structure_core, theta_scales
 from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.dynamics.structure import StructureModel, StructureParams
 from jointgym.envs.base import OBS_BOUND, BatchedSingleEnv, BatchedVectorEnv

@@ -9,13 +9,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jointgym.dynamics.chain_event import simulate_chain_exact
-from jointgym.dynamics.chain_step import VERTEX_TOLERANCE, ChainCore, box_lcp, theta_scales
 from jointgym.dynamics.fixed_step import ReferenceCore, _phi_psi
 from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.lcp_step import VERTEX_TOLERANCE, LCPCore, box_lcp, theta_scales
 from jointgym.dynamics.model import TwoBeamModel
 from jointgym.dynamics.params import TwoBeamParams
 from jointgym.dynamics.structure import StructureModel, StructureParams
+from jointgym.dynamics.structure_event import simulate_structure_exact
 
 STEEP = PassiveLaw(k0=5.0, k1=1_000_000.0, alpha_deg=10.0)
 
@@ -65,7 +65,7 @@ def test_two_spans_reproduce_the_two_beam_solver(n_modes: int, kind: str) -> Non
     amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
     reference = ReferenceCore(system, h, law if kind == "passive" else None, 0.0, np.zeros((E, system.size)),
                               G, amp, dur, np.full(E, params.mu))
-    core = ChainCore(chain, h, E)
+    core = LCPCore(chain, h, E)
     core.reset(np.arange(E), np.zeros((E, chain.size)), G, amp, dur)
     worst, scale, stuck_seen = 0.0, 0.0, 0
     for _ in range(300):
@@ -90,7 +90,7 @@ def test_free_joint_is_an_active_joint_without_force() -> None:
     runs = []
     for kind in ("free", "active"):
         model = StructureModel(StructureParams(L=(1.0, 1.4, 1.2), kinds=(kind, "active")))
-        core = ChainCore(model, 1e-4, 2)
+        core = LCPCore(model, 1e-4, 2)
         core.reset([0, 1], np.zeros((2, model.size)), model.force_vector([1, 3], [0.3, 0.6]), 20.0, 0.01)
         forces = rng.uniform(0, 50, (20, 2))
         for force in forces:
@@ -104,7 +104,7 @@ def test_free_joint_is_an_active_joint_without_force() -> None:
 
 def test_locked_joint_holds_theta_at_zero() -> None:
     model = StructureModel(StructureParams(kinds=("active", "locked", "passive")))
-    core = ChainCore(model, 1e-4, 1)
+    core = LCPCore(model, 1e-4, 1)
     core.reset([0], np.zeros((1, model.size)), model.force_vector(2, 0.4), 30.0, 0.01)
     theta_locked, theta_peak = 0.0, 0.0
     for _ in range(200):
@@ -145,7 +145,7 @@ def three_span_exact():
     model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=2, kinds=("active", "active")))
     G = model.force_vector(1, 0.3)[0]
     force = np.array([20.0, 8.0])
-    return model, G, force, simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
+    return model, G, force, simulate_structure_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
 
 
 def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
@@ -159,7 +159,7 @@ def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
     steps = np.array([2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5])
     errors = []
     for h in steps:
-        core = ChainCore(model, h, 1)
+        core = LCPCore(model, h, 1)
         core.reset([0], np.zeros((1, model.size)), G[None], 25.0, 0.01)
         states = []
         for _ in times:
@@ -187,14 +187,14 @@ def test_fixed_step_converges_with_a_passive_joint(law: PassiveLaw, events: set[
                                            passive=law))
     G = model.force_vector(1, 0.3)[0]
     force = np.array([10.0])
-    exact = simulate_chain_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
+    exact = simulate_structure_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
     assert events <= {kind for _, kind, joint in exact.events if joint == 1}
     times = np.arange(1, 101) * 1e-3
     reference = exact.states(times)
     steps = np.array([2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5])
     errors = []
     for h in steps:
-        core = ChainCore(model, h, 1)
+        core = LCPCore(model, h, 1)
         core.reset([0], np.zeros((1, model.size)), G[None], 25.0, 0.01)
         states = []
         for _ in times:
@@ -215,7 +215,7 @@ def test_event_reference_matches_two_beam_event_solver() -> None:
     G = two.force_vector(1, 0.25)
     times = np.linspace(0.0, 0.3, 61)
     run = simulate_exact(two.system(), ActiveLaw(K0=25.0), G, 25.0, 0.01, np.zeros(4), 0.3, times)
-    ours = simulate_chain_exact(model, np.array([25.0]), 0.3, G=G, amp=25.0, dur=0.01)
+    ours = simulate_structure_exact(model, np.array([25.0]), 0.3, G=G, amp=25.0, dur=0.01)
     states = ours.states(times)
     reference = run.x if run.x.shape == states.shape else run.x.T
     assert np.abs(states - reference).max() <= 1e-6 * np.abs(states).max()
@@ -237,11 +237,11 @@ def test_two_joints_stick_at_once() -> None:
     x0 = np.zeros(model.size)
     x0[model.n + 1] = 0.5  # span 2's first mode, moving
     force = np.array([300.0, 300.0])
-    exact = simulate_chain_exact(model, force, 0.2, x0=x0)
+    exact = simulate_structure_exact(model, force, 0.2, x0=x0)
     sticks = [t for t, kind, _ in exact.events if kind == "stick"]
     assert len(sticks) >= 2 and sticks[1] - sticks[0] <= 1e-12
     h = 1e-5
-    core = ChainCore(model, h, 1)
+    core = LCPCore(model, h, 1)
     core.reset([0], x0[None], np.zeros((1, model.size)), 0.0, 0.0)
     step = 0
     while not core.stuck.any():
@@ -283,7 +283,7 @@ def test_one_joint_releases_while_the_other_holds() -> None:
     holding = _locked_flow(model, joints, x0, times) @ (H @ model.matrices[0]).T
     first = int(np.flatnonzero(np.abs(holding[:, 1]) > bound)[0])  # step index (0-based)
     assert first > 5
-    core = ChainCore(model, h, 1)
+    core = LCPCore(model, h, 1)
     core.reset([0], x0[None], np.zeros((1, model.size)), 0.0, 0.0, stuck=np.ones((1, 2), dtype=bool))
     released = None
     for k in range(3000):
@@ -297,7 +297,7 @@ def test_one_joint_releases_while_the_other_holds() -> None:
     theta_1 = core.x[0, : model.n] @ D[0]
     # the same from here with joint 1 locked
     locked = StructureModel(params.with_(kinds=("locked", "active")))
-    twin = ChainCore(locked, h, 1)
+    twin = LCPCore(locked, h, 1)
     twin.reset([0], after[None], np.zeros((1, model.size)), 0.0, 0.0)
     thetas = []
     for _ in range(1000):
@@ -335,7 +335,7 @@ def test_energy_never_grows_without_a_pulse(spans: int, modes: int, kinds_seed: 
         D = model.D[model.locked]
         for part in (slice(0, model.n), slice(model.n, None)):
             x0[:, part] -= np.linalg.solve(D @ D.T, D @ x0[:, part].T).T @ D
-    core = ChainCore(model, 1e-4, E)
+    core = LCPCore(model, 1e-4, E)
     core.reset(np.arange(E), x0, np.zeros((E, model.size)), 0.0, 0.0)
     energy = core.energy.copy()
     start = energy.copy()

@@ -1,5 +1,5 @@
 """The compiled several-joint solver (``_kernel.c``, its section "Several joints") against its
-numpy reference (:class:`~jointgym.dynamics.chain_step.ChainCore`): the same states, flags and
+numpy reference (:class:`~jointgym.dynamics.lcp_step.LCPCore`): the same states, flags and
 results to round-off over joint kinds, passive joints, an actuator lag, random pulses and random forces."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jointgym.dynamics.chain_step import ChainCore, ChainKernelCore, SingleJointCore, structure_core
 from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.lcp_step import LCPCore, LCPKernelCore, SingleJointCore, structure_core
 from jointgym.dynamics.structure import StructureModel, StructureParams
 
 
@@ -33,8 +33,8 @@ def test_kernel_equals_numpy_reference(kinds: tuple[str, ...], tau: float) -> No
     rng = np.random.default_rng(len(kinds))
     G = model.force_vector(rng.integers(1, len(L) + 1, E), rng.uniform(0.1, 0.9, E))
     amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
-    numpy_core = ChainCore(model, 1e-4, E, actuator_tau=tau)
-    kernel_core = ChainKernelCore(model, 1e-4, E, actuator_tau=tau)
+    numpy_core = LCPCore(model, 1e-4, E, actuator_tau=tau)
+    kernel_core = LCPKernelCore(model, 1e-4, E, actuator_tau=tau)
     for core in (numpy_core, kernel_core):
         core.reset(np.arange(E), np.zeros((E, model.size)), G, amp, dur)
     stuck_seen = 0
@@ -55,7 +55,7 @@ def test_kernel_equals_numpy_reference(kinds: tuple[str, ...], tau: float) -> No
 
 def test_kernel_refuses_a_bad_buffer() -> None:
     model = StructureModel()
-    core = ChainKernelCore(model, 1e-4, 2)
+    core = LCPKernelCore(model, 1e-4, 2)
     with pytest.raises(ValueError, match="size"):
         core._kernel.advance_joints(core._consts, core._state, core.stuck, core.step_count, core._forcing,
                                     np.zeros((3, core.nA)), core._out, 1)
@@ -76,8 +76,8 @@ def test_kernel_composed_stuck_runs_equal_the_plain_steps(substeps: int) -> None
     rng = np.random.default_rng(substeps)
     G = model.force_vector(rng.integers(1, 5, E), rng.uniform(0.1, 0.9, E))
     amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
-    numpy_core = ChainCore(model, 1e-4, E, actuator_tau=0.002)
-    kernel_core = ChainKernelCore(model, 1e-4, E, actuator_tau=0.002)
+    numpy_core = LCPCore(model, 1e-4, E, actuator_tau=0.002)
+    kernel_core = LCPKernelCore(model, 1e-4, E, actuator_tau=0.002)
     for core in (numpy_core, kernel_core):
         core.reset(np.arange(E), np.zeros((E, model.size)), G, amp, dur)
     all_stuck = 0
@@ -110,8 +110,8 @@ def test_kernel_equals_numpy_on_random_structures(spans: int, modes: int, seed: 
     E = 4
     G = model.force_vector(rng.integers(1, spans + 1, E), rng.uniform(0.1, 0.9, E))
     amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
-    cores = (ChainCore(model, 1e-4, E, actuator_tau=0.001),
-             ChainKernelCore(model, 1e-4, E, actuator_tau=0.001))
+    cores = (LCPCore(model, 1e-4, E, actuator_tau=0.001),
+             LCPKernelCore(model, 1e-4, E, actuator_tau=0.001))
     for core in cores:
         core.reset(np.arange(E), np.zeros((E, model.size)), G, amp, dur)
     for _ in range(40):
@@ -138,7 +138,7 @@ def test_one_joint_specialisation_equals_the_lcp_path(kinds: tuple[str, ...], L:
     rng = np.random.default_rng(1)
     G = model.force_vector(rng.integers(1, len(L) + 1, E), rng.uniform(0.1, 0.9, E))
     amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
-    lcp, single = ChainKernelCore(model, 1e-4, E, tau), structure_core(model, 1e-4, E, tau)
+    lcp, single = LCPKernelCore(model, 1e-4, E, tau), structure_core(model, 1e-4, E, tau)
     assert isinstance(single, SingleJointCore)
     mu = rng.uniform(0.3, 0.7, (E, 1))
     for core in (lcp, single):
@@ -161,4 +161,4 @@ def test_one_joint_specialisation_equals_the_lcp_path(kinds: tuple[str, ...], L:
 def test_the_structure_core_takes_the_lcp_path_where_joints_interact() -> None:
     for kinds in (("active", "active"), ("active", "passive"), ("active", "locked")):
         model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=1, kinds=kinds))
-        assert isinstance(structure_core(model, 1e-4, 2), ChainKernelCore)
+        assert isinstance(structure_core(model, 1e-4, 2), LCPKernelCore)

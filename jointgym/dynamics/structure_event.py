@@ -1,4 +1,4 @@
-"""Event-driven reference for a chain with several friction joints under constant normal forces.
+"""Event-driven reference for a structure with several friction joints under constant normal forces.
 
 Between events the motion is linear with a constant input: the stuck joints ``S`` and the locked
 ones held (``A_C = Pr_C A``), each slipping joint ``j`` with the moment ``sigma_j mu_j r N_j``
@@ -28,8 +28,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.chain_step import VERTEX_TOLERANCE, box_lcp
 from jointgym.dynamics.fixed_step import _phi_psi
+from jointgym.dynamics.lcp_step import VERTEX_TOLERANCE, box_lcp
 from jointgym.dynamics.structure import StructureModel
 
 #: a slip rate below this fraction of the state's rate scale counts as at rest at an event
@@ -54,7 +54,7 @@ class Phase:
 
 
 @dataclass
-class ExactChain:
+class ExactStructure:
     """The phases of a run and its events ``(t, kind, joint)``: ``kind`` ``"stick"`` (a joint's rate
     reached 0 and it stays), ``"slip"`` (a stuck joint breaks away), ``"reverse"`` (a rate reached 0
     and the joint slips back at once) or ``"pulse"`` (its end); ``joint`` the friction-joint position
@@ -96,7 +96,7 @@ class _EventFunctions:
         return lambda t: float(self(phase.state(np.array([t])))[0, col])
 
 
-def simulate_chain_exact(
+def simulate_structure_exact(
     model: StructureModel,
     normal_force: np.ndarray,
     T: float,
@@ -105,7 +105,7 @@ def simulate_chain_exact(
     amp: float = 0.0,
     dur: float = 0.0,
     sample: float = 2e-6,
-) -> ExactChain:
+) -> ExactStructure:
     """The exact response over ``[0, T]`` [s] with constant normal forces ``normal_force`` (nA,) [N]
     on the active joints, from ``x0`` (s,) (default rest), with the pulse ``amp G`` on ``[0, dur)``.
 
@@ -139,13 +139,13 @@ def simulate_chain_exact(
     A, B, _ = model.matrices
     D1F, D2F = model.D1[model.friction], model.D2[model.friction]
     A_L, Pr_L, _ = model.constrained(model.locked)
-    result = ExactChain([])
+    result = ExactStructure([])
     t = 0.0
     stuck: set[int] = set()
     sigma = np.sign(D2F @ x)  # the slip direction of each joint
 
     def signs(x: np.ndarray) -> np.ndarray:
-        """``Sgn(theta_j)``, 0 at the vertex (as ``chain_step.conservative_moments``)."""
+        """``Sgn(theta_j)``, 0 at the vertex (as ``lcp_step.conservative_moments``)."""
         theta = D1F @ x
         return np.where(np.abs(theta) > VERTEX_TOLERANCE * (np.abs(D1F) @ np.abs(x)), np.sign(theta), 0.0)
 

@@ -1,4 +1,5 @@
-"""The batched fixed-step solver for a chain of spans with several friction joints (numpy).
+"""The batched fixed-step solver of a structure whose friction joints interact (the box LCP), and
+``structure_core``, which picks every structure's compiled solver.
 
 The scheme is the one-joint scheme of ``jointgym.dynamics.fixed_step`` with every scalar made a
 vector over the friction joints (docs/design.md, "Several joints (notes)"). One step of length ``h``
@@ -27,8 +28,11 @@ for an environment whose friction joints ``S0`` are stuck at the start:
    with the smaller ``S0`` (for one joint: the locked step or the free step, as in the two-beam
    solver, which has no vertex rule: the two agree while no passive joint is held at its vertex).
 
-``ChainCore`` keeps a batch of such environments and advances them by a number of steps with
-the commands held, as ``JointCore`` does for one joint.
+``LCPCore`` keeps a batch of such environments and advances them by a number of steps with
+the commands held, as ``JointCore`` does for one joint; ``LCPKernelCore`` takes the same steps in
+the compiled kernel. ``structure_core`` gives a structure whose one active joint moves alone (the
+others free pins) to the one-joint kernel instead (``SingleJointCore``), the solver of the two-beam
+tasks: one joint needs no LCP.
 """
 
 from __future__ import annotations
@@ -209,7 +213,7 @@ class StuckSetTables:
     hold_g: np.ndarray
 
 
-class ChainStepper:
+class LCPStepper:
     """The stuck-set tables of a ``StructureModel`` at step ``h`` [s], built on first use."""
 
     def __init__(self, model: StructureModel, h: float) -> None:
@@ -254,8 +258,8 @@ class ChainStepper:
         )
 
 
-class ChainCore:
-    """A batch of ``n_envs`` chains on one ``StructureModel`` at solver step ``h`` [s]: the numpy
+class LCPCore:
+    """A batch of ``n_envs`` structures on one ``StructureModel`` at solver step ``h`` [s]: the numpy
     reference of the several-joint scheme (module docstring).
 
     Per environment: the state ``x`` (E, s), the stuck flags of the friction joints (E, nF), the
@@ -265,7 +269,7 @@ class ChainCore:
 
     def __init__(self, model: StructureModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
         self.model = model
-        self.stepper = ChainStepper(model, h)
+        self.stepper = LCPStepper(model, h)
         self.h = self.stepper.h
         self.n_envs = E = check.positive_int("n_envs", n_envs)
         self.actuator_tau = check.nonnegative("actuator_tau", actuator_tau, unit=" s")
@@ -483,7 +487,7 @@ class ChainCore:
         return totals
 
 
-def kernel_constants(stepper: ChainStepper, lag: float) -> np.ndarray:
+def kernel_constants(stepper: LCPStepper, lag: float) -> np.ndarray:
     """The constants of ``_kernel.advance_joints`` (layout in ``_kernel.c``, section "Several
     joints"): the model's rows, then every stuck set's tables (all ``2^nF`` of them are built)."""
     kernel = compiled("_kernel")
@@ -537,8 +541,8 @@ def _padded(rows: int, cols: int, values: np.ndarray) -> np.ndarray:
     return out
 
 
-class ChainKernelCore(ChainCore):
-    """``ChainCore`` with the solver steps taken by the compiled kernel (``_kernel.c``, section
+class LCPKernelCore(LCPCore):
+    """``LCPCore`` with the solver steps taken by the compiled kernel (``_kernel.c``, section
     "Several joints"): the same state, the same results to round-off (the tests hold the two
     together), much faster."""
 
@@ -547,14 +551,14 @@ class ChainKernelCore(ChainCore):
 
         super().__init__(model, h, n_envs, actuator_tau)
         if model.size > kernel.MAX_STATE:
-            raise ValueError(f"the model's state has {model.size} entries; the chain kernel takes at most "
+            raise ValueError(f"the model's state has {model.size} entries; the solver kernel takes at most "
                              f"{kernel.MAX_STATE}")
         self._kernel = kernel
         self._consts = kernel_constants(self.stepper, self._lag)
         self._out = np.zeros((self.n_envs, 2 + 3 * self.nF))
 
     def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
-        """As ``ChainCore.advance`` (same arguments and results)."""
+        """As ``LCPCore.advance`` (same arguments and results)."""
         command = np.ascontiguousarray(
             np.maximum(np.broadcast_to(np.asarray(command, dtype=float), (self.n_envs, self.nA)), 0.0))
         substeps = check.positive_int("substeps", substeps)
@@ -573,8 +577,8 @@ class ChainKernelCore(ChainCore):
 class SingleJointCore:
     """A structure with one active joint (the others free pins) on the one-joint kernel
     (``JointCore``, no LCP: its closed-form friction step, composed slip and stuck runs): the
-    interface and state of ``ChainCore`` (one friction joint), the speed of the two-beam tasks.
-    The scheme is the same; the results equal ``ChainKernelCore``'s to round-off (the order of the
+    interface and state of ``LCPCore`` (one friction joint), the speed of the two-beam tasks.
+    The scheme is the same; the results equal ``LCPKernelCore``'s to round-off (the order of the
     sums differs), and bit for bit those of ``TwoBeamModel``'s system when the structure is the
     two beams."""
 
@@ -587,7 +591,7 @@ class SingleJointCore:
                                       actuator_tau=actuator_tau)
         self.h, self.n_envs, self.actuator_tau = core.h, core.n_envs, core.actuator_tau
         self.nF = self.nA = 1
-        # views of the one-joint core's state, in ``ChainCore``'s shapes (E, 1)
+        # views of the one-joint core's state, in ``LCPCore``'s shapes (E, 1)
         self.x, self.energy, self.step_count = core.x, core.energy, core.step_count
         self.mu, self.applied, self.stuck = core.mu[:, None], core.applied_force[:, None], core.stuck[:, None]
         self.mu[:] = model.params.mu[int(model.friction[0])]
@@ -597,7 +601,7 @@ class SingleJointCore:
 
     def reset(self, index: np.ndarray, x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray,
               mu: np.ndarray | None = None, stuck: np.ndarray | None = None) -> None:
-        """As ``ChainCore.reset``."""
+        """As ``LCPCore.reset``."""
         index = np.atleast_1d(np.asarray(index, dtype=np.int64))
         n = len(index)
         mu = self.mu[index, 0].copy() if mu is None else np.broadcast_to(np.asarray(mu, float), (n, 1))[:, 0]
@@ -606,7 +610,7 @@ class SingleJointCore:
             self.stuck[index] = stuck
 
     def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
-        """As ``ChainCore.advance`` (same arguments and results)."""
+        """As ``LCPCore.advance`` (same arguments and results)."""
         command = np.ascontiguousarray(
             np.maximum(np.broadcast_to(np.asarray(command, dtype=float), (self.n_envs, 1)), 0.0)[:, 0])
         substeps = check.positive_int("substeps", substeps)
@@ -620,8 +624,8 @@ class SingleJointCore:
 
 
 def structure_core(model: StructureModel, h: float, n_envs: int,
-                   actuator_tau: float = 0.0) -> SingleJointCore | ChainKernelCore:
+                   actuator_tau: float = 0.0) -> SingleJointCore | LCPKernelCore:
     """The compiled core of a structure: the one-joint specialisation (``SingleJointCore``) when one
-    joint is active and the others free, else the box-LCP path (``ChainKernelCore``)."""
+    joint is active and the others free, else the box-LCP path (``LCPKernelCore``)."""
     one_joint = len(model.active) == 1 and not len(model.passive) and not len(model.locked)
-    return (SingleJointCore if one_joint else ChainKernelCore)(model, h, n_envs, actuator_tau)
+    return (SingleJointCore if one_joint else LCPKernelCore)(model, h, n_envs, actuator_tau)
