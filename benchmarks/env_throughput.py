@@ -11,7 +11,10 @@
   ``TwoBeamField-v0``: 5 modes, lag, delay; target for Field: above 0.5 M steps/s);
 * the several-joint tasks' vector environments (``BeamChain-v0``: 4 spans, 3 active joints, 2 modes
   per span, target above 3e5 steps/s at 1024 environments; ``BeamChainField-v0``: 3 modes per span,
-  lag, delay, noise), with actions of three normal forces; ``--chain`` measures only these.
+  lag, delay, noise), with actions of three normal forces; ``--chain`` measures only these;
+* ``BeamChain-v0`` on the paper's two spans with one active joint and one mode per span: the
+  structure ``TwoBeam-v0`` is, on the solver ``structure_core`` picks for it (the one-joint kernel),
+  as a ratio to ``TwoBeamVectorEnv`` in the same round (about 1: one solver path).
 
 TwoBeam-v0 runs with its defaults (one mode per beam, ``substeps = 10``). Actions are drawn in
 advance (uniform in the action space, or ``--policy constant`` for a held 25 N), so the figures
@@ -112,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
         f"TwoBeamSensors-v0 ({n})": vector("jointgym/TwoBeamSensors-v0", n, beam_vector),
         f"TwoBeamField-v0 ({n})": vector("jointgym/TwoBeamField-v0", n, beam_vector),
         f"BeamChain-v0 ({n})": vector("jointgym/BeamChain-v0", n, chain_vector),
+        f"BeamChain-v0, two spans ({n})": vector("jointgym/BeamChain-v0", n, beam_vector, L=(1.0, 1.8),
+                                                 kinds=("active",), n_modes=1),
         f"BeamChainField-v0 ({n})": vector("jointgym/BeamChainField-v0", n, chain_vector),
     }
     pairs = {
@@ -125,9 +130,13 @@ def main(argv: list[str] | None = None) -> int:
         ),
         "TwoBeamField-v0 / CartPoleVectorEnv:": (f"TwoBeamField-v0 ({n})", f"CartPoleVectorEnv ({n})", None),
         "BeamChain-v0 / CartPoleVectorEnv:": (f"BeamChain-v0 ({n})", f"CartPoleVectorEnv ({n})", None),
+        "BeamChain-v0 on two spans / TwoBeamVectorEnv:": (
+            f"BeamChain-v0, two spans ({n})", f"TwoBeamVectorEnv ({n})", None
+        ),
     }
     if args.chain:
-        keep = [name for name in runs if "Chain" in name or name.startswith("CartPoleVector")]
+        keep = [name for name in runs
+                if "Chain" in name or name.startswith(("CartPoleVector", "TwoBeamVector"))]
         runs = {name: runs[name] for name in keep}
         pairs = {label: pair for label, pair in pairs.items() if pair[0] in runs and pair[1] in runs}
     best = {name: 0.0 for name in runs}
@@ -140,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
             ratios[label].append(rates[subject] / rates[reference])
     print(f"policy: {args.policy}; {args.rounds} rounds of {args.seconds:g} s per environment, in turns")
     for name, rate in best.items():
-        print(f"  {name:28s} {rate:14,.0f} env steps/s (best round)")
+        print(f"  {name:33s} {rate:14,.0f} env steps/s (best round)")
     print("  ratios within each round (a machine's load moves both sides of a round alike):")
     for label, (_, _, target) in pairs.items():
         values = np.array(ratios[label])
