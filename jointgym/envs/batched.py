@@ -40,8 +40,8 @@ from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
-from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, check_reference_energy
-from jointgym.envs.channel import ReadingChannel, checked_forces
+from jointgym.dynamics.pulse import PAPER_PULSE, check_reference_energy
+from jointgym.envs.batch_base import StructureBatch
 from jointgym.envs.config import JointEnvConfig
 from jointgym.envs.episodes import draw_episodes, pulse_arrays
 from jointgym.envs.sensors import OUTPUT_POINTS, SensorRows, free_response_scales, readings, sensor_rows
@@ -160,20 +160,17 @@ class NominalModel:
         return self.system.mu
 
 
-class JointBatch:
+class JointBatch(StructureBatch):
     """``num_envs`` environments of one ``JointEnvConfig``, as arrays (settings documented in
     the environments' docstrings; the config validated them)."""
 
     def __init__(self, config: JointEnvConfig, num_envs: int) -> None:
         if not isinstance(config, JointEnvConfig):
             raise ValueError(f"config must be a JointEnvConfig, got {type(config).__name__}")
-        self.config = config
+        super().__init__(config, num_envs)
+        E = self.num_envs
         self.plant = plant = build_plant(config)
-        self.num_envs = E = check.positive_int("num_envs", num_envs)
-        # the settings the step reads, as attributes
-        self.N_max, self.dt, self.substeps, self.T = config.N_max, config.dt, config.substeps, config.T
-        self.max_episode_steps = config.max_episode_steps
-        self.obs_mode, self.obs_noise, self.force_penalty = config.obs, config.obs_noise, config.force_penalty
+        self.force_shape = (E,)
         self.system, self.model, self.passive = plant.system, plant.model, plant.passive
         self.state_size = s = plant.system.size
         # Scales: the largest value a coordinate (or reading) can take while the system holds the
@@ -198,7 +195,6 @@ class JointBatch:
             self.sensors = sensor_rows(names, plant.kind, plant.system, plant.model, scale)
             self._sensor_matrix = np.ascontiguousarray((self.sensors.C / self.sensors.scale[:, None]).T)
         self._readings_need_step = self.sensors is not None and not self.sensors.state_linear
-        self._delay = config.obs_delay
         # the kernel writes the observation itself when it is linear in x, noise-free and on time
         self._plain_obs = (
             (config.obs == "full" or (self.sensors is not None and not self._readings_need_step))
@@ -233,14 +229,9 @@ class JointBatch:
         self._n_outputs = len(plant.output_names)
         self.obs_size = {"full": s, "normalized": s + 1, "sensors": len(config.sensor_names)}[config.obs]
         self.info_keys = ("t", *plant.output_names, *INFO_KEYS)
-        self.steps = np.zeros(E, dtype=np.int64)
-        self.J = np.zeros(E)
         self.command = np.zeros(E)
         self._command_one = np.zeros(1)
-        self._all = np.arange(E)
         self._mu = self.core.mu.copy()  # contiguous; changes only at reset
-        # each environment's pulse: beam, location (fraction of the span), amplitude [N], duration [s]
-        self._pulses = np.zeros((4, E))
         # the pulse's direct term on each reading (acc) at full amplitude, per environment
         self._pulse_readings = np.zeros((E, len(self.sensors.names) if self.sensors else 0))
         self._accelerometers = None
@@ -248,14 +239,8 @@ class JointBatch:
             names = tuple(f"acc:{beam}:{fraction}" for beam, fraction in OUTPUT_POINTS)
             self._accelerometers = sensor_rows(names, plant.kind, plant.system, plant.model)
             self._pulse_accel = np.zeros((E, 2))
-        self._channel = ReadingChannel(self._delay, self.obs_noise, E, self.obs_size)
-        self._last_obs = np.zeros((E, self.obs_size), dtype=np.float32)
+        self._start_channel()
         self._nominal: NominalModel | None = None
-
-    def pulse(self, i: int) -> Pulse:
-        """The pulse environment ``i`` was last reset with."""
-        beam, x, amp, dur = self._pulses[:, i]
-        return Pulse(int(beam), float(x), float(amp), float(dur))
 
     @property
     def nominal_model(self) -> NominalModel:
@@ -278,13 +263,6 @@ class JointBatch:
         return self._nominal
 
     # -- actions ----------------------------------------------------------------------------------
-    def normal_force(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
-        """The commanded normal force (E,) from an action of ``shape``: clipped into
-        ``[0, N_max]``; a wrong shape or a NaN/inf raises ``ValueError`` (nothing changes).
-        Returns a new array."""
-        array = checked_forces(action, shape, self.N_max)
-        return np.clip(array.reshape(self.num_envs), 0.0, self.N_max, dtype=np.float64)
-
     def normal_force_one(self, action: Any) -> float:
         """``normal_force`` for a batch of one, as a Python float (the same checks and clip)."""
         if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
@@ -430,9 +408,7 @@ class JointBatch:
         environment; the same arithmetic either way)."""
         cost = out[OUT_INTEGRAL] / (energy_ref * self.T)  # J = int E dt / (E_ref T)
         J = J_before + cost
-        reward = -cost
-        if self.force_penalty and self.passive is None:
-            reward = reward - self.force_penalty * (command / self.N_max) ** 2 * (self.dt / self.T)
+        reward = self.period_reward(cost, (command / self.N_max) ** 2 if self.passive is None else 0.0)
         outputs = out[OUT_ROWS : OUT_ROWS + self._n_outputs]
         values = (
             steps * self.dt,
@@ -456,12 +432,6 @@ class JointBatch:
         if self.passive is None:
             return friction
         return friction + self.passive.conservative_moment(self.core.x @ self.system.D1, self.system.r)
-
-    def _pulse_overlap(self) -> np.ndarray:
-        """The fraction of the last solver step the pulse acted in, per environment."""
-        h = self.core.h
-        start = self.steps * self.dt - h
-        return np.clip((self._pulses[3] - start) / h, 0.0, 1.0)
 
     def _step_terms(self, out: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The last solver step's joint moment, the period's mean friction moment and the pulse
@@ -503,10 +473,6 @@ class JointBatch:
                 )
         return self._channel.observe(obs, index, self.steps[index], rng)
 
-    def current_observation(self) -> np.ndarray:
-        """The observation each environment last returned, (E, obs_size) float32 (a copy)."""
-        return self._last_obs.copy()
-
     def current_info(self, index: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The info of the environments ``index`` (default all) as they stand: each entry its own
         array; ``friction_moment`` and ``stuck_fraction`` are 0 (they describe a step)."""
@@ -545,8 +511,3 @@ class JointBatch:
         of the last step, (E, 2) each, from that step's ``info``: the response points of the twin
         criteria. Two-beam plants only."""
         return np.stack((info["y1"], info["y2"]), axis=1), self.accelerations(info["friction_moment"])
-
-    @property
-    def state(self) -> np.ndarray:
-        """The modal states, (E, s) (a copy)."""
-        return self.core.x.copy()

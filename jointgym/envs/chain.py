@@ -80,14 +80,13 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.lcp_step import conservative_moments, structure_core, theta_scales
 from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.dynamics.structure import StructureModel, StructureParams
 from jointgym.envs.base import OBS_BOUND, BatchedSingleEnv, BatchedVectorEnv
+from jointgym.envs.batch_base import StructureBatch
 from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of this env)
-from jointgym.envs.channel import ReadingChannel, checked_forces
 from jointgym.envs.config import TaskSettings, UnknownSettingError
 from jointgym.envs.episodes import draw_episodes
 from jointgym.envs.reward import make_batch
@@ -229,7 +228,7 @@ class ChainNominalModel:
     config: ChainEnvConfig
 
 
-class ChainBatch:
+class ChainBatch(StructureBatch):
     """``num_envs`` chain environments of one ``ChainEnvConfig`` as arrays: what
     ``JointBatch`` is for one joint (the same interface to the
     Gymnasium shells)."""
@@ -237,11 +236,8 @@ class ChainBatch:
     def __init__(self, config: ChainEnvConfig, num_envs: int) -> None:
         if not isinstance(config, ChainEnvConfig):
             raise ValueError(f"config must be a ChainEnvConfig, got {type(config).__name__}")
-        self.config = config
-        self.num_envs = E = check.positive_int("num_envs", num_envs)
-        self.N_max, self.dt, self.substeps, self.T = config.N_max, config.dt, config.substeps, config.T
-        self.max_episode_steps = config.max_episode_steps
-        self.obs_mode, self.obs_noise, self.force_penalty = config.obs, config.obs_noise, config.force_penalty
+        super().__init__(config, num_envs)
+        E = self.num_envs
         params = config.params
         self.model = model = StructureModel(params)
         self.plant = self  # the shells read ``plant.params``
@@ -255,6 +251,7 @@ class ChainBatch:
         self.core = structure_core(model, self.dt / self.substeps, E, actuator_tau=config.actuator_tau)
         self._D1F = model.D1[model.friction]
         self.n_active, self.n_friction = len(model.active), len(model.friction)
+        self.force_shape = (E, self.n_active)
         self.n_joints = params.n_joints
         self.state_size = s = model.size
         paper = model.force_vector(PAPER_PULSE.beam, PAPER_PULSE.x)
@@ -282,19 +279,13 @@ class ChainBatch:
                                     for span in range(params.n_spans)])
         self.info_keys = ("t", "theta", "theta_dot", "energy", "energy_ref", "normal_force",
                           "normal_force_command", "friction_moment", "stuck", "J", "stuck_fraction", "mu")
-        self.steps = np.zeros(E, dtype=np.int64)
-        self.J = np.zeros(E)
         self.energy_ref = np.ones(E)
         self.command = np.zeros((E, self.n_active))
-        self._all = np.arange(E)
-        self._pulses = np.zeros((4, E))
         self._AG = np.zeros((E, s))
         self._last_moment = np.zeros((E, self.n_friction))
         self._mean_moment = np.zeros((E, self.n_friction))
         self._last_stuck_fraction = np.zeros((E, self.n_friction))
-        self._delay = config.obs_delay
-        self._channel = ReadingChannel(self._delay, self.obs_noise, E, self.obs_size)
-        self._last_obs = np.zeros((E, self.obs_size), dtype=np.float32)
+        self._start_channel()
         self._nominal: ChainNominalModel | None = None
 
     # -- E_ref --------------------------------------------------------------------------------------
@@ -323,12 +314,6 @@ class ChainBatch:
         return self._nominal
 
     # -- actions ----------------------------------------------------------------------------------
-    def normal_force(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
-        """The commanded normal forces (E, nA) from an action of ``shape``, clipped into
-        ``[0, N_max]``; a wrong shape or NaN/inf raises ``ValueError`` (nothing changes)."""
-        array = checked_forces(action, shape, self.N_max)
-        return np.clip(array.reshape(self.num_envs, self.n_active), 0.0, self.N_max, dtype=np.float64)
-
     def normal_force_one(self, action: Any) -> np.ndarray:
         """``normal_force`` for a batch of one: (1, nA)."""
         return self.normal_force(action, (self.n_active,))
@@ -372,10 +357,8 @@ class ChainBatch:
         self.command = normal_force
         cost = out["integral"] / (self.energy_ref * self.T)
         self.J = self.J + cost
-        reward = -cost
-        if self.force_penalty:
-            effort = np.mean((normal_force / self.N_max) ** 2, axis=1)
-            reward = reward - self.force_penalty * effort * (self.dt / self.T)
+        effort = np.mean((normal_force / self.N_max) ** 2, axis=1) if self.force_penalty else 0.0
+        reward = self.period_reward(cost, effort)
         self._last_moment = out["moment"]
         self._mean_moment = out["moment_mean"]
         self._last_stuck_fraction = out["stuck_steps"] / self.substeps
@@ -387,12 +370,6 @@ class ChainBatch:
         """``step`` for a batch of one, with Python values in the info."""
         obs, reward, truncated, info = self.step(normal_force, rng)
         return obs[0], float(reward[0]), bool(truncated[0]), ChainEnv._python(info)
-
-    def _pulse_overlap(self, index: np.ndarray) -> np.ndarray:
-        """The fraction of the last solver step the pulse acted in."""
-        h = self.core.h
-        start = self.steps[index] * self.dt - h
-        return np.clip((self._pulses[3, index] - start) / h, 0.0, 1.0)
 
     def _observe(self, index: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         x = self.core.x[index]
@@ -427,9 +404,6 @@ class ChainBatch:
         acc = acc + row_products(self._AG, rows.Dg.T) * overlap[:, None]
         return row_products(x, self._disp_rows.T), acc
 
-    def current_observation(self) -> np.ndarray:
-        return self._last_obs.copy()
-
     def current_info(self, index: np.ndarray | None = None) -> dict[str, np.ndarray]:
         rows = self._all if index is None else np.asarray(index, dtype=np.int64)
         core, model = self.core, self.model
@@ -441,10 +415,6 @@ class ChainBatch:
             core.mu[rows],
         )
         return {key: np.array(value) for key, value in zip(self.info_keys, values, strict=True)}
-
-    @property
-    def state(self) -> np.ndarray:
-        return self.core.x.copy()
 
 
 def make_chain_batch(num_envs: int, **kwargs: Any) -> ChainBatch:
