@@ -203,3 +203,14 @@ def test_ppo_learns_on_the_sb3_adapter_with_vector_actions() -> None:
     model.learn(total_timesteps=512)
     action, _ = model.predict(venv.reset(), deterministic=True)
     assert action.shape == (8, 3)
+
+
+def test_chain_batch_records_each_pulse_as_the_one_joint_batch_does() -> None:
+    venv = gym.make_vec("jointgym/BeamChain-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    pulses = [{"beam": 4, "x": 0.5, "amp": 10.0, "dur": 0.004}, None, PULSE]
+    venv.reset(seed=0, options={"pulse": pulses})
+    batch = venv.unwrapped.batch
+    first = batch.pulse(0)
+    assert (first.beam, first.x, first.amp, first.dur) == (4, 0.5, 10.0, 0.004)
+    assert batch.pulse(1).beam in (1, 2, 3, 4) and 5.0 <= batch.pulse(1).amp <= 50.0  # drawn
+    assert batch.pulse(2).beam == PULSE["beam"] and batch.pulse(2).amp == PULSE["amp"]
