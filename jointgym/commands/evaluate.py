@@ -76,8 +76,11 @@ def _settings(args: argparse.Namespace, several: bool) -> tuple[dict, tuple[str,
         settings["kinds"] = kinds
     if args.modes is not None:
         from jointgym.dynamics.params import MAX_MODES
+        from jointgym.dynamics.structure import DEFAULT_SPANS, MAX_TOTAL_MODES
+        from jointgym.envs.chain_tasks import CHAIN_TASKS
 
-        settings["n_modes"] = check.positive_int("modes", args.modes, MAX_MODES)
+        spans = len(kinds) + 1 if kinds else len(CHAIN_TASKS[args.task].get("L", DEFAULT_SPANS))
+        settings["n_modes"] = check.positive_int("modes", args.modes, min(MAX_MODES, MAX_TOTAL_MODES // spans))
     return settings, kinds
 
 

@@ -123,7 +123,7 @@ def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
     (["--task", CHAIN, "--policy", "constant"], "constant needs N=<newtons>"),
     (["--task", CHAIN, "--policy", "paper", "--scenario", "pulse:beam=5"], "beam must be a span in 1..4"),
     (["--task", CHAIN, "--policy", "paper", "--mu", "11"], "mu must be"),
-    (["--task", CHAIN, "--policy", "paper", "--modes", "9"], "modes must be"),
+    (["--task", CHAIN, "--policy", "paper", "--modes", "17"], r"modes must be an integer >= 1 and <= 16"),
     (["--task", CHAIN, "--policy", "paper", "--scenario", "pulse:amp=0"], "leaves no energy"),
 ])
 def test_a_bad_chain_evaluation_is_one_line_and_writes_nothing(argv, message, tmp_path, capsys):
