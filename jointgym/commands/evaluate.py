@@ -80,7 +80,8 @@ def _settings(args: argparse.Namespace, several: bool) -> tuple[dict, tuple[str,
         from jointgym.envs.chain_tasks import CHAIN_TASKS
 
         spans = len(kinds) + 1 if kinds else len(CHAIN_TASKS[args.task].get("L", DEFAULT_SPANS))
-        settings["n_modes"] = check.positive_int("modes", args.modes, min(MAX_MODES, MAX_TOTAL_MODES // spans))
+        per_span = min(MAX_MODES, MAX_TOTAL_MODES // spans)
+        settings["n_modes"] = check.positive_int("modes", args.modes, per_span)
     return settings, kinds
 
 
