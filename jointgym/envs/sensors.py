@@ -108,17 +108,6 @@ class SensorRows:
         return not (self.last_moment.any() or self.mean_moment.any() or self.pulse_rows.any())
 
 
-def point_row(model: TwoBeamModel, beam: int, fraction: float) -> np.ndarray:
-    """The mode shapes of ``beam`` at ``fraction`` of its span on the displacement part (4n,)."""
-    n = model.n
-    row = np.zeros(4 * n)
-    if beam == 1:
-        row[:n] = model.phi(fraction * model.params.L1)
-    else:
-        row[n : 2 * n] = model.psi(fraction * model.params.L2)
-    return row
-
-
 def sensor_rows(
     names: Sequence[str],
     plant_kind: str,
@@ -147,7 +136,8 @@ def sensor_rows(
             mean[i] = 1.0
         else:
             assert model is not None
-            row = point_row(model, sensor.beam, sensor.fraction)
+            shapes = model.structure.point_row(sensor.beam - 1, sensor.fraction)
+            row = np.concatenate([shapes, np.zeros(half)])
             if sensor.kind == "disp":
                 C[i] = row
             else:

@@ -182,7 +182,6 @@ def test_reading_scales_are_the_peaks_of_the_free_and_the_locked_response() -> N
     from scipy.linalg import expm
 
     from jointgym.dynamics.fixed_step import flow
-    from jointgym.envs.sensors import point_row
 
     env = TwoBeamEnv(**task_kwargs("jointgym/TwoBeamSensors-v0"))
     batch = env.batch
@@ -192,7 +191,7 @@ def test_reading_scales_are_the_peaks_of_the_free_and_the_locked_response() -> N
     holding = -(free.D2 @ free.A) / free.slip_gain
     n = batch.model.n
     def velocity(beam: int, fraction: float) -> np.ndarray:
-        return np.concatenate([np.zeros(2 * n), point_row(batch.model, beam, fraction)[: 2 * n]])
+        return np.concatenate([np.zeros(2 * n), batch.model.structure.point_row(beam - 1, fraction)])
 
     peaks = np.zeros(5)
     for locked in (False, True):
