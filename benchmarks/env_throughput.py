@@ -14,7 +14,8 @@
   lag, delay, noise), with actions of three normal forces; ``--chain`` measures only these;
 * ``BeamChain-v0`` on the paper's two spans with one active joint and one mode per span: the
   structure ``TwoBeam-v0`` is, on the solver ``structure_core`` picks for it (the one-joint kernel),
-  as a ratio to ``TwoBeamVectorEnv`` in the same round (about 1: one solver path).
+  as a ratio to ``TwoBeamVectorEnv`` in the same round (the same solver; the rest of the gap is
+  the chain's environment batch, which builds its readings and infos in numpy every step).
 
 TwoBeam-v0 runs with its defaults (one mode per beam, ``substeps = 10``). Actions are drawn in
 advance (uniform in the action space, or ``--policy constant`` for a held 25 N), so the figures

@@ -745,19 +745,19 @@ static PyObject *advance(PyObject *self, PyObject *const *args, Py_ssize_t nargs
 
 
 /* ---------------------------------------------------------------------------------------------
- * Several joints: jointgym.dynamics.chain_step's solver (ChainKernelCore).
+ * Several joints: jointgym.dynamics.lcp_step's solver (LCPKernelCore).
  *
- * The several-joint fixed-step solver of jointgym.dynamics.chain_step, compiled: one call advances
- * a batch of chains by `substeps` solver steps with the active joints' commands held.
+ * The several-joint fixed-step solver of jointgym.dynamics.lcp_step, compiled: one call advances
+ * a batch of structures by `substeps` solver steps with the active joints' commands held.
  *
- * Each solver step is chain_step.ChainCore's, step for step: the stuck set's exact zero-order hold
+ * Each solver step is lcp_step.LCPCore's, step for step: the stuck set's exact zero-order hold
  * (Phi, Gamma of the constrained dynamics), the pulse terms, the box LCP of the implicit friction
  * (projected Gauss-Seidel, an exact solve on its active set checked against the complementarity
  * conditions, enumeration of the 3^n patterns if the check fails), the passivity projection along
  * delta -> 0 (bisection, then the exact root of the quadratic piece) with the plastic impulse of a
  * projected stick, the holding-moment check of the stuck joints and their release, the passive
  * joints' normal force and Sgn(theta) moment (Eqs. 6-7), the first-order actuator lag, the
- * trapezoidal energy integral and the friction work. ChainCore (numpy) is the readable reference;
+ * trapezoidal energy integral and the friction work. LCPCore (numpy) is the readable reference;
  * tests hold the two equal to round-off. Every environment is stepped on its own.
  *
  * Layouts (all C-contiguous float64 unless said):
@@ -832,7 +832,7 @@ static double theta_of(const Model *md, const double *x, int j) {
     return dot4(x + md->lo[j], md->D1F + j * md->s + md->lo[j], md->hi[j] - md->lo[j]);
 }
 
-/* sum_i |d_ji x_i|: the rounding scale of theta_j (chain_step.theta_scales) */
+/* sum_i |d_ji x_i|: the rounding scale of theta_j (lcp_step.theta_scales) */
 static double theta_scale_of(const Model *md, const double *x, int j) {
     const double *row = md->D1F + j * md->s;
     double t = 0.0;
@@ -933,7 +933,7 @@ static int accept_pattern(const double *G, const double *w, const double *b, con
     return 1;
 }
 
-/* the box LCP of chain_step.box_lcp for one environment */
+/* the box LCP of lcp_step.box_lcp for one environment */
 static void box_lcp(const double *G, const double *w, const double *b, int n, double *M, int *interior) {
     if (n == 1) {
         const double sticking = w[0] * (1.0 / G[0]);
@@ -984,7 +984,7 @@ static double energy_balance(double t, const double *u0, const double *us, const
     return total;
 }
 
-/* chain_step.passivity_scale for one environment */
+/* lcp_step.passivity_scale for one environment */
 static double passivity_scale(const double *u0, const double *us, const double *ds, const double *theta,
                               const double *c, int n) {
     double lo = 0.0, hi = 1.0;
@@ -1378,7 +1378,7 @@ static PyMethodDef methods[] = {
      "every environment by `substeps` solver steps in place (see jointgym.dynamics.core)."},
     {"advance_joints", (PyCFunction)(void (*)(void))advance_joints, METH_FASTCALL,
      "advance_joints(consts, state, stuck, steps, forcing, command, out, substeps): advance every "
-     "chain of several joints by `substeps` solver steps in place (see jointgym.dynamics.chain_step)."},
+     "structure of several joints by `substeps` solver steps in place (see jointgym.dynamics.lcp_step)."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -115,6 +115,8 @@ class TaskSettings:
 
     #: the observations the structure offers
     obs_modes: ClassVar[tuple[str, ...]] = OBS_MODES
+    #: ``reset(options={"mu": [...]})``: one per environment (one joint) or one per friction joint
+    mu_per_environment: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
         raise TypeError("TaskSettings is the part every structure's config shares; build a JointEnvConfig "
@@ -207,6 +209,8 @@ class JointEnvConfig(TaskSettings):
     passive: PassiveLaw | None = None
     sensors: tuple[str, ...] | None = None
     beams: tuple[int, ...] = DEFAULT_BEAMS
+
+    mu_per_environment: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         put = object.__setattr__

@@ -71,6 +71,8 @@ def parse_pulse(spec: Any, keys: tuple[str, ...], n_spans: int = 2) -> Pulse:
 
 def per_env(name: str, value: Any, n: int) -> list[Any]:
     """A reset option given once or as one entry per environment, as a list of ``n``."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return [value.item()] * n
     if isinstance(value, (list, tuple, np.ndarray)):
         if len(value) != n:
             raise ValueError(
@@ -80,13 +82,13 @@ def per_env(name: str, value: Any, n: int) -> list[Any]:
     return [value] * n
 
 
-def _given_mu(value: Any, n: int, joints: int) -> np.ndarray:
-    """The ``mu`` option as (n, joints), ``nan`` where it leaves a coefficient to draw: one number;
-    with one friction joint one per environment (``None`` entries drawn); with several, one per
-    joint or one row per environment."""
-    allowed = (f"a number in [0, {MU_MAX:g}] or one per environment ({n})" if joints == 1 else
+def _given_mu(value: Any, n: int, joints: int, per_environment: bool) -> np.ndarray:
+    """The ``mu`` option as (n, joints), ``nan`` where it leaves a coefficient to draw: one number,
+    or one per environment (``None`` entries drawn) where the structure has one joint
+    (``per_environment``), else one per friction joint or one row per environment."""
+    allowed = (f"a number in [0, {MU_MAX:g}] or one per environment ({n})" if per_environment else
                f"a number in [0, {MU_MAX:g}] or one per friction joint ({joints},) or ({n}, {joints})")
-    if joints == 1:
+    if per_environment:
         entries = per_env("mu", value, n)
         return np.array([[np.nan if m is None else check.nonnegative("options['mu']", m, MU_MAX)]
                          for m in entries])
@@ -132,7 +134,8 @@ def draw_episodes(
     keys = pulse_keys(config)
     given = [(i, parse_pulse(p, keys, config.n_spans)) for i, p in enumerate(pulse_specs) if p is not None]
     mu_given = options.get("mu")
-    mu = np.full((n, joints), np.nan) if mu_given is None else _given_mu(mu_given, n, joints)
+    mu = (np.full((n, joints), np.nan) if mu_given is None
+          else _given_mu(mu_given, n, joints, config.mu_per_environment))
     beam = np.full(n, NO_PULSE.beam, dtype=np.int64)
     frac = np.full(n, NO_PULSE.x)
     amp = np.zeros(n)

@@ -66,8 +66,9 @@ fraction of the span, amplitude ``amp_range`` [N], duration ``dur_range`` [s]); 
   the paper's values; ``amp = 0`` means no pulse);
 - ``{"x0": array (4 n,)}``: start from this modal state. With ``x0`` and no ``pulse`` there is
   **no pulse** (free decay from ``x0``); give both for both;
-- ``{"mu": 0.3}``: the friction coefficient of this episode (else drawn from ``mu_range``, else
-  the model's).
+- ``{"mu": 0.3}``: the friction coefficient of this episode, in ``[0, 10]``, or one per
+  environment of a vector env (``None`` entries drawn; else drawn from ``mu_range``, else the
+  model's).
 
 A scenario with no energy at all (no pulse and ``x0 = 0``) raises ``ValueError``.
 

@@ -158,6 +158,33 @@ def test_one_joint_specialisation_equals_the_lcp_path(kinds: tuple[str, ...], L:
     assert stuck_seen > 100 and released > 0
 
 
+def test_one_joint_specialisation_resets_part_of_the_batch_as_the_lcp_path() -> None:
+    """A partial reset from a nonzero state with the joint held stuck, one keeping its ``mu``
+    (``mu=None``): the one-joint core's state views and the LCP path's arrays stay equal."""
+    model = StructureModel(StructureParams(L=(1.0, 1.8, 1.3), n_modes=2, kinds=("free", "active")))
+    E = 4
+    rng = np.random.default_rng(5)
+    G = model.force_vector(np.array([1, 2, 3, 1]), rng.uniform(0.1, 0.9, E))
+    lcp, single = LCPKernelCore(model, 1e-4, E, 0.001), structure_core(model, 1e-4, E, 0.001)
+    mu = np.array([[0.4], [0.5], [0.6], [0.7]])
+    x0 = rng.normal(0.0, 1e-3, (2, model.size))
+    for core in (lcp, single):
+        core.reset(np.arange(E), np.zeros((E, model.size)), G, np.full(E, 20.0), np.full(E, 0.01), mu)
+        core.advance(np.full((E, 1), 40.0), 30)
+        stuck = np.array([[True], [False]])
+        core.reset(np.array([1, 3]), x0, G[[1, 3]], np.zeros(2), np.zeros(2), None, stuck)
+    for name in ("x", "mu", "applied", "stuck", "energy", "step_count"):
+        np.testing.assert_allclose(getattr(single, name), getattr(lcp, name), rtol=1e-12, atol=1e-15,
+                                   err_msg=name)
+    np.testing.assert_array_equal(single.mu[:, 0], mu[:, 0])
+    assert single.stuck[1, 0] and not single.stuck[3, 0]
+    for _ in range(50):
+        force = rng.uniform(0, 80, (E, 1))
+        a, b = lcp.advance(force, 10), single.advance(force, 10)
+        np.testing.assert_allclose(b["integral"], a["integral"], rtol=1e-9, atol=1e-15)
+        np.testing.assert_array_equal(single.stuck, lcp.stuck)
+
+
 def test_the_structure_core_takes_the_lcp_path_where_joints_interact() -> None:
     for kinds in (("active", "active"), ("active", "passive"), ("active", "locked")):
         model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=1, kinds=kinds))

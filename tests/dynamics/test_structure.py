@@ -33,6 +33,8 @@ STEEP = PassiveLaw(k0=5.0, k1=1_000_000.0, alpha_deg=10.0)
         ({"m": (0.4, 0.4)}, "m must have 4"),
         ({"zeta": 1.0}, "zeta"),
         ({"L": (1.0,) * 8, "kinds": ("active",) * 7}, "at most 6"),
+        ({"n_modes": 33}, "n_modes[0]"),
+        ({"L": (1.0, 1.8, 1.2), "kinds": ("active", "free"), "n_modes": (32, 32, 1)}, "at most 64 modes"),
     ],
 )
 def test_chain_params_refuse_bad_settings(changes: dict, named: str) -> None:
@@ -40,11 +42,43 @@ def test_chain_params_refuse_bad_settings(changes: dict, named: str) -> None:
         StructureParams(**changes)
 
 
-def test_joint_rows_of_two_spans_are_the_two_beam_d() -> None:
-    two = TwoBeamModel(TwoBeamParams(n_modes=3))
-    chain = StructureModel(StructureParams(L=(1.0, 1.8), n_modes=3, kinds=("active",)))
-    np.testing.assert_array_equal(chain.D[0], two.d)
-    np.testing.assert_array_equal(chain.omega, two.omega)
+def test_a_structure_takes_up_to_the_kernels_state() -> None:
+    """Modes per span up to 32 and 64 in all (the kernel's state of 128 entries): the two beams'
+    limit, on any number of spans."""
+    model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2, 0.9), n_modes=16, kinds=("active",) * 3))
+    assert model.size == 128
+    assert StructureModel(StructureParams(L=(1.0, 1.8), n_modes=32, kinds=("active",))).size == 128
+
+
+@pytest.mark.parametrize("params", [TwoBeamParams(n_modes=3),
+                                    TwoBeamParams(m1=0.3, L2=2.2, EI2=11.0, n_modes=2, zeta=0.01, k_r=4.0)])
+def test_the_two_beams_are_the_two_span_structure_by_the_papers_formulas(params: TwoBeamParams) -> None:
+    """``TwoBeamModel`` is built on the structure; its parts are the paper's closed forms (Eqs. 10,
+    12, 14, 17, 20) evaluated as written, bit for bit."""
+    p, n = params, params.n_modes
+    two = TwoBeamModel(params)
+    j = np.arange(1, n + 1, dtype=float)
+    omega1 = j**2 * np.pi**2 * np.sqrt(p.EI1 / (p.m1 * p.L1**4))
+    omega2 = j**2 * np.pi**2 * np.sqrt(p.EI2 / (p.m2 * p.L2**4))
+    amp1, amp2 = np.sqrt(2.0 / (p.m1 * p.L1)), np.sqrt(2.0 / (p.m2 * p.L2))
+    d = np.concatenate([-(amp1 * (j * np.pi / p.L1) * np.cos(j * np.pi)), amp2 * (j * np.pi / p.L2)])
+    np.testing.assert_array_equal(two.omega, np.concatenate([omega1, omega2]))
+    np.testing.assert_array_equal(two.d, d)
+    np.testing.assert_array_equal(two.phi(0.3), amp1 * np.sin(j * np.pi * 0.3 / p.L1))
+    np.testing.assert_array_equal(two.psi(0.7), amp2 * np.sin(j * np.pi * 0.7 / p.L2))
+    stiffness = 2.5
+    system = two.system(stiffness)
+    W = np.diag(two.omega)
+    K = W @ W + (p.k_r + stiffness) * np.outer(d, d)
+    m = 2 * n
+    A = np.block([[np.zeros((m, m)), np.eye(m)], [-K, -2.0 * p.zeta * W]])
+    np.testing.assert_array_equal(system.A, A)
+    np.testing.assert_array_equal(system.B, np.concatenate([np.zeros(m), -d]))
+    np.testing.assert_array_equal(system.D1, np.concatenate([d, np.zeros(m)]))
+    np.testing.assert_array_equal(system.P, np.block([[K, np.zeros((m, m))], [np.zeros((m, m)), np.eye(m)]]))
+    chain = StructureModel(StructureParams(L=(p.L1, p.L2), m=(p.m1, p.m2), EI=(p.EI1, p.EI2), n_modes=n,
+                                           kinds=("active",)))
+    np.testing.assert_array_equal(chain.D[0], d)
 
 
 # -- S = 2 is the two-beam solver -----------------------------------------------------------------

@@ -214,3 +214,16 @@ def test_chain_batch_records_each_pulse_as_the_one_joint_batch_does() -> None:
     assert (first.beam, first.x, first.amp, first.dur) == (4, 0.5, 10.0, 0.004)
     assert batch.pulse(1).beam in (1, 2, 3, 4) and 5.0 <= batch.pulse(1).amp <= 50.0  # drawn
     assert batch.pulse(2).beam == PULSE["beam"] and batch.pulse(2).amp == PULSE["amp"]
+
+
+def test_mu_option_on_a_chain_with_one_friction_joint_is_per_joint() -> None:
+    """The chain's ``mu`` option takes one number, one per friction joint or one row per
+    environment whatever the number of friction joints (one here)."""
+    venv = gym.make_vec("jointgym/BeamChain-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                        kinds=("active", "free", "locked"))
+    for value, expected in ((np.array(0.2), [[0.2]] * 3), ([0.3], [[0.3]] * 3),
+                            (np.array([[0.3], [0.4], [0.5]]), [[0.3], [0.4], [0.5]])):
+        _, info = venv.reset(seed=0, options={"mu": value})
+        np.testing.assert_array_equal(info["mu"], expected)
+    with pytest.raises(ValueError, match=r"one per friction joint \(1,\)"):
+        venv.reset(options={"mu": [0.3, 0.4]})

@@ -332,3 +332,16 @@ def test_import_registers_and_make_with_module_prefix_needs_no_import() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
     )
     assert out.stdout.split() == ["TwoBeamEnv", "SDOFJointVectorEnv"]
+
+
+def test_mu_option_is_checked_against_its_range_and_per_environment() -> None:
+    venv = gym.make_vec("jointgym/TwoBeam-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    state = venv.unwrapped.batch.state
+    with pytest.raises(ValueError, match=r"options\['mu'\] must be in \[0, 10\]"):
+        venv.reset(options={"mu": 12.0})
+    np.testing.assert_array_equal(venv.unwrapped.batch.state, state)
+    _, info = venv.reset(seed=0, options={"mu": [0.3, None]})
+    assert info["mu"][0] == 0.3 and info["mu"][1] == 0.5  # None: the model's
+    _, info = venv.reset(seed=0, options={"mu": np.array(0.4)})
+    np.testing.assert_array_equal(info["mu"], [0.4, 0.4])
