@@ -72,14 +72,23 @@ jointgym/BeamChainField-v0: &chain
         policy: learned
         iterations: 10
         epochs: 30
+# BeamChain-v0 observes the modal state, so its clipped-LQR (centralised, on the state it reads)
+# is the teacher, 20 rounds, then 1e6 decisions of PPO: five seeds' final validation J
+# 0.0652-0.0653 against 0.0699-0.0711 with the CMA-ES chain gain as teacher (10 rounds, 4e6).
 jointgym/BeamChain-v0:
   <<: *chain
+  n_timesteps: !!float 1e6
   env_wrapper:
     - jointgym.training.ppo.action_wrappers.ActionParametrization:
         kind: reading-residual
         res_base: 8
         res_gain: 3000
         repeat: 4
+  callback:
+    - jointgym.training.ppo.teacher.TeacherCallback:
+        policy: clipped-lqr
+        iterations: 20
+        epochs: 30
 # TwoBeam-v0 reads the plant's modal state: the base law is the tuned K-law's K2 (6500); the
 # teacher is the CMA-ES gain on the state, which its student fits closely (loss 0.03).
 jointgym/TwoBeam-v0:
