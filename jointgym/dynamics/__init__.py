@@ -1,6 +1,8 @@
-"""The physics of jointgym: the paper's modal two-beam model and SDOF joint, joint laws,
-the batched fixed-step solver and the event-driven reference solver, and their several-joint
-versions (``StructureParams``, ``StructureModel``, ``LCPCore``, ``LCPKernelCore``,
+"""The physics of jointgym: the structure of every beam task (``StructureParams``,
+``StructureModel``; the paper's two beams, ``TwoBeamModel``, are its two-span case) and the SDOF
+joint, joint laws, the batched fixed-step solver (``JointCore`` for one friction joint,
+``LCPKernelCore`` for joints that interact, ``structure_core`` picking between them) with their
+numpy references, and the event-driven references (``simulate_exact``,
 ``simulate_structure_exact``). Knows nothing of Gymnasium.
 
 The names below load on first use (PEP 562), so importing a light submodule such as
