@@ -26,8 +26,9 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
                    help=f"{scenario_help}: {SCENARIO_FORMS}")
     p.add_argument("--suite", choices=["standard"], help="the fixed standard suite (README results)")
-    p.add_argument("--episodes", type=int, default=episodes,
+    p.add_argument("--episodes", type=int, default=None,
                    help=f"random pulses when no --scenario/--suite is given (default {episodes})")
+    p.set_defaults(default_episodes=episodes)
     p.add_argument("--seed", type=int, default=seed, help=f"{seed_help} (default {seed})")
     p.add_argument("--task", default=DEFAULT_TASK,
                    help=f"the task (registered id): {', '.join(TASK_IDS)}, or a several-joint task "
@@ -52,10 +53,14 @@ def scenarios_from_args(args: argparse.Namespace, n_modes: int = 1, n_spans: int
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     if args.suite and args.scenario:
         raise CLIError("give --scenario or --suite, not both")
+    if args.episodes is not None and (args.suite or args.scenario):
+        raise CLIError("--episodes is the number of random pulses when no --scenario or --suite is given; "
+                       "give random:N as a --scenario instead")
     if args.suite == "standard":
         scenarios = standard_suite(several_joint=n_spans is not None)
     else:
-        specs = args.scenario or [f"random:{check.positive_int('episodes', args.episodes, MAX_RANDOM)}"]
+        episodes = args.default_episodes if args.episodes is None else args.episodes
+        specs = args.scenario or [f"random:{check.positive_int('episodes', episodes, MAX_RANDOM)}"]
         scenarios = [s for spec in specs for s in parse_scenario(spec, args.seed, n_spans)]
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):

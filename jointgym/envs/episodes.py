@@ -66,7 +66,10 @@ def parse_pulse(spec: Any, keys: tuple[str, ...], n_spans: int = 2) -> Pulse:
         fields["beam"] = beam = int(beam)
     if "beam" in keys and (isinstance(beam, bool) or beam not in range(1, n_spans + 1)):
         raise ValueError(f"options['pulse']: beam must be {_span_rule(n_spans)}, got {beam!r}")
-    return Pulse(**fields)
+    try:
+        return Pulse(**fields)
+    except ValueError as error:
+        raise ValueError(f"options['pulse']: {error}") from None
 
 
 def per_env(name: str, value: Any, n: int) -> list[Any]:
@@ -93,9 +96,10 @@ def _given_mu(value: Any, n: int, joints: int, per_environment: bool) -> np.ndar
         return np.array([[np.nan if m is None else check.nonnegative("options['mu']", m, MU_MAX)]
                          for m in entries])
     array = check.real_array("options['mu']", value, allowed)
-    if array.shape not in ((), (joints,), (n, joints)) or not (
-            np.all(np.isfinite(array)) and np.all(array >= 0) and np.all(array <= MU_MAX)):
-        raise ValueError(f"options['mu'] must be {allowed}, got {check.quote(value)}")
+    if array.shape not in ((), (joints,), (n, joints)):
+        raise ValueError(f"options['mu'] must be {allowed}, got shape {array.shape}")
+    if not (np.all(np.isfinite(array)) and np.all(array >= 0) and np.all(array <= MU_MAX)):
+        raise ValueError(f"options['mu'] must be in [0, {MU_MAX:g}] (every entry), got {check.quote(value)}")
     return np.array(np.broadcast_to(array, (n, joints)), dtype=float)
 
 

@@ -135,19 +135,46 @@ def _literal(node: ast.AST, key: str, depth: int) -> Any:
     raise ConfigError(f"config key {key!r} may hold only {allowed}; found {found}")
 
 
+def shipped_config(path: Path) -> Path:
+    """``path``, or where it is not a file, the shipped config it names: ``per-step.yml``,
+    ``per-step``, ``variants/residual.yml`` or ``jointgym/training/configs/per-step.yml`` from any
+    working folder."""
+    path = Path(path)
+    if path.is_file():
+        return path
+    parts = path.parts
+    rest = Path(*parts[len(parts) - parts[::-1].index("configs"):]) if "configs" in parts else path
+    for candidate in (rest, rest.with_name(rest.name + ".yml")):
+        if str(candidate) not in ("", ".") and (CONFIGS_DIR / candidate).is_file():
+            return CONFIGS_DIR / candidate
+    return path
+
+
 def read_yaml(path: Path) -> dict[str, Any]:
     """The parsed YAML of a config file (``ConfigError`` if unreadable, not YAML, or not a
     mapping of env ids)."""
+    path = shipped_config(path)
     try:
         text = path.read_text()
     except OSError as error:
-        raise ConfigError(f"--config {path}: cannot read ({error.strerror or error})") from None
+        shipped = ", ".join(str(p.relative_to(CONFIGS_DIR)) for p in sorted(CONFIGS_DIR.rglob("*.yml"))
+                            if p.parent.name != "spaces")
+        raise ConfigError(f"--config {path}: cannot read ({error.strerror or error}); the shipped configs "
+                          f"are taken by name from any folder: {shipped}") from None
     data = load_yaml(text, f"--config {path}")
     if not isinstance(data, dict):
         held = "nothing" if data is None else type(data).__name__
         raise ConfigError(f"--config {path}: not a YAML or JSON config (a config maps env ids to "
                           f"hyperparameters; this file holds {held})")
     return data
+
+
+def entry_id(data: dict[str, Any], env_id: str) -> str:
+    """``env_id`` as the config names it: a task's bare name (``TwoBeam-v0``) is its
+    ``jointgym/`` id when the config has that entry and not the bare one."""
+    if env_id not in data and "/" not in env_id and f"jointgym/{env_id}" in data:
+        return f"jointgym/{env_id}"
+    return env_id
 
 
 def config_entry(data: Any, env_id: str | None) -> tuple[str, dict[str, Any]]:
@@ -159,6 +186,7 @@ def config_entry(data: Any, env_id: str | None) -> tuple[str, dict[str, Any]]:
         if len(data) != 1:
             raise ConfigError(f"config has entries {', '.join(map(str, data))}: pick one with --env")
         env_id = next(iter(data))
+    env_id = entry_id(data, env_id)
     if env_id not in data:
         raise ConfigError(f"config has no entry {env_id!r}; entries: {', '.join(map(str, data))}")
     entry = data[env_id]

@@ -66,6 +66,9 @@ def test_interrupted_evaluate_keeps_finished_policies(tmp_path, monkeypatch) -> 
         (["--policy", "paper", "--modes", "0"], "modes"),
         (["--policy", "paper", "--seed", "-1", "--scenario", "paper"], "--seed"),
         (["--policy", "paper", "--scenario", "pulse:amp=0"], "no energy"),
+        (["--policy", "paper", "--suite", "standard", "--episodes", "3"], "--episodes is the number of"),
+        (["--policy", "paper", "--scenario", "paper", "--episodes", "3"], "give random:N as a --scenario"),
+        (["--policy", "paper", "--scenario", "pulse:x=1.5"], "x must be in [0, 1]"),
     ],
 )
 def test_evaluate_bad_input_exits_2_with_one_line(argv, needle, tmp_path, capsys) -> None:

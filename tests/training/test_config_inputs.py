@@ -87,3 +87,40 @@ def test_quote_cuts_any_value_without_building_its_repr() -> None:
     text = quote(value)
     assert time.perf_counter() - started < 0.1 and len(text) <= 80
     assert quote("k-law") == "'k-law'" and len(quote("y" * 10_000)) <= 80
+
+
+@pytest.mark.parametrize("given", ["jointgym/training/configs/per-step.yml", "per-step", "per-step.yml",
+                                   "configs/variants/residual.yml"])
+def test_a_shipped_config_is_found_by_name_from_any_folder(given: str, tmp_path: Path, monkeypatch) -> None:
+    from jointgym.training.entries import CONFIGS_DIR, shipped_config
+
+    monkeypatch.chdir(tmp_path)
+    found = shipped_config(Path(given))
+    assert found.is_file() and found.parent in (CONFIGS_DIR, CONFIGS_DIR / "variants")
+    assert found.name == Path(given).name if given.endswith(".yml") else found.name == f"{given}.yml"
+
+
+def test_a_users_own_file_comes_before_a_shipped_one_of_the_same_name(tmp_path: Path, monkeypatch) -> None:
+    from jointgym.training.entries import shipped_config
+
+    monkeypatch.chdir(tmp_path)
+    Path("ppo.yml").write_text("jointgym/TwoBeam-v0: {}\n")
+    assert shipped_config(Path("ppo.yml")) == Path("ppo.yml")
+
+
+def test_a_missing_config_names_the_shipped_ones(tmp_path: Path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "--config", "nope.yml", "--env", "jointgym/TwoBeam-v0", "--out", "o"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot read" in err and "per-step.yml" in err and "spaces/" not in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_task_is_named_with_or_without_its_prefix() -> None:
+    from jointgym.training.entries import config_entry
+
+    data = {"jointgym/TwoBeam-v0": {"n_envs": 4}, "CartPole-v1": {}}
+    assert config_entry(data, "TwoBeam-v0") == ("jointgym/TwoBeam-v0", {"n_envs": 4})
+    assert config_entry(data, "CartPole-v1")[0] == "CartPole-v1"
+    with pytest.raises(ConfigError, match="no entry 'Pendulum-v1'"):
+        config_entry(data, "Pendulum-v1")

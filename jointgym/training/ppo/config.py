@@ -29,6 +29,7 @@ from jointgym.training.entries import (
     ConfigError,
     check_number,
     config_entry,
+    entry_id,
     python_literal,
     read_yaml,
     registered_kwargs,
@@ -395,7 +396,7 @@ def load_config(path: str | Path | None, env_id: str | None = None, algo: str = 
     shipped configs that have one."""
     default = SHIPPED_SAC_CONFIG if algo == "sac" else SHIPPED_CONFIG
     data = read_yaml(Path(path) if path is not None else default)
-    if path is None and env_id is not None and isinstance(data, dict) and env_id not in data:
+    if path is None and env_id is not None and isinstance(data, dict) and entry_id(data, env_id) not in data:
         others = [f"jointgym/training/configs/{p.name}" for p in shipped_configs_with(env_id)]
         where = (f"shipped configs with one: {', '.join(others)} (pass --config)" if others
                  else "no shipped config has one")
