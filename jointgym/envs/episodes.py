@@ -99,7 +99,8 @@ def _given_mu(value: Any, n: int, joints: int, per_environment: bool) -> np.ndar
     if array.shape not in ((), (joints,), (n, joints)):
         raise ValueError(f"options['mu'] must be {allowed}, got shape {array.shape}")
     if not (np.all(np.isfinite(array)) and np.all(array >= 0) and np.all(array <= MU_MAX)):
-        raise ValueError(f"options['mu'] must be in [0, {MU_MAX:g}] (every entry), got {check.quote(value)}")
+        raise ValueError(f"options['mu'] must be a number in [0, {MU_MAX:g}] at every entry, "
+                         f"got {check.quote(value)}")
     return np.array(np.broadcast_to(array, (n, joints)), dtype=float)
 
 

@@ -111,7 +111,7 @@ def test_bad_actions_and_settings_are_refused() -> None:
         ({"pulse": {"beam": 5}}, r"beam must be a span in 1\.\.4"),
         ({"mu": [0.5, 0.5]}, r"one per friction joint \(3,\)"),
         ({"mu": 11.0}, r"\[0, 10\]"),
-        ({"mu": [-0.1, 0.5, 0.5]}, r"must be in \[0, 10\] \(every entry\)"),
+        ({"mu": [-0.1, 0.5, 0.5]}, r"must be a number in \[0, 10\] at every entry"),
         ({"pulse": {"x": 1.5}}, r"options\['pulse'\]: x must be in \[0, 1\]"),
         ({"x0": np.zeros(3)}, "x0"),
         ({"seed": 1}, "unknown keys"),

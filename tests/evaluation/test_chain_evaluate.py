@@ -128,7 +128,8 @@ def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
 ])
 def test_a_bad_chain_evaluation_is_one_line_and_writes_nothing(argv, message, tmp_path, capsys):
     out = tmp_path / "ev"
-    assert main(["evaluate", *argv, "--episodes", "2", "--out", str(out)]) == 2
+    episodes = [] if "--scenario" in argv else ["--episodes", "2"]
+    assert main(["evaluate", *argv, *episodes, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
     assert not out.exists()
