@@ -216,24 +216,13 @@ def theta_dot_row(env: Any) -> np.ndarray:
     reading (its scale undone) or is the plant's state (``obs="full"``: ``theta_dot = D2 x``);
     on several joints the rows (joints, q) of every active joint's rate; ``ValueError`` on a task
     without it."""
-    from jointgym.agents.base import chain_batch
+    from jointgym.agents.base import chain_batch, observed_rate_row
 
     if chain_batch(env) is not None:
         from jointgym.agents.gain import slip_rate_rows
 
         return slip_rate_rows(env)[0]
-    base = getattr(env, "unwrapped", env)
-    if base.obs_mode == "full":  # the observation is the state over its scales: x = obs * obs_scale
-        nominal = base.nominal_model
-        return nominal.obs_scale * nominal.system.D2
-    sensors = base.nominal_model.sensors if base.obs_mode == "sensors" else None
-    if sensors is None or "theta_dot" not in sensors.names:
-        raise ValueError("action 'reading-residual' needs a task whose readings include theta_dot "
-                         f"(obs={base.obs_mode!r})")
-    row = np.zeros(len(sensors.names))
-    i = sensors.names.index("theta_dot")
-    row[i] = sensors.scale[i]
-    return row
+    return observed_rate_row(getattr(env, "unwrapped", env), "a reading action")[0]
 
 
 #: the action kinds of the several-joint tasks (one entry per active joint)

@@ -37,6 +37,27 @@ def as_action(force: np.ndarray, single: bool) -> np.ndarray:
     return action[0] if single else action
 
 
+def observed_rate_row(env: Any, needs: str) -> tuple[np.ndarray, tuple[str, ...]]:
+    """``c`` with ``theta_dot = c . y`` [rad/s] for an observation ``y`` of a one-joint ``env`` (its
+    state over its scales, ``obs="full"``, or its readings with the ``theta_dot`` one), and the
+    names of the observation's entries; ``ValueError`` saying what ``needs`` it otherwise."""
+    mode = getattr(env, "obs_mode", "full")
+    if mode == "full":  # the observation is the plant's state over its scales: x = obs * obs_scale
+        scale = np.asarray(env.obs_scale, dtype=float)
+        return env.system.D2 * scale, tuple(f"x[{i}]" for i in range(len(scale)))
+    if mode != "sensors":
+        raise ValueError(f"{needs} reads theta_dot from the state (obs='full') or the readings "
+                         f"(obs='sensors'), not obs={mode!r}")
+    sensors = env.nominal_model.sensors
+    names = tuple(sensors.names)
+    if "theta_dot" not in names:
+        raise ValueError(f"{needs} needs the theta_dot reading; the task reads {', '.join(names)}")
+    row = np.zeros(len(names))
+    i = names.index("theta_dot")
+    row[i] = sensors.scale[i]
+    return row, names
+
+
 def chain_batch(env: Any) -> Any:
     """The batch of a several-joint environment (single, vector, wrapped, or with the difference
     reward's shadow beside it), None for one joint."""

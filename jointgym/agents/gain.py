@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.agents.base import as_action
+from jointgym.agents.base import as_action, observed_rate_row
 from jointgym.agents.observer import KalmanObserver
 from jointgym.agents.provenance import check_trained_env
 from jointgym.dynamics import libm
@@ -101,24 +101,9 @@ MAX_OBSERVER_STATES = 64
 def slip_rate_row(env: Any) -> tuple[np.ndarray, tuple[str, ...]]:
     """``c`` with ``theta_dot = c . y`` [rad/s] for an observation ``y`` of ``env``, and the names
     of the observation's entries; ``ValueError`` for an observation without the joint's rate."""
-    mode = getattr(env, "obs_mode", "full")
-    system = env.system
-    if system.kind != "two-beam":
+    if env.system.kind != "two-beam":
         raise ValueError("a gain policy acts on the two-beam tasks")
-    if mode == "full":
-        scale = np.asarray(env.obs_scale, dtype=float)
-        return system.D2 * scale, tuple(f"x[{i}]" for i in range(len(scale)))
-    if mode != "sensors":
-        raise ValueError(f"a gain policy reads the state (obs='full') or readings (obs='sensors'), "
-                         f"not obs={mode!r}")
-    sensors = env.nominal_model.sensors
-    names = tuple(sensors.names)
-    if "theta_dot" not in names:
-        raise ValueError(f"a gain policy needs the theta_dot reading; the task reads {', '.join(names)}")
-    row = np.zeros(len(names))
-    i = names.index("theta_dot")
-    row[i] = sensors.scale[i]
-    return row, names
+    return observed_rate_row(env, "a gain policy")
 
 
 def slip_rate_rows(env: Any) -> tuple[np.ndarray, tuple[str, ...] | None, float, float]:

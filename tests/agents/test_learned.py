@@ -82,11 +82,13 @@ def test_reading_residual_refuses_a_task_without_theta_dot():
         action_map_for(env.unwrapped, {"kind": "reading-residual"})
 
 
-def test_on_the_modal_state_the_rate_reading_is_the_joint_rate():
-    """``obs="full"`` is the state over its scales: the row reads ``theta_dot = D2 x`` (to float32)."""
+@pytest.mark.parametrize("settings", [{}, {"n_modes": 3, "model_modes": 2}])
+def test_on_the_modal_state_the_rate_reading_is_the_joint_rate(settings):
+    """``obs="full"`` is the plant's state over its scales: the row reads ``theta_dot = D2 x`` (to
+    float32), also where the nominal model has fewer modes than the plant."""
     from jointgym.agents.actions import theta_dot_row
 
-    env = gym.make_vec("jointgym/TwoBeam-v0", num_envs=1)
+    env = gym.make_vec("jointgym/TwoBeam-v0", num_envs=1, **settings)
     obs, _ = env.reset(seed=0)
     for _ in range(100):
         obs, *_ = env.step(np.zeros((1, 1), dtype=np.float32))
