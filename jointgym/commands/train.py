@@ -80,7 +80,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         "model.zip and vecnormalize.pkl (pickles, for --resume).",
     )
     p.add_argument("--algo", choices=ALGOS, default="ppo", help="the trainer (default ppo)")
-    p.add_argument("--config", default=None, help="YAML hyperparameters keyed by env id")
+    p.add_argument("--config", default=None, help="YAML hyperparameters keyed by env id: a file, or a "
+                   "shipped config by name (per-step, per-step-teacher.yml, variants/residual.yml)")
     p.add_argument("--env", default=None, help="env id: the config entry to train (default: the "
                    "config's only entry)")
     p.add_argument("--timesteps", type=_count, default=None, help="total timesteps, e.g. 2e5 (config)")
