@@ -408,7 +408,8 @@ class JointBatch(StructureBatch):
         environment; the same arithmetic either way)."""
         cost = out[OUT_INTEGRAL] / (energy_ref * self.T)  # J = int E dt / (E_ref T)
         J = J_before + cost
-        reward = self.period_reward(cost, (command / self.N_max) ** 2 if self.passive is None else 0.0)
+        pressed = self.force_penalty and self.passive is None
+        reward = self.period_reward(cost, (command / self.N_max) ** 2 if pressed else 0.0)
         outputs = out[OUT_ROWS : OUT_ROWS + self._n_outputs]
         values = (
             steps * self.dt,
