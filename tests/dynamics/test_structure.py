@@ -182,17 +182,18 @@ def three_span_exact():
     return model, G, force, simulate_structure_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
 
 
-def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
-    """Joint 1 reverses and joint 2 sticks and slips several times (events of the reference); the error
-    over 0.1 s, as the step halves four times, falls at an order near one (least squares)."""
-    model, G, force, exact = three_span_exact
-    kinds = {(kind, joint) for _, kind, joint in exact.events}
-    assert {("reverse", 0), ("stick", 1), ("slip", 1)} <= kinds  # joint 1 reverses; joint 2 sticks, slips
+#: the solver steps of the convergence tests [s]
+STEPS = np.array([2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5])
+
+
+def fixed_step_errors(model: StructureModel, G: np.ndarray, force: np.ndarray, exact) -> np.ndarray:
+    """The numpy reference's error against the event-driven ``exact`` run (the paper's pulse on
+    ``G``, constant ``force``) at every step of ``STEPS``: the largest state error over 0.1 s,
+    sampled every 1 ms, relative to the state's peak."""
     times = np.arange(1, 101) * 1e-3
     reference = exact.states(times)
-    steps = np.array([2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5])
     errors = []
-    for h in steps:
+    for h in STEPS:
         core = LCPCore(model, h, 1)
         core.reset([0], np.zeros((1, model.size)), G[None], 25.0, 0.01)
         states = []
@@ -200,7 +201,17 @@ def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
             core.advance(force[None], int(round(1e-3 / h)))
             states.append(core.x[0].copy())
         errors.append(np.abs(np.array(states) - reference).max() / np.abs(reference).max())
-    order = np.polyfit(np.log(steps), np.log(errors), 1)[0]
+    return np.array(errors)
+
+
+def test_fixed_step_converges_at_first_order(three_span_exact) -> None:
+    """Joint 1 reverses and joint 2 sticks and slips several times (events of the reference); the error
+    over 0.1 s, as the step halves four times, falls at an order near one (least squares)."""
+    model, G, force, exact = three_span_exact
+    kinds = {(kind, joint) for _, kind, joint in exact.events}
+    assert {("reverse", 0), ("stick", 1), ("slip", 1)} <= kinds  # joint 1 reverses; joint 2 sticks, slips
+    errors = fixed_step_errors(model, G, force, exact)
+    order = np.polyfit(np.log(STEPS), np.log(errors), 1)[0]
     assert 0.8 <= order <= 1.6, (order, errors)
     assert errors[-1] < 5e-4
 
@@ -223,20 +234,9 @@ def test_fixed_step_converges_with_a_passive_joint(law: PassiveLaw, events: set[
     force = np.array([10.0])
     exact = simulate_structure_exact(model, force, 0.1, G=G, amp=25.0, dur=0.01)
     assert events <= {kind for _, kind, joint in exact.events if joint == 1}
-    times = np.arange(1, 101) * 1e-3
-    reference = exact.states(times)
-    steps = np.array([2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5])
-    errors = []
-    for h in steps:
-        core = LCPCore(model, h, 1)
-        core.reset([0], np.zeros((1, model.size)), G[None], 25.0, 0.01)
-        states = []
-        for _ in times:
-            core.advance(force[None], int(round(1e-3 / h)))
-            states.append(core.x[0].copy())
-        errors.append(np.abs(np.array(states) - reference).max() / np.abs(reference).max())
+    errors = fixed_step_errors(model, G, force, exact)
     assert np.all(np.diff(errors) < 0)
-    order = np.polyfit(np.log(steps), np.log(errors), 1)[0]
+    order = np.polyfit(np.log(STEPS), np.log(errors), 1)[0]
     assert 0.6 <= order <= 1.6, (order, errors)
 
 
