@@ -70,7 +70,6 @@ def test_the_same_seed_gives_the_same_sac_weights(sac_runs: tuple[Path, Path]) -
     ({"n_epochs": 3}, "'n_epochs' is unknown .not a SAC argument"),
     ({"buffer_size": 10**8}, "buffer_size"),
     ({"policy_kwargs": "dict(net_arch=[64], ortho_init=False)"}, "policy_kwargs' of SAC"),
-    ({"callback": ["jointgym.training.ppo.teacher.TeacherCallback"]}, "SAC trains without one"),
 ])
 def test_what_sac_cannot_take_is_one_line(changes: dict, message: str) -> None:
     with pytest.raises(ConfigError, match=message):

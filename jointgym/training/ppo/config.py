@@ -209,14 +209,12 @@ def _parse_wrapper(value: Any) -> dict[str, Any]:
     return action
 
 
-def _parse_callback(value: Any, action: dict[str, Any], algo: str = "ppo") -> dict[str, Any] | None:
+def _parse_callback(value: Any, action: dict[str, Any]) -> dict[str, Any] | None:
     """The teacher's options of a ``callback`` entry (``TEACHER_NAME`` only), None without one."""
     from jointgym.training.ppo.teacher import TEACHER_KINDS, TEACHER_NAME, check_teacher_options
 
     if value is None:
         return None
-    if algo != "ppo":
-        raise ConfigError("config key 'callback': the teacher fits PPO's actor; SAC trains without one")
     items = value if isinstance(value, list) else [value]
     options: Any = None
     if len(items) == 1 and items[0] == TEACHER_NAME:
@@ -366,7 +364,7 @@ def parse_config(data: dict[str, Any], env_id: str | None = None, algo: str = "p
         action=action,
         policy_kwargs=policy_kwargs, algo_kwargs=algo_kwargs,
         raw=dict(entry), frame_stack=frame_stack,
-        teacher=_parse_callback(entry.get("callback"), action, algo), algo=algo,
+        teacher=_parse_callback(entry.get("callback"), action), algo=algo,
     )
 
 

@@ -90,6 +90,21 @@ def torch_newtons(action_map: ActionMap, actions: Any, readings: Any) -> Any:
     return torch.clamp(gain * force, 0.0, float(action_map.N_max))
 
 
+def mean_action(policy: Any, obs: Any) -> Any:
+    """The policy's deterministic action on ``obs``, differentiable: PPO's Gaussian mean, or SAC's
+    squashed mean ``tanh(mu)`` (SB3's actor)."""
+    if hasattr(policy, "get_distribution"):
+        return policy.get_distribution(obs).distribution.mean
+    return policy.actor(obs, deterministic=True)
+
+
+def actor_parameters(policy: Any) -> Any:
+    """The parameters the fit moves: the actor's only where it has its own (SAC), else the
+    policy's (PPO's shared module, whose critic the loss does not reach)."""
+    actor = getattr(policy, "actor", None)
+    return (actor if actor is not None else policy).parameters()
+
+
 def find_parametrization(venv: Any) -> Any:
     """The ``VecActionParametrization`` in an SB3 wrapper stack (``ValueError`` without one)."""
     from jointgym.training.ppo.action_wrappers import VecActionParametrization
@@ -104,7 +119,8 @@ def find_parametrization(venv: Any) -> Any:
 
 
 class TeacherCallback(BaseCallback):
-    """DAgger from a teacher before PPO's first rollout (module docstring).
+    """DAgger from a teacher before the learner's first rollout (module docstring); PPO's or
+    SAC's actor.
 
     :param task: the environment id, whose shipped policies ``learned`` and ``ppo`` name
         (default: the id the environments were made with)
@@ -160,7 +176,7 @@ class TeacherCallback(BaseCallback):
             self.prepare(self.training_env)
         param, teacher = self._param, self._teacher
         policy = self.model.policy
-        optimizer = torch.optim.Adam(policy.parameters(), lr=self.options["learning_rate"])
+        optimizer = torch.optim.Adam(actor_parameters(policy), lr=self.options["learning_rate"])
         data: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         generator = torch.Generator().manual_seed(int(self.model.seed or 0))
         for iteration in range(self.options["iterations"]):
@@ -223,7 +239,7 @@ class TeacherCallback(BaseCallback):
             total = 0.0
             for start in range(0, len(obs), size):
                 index = order[start:start + size]
-                mean = policy.get_distribution(obs[index]).distribution.mean.double()
+                mean = mean_action(policy, obs[index]).double()
                 force = torch_newtons(action_map, mean, readings[index])
                 error = ((force - wanted[index]) ** 2).reshape(len(index), -1).mean(dim=1)
                 loss = (error / scale[index]).mean()
