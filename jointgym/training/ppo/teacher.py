@@ -23,6 +23,10 @@ policy, whose observer reads the nominal model; ``clipped-lqr``: the full-state 
 deployed policy is the network alone, so it never reads the teacher's inputs. A teacher that keeps
 the commands it sent (a Kalman observer's queue) is told the force applied when the policy drove
 (its ``commanded(state, force)``).
+
+An off-policy learner (SAC) that starts from the taught actor meets a critic that has learned
+nothing: ``critic_warmup`` holds the actor fixed for that many decisions after the rounds while
+the critic (and the entropy coefficient) learn the taught policy's returns.
 """
 
 from __future__ import annotations
@@ -42,10 +46,13 @@ TEACHER_NAME = "jointgym.training.ppo.teacher.TeacherCallback"
 TEACHER_KINDS = ("reading-gain", "reading-residual")
 #: the callback's options and their defaults
 TEACHER_DEFAULTS: dict[str, Any] = {"policy": "learned", "iterations": 6, "epochs": 20,
-                                    "learning_rate": 1e-3, "batch_size": 4096}
+                                    "learning_rate": 1e-3, "batch_size": 4096,
+                                    "critic_warmup": 0}
 #: the most DAgger rounds and fitting epochs a config may ask for
 MAX_ITERATIONS = 100
 MAX_EPOCHS = 1000
+#: the most decisions a config may hold the actor for its critic's warm-up
+MAX_WARMUP = 10**9
 
 
 def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
@@ -65,6 +72,13 @@ def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
         merged[name] = value
     merged["learning_rate"] = check.positive("learning_rate", merged["learning_rate"])
     merged["batch_size"] = check.positive_int("batch_size", merged["batch_size"])
+    warmup = merged["critic_warmup"]
+    if warmup != 0 or isinstance(warmup, bool):
+        try:
+            merged["critic_warmup"] = check.positive_int("critic_warmup", warmup, MAX_WARMUP)
+        except ValueError:
+            raise ValueError(f"teacher option 'critic_warmup' must be a whole number of decisions in "
+                             f"0..{MAX_WARMUP}, got {warmup!r}") from None
     return merged
 
 
@@ -129,7 +143,9 @@ class TeacherCallback(BaseCallback):
         (``learned``: the task's shipped gain policy); ``iterations``, DAgger rounds (the first
         driven by the teacher), one episode per env each; ``epochs``, passes over the data
         gathered so far after each round; ``learning_rate``, Adam's step size for the fit;
-        ``batch_size``, decisions per gradient step
+        ``batch_size``, decisions per gradient step; ``critic_warmup``, decisions after the
+        rounds during which an off-policy learner's actor is held (0: none; PPO has no separate
+        critic to warm up and ignores it)
     """
 
     def __init__(self, task: str | None = None, validate: Callable[[], float] | None = None,
@@ -142,6 +158,7 @@ class TeacherCallback(BaseCallback):
         self.history: list[dict[str, float]] = []
         self._param: Any = None
         self._teacher: Any = None
+        self._frozen_until: int | None = None
 
     def prepare(self, venv: Any) -> None:
         """Find the action map in ``venv``'s stack and bind the teacher to its environments
@@ -159,7 +176,14 @@ class TeacherCallback(BaseCallback):
         self._param, self._teacher = param, teacher
 
     def _on_step(self) -> bool:
+        if self._frozen_until is not None and self.num_timesteps >= self._frozen_until:
+            self._set_actor_trainable(True)
         return True
+
+    def _set_actor_trainable(self, trainable: bool) -> None:
+        for parameter in self.model.policy.actor.parameters():
+            parameter.requires_grad_(trainable)
+        self._frozen_until = None if trainable else self.num_timesteps + self.options["critic_warmup"]
 
     def _on_training_start(self) -> None:
         if self.history:  # a resumed or continued run has had its teacher
@@ -168,6 +192,8 @@ class TeacherCallback(BaseCallback):
         # the rounds stepped the environments: PPO starts from fresh episodes
         self.model._last_obs = self.training_env.reset()
         self.model._last_episode_starts = np.ones((self.training_env.num_envs,), dtype=bool)
+        if self.options["critic_warmup"] and getattr(self.model.policy, "actor", None) is not None:
+            self._set_actor_trainable(False)
 
     def teach(self) -> None:
         import torch
