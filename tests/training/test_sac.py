@@ -1,6 +1,7 @@
 """SAC per step through ``jointgym train --algo sac``: the shipped config parses, a saved run reloads
-and scores its recorded validation J, the same seed gives the same weights, and what SAC cannot
-take is refused in one line before anything is written."""
+and scores its recorded validation J, the same seed gives the same weights, a teacher fits SAC's
+actor and its critic's warm-up holds it, and what SAC cannot take is refused in one line before
+anything is written."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import copy
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -81,3 +83,29 @@ def test_a_ppo_only_key_through_the_cli_exits_2_and_writes_nothing(tmp_path: Pat
     code = main(["train", "--algo", "sac", "--config", str(tmp_path / "config.yml"), "--env", TASK,
                  "--out", str(tmp_path / "run")])
     assert code == 2 and "clip_range" in capsys.readouterr().err and not (tmp_path / "run").exists()
+
+
+def test_a_teacher_fits_sacs_actor_and_the_critics_warmup_holds_it(tmp_path: Path) -> None:
+    """DAgger from the PPO gain brings SAC's actor most of the way from the K-law to the teacher;
+    for ``critic_warmup`` decisions after the rounds the actor is held (its validation J is the
+    student's to the digit), then SAC moves it."""
+    from jointgym.agents.learned import task_policy_spec
+    from jointgym.training.ppo.teacher import TEACHER_NAME
+    from tests.training.test_teacher import validation_J
+
+    warmup = 1600
+    item = entry(n_timesteps=2400, n_envs=16, learning_starts=400,
+                 callback=[{TEACHER_NAME: {"policy": "ppo", "iterations": 4, "epochs": 20,
+                                           "critic_warmup": warmup}}])
+    (tmp_path / "config.yml").write_text(yaml.safe_dump({TASK: item}))
+    code = main(["train", "--algo", "sac", "--config", str(tmp_path / "config.yml"), "--env", TASK,
+                 "--out", str(tmp_path / "run"), "--seed", "2", "--eval-freq", "400", "--no-progress"])
+    assert code == 0
+    rounds = json.loads((tmp_path / "run" / "policy.json").read_text())["teacher"]["rounds"]
+    k_law, teacher = validation_J("k-law:K2=2000"), validation_J(task_policy_spec("ppo", TASK))
+    student = rounds[-1]["validation_J"]
+    assert student < k_law - 0.5 * (k_law - teacher), (k_law, student, teacher)
+    curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
+    held = curve[curve[:, 0] < warmup, 1]
+    assert len(held) >= 3 and (held == held[0]).all() and held[0] == pytest.approx(student, rel=1e-5)
+    assert curve[-1, 1] != held[0]  # SAC moves the actor after the warm-up

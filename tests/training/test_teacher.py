@@ -99,6 +99,8 @@ def test_the_same_seed_gives_the_same_teaching(taught: tuple[Path, Path]) -> Non
     ({"learning_rate": -1.0}, "learning_rate"),
     ({"rounds": 3}, "rounds"),
     ({"policy": ""}, "policy"),
+    ({"critic_warmup": -5}, "critic_warmup"),
+    ({"critic_warmup": 2.5}, "critic_warmup"),
 ])
 def test_a_bad_teacher_option_is_one_line_naming_it(options: dict, names: str) -> None:
     with pytest.raises(ConfigError, match=f"callback.*{names}"):
@@ -159,3 +161,19 @@ def test_a_teachers_observer_follows_the_force_applied(task: str, spec: str) -> 
     np.testing.assert_array_equal(other[:, :-1], _queue(state)[:, :-1])
     np.testing.assert_allclose(other[:, -1].reshape(applied.shape), applied + 1.0, rtol=1e-6)
     assert not np.allclose(other[:, -1], _queue(state)[:, -1])  # the replacement is seen
+
+
+def test_the_critics_warmup_holds_ppos_taught_actor(tmp_path: Path) -> None:
+    """With ``critic_warmup`` covering the first rollout, PPO's first update moves only its value
+    branch: the actor's weights and its validation J stay the student's, then PPO moves them."""
+    item = entry(critic_warmup=SMALL["n_steps"] * SMALL["n_envs"])
+    item["n_timesteps"] = 3 * SMALL["n_steps"] * SMALL["n_envs"]
+    train(parse_config({TASK: item}), tmp_path / "run", seed=3, eval_freq=SMALL["n_steps"] * SMALL["n_envs"],
+          progress_bar=False)
+    curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
+    rounds = json.loads((tmp_path / "run" / "policy.json").read_text())["teacher"]["rounds"]
+    student = rounds[-1]["validation_J"]
+    # rows: before the first update, after it (the actor held), after the second (the actor free)
+    assert curve[0, 1] == pytest.approx(student, rel=1e-5)
+    assert curve[1, 1] == curve[0, 1]
+    assert curve[-1, 1] != curve[0, 1]

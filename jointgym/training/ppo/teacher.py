@@ -24,9 +24,9 @@ deployed policy is the network alone, so it never reads the teacher's inputs. A 
 the commands it sent (a Kalman observer's queue) is told the force applied when the policy drove
 (its ``commanded(state, force)``).
 
-An off-policy learner (SAC) that starts from the taught actor meets a critic that has learned
-nothing: ``critic_warmup`` holds the actor fixed for that many decisions after the rounds while
-the critic (and the entropy coefficient) learn the taught policy's returns.
+The learner that starts from the taught actor meets a critic that has learned nothing:
+``critic_warmup`` holds the actor fixed for that many decisions after the rounds while the critic
+(and SAC's entropy coefficient) learn the taught policy's returns.
 """
 
 from __future__ import annotations
@@ -112,11 +112,18 @@ def mean_action(policy: Any, obs: Any) -> Any:
     return policy.actor(obs, deterministic=True)
 
 
-def actor_parameters(policy: Any) -> Any:
-    """The parameters the fit moves: the actor's only where it has its own (SAC), else the
-    policy's (PPO's shared module, whose critic the loss does not reach)."""
+def actor_parameters(policy: Any) -> list[Any]:
+    """The actor's parameters: SAC's ``actor``; of PPO's ``ActorCriticPolicy`` the policy branch,
+    the action head and the log standard deviation (the value branch and head are the critic's)."""
+    import torch
+
     actor = getattr(policy, "actor", None)
-    return (actor if actor is not None else policy).parameters()
+    if actor is not None:
+        return list(actor.parameters())
+    modules = (policy.mlp_extractor.policy_net, policy.action_net, policy.pi_features_extractor)
+    own = [p for module in modules for p in module.parameters()]
+    log_std = getattr(policy, "log_std", None)
+    return own + ([log_std] if isinstance(log_std, torch.nn.Parameter) else [])
 
 
 def find_parametrization(venv: Any) -> Any:
@@ -144,8 +151,7 @@ class TeacherCallback(BaseCallback):
         driven by the teacher), one episode per env each; ``epochs``, passes over the data
         gathered so far after each round; ``learning_rate``, Adam's step size for the fit;
         ``batch_size``, decisions per gradient step; ``critic_warmup``, decisions after the
-        rounds during which an off-policy learner's actor is held (0: none; PPO has no separate
-        critic to warm up and ignores it)
+        rounds during which the actor is held while the critic learns (0: none)
     """
 
     def __init__(self, task: str | None = None, validate: Callable[[], float] | None = None,
@@ -181,7 +187,7 @@ class TeacherCallback(BaseCallback):
         return True
 
     def _set_actor_trainable(self, trainable: bool) -> None:
-        for parameter in self.model.policy.actor.parameters():
+        for parameter in actor_parameters(self.model.policy):
             parameter.requires_grad_(trainable)
         self._frozen_until = None if trainable else self.num_timesteps + self.options["critic_warmup"]
 
@@ -192,7 +198,7 @@ class TeacherCallback(BaseCallback):
         # the rounds stepped the environments: PPO starts from fresh episodes
         self.model._last_obs = self.training_env.reset()
         self.model._last_episode_starts = np.ones((self.training_env.num_envs,), dtype=bool)
-        if self.options["critic_warmup"] and getattr(self.model.policy, "actor", None) is not None:
+        if self.options["critic_warmup"]:
             self._set_actor_trainable(False)
 
     def teach(self) -> None:
