@@ -28,11 +28,34 @@ def entry(**changes) -> dict:
     return item
 
 
-@pytest.mark.parametrize("task", [TASK, "jointgym/TwoBeamField-v0"])
-def test_the_shipped_sac_config_parses(task: str) -> None:
+TASKS = ("jointgym/TwoBeam-v0", TASK, "jointgym/TwoBeamField-v0", "jointgym/BeamChain-v0",
+         "jointgym/BeamChainField-v0")
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_the_shipped_sac_config_has_every_task_and_its_entropy_target(task: str) -> None:
+    import gymnasium as gym
+
+    from jointgym.agents.actions import action_map_for
+
     config = parse_config(yaml.safe_load(SHIPPED_SAC_CONFIG.read_text()), task, "sac")
     assert config.algo == "sac" and config.env_kwargs["reward"] == "difference"
     assert config.algo_kwargs["ent_coef"] == "auto_0.01" and config.frame_stack == 8
+    env = gym.make_vec(task, num_envs=1, vectorization_mode="vector_entry_point")
+    action_size = action_map_for(env, config.action).action_size
+    assert config.algo_kwargs["target_entropy"] == -2.0 * action_size  # 2 per action entry
+
+
+@pytest.mark.parametrize("task", ["jointgym/TwoBeam-v0", "jointgym/BeamChainField-v0"])
+def test_sac_trains_on_a_task_of_its_config(task: str, tmp_path: Path) -> None:
+    item = copy.deepcopy(yaml.safe_load(SHIPPED_SAC_CONFIG.read_text())[task])
+    item.update({**SMALL, "n_timesteps": 800})
+    (tmp_path / "config.yml").write_text(yaml.safe_dump({task: item}))
+    code = main(["train", "--algo", "sac", "--config", str(tmp_path / "config.yml"), "--env", task,
+                 "--out", str(tmp_path / "run"), "--seed", "0", "--eval-freq", "400", "--no-progress"])
+    assert code == 0
+    meta = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert meta["algo"] == "sac" and np.isfinite(meta["final_validation_J"])
 
 
 @pytest.fixture(scope="module")

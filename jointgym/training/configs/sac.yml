@@ -34,3 +34,33 @@ jointgym/TwoBeamSensors-v0: &sac
         res_gain: 2000
         repeat: 4
 jointgym/TwoBeamField-v0: *sac
+# TwoBeam-v0 reads the modal state: the base law is the tuned K-law's K2 (as in per-step.yml), the
+# linear term a law on the state; 5 action entries.
+jointgym/TwoBeam-v0:
+  <<: *sac
+  target_entropy: -10.0
+  env_wrapper:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
+        kind: reading-gain
+        res_base: 8
+        res_gain: 6500
+        repeat: 4
+# The several-joint tasks: one entry per active joint on its own rate reading (reading-residual,
+# K2 the task's tuned collocated K-law, as in per-step.yml); 3 action entries.
+jointgym/BeamChainField-v0: &sac-chain
+  <<: *sac
+  target_entropy: -6.0
+  env_wrapper:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
+        kind: reading-residual
+        res_base: 8
+        res_gain: 1500
+        repeat: 4
+jointgym/BeamChain-v0:
+  <<: *sac-chain
+  env_wrapper:
+    - jointgym.training.ppo.action_wrappers.ActionParametrization:
+        kind: reading-residual
+        res_base: 8
+        res_gain: 3000
+        repeat: 4
