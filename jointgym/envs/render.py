@@ -58,7 +58,8 @@ class Renderer:
         speed = "real time" if slow_motion == 1.0 else f"video {slow_motion:.3g}\u00d7 slow motion"
         figure.text(0.98, 0.975, speed, fontsize=9, va="top", ha="right", color="#666666")
         self.bar = self._gauge(self.gauge, batch.N_max)
-        self.chain = not isinstance(batch, JointBatch)
+        # a batch under the difference reward (``ShadowedBatch``) is drawn as the agent's batch
+        self.chain = not isinstance(getattr(batch, "batch", batch), JointBatch)
         if self.chain:
             self._chain_scene(self.axes)
         elif batch.model is not None:

@@ -15,6 +15,7 @@ import jointgym  # noqa: F401
 from jointgym.agents.reference import reference_policy
 from jointgym.envs import make_sb3_vec_env
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+from jointgym.envs.registration import CHAIN_ENV_IDS, ENV_IDS
 from jointgym.envs.reward import J_REFERENCE, task_reward_settings
 from jointgym.envs.tasks import TASK_IDS
 
@@ -168,8 +169,16 @@ def test_a_reference_with_numbers_runs_off_the_registered_tasks() -> None:
     assert task_reward_settings({"reward": "difference", "reference": "zero", "T": 1.0}) == {"T": 1.0}
 
 
-@pytest.mark.parametrize("task", ["jointgym/TwoBeamField-v0", "jointgym/BeamChainField-v0"])
-def test_gymnasiums_checker_passes_with_the_difference_reward(task: str) -> None:
+@pytest.mark.parametrize("task", (*ENV_IDS, *CHAIN_ENV_IDS))
+def test_gymnasiums_checker_passes_with_the_difference_reward_and_renders_the_agents_plant(task: str) -> None:
     from gymnasium.utils.env_checker import check_env
 
-    check_env(gym.make(task, reward="difference", T=0.05).unwrapped, skip_render_check=True)
+    # the SDOF joint has no tuned K-law: its reference is named
+    reference = {"reference": "k-law:K2=2000"} if "SDOF" in task else {}
+    env = gym.make(task, reward="difference", T=0.05, render_mode="rgb_array", **reference)
+    check_env(env.unwrapped)
+    plain = gym.make(task, T=0.05, render_mode="rgb_array")
+    for each in (env, plain):
+        each.reset(seed=3)
+        each.step(each.action_space.sample() * 0 + 10.0)
+    np.testing.assert_array_equal(env.render(), plain.render())  # the same frame as the task's reward
