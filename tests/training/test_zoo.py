@@ -128,3 +128,22 @@ def test_the_zoo_trains_with_the_difference_reward_from_its_config(tmp_path) -> 
     env = gym.make(env_id, **entry["env_kwargs"])
     env.reset(seed=0)
     assert "J_reference" in env.step(env.action_space.sample())[-1]
+
+
+def test_the_docs_zoo_commands_name_a_config_entry_of_their_env() -> None:
+    """Each ``rl_zoo3.train`` command of the README and the commands page names a config file
+    of the repository and an env id that file has an entry for (the zoo's lookup)."""
+    import re
+    import shlex
+
+    root = Path(__file__).resolve().parents[2]
+    commands = []
+    for page in (root / "README.md", root / "docs" / "commands.md"):
+        text = page.read_text().replace("\\\n", " ")
+        commands += re.findall(r"python -m rl_zoo3\.train[^`\n]*", text)
+    assert len(commands) >= 3
+    for command in commands:
+        words = shlex.split(command)
+        env_id, config = words[words.index("--env") + 1], root / words[words.index("--conf-file") + 1]
+        assert config.is_file(), command
+        assert env_id in yaml.safe_load(config.read_text()), command
