@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 import signal
@@ -29,7 +30,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--config", default=None, help="jointgym train config (default: the shipped ppo.yml)")
     p.add_argument("--env", default=None, help="env id: the config entry to search (default: its only one)")
     p.add_argument("--space", default=None, help="YAML search space (learning_rate: {low, high, log}, ...)")
-    p.add_argument("--trials", type=int, default=None, help="the study's total number of trials")
+    p.add_argument("--trials", type=int, default=None,
+                   help="the study's total number of trials (at most 10000)")
     p.add_argument("--out", type=out_folder, default=None,
                    help="folder of the runs (trial_<n>/seed_<k>/) and the report")
     p.add_argument("--seeds", type=int, default=2, help="seeds trained per trial (default 2)")
@@ -137,14 +139,24 @@ def run(args: argparse.Namespace) -> int:
     from jointgym.training.sweep.report import write_report
     from jointgym.training.sweep.space import check_space, load_space
     from jointgym.training.sweep.storage import open_storage, safe_url, sqlite_url, storage_errors
-    from jointgym.training.sweep.study import SweepDefinition, WorkerOptions, create_or_join, slots
+    from jointgym.training.sweep.study import (
+        MAX_TRIALS,
+        SweepDefinition,
+        WorkerOptions,
+        create_or_join,
+        slots,
+    )
 
     for option in ("space", "trials", "out"):
         if getattr(args, option) is None:
             raise CLIError(f"--{option} is required (or --report DIR)")
-    trials = check.positive_int("trials", args.trials)
+    trials = check.positive_int("trials", args.trials, MAX_TRIALS)
     seeds = check.positive_int("seeds", args.seeds)
+    cores = os.cpu_count() or 1
     workers = check.positive_int("workers", args.workers)
+    if workers > cores:
+        raise CLIError(f"--workers must be in 1..{cores} (this machine's cores: more workers only share "
+                       f"them), got {workers}; workers on other machines join with --storage")
     heartbeat = check.positive_int("heartbeat", args.heartbeat)
     try:
         config = load_config(args.config, args.env)

@@ -407,6 +407,34 @@ def test_sweep_takes_the_timesteps_train_takes(tmp_path, capsys) -> None:
     assert not (tmp_path / "study").exists()
 
 
+@pytest.mark.parametrize(("flags", "needle"), [
+    (["--trials", "1000000000"], "trials must be an integer >= 1 and <= 10000"),
+    (["--trials", "1", "--workers", str((os.cpu_count() or 1) + 1)], "--workers must be in 1.."),
+    (["--trials", "1", "--space", "no-such"], "shipped spaces are taken by name from any folder: actions"),
+])
+def test_sweep_refuses_a_budget_or_a_space_it_cannot_take_before_anything_is_written(
+        flags, needle, tmp_path, capsys, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run_cli(["sweep", "--space", "actions", "--out", str(tmp_path / "study"), *flags], capsys)
+    assert_one_line_error(code, err, needle)
+    assert not (tmp_path / "study").exists()
+
+
+def test_a_study_whose_creation_was_stopped_is_named_so_on_rejoin(tmp_path, monkeypatch) -> None:
+    """A creator stopped while it queued the trials leaves a definition without its ready mark: a
+    second ``jointgym sweep`` says so (not that another program made the study)."""
+    import optuna
+
+    from jointgym.training.sweep import study as sweep_study
+
+    monkeypatch.setattr(sweep_study, "JOIN_TIMEOUT_S", 0.3)
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    stopped = optuna.create_study(storage=storage, study_name="sweep", direction="minimize")
+    stopped.set_user_attr(sweep_study.DEFINITION_ATTR, {"env_id": "x"})
+    with pytest.raises(sweep_study.SweepError, match="its creation did not finish"):
+        sweep_study._join(optuna.load_study(study_name="sweep", storage=storage), None)
+
+
 def test_bare_jointgym_prints_its_usage_and_the_commands_and_version_says_the_version(capsys) -> None:
     assert cli.main([]) == 2
     err = capsys.readouterr().err

@@ -26,7 +26,7 @@ from optuna.distributions import (
     IntDistribution,
 )
 
-from jointgym.training.entries import CONFIGS_DIR, ConfigError, load_yaml
+from jointgym.training.entries import CONFIGS_DIR, ConfigError, load_yaml, shipped_config
 from jointgym.training.ppo.config import WRAPPER_NAME, TrainConfig, parse_config
 
 SHIPPED_SPACES = CONFIGS_DIR / "spaces"
@@ -85,13 +85,21 @@ def parse_space(data: Any) -> dict[str, BaseDistribution]:
 
 
 def load_space(path: str | Path) -> dict[str, BaseDistribution]:
-    """Read a space YAML file."""
-    path = Path(path)
+    """Read a space YAML file: ``path``, or where it is not a file, the shipped space it names
+    (``actions``, ``spaces/actions.yml`` or ``jointgym/training/configs/spaces/actions.yml`` from
+    any working folder)."""
+    given = path = Path(path)
+    if not path.is_file():
+        named = shipped_config(path)
+        named = named if named.is_file() else shipped_config(Path("spaces") / path.name)
+        path = named if named.is_file() else given
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as error:
         reason = getattr(error, "strerror", None) or error
-        raise SpaceError(f"--space {path}: cannot read ({reason})") from None
+        shipped = ", ".join(p.stem for p in sorted((CONFIGS_DIR / "spaces").glob("*.yml")))
+        raise SpaceError(f"--space {path}: cannot read ({reason}); the shipped spaces are taken by name "
+                         f"from any folder: {shipped}") from None
     return parse_space(load_yaml(text, f"--space {path}", SpaceError))
 
 

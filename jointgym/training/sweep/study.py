@@ -48,6 +48,8 @@ PAPER_J_ATTR = "paper_validation_J"
 #: how long a joining worker waits for a new study's definition, and then for its trials
 DEFINITION_WAIT_S = 10.0
 JOIN_TIMEOUT_S = 120.0
+#: the most trials a study may queue (each is a row written to the storage before any runs)
+MAX_TRIALS = 10_000
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
@@ -112,6 +114,10 @@ def _join(study: optuna.Study, definition: SweepDefinition) -> None:
             JOIN_TIMEOUT_S if DEFINITION_ATTR in study.user_attrs else DEFINITION_WAIT_S):
         time.sleep(0.2)
         theirs = _definition(study)
+    if theirs is None and DEFINITION_ATTR in study.user_attrs:
+        raise SweepError(f"--study {name}: its creation did not finish (stopped while it queued its "
+                         f"trials, or still at it after {JOIN_TIMEOUT_S:.0f} s); choose another --study, "
+                         "or another --out for the default storage")
     if theirs is None:
         raise SweepError(f"--study {name}: exists but was not created by jointgym sweep "
                          "(choose another --study)")
