@@ -96,7 +96,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--resume", default=None, metavar="CHECKPOINT",
                    help="continue from a checkpoint folder. This unpickles its SB3 files (model.zip, "
                    "vecnormalize.pkl), which can run code: resume only from a folder you trust")
-    p.add_argument("--force", action="store_true", help="train into a folder that already holds a run")
+    p.add_argument("--force", action="store_true", help="train into a folder that already holds a run "
+                   "(the old run's files are removed first)")
     p.add_argument("--eval-freq", type=int, default=None,
                    help="PPO: validation J every N steps (50000); CMA-ES: the config's eval_every")
     p.add_argument("--checkpoint-freq", type=int, default=None, help="PPO: checkpoint every N steps (200000)")

@@ -47,7 +47,7 @@ from jointgym.training.gain_task import (
     gain_problem,
     task_settings,
 )
-from jointgym.training.records import git_commit, plot_learning_curve
+from jointgym.training.records import git_commit, plot_learning_curve, start_run_folder
 
 SHIPPED_ES_CONFIG = CONFIGS_DIR / "cma-es.yml"
 #: the columns of ``eval.csv``: environment steps, validation J of the search mean, wall time [s]
@@ -226,7 +226,7 @@ def train_es(config: ESConfig, run: Path, seed: int = 0, progress_bar: bool = Tr
         "best_validation_J": curve.best_J,
         "interrupted": interrupted,
     }
-    run.mkdir(parents=True, exist_ok=True)
+    start_run_folder(run)
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
     rows = "".join(f"{steps},{J!r},{wall:.1f}\n" for (steps, J), wall in zip(curve.rows, walls, strict=False))
     (run / "eval.csv").write_text(EVAL_HEADER + rows)

@@ -3,6 +3,7 @@ came from, and the learning-curve plot of its ``eval.csv``."""
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,6 +13,25 @@ import numpy as np
 
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.outfiles import save_figure
+
+#: every entry a trainer writes in its run folder, whichever the learner (the files SB3, the gain
+#: learners and ``--seeds`` write, and the folders ``best``, ``checkpoints``, ``tb``)
+RUN_ENTRIES = ("policy.json", "weights.pt", "model.zip", "vecnormalize.pkl", "obs_stats.npz", "seeds.json",
+               "config.yml", "eval.csv", "learning_curve.png", "best", "checkpoints", "tb")
+
+
+def start_run_folder(run: Path) -> None:
+    """Create the folder of a fresh run, with whatever an earlier run left there (``RUN_ENTRIES``,
+    nothing else) removed first: the new run's files never stand beside another run's."""
+    run = Path(run)
+    for name in RUN_ENTRIES:
+        entry = run / name
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+        elif entry.exists() or entry.is_symlink():
+            entry.unlink()
+    run.mkdir(parents=True, exist_ok=True)
+
 
 #: the validation set every trainer selects on (``random:16`` seed 7): neither a training
 #: episode nor the standard suite

@@ -24,6 +24,7 @@ from jointgym.agents.trained import SEEDS_FILE, seed_dir
 from jointgym.outfiles import write_json
 from jointgym.training.ppo.config import TrainConfig
 from jointgym.training.ppo.train import train
+from jointgym.training.records import start_run_folder
 
 #: seconds the workers get to save their runs after the parent is told to stop, before they are killed
 STOP_GRACE_S = 300.0
@@ -186,7 +187,8 @@ def train_seeds(config: TrainConfig | Any, out: Path, seeds: list[int], jobs: in
     }
     if len(finished) < len(seeds):
         summary["unfinished"] = [seed for seed in seeds if seed not in metas]
-    if finished:
+    if finished:  # the seeds' summary replaces whatever run was in ``out`` before (not its seed_* runs)
+        start_run_folder(out)
         write_json(out / SEEDS_FILE, summary)
     if failure is not None:
         raise failure

@@ -508,3 +508,34 @@ def test_the_chain_benchmark_refuses_an_option_it_has_no_use_for(tmp_path, capsy
                                 "--out", str(tmp_path / "out")], capsys)
         assert_one_line_error(code, err, "--tune-evaluations is an option of the one-joint tasks")
     assert not (tmp_path / "out").exists()
+
+
+def test_train_force_replaces_the_run_that_was_there_and_keeps_other_files(tmp_path, capsys) -> None:
+    """A CMA-ES run forced into a PPO run's folder leaves nothing of the PPO run (its model, best/,
+    tb/ ...) to be resumed or scored by mistake; a file that is no run's stays. A config that
+    fails its checks removes nothing."""
+    import yaml
+
+    from tests.conftest import TINY_ENV_ID, write_tiny_config
+
+    run = tmp_path / "run"
+    code, _, err = run_cli(["train", "--config", write_tiny_config(tmp_path / "ppo.yml"), "--out", str(run),
+                            "--eval-freq", "512", "--no-progress"], capsys)
+    assert code == 0, err
+    assert {"model.zip", "best", "tb", "weights.pt"} <= {p.name for p in run.iterdir()}
+    (run / "notes.txt").write_text("mine")
+    es = {"frames": 2, "population": 4, "episodes": 4, "sigma": 0.3, "generations": 2, "eval_every": 1}
+    (tmp_path / "es.yml").write_text(yaml.safe_dump({TINY_ENV_ID: {**es, "population": -1}}))
+    forced = ["train", "--algo", "cma-es", "--config", str(tmp_path / "es.yml"), "--out", str(run), "--force",
+              "--no-progress"]
+    code, _, err = run_cli(forced, capsys)
+    assert code == 2 and (run / "model.zip").is_file()  # refused before anything was removed
+    (tmp_path / "es.yml").write_text(yaml.safe_dump({TINY_ENV_ID: es}))
+    forced = ["train", "--algo", "cma-es", "--config", str(tmp_path / "es.yml"), "--out", str(run), "--force",
+              "--no-progress"]
+    code, _, err = run_cli(forced, capsys)
+    assert code == 0, err
+    left = {p.name for p in run.iterdir()}
+    assert not left & {"model.zip", "best", "tb", "weights.pt", "vecnormalize.pkl", "checkpoints"}, left
+    assert {"policy.json", "eval.csv", "config.yml", "notes.txt"} <= left
+    assert json.loads((run / "policy.json").read_text())["algo"] == "cma-es"

@@ -56,7 +56,7 @@ from jointgym.training.gain_task import (
     gain_problem,
     task_settings,
 )
-from jointgym.training.records import git_commit, plot_learning_curve
+from jointgym.training.records import git_commit, plot_learning_curve, start_run_folder
 
 SHIPPED_PPO_GAIN_CONFIG = CONFIGS_DIR / "ppo-gain.yml"
 #: ``algo`` of the policy file (the ``ppo`` spec loads it)
@@ -293,7 +293,7 @@ def train_ppo_gain(config: PPOGainConfig, run: Path, seed: int = 0, progress_bar
     model = build_model(config, venv, seed)
     per_update = config.n_envs * config.episode_steps
     curve = TrainingCurve()
-    run.mkdir(parents=True, exist_ok=True)
+    start_run_folder(run)
     (run / "eval.csv").write_text(EVAL_HEADER)
 
     def record(steps: int, weights: np.ndarray, wall: float, kl: float, clip: float) -> float:

@@ -42,7 +42,7 @@ from jointgym.agents.trained import (
 from jointgym.jsonio import dumps
 from jointgym.training.entries import ConfigError
 from jointgym.training.ppo.config import TrainConfig
-from jointgym.training.records import git_commit, plot_learning_curve, validation_set
+from jointgym.training.records import git_commit, plot_learning_curve, start_run_folder, validation_set
 
 #: stable-baselines3's own files: the full training state that ``--resume`` reads (pickles)
 #: the columns of ``eval.csv``: environment steps, validation J, wall time [s]
@@ -315,6 +315,8 @@ def train(
             teacher.prepare(venv)
         except ValueError as error:
             raise ConfigError(f"config key 'callback': {error}") from None
+    if resume is None:
+        start_run_folder(run)
     run.mkdir(parents=True, exist_ok=True)
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
     network = network_spec(config, venv.observation_space.shape, policy_kwargs, venv.action_space.shape[0])
