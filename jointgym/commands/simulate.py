@@ -23,19 +23,21 @@ _SYSTEM, _FIG5, _FIG8 = TwoBeamParams(), PAPER_PASSIVE_JOINTS[5], PAPER_PASSIVE_
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p = subparsers.add_parser(
         name,
-        help="simulate one run and write trajectory.csv and response.png",
+        help="simulate one run and write trajectory.csv, response.png and summary.json",
         description="Simulate the two-beam system with an active, passive, constant or free joint "
         "and write DIR/trajectory.csv, DIR/response.png and DIR/summary.json.",
     )
     p.add_argument("--law", choices=["active", "passive", "constant", "none"], default="active")
-    p.add_argument("--K0", type=float, default=0.0, help="active law K0 [N] (default 0)")
-    p.add_argument("--K1", type=float, default=0.0, help="active law K1 [N/m] (default 0)")
-    p.add_argument("--K2", type=float, default=PAPER_K2, help="active law K2 [N/(m/s)] (default %(default)g)")
-    p.add_argument("--k0", type=float, default=_FIG5.k0, help="passive preload k0 [N]")
-    p.add_argument("--k1", type=float, default=_FIG5.k1, help="passive spring k1 [N/m]")
-    p.add_argument("--alpha", type=float, default=_FIG5.alpha_deg,
-                   help="passive contour angle [deg], [0, 90)")
-    p.add_argument("--normal-force", type=float, default=_FIG8.k0, help="constant normal force [N]")
+    # each law's options default to None so that one given to another law is refused (LAW_OPTIONS)
+    p.add_argument("--K0", type=float, default=None, help="active law K0 [N] (default 0)")
+    p.add_argument("--K1", type=float, default=None, help="active law K1 [N/m] (default 0)")
+    p.add_argument("--K2", type=float, default=None, help=f"active law K2 [N/(m/s)] (default {PAPER_K2:g})")
+    p.add_argument("--k0", type=float, default=None, help=f"passive preload k0 [N] (default {_FIG5.k0:g})")
+    p.add_argument("--k1", type=float, default=None, help=f"passive spring k1 [N/m] (default {_FIG5.k1:g})")
+    p.add_argument("--alpha", type=float, default=None,
+                   help=f"passive contour angle [deg], [0, 90) (default {_FIG5.alpha_deg:g})")
+    p.add_argument("--normal-force", type=float, default=None,
+                   help=f"constant normal force [N] (default {_FIG8.k0:g})")
     p.add_argument("--modes", type=int, default=_SYSTEM.n_modes, help="modes per beam (default %(default)d)")
     p.add_argument("--kr", type=float, default=_SYSTEM.k_r, help="joint spring k_r [N m/rad]")
     p.add_argument("--zeta", type=float, default=_SYSTEM.zeta, help="modal damping ratio, [0, 1)")
@@ -60,13 +62,31 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.set_defaults(func=run)
 
 
+#: each law's options and their defaults (the paper's law, Fig. 5's passive joint, Fig. 8's force)
+LAW_OPTIONS = {
+    "active": {"K0": 0.0, "K1": 0.0, "K2": PAPER_K2},
+    "passive": {"k0": _FIG5.k0, "k1": _FIG5.k1, "alpha": _FIG5.alpha_deg},
+    "constant": {"normal_force": _FIG8.k0},
+    "none": {},
+}
+
+
 def law_from_args(args: argparse.Namespace) -> ActiveLaw | PassiveLaw:
+    """The joint's law of ``--law`` and its options; an option of another law is refused."""
+    for law, options in LAW_OPTIONS.items():
+        given = [name for name in options if getattr(args, name) is not None]
+        if given and law != args.law:
+            flag = "--" + given[0].replace("_", "-")
+            raise CLIError(f"{flag} is an option of --law {law}, not of --law {args.law}")
+    value = {name: default if getattr(args, name) is None else getattr(args, name)
+             for name, default in LAW_OPTIONS[args.law].items()}
     if args.law == "active":
-        return ActiveLaw(K0=args.K0, K1=args.K1, K2=args.K2)
+        return ActiveLaw(K0=value["K0"], K1=value["K1"], K2=value["K2"])
     if args.law == "passive":
-        return PassiveLaw(k0=args.k0, k1=args.k1, alpha_deg=args.alpha)
+        return PassiveLaw(k0=value["k0"], k1=value["k1"], alpha_deg=value["alpha"])
     if args.law == "constant":
-        return ActiveLaw(K0=check.nonnegative("normal-force", args.normal_force, ACTIVE_GAIN_MAX["K0"], " N"))
+        force = check.nonnegative("normal-force", value["normal_force"], ACTIVE_GAIN_MAX["K0"], " N")
+        return ActiveLaw(K0=force)
     return ActiveLaw()
 
 
@@ -168,5 +188,5 @@ def run(args: argparse.Namespace) -> int:
     write_json(out / "summary.json", summary)
     print(f"{title}: J = {summary['J']:.4f}, final energy fraction "
           f"{summary['final_energy_fraction']:.3g}, stuck {100 * summary['stuck_fraction']:.1f} % "
-          f"of the time -> {out}/trajectory.csv, {out}/response.png")
+          f"of the time -> {', '.join(f'{out}/{name}' for name in OUTPUTS)}")
     return 0

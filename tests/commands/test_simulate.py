@@ -21,7 +21,9 @@ def test_writes_trajectory_and_plot(tmp_path, capsys):
     code = cli.main(["simulate", "--law", "constant", "--normal-force", "25", "--t-end", "0.05",
                      "--dt", "0.001", "--out", str(out)])
     assert code == 0
-    assert str(out) in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert all(f"{out}/{name}" in printed and (out / name).is_file()
+               for name in ("trajectory.csv", "response.png", "summary.json"))
     lines = (out / "trajectory.csv").read_text().splitlines()
     assert lines[0] == HEADER
     rows = list(csv.reader(lines[1:]))
@@ -66,6 +68,10 @@ BAD = [
     (["--dt", "abc"], "invalid float value"),
     (["--law", "wrong"], "invalid choice"),
     (["--pulse", "amp=0"], "nothing to simulate"),
+    (["--law", "active", "--normal-force", "25"], "--normal-force is an option of --law constant, not of"),
+    (["--law", "constant", "--K2", "6000"], "--K2 is an option of --law active"),
+    (["--law", "none", "--alpha", "20"], "--alpha is an option of --law passive"),
+    (["--K2", "100", "--k1", "5"], "--k1 is an option of --law passive, not of --law active"),
 ]
 
 
