@@ -86,7 +86,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    "config's only entry)")
     p.add_argument("--timesteps", type=_count, default=None, help="total timesteps, e.g. 2e5 (config)")
     p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: config)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the trainer and the envs (default 0)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the trainer and the envs (default 0)")
     p.add_argument("--seeds", type=_seeds, default=None, metavar="K,K,..",
                    help="one run per seed into OUT/seed_<k>/, then OUT/seeds.json (instead of --seed)")
     p.add_argument("--jobs", type=int, default=1, help="with --seeds: runs at once, in processes (1)")
@@ -275,7 +275,11 @@ MAX_SEED = 2**32 - 1
 
 
 def _check_seeds(args: argparse.Namespace) -> None:
-    """``--seed`` or each of ``--seeds`` in ``[0, MAX_SEED]``."""
+    """``--seed`` (default 0) or each of ``--seeds`` in ``[0, MAX_SEED]``, not both."""
+    if args.seed is not None and args.seeds is not None:
+        raise CLIError("--seed and --seeds: give one (--seeds K,K,.. trains one run per seed)")
+    if args.seed is None:
+        args.seed = 0
     for seed in [args.seed] if args.seeds is None else args.seeds:
         if not 0 <= seed <= MAX_SEED:
             raise CLIError(f"--seed must be a whole number in [0, {MAX_SEED}], got {seed}")

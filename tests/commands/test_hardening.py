@@ -539,3 +539,9 @@ def test_train_force_replaces_the_run_that_was_there_and_keeps_other_files(tmp_p
     assert not left & {"model.zip", "best", "tb", "weights.pt", "vecnormalize.pkl", "checkpoints"}, left
     assert {"policy.json", "eval.csv", "config.yml", "notes.txt"} <= left
     assert json.loads((run / "policy.json").read_text())["algo"] == "cma-es"
+
+
+def test_train_refuses_seed_beside_seeds(tmp_path, capsys) -> None:
+    code, _, err = run_cli(["train", "--seeds", "0,1", "--seed", "3", "--out", str(tmp_path / "run")], capsys)
+    assert_one_line_error(code, err, "--seed and --seeds: give one")
+    assert not (tmp_path / "run").exists()

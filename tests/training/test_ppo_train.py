@@ -84,6 +84,18 @@ def test_resume_refuses_to_overwrite_another_run(trained, tmp_path, capsys) -> N
     assert (other / "policy.json").read_text() == "{}"
 
 
+def test_a_resume_with_nothing_left_to_train_is_one_line_and_changes_nothing(trained, tmp_path, capsys):
+    """A resume whose budget the checkpoint already reached is refused: no \"trained\" line that
+    reads like a result, no row added to the learning curve."""
+    root, config, run = trained
+    curve = (run / "eval.csv").read_text()
+    code = main(["train", "--config", config, "--resume", str(run / "checkpoints" / "step_512"),
+                 "--timesteps", "512", "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2 and "nothing to train (give --timesteps above 512)" in err and err.count("\n") == 1
+    assert (run / "eval.csv").read_text() == curve
+
+
 def test_trained_policy_evaluates_through_the_cli(trained, tmp_path) -> None:
     _, _, run = trained
     out = tmp_path / "eval"

@@ -132,3 +132,12 @@ def test_a_teacher_fits_sacs_actor_and_the_critics_warmup_holds_it(tmp_path: Pat
     held = curve[curve[:, 0] < warmup, 1]
     assert len(held) >= 3 and (held == held[0]).all() and held[0] == pytest.approx(student, rel=1e-5)
     assert curve[-1, 1] != held[0]  # SAC moves the actor after the warm-up
+
+
+def test_a_budget_sac_would_not_learn_in_is_one_line(tmp_path: Path, capsys) -> None:
+    (tmp_path / "config.yml").write_text(yaml.safe_dump({TASK: entry()}))
+    code = main(["train", "--algo", "sac", "--config", str(tmp_path / "config.yml"), "--env", TASK,
+                 "--timesteps", "300", "--out", str(tmp_path / "run"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2 and "not above SAC's learning_starts 400" in err and err.count("\n") == 1
+    assert not (tmp_path / "run").exists()

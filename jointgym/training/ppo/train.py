@@ -287,6 +287,10 @@ def train(
 
     from jointgym.training.ppo.teacher import TeacherCallback
 
+    starts = int(config.algo_kwargs.get("learning_starts", 0)) if config.algo == "sac" else 0
+    if starts and config.n_timesteps <= starts:
+        raise ConfigError(f"n_timesteps {config.n_timesteps} is not above SAC's learning_starts {starts}: "
+                          "SAC would never update its networks (more timesteps, or fewer learning_starts)")
     torch.set_num_threads(torch_threads)
     try:
         venv, base = build_env(config, config.n_envs, seed)
@@ -301,6 +305,9 @@ def train(
     policy_kwargs = policy_kwargs_of(config, base)
     model = build_model(config, venv, seed, run, resume, policy_kwargs)
     done_before = int(model.num_timesteps) if resume is not None else 0
+    if resume is not None and done_before >= config.n_timesteps:
+        raise ConfigError(f"--resume {resume}: the run is at {done_before} steps, its budget is "
+                          f"{config.n_timesteps}: nothing to train (give --timesteps above {done_before})")
     validation = validation_set(config.env_id)
     paper_J = validation.paper_J(config.env_kwargs)
     meta_base: dict[str, Any] = {}
