@@ -120,12 +120,12 @@ def run(args: argparse.Namespace) -> int:
     shown = {spec: given for given, (spec, note) in zip(typed, resolved, strict=True)
              if spec != given and not note}
     mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)
-    check_out_dir(args.out, args.force)
     if several and args.suite == "standard":
         from jointgym.evaluation.scenarios import STANDARD_SEED
 
         args.seed = STANDARD_SEED  # the suite is the episodes the env draws from this seed
     scenarios = scenarios_from_args(args, settings.get("n_modes", 1), n_spans)
+    check_out_dir(args.out, args.force)  # after every argument's own check
     header = notes
     if several:
         drawn = sum(s.pulse is None for s in scenarios)

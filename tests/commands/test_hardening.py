@@ -128,6 +128,23 @@ def test_rerun_of_every_command_into_a_folder_holding_results_is_refused(tmp_pat
         assert {p.name: p.read_text() for p in out.iterdir()} == before, argv
 
 
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["evaluate", "--policy", "zero", "--episodes", "1000000000000", "--scenario", "random"], "episodes"),
+    (["evaluate", "--policy", "zero", "--scenario", "random:-3"], "random:-3"),
+    ([*SIMULATE_FAST, "--mu", "-1"], "mu must be >= 0"),
+    (["benchmark", "--modes", "0"], "modes"),
+])
+def test_a_bad_argument_is_named_before_the_folder_holding_results(argv, needle, tmp_path, capsys) -> None:
+    """The error a user can fix in the command comes first: a bad number is named even when
+    ``--out`` also holds results (which would be refused next)."""
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")
+    code, _, err = run_cli([*argv, "--out", str(out)], capsys)
+    assert_one_line_error(code, err, needle)
+    assert "already holds results" not in err
+
+
 def test_evaluate_rerun_keeps_the_interrupted_rows(tmp_path, capsys) -> None:
     out = tmp_path / "eval"
     argv = ["evaluate", "--policy", "zero", "--scenario", "paper", "--out", str(out)]
