@@ -22,6 +22,8 @@ _B = (
     40840800.0, 960960.0, 16380.0, 182.0, 1.0,
 )
 _THETA_13 = 5.371920351148152
+#: matrices exponentiated at once (a matrix's result does not depend on the others in its chunk)
+_CHUNK = 1024
 
 
 def expm_batch(M: np.ndarray) -> np.ndarray:
@@ -34,6 +36,14 @@ def expm_batch(M: np.ndarray) -> np.ndarray:
     shape = M.shape
     n = shape[-1]
     A = M.reshape(-1, n, n)
+    if len(A) > _CHUNK:  # the products' temporaries stay a few megabytes whatever the batch
+        return np.concatenate([_expm(A[i:i + _CHUNK]) for i in range(0, len(A), _CHUNK)]).reshape(shape)
+    return _expm(A).reshape(shape)
+
+
+def _expm(A: np.ndarray) -> np.ndarray:
+    """``expm_batch`` of a stack (E, n, n) of finite matrices."""
+    n = A.shape[-1]
     norm = np.abs(A).sum(axis=1).max(axis=1)  # 1-norm of each matrix
     with np.errstate(divide="ignore"):
         squarings = np.maximum(0, np.ceil(libm.log2(norm / _THETA_13))).astype(np.int64)
@@ -50,4 +60,4 @@ def expm_batch(M: np.ndarray) -> np.ndarray:
     for i in range(int(squarings.max(initial=0))):
         todo = squarings > i
         R[todo] = R[todo] @ R[todo]
-    return R.reshape(shape)
+    return R

@@ -67,6 +67,8 @@ def finite(name: str, value: Any, allowed: str = "a finite real number") -> floa
 
     :param allowed: the allowed range, for the message (NaN and inf name it too)
     """
+    if isinstance(value, (str, bytes, bool, np.bool_)):  # float() would take "1" and True
+        raise ValueError(f"{name} must be {allowed} (a number, not {type(value).__name__}), got {value!r}")
     try:
         number = float(value)
     except (TypeError, ValueError, OverflowError):

@@ -14,6 +14,10 @@ from jointgym.dynamics.pulse import Pulse
 from jointgym.envs.channel import ReadingChannel, checked_forces
 from jointgym.envs.config import TaskSettings
 
+#: the most environments one batch holds (about a kilobyte of arrays each; a wider batch gains no
+#: speed per environment on a CPU)
+MAX_NUM_ENVS = 2**16
+
 
 class StructureBatch:
     """``num_envs`` environments of one task, as arrays: the part every structure shares.
@@ -28,7 +32,7 @@ class StructureBatch:
 
     def __init__(self, config: TaskSettings, num_envs: int) -> None:
         self.config = config
-        self.num_envs = E = check.positive_int("num_envs", num_envs)
+        self.num_envs = E = check.positive_int("num_envs", num_envs, MAX_NUM_ENVS)
         # the settings the step reads, as attributes
         self.N_max, self.dt, self.substeps, self.T = config.N_max, config.dt, config.substeps, config.T
         self.max_episode_steps = config.max_episode_steps

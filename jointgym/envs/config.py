@@ -139,7 +139,8 @@ class TaskSettings:
         put(self, "T", check.positive("T", self.T))
         if self.T > MAX_STEPS * self.dt:
             raise ValueError(
-                f"T must be at most {MAX_STEPS} control periods of dt = {self.dt:g} s, got {self.T!r}"
+                f"T must be at most {MAX_STEPS * self.dt:g} s ({MAX_STEPS} control periods of dt = "
+                f"{self.dt:g} s), got {self.T!r} s"
             )
         steps = round(self.T / self.dt)
         if steps < 1 or steps > MAX_STEPS or abs(steps * self.dt - self.T) > 1e-9 * self.T:

@@ -81,3 +81,16 @@ def test_flow_of_a_row_does_not_depend_on_its_batch(n_modes: int) -> None:
     together = flow(A, tau, None, v)
     for e in range(3):
         np.testing.assert_array_equal(flow(A, tau[e : e + 1], None, v[e : e + 1])[0], together[e])
+
+
+def test_a_batch_larger_than_a_chunk_gives_each_matrix_its_own_exponential_bit_for_bit() -> None:
+    """Above ``_CHUNK`` matrices the batch is exponentiated chunk by chunk (bounded memory): every
+    matrix's result is the one it gets alone, to the last bit."""
+    from jointgym.dynamics import expm
+
+    rng = np.random.default_rng(4)
+    M = rng.normal(size=(expm._CHUNK + 37, 6, 6)) * rng.uniform(0.01, 30.0, size=(expm._CHUNK + 37, 1, 1))
+    whole = expm.expm_batch(M)
+    for i in (0, 5, expm._CHUNK - 1, expm._CHUNK, expm._CHUNK + 36):
+        np.testing.assert_array_equal(whole[i], expm.expm_batch(M[i:i + 1])[0])
+    np.testing.assert_array_equal(expm.expm_batch(M.reshape(-1, 1, 6, 6)).reshape(M.shape), whole)

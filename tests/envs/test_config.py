@@ -51,6 +51,12 @@ BAD = [
     ("model_modes", 0),
     ("model_modes", 2),
     ("sensors", ("theta",)),  # without obs="sensors"
+    ("T", "1"),  # a number written as text, or a flag, is not a number
+    ("T", True),
+    ("dt", "0.001"),
+    ("N_max", "500"),
+    ("obs_noise", "0.02"),
+    ("amp_range", ("1", "30")),
 ]
 
 
@@ -107,3 +113,18 @@ def test_numpy_integers_are_whole_numbers_of_periods() -> None:
     assert two_beam_config(obs_delay=np.int64(2)).obs_delay == 2
     with pytest.raises(ValueError, match="obs_delay"):
         two_beam_config(obs_delay=np.float64(2.0))
+
+
+@pytest.mark.parametrize("env_id", ["jointgym/TwoBeam-v0", "jointgym/BeamChain-v0"])
+def test_a_batch_wider_than_its_limit_is_one_line_before_any_allocation(env_id: str) -> None:
+    import gymnasium as gym
+
+    from jointgym.envs.batch_base import MAX_NUM_ENVS
+
+    with pytest.raises(ValueError, match=f"num_envs must be an integer >= 1 and <= {MAX_NUM_ENVS}"):
+        gym.make_vec(env_id, num_envs=10**9, vectorization_mode="vector_entry_point")
+
+
+def test_the_T_limit_is_stated_in_seconds() -> None:
+    with pytest.raises(ValueError, match=r"T must be at most 10000 s \(10000000 control periods"):
+        two_beam_config(T=1e6)
