@@ -14,8 +14,8 @@ from jointgym.dynamics.pulse import Pulse
 from jointgym.envs.channel import ReadingChannel, checked_forces
 from jointgym.envs.config import TaskSettings
 
-#: the most environments one batch holds (about a kilobyte of arrays each; a wider batch gains no
-#: speed per environment on a CPU)
+#: the most environments one batch holds: a reset of 2^16 Field environments takes about 8 s and
+#: 2 GB here, and a wider batch gains no speed per environment on a CPU
 MAX_NUM_ENVS = 2**16
 
 
