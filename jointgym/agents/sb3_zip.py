@@ -23,6 +23,12 @@ jointgym run's ``obs_stats.npz``; SB3's ``vecnormalize.pkl`` is a pickle and is 
 
     np.savez("stats.npz", mean=venv.obs_rms.mean, var=venv.obs_rms.var, clip_obs=venv.clip_obs,
              epsilon=venv.epsilon)
+
+A model trained under jointgym's action parametrisation (``VecActionParametrization`` or
+``ActionParametrization``: actions in [-1, 1] mapped to newtons, held ``repeat`` periods) is
+scored with the same map: ``action=KIND`` and its options (``res_base``, ``res_gain``,
+``repeat``, ... as the wrapper took them), e.g.
+``sb3:model.zip,action=reading-gain,res_base=8,res_gain=6500,repeat=4``.
 """
 
 from __future__ import annotations
@@ -36,9 +42,17 @@ from typing import Any
 import numpy as np
 
 from jointgym import jsonio
+from jointgym.agents.actions import ACTION_OPTIONS, VectorActionParametrization, action_map_for
 from jointgym.agents.networks import layer_sizes
 from jointgym.agents.sb3_form import SB3_ALGOS, SB3_FORM
-from jointgym.agents.trained import load_into, load_tensors, normalize_observation, read_obs_stats
+from jointgym.agents.trained import (
+    ActionHold,
+    check_action,
+    load_into,
+    load_tensors,
+    normalize_observation,
+    read_obs_stats,
+)
 from jointgym.archives import ArchiveError, read_member
 from jointgym.dynamics import validation as check
 
@@ -52,8 +66,10 @@ POLICY_MODULES = {
 }
 #: the algorithms whose policy takes ``use_sde`` from the algorithm rather than ``policy_kwargs``
 _ON_POLICY = ("PPO", "A2C", "RecurrentPPO")
+#: the action parametrisation's options a spec may give (with ``action=KIND``)
+_ACTION_SPEC_OPTIONS = tuple(o for o in ACTION_OPTIONS if o not in ("reward_scale", "lqr_shaping"))
 #: the options of the spec after its path
-SPEC_OPTIONS = ("algo", "vecnormalize")
+SPEC_OPTIONS = ("algo", "vecnormalize", "action", *_ACTION_SPEC_OPTIONS)
 #: the most bytes of the zip's ``data`` and ``policy.pth`` read (a zip bomb is refused)
 MAX_DATA_BYTES = 4 * 2**20
 MAX_WEIGHTS_BYTES = 64 * 2**20
@@ -75,14 +91,15 @@ _FLATTEN = "<class 'stable_baselines3.common.torch_layers.FlattenExtractor'>"
 _CLASS_NAME = re.compile(r"^<class '([A-Za-z0-9_.]+)'>$")
 
 
-def parse_sb3_spec(argument: str) -> tuple[Path, str | None, Path | None]:
-    """``PATH[,algo=NAME][,vecnormalize=FILE]`` as ``(path, algo or None, statistics or None)``;
-    ``ValueError`` with the form for anything else."""
+def parse_sb3_spec(argument: str) -> tuple[Path, str | None, Path | None, dict[str, Any] | None]:
+    """``PATH[,algo=NAME][,vecnormalize=FILE][,action=KIND,..]`` as ``(path, algo or None,
+    statistics or None, action parametrisation or None)``; ``ValueError`` with the form for
+    anything else."""
     path, _, options = argument.partition(",")
     if not path.strip():
         raise ValueError(f"policy spec sb3 needs the path of a model.zip; form: {SB3_FORM}")
     values = check.key_values("policy spec sb3", options, SPEC_OPTIONS, f"form: {SB3_FORM}",
-                              SPEC_OPTIONS) if options else {}
+                              ("algo", "vecnormalize", "action")) if options else {}
     algo = values.get("algo")
     if algo is not None:
         names = {name.lower(): name for name in SB3_ALGOS}
@@ -93,7 +110,14 @@ def parse_sb3_spec(argument: str) -> tuple[Path, str | None, Path | None]:
     if stats is not None and not stats.endswith(".npz"):
         raise ValueError(f"policy spec sb3: vecnormalize takes a .npz of mean, var, clip_obs and epsilon, "
                          f"got {stats!r} (SB3's vecnormalize.pkl is a pickle, never opened)")
-    return Path(path.strip()), algo, Path(stats) if stats else None
+    given = {key: values[key] for key in _ACTION_SPEC_OPTIONS if key in values}
+    action = None
+    if "action" in values:
+        action = check_action({"kind": values["action"], **given}, "policy spec sb3: ")
+    elif given:
+        raise ValueError(f"policy spec sb3: {sorted(given)[0]} is an option of the action parametrisation; "
+                         f"give its kind too (action=reading-gain, ...); form: {SB3_FORM}")
+    return Path(path.strip()), algo, Path(stats) if stats else None, action
 
 
 def read_sb3_zip(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -256,8 +280,9 @@ def check_spaces(data: dict[str, Any], env: Any, where: str) -> None:
                          f"{tuple(observation.shape)} (trained on another task or observation?)")
     shape, low, high = _recorded_box(data, "action_space")
     if shape is not None and shape != tuple(action.shape):
-        raise ValueError(f"{where}: the model acts with shape {shape}; this task's action (the normal "
-                         f"force) has shape {tuple(action.shape)}")
+        raise ValueError(f"{where}: the model acts with shape {shape}; this task's action has shape "
+                         f"{tuple(action.shape)} (trained under jointgym's action parametrisation? give "
+                         "it: action=reading-gain,res_base=8,res_gain=6500,repeat=4, as the wrapper had it)")
     for recorded, task in ((low, action.low), (high, action.high)):
         if recorded is not None and (recorded.shape != task.shape or not np.allclose(recorded, task)):
             raise ValueError(f"{where}: the model acts in [{low}, {high}]; this task's action is the normal "
@@ -273,13 +298,20 @@ class SB3ZipPolicy:
     :param algo: the algorithm whose policy it is (``SB3_ALGOS``)
     :param data: the zip's ``data``; :param state: ``policy.pth``'s tensors
     :param stats_path: the VecNormalize statistics (``.npz``), or None
+    :param action: the action parametrisation it was trained under (``jointgym.agents.actions``),
+        or None for a model acting in newtons
     """
 
     env_kwargs: dict[str, Any] = {}
 
     def __init__(self, path: Path, algo: str, data: dict[str, Any], state: dict[str, Any],
-                 stats_path: Path | None = None) -> None:
+                 stats_path: Path | None = None, action: dict[str, Any] | None = None) -> None:
         self.path = path
+        self.action = action
+        self._hold = ActionHold(int(action.get("repeat", 1))) if action else None
+        if action and algo == "RecurrentPPO":
+            raise ValueError(f"sb3:{path}: action= is for a feed-forward policy (RecurrentPPO's memory "
+                             "would see only the periods it decides)")
         self.algo = algo
         self.data = data
         self.state = state
@@ -295,8 +327,9 @@ class SB3ZipPolicy:
 
         torch.set_num_threads(1)  # a small MLP: one thread is fastest
         where = f"sb3:{self.path}"
-        check_spaces(self.data, env, where)
-        observation, action = env.single_observation_space, env.single_action_space
+        acting = env if self.action is None else _ActionSpaces(env, action_map_for(env, self.action))
+        check_spaces(self.data, acting, where)
+        observation, action = acting.single_observation_space, acting.single_action_space
         try:
             policy = policy_class(self.algo)(observation, action, lambda _: 0.0, **self.settings)
         except Exception as error:  # noqa: BLE001 - SB3 refusing the recorded settings
@@ -318,17 +351,34 @@ class SB3ZipPolicy:
         """The task's action for the (normalised) observations, and the recurrent state."""
         if self.policy is None:
             raise RuntimeError("SB3ZipPolicy.bind(env) must be called before predict")
-        return self.policy.predict(normalize_observation(observation, self.obs_stats), state, episode_start,
-                                   deterministic)
+        normalized = normalize_observation(observation, self.obs_stats)
+        if self._hold is None:
+            return self.policy.predict(normalized, state, episode_start, deterministic)
+        return self._hold(lambda: self.policy.predict(normalized, deterministic=deterministic)[0],
+                          episode_start), None
+
+    def wrap_env(self, env: Any) -> Any:
+        """The task's env with the training's action map in front (the env itself without one)."""
+        if self.action is None:
+            return env
+        return VectorActionParametrization(env, action_map_for(env, self.action))
+
+
+class _ActionSpaces:
+    """The spaces an env has behind an action map: the observation's, the map's action box."""
+
+    def __init__(self, env: Any, action_map: Any) -> None:
+        self.single_observation_space = env.single_observation_space
+        self.single_action_space = action_map.action_space
 
 
 def load_sb3_policy(argument: str) -> SB3ZipPolicy:
     """The policy of ``sb3:`` ``argument`` (``SB3_FORM``): the zip read and checked, the policy
     built when bound to a task."""
-    path, algo, stats = parse_sb3_spec(argument)
+    path, algo, stats, action = parse_sb3_spec(argument)
     if not path.is_file():
         raise ValueError(f"sb3:{path}: no such file")
     if stats is not None and not stats.is_file():
         raise ValueError(f"sb3:{path}: vecnormalize={stats}: no such file")
     data, state = read_sb3_zip(path)
-    return SB3ZipPolicy(path, zip_algo(data, algo, f"sb3:{path}"), data, state, stats)
+    return SB3ZipPolicy(path, zip_algo(data, algo, f"sb3:{path}"), data, state, stats, action)

@@ -1,6 +1,6 @@
 """Policy specs as the CLIs take them: ``paper``, ``k-law:K0=..,K1=..,K2=..``, ``constant:N=..``,
 ``zero``, ``clipped-lqr[:R=..]``, ``passive:k0=..,k1=..,alpha=..``, ``learned[:PATH]``,
-``ppo[:PATH]``, ``per-step[:PATH]``, ``sb3:PATH[,algo=..][,vecnormalize=FILE.npz]``.
+``ppo[:PATH]``, ``per-step[:PATH]``, ``sb3:PATH[,algo=..][,vecnormalize=FILE.npz][,action=KIND,..]``.
 
 On a several-joint task the same names, each law at every active joint: ``paper`` and ``k-law``
 (the one-joint laws) at each active joint from its own readings (collocated), ``constant`` and

@@ -287,6 +287,25 @@ def normalize_observation(observation: np.ndarray, stats: tuple | None) -> np.nd
     return np.clip((observation - mean) / np.sqrt(var + epsilon), -clip, clip).astype(np.float32)
 
 
+class ActionHold:
+    """An action decided every ``repeat`` calls and held in between, as the training's action
+    wrapper held it; a new decision at every episode start."""
+
+    def __init__(self, repeat: int) -> None:
+        self.repeat = repeat
+        self._held: Any = None
+        self._age = 0
+
+    def __call__(self, decide: Any, episode_start: np.ndarray | None) -> Any:
+        """The held action, or ``decide()``'s when one is due."""
+        restart = episode_start is not None and bool(np.any(episode_start))
+        if self._held is None or restart or self._age >= self.repeat:
+            self._held = decide()
+            self._age = 0
+        self._age += 1
+        return self._held
+
+
 class TrainedPolicy:
     """``predict`` maps observations through the training's running mean and variance to the
     network, whose action in [-1, 1] the wrapped environment turns into newtons.
@@ -303,8 +322,7 @@ class TrainedPolicy:
         self.obs_stats = obs_stats
         self.action = dict(meta["action"])
         self.repeat = int(self.action.get("repeat", 1))
-        self._held: np.ndarray | None = None
-        self._age = 0
+        self._hold = ActionHold(self.repeat)
         memory = meta.get("memory", {})
         self.frames = int(memory.get("frames", 0))
         self.privileged = int(memory.get("privileged", 0))
@@ -388,14 +406,12 @@ class TrainedPolicy:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         """The network's action in [-1, 1], held for ``repeat`` calls as in training."""
-        restart = episode_start is not None and bool(np.any(episode_start))
         if self.frames:
             observation = self.remember(observation, episode_start)
-        if self._held is None or restart or self._age >= self.repeat:
-            self._held, _ = self.model.predict(self.normalize(observation), deterministic=deterministic)
-            self._age = 0
-        self._age += 1
-        return self._held, None
+        def decide() -> np.ndarray:
+            return self.model.predict(self.normalize(observation), deterministic=deterministic)[0]
+
+        return self._hold(decide, episode_start), None
 
 
 @dataclass(frozen=True)

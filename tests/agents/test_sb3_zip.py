@@ -257,6 +257,13 @@ def pkl_statistics(models: dict[str, Path], tmp_path: Path) -> str:
     (pkl_statistics, TASK, "vecnormalize takes a .npz"),
     (lambda models, tmp: f"sb3:{models['PPO']},seed=3", TASK, "allowed keys algo, vecnormalize"),
     (lambda models, tmp: "sb3", TASK, "needs the path of a model.zip"),
+    (lambda models, tmp: f"sb3:{models['PPO']},res_gain=6500", TASK,
+     "res_gain is an option of the action parametrisation; give its kind too"),
+    (lambda models, tmp: f"sb3:{models['PPO']},action=telepathy", TASK, "key 'action.kind' must be one of"),
+    (lambda models, tmp: f"sb3:{models['PPO']},action=reading-gain,repeat=0.5", TASK,
+     "key 'action.repeat' must be a whole number >= 1"),
+    (lambda models, tmp: f"sb3:{models['PPO']},action=reading-gain", TASK,
+     "the model acts with shape (1,); this task's action has shape"),
 ])
 def test_wrong_algo_shape_or_file_is_one_line(models, tmp_path, capsys, make_spec, task, message) -> None:
     out = tmp_path / "eval"
