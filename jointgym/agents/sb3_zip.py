@@ -377,7 +377,9 @@ def load_sb3_policy(argument: str) -> SB3ZipPolicy:
     built when bound to a task."""
     path, algo, stats, action = parse_sb3_spec(argument)
     if not path.is_file():
-        raise ValueError(f"sb3:{path}: no such file")
+        what = ("a folder; sb3: takes the model.zip itself (a jointgym train run folder is per-step:PATH "
+                "or learned:PATH)") if path.is_dir() else "no such file"
+        raise ValueError(f"sb3:{path}: {what}")
     if stats is not None and not stats.is_file():
         raise ValueError(f"sb3:{path}: vecnormalize={stats}: no such file")
     data, state = read_sb3_zip(path)

@@ -23,7 +23,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     )
     add_task_arguments(p, "scenario spec to tune on (repeat)", episodes=32, seed=TUNING_SEED,
                        seed_help="seed of random:N scenarios")
-    p.add_argument("--max-evaluations", type=int, default=120, help="objective evaluations (120)")
+    p.add_argument("--max-evaluations", type=int, default=120,
+                   help="Powell's objective evaluations after the start's (120)")
     p.set_defaults(func=run)
 
 
@@ -36,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
     env_kwargs = env_kwargs_from_args(args)
     scenarios = scenarios_from_args(args, env_kwargs.get("n_modes", 1))
     budget = check.positive_int("max-evaluations", args.max_evaluations)
-    with tqdm(total=budget, desc="tune-law", unit="eval", file=sys.stderr, leave=False) as bar:
+    # the start (the paper's law) is scored first, then Powell's budget
+    with tqdm(total=budget + 1, desc="tune-law", unit="eval", file=sys.stderr, leave=False) as bar:
 
         def report(count: int, value: float) -> None:
             bar.update(1)

@@ -257,6 +257,7 @@ def pkl_statistics(models: dict[str, Path], tmp_path: Path) -> str:
     (pkl_statistics, TASK, "vecnormalize takes a .npz"),
     (lambda models, tmp: f"sb3:{models['PPO']},seed=3", TASK, "allowed keys algo, vecnormalize"),
     (lambda models, tmp: "sb3", TASK, "needs the path of a model.zip"),
+    (lambda models, tmp: f"sb3:{tmp}", TASK, "a folder; sb3: takes the model.zip itself"),
     (lambda models, tmp: f"sb3:{models['PPO']},res_gain=6500", TASK,
      "res_gain is an option of the action parametrisation; give its kind too"),
     (lambda models, tmp: f"sb3:{models['PPO']},action=telepathy", TASK, "key 'action.kind' must be one of"),
