@@ -159,7 +159,8 @@ def _checkpoint_run(checkpoint: Path) -> Path:
 def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
     """The run folder (or seeds folder), refused if it holds a run that is not being resumed."""
     from jointgym.agents.trained import seed_dir
-    from jointgym.training.ppo.train import RUN_MARKERS, next_run_dir
+    from jointgym.training.ppo.train import next_run_dir
+    from jointgym.training.records import RUN_MARKERS
 
     default_run = None if resume is None else _checkpoint_run(resume)
     if args.out:
@@ -219,7 +220,7 @@ def _run(args: argparse.Namespace) -> int:
         return run_gain(args)
     from jointgym.training.entries import ConfigError
     from jointgym.training.ppo.config import check_rollout, load_config, parse_config
-    from jointgym.training.ppo.train import TrainingError, train
+    from jointgym.training.ppo.train import TrainingError, check_budget, train
     resume = Path(args.resume) if args.resume else None
     try:
         own = _checkpoint_config(resume) if resume is not None and args.config is None else None
@@ -233,6 +234,7 @@ def _run(args: argparse.Namespace) -> int:
             config.n_envs = _override("--n-envs", "n_envs", args.n_envs)
             if config.algo == "ppo":
                 check_rollout(config.n_envs, config.algo_kwargs.get("n_steps", 2048))
+        check_budget(config)  # before a --seeds folder is made
     except ConfigError as error:
         raise CLIError(str(error)) from None
     # the run's config.yml and policy.json record the budget and envs used, overrides included

@@ -20,10 +20,19 @@ RUN_ENTRIES = ("policy.json", "weights.pt", "model.zip", "vecnormalize.pkl", "ob
                "config.yml", "eval.csv", "learning_curve.png", "best", "checkpoints", "tb")
 
 
+#: what makes a folder hold a run: its policy, weights, checkpoints or seeds (a train that failed
+#: before saving one leaves none of them, and its retry writes beside what it left)
+RUN_MARKERS = ("policy.json", "weights.pt", "model.zip", "checkpoints", "best", "seeds.json")
+
+
 def start_run_folder(run: Path) -> None:
-    """Create the folder of a fresh run, with whatever an earlier run left there (``RUN_ENTRIES``,
-    nothing else) removed first: the new run's files never stand beside another run's."""
+    """Create the folder of a fresh run. If it holds a run (``RUN_MARKERS``: only with ``--force``
+    does ``jointgym train`` get here then), every entry a run writes (``RUN_ENTRIES``, nothing
+    else) is removed first, so the new run's files never stand beside another run's."""
     run = Path(run)
+    if not any((run / name).exists() for name in RUN_MARKERS):
+        run.mkdir(parents=True, exist_ok=True)
+        return
     for name in RUN_ENTRIES:
         entry = run / name
         if entry.is_dir() and not entry.is_symlink():

@@ -428,6 +428,7 @@ def test_sweep_takes_the_timesteps_train_takes(tmp_path, capsys) -> None:
     (["--trials", "1000000000"], "trials must be an integer >= 1 and <= 10000"),
     (["--trials", "1", "--workers", str((os.cpu_count() or 1) + 1)], "--workers must be in 1.."),
     (["--trials", "1", "--space", "no-such"], "shipped spaces are taken by name from any folder: actions"),
+    (["--trials", "1", "--space", "/no/such/dir/actions.yml"], "--space /no/such/dir/actions.yml: cannot"),
 ])
 def test_sweep_refuses_a_budget_or_a_space_it_cannot_take_before_anything_is_written(
         flags, needle, tmp_path, capsys, monkeypatch) -> None:
@@ -536,9 +537,12 @@ def test_train_force_replaces_the_run_that_was_there_and_keeps_other_files(tmp_p
     from tests.conftest import TINY_ENV_ID, write_tiny_config
 
     run = tmp_path / "run"
+    (run / "tb" / "my_experiment").mkdir(parents=True)  # no run yet: a fresh train keeps what is there
+    (run / "tb" / "my_experiment" / "events").write_text("mine")
     code, _, err = run_cli(["train", "--config", write_tiny_config(tmp_path / "ppo.yml"), "--out", str(run),
                             "--eval-freq", "512", "--no-progress"], capsys)
     assert code == 0, err
+    assert (run / "tb" / "my_experiment" / "events").read_text() == "mine"
     assert {"model.zip", "best", "tb", "weights.pt"} <= {p.name for p in run.iterdir()}
     (run / "notes.txt").write_text("mine")
     es = {"frames": 2, "population": 4, "episodes": 4, "sigma": 0.3, "generations": 2, "eval_every": 1}

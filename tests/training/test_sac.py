@@ -141,3 +141,6 @@ def test_a_budget_sac_would_not_learn_in_is_one_line(tmp_path: Path, capsys) -> 
     err = capsys.readouterr().err
     assert code == 2 and "not above SAC's learning_starts 400" in err and err.count("\n") == 1
     assert not (tmp_path / "run").exists()
+    code = main(["train", "--algo", "sac", "--config", str(tmp_path / "config.yml"), "--env", TASK,
+                 "--timesteps", "300", "--seeds", "0,1", "--out", str(tmp_path / "seeds"), "--no-progress"])
+    assert code == 2 and "learning_starts" in capsys.readouterr().err and not (tmp_path / "seeds").exists()

@@ -164,16 +164,17 @@ def test_a_teachers_observer_follows_the_force_applied(task: str, spec: str) -> 
 
 
 def test_the_critics_warmup_holds_ppos_taught_actor(tmp_path: Path) -> None:
-    """With ``critic_warmup`` covering the first rollout, PPO's first update moves only its value
-    branch: the actor's weights and its validation J stay the student's, then PPO moves them."""
-    item = entry(critic_warmup=SMALL["n_steps"] * SMALL["n_envs"])
-    item["n_timesteps"] = 3 * SMALL["n_steps"] * SMALL["n_envs"]
-    train(parse_config({TASK: item}), tmp_path / "run", seed=3, eval_freq=SMALL["n_steps"] * SMALL["n_envs"],
-          progress_bar=False)
+    """With ``critic_warmup`` of one rollout, PPO's first update moves only its value branch: the
+    validation after it (at the end of the second rollout, before the second update) is the
+    student's to the digit; the second update, the actor free, moves it."""
+    rollout = SMALL["n_steps"] * SMALL["n_envs"]
+    item = entry(critic_warmup=rollout)
+    item["n_timesteps"] = 3 * rollout
+    train(parse_config({TASK: item}), tmp_path / "run", seed=3, eval_freq=rollout, progress_bar=False)
     curve = np.loadtxt(tmp_path / "run" / "eval.csv", delimiter=",", skiprows=1, ndmin=2)
     rounds = json.loads((tmp_path / "run" / "policy.json").read_text())["teacher"]["rounds"]
     student = rounds[-1]["validation_J"]
-    # rows: before the first update, after it (the actor held), after the second (the actor free)
     assert curve[0, 1] == pytest.approx(student, rel=1e-5)
-    assert curve[1, 1] == curve[0, 1]
-    assert curve[-1, 1] != curve[0, 1]
+    after_first_update = curve[curve[:, 0] == 2 * rollout, 1]
+    assert len(after_first_update) == 1 and after_first_update[0] == curve[0, 1]
+    assert curve[-1, 1] != curve[0, 1]  # the second update moved the actor

@@ -26,7 +26,8 @@ the commands it sent (a Kalman observer's queue) is told the force applied when 
 
 The learner that starts from the taught actor meets a critic that has learned nothing:
 ``critic_warmup`` holds the actor fixed for that many decisions after the rounds while the critic
-(and SAC's entropy coefficient) learn the taught policy's returns.
+(and SAC's entropy coefficient) learn the taught policy's returns (the updates at those decisions
+move the critic only; a run resumed within its warm-up goes on with the actor free).
 """
 
 from __future__ import annotations
@@ -182,7 +183,9 @@ class TeacherCallback(BaseCallback):
         self._param, self._teacher = param, teacher
 
     def _on_step(self) -> bool:
-        if self._frozen_until is not None and self.num_timesteps >= self._frozen_until:
+        # SB3 counts a step before the update it precedes: the actor is freed only after the
+        # update at the warm-up's last decision
+        if self._frozen_until is not None and self.num_timesteps > self._frozen_until:
             self._set_actor_trainable(True)
         return True
 
@@ -198,6 +201,9 @@ class TeacherCallback(BaseCallback):
         # the rounds stepped the environments: PPO starts from fresh episodes
         self.model._last_obs = self.training_env.reset()
         self.model._last_episode_starts = np.ones((self.training_env.num_envs,), dtype=bool)
+        normalizer = getattr(self.model, "_vec_normalize_env", None)
+        if normalizer is not None and hasattr(self.model, "_last_original_obs"):  # an off-policy buffer's
+            self.model._last_original_obs = normalizer.get_original_obs()
         if self.options["critic_warmup"]:
             self._set_actor_trainable(False)
 

@@ -32,7 +32,6 @@ import yaml
 from jointgym.agents.trained import (
     META_FILE,
     OBS_STATS_FILE,
-    SEEDS_FILE,
     WEIGHTS_FILE,
     NetworkSpec,
     TrainedPolicy,
@@ -42,16 +41,18 @@ from jointgym.agents.trained import (
 from jointgym.jsonio import dumps
 from jointgym.training.entries import ConfigError
 from jointgym.training.ppo.config import TrainConfig
-from jointgym.training.records import git_commit, plot_learning_curve, start_run_folder, validation_set
+from jointgym.training.records import (
+    git_commit,
+    plot_learning_curve,
+    start_run_folder,
+    validation_set,
+)
 
 #: stable-baselines3's own files: the full training state that ``--resume`` reads (pickles)
 #: the columns of ``eval.csv``: environment steps, validation J, wall time [s]
 EVAL_HEADER = "timesteps,validation_J,wall_s\n"
 MODEL_FILE = "model.zip"
 NORMALIZE_FILE = "vecnormalize.pkl"
-#: what makes a folder hold a run (results to keep): a saved policy or checkpoint. A train that
-#: fails before saving one leaves only config.yml, eval.csv and tb/, and the retry goes ahead.
-RUN_MARKERS = (META_FILE, MODEL_FILE, WEIGHTS_FILE, "checkpoints", "best", SEEDS_FILE)
 #: torch threads while training unless told otherwise: torch's default (one per core) stalls
 #: small-network PPO 5-10x on a 2-core machine
 DEFAULT_TORCH_THREADS = 1
@@ -179,6 +180,21 @@ def save_run(folder: Path, model: Any, venv: Any, meta: dict[str, Any]) -> None:
 ValidationHook = Callable[[int, float], bool]
 
 
+#: SB3 SAC's own default of ``learning_starts``
+SAC_LEARNING_STARTS = 100
+
+
+def check_budget(config: TrainConfig) -> None:
+    """``ConfigError`` for a budget the learner would not learn in: SAC's ``n_timesteps`` within
+    its ``learning_starts`` (random actions only, no update)."""
+    if config.algo != "sac":
+        return
+    starts = int(config.algo_kwargs.get("learning_starts", SAC_LEARNING_STARTS))
+    if config.n_timesteps <= starts:
+        raise ConfigError(f"n_timesteps {config.n_timesteps} is not above SAC's learning_starts {starts}: "
+                          "SAC would never update its networks (more timesteps, or fewer learning_starts)")
+
+
 def trim_curve(path: Path, timesteps: int) -> None:
     """Keep the rows of the learning curve ``path`` up to ``timesteps`` (a resumed checkpoint's)."""
     lines = path.read_text().splitlines()
@@ -287,10 +303,7 @@ def train(
 
     from jointgym.training.ppo.teacher import TeacherCallback
 
-    starts = int(config.algo_kwargs.get("learning_starts", 0)) if config.algo == "sac" else 0
-    if starts and config.n_timesteps <= starts:
-        raise ConfigError(f"n_timesteps {config.n_timesteps} is not above SAC's learning_starts {starts}: "
-                          "SAC would never update its networks (more timesteps, or fewer learning_starts)")
+    check_budget(config)
     torch.set_num_threads(torch_threads)
     try:
         venv, base = build_env(config, config.n_envs, seed)

@@ -90,9 +90,12 @@ def load_space(path: str | Path) -> dict[str, BaseDistribution]:
     any working folder)."""
     given = path = Path(path)
     if not path.is_file():
+        # a path under the shipped configs, or a bare name of a shipped space; a path of the
+        # user's own that does not exist stays theirs (and is not found)
         named = shipped_config(path)
-        named = named if named.is_file() else shipped_config(Path("spaces") / path.name)
-        path = named if named.is_file() else given
+        if not named.is_file() and len(path.parts) == 1:
+            named = shipped_config(Path("spaces") / path.name)
+        path = named if named.is_file() and (len(path.parts) == 1 or "configs" in path.parts) else given
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as error:
