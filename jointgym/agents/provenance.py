@@ -99,8 +99,8 @@ def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any
         return
     if task in CHAIN_TASK_IDS:
         if env_id != task:
-            raise ValueError(f"policy {spec} was trained for {env_id}, not {task}; pass --any-task to score "
-                             "it here anyway")
+            raise ValueError(f"policy {spec} was trained for {env_id}, not {task}; pass --task {env_id} to "
+                             "score it on its own task, or --any-task to score it here anyway")
         recorded = _chain_settings(policy.meta.get("env_kwargs", {}), task)
         evaluated = _chain_settings({**CHAIN_TASKS[task], **(settings or {})}, task)
         if recorded != evaluated:
@@ -112,5 +112,6 @@ def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any
     if trained == task:
         return
     what = trained if trained is not None else f"{env_id} (not a task of the benchmark)"
-    raise ValueError(f"policy {spec} was trained for {what}, not {task}; pass --any-task to score it "
+    own = f"--task {trained} to score it on its own task, or " if trained is not None else ""
+    raise ValueError(f"policy {spec} was trained for {what}, not {task}; pass {own}--any-task to score it "
                      "here anyway")

@@ -70,6 +70,7 @@ def test_another_tasks_id_is_refused_naming_the_task_it_was_trained_for(tmp_path
     assert evaluate(f"learned:{folder}", SENSORS, tmp_path / "out") == 2
     error = one_line_error(capsys)
     assert f"trained for {FIELD}, not {SENSORS}" in error and "--any-task" in error, error
+    assert f"pass --task {FIELD} to score it on its own task" in error, error
     assert not (tmp_path / "out").exists()
 
 
