@@ -57,9 +57,13 @@ jointgym/TwoBeamField-v0:
         epochs: 30
 # The several-joint tasks: per-step.yml's chain recipe (one entry of the action per active joint,
 # N_j = K2 r |theta_dot_j| 8^a_j on joint j's own rate reading, K2 the task's tuned K-law; the
-# critic on the memory), the teacher their shipped CMA-ES chain gain.
+# critic on the memory), the teacher the task's clipped-LQR (centralised, on the plant's state), 20
+# rounds, then 1e6 decisions of PPO. On BeamChainField-v0 it is the full-state oracle, which reads
+# the plant's true state at training time only: five seeds' final validation J 0.0839-0.0852
+# against 0.0927-0.0952 with the shipped CMA-ES chain gain as teacher (10 rounds, 4e6 decisions).
 jointgym/BeamChainField-v0: &chain
   <<: *teacher
+  n_timesteps: !!float 1e6
   policy: MlpPolicy
   env_wrapper:
     - jointgym.training.ppo.action_wrappers.ActionParametrization:
@@ -69,26 +73,19 @@ jointgym/BeamChainField-v0: &chain
         repeat: 4
   callback:
     - jointgym.training.ppo.teacher.TeacherCallback:
-        policy: learned
-        iterations: 10
+        policy: clipped-lqr
+        iterations: 20
         epochs: 30
-# BeamChain-v0 observes the modal state, so its clipped-LQR (centralised, on the state it reads)
-# is the teacher, 20 rounds, then 1e6 decisions of PPO: five seeds' final validation J
-# 0.0652-0.0653 against 0.0699-0.0711 with the CMA-ES chain gain as teacher (10 rounds, 4e6).
+# BeamChain-v0 observes the modal state, so its clipped-LQR is realisable there: five seeds' final
+# validation J 0.0652-0.0653 against 0.0699-0.0711 with the CMA-ES chain gain as teacher.
 jointgym/BeamChain-v0:
   <<: *chain
-  n_timesteps: !!float 1e6
   env_wrapper:
     - jointgym.training.ppo.action_wrappers.ActionParametrization:
         kind: reading-residual
         res_base: 8
         res_gain: 3000
         repeat: 4
-  callback:
-    - jointgym.training.ppo.teacher.TeacherCallback:
-        policy: clipped-lqr
-        iterations: 20
-        epochs: 30
 # TwoBeam-v0 reads the plant's modal state: the base law is the tuned K-law's K2 (6500); the
 # teacher is the CMA-ES gain on the state, which its student fits closely (loss 0.03).
 jointgym/TwoBeam-v0:

@@ -1,5 +1,5 @@
 jointgym/BeamChainField-v0:
-  n_timesteps: 4000000
+  n_timesteps: 1000000
   policy: MlpPolicy
   n_envs: 64
   frame_stack: 8
@@ -26,6 +26,6 @@ jointgym/BeamChainField-v0:
       repeat: 4
   callback:
   - jointgym.training.ppo.teacher.TeacherCallback:
-      policy: learned
-      iterations: 10
+      policy: clipped-lqr
+      iterations: 20
       epochs: 30
