@@ -1,11 +1,12 @@
 # Per-step PPO with a teacher at training time only, in rl-baselines3-zoo's format keyed by task id:
 #   jointgym train --config THIS --env jointgym/TwoBeamSensors-v0 --seeds 0,1,2,3,4 --out OUT
 # The shipped per-step recipe (per-step.yml: the difference reward, the reading-gain action held 4
-# periods, the stacked readings, the asymmetric critic), preceded by DAgger from a shipped gain
-# policy of the task (callback jointgym.training.ppo.teacher.TeacherCallback): 10 rounds of one
-# episode per env, the first driven by the teacher, the others by the policy, each followed by 30
-# epochs fitting the policy's forces to the teacher's. The deployed policy is the network on the
-# readings: it never reads the teacher (nor, on Field, the teacher's Kalman observer).
+# periods, the stacked readings, the asymmetric critic), preceded by DAgger from a teacher
+# (callback jointgym.training.ppo.teacher.TeacherCallback): a shipped gain policy of the task, or
+# its clipped-LQR on the plant's state (on Field and BeamChainField-v0 the full-state oracle);
+# 10 or 20 rounds of one episode per env, the first driven by the teacher, the others by the
+# policy, each followed by 30 epochs fitting the policy's forces to the teacher's. The deployed
+# policy is the network on the readings: it never reads the teacher, its observer or the state.
 # Results and what was tried: docs/training/ppo-per-step.md.
 # On Sensors the teacher is the shipped PPO gain (policy: ppo): its student scores lower on the
 # validation set after the rounds (0.0893 against 0.0912 with the CMA-ES gain).
