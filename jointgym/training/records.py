@@ -11,18 +11,20 @@ from typing import Any
 
 import numpy as np
 
+from jointgym.agents.trained import META_FILE, OBS_STATS_FILE, SEEDS_FILE, WEIGHTS_FILE
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.outfiles import save_figure
 
-#: every entry a trainer writes in its run folder, whichever the learner (the files SB3, the gain
-#: learners and ``--seeds`` write, and the folders ``best``, ``checkpoints``, ``tb``)
-RUN_ENTRIES = ("policy.json", "weights.pt", "model.zip", "vecnormalize.pkl", "obs_stats.npz", "seeds.json",
-               "config.yml", "eval.csv", "learning_curve.png", "best", "checkpoints", "tb")
-
-
+#: stable-baselines3's own files of a run: the full training state that ``--resume`` reads (pickles)
+MODEL_FILE = "model.zip"
+NORMALIZE_FILE = "vecnormalize.pkl"
 #: what makes a folder hold a run: its policy, weights, checkpoints or seeds (a train that failed
 #: before saving one leaves none of them, and its retry writes beside what it left)
-RUN_MARKERS = ("policy.json", "weights.pt", "model.zip", "checkpoints", "best", "seeds.json")
+RUN_MARKERS = (META_FILE, WEIGHTS_FILE, MODEL_FILE, "checkpoints", "best", SEEDS_FILE)
+#: every entry a trainer writes in its run folder, whichever the learner (the files SB3, the gain
+#: learners and ``--seeds`` write, and the folders ``best``, ``checkpoints``, ``tb``)
+RUN_ENTRIES = (*RUN_MARKERS, NORMALIZE_FILE, OBS_STATS_FILE, "config.yml", "eval.csv", "learning_curve.png",
+               "tb")
 
 
 def start_run_folder(run: Path) -> None:

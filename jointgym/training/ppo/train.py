@@ -42,17 +42,16 @@ from jointgym.jsonio import dumps
 from jointgym.training.entries import ConfigError
 from jointgym.training.ppo.config import TrainConfig
 from jointgym.training.records import (
+    MODEL_FILE,
+    NORMALIZE_FILE,
     git_commit,
     plot_learning_curve,
     start_run_folder,
     validation_set,
 )
 
-#: stable-baselines3's own files: the full training state that ``--resume`` reads (pickles)
 #: the columns of ``eval.csv``: environment steps, validation J, wall time [s]
 EVAL_HEADER = "timesteps,validation_J,wall_s\n"
-MODEL_FILE = "model.zip"
-NORMALIZE_FILE = "vecnormalize.pkl"
 #: torch threads while training unless told otherwise: torch's default (one per core) stalls
 #: small-network PPO 5-10x on a 2-core machine
 DEFAULT_TORCH_THREADS = 1
@@ -337,7 +336,8 @@ def train(
             raise ConfigError(f"config key 'callback': {error}") from None
     if resume is None:
         start_run_folder(run)
-    run.mkdir(parents=True, exist_ok=True)
+    else:
+        run.mkdir(parents=True, exist_ok=True)
     (run / "config.yml").write_text(yaml.safe_dump({config.env_id: config.raw}, sort_keys=False))
     network = network_spec(config, venv.observation_space.shape, policy_kwargs, venv.action_space.shape[0])
     meta_base.update(_meta(config, seed, network,
