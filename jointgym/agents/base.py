@@ -48,7 +48,7 @@ def observed_rate_row(env: Any, needs: str) -> tuple[np.ndarray, tuple[str, ...]
     if mode != "sensors":
         raise ValueError(f"{needs} reads theta_dot from the state (obs='full') or the readings "
                          f"(obs='sensors'), not obs={mode!r}")
-    sensors = env.nominal_model.sensors
+    sensors = env.nominal_model.readings
     names = tuple(sensors.names)
     if "theta_dot" not in names:
         raise ValueError(f"{needs} needs the theta_dot reading; the task reads {', '.join(names)}")
@@ -195,7 +195,7 @@ class JointReadingPolicy(ForcePolicy):
             self._rows = np.zeros((2, len(scale)))
             return
         self._full = None
-        sensors = env.nominal_model.sensors if mode == "sensors" else None
+        sensors = env.nominal_model.readings if mode == "sensors" else None
         names = sensors.names if sensors is not None else ()
         wanted = ("theta", "theta_dot") if system.kind == "two-beam" else ("x", "x_dot")
         missing = [w for w in wanted if w not in names]

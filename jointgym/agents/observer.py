@@ -109,9 +109,9 @@ def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
     nominal = getattr(base, "nominal_model", None) or base.batch.nominal_model
     config = nominal.config
     if chain_batch(env) is None:
-        if nominal.sensors is None and not reads_state:
+        if nominal.readings is None and not reads_state:
             raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
-        rows = nominal.sensors if nominal.sensors is not None else state_readings(base)
+        rows = nominal.readings if nominal.readings is not None else state_readings(base)
         system, model = nominal.system, nominal.model
         moments = np.flatnonzero(rows.mean_moment)
         if model is not None:

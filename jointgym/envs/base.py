@@ -69,7 +69,8 @@ def autoreset_mode_of(value: str | AutoresetMode) -> AutoresetMode:
 
 
 def _spaces(batch: JointBatch) -> tuple[spaces.Box, spaces.Box]:
-    action = spaces.Box(0.0, batch.N_max, shape=(1,), dtype=np.float32)
+    """The action space (one normal force per active joint [N]) and the observation space."""
+    action = spaces.Box(0.0, batch.N_max, shape=(batch.n_active,), dtype=np.float32)
     observation = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(batch.obs_size,), dtype=np.float32)
     return action, observation
 
@@ -155,7 +156,6 @@ class BatchedSingleEnv(_BatchAttributes, gym.Env):
         self.metadata = _render_metadata(type(self).metadata, batch)
         self.action_space, self.observation_space = _spaces(batch)
         self._index = np.zeros(1, dtype=np.int64)
-        self._shape = (1,)
         self._started = False
         self._ended = False
         self._spec: EnvSpec | None = None
@@ -179,11 +179,14 @@ class BatchedSingleEnv(_BatchAttributes, gym.Env):
 
     @staticmethod
     def _python(info: dict[str, np.ndarray]) -> dict[str, Any]:
-        """The batch-of-one info as Python floats (bools for ``stuck``), in one conversion."""
-        keys = [key for key, value in info.items() if value.dtype != bool]
+        """The batch-of-one info as Python floats (bools for ``stuck``), the floats in one
+        conversion; an entry per joint (several joints) as its own array."""
+        keys = [key for key, value in info.items() if value.dtype != bool and value.ndim == 1]
         out: dict[str, Any] = dict(zip(keys, np.concatenate([info[k] for k in keys]).tolist(), strict=True))
         for key, value in info.items():
-            if value.dtype == bool:
+            if value.ndim > 1:
+                out[key] = value[0].copy()
+            elif value.dtype == bool:
                 out[key] = bool(value[0])
         return out
 
@@ -275,7 +278,7 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
         self.single_action_space, self.single_observation_space = _spaces(batch)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self._shape = (self.num_envs, 1)
+        self._shape = (self.num_envs, batch.n_active)
         self._all = np.arange(self.num_envs)
         # ended and not reset since (NEXT_STEP: reset in the next step; DISABLED: awaits reset())
         self._autoreset = np.zeros(self.num_envs, dtype=bool)

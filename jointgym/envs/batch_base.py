@@ -5,6 +5,7 @@ and ``jointgym.envs.chain.ChainBatch`` (several) build on it."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,33 @@ from jointgym.envs.config import TaskSettings
 #: the most environments one batch holds: a reset of 2^16 Field environments takes about 8 s and
 #: 2 GB here, and a wider batch gains no speed per environment on a CPU
 MAX_NUM_ENVS = 2**16
+
+
+@dataclass(frozen=True)
+class NominalModel:
+    """What a model-based controller may know of a task (never the episode's true ``mu`` or state).
+
+    :param system: the linear model with ``model_modes`` per beam or span, the nominal ``mu`` (the
+        middle of ``mu_range``) and ``zeta = 0``: a ``LinearJointSystem`` on one joint, a
+        ``StructureModel`` on several
+    :param model: its structure (a ``TwoBeamModel`` or the ``StructureModel``; ``None`` for the
+        SDOF joint)
+    :param readings: the task's readings as maps on the nominal state, with the task's scales
+        (``None`` when the observation is the plant's state: ``x = obs * obs_scale``)
+    :param obs_scale: the divisors of ``obs="full"``
+    :param config: the task's settings (its period, substeps, delay, lag, noise level, ``N_max``)
+    """
+
+    system: Any
+    model: Any
+    readings: Any
+    obs_scale: np.ndarray
+    config: TaskSettings
+
+    @property
+    def mu(self) -> float:
+        """The nominal friction coefficient."""
+        return self.config.nominal_mu
 
 
 class StructureBatch:

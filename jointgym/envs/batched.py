@@ -41,7 +41,7 @@ from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
 from jointgym.dynamics.pulse import PAPER_PULSE, check_reference_energy
-from jointgym.envs.batch_base import StructureBatch
+from jointgym.envs.batch_base import NominalModel, StructureBatch
 from jointgym.envs.config import JointEnvConfig
 from jointgym.envs.episodes import draw_episodes, pulse_arrays
 from jointgym.envs.sensors import OUTPUT_POINTS, SensorRows, free_response_scales, readings, sensor_rows
@@ -136,30 +136,6 @@ def build_plant(config: JointEnvConfig) -> Plant:
     return two_beam_plant(config) if config.plant_kind == "two-beam" else sdof_plant(config)
 
 
-@dataclass(frozen=True)
-class NominalModel:
-    """What a model-based controller may know of a task (never the episode's true ``mu`` or state).
-
-    :param system: the linear model with ``model_modes`` per beam, the nominal ``mu`` (the middle
-        of ``mu_range``) and ``zeta = 0``
-    :param model: its two-beam model (``None`` for the SDOF joint)
-    :param sensors: the task's readings as maps on the nominal state, with the task's scales
-        (``None`` when the observation is the plant's state: ``x = obs * obs_scale``)
-    :param obs_scale: the divisors of ``obs="full"``
-    :param config: the task's settings (its period, substeps, delay, lag, noise level, ``N_max``)
-    """
-
-    system: LinearJointSystem
-    model: TwoBeamModel | None
-    sensors: SensorRows | None
-    obs_scale: np.ndarray
-    config: JointEnvConfig
-
-    @property
-    def mu(self) -> float:
-        return self.system.mu
-
-
 class JointBatch(StructureBatch):
     """``num_envs`` environments of one ``JointEnvConfig``, as arrays (settings documented in
     the environments' docstrings; the config validated them)."""
@@ -171,6 +147,7 @@ class JointBatch(StructureBatch):
         E = self.num_envs
         self.plant = plant = build_plant(config)
         self.force_shape = (E,)
+        self.n_active = 1
         self.system, self.model, self.passive = plant.system, plant.model, plant.passive
         self.state_size = s = plant.system.size
         # Scales: the largest value a coordinate (or reading) can take while the system holds the
@@ -185,26 +162,26 @@ class JointBatch(StructureBatch):
         rows = plant.output_rows
         #: the scale of each of the plant's outputs (``theta, theta_dot, y1, y2`` or ``x, x_dot``)
         self.output_scale = np.sqrt(2.0 * self.energy_scale * np.einsum("ij,jk,ik->i", rows, P_inv, rows))
-        self.sensors: SensorRows | None = None
+        self.readings: SensorRows | None = None
         if config.obs == "sensors":
             names = config.sensor_names
             unscaled = sensor_rows(names, plant.kind, plant.system, plant.model)
             x_start = flow(plant.base_system.A, paper[3], None, paper[2][:, None] * G)[0]
             steps = self.max_episode_steps
             scale = free_response_scales(unscaled, plant.base_system, x_start, self.dt, steps)
-            self.sensors = sensor_rows(names, plant.kind, plant.system, plant.model, scale)
-            self._sensor_matrix = np.ascontiguousarray((self.sensors.C / self.sensors.scale[:, None]).T)
-        self._readings_need_step = self.sensors is not None and not self.sensors.state_linear
+            self.readings = sensor_rows(names, plant.kind, plant.system, plant.model, scale)
+            self._sensor_matrix = np.ascontiguousarray((self.readings.C / self.readings.scale[:, None]).T)
+        self._readings_need_step = self.readings is not None and not self.readings.state_linear
         # the kernel writes the observation itself when it is linear in x, noise-free and on time
         self._plain_obs = (
-            (config.obs == "full" or (self.sensors is not None and not self._readings_need_step))
+            (config.obs == "full" or (self.readings is not None and not self._readings_need_step))
             and not self.obs_noise
             and not self._delay
         )
         if self._plain_obs:
             full = config.obs == "full"
-            obs_rows = np.eye(s) if full else self.sensors.C
-            obs_divisors = self.obs_scale if full else self.sensors.scale
+            obs_rows = np.eye(s) if full else self.readings.C
+            obs_divisors = self.obs_scale if full else self.readings.scale
         else:
             obs_rows = obs_divisors = None
         # readings with moment or pulse terms: the kernel gives their state part as output rows
@@ -212,8 +189,8 @@ class JointBatch(StructureBatch):
         n_plant = len(plant.output_names)
         self._reading_rows = slice(OUT_ROWS + n_plant, OUT_ROWS + n_plant)
         if self._readings_need_step:
-            output_rows = np.vstack([output_rows, self.sensors.C])
-            self._reading_rows = slice(OUT_ROWS + n_plant, OUT_ROWS + n_plant + len(self.sensors.names))
+            output_rows = np.vstack([output_rows, self.readings.C])
+            self._reading_rows = slice(OUT_ROWS + n_plant, OUT_ROWS + n_plant + len(self.readings.names))
         self.core = JointCore(
             plant.system,
             self.dt / self.substeps,
@@ -233,7 +210,7 @@ class JointBatch(StructureBatch):
         self._command_one = np.zeros(1)
         self._mu = self.core.mu.copy()  # contiguous; changes only at reset
         # the pulse's direct term on each reading (acc) at full amplitude, per environment
-        self._pulse_readings = np.zeros((E, len(self.sensors.names) if self.sensors else 0))
+        self._pulse_readings = np.zeros((E, len(self.readings.names) if self.readings else 0))
         self._accelerometers = None
         if plant.kind == "two-beam":
             names = tuple(f"acc:{beam}:{fraction}" for beam, fraction in OUTPUT_POINTS)
@@ -256,10 +233,10 @@ class JointBatch(StructureBatch):
                 p = config.params
                 model = None
                 system = sdof_system(SDOFParams(m=p.m, c=p.c, k=p.k, mu=config.nominal_mu), stiffness)
-            sensors = None
-            if self.sensors is not None:
-                sensors = sensor_rows(self.sensors.names, plant.kind, system, model, self.sensors.scale)
-            self._nominal = NominalModel(system, model, sensors, self.obs_scale, config)
+            rows = None
+            if self.readings is not None:
+                rows = sensor_rows(self.readings.names, plant.kind, system, model, self.readings.scale)
+            self._nominal = NominalModel(system, model, rows, self.obs_scale, config)
         return self._nominal
 
     # -- actions ----------------------------------------------------------------------------------
@@ -310,14 +287,14 @@ class JointBatch(StructureBatch):
         self.command[index] = 0.0
         self._pulses[:, index] = episodes.beam, episodes.fraction, episodes.amp, episodes.dur
         if self._readings_need_step:
-            self._pulse_readings[index] = episodes.amp[:, None] * row_products(G, self.sensors.pulse_rows.T)
+            self._pulse_readings[index] = episodes.amp[:, None] * row_products(G, self.readings.pulse_rows.T)
         if self._accelerometers is not None:
             self._pulse_accel[index] = episodes.amp[:, None] * row_products(
                 G, self._accelerometers.pulse_rows.T
             )
         zeros = np.zeros(len(index))
         x = self.core.x[index]
-        values = row_products(x, self.sensors.C.T) if self._readings_need_step else None
+        values = row_products(x, self.readings.C.T) if self._readings_need_step else None
         obs = self._observe(index, x, self.core.energy[index], energy_ref, (zeros, zeros, zeros), rng, values)
         last = self._last_obs.copy()  # the array the last step returned is the caller's now
         last[index] = obs
@@ -461,7 +438,7 @@ class JointBatch(StructureBatch):
             if self._readings_need_step:
                 last_moment, mean_moment, pulse_overlap = terms
                 pulse_term = self._pulse_readings[index] * pulse_overlap[:, None]
-                obs = readings(self.sensors, reading_values, last_moment, mean_moment, pulse_term)
+                obs = readings(self.readings, reading_values, last_moment, mean_moment, pulse_term)
             else:
                 obs = row_products(x, self._sensor_matrix)
         else:

@@ -76,16 +76,14 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode
-from gymnasium.vector.utils import batch_space
 
 from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.lcp_step import conservative_moments, structure_core, theta_scales
 from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.dynamics.structure import StructureModel, StructureParams
-from jointgym.envs.base import OBS_BOUND, BatchedSingleEnv, BatchedVectorEnv
-from jointgym.envs.batch_base import StructureBatch
+from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
+from jointgym.envs.batch_base import NominalModel, StructureBatch
 from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of this env)
 from jointgym.envs.config import TaskSettings, UnknownSettingError
 from jointgym.envs.episodes import draw_episodes
@@ -217,17 +215,6 @@ def chain_readings(model: StructureModel, energy_scale: float, moment_scale: flo
     return ChainReadings(tuple(names), C, Dm, np.array(Dg), np.array(mean), scale)
 
 
-@dataclass(frozen=True)
-class ChainNominalModel:
-    """What a model-based controller may know: the model with ``model_modes`` per span, the
-    nominal ``mu`` and ``zeta = 0``, the readings on it and the task's settings."""
-
-    model: StructureModel
-    readings: ChainReadings | None
-    obs_scale: np.ndarray
-    config: ChainEnvConfig
-
-
 class ChainBatch(StructureBatch):
     """``num_envs`` chain environments of one ``ChainEnvConfig`` as arrays: what
     ``JointBatch`` is for one joint (the same interface to the
@@ -286,7 +273,7 @@ class ChainBatch(StructureBatch):
         self._mean_moment = np.zeros((E, self.n_friction))
         self._last_stuck_fraction = np.zeros((E, self.n_friction))
         self._start_channel()
-        self._nominal: ChainNominalModel | None = None
+        self._nominal: NominalModel | None = None
 
     # -- E_ref --------------------------------------------------------------------------------------
     def reference_energy(self, x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray) -> np.ndarray:
@@ -299,7 +286,7 @@ class ChainBatch(StructureBatch):
         return self.base_model.stored_energy(flow(self._base_A, np.atleast_1d(dur), x0, force))
 
     @property
-    def nominal_model(self) -> ChainNominalModel:
+    def nominal_model(self) -> NominalModel:
         if self._nominal is None:
             config = self.config
             params = config.params.with_(n_modes=config.model_modes, mu=config.nominal_mu, zeta=0.0)
@@ -309,8 +296,8 @@ class ChainBatch(StructureBatch):
                 readings = chain_readings(model, self.energy_scale, config.nominal_mu * params.r * self.N_max)
                 readings = dataclasses.replace(readings, scale=self.readings.scale)
             _, _, P = model.matrices
-            self._nominal = ChainNominalModel(model, readings, np.sqrt(2.0 * self.energy_scale
-                                                                       * np.diag(np.linalg.inv(P))), config)
+            self._nominal = NominalModel(model, model, readings,
+                                         np.sqrt(2.0 * self.energy_scale * np.diag(np.linalg.inv(P))), config)
         return self._nominal
 
     # -- actions ----------------------------------------------------------------------------------
@@ -369,7 +356,7 @@ class ChainBatch(StructureBatch):
     def step_one(self, normal_force: np.ndarray, rng: np.random.Generator):
         """``step`` for a batch of one, with Python values in the info."""
         obs, reward, truncated, info = self.step(normal_force, rng)
-        return obs[0], float(reward[0]), bool(truncated[0]), ChainEnv._python(info)
+        return obs[0], float(reward[0]), bool(truncated[0]), BatchedSingleEnv._python(info)
 
     def _observe(self, index: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         x = self.core.x[index]
@@ -422,34 +409,12 @@ def make_chain_batch(num_envs: int, **kwargs: Any) -> ChainBatch:
     return ChainBatch(chain_config(**kwargs), num_envs)
 
 
-def _action_space(batch: ChainBatch) -> tuple[spaces.Box, spaces.Box]:
-    action = spaces.Box(0.0, batch.N_max, shape=(batch.n_active,), dtype=np.float32)
-    observation = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(batch.obs_size,), dtype=np.float32)
-    return action, observation
-
-
 class ChainEnv(BatchedSingleEnv):
     """``jointgym/BeamChain-v0`` (module docstring); infos hold Python floats and, per joint,
     float arrays."""
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         super().__init__(make_batch(make_chain_batch, 1, kwargs), render_mode=render_mode)
-        self.action_space, self.observation_space = _action_space(self.batch)
-
-    @staticmethod
-    def _python(info: dict[str, np.ndarray]) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for key, value in info.items():
-            entry = value[0]
-            if np.ndim(entry):
-                out[key] = entry.copy()
-            else:
-                out[key] = bool(entry) if value.dtype == bool else float(entry)
-        return out
-
-    @property
-    def state(self) -> np.ndarray:
-        return self.batch.core.x[0].copy()
 
 
 class ChainVectorEnv(BatchedVectorEnv):
@@ -459,8 +424,3 @@ class ChainVectorEnv(BatchedVectorEnv):
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
         mode = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)
         super().__init__(make_batch(make_chain_batch, num_envs, kwargs), render_mode, autoreset_mode=mode)
-        self.single_action_space, self.single_observation_space = _action_space(self.batch)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self._shape = (self.num_envs, self.batch.n_active)
-

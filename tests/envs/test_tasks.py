@@ -39,7 +39,7 @@ def test_sensors_observation_is_a_function_of_the_readings_alone() -> None:
     """Two states with the same readings give the same observation: move the state along the
     null space of the reading rows (no modal coordinate appears in the observation)."""
     env = TwoBeamEnv(**{**task_kwargs("jointgym/TwoBeamSensors-v0"), "obs_noise": 0.0})
-    rows = env.batch.sensors
+    rows = env.batch.readings
     assert rows.names == FIELD_READINGS
     null = np.linalg.svd(rows.C)[2][len(rows.names) :]
     assert null.shape[0] == rows.C.shape[1] - len(rows.names)
@@ -86,7 +86,7 @@ def test_accelerations_are_the_derivative_of_the_velocities_to_first_order() -> 
         sensors = ("vel:1:0.25", "acc:1:0.25")
         env = TwoBeamEnv(n_modes=2, obs="sensors", sensors=sensors, dt=dt, substeps=1, T=0.02)
         env.reset(options={"pulse": {"beam": 1, "x": 0.3, "amp": 20.0, "dur": 0.004}})
-        scale = env.batch.sensors.scale
+        scale = env.batch.readings.scale
         previous = None
         worst = 0.0
         for k in range(int(0.01 / dt)):
@@ -204,7 +204,7 @@ def test_reading_scales_are_the_peaks_of_the_free_and_the_locked_response() -> N
             values = [free.D1 @ x, free.D2 @ x, moment, acc1, acc2]
             peaks = np.maximum(peaks, np.abs(values))
             x = step @ x
-    np.testing.assert_allclose(batch.sensors.scale, peaks, rtol=1e-9)
+    np.testing.assert_allclose(batch.readings.scale, peaks, rtol=1e-9)
 
 
 def test_delay_restarts_at_rest_for_the_environments_a_partial_reset_restarts() -> None:

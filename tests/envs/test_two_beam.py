@@ -152,7 +152,7 @@ def test_full_observation_is_the_state_over_obs_scale_and_sensors_read_the_outpu
         on, _, _, _, info_n = normalized.step(a)
     x = full.state
     assert np.array_equal(of, (x / full.obs_scale).astype(np.float32))
-    scale = sensors.batch.sensors.scale
+    scale = sensors.batch.readings.scale
     assert os_[0] * scale[0] == pytest.approx(info["y1"], rel=1e-6)
     assert os_[2] * scale[2] == pytest.approx(info["theta"], rel=1e-6)
     assert os_[5] * scale[5] == pytest.approx(info["theta_dot"], rel=1e-6, abs=1e-9)
