@@ -56,7 +56,10 @@ def state_readings(env: Any) -> Any:
         raise ValueError(f"a Kalman observer reads the task's readings or its modal state, not obs={mode!r}")
     scale = np.asarray(env.obs_scale, dtype=float)
     size = len(scale)
-    return SensorRows(tuple(f"x[{i}]" for i in range(size)), np.eye(size), np.zeros(size), np.zeros(size),
+    batch = chain_batch(env)
+    joints = 1 if batch is None else len(batch.model.friction)
+    no_moment = np.zeros((size, joints))
+    return SensorRows(tuple(f"x[{i}]" for i in range(size)), np.eye(size), no_moment, no_moment,
                       np.zeros((size, size)), scale)
 
 
@@ -113,7 +116,7 @@ def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
             raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
         rows = nominal.readings if nominal.readings is not None else state_readings(base)
         system, model = nominal.system, nominal.model
-        moments = np.flatnonzero(rows.mean_moment)
+        moments = np.flatnonzero(rows.mean_moment.any(axis=1))
         if model is not None:
             fractions = np.linspace(config.x_range[0], config.x_range[1], 9)
             shape_max = float(np.abs(model.force_vector(np.repeat([1, 2], 9), np.tile(fractions, 2))).max())
@@ -121,7 +124,7 @@ def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
             shape_max = float(np.abs(system.B).max())
         return ObserverDesign(system.A, system.B[:, None], system.D1[None], system.D2[None], system.P, 1, (),
                               nominal.mu * system.r, float(system.r), rows,
-                              (rows.last_moment + rows.mean_moment)[:, None],
+                              rows.last_moment + rows.mean_moment,
                               moments[:1] if len(moments) else None, shape_max, config, system)
     model, rows = nominal.model, nominal.readings
     if len(model.locked):
@@ -131,15 +134,16 @@ def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
     if rows is None:
         if not reads_state:
             raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
-        rows = state_readings(chain_batch(env))
-        feedthrough, columns = np.zeros((len(rows.names), len(friction))), None
+        rows = state_readings(base)
+        feedthrough, columns = rows.last_moment, None
     else:
         names = rows.names
         missing = [f"moment:{j + 1}" for j in friction if f"moment:{j + 1}" not in names]
         if missing:
             raise ValueError(f"a Kalman observer on several joints needs a moment reading at every friction "
                              f"joint (missing {', '.join(missing)})")
-        feedthrough, columns = rows.Dm, np.array([names.index(f"moment:{j + 1}") for j in friction])
+        feedthrough = rows.last_moment + rows.mean_moment
+        columns = np.array([names.index(f"moment:{j + 1}") for j in friction])
     fractions = np.linspace(config.x_range[0], config.x_range[1], 9)
     spans = np.repeat(np.arange(1, model.params.n_spans + 1), 9)
     shape_max = float(np.abs(model.force_vector(spans, np.tile(fractions, model.params.n_spans))).max())

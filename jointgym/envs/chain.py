@@ -88,6 +88,7 @@ from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of t
 from jointgym.envs.config import TaskSettings, UnknownSettingError
 from jointgym.envs.episodes import draw_episodes
 from jointgym.envs.reward import make_batch
+from jointgym.envs.sensors import SensorRows
 
 CHAIN_OBS_MODES = ("full", "sensors")
 #: where each span's accelerometer sits (fraction of the span), as Field's ``acc:1:0.25``
@@ -163,25 +164,10 @@ def chain_config(**kwargs: Any) -> ChainEnvConfig:
     return ChainEnvConfig(params=params, **{k: v for k, v in kwargs.items() if k in _SETTINGS})
 
 
-@dataclass(frozen=True)
-class ChainReadings:
-    """The readings of ``obs="sensors"`` as maps on the state: ``value = C x + Dm M + Dg (G F)``
-    with ``M`` the friction joints' moments, each divided by ``scale``.
-
-    :param names: ``theta:j``, ``theta_dot:j``, ``moment:j`` per friction joint (1-based joint
-        numbers), then ``acc:s`` per span
-    """
-
-    names: tuple[str, ...]
-    C: np.ndarray
-    Dm: np.ndarray
-    Dg: np.ndarray
-    mean_moment: np.ndarray
-    scale: np.ndarray
-
-
-def chain_readings(model: StructureModel, energy_scale: float, moment_scale: float) -> ChainReadings:
-    """The readings of a chain (``ChainReadings``) and their scales."""
+def chain_readings(model: StructureModel, energy_scale: float, moment_scale: float) -> SensorRows:
+    """The readings of ``obs="sensors"`` on a chain and their scales: ``theta:j``, ``theta_dot:j``,
+    ``moment:j`` per friction joint (1-based joint numbers), then ``acc:s`` per span, each divided
+    by ``sqrt(2 E_s c P^-1 c)`` for a reading ``c . x`` (``moment_scale`` for a moment)."""
     A, B, P = model.matrices
     s, m = model.size, model.n
     P_inv = np.linalg.inv(P)
@@ -209,10 +195,10 @@ def chain_readings(model: StructureModel, energy_scale: float, moment_scale: flo
         Dm.append(c @ B[:, model.friction])
         Dg.append(c)
         mean.append(False)
-    C, Dm = np.array(C), np.array(Dm)
+    C, Dm, mean = np.array(C), np.array(Dm), np.array(mean)
     scale = np.sqrt(2.0 * energy_scale * np.einsum("ij,jk,ik->i", C, P_inv, C))
-    scale[np.array(mean)] = moment_scale
-    return ChainReadings(tuple(names), C, Dm, np.array(Dg), np.array(mean), scale)
+    scale[mean] = moment_scale
+    return SensorRows(tuple(names), C, Dm * ~mean[:, None], Dm * mean[:, None], np.array(Dg), scale)
 
 
 class ChainBatch(StructureBatch):
@@ -246,7 +232,7 @@ class ChainBatch(StructureBatch):
                                                         np.array([PAPER_PULSE.dur]))[0])
         _, _, P = model.matrices
         self.obs_scale = np.sqrt(2.0 * self.energy_scale * np.diag(np.linalg.inv(P)))
-        self.readings: ChainReadings | None = None
+        self.readings: SensorRows | None = None
         moment_scale = config.nominal_mu * params.r * self.N_max
         every_reading = chain_readings(model, self.energy_scale, moment_scale)
         if config.obs == "sensors":
@@ -257,10 +243,8 @@ class ChainBatch(StructureBatch):
         # the response points (one per span, where its accelerometer is): displacement and acceleration
         acc = np.array([name.startswith("acc:") for name in every_reading.names])
         rd = every_reading
-        self._points = dataclasses.replace(
-            rd, names=tuple(np.array(rd.names)[acc]), C=rd.C[acc], Dm=rd.Dm[acc], Dg=rd.Dg[acc],
-            mean_moment=rd.mean_moment[acc], scale=rd.scale[acc],
-        )
+        self._points = SensorRows(tuple(np.array(rd.names)[acc]), rd.C[acc], rd.last_moment[acc],
+                                  rd.mean_moment[acc], rd.pulse_rows[acc], rd.scale[acc])
         zeros = np.zeros(model.n)
         self._disp_rows = np.array([np.concatenate([model.point_row(span, ACCELEROMETER_AT), zeros])
                                     for span in range(params.n_spans)])
@@ -367,12 +351,11 @@ class ChainBatch(StructureBatch):
             theta = row_products(x, self._D1F.T)
             cons = conservative_moments(self.model.conservative_gain, theta, theta_scales(x, self._D1F))
             joint_moment = self._last_moment[index] + cons
-            moment = row_products(joint_moment, rd.Dm.T)
-            mean_rows = rd.mean_moment
-            moment[:, mean_rows] = row_products(self._mean_moment[index], rd.Dm[mean_rows].T)
+            moment = row_products(joint_moment, rd.last_moment.T) + row_products(self._mean_moment[index],
+                                                                                  rd.mean_moment.T)
             # the pulse's direct term over the last solver step (none at a reset: the readings at rest)
             overlap = np.where(self.steps[index] > 0, self._pulse_overlap(index), 0.0)
-            pulse = row_products(self._AG[index], rd.Dg.T) * overlap[:, None]
+            pulse = row_products(self._AG[index], rd.pulse_rows.T) * overlap[:, None]
             obs = (row_products(x, rd.C.T) + moment + pulse) / rd.scale
         return self._channel.observe(obs, index, self.steps[index], rng)
 
@@ -387,8 +370,8 @@ class ChainBatch(StructureBatch):
         moment = self._last_moment + conservative_moments(self.model.conservative_gain, theta, scale)
         overlap = np.where(self.steps > 0, self._pulse_overlap(self._all), 0.0)
         rows = self._points
-        acc = row_products(x, rows.C.T) + row_products(moment, rows.Dm.T)
-        acc = acc + row_products(self._AG, rows.Dg.T) * overlap[:, None]
+        acc = row_products(x, rows.C.T) + row_products(moment, rows.last_moment.T)
+        acc = acc + row_products(self._AG, rows.pulse_rows.T) * overlap[:, None]
         return row_products(x, self._disp_rows.T), acc
 
     def current_info(self, index: np.ndarray | None = None) -> dict[str, np.ndarray]:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
+from jointgym.dynamics.fixed_step import row_products
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel
 
 #: the reading kinds of the two-beam plant and of the SDOF joint
@@ -87,10 +88,15 @@ def parse_sensor(name: object, plant_kind: str) -> Sensor:
 class SensorRows:
     """The readings of a sensor tuple as linear maps on one system's state (physical units).
 
+    A reading is ``C x + L u + M m + v . G F``: ``u`` the friction joints' moments over the last
+    solver step (friction plus a passive joint's ``Sgn(theta)`` term), ``m`` their friction moments
+    averaged over the control period (one friction joint, or several: ``jointgym.envs.chain``).
+
     :param names: the sensor names, in observation order
     :param C: state rows (q, s)
-    :param last_moment: coefficient of the joint moment over the last solver step (q,)
-    :param mean_moment: coefficient of the friction moment averaged over the control period (q,)
+    :param last_moment: ``L``, the coefficients of the joint moments over the last solver step (q, nF)
+    :param mean_moment: ``M``, the coefficients of the friction moments averaged over the control
+        period (q, nF)
     :param pulse_rows: rows ``v`` (q, s) whose ``v . G F`` is the pulse's direct term
     :param scale: each reading's divisor (q,)
     """
@@ -122,8 +128,8 @@ def sensor_rows(
     s = system.size
     q = len(names)
     C = np.zeros((q, s))
-    last = np.zeros(q)
-    mean = np.zeros(q)
+    last = np.zeros((q, 1))
+    mean = np.zeros((q, 1))
     pulse = np.zeros((q, s))
     half = s // 2
     for i, name in enumerate(names):
@@ -133,7 +139,7 @@ def sensor_rows(
         elif sensor.kind in ("theta_dot", "x_dot"):
             C[i] = system.D2
         elif sensor.kind == "moment":
-            mean[i] = 1.0
+            mean[i, 0] = 1.0
         else:
             assert model is not None
             shapes = model.structure.point_row(sensor.beam - 1, sensor.fraction)
@@ -146,7 +152,7 @@ def sensor_rows(
                     C[i] = velocity
                 else:
                     C[i] = velocity @ system.A
-                    last[i] = velocity @ system.B
+                    last[i, 0] = velocity @ system.B
                     pulse[i] = velocity
     if scale is None:
         scale = np.ones(q)
@@ -164,12 +170,13 @@ def free_response_scales(
     locked = free_system.A - np.outer(free_system.B, free_system.D2 @ free_system.A) / free_system.slip_gain
     holding = -(free_system.D2 @ free_system.A) / free_system.slip_gain
     peak = np.zeros(len(rows.names))
+    last, mean = rows.last_moment[:, 0], rows.mean_moment[:, 0]  # the one friction joint's
     for A in (free_system.A, locked):
         step = expm(A * dt)
         x = np.asarray(x_start, dtype=float)
         for _ in range(steps):
-            state_part = rows.C @ x if A is free_system.A else rows.C @ x + rows.last_moment * (holding @ x)
-            values = np.abs(state_part) + np.abs(rows.mean_moment * (holding @ x))
+            state_part = rows.C @ x if A is free_system.A else rows.C @ x + last * (holding @ x)
+            values = np.abs(state_part) + np.abs(mean * (holding @ x))
             peak = np.maximum(peak, values)
             x = step @ x
     if not np.all(np.isfinite(peak)) or np.any(peak <= 0.0):
@@ -184,8 +191,9 @@ def readings(
     mean_moment: np.ndarray,
     pulse_term: np.ndarray,
 ) -> np.ndarray:
-    """The scaled readings (E, q) from their state part ``C x`` (E, q), the moments (E,) and each
-    environment's pulse term ``(pulse_rows . G) F`` (E, q)."""
-    values = state_values + last_moment[:, None] * rows.last_moment
-    values = values + mean_moment[:, None] * rows.mean_moment + pulse_term
+    """The scaled readings (E, q) from their state part ``C x`` (E, q), the moments (E, nF) (or
+    (E,) on one friction joint) and each environment's pulse term ``(pulse_rows . G) F`` (E, q)."""
+    n = len(state_values)
+    values = state_values + row_products(np.reshape(last_moment, (n, -1)), rows.last_moment.T)
+    values = values + row_products(np.reshape(mean_moment, (n, -1)), rows.mean_moment.T) + pulse_term
     return values / rows.scale
