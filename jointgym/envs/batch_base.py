@@ -5,15 +5,17 @@ and ``jointgym.envs.chain.ChainBatch`` (several) build on it."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.pulse import Pulse
+from jointgym.dynamics.pulse import Pulse, check_reference_energy
 from jointgym.envs.channel import ReadingChannel, checked_forces
 from jointgym.envs.config import TaskSettings
+from jointgym.envs.episodes import Episodes, draw_episodes
 
 #: the most environments one batch holds: a reset of 2^16 Field environments takes about 8 s and
 #: 2 GB here, and a wider batch gains no speed per environment on a CPU
@@ -50,13 +52,20 @@ class NominalModel:
 class StructureBatch:
     """``num_envs`` environments of one task, as arrays: the part every structure shares.
 
-    Subclasses set ``core`` (the solver, with ``x`` and ``h``), ``obs_size`` and ``force_shape``
-    (the commanded forces' array: (E,) on one joint, (E, n_active) on several), then call
-    ``_start_channel``."""
+    Subclasses set ``core`` (the solver, with ``x`` and ``h``), ``obs_size``, ``state_size``,
+    ``command`` and ``force_shape`` (the commanded forces' array: (E,) on one joint, (E, n_active)
+    on several), then call ``_start_channel``; they give the structure's pulse shapes
+    (``force_vectors``), ``E_ref`` (``reference_energy``) and its free response (``free_system``,
+    ``free_forcing``), and start their own records and observations (``_start``,
+    ``_reset_observation``)."""
 
     core: Any
     obs_size: int
+    state_size: int
+    command: np.ndarray
     force_shape: tuple[int, ...]
+    #: the friction joints' coefficients where the task draws none (None: the plant's one ``mu``)
+    joint_mu: np.ndarray | None = None
 
     def __init__(self, config: TaskSettings, num_envs: int) -> None:
         self.config = config
@@ -76,6 +85,69 @@ class StructureBatch:
         """The reading channel (delay and noise) and the last observation, once ``obs_size`` is known."""
         self._channel = ReadingChannel(self._delay, self.obs_noise, self.num_envs, self.obs_size)
         self._last_obs = np.zeros((self.num_envs, self.obs_size), dtype=np.float32)
+
+    # -- reset ------------------------------------------------------------------------------------
+    def reset(
+        self, index: np.ndarray, rng: np.random.Generator, options: Mapping[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Start the environments ``index`` and return their observations and infos.
+
+        ``options``: ``pulse`` (a dict, or one per environment, ``None`` entries drawn), ``x0``
+        (initial modal state, (s,) or one per environment), ``mu`` (a number, or one per
+        environment, or per friction joint). Everything is validated before any state changes.
+        """
+        index = np.asarray(index, dtype=np.int64)
+        episodes = draw_episodes(self.config, self.state_size, len(index), rng, options, self.joint_mu)
+        G = self.force_vectors(episodes.beam, episodes.fraction)
+        energy_ref = self.reference_energy(episodes.x0, G, episodes.amp, episodes.dur)
+        if np.any(energy_ref <= 0.0):
+            raise ValueError(
+                "the scenario leaves no energy in the system (E_ref = 0): give a pulse with amp != 0 "
+                "or a nonzero options['x0']"
+            )
+        if options and (options.get("pulse") is not None or options.get("x0") is not None):
+            # J divides by E_ref: a given pulse that cancels its own response (lasting about a
+            # period) is refused; drawn pulses come from the configured ranges (the default ones
+            # keep E_ref above 87 % of the pulse's peak energy)
+            check_reference_energy(self.free_system, episodes.x0, self.free_forcing(G), episodes.amp,
+                                   episodes.dur, energy_ref)
+        self._start(index, episodes, G, energy_ref)
+        self.steps[index] = 0
+        self.J[index] = 0.0
+        self.command[index] = 0.0
+        self._pulses[:, index] = episodes.beam, episodes.fraction, episodes.amp, episodes.dur
+        obs = self._reset_observation(index, rng)
+        last = self._last_obs.copy()  # the array the last step returned is the caller's now
+        last[index] = obs
+        self._last_obs = last
+        return obs, self.current_info(index)
+
+    def force_vectors(self, beam: np.ndarray, fraction: np.ndarray) -> np.ndarray:
+        """``G`` of unit pulses on the spans ``beam`` (1-based) at ``fraction`` of them, (n, s)."""
+        raise NotImplementedError
+
+    def reference_energy(self, x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray) -> np.ndarray:
+        """``E_ref`` [J] (n,): the energy each pulse leaves at its end with the active and passive
+        joints free."""
+        raise NotImplementedError
+
+    @property
+    def free_system(self) -> Any:
+        """The free response ``E_ref`` is taken on, as ``check_reference_energy`` reads a system
+        (``A``, ``linear_energy``)."""
+        raise NotImplementedError
+
+    def free_forcing(self, G: np.ndarray) -> np.ndarray:
+        """The pulse shapes ``G`` as they act on ``free_system``."""
+        return G
+
+    def _start(self, index: np.ndarray, episodes: Episodes, G: np.ndarray, energy_ref: np.ndarray) -> None:
+        """Start the solver and the subclass's own records of the environments ``index``."""
+        raise NotImplementedError
+
+    def _reset_observation(self, index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The observations of the environments ``index`` just started."""
+        raise NotImplementedError
 
     def pulse(self, i: int) -> Pulse:
         """The pulse environment ``i`` was last reset with."""

@@ -17,7 +17,7 @@ active joint (the action is the normal force) or the paper's passive joint (acti
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,10 +40,10 @@ from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
-from jointgym.dynamics.pulse import PAPER_PULSE, check_reference_energy
+from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.envs.batch_base import NominalModel, StructureBatch
 from jointgym.envs.config import JointEnvConfig
-from jointgym.envs.episodes import draw_episodes, pulse_arrays
+from jointgym.envs.episodes import Episodes, pulse_arrays
 from jointgym.envs.sensors import OUTPUT_POINTS, SensorRows, free_response_scales, readings, sensor_rows
 
 #: ``log(E / E_ref)`` and the unit-energy direction use ``max(E, ENERGY_FLOOR * E_ref)``
@@ -254,52 +254,34 @@ class JointBatch(StructureBatch):
         return min(max(value, 0.0), self.N_max)
 
     # -- reset ------------------------------------------------------------------------------------
-    def reset(
-        self, index: np.ndarray, rng: np.random.Generator, options: Mapping[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Start the environments ``index`` and return their observations and infos.
+    def force_vectors(self, beam: np.ndarray, fraction: np.ndarray) -> np.ndarray:
+        return self.plant.force_vector(beam, fraction)
 
-        ``options``: ``pulse`` (a dict, or one per environment, ``None`` entries drawn), ``x0``
-        (initial modal state, (s,) or one per environment), ``mu`` (a number or one per
-        environment). Everything is validated before any state changes.
-        """
-        index = np.asarray(index, dtype=np.int64)
-        episodes = draw_episodes(self.config, self.state_size, len(index), rng, options)
-        G = self.plant.force_vector(episodes.beam, episodes.fraction)
-        energy_ref = reference_energy(self.plant.base_system, episodes.x0, G, episodes.amp, episodes.dur)
-        if np.any(energy_ref <= 0.0):
-            raise ValueError(
-                "the scenario leaves no energy in the system (E_ref = 0): give a pulse with amp != 0 "
-                "or a nonzero options['x0']"
-            )
-        if options and (options.get("pulse") is not None or options.get("x0") is not None):
-            # J divides by E_ref: a given pulse that cancels its own response (lasting about a
-            # period) is refused; drawn pulses come from the configured ranges (the default ones
-            # keep E_ref above 87 % of the pulse's peak energy)
-            check_reference_energy(
-                self.plant.base_system, episodes.x0, G, episodes.amp, episodes.dur, energy_ref
-            )
+    def reference_energy(self, x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray) -> np.ndarray:
+        return reference_energy(self.plant.base_system, x0, G, amp, dur)
+
+    @property
+    def free_system(self) -> LinearJointSystem:
+        return self.plant.base_system
+
+    def _start(self, index: np.ndarray, episodes: Episodes, G: np.ndarray, energy_ref: np.ndarray) -> None:
         mu = episodes.mu[:, 0]
         self.core.reset(index, episodes.x0, G, episodes.amp, episodes.dur, mu, energy_ref)
         self._mu[index] = mu
-        self.steps[index] = 0
-        self.J[index] = 0.0
-        self.command[index] = 0.0
-        self._pulses[:, index] = episodes.beam, episodes.fraction, episodes.amp, episodes.dur
         if self._readings_need_step:
             self._pulse_readings[index] = episodes.amp[:, None] * row_products(G, self.readings.pulse_rows.T)
         if self._accelerometers is not None:
             self._pulse_accel[index] = episodes.amp[:, None] * row_products(
                 G, self._accelerometers.pulse_rows.T
             )
+
+    def _reset_observation(self, index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         zeros = np.zeros(len(index))
         x = self.core.x[index]
         values = row_products(x, self.readings.C.T) if self._readings_need_step else None
-        obs = self._observe(index, x, self.core.energy[index], energy_ref, (zeros, zeros, zeros), rng, values)
-        last = self._last_obs.copy()  # the array the last step returned is the caller's now
-        last[index] = obs
-        self._last_obs = last
-        return obs, self.current_info(index)
+        core = self.core
+        terms = (zeros, zeros, zeros)
+        return self._observe(index, x, core.energy[index], core.energy_ref[index], terms, rng, values)
 
     # -- step -------------------------------------------------------------------------------------
     def step(

@@ -71,7 +71,7 @@ its normal force, coloured by stick or slip) and the pulse (``jointgym.envs.rend
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -86,7 +86,7 @@ from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
 from jointgym.envs.batch_base import NominalModel, StructureBatch
 from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of this env)
 from jointgym.envs.config import TaskSettings, UnknownSettingError
-from jointgym.envs.episodes import draw_episodes
+from jointgym.envs.episodes import Episodes
 from jointgym.envs.reward import make_batch
 from jointgym.envs.sensors import SensorRows
 
@@ -201,6 +201,15 @@ def chain_readings(model: StructureModel, energy_scale: float, moment_scale: flo
     return SensorRows(tuple(names), C, Dm * ~mean[:, None], Dm * mean[:, None], np.array(Dg), scale)
 
 
+@dataclass(frozen=True)
+class FreeResponse:
+    """The structure with its active and passive joints free and its locked joints held, as
+    ``check_reference_energy`` reads a system: ``x' = A x + G F``, energy ``linear_energy(x)`` [J]."""
+
+    A: np.ndarray
+    linear_energy: Callable[[np.ndarray], np.ndarray]
+
+
 class ChainBatch(StructureBatch):
     """``num_envs`` chain environments of one ``ChainEnvConfig`` as arrays: what
     ``JointBatch`` is for one joint (the same interface to the
@@ -221,6 +230,7 @@ class ChainBatch(StructureBatch):
         base = params.with_(kinds=base_kinds)
         self.base_model = model if base_kinds == params.kinds else StructureModel(base)
         self._base_A, self._base_Pr, _ = self.base_model.constrained(self.base_model.locked)
+        self.joint_mu = np.array(params.mu)[model.friction]
         self.core = structure_core(model, self.dt / self.substeps, E, actuator_tau=config.actuator_tau)
         self._D1F = model.D1[model.friction]
         self.n_active, self.n_friction = len(model.active), len(model.friction)
@@ -270,6 +280,10 @@ class ChainBatch(StructureBatch):
         return self.base_model.stored_energy(flow(self._base_A, np.atleast_1d(dur), x0, force))
 
     @property
+    def free_system(self) -> FreeResponse:
+        return FreeResponse(self._base_A, self.base_model.stored_energy)
+
+    @property
     def nominal_model(self) -> NominalModel:
         if self._nominal is None:
             config = self.config
@@ -290,33 +304,22 @@ class ChainBatch(StructureBatch):
         return self.normal_force(action, (self.n_active,))
 
     # -- reset ------------------------------------------------------------------------------------
-    def reset(self, index: np.ndarray, rng: np.random.Generator, options: Mapping[str, Any] | None = None):
-        """Start the environments ``index``; returns their observations and infos."""
-        index = np.asarray(index, dtype=np.int64)
-        episodes = draw_episodes(self.config, self.state_size, len(index), rng, options,
-                                 np.array(self.params.mu)[self.model.friction])
-        beam, frac, amp, dur, mu, x0 = (episodes.beam, episodes.fraction, episodes.amp, episodes.dur,
-                                        episodes.mu, episodes.x0)
-        G = self.model.force_vector(beam, frac)
-        energy_ref = self.reference_energy(x0, G, amp, dur)
-        if np.any(energy_ref <= 0.0):
-            raise ValueError("the scenario leaves no energy in the system (E_ref = 0): give a pulse with "
-                             "amp != 0 or a nonzero options['x0']")
-        self.core.reset(index, x0, G, amp, dur, mu)
+    def force_vectors(self, beam: np.ndarray, fraction: np.ndarray) -> np.ndarray:
+        return self.model.force_vector(beam, fraction)
+
+    def free_forcing(self, G: np.ndarray) -> np.ndarray:
+        return row_products(np.atleast_2d(G), self._base_Pr.T) if len(self.base_model.locked) else G
+
+    def _start(self, index: np.ndarray, episodes: Episodes, G: np.ndarray, energy_ref: np.ndarray) -> None:
+        self.core.reset(index, episodes.x0, G, episodes.amp, episodes.dur, episodes.mu)
         self.energy_ref[index] = energy_ref
-        self.steps[index] = 0
-        self.J[index] = 0.0
-        self.command[index] = 0.0
-        self._pulses[:, index] = beam, frac, amp, dur
-        self._AG[index] = amp[:, None] * G
+        self._AG[index] = episodes.amp[:, None] * G
         self._last_moment[index] = 0.0
         self._mean_moment[index] = 0.0
         self._last_stuck_fraction[index] = 0.0
-        obs = self._observe(index)
-        last = self._last_obs.copy()
-        last[index] = obs
-        self._last_obs = last
-        return obs, self.current_info(index)
+
+    def _reset_observation(self, index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        return self._observe(index)
 
     # -- step -------------------------------------------------------------------------------------
     def step(self, normal_force: np.ndarray, rng: np.random.Generator):

@@ -178,3 +178,42 @@ def test_composed_substeps_equal_the_substep_loop(tau: float, n_modes: int) -> N
         )
         np.testing.assert_allclose(a.normal_force, parts[-1].normal_force, rtol=1e-12)
     np.testing.assert_allclose(total[0], total[1], rtol=1e-10)
+
+
+#: a pulse on span 1 lasting about a period of the mode it excites most (E_ref 4.4 % of the pulse's
+#: peak energy on the two beams), one of half that length, and the same on span 2 with the first
+#: support locked (4.9 %)
+SELF_CANCELLING = (
+    ("jointgym/TwoBeam-v0", {}, {"beam": 1, "x": 0.5, "amp": 25.0, "dur": 0.084}),
+    ("jointgym/BeamChain-v0", {"L": (1.0, 1.8), "kinds": ("active",), "n_modes": 1},
+     {"beam": 1, "x": 0.5, "amp": 25.0, "dur": 0.084}),
+    ("jointgym/BeamChain-v0", {}, {"beam": 1, "x": 0.5, "amp": 25.0, "dur": 0.084}),
+    ("jointgym/BeamChain-v0", {"kinds": ("locked", "active", "passive")},
+     {"beam": 2, "x": 0.5, "amp": 25.0, "dur": 0.1965}),
+)
+
+
+@pytest.mark.parametrize(("env_id", "settings", "pulse"), SELF_CANCELLING)
+def test_every_structure_refuses_a_given_pulse_that_cancels_its_own_response(env_id, settings, pulse) -> None:
+    """The floor on ``E_ref`` (``check_reference_energy``) holds at every structure's reset, and a
+    refused reset changes nothing; half the pulse's length passes."""
+    env = gym.make(env_id, **settings)
+    env.reset(seed=0)
+    batch = env.unwrapped.batch
+    state, pulse_before = batch.state, batch.pulse(0)
+    refused = r"of the .* J the free structure holds during the pulse .* the floor is 5 %"
+    with pytest.raises(ValueError, match=refused):
+        env.reset(options={"pulse": pulse})
+    np.testing.assert_array_equal(batch.state, state)
+    assert batch.pulse(0) == pulse_before
+    _, info = env.reset(options={"pulse": {**pulse, "dur": pulse["dur"] / 2}})
+    assert info["energy_ref"] > 0.0
+
+
+def test_a_two_span_chain_takes_the_two_beams_e_ref_check() -> None:
+    """The two-span chain with one active joint is ``TwoBeam-v0``: the same E_ref at a reset."""
+    pulse = {"beam": 2, "x": 0.3, "amp": 20.0, "dur": 0.02}
+    _, one = gym.make("jointgym/TwoBeam-v0").reset(seed=0, options={"pulse": pulse})
+    _, two = gym.make("jointgym/BeamChain-v0", L=(1.0, 1.8), kinds=("active",), n_modes=1).reset(
+        seed=0, options={"pulse": pulse})
+    assert two["energy_ref"] == pytest.approx(one["energy_ref"], rel=1e-12)
