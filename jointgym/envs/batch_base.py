@@ -1,7 +1,8 @@
-"""What every structure's batch does the same way: the task's settings as attributes, the pulse
-record, the action check, the reward of one control period, the pulse's overlap with the last
-solver step, and the last observation. ``jointgym.envs.batched.JointBatch`` (one friction joint)
-and ``jointgym.envs.chain.ChainBatch`` (several) build on it."""
+"""What every structure's batch does the same way: the task's settings as attributes, the reset
+(the episode draw, ``E_ref`` and its floor, the records), the pulse record, the action check, the
+reward of one control period, the pulse's overlap with the last solver step, the last observation,
+and the nominal model a model-based controller may read. ``jointgym.envs.batched.JointBatch`` (one
+friction joint) and ``jointgym.envs.chain.ChainBatch`` (several) build on it."""
 
 from __future__ import annotations
 
