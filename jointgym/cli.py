@@ -12,7 +12,7 @@ import os
 import sys
 from collections.abc import Iterator, Sequence
 
-from jointgym.commands.common import CLIError, OneLineParser, fail, finish_out_dir
+from jointgym.commands.common import CLIError, OneLineParser, fail, finish_out_dir, set_command_line
 
 #: subcommand name -> module with ``add_parser(subparsers)`` setting ``func(args) -> int``
 COMMANDS = {
@@ -93,6 +93,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               "does)", file=sys.stderr)
         return 2
     args = parser.parse_args(argv)
+    set_command_line(sys.argv[1:] if argv is None else list(argv))
     prog = f"jointgym {args.command}"
     try:
         with one_blas_thread():

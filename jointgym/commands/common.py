@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import difflib
 import os
+import shlex
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
@@ -66,7 +68,8 @@ def out_folder(text: str) -> str:
     return text
 
 
-def _listing(names: list[str]) -> str:
+def listing(names: list[str]) -> str:
+    """The first three of ``names``, and ``...`` if there are more."""
     return ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
 
 
@@ -91,15 +94,43 @@ def holds_results(path: str | os.PathLike) -> list[str]:
 UNFINISHED = ".unfinished"
 
 
+#: the command line of this process's command, which ``UNFINISHED`` records (``set_command_line``)
+_command_line: str | None = None
+
+
+def set_command_line(words: Sequence[str]) -> None:
+    """Record the command being run (``jointgym`` and its arguments), for ``UNFINISHED``."""
+    global _command_line
+    _command_line = shlex.join(["jointgym", *words])
+
+
+def _unfinished_command(out: Path) -> str:
+    """The command line an ``UNFINISHED`` marker in ``out`` records ("" if it records none)."""
+    try:
+        text = (out / UNFINISHED).read_text(errors="replace")
+    except OSError:
+        return ""
+    prefix, _, line = text.partition(": ")
+    return line.strip() if prefix == "an unfinished run of" else ""
+
+
 def check_out_dir(path: str | os.PathLike, force: bool = False) -> Path:
     """Refuse ``path`` as an output folder if it holds anything, unless ``force`` or it holds an
-    unfinished run (``UNFINISHED``, which the retry replaces): a rerun never deletes the results
-    of a run that finished. Creates nothing; ``CLIError`` (one line, exit status 2)."""
+    unfinished run (``UNFINISHED``) of the same command, which the retry replaces: a rerun never
+    deletes the results of a run that finished, nor another command's unfinished ones. Creates
+    nothing; ``CLIError`` (one line, exit status 2)."""
     out = Path(path)
     held = holds_results(out)
-    if held and UNFINISHED not in held and not force:
-        raise CLIError(f"--out {out}: already holds results ({_listing(held)}); pass --force to "
+    if not held or force:
+        return out
+    if UNFINISHED not in held:
+        raise CLIError(f"--out {out}: already holds results ({listing(held)}); pass --force to "
                        "write into it (files of the same names are replaced)")
+    recorded = _unfinished_command(out)
+    if _command_line is not None and recorded != _command_line:
+        raise CLIError(f"--out {out}: holds the unfinished results of another command "
+                       f"({cut(recorded or 'not recorded', 160)}); rerun that command to finish them, "
+                       "or pass --force to write into it")
     return out
 
 
@@ -128,7 +159,7 @@ def prepare_out_dir(path: str | os.PathLike, force: bool = False, inside: bool =
         marker = out / UNFINISHED
         if marker.is_symlink():
             marker.unlink()
-        marker.write_text(f"an unfinished run of: {' '.join(sys.argv)}\n")
+        marker.write_text(f"an unfinished run of: {_command_line or shlex.join(sys.argv)}\n")
     except OSError as error:
         raise CLIError(f"--out {out}: cannot write there ({error.strerror or error})") from None
     return out

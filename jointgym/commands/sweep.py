@@ -150,8 +150,14 @@ def run(args: argparse.Namespace) -> int:
     for option in ("space", "trials", "out"):
         if getattr(args, option) is None:
             raise CLIError(f"--{option} is required (or --report DIR)")
+    from jointgym.training.records import MAX_SEED, MAX_SEEDS
+
     trials = check.positive_int("trials", args.trials, MAX_TRIALS)
-    seeds = check.positive_int("seeds", args.seeds)
+    seeds = check.positive_int("seeds", args.seeds, MAX_SEEDS)
+    if not 0 <= args.seed <= MAX_SEED:
+        raise CLIError(f"--seed must be a whole number in [0, {MAX_SEED}], got {args.seed}")
+    if not args.study.strip():
+        raise CLIError("--study must be a name (a non-empty text), got an empty one")
     cores = os.cpu_count() or 1
     workers = check.positive_int("workers", args.workers)
     if workers > cores:

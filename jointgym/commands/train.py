@@ -8,7 +8,7 @@ import signal
 import threading
 from pathlib import Path
 
-from jointgym.commands.common import CLIError, out_folder
+from jointgym.commands.common import CLIError, holds_results, listing, out_folder
 from jointgym.dynamics import validation as check
 
 
@@ -24,13 +24,17 @@ def _count(text: str) -> int:
 
 
 def _seeds(text: str) -> list[int]:
-    """``0,1,2``: distinct whole numbers >= 0."""
+    """``0,1,2``: at most ``MAX_SEEDS`` distinct whole numbers >= 0."""
+    from jointgym.training.records import MAX_SEEDS
+
     try:
         seeds = [int(part) for part in text.split(",")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seeds like 0,1,2, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected seeds like 0,1,2, got {check.quote(text)}") from None
     if any(seed < 0 for seed in seeds) or len(set(seeds)) != len(seeds):
-        raise argparse.ArgumentTypeError(f"expected distinct seeds >= 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected distinct seeds >= 0, got {check.quote(text)}")
+    if len(seeds) > MAX_SEEDS:
+        raise argparse.ArgumentTypeError(f"at most {MAX_SEEDS} seeds, got {len(seeds)}")
     return seeds
 
 
@@ -182,6 +186,10 @@ def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
         else:
             hint = f"a {args.algo} run cannot be resumed"
         raise CLIError(f"--out {run_dir}: already holds a run ({hint}); pass --force to train into it")
+    held = holds_results(run_dir)
+    if held and not holds_run and not args.force:
+        raise CLIError(f"--out {run_dir}: already holds files that are not a run's ({listing(held)}); pass "
+                       "--force to train into it (files of a run's names are replaced, the others stay)")
     return run_dir
 
 
@@ -272,14 +280,12 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-#: the largest seed of every trainer (numpy's legacy seeding in SB3, the ``cmaes`` library)
-MAX_SEED = 2**32 - 1
-
-
 def _check_seeds(args: argparse.Namespace) -> None:
     """``--seed`` (default 0) or each of ``--seeds`` in ``[0, MAX_SEED]``, not both."""
     if args.seed is not None and args.seeds is not None:
         raise CLIError("--seed and --seeds: give one (--seeds K,K,.. trains one run per seed)")
+    from jointgym.training.records import MAX_SEED
+
     if args.seed is None:
         args.seed = 0
     for seed in [args.seed] if args.seeds is None else args.seeds:

@@ -514,7 +514,10 @@ def test_a_policy_failing_mid_run_is_named_and_its_folder_does_not_block_the_ret
         assert "already holds results" not in err and "finite" in err
         assert (out / ".unfinished").is_file()
     good = ["evaluate", "--policy", "zero", "--scenario", "paper", "--out", str(out)]
-    assert run_cli(good, capsys)[0] == 0  # into the failed run's folder, without --force
+    code, _, err = run_cli(good, capsys)  # another command: the unfinished results are not its to drop
+    assert_one_line_error(code, err, "the unfinished results of another command (jointgym evaluate --task")
+    assert (out / ".unfinished").is_file()
+    assert run_cli([*good, "--force"], capsys)[0] == 0
     assert not (out / ".unfinished").exists() and json.loads((out / "summary.json").read_text())
     code, _, err = run_cli(good, capsys)  # a finished run's folder is kept
     assert_one_line_error(code, err, "already holds results")
@@ -537,10 +540,14 @@ def test_train_force_replaces_the_run_that_was_there_and_keeps_other_files(tmp_p
     from tests.conftest import TINY_ENV_ID, write_tiny_config
 
     run = tmp_path / "run"
-    (run / "tb" / "my_experiment").mkdir(parents=True)  # no run yet: a fresh train keeps what is there
+    (run / "tb" / "my_experiment").mkdir(parents=True)  # no run yet: only --force trains into it
     (run / "tb" / "my_experiment" / "events").write_text("mine")
-    code, _, err = run_cli(["train", "--config", write_tiny_config(tmp_path / "ppo.yml"), "--out", str(run),
-                            "--eval-freq", "512", "--no-progress"], capsys)
+    fresh = ["train", "--config", write_tiny_config(tmp_path / "ppo.yml"), "--out", str(run),
+             "--eval-freq", "512", "--no-progress"]
+    code, _, err = run_cli(fresh, capsys)
+    assert_one_line_error(code, err, "already holds files that are not a run's (tb); pass --force")
+    assert [p.name for p in run.iterdir()] == ["tb"]
+    code, _, err = run_cli([*fresh, "--force"], capsys)
     assert code == 0, err
     assert (run / "tb" / "my_experiment" / "events").read_text() == "mine"
     assert {"model.zip", "best", "tb", "weights.pt"} <= {p.name for p in run.iterdir()}
@@ -560,6 +567,18 @@ def test_train_force_replaces_the_run_that_was_there_and_keeps_other_files(tmp_p
     assert not left & {"model.zip", "best", "tb", "weights.pt", "vecnormalize.pkl", "checkpoints"}, left
     assert {"policy.json", "eval.csv", "config.yml", "notes.txt"} <= left
     assert json.loads((run / "policy.json").read_text())["algo"] == "cma-es"
+
+
+def test_train_refuses_an_out_holding_a_users_files(tmp_path, capsys) -> None:
+    """Files named as a run's (``config.yml``, ``eval.csv``) in a folder that holds no run are the
+    user's: refused without ``--force``, unchanged."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    for name in ("config.yml", "eval.csv"):
+        (out / name).write_text("mine")
+    code, _, err = run_cli(["train", "--timesteps", "1024", "--n-envs", "4", "--out", str(out)], capsys)
+    assert_one_line_error(code, err, "already holds files that are not a run's (config.yml, eval.csv)")
+    assert all((out / name).read_text() == "mine" for name in ("config.yml", "eval.csv"))
 
 
 def test_train_refuses_seed_beside_seeds(tmp_path, capsys) -> None:

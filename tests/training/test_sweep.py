@@ -337,3 +337,36 @@ def test_a_failed_trial_always_says_why_in_the_report() -> None:
     study.tell(study.ask(), 0.5)
     errors = [row["error"] for row in trial_rows(study, _definition())]
     assert errors == [STALE_ERROR, "ValueError: seed 0: validation J is nan", None]
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--seed", "-1"], "--seed must be a whole number in [0, 4294967295], got -1"),
+    (["--seeds", "1000000"], "seeds must be"),
+    (["--study", " "], "--study must be a name"),
+])
+def test_a_bad_seed_or_study_name_is_refused_before_a_study_exists(tmp_path, capsys, extra, needle) -> None:
+    config, space = write_inputs(tmp_path)
+    out = tmp_path / "out"
+    code, err = _run_cli(["sweep", "--config", config, "--space", space, "--trials", "1", "--out", str(out),
+                          *extra], capsys)
+    assert code == 2 and len(err) == 1 and needle in err[0], err
+    assert not (out / "study.db").exists()
+    with pytest.raises(ValueError, match=r"seed must be a whole number in \[0, 4294967295\]"):
+        WorkerOptions(out=out, seed=-1)
+
+
+def test_a_claimed_trial_whose_worker_never_beats_goes_stale_and_is_failed(tmp_path) -> None:
+    """A claim records the trial's first heartbeat: a worker that dies between the claim and its
+    heartbeat thread leaves a trial that goes stale (Optuna fails it), not one that runs forever."""
+    import time
+
+    from jointgym.training.sweep.storage import GRACE_BEATS, claim
+
+    url = sqlite_url(tmp_path)
+    study = optuna.create_study(study_name="lost", storage=open_storage(url, heartbeat=1))
+    study.enqueue_trial({})
+    trial_id = claim(study)
+    assert trial_id is not None and study.get_trials()[0].state == TrialState.RUNNING
+    time.sleep(GRACE_BEATS + 1.5)  # past the grace period (GRACE_BEATS beats of 1 s)
+    optuna.storages.fail_stale_trials(study)
+    assert study.get_trials()[0].state == TrialState.FAIL

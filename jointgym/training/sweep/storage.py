@@ -170,6 +170,9 @@ def claim(study: optuna.Study) -> int | None:
     for trial in study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
         try:
             if study._storage.set_trial_state_values(trial._trial_id, state=TrialState.RUNNING):
+                # its first beat at once: a worker that dies before its heartbeat thread starts
+                # leaves a trial that goes stale (and is re-queued), not one that runs forever
+                study._storage.record_heartbeat(trial._trial_id)
                 return trial._trial_id
         except optuna.exceptions.UpdateFinishedTrialError:
             continue

@@ -177,12 +177,19 @@ def make_sampler(kind: str, seed: int) -> optuna.samplers.BaseSampler:
 
 @dataclass(frozen=True)
 class WorkerOptions:
-    """How one worker runs trials (not part of the study's definition)."""
+    """How one worker runs trials (not part of the study's definition); ``ValueError`` naming a
+    bad value before any trial is claimed."""
 
     out: Path
     sampler: str = "tpe"
     seed: int = 0
     prune: bool = True
+
+    def __post_init__(self) -> None:
+        from jointgym.training.records import MAX_SEED
+
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"seed must be a whole number in [0, {MAX_SEED}], got {self.seed!r}")
 
 
 class _Reporter:
