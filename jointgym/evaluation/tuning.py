@@ -51,14 +51,19 @@ def tune_k_law(
     callback: Callable[[int, float], None] | None = None,
 ) -> TunedLaw:
     """Minimise the mean J of ``N = K0 + K1 |x| + K2 |x_dot|`` over ``K0, K1, K2 >= 0``
-    (bounded Powell from ``start``, the paper's law by default)."""
+    (bounded Powell from ``start``, the paper's law by default). Returns Powell's point; when the
+    budget runs out before Powell has moved from the start (its first line search unfinished),
+    the best point it evaluated, so a better point tried is never dropped for the start."""
     count = 0
+    tried_J, tried = np.inf, np.asarray(start, dtype=float)
 
     def objective(scaled: np.ndarray) -> float:
-        nonlocal count
+        nonlocal count, tried_J, tried
         count += 1
         gains = np.maximum(scaled, 0.0) * _GAIN_SCALE
         value = mean_J(KLawPolicy(*gains), scenarios, env_kwargs)
+        if value < tried_J:
+            tried_J, tried = value, gains
         if callback is not None:
             callback(count, value)
         return value
@@ -71,8 +76,9 @@ def tune_k_law(
     )
     best = np.maximum(result.x, 0.0) * _GAIN_SCALE
     best_J = float(result.fun)
-    if start_J <= best_J:
-        best, best_J = np.asarray(start, dtype=float), start_J
+    if start_J <= best_J:  # Powell did not move: the best point tried, else the start itself
+        better = tried_J < start_J
+        best, best_J = (tried, float(tried_J)) if better else (np.asarray(start, dtype=float), start_J)
     return TunedLaw(float(best[0]), float(best[1]), float(best[2]), best_J, count, start_J)
 
 
