@@ -13,6 +13,7 @@ decision (``--force``).
 from __future__ import annotations
 
 import errno
+import math
 import os
 import secrets
 from collections.abc import Iterator
@@ -72,6 +73,12 @@ def open_output(
         if isinstance(error, OSError):
             raise _naming(error, path) from None
         raise
+
+
+def csv_number(value: float, digits: int = 6) -> str:
+    """A number as a CSV cell of ``digits`` significant digits; an empty cell where it has no
+    value (NaN: the energy never fell to 1 %, no update yet), as JSON writes ``null``."""
+    return f"{value:.{digits}g}" if math.isfinite(value) else ""
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:

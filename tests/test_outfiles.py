@@ -79,3 +79,17 @@ def test_a_full_disk_while_saving_weights_leaves_no_partial_file(monkeypatch, tm
         write_weights(tmp_path / "weights.pt", torch.nn.Linear(2, 1))
     assert raised.value.filename == str(tmp_path / "weights.pt")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_number_with_no_value_is_an_empty_csv_cell(tmp_path) -> None:
+    """``t_1pct`` of a pulse whose energy never falls to 1 % in the episode: empty in
+    episodes.csv (``null`` in summary.json), never ``nan``."""
+    from jointgym.cli import main
+    from jointgym.outfiles import csv_number
+
+    assert csv_number(float("nan")) == "" and csv_number(0.1234567) == "0.123457"
+    out = tmp_path / "e"
+    assert main(["evaluate", "--policy", "zero", "--scenario", "paper", "--out", str(out)]) == 0
+    header, row = (out / "episodes.csv").read_text().splitlines()
+    cells = dict(zip(header.split(","), row.split(","), strict=True))
+    assert cells["t_1pct"] == "" and "nan" not in row.lower()

@@ -21,8 +21,9 @@ DEFAULT_TASK = "jointgym/TwoBeam-v0"
 
 
 def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes: int, seed: int,
-                       seed_help: str) -> None:
-    """``--scenario``, ``--suite``, ``--episodes``, ``--seed``, ``--task`` and ``--modes``."""
+                       seed_help: str, several_joint: bool = True) -> None:
+    """``--scenario``, ``--suite``, ``--episodes``, ``--seed``, ``--task`` and ``--modes``
+    (``several_joint``: the command takes the several-joint tasks too)."""
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
                    help=f"{scenario_help}: {SCENARIO_FORMS}")
     p.add_argument("--suite", choices=["standard"], help="the fixed standard suite (README results)")
@@ -30,9 +31,10 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
                    help=f"random pulses when no --scenario/--suite is given (default {episodes})")
     p.set_defaults(default_episodes=episodes)
     p.add_argument("--seed", type=int, default=seed, help=f"{seed_help} (default {seed})")
+    several = (" or a several-joint task (jointgym/BeamChain-v0, jointgym/BeamChainField-v0)"
+               if several_joint else "")
     p.add_argument("--task", default=DEFAULT_TASK,
-                   help=f"the task (registered id): {', '.join(TASK_IDS)}, or a several-joint task "
-                   f"(jointgym/BeamChain-v0, jointgym/BeamChainField-v0) (default {DEFAULT_TASK})")
+                   help=f"the task (registered id): {', '.join(TASK_IDS)}{several} (default {DEFAULT_TASK})")
     p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
 
 

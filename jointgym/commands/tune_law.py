@@ -22,7 +22,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         f"{TUNING_SEED}, disjoint from the standard suite), and print the gains with their J.",
     )
     add_task_arguments(p, "scenario spec to tune on (repeat)", episodes=32, seed=TUNING_SEED,
-                       seed_help="seed of random:N scenarios")
+                       seed_help="seed of random:N scenarios", several_joint=False)
     p.add_argument("--max-evaluations", type=int, default=120,
                    help="Powell's objective evaluations after the start's (120)")
     p.set_defaults(func=run)

@@ -137,6 +137,16 @@ def positive_int(name: str, value: Any, high: int | None = None) -> int:
     return int(value)
 
 
+def seed(name: str, value: Any) -> int | None:
+    """A random seed: ``None`` (fresh entropy) or a whole number >= 0, as Gymnasium's ``reset``
+    and numpy take it."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{name} must be a whole number >= 0 or None, got {quote(value)}")
+    return int(value)
+
+
 def finite_array(
     name: str, value: Any, shape: tuple[int, ...] | None = None, bound: float | None = None
 ) -> np.ndarray:

@@ -21,6 +21,7 @@ from gymnasium.envs.registration import load_env_creator
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
+from jointgym.dynamics import validation as check
 from jointgym.envs.base import BatchedVectorEnv
 from jointgym.envs.registration import register_envs
 
@@ -47,6 +48,11 @@ class JointSB3VecEnv(VecEnv):
         return getattr(self.__dict__["vector_env"], name)
 
     # -- VecEnv API -------------------------------------------------------------------------------
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        """Seed the next reset (SB3's ``VecEnv.seed``); ``ValueError`` naming ``seed`` unless it
+        is ``None`` or a whole number >= 0."""
+        return list(super().seed(check.seed("seed", seed)))
+
     def reset(self) -> np.ndarray:
         seed = self._seeds[0]
         if seed is not None:  # the batch has one generator: the first env's seed seeds it
@@ -137,7 +143,7 @@ def make_sb3_vec_env(env_id: str, n_envs: int, seed: int | None = None, **kwargs
     :param kwargs: environment arguments, as for ``gymnasium.make``
     """
     register_envs()
-
+    check.seed("seed", seed)
     name = env_id.split(":", 1)[1] if ":" in env_id else env_id
     try:
         spec = gym.spec(name)

@@ -17,7 +17,7 @@ from jointgym.dynamics.pulse import PAPER_PULSE  # noqa: E402
 from jointgym.evaluation.plots import Response, plot_responses  # noqa: E402
 from jointgym.evaluation.rollout import METRICS, RATIOS, RolloutResult, Trace  # noqa: E402
 from jointgym.evaluation.scenarios import Scenario  # noqa: E402
-from jointgym.outfiles import open_output, save_figure, write_json, write_text  # noqa: E402
+from jointgym.outfiles import csv_number, open_output, save_figure, write_json, write_text  # noqa: E402
 
 OUTPUTS = ("episodes.csv", "summary.json", "summary.md", "J_per_policy.png", "paper_response.png")
 
@@ -100,7 +100,8 @@ class EvaluationWriter:
     def add(self, spec: str, scenarios: Sequence[Scenario], result: RolloutResult) -> None:
         check_finite(spec, scenarios, result.metrics)
         for i, scenario in enumerate(scenarios):
-            self.rows.append([spec, scenario.name, *(f"{result.metrics[m][i]:.6g}" for m in METRICS)])
+            cells = (csv_number(float(result.metrics[m][i])) for m in METRICS)
+            self.rows.append([spec, scenario.name, *cells])
         self.write_episodes()
         self.summary[spec] = summarize(result.metrics)
         self.per_scenario[spec] = result.metrics["J"]

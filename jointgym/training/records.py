@@ -114,7 +114,8 @@ def plot_learning_curve(run: Path, paper_J: float, label: str = "PPO (validation
     import matplotlib.pyplot as plt
 
     first = (run / "eval.csv").read_text().split("\n", 1)[0]
-    rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2, skiprows=0 if first[:1].isdigit() else 1)
+    rows = np.loadtxt(run / "eval.csv", delimiter=",", ndmin=2, skiprows=0 if first[:1].isdigit() else 1,
+                      usecols=(0, 1))  # steps, validation J (later columns may be empty)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(rows[:, 0], rows[:, 1], marker="o", ms=3, label=label)
     ax.axhline(paper_J, color="k", ls="--", label=f"paper law K2 = {PAPER_K2:g}")

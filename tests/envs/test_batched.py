@@ -217,3 +217,15 @@ def test_a_two_span_chain_takes_the_two_beams_e_ref_check() -> None:
     _, two = gym.make("jointgym/BeamChain-v0", L=(1.0, 1.8), kinds=("active",), n_modes=1).reset(
         seed=0, options={"pulse": pulse})
     assert two["energy_ref"] == pytest.approx(one["energy_ref"], rel=1e-12)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), -5, "a", True, 1.5])
+def test_the_sb3_adapter_refuses_a_bad_seed_naming_it(bad) -> None:
+    with pytest.raises(ValueError, match=r"^seed must be a whole number >= 0 or None, got "):
+        make_sb3_vec_env("jointgym/TwoBeam-v0", 2, seed=bad)
+    venv = make_sb3_vec_env("jointgym/TwoBeam-v0", 2, seed=3)
+    first = venv.reset()
+    with pytest.raises(ValueError, match=r"^seed must be a whole number >= 0 or None"):
+        venv.seed(bad)
+    assert venv.seed(3) == [3, 4]
+    np.testing.assert_array_equal(venv.reset(), first)  # the refused seed changed nothing
