@@ -122,6 +122,24 @@ def check_disturbance(params: TwoBeamParams, pulse: Pulse, x0: np.ndarray | None
     check_reference_energy(model.system(), state, G, pulse.amp, pulse.dur)
 
 
+#: the solver step is at most this fraction of the shorter of the two beams' fundamental periods
+MAX_STEP_FRACTION = 0.05
+
+
+def check_step(params: TwoBeamParams, dt: float) -> None:
+    """Refuse a solver step ``dt`` [s] above ``MAX_STEP_FRACTION`` of the shorter fundamental
+    period of the two beams: the modes' flow is exact at any step, but a coarser step does not
+    resolve the joint's stick-slip, and its J means nothing."""
+    from jointgym.dynamics.model import TwoBeamModel
+
+    dt = check.positive("dt", dt)
+    model = TwoBeamModel(params)
+    period = 2.0 * np.pi / max(float(model.omega1[0]), float(model.omega2[0]))
+    if dt > MAX_STEP_FRACTION * period:
+        raise ValueError(f"dt must be at most {MAX_STEP_FRACTION:g} of the beams' shorter fundamental period "
+                         f"({period:.3g} s): at most {MAX_STEP_FRACTION * period:.3g} s, got {dt:g}")
+
+
 def summarize(trajectory: Any, law: ActiveLaw | PassiveLaw, pulse: Pulse, args: argparse.Namespace
               ) -> dict[str, Any]:
     """The content of summary.json; ``ValueError`` if the run produced a number that is not finite."""
@@ -162,7 +180,8 @@ def run(args: argparse.Namespace) -> int:
     if pulse.amp == 0.0 and (x0 is None or not np.any(x0)):
         raise CLIError("nothing to simulate: the pulse has amp=0 and --x0 is zero")
     check_disturbance(params, pulse, x0)
-    time_grid(args.t_end, args.dt, args.control_period)
+    check_step(params, args.dt)
+    time_grid(args.t_end, args.dt, args.control_period, state_size=4 * params.n_modes)
     check_out_dir(args.out, args.force)  # before the run; created once the run is known good
     trajectory = simulate_two_beam(
         law, pulse, params, x0=x0, t_end=args.t_end, dt=args.dt, exact=args.exact,

@@ -95,15 +95,22 @@ def _run_fixed_step(
 #: x state size, 400 MB of float64): beyond, a run takes hours or the memory of the machine
 MAX_STEPS = 10_000_000
 MAX_SAMPLE_ENTRIES = 50_000_000
+#: the most work of one run, solver steps x (STEP_OVERHEAD + state size^2): about two minutes here
+#: (a step costs about 40 us plus 0.27 us per squared state entry)
+MAX_WORK = 4e8
+STEP_OVERHEAD = 150
 
 
-def time_grid(t_end: float, dt: float, control_period: float | None = None) -> tuple[int, int]:
+def time_grid(t_end: float, dt: float, control_period: float | None = None,
+              state_size: int | None = None) -> tuple[int, int]:
     """Validate the time grid of a run: the number of solver steps ``round(t_end / dt)`` and the
     steps per control period; ``ValueError`` naming the bad value otherwise.
 
     :param t_end: simulated time [s], > 0 and >= dt, at most ``MAX_STEPS`` steps of ``dt``
     :param dt: solver step [s], > 0
     :param control_period: sampling period of an active law [s], a multiple of ``dt`` (or None)
+    :param state_size: the model's state entries ``s``: the steps times ``STEP_OVERHEAD + s^2``
+        are at most ``MAX_WORK`` (a run of minutes, not hours)
     """
     t_end = check.positive("t_end", t_end)
     dt = check.positive("dt", dt)
@@ -111,6 +118,11 @@ def time_grid(t_end: float, dt: float, control_period: float | None = None) -> t
     if steps > MAX_STEPS:
         raise ValueError(f"t_end / dt must be at most {MAX_STEPS:g} steps, got t_end={t_end:g} s and "
                          f"dt={dt:g} s ({steps:.3g} steps)")
+    if state_size is not None and steps * (STEP_OVERHEAD + state_size**2) > MAX_WORK:
+        most = MAX_WORK / (STEP_OVERHEAD + state_size**2)
+        raise ValueError(f"t_end / dt must be at most {most:.3g} steps with a state of {state_size} entries "
+                         f"(a run of minutes), got t_end={t_end:g} s and dt={dt:g} s ({steps:.3g} steps): "
+                         "shorten t_end, coarsen dt or take fewer modes")
     n_steps = int(round(steps))
     if n_steps < 1:
         raise ValueError(f"t_end must be at least dt ({dt:g} s), got {t_end:g}")
