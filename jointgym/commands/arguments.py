@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from jointgym.commands.common import CLIError
+from jointgym.commands.common import CLIError, count
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
 from jointgym.envs.tasks import TASK_IDS, task_kwargs, with_modes
@@ -27,15 +27,15 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
                    help=f"{scenario_help}: {SCENARIO_FORMS}")
     p.add_argument("--suite", choices=["standard"], help="the fixed standard suite (README results)")
-    p.add_argument("--episodes", type=int, default=None,
+    p.add_argument("--episodes", type=count, default=None,
                    help=f"random pulses when no --scenario/--suite is given (default {episodes})")
     p.set_defaults(default_episodes=episodes)
-    p.add_argument("--seed", type=int, default=seed, help=f"{seed_help} (default {seed})")
+    p.add_argument("--seed", type=count, default=seed, help=f"{seed_help} (default {seed})")
     several = (" or a several-joint task (jointgym/BeamChain-v0, jointgym/BeamChainField-v0)"
                if several_joint else "")
     p.add_argument("--task", default=DEFAULT_TASK,
                    help=f"the task (registered id): {', '.join(TASK_IDS)}{several} (default {DEFAULT_TASK})")
-    p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
+    p.add_argument("--modes", type=count, default=None, help="modes per beam (default: the task's)")
 
 
 def env_kwargs_from_args(args: argparse.Namespace) -> dict:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from jointgym.commands.common import CLIError, check_out_dir, out_folder, prepare_out_dir
+from jointgym.commands.common import CLIError, check_out_dir, count, out_folder, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
 from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name, with_modes
@@ -36,8 +36,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--out", type=out_folder, default="reports", help="output folder (default reports)")
     p.add_argument("--force", action="store_true",
                    help="write into a folder that already holds results (same-named files are replaced)")
-    p.add_argument("--modes", type=int, default=None, help="modes per beam (default: the task's)")
-    p.add_argument("--tune-evaluations", type=int, default=None,
+    p.add_argument("--modes", type=count, default=None, help="modes per beam (default: the task's)")
+    p.add_argument("--tune-evaluations", type=count, default=None,
                    help="K-law tuning budget of the one-joint tasks (80; the chain tasks tune K2 on a grid)")
     p.add_argument("--no-learned", action="store_true", help="leave the shipped learned policies out")
     p.set_defaults(func=run)

@@ -68,6 +68,22 @@ def out_folder(text: str) -> str:
     return text
 
 
+def count(text: str) -> int:
+    """A command-line whole number, also written like ``2e5`` (argparse ``type``); its range is
+    checked by the command."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {cut(repr(text), 60)}") from None
+    if not value.is_integer():
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {cut(repr(text), 60)}")
+    return int(value)
+
+
 def listing(names: list[str]) -> str:
     """The first three of ``names``, and ``...`` if there are more."""
     return ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")

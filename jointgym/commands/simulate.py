@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.commands.common import CLIError, check_out_dir, out_folder, prepare_out_dir
+from jointgym.commands.common import CLIError, check_out_dir, count, out_folder, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import ACTIVE_GAIN_MAX, ActiveLaw, PassiveLaw
 from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
@@ -38,7 +38,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    help=f"passive contour angle [deg], [0, 90) (default {_FIG5.alpha_deg:g})")
     p.add_argument("--normal-force", type=float, default=None,
                    help=f"constant normal force [N] (default {_FIG8.k0:g})")
-    p.add_argument("--modes", type=int, default=_SYSTEM.n_modes, help="modes per beam (default %(default)d)")
+    p.add_argument("--modes", type=count, default=_SYSTEM.n_modes,
+                   help="modes per beam (default %(default)d)")
     p.add_argument("--kr", type=float, default=_SYSTEM.k_r, help="joint spring k_r [N m/rad]")
     p.add_argument("--zeta", type=float, default=_SYSTEM.zeta, help="modal damping ratio, [0, 1)")
     p.add_argument("--mu", type=float, default=_SYSTEM.mu, help="friction coefficient (default %(default)g)")

@@ -10,8 +10,8 @@ import signal
 import sys
 from pathlib import Path
 
-from jointgym.commands.common import CLIError, out_folder
-from jointgym.commands.train import _count, _override
+from jointgym.commands.common import CLIError, count, out_folder
+from jointgym.commands.train import _override
 from jointgym.dynamics import validation as check
 
 DEFAULT_STUDY = "sweep"
@@ -30,21 +30,21 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--config", default=None, help="jointgym train config (default: the shipped ppo.yml)")
     p.add_argument("--env", default=None, help="env id: the config entry to search (default: its only one)")
     p.add_argument("--space", default=None, help="YAML search space (learning_rate: {low, high, log}, ...)")
-    p.add_argument("--trials", type=int, default=None,
+    p.add_argument("--trials", type=count, default=None,
                    help="the study's total number of trials (at most 10000)")
     p.add_argument("--out", type=out_folder, default=None,
                    help="folder of the runs (trial_<n>/seed_<k>/) and the report")
-    p.add_argument("--seeds", type=int, default=2, help="seeds trained per trial (default 2)")
-    p.add_argument("--timesteps", type=_count, default=None, help="timesteps per seed (default: config)")
-    p.add_argument("--eval-freq", type=_count, default=None,
+    p.add_argument("--seeds", type=count, default=2, help="seeds trained per trial (default 2)")
+    p.add_argument("--timesteps", type=count, default=None, help="timesteps per seed (default: config)")
+    p.add_argument("--eval-freq", type=count, default=None,
                    help="validation J (reported to the pruner) every N steps (default timesteps/5)")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--workers", type=count, default=1, help="local worker processes (default 1)")
     p.add_argument("--storage", default=None, help="Optuna storage URL (default sqlite:///OUT/study.db)")
     p.add_argument("--study", default=DEFAULT_STUDY, help=f"study name (default {DEFAULT_STUDY})")
     p.add_argument("--sampler", choices=("tpe", "random"), default="tpe", help="Optuna sampler (tpe)")
-    p.add_argument("--seed", type=int, default=0, help="sampler seed (trial n samples with seed, n)")
+    p.add_argument("--seed", type=count, default=0, help="sampler seed (trial n samples with seed, n)")
     p.add_argument("--no-prune", action="store_true", help="no median pruning of hopeless trials")
-    p.add_argument("--heartbeat", type=int, default=60,
+    p.add_argument("--heartbeat", type=count, default=60,
                    help="trial heartbeat in s; a trial silent for 3 beats is failed and retried (60)")
     p.add_argument("--report", default=None, metavar="DIR",
                    help="only write the report of a study (its storage default sqlite:///DIR/study.db)")

@@ -8,19 +8,8 @@ import signal
 import threading
 from pathlib import Path
 
-from jointgym.commands.common import CLIError, holds_results, listing, out_folder
+from jointgym.commands.common import CLIError, count, holds_results, listing, out_folder
 from jointgym.dynamics import validation as check
-
-
-def _count(text: str) -> int:
-    """An integer count, also written like 2e5."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if not value.is_integer():
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}")
-    return int(value)
 
 
 def _seeds(text: str) -> list[int]:
@@ -88,13 +77,13 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    "shipped config by name (per-step, per-step-teacher.yml, variants/residual.yml)")
     p.add_argument("--env", default=None, help="env id: the config entry to train (default: the "
                    "config's only entry)")
-    p.add_argument("--timesteps", type=_count, default=None, help="total timesteps, e.g. 2e5 (config)")
-    p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: config)")
-    p.add_argument("--seed", type=int, default=None, help="seed of the trainer and the envs (default 0)")
+    p.add_argument("--timesteps", type=count, default=None, help="total timesteps, e.g. 2e5 (config)")
+    p.add_argument("--n-envs", type=count, default=None, help="parallel envs (default: config)")
+    p.add_argument("--seed", type=count, default=None, help="seed of the trainer and the envs (default 0)")
     p.add_argument("--seeds", type=_seeds, default=None, metavar="K,K,..",
                    help="one run per seed into OUT/seed_<k>/, then OUT/seeds.json (instead of --seed)")
-    p.add_argument("--jobs", type=int, default=1, help="with --seeds: runs at once, in processes (1)")
-    p.add_argument("--torch-threads", type=int, default=None,
+    p.add_argument("--jobs", type=count, default=1, help="with --seeds: runs at once, in processes (1)")
+    p.add_argument("--torch-threads", type=count, default=None,
                    help="torch threads per run (default 1: more stall small-network PPO)")
     p.add_argument("--out", type=out_folder, default=None, help="run folder (default runs/<env>_<n>/)")
     p.add_argument("--resume", default=None, metavar="CHECKPOINT",
@@ -102,9 +91,10 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    "vecnormalize.pkl), which can run code: resume only from a folder you trust")
     p.add_argument("--force", action="store_true", help="train into a folder that already holds a run "
                    "(the old run's files are removed first)")
-    p.add_argument("--eval-freq", type=int, default=None,
+    p.add_argument("--eval-freq", type=count, default=None,
                    help="PPO: validation J every N steps (50000); CMA-ES: the config's eval_every")
-    p.add_argument("--checkpoint-freq", type=int, default=None, help="PPO: checkpoint every N steps (200000)")
+    p.add_argument("--checkpoint-freq", type=count, default=None,
+                   help="PPO: checkpoint every N steps (200000)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 

@@ -7,7 +7,7 @@ import math
 import sys
 
 from jointgym.commands.arguments import add_task_arguments, env_kwargs_from_args, scenarios_from_args
-from jointgym.commands.common import CLIError
+from jointgym.commands.common import CLIError, count
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC
@@ -23,7 +23,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     )
     add_task_arguments(p, "scenario spec to tune on (repeat)", episodes=32, seed=TUNING_SEED,
                        seed_help="seed of random:N scenarios", several_joint=False)
-    p.add_argument("--max-evaluations", type=int, default=120,
+    p.add_argument("--max-evaluations", type=count, default=120,
                    help="Powell's objective evaluations after the start's (120)")
     p.set_defaults(func=run)
 

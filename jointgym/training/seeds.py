@@ -47,10 +47,17 @@ def _exit_with_parent(parent: int) -> None:
 
 def _interrupt(signum: int, frame: object) -> None:
     """The first SIGINT or SIGTERM in a worker ends its run as Ctrl-C does (the run is saved,
-    marked interrupted); later ones are ignored, so that nothing breaks into the saving."""
+    marked interrupted); later ones are ignored, so that nothing breaks into the saving. They are
+    ignored by a Python handler that does nothing, not ``SIG_IGN``: a signal that arrived before
+    the switch is still delivered to the Python handler, and with ``SIG_IGN`` installed Python
+    raises ``OSError: Signal 15 ignored due to race condition`` into whatever runs then."""
     for other in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(other, signal.SIG_IGN)
+        signal.signal(other, _ignore)
     raise KeyboardInterrupt
+
+
+def _ignore(signum: int, frame: object) -> None:
+    """A signal after the first: nothing to do (the run is already stopping)."""
 
 
 def _train_one(trainer: Callable[..., dict[str, Any]], config: Any, run: Path, seed: int,

@@ -585,3 +585,22 @@ def test_train_refuses_seed_beside_seeds(tmp_path, capsys) -> None:
     code, _, err = run_cli(["train", "--seeds", "0,1", "--seed", "3", "--out", str(tmp_path / "run")], capsys)
     assert_one_line_error(code, err, "--seed and --seeds: give one")
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("argv", [
+    ["train", "--eval-freq", "2e12"],
+    ["sweep", "--heartbeat", "6e1"],
+    ["tune-law", "--max-evaluations", "1e1"],
+])
+def test_every_whole_number_option_takes_the_same_forms(argv, tmp_path, capsys) -> None:
+    """One parser for every whole-number option (``2e5`` as ``200000``): a form one command takes is
+    not refused by another as "invalid int value"."""
+    from jointgym.commands.common import count
+
+    assert count("2e5") == 200000 and count("12") == 12
+    with pytest.raises(Exception, match="expected a whole number"):
+        count("1.5")
+    parsed = cli.build_parser().parse_args([*argv, "--out", str(tmp_path / "o")] if argv[0] != "tune-law"
+                                           else argv)
+    option = argv[1].lstrip("-").replace("-", "_")
+    assert getattr(parsed, option) == int(float(argv[2]))

@@ -178,9 +178,9 @@ def _children(parent: int) -> list[int]:
     return found
 
 
-def _long_cma_es_seeds(tmp_path: Path):
+def _long_cma_es_seeds(tmp_path: Path, stderr=None):
     """``train --algo cma-es --seeds 0,1 --jobs 2`` on a budget it will not finish, started in a
-    process of its own (output to ``tmp_path / "out"``)."""
+    process of its own (output to ``tmp_path / "out"``; its stderr to ``stderr``, default none)."""
     import subprocess
     import sys
 
@@ -188,7 +188,8 @@ def _long_cma_es_seeds(tmp_path: Path):
         "frames": 1, "population": 4, "episodes": 4, "generations": 100_000, "eval_every": 100_000}}))
     return subprocess.Popen([sys.executable, "-m", "jointgym.cli", "train", "--algo", "cma-es", "--config",
                              str(tmp_path / "long.yml"), "--seeds", "0,1", "--jobs", "2",
-                             "--out", str(tmp_path / "out")], stderr=subprocess.DEVNULL,
+                             "--out", str(tmp_path / "out")],
+                            stderr=subprocess.DEVNULL if stderr is None else stderr,
                             stdout=subprocess.DEVNULL)
 
 
@@ -296,3 +297,43 @@ def test_an_interrupted_run_of_seeds_lists_the_seeds_that_finished(tmp_path, mon
 
     summary = json.loads((tmp_path / "seeds.json").read_text())
     assert summary["seeds"] == [0, 1] and summary["unfinished"] == [2, 3]
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="reads /proc")
+def test_two_signals_at_once_in_a_worker_stop_it_without_a_traceback(tmp_path) -> None:
+    """Ctrl-C reaches every process and the parent then sends its workers SIGTERM: a worker can get
+    both before its handler runs. The second is ignored by a Python handler (``SIG_IGN`` would make
+    Python raise ``OSError: Signal 15 ignored due to race condition`` into the saving); each run is
+    saved, the command exits 130 and prints no traceback."""
+    import json
+    import os
+    import signal
+    import time
+
+    log = tmp_path / "stderr.txt"
+    with open(log, "w") as handle:
+        parent = _long_cma_es_seeds(tmp_path, stderr=handle)
+        workers: list[int] = []
+        try:
+            workers = _workers_of(parent)
+            curves = [tmp_path / "out" / f"seed_{seed}" / "eval.csv" for seed in (0, 1)]
+            deadline = time.monotonic() + 120
+            while not all(curve.is_file() for curve in curves) and time.monotonic() < deadline:
+                time.sleep(0.2)
+            time.sleep(1.0)
+            for pid in workers:
+                os.kill(pid, signal.SIGINT)
+                os.kill(pid, signal.SIGTERM)
+            os.kill(parent.pid, signal.SIGINT)
+            assert parent.wait(timeout=60) == 130
+        finally:
+            if parent.poll() is None:
+                parent.kill()
+            for pid in workers:
+                if _state(pid) not in (None, "Z"):
+                    os.kill(pid, signal.SIGKILL)
+    err = log.read_text()
+    assert "Traceback" not in err and "race condition" not in err, err
+    for seed in (0, 1):
+        meta = json.loads((tmp_path / "out" / f"seed_{seed}" / "policy.json").read_text())
+        assert meta["interrupted"] is True
