@@ -325,8 +325,8 @@ def test_the_shipped_space_fits_the_shipped_config() -> None:
 def test_a_failed_trial_always_says_why_in_the_report() -> None:
     """A trial its worker failed records its error; one Optuna failed when its heartbeat stopped
     records none, and the report says that instead of leaving the column empty."""
-    from jointgym.training.sweep.report import STALE_ERROR, trial_rows
-    from jointgym.training.sweep.study import ERROR_ATTR
+    from jointgym.training.sweep.report import trial_rows
+    from jointgym.training.sweep.study import ERROR_ATTR, STALE_ERROR
 
     study = optuna.create_study()
     stale = study.ask()
@@ -335,8 +335,11 @@ def test_a_failed_trial_always_says_why_in_the_report() -> None:
     failed.set_user_attr(ERROR_ATTR, "ValueError: seed 0: validation J is nan")
     study.tell(failed, state=TrialState.FAIL)
     study.tell(study.ask(), 0.5)
+    retried = study.ask()  # a retry that completes carries its failed trial's error: not reported
+    retried.set_user_attr(ERROR_ATTR, "interrupted (Ctrl-C or SIGTERM); re-queued")
+    study.tell(retried, 0.4)
     errors = [row["error"] for row in trial_rows(study, _definition())]
-    assert errors == [STALE_ERROR, "ValueError: seed 0: validation J is nan", None]
+    assert errors == [STALE_ERROR, "ValueError: seed 0: validation J is nan", None, None]
 
 
 @pytest.mark.parametrize("extra, needle", [

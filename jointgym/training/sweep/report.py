@@ -16,11 +16,11 @@ from jointgym.outfiles import save_figure
 from jointgym.training.ppo.config import migrate_entry
 from jointgym.training.sweep.space import apply_params
 from jointgym.training.sweep.study import (
-    ERROR_ATTR,
     PAPER_J_ATTR,
     SLOT_ATTR,
     SweepDefinition,
     seed_J_attr,
+    trial_error,
 )
 
 TRIALS_FILE = "trials.csv"
@@ -41,18 +41,6 @@ def _retry_of(trial: optuna.trial.FrozenTrial) -> int | None:
     return history[-1] if history else None
 
 
-#: why a failed trial that recorded no error failed: Optuna failed it when its heartbeat stopped
-STALE_ERROR = "no heartbeat: its worker stopped or lost the storage; the trial was re-queued"
-
-
-def _error(trial: optuna.trial.FrozenTrial) -> str | None:
-    """What a trial's ``error`` column says: the error its worker recorded or, for a failed trial
-    with none, that its heartbeat stopped."""
-    if ERROR_ATTR in trial.user_attrs:
-        return trial.user_attrs[ERROR_ATTR]
-    return STALE_ERROR if trial.state == TrialState.FAIL else None
-
-
 def trial_rows(study: optuna.Study, definition: SweepDefinition) -> list[dict[str, Any]]:
     """One row per trial: number, slot, state, value, params, per-seed J, wall time, retry of."""
     rows = []
@@ -66,7 +54,7 @@ def trial_rows(study: optuna.Study, definition: SweepDefinition) -> list[dict[st
                **{f"param.{k}": trial.params.get(k) for k in definition.space},
                **{seed_J_attr(k): trial.user_attrs.get(seed_J_attr(k)) for k in range(definition.seeds)},
                "wall_time_s": None if wall is None else round(wall, 1),
-               "retry_of": _retry_of(trial), "error": _error(trial)}
+               "retry_of": _retry_of(trial), "error": trial_error(trial)}
         rows.append(row)
     return rows
 

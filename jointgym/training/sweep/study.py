@@ -43,6 +43,16 @@ READY_ATTR = "jointgym_sweep_ready"
 SLOT_ATTR = "slot"
 WORKER_ATTR = "worker"
 ERROR_ATTR = "error"
+#: why a failed trial that recorded no error failed: Optuna failed it when its heartbeat stopped
+STALE_ERROR = "no heartbeat: its worker stopped or lost the storage; the trial was re-queued"
+
+
+def trial_error(trial: FrozenTrial) -> str | None:
+    """Why a failed trial failed (the error its worker recorded or, with none, that its heartbeat
+    stopped); None for a trial that did not fail, whatever the trial it retries recorded."""
+    if trial.state != TrialState.FAIL:
+        return None
+    return trial.user_attrs.get(ERROR_ATTR) or STALE_ERROR
 #: the paper law's J on the validation set of a trial's task (the reference of its J / paper law)
 PAPER_J_ATTR = "paper_validation_J"
 #: how long a joining worker waits for a new study's definition, and then for its trials
@@ -266,7 +276,8 @@ def progress_line(study: optuna.Study, trial: FrozenTrial, definition: SweepDefi
     complete = [t for t in latest.values() if t.state == TrialState.COMPLETE]
     best = min(complete, key=lambda t: t.value, default=None)
     best_text = f"; best J = {best.value:.4g} (trial {best.number})" if best is not None else ""
-    extra = f" ({trial.user_attrs[ERROR_ATTR]})" if ERROR_ATTR in trial.user_attrs else ""
+    error = trial_error(trial)
+    extra = f" ({error})" if error else ""
     return (f"sweep: trial {trial.number} {trial.state.name.lower()}{extra}: {value}, seeds [{seeds_text}], "
             f"{wall:.0f} s [{finished}/{definition.trials} finished{best_text}]")
 
