@@ -604,3 +604,10 @@ def test_every_whole_number_option_takes_the_same_forms(argv, tmp_path, capsys) 
                                            else argv)
     option = argv[1].lstrip("-").replace("-", "_")
     assert getattr(parsed, option) == int(float(argv[2]))
+
+
+def test_train_takes_at_most_a_hundred_seeds(tmp_path, capsys) -> None:
+    seeds = ",".join(str(k) for k in range(101))
+    code, _, err = run_cli(["train", "--seeds", seeds, "--out", str(tmp_path / "run")], capsys)
+    assert_one_line_error(code, err, "at most 100 seeds, got 101")
+    assert not (tmp_path / "run").exists()
