@@ -4,11 +4,13 @@ environments."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import threading
+from collections.abc import Iterator
 from pathlib import Path
 
-from jointgym.commands.common import CLIError, count, holds_results, listing, out_folder
+from jointgym.commands.common import UNFINISHED, CLIError, count, holds_results, listing, out_folder
 from jointgym.dynamics import validation as check
 
 
@@ -154,7 +156,7 @@ def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
     """The run folder (or seeds folder), refused if it holds a run that is not being resumed."""
     from jointgym.agents.trained import seed_dir
     from jointgym.training.ppo.train import next_run_dir
-    from jointgym.training.records import RUN_MARKERS
+    from jointgym.training.records import RUN_ENTRIES, RUN_MARKERS
 
     default_run = None if resume is None else _checkpoint_run(resume)
     if args.out:
@@ -177,10 +179,29 @@ def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
             hint = f"a {args.algo} run cannot be resumed"
         raise CLIError(f"--out {run_dir}: already holds a run ({hint}); pass --force to train into it")
     held = holds_results(run_dir)
-    if held and not holds_run and not args.force:
+    failed_run = UNFINISHED in held and all(name in RUN_ENTRIES or name == UNFINISHED for name in held)
+    if held and not holds_run and not failed_run and not args.force:
         raise CLIError(f"--out {run_dir}: already holds files that are not a run's ({listing(held)}); pass "
                        "--force to train into it (files of a run's names are replaced, the others stay)")
     return run_dir
+
+
+@contextlib.contextmanager
+def _marked_if_failed(run_dir: Path) -> Iterator[None]:
+    """A train that fails after making ``run_dir`` leaves ``UNFINISHED`` there, so that its retry
+    trains into the folder; one that ends with a saved run (done, or interrupted and saved)
+    leaves none."""
+    marker = run_dir / UNFINISHED
+    try:
+        yield
+    except KeyboardInterrupt:
+        marker.unlink(missing_ok=True)
+        raise
+    except BaseException:
+        if run_dir.is_dir():
+            marker.write_text("an unfinished run of: jointgym train\n")
+        raise
+    marker.unlink(missing_ok=True)
 
 
 def _print_seeds(summary: dict, run_dir: Path, validation_key: str) -> None:
@@ -252,14 +273,15 @@ def _run(args: argparse.Namespace) -> int:
     options = {"eval_freq": eval_freq, "checkpoint_freq": checkpoint_freq, "torch_threads": torch_threads,
                "progress_bar": not args.no_progress}
     try:
-        if args.seeds is not None:
-            from jointgym.training.seeds import train_seeds
+        with _marked_if_failed(run_dir):
+            if args.seeds is not None:
+                from jointgym.training.seeds import train_seeds
 
-            run_dir.mkdir(parents=True, exist_ok=True)
-            summary = train_seeds(config, run_dir, args.seeds, jobs, **options)
-            _print_seeds(summary, run_dir, "final_validation_J")
-            return 0
-        meta = train(config, run_dir, seed=args.seed, resume=resume, **options)
+                run_dir.mkdir(parents=True, exist_ok=True)
+                summary = train_seeds(config, run_dir, args.seeds, jobs, **options)
+                _print_seeds(summary, run_dir, "final_validation_J")
+                return 0
+            meta = train(config, run_dir, seed=args.seed, resume=resume, **options)
     except (ConfigError, TrainingError) as error:
         raise CLIError(str(error)) from None
     except KeyboardInterrupt:
@@ -323,14 +345,15 @@ def run_gain(args: argparse.Namespace) -> int:
         raise CLIError("--jobs needs --seeds (one process per seed)")
     run_dir = _out_dir(args, config, None)
     try:
-        if args.seeds is not None:
-            from jointgym.training.seeds import train_seeds
+        with _marked_if_failed(run_dir):
+            if args.seeds is not None:
+                from jointgym.training.seeds import train_seeds
 
-            run_dir.mkdir(parents=True, exist_ok=True)
-            summary = train_seeds(config, run_dir, args.seeds, jobs, trainer=trainer, **options)
-            _print_seeds(summary, run_dir, "best_validation_J")  # the saved policy is the best one
-            return 0
-        meta = trainer(config, run_dir, seed=args.seed, **options)
+                run_dir.mkdir(parents=True, exist_ok=True)
+                summary = train_seeds(config, run_dir, args.seeds, jobs, trainer=trainer, **options)
+                _print_seeds(summary, run_dir, "best_validation_J")  # the saved policy is the best one
+                return 0
+            meta = trainer(config, run_dir, seed=args.seed, **options)
     except (ConfigError, ValueError) as error:
         raise CLIError(str(error)) from None
     except KeyboardInterrupt:

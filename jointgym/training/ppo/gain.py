@@ -47,7 +47,7 @@ from jointgym.agents.gain import GAIN_LAW, MAX_FRAMES
 from jointgym.agents.trained import META_FILE
 from jointgym.dynamics import libm
 from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-from jointgym.outfiles import csv_number, write_json
+from jointgym.outfiles import write_json
 from jointgym.training.entries import CONFIGS_DIR, ConfigError, check_number, config_entry, read_yaml
 from jointgym.training.gain_task import (
     GainTrainingConfig,
@@ -300,7 +300,7 @@ def train_ppo_gain(config: PPOGainConfig, run: Path, seed: int = 0, progress_bar
         J = validate(weights)
         curve.record(steps, J, weights)
         with open(run / "eval.csv", "a") as handle:  # a row per validation: the run can be watched
-            handle.write(f"{steps},{J!r},{wall:.1f},{csv_number(kl, 4)},{csv_number(clip, 4)}\n")
+            handle.write(f"{steps},{J!r},{wall:.1f},{kl:.4g},{clip:.4g}\n")  # nan: no update yet
         return J
 
     record(0, x0, 0.0, np.nan, np.nan)
