@@ -42,6 +42,7 @@ VARIANTS = {
     (FIELD, "per-step-teacher, 8 readings"): ("per-step", "per-step-teacher/TwoBeamField-v0-8-readings"),
     (FIELD, "per-step-teacher, CMA-ES teacher"):
         ("per-step", "per-step-teacher/TwoBeamField-v0-gain-teacher"),
+    (FIELD, "per-step-teacher, 64 envs"): ("per-step", "per-step-teacher/TwoBeamField-v0-64-envs"),
 }
 OUT_JSON = REPOSITORY / "docs/results/learned_rows.json"
 OUT_FIGURE = REPOSITORY / "docs/results/J_by_task.png"

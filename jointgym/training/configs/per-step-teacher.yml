@@ -42,19 +42,22 @@ jointgym/TwoBeamSensors-v0: &teacher
         iterations: 10
         epochs: 30
 # On Field the teacher is the full-state oracle (the task's tuned clipped-LQR, which reads the
-# plant's state; the policy never does), 20 rounds, then 1e6 decisions of PPO, which moves the
-# imitation little: the five seeds' final validation J 0.1044-0.1063 against 0.1069-0.1104 with
-# the CMA-ES gain as teacher (10 rounds, 4e6 decisions). The policy's memory holds the last 64
-# readings, which fit a teacher that sums the readings' history better (after the rounds with the
-# CMA-ES gain: 0.1109 on the validation set, against 0.1119 with 32 and 0.1206 with 8).
+# plant's state; the policy never does), 12 rounds of 256 episodes each (256 envs), then 2e5
+# decisions of PPO, which move the imitation little: the five seeds' final validation J
+# 0.1020-0.1038 against 0.1044-0.1063 with 64 envs (20 rounds, 1e6 decisions) and 0.1069-0.1104
+# with the CMA-ES gain as teacher (10 rounds, 4e6 decisions). The policy's memory holds the last
+# 64 readings, which fit a teacher that sums the readings' history better (after the rounds with
+# the CMA-ES gain: 0.1109 on the validation set, against 0.1119 with 32 and 0.1206 with 8).
 jointgym/TwoBeamField-v0:
   <<: *teacher
   frame_stack: 64
-  n_timesteps: !!float 1e6
+  n_envs: 256
+  batch_size: 16000
+  n_timesteps: !!float 2e5
   callback:
     - jointgym.training.ppo.teacher.TeacherCallback:
         policy: clipped-lqr
-        iterations: 20
+        iterations: 12
         epochs: 30
 # The several-joint tasks: per-step.yml's chain recipe (one entry of the action per active joint,
 # N_j = K2 r |theta_dot_j| 8^a_j on joint j's own rate reading, K2 the task's tuned K-law; the

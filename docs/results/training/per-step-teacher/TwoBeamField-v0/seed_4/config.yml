@@ -1,14 +1,14 @@
 jointgym/TwoBeamField-v0:
-  n_timesteps: 1000000
+  n_timesteps: 200000
   policy: jointgym.agents.networks.AsymmetricCriticPolicy
-  n_envs: 64
+  n_envs: 256
   frame_stack: 64
   env_kwargs:
     reward: difference
   normalize: '{''norm_obs'': False, ''norm_reward'': False}'
   policy_kwargs: dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)
   n_steps: 250
-  batch_size: 4000
+  batch_size: 16000
   gamma: 1.0
   gae_lambda: 1.0
   n_epochs: 10
@@ -27,5 +27,5 @@ jointgym/TwoBeamField-v0:
   callback:
   - jointgym.training.ppo.teacher.TeacherCallback:
       policy: clipped-lqr
-      iterations: 20
+      iterations: 12
       epochs: 30
