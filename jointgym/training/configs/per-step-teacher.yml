@@ -4,7 +4,7 @@
 # periods, the stacked readings, the asymmetric critic), preceded by DAgger from a teacher
 # (callback jointgym.training.ppo.teacher.TeacherCallback): a shipped gain policy of the task, or
 # its clipped-LQR on the plant's state (on Field and BeamChainField-v0 the full-state oracle);
-# 10 or 20 rounds of one episode per env, the first driven by the teacher, the others by the
+# 10, 12 or 20 rounds of one episode per env, the first driven by the teacher, the others by the
 # policy, each followed by 30 epochs fitting the policy's forces to the teacher's. The deployed
 # policy is the network on the readings: it never reads the teacher, its observer or the state.
 # Results and what was tried: docs/training/ppo-per-step.md.
