@@ -179,7 +179,8 @@ def _out_dir(args: argparse.Namespace, config, resume: Path | None) -> Path:
             hint = f"a {args.algo} run cannot be resumed"
         raise CLIError(f"--out {run_dir}: already holds a run ({hint}); pass --force to train into it")
     held = holds_results(run_dir)
-    failed_run = UNFINISHED in held and all(name in RUN_ENTRIES or name == UNFINISHED for name in held)
+    own = {*RUN_ENTRIES, UNFINISHED, *(seed_dir(run_dir, k).name for k in args.seeds or ())}
+    failed_run = UNFINISHED in held and all(name in own for name in held)
     if held and not holds_run and not failed_run and not args.force:
         raise CLIError(f"--out {run_dir}: already holds files that are not a run's ({listing(held)}); pass "
                        "--force to train into it (files of a run's names are replaced, the others stay)")

@@ -611,3 +611,36 @@ def test_train_takes_at_most_a_hundred_seeds(tmp_path, capsys) -> None:
     code, _, err = run_cli(["train", "--seeds", seeds, "--out", str(tmp_path / "run")], capsys)
     assert_one_line_error(code, err, "at most 100 seeds, got 101")
     assert not (tmp_path / "run").exists()
+
+
+def test_a_failed_seeds_train_is_retried_into_its_folder(tmp_path, capsys, monkeypatch) -> None:
+    """``train --seeds`` that fails before a seed is saved leaves ``.unfinished`` beside its seed
+    folders: the retry trains there without ``--force``."""
+    from jointgym.training import seeds as seeds_module
+
+    out = tmp_path / "five"
+
+    def fail(config, run_dir, seeds, jobs, **options):
+        (run_dir / "seed_0").mkdir()
+        (run_dir / "seed_0" / "eval.csv").write_text("timesteps,validation_J,wall_s\n")
+        raise ValueError("the first seed failed")
+
+    monkeypatch.setattr(seeds_module, "train_seeds", fail)
+    argv = ["train", "--seeds", "0,1", "--timesteps", "1024", "--n-envs", "4", "--out", str(out)]
+    code, _, err = run_cli(argv, capsys)
+    assert_one_line_error(code, err, "the first seed failed")
+    assert sorted(p.name for p in out.iterdir()) == [".unfinished", "seed_0"]
+
+    def fail_again(config, run_dir, seeds, jobs, **options):
+        raise ValueError("the retry ran")
+
+    monkeypatch.setattr(seeds_module, "train_seeds", fail_again)  # the retry gets past the --out check
+    argv = ["train", "--seeds", "0,1", "--timesteps", "1024", "--n-envs", "4", "--out", str(out)]
+    code, _, err = run_cli(argv, capsys)
+    assert_one_line_error(code, err, "the retry ran")
+    monkeypatch.undo()
+    mine = tmp_path / "mine"
+    (mine / "seed_7").mkdir(parents=True)  # a folder of seed_7 the run would not write is not its own
+    (mine / ".unfinished").write_text("an unfinished run of: jointgym train\n")
+    code, _, err = run_cli(["train", "--seeds", "0,1", "--out", str(mine)], capsys)
+    assert_one_line_error(code, err, "already holds files that are not a run's")
