@@ -77,7 +77,7 @@ def open_output(
 
 def csv_number(value: float, digits: int = 6) -> str:
     """A number as a results CSV cell of ``digits`` significant digits; an empty cell where it
-    has no value (NaN: the energy never fell to 1 %), as JSON writes ``null``."""
+    has no finite value (NaN: the energy never fell to 1 %), as JSON writes ``null``."""
     return f"{value:.{digits}g}" if math.isfinite(value) else ""
 
 

@@ -120,6 +120,11 @@ def set_command_line(words: Sequence[str]) -> None:
     _command_line = shlex.join(["jointgym", *words])
 
 
+def unfinished_marker_text() -> str:
+    """What ``UNFINISHED`` holds: the command line of the run it marks."""
+    return f"an unfinished run of: {_command_line or shlex.join(sys.argv)}\n"
+
+
 def _unfinished_command(out: Path) -> str:
     """The command line an ``UNFINISHED`` marker in ``out`` records ("" if it records none)."""
     try:
@@ -175,7 +180,7 @@ def prepare_out_dir(path: str | os.PathLike, force: bool = False, inside: bool =
         marker = out / UNFINISHED
         if marker.is_symlink():
             marker.unlink()
-        marker.write_text(f"an unfinished run of: {_command_line or shlex.join(sys.argv)}\n")
+        marker.write_text(unfinished_marker_text())
     except OSError as error:
         raise CLIError(f"--out {out}: cannot write there ({error.strerror or error})") from None
     return out

@@ -10,7 +10,15 @@ import threading
 from collections.abc import Iterator
 from pathlib import Path
 
-from jointgym.commands.common import UNFINISHED, CLIError, count, holds_results, listing, out_folder
+from jointgym.commands.common import (
+    UNFINISHED,
+    CLIError,
+    count,
+    holds_results,
+    listing,
+    out_folder,
+    unfinished_marker_text,
+)
 from jointgym.dynamics import validation as check
 
 
@@ -200,7 +208,7 @@ def _marked_if_failed(run_dir: Path) -> Iterator[None]:
         raise
     except BaseException:
         if run_dir.is_dir():
-            marker.write_text("an unfinished run of: jointgym train\n")
+            marker.write_text(unfinished_marker_text())
         raise
     marker.unlink(missing_ok=True)
 

@@ -193,7 +193,7 @@ def readings(
 ) -> np.ndarray:
     """The scaled readings (E, q) from their state part ``C x`` (E, q), the moments (E, nF) (or
     (E,) on one friction joint) and each environment's pulse term ``(pulse_rows . G) F`` (E, q)."""
-    n = len(state_values)
-    values = state_values + row_products(np.reshape(last_moment, (n, -1)), rows.last_moment.T)
-    values = values + row_products(np.reshape(mean_moment, (n, -1)), rows.mean_moment.T) + pulse_term
+    n, joints = len(state_values), rows.last_moment.shape[1]
+    values = state_values + row_products(np.reshape(last_moment, (n, joints)), rows.last_moment.T)
+    values = values + row_products(np.reshape(mean_moment, (n, joints)), rows.mean_moment.T) + pulse_term
     return values / rows.scale

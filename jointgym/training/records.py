@@ -15,11 +15,11 @@ from jointgym.agents.trained import META_FILE, OBS_STATS_FILE, SEEDS_FILE, WEIGH
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.outfiles import save_figure
 
-#: stable-baselines3's own files of a run: the full training state that ``--resume`` reads (pickles)
 #: the largest seed of every trainer (numpy's legacy seeding in SB3, the ``cmaes`` library)
 MAX_SEED = 2**32 - 1
 #: the most seeds one ``train --seeds`` or one sweep trial runs
 MAX_SEEDS = 100
+#: stable-baselines3's own files of a run: the full training state that ``--resume`` reads (pickles)
 MODEL_FILE = "model.zip"
 NORMALIZE_FILE = "vecnormalize.pkl"
 #: what makes a folder hold a run: its policy, weights, checkpoints or seeds (a train that failed

@@ -229,3 +229,13 @@ def test_the_sb3_adapter_refuses_a_bad_seed_naming_it(bad) -> None:
         venv.seed(bad)
     assert venv.seed(3) == [3, 4]
     np.testing.assert_array_equal(venv.reset(), first)  # the refused seed changed nothing
+
+
+@pytest.mark.parametrize("env_id", ["jointgym/TwoBeamField-v0", "jointgym/BeamChainField-v0"])
+def test_a_reset_of_no_environment_changes_nothing(env_id) -> None:
+    """A ``reset_mask`` of all False (no environment to restart) on a task whose readings have
+    moment and pulse terms: nothing restarts, nothing raises."""
+    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    first, _ = venv.reset(seed=0)
+    obs, _ = venv.reset(options={"reset_mask": np.array([False, False])})
+    np.testing.assert_array_equal(obs, first)
