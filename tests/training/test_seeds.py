@@ -193,6 +193,18 @@ def _long_cma_es_seeds(tmp_path: Path, stderr=None):
                             stdout=subprocess.DEVNULL)
 
 
+def _kill_all(parent, workers: list[int]) -> None:
+    """Kill the command and any of its workers still alive (a test's cleanup)."""
+    import os
+    import signal
+
+    if parent.poll() is None:
+        parent.kill()
+    for pid in workers:
+        if _state(pid) not in (None, "Z"):
+            os.kill(pid, signal.SIGKILL)
+
+
 def _workers_of(parent) -> list[int]:
     """The parent's worker processes, once at least two run (within a minute)."""
     import time
@@ -228,11 +240,7 @@ def test_the_workers_of_jobs_end_when_their_parent_is_killed(tmp_path) -> None:
             time.sleep(0.2)
         assert not alive, f"workers {alive} outlived their parent"
     finally:
-        if parent.poll() is None:
-            parent.kill()
-        for pid in workers:
-            if _state(pid) not in (None, "Z"):
-                os.kill(pid, signal.SIGKILL)
+        _kill_all(parent, workers)
 
 
 @pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="reads /proc")
@@ -272,11 +280,7 @@ def test_signals_to_the_parent_alone_end_every_worker_with_its_run_saved(tmp_pat
             assert meta["interrupted"] is True
         assert not (tmp_path / "out" / "seeds.json").exists()  # no seed finished
     finally:
-        if parent.poll() is None:
-            parent.kill()
-        for pid in workers:
-            if _state(pid) not in (None, "Z"):
-                os.kill(pid, signal.SIGKILL)
+        _kill_all(parent, workers)
 
 
 def test_an_interrupted_run_of_seeds_lists_the_seeds_that_finished(tmp_path, monkeypatch) -> None:
@@ -327,11 +331,7 @@ def test_two_signals_at_once_in_a_worker_stop_it_without_a_traceback(tmp_path) -
             os.kill(parent.pid, signal.SIGINT)
             assert parent.wait(timeout=60) == 130
         finally:
-            if parent.poll() is None:
-                parent.kill()
-            for pid in workers:
-                if _state(pid) not in (None, "Z"):
-                    os.kill(pid, signal.SIGKILL)
+            _kill_all(parent, workers)
     err = log.read_text()
     assert "Traceback" not in err and "race condition" not in err, err
     for seed in (0, 1):
