@@ -88,11 +88,9 @@ from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of t
 from jointgym.envs.config import TaskSettings, UnknownSettingError
 from jointgym.envs.episodes import Episodes
 from jointgym.envs.reward import make_batch
-from jointgym.envs.sensors import SensorRows
+from jointgym.envs.sensors import ACCELEROMETER_AT, SensorRows, readings, structure_readings
 
 CHAIN_OBS_MODES = ("full", "sensors")
-#: where each span's accelerometer sits (fraction of the span), as Field's ``acc:1:0.25``
-ACCELEROMETER_AT = 0.25
 
 @dataclass(frozen=True, kw_only=True)
 class ChainEnvConfig(TaskSettings):
@@ -164,43 +162,6 @@ def chain_config(**kwargs: Any) -> ChainEnvConfig:
     return ChainEnvConfig(params=params, **{k: v for k, v in kwargs.items() if k in _SETTINGS})
 
 
-def chain_readings(model: StructureModel, energy_scale: float, moment_scale: float) -> SensorRows:
-    """The readings of ``obs="sensors"`` on a chain and their scales: ``theta:j``, ``theta_dot:j``,
-    ``moment:j`` per friction joint (1-based joint numbers), then ``acc:s`` per span, each divided
-    by ``sqrt(2 E_s c P^-1 c)`` for a reading ``c . x`` (``moment_scale`` for a moment)."""
-    A, B, P = model.matrices
-    s, m = model.size, model.n
-    P_inv = np.linalg.inv(P)
-    names, C, Dm, Dg, mean = [], [], [], [], []
-    nF = len(model.friction)
-    for pos, j in enumerate(model.friction):
-        for kind, row in (("theta", model.D1[j]), ("theta_dot", model.D2[j])):
-            names.append(f"{kind}:{j + 1}")
-            C.append(row)
-            Dm.append(np.zeros(nF))
-            Dg.append(np.zeros(s))
-            mean.append(False)
-        names.append(f"moment:{j + 1}")
-        C.append(np.zeros(s))
-        unit = np.zeros(nF)
-        unit[pos] = 1.0
-        Dm.append(unit)
-        Dg.append(np.zeros(s))
-        mean.append(True)
-    for span in range(model.params.n_spans):
-        c = np.zeros(s)
-        c[m:] = model.point_row(span, ACCELEROMETER_AT)
-        names.append(f"acc:{span + 1}")
-        C.append(c @ A)  # the acceleration c . q'' = c . (A x + B M + G F) on the velocity rows
-        Dm.append(c @ B[:, model.friction])
-        Dg.append(c)
-        mean.append(False)
-    C, Dm, mean = np.array(C), np.array(Dm), np.array(mean)
-    scale = np.sqrt(2.0 * energy_scale * np.einsum("ij,jk,ik->i", C, P_inv, C))
-    scale[mean] = moment_scale
-    return SensorRows(tuple(names), C, Dm * ~mean[:, None], Dm * mean[:, None], np.array(Dg), scale)
-
-
 @dataclass(frozen=True)
 class FreeResponse:
     """The structure with its active and passive joints free and its locked joints held, as
@@ -244,17 +205,18 @@ class ChainBatch(StructureBatch):
         self.obs_scale = np.sqrt(2.0 * self.energy_scale * np.diag(np.linalg.inv(P)))
         self.readings: SensorRows | None = None
         moment_scale = config.nominal_mu * params.r * self.N_max
-        every_reading = chain_readings(model, self.energy_scale, moment_scale)
+        every_reading = structure_readings(model, self.energy_scale, moment_scale)
         if config.obs == "sensors":
             self.readings = every_reading
             self.obs_size = len(self.readings.names)
         else:
             self.obs_size = s
-        # the response points (one per span, where its accelerometer is): displacement and acceleration
+        # the response points (one per span, where its accelerometer is): displacement and
+        # acceleration, in physical units
         acc = np.array([name.startswith("acc:") for name in every_reading.names])
         rd = every_reading
         self._points = SensorRows(tuple(np.array(rd.names)[acc]), rd.C[acc], rd.last_moment[acc],
-                                  rd.mean_moment[acc], rd.pulse_rows[acc], rd.scale[acc])
+                                  rd.mean_moment[acc], rd.pulse_rows[acc], np.ones(int(acc.sum())))
         zeros = np.zeros(model.n)
         self._disp_rows = np.array([np.concatenate([model.point_row(span, ACCELEROMETER_AT), zeros])
                                     for span in range(params.n_spans)])
@@ -291,7 +253,8 @@ class ChainBatch(StructureBatch):
             model = StructureModel(params)
             readings = None
             if self.readings is not None:
-                readings = chain_readings(model, self.energy_scale, config.nominal_mu * params.r * self.N_max)
+                moment_scale = config.nominal_mu * params.r * self.N_max
+                readings = structure_readings(model, self.energy_scale, moment_scale)
                 readings = dataclasses.replace(readings, scale=self.readings.scale)
             _, _, P = model.matrices
             self._nominal = NominalModel(model, model, readings,
@@ -350,17 +313,20 @@ class ChainBatch(StructureBatch):
         if self.readings is None:
             obs = x / self.obs_scale
         else:
-            rd = self.readings
-            theta = row_products(x, self._D1F.T)
-            cons = conservative_moments(self.model.conservative_gain, theta, theta_scales(x, self._D1F))
-            joint_moment = self._last_moment[index] + cons
-            moment = row_products(joint_moment, rd.last_moment.T) + row_products(self._mean_moment[index],
-                                                                                  rd.mean_moment.T)
-            # the pulse's direct term over the last solver step (none at a reset: the readings at rest)
-            overlap = np.where(self.steps[index] > 0, self._pulse_overlap(index), 0.0)
-            pulse = row_products(self._AG[index], rd.pulse_rows.T) * overlap[:, None]
-            obs = (row_products(x, rd.C.T) + moment + pulse) / rd.scale
+            obs = self._readings(self.readings, x, index)
         return self._channel.observe(obs, index, self.steps[index], rng)
+
+    def _readings(self, rows: SensorRows, x: np.ndarray, index: np.ndarray) -> np.ndarray:
+        """``rows``' readings of the environments ``index`` at the end of the last step: the joint
+        moments of its last solver step (friction plus the passive joints' conservative term), the
+        period's mean friction moments and the pulse's direct term over its last solver step (none
+        at a reset: the readings at rest)."""
+        theta = row_products(x, self._D1F.T)
+        cons = conservative_moments(self.model.conservative_gain, theta, theta_scales(x, self._D1F))
+        overlap = np.where(self.steps[index] > 0, self._pulse_overlap(index), 0.0)
+        pulse = row_products(self._AG[index], rows.pulse_rows.T) * overlap[:, None]
+        return readings(rows, row_products(x, rows.C.T), self._last_moment[index] + cons,
+                        self._mean_moment[index], pulse)
 
     def point_responses(self, info: Mapping[str, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Displacement [m] and absolute acceleration [m/s^2] at 0.25 of every span at the end of
@@ -368,14 +334,7 @@ class ChainBatch(StructureBatch):
         (E, S) each: the response points of the twin criteria (``info``, the step's, is not needed:
         the batch keeps the step's moments)."""
         x = self.core.x
-        theta = row_products(x, self._D1F.T)
-        scale = theta_scales(x, self._D1F)
-        moment = self._last_moment + conservative_moments(self.model.conservative_gain, theta, scale)
-        overlap = np.where(self.steps > 0, self._pulse_overlap(self._all), 0.0)
-        rows = self._points
-        acc = row_products(x, rows.C.T) + row_products(moment, rows.last_moment.T)
-        acc = acc + row_products(self._AG, rows.pulse_rows.T) * overlap[:, None]
-        return row_products(x, self._disp_rows.T), acc
+        return row_products(x, self._disp_rows.T), self._readings(self._points, x, self._all)
 
     def current_info(self, index: np.ndarray | None = None) -> dict[str, np.ndarray]:
         rows = self._all if index is None else np.asarray(index, dtype=np.int64)

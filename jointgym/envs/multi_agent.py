@@ -4,7 +4,7 @@ joint is an agent that reads its own joint and sets its own normal force.
 - Agents: ``joint_j`` for each active joint ``j`` (1-based joint numbers).
 - Observation of ``joint_j``: ``Box(-1000, 1000, (3,), float32)``, its joint's ``theta``,
   ``theta_dot`` and ``moment`` readings (the mean friction moment over the period), scaled as in
-  ``obs="sensors"`` (``chain_readings``), with the task's noise and delay.
+  ``obs="sensors"`` (``jointgym.envs.sensors.structure_readings``), with the task's noise and delay.
 - Action of ``joint_j``: ``Box(0, N_max, (1,), float32)``, its normal force [N].
 - Reward: the shared reward of the task (every agent gets the same number; the return is ``-J``).
 - Episodes truncate at ``T`` for every agent at once; no termination.

@@ -32,6 +32,7 @@ from scipy.linalg import expm
 
 from jointgym.dynamics.fixed_step import row_products
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel
+from jointgym.dynamics.structure import StructureModel
 
 #: the reading kinds of the two-beam plant and of the SDOF joint
 TWO_BEAM_KINDS = ("theta", "theta_dot", "moment", "disp", "vel", "acc")
@@ -42,6 +43,9 @@ DEFAULT_TWO_BEAM_SENSORS = ("disp:1:0.25", "disp:2:0.75", "theta", "vel:1:0.25",
 DEFAULT_SDOF_SENSORS = ("x", "x_dot")
 #: the points of the plant's info outputs ``y1, y2`` and ``acc1, acc2``: (beam, fraction of the span)
 OUTPUT_POINTS = ((1, 0.25), (2, 0.75))
+#: where each span's accelerometer sits on a structure of spans (fraction of the span), as Field's
+#: ``acc:1:0.25``
+ACCELEROMETER_AT = 0.25
 
 
 @dataclass(frozen=True)
@@ -197,3 +201,41 @@ def readings(
     values = state_values + row_products(np.reshape(last_moment, (n, joints)), rows.last_moment.T)
     values = values + row_products(np.reshape(mean_moment, (n, joints)), rows.mean_moment.T) + pulse_term
     return values / rows.scale
+
+
+def structure_readings(model: StructureModel, energy_scale: float, moment_scale: float) -> SensorRows:
+    """The readings of ``obs="sensors"`` on a structure of spans and their scales: ``theta:j``,
+    ``theta_dot:j``, ``moment:j`` per friction joint (1-based joint numbers), then ``acc:s`` per
+    span at ``ACCELEROMETER_AT`` of it, each divided by ``sqrt(2 E_s c P^-1 c)`` for a reading
+    ``c . x`` (``moment_scale`` for a moment)."""
+    A, B, P = model.matrices
+    s, m = model.size, model.n
+    P_inv = np.linalg.inv(P)
+    names, C, Dm, Dg, mean = [], [], [], [], []
+    nF = len(model.friction)
+    for pos, j in enumerate(model.friction):
+        for kind, row in (("theta", model.D1[j]), ("theta_dot", model.D2[j])):
+            names.append(f"{kind}:{j + 1}")
+            C.append(row)
+            Dm.append(np.zeros(nF))
+            Dg.append(np.zeros(s))
+            mean.append(False)
+        names.append(f"moment:{j + 1}")
+        C.append(np.zeros(s))
+        unit = np.zeros(nF)
+        unit[pos] = 1.0
+        Dm.append(unit)
+        Dg.append(np.zeros(s))
+        mean.append(True)
+    for span in range(model.params.n_spans):
+        c = np.zeros(s)
+        c[m:] = model.point_row(span, ACCELEROMETER_AT)
+        names.append(f"acc:{span + 1}")
+        C.append(c @ A)  # the acceleration c . q'' = c . (A x + B M + G F) on the velocity rows
+        Dm.append(c @ B[:, model.friction])
+        Dg.append(c)
+        mean.append(False)
+    C, Dm, mean = np.array(C), np.array(Dm), np.array(mean)
+    scale = np.sqrt(2.0 * energy_scale * np.einsum("ij,jk,ik->i", C, P_inv, C))
+    scale[mean] = moment_scale
+    return SensorRows(tuple(names), C, Dm * ~mean[:, None], Dm * mean[:, None], np.array(Dg), scale)
