@@ -8,8 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from jointgym.envs.chain import chain_config
-from jointgym.envs.config import sdof_config, two_beam_config
+from jointgym.envs.config import chain_config, sdof_config, two_beam_config
 from jointgym.envs.registration import CHAIN_ENV_IDS as CHAIN_TASK_IDS
 from jointgym.envs.registration import ENV_IDS, registered_kwargs
 from jointgym.envs.reward import RewardOption, task_reward_settings
@@ -79,8 +78,8 @@ def _chain_settings(settings: dict[str, Any], task: str) -> dict[str, Any]:
     and the training reward's option left out."""
     import json
 
-    from jointgym.envs.chain import chain_config
     from jointgym.envs.chain_tasks import CHAIN_TASKS
+    from jointgym.envs.config import chain_config
 
     out = json.loads(json.dumps(task_reward_settings(settings)))
     if tuple(out.get("kinds", ())) == chain_config(**CHAIN_TASKS[task]).params.kinds:

@@ -15,7 +15,7 @@ from typing import Any
 
 from jointgym.agents.specs import FILE_SPECS, TEXT_KEYS, law_settings, parse_policy
 from jointgym.agents.tuned import TUNED_LAWS, tuned_spec
-from jointgym.envs.chain import ChainEnvConfig
+from jointgym.envs.config import ChainEnvConfig
 from jointgym.envs.registration import registered_task
 from jointgym.envs.reward import REFERENCE_NAMES
 

@@ -72,8 +72,8 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
@@ -81,85 +81,14 @@ from gymnasium.vector import AutoresetMode
 from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.lcp_step import conservative_moments, structure_core, theta_scales
 from jointgym.dynamics.pulse import PAPER_PULSE
-from jointgym.dynamics.structure import StructureModel, StructureParams
+from jointgym.dynamics.structure import StructureModel
 from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
 from jointgym.envs.batch_base import NominalModel, StructureBatch
 from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of this env)
-from jointgym.envs.config import TaskSettings, UnknownSettingError
+from jointgym.envs.config import ChainEnvConfig, chain_config
 from jointgym.envs.episodes import Episodes
 from jointgym.envs.reward import make_batch
 from jointgym.envs.sensors import ACCELEROMETER_AT, SensorRows, readings, structure_readings
-
-CHAIN_OBS_MODES = ("full", "sensors")
-
-@dataclass(frozen=True, kw_only=True)
-class ChainEnvConfig(TaskSettings):
-    """The settings of a chain environment (meaning and units in the module docstring):
-    ``jointgym.envs.config.TaskSettings`` (``obs`` ``"full"`` or ``"sensors"``; ``mu_range`` drawn
-    per joint and episode; ``model_modes`` per span, at most the plant's fewest) and
-
-    :param params: the structure
-    :param spans: the spans pulses may hit (1-based; default all)
-    """
-
-    params: StructureParams = field(default_factory=StructureParams)
-    spans: tuple[int, ...] | None = None
-
-    obs_modes: ClassVar[tuple[str, ...]] = CHAIN_OBS_MODES
-
-    def __post_init__(self) -> None:
-        put = object.__setattr__
-        if not isinstance(self.params, StructureParams):
-            raise ValueError(f"params must be a StructureParams, got {type(self.params).__name__}")
-        if not any(kind == "active" for kind in self.params.kinds):
-            raise ValueError("kinds must hold at least one 'active' joint (the action's entries)")
-        self.check_settings(min(self.params.n_modes))
-        S = self.params.n_spans
-        spans = tuple(range(1, S + 1)) if self.spans is None else self.spans
-        try:
-            spans = tuple(spans)
-        except TypeError:
-            spans = ()
-        if not spans or any(isinstance(s, bool) or s not in range(1, S + 1) for s in spans):
-            raise ValueError(f"spans must be a non-empty sequence of span numbers in [1, {S}], "
-                             f"got {self.spans!r}")
-        put(self, "spans", tuple(int(s) for s in spans))
-
-    @property
-    def n_spans(self) -> int:
-        return self.params.n_spans
-
-    @property
-    def pulse_spans(self) -> tuple[int, ...]:
-        return self.spans
-
-    @property
-    def nominal_mu(self) -> float:
-        """The nominal model's friction coefficient: the middle of ``mu_range``, else joint 1's."""
-        return self.nominal_friction(self.params.mu[0])
-
-
-_PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(StructureParams))
-_SETTINGS = tuple(f.name for f in dataclasses.fields(ChainEnvConfig) if f.name != "params")
-
-
-def chain_config(**kwargs: Any) -> ChainEnvConfig:
-    """The config from ``gymnasium.make`` keyword arguments: ``params`` or its fields, and the
-    ``ChainEnvConfig`` settings; an unknown name raises ``UnknownSettingError`` (a ``ValueError``
-    and a ``TypeError``, as on one joint) listing the allowed."""
-    unknown = set(kwargs) - set(_PARAM_FIELDS) - set(_SETTINGS) - {"params"}
-    if unknown:
-        raise UnknownSettingError(f"BeamChain: unknown settings {sorted(unknown)} (got an unexpected keyword "
-                                  f"argument {sorted(unknown)[0]!r}); allowed: "
-                                  f"{', '.join(('params', *_PARAM_FIELDS, *_SETTINGS))}")
-    params = kwargs.get("params")
-    if params is not None and not isinstance(params, StructureParams):
-        raise ValueError(f"params must be a StructureParams or None, got {type(params).__name__}")
-    params = params if params is not None else StructureParams()
-    changes = {k: v for k, v in kwargs.items() if k in _PARAM_FIELDS and v is not None}
-    if changes:
-        params = params.with_(**changes)
-    return ChainEnvConfig(params=params, **{k: v for k, v in kwargs.items() if k in _SETTINGS})
 
 
 @dataclass(frozen=True)

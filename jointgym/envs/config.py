@@ -1,10 +1,10 @@
 """Every setting of a jointgym environment, declared once: ``TaskSettings`` (what every structure
-takes) and, for one joint, ``JointEnvConfig`` (the several-joint config is
-``jointgym.envs.chain.ChainEnvConfig``).
+takes), ``JointEnvConfig`` (one joint: the two beams or the SDOF joint) and ``ChainEnvConfig``
+(a structure of spans with several joints).
 
 The single environment, the native vector environment and the SB3 adapter all hold one
 (``env.unwrapped.config``); ``gymnasium.make(id, **kwargs)`` builds it from keyword arguments
-(``two_beam_config``, ``sdof_config``). It is frozen and validated in ``__post_init__``:
+(``two_beam_config``, ``sdof_config``, ``chain_config``). It is frozen and validated in ``__post_init__``:
 a bad setting raises ``ValueError`` naming it and its allowed range before anything is built.
 """
 
@@ -22,9 +22,12 @@ from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
 from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_BEAMS, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE
+from jointgym.dynamics.structure import StructureParams
 from jointgym.envs.sensors import DEFAULT_SDOF_SENSORS, DEFAULT_TWO_BEAM_SENSORS, parse_sensor
 
 OBS_MODES = ("full", "normalized", "sensors")
+#: the observations of a structure of spans with several joints
+STRUCTURE_OBS_MODES = ("full", "sensors")
 DISTURBANCES = ("random", "paper")
 #: solver steps per control period: 0.1 ms at the default dt (``benchmarks/env_substeps.py``)
 DEFAULT_SUBSTEPS = 10
@@ -78,7 +81,7 @@ def passive_law(passive: Mapping[str, float] | PassiveLaw | None) -> PassiveLaw 
 @dataclass(frozen=True, kw_only=True)
 class TaskSettings:
     """The settings every structure's environment takes, declared once (the one-joint
-    ``JointEnvConfig`` and the several-joint ``jointgym.envs.chain.ChainEnvConfig`` add their plant
+    ``JointEnvConfig`` and the several-joint ``ChainEnvConfig`` add their plant
     and the targets of the pulses).
 
     :param N_max: largest normal force [N], (0, 1e6]
@@ -120,7 +123,7 @@ class TaskSettings:
 
     def __post_init__(self) -> None:
         raise TypeError("TaskSettings is the part every structure's config shares; build a JointEnvConfig "
-                        "or a jointgym.envs.chain.ChainEnvConfig")
+                        "or a ChainEnvConfig")
 
     def check_settings(self, plant_modes: int) -> None:
         """Validate and normalise the shared settings (``ValueError`` naming the first bad one and
@@ -272,6 +275,53 @@ class JointEnvConfig(TaskSettings):
         return self.nominal_friction(self.params.mu)
 
 
+@dataclass(frozen=True, kw_only=True)
+class ChainEnvConfig(TaskSettings):
+    """The settings of a chain environment (meaning and units in ``jointgym.envs.chain``'s docstring):
+    ``jointgym.envs.config.TaskSettings`` (``obs`` ``"full"`` or ``"sensors"``; ``mu_range`` drawn
+    per joint and episode; ``model_modes`` per span, at most the plant's fewest) and
+
+    :param params: the structure
+    :param spans: the spans pulses may hit (1-based; default all)
+    """
+
+    params: StructureParams = field(default_factory=StructureParams)
+    spans: tuple[int, ...] | None = None
+
+    obs_modes: ClassVar[tuple[str, ...]] = STRUCTURE_OBS_MODES
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        if not isinstance(self.params, StructureParams):
+            raise ValueError(f"params must be a StructureParams, got {type(self.params).__name__}")
+        if not any(kind == "active" for kind in self.params.kinds):
+            raise ValueError("kinds must hold at least one 'active' joint (the action's entries)")
+        self.check_settings(min(self.params.n_modes))
+        S = self.params.n_spans
+        spans = tuple(range(1, S + 1)) if self.spans is None else self.spans
+        try:
+            spans = tuple(spans)
+        except TypeError:
+            spans = ()
+        if not spans or any(isinstance(s, bool) or s not in range(1, S + 1) for s in spans):
+            raise ValueError(f"spans must be a non-empty sequence of span numbers in [1, {S}], "
+                             f"got {self.spans!r}")
+        put(self, "spans", tuple(int(s) for s in spans))
+
+    @property
+    def n_spans(self) -> int:
+        return self.params.n_spans
+
+    @property
+    def pulse_spans(self) -> tuple[int, ...]:
+        return self.spans
+
+    @property
+    def nominal_mu(self) -> float:
+        """The nominal model's friction coefficient: the middle of ``mu_range``, else joint 1's."""
+        return self.nominal_friction(self.params.mu[0])
+
+
 class UnknownSettingError(TypeError, ValueError):
     """An environment setting that does not exist: a ``TypeError`` whose message holds Python's
     words for an unknown keyword argument (torchrl's ``GymEnv`` passes ``frameskip`` and retries
@@ -285,16 +335,30 @@ TASK_SETTINGS = tuple(f.name for f in dataclasses.fields(TaskSettings))
 _SDOF_DEFAULTS = {"N_max": 100.0, "beams": (1,), "x_range": (0.5, 0.5)}
 
 
-def _split(kwargs: Mapping[str, Any], plant_fields: tuple[str, ...], env_id: str) -> tuple[dict, dict]:
-    unknown = set(kwargs) - set(plant_fields) - set(_SETTINGS) - {"params", "passive"}
+def _split(kwargs: Mapping[str, Any], plant_fields: tuple[str, ...], env_id: str,
+           settings: tuple[str, ...] = _SETTINGS, own: tuple[str, ...] = ("params", "passive")
+           ) -> tuple[dict, dict]:
+    """``gymnasium.make``'s keyword arguments split into the plant's fields and the settings
+    (``None`` plant fields dropped); an unknown name raises ``UnknownSettingError`` listing the
+    allowed (``own``: the config's own arguments, ``params`` first)."""
+    unknown = set(kwargs) - set(plant_fields) - set(settings) - set(own)
     if unknown:
-        allowed = ", ".join(("params", *plant_fields, "passive", *_SETTINGS))
+        allowed = ", ".join((own[0], *plant_fields, *own[1:], *settings))
         first = sorted(unknown)[0]  # Python's own words for it, which clients match on
         raise UnknownSettingError(f"{env_id}: unknown settings {sorted(unknown)} (got an unexpected keyword "
                                   f"argument {first!r}); allowed: {allowed}")
     plant = {k: v for k, v in kwargs.items() if k in plant_fields and v is not None}
-    settings = {k: v for k, v in kwargs.items() if k in _SETTINGS}
-    return plant, settings
+    chosen = {k: v for k, v in kwargs.items() if k in settings}
+    return plant, chosen
+
+
+def _given_params(kwargs: Mapping[str, Any], kind: type) -> Any:
+    """The ``params`` keyword if given (``ValueError`` unless it is a ``kind``), else ``kind()``."""
+    params = kwargs.get("params")
+    if params is not None and not isinstance(params, kind):
+        article = "an" if kind is SDOFParams else "a"
+        raise ValueError(f"params must be {article} {kind.__name__} or None, got {type(params).__name__}")
+    return params if params is not None else kind()
 
 
 def two_beam_config(**kwargs: Any) -> JointEnvConfig:
@@ -303,10 +367,7 @@ def two_beam_config(**kwargs: Any) -> JointEnvConfig:
     ``params``'s), ``passive`` and the ``JointEnvConfig`` settings."""
     fields = ("n_modes", *(f.name for f in dataclasses.fields(TwoBeamParams) if f.name != "n_modes"))
     plant, settings = _split(kwargs, fields, "TwoBeam")
-    params = kwargs.get("params")
-    if params is not None and not isinstance(params, TwoBeamParams):
-        raise ValueError(f"params must be a TwoBeamParams or None, got {type(params).__name__}")
-    params = params if params is not None else TwoBeamParams()
+    params = _given_params(kwargs, TwoBeamParams)
     if plant:
         params = params.with_(**plant)
     return JointEnvConfig(params=params, passive=kwargs.get("passive"), **settings)
@@ -319,11 +380,22 @@ def sdof_config(**kwargs: Any) -> JointEnvConfig:
         if name in kwargs:
             raise ValueError(f"SDOFJoint: {name} does not apply to the SDOF joint")
     plant, settings = _split(kwargs, ("m", "c", "k", "mu"), "SDOFJoint")
-    params = kwargs.get("params")
-    if params is not None and not isinstance(params, SDOFParams):
-        raise ValueError(f"params must be an SDOFParams or None, got {type(params).__name__}")
-    params = params if params is not None else SDOFParams()
+    params = _given_params(kwargs, SDOFParams)
     if plant:
         fields = {"m": params.m, "c": params.c, "k": params.k, "mu": params.mu, **plant}
         params = SDOFParams(**fields)
     return JointEnvConfig(params=params, passive=kwargs.get("passive"), **{**_SDOF_DEFAULTS, **settings})
+
+
+_STRUCTURE_FIELDS = tuple(f.name for f in dataclasses.fields(StructureParams))
+_STRUCTURE_SETTINGS = tuple(f.name for f in dataclasses.fields(ChainEnvConfig) if f.name != "params")
+
+
+def chain_config(**kwargs: Any) -> ChainEnvConfig:
+    """The config of ``jointgym/BeamChain-v0`` from its keyword arguments: ``params`` (a
+    ``StructureParams``) or its fields, and the ``ChainEnvConfig`` settings."""
+    plant, settings = _split(kwargs, _STRUCTURE_FIELDS, "BeamChain", _STRUCTURE_SETTINGS, ("params",))
+    params = _given_params(kwargs, StructureParams)
+    if plant:
+        params = params.with_(**plant)
+    return ChainEnvConfig(params=params, **settings)

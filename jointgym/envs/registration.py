@@ -71,8 +71,7 @@ def registered_task(config: Any) -> str | None:
     ``TUNING_FREE_SETTINGS`` may differ), or None: what a task's tuned baseline is looked up by."""
     import dataclasses
 
-    from jointgym.envs.chain import ChainEnvConfig, chain_config
-    from jointgym.envs.config import two_beam_config
+    from jointgym.envs.config import ChainEnvConfig, chain_config, two_beam_config
 
     if isinstance(config, ChainEnvConfig):
         candidates = {task: chain_config(**settings) for task, settings in CHAIN_TASKS.items()}

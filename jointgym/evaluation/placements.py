@@ -105,7 +105,7 @@ def tune_K2(task: str, kinds: tuple[str, ...]) -> float:
 
 def registered_kinds(task: str) -> tuple[str, ...]:
     """The joint kind at each support of ``task`` as registered."""
-    from jointgym.envs.chain import chain_config
+    from jointgym.envs.config import chain_config
 
     return chain_config(**CHAIN_TASKS[task]).params.kinds
 
