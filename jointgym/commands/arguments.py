@@ -1,8 +1,10 @@
-"""The arguments ``evaluate`` and ``tune-law`` share: the task, its modes, and the scenarios."""
+"""The arguments ``evaluate`` and ``tune-law`` share: the task, its modes (and a several-joint
+task's joint kinds), and the scenarios."""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 
 from jointgym.commands.common import CLIError, count
 from jointgym.dynamics import validation as check
@@ -21,9 +23,9 @@ DEFAULT_TASK = "jointgym/TwoBeam-v0"
 
 
 def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes: int, seed: int,
-                       seed_help: str, several_joint: bool = True) -> None:
-    """``--scenario``, ``--suite``, ``--episodes``, ``--seed``, ``--task`` and ``--modes``
-    (``several_joint``: the command takes the several-joint tasks too)."""
+                       seed_help: str) -> None:
+    """``--scenario``, ``--suite``, ``--episodes``, ``--seed``, ``--task``, ``--modes`` and
+    ``--kinds`` (every task: the one-joint ones and the several-joint ones)."""
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
                    help=f"{scenario_help}: {SCENARIO_FORMS}")
     p.add_argument("--suite", choices=["standard"], help="the fixed standard suite (README results)")
@@ -31,11 +33,60 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
                    help=f"random pulses when no --scenario/--suite is given (default {episodes})")
     p.set_defaults(default_episodes=episodes)
     p.add_argument("--seed", type=count, default=seed, help=f"{seed_help} (default {seed})")
-    several = (" or a several-joint task (jointgym/BeamChain-v0, jointgym/BeamChainField-v0)"
-               if several_joint else "")
+    several = " or a several-joint task (jointgym/BeamChain-v0, jointgym/BeamChainField-v0)"
     p.add_argument("--task", default=DEFAULT_TASK,
                    help=f"the task (registered id): {', '.join(TASK_IDS)}{several} (default {DEFAULT_TASK})")
     p.add_argument("--modes", type=count, default=None, help="modes per beam (default: the task's)")
+    p.add_argument("--kinds", default=None, metavar="K,K,K",
+                   help="several-joint tasks: the joint at each support, active, passive, locked or free "
+                   "(default the task's: all active)")
+
+
+@dataclass(frozen=True)
+class TaskArguments:
+    """What ``--task``, ``--modes`` and ``--kinds`` give: the environment settings (a one-joint
+    task's whole settings, or those a several-joint task changes), the joint kinds (None: the
+    task's), and the structure's spans on several joints (None on one joint)."""
+
+    task: str
+    settings: dict
+    kinds: tuple[str, ...] | None
+    n_spans: int | None
+
+    @property
+    def several(self) -> bool:
+        return self.n_spans is not None
+
+
+def task_arguments(args: argparse.Namespace) -> TaskArguments:
+    """``TaskArguments`` of ``args``; ``CLIError`` for ``--kinds`` on one joint, or a ``--kinds``
+    or ``--modes`` the several-joint task refuses (its own message)."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+    from jointgym.envs.task_env import is_several_joint, make_env
+
+    if not is_several_joint(args.task):
+        if args.kinds is not None:
+            raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
+        return TaskArguments(args.task, env_kwargs_from_args(args), None, None)
+    settings: dict = {}
+    kinds = None
+    if args.kinds is not None:
+        kinds = tuple(part.strip() for part in args.kinds.split(","))
+        settings["kinds"] = kinds
+    try:
+        if args.modes is not None:
+            from jointgym.dynamics.structure import DEFAULT_SPANS, MAX_TOTAL_MODES
+            from jointgym.envs.chain_tasks import CHAIN_TASKS
+
+            spans = len(kinds) + 1 if kinds else len(CHAIN_TASKS[args.task].get("L", DEFAULT_SPANS))
+            per_span = min(MAX_MODES, MAX_TOTAL_MODES // spans)
+            settings["n_modes"] = check.positive_int("modes", args.modes, per_span)
+        probe = make_env(1, settings, args.task)  # a bad --kinds or --modes is refused here
+    except ValueError as error:
+        raise CLIError(str(error)) from None
+    n_spans = probe.batch.params.n_spans
+    probe.close()
+    return TaskArguments(args.task, settings, kinds, n_spans)
 
 
 def env_kwargs_from_args(args: argparse.Namespace) -> dict:
@@ -46,11 +97,11 @@ def env_kwargs_from_args(args: argparse.Namespace) -> dict:
     return env_kwargs
 
 
-def scenarios_from_args(args: argparse.Namespace, n_modes: int = 1, n_spans: int | None = None) -> list:
+def scenarios_from_args(args: argparse.Namespace, task: TaskArguments) -> list:
     """The scenarios of ``--scenario``/``--suite``/``--episodes``: on one joint each leaving enough
-    energy for J (``check_scenarios`` on ``n_modes`` modes per beam); on a structure of ``n_spans``
-    spans (several joints) the episodes the env draws and the pulses on its spans, which its reset
-    checks."""
+    energy for J (``check_scenarios`` on the task's modes per beam); on several joints the episodes
+    the env draws and the pulses on its spans, which its reset checks (there the standard suite is
+    the episodes the env draws from ``STANDARD_SEED``, which becomes ``args.seed``)."""
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     if args.suite and args.scenario:
@@ -59,14 +110,18 @@ def scenarios_from_args(args: argparse.Namespace, n_modes: int = 1, n_spans: int
         raise CLIError("--episodes is the number of random pulses when no --scenario or --suite is given; "
                        "give random:N as a --scenario instead")
     if args.suite == "standard":
-        scenarios = standard_suite(several_joint=n_spans is not None)
+        scenarios = standard_suite(several_joint=task.several)
+        if task.several:
+            from jointgym.evaluation.scenarios import STANDARD_SEED
+
+            args.seed = STANDARD_SEED
     else:
         episodes = args.default_episodes if args.episodes is None else args.episodes
         specs = args.scenario or [f"random:{check.positive_int('episodes', episodes, MAX_RANDOM)}"]
-        scenarios = [s for spec in specs for s in parse_scenario(spec, args.seed, n_spans)]
+        scenarios = [s for spec in specs for s in parse_scenario(spec, args.seed, task.n_spans)]
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         raise CLIError("a scenario is given twice; each scenario spec must be unique")
-    if n_spans is None:
-        check_scenarios(scenarios, n_modes)
+    if not task.several:
+        check_scenarios(scenarios, task.settings.get("n_modes", 1))
     return scenarios

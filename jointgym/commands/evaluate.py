@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from jointgym.commands.arguments import add_task_arguments, env_kwargs_from_args, scenarios_from_args
+from jointgym.commands.arguments import add_task_arguments, scenarios_from_args, task_arguments
 from jointgym.commands.common import CLIError, check_out_dir, out_folder, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.evaluation.scenarios import SCENARIO_FORMS
@@ -32,9 +32,6 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--mu", type=float, default=None,
                    help="the plant's friction coefficient at every joint in every episode (default: the "
                    "task's, 0.5 or drawn per episode from its mu_range; policies keep the nominal model)")
-    p.add_argument("--kinds", default=None, metavar="K,K,K",
-                   help="several-joint tasks: the joint at each support, active, passive, locked or free "
-                   "(default the task's: all active)")
     p.add_argument("--any-task", action="store_true",
                    help="score learned policies on --task although they were trained for another task")
     p.add_argument("--out", type=out_folder, default="out/evaluate",
@@ -61,45 +58,15 @@ def _resolve(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, 
     return run.spec, run.note() if run.tuned else None
 
 
-def _settings(args: argparse.Namespace, several: bool) -> tuple[dict, tuple[str, ...] | None]:
-    """The environment settings ``--task``, ``--modes`` and ``--kinds`` give, and the kinds."""
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-
-    if not several:
-        if args.kinds is not None:
-            raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
-        return env_kwargs_from_args(args), None
-    settings: dict = {}
-    kinds = None
-    if args.kinds is not None:
-        kinds = tuple(part.strip() for part in args.kinds.split(","))
-        settings["kinds"] = kinds
-    if args.modes is not None:
-        from jointgym.dynamics.params import MAX_MODES
-        from jointgym.dynamics.structure import DEFAULT_SPANS, MAX_TOTAL_MODES
-        from jointgym.envs.chain_tasks import CHAIN_TASKS
-
-        spans = len(kinds) + 1 if kinds else len(CHAIN_TASKS[args.task].get("L", DEFAULT_SPANS))
-        per_span = min(MAX_MODES, MAX_TOTAL_MODES // spans)
-        settings["n_modes"] = check.positive_int("modes", args.modes, per_span)
-    return settings, kinds
-
-
 def run(args: argparse.Namespace) -> int:
     from jointgym.dynamics.params import MU_MAX
-    from jointgym.envs.task_env import is_several_joint, make_env
 
     if len(set(args.policy)) != len(args.policy):
         raise CLIError("a policy is given twice; each --policy must be unique")
-    several = is_several_joint(args.task)
+    task = task_arguments(args)
+    several, settings, kinds = task.several, task.settings, task.kinds
     typed = list(args.policy)
-    settings, kinds = _settings(args, several)
-    n_spans = None
     try:
-        if several:
-            probe = make_env(1, settings, args.task)  # a bad --kinds or --modes is refused here
-            n_spans = probe.batch.params.n_spans
-            probe.close()
         resolved = [_resolve(spec, args.task, kinds) for spec in typed]
         specs = [spec for spec, _ in resolved]
         from jointgym.agents.specs import parse_policy
@@ -120,11 +87,7 @@ def run(args: argparse.Namespace) -> int:
     shown = {spec: given for given, (spec, note) in zip(typed, resolved, strict=True)
              if spec != given and not note}
     mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)
-    if several and args.suite == "standard":
-        from jointgym.evaluation.scenarios import STANDARD_SEED
-
-        args.seed = STANDARD_SEED  # the suite is the episodes the env draws from this seed
-    scenarios = scenarios_from_args(args, settings.get("n_modes", 1), n_spans)
+    scenarios = scenarios_from_args(args, task)
     check_out_dir(args.out, args.force)  # after every argument's own check
     header = notes
     if several:

@@ -33,7 +33,7 @@ from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.evaluation.report import bootstrap_mean_interval
 from jointgym.evaluation.rollout import drawn_J
-from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, TUNING_SEED
+from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, TUNING_SEED, Scenario
 
 #: episodes each controller is scored on, and the K-law's tuning episodes
 EPISODES = CHAIN_STANDARD_EPISODES
@@ -95,12 +95,12 @@ def _policy(controller: Controller, K2: float, task: str) -> Any:
 
 
 def tune_K2(task: str, kinds: tuple[str, ...]) -> float:
-    """The K2 of ``K2_GRID`` with the lowest mean J of the collocated law on the tuning episodes."""
-    from jointgym.agents.laws import KLawPolicy
+    """The K2 of ``K2_GRID`` with the lowest mean J of the collocated law on the tuning episodes
+    (``tune_k_law`` on its grid)."""
+    from jointgym.evaluation.tuning import tune_k_law
 
-    scores = {K2: float(drawn_J(KLawPolicy(K2=K2), TUNE_EPISODES, TUNING_SEED,
-                                     task, kinds=kinds).mean()) for K2 in K2_GRID}
-    return min(scores, key=scores.get)
+    episodes = [Scenario(f"episode#{i}", None) for i in range(TUNE_EPISODES)]
+    return tune_k_law(episodes, {"kinds": kinds}, seed=TUNING_SEED, task=task, K2_grid=K2_GRID).K2
 
 
 def registered_kinds(task: str) -> tuple[str, ...]:

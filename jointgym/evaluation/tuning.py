@@ -23,8 +23,11 @@ def tuning_scenarios(spec: str = TUNING_SPEC, seed: int = TUNING_SEED) -> list[S
     return parse_scenario(spec, seed)
 
 
-def mean_J(policy: Any, scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None) -> float:
-    return float(rollout(policy, scenarios, env_kwargs, only_J=True).metrics["J"].mean())
+def mean_J(policy: Any, scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None,
+           seed: int = 0, task: str | None = None) -> float:
+    """The mean ``J`` of ``policy`` on ``scenarios`` (``rollout``'s arguments: the environment's
+    ``seed``; ``task`` a several-joint task, else the one-joint env of ``env_kwargs``)."""
+    return float(rollout(policy, scenarios, env_kwargs, seed, task=task, only_J=True).metrics["J"].mean())
 
 
 @dataclass
@@ -49,30 +52,42 @@ def tune_k_law(
     start: tuple[float, float, float] = (0.0, 0.0, PAPER_K2),
     max_evaluations: int = 120,
     callback: Callable[[int, float], None] | None = None,
+    seed: int = 0,
+    task: str | None = None,
+    K2_grid: Sequence[float] | None = None,
 ) -> TunedLaw:
-    """Minimise the mean J of ``N = K0 + K1 |x| + K2 |x_dot|`` over ``K0, K1, K2 >= 0``
-    (bounded Powell from ``start``, the paper's law by default). Returns Powell's point; when the
-    budget runs out before Powell has moved from the start (its first line search unfinished),
-    the best point it evaluated, so a better point tried is never dropped for the start."""
+    """Minimise the mean J of ``N = K0 + K1 |x| + K2 |x_dot|`` over ``K0, K1, K2 >= 0`` on any
+    task (``mean_J``'s ``seed`` and ``task``; on several joints the law acts at each active joint
+    from its own readings): bounded Powell from ``start``, the paper's law by default. Returns
+    Powell's point; when the budget runs out before Powell has moved from the start (its first
+    line search unfinished), the best point it evaluated, so a better point tried is never dropped
+    for the start. With ``K2_grid`` (the several-joint benchmark's search) the law is ``K2``
+    alone, the grid's value with the lowest mean J (the first of equal ones)."""
     count = 0
     tried_J, tried = np.inf, np.asarray(start, dtype=float)
 
-    def objective(scaled: np.ndarray) -> float:
+    def score(gains: np.ndarray) -> float:
         nonlocal count, tried_J, tried
         count += 1
-        gains = np.maximum(scaled, 0.0) * _GAIN_SCALE
-        value = mean_J(KLawPolicy(*gains), scenarios, env_kwargs)
+        value = mean_J(KLawPolicy(*gains), scenarios, env_kwargs, seed, task)
         if value < tried_J:
             tried_J, tried = value, gains
         if callback is not None:
             callback(count, value)
         return value
 
+    if K2_grid is not None:
+        grid = [float(K2) for K2 in K2_grid]
+        scores = [score(np.array([0.0, 0.0, K2])) for K2 in grid]
+        on_grid = start[0] == start[1] == 0.0 and start[2] in grid
+        start_J = scores[grid.index(start[2])] if on_grid else score(np.asarray(start, dtype=float))
+        best = int(np.argmin(scores))
+        return TunedLaw(0.0, 0.0, grid[best], scores[best], count, start_J)
     x0 = np.asarray(start, dtype=float) / _GAIN_SCALE
-    start_J = objective(x0)
+    start_J = score(np.maximum(x0, 0.0) * _GAIN_SCALE)
     result = minimize(
-        objective, x0, method="Powell", bounds=[(0.0, 20.0)] * 3,
-        options={"maxfev": max_evaluations, "xtol": 1e-3, "ftol": 1e-5},
+        lambda scaled: score(np.maximum(scaled, 0.0) * _GAIN_SCALE), x0, method="Powell",
+        bounds=[(0.0, 20.0)] * 3, options={"maxfev": max_evaluations, "xtol": 1e-3, "ftol": 1e-5},
     )
     best = np.maximum(result.x, 0.0) * _GAIN_SCALE
     best_J = float(result.fun)

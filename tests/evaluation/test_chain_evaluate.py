@@ -95,6 +95,20 @@ def test_a_bare_k_law_is_the_k2_the_chain_benchmark_tunes(tmp_path, capsys):
     assert "joints active,passive,active" in (out / "summary.md").read_text()
 
 
+def test_tune_law_tunes_the_collocated_law_on_a_chain_and_its_j_re_scores(capsys):
+    assert main(["tune-law", "--task", CHAIN, "--kinds", "active,free,active", "--episodes", "3",
+                 "--max-evaluations", "30"]) == 0
+    out = capsys.readouterr().out
+    J_tuned = float(out.split("mean J = ")[1].split()[0])
+    J_paper = float(out.split("paper's law: ")[1].split(";")[0])
+    assert J_tuned <= J_paper and "on 3 scenarios" in out
+    gains = dict(part.split("=") for part in out.split("policy spec: k-law:")[1].split()[0].split(","))
+    law = KLawPolicy(*(float(gains[k]) for k in ("K0", "K1", "K2")))
+    # the episodes the env draws from --seed (default 1), the law at each active joint
+    J = drawn_J(law, 3, 1, CHAIN, kinds=("active", "free", "active")).mean()
+    assert J == pytest.approx(J_tuned, rel=1e-4)  # the printed J has 5 decimals
+
+
 def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
     from jointgym.evaluation.placements import EPISODES
     from jointgym.evaluation.scenarios import STANDARD_SEED

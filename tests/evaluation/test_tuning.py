@@ -1,4 +1,5 @@
-"""The K-law tuner: Powell's point, and never the start when a better point was tried."""
+"""The K-law tuner: Powell's point, and never the start when a better point was tried; the grid
+of the several-joint benchmark."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from jointgym.evaluation import tuning
 def _bowl(scored: dict):
     """A smooth bowl of the gains with its minimum at K0 = 5 N, K1 = 0, K2 = 9000 N/(m/s)."""
 
-    def mean_J(policy, scenarios, env_kwargs=None) -> float:
+    def mean_J(policy, scenarios, env_kwargs=None, seed=0, task=None) -> float:
         K0, K1, K2 = policy.law.K0, policy.law.K1, policy.law.K2
         value = 0.05 + 1e-3 * (((K0 - 5.0) / 10.0) ** 2 + (K1 / 1e5) ** 2 + ((K2 - 9000.0) / 6000.0) ** 2)
         scored[(K0, K1, K2)] = value
@@ -41,7 +42,20 @@ def test_a_budget_that_lets_powell_converge_finds_the_minimum(monkeypatch) -> No
 
 
 def test_a_start_no_evaluation_beats_is_returned_exactly(monkeypatch) -> None:
-    monkeypatch.setattr(tuning, "mean_J", lambda policy, scenarios, env_kwargs=None: float(
+    monkeypatch.setattr(tuning, "mean_J", lambda policy, scenarios, env_kwargs=None, seed=0, task=None: float(
         np.hypot(policy.law.K0, policy.law.K1) + abs(policy.law.K2 - 6000.0)))
     result = tuning.tune_k_law([], start=(0.0, 0.0, 6000.0), max_evaluations=30)
     assert (result.K0, result.K1, result.K2) == (0.0, 0.0, 6000.0) and result.J == result.start_J
+
+
+def test_on_a_grid_the_tuner_takes_the_k2_of_lowest_j_and_scores_the_start_once(monkeypatch) -> None:
+    scored: dict[tuple[float, float, float], float] = {}
+    monkeypatch.setattr(tuning, "mean_J", _bowl(scored))
+    grid = (750.0, 3000.0, 6000.0, 10000.0)
+    result = tuning.tune_k_law([], K2_grid=grid)
+    assert set(scored) == {(0.0, 0.0, K2) for K2 in grid} and result.evaluations == len(grid)
+    best = min(grid, key=lambda K2: scored[(0.0, 0.0, K2)])
+    assert (result.K0, result.K1, result.K2, result.J) == (0.0, 0.0, best, scored[(0.0, 0.0, best)])
+    assert best == 10000.0 and result.start_J == scored[(0.0, 0.0, 6000.0)]  # the paper's law, on the grid
+    off_grid = tuning.tune_k_law([], start=(0.0, 0.0, 5000.0), K2_grid=grid)
+    assert off_grid.evaluations == len(grid) + 1 and off_grid.start_J == scored[(0.0, 0.0, 5000.0)]
