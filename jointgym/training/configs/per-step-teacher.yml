@@ -41,13 +41,16 @@ jointgym/TwoBeamSensors-v0: &teacher
         policy: ppo
         iterations: 10
         epochs: 30
-# On Field the teacher is the full-state oracle (the task's tuned clipped-LQR, which reads the
-# plant's state; the policy never does), 12 rounds of 256 episodes each (256 envs), then 2e5
-# decisions of PPO, which move the imitation little: the five seeds' final validation J
-# 0.1020-0.1038 against 0.1044-0.1063 with 64 envs (20 rounds, 1e6 decisions) and 0.1069-0.1104
-# with the CMA-ES gain as teacher (10 rounds, 4e6 decisions). The policy's memory holds the last
-# 64 readings, which fit a teacher that sums the readings' history better (after the rounds with
-# the CMA-ES gain: 0.1109 on the validation set, against 0.1119 with 32 and 0.1206 with 8).
+# On Field the teacher is the full-state oracle (clipped-LQR, which reads the plant's state; the
+# policy never does) with a control weight R = 0.005, a third of the task's tuned one: its forces
+# are nearer bang-bang and the student follows them more closely (seed 0's validation J after the
+# rounds 0.0994 against 0.1020 with the tuned R = 0.015, 0.1011 with R = 0.002 at round 10, 0.1075
+# with R = 0.06 at round 9). 12 rounds of 256 episodes each (256 envs), then 2e5 decisions of
+# PPO, which move the imitation little (with the tuned R, five seeds' final validation J
+# 0.1020-0.1038 against 0.1044-0.1063 with 64 envs and 20 rounds, and 0.1069-0.1104 with the
+# CMA-ES gain as teacher). The policy's memory holds the last 64 readings, which fit a teacher
+# that sums the readings' history better (after the rounds with the CMA-ES gain: 0.1109 on the
+# validation set, against 0.1119 with 32 and 0.1206 with 8).
 jointgym/TwoBeamField-v0:
   <<: *teacher
   frame_stack: 64
@@ -56,7 +59,7 @@ jointgym/TwoBeamField-v0:
   n_timesteps: !!float 2e5
   callback:
     - jointgym.training.ppo.teacher.TeacherCallback:
-        policy: clipped-lqr
+        policy: clipped-lqr:R=0.005
         iterations: 12
         epochs: 30
 # The several-joint tasks: per-step.yml's chain recipe (one entry of the action per active joint,
