@@ -9,10 +9,11 @@ from dataclasses import dataclass
 from jointgym.commands.common import CLIError, count
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
-from jointgym.envs.tasks import TASK_IDS, task_kwargs, with_modes
+from jointgym.envs.tasks import TASK_IDS, task_id, task_kwargs, with_modes
 from jointgym.evaluation.scenarios import (
     MAX_RANDOM,
     SCENARIO_FORMS,
+    STANDARD_SEED,
     check_scenarios,
     parse_scenario,
     standard_suite,
@@ -30,13 +31,17 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
                    help=f"{scenario_help}: {SCENARIO_FORMS}")
     p.add_argument("--suite", choices=["standard"], help="the fixed standard suite (README results)")
     p.add_argument("--episodes", type=count, default=None,
-                   help=f"random pulses when no --scenario/--suite is given (default {episodes})")
+                   help=f"random pulses (several joints: episodes the env draws) when no --scenario/--suite "
+                   f"is given (default {episodes})")
     p.set_defaults(default_episodes=episodes)
-    p.add_argument("--seed", type=count, default=seed, help=f"{seed_help} (default {seed})")
+    p.add_argument("--seed", type=count, default=seed,
+                   help=f"{seed_help} (default {seed}; with --suite standard on several joints the suite's "
+                   f"own, {STANDARD_SEED})")
     several = " or a several-joint task (jointgym/BeamChain-v0, jointgym/BeamChainField-v0)"
     p.add_argument("--task", default=DEFAULT_TASK,
                    help=f"the task (registered id): {', '.join(TASK_IDS)}{several} (default {DEFAULT_TASK})")
-    p.add_argument("--modes", type=count, default=None, help="modes per beam (default: the task's)")
+    p.add_argument("--modes", type=count, default=None,
+                   help="modes per beam (per span on several joints; default: the task's)")
     p.add_argument("--kinds", default=None, metavar="K,K,K",
                    help="several-joint tasks: the joint at each support, active, passive, locked or free "
                    "(default the task's: all active)")
@@ -64,6 +69,7 @@ def task_arguments(args: argparse.Namespace) -> TaskArguments:
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
     from jointgym.envs.task_env import is_several_joint, make_env
 
+    args.task = task_id(args.task)  # a bare name or a jointgym: prefix: the registered id
     if not is_several_joint(args.task):
         if args.kinds is not None:
             raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
@@ -112,8 +118,6 @@ def scenarios_from_args(args: argparse.Namespace, task: TaskArguments) -> list:
     if args.suite == "standard":
         scenarios = standard_suite(several_joint=task.several)
         if task.several:
-            from jointgym.evaluation.scenarios import STANDARD_SEED
-
             args.seed = STANDARD_SEED
     else:
         episodes = args.default_episodes if args.episodes is None else args.episodes

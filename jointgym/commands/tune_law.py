@@ -20,9 +20,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         description="Minimise the mean J of the paper's law over K0, K1, K2 >= 0 (bounded Powell "
         f"from the paper's K2 = {PAPER_K2:g}) on a scenario set (default {TUNING_SPEC} with seed "
         f"{TUNING_SEED}, disjoint from the standard suite), and print the gains with their J. On a "
-        "several-joint task the law acts at every active joint from its own readings and the "
-        "scenarios are the episodes the env draws (the benchmark of those tasks tunes K2 alone, on "
-        "a grid).",
+        "several-joint task the law acts at every active joint from its own readings and random:N is N "
+        "episodes the env draws from --seed (the default, random:32 with seed 1, is the episodes the "
+        "benchmark of those tasks tunes on; it tunes K2 alone, on a grid).",
     )
     add_task_arguments(p, "scenario spec to tune on (repeat)", episodes=32, seed=TUNING_SEED,
                        seed_help="seed of random:N scenarios (several joints: of the episodes the env draws)")

@@ -13,13 +13,17 @@ the pulse force averaged over the last solver step. The catalogue (two-beam plan
 - ``acc:B:X`` [m/s^2]: its absolute acceleration ``v . x'`` with ``x' = A x + B u + G F`` (Eq. 20),
   the joint moment's and the pulse's direct terms included.
 
-The SDOF joint has ``x`` [m], ``x_dot`` [m/s] and ``moment`` [N].
+The SDOF joint has ``x`` [m], ``x_dot`` [m/s] and ``moment`` [N]. A structure of spans with
+several joints (``structure_readings``) reads ``theta:j``, ``theta_dot:j`` and ``moment:j`` at every
+friction joint ``j`` and ``acc:s`` at ``ACCELEROMETER_AT`` of every span ``s``.
 
 Every reading is divided by a fixed scale of its size for the default pulses: its peak over the
 episode while the structure rings freely (joint free) after the paper's pulse (25 N for 10 ms at
 0.25 L1), sampled every control period; for ``moment``, the peak of the moment that would hold the
 joint along that response (the most a joint could be asked to transmit). ``free_response_scales``
-computes them; the task's nominal model carries the same scales.
+computes them; the task's nominal model carries the same scales. On a structure of spans a
+reading ``c . x`` is divided by ``sqrt(2 E_s c P^-1 c)`` (the most it can take while the structure
+holds the energy ``E_s`` the paper's pulse leaves) and a moment by ``mu r N_max``.
 """
 
 from __future__ import annotations

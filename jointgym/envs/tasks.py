@@ -52,12 +52,22 @@ def with_modes(kwargs: dict[str, Any], n_modes: int) -> dict[str, Any]:
     return changed
 
 
-def task_kwargs(task: str) -> dict[str, Any]:
-    """The settings of ``task`` (a registered id; a ``jointgym:`` prefix or the bare name such as
-    ``TwoBeamField-v0`` is accepted); ``ValueError`` listing the ids otherwise."""
+def task_id(task: str) -> str:
+    """The registered id ``task`` names (a ``jointgym:`` prefix or the bare name such as
+    ``TwoBeamField-v0`` is accepted, for the one-joint and the several-joint tasks); ``task``
+    itself when it names none."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+
     name = task.split(":", 1)[1] if task.startswith("jointgym:") else task
     if "/" not in name:
         name = f"jointgym/{name}"
+    return name if name in TASKS or name in CHAIN_TASK_IDS else task
+
+
+def task_kwargs(task: str) -> dict[str, Any]:
+    """The settings of ``task`` (a registered id; a ``jointgym:`` prefix or the bare name such as
+    ``TwoBeamField-v0`` is accepted); ``ValueError`` listing the ids otherwise."""
+    name = task_id(task)
     if name not in TASKS:
         from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 

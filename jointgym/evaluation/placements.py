@@ -34,6 +34,7 @@ from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.evaluation.report import bootstrap_mean_interval
 from jointgym.evaluation.rollout import drawn_J
 from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, TUNING_SEED, Scenario
+from jointgym.evaluation.tuning import tune_k_law
 
 #: episodes each controller is scored on, and the K-law's tuning episodes
 EPISODES = CHAIN_STANDARD_EPISODES
@@ -97,8 +98,6 @@ def _policy(controller: Controller, K2: float, task: str) -> Any:
 def tune_K2(task: str, kinds: tuple[str, ...]) -> float:
     """The K2 of ``K2_GRID`` with the lowest mean J of the collocated law on the tuning episodes
     (``tune_k_law`` on its grid)."""
-    from jointgym.evaluation.tuning import tune_k_law
-
     episodes = [Scenario(f"episode#{i}", None) for i in range(TUNE_EPISODES)]
     return tune_k_law(episodes, {"kinds": kinds}, seed=TUNING_SEED, task=task, K2_grid=K2_GRID).K2
 

@@ -62,7 +62,8 @@ def tune_k_law(
     Powell's point; when the budget runs out before Powell has moved from the start (its first
     line search unfinished), the best point it evaluated, so a better point tried is never dropped
     for the start. With ``K2_grid`` (the several-joint benchmark's search) the law is ``K2``
-    alone, the grid's value with the lowest mean J (the first of equal ones)."""
+    alone, the grid's value with the lowest mean J (the first of equal ones; every value is
+    scored, whatever ``max_evaluations``)."""
     count = 0
     tried_J, tried = np.inf, np.asarray(start, dtype=float)
 
@@ -81,7 +82,7 @@ def tune_k_law(
         scores = [score(np.array([0.0, 0.0, K2])) for K2 in grid]
         on_grid = start[0] == start[1] == 0.0 and start[2] in grid
         start_J = scores[grid.index(start[2])] if on_grid else score(np.asarray(start, dtype=float))
-        best = int(np.argmin(scores))
+        best = int(np.argmin(np.where(np.isfinite(scores), scores, np.inf)))  # a diverged score never wins
         return TunedLaw(0.0, 0.0, grid[best], scores[best], count, start_J)
     x0 = np.asarray(start, dtype=float) / _GAIN_SCALE
     start_J = score(np.maximum(x0, 0.0) * _GAIN_SCALE)

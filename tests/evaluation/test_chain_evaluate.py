@@ -149,6 +149,30 @@ def test_a_bad_chain_evaluation_is_one_line_and_writes_nothing(argv, message, tm
     assert not out.exists()
 
 
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--task", CHAIN, "--kinds", "active,glued,active"], "kinds[1] must be one of active, passive"),
+    (["--task", CHAIN, "--modes", "17"], r"modes must be an integer >= 1 and <= 16"),
+    (["--task", "jointgym/TwoBeam-v0", "--kinds", "active"], "--kinds is an option of"),
+    (["--task", CHAIN, "--scenario", "pulse:beam=5"], "beam must be a span in 1..4"),
+])
+def test_a_bad_chain_tuning_is_one_line(argv, message, capsys):
+    assert main(["tune-law", *argv, "--max-evaluations", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["tune-law", "evaluate"])
+def test_a_bare_chain_task_name_is_the_registered_id(command, tmp_path, capsys):
+    outputs = []
+    for i, task in enumerate(("BeamChain-v0", f"jointgym:{CHAIN}", CHAIN)):
+        tail = (["--max-evaluations", "1"] if command == "tune-law"
+                else ["--policy", "paper", "--out", str(tmp_path / f"e{i}")])
+        assert main([command, "--task", task, "--episodes", "2", *tail]) == 0
+        outputs.append(capsys.readouterr().out)
+    number = "mean J = " if command == "tune-law" else "| `paper` | "
+    assert len({out.split(number)[1].split()[0] for out in outputs}) == 1
+
+
 def test_a_chain_gain_of_another_task_is_refused_and_does_not_fit(seeds_run, tmp_path, capsys):
     """A BeamChain-v0 gain on Field: refused by its record; with --any-task, by its shape (13
     readings per frame on Field, 16 state entries on the idealised chain)."""
