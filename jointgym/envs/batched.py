@@ -44,7 +44,14 @@ from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.envs.batch_base import NominalModel, StructureBatch
 from jointgym.envs.config import JointEnvConfig
 from jointgym.envs.episodes import Episodes, pulse_arrays
-from jointgym.envs.sensors import OUTPUT_POINTS, SensorRows, free_response_scales, readings, sensor_rows
+from jointgym.envs.sensors import (
+    OUTPUT_POINTS,
+    SensorRows,
+    energy_scales,
+    free_response_scales,
+    readings,
+    sensor_rows,
+)
 
 #: ``log(E / E_ref)`` and the unit-energy direction use ``max(E, ENERGY_FLOOR * E_ref)``
 ENERGY_FLOOR = 1e-12
@@ -157,11 +164,9 @@ class JointBatch(StructureBatch):
         self.energy_scale = float(
             reference_energy(plant.base_system, np.zeros((1, s)), G, paper[2], paper[3])[0]
         )
-        P_inv = np.linalg.inv(plant.system.P)
-        self.obs_scale = np.sqrt(2.0 * self.energy_scale * np.diag(P_inv))
-        rows = plant.output_rows
+        self.obs_scale = energy_scales(self.energy_scale, plant.system.P)
         #: the scale of each of the plant's outputs (``theta, theta_dot, y1, y2`` or ``x, x_dot``)
-        self.output_scale = np.sqrt(2.0 * self.energy_scale * np.einsum("ij,jk,ik->i", rows, P_inv, rows))
+        self.output_scale = energy_scales(self.energy_scale, plant.system.P, plant.output_rows)
         self.readings: SensorRows | None = None
         if config.obs == "sensors":
             names = config.sensor_names

@@ -88,7 +88,7 @@ from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of t
 from jointgym.envs.config import ChainEnvConfig, chain_config
 from jointgym.envs.episodes import Episodes
 from jointgym.envs.reward import make_batch
-from jointgym.envs.sensors import ACCELEROMETER_AT, SensorRows, readings, structure_readings
+from jointgym.envs.sensors import ACCELEROMETER_AT, SensorRows, energy_scales, readings, structure_readings
 
 
 @dataclass(frozen=True)
@@ -130,8 +130,7 @@ class ChainBatch(StructureBatch):
         paper = model.force_vector(PAPER_PULSE.beam, PAPER_PULSE.x)
         self.energy_scale = float(self.reference_energy(np.zeros((1, s)), paper, np.array([PAPER_PULSE.amp]),
                                                         np.array([PAPER_PULSE.dur]))[0])
-        _, _, P = model.matrices
-        self.obs_scale = np.sqrt(2.0 * self.energy_scale * np.diag(np.linalg.inv(P)))
+        self.obs_scale = energy_scales(self.energy_scale, model.matrices[2])
         self.readings: SensorRows | None = None
         moment_scale = config.nominal_mu * params.r * self.N_max
         every_reading = structure_readings(model, self.energy_scale, moment_scale)
@@ -185,9 +184,8 @@ class ChainBatch(StructureBatch):
                 moment_scale = config.nominal_mu * params.r * self.N_max
                 readings = structure_readings(model, self.energy_scale, moment_scale)
                 readings = dataclasses.replace(readings, scale=self.readings.scale)
-            _, _, P = model.matrices
-            self._nominal = NominalModel(model, model, readings,
-                                         np.sqrt(2.0 * self.energy_scale * np.diag(np.linalg.inv(P))), config)
+            obs_scale = energy_scales(self.energy_scale, model.matrices[2])
+            self._nominal = NominalModel(model, model, readings, obs_scale, config)
         return self._nominal
 
     # -- actions ----------------------------------------------------------------------------------

@@ -207,6 +207,16 @@ def readings(
     return values / rows.scale
 
 
+def energy_scales(energy: float, P: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    """``sqrt(2 E c P^-1 c)`` for each row ``c`` of ``rows`` (default the state's coordinates,
+    ``sqrt(2 E diag(P^-1))``): the largest value ``c . x`` takes while the structure, of energy
+    matrix ``P``, holds the energy ``E`` [J]."""
+    P_inv = np.linalg.inv(P)
+    if rows is None:
+        return np.sqrt(2.0 * energy * np.diag(P_inv))
+    return np.sqrt(2.0 * energy * np.einsum("ij,jk,ik->i", rows, P_inv, rows))
+
+
 def structure_readings(model: StructureModel, energy_scale: float, moment_scale: float) -> SensorRows:
     """The readings of ``obs="sensors"`` on a structure of spans and their scales: ``theta:j``,
     ``theta_dot:j``, ``moment:j`` per friction joint (1-based joint numbers), then ``acc:s`` per
@@ -214,7 +224,6 @@ def structure_readings(model: StructureModel, energy_scale: float, moment_scale:
     ``c . x`` (``moment_scale`` for a moment)."""
     A, B, P = model.matrices
     s, m = model.size, model.n
-    P_inv = np.linalg.inv(P)
     names, C, Dm, Dg, mean = [], [], [], [], []
     nF = len(model.friction)
     for pos, j in enumerate(model.friction):
@@ -240,6 +249,6 @@ def structure_readings(model: StructureModel, energy_scale: float, moment_scale:
         Dg.append(c)
         mean.append(False)
     C, Dm, mean = np.array(C), np.array(Dm), np.array(mean)
-    scale = np.sqrt(2.0 * energy_scale * np.einsum("ij,jk,ik->i", C, P_inv, C))
+    scale = energy_scales(energy_scale, P, C)
     scale[mean] = moment_scale
     return SensorRows(tuple(names), C, Dm * ~mean[:, None], Dm * mean[:, None], np.array(Dg), scale)
