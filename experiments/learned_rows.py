@@ -43,6 +43,8 @@ VARIANTS = {
     (FIELD, "per-step-teacher, CMA-ES teacher"):
         ("per-step", "per-step-teacher/TwoBeamField-v0-gain-teacher"),
     (FIELD, "per-step-teacher, 64 envs"): ("per-step", "per-step-teacher/TwoBeamField-v0-64-envs"),
+    (FIELD, "per-step-teacher, the oracle's tuned R"):
+        ("per-step", "per-step-teacher/TwoBeamField-v0-tuned-R"),
 }
 OUT_JSON = REPOSITORY / "docs/results/learned_rows.json"
 OUT_FIGURE = REPOSITORY / "docs/results/J_by_task.png"

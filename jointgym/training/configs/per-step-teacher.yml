@@ -45,12 +45,13 @@ jointgym/TwoBeamSensors-v0: &teacher
 # policy never does) with a control weight R = 0.005, a third of the task's tuned one: its forces
 # are nearer bang-bang and the student follows them more closely (seed 0's validation J after the
 # rounds 0.0994 against 0.1020 with the tuned R = 0.015, 0.1011 with R = 0.002 at round 10, 0.1075
-# with R = 0.06 at round 9). 12 rounds of 256 episodes each (256 envs), then 2e5 decisions of
-# PPO, which move the imitation little (with the tuned R, five seeds' final validation J
-# 0.1020-0.1038 against 0.1044-0.1063 with 64 envs and 20 rounds, and 0.1069-0.1104 with the
-# CMA-ES gain as teacher). The policy's memory holds the last 64 readings, which fit a teacher
-# that sums the readings' history better (after the rounds with the CMA-ES gain: 0.1109 on the
-# validation set, against 0.1119 with 32 and 0.1206 with 8).
+# with R = 0.06 at round 9; five seeds' final 0.0990-0.1007 against 0.1020-0.1038). 12 rounds of
+# 256 episodes each (256 envs), then 2e5 decisions of PPO, which move the imitation little (with
+# the tuned R, five seeds' final validation J 0.1020-0.1038 against 0.1044-0.1063 with 64 envs
+# and 20 rounds, and 0.1069-0.1104 with the CMA-ES gain as teacher). The policy's memory holds
+# the last 64 readings, which fit a teacher that sums the readings' history better (after the
+# rounds with the CMA-ES gain: 0.1109 on the validation set, against 0.1119 with 32 and 0.1206
+# with 8).
 jointgym/TwoBeamField-v0:
   <<: *teacher
   frame_stack: 64

@@ -26,6 +26,6 @@ jointgym/TwoBeamField-v0:
       repeat: 4
   callback:
   - jointgym.training.ppo.teacher.TeacherCallback:
-      policy: clipped-lqr
+      policy: clipped-lqr:R=0.005
       iterations: 12
       epochs: 30

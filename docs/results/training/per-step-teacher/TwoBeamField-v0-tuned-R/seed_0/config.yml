@@ -1,0 +1,31 @@
+jointgym/TwoBeamField-v0:
+  n_timesteps: 200000
+  policy: jointgym.agents.networks.AsymmetricCriticPolicy
+  n_envs: 256
+  frame_stack: 64
+  env_kwargs:
+    reward: difference
+  normalize: '{''norm_obs'': False, ''norm_reward'': False}'
+  policy_kwargs: dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-2.0)
+  n_steps: 250
+  batch_size: 16000
+  gamma: 1.0
+  gae_lambda: 1.0
+  n_epochs: 10
+  learning_rate: 0.0003
+  ent_coef: 0.0
+  clip_range: 0.2
+  vec_env_wrapper:
+  - jointgym.training.ppo.action_wrappers.VecRewardScale:
+      scale: 100
+  env_wrapper:
+  - jointgym.training.ppo.action_wrappers.ActionParametrization:
+      kind: reading-gain
+      res_base: 8
+      res_gain: 2000
+      repeat: 4
+  callback:
+  - jointgym.training.ppo.teacher.TeacherCallback:
+      policy: clipped-lqr
+      iterations: 12
+      epochs: 30
