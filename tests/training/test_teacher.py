@@ -109,10 +109,15 @@ def test_a_bad_teacher_option_is_one_line_naming_it(options: dict, names: str) -
 
 @pytest.mark.parametrize("task", ["jointgym/TwoBeam-v0", TASK, "jointgym/TwoBeamField-v0"])
 def test_the_shipped_teacher_config_parses(task: str) -> None:
+    from jointgym.agents.learned import task_policy_spec
+    from jointgym.agents.specs import parse_policy
     from jointgym.training.entries import CONFIGS_DIR
 
     config = parse_config(yaml.safe_load((CONFIGS_DIR / "per-step-teacher.yml").read_text()), task)
-    assert config.teacher is not None and config.teacher["policy"] in ("learned", "ppo", "clipped-lqr")
+    assert config.teacher is not None
+    spec = config.teacher["policy"]  # a policy spec of the task (on Field the oracle, its R given)
+    assert parse_policy(task_policy_spec(spec, task), task) is not None
+    assert spec.split(":")[0] in ("learned", "ppo", "clipped-lqr")
     assert config.env_kwargs["reward"] == "difference" and config.action["kind"] == "reading-gain"
 
 
