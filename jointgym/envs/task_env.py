@@ -16,7 +16,17 @@ def is_several_joint(task: str | None) -> bool:
 def make_env(num_envs: int, env_kwargs: dict[str, Any], task: str | None = None) -> Any:
     """The native vector environment of ``num_envs`` episodes: ``task``'s settings with
     ``env_kwargs`` on top for a several-joint task, else the two-beam env of ``env_kwargs``
-    (a one-joint task's whole settings)."""
+    (a one-joint task's whole settings); ``ValueError`` for a ``task`` that is not a registered id
+    (a bare name would otherwise pick the two-beam env)."""
+    from jointgym.envs.tasks import TASK_IDS
+
+    if task is not None and task not in TASK_IDS and not is_several_joint(task):
+        from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+        from jointgym.envs.tasks import task_id
+
+        hint = f" (the registered id is {task_id(task)!r})" if task_id(task) != task else ""
+        raise ValueError(f"task must be a registered id, one of {', '.join((*TASK_IDS, *CHAIN_TASK_IDS))}; "
+                         f"got {task!r}{hint}")
     if is_several_joint(task):
         from jointgym.envs.chain import ChainVectorEnv
         from jointgym.envs.chain_tasks import CHAIN_TASKS

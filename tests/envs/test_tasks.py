@@ -239,3 +239,17 @@ def test_delay_restarts_at_rest_for_the_environments_a_partial_reset_restarts() 
     np.testing.assert_array_equal(late_1[2:], now_1[:-2])
     np.testing.assert_array_equal(late_1[:2], 0.0)
     assert np.abs(now_1).max() > 0
+
+
+@pytest.mark.parametrize("name", ["BeamChain-v0", "jointgym:jointgym/BeamChainField-v0", "TwoBeamField-v0"])
+def test_a_task_env_is_built_from_its_registered_id_only(name: str) -> None:
+    """``make_env`` of a bare or prefixed name would pick the two-beam env: it is refused with the id;
+    ``task_id`` gives the id, and that builds the task's own structure."""
+    from jointgym.envs.task_env import is_several_joint, make_env
+    from jointgym.envs.tasks import task_id
+
+    with pytest.raises(ValueError, match=f"got {name!r} \\(the registered id is {task_id(name)!r}\\)"):
+        make_env(1, {}, name)
+    env = make_env(1, {} if is_several_joint(task_id(name)) else task_kwargs(task_id(name)), task_id(name))
+    assert (env.batch.config.n_spans == 4) == ("Chain" in name)
+    env.close()
