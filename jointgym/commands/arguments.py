@@ -51,9 +51,9 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
 class TaskArguments:
     """What ``--task``, ``--modes`` and ``--kinds`` give: the environment settings (a one-joint
     task's whole settings, or those a several-joint task changes), the joint kinds (None: the
-    task's), and the structure's spans on several joints (None on one joint)."""
+    task's), and the structure's spans on several joints (None on one joint). ``args.task``
+    becomes the registered id."""
 
-    task: str
     settings: dict
     kinds: tuple[str, ...] | None
     n_spans: int | None
@@ -73,7 +73,7 @@ def task_arguments(args: argparse.Namespace) -> TaskArguments:
     if not is_several_joint(args.task):
         if args.kinds is not None:
             raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
-        return TaskArguments(args.task, env_kwargs_from_args(args), None, None)
+        return TaskArguments(env_kwargs_from_args(args), None, None)
     settings: dict = {}
     kinds = None
     if args.kinds is not None:
@@ -92,7 +92,7 @@ def task_arguments(args: argparse.Namespace) -> TaskArguments:
         raise CLIError(str(error)) from None
     n_spans = probe.batch.params.n_spans
     probe.close()
-    return TaskArguments(args.task, settings, kinds, n_spans)
+    return TaskArguments(settings, kinds, n_spans)
 
 
 def env_kwargs_from_args(args: argparse.Namespace) -> dict:
