@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from jointgym.dynamics.event_driven import simulate_structure_exact
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.lcp_step import LCPKernelCore
 from jointgym.dynamics.structure import StructureModel, StructureParams
-from jointgym.dynamics.structure_event import simulate_structure_exact
 
 STEPS = (2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
 

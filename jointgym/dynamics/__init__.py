@@ -2,8 +2,8 @@
 ``StructureModel``; the paper's two beams, ``TwoBeamModel``, are its two-span case) and the SDOF
 joint, joint laws, the batched fixed-step solver (``JointCore`` for one friction joint,
 ``LCPKernelCore`` for joints that interact, ``structure_core`` picking between them) with their
-numpy references, and the event-driven references (``simulate_exact``,
-``simulate_structure_exact``). Knows nothing of Gymnasium.
+numpy references, and the event-driven reference (``simulate_exact`` on one joint,
+``simulate_structure_exact`` on a structure). Knows nothing of Gymnasium.
 
 The names below load on first use (PEP 562), so importing a light submodule such as
 ``jointgym.dynamics.pulse`` or ``jointgym.dynamics.validation`` does not load the solvers.
@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "StructureModel": "structure", "StructureParams": "structure",
     "LCPCore": "lcp_step", "LCPKernelCore": "lcp_step", "structure_core": "lcp_step",
-    "simulate_structure_exact": "structure_event",
+    "simulate_structure_exact": "event_driven",
     "JointCore": "core", "reference_energy": "core",
     "simulate_exact": "event_driven",
     "ZOHStepper": "fixed_step",
@@ -34,7 +34,7 @@ __all__ = sorted(_EXPORTS)
 
 if TYPE_CHECKING:
     from jointgym.dynamics.core import JointCore, reference_energy  # noqa: F401
-    from jointgym.dynamics.event_driven import simulate_exact  # noqa: F401
+    from jointgym.dynamics.event_driven import simulate_exact, simulate_structure_exact  # noqa: F401
     from jointgym.dynamics.fixed_step import ZOHStepper  # noqa: F401
     from jointgym.dynamics.joints import ActiveLaw, PassiveLaw, clip_normal_force  # noqa: F401
     from jointgym.dynamics.lcp_step import LCPCore, LCPKernelCore, structure_core  # noqa: F401
@@ -48,7 +48,6 @@ if TYPE_CHECKING:
     from jointgym.dynamics.pulse import NO_PULSE, PAPER_PULSE, Pulse  # noqa: F401
     from jointgym.dynamics.simulate import Trajectory, simulate_sdof, simulate_two_beam  # noqa: F401
     from jointgym.dynamics.structure import StructureModel, StructureParams  # noqa: F401
-    from jointgym.dynamics.structure_event import simulate_structure_exact  # noqa: F401
 
 
 def __getattr__(name: str) -> Any:

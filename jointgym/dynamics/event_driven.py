@@ -1,35 +1,152 @@
-"""Event-driven reference solver for single runs (validation and ``jointgym simulate --exact``).
+"""Event-driven reference solver of a linear structure with friction joints (the two beams, the
+SDOF joint, a chain of spans): validation and ``jointgym simulate --exact``.
 
-Each slip phase is integrated with a high-order Runge-Kutta method (DOP853) and stopped where the
-slip rate reaches zero (and where ``theta`` crosses zero, where the passive law's ``Sgn(theta)``
-jumps and the normal-force laws have a kink). There the holding moment (equivalent control, the
-moment that keeps ``theta_ddot = 0``) decides: if it is within ``mu r N`` the joint sticks,
-otherwise it slips in the direction the holding moment cannot prevent. A stuck phase follows the
-constrained dynamics of Eq. 31 and ends when the holding moment reaches ``mu r N``. The work done
-by friction, structural damping and the disturbance is integrated alongside, so the energy
-balance ``E(t) - E(0) = W_disturbance - W_friction - W_damping`` can be checked.
+Every friction joint ``j`` presses with ``N_j = k0_j + k1_j |theta_j| + k2_j |theta_dot_j|`` [N]
+(the active law of Eq. 3 with ``k1 = K1 r``, ``k2 = K2 r``, a constant force its ``K0`` case; the
+passive joint of Eqs. 6-7 with ``k1 = k1 tan(alpha) r``) and may add the conservative moment
+``c_j Sgn(theta_j)`` (``c = r k0 tan(alpha)``). While the sign of every slip rate, and of every
+``theta_j`` a law reads, stays the same, the moments are affine in the state, so between events
+the motion is linear with a constant input: the stuck joints and the locked ones held
+(``A_C = Pr_C A``), each slipping joint's moment ``sigma_j mu_j r N_j + c_j Sgn(theta_j)``
+(``sigma_j`` the sign of its slip), the pulse on or off. Each phase is integrated exactly
+(``x(t) = e^{A_C t} x0 + int_0^t e^{A_C s} ds v``). Events end a phase:
+
+- a slipping joint's ``theta_dot_j`` reaches 0;
+- a ``theta_j`` whose sign its law reads reaches 0;
+- a stuck joint's holding moment (equivalent control) reaches ``+-mu_j r N_j``;
+- the pulse ends.
+
+They are located on a sample grid (geometric from the phase's start, so that a short phase is
+seen, then uniform) and then to round-off by Brent's method on the exact flow. At an event the
+joints at rest decide together which stick: the acceleration-level box LCP
+``theta_ddot_Z = a - G M_Z``, ``|M_j| <= mu_j r N_j`` (``box_lcp``), whose interior joints stick
+and whose joints at a bound slip in the direction of their moment (docs/design.md, "Checks"). A
+passive joint whose crossings of ``theta = 0`` accumulate (``mu < tan(alpha)`` with a preload,
+Eq. 27) reaches rest at its vertex in finite time: a crossing slower than ``CAPTURE`` of the run's
+rate scale is taken as that arrival (``jointgym.dynamics.sticking``).
+
+The works of friction, structural damping and the pulse are integrated on the exact flow
+(Gauss-Legendre), so the energy balance ``E(t) - E(0) = W_disturbance - W_friction - W_damping``
+can be checked.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.joints import JointLaw
+from jointgym.dynamics.fixed_step import _phi_psi
+from jointgym.dynamics.joints import ActiveLaw, JointLaw, PassiveLaw
+from jointgym.dynamics.lcp_step import VERTEX_TOLERANCE, box_lcp
 from jointgym.dynamics.model import LinearJointSystem
+from jointgym.dynamics.structure import StructureModel, constrained_dynamics
+
+#: a slip rate below this fraction of the state's size counts as at rest at the start
+REST_TOLERANCE = 1e-12
+#: a crossing of a passive vertex slower than this fraction of the run's rate scale is arrival there
+CAPTURE = 1e-9
+#: an event function must exceed this fraction of its scale before its zero is an event
+ARMED = 1e-12
+#: the geometric head of a phase's sample grid: ``sample 2^-k`` for k = GEOMETRIC .. 1
+GEOMETRIC = 40
+#: samples propagated between checks for an event
+BLOCK = 256
+#: the most samples of a run (``T / sample``): about two minutes here
+MAX_SAMPLES = 5 * 10**7
+#: Gauss-Legendre nodes per piece of the works' quadrature
+_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(8)
+
+
+@dataclass(frozen=True)
+class FrictionStructure:
+    """What the solver reads: ``x' = A x + B M + G F`` with the joint moments ``M`` (J,),
+    ``theta = D1 x`` and ``theta_dot = D2 x`` (J, s), stored energy ``x P x / 2 + sum c_j |theta_j|``
+    [J], damping power ``x Q x`` [W]; the friction joints ``friction`` (F,) with their laws
+    (``mu_r = mu r`` [m], ``k0`` [N], ``k1`` [N/rad], ``k2`` [N s/rad], ``c`` [N m], module
+    docstring), the ``locked`` joints held."""
+
+    A: np.ndarray
+    B: np.ndarray
+    D1: np.ndarray
+    D2: np.ndarray
+    P: np.ndarray
+    Q: np.ndarray
+    friction: np.ndarray
+    locked: np.ndarray
+    mu_r: np.ndarray
+    k0: np.ndarray
+    k1: np.ndarray
+    k2: np.ndarray
+    c: np.ndarray
+
+    def constrained(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return constrained_dynamics(self.A, self.B, self.D2, joints)
+
+    def energy(self, x: np.ndarray) -> np.ndarray:
+        theta = x @ self.D1[self.friction].T
+        return 0.5 * np.einsum("...i,ij,...j->...", x, self.P, x) + np.abs(theta) @ self.c
+
+
+def law_terms(law: JointLaw, r: float) -> tuple[float, float, float, float]:
+    """``k0, k1, k2, c`` of a joint law (module docstring) with the lever arm ``r`` [m]."""
+    if isinstance(law, PassiveLaw):
+        return law.k0, law.k1 * law.tan_alpha * r, 0.0, float(law.conservative_moment(1.0, r))
+    return law.K0, law.K1 * r, law.K2 * r, 0.0
+
+
+def one_joint_structure(system: LinearJointSystem, law: JointLaw) -> FrictionStructure:
+    """The one friction joint of ``system`` (the law's linear stiffness already in it) with ``law``."""
+    k0, k1, k2, c = law_terms(law, system.r)
+    one = np.array([0])
+    return FrictionStructure(system.A, system.B[:, None], system.D1[None], system.D2[None], system.P,
+                             system.Q, one, one[:0], np.array([system.mu * system.r]), np.array([k0]),
+                             np.array([k1]), np.array([k2]), np.array([c]))
+
+
+def chain_structure(model: StructureModel, laws: Sequence[ActiveLaw]) -> FrictionStructure:
+    """``model`` with ``laws`` on its active joints (in joint order) and its own passive laws."""
+    p = model.params
+    terms = [law_terms(law, p.r) for law in laws] + [law_terms(p.passive[j], p.r) for j in model.passive]
+    k0, k1, k2, c = (np.array(column, dtype=float) for column in zip(*terms, strict=True))
+    A, B, P, Q = model.state_space(model.linear_stiffness)
+    return FrictionStructure(A, B, model.D1, model.D2, P, Q, model.friction, model.locked,
+                             np.array(p.mu)[model.friction] * p.r, k0, k1, k2, c)
+
+
+@dataclass
+class Phase:
+    """One interval ``[t0, t1]`` of constant configuration: ``x' = A x + v`` from ``x0``; the
+    friction joints' friction moments ``friction0 + friction1 x`` [N m] (their conservative
+    moments apart), ``stuck`` (friction positions), the pulse on or off."""
+
+    t0: float
+    t1: float
+    x0: np.ndarray
+    A: np.ndarray
+    v: np.ndarray
+    stuck: tuple[int, ...]
+    friction0: np.ndarray
+    friction1: np.ndarray
+    pulse_on: bool
+
+    def state(self, t: np.ndarray) -> np.ndarray:
+        """States at times ``t`` in the phase, (len(t), s)."""
+        Phi, Psi = _phi_psi(self.A, np.asarray(t, dtype=float) - self.t0)
+        return np.einsum("kij,j->ki", Phi, self.x0) + np.einsum("kij,j->ki", Psi, self.v)
 
 
 @dataclass
 class ExactResult:
-    """Samples of an event-driven run at the requested times.
-
-    Arrays have one entry per sample time: ``x`` (K, s), ``normal_force`` [N],
-    ``friction_moment`` [N m], ``stuck`` (bool), ``energy`` [J] and the cumulative works [J].
-    ``events`` lists ``(t, kind)`` with kind ``"stick"``, ``"slip"``, ``"reverse"`` or ``"zero"``.
-    """
+    """An event-driven run sampled at the times ``t`` [s] (K,): ``x`` (K, s); per friction joint
+    (K, F) ``normal_force`` [N], ``friction_moment`` [N m] and ``stuck``; ``energy`` [J] and the
+    cumulative works of friction, damping and the disturbance [J] (K,). ``events`` lists
+    ``(t, kind, joint)``: ``"stick"``, ``"slip"`` (a stuck joint breaks away), ``"reverse"`` (a rate
+    reached 0 and the joint slips back at once), ``"zero"`` (a ``theta`` the law reads crossed 0)
+    or ``"pulse"`` (its end, joint -1); ``joint`` the friction-joint position."""
 
     t: np.ndarray
     x: np.ndarray
@@ -40,240 +157,339 @@ class ExactResult:
     work_friction: np.ndarray
     work_damping: np.ndarray
     work_disturbance: np.ndarray
-    events: list[tuple[float, str]]
+    events: list[tuple]
 
 
 @dataclass
-class Phase:
-    """The event-driven solver's state between two events.
+class ExactRun:
+    """The phases of a run and its events (``ExactResult.events``)."""
 
-    :param mode: ``"stuck"`` or ``"slip"``
-    :param direction: slip direction, +1 or -1 (0 while stuck)
-    :param vertex: stuck at the passive contour's vertex ``theta = 0`` (its reaction
-        ``r k0 tan(alpha) Sgn(theta)`` is set-valued there and adds to the capacity)
-    :param just_crossed_zero: theta has just crossed (or left) 0, so its sign is the slip direction
+    structure: FrictionStructure
+    GF: np.ndarray
+    phases: list[Phase]
+    events: list[tuple[float, str, int]] = field(default_factory=list)
+
+    def _which(self, t: np.ndarray) -> np.ndarray:
+        starts = np.array([p.t0 for p in self.phases])
+        return np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.phases) - 1)
+
+    def states(self, t: np.ndarray) -> np.ndarray:
+        """States at the times ``t`` [s] (sorted or not), (len(t), s)."""
+        t = np.asarray(t, dtype=float)
+        out = np.empty((len(t), len(self.phases[0].x0)))
+        which = self._which(t)
+        for i in np.unique(which):
+            out[which == i] = self.phases[i].state(t[which == i])
+        return out
+
+    def _powers(self, t: np.ndarray) -> np.ndarray:
+        """Friction, damping and disturbance power [W] at the times ``t``, (len(t), 3)."""
+        fs = self.structure
+        out = np.empty((len(t), 3))
+        which = self._which(t)
+        for i in np.unique(which):
+            phase, sel = self.phases[i], which == i
+            x = phase.state(t[sel])
+            moments = phase.friction0 + x @ phase.friction1.T
+            rates = x @ fs.D2[fs.friction].T
+            out[sel, 0] = np.sum(moments * rates, axis=1)
+            out[sel, 1] = np.einsum("ki,ij,kj->k", x, fs.Q, x)
+            out[sel, 2] = (x @ fs.P @ self.GF) if phase.pulse_on else 0.0
+        return out
+
+    def sample(self, t: np.ndarray) -> ExactResult:
+        """Everything at the sorted times ``t`` [s] (``ExactResult``)."""
+        fs, t = self.structure, np.asarray(t, dtype=float)
+        x = self.states(t)
+        F = len(fs.friction)
+        which = self._which(t)
+        stuck, friction = np.zeros((len(t), F), dtype=bool), np.empty((len(t), F))
+        for i in np.unique(which):
+            phase, sel = self.phases[i], which == i
+            if phase.stuck:
+                stuck[np.ix_(sel, list(phase.stuck))] = True
+            friction[sel] = phase.friction0 + x[sel] @ phase.friction1.T
+        theta, theta_dot = x @ fs.D1[fs.friction].T, np.where(stuck, 0.0, x @ fs.D2[fs.friction].T)
+        normal_force = fs.k0 + fs.k1 * np.abs(theta) + fs.k2 * np.abs(theta_dot)
+        # the works: Gauss-Legendre on pieces between the samples and the phases' ends, each at
+        # most 1 / max|eig A| long, where the exact flow is a smooth function of time
+        longest = 1.0 / max(float(np.abs(np.linalg.eigvals(fs.A)).max()), 1e-300)
+        cuts = np.unique(np.concatenate([[0.0], t, [p.t1 for p in self.phases if p.t1 < t[-1]]]))
+        pieces = np.maximum(1, np.ceil(np.diff(cuts) / longest).astype(int))
+        edges = np.concatenate([np.linspace(a, b, n, endpoint=False) for a, b, n in
+                                zip(cuts[:-1], cuts[1:], pieces, strict=True)] + [cuts[-1:]])
+        half = np.diff(edges) / 2
+        nodes = (edges[:-1] + half)[:, None] + half[:, None] * _NODES
+        powers = self._powers(nodes.ravel()).reshape(len(half), len(_NODES), 3)
+        cumulative = np.concatenate([np.zeros((1, 3)), np.cumsum(np.einsum("pkw,k,p->pw", powers, _WEIGHTS,
+                                                                            half), axis=0)])
+        works = cumulative[np.searchsorted(edges, t)]
+        return ExactResult(t, x, normal_force, friction, stuck, fs.energy(x), works[:, 0], works[:, 1],
+                           works[:, 2], self.events)
+
+
+@dataclass
+class _EventFunctions:
+    """Event functions of a phase at states (k, s): ``sign theta_dot`` of the slipping joints and
+    ``sign theta`` of those that cross a ``theta = 0`` their law reads, then ``bound - hold`` and
+    ``bound + hold`` of the stuck ones; an event where one reaches 0 after having been above
+    ``armed`` (``ARMED`` of its scale at the phase's start: a function that starts at zero must
+    leave it by more than round-off first)."""
+
+    rate_rows: np.ndarray
+    sigma: np.ndarray
+    hold_x: np.ndarray
+    hold_c: np.ndarray
+    bound: np.ndarray
+    armed: np.ndarray
+
+    def __call__(self, xs: np.ndarray) -> np.ndarray:
+        rate = (xs @ self.rate_rows.T) * self.sigma
+        hold = xs @ self.hold_x.T + self.hold_c
+        return np.concatenate([rate, self.bound - hold, self.bound + hold], axis=1)
+
+    def at(self, phase: Phase, col: int) -> Callable[[float], float]:
+        """Event function ``col`` along the exact flow of ``phase``, as a function of ``t``."""
+        return lambda t: float(self(phase.state(np.array([t])))[0, col])
+
+
+def _first_bracket(phase: Phase, events: _EventFunctions, sample: float, t_end: float):
+    """The first sample interval ``(row, t_lo, t_hi)`` of ``phase`` up to ``t_end`` at whose end
+    an event function is at or below 0 after having been above it (``row`` its values there), or
+    ``None``."""
+    span = t_end - phase.t0
+    head = sample * 2.0 ** -np.arange(GEOMETRIC, 0, -1)
+    times = np.concatenate([[0.0], head[head < span], [min(sample, span)]])
+    states = phase.state(phase.t0 + times)
+    Phi, Psi = _phi_psi(phase.A, sample)
+    step = Psi @ phase.v
+    done = 1  # uniform samples taken
+    armed = None
+    previous = None
+    while True:
+        values = events(states)
+        positive = values > events.armed
+        if armed is None:
+            armed = np.zeros(values.shape[1], dtype=bool)
+        seen = np.logical_or.accumulate(positive, axis=0)
+        before = np.vstack([armed, armed | seen[:-1]])
+        hits = np.flatnonzero(((values <= 0.0) & before).any(axis=1))
+        if len(hits):
+            i = int(hits[0])
+            t_lo = times[i - 1] if i > 0 else previous
+            return (values[i] <= 0.0) & before[i], phase.t0 + t_lo, phase.t0 + times[i]
+        armed = armed | seen[-1]
+        if times[-1] >= span:
+            return None
+        n = int(max(1, min(BLOCK, np.ceil(span / sample - done - 1e-9))))
+        block, x = np.empty((n, len(step))), states[-1]
+        for k in range(n):
+            x = Phi @ x + step
+            block[k] = x
+        block_times = (done + 1 + np.arange(n)) * sample
+        if block_times[-1] >= span:  # the last sample at the phase's end, exactly
+            block_times[-1] = span
+            block[-1] = phase.state(np.array([t_end]))[0]
+        done += n
+        previous, times, states = times[-1], block_times, block
+
+
+def simulate_run(
+    fs: FrictionStructure,
+    T: float,
+    x0: np.ndarray | None = None,
+    G: np.ndarray | None = None,
+    amp: float = 0.0,
+    dur: float = 0.0,
+    sample: float = 2e-6,
+    max_events: int = 200_000,
+) -> ExactRun:
+    """The exact response of ``fs`` over ``[0, T]`` [s] from ``x0`` (s,) (default rest) with the
+    pulse ``amp G`` on ``[0, dur)``.
+
+    A joint at ``theta_j = 0`` (the vertex) has no conservative moment, as in the fixed-step
+    solver; at the vertex a passive joint's contour reaction is set-valued: held, it holds up to
+    ``c_j`` more.
+
+    :param sample: spacing of the uniform grid events are searched on [s]; an event pair closer
+        than that (a rate touching zero and leaving again within it) can be missed
+    :param max_events: the most phases before the run is refused (``RuntimeError``)
     """
+    T = check.positive("T", T)
+    sample = check.positive("sample", sample)
+    if T / sample > MAX_SAMPLES:
+        raise ValueError(f"an event-driven run must be at most {MAX_SAMPLES * sample:g} s long (it is "
+                         f"searched for events every {sample:g} s), got {T:g} s")
+    s = fs.A.shape[0]
+    x = np.zeros(s) if x0 is None else check.finite_array("x0", x0, (s,)).copy()
+    GF = np.zeros(s) if G is None else float(amp) * check.finite_array("G", G, (s,))
+    friction, nF = fs.friction, len(fs.friction)
+    mu_r, k0, k1, k2, c = fs.mu_r, fs.k0, fs.k1, fs.k2, fs.c
+    signed = (c != 0.0) | (k1 != 0.0)  # the joints whose law reads the sign of theta
+    tracked = np.flatnonzero((k0 > 0.0) | (k1 > 0.0))  # joints that never press never stick
+    A, B = fs.A, fs.B
+    D1F, D2F = fs.D1[friction], fs.D2[friction]
+    A_L, Pr_L, _ = fs.constrained(fs.locked)
+    amplitude = max(float(np.abs(x).max()), float(np.abs(GF).max(initial=0.0)) * dur, 1e-300)
+    capture = CAPTURE * np.abs(D2F).sum(axis=1) * amplitude  # [rad/s]
+    result = ExactRun(fs, GF, [])
+    t = 0.0
+    stuck: set[int] = set()
+    sigma = np.sign(D2F @ x)  # the slip direction of each joint
 
-    mode: str
-    direction: int
-    vertex: bool = False
-    just_crossed_zero: bool = False
+    def signs(x: np.ndarray) -> np.ndarray:
+        """``Sgn(theta_j)``, 0 at the vertex (as ``lcp_step.conservative_moments``)."""
+        theta = D1F @ x
+        return np.where(np.abs(theta) > VERTEX_TOLERANCE * (np.abs(D1F) @ np.abs(x)), np.sign(theta), 0.0)
 
+    def friction_map(joints: np.ndarray, sign: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``f0 + F1 x``: the friction moments of the slipping joints ``joints``."""
+        f0 = sigma[joints] * mu_r[joints] * k0[joints]
+        F1 = ((sigma[joints] * mu_r[joints] * k1[joints] * sign[joints])[:, None] * D1F[joints]
+              + (mu_r[joints] * k2[joints])[:, None] * D2F[joints])
+        return f0, F1
 
-class _ExactRun:
-    """One event-driven run: the model, the law, the pulse and the tolerances, and the steps of
-    ``simulate_exact`` as methods."""
+    def hold(x: np.ndarray, joints: np.ndarray) -> None:
+        """Project the rates of the friction joints ``joints`` out of ``x`` (in place)."""
+        if len(joints):
+            rows = D2F[joints]
+            x -= rows.T @ np.linalg.solve(rows @ rows.T, rows @ x)
 
-    def __init__(self, system: LinearJointSystem, law: JointLaw, G: np.ndarray, amp: float, dur: float,
-                 x0: np.ndarray, rtol: float, atol: float) -> None:
-        sys = system
-        self.sys, self.law, self.amp, self.dur, self.rtol = sys, law, amp, dur, rtol
-        self.s = sys.size
-        self.G = np.asarray(G, dtype=float)
-        self.A_locked = sys.locked_matrix
-        self.G_locked = sys.locked_forcing(self.G)
-        self.power_row = self.G @ sys.P
-        self.conservative_gain = float(law.conservative_moment(1.0, sys.r))
-        # the holding moment along the locked motion, for the degenerate case need = bound = 0:
-        # augmented state z = [x, F] with z' = A_aug z and need = hold_aug . z (+ a constant)
-        s = self.s
-        self.A_aug = np.zeros((s + 1, s + 1))
-        self.A_aug[:s, :s] = self.A_locked
-        self.A_aug[:s, s] = self.G_locked
-        self.hold_aug = np.concatenate(
-            [-(sys.D2 @ sys.A) / sys.slip_gain, [-(sys.D2 @ self.G) / sys.slip_gain]]
-        )
-        amplitude = max(float(np.abs(x0).max(initial=0.0)), abs(amp) * float(np.abs(self.G).max()) * dur)
-        amplitude = amplitude if amplitude > 0.0 else 1.0
-        tiny = np.finfo(float).tiny  # keep the tolerances normal numbers for states near underflow
-        self.atol = np.concatenate(
-            [np.full(s, max(atol * amplitude, tiny)), np.full(3, max(atol * amplitude**2, tiny))]
-        )
-        self.rest_tol = 1e-11 * float(np.abs(sys.D2).sum()) * amplitude  # [rad/s]
-        # a crossing of the passive contour's vertex theta = 0 slower than this is taken as arrival
-        # at rest there: with mu < tan(alpha) and k0 > 0 the crossings accumulate (Zeno) and the
-        # joint reaches rest at the vertex in finite time (see jointgym.dynamics.sticking)
-        self.capture_tol = 1e-9 * float(np.abs(sys.D2).sum()) * amplitude  # [rad/s]
-
-    def force_at(self, t: float) -> float:
-        return self.amp if t < self.dur else 0.0
-
-    def need(self, x: np.ndarray, force: float, sign_theta: float) -> float:
-        """The holding moment [N m] a joint at rest at ``x`` needs from friction."""
-        return float(self.sys.holding_moment(x, force * self.G)) - self.conservative_gain * sign_theta
-
-    def need_direction(self, x: np.ndarray, force: float) -> int:
-        """Sign of the first time derivative of the holding moment that is not zero along the
-        locked motion from ``x``, 0 if the holding moment stays zero (then a joint with no
-        friction capacity stays at rest without needing any)."""
-        z = np.concatenate([x, [force]])
-        row = self.hold_aug @ self.A_aug
-        for _ in range(self.s + 1):
-            value = float(row @ z)
-            if abs(value) > 1e-12 * float(np.abs(row) @ np.abs(z)):
-                return 1 if value > 0 else -1
-            row = row @ self.A_aug
-        return 0
-
-    def capacity(self, theta: float, vertex: bool) -> float:
-        """``mu r N`` at rest at ``theta`` [N m], plus the contour's reaction at the vertex."""
-        sys = self.sys
-        bound = sys.mu * sys.r * float(self.law.normal_force(0.0 if vertex else theta, 0.0, sys.r))
-        return bound + abs(self.conservative_gain) if vertex else bound
-
-    def decide(self, x: np.ndarray, force: float, vertex: bool = False) -> Phase:
-        """Stick or slip (and which way) for a joint at rest at ``x`` (at the vertex if ``vertex``
-        or ``theta = 0``)."""
-        theta = float(self.sys.D1 @ x)
-        at_vertex = vertex or theta == 0.0
-        need = self.need(x, force, 0.0 if at_vertex else float(np.sign(theta)))
-        capacity = self.capacity(theta, at_vertex)
-        if abs(need) < capacity:
-            return Phase("stuck", 0, at_vertex)
-        if abs(need) > capacity or capacity > 0.0:
-            return Phase("slip", 1 if need > 0 else -1)
-        # need = capacity = 0 (e.g. a free joint at rest in the zero state): the higher
-        # derivatives of the holding moment decide; choosing a direction from need = 0 would
-        # stop the rest/breakaway events from ever advancing time
-        direction = self.need_direction(x, force)
-        return Phase("stuck", 0, at_vertex) if direction == 0 else Phase("slip", direction)
-
-    def initial_phase(self, y: np.ndarray) -> Phase:
-        """The phase at ``t = 0``; a slip rate at round-off is removed from ``y`` (in place)."""
-        s, D2 = self.s, self.sys.D2
-        theta_dot0 = float(D2 @ y[:s])
-        if abs(theta_dot0) <= 1e-14 * max(1.0, float(np.abs(y[:s]).max())):
-            y[:s] -= D2 * (theta_dot0 / (D2 @ D2))
-            return self.decide(y[:s], self.force_at(0.0))
-        return Phase("slip", int(np.sign(theta_dot0)))
-
-    def sign_theta(self, phase: Phase, theta: float) -> float:
-        """The sign of theta the passive moment takes during the phase."""
-        if phase.mode == "stuck":
-            return 0.0 if phase.vertex else float(np.sign(theta))
-        if phase.just_crossed_zero or theta == 0.0:
-            return float(phase.direction)
-        return float(np.sign(theta))
-
-    def problem(self, phase: Phase, t: float, y: np.ndarray, sign_theta: float):
-        """The right-hand side and the terminal events of the phase from ``(t, y)``."""
-        sys, s, law = self.sys, self.s, self.law
-        force = self.force_at(t)
-        theta = float(sys.D1 @ y[:s])
-        Q, power_row = sys.Q, self.power_row
-        if phase.mode == "stuck":
-            A_locked, G_locked = self.A_locked, self.G_locked
-
-            def rhs(t_, y_):
-                x = y_[:s]
-                dx = A_locked @ x + G_locked * force
-                return np.concatenate([dx, [0.0, x @ Q @ x, force * (power_row @ x)]])
-
-            bound = self.capacity(0.0 if phase.vertex else theta, phase.vertex)
-
-            def breakaway(t_, y_):
-                return bound - abs(self.need(y_[:s], force, sign_theta))
-
-            breakaway.terminal = True
-            breakaway.direction = -1
-            # stuck with no friction capacity only when the holding moment stays zero (decide)
-            return rhs, [breakaway] if bound > 0.0 else []
-        A, B, D1, D2, G = sys.A, sys.B, sys.D1, sys.D2, self.G
-        mu, r, direction = sys.mu, sys.r, phase.direction
-        conservative = self.conservative_gain * sign_theta
-
-        def rhs(t_, y_):
-            x = y_[:s]
-            theta_dot = D2 @ x
-            friction = direction * mu * r * law.normal_force(D1 @ x, theta_dot, r)
-            dx = A @ x + B * (conservative + friction) + G * force
-            return np.concatenate([dx, [friction * theta_dot, x @ Q @ x, force * (power_row @ x)]])
-
-        rest_tol = self.rest_tol
-
-        def rest(t_, y_):
-            # slip rate along the slip direction, offset by a tolerance far above round-off:
-            # a phase that starts at rest (after a reversal or a breakaway) then starts at
-            # +rest_tol, not at a round-off zero of either sign, so a short excursion that
-            # returns to rest within one integration step is still seen as a sign change
-            return direction * (D2 @ y_[:s]) + rest_tol
-
-        rest.terminal = True
-        rest.direction = -1
-        events = [rest]
-        if direction * theta < 0 and not phase.just_crossed_zero:
-
-            def zero(t_, y_):
-                return D1 @ y_[:s]
-
-            zero.terminal = True
-            zero.direction = direction
-            events.append(zero)
-        return rhs, events
-
-    def after_event(self, which: str, t: float, y: np.ndarray, phase: Phase, sign_theta: float,
-                    force: float, events: list[tuple[float, str]]) -> Phase:
-        """The phase after the terminal event ``which`` at ``t`` of a phase that began under the
-        disturbance ``force`` [N] (``y`` is projected in place)."""
-        s, D1, D2 = self.s, self.sys.D1, self.sys.D2
-        if which == "zero":
-            y[:s] -= D1 * ((D1 @ y[:s]) / (D1 @ D1))
-            events.append((t, "zero"))
-            theta_dot = float(D2 @ y[:s])
-            if self.conservative_gain != 0.0 and abs(theta_dot) <= self.capture_tol:
-                at_rest = y[:s] - D2 * (theta_dot / (D2 @ D2))
-                verdict = self.decide(at_rest, self.force_at(t), vertex=True)
-                if verdict.mode == "stuck":
-                    y[:s] = at_rest
-                    events.append((t, "stick"))
-                    return verdict
-            return Phase(phase.mode, phase.direction, phase.vertex, just_crossed_zero=True)
-        if which == "rest":
-            y[:s] -= D2 * ((D2 @ y[:s]) / (D2 @ D2))
-            verdict = self.decide(y[:s], self.force_at(t))
-            events.append((t, "stick" if verdict.mode == "stuck" else "reverse"))
-            return verdict
-        # breakaway from sticking (from the vertex: theta takes the sign of the slip)
-        need = self.need(y[:s], force, sign_theta)
-        events.append((t, "slip"))
-        return Phase("slip", 1 if need > 0 else -1, just_crossed_zero=phase.vertex)
-
-    def at_boundary(self, t: float, y: np.ndarray, phase: Phase, events: list[tuple[float, str]]) -> Phase:
-        """The phase after the force changes at ``t`` (the end of the pulse)."""
-        if phase.mode != "stuck":
-            return Phase(phase.mode, phase.direction, phase.vertex)
-        verdict = self.decide(y[:self.s], self.force_at(t), phase.vertex)
-        if verdict.mode == "slip":
-            events.append((t, "slip"))
-            return Phase("slip", verdict.direction, just_crossed_zero=phase.vertex)
-        return verdict
+    at_rest = {int(j) for j in tracked if abs(D2F[j] @ x) <= REST_TOLERANCE * (np.abs(x).max() + 1e-30)}
+    forced: dict[int, float] = {}
+    while t < T:
+        if len(result.phases) >= max_events:
+            raise RuntimeError(f"event-driven solver: more than {max_events} phases before t = {T:g} s")
+        pulse_on = t < dur
+        g = GF if pulse_on else np.zeros(s)
+        raw = signs(x)
+        for j, value in forced.items():  # a theta that just reached 0 (to the root's precision)
+            raw[j] = value
+        vertex = signed & (raw == 0.0)
+        capacity = mu_r * (k0 + k1 * np.abs(D1F @ x)) + np.where(vertex, np.abs(c), 0.0)
+        sign = np.where(vertex, sigma, raw)  # at its vertex a slipping joint leaves the way it slips
+        # the joints at rest decide together which of them stick (acceleration-level box LCP)
+        Z = np.array(sorted(stuck | at_rest), dtype=np.int64)
+        if len(Z):
+            others = np.array([j for j in range(nF) if j not in set(Z)], dtype=np.int64)
+            f0, F1 = friction_map(others, sign)
+            sign_Z = raw[Z]
+            B_Z, B_o = Pr_L @ B[:, friction[Z]], Pr_L @ B[:, friction[others]]
+            moments = c[others] * sign[others] + f0 + F1 @ x
+            accel = A_L @ x + B_o @ moments + B_Z @ (c[Z] * sign_Z) + Pr_L @ g
+            a = D2F[Z] @ accel
+            G_acc = -(D2F[Z] @ B_Z)
+            M, interior = box_lcp(G_acc, a[None], capacity[Z][None])
+            was_stuck = stuck
+            stuck = {int(j) for j, inside in zip(Z, interior[0], strict=True) if inside and capacity[j] > 0.0}
+            residual = a - G_acc @ M[0]  # theta_ddot of the joints that slip: the way they go
+            for j, m, going in zip(Z, M[0], residual, strict=True):
+                if m == 0.0:  # no friction to tell (no bound): the acceleration does
+                    m = going
+                if int(j) in stuck and int(j) not in was_stuck:
+                    result.events.append((t, "stick", int(j)))
+                elif int(j) not in stuck:  # a breakaway, or a reversal of a joint whose rate reached 0
+                    reverses = int(j) not in was_stuck and sigma[j] != 0.0 and np.sign(m) != sigma[j]
+                    sigma[j] = np.sign(m)
+                    result.events.append((t, "reverse" if reverses else "slip", int(j)))
+            sign = np.where(vertex, sigma, raw)
+            hold(x, np.array(sorted(stuck), dtype=np.int64))
+        S = np.array(sorted(stuck), dtype=np.int64)
+        R = np.array([j for j in range(nF) if j not in stuck], dtype=np.int64)
+        A_C, Pr, H = fs.constrained(np.concatenate([fs.locked, friction[S]]).astype(np.int64))
+        f0, F1 = friction_map(R, sign)
+        B_R = B[:, friction[R]]
+        u0 = c[R] * sign[R] + f0
+        A_phase = A_C + Pr @ B_R @ F1
+        v = Pr @ (B_R @ u0 + g)
+        rows = slice(len(fs.locked), None)
+        hold_x = (H @ (A + B_R @ F1))[rows]
+        hold_c = (H @ (B_R @ u0 + g))[rows] - c[S] * raw[S]
+        friction0, friction1 = np.zeros(nF), np.zeros((nF, s))
+        friction0[R], friction1[R] = f0, F1
+        friction0[S], friction1[S] = hold_c, hold_x
+        slipping = np.array([j for j in R if j in set(tracked)], dtype=np.int64)
+        crossing = np.array([j for j in R if signed[j] and sign[j] != 0.0], dtype=np.int64)
+        t_end = min(T, dur) if pulse_on else T
+        rate_rows = np.vstack([D2F[slipping], D1F[crossing]])
+        rate_signs = np.concatenate([sigma[slipping], sign[crossing]])
+        scale = np.concatenate([np.abs(rate_rows) @ np.abs(x), capacity[S], capacity[S]])
+        events = _EventFunctions(rate_rows, rate_signs, hold_x, hold_c, capacity[S], ARMED * scale)
+        phase = Phase(t, t_end, x.copy(), A_phase, v, tuple(int(j) for j in S), friction0, friction1,
+                      pulse_on)
+        at_rest, forced = set(), {}
+        bracket = _first_bracket(phase, events, sample, t_end)
+        if bracket is not None:
+            hit, t_lo, t_hi = bracket
+            roots = []
+            for col in np.flatnonzero(hit):
+                fn = events.at(phase, int(col))
+                if fn(t_lo) <= 0.0:
+                    root = t_lo
+                elif fn(t_hi) > 0.0:  # at zero to round-off on the grid's states only
+                    root = t_hi
+                else:
+                    root = brentq(fn, t_lo, t_hi, xtol=1e-16, rtol=1e-15)
+                roots.append((root, col))
+            t_event = min(r for r, _ in roots)
+            x = phase.state(np.array([t_event]))[0]
+            phase.t1 = t_event
+            n_slip, n_cross, n_stuck = len(slipping), len(crossing), len(S)
+            for root, col in roots:
+                if root > t_event + 1e-15:
+                    continue
+                if col < n_slip:
+                    at_rest.add(int(slipping[col]))
+                elif col < n_slip + n_cross:  # theta reached 0: the sign the law reads flips
+                    j = int(crossing[col - n_slip])
+                    result.events.append((t_event, "zero", j))
+                    if c[j] != 0.0 and abs(D2F[j] @ x) <= capture[j]:  # arrival at the vertex
+                        x -= D1F[j] * ((D1F[j] @ x) / (D1F[j] @ D1F[j]))
+                        hold(x, np.array([j]))
+                        at_rest.add(j)
+                        forced[j] = 0.0
+                    else:
+                        forced[j] = sigma[j]  # theta leaves 0 the way the joint slips
+                else:  # a holding moment reached its bound: that joint slips its way
+                    k = col - n_slip - n_cross
+                    j = int(S[k % n_stuck])
+                    stuck.discard(j)
+                    sigma[j] = 1.0 if k < n_stuck else -1.0
+                    result.events.append((t_event, "slip", j))
+            t = t_event
+        else:
+            x = phase.state(np.array([t_end]))[0]
+            t = t_end
+            if t == dur and t < T:
+                result.events.append((t, "pulse", -1))
+        result.phases.append(phase)
+    return result
 
 
-@dataclass
-class _Samples:
-    """The solution at the requested times, filled phase by phase."""
-
-    t: np.ndarray
-    y: np.ndarray
-    stuck: np.ndarray
-    direction: np.ndarray
-    sign: np.ndarray
-    filled: np.ndarray
-
-    @classmethod
-    def empty(cls, t_eval: np.ndarray, width: int) -> _Samples:
-        K = len(t_eval)
-        return cls(t_eval, np.zeros((K, width)), np.zeros(K, dtype=bool), np.zeros(K), np.zeros(K),
-                   np.zeros(K, dtype=bool))
-
-    def take(self, sol, t0: float, t1: float, phase: Phase, sign_theta: float) -> None:
-        take = (~self.filled) & (self.t <= t1 + 1e-15) & (self.t >= t0 - 1e-15)
-        if take.any():
-            self.y[take] = sol.sol(np.clip(self.t[take], t0, t1)).T
-            self.stuck[take] = phase.mode == "stuck"
-            self.direction[take] = phase.direction
-            self.sign[take] = sign_theta
-            self.filled |= take
+def simulate_structure_exact(
+    model: StructureModel,
+    normal_force: np.ndarray | Sequence[ActiveLaw],
+    T: float,
+    x0: np.ndarray | None = None,
+    G: np.ndarray | None = None,
+    amp: float = 0.0,
+    dur: float = 0.0,
+    sample: float = 2e-6,
+) -> ExactRun:
+    """The exact response of a structure over ``[0, T]`` [s] from ``x0`` (default rest) with the
+    pulse ``amp G`` on ``[0, dur)``: its active joints under constant normal forces ``normal_force``
+    (nA,) [N] or the laws (nA ``ActiveLaw``), its passive joints under their own laws."""
+    n_active = len(model.active)
+    if len(normal_force) and isinstance(normal_force[0], ActiveLaw):
+        laws = list(normal_force)
+        if len(laws) != n_active:
+            raise ValueError(f"normal_force must hold one law per active joint ({n_active}), got {len(laws)}")
+    else:
+        force = check.finite_array("normal_force", normal_force, (n_active,))
+        if np.any(force < 0.0):
+            raise ValueError("normal_force must be >= 0 [N]")
+        laws = [ActiveLaw(K0=float(value)) for value in force]
+    return simulate_run(chain_structure(model, laws), T, x0, G, amp, dur, sample)
 
 
 def simulate_exact(
@@ -285,76 +501,19 @@ def simulate_exact(
     x0: np.ndarray,
     t_end: float,
     t_eval: np.ndarray,
-    rtol: float = 1e-10,
-    atol: float = 2.5e-13,
-    max_events: int = 200_000,
+    sample: float = 2e-6,
 ) -> ExactResult:
-    """Simulate one run of ``system`` with the joint ``law`` and a pulse ``amp G`` on ``[0, dur)``.
-
-    ``system`` must already contain the law's linear stiffness (``law.linear_stiffness``).
-
-    :param rtol: relative tolerance of the DOP853 integration
-    :param atol: absolute tolerance per unit of the run's amplitude ``S = max(|x0|, |amp| |G| dur)``
-        (states get ``atol S``, the work integrals ``atol S^2``), so the relative accuracy does not
-        depend on the amplitude of the run
-    """
+    """One run of a one-joint ``system`` (the two beams or the SDOF joint; the law's linear
+    stiffness already in it, ``law.linear_stiffness``) with the joint ``law`` and a pulse
+    ``amp G`` on ``[0, dur)``, sampled at the sorted times ``t_eval`` [s] in ``[0, t_end]``: the
+    ``ExactResult`` with the joint's entries as (K,) arrays and its events as ``(t, kind)``."""
     t_end = check.positive("t_end", t_end)
     t_eval = np.asarray(t_eval, dtype=float)
-    run = _ExactRun(system, law, G, amp, dur, x0, rtol, atol)
-    s = run.s
-    boundaries = sorted({b for b in (dur, t_end) if 0.0 < b <= t_end})
-    t = 0.0
-    y = np.concatenate([np.asarray(x0, dtype=float), np.zeros(3)])
-    phase = run.initial_phase(y)
-    samples = _Samples.empty(t_eval, s + 3)
-    events: list[tuple[float, str]] = []
-    count = 0
-    while t < t_end - 1e-15:
-        count += 1
-        if count > max_events:
-            raise RuntimeError(f"event-driven solver: more than {max_events} events before t_end")
-        stop = next(b for b in boundaries if b > t + 1e-15)
-        force = run.force_at(t)
-        sign_theta = run.sign_theta(phase, float(system.D1 @ y[:s]))
-        rhs, event_list = run.problem(phase, t, y, sign_theta)
-        sol = solve_ivp(
-            rhs, (t, stop), y, method="DOP853", rtol=rtol, atol=run.atol, events=event_list,
-            dense_output=True, max_step=max(stop - t, 1e-9), first_step=None,
-        )
-        if sol.status == -1:
-            raise RuntimeError(f"event-driven solver failed at t={t:.6g}: {sol.message}")
-        t_new = float(sol.t[-1])
-        samples.take(sol, t, t_new, phase, sign_theta)
-        y = sol.y[:, -1].copy()
-        t = t_new
-        if sol.status == 1:
-            fired = next(i for i, te in enumerate(sol.t_events) if len(te))
-            phase = run.after_event(event_list[fired].__name__, t, y, phase, sign_theta, force, events)
-        elif t < t_end - 1e-15:  # reached the end of the pulse: the force changes
-            phase = run.at_boundary(t, y, phase, events)
-        else:
-            phase = Phase(phase.mode, phase.direction, phase.vertex)
-    if not samples.filled.all():
-        raise RuntimeError("event-driven solver: some sample times were not reached")
-    return _result(run, samples, events)
-
-
-def _result(run: _ExactRun, samples: _Samples, events: list[tuple[float, str]]) -> ExactResult:
-    """The sampled quantities of a finished run."""
-    sys, s, law = run.sys, run.s, run.law
-    t_eval = samples.t
-    x = samples.y[:, :s]
-    theta = x @ sys.D1
-    theta_dot = np.where(samples.stuck, 0.0, x @ sys.D2)
-    normal_force = law.normal_force(theta, theta_dot, sys.r)
-    friction = np.where(
-        samples.stuck,
-        sys.holding_moment(x, np.multiply.outer(np.where(t_eval < run.dur, run.amp, 0.0), run.G))
-        - run.conservative_gain * samples.sign,
-        samples.direction * sys.mu * sys.r * normal_force,
-    )
-    energy = sys.linear_energy(x) + law.potential(theta, sys.r)
-    return ExactResult(
-        t_eval, x, normal_force, friction, samples.stuck, energy,
-        samples.y[:, s], samples.y[:, s + 1], samples.y[:, s + 2], events,
-    )
+    if len(t_eval) == 0 or np.any(np.diff(t_eval) < 0.0) or t_eval[0] < 0.0 or t_eval[-1] > t_end:
+        raise ValueError(f"t_eval must be sorted times in [0, t_end = {t_end:g}] s")
+    run = simulate_run(one_joint_structure(system, law), t_end, x0, G, amp, dur, sample)
+    result = run.sample(t_eval)
+    result.normal_force, result.friction_moment = result.normal_force[:, 0], result.friction_moment[:, 0]
+    result.stuck = result.stuck[:, 0]
+    result.events = [(t, kind) for t, kind, _ in run.events if kind != "pulse"]
+    return result

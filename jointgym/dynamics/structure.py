@@ -291,14 +291,20 @@ class StructureModel:
         applies to every input, and ``H = -(D2_C B_C)^-1 D2_C``, the map from ``x'`` without the
         constraint moments to the constraint moments [N m]."""
         A, B, _ = self.matrices
-        s = self.size
-        if len(joints) == 0:
-            return A, np.eye(s), np.zeros((0, s))
-        D2c = self.D2[joints]
-        Bc = B[:, joints]
-        H = -np.linalg.solve(D2c @ Bc, D2c)
-        Pr = np.eye(s) + Bc @ H
-        return Pr @ A, Pr, H
+        return constrained_dynamics(A, B, self.D2, joints)
+
+
+def constrained_dynamics(A: np.ndarray, B: np.ndarray, D2: np.ndarray,
+                         joints: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``StructureModel.constrained`` of any ``x' = A x + B M`` with ``theta_dot = D2 x``."""
+    s = A.shape[0]
+    if len(joints) == 0:
+        return A, np.eye(s), np.zeros((0, s))
+    D2c = D2[joints]
+    Bc = B[:, joints]
+    H = -np.linalg.solve(D2c @ Bc, D2c)
+    Pr = np.eye(s) + Bc @ H
+    return Pr @ A, Pr, H
 
 
 def two_beam_structure(params: TwoBeamParams | None = None) -> StructureParams:

@@ -1,8 +1,8 @@
 """The two solvers against each other and against the paper: the Fig. 8 stick time, first-order
 convergence of the fixed-step solver to the event-driven one, no creep while stuck, batching.
 
-Every reference here is the event-driven solver (DOP853 at rtol 1e-10 between exactly located
-stick/slip events), an independent integration of the same equations.
+Every reference here is the event-driven solver (the exact flow of each phase between stick/slip
+events located to round-off), an independent integration of the same equations.
 """
 
 from __future__ import annotations

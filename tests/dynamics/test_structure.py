@@ -1,6 +1,8 @@
 """Several joints, the physics against physics: two spans against the two-beam solver,
-the fixed-step solver's convergence to the event-driven reference, sticking of two joints at once,
-one joint releasing while the other holds, passivity over random structures and forces."""
+the fixed-step solver's convergence to the event-driven reference, the event-driven solver on
+two spans against the two-beam model and its passivity under the joint laws, sticking of two
+joints at once, one joint releasing while the other holds, passivity over random structures and
+forces."""
 
 from __future__ import annotations
 
@@ -9,13 +11,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from jointgym.dynamics.event_driven import simulate_exact, simulate_structure_exact
 from jointgym.dynamics.fixed_step import ReferenceCore, _phi_psi
-from jointgym.dynamics.joints import PassiveLaw
+from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
 from jointgym.dynamics.lcp_step import VERTEX_TOLERANCE, LCPCore, box_lcp, theta_scales
 from jointgym.dynamics.model import TwoBeamModel
+from jointgym.dynamics.paper_values import PAPER_PASSIVE_JOINTS
 from jointgym.dynamics.params import TwoBeamParams
 from jointgym.dynamics.structure import StructureModel, StructureParams
-from jointgym.dynamics.structure_event import simulate_structure_exact
 
 STEEP = PassiveLaw(k0=5.0, k1=1_000_000.0, alpha_deg=10.0)
 
@@ -240,19 +243,55 @@ def test_fixed_step_converges_with_a_passive_joint(law: PassiveLaw, events: set[
     assert 0.6 <= order <= 1.6, (order, errors)
 
 
-def test_event_reference_matches_two_beam_event_solver() -> None:
-    """For two spans the several-joint reference agrees with the two-beam event-driven solver."""
-    from jointgym.dynamics import ActiveLaw, simulate_exact
-
+@pytest.mark.parametrize("law", [ActiveLaw(K0=25.0), ActiveLaw(K0=5.0, K1=2000.0, K2=3000.0)],
+                         ids=["constant", "K-law"])
+def test_the_two_span_structure_and_the_two_beam_model_give_one_run(law: ActiveLaw) -> None:
+    """The event-driven solver on the two-beam model (``simulate_exact``, the model's one joint)
+    and on the two-span structure (``simulate_structure_exact``, built apart) gives the same run."""
     two = TwoBeamModel()
     model = StructureModel(StructureParams(L=(1.0, 1.8), n_modes=1, kinds=("active",)))
     G = two.force_vector(1, 0.25)
     times = np.linspace(0.0, 0.3, 61)
-    run = simulate_exact(two.system(), ActiveLaw(K0=25.0), G, 25.0, 0.01, np.zeros(4), 0.3, times)
-    ours = simulate_structure_exact(model, np.array([25.0]), 0.3, G=G, amp=25.0, dur=0.01)
-    states = ours.states(times)
-    reference = run.x if run.x.shape == states.shape else run.x.T
-    assert np.abs(states - reference).max() <= 1e-6 * np.abs(states).max()
+    run = simulate_exact(two.system(), law, G, 25.0, 0.01, np.zeros(4), 0.3, times)
+    ours = simulate_structure_exact(model, [law], 0.3, G=G, amp=25.0, dur=0.01).sample(times)
+    assert np.abs(ours.x - run.x).max() <= 1e-9 * np.abs(run.x).max()
+    np.testing.assert_array_equal(ours.stuck[:, 0], run.stuck)
+
+
+@settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    kinds=st.sampled_from([("active", "active"), ("active", "passive"), ("passive", "active")]),
+    n_modes=st.integers(1, 2),
+    gains=st.lists(st.tuples(st.floats(0.0, 40.0), st.floats(0.0, 2e4), st.floats(0.0, 5e3)),
+                   min_size=2, max_size=2),
+    zeta=st.sampled_from([0.0, 0.01]),
+    seed=st.integers(0, 2**16),
+)
+def test_the_joint_laws_on_several_joints_never_add_energy(kinds, n_modes, gains, zeta, seed) -> None:
+    """Free response of three spans whose active joints follow ``N = K0 + K1 |x| + K2 |x_dot|``
+    (the passive one Fig. 9's joint): the stored energy never grows, and it is the initial energy
+    less the works of friction and damping (to 1e-8 of the initial energy)."""
+    params = StructureParams(L=(1.0, 1.8, 1.2), n_modes=n_modes, kinds=kinds, zeta=zeta,
+                             passive=PAPER_PASSIVE_JOINTS[9])
+    model = StructureModel(params)
+    laws = [ActiveLaw(*gain) for gain, kind in zip(gains, kinds, strict=True) if kind == "active"]
+    x0 = np.random.default_rng(seed).normal(size=model.size) * np.repeat([1e-3, 6e-2], model.n)
+    run = simulate_structure_exact(model, laws, 0.1, x0=x0).sample(np.linspace(0.0, 0.1, 101))
+    e0 = run.energy[0]
+    assert np.diff(run.energy).max() <= 1e-8 * e0
+    residual = run.energy - e0 + run.work_friction + run.work_damping
+    assert np.abs(residual).max() <= 1e-8 * e0
+    assert np.diff(run.work_friction).min() >= -1e-12 * e0
+
+
+def test_the_event_driven_solver_refuses_bad_input() -> None:
+    model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=1, kinds=("active", "active")))
+    with pytest.raises(ValueError, match="one law per active joint"):
+        simulate_structure_exact(model, [ActiveLaw(K0=1.0)], 0.1)
+    with pytest.raises(ValueError, match="normal_force must be >= 0"):
+        simulate_structure_exact(model, np.array([1.0, -1.0]), 0.1)
+    with pytest.raises(ValueError, match="at most 100 s long"):
+        simulate_structure_exact(model, np.array([1.0, 1.0]), 1000.0)
 
 
 # -- known answers ---------------------------------------------------------------------------------
