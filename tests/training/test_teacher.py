@@ -93,6 +93,19 @@ def test_the_same_seed_gives_the_same_teaching(taught: tuple[Path, Path]) -> Non
     assert (taught[0] / "weights.pt").read_bytes() == (taught[1] / "weights.pt").read_bytes()
 
 
+def test_an_epoch_draws_at_most_epoch_decisions(taught: tuple[Path, Path], tmp_path: Path) -> None:
+    """``epoch_decisions`` at or above the rounds' data is the full pass (the same weights as the
+    default); below it, each epoch fits on a random draw of that many decisions (other weights)."""
+    runs = {}
+    for size in (10**6, 300):
+        runs[size] = tmp_path / str(size)
+        train(parse_config({TASK: entry(epoch_decisions=size)}), runs[size], seed=3, eval_freq=10**9,
+              progress_bar=False)
+    full = (taught[0] / "weights.pt").read_bytes()
+    assert (runs[10**6] / "weights.pt").read_bytes() == full
+    assert (runs[300] / "weights.pt").read_bytes() != full
+
+
 @pytest.mark.parametrize(("options", "names"), [
     ({"iterations": 0}, "iterations"),
     ({"epochs": 10**6}, "epochs"),
@@ -101,6 +114,7 @@ def test_the_same_seed_gives_the_same_teaching(taught: tuple[Path, Path]) -> Non
     ({"policy": ""}, "policy"),
     ({"critic_warmup": -5}, "critic_warmup"),
     ({"critic_warmup": 2.5}, "critic_warmup"),
+    ({"epoch_decisions": -1}, "epoch_decisions"),
 ])
 def test_a_bad_teacher_option_is_one_line_naming_it(options: dict, names: str) -> None:
     with pytest.raises(ConfigError, match=f"callback.*{names}"):

@@ -48,12 +48,12 @@ TEACHER_KINDS = ("reading-gain", "reading-residual")
 #: the callback's options and their defaults
 TEACHER_DEFAULTS: dict[str, Any] = {"policy": "learned", "iterations": 6, "epochs": 20,
                                     "learning_rate": 1e-3, "batch_size": 4096,
-                                    "critic_warmup": 0}
+                                    "critic_warmup": 0, "epoch_decisions": 0}
 #: the most DAgger rounds and fitting epochs a config may ask for
 MAX_ITERATIONS = 100
 MAX_EPOCHS = 1000
-#: the most decisions a config may hold the actor for its critic's warm-up
-MAX_WARMUP = 10**9
+#: the most decisions a config may hold the actor for its critic's warm-up, or draw in a fit's epoch
+MAX_DECISIONS = 10**9
 
 
 def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
@@ -73,13 +73,14 @@ def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
         merged[name] = value
     merged["learning_rate"] = check.positive("learning_rate", merged["learning_rate"])
     merged["batch_size"] = check.positive_int("batch_size", merged["batch_size"])
-    warmup = merged["critic_warmup"]
-    if warmup != 0 or isinstance(warmup, bool):
-        try:
-            merged["critic_warmup"] = check.positive_int("critic_warmup", warmup, MAX_WARMUP)
-        except ValueError:
-            raise ValueError(f"teacher option 'critic_warmup' must be a whole number of decisions in "
-                             f"0..{MAX_WARMUP}, got {warmup!r}") from None
+    for name in ("critic_warmup", "epoch_decisions"):
+        value = merged[name]
+        if value != 0 or isinstance(value, bool):
+            try:
+                merged[name] = check.positive_int(name, value, MAX_DECISIONS)
+            except ValueError:
+                raise ValueError(f"teacher option {name!r} must be a whole number of decisions in "
+                                 f"0..{MAX_DECISIONS}, got {value!r}") from None
     return merged
 
 
@@ -152,7 +153,9 @@ class TeacherCallback(BaseCallback):
         driven by the teacher), one episode per env each; ``epochs``, passes over the data
         gathered so far after each round; ``learning_rate``, Adam's step size for the fit;
         ``batch_size``, decisions per gradient step; ``critic_warmup``, decisions after the
-        rounds during which the actor is held while the critic learns (0: none)
+        rounds during which the actor is held while the critic learns (0: none);
+        ``epoch_decisions``, the most decisions an epoch draws at random from the rounds' data,
+        so that a round's fit costs the same however many rounds came before (0: all of them)
     """
 
     def __init__(self, task: str | None = None, validate: Callable[[], float] | None = None,
@@ -273,9 +276,9 @@ class TeacherCallback(BaseCallback):
         policy.set_training_mode(True)
         loss_value = float("nan")
         for _ in range(self.options["epochs"]):
-            order = torch.randperm(len(obs), generator=generator)
+            order = torch.randperm(len(obs), generator=generator)[: self.options["epoch_decisions"] or None]
             total = 0.0
-            for start in range(0, len(obs), size):
+            for start in range(0, len(order), size):
                 index = order[start:start + size]
                 mean = mean_action(policy, obs[index]).double()
                 force = torch_newtons(action_map, mean, readings[index])
@@ -286,6 +289,6 @@ class TeacherCallback(BaseCallback):
                 loss.backward()
                 optimizer.step()
                 total += float(loss.detach()) * len(index)
-            loss_value = total / len(obs)
+            loss_value = total / len(order)
         policy.set_training_mode(False)
         return loss_value
