@@ -81,12 +81,6 @@ class LinearJointSystem:
             accel = accel + np.asarray(Gf) @ self.D2
         return -accel / self.slip_gain
 
-    def theta(self, x: np.ndarray) -> np.ndarray:
-        return x @ self.D1
-
-    def theta_dot(self, x: np.ndarray) -> np.ndarray:
-        return x @ self.D2
-
     def linear_energy(self, x: np.ndarray) -> np.ndarray:
         """Kinetic + strain + linear joint spring energy [J], shape (...)."""
         return 0.5 * np.einsum("...i,ij,...j->...", x, self.P, x)
