@@ -51,8 +51,8 @@ REST_TOLERANCE = 1e-12
 CAPTURE = 1e-9
 #: an event function must exceed this fraction of its scale before its zero is an event
 ARMED = 1e-12
-#: the geometric head of a phase's sample grid: ``sample 2^-k`` for k = GEOMETRIC .. 1
-GEOMETRIC = 40
+#: the geometric head of a phase's sample grid: ``sample 4^-k`` for k = GEOMETRIC .. 1
+GEOMETRIC = 20
 #: samples propagated between checks for an event
 BLOCK = 256
 #: the most samples of a run (``T / sample``): about two minutes here
@@ -182,20 +182,46 @@ class ExactRun:
             out[which == i] = self.phases[i].state(t[which == i])
         return out
 
-    def _powers(self, t: np.ndarray) -> np.ndarray:
-        """Friction, damping and disturbance power [W] at the times ``t``, (len(t), 3)."""
+    def _powers(self, phase: Phase, xs: np.ndarray) -> np.ndarray:
+        """Friction, damping and disturbance power [W] at the states ``xs`` (..., s) of ``phase``,
+        (..., 3)."""
         fs = self.structure
-        out = np.empty((len(t), 3))
-        which = self._which(t)
-        for i in np.unique(which):
-            phase, sel = self.phases[i], which == i
-            x = phase.state(t[sel])
-            moments = phase.friction0 + x @ phase.friction1.T
-            rates = x @ fs.D2[fs.friction].T
-            out[sel, 0] = np.sum(moments * rates, axis=1)
-            out[sel, 1] = np.einsum("ki,ij,kj->k", x, fs.Q, x)
-            out[sel, 2] = (x @ fs.P @ self.GF) if phase.pulse_on else 0.0
-        return out
+        friction = np.sum((phase.friction0 + xs @ phase.friction1.T) * (xs @ fs.D2[fs.friction].T), axis=-1)
+        damping = np.einsum("...i,ij,...j->...", xs, fs.Q, xs)
+        pulse = (xs @ (fs.P @ self.GF)) if phase.pulse_on else np.zeros(xs.shape[:-1])
+        return np.stack([friction, damping, pulse], axis=-1)
+
+    def _works(self, t: np.ndarray) -> np.ndarray:
+        """The cumulative works of friction, damping and the pulse [J] at the sorted times ``t``,
+        (K, 3): Gauss-Legendre on the exact flow of each phase between the samples, each interval
+        cut into pieces at most ``1 / max|eig|`` of its phase's matrix long, the nodes' states from
+        one exponential per interval length of a phase."""
+        times, values, total = [0.0], [np.zeros(3)], np.zeros(3)
+        for phase in self.phases:
+            a, b = phase.t0, min(phase.t1, t[-1])
+            if b <= a:
+                continue
+            points = np.unique(np.concatenate([[a], t[(t > a) & (t < b)], [b]]))
+            lengths = np.diff(points)
+            starts = phase.state(points[:-1])
+            longest = 1.0 / max(float(np.abs(np.linalg.eigvals(phase.A)).max()), 1e-300)
+            work = np.empty((len(lengths), 3))
+            keys = np.round(lengths / lengths.max(), 12)
+            for key in np.unique(keys):
+                rows = np.flatnonzero(keys == key)
+                length = float(lengths[rows].mean())
+                n = max(1, int(np.ceil(length / longest)))
+                offsets = (np.arange(n)[:, None] + (1.0 + _NODES) / 2).ravel() * (length / n)
+                Phi, Psi = _phi_psi(phase.A, offsets)
+                weights = np.tile(_WEIGHTS, n) / (2 * n)
+                for chunk in np.array_split(rows, max(1, len(rows) * len(offsets) // 4096)):
+                    xs = np.einsum("dij,aj->adi", Phi, starts[chunk]) + Psi @ phase.v
+                    power = np.einsum("adw,d->aw", self._powers(phase, xs), weights)
+                    work[chunk] = power * lengths[chunk, None]
+            times.extend(points[1:])
+            values.extend(total + np.cumsum(work, axis=0))
+            total = values[-1]
+        return np.array(values)[np.searchsorted(np.array(times), t)]
 
     def sample(self, t: np.ndarray) -> ExactResult:
         """Everything at the sorted times ``t`` [s] (``ExactResult``)."""
@@ -211,19 +237,7 @@ class ExactRun:
             friction[sel] = phase.friction0 + x[sel] @ phase.friction1.T
         theta, theta_dot = x @ fs.D1[fs.friction].T, np.where(stuck, 0.0, x @ fs.D2[fs.friction].T)
         normal_force = fs.k0 + fs.k1 * np.abs(theta) + fs.k2 * np.abs(theta_dot)
-        # the works: Gauss-Legendre on pieces between the samples and the phases' ends, each at
-        # most 1 / max|eig A| long, where the exact flow is a smooth function of time
-        longest = 1.0 / max(float(np.abs(np.linalg.eigvals(fs.A)).max()), 1e-300)
-        cuts = np.unique(np.concatenate([[0.0], t, [p.t1 for p in self.phases if p.t1 < t[-1]]]))
-        pieces = np.maximum(1, np.ceil(np.diff(cuts) / longest).astype(int))
-        edges = np.concatenate([np.linspace(a, b, n, endpoint=False) for a, b, n in
-                                zip(cuts[:-1], cuts[1:], pieces, strict=True)] + [cuts[-1:]])
-        half = np.diff(edges) / 2
-        nodes = (edges[:-1] + half)[:, None] + half[:, None] * _NODES
-        powers = self._powers(nodes.ravel()).reshape(len(half), len(_NODES), 3)
-        cumulative = np.concatenate([np.zeros((1, 3)), np.cumsum(np.einsum("pkw,k,p->pw", powers, _WEIGHTS,
-                                                                            half), axis=0)])
-        works = cumulative[np.searchsorted(edges, t)]
+        works = self._works(t)
         return ExactResult(t, x, normal_force, friction, stuck, fs.energy(x), works[:, 0], works[:, 1],
                            works[:, 2], self.events)
 
@@ -233,8 +247,9 @@ class _EventFunctions:
     """Event functions of a phase at states (k, s): ``sign theta_dot`` of the slipping joints and
     ``sign theta`` of those that cross a ``theta = 0`` their law reads, then ``bound - hold`` and
     ``bound + hold`` of the stuck ones; an event where one reaches 0 after having been above
-    ``armed`` (``ARMED`` of its scale at the phase's start: a function that starts at zero must
-    leave it by more than round-off first)."""
+    ``armed``: 0, or for a joint the last event has just decided (at rest, released, crossed)
+    ``ARMED`` of its scale at the phase's start, since its function starts at zero and must leave
+    it by more than round-off first."""
 
     rate_rows: np.ndarray
     sigma: np.ndarray
@@ -258,7 +273,7 @@ def _first_bracket(phase: Phase, events: _EventFunctions, sample: float, t_end: 
     an event function is at or below 0 after having been above it (``row`` its values there), or
     ``None``."""
     span = t_end - phase.t0
-    head = sample * 2.0 ** -np.arange(GEOMETRIC, 0, -1)
+    head = sample * 4.0 ** -np.arange(GEOMETRIC, 0, -1)
     times = np.concatenate([[0.0], head[head < span], [min(sample, span)]])
     states = phase.state(phase.t0 + times)
     Phi, Psi = _phi_psi(phase.A, sample)
@@ -357,6 +372,7 @@ def simulate_run(
 
     at_rest = {int(j) for j in tracked if abs(D2F[j] @ x) <= REST_TOLERANCE * (np.abs(x).max() + 1e-30)}
     forced: dict[int, float] = {}
+    fresh = set(at_rest)  # the joints the last event decided: their functions start at zero
     while t < T:
         if len(result.phases) >= max_events:
             raise RuntimeError(f"event-driven solver: more than {max_events} phases before t = {T:g} s")
@@ -414,10 +430,12 @@ def simulate_run(
         rate_rows = np.vstack([D2F[slipping], D1F[crossing]])
         rate_signs = np.concatenate([sigma[slipping], sign[crossing]])
         scale = np.concatenate([np.abs(rate_rows) @ np.abs(x), capacity[S], capacity[S]])
-        events = _EventFunctions(rate_rows, rate_signs, hold_x, hold_c, capacity[S], ARMED * scale)
+        decided = np.isin(np.concatenate([slipping, crossing, S, S]), list(fresh))
+        events = _EventFunctions(rate_rows, rate_signs, hold_x, hold_c, capacity[S],
+                                 np.where(decided, ARMED * scale, 0.0))
         phase = Phase(t, t_end, x.copy(), A_phase, v, tuple(int(j) for j in S), friction0, friction1,
                       pulse_on)
-        at_rest, forced = set(), {}
+        at_rest, forced, fresh = set(), {}, set()
         bracket = _first_bracket(phase, events, sample, t_end)
         if bracket is not None:
             hit, t_lo, t_hi = bracket
@@ -455,7 +473,9 @@ def simulate_run(
                     j = int(S[k % n_stuck])
                     stuck.discard(j)
                     sigma[j] = 1.0 if k < n_stuck else -1.0
+                    fresh.add(j)
                     result.events.append((t_event, "slip", j))
+            fresh |= at_rest | set(forced)
             t = t_event
         else:
             x = phase.state(np.array([t_end]))[0]
@@ -480,10 +500,11 @@ def simulate_structure_exact(
     pulse ``amp G`` on ``[0, dur)``: its active joints under constant normal forces ``normal_force``
     (nA,) [N] or the laws (nA ``ActiveLaw``), its passive joints under their own laws."""
     n_active = len(model.active)
-    if len(normal_force) and isinstance(normal_force[0], ActiveLaw):
+    if any(isinstance(law, JointLaw) for law in normal_force):
         laws = list(normal_force)
-        if len(laws) != n_active:
-            raise ValueError(f"normal_force must hold one law per active joint ({n_active}), got {len(laws)}")
+        if len(laws) != n_active or not all(isinstance(law, ActiveLaw) for law in laws):
+            raise ValueError(f"normal_force must hold one ActiveLaw per active joint ({n_active}), "
+                             f"got {laws!r}")
     else:
         force = check.finite_array("normal_force", normal_force, (n_active,))
         if np.any(force < 0.0):
@@ -509,7 +530,8 @@ def simulate_exact(
     ``ExactResult`` with the joint's entries as (K,) arrays and its events as ``(t, kind)``."""
     t_end = check.positive("t_end", t_end)
     t_eval = np.asarray(t_eval, dtype=float)
-    if len(t_eval) == 0 or np.any(np.diff(t_eval) < 0.0) or t_eval[0] < 0.0 or t_eval[-1] > t_end:
+    if (len(t_eval) == 0 or not np.all(np.isfinite(t_eval)) or np.any(np.diff(t_eval) < 0.0)
+            or t_eval[0] < 0.0 or t_eval[-1] > t_end):
         raise ValueError(f"t_eval must be sorted times in [0, t_end = {t_end:g}] s")
     run = simulate_run(one_joint_structure(system, law), t_end, x0, G, amp, dur, sample)
     result = run.sample(t_eval)

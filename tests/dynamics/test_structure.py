@@ -284,14 +284,51 @@ def test_the_joint_laws_on_several_joints_never_add_energy(kinds, n_modes, gains
     assert np.diff(run.work_friction).min() >= -1e-12 * e0
 
 
+def test_an_event_just_after_another_is_seen() -> None:
+    """Two uncoupled copies of the two beams, the second 3e-15 s ahead of the first: each copy's
+    rate reaches 0 just after the other's, and both reversals are events (friction never adds
+    energy)."""
+    from scipy.linalg import block_diag
+
+    from jointgym.dynamics.event_driven import FrictionStructure, one_joint_structure, simulate_run
+
+    one = one_joint_structure(TwoBeamModel().system(), ActiveLaw(K0=25.0))
+    x0 = np.array([0.0, 0.0, 0.3, -0.2])
+    ahead = simulate_run(one, 0.05, x0).states(np.array([3e-15]))[0]
+    pair = FrictionStructure(*(block_diag(m, m) for m in (one.A, one.B, one.D1, one.D2, one.P, one.Q)),
+                             np.array([0, 1]), np.array([], dtype=int),
+                             *(np.r_[v, v] for v in (one.mu_r, one.k0, one.k1, one.k2, one.c)))
+    run = simulate_run(pair, 0.05, np.r_[x0, ahead])
+    assert {joint for _, kind, joint in run.events if kind == "reverse"} == {0, 1}
+    sampled = run.sample(np.linspace(0.0, 0.05, 101))
+    assert np.diff(sampled.energy).max() <= 0.0
+
+
+def test_a_stiff_rate_gain_keeps_the_energy_balance() -> None:
+    """``K2 = 1e6 N/(m/s)``: the slip phases are far faster than the beams; the works, integrated on
+    each phase's own time scale, still balance the energy to 1e-8 of its peak."""
+    two = TwoBeamModel()
+    times = np.linspace(0.0, 0.1, 101)
+    run = simulate_exact(two.system(), ActiveLaw(K0=5.0, K1=2000.0, K2=1e6), two.force_vector(1, 0.25),
+                         25.0, 0.01, np.zeros(4), 0.1, times)
+    residual = run.energy - run.energy[0] - (run.work_disturbance - run.work_friction - run.work_damping)
+    assert np.abs(residual).max() <= 1e-8 * run.energy.max()
+
+
 def test_the_event_driven_solver_refuses_bad_input() -> None:
     model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=1, kinds=("active", "active")))
-    with pytest.raises(ValueError, match="one law per active joint"):
+    with pytest.raises(ValueError, match="one ActiveLaw per active joint"):
         simulate_structure_exact(model, [ActiveLaw(K0=1.0)], 0.1)
     with pytest.raises(ValueError, match="normal_force must be >= 0"):
         simulate_structure_exact(model, np.array([1.0, -1.0]), 0.1)
     with pytest.raises(ValueError, match="at most 100 s long"):
         simulate_structure_exact(model, np.array([1.0, 1.0]), 1000.0)
+    with pytest.raises(ValueError, match="one ActiveLaw per active joint"):
+        simulate_structure_exact(model, [ActiveLaw(K0=5.0), PassiveLaw(k0=5.0, k1=2e5, alpha_deg=10.0)], 0.1)
+    two = TwoBeamModel()
+    with pytest.raises(ValueError, match="t_eval must be sorted times"):
+        simulate_exact(two.system(), ActiveLaw(K0=5.0), two.force_vector(1, 0.25), 25.0, 0.01, np.zeros(4),
+                       0.1, np.array([0.0, np.nan]))
 
 
 # -- known answers ---------------------------------------------------------------------------------
