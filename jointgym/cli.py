@@ -109,6 +109,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        return fail(prog, "not enough memory for this run: use fewer environments, episodes or modes")
 
 
 if __name__ == "__main__":

@@ -87,7 +87,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    "shipped config by name (per-step, per-step-teacher.yml, variants/residual.yml)")
     p.add_argument("--env", default=None, help="env id: the config entry to train (default: the "
                    "config's only entry)")
-    p.add_argument("--timesteps", type=count, default=None, help="total timesteps, e.g. 2e5 (config)")
+    p.add_argument("--timesteps", type=count, default=None,
+                   help="total timesteps, e.g. 2e5 (config); rounded up to whole rollouts, or generations")
     p.add_argument("--n-envs", type=count, default=None, help="parallel envs (default: config)")
     p.add_argument("--seed", type=count, default=None, help="seed of the trainer and the envs (default 0)")
     p.add_argument("--seeds", type=_seeds, default=None, metavar="K,K,..",

@@ -22,7 +22,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         f"{TUNING_SEED}, disjoint from the standard suite), and print the gains with their J. On a "
         "several-joint task the law acts at every active joint from its own readings and random:N is N "
         "episodes the env draws from --seed (the default, random:32 with seed 1, is the episodes the "
-        "benchmark of those tasks tunes on; it tunes K2 alone, on a grid).",
+        "benchmark of those tasks tunes on, where it tunes K2 alone on a grid; here K0, K1, K2 by Powell).",
     )
     add_task_arguments(p, "scenario spec to tune on (repeat)", episodes=32, seed=TUNING_SEED,
                        seed_help="seed of random:N scenarios (several joints: of the episodes the env draws)")
@@ -46,9 +46,13 @@ def run(args: argparse.Namespace) -> int:
     # the start (the paper's law) is scored first, then Powell's budget
     with tqdm(total=budget + 1, desc="tune-law", unit="eval", file=sys.stderr, leave=False) as bar:
 
+        best = math.inf
+
         def report(count: int, value: float) -> None:
+            nonlocal best
+            best = min(best, value)
             bar.update(1)
-            bar.set_postfix_str(f"J={value:.4f}")
+            bar.set_postfix_str(f"best J={best:.4f}")
 
         tuned = tune_k_law(scenarios, task.settings, max_evaluations=budget, callback=report, **where)
     values = (tuned.J, tuned.start_J, tuned.K0, tuned.K1, tuned.K2)

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.fixed_step import _phi_psi
+from jointgym.dynamics.fixed_step import _phi_psi, exponential_chunks
 from jointgym.dynamics.joints import ActiveLaw, JointLaw, PassiveLaw
 from jointgym.dynamics.lcp_step import VERTEX_TOLERANCE, box_lcp
 from jointgym.dynamics.model import LinearJointSystem
@@ -55,8 +55,10 @@ ARMED = 1e-12
 GEOMETRIC = 20
 #: samples propagated between checks for an event
 BLOCK = 256
-#: the most samples of a run (``T / sample``): about two minutes here
-MAX_SAMPLES = 5 * 10**7
+#: the most samples times state entries of a run (``T / sample * s``): about a minute here
+MAX_SAMPLE_WORK = 4 * 10**7
+#: the most state entries the event-driven solver takes (8 modes per beam of the two beams)
+MAX_STATE = 32
 #: Gauss-Legendre nodes per piece of the works' quadrature
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(8)
 
@@ -135,8 +137,12 @@ class Phase:
 
     def state(self, t: np.ndarray) -> np.ndarray:
         """States at times ``t`` in the phase, (len(t), s)."""
-        Phi, Psi = _phi_psi(self.A, np.asarray(t, dtype=float) - self.t0)
-        return np.einsum("kij,j->ki", Phi, self.x0) + np.einsum("kij,j->ki", Psi, self.v)
+        tau = np.asarray(t, dtype=float) - self.t0
+        out = np.empty((len(tau), len(self.x0)))
+        for rows in exponential_chunks(np.arange(len(tau)), len(self.x0)):
+            Phi, Psi = _phi_psi(self.A, tau[rows])
+            out[rows] = np.einsum("kij,j->ki", Phi, self.x0) + np.einsum("kij,j->ki", Psi, self.v)
+        return out
 
 
 @dataclass
@@ -317,7 +323,7 @@ def simulate_run(
     amp: float = 0.0,
     dur: float = 0.0,
     sample: float = 2e-6,
-    max_events: int = 200_000,
+    max_events: int = 20_000,
 ) -> ExactRun:
     """The exact response of ``fs`` over ``[0, T]`` [s] from ``x0`` (s,) (default rest) with the
     pulse ``amp G`` on ``[0, dur)``.
@@ -328,14 +334,18 @@ def simulate_run(
 
     :param sample: spacing of the uniform grid events are searched on [s]; an event pair closer
         than that (a rate touching zero and leaving again within it) can be missed
-    :param max_events: the most phases before the run is refused (``RuntimeError``)
+    :param max_events: the most phases before the run is refused (``ValueError``)
     """
     T = check.positive("T", T)
     sample = check.positive("sample", sample)
-    if T / sample > MAX_SAMPLES:
-        raise ValueError(f"an event-driven run must be at most {MAX_SAMPLES * sample:g} s long (it is "
-                         f"searched for events every {sample:g} s), got {T:g} s")
     s = fs.A.shape[0]
+    if s > MAX_STATE:
+        raise ValueError(f"the event-driven solver takes at most {MAX_STATE} state entries (8 modes per beam "
+                         f"of the two beams), got {s}: use the fixed-step solver")
+    if T / sample * s > MAX_SAMPLE_WORK:
+        raise ValueError(f"an event-driven run of {s} state entries must be at most "
+                         f"{MAX_SAMPLE_WORK * sample / s:g} s long (it is searched for events every "
+                         f"{sample:g} s), got {T:g} s")
     x = np.zeros(s) if x0 is None else check.finite_array("x0", x0, (s,)).copy()
     GF = np.zeros(s) if G is None else float(amp) * check.finite_array("G", G, (s,))
     friction, nF = fs.friction, len(fs.friction)
@@ -375,7 +385,9 @@ def simulate_run(
     fresh = set(at_rest)  # the joints the last event decided: their functions start at zero
     while t < T:
         if len(result.phases) >= max_events:
-            raise RuntimeError(f"event-driven solver: more than {max_events} phases before t = {T:g} s")
+            raise ValueError(f"the event-driven run took more than {max_events} stick-slip phases by "
+                             f"t = {t:.6g} s (a law near a degenerate one sticks and slips without end): "
+                             "use the fixed-step solver")
         pulse_on = t < dur
         g = GF if pulse_on else np.zeros(s)
         raw = signs(x)
@@ -495,10 +507,12 @@ def simulate_structure_exact(
     amp: float = 0.0,
     dur: float = 0.0,
     sample: float = 2e-6,
+    max_events: int = 20_000,
 ) -> ExactRun:
     """The exact response of a structure over ``[0, T]`` [s] from ``x0`` (default rest) with the
     pulse ``amp G`` on ``[0, dur)``: its active joints under constant normal forces ``normal_force``
-    (nA,) [N] or the laws (nA ``ActiveLaw``), its passive joints under their own laws."""
+    (nA,) [N] or the laws (nA ``ActiveLaw``), its passive joints under their own laws
+    (``simulate_run``'s ``sample`` and ``max_events``)."""
     n_active = len(model.active)
     if any(isinstance(law, JointLaw) for law in normal_force):
         laws = list(normal_force)
@@ -510,7 +524,7 @@ def simulate_structure_exact(
         if np.any(force < 0.0):
             raise ValueError("normal_force must be >= 0 [N]")
         laws = [ActiveLaw(K0=float(value)) for value in force]
-    return simulate_run(chain_structure(model, laws), T, x0, G, amp, dur, sample)
+    return simulate_run(chain_structure(model, laws), T, x0, G, amp, dur, sample, max_events)
 
 
 def simulate_exact(

@@ -118,13 +118,24 @@ def flow(A: np.ndarray, tau: np.ndarray, x0: np.ndarray | None, v: np.ndarray) -
             open_ &= ~settled
             if not open_.any():
                 break
-    rest = np.flatnonzero(~done)
-    if len(rest):
-        phi, psi = _phi_psi(A, tau[rest])
-        result[rest] = np.einsum("eij,ej->ei", psi, v[rest])
+    x0 = None if x0 is None else np.broadcast_to(x0, v.shape)
+    for rows in exponential_chunks(np.flatnonzero(~done), len(A)):
+        phi, psi = _phi_psi(A, tau[rows])
+        result[rows] = np.einsum("eij,ej->ei", psi, v[rows])
         if x0 is not None:
-            result[rest] += np.einsum("eij,ej->ei", phi, np.broadcast_to(x0, v.shape)[rest])
+            result[rows] += np.einsum("eij,ej->ei", phi, x0[rows])
     return result
+
+
+#: the most matrix entries ``_phi_psi`` is asked for at once (about 0.5 GB of its work arrays)
+EXPONENTIAL_ENTRIES = 2**23
+
+
+def exponential_chunks(rows: np.ndarray, size: int) -> list[np.ndarray]:
+    """``rows`` in chunks whose exponentials of ``2 size`` square matrices stay within
+    ``EXPONENTIAL_ENTRIES`` (each matrix's exponential depends on that matrix alone)."""
+    per_chunk = max(1, EXPONENTIAL_ENTRIES // (2 * size) ** 2)
+    return [rows[i:i + per_chunk] for i in range(0, len(rows), per_chunk)]
 
 
 @dataclass

@@ -30,6 +30,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from jointgym.envs.batch_base import check_options
 from jointgym.envs.batched import JointBatch
 from jointgym.envs.render import playback
 
@@ -304,6 +305,7 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset every environment (or those of ``options["reset_mask"]``, a bool array)."""
+        check_options(options)
         super().reset(seed=seed)
         options = dict(options or {})
         mask = options.pop("reset_mask", None)

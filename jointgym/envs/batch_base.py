@@ -21,6 +21,16 @@ from jointgym.envs.episodes import Episodes, draw_episodes
 #: the most environments one batch holds: a reset of 2^16 Field environments takes about 8 s and
 #: 2 GB here, and a wider batch gains no speed per environment on a CPU
 MAX_NUM_ENVS = 2**16
+#: the most ``num_envs * state_size^3`` of a batch (a reset's matrix exponentials grow with it):
+#: every registered task at ``MAX_NUM_ENVS``; with many modes a reset of up to about two minutes
+MAX_BATCH_WORK = MAX_NUM_ENVS * 24**3
+
+
+def check_options(options: Any) -> None:
+    """``ValueError`` unless ``reset``'s ``options`` is ``None`` or a mapping."""
+    if options is not None and not isinstance(options, Mapping):
+        raise ValueError(f"options must be a dict (keys pulse, x0, mu; reset_mask for a vector env), "
+                         f"got {type(options).__name__}")
 
 
 @dataclass(frozen=True)
@@ -82,6 +92,16 @@ class StructureBatch:
         self._pulses = np.zeros((4, E))
         self._delay = config.obs_delay
 
+    def _check_size(self, state_size: int) -> None:
+        """``ValueError`` if ``num_envs`` environments of ``state_size`` state entries are beyond
+        ``MAX_BATCH_WORK``: called before the solver is built."""
+        work = self.num_envs * state_size**3
+        if work > MAX_BATCH_WORK:
+            most = MAX_BATCH_WORK // state_size**3
+            raise ValueError(f"num_envs x state size^3 must be at most {MAX_BATCH_WORK:.3g}: {self.num_envs} "
+                             f"environments (one per episode in an evaluation) of {state_size} state "
+                             f"entries take {work:.3g}; use at most {most} environments, or fewer modes")
+
     def _start_channel(self) -> None:
         """The reading channel (delay and noise) and the last observation, once ``obs_size`` is known."""
         self._channel = ReadingChannel(self._delay, self.obs_noise, self.num_envs, self.obs_size)
@@ -97,14 +117,15 @@ class StructureBatch:
         (initial modal state, (s,) or one per environment), ``mu`` (a number, or one per
         environment, or per friction joint). Everything is validated before any state changes.
         """
+        check_options(options)
         index = np.asarray(index, dtype=np.int64)
         episodes = draw_episodes(self.config, self.state_size, len(index), rng, options, self.joint_mu)
         G = self.force_vectors(episodes.beam, episodes.fraction)
         energy_ref = self.reference_energy(episodes.x0, G, episodes.amp, episodes.dur)
         if np.any(energy_ref <= 0.0):
             raise ValueError(
-                "the scenario leaves no energy in the system (E_ref = 0): give a pulse with amp != 0 "
-                "or a nonzero options['x0']"
+                "the scenario leaves no energy in the system (E_ref = 0): give a pulse with amp != 0 and "
+                "dur > 0 away from the pins (0 < x < 1), or a nonzero options['x0']"
             )
         if options and (options.get("pulse") is not None or options.get("x0") is not None):
             # J divides by E_ref: a given pulse that cancels its own response (lasting about a

@@ -153,6 +153,7 @@ class JointBatch(StructureBatch):
         super().__init__(config, num_envs)
         E = self.num_envs
         self.plant = plant = build_plant(config)
+        self._check_size(plant.system.size)
         self.force_shape = (E,)
         self.n_active = 1
         self.system, self.model, self.passive = plant.system, plant.model, plant.passive

@@ -112,6 +112,7 @@ class ChainBatch(StructureBatch):
         E = self.num_envs
         params = config.params
         self.model = model = StructureModel(params)
+        self._check_size(model.size)
         self.plant = self  # the shells read ``plant.params``
         self.params = params
         self.system = model

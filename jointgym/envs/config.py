@@ -91,8 +91,8 @@ class TaskSettings:
     :param obs_noise: standard deviation of the Gaussian noise on every observation entry, [0, 10]
     :param obs_delay: whole control periods between a reading and its observation, [0, 1000]
     :param disturbance: ``"random"`` (pulses drawn from the ranges) or ``"paper"``
-    :param x_range: where along its span a pulse acts (fractions in [0, 1]); ``amp_range`` its
-        amplitude [N] (not (0, 0)); ``dur_range`` its duration [s]
+    :param x_range: where along its span a pulse acts (fractions inside (0, 1)); ``amp_range``
+        its amplitude [N] (not (0, 0)); ``dur_range`` its duration [s] (not (0, 0))
     :param mu_range: ``(low, high)``: the friction coefficients drawn per episode, else ``None``
     :param actuator_tau: first-order lag of the applied normal force [s], [0, 1000]
     :param force_penalty: weight of the normal-force penalty in the reward, [0, 1e6]
@@ -167,8 +167,14 @@ class TaskSettings:
                 f"disturbance must be one of {', '.join(DISTURBANCES)}; got {self.disturbance!r}"
             )
         put(self, "x_range", _pair("x_range", self.x_range, 0.0, 1.0))
+        if self.x_range[0] == 0.0 or self.x_range[1] == 1.0:
+            raise ValueError(f"x_range must lie inside (0, 1): a pulse at a pin (0 or 1) moves nothing, "
+                             f"got {self.x_range!r}")
         put(self, "amp_range", amplitude_range(self.amp_range, MAX_PULSE_AMP))
         put(self, "dur_range", _pair("dur_range", self.dur_range, 0.0, 1e3))
+        if self.dur_range[1] == 0.0:
+            raise ValueError("dur_range must not be (0, 0): a pulse of no duration leaves no energy; give "
+                             "durations within [0, 1000] s, e.g. (0.002, 0.02)")
         if self.mu_range is not None:
             put(self, "mu_range", _pair("mu_range", self.mu_range, 0.0, 10.0))
         put(self, "actuator_tau", check.in_range("actuator_tau", self.actuator_tau, 0.0, 1e3))

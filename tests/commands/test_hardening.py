@@ -202,6 +202,27 @@ def test_a_write_that_fails_midway_is_one_line(monkeypatch, tmp_path, capsys) ->
     assert_one_line_error(code, err, "summary.json: No space left on device")
 
 
+def test_running_out_of_memory_is_one_line(monkeypatch, tmp_path, capsys) -> None:
+    from jointgym.dynamics import simulate
+
+    def no_memory(*args, **kwargs):
+        raise MemoryError
+
+    monkeypatch.setattr(simulate, "simulate_two_beam", no_memory)
+    code, _, err = run_cli([*SIMULATE_FAST, "--out", str(tmp_path / "run")], capsys)
+    assert_one_line_error(code, err, "not enough memory for this run")
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize(("options", "needle"), [
+    (["--exact", "--modes", "9"], "at most 32 state entries"),
+    (["--exact", "--t-end", "30"], "must be at most 20 s long"),
+])
+def test_an_event_driven_run_beyond_its_bounds_is_one_line(options, needle, tmp_path, capsys) -> None:
+    code, _, err = run_cli(["simulate", *options, "--out", str(tmp_path / "run")], capsys)
+    assert_one_line_error(code, err, needle)
+
+
 def test_too_long_and_unwritable_out_are_one_line(tmp_path, capsys) -> None:
     too_long = tmp_path / ("x" * 300)
     code, _, err = run_cli([*SIMULATE_FAST, "--out", str(too_long / "run")], capsys)

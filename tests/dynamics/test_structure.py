@@ -321,10 +321,13 @@ def test_the_event_driven_solver_refuses_bad_input() -> None:
         simulate_structure_exact(model, [ActiveLaw(K0=1.0)], 0.1)
     with pytest.raises(ValueError, match="normal_force must be >= 0"):
         simulate_structure_exact(model, np.array([1.0, -1.0]), 0.1)
-    with pytest.raises(ValueError, match="at most 100 s long"):
+    with pytest.raises(ValueError, match="must be at most 13.3333 s long"):
         simulate_structure_exact(model, np.array([1.0, 1.0]), 1000.0)
     with pytest.raises(ValueError, match="one ActiveLaw per active joint"):
         simulate_structure_exact(model, [ActiveLaw(K0=5.0), PassiveLaw(k0=5.0, k1=2e5, alpha_deg=10.0)], 0.1)
+    with pytest.raises(ValueError, match="more than 3 stick-slip phases"):
+        simulate_structure_exact(model, np.array([20.0, 8.0]), 0.1, G=model.force_vector(1, 0.3)[0],
+                                 amp=25.0, dur=0.01, max_events=3)
     two = TwoBeamModel()
     with pytest.raises(ValueError, match="t_eval must be sorted times"):
         simulate_exact(two.system(), ActiveLaw(K0=5.0), two.force_vector(1, 0.25), 25.0, 0.01, np.zeros(4),

@@ -40,6 +40,9 @@ BAD = [
     ("x_range", (0.5,)),
     ("x_range", (0.9, 0.1)),
     ("x_range", (-0.1, 0.5)),
+    ("x_range", (0.0, 0.0)),
+    ("x_range", (0.5, 1.0)),
+    ("dur_range", (0.0, 0.0)),
     ("amp_range", (0.0, 1e300)),
     ("amp_range", (math.nan, 1.0)),
     ("dur_range", (-1.0, 0.01)),
@@ -123,6 +126,31 @@ def test_a_batch_wider_than_its_limit_is_one_line_before_any_allocation(env_id: 
 
     with pytest.raises(ValueError, match=f"num_envs must be an integer >= 1 and <= {MAX_NUM_ENVS}"):
         gym.make_vec(env_id, num_envs=10**9, vectorization_mode="vector_entry_point")
+
+
+@pytest.mark.parametrize(("env_id", "modes", "most"), [("jointgym/BeamChainField-v0", 16, 432),
+                                                       ("jointgym/TwoBeam-v0", 32, 432)])
+def test_many_modes_in_a_wide_batch_are_one_line_before_the_solver_is_built(env_id, modes, most) -> None:
+    """A batch whose reset's matrix exponentials would take minutes and gigabytes is refused,
+    naming the widest batch allowed; every registered task keeps ``MAX_NUM_ENVS``."""
+    import gymnasium as gym
+
+    from jointgym.envs.batch_base import MAX_BATCH_WORK, MAX_NUM_ENVS
+
+    with pytest.raises(ValueError, match=f"num_envs x state size.3 must be at most .*use at most {most} env"):
+        gym.make_vec(env_id, num_envs=4096, n_modes=modes, vectorization_mode="vector_entry_point")
+    for task in ("jointgym/TwoBeamField-v0", "jointgym/BeamChainField-v0"):
+        env = gym.make_vec(task, num_envs=1, vectorization_mode="vector_entry_point")
+        assert MAX_NUM_ENVS * env.batch.state_size**3 <= MAX_BATCH_WORK
+
+
+@pytest.mark.parametrize("env_id", ["jointgym/TwoBeam-v0", "jointgym/BeamChain-v0"])
+def test_reset_options_that_are_not_a_dict_are_a_value_error(env_id: str) -> None:
+    import gymnasium as gym
+
+    for env in (gym.make(env_id), gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")):
+        with pytest.raises(ValueError, match="options must be a dict"):
+            env.reset(options=[1])
 
 
 def test_the_T_limit_is_stated_in_seconds() -> None:
