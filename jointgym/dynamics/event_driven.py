@@ -59,6 +59,9 @@ BLOCK = 256
 MAX_SAMPLE_WORK = 4 * 10**7
 #: the most state entries the event-driven solver takes (8 modes per beam of the two beams)
 MAX_STATE = 32
+#: the most pieces of an interval between samples in the works' quadrature (a phase's fastest
+#: mode, when stiff, decays within the first)
+MAX_PIECES = 64
 #: Gauss-Legendre nodes per piece of the works' quadrature
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(8)
 
@@ -200,8 +203,8 @@ class ExactRun:
     def _works(self, t: np.ndarray) -> np.ndarray:
         """The cumulative works of friction, damping and the pulse [J] at the sorted times ``t``,
         (K, 3): Gauss-Legendre on the exact flow of each phase between the samples, each interval
-        cut into pieces at most ``1 / max|eig|`` of its phase's matrix long, the nodes' states from
-        one exponential per interval length of a phase."""
+        cut into pieces at most ``1 / max|eig|`` of its phase's matrix long (at most ``MAX_PIECES``),
+        the nodes' states from one exponential per interval length of a phase."""
         times, values, total = [0.0], [np.zeros(3)], np.zeros(3)
         for phase in self.phases:
             a, b = phase.t0, min(phase.t1, t[-1])
@@ -216,7 +219,7 @@ class ExactRun:
             for key in np.unique(keys):
                 rows = np.flatnonzero(keys == key)
                 length = float(lengths[rows].mean())
-                n = max(1, int(np.ceil(length / longest)))
+                n = min(MAX_PIECES, max(1, int(np.ceil(length / longest))))
                 offsets = (np.arange(n)[:, None] + (1.0 + _NODES) / 2).ravel() * (length / n)
                 Phi, Psi = _phi_psi(phase.A, offsets)
                 weights = np.tile(_WEIGHTS, n) / (2 * n)
