@@ -2,7 +2,7 @@
 (the episode draw, ``E_ref`` and its floor, the records), the pulse record, the action check, the
 reward of one control period, the pulse's overlap with the last solver step, the last observation,
 and the nominal model a model-based controller may read. ``jointgym.envs.batched.JointBatch`` (one
-friction joint) and ``jointgym.envs.chain.ChainBatch`` (several) build on it."""
+friction joint) and ``jointgym.envs.structure_batch.ChainBatch`` (several) build on it."""
 
 from __future__ import annotations
 
