@@ -110,7 +110,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
     except MemoryError:
-        return fail(prog, "not enough memory for this run: use fewer environments, episodes or modes")
+        return fail(prog, "not enough memory for this run: use fewer environments, episodes or modes, or "
+                          "a shorter run")
 
 
 if __name__ == "__main__":

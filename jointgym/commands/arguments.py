@@ -127,5 +127,9 @@ def scenarios_from_args(args: argparse.Namespace, task: TaskArguments) -> list:
     if len(set(names)) != len(names):
         raise CLIError("a scenario is given twice; each scenario spec must be unique")
     if not task.several:
-        check_scenarios(scenarios, task.settings.get("n_modes", 1))
+        from jointgym.envs.batch_base import check_batch_size
+
+        n_modes = task.settings.get("n_modes", 1)
+        check_batch_size(len(scenarios), 4 * n_modes)  # before their E_ref: the batch would be refused
+        check_scenarios(scenarios, n_modes)
     return scenarios

@@ -59,9 +59,8 @@ BLOCK = 256
 MAX_SAMPLE_WORK = 4 * 10**7
 #: the most state entries the event-driven solver takes (8 modes per beam of the two beams)
 MAX_STATE = 32
-#: the most pieces of an interval between samples in the works' quadrature (a phase's fastest
-#: mode, when stiff, decays within the first)
-MAX_PIECES = 64
+#: a mode decayed to ``e^-DECAYED`` of its start no longer sets the quadrature's pieces
+DECAYED = 40.0
 #: Gauss-Legendre nodes per piece of the works' quadrature
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(8)
 
@@ -202,9 +201,7 @@ class ExactRun:
 
     def _works(self, t: np.ndarray) -> np.ndarray:
         """The cumulative works of friction, damping and the pulse [J] at the sorted times ``t``,
-        (K, 3): Gauss-Legendre on the exact flow of each phase between the samples, each interval
-        cut into pieces at most ``1 / max|eig|`` of its phase's matrix long (at most ``MAX_PIECES``),
-        the nodes' states from one exponential per interval length of a phase."""
+        (K, 3): Gauss-Legendre on the exact flow of each phase between the samples (``_edges``)."""
         times, values, total = [0.0], [np.zeros(3)], np.zeros(3)
         for phase in self.phases:
             a, b = phase.t0, min(phase.t1, t[-1])
@@ -213,24 +210,35 @@ class ExactRun:
             points = np.unique(np.concatenate([[a], t[(t > a) & (t < b)], [b]]))
             lengths = np.diff(points)
             starts = phase.state(points[:-1])
-            longest = 1.0 / max(float(np.abs(np.linalg.eigvals(phase.A)).max()), 1e-300)
+            eig = np.linalg.eigvals(phase.A)
+            oscillation, decay = float(np.abs(eig.imag).max()), np.maximum(-eig.real, 0.0)
+            # intervals of one length and one set of pieces share their nodes' exponentials
+            groups: dict[tuple, tuple[np.ndarray, list[int]]] = {}
+            for i, (start, length) in enumerate(zip(points[:-1] - a, lengths, strict=True)):
+                edges = _edges(float(length), oscillation, decay[decay * start < DECAYED])
+                key = (round(float(length) / float(lengths.max()), 12), *np.round(edges / length, 12))
+                groups.setdefault(key, (edges, []))[1].append(i)
             work = np.empty((len(lengths), 3))
-            keys = np.round(lengths / lengths.max(), 12)
-            for key in np.unique(keys):
-                rows = np.flatnonzero(keys == key)
-                length = float(lengths[rows].mean())
-                n = min(MAX_PIECES, max(1, int(np.ceil(length / longest))))
-                offsets = (np.arange(n)[:, None] + (1.0 + _NODES) / 2).ravel() * (length / n)
-                Phi, Psi = _phi_psi(phase.A, offsets)
-                weights = np.tile(_WEIGHTS, n) / (2 * n)
-                for chunk in np.array_split(rows, max(1, len(rows) * len(offsets) // 4096)):
-                    xs = np.einsum("dij,aj->adi", Phi, starts[chunk]) + Psi @ phase.v
-                    power = np.einsum("adw,d->aw", self._powers(phase, xs), weights)
-                    work[chunk] = power * lengths[chunk, None]
+            for edges, rows in groups.values():
+                work[rows] = self._interval_works(phase, starts[rows], edges)
             times.extend(points[1:])
             values.extend(total + np.cumsum(work, axis=0))
             total = values[-1]
         return np.array(values)[np.searchsorted(np.array(times), t)]
+
+    def _interval_works(self, phase: Phase, starts: np.ndarray, edges: np.ndarray) -> np.ndarray:
+        """The works [J] (a, 3) over pieces ``edges`` [s] after each of the states ``starts`` (a, s)
+        of ``phase``: one exponential per node, in bounded chunks."""
+        half = np.diff(edges) / 2
+        offsets = ((edges[:-1] + half)[:, None] + half[:, None] * _NODES).ravel()
+        weights = (half[:, None] * _WEIGHTS).ravel()
+        work = np.zeros((len(starts), 3))
+        for nodes in exponential_chunks(np.arange(len(offsets)), len(phase.x0)):
+            Phi, Psi = _phi_psi(phase.A, offsets[nodes])
+            for rows in np.array_split(np.arange(len(starts)), max(1, len(starts) * len(nodes) // 4096)):
+                xs = np.einsum("dij,aj->adi", Phi, starts[rows]) + Psi @ phase.v
+                work[rows] += np.einsum("adw,d->aw", self._powers(phase, xs), weights[nodes])
+        return work
 
     def sample(self, t: np.ndarray) -> ExactResult:
         """Everything at the sorted times ``t`` [s] (``ExactResult``)."""
@@ -249,6 +257,23 @@ class ExactRun:
         works = self._works(t)
         return ExactResult(t, x, normal_force, friction, stuck, fs.energy(x), works[:, 0], works[:, 1],
                            works[:, 2], self.events)
+
+
+def _edges(length: float, oscillation: float, decay: np.ndarray) -> np.ndarray:
+    """The pieces [s] of an interval ``length`` long for Gauss-Legendre on a flow whose fastest
+    oscillation is ``oscillation`` [rad/s] and whose modes not yet decayed decay at ``decay``
+    [1/s]: none longer than ``1 / oscillation``; graded from the interval's start by doubling
+    from ``1 / max(decay)`` where a fast decay lives (each piece then spans at most ``2^j`` decay
+    times where the mode is down to ``e^-(2^j)``)."""
+    fast = float(decay.max(initial=0.0))
+    if fast * length <= 2.0:
+        n = max(1, int(np.ceil(length * max(oscillation, fast))))
+        return np.linspace(0.0, length, n + 1)
+    graded = np.concatenate([[0.0], 2.0 ** np.arange(int(np.log2(fast * length)) + 1) / fast, [length]])
+    graded = np.unique(graded[graded <= length])
+    pieces = [np.linspace(lo, hi, max(1, int(np.ceil((hi - lo) * oscillation))) + 1)[:-1]
+              for lo, hi in zip(graded[:-1], graded[1:], strict=True)]
+    return np.concatenate([*pieces, [length]])
 
 
 @dataclass
@@ -343,8 +368,8 @@ def simulate_run(
     sample = check.positive("sample", sample)
     s = fs.A.shape[0]
     if s > MAX_STATE:
-        raise ValueError(f"the event-driven solver takes at most {MAX_STATE} state entries (8 modes per beam "
-                         f"of the two beams), got {s}: use the fixed-step solver")
+        raise ValueError(f"the event-driven solver takes at most {MAX_STATE} state entries (16 modes in all: "
+                         f"8 per beam of the two beams), got {s}: use the fixed-step solver")
     if T / sample * s > MAX_SAMPLE_WORK:
         raise ValueError(f"an event-driven run of {s} state entries must be at most "
                          f"{MAX_SAMPLE_WORK * sample / s:g} s long (it is searched for events every "
@@ -388,7 +413,7 @@ def simulate_run(
     fresh = set(at_rest)  # the joints the last event decided: their functions start at zero
     while t < T:
         if len(result.phases) >= max_events:
-            raise ValueError(f"the event-driven run took more than {max_events} stick-slip phases by "
+            raise ValueError(f"the event-driven run took more than {max_events} phases between events by "
                              f"t = {t:.6g} s (a law near a degenerate one sticks and slips without end): "
                              "use the fixed-step solver")
         pulse_on = t < dur
@@ -540,17 +565,19 @@ def simulate_exact(
     t_end: float,
     t_eval: np.ndarray,
     sample: float = 2e-6,
+    max_events: int = 20_000,
 ) -> ExactResult:
     """One run of a one-joint ``system`` (the two beams or the SDOF joint; the law's linear
     stiffness already in it, ``law.linear_stiffness``) with the joint ``law`` and a pulse
     ``amp G`` on ``[0, dur)``, sampled at the sorted times ``t_eval`` [s] in ``[0, t_end]``: the
-    ``ExactResult`` with the joint's entries as (K,) arrays and its events as ``(t, kind)``."""
+    ``ExactResult`` with the joint's entries as (K,) arrays and its events as ``(t, kind)``
+    (``simulate_run``'s ``sample`` and ``max_events``)."""
     t_end = check.positive("t_end", t_end)
     t_eval = np.asarray(t_eval, dtype=float)
     if (len(t_eval) == 0 or not np.all(np.isfinite(t_eval)) or np.any(np.diff(t_eval) < 0.0)
             or t_eval[0] < 0.0 or t_eval[-1] > t_end):
         raise ValueError(f"t_eval must be sorted times in [0, t_end = {t_end:g}] s")
-    run = simulate_run(one_joint_structure(system, law), t_end, x0, G, amp, dur, sample)
+    run = simulate_run(one_joint_structure(system, law), t_end, x0, G, amp, dur, sample, max_events)
     result = run.sample(t_eval)
     result.normal_force, result.friction_moment = result.normal_force[:, 0], result.friction_moment[:, 0]
     result.stuck = result.stuck[:, 0]

@@ -30,7 +30,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from jointgym.envs.batch_base import check_options
+from jointgym.envs.batch_base import check_options, unchanged_on_failure
 from jointgym.envs.batched import JointBatch
 from jointgym.envs.render import playback
 
@@ -192,8 +192,9 @@ class BatchedSingleEnv(_BatchAttributes, gym.Env):
         return out
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
-        obs, info = self.batch.reset(self._index, self.np_random, options)
+        with unchanged_on_failure(self):
+            super().reset(seed=seed)
+            obs, info = self.batch.reset(self._index, self.np_random, options)
         self._started = True
         self._ended = False
         return obs[0], self._python(info)
@@ -305,22 +306,24 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset every environment (or those of ``options["reset_mask"]``, a bool array)."""
-        check_options(options)
-        super().reset(seed=seed)
-        options = dict(options or {})
-        mask = options.pop("reset_mask", None)
-        if mask is not None:
-            mask = np.asarray(mask)
-            if mask.shape != (self.num_envs,) or mask.dtype != bool:
-                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({self.num_envs},)")
-            index = np.flatnonzero(mask)
-            if not self._started and len(index) != self.num_envs:
-                raise ValueError("the first reset must reset every environment (no reset_mask)")
-            per_env = {k: _select(k, v, mask, self.num_envs) for k, v in options.items()}
-        else:
-            index = self._all
-            per_env = options
-        obs, info = self.batch.reset(index, self.np_random, per_env)
+        with unchanged_on_failure(self):
+            check_options(options)
+            super().reset(seed=seed)
+            options = dict(options or {})
+            mask = options.pop("reset_mask", None)
+            if mask is not None:
+                mask = np.asarray(mask)
+                if mask.shape != (self.num_envs,) or mask.dtype != bool:
+                    raise ValueError(f"options['reset_mask'] must be a bool array of shape "
+                                     f"({self.num_envs},)")
+                index = np.flatnonzero(mask)
+                if not self._started and len(index) != self.num_envs:
+                    raise ValueError("the first reset must reset every environment (no reset_mask)")
+                per_env = {k: _select(k, v, mask, self.num_envs) for k, v in options.items()}
+            else:
+                index = self._all
+                per_env = options
+            obs, info = self.batch.reset(index, self.np_random, per_env)
         self._started = True
         self._autoreset[index] = False
         self._restart = "none" if not self._autoreset.any() else "all" if self._autoreset.all() else "some"

@@ -6,7 +6,8 @@ friction joint) and ``jointgym.envs.structure_batch.ChainBatch`` (several) build
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import contextlib
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,8 +23,20 @@ from jointgym.envs.episodes import Episodes, draw_episodes
 #: 2 GB here, and a wider batch gains no speed per environment on a CPU
 MAX_NUM_ENVS = 2**16
 #: the most ``num_envs * state_size^3`` of a batch (a reset's matrix exponentials grow with it):
-#: every registered task at ``MAX_NUM_ENVS``; with many modes a reset of up to about two minutes
+#: every registered task at ``MAX_NUM_ENVS``; with many modes the widest batches take seconds to a
+#: minute to reset
 MAX_BATCH_WORK = MAX_NUM_ENVS * 24**3
+
+
+def check_batch_size(num_envs: int, state_size: int) -> None:
+    """``ValueError`` if ``num_envs`` environments of ``state_size`` state entries are beyond
+    ``MAX_BATCH_WORK``."""
+    work = num_envs * state_size**3
+    if work > MAX_BATCH_WORK:
+        most = MAX_BATCH_WORK // state_size**3
+        raise ValueError(f"num_envs x state size^3 must be at most {MAX_BATCH_WORK:.3g}: {num_envs} "
+                         f"environments (one per episode in an evaluation) of {state_size} state "
+                         f"entries take {work:.3g}; use at most {most} environments, or fewer modes")
 
 
 def check_options(options: Any) -> None:
@@ -31,6 +44,21 @@ def check_options(options: Any) -> None:
     if options is not None and not isinstance(options, Mapping):
         raise ValueError(f"options must be a dict (keys pulse, x0, mu; reset_mask for a vector env), "
                          f"got {type(options).__name__}")
+
+
+@contextlib.contextmanager
+def unchanged_on_failure(env: Any) -> Iterator[None]:
+    """An environment's generator as it was when its ``reset`` refuses (a bad seed, option or
+    pulse): the refused call draws nothing from the episodes' stream."""
+    generator, seed = getattr(env, "_np_random", None), getattr(env, "_np_random_seed", None)
+    state = generator.bit_generator.state if generator is not None else None
+    try:
+        yield
+    except BaseException:
+        if generator is not None:
+            generator.bit_generator.state = state
+        env._np_random, env._np_random_seed = generator, seed
+        raise
 
 
 @dataclass(frozen=True)
@@ -93,14 +121,8 @@ class StructureBatch:
         self._delay = config.obs_delay
 
     def _check_size(self, state_size: int) -> None:
-        """``ValueError`` if ``num_envs`` environments of ``state_size`` state entries are beyond
-        ``MAX_BATCH_WORK``: called before the solver is built."""
-        work = self.num_envs * state_size**3
-        if work > MAX_BATCH_WORK:
-            most = MAX_BATCH_WORK // state_size**3
-            raise ValueError(f"num_envs x state size^3 must be at most {MAX_BATCH_WORK:.3g}: {self.num_envs} "
-                             f"environments (one per episode in an evaluation) of {state_size} state "
-                             f"entries take {work:.3g}; use at most {most} environments, or fewer modes")
+        """``check_batch_size`` of this batch: called before the solver is built."""
+        check_batch_size(self.num_envs, state_size)
 
     def _start_channel(self) -> None:
         """The reading channel (delay and noise) and the last observation, once ``obs_size`` is known."""

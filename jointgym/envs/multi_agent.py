@@ -23,6 +23,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from jointgym.envs.base import OBS_BOUND
+from jointgym.envs.batch_base import check_options
 from jointgym.envs.chain import ChainEnv
 from jointgym.envs.chain_tasks import CHAIN_TASKS
 
@@ -65,6 +66,7 @@ class ChainAgentsEnv(ParallelEnv):
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         """``options``: ``pulse``, ``x0``, ``mu`` as the task takes them; other keys are not the task's
         and are left out (PettingZoo's API test passes one of its own)."""
+        check_options(options)
         known = {k: v for k, v in (options or {}).items() if k in ("pulse", "x0", "mu")}
         obs, info = self.env.reset(seed=seed, options=known or None)
         self.agents = list(self.possible_agents)

@@ -214,6 +214,13 @@ def test_running_out_of_memory_is_one_line(monkeypatch, tmp_path, capsys) -> Non
     assert not (tmp_path / "run").exists()
 
 
+def test_an_evaluation_too_wide_for_its_modes_is_refused_before_its_pulses_are_checked(tmp_path, capsys):
+    argv = ["evaluate", "--policy", "paper", "--modes", "32", "--episodes", "2000",
+            "--out", str(tmp_path / "e")]
+    code, _, err = run_cli(argv, capsys)
+    assert_one_line_error(code, err, "use at most 432 environments, or fewer modes")
+
+
 @pytest.mark.parametrize(("options", "needle"), [
     (["--exact", "--modes", "9"], "at most 32 state entries"),
     (["--exact", "--t-end", "30"], "must be at most 20 s long"),

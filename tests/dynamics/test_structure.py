@@ -315,6 +315,19 @@ def test_a_stiff_rate_gain_keeps_the_energy_balance() -> None:
     assert np.abs(residual).max() <= 1e-8 * run.energy.max()
 
 
+def test_the_works_balance_however_coarse_the_samples() -> None:
+    """A damped free ring-down over 10 s (one phase, about 110 periods of the faster mode) sampled
+    only at its ends: the damping's work is integrated on the flow between the samples and
+    balances the energy to 1e-8."""
+    two = TwoBeamModel(TwoBeamParams(zeta=0.02))
+    x0 = np.array([0.0, 0.0, 0.3, 0.2])
+    run = simulate_exact(two.system(), ActiveLaw(), two.force_vector(1, 0.25), 0.0, 0.0, x0, 10.0,
+                         np.array([0.0, 10.0]), sample=2e-5)
+    residual = run.energy - run.energy[0] + run.work_friction + run.work_damping
+    assert run.work_damping[-1] > 0.9 * run.energy[0]
+    assert np.abs(residual).max() <= 1e-8 * run.energy[0]
+
+
 def test_the_event_driven_solver_refuses_bad_input() -> None:
     model = StructureModel(StructureParams(L=(1.0, 1.8, 1.2), n_modes=1, kinds=("active", "active")))
     with pytest.raises(ValueError, match="one ActiveLaw per active joint"):
@@ -325,7 +338,7 @@ def test_the_event_driven_solver_refuses_bad_input() -> None:
         simulate_structure_exact(model, np.array([1.0, 1.0]), 1000.0)
     with pytest.raises(ValueError, match="one ActiveLaw per active joint"):
         simulate_structure_exact(model, [ActiveLaw(K0=5.0), PassiveLaw(k0=5.0, k1=2e5, alpha_deg=10.0)], 0.1)
-    with pytest.raises(ValueError, match="more than 3 stick-slip phases"):
+    with pytest.raises(ValueError, match="more than 3 phases between events"):
         simulate_structure_exact(model, np.array([20.0, 8.0]), 0.1, G=model.force_vector(1, 0.3)[0],
                                  amp=25.0, dur=0.01, max_events=3)
     two = TwoBeamModel()

@@ -153,6 +153,29 @@ def test_reset_options_that_are_not_a_dict_are_a_value_error(env_id: str) -> Non
             env.reset(options=[1])
 
 
+@pytest.mark.parametrize("vector", [False, True])
+def test_a_refused_reset_draws_nothing_from_the_episodes(vector: bool) -> None:
+    """A reset refused for its options (a pulse without energy, an unknown key, a bad mask, with
+    or without a new seed) leaves the generator as it was: the next reset draws what it would
+    have drawn."""
+    import gymnasium as gym
+
+    def make():
+        if vector:
+            return gym.make_vec("jointgym/TwoBeamField-v0", num_envs=3,
+                                vectorization_mode="vector_entry_point")
+        return gym.make("jointgym/TwoBeamField-v0")
+
+    refused, untouched = make(), make()
+    refused.reset(seed=7)
+    untouched.reset(seed=7)
+    for seed, options in ((None, {"pulse": {"beam": 1, "x": 0.3, "amp": 0.0, "dur": 0.01}}),
+                          (None, {"nope": 1}), (9, {"reset_mask": np.ones(3)})):
+        with pytest.raises(ValueError):
+            refused.reset(seed=seed, options=options)
+    np.testing.assert_array_equal(refused.reset()[0], untouched.reset()[0])
+
+
 def test_the_T_limit_is_stated_in_seconds() -> None:
     with pytest.raises(ValueError, match=r"T must be at most 10000 s \(10000000 control periods"):
         two_beam_config(T=1e6)
