@@ -120,10 +120,6 @@ class StructureBatch:
         self._pulses = np.zeros((4, E))
         self._delay = config.obs_delay
 
-    def _check_size(self, state_size: int) -> None:
-        """``check_batch_size`` of this batch: called before the solver is built."""
-        check_batch_size(self.num_envs, state_size)
-
     def _start_channel(self) -> None:
         """The reading channel (delay and noise) and the last observation, once ``obs_size`` is known."""
         self._channel = ReadingChannel(self._delay, self.obs_noise, self.num_envs, self.obs_size)

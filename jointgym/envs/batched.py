@@ -41,7 +41,7 @@ from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
 from jointgym.dynamics.pulse import PAPER_PULSE
-from jointgym.envs.batch_base import NominalModel, StructureBatch
+from jointgym.envs.batch_base import NominalModel, StructureBatch, check_batch_size
 from jointgym.envs.config import JointEnvConfig
 from jointgym.envs.episodes import Episodes, pulse_arrays
 from jointgym.envs.sensors import (
@@ -153,7 +153,7 @@ class JointBatch(StructureBatch):
         super().__init__(config, num_envs)
         E = self.num_envs
         self.plant = plant = build_plant(config)
-        self._check_size(plant.system.size)
+        check_batch_size(self.num_envs, plant.system.size)  # before the solver is built
         self.force_shape = (E,)
         self.n_active = 1
         self.system, self.model, self.passive = plant.system, plant.model, plant.passive

@@ -17,7 +17,7 @@ from jointgym.dynamics.lcp_step import conservative_moments, structure_core, the
 from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.dynamics.structure import StructureModel
 from jointgym.envs.base import BatchedSingleEnv
-from jointgym.envs.batch_base import NominalModel, StructureBatch
+from jointgym.envs.batch_base import NominalModel, StructureBatch, check_batch_size
 from jointgym.envs.config import ChainEnvConfig, chain_config
 from jointgym.envs.episodes import Episodes
 from jointgym.envs.sensors import ACCELEROMETER_AT, SensorRows, energy_scales, readings, structure_readings
@@ -44,7 +44,7 @@ class ChainBatch(StructureBatch):
         E = self.num_envs
         params = config.params
         self.model = model = StructureModel(params)
-        self._check_size(model.size)
+        check_batch_size(self.num_envs, model.size)  # before the solver is built
         self.plant = self  # the shells read ``plant.params``
         self.params = params
         self.system = model
