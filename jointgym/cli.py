@@ -92,8 +92,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"jointgym: error: a command is needed: {', '.join(COMMANDS)} (jointgym -h says what each "
               "does)", file=sys.stderr)
         return 2
+    words = sys.argv[1:] if argv is None else list(argv)
+    if words[0].startswith("-") and words[0] not in ("-h", "--help", "--version"):
+        print(f"jointgym: error: unknown option {words[0]!r}; a command comes first: {', '.join(COMMANDS)} "
+              "(jointgym -h says what each does)", file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
-    set_command_line(sys.argv[1:] if argv is None else list(argv))
+    set_command_line(words)
     prog = f"jointgym {args.command}"
     try:
         with one_blas_thread():

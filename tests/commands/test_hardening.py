@@ -481,6 +481,11 @@ def test_a_study_whose_creation_was_stopped_is_named_so_on_rejoin(tmp_path, monk
         sweep_study._join(optuna.load_study(study_name="sweep", storage=storage), None)
 
 
+def test_an_option_before_the_command_is_named(capsys) -> None:
+    code, _, err = run_cli(["--bogus", "simulate"], capsys)
+    assert_one_line_error(code, err, "unknown option '--bogus'; a command comes first: simulate")
+
+
 def test_bare_jointgym_prints_its_usage_and_the_commands_and_version_says_the_version(capsys) -> None:
     assert cli.main([]) == 2
     err = capsys.readouterr().err
