@@ -44,7 +44,7 @@ def k_law_on_estimate(policy: GainPolicy, K2: float, row: np.ndarray) -> GainPol
 
 def main() -> None:
     kwargs = task_kwargs(TASK)
-    shipped = load_policy(shipped_policy_dir(TASK))
+    shipped = load_policy(shipped_policy_dir(TASK, "cma-es"))
     env = make_env(1, kwargs)
     shipped.bind(env)
     row, _ = slip_rate_row(env)

@@ -4,7 +4,7 @@
         --out docs/results/training/robustness/TwoBeamField-v0 [--sweep mu,delay,noise,pulses]
 
 The policies are the task's shipped ones, by the names ``jointgym evaluate --policy`` takes:
-``paper``, ``k-law`` and ``clipped-lqg`` (the task's tuned baselines), ``learned`` (the CMA-ES
+``paper``, ``k-law`` and ``clipped-lqg`` (the task's tuned baselines), ``cma-es`` (the CMA-ES
 gain), ``ppo`` (the PPO gain) and ``per-step`` (per-step PPO), each where the task ships it;
 ``--policy NAME`` (repeated) chooses among them. Every JSON records the files each policy was read
 from, relative to the repository, with their SHA-256, so that a test can tell a figure of a policy
@@ -56,7 +56,7 @@ OUT_OF_RANGE = (
 )
 #: the shipped policies a sweep scores, by ``--policy`` name, and their short labels
 POLICY_LABELS = {"paper": "paper law", "k-law": "K-law (tuned)", "clipped-lqg": "clipped-LQG (tuned)",
-                 "learned": "CMA-ES gain", "ppo": "PPO gain", "per-step": "per-step PPO"}
+                 "cma-es": "CMA-ES gain", "ppo": "PPO gain", "per-step": "per-step PPO"}
 REPOSITORY = Path(__file__).resolve().parent.parent
 SWEEPS: dict[str, tuple[str, tuple[Any, ...]]] = {
     "mu": ("plant friction coefficient mu", (0.3, 0.4, 0.5, 0.6, 0.7)),

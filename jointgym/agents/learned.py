@@ -1,15 +1,18 @@
 """Loading learned policies: ``learned[:PATH]`` (any trainer's run or seeds folder, default the
-task's shipped learned policy), ``ppo[:PATH]`` (PPO runs only, default the task's shipped PPO
-gain) and ``per-step[:PATH]`` (PPO runs only, default the task's shipped per-step PPO policy).
+task's learned policy), ``cma-es[:PATH]`` (CMA-ES runs only, default the task's shipped CMA-ES
+gain), ``ppo[:PATH]`` (PPO runs only, default the task's shipped PPO gain) and
+``per-step[:PATH]`` (PPO or SAC runs only, default the task's shipped per-step policy).
 
 Shipped policies live under ``jointgym/policies/``:
 
-* ``policies/<task name>/`` (for example ``policies/TwoBeamField-v0/``): the task's learned
-  controller, the CMA-ES gain policy (``jointgym.agents.gain``), one seed of five chosen on
-  the validation set;
-* ``policies/ppo/<task name>/``: the task's PPO policy, where one is shipped;
+* ``policies/<task name>/`` (for example ``policies/TwoBeamField-v0/``): the task's CMA-ES gain
+  policy (``jointgym.agents.gain``), one seed of five chosen on the validation set;
+* ``policies/ppo/<task name>/``: the task's PPO gain policy, where one is shipped;
 * ``policies/per-step/<task name>/``: the task's per-step PPO policy (one decision every few
-  control periods from the readings), where one is shipped.
+  control periods from the readings), where one is shipped;
+* ``policies/learned.json``: which of a task's CMA-ES gain and per-step policy is its ``learned``
+  one, with both candidates' mean J on the task's validation set
+  (``jointgym.training.selection``); a task it does not name has its CMA-ES gain.
 """
 
 from __future__ import annotations
@@ -21,38 +24,58 @@ from jointgym.agents.trained import SEEDS_FILE, load_policy, load_seed_set, poli
 
 #: where the policies shipped with the package live
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"
-#: the shipped PPO policies, one folder per task
+#: the shipped PPO gain policies, one folder per task
 PPO_DIR = POLICIES_DIR / "ppo"
 #: the shipped per-step policies, one folder per task
 PER_STEP_DIR = POLICIES_DIR / "per-step"
-#: the task of ``learned`` or ``ppo`` given without a task (``evaluate`` without ``--task``)
+#: which shipped policy is each task's ``learned`` one (``jointgym.training.selection`` writes it)
+SELECTION_FILE = POLICIES_DIR / "learned.json"
+#: the task of a file spec given without a task (``evaluate`` without ``--task``)
 DEFAULT_TASK = "jointgym/TwoBeam-v0"
 #: spec name -> where its shipped policy of a task lives
-_SHIPPED = {"learned": POLICIES_DIR, "ppo": PPO_DIR, "per-step": PER_STEP_DIR}
-#: spec names that take PPO runs only
-_PPO_ONLY = ("ppo", "per-step")
+_SHIPPED = {"cma-es": POLICIES_DIR, "ppo": PPO_DIR, "per-step": PER_STEP_DIR}
+#: the kinds a task's ``learned`` policy is chosen among
+LEARNED_CANDIDATES = ("cma-es", "per-step")
+#: spec name -> the trainers whose runs it takes (``learned`` takes any)
+_TRAINERS = {"cma-es": ("cma-es",), "ppo": ("ppo",), "per-step": ("ppo", "sac")}
+
+
+def learned_kind(task: str) -> str:
+    """The kind of ``task``'s ``learned`` policy (``cma-es`` or ``per-step``), as ``SELECTION_FILE``
+    records it (``cma-es`` for a task it does not name)."""
+    from jointgym.envs.tasks import task_name
+    from jointgym.jsonio import read_json
+
+    selection = read_json(SELECTION_FILE) if SELECTION_FILE.is_file() else {}
+    entry = selection.get(task_name(task), {}) if isinstance(selection, dict) else {}
+    kind = entry.get("learned", "cma-es") if isinstance(entry, dict) else "cma-es"
+    if kind not in LEARNED_CANDIDATES:
+        raise ValueError(f"{SELECTION_FILE}: {task_name(task)}'s 'learned' must be one of "
+                         f"{', '.join(LEARNED_CANDIDATES)}, got {kind!r}")
+    return kind
 
 
 def shipped_policy_dir(task: str, kind: str = "learned") -> Path:
-    """The ``kind`` (``learned``, ``ppo`` or ``per-step``) policy shipped for ``task`` (a registered id);
-    ``ValueError`` when none is shipped."""
+    """The ``kind`` (``learned``, ``cma-es``, ``ppo`` or ``per-step``) policy shipped for ``task``
+    (a registered id); ``ValueError`` when none is shipped."""
     from jointgym.envs.tasks import task_name
 
-    folder = _SHIPPED[kind] / task_name(task)
+    shipped = learned_kind(task) if kind == "learned" else kind
+    folder = _SHIPPED[shipped] / task_name(task)
     if (folder / "policy.json").is_file():
         return folder
-    others = sorted(p.parent.name for p in _SHIPPED[kind].glob("*/policy.json"))
-    other = "learned" if kind != "learned" else "ppo"
-    raise ValueError(f"{kind}: no {kind} policy is shipped for {task} "
+    others = sorted(p.parent.name for p in _SHIPPED[shipped].glob("*/policy.json"))
+    other = "cma-es" if shipped != "cma-es" else "ppo"
+    raise ValueError(f"{kind}: no {shipped} policy is shipped for {task} "
                      f"(shipped for: {', '.join(others) or 'none'}); "
                      f"try --policy {other}, or train one and pass {kind}:PATH")
 
 
 def task_policy_spec(spec: str, task: str) -> str:
-    """``learned``, ``ppo`` or ``per-step`` (no path) on ``task`` is that task's shipped policy,
-    ``<kind>:<folder>``; any other spec is returned as it is."""
+    """``learned``, ``cma-es``, ``ppo`` or ``per-step`` (no path) on ``task`` is that task's
+    shipped policy, ``<kind>:<folder>``; any other spec is returned as it is."""
     kind = spec.strip()
-    if kind not in _SHIPPED:
+    if kind != "learned" and kind not in _SHIPPED:
         return spec
     return f"{kind}:{shipped_policy_dir(task, kind)}"
 
@@ -70,15 +93,15 @@ def run_algo(folder: Path) -> str:
 
 
 def load_learned_policy(path: str | None = None, kind: str = "learned") -> Any:
-    """Load ``learned[:PATH]``, ``ppo[:PATH]`` or ``per-step[:PATH]``: a run folder (or a file in
-    one) or a folder of ``jointgym train --seeds`` (a ``SeedSet``);
-    default the policy shipped for ``TwoBeam-v0``. ``ppo`` and ``per-step`` refuse a run of
-    another trainer. Nothing in the folder runs code."""
+    """Load ``learned[:PATH]``, ``cma-es[:PATH]``, ``ppo[:PATH]`` or ``per-step[:PATH]``: a run
+    folder (or a file in one) or a folder of ``jointgym train --seeds`` (a ``SeedSet``);
+    default the policy shipped for ``TwoBeam-v0``. ``cma-es``, ``ppo`` and ``per-step`` refuse a
+    run of another trainer. Nothing in the folder runs code."""
     folder = Path(path) if path else shipped_policy_dir(DEFAULT_TASK, kind)
     if not folder.exists():
         raise ValueError(f"{kind}:{path}: no such file or folder")
-    allowed = ("ppo", "sac") if kind == "per-step" else ("ppo",)
-    if kind in _PPO_ONLY and (algo := run_algo(folder)) not in allowed:
+    allowed = _TRAINERS.get(kind)
+    if allowed is not None and (algo := run_algo(folder)) not in allowed:
         raise ValueError(f"{kind}:{path}: a {algo} run, not a {' or '.join(a.upper() for a in allowed)} one; "
                          f"pass learned:{path}")
     if folder.is_dir() and (folder / SEEDS_FILE).is_file():

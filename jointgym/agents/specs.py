@@ -1,13 +1,14 @@
 """Policy specs as the CLIs take them: ``paper``, ``k-law:K0=..,K1=..,K2=..``, ``constant:N=..``,
 ``zero``, ``clipped-lqr[:R=..]``, ``passive:k0=..,k1=..,alpha=..``, ``learned[:PATH]``,
-``ppo[:PATH]``, ``per-step[:PATH]``, ``sb3:PATH[,algo=..][,vecnormalize=FILE.npz][,action=KIND,..]``.
+``cma-es[:PATH]``, ``ppo[:PATH]``, ``per-step[:PATH]``,
+``sb3:PATH[,algo=..][,vecnormalize=FILE.npz][,action=KIND,..]``.
 
 On a several-joint task the same names, each law at every active joint: ``paper`` and ``k-law``
 (the one-joint laws) at each active joint from its own readings (collocated), ``constant`` and
 ``zero`` the same force at every active joint, ``clipped-lqr`` on the full state (an oracle on a
 task with readings), ``clipped-lqg`` on the readings (on a task that observes the state, on the
-state), ``learned``/``ppo`` the gain policy of several joints of a run or seeds folder (default
-the task's shipped one) and ``sb3``. A bare ``k-law`` there is the K-law the chain benchmark
+state), ``learned``/``cma-es``/``ppo``/``per-step`` the policy of several joints of a run or seeds
+folder (default the task's shipped one) and ``sb3``. A bare ``k-law`` there is the K-law the chain benchmark
 tunes, which the evaluator resolves before parsing
 (``jointgym.evaluation.placements.resolve_k_law``)."""
 
@@ -26,13 +27,14 @@ from jointgym.dynamics.paper_values import PAPER_K2
 POLICY_FORMS = (
     "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
     "clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-    f"passive:k0=<N>,k1=<N/m>,alpha=<deg>, learned[:PATH], ppo[:PATH], per-step[:PATH], {SB3_FORM}"
+    "passive:k0=<N>,k1=<N/m>,alpha=<deg>, learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], "
+    f"{SB3_FORM}"
 )
 
 
 CHAIN_POLICY_FORMS = ("paper, k-law[:K0=<N>,K1=<N/m>,K2=<N/(m/s)>], constant:N=<N>, zero, "
                       "clipped-lqr[:R=<weight>], clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-                      f"learned[:PATH], ppo[:PATH], per-step[:PATH], {SB3_FORM}")
+                      f"learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], {SB3_FORM}")
 
 
 #: spec keys whose values are words, not numbers
@@ -61,7 +63,7 @@ _FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
 
 
 #: spec names that load a policy from files (``NAME[:PATH]``), not a law with settings
-FILE_SPECS = ("learned", "ppo", "per-step", "sb3")
+FILE_SPECS = ("learned", "cma-es", "ppo", "per-step", "sb3")
 #: the laws of the several-joint tasks (every file spec is theirs too)
 CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
 

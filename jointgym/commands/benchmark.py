@@ -1,7 +1,7 @@
 """``jointgym benchmark``: every baseline and the task's shipped learned policies (the CMA-ES gain
-policy, and PPO where one is shipped) on a task's standard suite, with the classical laws tuned
-first on a disjoint training set; ``--task all`` does every task and draws one figure of
-``J / paper law`` per task and policy."""
+policy, and the PPO gain and per-step policies where they are shipped) on a task's standard suite,
+with the classical laws tuned first on a disjoint training set; ``--task all`` does every task
+and draws one figure of ``J / paper law`` per task and policy."""
 
 from __future__ import annotations
 
@@ -26,7 +26,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         f"paper's passive joints on {TUNING_SPEC} (seed {TUNING_SEED}), then score zero, constant, "
         "passive, paper, k-law (tuned), clipped-lqr (the full-state oracle where the task does "
         "not observe the state), clipped-lqg (on a full-state task, behind a filter on the state) and "
-        "the task's shipped learned policies (the CMA-ES gain policy, and PPO where one is shipped) "
+        "the task's shipped learned policies (the CMA-ES gain policy, and the PPO gain and per-step "
+        "policies where they are shipped) "
         "on the standard suite.",
     )
     p.add_argument("--task", default=DEFAULT_TASK,
@@ -98,8 +99,8 @@ def run(args: argparse.Namespace) -> int:
     from jointgym.evaluation.scenarios import check_scenarios, parse_scenario, standard_suite
     from jointgym.evaluation.tuning import tuning_scenarios
 
-    # each task's shipped learned policies (policies/<task name>/, policies/ppo/<task name>/), by
-    # the spec a user types on that task: `learned`, `ppo`
+    # each task's shipped learned policies (policies/<task name>/, policies/ppo/<task name>/,
+    # policies/per-step/<task name>/), by the spec a user types on that task: `cma-es`, `ppo`, `per-step`
     learned_of: dict[str, dict[str, str]] = {task: {} for task in tasks}
     for task in [] if args.no_learned else tasks:
         for kind, label in LEARNED_LABELS.items():

@@ -17,16 +17,17 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         description="Score each --policy on the same scenarios with J (mean energy fraction). "
         "Policy specs: paper, k-law:K0=..,K1=..,K2=.., constant:N=.., zero, clipped-lqr[:R=..], "
         "clipped-lqg[:R=..,compensate=lag+delay|delay|none], "
-        "passive:k0=..,k1=..,alpha=.., learned[:PATH], ppo[:PATH], per-step[:PATH], "
+        "passive:k0=..,k1=..,alpha=.., learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], "
         "sb3:PATH[,algo=..][,vecnormalize=FILE.npz] (a model.zip of plain stable-baselines3, read "
         "without unpickling). A law named without numbers (k-law, clipped-lqg, ...) is the task's tuned "
         f"baseline. Scenario specs: {SCENARIO_FORMS}.",
     )
     p.add_argument("--policy", action="append", required=True, metavar="SPEC",
                    help="policy spec (repeat): a classical law (paper, k-law:.., clipped-lqg, ...), "
-                   "learned[:PATH], ppo[:PATH] or per-step[:PATH] (a run or seeds folder; without PATH "
-                   "the task's shipped policy), sb3:PATH (a model.zip of plain SB3); a bad spec is "
-                   "answered with every form")
+                   "learned[:PATH], cma-es[:PATH], ppo[:PATH] or per-step[:PATH] (a run or seeds folder; "
+                   "without PATH the task's shipped policy: learned is the better of its CMA-ES gain and "
+                   "per-step policy on the validation set), sb3:PATH (a model.zip of plain SB3); a bad "
+                   "spec is answered with every form")
     add_task_arguments(p, "scenario spec (repeat)", episodes=16, seed=0,
                        seed_help="seed of random:N scenarios and the env")
     p.add_argument("--mu", type=float, default=None,
@@ -43,7 +44,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 
 def _resolve(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, str | None]:
     """The spec ``spec`` runs on ``task`` (a bare law name is the task's tuned baseline, a bare
-    ``learned``/``ppo``/``per-step`` its shipped policy) and the note of a tuned law (else None)."""
+    ``learned``/``cma-es``/``ppo``/``per-step`` its shipped policy) and the note of a tuned law
+    (else None)."""
     from jointgym.agents.learned import task_policy_spec
     from jointgym.envs.task_env import is_several_joint
 
@@ -78,12 +80,12 @@ def run(args: argparse.Namespace) -> int:
     if len(set(specs)) != len(specs):
         tuned = "; ".join(note for _, note in resolved if note)
         raise CLIError("two --policy specs run the same law or policy (a bare law name is the task's tuned "
-                       f"baseline{': ' + tuned if tuned else ''}; learned, ppo and per-step without a path "
-                       "are its shipped ones)")
+                       f"baseline{': ' + tuned if tuned else ''}; learned, cma-es, ppo and per-step "
+                       "without a path are its shipped ones)")
     labels = {spec: f"{given} (tuned for this {'placement' if several else 'task'})"
               for given, (spec, note) in zip(typed, resolved, strict=True) if note}
     notes = "".join(f"{note}\n" for _, note in resolved if note)
-    # learned, ppo: the task's shipped policy, shown by the name typed (no machine's path)
+    # learned, cma-es, ppo, per-step: the task's shipped policy, shown by the name typed (no machine's path)
     shown = {spec: given for given, (spec, note) in zip(typed, resolved, strict=True)
              if spec != given and not note}
     mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)

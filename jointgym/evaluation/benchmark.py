@@ -20,14 +20,15 @@ from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, TUNING_SEED, TUNING_SPEC
 
 #: the shipped learned policies a benchmark scores, by spec name, and their labels
-LEARNED_LABELS = {"learned": "CMA-ES gain (shipped)", "ppo": "PPO (shipped)"}
+LEARNED_LABELS = {"cma-es": "CMA-ES gain (shipped)", "ppo": "PPO (shipped)",
+                  "per-step": "per-step PPO (shipped)"}
 
 
 def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int,
                    learned: dict[str, str]) -> dict:
     """Tune on the training set, score every baseline on the standard suite, write into ``out``;
-    ``learned`` maps the shipped learned policies' spec names (``learned``, ``ppo``: the task's
-    shipped policy) to their labels; returns ``{label: J / paper law}``. Each row carries the
+    ``learned`` maps the shipped learned policies' spec names (``cma-es``, ``ppo``, ``per-step``:
+    the task's shipped policy) to their labels; returns ``{label: J / paper law}``. Each row carries the
     full-precision spec it ran, so that it can be re-run by copying it."""
     from jointgym.agents.learned import task_policy_spec
     from jointgym.agents.lqg import ClippedLQGPolicy

@@ -56,7 +56,7 @@ class Controller:
 
 
 #: the learned controllers: (spec of the shipped policy, label)
-LEARNED = (("learned", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)"))
+LEARNED = (("cma-es", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)"))
 
 
 def _controllers(task: str, learned: bool = True) -> list[Controller]:

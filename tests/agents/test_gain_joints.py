@@ -68,11 +68,11 @@ def test_a_one_joint_gain_policy_is_refused_on_several_joints_and_the_other_way(
     from jointgym.agents.learned import task_policy_spec
     from jointgym.agents.specs import parse_policy
 
-    one = parse_policy(task_policy_spec("learned", "jointgym/TwoBeamField-v0"), "jointgym/TwoBeamField-v0")
+    one = parse_policy(task_policy_spec("cma-es", "jointgym/TwoBeamField-v0"), "jointgym/TwoBeamField-v0")
     with pytest.raises(ValueError, match="this environment has several joints"):
         one.bind(gym.make("jointgym/BeamChainField-v0"))
     assert one.gain is None  # left unbound
     chain = "jointgym/BeamChainField-v0"
-    several = parse_policy(task_policy_spec("learned", chain), chain)
+    several = parse_policy(task_policy_spec("cma-es", chain), chain)
     with pytest.raises(ValueError, match="do not fit 1 active joints"):
         several.bind(gym.make("jointgym/TwoBeamField-v0"))

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from jointgym.agents.actions import READING_KINDS, action_map_for
 from jointgym.agents.gain import K_REF, is_gain_file, slip_rate_row, slip_rate_rows
-from jointgym.agents.learned import POLICIES_DIR, PPO_DIR, shipped_policy_dir, task_policy_spec
+from jointgym.agents.learned import PER_STEP_DIR, POLICIES_DIR, PPO_DIR, shipped_policy_dir, task_policy_spec
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.networks import ASYMMETRIC_NAME, build_network
 from jointgym.agents.observer import KalmanObserver
@@ -167,10 +167,10 @@ def test_a_description_whose_memory_disagrees_with_its_network_is_refused(field_
         TrainedPolicy.load(folder)
 
 
-def test_learned_and_ppo_on_a_task_name_that_tasks_folders():
+def test_cma_es_ppo_and_per_step_on_a_task_name_that_tasks_folders():
     assert task_policy_spec("paper", FIELD) == "paper"
     for task in (*TASK_IDS, *CHAIN_TASK_IDS):
-        for kind, root in (("learned", POLICIES_DIR), ("ppo", PPO_DIR)):
+        for kind, root in (("cma-es", POLICIES_DIR), ("ppo", PPO_DIR), ("per-step", PER_STEP_DIR)):
             folder = root / task_name(task)
             if (folder / "policy.json").is_file():
                 assert task_policy_spec(kind, task) == f"{kind}:{folder}"

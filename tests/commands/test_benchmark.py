@@ -21,7 +21,7 @@ def benchmarked(tmp_path_factory) -> Path:
 
 def test_rows_name_the_shipped_policies_as_typed_and_no_path(benchmarked) -> None:
     rows = table_rows(benchmarked / "summary.md")
-    assert {"learned", "ppo", "paper", "zero"} <= set(rows)
+    assert {"cma-es", "ppo", "per-step", "paper", "zero"} <= set(rows)
     text = (benchmarked / "summary.md").read_text() + (benchmarked / "summary.json").read_text()
     assert str(Path.cwd()) not in text and "/policies/" not in text
 
@@ -36,7 +36,7 @@ def test_tuned_rows_hold_the_tuning_at_full_precision(benchmarked) -> None:
 
 def test_a_copied_row_re_runs_to_the_same_J(benchmarked, tmp_path, capsys) -> None:
     rows = table_rows(benchmarked / "summary.md")
-    copied = [spec for spec in rows if spec.startswith(("constant:", "k-law:"))] + ["learned"]
+    copied = [spec for spec in rows if spec.startswith(("constant:", "k-law:"))] + ["cma-es"]
     args = ["evaluate", "--suite", "standard", "--out", str(tmp_path / "again")]
     for spec in copied:
         args += ["--policy", spec]

@@ -52,7 +52,7 @@ from jointgym.envs.tasks import task_kwargs
 from jointgym.agents.learned import task_policy_spec
 from jointgym.agents.specs import parse_policy
 TASK = "jointgym/TwoBeamField-v0"
-policy = parse_policy(task_policy_spec("learned", TASK))
+policy = parse_policy(task_policy_spec("cma-es", TASK))
 J = rollout(policy, parse_scenario("random:16", 3), task_kwargs(TASK), seed=1,
              mu=np.linspace(0.35, 0.65, 16)).metrics["J"]
 print(J.tobytes().hex())

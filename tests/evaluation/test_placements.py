@@ -84,6 +84,6 @@ def test_the_learned_rows_are_the_shipped_policies_on_the_same_pulses(field) -> 
 
     task = "jointgym/BeamChainField-v0"
     row = json.loads((field / "summary.json").read_text())["placements"][0]["controllers"]
-    for kind, label in (("learned", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)")):
+    for kind, label in (("cma-es", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)")):
         J = drawn_J(load_policy(shipped_policy_dir(task, kind)), 6, STANDARD_SEED, task).mean()
         assert row[label]["J_mean"] == pytest.approx(J, rel=1e-12)

@@ -77,7 +77,7 @@ def test_the_teacher_brings_the_policy_from_the_k_law_toward_it(taught: tuple[Pa
     run, _ = taught
     rounds = json.loads((run / "policy.json").read_text())["teacher"]["rounds"]
     assert [r["iteration"] for r in rounds] == [0, 1, 2, 3]
-    k_law, teacher = validation_J("k-law:K2=2000"), validation_J(task_policy_spec("learned", TASK))
+    k_law, teacher = validation_J("k-law:K2=2000"), validation_J(task_policy_spec("cma-es", TASK))
     student = rounds[-1]["validation_J"]
     assert teacher < k_law
     # the student has covered most of the way from its start (the K-law) to the teacher
@@ -131,7 +131,7 @@ def test_the_shipped_teacher_config_parses(task: str) -> None:
     assert config.teacher is not None
     spec = config.teacher["policy"]  # a policy spec of the task (on Field the oracle, its R given)
     assert parse_policy(task_policy_spec(spec, task), task) is not None
-    assert spec.split(":")[0] in ("learned", "ppo", "clipped-lqr")
+    assert spec.split(":")[0] in ("cma-es", "ppo", "clipped-lqr")
     assert config.env_kwargs["reward"] == "difference" and config.action["kind"] == "reading-gain"
 
 
@@ -154,7 +154,7 @@ def _queue(state):
     return (state[1] if isinstance(state, tuple) else state)["commands"]
 
 
-@pytest.mark.parametrize(("task", "spec"), [("jointgym/TwoBeamField-v0", "learned"),
+@pytest.mark.parametrize(("task", "spec"), [("jointgym/TwoBeamField-v0", "cma-es"),
                                              ("jointgym/BeamChainField-v0", "clipped-lqg")])
 def test_a_teachers_observer_follows_the_force_applied(task: str, spec: str) -> None:
     """A teacher with a command queue (Field's gain policy, the chain's clipped-LQG): told the

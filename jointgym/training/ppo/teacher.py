@@ -18,8 +18,8 @@ decision late in a decaying episode counts as much as an early one (the closed l
 homogeneous: the best force at twice the amplitude is twice the force). Only the actor is
 fitted; the critic and the action's standard deviation are left to PPO.
 
-The teacher is any policy spec of ``jointgym evaluate`` (``learned``: the task's shipped gain
-policy, whose observer reads the nominal model; ``clipped-lqr``: the full-state oracle); the
+The teacher is any policy spec of ``jointgym evaluate`` (``cma-es``: the task's shipped CMA-ES
+gain policy, whose observer reads the nominal model; ``clipped-lqr``: the full-state oracle); the
 deployed policy is the network alone, so it never reads the teacher's inputs. A teacher that keeps
 the commands it sent (a Kalman observer's queue) is told the force applied when the policy drove
 (its ``commanded(state, force)``).
@@ -46,7 +46,7 @@ TEACHER_NAME = "jointgym.training.ppo.teacher.TeacherCallback"
 #: the action kinds a teacher can fit (their forces are written in torch below)
 TEACHER_KINDS = ("reading-gain", "reading-residual")
 #: the callback's options and their defaults
-TEACHER_DEFAULTS: dict[str, Any] = {"policy": "learned", "iterations": 6, "epochs": 20,
+TEACHER_DEFAULTS: dict[str, Any] = {"policy": "cma-es", "iterations": 6, "epochs": 20,
                                     "learning_rate": 1e-3, "batch_size": 4096,
                                     "critic_warmup": 0, "epoch_decisions": 0}
 #: the most DAgger rounds and fitting epochs a config may ask for
@@ -64,7 +64,7 @@ def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
                          f"{', '.join(TEACHER_DEFAULTS)}")
     merged = {**TEACHER_DEFAULTS, **options}
     if not isinstance(merged["policy"], str) or not merged["policy"].strip():
-        raise ValueError(f"teacher option 'policy' must be a policy spec such as 'learned', "
+        raise ValueError(f"teacher option 'policy' must be a policy spec such as 'cma-es', "
                          f"got {merged['policy']!r}")
     for name, most in (("iterations", MAX_ITERATIONS), ("epochs", MAX_EPOCHS)):
         value = check.positive_int(name, merged[name])
@@ -145,11 +145,11 @@ class TeacherCallback(BaseCallback):
     """DAgger from a teacher before the learner's first rollout (module docstring); PPO's or
     SAC's actor.
 
-    :param task: the environment id, whose shipped policies ``learned`` and ``ppo`` name
+    :param task: the environment id, whose shipped policies ``cma-es`` and ``ppo`` name
         (default: the id the environments were made with)
     :param validate: called after each round, returns the policy's validation J (logged)
     :param options: ``TEACHER_DEFAULTS``' keys: ``policy``, the teacher's policy spec
-        (``learned``: the task's shipped gain policy); ``iterations``, DAgger rounds (the first
+        (``cma-es``: the task's shipped CMA-ES gain policy); ``iterations``, DAgger rounds (the first
         driven by the teacher), one episode per env each; ``epochs``, passes over the data
         gathered so far after each round; ``learning_rate``, Adam's step size for the fit;
         ``batch_size``, decisions per gradient step; ``critic_warmup``, decisions after the
