@@ -1,11 +1,11 @@
-"""Speed of one batched solver substep: ``ZOHStepper.step`` and ``JointCore.advance``.
+"""Speed of one batched solver substep: the numpy reference ``LCPCore.step`` and ``JointCore.advance``.
 
 1024 environments of the paper's two-beam model (one mode per beam), each hit by a random pulse
 (the environments' default distribution) and given a random normal force, advanced until some
 joints stick and others slip. The script then times
 
-* ``ZOHStepper.step`` (the numpy reference) on that batch (the same inputs every call, so the
-  stuck/slipping mix stays fixed), and
+* ``LCPCore.step`` (the numpy reference of the scheme, on the system's ``OneJointStructure``) on
+  that batch (the same inputs every call, so the stuck/slipping mix stays fixed), and
 * ``JointCore.advance(normal_force, substeps)`` per substep (energies and friction work included),
   with the compiled kernel, for 1 substep per call and for 10 (the environments' default),
   from the same starting state each run,
@@ -24,7 +24,8 @@ import timeit
 import numpy as np
 
 from jointgym.dynamics import JointCore, TwoBeamModel, TwoBeamParams, reference_energy
-from jointgym.dynamics.fixed_step import Forcing
+from jointgym.dynamics.lcp_step import LCPCore
+from jointgym.dynamics.model import OneJointStructure
 from jointgym.dynamics.pulse import sample_pulses
 
 
@@ -33,8 +34,9 @@ def best_time(func, number: int, repeat: int, setup=None) -> float:
     return min(timeit.repeat(func, setup=setup or (lambda: None), number=number, repeat=repeat)) / number
 
 
-def build_core(n_envs: int, h: float, seed: int) -> tuple[JointCore, np.ndarray, Forcing]:
-    """A core of ``n_envs`` environments mid-run with a mix of stuck and slipping joints."""
+def build_cores(n_envs: int, h: float, seed: int) -> tuple[JointCore, LCPCore, np.ndarray]:
+    """The kernel's core of ``n_envs`` environments mid-run with a mix of stuck and slipping
+    joints, its numpy reference in the same state, and the normal forces."""
     rng = np.random.default_rng(seed)
     model = TwoBeamModel(TwoBeamParams(n_modes=1))
     system = model.system()
@@ -48,7 +50,11 @@ def build_core(n_envs: int, h: float, seed: int) -> tuple[JointCore, np.ndarray,
                reference_energy(system, x0, G, amp, dur))
     normal_force = rng.uniform(0.0, 100.0, n_envs)
     core.advance(normal_force, int(round(0.2 / h)))
-    return core, normal_force, core.stepper.forcing(G, amp, dur)
+    reference = LCPCore(OneJointStructure(system), h, n_envs)
+    reference.reset(np.arange(n_envs), core.x, G, amp, dur, core.mu[:, None], core.stuck[:, None])
+    reference.step_count[:] = core.step_count
+    reference.applied[:, 0] = normal_force
+    return core, reference, normal_force
 
 
 def main() -> None:
@@ -59,12 +65,10 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
-    core, normal_force, forcing = build_core(args.envs, args.h, args.seed)
-    stepper = core.stepper
-    r = core.system.r
-    bound = core.mu * r * normal_force
-    x, stuck, steps = core.x.copy(), core.stuck.copy(), core.step_count.copy()
-    _, stuck_after, _, _ = stepper.step(x, stuck, bound, 0.0, steps, forcing)
+    core, reference, normal_force = build_cores(args.envs, args.h, args.seed)
+    bound = reference.bounds(normal_force[:, None])
+    stuck = core.stuck.copy()
+    _, stuck_after, _, _ = reference.step(bound)
     print(f"{args.envs} environments, one mode per beam, h = {args.h:g} s: "
           f"{100 * stuck.mean():.0f} % stuck at the start of the timed step, "
           f"{100 * stuck_after.mean():.0f} % at its end")
@@ -72,7 +76,7 @@ def main() -> None:
     a = np.random.default_rng(1).standard_normal((args.envs, 4))
     b = np.random.default_rng(2).standard_normal((4, 4))
     ref = best_time(lambda: a @ b, 2000, args.repeat)
-    step = best_time(lambda: stepper.step(x, stuck, bound, 0.0, steps, forcing), 500, args.repeat)
+    step = best_time(lambda: reference.step(bound), 500, args.repeat)
 
     snapshot = (core.x.copy(), core.stuck.copy(), core.step_count.copy(), core.energy.copy(),
                 core.applied_force.copy())
@@ -86,7 +90,7 @@ def main() -> None:
         advance[substeps] = best_time(lambda m=substeps: core.advance(normal_force, m), calls, args.repeat,
                                       setup=restore) / substeps
     print(f"{'reference (E,4)@(4,4) matmul:':44s} {1e6 * ref:8.2f} us")
-    print(f"{'ZOHStepper.step per substep:':44s} {1e6 * step:8.2f} us  ({step / ref:6.1f} x reference)")
+    print(f"{'LCPCore.step (numpy) per substep:':44s} {1e6 * step:8.2f} us  ({step / ref:6.1f} x reference)")
     for substeps, per in advance.items():
         label = f"JointCore.advance({substeps:2d} substeps) per substep:"
         print(f"{label:44s} {1e6 * per:8.2f} us  ({per / ref:6.1f} x reference)")

@@ -1,14 +1,15 @@
 /* The fixed-step joint solver of jointgym.dynamics.fixed_step, compiled: one call advances a
  * batch of environments by `substeps` solver steps with the normal-force command held.
  *
- * Each solver step is fixed_step.ReferenceCore's, term for term: exact zero-order hold of the
+ * Each solver step is the scheme of fixed_step's docstring: exact zero-order hold of the
  * linear part (Phi = e^{A h}, Gamma = Psi B), the pulse terms of ZOHStepper.forcing, implicit
  * set-valued friction M_f = clip(-w / g_M, -mu r N, mu r N) on the free end-of-step slip rate w,
  * the passivity projection of the held moment (passive_window; a projected stick ends with a
  * plastic impulse), the locked propagator (Eq. 31) while the joint sticks and its holding moment
  * stays within mu r N, the passive joint's normal force and Sgn(theta) moment (Eqs. 6-7), the
- * first-order actuator lag, the trapezoidal energy integral and the friction work. ReferenceCore
- * (numpy) is the readable reference; tests hold the two equal to round-off. Every environment gets its own arithmetic in a fixed order (alone, or as one lane of
+ * first-order actuator lag, the trapezoidal energy integral and the friction work.
+ * lcp_step.LCPCore on the system's OneJointStructure (numpy) is the readable reference; tests
+ * hold the two equal to round-off. Every environment gets its own arithmetic in a fixed order (alone, or as one lane of
  * a block of BLOCK environments stepped together), so its result does not depend on the batch.
  *
  * Layouts (all C-contiguous):
@@ -69,7 +70,11 @@ static inline double dot(const double *a, const double *b, int n) {
 }
 
 /* The interval [lo, hi] of step displacements over which the held joint moment adds no energy
- * (jointgym.dynamics.fixed_step.passive_window, term for term). */
+ * (step 3 of fixed_step's docstring). Held moment u: delta = d_free - a u, balance
+ * Pi = u delta - c (|theta + delta| - |theta|), concave in delta and 0 at delta = 0. Written for
+ * theta >= 0 and mirrored: without a zero crossing Pi = delta (d_free - a c - delta) / a, with one
+ * (delta < -theta) Pi = -(delta^2 - (d_free + a c) delta - 2 a c theta) / a, whose negative root
+ * is taken. */
 static inline void passive_window(const double theta, const double d_free, const double a, const double c,
                                   double *lo, double *hi) {
     const double sign = theta < 0.0 ? -1.0 : 1.0;

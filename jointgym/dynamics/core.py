@@ -7,15 +7,14 @@ disturbance, and advances every environment by a number of solver steps with one
 command held over them. Energies are integrated with the trapezoidal rule at solver-step
 resolution, which is how the benchmark metric ``J`` is defined everywhere.
 
-The solver steps are those of ``ZOHStepper`` (exact zero-order
-hold, implicit set-valued friction, the passivity projection of the held moment, locked propagator
-while stuck; docs/design.md, section 3), taken by ``_kernel.c``, a
-compiled loop over environments and substeps that performs the same operations in the same order
-with the matrices computed here from the stepper. Between stick/slip switches, with the pulse
-over and the command held, it takes a run of substeps as one affine map (``composed_tables``)
-after predicting that every decision in the run comes out the same.
-``ReferenceCore`` (numpy) is the readable reference; the tests
-hold the kernel to it at round-off. An environment is
+The solver steps are those of ``jointgym.dynamics.fixed_step`` (exact zero-order hold,
+implicit set-valued friction, the passivity projection of the held moment, locked propagator
+while stuck; docs/design.md, section 3), taken by ``_kernel.c``, a compiled loop over
+environments and substeps, with the matrices computed here from ``ZOHStepper``. Between
+stick/slip switches, with the pulse over and the command held, it takes a run of substeps as one
+affine map (``composed_tables``) after predicting that every decision in the run comes out the
+same. ``jointgym.dynamics.lcp_step.LCPCore`` on the system's ``OneJointStructure`` (numpy) is the
+readable reference; the tests hold the kernel to it at round-off. An environment is
 advanced on its own, so its trajectory does not depend on how many environments share the batch.
 """
 

@@ -1,8 +1,9 @@
 """Batched fixed-step solver: exact zero-order hold for the linear part, implicit set-valued
 friction, the locked-joint propagator while the joint sticks, and a passivity projection of the
-held joint moment. This module is the readable numpy reference of what the compiled kernel
-(``_kernel.c``, behind ``JointCore``) computes; the tests hold the
-kernel to ``ReferenceCore`` at round-off.
+held joint moment, with the matrices the compiled kernel (``_kernel.c``, behind ``JointCore``)
+steps with (``ZOHStepper``). The readable numpy reference of the scheme, for one joint and for
+several, is ``jointgym.dynamics.lcp_step.LCPCore`` (a one-joint system through
+``jointgym.dynamics.model.OneJointStructure``); the tests hold the kernel to it at round-off.
 
 One solver step of length ``h`` (docs/design.md, "The fixed-step scheme"):
 
@@ -20,7 +21,8 @@ One solver step of length ``h`` (docs/design.md, "The fixed-step scheme"):
    step 2 breaks that whenever the slip rate changes sign inside the step (a reversal, or modes
    too fast for the step, whose oscillation inside the step the end-of-step rate does not see)
    and whenever theta crosses 0 under the held ``Sgn(theta_k)``; then ``delta_theta`` is moved to
-   the nearest value of the interval on which the inequality holds (``passive_window``), and
+   the nearest value of the interval on which the inequality holds (``passivity_scale`` of
+   ``jointgym.dynamics.lcp_step``), and
    ``u`` follows from ``delta_theta = delta_theta_0 - a u`` (``a = -D1 Gamma > 0``). That interval
    always holds ``delta_theta = 0``, so the projection always exists. If step 2 had the joint
    stick, the rest of its moment is applied as a plastic impulse at the end of the step, which
@@ -36,7 +38,6 @@ environments.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,7 +45,6 @@ from scipy.linalg import matrix_balance
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.expm import expm_batch
-from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.model import LinearJointSystem
 
 
@@ -159,39 +159,8 @@ class Forcing:
     tail: np.ndarray
 
 
-def passive_window(
-    theta: np.ndarray, d_free: np.ndarray, a: float, c: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """The interval ``[lo, hi]`` of step displacements ``delta`` [rad] over which a held joint
-    moment does not add energy to the structure (step 3 of the scheme).
-
-    A held moment ``u`` gives ``delta = d_free - a u`` and the joint's energy balance
-    ``Pi = u delta - c (|theta + delta| - |theta|)`` (work taken out by the joint minus the rise of
-    the passive potential ``c |theta|``). ``Pi`` is concave in ``delta`` and zero at ``delta = 0``,
-    so ``Pi >= 0`` on an interval holding 0. Written for ``theta >= 0`` and mirrored: without a
-    zero crossing ``Pi = delta (d_free - a c - delta) / a``, with one (``delta < -theta``) ``Pi`` is
-    ``-(delta^2 - (d_free + a c) delta - 2 a c theta) / a``, whose negative root is taken.
-
-    :param theta: ``theta`` at the start of the step [rad], (E,)
-    :param d_free: ``delta`` with no joint moment [rad], (E,)
-    :param a: ``-D1 Gamma`` > 0, the displacement per unit held moment [rad / (N m)]
-    :param c: gain of the passive joint's ``c Sgn(theta)`` moment [N m], >= 0 (0 without one)
-    """
-    sign = np.where(theta < 0.0, -1.0, 1.0)
-    t = sign * theta
-    d = sign * d_free
-    ac = a * c
-    no_cross = d - ac
-    hi = np.maximum(no_cross, 0.0)
-    b = d + ac
-    root = np.sqrt(b * b + 8.0 * ac * t)
-    negative_root = np.where(b <= 0.0, 0.5 * (b - root), -4.0 * ac * t / np.where(b <= 0.0, 1.0, b + root))
-    lo = np.where(no_cross > -t, np.minimum(no_cross, 0.0), negative_root)
-    return np.where(sign > 0.0, lo, -hi), np.where(sign > 0.0, hi, -lo)
-
-
 class ZOHStepper:
-    """Fixed-step solver for a ``LinearJointSystem`` with step ``h`` [s].
+    """The fixed-step matrices of a ``LinearJointSystem`` at step ``h`` [s], as the kernel reads them.
 
     The matrices depend only on the model and ``h`` and are computed once here.
     """
@@ -212,8 +181,6 @@ class ZOHStepper:
         if not self.a > 0.0:
             raise ValueError(f"h = {self.h:g} s is too short for this model (D1 Gamma = {-self.a:g} >= 0)")
         self.hold_row = -(sys.D2 @ sys.A) / sys.slip_gain
-        self.D1 = sys.D1
-        self.D2 = sys.D2
 
     def forcing(self, G: np.ndarray, amp: np.ndarray, dur: np.ndarray) -> Forcing:
         """Disturbance terms for pulses ``amp * G`` on ``[0, dur)``, batched over environments.
@@ -240,132 +207,3 @@ class ZOHStepper:
         partial_locked = full_locked - flow(self.A_locked, rest, None, AG_locked)
         hold = -row_products(AG, sys.D2) / sys.slip_gain
         return Forcing(full, partial, full_locked, partial_locked, hold, steps_on, tail)
-
-    def step(
-        self,
-        x: np.ndarray,
-        stuck: np.ndarray,
-        friction_bound: np.ndarray,
-        conservative_gain: float,
-        step_index: np.ndarray | int,
-        forcing: Forcing,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Advance a batch of states by one step ``h`` (steps 1-4 of the module docstring).
-
-        :param x: states at the start of the step, (E, s)
-        :param stuck: whether each joint is stuck at the start of the step, (E,) bool
-        :param friction_bound: ``mu r N >= 0`` held over the step [N m], (E,)
-        :param conservative_gain: ``c`` of the passive joint's moment ``c Sgn(theta)`` [N m], 0 for
-            none; the moment is held at its start-of-step value
-        :param step_index: index ``k`` of the step (its start is ``t = k h``), scalar or (E,)
-        :param forcing: disturbance terms from ``forcing``
-        :returns: states at the end of the step (E, s), stuck flags there, the friction moment
-            held over the step [N m] (the holding moment for a stuck joint) and the energy the
-            end-of-step impulse of step 3 took out [J] (0 without one)
-        """
-        k = np.asarray(step_index)
-        on = (k <= forcing.steps_on)[:, None]
-        on_full = (k < forcing.steps_on)[:, None]
-        force = np.where(on_full, forcing.full, np.where(on, forcing.partial, 0.0))
-        theta = row_products(x, self.D1)
-        x_free = row_products(x, self.Phi.T) + force
-        theta_free = row_products(x_free, self.D1)
-        conservative = conservative_gain * np.sign(theta)
-        x_free = x_free + np.outer(conservative, self.Gamma_B)
-        # step 2: implicit friction on the end-of-step slip rate
-        sticking = row_products(x_free, self.D2) * self.neg_inv_g_M
-        friction = np.clip(sticking, -friction_bound, friction_bound)
-        stuck_new = (np.abs(sticking) <= friction_bound) & (friction_bound > 0.0)
-        # step 3: the passivity projection of the held moment
-        d_free = theta_free - theta
-        delta = d_free - self.a * (conservative + friction)
-        lo, hi = passive_window(theta, d_free, self.a, conservative_gain)
-        outside = (delta < lo) | (delta > hi)
-        friction = np.where(outside, (d_free - np.clip(delta, lo, hi)) / self.a - conservative, friction)
-        x_new = x_free + np.outer(friction, self.Gamma_B)
-        # step 4: the locked propagator for a joint stuck at the start whose holding moment holds
-        force_locked = np.where(on_full, forcing.full_locked, np.where(on, forcing.partial_locked, 0.0))
-        x_locked = row_products(x, self.Phi_locked.T) + force_locked
-        ends_in_pulse = (k + 1) < forcing.steps_on + (forcing.tail > 0.0)
-        holding = (
-            row_products(x, self.hold_row @ self.Phi_locked) + row_products(force_locked, self.hold_row)
-            + forcing.hold * ends_in_pulse - conservative
-        )
-        hold = stuck & (np.abs(holding) <= friction_bound)
-        x_new = np.where(hold[:, None], x_locked, x_new)
-        # step 3, continued: a joint that sticks but whose implicit moment was projected is
-        # stopped by a plastic impulse at the end of the step (the rest of that moment)
-        kicked = outside & stuck_new & ~hold
-        rate = np.where(kicked, row_products(x_new, self.D2), 0.0)
-        x_new = x_new - np.outer(rate * self.inv_slip_gain, self.system.B)
-        impulse_work = -0.5 * rate * rate * self.inv_slip_gain
-        return x_new, stuck_new | hold, np.where(hold, holding, friction), impulse_work
-
-
-class ReferenceCore:
-    """What the compiled kernel computes, one solver step at a time in numpy: ``ZOHStepper.step``
-    plus the plant's normal force (the command through a first-order actuator lag, or the passive
-    joint's geometry, Eq. 7), the trapezoidal energy integral and the friction work. The same
-    state and results as ``JointCore``, without its speed.
-
-    :param system: the linear model, including the plant law's linear stiffness
-    :param h: solver step [s]
-    :param passive: the passive joint's law if it is the plant (commands are then ignored)
-    :param tau: actuator time constant [s], 0 for none
-    :param x0: initial states (E, s)
-    :param G: pulse shape on the state, (E, s); the pulse is ``amp G`` on ``[0, dur)``
-    :param amp: pulse amplitudes, (E,)
-    :param dur: pulse durations [s], (E,)
-    :param mu: friction coefficients (E,)
-    """
-
-    def __init__(self, system: LinearJointSystem, h: float, passive: PassiveLaw | None, tau: float,
-                 x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray, mu: np.ndarray) -> None:
-        self.system, self.passive = system, passive
-        self.stepper = ZOHStepper(system, h)
-        self.lag = math.exp(-h / tau) if tau > 0 else 0.0
-        self.forcing = self.stepper.forcing(G, amp, dur)
-        self.x = np.array(x0, dtype=float)
-        E = len(self.x)
-        self.stuck = np.zeros(E, dtype=bool)
-        self.steps = np.zeros(E, dtype=np.int64)
-        self.mu = np.asarray(mu, dtype=float)
-        self.applied = np.zeros(E)
-        self.energy = self.stored_energy(self.x)
-
-    def stored_energy(self, x: np.ndarray) -> np.ndarray:
-        """Kinetic + strain + joint spring + passive-joint potential energy [J]."""
-        energy = self.system.linear_energy(x)
-        if self.passive is not None:
-            energy = energy + self.passive.potential(x @ self.system.D1, self.system.r)
-        return energy
-
-    def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:
-        """``substeps`` solver steps with ``command`` [N] held; returns per environment the energy
-        integral [J s], the friction work [J], the last friction moment and the sum of the
-        friction moments [N m] and the number of steps that ended stuck."""
-        sys, h = self.system, self.stepper.h
-        keys = ("integral", "work", "friction", "stuck_steps", "moments")
-        totals = {key: np.zeros(len(self.x)) for key in keys}
-        gain = 0.0 if self.passive is None else float(self.passive.conservative_moment(1.0, sys.r))
-        for _ in range(substeps):
-            theta = self.x @ sys.D1
-            if self.passive is not None:
-                self.applied = self.passive.normal_force(theta, 0.0, sys.r)
-            elif self.lag:
-                self.applied = command + (self.applied - command) * self.lag
-            else:
-                self.applied = np.array(command, dtype=float)
-            bound = self.mu * sys.r * self.applied
-            x_new, stuck_new, friction, impulse_work = self.stepper.step(
-                self.x, self.stuck, bound, gain, self.steps, self.forcing
-            )
-            energy = self.stored_energy(x_new)
-            totals["integral"] += 0.5 * h * (self.energy + energy)
-            totals["work"] += friction * (x_new @ sys.D1 - theta) + impulse_work
-            totals["friction"] = friction
-            totals["moments"] += friction
-            totals["stuck_steps"] += stuck_new
-            self.x, self.stuck, self.energy = x_new, stuck_new, energy
-            self.steps += 1
-        return totals

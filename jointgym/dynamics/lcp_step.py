@@ -19,8 +19,8 @@ for an environment whose friction joints ``S0`` are stuck at the start:
 3. Passivity: the held moments ``u`` do the work ``-u . delta_theta`` on the structure and the
    passive potentials change by ``sum c_j (|theta_j + delta_j| - |theta_j|)``; where the step of
    2 would add energy, ``delta_theta`` is moved along the segment to ``0`` to the last point at
-   which it does not (``passivity_scale``; for one joint this is exactly the window of
-   ``passive_window``), and joints that stuck in 2 get the plastic
+   which it does not (``passivity_scale``; for one joint the window of energy-neutral
+   displacements the one-joint kernel projects on), and joints that stuck in 2 get the plastic
    impulse that stops them.
 4. The holding moments of ``S0`` at the end of the step are checked against their bounds (a
    passive joint stuck at its vertex ``theta = 0``, where ``Sgn(theta)`` is set-valued, holds up to
@@ -47,7 +47,7 @@ from jointgym.dynamics import validation as check
 from jointgym.dynamics.compiled import compiled
 from jointgym.dynamics.core import OUT_FRICTION, OUT_INTEGRAL, OUT_MOMENT_SUM, OUT_STUCK, OUT_WORK, JointCore
 from jointgym.dynamics.fixed_step import _phi_psi, flow, row_products
-from jointgym.dynamics.model import one_joint_system
+from jointgym.dynamics.model import OneJointStructure, one_joint_system
 from jointgym.dynamics.structure import StructureModel
 
 #: relative tolerance of the complementarity check of ``box_lcp``
@@ -214,9 +214,10 @@ class StuckSetTables:
 
 
 class LCPStepper:
-    """The stuck-set tables of a ``StructureModel`` at step ``h`` [s], built on first use."""
+    """The stuck-set tables of a ``StructureModel`` (or a ``OneJointStructure``) at step ``h``
+    [s], built on first use."""
 
-    def __init__(self, model: StructureModel, h: float) -> None:
+    def __init__(self, model: StructureModel | OneJointStructure, h: float) -> None:
         self.model = model
         self.h = check.positive("h", h)
         self.n_friction = len(model.friction)
@@ -260,14 +261,16 @@ class LCPStepper:
 
 class LCPCore:
     """A batch of ``n_envs`` structures on one ``StructureModel`` at solver step ``h`` [s]: the numpy
-    reference of the several-joint scheme (module docstring).
+    reference of the fixed-step scheme (module docstring), for several joints and, on a
+    ``OneJointStructure``, for the one-joint kernel (``JointCore``) too.
 
     Per environment: the state ``x`` (E, s), the stuck flags of the friction joints (E, nF), the
     step count, ``mu`` per friction joint (E, nF), the applied normal forces of the active joints
     (E, nA; through a first-order lag of time constant ``actuator_tau`` [s]) and the pulse.
     """
 
-    def __init__(self, model: StructureModel, h: float, n_envs: int, actuator_tau: float = 0.0) -> None:
+    def __init__(self, model: StructureModel | OneJointStructure, h: float, n_envs: int,
+                 actuator_tau: float = 0.0) -> None:
         self.model = model
         self.stepper = LCPStepper(model, h)
         self.h = self.stepper.h
@@ -444,8 +447,7 @@ class LCPCore:
         """Stop the joints of ``stuck_R`` (and keep the constrained ones stopped) in the rows
         ``rows`` of ``x_new`` with a plastic impulse; returns the energy it took out [J] (len(x_new),)."""
         model = self.model
-        _, B, _ = model.matrices
-        m = model.n
+        _, B, P = model.matrices
         work = np.zeros(len(x_new))
         patterns = stuck_R[rows] @ (1 << np.arange(len(R)))
         for pattern in np.unique(patterns):
@@ -455,9 +457,9 @@ class LCPCore:
             D2u, Bu = model.D2[joints], B[:, joints]
             rate = row_products(x_new[sel], D2u.T)
             lam = -np.linalg.solve(D2u @ Bu, rate.T).T
-            before = 0.5 * np.sum(x_new[sel, m:] ** 2, axis=1)
+            before = 0.5 * np.einsum("ei,ij,ej->e", x_new[sel], P, x_new[sel])
             x_new[sel] = x_new[sel] + row_products(lam, Bu.T)
-            work[sel] = before - 0.5 * np.sum(x_new[sel, m:] ** 2, axis=1)
+            work[sel] = before - 0.5 * np.einsum("ei,ij,ej->e", x_new[sel], P, x_new[sel])
         return work
 
     def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:

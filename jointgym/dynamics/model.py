@@ -22,8 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from jointgym.dynamics import validation as check
+from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
-from jointgym.dynamics.structure import StructureModel, two_beam_structure
+from jointgym.dynamics.structure import StructureModel, constrained_dynamics, two_beam_structure
 
 
 @dataclass(frozen=True)
@@ -168,6 +169,46 @@ def one_joint_system(structure: StructureModel, stiffness: np.ndarray, kind: str
     p = structure.params
     return LinearJointSystem(A, np.ascontiguousarray(B[:, j]), structure.D1[j], structure.D2[j], P, Q,
                              p.r, p.mu[j], kind)
+
+
+@dataclass(frozen=True)
+class OneJointParams:
+    """The joint settings of a ``OneJointStructure``, under the names ``StructureParams`` gives them."""
+
+    kinds: tuple[str]
+    mu: tuple[float]
+    passive: tuple[PassiveLaw | None]
+    r: float
+    n_joints: int = 1
+
+
+class OneJointStructure:
+    """A ``LinearJointSystem`` (the two beams, the SDOF joint) as the structure the several-joint
+    solver reads (``jointgym.dynamics.lcp_step.LCPCore``, the one numpy reference of the
+    fixed-step scheme): its one friction joint active, or passive with the law ``passive`` (whose
+    linear stiffness ``system`` already holds)."""
+
+    def __init__(self, system: LinearJointSystem, passive: PassiveLaw | None = None) -> None:
+        self.system = system
+        kind = "active" if passive is None else "passive"
+        self.params = OneJointParams((kind,), (system.mu,), (passive,), system.r)
+        one, none = np.array([0]), np.array([], dtype=np.int64)
+        self.friction, self.locked = one, none
+        self.active, self.passive = (one, none) if passive is None else (none, one)
+        self.D1, self.D2 = system.D1[None], system.D2[None]
+        self.matrices = (system.A, system.B[:, None], system.P)
+        self.size = system.size
+        gain = 0.0 if passive is None else float(passive.conservative_moment(1.0, system.r))
+        self.conservative_gain = np.array([gain])
+
+    def stored_energy(self, x: np.ndarray) -> np.ndarray:
+        """Kinetic + strain + joint spring + passive-joint potential ``c |theta|`` [J], (...)."""
+        return self.system.linear_energy(x) + np.abs(x @ self.system.D1) * self.conservative_gain[0]
+
+    def constrained(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """As ``StructureModel.constrained``."""
+        A, B, _ = self.matrices
+        return constrained_dynamics(A, B, self.D2, joints)
 
 
 def sdof_system(params: SDOFParams | None = None, joint_stiffness: float = 0.0) -> LinearJointSystem:

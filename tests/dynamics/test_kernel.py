@@ -1,5 +1,6 @@
 """The compiled solver kernel (``_kernel.c``, behind :class:`JointCore`) against the numpy
-reference :class:`~jointgym.dynamics.fixed_step.ReferenceCore`, on random
+reference of the scheme, :class:`~jointgym.dynamics.lcp_step.LCPCore` on the system's
+:class:`~jointgym.dynamics.model.OneJointStructure`, on random
 scenarios: both models, several mode counts, pulses that end inside a step, actuator lag, the
 passive joint with its ``Sgn(theta)`` moment, per-environment friction and force sequences that
 stick, slip and switch."""
@@ -12,9 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jointgym.dynamics import JointCore, TwoBeamModel, TwoBeamParams, reference_energy
-from jointgym.dynamics.fixed_step import ReferenceCore
 from jointgym.dynamics.joints import PassiveLaw
-from jointgym.dynamics.model import sdof_force_vector, sdof_system
+from jointgym.dynamics.lcp_step import LCPCore
+from jointgym.dynamics.model import LinearJointSystem, OneJointStructure, sdof_force_vector, sdof_system
 from jointgym.dynamics.params import SDOFParams
 from jointgym.dynamics.pulse import sample_pulses
 
@@ -44,25 +45,36 @@ def assert_moments_agree(got: np.ndarray, want: np.ndarray, vertex_gain: float) 
     assert close.all(), (got, want)
 
 
-def compare(core: JointCore, ref: ReferenceCore, commands: np.ndarray, substeps: int) -> int:
+def reference(system: LinearJointSystem, h: float, passive: PassiveLaw | None, tau: float, x0: np.ndarray,
+              G: np.ndarray, amp: np.ndarray, dur: np.ndarray, mu: np.ndarray) -> LCPCore:
+    """The numpy reference of ``JointCore(system, h, passive=passive, actuator_tau=tau)``, reset
+    to the same episodes."""
+    ref = LCPCore(OneJointStructure(system, passive), h, len(x0), actuator_tau=tau)
+    ref.reset(np.arange(len(x0)), x0, G, amp, dur, np.asarray(mu, dtype=float)[:, None])
+    return ref
+
+
+def compare(core: JointCore, ref: LCPCore, commands: np.ndarray, substeps: int) -> int:
     """Advance both; assert agreement at round-off every control period; return the number of
     stick/slip switches seen (so a test can require that the scenario exercised them)."""
-    vertex_gain = 0.0 if ref.passive is None else float(ref.passive.conservative_moment(1.0, ref.system.r))
+    vertex_gain = float(ref.model.conservative_gain[0])
+    passive = len(ref.model.passive) > 0
     switches = 0
     for command in commands:
         before = core.stuck.copy()
         got = core.advance(command, substeps)
-        want = ref.advance(command, substeps)
+        want = ref.advance(command[:, None] if not passive else np.zeros((len(command), 0)), substeps)
         switches += int((before != core.stuck).sum())
-        np.testing.assert_array_equal(core.stuck, ref.stuck)
+        np.testing.assert_array_equal(core.stuck, ref.stuck[:, 0])
         np.testing.assert_allclose(core.x, ref.x, rtol=0, atol=1e-11 * np.abs(ref.x).max())
         np.testing.assert_allclose(got.energy, ref.energy, rtol=1e-10, atol=1e-14 * ref.energy.max())
         np.testing.assert_allclose(got.energy_integral, want["integral"], rtol=1e-10, atol=1e-18)
         np.testing.assert_allclose(got.friction_work, want["work"], rtol=1e-7, atol=1e-12 * ref.energy.max())
-        assert_moments_agree(got.friction_moment, want["friction"], vertex_gain)
-        assert_moments_agree(got.moment_mean * substeps, want["moments"], vertex_gain)
-        np.testing.assert_array_equal(got.stuck_steps, want["stuck_steps"])
-        np.testing.assert_allclose(got.normal_force, ref.applied, rtol=1e-11)  # theta to round-off
+        assert_moments_agree(got.friction_moment, want["moment"][:, 0], vertex_gain)
+        assert_moments_agree(got.moment_mean * substeps, want["moment_mean"][:, 0] * substeps, vertex_gain)
+        np.testing.assert_array_equal(got.stuck_steps, want["stuck_steps"][:, 0])
+        if not passive:  # (a passive joint's force is a function of theta, compared through the states)
+            np.testing.assert_allclose(got.normal_force, ref.applied[:, 0], rtol=1e-11)
     return switches
 
 
@@ -87,7 +99,7 @@ def test_kernel_equals_the_numpy_reference_two_beam(seed, n_modes, tau, substeps
     mu = rng.uniform(0.2, 0.6, E)
     core = JointCore(system, h, E, actuator_tau=tau)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = ReferenceCore(system, h, None, tau, x0, G, amp, dur, mu)
+    ref = reference(system, h, None, tau, x0, G, amp, dur, mu)
     compare(core, ref, forces(rng, int(0.15 / (h * substeps)), E), substeps)
 
 
@@ -108,7 +120,7 @@ def test_kernel_equals_the_numpy_reference_with_unresolved_modes(substeps: int) 
     mu = np.full(E, system.mu)
     core = JointCore(system, 1e-4, E)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = ReferenceCore(system, 1e-4, None, 0.0, x0, G, amp, dur, mu)
+    ref = reference(system, 1e-4, None, 0.0, x0, G, amp, dur, mu)
     switches = compare(core, ref, forces(rng, 600 // substeps, E), substeps)
     assert switches > 10
 
@@ -134,12 +146,12 @@ def test_kernel_and_the_numpy_reference_on_a_steep_passive_contour() -> None:
     core = JointCore(system, 1e-4, E, passive=law)
     mu = np.full(E, system.mu)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = ReferenceCore(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
+    ref = reference(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
     compare(core, ref, np.zeros((10, E)), 5)
     energies = []
     for _ in range(390):
         core.advance(np.zeros(E), 5)
-        ref.advance(np.zeros(E), 5)
+        ref.advance(np.zeros((E, 0)), 5)
         energies.append((core.energy.copy(), ref.energy.copy()))
     got, want = (np.array(e) for e in zip(*energies, strict=True))
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-6 * want.max())
@@ -165,7 +177,7 @@ def test_kernel_equals_the_numpy_reference_passive_joint(alpha: float) -> None:
     core = JointCore(system, 1e-4, E, passive=law)
     mu = np.full(E, system.mu)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = ReferenceCore(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
+    ref = reference(system, 1e-4, law, 0.0, x0, G, amp, dur, mu)
     switches = compare(core, ref, np.zeros((400, E)), 5)
     assert switches > 0
 
@@ -182,7 +194,7 @@ def test_kernel_equals_the_numpy_reference_sdof() -> None:
     mu = np.full(E, system.mu)
     core = JointCore(system, 2.5e-4, E, actuator_tau=0.001)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = ReferenceCore(system, 2.5e-4, None, 0.001, x0, G, amp, dur, mu)
+    ref = reference(system, 2.5e-4, None, 0.001, x0, G, amp, dur, mu)
     switches = compare(core, ref, forces(rng, 300, E) * 4.0, 4)
     assert switches > 10
 
@@ -204,7 +216,7 @@ def test_kernel_equals_the_numpy_reference_in_several_blocks(substeps: int) -> N
     mu[:5] = 0.0
     core = JointCore(system, 1e-4, E, actuator_tau=0.0015)
     core.reset(np.arange(E), x0, G, amp, dur, mu, reference_energy(system, x0, G, amp, dur))
-    ref = ReferenceCore(system, 1e-4, None, 0.0015, x0, G, amp, dur, mu)
+    ref = reference(system, 1e-4, None, 0.0015, x0, G, amp, dur, mu)
     switches = compare(core, ref, forces(rng, 1500 // substeps, E), substeps)
     assert switches > 20
 

@@ -19,6 +19,9 @@ from jointgym.dynamics import (
     simulate_exact,
     simulate_two_beam,
 )
+from jointgym.dynamics.core import JointCore
+from jointgym.dynamics.lcp_step import LCPCore
+from jointgym.dynamics.model import OneJointStructure
 from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW, PAPER_PASSIVE_JOINTS
 from jointgym.evaluation.metrics import final_stick_time, stuck_intervals
 
@@ -147,31 +150,38 @@ def test_no_creep_while_stuck(fig8_exact, fig8_fixed, fig6_runs):
 
 def test_locked_propagator_does_not_creep():
     """A joint stuck with a large friction capacity, beams vibrating and a pulse acting: theta stays
-    constant to round-off over 2000 steps. Holding the step's initial holding moment constant
-    over each step instead (the scheme docs/design.md warns about) drifts by orders of magnitude more."""
+    constant to round-off over 2000 steps of the scheme's reference (and of the kernel). Holding
+    the step's initial holding moment constant over each step instead (the scheme docs/design.md
+    warns about) drifts by orders of magnitude more."""
     model = TwoBeamModel()
     system = model.system()
     h = 1e-4
     n_steps = 2000
     stepper = ZOHStepper(system, h)
     x = np.array([[0.01, -0.02, 0.0, 0.0]])
-    forcing = stepper.forcing(model.force_vector(1, 0.25)[None], np.array([25.0]), np.array([0.01]))
-    stuck = np.array([True])
-    bound = np.array([1e3])
+    G, amp, dur = model.force_vector(1, 0.25)[None], np.array([25.0]), np.array([0.01])
+    reference = LCPCore(OneJointStructure(system), h, 1)
+    reference.reset([0], x, G, amp, dur, stuck=np.array([[True]]))
+    kernel = JointCore(system, h, 1)
+    kernel.reset([0], x, G, amp, dur, np.array([system.mu]), np.ones(1))
+    kernel.stuck[:] = True
+    force = 1e3 / (system.mu * system.r)  # a friction capacity mu r N of 1e3 N m
     x_held = x.copy()
     theta0 = float(x[0] @ system.D1)
-    for k in range(n_steps):
-        x, stuck, _, _ = stepper.step(x, stuck, bound, 0.0, np.array([k]), forcing)
-        assert stuck[0]
+    for _ in range(n_steps):
+        reference.advance(np.array([[force]]), 1)
+        kernel.advance(np.array([force]), 1)
+        assert reference.stuck[0, 0] and kernel.stuck[0]
         # held-moment variant, no pulse: x' = A x + B u with u frozen at its start-of-step value
         u = system.holding_moment(x_held[0])
         x_held = (stepper.Phi @ x_held[0] + stepper.Gamma_B * u)[None]
-    drift = abs(float(x[0] @ system.D1) - theta0)
     held_drift = abs(float(x_held[0] @ system.D1) - theta0)
-    # round-off: a few ulps of theta per step
-    assert drift <= n_steps * 4 * np.finfo(float).eps * abs(theta0)
-    assert held_drift > 1e3 * drift
-    assert np.ptp(x[0, :2]) > 0  # the beams did move
+    for x_end in (reference.x, kernel.x):
+        drift = abs(float(x_end[0] @ system.D1) - theta0)
+        # round-off: a few ulps of theta per step
+        assert drift <= n_steps * 4 * np.finfo(float).eps * abs(theta0)
+        assert held_drift > 1e3 * drift
+        assert np.ptp(x_end[0, :2]) > 0  # the beams did move
 
 
 def test_batch_equals_one_at_a_time():

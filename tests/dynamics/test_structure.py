@@ -11,8 +11,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from jointgym.dynamics.core import JointCore, reference_energy
 from jointgym.dynamics.event_driven import simulate_exact, simulate_structure_exact
-from jointgym.dynamics.fixed_step import ReferenceCore, _phi_psi
+from jointgym.dynamics.fixed_step import _phi_psi
 from jointgym.dynamics.joints import ActiveLaw, PassiveLaw
 from jointgym.dynamics.lcp_step import VERTEX_TOLERANCE, LCPCore, box_lcp, theta_scales
 from jointgym.dynamics.model import TwoBeamModel
@@ -89,7 +90,8 @@ def test_the_two_beams_are_the_two_span_structure_by_the_papers_formulas(params:
 @pytest.mark.parametrize("kind", ["active", "passive"])
 def test_two_spans_reproduce_the_two_beam_solver(n_modes: int, kind: str) -> None:
     """Random pulses and random (often zero) normal forces: states, stuck flags and energy
-    integrals of the chain solver equal ``ReferenceCore``'s (the kernel's reference) to round-off."""
+    integrals of the chain solver equal the two-beam tasks' compiled solver (``JointCore`` on the
+    two-beam model, built apart) to round-off."""
     params = TwoBeamParams(n_modes=n_modes)
     law = PassiveLaw(k0=5.0, k1=200_000.0, alpha_deg=10.0)
     chain = StructureModel(StructureParams(L=(params.L1, params.L2), n_modes=n_modes, kinds=(kind,),
@@ -100,8 +102,10 @@ def test_two_spans_reproduce_the_two_beam_solver(n_modes: int, kind: str) -> Non
     E, h = 6, 1e-4
     G = two.force_vector(np.array([1, 2] * 3), rng.uniform(0.1, 0.9, E))
     amp, dur = rng.uniform(5, 50, E), rng.uniform(0.002, 0.02, E)
-    reference = ReferenceCore(system, h, law if kind == "passive" else None, 0.0, np.zeros((E, system.size)),
-                              G, amp, dur, np.full(E, params.mu))
+    reference = JointCore(system, h, E, passive=law if kind == "passive" else None)
+    x0 = np.zeros((E, system.size))
+    reference.reset(np.arange(E), x0, G, amp, dur, np.full(E, params.mu),
+                    reference_energy(system, x0, G, amp, dur))
     core = LCPCore(chain, h, E)
     core.reset(np.arange(E), np.zeros((E, chain.size)), G, amp, dur)
     worst, scale, stuck_seen = 0.0, 0.0, 0
@@ -112,7 +116,7 @@ def test_two_spans_reproduce_the_two_beam_solver(n_modes: int, kind: str) -> Non
         worst = max(worst, np.abs(reference.x - core.x).max())
         scale = max(scale, np.abs(reference.x).max())
         np.testing.assert_array_equal(core.stuck[:, 0], reference.stuck)
-        np.testing.assert_allclose(got["integral"], ref["integral"], rtol=1e-11, atol=0)
+        np.testing.assert_allclose(got["integral"], ref.energy_integral, rtol=1e-11, atol=0)
         stuck_seen += int(reference.stuck.sum())
         if kind == "passive":  # the vertex rule (which the two-beam solver lacks) never comes in here
             theta = core.x @ core.stepper.D1F.T
