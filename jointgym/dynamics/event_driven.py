@@ -42,7 +42,7 @@ from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import _phi_psi, exponential_chunks
 from jointgym.dynamics.joints import ActiveLaw, JointLaw, PassiveLaw
 from jointgym.dynamics.lcp_step import VERTEX_TOLERANCE, box_lcp
-from jointgym.dynamics.model import LinearJointSystem
+from jointgym.dynamics.model import LinearJointSystem, OneJointStructure
 from jointgym.dynamics.structure import StructureModel, constrained_dynamics
 
 #: a slip rate below this fraction of the state's size counts as at rest at the start
@@ -102,23 +102,24 @@ def law_terms(law: JointLaw, r: float) -> tuple[float, float, float, float]:
     return law.K0, law.K1 * r, law.K2 * r, 0.0
 
 
-def one_joint_structure(system: LinearJointSystem, law: JointLaw) -> FrictionStructure:
-    """The one friction joint of ``system`` (the law's linear stiffness already in it) with ``law``."""
-    k0, k1, k2, c = law_terms(law, system.r)
-    one = np.array([0])
-    return FrictionStructure(system.A, system.B[:, None], system.D1[None], system.D2[None], system.P,
-                             system.Q, one, one[:0], np.array([system.mu * system.r]), np.array([k0]),
-                             np.array([k1]), np.array([k2]), np.array([c]))
-
-
-def chain_structure(model: StructureModel, laws: Sequence[ActiveLaw]) -> FrictionStructure:
-    """``model`` with ``laws`` on its active joints (in joint order) and its own passive laws."""
+def joint_structure(model: StructureModel | OneJointStructure,
+                    laws: Sequence[ActiveLaw]) -> FrictionStructure:
+    """``model`` (a structure of spans, or a one-joint system as one) with ``laws`` on its active
+    joints (in joint order) and its own passive laws."""
     p = model.params
     terms = [law_terms(law, p.r) for law in laws] + [law_terms(p.passive[j], p.r) for j in model.passive]
     k0, k1, k2, c = (np.array(column, dtype=float) for column in zip(*terms, strict=True))
-    A, B, P, Q = model.state_space(model.linear_stiffness)
-    return FrictionStructure(A, B, model.D1, model.D2, P, Q, model.friction, model.locked,
+    A, B, P = model.matrices
+    return FrictionStructure(A, B, model.D1, model.D2, P, model.damping, model.friction, model.locked,
                              np.array(p.mu)[model.friction] * p.r, k0, k1, k2, c)
+
+
+def one_joint_structure(system: LinearJointSystem, law: JointLaw) -> FrictionStructure:
+    """The one friction joint of ``system`` (the law's linear stiffness already in it) with ``law``:
+    an active law's, or the passive joint's."""
+    if isinstance(law, PassiveLaw):
+        return joint_structure(OneJointStructure(system, law), [])
+    return joint_structure(OneJointStructure(system), [law])
 
 
 @dataclass
@@ -552,7 +553,7 @@ def simulate_structure_exact(
         if np.any(force < 0.0):
             raise ValueError("normal_force must be >= 0 [N]")
         laws = [ActiveLaw(K0=float(value)) for value in force]
-    return simulate_run(chain_structure(model, laws), T, x0, G, amp, dur, sample, max_events)
+    return simulate_run(joint_structure(model, laws), T, x0, G, amp, dur, sample, max_events)
 
 
 def simulate_exact(

@@ -197,6 +197,7 @@ class OneJointStructure:
         self.active, self.passive = (one, none) if passive is None else (none, one)
         self.D1, self.D2 = system.D1[None], system.D2[None]
         self.matrices = (system.A, system.B[:, None], system.P)
+        self.damping = system.Q
         self.size = system.size
         gain = 0.0 if passive is None else float(passive.conservative_moment(1.0, system.r))
         self.conservative_gain = np.array([gain])

@@ -261,10 +261,18 @@ class StructureModel:
         return A, B, P, Q
 
     @cached_property
+    def _linear(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return self.state_space(self.linear_stiffness)
+
+    @property
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``A``, ``B`` and ``P`` of ``state_space`` with the joints' ``linear_stiffness``."""
-        A, B, P, _ = self.state_space(self.linear_stiffness)
-        return A, B, P
+        return self._linear[:3]
+
+    @property
+    def damping(self) -> np.ndarray:
+        """``Q`` of ``state_space`` (the structural dissipation ``x^T Q x`` [W]), (s, s)."""
+        return self._linear[3]
 
     @property
     def D1(self) -> np.ndarray:
