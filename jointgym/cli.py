@@ -12,7 +12,8 @@ import os
 import sys
 from collections.abc import Iterator, Sequence
 
-from jointgym.commands.common import CLIError, OneLineParser, fail, finish_out_dir, set_command_line
+from jointgym.argparsing import OneLineParser
+from jointgym.commands.common import CLIError, fail, finish_out_dir, set_command_line
 
 #: subcommand name -> module with ``add_parser(subparsers)`` setting ``func(args) -> int``
 COMMANDS = {

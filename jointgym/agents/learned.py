@@ -7,9 +7,9 @@ Shipped policies live under ``jointgym/policies/``:
 
 * ``policies/<task name>/`` (for example ``policies/TwoBeamField-v0/``): the task's CMA-ES gain
   policy (``jointgym.agents.gain``), one seed of five chosen on the validation set;
-* ``policies/ppo/<task name>/``: the task's PPO gain policy, where one is shipped;
+* ``policies/ppo/<task name>/``: the task's PPO gain policy;
 * ``policies/per-step/<task name>/``: the task's per-step PPO policy (one decision every few
-  control periods from the readings), where one is shipped;
+  control periods from the readings);
 * ``policies/learned.json``: which of a task's CMA-ES gain and per-step policy is its ``learned``
   one, with both candidates' mean J on the task's validation set
   (``jointgym.training.selection``); a task it does not name has its CMA-ES gain.
@@ -36,23 +36,39 @@ DEFAULT_TASK = "jointgym/TwoBeam-v0"
 _SHIPPED = {"cma-es": POLICIES_DIR, "ppo": PPO_DIR, "per-step": PER_STEP_DIR}
 #: the kinds a task's ``learned`` policy is chosen among
 LEARNED_CANDIDATES = ("cma-es", "per-step")
-#: spec name -> the trainers whose runs it takes (``learned`` takes any)
-_TRAINERS = {"cma-es": ("cma-es",), "ppo": ("ppo",), "per-step": ("ppo", "sac")}
 
 
 def learned_kind(task: str) -> str:
     """The kind of ``task``'s ``learned`` policy (``cma-es`` or ``per-step``), as ``SELECTION_FILE``
-    records it (``cma-es`` for a task it does not name)."""
+    records it (``cma-es`` for a task it does not name); ``ValueError`` naming the file when it is
+    missing or not such a record."""
     from jointgym.envs.tasks import task_name
     from jointgym.jsonio import read_json
 
-    selection = read_json(SELECTION_FILE) if SELECTION_FILE.is_file() else {}
-    entry = selection.get(task_name(task), {}) if isinstance(selection, dict) else {}
-    kind = entry.get("learned", "cma-es") if isinstance(entry, dict) else "cma-es"
+    name = task_name(task)
+    remedy = "(python -m jointgym.training.selection --force writes it)"
+    if not SELECTION_FILE.is_file():
+        raise ValueError(f"{SELECTION_FILE}: missing {remedy}")
+    selection = read_json(SELECTION_FILE)
+    if not isinstance(selection, dict):
+        raise ValueError(f"{SELECTION_FILE}: must map task names to their choice {remedy}")
+    if name not in selection:
+        return "cma-es"
+    entry = selection[name]
+    kind = entry.get("learned") if isinstance(entry, dict) else None
     if kind not in LEARNED_CANDIDATES:
-        raise ValueError(f"{SELECTION_FILE}: {task_name(task)}'s 'learned' must be one of "
-                         f"{', '.join(LEARNED_CANDIDATES)}, got {kind!r}")
+        raise ValueError(f"{SELECTION_FILE}: {name}'s 'learned' must be one of "
+                         f"{', '.join(LEARNED_CANDIDATES)}, got {kind!r} {remedy}")
     return kind
+
+
+def learned_note(task: str) -> str:
+    """What ``learned`` is on ``task``, in one line (no machine's path)."""
+    kind = learned_kind(task)
+    folder = shipped_policy_dir(task, kind).relative_to(POLICIES_DIR.parent.parent)
+    name = {"cma-es": "CMA-ES gain", "per-step": "per-step PPO policy"}[kind]
+    return (f"learned: the task's shipped {name} (--policy {kind}, {folder.as_posix()}), the lower "
+            f"validation J of its CMA-ES gain and per-step policy (jointgym/policies/{SELECTION_FILE.name})")
 
 
 def shipped_policy_dir(task: str, kind: str = "learned") -> Path:
@@ -73,36 +89,58 @@ def shipped_policy_dir(task: str, kind: str = "learned") -> Path:
 
 def task_policy_spec(spec: str, task: str) -> str:
     """``learned``, ``cma-es``, ``ppo`` or ``per-step`` (no path) on ``task`` is that task's
-    shipped policy, ``<kind>:<folder>``; any other spec is returned as it is."""
+    shipped policy, ``<kind>:<folder>`` (``learned`` as the kind chosen for the task, so that one
+    policy has one spec); any other spec is returned as it is."""
     kind = spec.strip()
-    if kind != "learned" and kind not in _SHIPPED:
+    if kind == "learned":
+        kind = learned_kind(task)
+    elif kind not in _SHIPPED:
         return spec
     return f"{kind}:{shipped_policy_dir(task, kind)}"
 
 
-def run_algo(folder: Path) -> str:
-    """The trainer of a run folder, or of every run of a seeds folder (``mixed`` if they differ)."""
+def _run_kind(run: Path) -> str:
+    """The kind of one run folder: ``cma-es``, ``ppo`` (a PPO gain policy) or ``per-step`` (a PPO
+    or SAC network deciding per step)."""
+    from jointgym.agents.gain import is_gain_file
+    from jointgym.agents.trained import META_FILE
+    from jointgym.jsonio import read_json
+
+    algo = policy_algo(run)
+    if algo == "ppo":
+        meta = read_json((run.parent if run.is_file() else run) / META_FILE)
+        return "ppo" if is_gain_file(meta) else "per-step"
+    return "per-step" if algo == "sac" else algo
+
+
+def run_kind(folder: Path) -> str:
+    """The kind of a run folder (``_run_kind``), or of every run of a seeds folder (``mixed`` if
+    they differ)."""
     if folder.is_dir() and (folder / SEEDS_FILE).is_file():
         runs = [seed_dir(folder, seed) for seed in read_seeds(folder)]
         for run in runs:
             if not run.is_dir():
                 raise ValueError(f"{run}: missing (listed in {folder / SEEDS_FILE})")
-        algos = {policy_algo(run) for run in runs}
-        return algos.pop() if len(algos) == 1 else "mixed"
-    return policy_algo(folder)
+        kinds = {_run_kind(run) for run in runs}
+        return kinds.pop() if len(kinds) == 1 else "mixed"
+    return _run_kind(folder)
+
+
+#: how an error names a run of each kind
+_KIND_NAMES = {"cma-es": "CMA-ES gain", "ppo": "PPO gain", "per-step": "per-step (PPO or SAC)",
+               "mixed": "mixed"}
 
 
 def load_learned_policy(path: str | None = None, kind: str = "learned") -> Any:
     """Load ``learned[:PATH]``, ``cma-es[:PATH]``, ``ppo[:PATH]`` or ``per-step[:PATH]``: a run
     folder (or a file in one) or a folder of ``jointgym train --seeds`` (a ``SeedSet``);
-    default the policy shipped for ``TwoBeam-v0``. ``cma-es``, ``ppo`` and ``per-step`` refuse a
-    run of another trainer. Nothing in the folder runs code."""
+    default the policy shipped for ``TwoBeam-v0``. ``cma-es``, ``ppo`` (the PPO gain) and
+    ``per-step`` (a PPO or SAC network) refuse a run of another kind. Nothing in the folder runs code."""
     folder = Path(path) if path else shipped_policy_dir(DEFAULT_TASK, kind)
     if not folder.exists():
         raise ValueError(f"{kind}:{path}: no such file or folder")
-    allowed = _TRAINERS.get(kind)
-    if allowed is not None and (algo := run_algo(folder)) not in allowed:
-        raise ValueError(f"{kind}:{path}: a {algo} run, not a {' or '.join(a.upper() for a in allowed)} one; "
+    if kind != "learned" and (found := run_kind(folder)) != kind:
+        raise ValueError(f"{kind}:{path}: a {_KIND_NAMES[found]} run, not a {_KIND_NAMES[kind]} one; "
                          f"pass learned:{path}")
     if folder.is_dir() and (folder / SEEDS_FILE).is_file():
         return load_seed_set(folder)

@@ -77,7 +77,11 @@ def law_settings(spec: str, forms: str = POLICY_FORMS) -> tuple[str, dict[str, A
     if colon and not argument.strip():
         raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {forms}")
     if name not in _FACTORIES:
-        raise ValueError(f"unknown policy spec {spec!r}; valid forms: {forms}")
+        import difflib
+
+        close = difflib.get_close_matches(name, [*_FACTORIES, *FILE_SPECS], n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]}?)" if close else ""
+        raise ValueError(f"unknown policy spec {spec!r}{hint}; valid forms: {forms}")
     keys = _FACTORIES[name][0]
     if not keys and colon:
         raise ValueError(f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {forms}")
@@ -101,8 +105,9 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
     A colon must be followed by arguments (``k-law:`` is refused), each key given once; every
     value is range-checked by the policy it builds (a message naming the parameter).
 
-    :param task: on a several-joint task the spec names that task's policies (module docstring);
-        None or a one-joint task, the one-joint ones
+    :param task: the task whose shipped policy a bare ``learned``, ``cma-es``, ``ppo`` or
+        ``per-step`` names (None: ``TwoBeam-v0``'s); on a several-joint task the spec names that
+        task's policies (module docstring)
     """
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 
@@ -113,7 +118,7 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
     if name in FILE_SPECS:
         if colon and not argument.strip():
             raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {forms}")
-        if several and name != "sb3" and not argument.strip():
+        if task is not None and name != "sb3" and not argument.strip():
             from jointgym.agents.learned import shipped_policy_dir
 
             argument = str(shipped_policy_dir(task, name))

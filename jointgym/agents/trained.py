@@ -441,7 +441,8 @@ def policy_algo(folder: str | Path) -> str:
     folder = Path(folder)
     path = (folder.parent if folder.is_file() else folder) / META_FILE
     if not path.is_file():
-        raise ValueError(f"{path}: missing (a jointgym policy folder holds {', '.join(POLICY_FILES)})")
+        raise ValueError(f"{path}: missing (a jointgym policy folder holds {META_FILE}, and for a "
+                         f"network {WEIGHTS_FILE} and {OBS_STATS_FILE})")
     meta = read_json(path)
     algo = meta.get("algo", "ppo") if isinstance(meta, dict) else None
     if algo not in TRAINERS:

@@ -1,64 +1,20 @@
-"""What every subcommand shares: one-line errors with exit status 2, output folders."""
+"""What every subcommand shares: user errors (one line, exit status 2; the parser is
+``jointgym.argparsing``), output folders."""
 
 from __future__ import annotations
 
 import argparse
-import difflib
 import os
 import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
 
 from jointgym.dynamics.validation import cut
 
 
 class CLIError(Exception):
     """A user error: printed as one line, exit status 2."""
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line (no usage dump) and exit with status 2.
-
-    An option it does not know is named first, with the closest known options, even when a
-    required option is missing too (``--polcy paper`` is a typo of ``--policy``, not a missing
-    ``--policy``).
-    """
-
-    _arguments: list[str] = []
-
-    def parse_known_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201 - argparse's own
-        self._arguments = list(sys.argv[1:] if args is None else args)
-        namespace, extras = super().parse_known_args(args, namespace)
-        if self._unknown_options():
-            self.error("unrecognized arguments")
-        return namespace, extras
-
-    def _unknown_options(self) -> list[str]:
-        """The ``--options`` among this parser's arguments that it does not define (none for a
-        parser of subcommands: its arguments are theirs)."""
-        if self._subparsers is not None:
-            return []
-        known = self._option_string_actions
-        unknown = []
-        for argument in self._arguments:
-            if argument == "--":
-                break
-            if argument.startswith("--") and argument.split("=", 1)[0] not in known:
-                name = argument.split("=", 1)[0]
-                if not any(option.startswith(name) for option in known):  # argparse's abbreviations
-                    unknown.append(name)
-        return unknown
-
-    def error(self, message: str) -> NoReturn:
-        unknown = self._unknown_options()
-        if unknown:
-            options = sorted(option for option in self._option_string_actions if option.startswith("--"))
-            close = difflib.get_close_matches(unknown[0], options, n=2, cutoff=0.6)
-            hint = f" (did you mean {' or '.join(close)}?)" if close else f"; options: {', '.join(options)}"
-            message = f"unknown option {cut(unknown[0], 40)}{hint}"
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def out_folder(text: str) -> str:

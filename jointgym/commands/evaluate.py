@@ -85,6 +85,10 @@ def run(args: argparse.Namespace) -> int:
     labels = {spec: f"{given} (tuned for this {'placement' if several else 'task'})"
               for given, (spec, note) in zip(typed, resolved, strict=True) if note}
     notes = "".join(f"{note}\n" for _, note in resolved if note)
+    if "learned" in (given.strip() for given in typed):
+        from jointgym.agents.learned import learned_note
+
+        notes += learned_note(args.task) + "\n"
     # learned, cma-es, ppo, per-step: the task's shipped policy, shown by the name typed (no machine's path)
     shown = {spec: given for given, (spec, note) in zip(typed, resolved, strict=True)
              if spec != given and not note}

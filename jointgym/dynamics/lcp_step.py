@@ -288,6 +288,8 @@ class LCPCore:
         self.energy = self._state[:, -1]
         self.stuck = np.zeros((E, nF), dtype=bool)
         self.step_count = np.zeros(E, dtype=np.int64)
+        #: every friction joint's normal force over the last step [N] (E, nF), as ``bounds`` set it
+        self.normal_force = np.zeros((E, nF))
         p = model.params
         self.mu[:] = np.array(p.mu)[model.friction]
         # pulses, one row per environment: per-set forcing over a whole and the ending step
@@ -347,6 +349,7 @@ class LCPCore:
             theta = row_products(self.x, self.stepper.D1F[self._passive_pos].T)
             for col, (pos, law) in enumerate(zip(self._passive_pos, self._laws, strict=True)):
                 N[:, pos] = law.normal_force(theta[:, col], 0.0, r)
+        self.normal_force = N
         return self.mu * r * N
 
     def step(self, bound: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -457,9 +460,10 @@ class LCPCore:
             D2u, Bu = model.D2[joints], B[:, joints]
             rate = row_products(x_new[sel], D2u.T)
             lam = -np.linalg.solve(D2u @ Bu, rate.T).T
-            before = 0.5 * np.einsum("ei,ij,ej->e", x_new[sel], P, x_new[sel])
-            x_new[sel] = x_new[sel] + row_products(lam, Bu.T)
-            work[sel] = before - 0.5 * np.einsum("ei,ij,ej->e", x_new[sel], P, x_new[sel])
+            kick = row_products(lam, Bu.T)
+            # the energy it takes out, x P x / 2 before less after, without their cancellation
+            work[sel] = -np.einsum("ei,ij,ej->e", x_new[sel] + 0.5 * kick, P, kick)
+            x_new[sel] = x_new[sel] + kick
         return work
 
     def advance(self, command: np.ndarray, substeps: int) -> dict[str, np.ndarray]:

@@ -179,7 +179,6 @@ class OneJointParams:
     mu: tuple[float]
     passive: tuple[PassiveLaw | None]
     r: float
-    n_joints: int = 1
 
 
 class OneJointStructure:

@@ -2,16 +2,11 @@
 (``cma-es``) and per-step policy (``per-step``), the one with the lower mean J on the episodes
 every trainer selects on (``records.validation_set``: never a training episode, never the
 standard suite). Writes ``jointgym/policies/learned.json``, which ``jointgym.agents.learned``
-reads::
-
-    python -m jointgym.training.selection [--force]
-
-``--force`` replaces a record that already exists. A task without a shipped per-step policy keeps
-its CMA-ES gain."""
+reads. Run ``python -m jointgym.training.selection --force`` after a shipped policy is replaced
+(without ``--force`` an existing record is kept)."""
 
 from __future__ import annotations
 
-import argparse
 import sys
 from typing import Any
 
@@ -61,11 +56,15 @@ def select(tasks: list[str]) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from jointgym.argparsing import OneLineParser
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
     from jointgym.envs.tasks import TASK_IDS
     from jointgym.outfiles import write_json
 
-    parser = argparse.ArgumentParser(prog="python -m jointgym.training.selection", description=__doc__)
+    parser = OneLineParser(
+        prog="python -m jointgym.training.selection",
+        description="Score each task's shipped CMA-ES gain and per-step policy on the validation set "
+        f"and record the lower-J one as the task's learned policy in {SELECTION_FILE}.")
     parser.add_argument("--force", action="store_true", help=f"replace {SELECTION_FILE.name} if it exists")
     args = parser.parse_args(argv)
     if SELECTION_FILE.exists() and not args.force:

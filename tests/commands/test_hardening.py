@@ -512,10 +512,18 @@ def test_an_unknown_option_is_named_before_a_missing_one(argv, needle, tmp_path,
     assert list(tmp_path.iterdir()) == []
 
 
-def test_an_abbreviated_option_still_works(tmp_path, capsys) -> None:
-    argv = ["evaluate", "--pol", "paper", "--scenario", "paper", "--out", str(tmp_path / "o")]
-    code, out, err = run_cli(argv, capsys)
-    assert code == 0, err
+def test_an_abbreviated_option_is_a_misspelling_and_writes_nothing(tmp_path, capsys) -> None:
+    """``--forc`` is not taken for ``--force`` (nor ``--pol`` for ``--policy``): no folder of results
+    is replaced by an option the user did not write out."""
+    (tmp_path / "o").mkdir()
+    (tmp_path / "o" / "summary.json").write_text("{}")
+    for short, whole in (("--forc", "--force"), ("--pol", "--policy")):
+        argv = ["evaluate", "--policy", "paper", "--scenario", "paper", "--out", str(tmp_path / "o"), short]
+        if short == "--pol":
+            argv[-1:] = ["--pol", "zero"]
+        code, _, err = run_cli(argv, capsys)
+        assert_one_line_error(code, err, f"unknown option {short} (did you mean {whole}")
+    assert (tmp_path / "o" / "summary.json").read_text() == "{}"
 
 
 def _overflowing_policy(folder: Path) -> Path:
@@ -525,7 +533,7 @@ def _overflowing_policy(folder: Path) -> Path:
 
     from jointgym.agents.learned import shipped_policy_dir
 
-    shutil.copytree(shipped_policy_dir("jointgym/TwoBeamSensors-v0"), folder)
+    shutil.copytree(shipped_policy_dir("jointgym/TwoBeamSensors-v0", "cma-es"), folder)
     meta = json.loads((folder / "policy.json").read_text())
 
     def big(value):

@@ -58,7 +58,7 @@ def compare(core: JointCore, ref: LCPCore, commands: np.ndarray, substeps: int) 
     """Advance both; assert agreement at round-off every control period; return the number of
     stick/slip switches seen (so a test can require that the scenario exercised them)."""
     vertex_gain = float(ref.model.conservative_gain[0])
-    passive = len(ref.model.passive) > 0
+    passive = len(ref.model.passive) > 0  # its commands are ignored
     switches = 0
     for command in commands:
         before = core.stuck.copy()
@@ -73,8 +73,7 @@ def compare(core: JointCore, ref: LCPCore, commands: np.ndarray, substeps: int) 
         assert_moments_agree(got.friction_moment, want["moment"][:, 0], vertex_gain)
         assert_moments_agree(got.moment_mean * substeps, want["moment_mean"][:, 0] * substeps, vertex_gain)
         np.testing.assert_array_equal(got.stuck_steps, want["stuck_steps"][:, 0])
-        if not passive:  # (a passive joint's force is a function of theta, compared through the states)
-            np.testing.assert_allclose(got.normal_force, ref.applied[:, 0], rtol=1e-11)
+        np.testing.assert_allclose(got.normal_force, ref.normal_force[:, 0], rtol=1e-11)  # theta to round-off
     return switches
 
 
@@ -129,10 +128,11 @@ def test_kernel_and_the_numpy_reference_on_a_steep_passive_contour() -> None:
     """alpha = 80 deg (tan(alpha) > mu): theta swings through the contour's vertex ever faster and
     the joint comes to rest there, so the projection's crossing branch acts. Until the first rest
     at the vertex (10 control periods here) the two agree at round-off. Resting there, theta is a
-    round-off residue (1e-18 rad) whose sign picks the held ``c Sgn(theta)``, so the two
-    trajectories part by that much: measured, the states by up to 1.2e-4 of their size over the
-    run, the stored energies by 2e-8 of the peak; asserted: 1e-6 of the peak energy, and neither
-    gains energy after the pulse."""
+    round-off residue (1e-18 rad): the kernel takes its sign for the held ``c Sgn(theta)``, the
+    reference takes the vertex as set-valued (``Sgn = 0``, holding up to ``mu r N + c``), so the
+    two trajectories part: measured, the states by up to 2.1e-3 of their size over the run, the
+    stored energies by 8.9e-7 of the peak; asserted: 1e-6 of the peak energy, and neither gains
+    energy after the pulse."""
     model = TwoBeamModel(TwoBeamParams(n_modes=2))
     law = PassiveLaw(k0=10.0, k1=2e5, alpha_deg=80.0)
     system = model.system(joint_stiffness=law.linear_stiffness(model.params.r))

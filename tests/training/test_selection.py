@@ -13,6 +13,7 @@ from jointgym.agents.learned import (
     LEARNED_CANDIDATES,
     PER_STEP_DIR,
     POLICIES_DIR,
+    PPO_DIR,
     SELECTION_FILE,
     learned_kind,
     load_learned_policy,
@@ -52,7 +53,7 @@ def test_the_record_re_scores_on_the_validation_set(task: str) -> None:
 def test_learned_is_the_recorded_kind_and_cma_es_the_gain(task: str) -> None:
     kind = RECORD[task_name(task)]["learned"]
     root = {"cma-es": POLICIES_DIR, "per-step": PER_STEP_DIR}[kind]
-    assert task_policy_spec("learned", task) == f"learned:{root / task_name(task)}"
+    assert task_policy_spec("learned", task) == f"{kind}:{root / task_name(task)}"  # one policy, one spec
     assert task_policy_spec("cma-es", task) == f"cma-es:{POLICIES_DIR / task_name(task)}"
     assert shipped_policy_dir(task, "cma-es") == POLICIES_DIR / task_name(task)
 
@@ -66,18 +67,39 @@ def test_per_step_is_learned_where_it_scores_lower_on_validation() -> None:
                       "jointgym/BeamChainField-v0": "per-step"}
 
 
-def test_a_task_the_record_does_not_name_has_its_cma_es_gain(tmp_path, monkeypatch) -> None:
-    monkeypatch.setattr(learned, "SELECTION_FILE", tmp_path / "learned.json")
-    assert learned_kind("jointgym/TwoBeamField-v0") == "cma-es"
-    (tmp_path / "learned.json").write_text(json.dumps({"TwoBeamField-v0": {"learned": "ppo"}}))
-    with pytest.raises(ValueError, match="'learned' must be one of cma-es, per-step, got 'ppo'"):
+def test_a_task_the_record_does_not_name_has_its_cma_es_gain_and_a_bad_record_is_refused(
+        tmp_path, monkeypatch) -> None:
+    record = tmp_path / "learned.json"
+    monkeypatch.setattr(learned, "SELECTION_FILE", record)
+    with pytest.raises(ValueError, match="learned.json: missing"):
         learned_kind("jointgym/TwoBeamField-v0")
+    record.write_text(json.dumps({"TwoBeam-v0": {"learned": "per-step"}}))
+    assert learned_kind("jointgym/TwoBeamField-v0") == "cma-es"
+    for bad, message in (([], "must map task names"), ({"TwoBeamField-v0": {"learned": "ppo"}}, "got 'ppo'"),
+                         ({"TwoBeamField-v0": "per-step"}, "got None"),
+                         ({"TwoBeamField-v0": {}}, "got None")):
+        record.write_text(json.dumps(bad))
+        with pytest.raises(ValueError, match=message):
+            learned_kind("jointgym/TwoBeamField-v0")
 
 
-def test_cma_es_refuses_a_run_of_another_trainer() -> None:
-    with pytest.raises(ValueError, match="a ppo run, not a CMA-ES one; pass learned:"):
-        load_learned_policy(str(PER_STEP_DIR / "TwoBeamField-v0"), "cma-es")
-    assert load_learned_policy(str(PER_STEP_DIR / "TwoBeamField-v0"), "learned") is not None
+def test_learned_beside_the_policy_it_names_is_one_policy_twice(capsys) -> None:
+    from jointgym.cli import main
+
+    code = main(["evaluate", "--task", "jointgym/TwoBeamField-v0", "--scenario", "paper",
+                 "--policy", "learned", "--policy", "per-step", "--out", "/nonexistent/never-written"])
+    assert code == 2 and "two --policy specs run the same" in capsys.readouterr().err
+
+
+def test_each_kind_refuses_a_run_of_another_kind() -> None:
+    per_step, gain = str(PER_STEP_DIR / "TwoBeamField-v0"), str(PPO_DIR / "TwoBeamField-v0")
+    for path, kind, message in ((per_step, "cma-es", r"a per-step \(PPO or SAC\) run, not a CMA-ES gain one"),
+                                (per_step, "ppo", r"a per-step \(PPO or SAC\) run, not a PPO gain one"),
+                                (gain, "per-step", r"a PPO gain run, not a per-step \(PPO or SAC\) one")):
+        with pytest.raises(ValueError, match=message + "; pass learned:"):
+            load_learned_policy(path, kind)
+    assert load_learned_policy(per_step, "learned") is not None
+    assert load_learned_policy(gain, "ppo") is not None
 
 
 def test_the_selection_keeps_a_record_without_force(tmp_path, monkeypatch, capsys) -> None:
@@ -100,3 +122,23 @@ def test_the_readme_quotes_the_record() -> None:
         J = entry["validation_J"]
         row = f"| {task_name(task)} | {J['cma-es']:.4f} | {J['per-step']:.4f} | {names[entry['learned']]} |"
         assert row in text, row
+
+
+def test_the_readme_scores_the_learned_policy_from_python_as_it_prints(capsys) -> None:
+    """The README's Python block that scores a shipped policy runs and prints what it says."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    block = next(b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "rollout(" in b)
+    exec(compile(block, "README.md", "exec"), {})  # noqa: S102 - the repository's own README
+    expected = re.search(r"# (J = .*)", block).group(1)
+    assert capsys.readouterr().out.strip() == expected
+
+
+def test_a_misspelt_policy_name_is_answered_with_the_closest_one() -> None:
+    from jointgym.agents.specs import parse_policy
+
+    for typed, meant in (("cmaes", "cma-es"), ("lerned", "learned"), ("per_step", "per-step")):
+        with pytest.raises(ValueError, match=f"did you mean {meant}\\?"):
+            parse_policy(typed)

@@ -112,6 +112,7 @@ def test_an_epoch_draws_at_most_epoch_decisions(taught: tuple[Path, Path], tmp_p
     ({"learning_rate": -1.0}, "learning_rate"),
     ({"rounds": 3}, "rounds"),
     ({"policy": ""}, "policy"),
+    ({"policy": "learned"}, "policy': a bare 'learned'"),
     ({"critic_warmup": -5}, "critic_warmup"),
     ({"critic_warmup": 2.5}, "critic_warmup"),
     ({"epoch_decisions": -1}, "epoch_decisions"),

@@ -66,6 +66,10 @@ def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
     if not isinstance(merged["policy"], str) or not merged["policy"].strip():
         raise ValueError(f"teacher option 'policy' must be a policy spec such as 'cma-es', "
                          f"got {merged['policy']!r}")
+    if merged["policy"].strip() == "learned":
+        raise ValueError("teacher option 'policy': a bare 'learned' is the task's chosen learned policy, "
+                         "which may be a per-step network of this very recipe; name the teacher: "
+                         "cma-es (the CMA-ES gain), ppo, per-step, a law or a PATH")
     for name, most in (("iterations", MAX_ITERATIONS), ("epochs", MAX_EPOCHS)):
         value = check.positive_int(name, merged[name])
         if value > most:
