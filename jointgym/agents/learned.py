@@ -20,7 +20,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from jointgym.agents.trained import SEEDS_FILE, load_policy, load_seed_set, policy_algo, read_seeds, seed_dir
+from jointgym.agents.trained import (
+    META_FILE,
+    SEEDS_FILE,
+    load_policy,
+    load_seed_set,
+    policy_algo,
+    read_seeds,
+    seed_dir,
+)
 
 #: where the policies shipped with the package live
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"
@@ -36,6 +44,8 @@ DEFAULT_TASK = "jointgym/TwoBeam-v0"
 _SHIPPED = {"cma-es": POLICIES_DIR, "ppo": PPO_DIR, "per-step": PER_STEP_DIR}
 #: the kinds a task's ``learned`` policy is chosen among
 LEARNED_CANDIDATES = ("cma-es", "per-step")
+#: what each kind of shipped policy is
+KIND_NAMES = {"cma-es": "CMA-ES gain", "ppo": "PPO gain", "per-step": "per-step (PPO or SAC)"}
 
 
 def learned_kind(task: str) -> str:
@@ -66,9 +76,8 @@ def learned_note(task: str) -> str:
     """What ``learned`` is on ``task``, in one line (no machine's path)."""
     kind = learned_kind(task)
     folder = shipped_policy_dir(task, kind).relative_to(POLICIES_DIR.parent.parent)
-    name = {"cma-es": "CMA-ES gain", "per-step": "per-step PPO policy"}[kind]
-    return (f"learned: the task's shipped {name} (--policy {kind}, {folder.as_posix()}), the lower "
-            f"validation J of its CMA-ES gain and per-step policy (jointgym/policies/{SELECTION_FILE.name})")
+    return (f"learned: the task's shipped {KIND_NAMES[kind]} (--policy {kind}, {folder.as_posix()}), the "
+            "lower validation J of its CMA-ES gain and per-step policy (jointgym/policies/learned.json)")
 
 
 def shipped_policy_dir(task: str, kind: str = "learned") -> Path:
@@ -99,36 +108,21 @@ def task_policy_spec(spec: str, task: str) -> str:
     return f"{kind}:{shipped_policy_dir(task, kind)}"
 
 
-def _run_kind(run: Path) -> str:
-    """The kind of one run folder: ``cma-es``, ``ppo`` (a PPO gain policy) or ``per-step`` (a PPO
-    or SAC network deciding per step)."""
+def run_kind(folder: Path) -> str:
+    """The kind of a run folder, or of every run of a seeds folder (``mixed`` if they differ):
+    ``cma-es``, ``ppo`` (a PPO gain policy) or ``per-step`` (a PPO or SAC network)."""
     from jointgym.agents.gain import is_gain_file
-    from jointgym.agents.trained import META_FILE
     from jointgym.jsonio import read_json
 
-    algo = policy_algo(run)
-    if algo == "ppo":
-        meta = read_json((run.parent if run.is_file() else run) / META_FILE)
-        return "ppo" if is_gain_file(meta) else "per-step"
-    return "per-step" if algo == "sac" else algo
-
-
-def run_kind(folder: Path) -> str:
-    """The kind of a run folder (``_run_kind``), or of every run of a seeds folder (``mixed`` if
-    they differ)."""
-    if folder.is_dir() and (folder / SEEDS_FILE).is_file():
-        runs = [seed_dir(folder, seed) for seed in read_seeds(folder)]
-        for run in runs:
-            if not run.is_dir():
-                raise ValueError(f"{run}: missing (listed in {folder / SEEDS_FILE})")
-        kinds = {_run_kind(run) for run in runs}
-        return kinds.pop() if len(kinds) == 1 else "mixed"
-    return _run_kind(folder)
-
-
-#: how an error names a run of each kind
-_KIND_NAMES = {"cma-es": "CMA-ES gain", "ppo": "PPO gain", "per-step": "per-step (PPO or SAC)",
-               "mixed": "mixed"}
+    seeds = folder.is_dir() and (folder / SEEDS_FILE).is_file()
+    kinds = set()
+    for run in [seed_dir(folder, seed) for seed in read_seeds(folder)] if seeds else [folder]:
+        if not run.exists():
+            raise ValueError(f"{run}: missing (listed in {folder / SEEDS_FILE})")
+        algo = policy_algo(run)
+        gain = algo == "ppo" and is_gain_file(read_json((run.parent if run.is_file() else run) / META_FILE))
+        kinds.add("ppo" if gain else "per-step" if algo in ("ppo", "sac") else algo)
+    return kinds.pop() if len(kinds) == 1 else "mixed"
 
 
 def load_learned_policy(path: str | None = None, kind: str = "learned") -> Any:
@@ -140,8 +134,8 @@ def load_learned_policy(path: str | None = None, kind: str = "learned") -> Any:
     if not folder.exists():
         raise ValueError(f"{kind}:{path}: no such file or folder")
     if kind != "learned" and (found := run_kind(folder)) != kind:
-        raise ValueError(f"{kind}:{path}: a {_KIND_NAMES[found]} run, not a {_KIND_NAMES[kind]} one; "
-                         f"pass learned:{path}")
+        raise ValueError(f"{kind}:{path}: a {KIND_NAMES.get(found, found)} run, not a "
+                         f"{KIND_NAMES[kind]} one; pass learned:{path}")
     if folder.is_dir() and (folder / SEEDS_FILE).is_file():
         return load_seed_set(folder)
     return load_policy(folder)
