@@ -8,6 +8,15 @@ from typing import Any, Protocol
 import numpy as np
 
 
+def require_vector_env(env: Any, what: str) -> None:
+    """``ValueError`` unless ``env`` is a vector environment, which ``what`` binds to."""
+    if not hasattr(env, "single_observation_space"):
+        raise ValueError(f"{what} binds to a vector environment: gymnasium.make_vec(id, num_envs=n, "
+                         "vectorization_mode='vector_entry_point') (n = 1 for one episode), stepped "
+                         "through the policy's wrap_env(env) where it has one; got "
+                         f"{type(env).__name__}")
+
+
 class Policy(Protocol):
     """What the evaluator needs of a policy.
 

@@ -43,6 +43,7 @@ import numpy as np
 
 from jointgym import jsonio
 from jointgym.agents.actions import ACTION_OPTIONS, VectorActionParametrization, action_map_for
+from jointgym.agents.base import require_vector_env
 from jointgym.agents.networks import layer_sizes
 from jointgym.agents.sb3_form import SB3_ALGOS, SB3_FORM
 from jointgym.agents.trained import (
@@ -327,6 +328,7 @@ class SB3ZipPolicy:
 
         torch.set_num_threads(1)  # a small MLP: one thread is fastest
         where = f"sb3:{self.path}"
+        require_vector_env(env, where)
         acting = env if self.action is None else _ActionSpaces(env, action_map_for(env, self.action))
         check_spaces(self.data, acting, where)
         observation, action = acting.single_observation_space, acting.single_action_space

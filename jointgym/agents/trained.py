@@ -31,6 +31,7 @@ from jointgym.agents.actions import (
     action_map_for,
     unit_box,
 )
+from jointgym.agents.base import require_vector_env
 from jointgym.agents.gain import GAIN_ALGO, GAIN_LAW, JOINTS_GAIN_LAW, is_gain_file, load_gain_policy
 from jointgym.agents.memory import ObservationMemory
 from jointgym.agents.provenance import check_trained_env
@@ -365,6 +366,7 @@ class TrainedPolicy:
         return cls(network, meta, stats)
 
     def bind(self, env: Any) -> None:
+        require_vector_env(env, "a trained network policy")
         expected = tuple(self.model.observation_space.shape)
         got = tuple(env.single_observation_space.shape)
         if self.frames:

@@ -142,3 +142,13 @@ def test_a_misspelt_policy_name_is_answered_with_the_closest_one() -> None:
     for typed, meant in (("cmaes", "cma-es"), ("lerned", "learned"), ("per_step", "per-step")):
         with pytest.raises(ValueError, match=f"did you mean {meant}\\?"):
             parse_policy(typed)
+
+
+def test_a_network_policy_given_a_single_env_says_it_binds_to_a_vector_env() -> None:
+    import gymnasium as gym
+
+    from jointgym.agents.specs import parse_policy
+
+    policy = parse_policy("per-step", "jointgym/TwoBeamField-v0")
+    with pytest.raises(ValueError, match="binds to a vector environment: gymnasium.make_vec"):
+        policy.bind(gym.make("jointgym/TwoBeamField-v0").unwrapped)
