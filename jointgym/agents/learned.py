@@ -1,7 +1,7 @@
 """Loading learned policies: ``learned[:PATH]`` (any trainer's run or seeds folder, default the
 task's learned policy), ``cma-es[:PATH]`` (CMA-ES runs only, default the task's shipped CMA-ES
-gain), ``ppo[:PATH]`` (PPO runs only, default the task's shipped PPO gain) and
-``per-step[:PATH]`` (PPO or SAC runs only, default the task's shipped per-step policy).
+gain), ``ppo[:PATH]`` (PPO runs, on the gain or per step; default the task's shipped PPO gain)
+and ``per-step[:PATH]`` (per-step PPO or SAC runs, default the task's shipped per-step policy).
 
 Shipped policies live under ``jointgym/policies/``:
 
@@ -44,8 +44,6 @@ DEFAULT_TASK = "jointgym/TwoBeam-v0"
 _SHIPPED = {"cma-es": POLICIES_DIR, "ppo": PPO_DIR, "per-step": PER_STEP_DIR}
 #: the kinds a task's ``learned`` policy is chosen among
 LEARNED_CANDIDATES = ("cma-es", "per-step")
-#: what each kind of shipped policy is
-KIND_NAMES = {"cma-es": "CMA-ES gain", "ppo": "PPO gain", "per-step": "per-step (PPO or SAC)"}
 
 
 def learned_kind(task: str) -> str:
@@ -76,7 +74,8 @@ def learned_note(task: str) -> str:
     """What ``learned`` is on ``task``, in one line (no machine's path)."""
     kind = learned_kind(task)
     folder = shipped_policy_dir(task, kind).relative_to(POLICIES_DIR.parent.parent)
-    return (f"learned: the task's shipped {KIND_NAMES[kind]} (--policy {kind}, {folder.as_posix()}), the "
+    name = {"cma-es": "CMA-ES gain", "per-step": "per-step policy"}[kind]
+    return (f"learned: the task's shipped {name} (--policy {kind}, {folder.as_posix()}), the "
             "lower validation J of its CMA-ES gain and per-step policy (jointgym/policies/learned.json)")
 
 
@@ -109,8 +108,8 @@ def task_policy_spec(spec: str, task: str) -> str:
 
 
 def run_kind(folder: Path) -> str:
-    """The kind of a run folder, or of every run of a seeds folder (``mixed`` if they differ):
-    ``cma-es``, ``ppo`` (a PPO gain policy) or ``per-step`` (a PPO or SAC network)."""
+    """What a run folder holds, or every run of a seeds folder (``mixed`` if they differ): one of
+    ``RUN_NAMES``' keys."""
     from jointgym.agents.gain import is_gain_file
     from jointgym.jsonio import read_json
 
@@ -120,22 +119,32 @@ def run_kind(folder: Path) -> str:
         if not run.exists():
             raise ValueError(f"{run}: missing (listed in {folder / SEEDS_FILE})")
         algo = policy_algo(run)
-        gain = algo == "ppo" and is_gain_file(read_json((run.parent if run.is_file() else run) / META_FILE))
-        kinds.add("ppo" if gain else "per-step" if algo in ("ppo", "sac") else algo)
+        if algo == "ppo":
+            gain = is_gain_file(read_json((run.parent if run.is_file() else run) / META_FILE))
+            kinds.add("ppo gain" if gain else "ppo per-step")
+        else:
+            kinds.add("sac per-step" if algo == "sac" else algo)
     return kinds.pop() if len(kinds) == 1 else "mixed"
+
+
+#: what each run holds, and the runs each file spec takes
+RUN_NAMES = {"cma-es": "CMA-ES gain", "ppo gain": "PPO gain", "ppo per-step": "per-step PPO",
+             "sac per-step": "per-step SAC", "mixed": "mixed"}
+_TAKES = {"cma-es": ("CMA-ES", {"cma-es"}), "ppo": ("PPO", {"ppo gain", "ppo per-step"}),
+          "per-step": ("per-step (PPO or SAC)", {"ppo per-step", "sac per-step"})}
 
 
 def load_learned_policy(path: str | None = None, kind: str = "learned") -> Any:
     """Load ``learned[:PATH]``, ``cma-es[:PATH]``, ``ppo[:PATH]`` or ``per-step[:PATH]``: a run
     folder (or a file in one) or a folder of ``jointgym train --seeds`` (a ``SeedSet``);
-    default the policy shipped for ``TwoBeam-v0``. ``cma-es``, ``ppo`` (the PPO gain) and
-    ``per-step`` (a PPO or SAC network) refuse a run of another kind. Nothing in the folder runs code."""
+    default the policy shipped for ``TwoBeam-v0``. ``cma-es`` takes CMA-ES runs, ``ppo`` PPO runs
+    (gain or per step) and ``per-step`` per-step runs (PPO or SAC). Nothing in the folder runs code."""
     folder = Path(path) if path else shipped_policy_dir(DEFAULT_TASK, kind)
     if not folder.exists():
         raise ValueError(f"{kind}:{path}: no such file or folder")
-    if kind != "learned" and (found := run_kind(folder)) != kind:
-        raise ValueError(f"{kind}:{path}: a {KIND_NAMES.get(found, found)} run, not a "
-                         f"{KIND_NAMES[kind]} one; pass learned:{path}")
+    if kind in _TAKES and (found := run_kind(folder)) not in _TAKES[kind][1]:
+        raise ValueError(f"{kind}:{path}: a {RUN_NAMES[found]} run, not a {_TAKES[kind][0]} one; "
+                         f"pass learned:{path}")
     if folder.is_dir() and (folder / SEEDS_FILE).is_file():
         return load_seed_set(folder)
     return load_policy(folder)

@@ -355,7 +355,7 @@ def test_learned_loads_seeds_and_ppo_refuses_a_cma_es_run(seeds_run):
     assert isinstance(loaded, SeedSet) and loaded.seeds == (0, 1)
     assert all(isinstance(p, GainPolicy) for p in loaded.policies)
     for path in (folder, folder / "seed_0"):
-        with pytest.raises(ValueError, match="a CMA-ES gain run, not a PPO gain one; pass learned:"):
+        with pytest.raises(ValueError, match="a CMA-ES gain run, not a PPO one; pass learned:"):
             parse_policy(f"ppo:{path}")
 
 

@@ -92,14 +92,14 @@ def test_learned_beside_the_policy_it_names_is_one_policy_twice(capsys) -> None:
 
 
 def test_each_kind_refuses_a_run_of_another_kind() -> None:
+    """cma-es takes CMA-ES runs, ppo PPO runs (gain or per step), per-step per-step runs."""
     per_step, gain = str(PER_STEP_DIR / "TwoBeamField-v0"), str(PPO_DIR / "TwoBeamField-v0")
-    for path, kind, message in ((per_step, "cma-es", r"a per-step \(PPO or SAC\) run, not a CMA-ES gain one"),
-                                (per_step, "ppo", r"a per-step \(PPO or SAC\) run, not a PPO gain one"),
+    for path, kind, message in ((per_step, "cma-es", "a per-step PPO run, not a CMA-ES one"),
                                 (gain, "per-step", r"a PPO gain run, not a per-step \(PPO or SAC\) one")):
         with pytest.raises(ValueError, match=message + "; pass learned:"):
             load_learned_policy(path, kind)
-    assert load_learned_policy(per_step, "learned") is not None
-    assert load_learned_policy(gain, "ppo") is not None
+    for path, kind in ((per_step, "learned"), (per_step, "ppo"), (gain, "ppo"), (gain, "learned")):
+        assert load_learned_policy(path, kind) is not None
 
 
 def test_the_selection_keeps_a_record_without_force(tmp_path, monkeypatch, capsys) -> None:
