@@ -1,5 +1,6 @@
-"""The command-line parser of every jointgym command (``jointgym ...`` and the module scripts such
-as ``python -m jointgym.training.selection``): one-line errors with exit status 2."""
+"""The command line of every jointgym command (``jointgym ...`` and the module scripts such as
+``python -m jointgym.training.selection``): the parser, with one-line errors and exit status 2,
+and how much of a message a command prints."""
 
 from __future__ import annotations
 
@@ -8,7 +9,10 @@ import difflib
 import sys
 from typing import Any, NoReturn
 
-from jointgym.dynamics.validation import cut
+
+def cut(message: str, limit: int = 400) -> str:
+    """A message cut to ``limit`` characters: what a command prints of an error."""
+    return message if len(message) <= limit else message[: limit - 3] + "..."
 
 
 class OneLineParser(argparse.ArgumentParser):

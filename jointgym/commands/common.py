@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from jointgym.dynamics.validation import cut
+from jointgym.argparsing import cut
 
 
 class CLIError(Exception):

@@ -37,11 +37,6 @@ def quote(value: Any, limit: int = QUOTE_LIMIT) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def cut(message: str, limit: int = 400) -> str:
-    """A message cut to ``limit`` characters: what a command prints of an error."""
-    return message if len(message) <= limit else message[: limit - 3] + "..."
-
-
 def real_array(name: str, value: Any, allowed: str) -> np.ndarray:
     """``value`` as a float64 array when it holds real numbers (a float, integer or bool dtype);
     ``ValueError`` naming ``name`` and what is ``allowed`` for anything else (complex numbers,

@@ -74,10 +74,10 @@ def task_kwargs(task: str) -> dict[str, Any]:
         if name in CHAIN_TASK_IDS:
             raise ValueError(f"{task} is a several-joint task: this takes the one-joint tasks "
                              f"({', '.join(TASK_IDS)})")
-        from jointgym.envs.registration import ENV_IDS
+        from gymnasium.envs.registration import registry
 
         tasks = ", ".join(TASK_IDS + CHAIN_TASK_IDS)
-        if name in ENV_IDS:
+        if name in registry:
             raise ValueError(f"{task} is an environment, not a task (it has no standard suite or tuned "
                              f"baselines); tasks: {tasks}")
         raise ValueError(f"unknown task {task!r}; tasks: {tasks}")

@@ -15,7 +15,7 @@ import optuna
 from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.trial import TrialState
 
-from jointgym.dynamics.validation import cut
+from jointgym.argparsing import cut
 
 #: a stale trial is re-queued this many times
 MAX_RETRY = 1
