@@ -26,6 +26,6 @@ jointgym/TwoBeam-v0:
       repeat: 4
   callback:
   - jointgym.training.ppo.teacher.TeacherCallback:
-      policy: cma-es
+      policy: learned
       iterations: 10
       epochs: 30
