@@ -111,11 +111,11 @@ def test_the_selection_keeps_a_record_without_force(tmp_path, monkeypatch, capsy
     assert record.read_text() == "{}"
 
 
-def test_the_readme_quotes_the_record() -> None:
-    """The README's table of the choice: each task's two validation J to 4 decimals and its pick."""
+def test_the_learned_page_quotes_the_record() -> None:
+    """docs/learned.md's table of the choice: each task's two validation J to 4 decimals and its pick."""
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "docs" / "learned.md").read_text()
     names = {"cma-es": "the CMA-ES gain", "per-step": "per-step PPO"}
     for task in TASKS:
         entry = RECORD[task_name(task)]
