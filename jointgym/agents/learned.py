@@ -117,7 +117,7 @@ def run_kind(folder: Path) -> str:
     kinds = set()
     for run in [seed_dir(folder, seed) for seed in read_seeds(folder)] if seeds else [folder]:
         if not run.exists():
-            raise ValueError(f"{run}: missing (listed in {folder / SEEDS_FILE})")
+            raise ValueError(f"{run}: missing" + (f" (listed in {folder / SEEDS_FILE})" if seeds else ""))
         algo = policy_algo(run)
         if algo == "ppo":
             gain = is_gain_file(read_json((run.parent if run.is_file() else run) / META_FILE))

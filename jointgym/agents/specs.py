@@ -68,6 +68,14 @@ FILE_SPECS = ("learned", "cma-es", "ppo", "per-step", "sb3")
 CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
 
 
+def _closest(name: str, names: list[str]) -> str:
+    """`` (did you mean X?)`` for the name of ``names`` closest to a misspelt ``name``, else ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
+    return f" (did you mean {close[0]}?)" if close else ""
+
+
 def law_settings(spec: str, forms: str = POLICY_FORMS) -> tuple[str, dict[str, Any]]:
     """The law a spec names and the settings it gives (``{}`` for a bare name), keys and numbers
     checked as ``parse_policy`` checks them (ranges are the law's); ``ValueError`` listing the
@@ -77,11 +85,8 @@ def law_settings(spec: str, forms: str = POLICY_FORMS) -> tuple[str, dict[str, A
     if colon and not argument.strip():
         raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {forms}")
     if name not in _FACTORIES:
-        import difflib
-
-        close = difflib.get_close_matches(name, [*_FACTORIES, *FILE_SPECS], n=1, cutoff=0.6)
-        hint = f" (did you mean {close[0]}?)" if close else ""
-        raise ValueError(f"unknown policy spec {spec!r}{hint}; valid forms: {forms}")
+        raise ValueError(f"unknown policy spec {spec!r}{_closest(name, [*_FACTORIES, *FILE_SPECS])}; "
+                         f"valid forms: {forms}")
     keys = _FACTORIES[name][0]
     if not keys and colon:
         raise ValueError(f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {forms}")
@@ -124,7 +129,8 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
             argument = str(shipped_policy_dir(task, name))
         return _from_files(argument.strip(), name)
     if several and name not in CHAIN_LAWS:
-        raise ValueError(f"policy spec {spec!r} is not one of the several-joint tasks'; valid forms: {forms}")
+        raise ValueError(f"policy spec {spec!r} is not one of the several-joint tasks'"
+                         f"{_closest(name, [*CHAIN_LAWS, *FILE_SPECS])}; valid forms: {forms}")
     name, values = law_settings(spec, forms)
     factory = _FACTORIES[name][1]
     if name == "constant" and "N" not in values:

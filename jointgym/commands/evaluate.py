@@ -79,9 +79,14 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(str(error)) from None
     if len(set(specs)) != len(specs):
         tuned = "; ".join(note for _, note in resolved if note)
+        learned = ""
+        if "learned" in (given.strip() for given in typed):
+            from jointgym.agents.learned import learned_kind
+
+            learned = f"; learned on this task is {learned_kind(args.task)}"
         raise CLIError("two --policy specs run the same law or policy (a bare law name is the task's tuned "
                        f"baseline{': ' + tuned if tuned else ''}; learned, cma-es, ppo and per-step "
-                       "without a path are its shipped ones)")
+                       f"without a path are its shipped ones{learned})")
     labels = {spec: f"{given} (tuned for this {'placement' if several else 'task'})"
               for given, (spec, note) in zip(typed, resolved, strict=True) if note}
     notes = "".join(f"{note}\n" for _, note in resolved if note)

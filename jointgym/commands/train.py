@@ -149,7 +149,9 @@ def _checkpoint_config(checkpoint: Path) -> dict | None:
         return None  # _check_resume says what is wrong with the folder
     if not isinstance(meta, dict) or not isinstance(meta.get("config"), dict) or "env_id" not in meta:
         return None
-    return {meta["env_id"]: meta["config"]}
+    from jointgym.training.ppo.teacher import as_recorded
+
+    return {meta["env_id"]: as_recorded(meta["config"])}
 
 
 def _checkpoint_run(checkpoint: Path) -> Path:

@@ -288,7 +288,8 @@ class LCPCore:
         self.energy = self._state[:, -1]
         self.stuck = np.zeros((E, nF), dtype=bool)
         self.step_count = np.zeros(E, dtype=np.int64)
-        #: every friction joint's normal force over the last step [N] (E, nF), as ``bounds`` set it
+        #: every friction joint's normal force over the last numpy step [N] (E, nF), as ``bounds``
+        #: set it (the compiled ``LCPKernelCore.advance`` leaves it)
         self.normal_force = np.zeros((E, nF))
         p = model.params
         self.mu[:] = np.array(p.mu)[model.friction]

@@ -77,7 +77,7 @@ def task_kwargs(task: str) -> dict[str, Any]:
         from gymnasium.envs.registration import registry
 
         tasks = ", ".join(TASK_IDS + CHAIN_TASK_IDS)
-        if name in registry:
+        if name in registry or f"jointgym/{name.rsplit(':', 1)[-1]}" in registry:
             raise ValueError(f"{task} is an environment, not a task (it has no standard suite or tuned "
                              f"baselines); tasks: {tasks}")
         raise ValueError(f"unknown task {task!r}; tasks: {tasks}")

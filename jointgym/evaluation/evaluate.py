@@ -63,8 +63,9 @@ def evaluate_policies(
     :param shown: the name a spec's rows carry in the tables, files and legends, where it is not
         the spec itself (``learned`` for the task's shipped policy, not the folder's path on this
         machine)
-    :param task: a several-joint task (``env_kwargs`` then the settings it changes); None: the
-        one-joint env of ``env_kwargs``
+    :param task: the task whose shipped policies bare file specs name; a several-joint task
+        (``env_kwargs`` then the settings it changes), or None or a one-joint task: the one-joint
+        env of ``env_kwargs``
     :returns: the writer (with ``summary``) and the markdown table it wrote to summary.md
     """
     shown = shown or {}

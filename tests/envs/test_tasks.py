@@ -33,8 +33,9 @@ def test_every_task_is_registered_with_its_settings_and_a_vector_version() -> No
         task_kwargs("jointgym/Nope-v0")
     with pytest.raises(ValueError, match="several-joint task"):
         task_kwargs("jointgym/BeamChain-v0")
-    with pytest.raises(ValueError, match="SDOFJoint-v0 is an environment, not a task"):
-        task_kwargs("jointgym/SDOFJoint-v0")
+    for name in ("jointgym/SDOFJoint-v0", "SDOFJoint-v0"):
+        with pytest.raises(ValueError, match="SDOFJoint-v0 is an environment, not a task"):
+            task_kwargs(name)
 
 
 def test_sensors_observation_is_a_function_of_the_readings_alone() -> None:

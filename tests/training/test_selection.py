@@ -88,7 +88,8 @@ def test_learned_beside_the_policy_it_names_is_one_policy_twice(capsys) -> None:
 
     code = main(["evaluate", "--task", "jointgym/TwoBeamField-v0", "--scenario", "paper",
                  "--policy", "learned", "--policy", "per-step", "--out", "/nonexistent/never-written"])
-    assert code == 2 and "two --policy specs run the same" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert code == 2 and "two --policy specs run the same" in err and "learned on this task is per-step" in err
 
 
 def test_each_kind_refuses_a_run_of_another_kind() -> None:
@@ -152,3 +153,28 @@ def test_a_network_policy_given_a_single_env_says_it_binds_to_a_vector_env() -> 
     policy = parse_policy("per-step", "jointgym/TwoBeamField-v0")
     with pytest.raises(ValueError, match="binds to a vector environment: gymnasium.make_vec"):
         policy.bind(gym.make("jointgym/TwoBeamField-v0").unwrapped)
+
+
+def test_a_recorded_teacher_learned_resumes_as_the_cma_es_gain_it_meant() -> None:
+    """A run recorded before ``learned`` named each task's chosen policy (the shipped TwoBeam-v0
+    per-step run: its teacher ``policy: learned``, then the CMA-ES gain) parses for ``--resume``
+    with that teacher, while a new config's bare ``learned`` teacher is refused."""
+    from jointgym.commands.train import _checkpoint_config
+    from jointgym.training.entries import ConfigError
+    from jointgym.training.ppo.config import parse_config
+
+    folder = PER_STEP_DIR / "TwoBeam-v0"
+    recorded = json.loads((folder / "policy.json").read_text())["config"]
+    assert [item for item in recorded["callback"] if "policy" in str(item)][0] and "learned" in str(recorded)
+    own = _checkpoint_config(folder)
+    config = parse_config(own, "jointgym/TwoBeam-v0")
+    assert config.teacher["policy"] == "cma-es"
+    with pytest.raises(ConfigError, match="a bare 'learned'"):
+        parse_config({"jointgym/TwoBeam-v0": recorded}, "jointgym/TwoBeam-v0")
+
+
+def test_the_several_joint_tasks_name_the_closest_policy_too() -> None:
+    from jointgym.agents.specs import parse_policy
+
+    with pytest.raises(ValueError, match=r"not one of the several-joint tasks' \(did you mean learned\?\)"):
+        parse_policy("learnd", "jointgym/BeamChain-v0")

@@ -56,6 +56,22 @@ MAX_EPOCHS = 1000
 MAX_DECISIONS = 10**9
 
 
+def as_recorded(entry: Any) -> Any:
+    """A run's recorded config entry with a bare teacher ``learned`` read as it meant when the run
+    was recorded, the CMA-ES gain (``cma-es``); anything else as it is (``--resume`` reads these)."""
+    callbacks = entry.get("callback") if isinstance(entry, dict) else None
+    if not isinstance(callbacks, list):
+        return entry
+
+    def read(name: Any, options: Any) -> Any:
+        if name == TEACHER_NAME and isinstance(options, dict) and options.get("policy") == "learned":
+            return {**options, "policy": "cma-es"}
+        return options
+
+    return {**entry, "callback": [{name: read(name, options) for name, options in item.items()}
+                                  if isinstance(item, dict) else item for item in callbacks]}
+
+
 def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
     """The callback's options with their defaults, each checked (``ValueError`` naming it)."""
     unknown = set(options) - set(TEACHER_DEFAULTS)
@@ -69,7 +85,7 @@ def check_teacher_options(options: dict[str, Any]) -> dict[str, Any]:
     if merged["policy"].strip() == "learned":
         raise ValueError("teacher option 'policy': a bare 'learned' is the task's chosen learned policy, "
                          "which may be a per-step network of this very recipe; name the teacher: "
-                         "cma-es (the CMA-ES gain), ppo, per-step, a law or a PATH")
+                         "cma-es (the CMA-ES gain), ppo, per-step, a law or learned:PATH")
     for name, most in (("iterations", MAX_ITERATIONS), ("epochs", MAX_EPOCHS)):
         value = check.positive_int(name, merged[name])
         if value > most:
