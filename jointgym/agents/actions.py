@@ -48,7 +48,7 @@ from jointgym.agents.lqr import LQRSolution, clipped_normal_force, solve_lqr
 from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.fixed_step import ZOHStepper
-from jointgym.dynamics.model import LinearJointSystem
+from jointgym.dynamics.model import LinearJointSystem, OneJointStructure
 from jointgym.dynamics.paper_values import PAPER_K2
 
 ACTION_KINDS = ("force", "damping-gain", "residual", "reading-residual", "reading-gain", "stick-fraction",
@@ -98,10 +98,10 @@ class ActionMap:
         #: the LQR of the ``lqr-*`` kinds (None for the others)
         self.lqr: LQRSolution | None = None
         if kind in ("lqr-residual", "lqr-additive"):
-            self.lqr = solve_lqr(system)
-            self._lqr_gain = self.lqr.gain
+            self.lqr = solve_lqr(OneJointStructure(system))
+            gain = self.lqr.gain[0]
             # max of |K x| over x^T P x = 2E is |P^-1/2 K| sqrt(2E)
-            self._gain_norm = float(np.sqrt(self._lqr_gain @ np.linalg.solve(system.P, self._lqr_gain)))
+            self._gain_norm = float(np.sqrt(gain @ np.linalg.solve(system.P, gain)))
         self.theta_dot_row = None if theta_dot_row is None else np.asarray(theta_dot_row, dtype=float)
         if kind in READING_KINDS and self.theta_dot_row is None:
             raise ValueError(f"action {kind!r} needs the observation's theta_dot reading (theta_dot_row)")
@@ -182,11 +182,13 @@ class ActionMap:
             theta_dot = readings @ self.theta_dot_row
             linear = np.einsum("ei,ei->e", actions[:, 1:], readings) * self.lin_gain * self._rate_scale
             force = self.res_gain * sys.r * (np.abs(theta_dot) * libm.power(self.res_base, a) + linear)
-        elif self.kind == "lqr-residual":
-            force = clipped_normal_force(x, self._lqr_gain, sys) * libm.power(4.0, a)
-        elif self.kind == "lqr-additive":
-            top = self._gain_norm * np.sqrt(2.0 * sys.linear_energy(x)) / (sys.mu * sys.r)
-            force = clipped_normal_force(x, self._lqr_gain, sys) + a * self.add_frac * top
+        elif self.kind in ("lqr-residual", "lqr-additive"):
+            clipped = clipped_normal_force(x, self.lqr.gain, sys.D2[None], sys.mu * sys.r)[:, 0]
+            if self.kind == "lqr-residual":
+                force = clipped * libm.power(4.0, a)
+            else:
+                top = self._gain_norm * np.sqrt(2.0 * sys.linear_energy(x)) / (sys.mu * sys.r)
+                force = clipped + a * self.add_frac * top
         else:
             force = level * self.f_max * np.abs(x @ self._rate_row) / self._per_newton
         return np.clip(force, 0.0, self.N_max)

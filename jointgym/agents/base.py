@@ -67,13 +67,21 @@ def observed_rate_row(env: Any, needs: str) -> tuple[np.ndarray, tuple[str, ...]
     return row, names
 
 
+def task_batch(env: Any) -> Any:
+    """The batch behind ``env`` (single, vector, wrapped, or the difference reward's shadow view):
+    its ``structure``, ``encoder_names``, settings, scales and readings."""
+    batch = getattr(getattr(env, "unwrapped", env), "batch", None)
+    if batch is None:
+        raise ValueError(f"a jointgym environment is expected, got {type(env).__name__}")
+    return batch
+
+
 def chain_batch(env: Any) -> Any:
-    """The batch of a several-joint environment (single, vector, wrapped, or with the difference
-    reward's shadow beside it), None for one joint."""
+    """The batch of a several-joint environment (``task_batch``), None for one joint."""
     from jointgym.dynamics.structure import StructureModel
 
     batch = getattr(getattr(env, "unwrapped", env), "batch", None)
-    return batch if isinstance(getattr(batch, "model", None), StructureModel) else None
+    return batch if isinstance(getattr(batch, "structure", None), StructureModel) else None
 
 
 class ForcePolicy:
@@ -93,55 +101,45 @@ class ForcePolicy:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
-        """Normal force [N], shape (n_envs, 1) float32, and no recurrent state."""
+        """Normal forces [N], shape (n_envs, active joints) float32, and no recurrent state."""
         force = np.clip(self.forces(np.atleast_2d(observation)), 0.0, self.N_max)
         return as_action(force, np.ndim(observation) == 1), None
 
 
 class StateFeedbackPolicy(ForcePolicy):
-    """A law ``N = f(x)`` on the modal state. Subclasses implement ``normal_force``.
+    """A law ``N_j = f_j(x)`` of every active joint ``j`` on the modal state. Subclasses implement
+    ``normal_force``, (n, s) -> (n, active joints).
 
     On a task that observes the state (``obs="full"``) it reads ``x = obs * obs_scale``. On any
     other task it is an **oracle**: after ``bind``, ``oracle`` is True and it reads the plant's
     true state (and acts on the plant's model) through the environment — not realisable, and every
-    report marks it so. It knows the model (``system``: ``D1``, ``D2``, ``r``, nominal ``mu``) and
-    ``N_max``; the commanded force is clipped to ``[0, N_max]`` as the environment would.
-    ``reads_physical``: the evaluator shows it the plant's full state where a learner would see
-    the normalized view (``obs="normalized"``).
-
-    On a several-joint task it knows the chain's model instead (``model``, ``system`` None) and
-    the nominal ``mu`` of each active joint, and returns one force per active joint.
+    report marks it so. It knows the structure (``model``: ``active``, ``D1``, ``D2``,
+    ``matrices``, ``params.r``), the nominal ``mu`` of each active joint and ``N_max``; the
+    commanded forces are clipped to ``[0, N_max]`` as the environment would. ``reads_physical``:
+    the evaluator shows it the plant's full state where a learner would see the normalized view
+    (``obs="normalized"``).
     """
 
     reads_physical = True
 
     def __init__(self) -> None:
-        self.system = None
-        self.model = None  # a several-joint task's structure (jointgym.dynamics.structure.StructureModel)
-        self.mu = np.zeros(0)  # a several-joint task's nominal mu at each active joint
+        self.model: Any = None  # the task's structure (``task_batch(env).structure``)
+        self.mu = np.zeros(0)  # the nominal mu at each active joint
         self.obs_scale: np.ndarray | None = None
         self.N_max = np.inf
         self.oracle = False
         self._true_state: Callable[[], np.ndarray] | None = None
 
     def bind(self, env: Any) -> None:
-        batch = chain_batch(env)
-        if batch is not None:
-            mode, self.system, self.model = batch.obs_mode, None, batch.model
-            self.obs_scale, self.N_max = np.asarray(batch.obs_scale, dtype=float), float(batch.N_max)
-            self.mu = np.full(len(self.model.active), batch.config.nominal_mu)
-            self.oracle = mode != "full"
-            self._true_state = (lambda: batch.core.x.copy()) if self.oracle else None
-            self.on_bind()
-            return
-        mode = getattr(env, "obs_mode", "full")
+        batch = task_batch(env)
+        mode = batch.obs_mode
         if mode == "normalized":
             raise ValueError(f"{type(self).__name__} reads the state: obs must be 'full' or 'sensors'")
-        self.system, self.model = env.system, None
-        self.obs_scale = np.asarray(env.obs_scale, dtype=float)
-        self.N_max = float(env.N_max)
+        self.model = batch.structure
+        self.obs_scale, self.N_max = np.asarray(batch.obs_scale, dtype=float), float(batch.N_max)
+        self.mu = np.full(len(self.model.active), batch.config.nominal_mu)
         self.oracle = mode != "full"
-        self._true_state = (lambda: np.atleast_2d(env.state)) if self.oracle else None
+        self._true_state = (lambda: batch.core.x.copy()) if self.oracle else None
         self.on_bind()
 
     def on_bind(self) -> None:
@@ -160,6 +158,11 @@ class StateFeedbackPolicy(ForcePolicy):
             )
         return observation * self.obs_scale
 
+    def joint_state(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``theta`` [rad] and ``theta_dot`` [rad/s] of every active joint, (n, active joints) each."""
+        model = self.model
+        return x @ model.D1[model.active].T, x @ model.D2[model.active].T
+
     def normal_force(self, x: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
@@ -168,15 +171,14 @@ class StateFeedbackPolicy(ForcePolicy):
 
 
 class JointReadingPolicy(ForcePolicy):
-    """A collocated law ``N = f(theta, theta_dot)`` on the joint encoder's readings: from the
-    state on a full-state task (``theta = D1 x``), else from the task's ``theta`` and ``theta_dot``
-    readings (``x`` and ``x_dot`` on the SDOF joint), noisy and late where the task's are. A task
-    without those readings is refused. With ``obs="normalized"`` (the full state seen at unit energy,
-    which hides the amplitude a collocated law needs) it reads ``theta`` and ``theta_dot`` of the
-    plant's state through the environment: the same encoder readings a full-state task gives.
-    On a several-joint task the law acts at every active joint ``j`` from that joint's own
-    readings (``theta:j``, ``theta_dot:j``; on ``obs="full"`` from the state): one force each.
-    Subclasses implement ``normal_force``.
+    """A collocated law ``N_j = f(theta_j, theta_dot_j)`` at every active joint ``j`` on its
+    encoder's readings: from the state on a full-state task (``theta = D1 x``), else from the
+    task's ``theta`` and ``theta_dot`` readings of the joint (``theta:j``, ``theta_dot:j`` on several
+    joints; ``x`` and ``x_dot`` on the SDOF joint), noisy and late where the task's are. A task
+    without those readings is refused. With ``obs="normalized"`` (the full state seen at unit
+    energy, which hides the amplitude a collocated law needs) it reads ``theta`` and ``theta_dot``
+    of the plant's state through the environment: the same encoder readings a full-state task
+    gives. Subclasses implement ``normal_force``.
     """
 
     reads_physical = True
@@ -184,82 +186,42 @@ class JointReadingPolicy(ForcePolicy):
     def __init__(self) -> None:
         self.r = 1.0
         self.N_max = np.inf
-        self._rows: np.ndarray | None = None  # (2, n_obs): theta, theta_dot from an observation
-        self._joints: tuple[np.ndarray, np.ndarray] | None = None  # several joints: (n_obs, joints) each
+        self._joints: tuple[np.ndarray, np.ndarray] | None = None  # (n_obs or s, active joints) each
+        self._batch: Any = None  # the batch whose state it reads (obs="normalized"), else None
 
     def bind(self, env: Any) -> None:
-        batch = chain_batch(env)
-        if batch is not None:
-            self._bind_joints(batch)
-            return
-        self._joints = None
-        mode = getattr(env, "obs_mode", "full")
-        system = env.system
-        self.r = float(system.r)
-        self.N_max = float(env.N_max)
-        self._env = env if mode == "normalized" else None
+        batch = task_batch(env)
+        model, mode = batch.structure, batch.obs_mode
+        n_active = len(model.active)
+        self._batch = batch if mode == "normalized" else None
         if mode in ("full", "normalized"):
-            scale = np.asarray(env.obs_scale, dtype=float)
-            self._full = (scale, system.D1, system.D2)
-            self._rows = np.zeros((2, len(scale)))
-            return
-        self._full = None
-        sensors = env.nominal_model.readings if mode == "sensors" else None
-        names = sensors.names if sensors is not None else ()
-        wanted = ("theta", "theta_dot") if system.kind == "two-beam" else ("x", "x_dot")
-        missing = [w for w in wanted if w not in names]
-        if missing:
-            raise ValueError(
-                f"{type(self).__name__} reads {' and '.join(wanted)}; the task's observation has "
-                f"{', '.join(names) or 'no readings (obs=' + repr(mode) + ')'}"
-            )
-        rows = np.zeros((2, len(names)))
-        for k, name in enumerate(wanted):
-            i = names.index(name)
-            rows[k, i] = sensors.scale[i]
-        self._rows = rows
-
-    def _bind_joints(self, batch: Any) -> None:
-        """The rows (n_obs, active joints) of each active joint's ``theta`` and ``theta_dot``."""
-        model = batch.model
-        n_obs, n_active = batch.obs_size, len(model.active)
-        theta, rate = np.zeros((n_obs, n_active)), np.zeros((n_obs, n_active))
-        if batch.obs_mode == "full":
-            theta[:] = (model.D1[model.active] * batch.obs_scale).T
-            rate[:] = (model.D2[model.active] * batch.obs_scale).T
+            scale = 1.0 if mode == "normalized" else np.asarray(batch.obs_scale, dtype=float)
+            theta = (model.D1[model.active] * scale).T
+            rate = (model.D2[model.active] * scale).T
         else:
             names, scale = batch.readings.names, batch.readings.scale
-            for col, j in enumerate(model.active):
-                for rows, kind in ((theta, "theta"), (rate, "theta_dot")):
-                    name = f"{kind}:{j + 1}"
-                    if name not in names:
-                        raise ValueError(f"{type(self).__name__} reads {name}; the task's readings are "
-                                         f"{names}")
+            theta, rate = np.zeros((len(names), n_active)), np.zeros((len(names), n_active))
+            for col, wanted in enumerate(batch.encoder_names):
+                missing = [name for name in wanted if name not in names]
+                if missing:
+                    raise ValueError(f"{type(self).__name__} reads {' and '.join(wanted)}; the task's "
+                                     f"observation has {', '.join(names)}")
+                for rows, name in zip((theta, rate), wanted, strict=True):
                     rows[names.index(name), col] = scale[names.index(name)]
-        self.r, self.N_max, self._joints = model.params.r, float(batch.N_max), (theta, rate)
+        self.r, self.N_max, self._joints = float(model.params.r), float(batch.N_max), (theta, rate)
 
     def joint_readings(self, observation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``theta`` [rad] and ``theta_dot`` [rad/s] of each environment from its observation,
-        (n,) each, or (n, active joints) on a several-joint task."""
-        if self._joints is not None:
-            observation = np.atleast_2d(np.asarray(observation, dtype=float))
-            if observation.shape[-1] != len(self._joints[0]):
-                raise ValueError(f"{type(self).__name__}: observation has {observation.shape[-1]} entries, "
-                                 f"the environment it was bound to gives {len(self._joints[0])}")
-            return observation @ self._joints[0], observation @ self._joints[1]
-        if self._rows is None:
+        (n, active joints) each."""
+        if self._joints is None:
             raise RuntimeError(f"{type(self).__name__}.bind(env) must be called before predict")
+        if self._batch is not None:
+            observation = self._batch.core.x
         observation = np.atleast_2d(np.asarray(observation, dtype=float))
-        if self._env is None and observation.shape[-1] != self._rows.shape[1]:
-            raise ValueError(
-                f"{type(self).__name__}: observation has {observation.shape[-1]} entries, the "
-                f"environment it was bound to gives {self._rows.shape[1]}"
-            )
-        if self._full is not None:
-            scale, D1, D2 = self._full
-            x = observation * scale if self._env is None else self._env.state
-            return x @ D1, x @ D2
-        return observation @ self._rows[0], observation @ self._rows[1]
+        if observation.shape[-1] != len(self._joints[0]):
+            raise ValueError(f"{type(self).__name__}: observation has {observation.shape[-1]} entries, "
+                             f"the environment it was bound to gives {len(self._joints[0])}")
+        return observation @ self._joints[0], observation @ self._joints[1]
 
     def normal_force(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
         raise NotImplementedError

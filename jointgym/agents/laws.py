@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.agents.base import ForcePolicy, JointReadingPolicy, StateFeedbackPolicy, chain_batch
+from jointgym.agents.base import ForcePolicy, JointReadingPolicy, StateFeedbackPolicy, task_batch
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import ACTIVE_GAIN_MAX, ActiveLaw, PassiveLaw
 from jointgym.dynamics.paper_values import PAPER_ACTIVE_LAW, PAPER_K2, PAPER_PASSIVE_JOINTS
@@ -44,13 +44,7 @@ class StateKLawPolicy(StateFeedbackPolicy):
         self.law = law
 
     def normal_force(self, x: np.ndarray) -> np.ndarray:
-        if self.model is None:
-            system = self.system
-            return self.law.normal_force(x @ system.D1, x @ system.D2, system.r)
-        model = self.model
-        theta = x @ model.D1[model.active].T
-        theta_dot = x @ model.D2[model.active].T
-        return self.law.normal_force(theta, theta_dot, model.params.r)
+        return self.law.normal_force(*self.joint_state(x), self.model.params.r)
 
 
 class ConstantPolicy(ForcePolicy):
@@ -61,21 +55,20 @@ class ConstantPolicy(ForcePolicy):
     def __init__(self, N: float = 0.0) -> None:
         self.law = ActiveLaw(K0=check.nonnegative("N", N, ACTIVE_GAIN_MAX["K0"], " N"))
         self.force = self.law.K0
-        self.joints: int | None = None  # active joints of a several-joint task; None on one joint
+        self.joints = 1  # the task's active joints
 
     def bind(self, env: Any) -> None:
         """``ValueError`` for a force above the task's ``N_max`` (it would be clipped unseen)."""
-        batch = chain_batch(env)
-        N_max = float(env.N_max if batch is None else batch.N_max)
+        batch = task_batch(env)
+        N_max = float(batch.N_max)
         if self.force > N_max:
             raise ValueError(f"constant: N = {self.force:g} N is above the task's largest normal force; "
                              f"allowed 0 <= N <= N_max = {N_max:g} N")
         self.N_max = N_max
-        self.joints = None if batch is None else len(batch.model.active)
+        self.joints = len(batch.structure.active)
 
     def forces(self, observation: np.ndarray) -> np.ndarray:
-        shape = len(observation) if self.joints is None else (len(observation), self.joints)
-        return np.full(shape, self.force)
+        return np.full((len(observation), self.joints), self.force)
 
 
 class PassivePolicy(ForcePolicy):

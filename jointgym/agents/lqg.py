@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.agents.base import as_action
-from jointgym.agents.lqr import DEFAULT_R, R_MAX, R_MIN, lqr_gain, solve_care
+from jointgym.agents.lqr import DEFAULT_R, R_MAX, R_MIN, solve_care
 from jointgym.agents.observer import KalmanObserver
 from jointgym.dynamics import validation as check
 
@@ -82,7 +82,6 @@ class ClippedLQGPolicy:
         observer.bind(env)
         self.observer = observer
         design = observer.design
-        self.system = design.system
         self.mu_r = observer.mu_r
         self.N_max = float(design.config.N_max)
         self.nA = design.n_active
@@ -90,12 +89,9 @@ class ClippedLQGPolicy:
         tau = design.config.actuator_tau if "lag" in self.compensate else 0.0
         # control: the LQR on the nominal model, with the actuators' first-order states when designed
         B_a = design.B[:, : self.nA]
-        if self.system is not None and not tau:
-            self.gain = lqr_gain(self.system, self.R)[None]
-        else:
-            A, B, Q = lag_design(design.A, B_a, design.P, tau) if tau > 0 else (design.A, B_a, design.P)
-            X = solve_care(A, B, Q, self.R * np.eye(self.nA))
-            self.gain = B.T @ X / self.R
+        A, B, Q = lag_design(design.A, B_a, design.P, tau) if tau > 0 else (design.A, B_a, design.P)
+        X = solve_care(A, B, Q, self.R * np.eye(self.nA))
+        self.gain = B.T @ X / self.R
         self._bound = True
 
     def initial_state(self, n: int, x0: np.ndarray | None = None) -> dict[str, np.ndarray]:
@@ -106,12 +102,6 @@ class ClippedLQGPolicy:
         """The LQR's moments (n, active joints) [N m] on the estimate ``ahead`` (and, when the lag
         is designed, the applied moments the forces ``applied`` transmit against ``rate``)."""
         s = ahead.shape[1]
-        if self.system is not None:  # one joint: the products of a gain vector
-            gain = self.gain[0]
-            if len(gain) > s:
-                applied_moment = self.mu_r * applied[:, 0] * np.sign(rate[:, 0])
-                return -(ahead @ gain[:-1] + applied_moment * gain[-1])[:, None]
-            return -(ahead @ gain)[:, None]
         if self.gain.shape[1] > s:  # the applied moments are states of the design
             applied_moment = self.mu_r * applied * np.sign(rate)
             return -(ahead @ self.gain[:, :s].T + applied_moment @ self.gain[:, s:].T)
@@ -130,10 +120,7 @@ class ClippedLQGPolicy:
         single = np.ndim(observation) == 1
         state = self.observer.update(observation, state, episode_start)
         ahead, ahead_applied = self.observer.ahead(state)
-        if self.system is not None:  # one joint: the product of its rate vector
-            rate = (ahead @ self.system.D2)[:, None]
-        else:
-            rate = ahead @ self.rate_rows.T
+        rate = ahead @ self.rate_rows.T
         desired = self.desired_moments(ahead, ahead_applied, rate)
         force = np.where(desired * rate > 0.0, np.abs(desired) / self.mu_r, 0.0)
         force = np.clip(force, 0.0, self.N_max)

@@ -10,7 +10,6 @@ import numpy as np
 
 from jointgym.agents.base import StateFeedbackPolicy
 from jointgym.dynamics import validation as check
-from jointgym.dynamics.model import LinearJointSystem
 
 #: default control weight; the best of R = 1e-1 ... 1e-6 on the tuning set (random:32, seed 1)
 DEFAULT_R = 1e-4
@@ -21,10 +20,10 @@ R_MIN, R_MAX = 1e-10, 1e10
 
 @dataclass(frozen=True)
 class LQRSolution:
-    """The Riccati solution ``X`` of the LQR of ``x' = A x + B M`` with cost
-    ``int (x^T P x + R M^2) dt`` and its gain ``K = B^T X / R``.
+    """The Riccati solution ``X`` of the LQR of ``x' = A x + B_a M`` (``M`` the active joints'
+    moments) with cost ``int (x^T P x + R |M|^2) dt`` and its gain ``K = B_a^T X / R``.
 
-    :ivar gain: ``K`` of ``M_d = -K x``, shape (s,) [N m per state unit]
+    :ivar gain: ``K`` of ``M_d = -K x``, shape (active joints, s) [N m per state unit]
     :ivar cost_to_go: ``X``, shape (s, s): ``x^T X x`` is the optimal cost from ``x`` [J s]
     """
 
@@ -54,38 +53,13 @@ def solve_care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np
         return solve_continuous_are(shifted, B, Q, R)
 
 
-def solve_lqr(system: LinearJointSystem, R: float = DEFAULT_R) -> LQRSolution:
-    """Solve the continuous algebraic Riccati equation of the joint's LQR once (``R`` > 0)."""
+def solve_lqr(model: Any, R: float = DEFAULT_R) -> LQRSolution:
+    """The LQR of a structure (``batch.structure``: a ``StructureModel`` or a one-joint system's
+    ``OneJointStructure``) once (``R`` > 0): ``x' = A x + B_a M`` (``B_a`` the active joints'
+    inputs; the passive joints' linear stiffness in ``A``, their friction left out), cost
+    ``int (x^T P x + R |M|^2) dt``. ``ValueError`` for a model with locked joints (their
+    constraint leaves uncontrollable zero modes) or without a solution the solver finds."""
     R = check.positive("R", R)
-    B = system.B[:, None]
-    try:
-        X = solve_care(system.A, B, system.P, np.array([[R]]))
-    except (ValueError, np.linalg.LinAlgError):
-        raise ValueError(f"R = {R:g}: the LQR's Riccati equation has no solution the solver can find "
-                         f"for this model; try an R nearer {DEFAULT_R:g}") from None
-    gain = (B.T @ X / R)[0]
-    if not np.all(np.isfinite(gain)):
-        raise ValueError(f"R = {R:g}: the LQR gain is not finite; try an R nearer {DEFAULT_R:g}")
-    return LQRSolution(gain=gain, cost_to_go=X)
-
-
-def lqr_gain(system: LinearJointSystem, R: float = DEFAULT_R) -> np.ndarray:
-    """``K`` of ``M_d = -K x`` minimising ``int (x^T P x + R M^2) dt`` for ``x' = A x + B M``."""
-    return solve_lqr(system, R).gain
-
-
-def clipped_normal_force(x: np.ndarray, gain: np.ndarray, system: LinearJointSystem) -> np.ndarray:
-    """``|M_d| / (mu r)`` where the desired moment ``M_d = -K x`` dissipates, else 0 [N]."""
-    desired = -(x @ gain)
-    dissipates = desired * (x @ system.D2) > 0.0
-    return np.where(dissipates, np.abs(desired) / (system.mu * system.r), 0.0)
-
-
-def joints_lqr_gain(model: Any, R: float = DEFAULT_R) -> np.ndarray:
-    """``K`` (active joints, s) of ``M_d = -K x`` for a structure with several joints: the LQR of
-    ``x' = A x + B_a M`` (``B_a`` the active joints' inputs; the passive joints' linear stiffness
-    in ``A``, their friction left out) with cost ``int (x^T P x + R |M|^2) dt``. ``ValueError``
-    for a model with locked joints (their constraint leaves uncontrollable zero modes)."""
     if len(model.locked):
         raise ValueError("ClippedLQRPolicy: the design model has no locked joints (their constraint "
                          "leaves uncontrollable zero modes); use passive or free joints")
@@ -94,9 +68,20 @@ def joints_lqr_gain(model: Any, R: float = DEFAULT_R) -> np.ndarray:
     try:
         X = solve_care(A, B_a, P, R * np.eye(B_a.shape[1]))
     except (ValueError, np.linalg.LinAlgError):
-        raise ValueError(f"R = {R:g}: the chain LQR's Riccati equation has no solution the solver "
-                         f"can find") from None
-    return B_a.T @ X / R
+        raise ValueError(f"R = {R:g}: the LQR's Riccati equation has no solution the solver can find "
+                         f"for this model; try an R nearer {DEFAULT_R:g}") from None
+    gain = B_a.T @ X / R
+    if not np.all(np.isfinite(gain)):
+        raise ValueError(f"R = {R:g}: the LQR gain is not finite; try an R nearer {DEFAULT_R:g}")
+    return LQRSolution(gain=gain, cost_to_go=X)
+
+
+def clipped_normal_force(x: np.ndarray, gain: np.ndarray, rate_rows: np.ndarray, mu_r: Any) -> np.ndarray:
+    """``|M_d| / (mu r)`` at each active joint where its desired moment ``M_d = -K x`` dissipates
+    (opposes the joint's rate ``rate_rows x``), else 0 [N], (n, active joints)."""
+    desired = -(x @ gain.T)
+    dissipates = desired * (x @ rate_rows.T) > 0.0
+    return np.where(dissipates, np.abs(desired) / mu_r, 0.0)
 
 
 class ClippedLQRPolicy(StateFeedbackPolicy):
@@ -105,7 +90,7 @@ class ClippedLQRPolicy(StateFeedbackPolicy):
 
     A friction joint can only produce a moment that opposes the slip: the moment ``M`` dissipates
     when ``M theta_dot > 0``. Then ``N = |M_d| / (mu r)`` (nominal ``mu``), clipped to ``N_max``;
-    otherwise ``N = 0``. On a several-joint task the LQR is centralised (``joints_lqr_gain``: one
+    otherwise ``N = 0``. On a several-joint task the LQR is centralised (``solve_lqr``: one
     desired moment per active joint from the full state) and each active joint presses by the
     same rule.
 
@@ -118,15 +103,8 @@ class ClippedLQRPolicy(StateFeedbackPolicy):
         self.gain: np.ndarray | None = None
 
     def on_bind(self) -> None:
-        if self.model is None:
-            self.gain = lqr_gain(self.system, self.R)
-        else:
-            self.gain = joints_lqr_gain(self.model, self.R)
+        self.gain = solve_lqr(self.model, self.R).gain
 
     def normal_force(self, x: np.ndarray) -> np.ndarray:
-        if self.model is None:
-            return clipped_normal_force(x, self.gain, self.system)
         model = self.model
-        desired = -(x @ self.gain.T)
-        dissipates = desired * (x @ model.D2[model.active].T) > 0.0
-        return np.where(dissipates, np.abs(desired) / (self.mu * model.params.r), 0.0)
+        return clipped_normal_force(x, self.gain, model.D2[model.active], self.mu * model.params.r)

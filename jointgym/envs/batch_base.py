@@ -103,6 +103,11 @@ class StructureBatch:
     state_size: int
     command: np.ndarray
     force_shape: tuple[int, ...]
+    #: the structure as a controller reads it: a ``StructureModel``, or a ``OneJointStructure``
+    #: (``active``, ``friction``, ``D1``, ``D2``, ``matrices``, ``params.r``)
+    structure: Any
+    #: the names of the ``theta`` and ``theta_dot`` readings of each active joint
+    encoder_names: tuple[tuple[str, str], ...]
     #: the friction joints' coefficients where the task draws none (None: the plant's one ``mu``)
     joint_mu: np.ndarray | None = None
 

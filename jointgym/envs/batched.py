@@ -38,7 +38,13 @@ from jointgym.dynamics.core import (
 )
 from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.joints import PassiveLaw
-from jointgym.dynamics.model import LinearJointSystem, TwoBeamModel, sdof_force_vector, sdof_system
+from jointgym.dynamics.model import (
+    LinearJointSystem,
+    OneJointStructure,
+    TwoBeamModel,
+    sdof_force_vector,
+    sdof_system,
+)
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
 from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.envs.batch_base import NominalModel, StructureBatch, check_batch_size
@@ -157,6 +163,9 @@ class JointBatch(StructureBatch):
         self.force_shape = (E,)
         self.n_active = 1
         self.system, self.model, self.passive = plant.system, plant.model, plant.passive
+        # as the controllers see it: the joint active (a passive plant ignores their commands)
+        self.structure = OneJointStructure(plant.system)
+        self.encoder_names = (("theta", "theta_dot") if plant.kind == "two-beam" else ("x", "x_dot"),)
         self.state_size = s = plant.system.size
         # Scales: the largest value a coordinate (or reading) can take while the system holds the
         # energy E_s that the paper's pulse leaves with the joint free: sqrt(2 E_s c P^-1 c).

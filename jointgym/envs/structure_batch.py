@@ -47,7 +47,8 @@ class ChainBatch(StructureBatch):
         check_batch_size(self.num_envs, model.size)  # before the solver is built
         self.plant = self  # the shells read ``plant.params``
         self.params = params
-        self.system = model
+        self.system = self.structure = model
+        self.encoder_names = tuple((f"theta:{j + 1}", f"theta_dot:{j + 1}") for j in model.active)
         self.passive = None
         base_kinds = tuple("free" if kind == "passive" else kind for kind in params.kinds)
         base = params.with_(kinds=base_kinds)

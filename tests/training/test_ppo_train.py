@@ -181,14 +181,16 @@ def test_lqr_additive_starts_at_clipped_lqr_and_can_press_where_it_does_not() ->
     clipped-LQR applies none (which the multiplicative residual cannot), in proportion to
     sqrt(E) (the problem is homogeneous in the amplitude)."""
     from jointgym.agents.actions import ActionMap
-    from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+    from jointgym.agents.lqr import clipped_normal_force, solve_lqr
+    from jointgym.dynamics.model import OneJointStructure
     from jointgym.envs import make_sb3_vec_env
 
     base = make_sb3_vec_env("jointgym/TwoBeam-v0", 2, seed=0)
     system = base.system
     additive = ActionMap("lqr-additive", system, base.N_max, base.dt, add_frac=0.2)
     x = np.random.default_rng(4).normal(size=(400, system.A.shape[0])) * base.obs_scale * 0.3
-    lqr = np.clip(clipped_normal_force(x, lqr_gain(system), system), 0.0, base.N_max)
+    gain = solve_lqr(OneJointStructure(system)).gain
+    lqr = np.clip(clipped_normal_force(x, gain, system.D2[None], system.mu * system.r)[:, 0], 0.0, base.N_max)
     np.testing.assert_array_equal(additive.to_newtons(np.zeros(400), x), lqr)
     idle = lqr == 0.0
     assert idle.sum() > 50
@@ -395,7 +397,8 @@ def test_lqr_cost_to_go_is_the_riccati_solution_behind_the_gain() -> None:
     """One Riccati solve: the shaping's cost-to-go is the action map's own solution, which solves
     A^T X + X A - X B R^-1 B^T X + P = 0 and gives the clipped-LQR gain K = B^T X / R."""
     from jointgym.agents.actions import ActionMap
-    from jointgym.agents.lqr import DEFAULT_R, lqr_gain
+    from jointgym.agents.lqr import DEFAULT_R, solve_lqr
+    from jointgym.dynamics.model import OneJointStructure
     from jointgym.envs import make_sb3_vec_env
     from jointgym.training.ppo.action_wrappers import lqr_cost_to_go
 
@@ -407,8 +410,8 @@ def test_lqr_cost_to_go_is_the_riccati_solution_behind_the_gain() -> None:
     B = system.B[:, None]
     residual = system.A.T @ X + X @ system.A - X @ B @ B.T @ X / DEFAULT_R + system.P
     assert np.max(np.abs(residual)) < 1e-8 * np.max(np.abs(system.P))
-    np.testing.assert_array_equal(action_map.lqr.gain, lqr_gain(system))
-    np.testing.assert_allclose(action_map.lqr.gain, (B.T @ X / DEFAULT_R)[0], rtol=1e-12)
+    np.testing.assert_array_equal(action_map.lqr.gain, solve_lqr(OneJointStructure(system)).gain)
+    np.testing.assert_allclose(action_map.lqr.gain, B.T @ X / DEFAULT_R, rtol=1e-12)
     # a map without an LQR of its own gets the same solution for its model
     np.testing.assert_array_equal(lqr_cost_to_go(ActionMap("residual", system, base.N_max, base.dt)), X)
 

@@ -29,6 +29,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from jointgym.agents.actions import ActionMap, action_map_for, map_input, physical_state
 from jointgym.agents.lqr import solve_lqr
 from jointgym.dynamics import validation as check
+from jointgym.dynamics.model import OneJointStructure
 
 #: the dotted name of ``VecRewardScale``, as a zoo config's ``vec_env_wrapper`` gives it
 REWARD_SCALE_NAME = "jointgym.training.ppo.action_wrappers.VecRewardScale"
@@ -37,7 +38,7 @@ REWARD_SCALE_NAME = "jointgym.training.ppo.action_wrappers.VecRewardScale"
 def lqr_cost_to_go(action_map: ActionMap) -> np.ndarray:
     """``X`` with ``x^T X x`` the LQR cost ``int (x^T P x + R M^2) dt`` from ``x`` [J s]: the
     Riccati solution the action map already holds (``lqr-*`` kinds), else solved for its model."""
-    return (action_map.lqr or solve_lqr(action_map.system)).cost_to_go
+    return (action_map.lqr or solve_lqr(OneJointStructure(action_map.system))).cost_to_go
 
 
 def shaping_potential(batch: Any, x: np.ndarray, cost_to_go: np.ndarray, weight: float) -> np.ndarray:
