@@ -94,8 +94,14 @@ def write_json(path: str | os.PathLike, value: Any) -> Path:
 
 
 def save_figure(figure: Any, path: str | os.PathLike, **savefig_kwargs: Any) -> Path:
-    """``figure.savefig`` into a new file at ``path``, the format taken from its suffix."""
+    """``figure.savefig`` into a new file at ``path``, the format taken from its suffix; the
+    figure is closed (written or not)."""
+    import matplotlib.pyplot as plt
+
     path = Path(path)
-    with open_output(path, binary=True) as handle:
-        figure.savefig(handle, format=path.suffix.lstrip(".") or "png", **savefig_kwargs)
+    try:
+        with open_output(path, binary=True) as handle:
+            figure.savefig(handle, format=path.suffix.lstrip(".") or "png", **savefig_kwargs)
+    finally:
+        plt.close(figure)
     return path

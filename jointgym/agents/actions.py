@@ -218,13 +218,10 @@ def theta_dot_row(env: Any) -> np.ndarray:
     reading (its scale undone) or is the plant's state (``obs="full"``: ``theta_dot = D2 x``);
     on several joints the rows (joints, q) of every active joint's rate; ``ValueError`` on a task
     without it."""
-    from jointgym.agents.base import chain_batch, observed_rate_row
+    from jointgym.agents.base import chain_batch, observed_rate_rows
 
-    if chain_batch(env) is not None:
-        from jointgym.agents.gain import slip_rate_rows
-
-        return slip_rate_rows(env)[0]
-    return observed_rate_row(getattr(env, "unwrapped", env), "a reading action")[0]
+    rows = observed_rate_rows(env, "a reading action")[0]
+    return rows if chain_batch(env) is not None else rows[0]
 
 
 #: the action kinds of the several-joint tasks (one entry per active joint)

@@ -46,25 +46,26 @@ def as_action(force: np.ndarray, single: bool) -> np.ndarray:
     return action[0] if single else action
 
 
-def observed_rate_row(env: Any, needs: str) -> tuple[np.ndarray, tuple[str, ...]]:
-    """``c`` with ``theta_dot = c . y`` [rad/s] for an observation ``y`` of a one-joint ``env`` (its
-    state over its scales, ``obs="full"``, or its readings with the ``theta_dot`` one), and the
-    names of the observation's entries; ``ValueError`` saying what ``needs`` it otherwise."""
-    mode = getattr(env, "obs_mode", "full")
+def observed_rate_rows(env: Any, needs: str) -> tuple[np.ndarray, tuple[str, ...]]:
+    """``C`` (active joints, q) with ``theta_dot_j = C_j . y`` [rad/s] for an observation ``y`` of
+    ``env`` (its state over its scales, ``obs="full"``, or its readings with each active joint's
+    rate reading), and the names of the observation's entries; ``ValueError`` saying what
+    ``needs`` it otherwise."""
+    batch = task_batch(env)
+    model, mode = batch.structure, batch.obs_mode
     if mode == "full":  # the observation is the plant's state over its scales: x = obs * obs_scale
-        scale = np.asarray(env.obs_scale, dtype=float)
-        return env.system.D2 * scale, tuple(f"x[{i}]" for i in range(len(scale)))
+        scale = np.asarray(batch.obs_scale, dtype=float)
+        return model.D2[model.active] * scale, tuple(f"x[{i}]" for i in range(len(scale)))
     if mode != "sensors":
         raise ValueError(f"{needs} reads theta_dot from the state (obs='full') or the readings "
                          f"(obs='sensors'), not obs={mode!r}")
-    sensors = env.nominal_model.readings
-    names = tuple(sensors.names)
-    if "theta_dot" not in names:
-        raise ValueError(f"{needs} needs the theta_dot reading; the task reads {', '.join(names)}")
-    row = np.zeros(len(names))
-    i = names.index("theta_dot")
-    row[i] = sensors.scale[i]
-    return row, names
+    names, scale = tuple(batch.readings.names), batch.readings.scale
+    rows = np.zeros((len(model.active), len(names)))
+    for j, (_, rate) in enumerate(batch.encoder_names):
+        if rate not in names:
+            raise ValueError(f"{needs} needs the {rate} reading; the task reads {', '.join(names)}")
+        rows[j, names.index(rate)] = scale[names.index(rate)]
+    return rows, names
 
 
 def task_batch(env: Any) -> Any:

@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.agents.base import as_action, observed_rate_row
+from jointgym.agents.base import as_action, chain_batch, observed_rate_rows, task_batch
 from jointgym.agents.observer import KalmanObserver
 from jointgym.agents.provenance import check_trained_env
 from jointgym.dynamics import libm
@@ -99,30 +99,24 @@ MAX_OBSERVER_STATES = 64
 
 
 def slip_rate_row(env: Any) -> tuple[np.ndarray, tuple[str, ...]]:
-    """``c`` with ``theta_dot = c . y`` [rad/s] for an observation ``y`` of ``env``, and the names
-    of the observation's entries; ``ValueError`` for an observation without the joint's rate."""
-    if env.system.kind != "two-beam":
+    """``c`` with ``theta_dot = c . y`` [rad/s] for an observation ``y`` of a one-joint ``env``,
+    and the names of the observation's entries; ``ValueError`` for an observation without the
+    joint's rate."""
+    if task_batch(env).system.kind != "two-beam":
         raise ValueError("a gain policy acts on the two-beam tasks")
-    return observed_rate_row(env, "a gain policy")
+    rows, names = observed_rate_rows(env, "a gain policy")
+    return rows[0], names
 
 
 def slip_rate_rows(env: Any) -> tuple[np.ndarray, tuple[str, ...] | None, float, float]:
     """``c_j`` of every active joint, (joints, q): ``theta_dot_j = c_j . y`` [rad/s] for an
     observation ``y`` of ``env``; the names of the observation's entries (None on several joints,
     whose policies are checked by shape); the joints' lever ``r`` [m]; the largest force [N]."""
-    from jointgym.agents.base import chain_batch
-
-    batch = chain_batch(env)
-    if batch is None:
-        base = getattr(env, "unwrapped", env)
-        row, names = slip_rate_row(base)
-        return row[None], names, float(base.system.r), float(base.N_max)
-    from jointgym.agents.laws import KLawPolicy
-
-    probe = KLawPolicy()
-    probe.bind(env)
-    return (np.asarray(probe._joints[1], dtype=float).T, None, float(batch.model.params.r),
-            float(batch.N_max))
+    batch = task_batch(env)
+    several = chain_batch(env) is not None
+    rows, names = observed_rate_rows(env, "a gain policy") if several else slip_rate_row(env)
+    r, N_max = float(batch.structure.params.r), float(batch.N_max)
+    return np.atleast_2d(rows), None if several else names, r, N_max
 
 
 def check_filters(filters: Any) -> tuple[float, ...]:

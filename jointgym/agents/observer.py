@@ -80,7 +80,7 @@ class ObserverDesign:
         reading: the filter predicts the moments by the friction law)
     :param shape_max: the largest mode-shape value at the pulse locations (process noise)
     :param config: the task's settings (period, delay, lag, noise, pulse ranges, ``N_max``)
-    :param system: the one-joint linear model (None on several joints)
+    :param system: the one-joint linear model (None on a structure of spans)
     """
 
     A: np.ndarray
@@ -110,23 +110,7 @@ def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
     naming what the task lacks."""
     base = getattr(env, "unwrapped", env)
     nominal = getattr(base, "nominal_model", None) or base.batch.nominal_model
-    config = nominal.config
-    if chain_batch(env) is None:
-        if nominal.readings is None and not reads_state:
-            raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
-        rows = nominal.readings if nominal.readings is not None else state_readings(base)
-        system, model = nominal.system, nominal.model
-        moments = np.flatnonzero(rows.mean_moment.any(axis=1))
-        if model is not None:
-            fractions = np.linspace(config.x_range[0], config.x_range[1], 9)
-            shape_max = float(np.abs(model.force_vector(np.repeat([1, 2], 9), np.tile(fractions, 2))).max())
-        else:
-            shape_max = float(np.abs(system.B).max())
-        return ObserverDesign(system.A, system.B[:, None], system.D1[None], system.D2[None], system.P, 1, (),
-                              nominal.mu * system.r, float(system.r), rows,
-                              rows.last_moment + rows.mean_moment,
-                              moments[:1] if len(moments) else None, shape_max, config, system)
-    model, rows = nominal.model, nominal.readings
+    config, model, rows = nominal.config, nominal.structure, nominal.readings
     if len(model.locked):
         raise ValueError("a Kalman observer's design model has no locked joints; use passive or free joints")
     A, B, P = model.matrices
@@ -135,23 +119,31 @@ def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
         if not reads_state:
             raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
         rows = state_readings(base)
-        feedthrough, columns = rows.last_moment, None
-    else:
-        names = rows.names
-        missing = [f"moment:{j + 1}" for j in friction if f"moment:{j + 1}" not in names]
-        if missing:
-            raise ValueError(f"a Kalman observer on several joints needs a moment reading at every friction "
-                             f"joint (missing {', '.join(missing)})")
-        feedthrough = rows.last_moment + rows.mean_moment
-        columns = np.array([names.index(f"moment:{j + 1}") for j in friction])
-    fractions = np.linspace(config.x_range[0], config.x_range[1], 9)
-    spans = np.repeat(np.arange(1, model.params.n_spans + 1), 9)
-    shape_max = float(np.abs(model.force_vector(spans, np.tile(fractions, model.params.n_spans))).max())
+    # each friction joint's mean-moment reading, or none at all (the friction law predicts them)
+    measured = [np.flatnonzero(rows.mean_moment[:, k]) for k in range(len(friction))]
+    columns = np.array([found[0] for found in measured]) if all(len(found) for found in measured) else None
+    if columns is None and any(len(found) for found in measured):
+        missing = [f"moment:{j + 1}" for j, found in zip(friction, measured, strict=True) if not len(found)]
+        raise ValueError(f"a Kalman observer on several joints needs a moment reading at every friction "
+                         f"joint (missing {', '.join(missing)})")
     passive = tuple((pos, model.params.passive[j]) for pos, j in enumerate(friction)
                     if model.params.kinds[j] == "passive")
+    r = float(model.params.r)
+    single = nominal.system if nominal.system is not model else None
     return ObserverDesign(A, B[:, friction], model.D1[friction], model.D2[friction], P, len(model.active),
-                          passive, config.nominal_mu * model.params.r, float(model.params.r), rows,
-                          feedthrough, columns, shape_max, config)
+                          passive, config.nominal_mu * r, r, rows, rows.last_moment + rows.mean_moment,
+                          columns, _shape_max(nominal), config, single)
+
+
+def _shape_max(nominal: Any) -> float:
+    """The largest mode-shape value of the nominal model at the task's pulse locations (the
+    SDOF joint's: its input's)."""
+    model, (low, high) = nominal.model, nominal.config.x_range
+    if model is None:
+        return float(np.abs(nominal.system.B).max())
+    spans = getattr(model.params, "n_spans", 2)
+    beams = np.repeat(np.arange(1, spans + 1), 9)
+    return float(np.abs(model.force_vector(beams, np.tile(np.linspace(low, high, 9), spans))).max())
 
 
 class KalmanObserver:

@@ -67,32 +67,40 @@ def task_arguments(args: argparse.Namespace) -> TaskArguments:
     """``TaskArguments`` of ``args``; ``CLIError`` for ``--kinds`` on one joint, or a ``--kinds``
     or ``--modes`` the several-joint task refuses (its own message)."""
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-    from jointgym.envs.task_env import is_several_joint, make_env
+    from jointgym.envs.task_env import is_several_joint
 
     args.task = task_id(args.task)  # a bare name or a jointgym: prefix: the registered id
     if not is_several_joint(args.task):
         if args.kinds is not None:
             raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
         return TaskArguments(env_kwargs_from_args(args), None, None)
-    settings: dict = {}
-    kinds = None
-    if args.kinds is not None:
-        kinds = tuple(part.strip() for part in args.kinds.split(","))
-        settings["kinds"] = kinds
+    kinds = None if args.kinds is None else tuple(part.strip() for part in args.kinds.split(","))
+    settings, n_spans = several_joint_settings(args.task, kinds, args.modes)
+    return TaskArguments(settings, kinds, n_spans)
+
+
+def several_joint_settings(task: str, kinds: tuple[str, ...] | None,
+                           modes: int | None) -> tuple[dict, int]:
+    """The settings ``--kinds`` and ``--modes`` (modes per span) change on the several-joint
+    ``task``, and its structure's spans; ``CLIError`` for values the task refuses (its own
+    message)."""
+    from jointgym.envs.task_env import make_env
+
+    settings: dict = {} if kinds is None else {"kinds": kinds}
     try:
-        if args.modes is not None:
+        if modes is not None:
             from jointgym.dynamics.structure import DEFAULT_SPANS, MAX_TOTAL_MODES
             from jointgym.envs.chain_tasks import CHAIN_TASKS
 
-            spans = len(kinds) + 1 if kinds else len(CHAIN_TASKS[args.task].get("L", DEFAULT_SPANS))
+            spans = len(kinds) + 1 if kinds else len(CHAIN_TASKS[task].get("L", DEFAULT_SPANS))
             per_span = min(MAX_MODES, MAX_TOTAL_MODES // spans)
-            settings["n_modes"] = check.positive_int("modes", args.modes, per_span)
-        probe = make_env(1, settings, args.task)  # a bad --kinds or --modes is refused here
+            settings["n_modes"] = check.positive_int("modes", modes, per_span)
+        probe = make_env(1, settings, task)  # a bad --kinds or --modes is refused here
     except ValueError as error:
         raise CLIError(str(error)) from None
     n_spans = probe.batch.params.n_spans
     probe.close()
-    return TaskArguments(settings, kinds, n_spans)
+    return settings, n_spans
 
 
 def env_kwargs_from_args(args: argparse.Namespace) -> dict:

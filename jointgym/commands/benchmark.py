@@ -37,18 +37,36 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--out", type=out_folder, default="reports", help="output folder (default reports)")
     p.add_argument("--force", action="store_true",
                    help="write into a folder that already holds results (same-named files are replaced)")
-    p.add_argument("--modes", type=count, default=None, help="modes per beam (default: the task's)")
+    p.add_argument("--modes", type=count, default=None,
+                   help="modes per beam (per span on several joints; default: the task's)")
     p.add_argument("--tune-evaluations", type=count, default=None,
                    help="K-law tuning budget of the one-joint tasks (80; the chain tasks tune K2 on a grid)")
     p.add_argument("--no-learned", action="store_true", help="leave the shipped learned policies out")
     p.set_defaults(func=run)
 
 
+def _check_learned_on(task: str, settings: dict) -> None:
+    """``CLIError`` unless every learned policy ``task`` ships acts on it with ``settings``."""
+    from jointgym.evaluation.evaluate import check_policies
+    from jointgym.evaluation.placements import task_controllers
+    from jointgym.evaluation.scenarios import STANDARD_SEED, Scenario
+
+    for kind in [controller.learned for controller in task_controllers(task) if controller.learned]:
+        try:
+            check_policies([kind], [Scenario("episode#0", None)], settings, STANDARD_SEED, task=task)
+        except ValueError:
+            raise CLIError(f"{task}: its shipped {kind} policy acts on the task as registered, not with "
+                           f"{settings}; pass --no-learned to benchmark without them") from None
+
+
 def run_chain(args: argparse.Namespace) -> int:
     """A several-joint task: every controller on every placement
-    (``jointgym.evaluation.placements``)."""
-    if args.modes is not None:
-        raise CLIError(f"--task {args.task}: --modes is an option of the one-joint tasks")
+    (``jointgym.evaluation.placements``), ``--modes`` per span."""
+    from jointgym.commands.arguments import several_joint_settings
+
+    settings, _ = several_joint_settings(args.task, None, args.modes)
+    if settings and not args.no_learned:
+        _check_learned_on(args.task, settings)
     if args.tune_evaluations is not None:
         from jointgym.evaluation.placements import K2_GRID
 
@@ -57,13 +75,14 @@ def run_chain(args: argparse.Namespace) -> int:
     check_out_dir(args.out, args.force)
     from tqdm import tqdm
 
-    from jointgym.evaluation.placements import benchmark_chain, chain_table, placements, plot_placements
+    from jointgym.evaluation.placements import benchmark_chain, chain_table, placements
+    from jointgym.evaluation.plots import plot_placements
     from jointgym.outfiles import write_json, write_text
 
     out = prepare_out_dir(args.out, args.force)
     started = time.perf_counter()
     with tqdm(total=len(placements(3)), desc="placements", unit="placement", leave=False) as bar:
-        result = benchmark_chain(args.task, learned=not args.no_learned,
+        result = benchmark_chain(args.task, learned=not args.no_learned, settings=settings,
                                  progress=lambda label: (bar.update(1), bar.set_postfix_str(label)))
     write_json(out / "summary.json", result)
     table = chain_table(result)
@@ -97,7 +116,6 @@ def run(args: argparse.Namespace) -> int:
     from jointgym.evaluation.evaluate import check_policies
     from jointgym.evaluation.plots import plot_tasks
     from jointgym.evaluation.scenarios import check_scenarios, parse_scenario, standard_suite
-    from jointgym.evaluation.tuning import tuning_scenarios
 
     # each task's shipped learned policies (policies/<task name>/, policies/ppo/<task name>/,
     # policies/per-step/<task name>/), by the spec a user types on that task: `cma-es`, `ppo`, `per-step`
@@ -114,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
                 raise CLIError(f"{task}: {error}; pass --no-learned to benchmark without it") from None
             learned_of[task][kind] = label
     for modes in sorted({kwargs.get("n_modes", 1) for kwargs in kwargs_of.values()}):
-        check_scenarios([*tuning_scenarios(), *standard_suite()], modes)
+        check_scenarios([*parse_scenario(TUNING_SPEC, TUNING_SEED), *standard_suite()], modes)
     out = prepare_out_dir(args.out, args.force)
     if len(tasks) == 1:
         folders = {tasks[0]: out}

@@ -42,10 +42,10 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.set_defaults(func=run)
 
 
-def _resolve(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, str | None]:
-    """The spec ``spec`` runs on ``task`` (a bare law name is the task's tuned baseline, a bare
-    ``learned``/``cma-es``/``ppo``/``per-step`` its shipped policy) and the note of a tuned law
-    (else None)."""
+def _resolve(spec: str, task: str, settings: dict) -> tuple[str, str | None]:
+    """The spec ``spec`` runs on ``task`` with ``settings`` (a bare law name is the task's tuned
+    baseline, a bare ``learned``/``cma-es``/``ppo``/``per-step`` its shipped policy) and the note
+    of a tuned law (else None)."""
     from jointgym.agents.learned import task_policy_spec
     from jointgym.envs.task_env import is_several_joint
 
@@ -53,7 +53,7 @@ def _resolve(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, 
     if is_several_joint(task):
         from jointgym.evaluation.placements import resolve_k_law
 
-        return resolve_k_law(spec, task, kinds)
+        return resolve_k_law(spec, task, settings)
     from jointgym.agents.tuned import tuned_spec
 
     run = tuned_spec(spec, task)
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     several, settings, kinds = task.several, task.settings, task.kinds
     typed = list(args.policy)
     try:
-        resolved = [_resolve(spec, args.task, kinds) for spec in typed]
+        resolved = [_resolve(spec, args.task, settings) for spec in typed]
         specs = [spec for spec, _ in resolved]
         from jointgym.agents.specs import parse_policy
 

@@ -30,7 +30,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from jointgym.envs.batch_base import check_options, unchanged_on_failure
+from jointgym.envs.batch_base import check_options, python_info, unchanged_on_failure
 from jointgym.envs.batched import JointBatch
 from jointgym.envs.render import playback
 
@@ -178,26 +178,13 @@ class BatchedSingleEnv(_BatchAttributes, gym.Env):
         """The modal state ``x`` (s,) (Eq. 18), a copy."""
         return self.batch.core.x[0].copy()
 
-    @staticmethod
-    def _python(info: dict[str, np.ndarray]) -> dict[str, Any]:
-        """The batch-of-one info as Python floats (bools for ``stuck``), the floats in one
-        conversion; an entry per joint (several joints) as its own array."""
-        keys = [key for key, value in info.items() if value.dtype != bool and value.ndim == 1]
-        out: dict[str, Any] = dict(zip(keys, np.concatenate([info[k] for k in keys]).tolist(), strict=True))
-        for key, value in info.items():
-            if value.ndim > 1:
-                out[key] = value[0].copy()
-            elif value.dtype == bool:
-                out[key] = bool(value[0])
-        return out
-
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         with unchanged_on_failure(self):
             super().reset(seed=seed)
             obs, info = self.batch.reset(self._index, self.np_random, options)
         self._started = True
         self._ended = False
-        return obs[0], self._python(info)
+        return obs[0], python_info(info)
 
     def step(self, action: Any):
         if not self._started:

@@ -61,6 +61,19 @@ def unchanged_on_failure(env: Any) -> Iterator[None]:
         raise
 
 
+def python_info(info: dict[str, np.ndarray]) -> dict[str, Any]:
+    """A batch-of-one info as Python floats (bools for ``stuck``), the floats in one conversion;
+    an entry per joint (several joints) as its own array."""
+    keys = [key for key, value in info.items() if value.dtype != bool and value.ndim == 1]
+    out: dict[str, Any] = dict(zip(keys, np.concatenate([info[k] for k in keys]).tolist(), strict=True))
+    for key, value in info.items():
+        if value.ndim > 1:
+            out[key] = value[0].copy()
+        elif value.dtype == bool:
+            out[key] = bool(value[0])
+    return out
+
+
 @dataclass(frozen=True)
 class NominalModel:
     """What a model-based controller may know of a task (never the episode's true ``mu`` or state).
@@ -86,6 +99,13 @@ class NominalModel:
     def mu(self) -> float:
         """The nominal friction coefficient."""
         return self.config.nominal_mu
+
+    @property
+    def structure(self) -> Any:
+        """The nominal model as a controller reads a structure (``StructureBatch.structure``)."""
+        from jointgym.dynamics.model import OneJointStructure
+
+        return self.system if self.system is self.model else OneJointStructure(self.system)
 
 
 class StructureBatch:
@@ -205,6 +225,23 @@ class StructureBatch:
         ``ValueError`` (nothing changes). Returns a new array."""
         array = checked_forces(action, shape, self.N_max)
         return np.clip(array.reshape(self.force_shape), 0.0, self.N_max, dtype=np.float64)
+
+    def normal_force_one(self, action: Any) -> Any:
+        """``normal_force`` for a batch of one (the shape of one environment's action)."""
+        return self.normal_force(action, self.force_shape[1:])
+
+    def step(
+        self, normal_force: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """Advance every environment by one control period ``dt`` holding ``normal_force``
+        (``force_shape``) [N], validated and clipped; returns observations, rewards, truncation
+        flags and infos."""
+        raise NotImplementedError
+
+    def step_one(self, normal_force: Any, rng: np.random.Generator) -> tuple[np.ndarray, float, bool, dict]:
+        """``step`` for a batch of one, with Python values in the info."""
+        obs, reward, truncated, info = self.step(normal_force, rng)
+        return obs[0], float(reward[0]), bool(truncated[0]), python_info(info)
 
     def period_reward(self, cost: Any, effort: Any) -> Any:
         """The reward of one control period: ``-cost`` (its share of ``J``) less the force penalty

@@ -16,7 +16,6 @@ from jointgym.dynamics.fixed_step import flow, row_products
 from jointgym.dynamics.lcp_step import conservative_moments, structure_core, theta_scales
 from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.dynamics.structure import StructureModel
-from jointgym.envs.base import BatchedSingleEnv
 from jointgym.envs.batch_base import NominalModel, StructureBatch, check_batch_size
 from jointgym.envs.config import ChainEnvConfig, chain_config
 from jointgym.envs.episodes import Episodes
@@ -122,11 +121,6 @@ class ChainBatch(StructureBatch):
             self._nominal = NominalModel(model, model, readings, obs_scale, config)
         return self._nominal
 
-    # -- actions ----------------------------------------------------------------------------------
-    def normal_force_one(self, action: Any) -> np.ndarray:
-        """``normal_force`` for a batch of one: (1, nA)."""
-        return self.normal_force(action, (self.n_active,))
-
     # -- reset ------------------------------------------------------------------------------------
     def force_vectors(self, beam: np.ndarray, fraction: np.ndarray) -> np.ndarray:
         return self.model.force_vector(beam, fraction)
@@ -163,11 +157,6 @@ class ChainBatch(StructureBatch):
         obs = self._observe(self._all, rng)
         self._last_obs = obs
         return obs, reward, self.steps >= self.max_episode_steps, self.current_info()
-
-    def step_one(self, normal_force: np.ndarray, rng: np.random.Generator):
-        """``step`` for a batch of one, with Python values in the info."""
-        obs, reward, truncated, info = self.step(normal_force, rng)
-        return obs[0], float(reward[0]), bool(truncated[0]), BatchedSingleEnv._python(info)
 
     def _observe(self, index: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         x = self.core.x[index]

@@ -35,17 +35,16 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
     from jointgym.agents.lqr import ClippedLQRPolicy
     from jointgym.agents.specs import k_law_spec
     from jointgym.evaluation.evaluate import evaluate_policies
-    from jointgym.evaluation.scenarios import standard_suite
+    from jointgym.evaluation.scenarios import parse_scenario, standard_suite
     from jointgym.evaluation.tuning import (
         best_paper_passive,
         tune_constant,
         tune_k_law,
         tune_weight,
-        tuning_scenarios,
     )
     from jointgym.outfiles import write_json
 
-    train = tuning_scenarios()
+    train = parse_scenario(TUNING_SPEC, TUNING_SEED)
     print(f"{task}: tuning on {TUNING_SPEC} (seed {TUNING_SEED}) ...", file=sys.stderr)
     best_force, best_force_J = tune_constant(train, env_kwargs)
     figure, (k0, k1, alpha), passive_J = best_paper_passive(train, env_kwargs)

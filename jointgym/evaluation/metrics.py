@@ -7,7 +7,24 @@ trapezoidal rule on the solver-step grid, as the environments' rewards do.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+
+@dataclass
+class Response:
+    """One run's time response at control-step resolution, t = 0 included (SI units): ``y1`` the
+    displacement at the first response point [m], ``theta`` [rad], ``normal_force`` [N] and
+    ``stuck`` (None: not shown) of the first joint (the active one on one joint), ``energy`` [J]."""
+
+    label: str
+    t: np.ndarray
+    y1: np.ndarray
+    theta: np.ndarray
+    normal_force: np.ndarray
+    energy: np.ndarray
+    stuck: np.ndarray | None = None
 
 
 def energy_fraction_integral(t: np.ndarray, energy: np.ndarray, energy_ref: np.ndarray | float) -> np.ndarray:

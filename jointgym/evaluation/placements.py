@@ -24,12 +24,10 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.evaluation.report import bootstrap_mean_interval
 from jointgym.evaluation.rollout import drawn_J
@@ -46,60 +44,53 @@ K2_GRID = (750.0, 1500.0, 3000.0, 6000.0, 12000.0)
 @dataclass(frozen=True)
 class Controller:
     """One controller of the chain benchmark: its label, whether it coordinates the joints,
-    whether it reads only what the task gives (``realisable``) and, for a learned one, the spec
-    of its shipped policy (scored on the placement it was trained for only)."""
+    whether it reads only what the task gives (``realisable``), its policy spec (``k-law``: the
+    K-law tuned on each placement) and, for a learned one, the spec of its shipped policy (scored
+    on the placement it was trained for only)."""
 
     label: str
     centralised: bool
     realisable: bool
+    spec: str
     learned: str | None = None
+
+    def policy(self, K2: float, task: str) -> Any:
+        """The controller's policy on ``task``, the K-law's gain ``K2`` [N/(m/s)]."""
+        from jointgym.agents.specs import parse_policy
+
+        return parse_policy(f"k-law:K2={K2!r}" if self.spec == "k-law" else self.spec, task)
 
 
 #: the learned controllers: (spec of the shipped policy, label)
 LEARNED = (("cma-es", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)"))
 
 
-def _controllers(task: str, learned: bool = True) -> list[Controller]:
+def task_controllers(task: str, learned: bool = True) -> list[Controller]:
+    """The controllers of ``task``'s benchmark: the designed ones and, with ``learned``, the
+    learned policies shipped for it."""
     from jointgym.agents.learned import shipped_policy_dir
 
     readings = CHAIN_TASKS[task].get("obs") == "sensors"
-    rows = [Controller("paper law (own readings)", False, True),
-            Controller("K-law (tuned, own readings)", False, True),
-            Controller("clipped-LQR (full state)", True, not readings)]
+    rows = [Controller("paper law (own readings)", False, True, "paper"),
+            Controller("K-law (tuned, own readings)", False, True, "k-law"),
+            Controller("clipped-LQR (full state)", True, not readings, "clipped-lqr")]
     if readings:
-        rows.append(Controller("clipped-LQG (readings)", True, True))
+        rows.append(Controller("clipped-LQG (readings)", True, True, "clipped-lqg"))
     for kind, label in LEARNED if learned else ():
         try:
             shipped_policy_dir(task, kind)
         except ValueError:  # none shipped for this task
             continue
-        rows.append(Controller(label, True, True, kind))
+        rows.append(Controller(label, True, True, kind, kind))
     return rows
 
 
-def _policy(controller: Controller, K2: float, task: str) -> Any:
-    from jointgym.agents.laws import KLawPolicy
-    from jointgym.agents.lqg import ClippedLQGPolicy
-    from jointgym.agents.lqr import ClippedLQRPolicy
-
-    if controller.learned is not None:
-        from jointgym.agents.specs import parse_policy
-
-        return parse_policy(controller.learned, task)
-    if controller.label.startswith("paper"):
-        return KLawPolicy(K2=PAPER_K2)
-    if controller.label.startswith("K-law"):
-        return KLawPolicy(K2=K2)
-    if controller.label.startswith("clipped-LQR"):
-        return ClippedLQRPolicy()
-    return ClippedLQGPolicy()
-
-
-def tune_K2(task: str, kinds: tuple[str, ...]) -> float:
+def tune_K2(task: str, kinds: tuple[str, ...], settings: dict[str, Any] | None = None) -> float:
     """The K2 of ``K2_GRID`` with the lowest mean J of the collocated law on the tuning episodes
-    (``tune_k_law`` on its grid)."""
+    (``tune_k_law`` on its grid) of ``task`` with ``settings`` (the ones it changes) and ``kinds``."""
     episodes = [Scenario(f"episode#{i}", None) for i in range(TUNE_EPISODES)]
-    return tune_k_law(episodes, {"kinds": kinds}, seed=TUNING_SEED, task=task, K2_grid=K2_GRID).K2
+    return tune_k_law(episodes, {**(settings or {}), "kinds": kinds}, seed=TUNING_SEED, task=task,
+                      K2_grid=K2_GRID).K2
 
 
 def registered_kinds(task: str) -> tuple[str, ...]:
@@ -120,12 +111,14 @@ def placements(n_sites: int = 3) -> list[tuple[str, ...]]:
     return out
 
 
-def resolve_k_law(spec: str, task: str, kinds: tuple[str, ...] | None) -> tuple[str, str | None]:
-    """``spec``, with a bare ``k-law`` made the tuned collocated K-law at full precision, and the
-    note that says so (None for any other spec)."""
+def resolve_k_law(spec: str, task: str, settings: dict[str, Any] | None = None) -> tuple[str, str | None]:
+    """``spec``, with a bare ``k-law`` made the collocated K-law tuned on ``task`` with
+    ``settings`` (those it changes: ``kinds``, ``n_modes``) at full precision, and the note that
+    says so (None for any other spec)."""
     if spec.strip() != "k-law":
         return spec, None
-    K2 = tune_K2(task, kinds or registered_kinds(task))
+    settings = settings or {}
+    K2 = tune_K2(task, settings.get("kinds") or registered_kinds(task), settings)
     return (f"k-law:K2={K2!r}", f"k-law: K2 = {K2:g} N/(m/s), tuned on {TUNE_EPISODES} episodes of "
             f"reset(seed={TUNING_SEED}) as the chain benchmark tunes it")
 
@@ -135,30 +128,32 @@ def placement_label(kinds: tuple[str, ...]) -> str:
     return " ".join({"active": "A", "passive": "P", "free": "F"}[k] for k in kinds)
 
 
-def benchmark_chain(task: str, progress: Any = None, learned: bool = True) -> dict[str, Any]:
+def benchmark_chain(task: str, progress: Any = None, learned: bool = True,
+                    settings: dict[str, Any] | None = None) -> dict[str, Any]:
     """Every controller on every placement of ``task`` (the first placement is all active, the
-    task as registered), and the free structure there; ``progress(label)`` is called before each
+    task as registered), and the free structure there; ``progress(label)`` is called after each
     placement. Returns the rows: per placement its kinds, tuned K2 and each controller's J (mean,
     95 % bootstrap interval; the learned ones on the registered placement only), and the gain of
     coordination (best designed centralised realisable over best decentralised J).
 
     :param learned: score the task's shipped learned policies too
+    :param settings: the settings of ``task`` changed (``n_modes``: modes per span), recorded in
+        the result when given
     """
+    settings = dict(settings or {})
     from jointgym.agents.laws import ConstantPolicy
 
-    controllers = _controllers(task, learned)
+    controllers = task_controllers(task, learned)
     registered = registered_kinds(task)
     layouts = sorted(placements(3), key=lambda kinds: -kinds.count("active"))  # all active first
     rows = []
     for kinds in layouts:
-        if progress is not None:
-            progress(placement_label(kinds))
-        K2 = tune_K2(task, kinds)
+        K2 = tune_K2(task, kinds, settings)
         scores = {}
         for controller in controllers:
             if controller.learned is not None and kinds != registered:
                 continue
-            J = drawn_J(_policy(controller, K2, task), EPISODES, STANDARD_SEED, task, kinds=kinds)
+            J = drawn_J(controller.policy(K2, task), EPISODES, STANDARD_SEED, task, **settings, kinds=kinds)
             if not np.all(np.isfinite(J)):
                 raise ValueError(f"{task} {placement_label(kinds)}: {controller.label} gave a J that is "
                                  "not finite")
@@ -170,8 +165,11 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True) -> di
         rows.append({"kinds": list(kinds), "label": placement_label(kinds), "tuned_K2": K2,
                      "controllers": scores,
                      "coordination_gain": min(centralised) / decentralised if centralised else None})
-    free = drawn_J(ConstantPolicy(0.0), EPISODES, STANDARD_SEED, task)
-    return {"task": task, "episodes": EPISODES, "episodes_seed": STANDARD_SEED,
+        if progress is not None:
+            progress(placement_label(kinds))
+    free = drawn_J(ConstantPolicy(0.0), EPISODES, STANDARD_SEED, task, **settings)
+    return {"task": task, **({"settings": settings} if settings else {}), "episodes": EPISODES,
+            "episodes_seed": STANDARD_SEED,
             "tune_episodes": TUNE_EPISODES, "tune_seed": TUNING_SEED, "K2_grid": list(K2_GRID),
             "free_J": float(free.mean()),
             "controllers": [{"label": c.label, "centralised": c.centralised, "realisable": c.realisable,
@@ -183,7 +181,9 @@ def chain_table(result: dict[str, Any]) -> str:
     """The markdown of ``benchmark_chain``'s result: one row per placement, J per controller
     (oracles marked) and what coordination buys."""
     labels = [c["label"] + ("" if c["realisable"] else " (oracle)") for c in result["controllers"]]
-    lines = [f"Task `{result['task']}`: J (mean over {result['episodes']} pulses, "
+    changed = ", ".join(f"{key} = {value}" for key, value in result.get("settings", {}).items())
+    task = f"`{result['task']}`" + (f" ({changed})" if changed else "")
+    lines = [f"Task {task}: J (mean over {result['episodes']} pulses, "
              f"seed {result['episodes_seed']}; "
              f"the K-law's K2 tuned on {result['tune_episodes']} others, seed {result['tune_seed']}). "
              f"The free structure scores J = {result['free_J']:.4f}. Placement: the joint at supports 1-3, "
@@ -200,37 +200,3 @@ def chain_table(result: dict[str, Any]) -> str:
         gain = "-" if row["coordination_gain"] is None else f"{row['coordination_gain']:.3f}"
         lines.append(f"| {row['label']} | {row['tuned_K2']:g} | " + " | ".join(cells) + f" | {gain} |")
     return "\n".join(lines) + "\n"
-
-
-def plot_placements(result: dict[str, Any], path: Path) -> None:
-    """J per placement and controller, with the 95 % interval of the mean."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from jointgym.outfiles import save_figure
-
-    rows, controllers = result["placements"], result["controllers"]
-    fig, ax = plt.subplots(figsize=(11, 4.6))
-    width = 0.8 / len(controllers)
-    x = np.arange(len(rows))
-    for i, controller in enumerate(controllers):
-        nan = {"J_mean": np.nan, "J_ci95": [np.nan, np.nan]}  # not scored on that placement
-        cells = [row["controllers"].get(controller["label"], nan) for row in rows]
-        means = np.array([c["J_mean"] for c in cells])
-        low = np.array([c["J_ci95"][0] for c in cells])
-        high = np.array([c["J_ci95"][1] for c in cells])
-        label = controller["label"] + ("" if controller["realisable"] else " (oracle)")
-        ax.bar(x + (i - (len(controllers) - 1) / 2) * width, means, width, yerr=[means - low, high - means],
-               capsize=2, label=label, hatch="" if controller["realisable"] else "//")
-    ax.axhline(result["free_J"], color="k", ls="--", lw=0.8, label="free structure")
-    ax.set_xticks(x, [row["label"] for row in rows], fontsize=8)
-    ax.set_xlabel("joint kinds at supports 1-3 (A active, P passive Fig. 9, F free)")
-    ax.set_ylabel("J (mean energy fraction, lower is better)")
-    ax.set_title(f"{result['task']}: J per placement and controller ({result['episodes']} pulses, "
-                 "95 % interval of the mean)")
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)

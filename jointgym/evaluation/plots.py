@@ -1,11 +1,11 @@
-"""Plots shared by ``jointgym simulate``, ``paper``, ``evaluate`` and ``benchmark``: time responses and
-the benchmark's ``J / paper law`` per task."""
+"""Plots shared by ``jointgym simulate``, ``paper``, ``evaluate`` and ``benchmark``: time responses,
+the benchmark's ``J / paper law`` per task and the placement study's J per placement."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -13,21 +13,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from jointgym.evaluation.metrics import stuck_intervals  # noqa: E402
+from jointgym.evaluation.metrics import Response, stuck_intervals  # noqa: E402
 from jointgym.outfiles import save_figure  # noqa: E402
 
-
-@dataclass
-class Response:
-    """One run's time response for plotting (SI units)."""
-
-    label: str
-    t: np.ndarray
-    y1: np.ndarray
-    theta: np.ndarray
-    normal_force: np.ndarray
-    energy: np.ndarray
-    stuck: np.ndarray | None = None
+__all__ = ["Response", "plot_placements", "plot_responses", "plot_tasks"]
 
 
 def plot_responses(responses: Sequence[Response], path: str | Path, title: str = "") -> Path:
@@ -64,9 +53,7 @@ def plot_responses(responses: Sequence[Response], path: str | Path, title: str =
         fig.subplots_adjust(bottom=(legend_height + 0.5) / (9 + legend_height))
         fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=8,
                    frameon=False)
-    save_figure(fig, path, dpi=90)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=90)
 
 
 #: the order of a benchmark's controllers in its figures, by the start of their labels
@@ -121,4 +108,27 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path,
                  "arrow run off the axis)", fontsize=9)
     fig.tight_layout()
     save_figure(fig, path, dpi=120)
-    plt.close(fig)
+
+
+def plot_placements(result: dict[str, Any], path: Path) -> None:
+    """J per placement and controller, with the 95 % interval of the mean."""
+    rows, controllers = result["placements"], result["controllers"]
+    fig, ax = plt.subplots(figsize=(11, 4.6))
+    width = 0.8 / len(controllers)
+    x = np.arange(len(rows))
+    for i, controller in enumerate(controllers):
+        scored = [row["controllers"].get(controller["label"]) for row in rows]  # None: not on that placement
+        cells = [[np.nan] * 3 if cell is None else [cell["J_mean"], *cell["J_ci95"]] for cell in scored]
+        means, low, high = np.array(cells).T
+        label = controller["label"] + ("" if controller["realisable"] else " (oracle)")
+        ax.bar(x + (i - (len(controllers) - 1) / 2) * width, means, width, yerr=[means - low, high - means],
+               capsize=2, label=label, hatch="" if controller["realisable"] else "//")
+    ax.axhline(result["free_J"], color="k", ls="--", lw=0.8, label="free structure")
+    ax.set_xticks(x, [row["label"] for row in rows], fontsize=8)
+    ax.set_xlabel("joint kinds at supports 1-3 (A active, P passive Fig. 9, F free)")
+    ax.set_ylabel("J (mean energy fraction, lower is better)")
+    ax.set_title(f"{result['task']}: J per placement and controller ({result['episodes']} pulses, "
+                 "95 % interval of the mean)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,8 +16,9 @@ import numpy as np  # noqa: E402
 from jointgym.dynamics.paper_values import PAPER_K2  # noqa: E402
 from jointgym.dynamics.pulse import PAPER_PULSE  # noqa: E402
 from jointgym.evaluation.plots import Response, plot_responses  # noqa: E402
-from jointgym.evaluation.rollout import METRICS, RATIOS, RolloutResult, Trace  # noqa: E402
+from jointgym.evaluation.rollout import METRICS, RATIOS, RolloutResult  # noqa: E402
 from jointgym.evaluation.scenarios import Scenario  # noqa: E402
+from jointgym.evaluation.seeds import BOOTSTRAP_SEED  # noqa: E402
 from jointgym.outfiles import csv_number, open_output, save_figure, write_json, write_text  # noqa: E402
 
 OUTPUTS = ("episodes.csv", "summary.json", "summary.md", "J_per_policy.png", "paper_response.png")
@@ -55,14 +57,11 @@ def check_finite(spec: str, scenarios: Sequence[Scenario], metrics: dict[str, np
                              "(the run diverged); its rows were not written")
 
 
-#: seed of the bootstrap intervals (the same command gives the same interval)
-BOOTSTRAP_SEED = 0
-
-
 def bootstrap_mean_interval(
     values: np.ndarray, level: float = 0.95, resamples: int = 2000
 ) -> tuple[float, float]:
-    """A percentile-bootstrap interval of the mean of ``values`` (scipy.stats.bootstrap, seeded)."""
+    """A percentile-bootstrap interval of the mean of ``values`` (scipy.stats.bootstrap, seeded
+    with ``BOOTSTRAP_SEED``: the same command gives the same interval)."""
     from scipy.stats import bootstrap
 
     values = np.asarray(values, dtype=float)
@@ -84,7 +83,7 @@ class EvaluationWriter:
         self.summary: dict[str, dict] = {}
         self.per_scenario: dict[str, np.ndarray] = {}
         self.metrics: dict[str, dict[str, np.ndarray]] = {}
-        self.traces: dict[str, Trace] = {}
+        self.traces: dict[str, Response] = {}
         for name in OUTPUTS:  # a file of an earlier run (kept only with --force) must not pass for this one's
             path = self.out / name
             if path.is_symlink() or path.is_file():
@@ -131,10 +130,7 @@ class EvaluationWriter:
         ]
         for spec, s in self.summary.items():
             label = self.labels.get(spec, spec)
-            if label != spec:
-                label = f"{label} (`{spec}`)"
-            else:
-                label = f"`{spec}`"
+            label = f"`{spec}`" if label == spec else f"{label} (`{spec}`)"
             ratio = f"{s['J_mean'] / reference_J:.3f}" if reference_J and s["J_mean"] is not None else "-"
             t1 = f"{s['t_1pct_mean']:.3f}" if s["t_1pct_mean"] is not None else "never"
             if s["t_1pct_mean"] is not None and s["t_1pct_reached"] < s["episodes"]:
@@ -157,10 +153,8 @@ class EvaluationWriter:
         write_text(self.out / "summary.md", (header + "\n" if header else "") + table + "\n" + note)
         self.plot_J()
         if self.traces:
-            responses = [
-                Response(self.labels.get(spec, spec), tr.t, tr.y1, tr.theta, tr.normal_force, tr.energy)
-                for spec, tr in self.traces.items()
-            ]
+            responses = [dataclasses.replace(trace, label=self.labels.get(spec, spec), stuck=None)
+                         for spec, trace in self.traces.items()]
             p = PAPER_PULSE
             title = (f"Every policy's response to the paper's pulse ({p.amp:g} N, {1e3 * p.dur:g} ms at "
                      f"{p.x:g} L{p.beam})")
@@ -185,4 +179,3 @@ class EvaluationWriter:
         ax.grid(alpha=0.3, which="both", axis="y")
         fig.tight_layout()
         save_figure(fig, self.out / "J_per_policy.png", dpi=90)
-        plt.close(fig)

@@ -16,7 +16,7 @@ import numpy as np
 
 from jointgym.envs.reward import task_reward_settings
 from jointgym.envs.task_env import make_env
-from jointgym.evaluation.metrics import time_to_fraction
+from jointgym.evaluation.metrics import Response, time_to_fraction
 from jointgym.evaluation.scenarios import Scenario
 
 #: columns of episodes.csv after policy and scenario; the ``*_ratio`` columns compare the
@@ -34,25 +34,11 @@ class PolicyMismatch(ValueError):
 
 
 @dataclass
-class Trace:
-    """Time response of one episode at control-step resolution (t = 0 included): ``y1`` the
-    displacement at the first response point [m], ``theta`` [rad], ``normal_force`` [N] and
-    ``stuck`` of the first joint (the active one on one joint), ``energy`` [J]."""
-
-    t: np.ndarray
-    y1: np.ndarray
-    theta: np.ndarray
-    normal_force: np.ndarray
-    energy: np.ndarray
-    stuck: np.ndarray
-
-
-@dataclass
 class RolloutResult:
     """Per-scenario metrics (arrays in scenario order) and the traces asked for."""
 
     metrics: dict[str, np.ndarray]
-    traces: dict[str, Trace]
+    traces: dict[str, Response]
 
 
 def with_twin_ratios(result: RolloutResult, twin: RolloutResult) -> RolloutResult:
@@ -181,10 +167,9 @@ def rollout(
     traces = {}
     for i, scenario in enumerate(scenarios):
         if scenario.name in trace_names:
-            traces[scenario.name] = Trace(
-                t, disp[i, :, 0], theta[i], np.append(trace_force[i], trace_force[i, -1]), energy[i],
-                stuck[i]
-            )
+            held = np.append(trace_force[i], trace_force[i, -1])  # the last step's force held at its end
+            traces[scenario.name] = Response(scenario.name, t, disp[i, :, 0], theta[i], held, energy[i],
+                                             stuck[i])
     return RolloutResult(metrics, traces)
 
 

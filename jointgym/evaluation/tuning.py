@@ -15,13 +15,9 @@ from scipy.optimize import minimize, minimize_scalar
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
 from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
 from jointgym.evaluation.rollout import rollout
-from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC, Scenario, parse_scenario
+from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC, Scenario
 
 __all__ = ["TUNING_SEED", "TUNING_SPEC", "best_paper_passive", "tune_constant", "tune_k_law"]
-
-def tuning_scenarios(spec: str = TUNING_SPEC, seed: int = TUNING_SEED) -> list[Scenario]:
-    return parse_scenario(spec, seed)
-
 
 def mean_J(policy: Any, scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None,
            seed: int = 0, task: str | None = None) -> float:
@@ -98,15 +94,20 @@ def tune_k_law(
     return TunedLaw(float(best[0]), float(best[1]), float(best[2]), best_J, count, start_J)
 
 
+def _best_argument(make_policy: Callable[[float], Any], bounds: tuple[float, float], xatol: float,
+                   scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None) -> tuple[float, float]:
+    """The argument of ``make_policy`` in ``bounds`` with the lowest mean J, and that J (bounded
+    Brent to ``xatol``)."""
+    result = minimize_scalar(lambda value: mean_J(make_policy(float(value)), scenarios, env_kwargs),
+                             bounds=bounds, method="bounded", options={"xatol": xatol})
+    return float(result.x), float(result.fun)
+
+
 def tune_constant(
     scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None, N_max: float = 500.0
 ) -> tuple[float, float]:
-    """The constant normal force [N] with the lowest mean J, and that J (bounded Brent)."""
-    result = minimize_scalar(
-        lambda N: mean_J(ConstantPolicy(float(N)), scenarios, env_kwargs),
-        bounds=(0.0, N_max), method="bounded", options={"xatol": 0.5},
-    )
-    return float(result.x), float(result.fun)
+    """The constant normal force [N] with the lowest mean J, and that J."""
+    return _best_argument(ConstantPolicy, (0.0, N_max), 0.5, scenarios, env_kwargs)
 
 
 def best_paper_passive(
@@ -131,9 +132,7 @@ def tune_weight(
     make_policy: Callable[[float], Any], scenarios: Sequence[Scenario], env_kwargs: dict[str, Any]
 ) -> tuple[float, float]:
     """The control weight ``R`` of a clipped-optimal law (``make_policy(R)``: clipped-LQR or
-    clipped-LQG) with the lowest mean J, and that J (bounded Brent on ``log10 R``)."""
-    result = minimize_scalar(
-        lambda log_R: mean_J(make_policy(10.0**log_R), scenarios, env_kwargs),
-        bounds=LOG_R_RANGE, method="bounded", options={"xatol": 0.05},
-    )
-    return float(10.0**result.x), float(result.fun)
+    clipped-LQG) with the lowest mean J, and that J (on ``log10 R``)."""
+    log_R, J = _best_argument(lambda log_R: make_policy(10.0**log_R), LOG_R_RANGE, 0.05, scenarios,
+                              env_kwargs)
+    return float(10.0**log_R), J

@@ -25,9 +25,7 @@ STUCK_COLOR = "tab:orange"
 
 
 def _save(fig: plt.Figure, path: str | Path) -> Path:
-    save_figure(fig, path, dpi=DPI)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=DPI)
 
 
 def plot_figure(run: FigureRun, path: str | Path) -> Path:

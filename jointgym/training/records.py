@@ -126,4 +126,3 @@ def plot_learning_curve(run: Path, paper_J: float, label: str = "PPO (validation
     ax.legend()
     fig.tight_layout()
     save_figure(fig, run / "learning_curve.png", dpi=90)
-    plt.close(fig)

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from jointgym.envs.tasks import task_name
-from jointgym.evaluation.placements import EPISODES, Controller, _policy
+from jointgym.evaluation.placements import EPISODES, task_controllers
 from jointgym.evaluation.rollout import drawn_J
 from jointgym.evaluation.scenarios import STANDARD_SEED
 
@@ -21,13 +21,13 @@ PAGES = Path(__file__).resolve().parents[2] / "docs" / "results" / "beam-chain"
 def test_every_designed_controller_re_runs_to_its_recorded_J(task: str) -> None:
     result = json.loads((PAGES / task_name(task) / "summary.json").read_text())
     assert result["episodes"] == EPISODES and result["episodes_seed"] == STANDARD_SEED
-    designed = [Controller(c["label"], c["centralised"], c["realisable"]) for c in result["controllers"]
-                if c["learned"] is None]
-    assert len(designed) >= 3
+    recorded = [c["label"] for c in result["controllers"] if c["learned"] is None]
+    designed = task_controllers(task, learned=False)
+    assert [c.label for c in designed] == recorded and len(designed) >= 3
     for row in result["placements"]:
         kinds = tuple(row["kinds"])
         for controller in designed:
-            policy = _policy(controller, row["tuned_K2"], task)
+            policy = controller.policy(row["tuned_K2"], task)
             J = drawn_J(policy, EPISODES, STANDARD_SEED, task, kinds=kinds).mean()
             assert round(J, 4) == round(row["controllers"][controller.label]["J_mean"], 4), (
                 f"{task} {row['label']}: {controller.label}")

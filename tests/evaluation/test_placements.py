@@ -51,10 +51,42 @@ def test_every_placement_is_scored_by_every_controller(field) -> None:
     assert (field / "placement.png").stat().st_size > 0
 
 
-def test_one_joint_options_are_refused_on_a_chain_task(tmp_path, capsys) -> None:
+def test_the_tuning_budget_is_refused_on_a_chain_task(tmp_path, capsys) -> None:
+    out = tmp_path / "o"
+    argv = ["benchmark", "--task", "jointgym/BeamChain-v0", "--tune-evaluations", "3", "--out", str(out)]
+    assert main(argv) == 2
+    assert "--tune-evaluations" in capsys.readouterr().err and not out.exists()
+
+
+def test_modes_on_a_chain_task_need_policies_that_act_on_them(tmp_path, capsys) -> None:
     out = tmp_path / "o"
     assert main(["benchmark", "--task", "jointgym/BeamChain-v0", "--modes", "2", "--out", str(out)]) == 2
-    assert "--modes" in capsys.readouterr().err and not out.exists()
+    err = capsys.readouterr().err.strip()
+    assert "not with {'n_modes': 2}" in err and "--no-learned" in err and len(err.splitlines()) == 1
+    assert not out.exists()
+
+
+def test_a_chain_benchmark_runs_on_the_modes_given(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(placements, "EPISODES", 2)
+    monkeypatch.setattr(placements, "TUNE_EPISODES", 2)
+    out = tmp_path / "modes"
+    argv = ["benchmark", "--task", "jointgym/BeamChain-v0", "--modes", "2", "--no-learned", "--out", str(out)]
+    assert main(argv) == 0
+    result = json.loads((out / "summary.json").read_text())
+    assert result["settings"] == {"n_modes": 2} and len(result["placements"]) == 13
+    assert "Task `jointgym/BeamChain-v0` (n_modes = 2)" in (out / "summary.md").read_text()
+    # the free structure and the controllers at two modes per span: J differs from one mode's
+    from jointgym.agents.specs import parse_policy
+    from jointgym.evaluation.rollout import drawn_J
+
+    seed, task = placements.STANDARD_SEED, "jointgym/BeamChain-v0"
+    row = result["placements"][1]  # a placement other than the registered one
+    paper = row["controllers"]["paper law (own readings)"]["J_mean"]
+    for spec, settings, recorded in (("zero", {}, result["free_J"]),
+                                     ("paper", {"kinds": tuple(row["kinds"])}, paper)):
+        policy = parse_policy(spec, task)
+        J = {n: drawn_J(policy, 2, seed, task, n_modes=n, **settings).mean() for n in (1, 2)}
+        assert recorded == pytest.approx(J[2], rel=1e-12) and J[1] != pytest.approx(J[2]), spec
 
 
 def test_drawn_episodes_are_the_same_disturbances_for_every_policy() -> None:

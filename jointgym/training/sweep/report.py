@@ -95,7 +95,6 @@ def _figure(study: optuna.Study, plot: str, path: Path) -> str | None:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -110,7 +109,6 @@ def _figure(study: optuna.Study, plot: str, path: Path) -> str | None:
     figure.set_size_inches(8, 5)
     figure.tight_layout()
     save_figure(figure, path, dpi=90)
-    plt.close(figure)
     return None
 
 
