@@ -21,7 +21,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "jointgym"
 #: subpackage -> layer; a module may import from its own layer or below. The package root
 #: (``jointgym/__init__.py``, which registers the environments) and ``jointgym.cli`` sit on top.
 LAYERS = {"dynamics": 0, "envs": 1, "agents": 2, "training": 3, "evaluation": 3, "paper": 4, "commands": 5,
-          # the base every layer may use: the one JSON writer, the output-file opener (numpy only)
+          # the base every layer may use: the one JSON writer, the output-file opener (numpy; the
+          # figure writer loads matplotlib when called)
           # and the command-line parser
           "jsonio": -1, "outfiles": -1, "archives": -1, "argparsing": -1}
 TOP = max(LAYERS.values()) + 1

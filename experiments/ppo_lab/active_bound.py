@@ -7,7 +7,8 @@ Run: PYTHONPATH=. python experiments/ppo_lab/active_bound.py (a few seconds)."""
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
-from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+from jointgym.agents.lqr import clipped_normal_force, solve_lqr
+from jointgym.dynamics.model import OneJointStructure
 from jointgym.envs.two_beam import TwoBeamVectorEnv
 from jointgym.evaluation.scenarios import parse_scenario
 
@@ -19,7 +20,7 @@ opts = {
 }
 obs, info = env.reset(seed=0, options=opts)
 S = env.system
-g = lqr_gain(S)
+g = solve_lqr(OneJointStructure(S)).gain
 Eref = np.asarray(info["energy_ref"])
 X = solve_continuous_are(S.A, S.B[:, None], S.P, np.array([[1e-9]]))
 kend = np.array([int(np.ceil(s.pulse.dur / 1e-3)) + 1 for s in val])
@@ -34,7 +35,7 @@ for k in range(1000):
         at[m] = Jc[m]
         bnd[m] = np.einsum("ei,ij,ej->e", x, X, x)[m] / 2 / Eref[m]
         Eend[m] = S.linear_energy(x)[m] / Eref[m]
-    N = np.clip(clipped_normal_force(env.state, g, S), 0, 500)
+    N = np.clip(clipped_normal_force(env.state, g, S.D2[None], S.mu * S.r)[..., 0], 0, 500)
     obs, r, *_, info = env.step(N[:, None].astype(np.float32))
     Jc -= r
 b2 = np.array([s.pulse.beam == 2 for s in val])

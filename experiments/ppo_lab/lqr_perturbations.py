@@ -5,7 +5,8 @@ Run: PYTHONPATH=. python experiments/ppo_lab/lqr_perturbations.py (a few seconds
 
 import numpy as np
 
-from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+from jointgym.agents.lqr import clipped_normal_force, solve_lqr
+from jointgym.dynamics.model import OneJointStructure
 from jointgym.envs.two_beam import TwoBeamVectorEnv
 from jointgym.evaluation.scenarios import parse_scenario
 
@@ -21,14 +22,14 @@ def run(lock_steps=0, noise=0.0, seed=0, add=0.0):
     }
     env.reset(seed=0, options=opts)
     S = env.system
-    g = lqr_gain(S)
+    g = solve_lqr(OneJointStructure(S)).gain
     rng = np.random.default_rng(seed)
     J = np.zeros(n)
     dur = np.array([s.pulse.dur for s in val])
-    gn = np.sqrt(g @ np.linalg.solve(S.P, g))
+    gn = np.sqrt(g[0] @ np.linalg.solve(S.P, g[0]))
     for k in range(1000):
         x = env.state
-        N = clipped_normal_force(x, g, S)
+        N = clipped_normal_force(x, g, S.D2[None], S.mu * S.r)[..., 0]
         top = gn * np.sqrt(2 * S.linear_energy(x)) / (S.mu * S.r)
         N = N + (rng.normal(size=n) * noise + add) * 0.5 * top
         if lock_steps == "pulse":

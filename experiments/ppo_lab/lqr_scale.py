@@ -6,7 +6,7 @@ Run: PYTHONPATH=. python experiments/ppo_lab/lqr_scale.py (a few seconds)."""
 import numpy as np
 
 from jointgym.agents.base import StateFeedbackPolicy
-from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+from jointgym.agents.lqr import clipped_normal_force, solve_lqr
 from jointgym.agents.specs import parse_policy
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import parse_scenario
@@ -23,11 +23,12 @@ class P(StateFeedbackPolicy):
         s.k2add = k2add
 
     def on_bind(s):
-        s.g = lqr_gain(s.system, s.R)
+        s.system = s.model.system
+        s.g = solve_lqr(s.model, s.R).gain
 
     def normal_force(s, x):
         N = (
-            clipped_normal_force(x, s.g, s.system) * s.scale
+            clipped_normal_force(x, s.g, s.model.D2, s.system.mu * s.system.r)[:, 0] * s.scale
             + s.add
             + s.k2add * s.system.r * np.abs(x @ s.system.D2)
         )

@@ -7,7 +7,8 @@ Run: PYTHONPATH=. python experiments/ppo_lab/representable.py (a few seconds).""
 
 import numpy as np
 
-from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+from jointgym.agents.lqr import clipped_normal_force, solve_lqr
+from jointgym.dynamics.model import OneJointStructure
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.envs.two_beam import TwoBeamVectorEnv
 from jointgym.evaluation.scenarios import parse_scenario
@@ -16,7 +17,7 @@ val = parse_scenario("random:16", 7)
 n = len(val)
 env = TwoBeamVectorEnv(num_envs=n)
 S = env.system
-g = lqr_gain(S)
+g = solve_lqr(OneJointStructure(S)).gain
 opts = {
     "pulse": [{"beam": s.pulse.beam, "x": s.pulse.x, "amp": s.pulse.amp, "dur": s.pulse.dur} for s in val]
 }
@@ -36,7 +37,7 @@ def run(f):
 def paper(x):
     return PAPER_K2 * S.r * np.abs(x @ S.D2)
 def lqr(x):
-    return clipped_normal_force(x, g, S)
+    return clipped_normal_force(x, g, S.D2[None], S.mu * S.r)[..., 0]
 P = run(paper)
 L = run(lqr)
 print("paper", P, "lqr/paper", L / P)

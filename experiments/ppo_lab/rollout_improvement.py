@@ -11,8 +11,9 @@ import time
 
 import numpy as np
 
-from jointgym.agents.lqr import clipped_normal_force, lqr_gain
+from jointgym.agents.lqr import clipped_normal_force, solve_lqr
 from jointgym.dynamics.core import JointCore
+from jointgym.dynamics.model import OneJointStructure
 from jointgym.envs.two_beam import TwoBeamVectorEnv
 from jointgym.evaluation.scenarios import parse_scenario
 
@@ -27,8 +28,8 @@ val = parse_scenario(spec, 7)
 n = len(val)
 env = TwoBeamVectorEnv(num_envs=n)
 S = env.system
-g = lqr_gain(S)
-gn = np.sqrt(g @ np.linalg.solve(S.P, g))
+g = solve_lqr(OneJointStructure(S)).gain
+gn = np.sqrt(g[0] @ np.linalg.solve(S.P, g[0]))
 opts = {
     "pulse": [{"beam": s.pulse.beam, "x": s.pulse.x, "amp": s.pulse.amp, "dur": s.pulse.dur} for s in val]
 }
@@ -41,7 +42,7 @@ G = env.batch.plant.force_vector(beam, frac)
 
 
 def lqr(x):
-    return np.clip(clipped_normal_force(x, g, S), 0, 500)
+    return np.clip(clipped_normal_force(x, g, S.D2[None], S.mu * S.r)[..., 0], 0, 500)
 
 
 def top(x):

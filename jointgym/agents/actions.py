@@ -66,7 +66,7 @@ class ActionMap:
     """Map actions in [-1, 1] to normal forces [N] for one parametrisation.
 
     :param kind: one of ``ACTION_KINDS``
-    :param system: the linear model (``D2``, ``r``, nominal ``mu``)
+    :param system: the linear model (``D2``, ``r``)
     :param N_max: largest normal force [N]
     :param dt: control period [s] (for ``stick-fraction``)
     :param c_max: largest damping gain [N/(m/s)] (``damping-gain``)
@@ -76,6 +76,8 @@ class ActionMap:
     :param res_gain: the base law's gain ``K2`` [N/(m/s)] (``reading-residual``, ``reading-gain``), > 0
     :param lin_gain: the linear term's weight ``g`` (``reading-gain``), > 0
     :param theta_dot_row: ``theta_dot = obs @ theta_dot_row`` [rad/s] (``reading-residual``)
+    :param mu: the nominal friction coefficient (default ``system.mu``; a task's is its
+        ``nominal_mu``, the middle of its ``mu_range``)
     (the parameters' defaults are those of ``check_params``)
     """
 
@@ -86,12 +88,14 @@ class ActionMap:
         N_max: float,
         dt: float,
         theta_dot_row: np.ndarray | None = None,
+        mu: float | None = None,
         **params: float,
     ) -> None:
         if kind not in ACTION_KINDS:
             raise ValueError(f"action must be one of {', '.join(ACTION_KINDS)}, got {kind!r}")
         self.kind = kind
         self.system = system
+        self.mu = float(system.mu if mu is None else mu)
         self.N_max = check.positive("N_max", N_max)
         (self.c_max, self.f_max, self.add_frac, self.res_base, self.res_gain,
          self.lin_gain) = self.check_params(**params)
@@ -110,7 +114,7 @@ class ActionMap:
         if kind == "stick-fraction":
             stepper = ZOHStepper(system, dt)
             self._rate_row = system.D2 @ stepper.Phi
-            self._per_newton = abs(stepper.g_M) * system.mu * system.r
+            self._per_newton = abs(stepper.g_M) * self.mu * system.r
 
     @staticmethod
     def check_params(
@@ -183,11 +187,11 @@ class ActionMap:
             linear = np.einsum("ei,ei->e", actions[:, 1:], readings) * self.lin_gain * self._rate_scale
             force = self.res_gain * sys.r * (np.abs(theta_dot) * libm.power(self.res_base, a) + linear)
         elif self.kind in ("lqr-residual", "lqr-additive"):
-            clipped = clipped_normal_force(x, self.lqr.gain, sys.D2[None], sys.mu * sys.r)[:, 0]
+            clipped = clipped_normal_force(x, self.lqr.gain, sys.D2[None], self.mu * sys.r)[:, 0]
             if self.kind == "lqr-residual":
                 force = clipped * libm.power(4.0, a)
             else:
-                top = self._gain_norm * np.sqrt(2.0 * sys.linear_energy(x)) / (sys.mu * sys.r)
+                top = self._gain_norm * np.sqrt(2.0 * sys.linear_energy(x)) / (self.mu * sys.r)
                 force = clipped + a * self.add_frac * top
         else:
             force = level * self.f_max * np.abs(x @ self._rate_row) / self._per_newton
@@ -214,8 +218,9 @@ def physical_state(env: Any) -> np.ndarray:
 
 
 def theta_dot_row(env: Any) -> np.ndarray:
-    """``r`` with ``theta_dot = obs @ r`` on a task whose observation holds the ``theta_dot``
-    reading (its scale undone) or is the plant's state (``obs="full"``: ``theta_dot = D2 x``);
+    """``r`` with ``theta_dot = obs @ r`` on a task whose observation holds the joint's rate
+    reading (``theta_dot``; the SDOF joint's ``x_dot``), its scale undone, or is the plant's state
+    (``obs="full"``: ``theta_dot = D2 x``);
     on several joints the rows (joints, q) of every active joint's rate; ``ValueError`` on a task
     without it."""
     from jointgym.agents.base import chain_batch, observed_rate_rows
@@ -230,14 +235,15 @@ SEVERAL_JOINT_KINDS = ("reading-residual",)
 
 def action_map_for(env: Any, action: dict[str, Any]) -> ActionMap:
     """The ``ActionMap`` of a config's or policy's ``action`` entry on ``env``."""
-    from jointgym.agents.base import chain_batch
+    from jointgym.agents.base import chain_batch, task_batch
 
     if chain_batch(env) is not None and action["kind"] not in SEVERAL_JOINT_KINDS:
         raise ValueError(f"action {action['kind']!r} commands one joint; on several joints the action is "
                          f"{' or '.join(SEVERAL_JOINT_KINDS)} (one entry per active joint)")
     base = getattr(env, "unwrapped", env)
     extra = {"theta_dot_row": theta_dot_row(base)} if action["kind"] in READING_KINDS else {}
-    return ActionMap(action["kind"], base.system, base.N_max, base.dt, **map_params(action), **extra)
+    return ActionMap(action["kind"], base.system, base.N_max, base.dt, mu=task_batch(env).config.nominal_mu,
+                     **map_params(action), **extra)
 
 
 def map_input(env: Any, action_map: ActionMap) -> np.ndarray:

@@ -82,8 +82,9 @@ def task_arguments(args: argparse.Namespace) -> TaskArguments:
 def several_joint_settings(task: str, kinds: tuple[str, ...] | None,
                            modes: int | None) -> tuple[dict, int]:
     """The settings ``--kinds`` and ``--modes`` (modes per span) change on the several-joint
-    ``task``, and its structure's spans; ``CLIError`` for values the task refuses (its own
-    message)."""
+    ``task`` (a value equal to the task's is no change; the nominal model keeps its modes, at most
+    the plant's, as ``with_modes`` keeps them on one joint), and its structure's spans;
+    ``CLIError`` for values the task refuses (its own message)."""
     from jointgym.envs.task_env import make_env
 
     settings: dict = {} if kinds is None else {"kinds": kinds}
@@ -91,10 +92,16 @@ def several_joint_settings(task: str, kinds: tuple[str, ...] | None,
         if modes is not None:
             from jointgym.dynamics.structure import DEFAULT_SPANS, MAX_TOTAL_MODES
             from jointgym.envs.chain_tasks import CHAIN_TASKS
+            from jointgym.envs.config import chain_config
 
-            spans = len(kinds) + 1 if kinds else len(CHAIN_TASKS[task].get("L", DEFAULT_SPANS))
+            registered = CHAIN_TASKS[task]
+            spans = len(kinds) + 1 if kinds else len(registered.get("L", DEFAULT_SPANS))
             per_span = min(MAX_MODES, MAX_TOTAL_MODES // spans)
-            settings["n_modes"] = check.positive_int("modes", modes, per_span)
+            modes = check.positive_int("modes", modes, per_span)
+            if set(chain_config(**registered).params.n_modes) != {modes}:  # modes per span
+                settings["n_modes"] = modes
+                if registered.get("model_modes", modes) > modes:
+                    settings["model_modes"] = modes
         probe = make_env(1, settings, task)  # a bad --kinds or --modes is refused here
     except ValueError as error:
         raise CLIError(str(error)) from None

@@ -64,19 +64,21 @@ def run_chain(args: argparse.Namespace) -> int:
     (``jointgym.evaluation.placements``), ``--modes`` per span."""
     from jointgym.commands.arguments import several_joint_settings
 
-    settings, _ = several_joint_settings(args.task, None, args.modes)
-    if settings and not args.no_learned:
-        _check_learned_on(args.task, settings)
     if args.tune_evaluations is not None:
         from jointgym.evaluation.placements import K2_GRID
 
         raise CLIError(f"--task {args.task}: --tune-evaluations is an option of the one-joint tasks (the "
                        f"chain benchmark tunes K2 on a grid of {len(K2_GRID)} values)")
+    settings, _ = several_joint_settings(args.task, None, args.modes)
+    if settings and not args.no_learned:
+        _check_learned_on(args.task, settings)
     check_out_dir(args.out, args.force)
     from tqdm import tqdm
 
-    from jointgym.evaluation.placements import benchmark_chain, chain_table, placements
+    from jointgym.evaluation.benchmark import score_suite
+    from jointgym.evaluation.placements import benchmark_chain, chain_table, placements, registered_specs
     from jointgym.evaluation.plots import plot_placements
+    from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED
     from jointgym.outfiles import write_json, write_text
 
     out = prepare_out_dir(args.out, args.force)
@@ -84,12 +86,20 @@ def run_chain(args: argparse.Namespace) -> int:
     with tqdm(total=len(placements(3)), desc="placements", unit="placement", leave=False) as bar:
         result = benchmark_chain(args.task, learned=not args.no_learned, settings=settings,
                                  progress=lambda label: (bar.update(1), bar.set_postfix_str(label)))
-    write_json(out / "summary.json", result)
+    write_json(out / "placements.json", result)
     table = chain_table(result)
-    write_text(out / "summary.md", table)
+    write_text(out / "placements.md", table)
     plot_placements(result, out / "placement.png")
-    print(table, end="")
-    print(f"benchmark done in {time.perf_counter() - started:.0f} s -> {out}/: summary.md, summary.json, "
+    print(table)
+    # the task as registered, scored as every task is: the evaluator's files, the twin criteria
+    designed, learned = registered_specs(result)
+    changed = "".join(f", {key} = {value}" for key, value in settings.items())
+    header = (f"Task `{args.task}`{changed}, as registered. Standard suite: {CHAIN_STANDARD_EPISODES} "
+              f"episodes of reset(seed={STANDARD_SEED}). The K-law's K2 tuned as in placements.md, where "
+              "every placement of the active joints is scored.\n")
+    score_suite(args.task, out, designed, learned, header, settings, several=True)
+    print(f"benchmark done in {time.perf_counter() - started:.0f} s -> {out}/: the evaluator's files "
+          "(summary.md, summary.json, episodes.csv, J_per_policy.png) and placements.md, placements.json, "
           "placement.png")
     return 0
 

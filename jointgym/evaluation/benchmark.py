@@ -30,12 +30,10 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
     ``learned`` maps the shipped learned policies' spec names (``cma-es``, ``ppo``, ``per-step``:
     the task's shipped policy) to their labels; returns ``{label: J / paper law}``. Each row carries the
     full-precision spec it ran, so that it can be re-run by copying it."""
-    from jointgym.agents.learned import task_policy_spec
     from jointgym.agents.lqg import ClippedLQGPolicy
     from jointgym.agents.lqr import ClippedLQRPolicy
     from jointgym.agents.specs import k_law_spec
-    from jointgym.evaluation.evaluate import evaluate_policies
-    from jointgym.evaluation.scenarios import parse_scenario, standard_suite
+    from jointgym.evaluation.scenarios import parse_scenario
     from jointgym.evaluation.tuning import (
         best_paper_passive,
         tune_constant,
@@ -79,7 +77,6 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
         label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
         labels[f"clipped-lqg:R={float(R)!r},compensate={compensate}"] = label
-    labels.update(learned)
     for name, value in (("constant J", best_force_J), ("passive J", passive_J), ("k-law J", tuned.J)):
         check.finite(f"tuning: {name}", value, "finite (a tuning run diverged)")
     write_json(out / "tuning.json", tuning)
@@ -88,10 +85,28 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         f"each beam (seed {STANDARD_SEED}). Classical laws tuned on {TUNING_SPEC} seed "
         f"{TUNING_SEED}.\n"
     )
+    return score_suite(task, out, labels, learned, header, env_kwargs)
+
+
+def score_suite(task: str, out: Path, labels: dict[str, str], learned: dict[str, str], header: str,
+                env_kwargs: dict[str, Any] | None = None, several: bool = False) -> dict[str, float]:
+    """Score the specs of ``labels`` and the shipped policies ``learned`` names (spec names such as
+    ``cma-es``, with their labels) on ``task``'s standard suite with ``jointgym evaluate``'s
+    evaluator, into ``out``, and print its table; returns ``{label: J / paper law}``.
+
+    :param env_kwargs: a one-joint task's settings, or those a ``several``-joint task changes
+    :param several: ``task`` has several joints (its suite: episodes of ``reset(seed=STANDARD_SEED)``)
+    """
+    from jointgym.agents.learned import task_policy_spec
+    from jointgym.evaluation.evaluate import evaluate_policies
+    from jointgym.evaluation.scenarios import standard_suite
+
+    labels = {**labels, **learned}
     shown = {task_policy_spec(kind, task): kind for kind in learned}
     specs = [spec for spec in labels if spec not in learned] + list(shown)
-    writer, table = evaluate_policies(specs, standard_suite(), out, env_kwargs, labels=dict(labels),
-                                      header=header, shown=shown)
+    writer, table = evaluate_policies(specs, standard_suite(several), out, env_kwargs,
+                                      STANDARD_SEED if several else 0, labels=labels, header=header,
+                                      shown=shown, task=task if several else None)
     print(table, end="")
     reference = writer.summary["paper"]["J_mean"]
     return {labels[spec]: s["J_mean"] / reference for spec, s in writer.summary.items()}

@@ -54,11 +54,15 @@ class Controller:
     spec: str
     learned: str | None = None
 
+    def spec_at(self, K2: float) -> str:
+        """The controller's policy spec, the K-law's gain ``K2`` [N/(m/s)] at full precision."""
+        return f"k-law:K2={K2!r}" if self.spec == "k-law" else self.spec
+
     def policy(self, K2: float, task: str) -> Any:
         """The controller's policy on ``task``, the K-law's gain ``K2`` [N/(m/s)]."""
         from jointgym.agents.specs import parse_policy
 
-        return parse_policy(f"k-law:K2={K2!r}" if self.spec == "k-law" else self.spec, task)
+        return parse_policy(self.spec_at(K2), task)
 
 
 #: the learned controllers: (spec of the shipped policy, label)
@@ -123,6 +127,17 @@ def resolve_k_law(spec: str, task: str, settings: dict[str, Any] | None = None) 
             f"reset(seed={TUNING_SEED}) as the chain benchmark tunes it")
 
 
+def registered_specs(result: dict[str, Any]) -> tuple[dict[str, str], dict[str, str]]:
+    """The labels of the designed controllers ``benchmark_chain``'s ``result`` scored on the task
+    as registered, by their specs there (the K-law at the K2 tuned for it; the free structure
+    first), and those of the learned ones by their spec names."""
+    task, registered = result["task"], list(registered_kinds(result["task"]))
+    (row,) = [row for row in result["placements"] if row["kinds"] == registered]
+    controllers = task_controllers(task, any(c["learned"] for c in result["controllers"]))
+    designed = {c.spec_at(row["tuned_K2"]): c.label for c in controllers if c.learned is None}
+    return {"zero": "zero (free structure)", **designed}, {c.spec: c.label for c in controllers if c.learned}
+
+
 def placement_label(kinds: tuple[str, ...]) -> str:
     """``A P F``: the joint kind at each support (active, passive, free)."""
     return " ".join({"active": "A", "passive": "P", "free": "F"}[k] for k in kinds)
@@ -153,7 +168,8 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True,
         for controller in controllers:
             if controller.learned is not None and kinds != registered:
                 continue
-            J = drawn_J(controller.policy(K2, task), EPISODES, STANDARD_SEED, task, **settings, kinds=kinds)
+            placed = {**settings, "kinds": kinds}
+            J = drawn_J(controller.policy(K2, task), EPISODES, STANDARD_SEED, task, **placed)
             if not np.all(np.isfinite(J)):
                 raise ValueError(f"{task} {placement_label(kinds)}: {controller.label} gave a J that is "
                                  "not finite")

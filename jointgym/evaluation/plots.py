@@ -127,7 +127,8 @@ def plot_placements(result: dict[str, Any], path: Path) -> None:
     ax.set_xticks(x, [row["label"] for row in rows], fontsize=8)
     ax.set_xlabel("joint kinds at supports 1-3 (A active, P passive Fig. 9, F free)")
     ax.set_ylabel("J (mean energy fraction, lower is better)")
-    ax.set_title(f"{result['task']}: J per placement and controller ({result['episodes']} pulses, "
+    changed = "".join(f", {key} = {value}" for key, value in result.get("settings", {}).items())
+    ax.set_title(f"{result['task']}{changed}: J per placement and controller ({result['episodes']} pulses, "
                  "95 % interval of the mean)")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.tight_layout()

@@ -87,7 +87,7 @@ def test_a_bare_name_and_its_tuned_spec_together_are_one_policy(tmp_path: Path, 
 def test_the_chain_tunings_are_the_chain_benchmarks_K2_of_the_registered_placement(task: str) -> None:
     """The chain tasks' shipped K-law (the difference reward's default reference there) is the K2
     ``jointgym benchmark`` tuned for the placement the task registers (all joints active)."""
-    summary = json.loads((DOCS.parent / "beam-chain" / task_name(task) / "summary.json").read_text())
+    summary = json.loads((DOCS.parent / "beam-chain" / task_name(task) / "placements.json").read_text())
     (placement,) = [p for p in summary["placements"] if p["kinds"] == ["active", "active", "active"]]
     law = parse_policy(tuned_spec("k-law", task).spec).law
     assert (law.K0, law.K1, law.K2) == (0.0, 0.0, placement["tuned_K2"])
