@@ -1,12 +1,12 @@
 """The benchmark protocol of ``jointgym benchmark``: tune the classical laws on the training set,
-then score every baseline and the task's shipped learned policies on the standard suite.
+then score every baseline and the task's shipped learned policies on the standard suite with the
+evaluator (``score_suite``, which scores a several-joint task as registered too).
 
-Rules: the constant force, the K-law and the R of clipped-LQR/LQG are tuned on
-``TUNING_SPEC`` (seed
-``TUNING_SEED``), disjoint from the standard suite; the best of
-the paper's passive joints is picked there too. On a task that observes readings, clipped-LQR is
-the full-state oracle (not realisable); clipped-LQG (a Kalman filter on the readings, on a
-full-state task on the state) is tuned for each delay/lag compensation the task calls for.
+Rules: the constant force, the K-law and the R of clipped-LQR/LQG are tuned on ``TUNING_SPEC``
+(seed ``TUNING_SEED``), disjoint from the standard suite; the best of the paper's passive joints
+is picked there too. On a task that observes readings, clipped-LQR is the full-state oracle (not
+realisable); clipped-LQG (a Kalman filter on the readings, on a full-state task on the state) is
+tuned for each delay/lag compensation the task calls for.
 """
 
 from __future__ import annotations

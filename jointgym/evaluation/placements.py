@@ -58,12 +58,6 @@ class Controller:
         """The controller's policy spec, the K-law's gain ``K2`` [N/(m/s)] at full precision."""
         return f"k-law:K2={K2!r}" if self.spec == "k-law" else self.spec
 
-    def policy(self, K2: float, task: str) -> Any:
-        """The controller's policy on ``task``, the K-law's gain ``K2`` [N/(m/s)]."""
-        from jointgym.agents.specs import parse_policy
-
-        return parse_policy(self.spec_at(K2), task)
-
 
 #: the learned controllers: (spec of the shipped policy, label)
 LEARNED = (("cma-es", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)"))
@@ -156,7 +150,7 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True,
         the result when given
     """
     settings = dict(settings or {})
-    from jointgym.agents.laws import ConstantPolicy
+    from jointgym.agents.specs import parse_policy
 
     controllers = task_controllers(task, learned)
     registered = registered_kinds(task)
@@ -169,7 +163,7 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True,
             if controller.learned is not None and kinds != registered:
                 continue
             placed = {**settings, "kinds": kinds}
-            J = drawn_J(controller.policy(K2, task), EPISODES, STANDARD_SEED, task, **placed)
+            J = drawn_J(parse_policy(controller.spec_at(K2), task), EPISODES, STANDARD_SEED, task, **placed)
             if not np.all(np.isfinite(J)):
                 raise ValueError(f"{task} {placement_label(kinds)}: {controller.label} gave a J that is "
                                  "not finite")
@@ -183,7 +177,7 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True,
                      "coordination_gain": min(centralised) / decentralised if centralised else None})
         if progress is not None:
             progress(placement_label(kinds))
-    free = drawn_J(ConstantPolicy(0.0), EPISODES, STANDARD_SEED, task, **settings)
+    free = drawn_J(parse_policy("zero", task), EPISODES, STANDARD_SEED, task, **settings)
     return {"task": task, **({"settings": settings} if settings else {}), "episodes": EPISODES,
             "episodes_seed": STANDARD_SEED,
             "tune_episodes": TUNE_EPISODES, "tune_seed": TUNING_SEED, "K2_grid": list(K2_GRID),

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from jointgym.agents.specs import parse_policy
 from jointgym.envs.tasks import task_name
 from jointgym.evaluation.placements import EPISODES, registered_specs, task_controllers
 from jointgym.evaluation.rollout import drawn_J
@@ -28,7 +29,7 @@ def test_every_designed_controller_re_runs_to_its_recorded_J(task: str) -> None:
     for row in result["placements"]:
         kinds = tuple(row["kinds"])
         for controller in designed:
-            policy = controller.policy(row["tuned_K2"], task)
+            policy = parse_policy(controller.spec_at(row["tuned_K2"]), task)
             J = drawn_J(policy, EPISODES, STANDARD_SEED, task, kinds=kinds).mean()
             assert round(J, 4) == round(row["controllers"][controller.label]["J_mean"], 4), (
                 f"{task} {row['label']}: {controller.label}")
