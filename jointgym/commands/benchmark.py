@@ -11,7 +11,7 @@ import time
 from jointgym.commands.common import CLIError, check_out_dir, count, out_folder, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
-from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name, with_modes
+from jointgym.envs.tasks import TASK_IDS, task_id, task_kwargs, task_name, with_modes
 from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC
 
 #: the default task
@@ -28,7 +28,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         "not observe the state), clipped-lqg (on a full-state task, behind a filter on the state) and "
         "the task's shipped learned policies (the CMA-ES gain policy, and the PPO gain and per-step "
         "policies where they are shipped) "
-        "on the standard suite.",
+        "on the standard suite. On a several-joint task: the K-law's K2 tuned on a grid for every "
+        "placement of the active joints, each placement scored by every designed controller "
+        "(placements.md), then the task as registered scored like any other.",
     )
     p.add_argument("--task", default=DEFAULT_TASK,
                    help=f"a task id ({', '.join(TASK_IDS)}), 'all' of those, or a several-joint task "
@@ -45,18 +47,30 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.set_defaults(func=run)
 
 
-def _check_learned_on(task: str, settings: dict) -> None:
-    """``CLIError`` unless every learned policy ``task`` ships acts on it with ``settings``."""
+def _shipped_learned(task: str, settings: dict, scenarios: list, seed: int = 0) -> dict[str, str]:
+    """The labels of ``task``'s shipped learned policies by their spec names (``cma-es``, ``ppo``,
+    ``per-step``: ``LEARNED_LABELS``); ``CLIError`` for one that does not act on ``task`` with
+    ``settings`` (the ones a several-joint task changes, or a one-joint task's whole settings)."""
+    from jointgym.agents.learned import task_policy_spec
+    from jointgym.envs.task_env import is_several_joint
+    from jointgym.evaluation.benchmark import LEARNED_LABELS
     from jointgym.evaluation.evaluate import check_policies
-    from jointgym.evaluation.placements import task_controllers
-    from jointgym.evaluation.scenarios import STANDARD_SEED, Scenario
 
-    for kind in [controller.learned for controller in task_controllers(task) if controller.learned]:
+    several, shipped = is_several_joint(task), {}
+    for kind, label in LEARNED_LABELS.items():
         try:
-            check_policies([kind], [Scenario("episode#0", None)], settings, STANDARD_SEED, task=task)
-        except ValueError:
-            raise CLIError(f"{task}: its shipped {kind} policy acts on the task as registered, not with "
-                           f"{settings}; pass --no-learned to benchmark without them") from None
+            spec = task_policy_spec(kind, task)
+        except ValueError:  # none shipped for this task
+            continue
+        try:
+            check_policies([spec], scenarios, settings, seed, task=task if several else None)
+        except ValueError as error:
+            changed = ", ".join(f"{key} = {value}" for key, value in settings.items())
+            why = f"its shipped {kind} policy acts on the task as registered, not with {changed}"
+            raise CLIError(f"{task}: {why if several else error}; pass --no-learned to benchmark without "
+                           "the learned policies") from None
+        shipped[kind] = label
+    return shipped
 
 
 def run_chain(args: argparse.Namespace) -> int:
@@ -69,16 +83,17 @@ def run_chain(args: argparse.Namespace) -> int:
 
         raise CLIError(f"--task {args.task}: --tune-evaluations is an option of the one-joint tasks (the "
                        f"chain benchmark tunes K2 on a grid of {len(K2_GRID)} values)")
+    from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, standard_suite
+
     settings, _ = several_joint_settings(args.task, None, args.modes)
-    if settings and not args.no_learned:
-        _check_learned_on(args.task, settings)
+    learned = {} if args.no_learned else _shipped_learned(args.task, settings, standard_suite(True)[:1],
+                                                          STANDARD_SEED)
     check_out_dir(args.out, args.force)
     from tqdm import tqdm
 
     from jointgym.evaluation.benchmark import score_suite
     from jointgym.evaluation.placements import benchmark_chain, chain_table, placements, registered_specs
     from jointgym.evaluation.plots import plot_placements
-    from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED
     from jointgym.outfiles import write_json, write_text
 
     out = prepare_out_dir(args.out, args.force)
@@ -91,13 +106,12 @@ def run_chain(args: argparse.Namespace) -> int:
     write_text(out / "placements.md", table)
     plot_placements(result, out / "placement.png")
     print(table)
-    # the task as registered, scored as every task is: the evaluator's files, the twin criteria
-    designed, learned = registered_specs(result)
+    # the task's joints as registered, scored as every task is: the evaluator's files, the twin criteria
     changed = "".join(f", {key} = {value}" for key, value in settings.items())
-    header = (f"Task `{args.task}`{changed}, as registered. Standard suite: {CHAIN_STANDARD_EPISODES} "
-              f"episodes of reset(seed={STANDARD_SEED}). The K-law's K2 tuned as in placements.md, where "
-              "every placement of the active joints is scored.\n")
-    score_suite(args.task, out, designed, learned, header, settings, several=True)
+    header = (f"Task `{args.task}`{changed}, its joints as registered. Standard suite: "
+              f"{CHAIN_STANDARD_EPISODES} episodes of reset(seed={STANDARD_SEED}). The K-law's K2 tuned as "
+              "in placements.md, where every placement of the active joints is scored.\n")
+    score_suite(args.task, out, registered_specs(result), learned, header, settings, several=True)
     print(f"benchmark done in {time.perf_counter() - started:.0f} s -> {out}/: the evaluator's files "
           "(summary.md, summary.json, episodes.csv, J_per_policy.png) and placements.md, placements.json, "
           "placement.png")
@@ -105,9 +119,11 @@ def run_chain(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+    from jointgym.envs.task_env import is_several_joint
 
-    if args.task in CHAIN_TASK_IDS:
+    if args.task != "all":
+        args.task = task_id(args.task)  # a bare name or a jointgym: prefix: the registered id
+    if is_several_joint(args.task):
         return run_chain(args)
     tasks = list(TASK_IDS) if args.task == "all" else [args.task]
     kwargs_of = {}
@@ -121,26 +137,15 @@ def run(args: argparse.Namespace) -> int:
     budget = 80 if args.tune_evaluations is None else args.tune_evaluations
     budget = check.positive_int("tune-evaluations", budget)
     check_out_dir(args.out, args.force)
-    from jointgym.agents.learned import task_policy_spec
-    from jointgym.evaluation.benchmark import LEARNED_LABELS, benchmark_task
-    from jointgym.evaluation.evaluate import check_policies
+    from jointgym.evaluation.benchmark import benchmark_task
     from jointgym.evaluation.plots import plot_tasks
     from jointgym.evaluation.scenarios import check_scenarios, parse_scenario, standard_suite
 
     # each task's shipped learned policies (policies/<task name>/, policies/ppo/<task name>/,
     # policies/per-step/<task name>/), by the spec a user types on that task: `cma-es`, `ppo`, `per-step`
-    learned_of: dict[str, dict[str, str]] = {task: {} for task in tasks}
-    for task in [] if args.no_learned else tasks:
-        for kind, label in LEARNED_LABELS.items():
-            try:
-                spec = task_policy_spec(kind, task)
-            except ValueError:
-                continue
-            try:
-                check_policies([spec], parse_scenario("paper"), kwargs_of[task])
-            except ValueError as error:
-                raise CLIError(f"{task}: {error}; pass --no-learned to benchmark without it") from None
-            learned_of[task][kind] = label
+    paper = parse_scenario("paper")
+    learned_of = {task: {} if args.no_learned else _shipped_learned(task, kwargs_of[task], paper)
+                  for task in tasks}
     for modes in sorted({kwargs.get("n_modes", 1) for kwargs in kwargs_of.values()}):
         check_scenarios([*parse_scenario(TUNING_SPEC, TUNING_SEED), *standard_suite()], modes)
     out = prepare_out_dir(args.out, args.force)

@@ -106,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
         where = [f"{drawn} episodes of reset(seed={args.seed})"] if drawn else []
         where += [s.name for s in scenarios if s.pulse is not None]
         header = (f"Task `{args.task}`" + (f", joints {','.join(kinds)}" if kinds else "")
+                  + (f", {settings['n_modes']} modes per span" if "n_modes" in settings else "")
                   + (f", mu = {mu:g} at every joint" if mu is not None else "")
                   + f": {', '.join(where)}.\n" + notes)
     from jointgym.evaluation.evaluate import check_policies, evaluate_policies

@@ -121,15 +121,14 @@ def resolve_k_law(spec: str, task: str, settings: dict[str, Any] | None = None) 
             f"reset(seed={TUNING_SEED}) as the chain benchmark tunes it")
 
 
-def registered_specs(result: dict[str, Any]) -> tuple[dict[str, str], dict[str, str]]:
+def registered_specs(result: dict[str, Any]) -> dict[str, str]:
     """The labels of the designed controllers ``benchmark_chain``'s ``result`` scored on the task
     as registered, by their specs there (the K-law at the K2 tuned for it; the free structure
-    first), and those of the learned ones by their spec names."""
+    first)."""
     task, registered = result["task"], list(registered_kinds(result["task"]))
     (row,) = [row for row in result["placements"] if row["kinds"] == registered]
-    controllers = task_controllers(task, any(c["learned"] for c in result["controllers"]))
-    designed = {c.spec_at(row["tuned_K2"]): c.label for c in controllers if c.learned is None}
-    return {"zero": "zero (free structure)", **designed}, {c.spec: c.label for c in controllers if c.learned}
+    designed = {c.spec_at(row["tuned_K2"]): c.label for c in task_controllers(task, learned=False)}
+    return {"zero": "zero (free structure)", **designed}
 
 
 def placement_label(kinds: tuple[str, ...]) -> str:
@@ -198,9 +197,10 @@ def chain_table(result: dict[str, Any]) -> str:
              f"the K-law's K2 tuned on {result['tune_episodes']} others, seed {result['tune_seed']}). "
              f"The free structure scores J = {result['free_J']:.4f}. Placement: the joint at supports 1-3, "
              "A active, P passive (Fig. 9), F free. 'coordination' is the best realisable designed "
-             "centralised J over the best decentralised one (below 1: coordinating the joints pays). "
-             "The learned policies (shipped, one seed chosen on validation episodes) are scored on "
-             "the placement they were trained for.\n",
+             "centralised J over the best decentralised one (below 1: coordinating the joints pays)."
+             + (" The learned policies (shipped, one seed chosen on validation episodes) are scored on "
+                "the placement they were trained for." if any(c["learned"] for c in result["controllers"])
+                else "") + "\n",
              "| placement | K2 tuned | " + " | ".join(labels) + " | coordination |",
              "|---|---:|" + "---:|" * len(labels) + "---:|"]
     for row in result["placements"]:

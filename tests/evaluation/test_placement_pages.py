@@ -42,9 +42,9 @@ def test_the_evaluator_page_holds_the_registered_placements_J(task: str) -> None
     page = PAGES / task_name(task)
     study, summary = (json.loads((page / name).read_text()) for name in ("placements.json", "summary.json"))
     (row,) = [row for row in study["placements"] if row["kinds"] == ["active"] * 3]
-    designed, learned = registered_specs(study)
-    labels = {**designed, **learned}
-    assert set(summary) == set(labels)
+    labels = registered_specs(study)  # the designed controllers, by their specs there
+    labels.update({c.learned: c.label for c in task_controllers(task) if c.learned})
+    assert set(summary) == {*labels, "per-step"}  # every shipped learned policy, per-step PPO too
     assert summary["zero"]["J_mean"] == pytest.approx(study["free_J"], rel=1e-12)
     for spec, label in labels.items():
         if spec != "zero":

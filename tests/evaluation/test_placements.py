@@ -61,18 +61,21 @@ def test_the_task_as_registered_is_scored_by_the_evaluator(field) -> None:
     summary = json.loads((field / "summary.json").read_text())
     K2 = study["placements"][0]["tuned_K2"]
     designed = ["zero", "paper", f"k-law:K2={K2!r}", "clipped-lqr", "clipped-lqg"]
-    assert list(summary) == [*designed, "cma-es", "ppo"]
+    assert list(summary) == [*designed, "cma-es", "ppo", "per-step"]  # every shipped learned policy
     assert all(entry["episodes"] == CHAIN_STANDARD_EPISODES for entry in summary.values())
     assert summary["zero"]["peak_disp_ratio_mean"] == 1.0 and summary["ppo"]["rms_acc_ratio_mean"] > 0
     table = (field / "summary.md").read_text()
-    assert "| CMA-ES gain (learned) (`cma-es`) |" in table and "as registered" in table
-    assert (field / "episodes.csv").read_text().count("\n") == 1 + 7 * CHAIN_STANDARD_EPISODES
+    assert "| CMA-ES gain (shipped) (`cma-es`) |" in table and "its joints as registered" in table
+    assert "| per-step PPO (shipped) (`per-step`) |" in table
+    assert (field / "episodes.csv").read_text().count("\n") == 1 + 8 * CHAIN_STANDARD_EPISODES
     assert (field / "J_per_policy.png").stat().st_size > 0
 
 
-def test_the_tuning_budget_is_refused_on_a_chain_task(tmp_path, capsys) -> None:
+@pytest.mark.parametrize("task", ["jointgym/BeamChain-v0", "BeamChain-v0", "jointgym:BeamChain-v0"])
+def test_the_tuning_budget_is_refused_on_a_chain_task(task, tmp_path, capsys) -> None:
+    """(The bare name and the prefixed id are the registered task: its own refusal.)"""
     out = tmp_path / "o"
-    argv = ["benchmark", "--task", "jointgym/BeamChain-v0", "--tune-evaluations", "3", "--out", str(out)]
+    argv = ["benchmark", "--task", task, "--tune-evaluations", "3", "--out", str(out)]
     assert main(argv) == 2
     assert "--tune-evaluations" in capsys.readouterr().err and not out.exists()
 
@@ -81,7 +84,7 @@ def test_modes_on_a_chain_task_need_policies_that_act_on_them(tmp_path, capsys) 
     out = tmp_path / "o"
     assert main(["benchmark", "--task", "jointgym/BeamChain-v0", "--modes", "1", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert "not with {'n_modes': 1}" in err and "--no-learned" in err and len(err.splitlines()) == 1
+    assert "not with n_modes = 1" in err and "--no-learned" in err and len(err.splitlines()) == 1
     assert not out.exists()
 
 
@@ -105,7 +108,8 @@ def test_a_chain_benchmark_runs_on_the_modes_given(tmp_path, monkeypatch) -> Non
     result = json.loads((out / "placements.json").read_text())
     assert result["settings"] == {"n_modes": 1} and len(result["placements"]) == 13
     assert "Task `jointgym/BeamChain-v0` (n_modes = 1)" in (out / "placements.md").read_text()
-    assert "Task `jointgym/BeamChain-v0`, n_modes = 1, as registered" in (out / "summary.md").read_text()
+    header = "Task `jointgym/BeamChain-v0`, n_modes = 1, its joints as registered"
+    assert header in (out / "summary.md").read_text()
     # the free structure and the controllers at one mode per span: J differs from the task's two
     from jointgym.agents.specs import parse_policy
     from jointgym.evaluation.rollout import drawn_J
