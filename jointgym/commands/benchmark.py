@@ -11,7 +11,7 @@ import time
 from jointgym.commands.common import CLIError, check_out_dir, count, out_folder, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
-from jointgym.envs.tasks import TASK_IDS, task_id, task_kwargs, task_name, with_modes
+from jointgym.envs.tasks import TASK_IDS, settings_text, task_id, task_kwargs, task_name, with_modes
 from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC
 
 #: the default task
@@ -65,8 +65,8 @@ def _shipped_learned(task: str, settings: dict, scenarios: list, seed: int = 0) 
         try:
             check_policies([spec], scenarios, settings, seed, task=task if several else None)
         except ValueError as error:
-            changed = ", ".join(f"{key} = {value}" for key, value in settings.items())
-            why = f"its shipped {kind} policy acts on the task as registered, not with {changed}"
+            why = f"its shipped {kind} policy acts on the task as registered, not with "
+            why += settings_text(settings)
             raise CLIError(f"{task}: {why if several else error}; pass --no-learned to benchmark without "
                            "the learned policies") from None
         shipped[kind] = label
@@ -107,7 +107,7 @@ def run_chain(args: argparse.Namespace) -> int:
     plot_placements(result, out / "placement.png")
     print(table)
     # the task's joints as registered, scored as every task is: the evaluator's files, the twin criteria
-    changed = "".join(f", {key} = {value}" for key, value in settings.items())
+    changed = f", {settings_text(settings)}" if settings else ""
     header = (f"Task `{args.task}`{changed}, its joints as registered. Standard suite: "
               f"{CHAIN_STANDARD_EPISODES} episodes of reset(seed={STANDARD_SEED}). The K-law's K2 tuned as "
               "in placements.md, where every placement of the active joints is scored.\n")

@@ -43,6 +43,12 @@ TASKS: dict[str, dict[str, Any]] = {
 TASK_IDS = tuple(TASKS)
 
 
+def settings_text(settings: dict[str, Any]) -> str:
+    """``n_modes = 1, model_modes = 1``: the settings a run changes, as its tables and titles
+    name them (empty for none)."""
+    return ", ".join(f"{key} = {value}" for key, value in settings.items())
+
+
 def with_modes(kwargs: dict[str, Any], n_modes: int) -> dict[str, Any]:
     """A task's settings with the plant at ``n_modes`` per beam (the nominal model keeps its modes,
     at most the plant's)."""

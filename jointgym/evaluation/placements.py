@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.envs.chain_tasks import CHAIN_TASKS
+from jointgym.envs.tasks import settings_text
 from jointgym.evaluation.report import bootstrap_mean_interval
 from jointgym.evaluation.rollout import drawn_J
 from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, TUNING_SEED, Scenario
@@ -190,7 +191,7 @@ def chain_table(result: dict[str, Any]) -> str:
     """The markdown of ``benchmark_chain``'s result: one row per placement, J per controller
     (oracles marked) and what coordination buys."""
     labels = [c["label"] + ("" if c["realisable"] else " (oracle)") for c in result["controllers"]]
-    changed = ", ".join(f"{key} = {value}" for key, value in result.get("settings", {}).items())
+    changed = settings_text(result.get("settings", {}))
     task = f"`{result['task']}`" + (f" ({changed})" if changed else "")
     lines = [f"Task {task}: J (mean over {result['episodes']} pulses, "
              f"seed {result['episodes_seed']}; "

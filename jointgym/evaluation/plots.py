@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from jointgym.envs.tasks import settings_text  # noqa: E402
 from jointgym.evaluation.metrics import Response, stuck_intervals  # noqa: E402
 from jointgym.outfiles import save_figure  # noqa: E402
 
@@ -127,7 +128,7 @@ def plot_placements(result: dict[str, Any], path: Path) -> None:
     ax.set_xticks(x, [row["label"] for row in rows], fontsize=8)
     ax.set_xlabel("joint kinds at supports 1-3 (A active, P passive Fig. 9, F free)")
     ax.set_ylabel("J (mean energy fraction, lower is better)")
-    changed = "".join(f", {key} = {value}" for key, value in result.get("settings", {}).items())
+    changed = f", {settings_text(result['settings'])}" if result.get("settings") else ""
     ax.set_title(f"{result['task']}{changed}: J per placement and controller ({result['episodes']} pulses, "
                  "95 % interval of the mean)")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
