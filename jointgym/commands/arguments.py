@@ -119,10 +119,10 @@ def env_kwargs_from_args(args: argparse.Namespace) -> dict:
 
 
 def scenarios_from_args(args: argparse.Namespace, task: TaskArguments) -> list:
-    """The scenarios of ``--scenario``/``--suite``/``--episodes``: on one joint each leaving enough
-    energy for J (``check_scenarios`` on the task's modes per beam); on several joints the episodes
-    the env draws and the pulses on its spans, which its reset checks (there the standard suite is
-    the episodes the env draws from ``STANDARD_SEED``, which becomes ``args.seed``)."""
+    """The scenarios of ``--scenario``/``--suite``/``--episodes``, each given pulse leaving enough
+    energy for J on the task's structure (``check_scenarios``); on several joints ``random:N`` and
+    the standard suite are episodes the env draws (the standard suite's from ``STANDARD_SEED``,
+    which becomes ``args.seed``)."""
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     if args.suite and args.scenario:
@@ -141,10 +141,5 @@ def scenarios_from_args(args: argparse.Namespace, task: TaskArguments) -> list:
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         raise CLIError("a scenario is given twice; each scenario spec must be unique")
-    if not task.several:
-        from jointgym.envs.batch_base import check_batch_size
-
-        n_modes = task.settings.get("n_modes", 1)
-        check_batch_size(len(scenarios), 4 * n_modes)  # before their E_ref: the batch would be refused
-        check_scenarios(scenarios, n_modes)
+    check_scenarios(scenarios, task.settings, args.task if task.several else None)
     return scenarios

@@ -146,8 +146,8 @@ def run(args: argparse.Namespace) -> int:
     paper = parse_scenario("paper")
     learned_of = {task: {} if args.no_learned else _shipped_learned(task, kwargs_of[task], paper)
                   for task in tasks}
-    for modes in sorted({kwargs.get("n_modes", 1) for kwargs in kwargs_of.values()}):
-        check_scenarios([*parse_scenario(TUNING_SPEC, TUNING_SEED), *standard_suite()], modes)
+    for task in tasks:
+        check_scenarios([*parse_scenario(TUNING_SPEC, TUNING_SEED), *standard_suite()], kwargs_of[task])
     out = prepare_out_dir(args.out, args.force)
     if len(tasks) == 1:
         folders = {tasks[0]: out}

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.pulse import Pulse, check_reference_energy
 from jointgym.envs.channel import ReadingChannel, checked_forces
@@ -26,6 +27,20 @@ MAX_NUM_ENVS = 2**16
 #: every registered task at ``MAX_NUM_ENVS``; with many modes the widest batches take seconds to a
 #: minute to reset
 MAX_BATCH_WORK = MAX_NUM_ENVS * 24**3
+
+
+#: ``log(E / E_ref)`` and the unit-energy direction of ``obs="normalized"`` use
+#: ``max(E, ENERGY_FLOOR * E_ref)``
+ENERGY_FLOOR = 1e-12
+
+
+def unit_energy_view(scaled_state: np.ndarray, energy: np.ndarray, energy_ref: np.ndarray,
+                     energy_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The parts of ``obs="normalized"``: the scaled state ``x / obs_scale`` (E, s) seen at the
+    energy ``E_s = energy_scale`` [J] (times ``sqrt(E_s / E)``), and ``log(E / E_ref)`` (E,); ``E``
+    floored at ``ENERGY_FLOOR * E_ref``."""
+    safe = np.maximum(energy, ENERGY_FLOOR * energy_ref)
+    return scaled_state * np.sqrt(energy_scale / safe)[:, None], libm.log(safe / energy_ref)
 
 
 def check_batch_size(num_envs: int, state_size: int) -> None:
@@ -258,6 +273,12 @@ class StructureBatch:
         h = self.core.h
         start = self.steps[rows] * self.dt - h
         return np.clip((self._pulses[3, rows] - start) / h, 0.0, 1.0)
+
+    def _normalized(self, scaled_state: np.ndarray, energy: np.ndarray, energy_ref: np.ndarray) -> np.ndarray:
+        """``obs="normalized"`` from ``x / obs_scale`` and the energies (``unit_energy_view``):
+        the direction then ``log(E / E_ref)``, (E, s + 1)."""
+        direction, log_energy = unit_energy_view(scaled_state, energy, energy_ref, self.energy_scale)
+        return np.concatenate((direction, log_energy[:, None]), axis=1)
 
     def current_observation(self) -> np.ndarray:
         """The observation each environment last returned, (E, obs_size) float32 (a copy)."""

@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.core import (
     OUT_APPLIED,
@@ -59,8 +58,6 @@ from jointgym.envs.sensors import (
     sensor_rows,
 )
 
-#: ``log(E / E_ref)`` and the unit-energy direction use ``max(E, ENERGY_FLOOR * E_ref)``
-ENERGY_FLOOR = 1e-12
 #: keys of every info dict after ``t`` and the plant's outputs, in this order
 INFO_KEYS = (
     "energy",
@@ -441,11 +438,7 @@ class JointBatch(StructureBatch):
         else:
             obs = x / self.obs_scale
             if mode == "normalized":
-                safe = np.maximum(energy, ENERGY_FLOOR * energy_ref)
-                obs = np.concatenate(
-                    (obs * np.sqrt(self.energy_scale / safe)[:, None], libm.log(safe / energy_ref)[:, None]),
-                    axis=1,
-                )
+                obs = self._normalized(obs, energy, energy_ref)
         return self._channel.observe(obs, index, self.steps[index], rng)
 
     def current_info(self, index: np.ndarray | None = None) -> dict[str, np.ndarray]:

@@ -28,9 +28,12 @@ wrong shape raises ``ValueError`` and changes nothing.
 
 ``Box(-1000, 1000, float32)``. ``obs="full"``: ``x / obs_scale`` (shape ``(2 m,)``, ``m`` the modes
 in total), ``obs_scale = sqrt(2 E_s diag(P^-1))`` with ``E_s`` the energy the paper's pulse (25 N
-for 10 ms at 0.25 of span 1) leaves with the friction joints free. ``obs="sensors"``: the readings
-``theta_j, theta_dot_j, moment_j`` for each friction joint, then ``acc_s`` for each span, each divided
-by a fixed scale (``sqrt(2 E_s c P^-1 c)`` for a reading ``c . x``; ``mu r N_max`` for a moment).
+for 10 ms at 0.25 of span 1) leaves with the friction joints free. ``obs="normalized"``, shape
+``(2 m + 1,)``: that state seen at the energy ``E_s`` (times ``sqrt(E_s / E)``), then
+``log(E / E_ref)``, as on one joint. ``obs="sensors"``: the readings ``sensors`` names, by default
+every one: ``theta:j, theta_dot:j, moment:j`` for each friction joint ``j``, then ``acc:s`` for
+each span ``s`` (``jointgym.envs.sensors.structure_sensor_names``), each divided by a fixed scale
+(``sqrt(2 E_s c P^-1 c)`` for a reading ``c . x``; ``mu r N_max`` for a moment).
 
 ## Rewards
 

@@ -11,7 +11,7 @@ a bad setting raises ``ValueError`` naming it and its allowed range before anyth
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from numbers import Integral
 from typing import Any, ClassVar
@@ -23,11 +23,14 @@ from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
 from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_BEAMS, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE
 from jointgym.dynamics.structure import StructureParams
-from jointgym.envs.sensors import DEFAULT_SDOF_SENSORS, DEFAULT_TWO_BEAM_SENSORS, parse_sensor
+from jointgym.envs.sensors import (
+    DEFAULT_SDOF_SENSORS,
+    DEFAULT_TWO_BEAM_SENSORS,
+    parse_sensor,
+    structure_sensor_names,
+)
 
 OBS_MODES = ("full", "normalized", "sensors")
-#: the observations of a structure of spans with several joints
-STRUCTURE_OBS_MODES = ("full", "sensors")
 DISTURBANCES = ("random", "paper")
 #: solver steps per control period: 0.1 ms at the default dt (``benchmarks/env_substeps.py``)
 DEFAULT_SUBSTEPS = 10
@@ -87,7 +90,7 @@ class TaskSettings:
     :param N_max: largest normal force [N], (0, 1e6]
     :param dt: control period [s], (0, 1]; ``substeps`` solver steps per period, [1, 10000];
         ``T`` episode length [s], a whole number of periods (at most ``MAX_STEPS``)
-    :param obs: one of the structure's ``obs_modes``
+    :param obs: one of ``OBS_MODES``
     :param obs_noise: standard deviation of the Gaussian noise on every observation entry, [0, 10]
     :param obs_delay: whole control periods between a reading and its observation, [0, 1000]
     :param disturbance: ``"random"`` (pulses drawn from the ranges) or ``"paper"``
@@ -98,6 +101,8 @@ class TaskSettings:
     :param force_penalty: weight of the normal-force penalty in the reward, [0, 1e6]
     :param model_modes: modes per span of the nominal model handed to model-based controllers
         (default, and at most, the plant's)
+    :param sensors: the readings of ``obs="sensors"``, each at most once, from the structure's
+        catalogue (``jointgym.envs.sensors``); default the structure's own set
     """
 
     N_max: float = 500.0
@@ -115,9 +120,8 @@ class TaskSettings:
     actuator_tau: float = 0.0
     force_penalty: float = 0.0
     model_modes: int | None = None
+    sensors: tuple[str, ...] | None = None
 
-    #: the observations the structure offers
-    obs_modes: ClassVar[tuple[str, ...]] = OBS_MODES
     #: ``reset(options={"mu": [...]})``: one per environment (one joint) or one per friction joint
     mu_per_environment: ClassVar[bool] = False
 
@@ -151,8 +155,8 @@ class TaskSettings:
                 f"T must be a positive multiple of dt ({self.dt:g} s), at most {MAX_STEPS} periods; "
                 f"got {self.T!r}"
             )
-        if self.obs not in self.obs_modes:
-            raise ValueError(f"obs must be one of {', '.join(self.obs_modes)}; got {self.obs!r}")
+        if self.obs not in OBS_MODES:
+            raise ValueError(f"obs must be one of {', '.join(OBS_MODES)}; got {self.obs!r}")
         put(self, "obs_noise", check.in_range("obs_noise", self.obs_noise, 0.0, MAX_OBS_NOISE))
         if isinstance(self.obs_delay, (bool, np.bool_)) or not isinstance(self.obs_delay, Integral):
             raise ValueError(
@@ -187,6 +191,24 @@ class TaskSettings:
                 raise ValueError(f"model_modes must be in [1, n_modes = {plant_modes}], got {modes}")
             put(self, "model_modes", modes)
 
+    def check_sensors(self, check_name: Callable[[Any], Any]) -> None:
+        """Validate ``sensors`` (``check_name`` raises ``ValueError`` for a name the structure's
+        catalogue does not hold) and keep it as a tuple."""
+        if self.sensors is None:
+            return
+        if self.obs != "sensors":
+            raise ValueError(f"sensors are read with obs='sensors'; got obs={self.obs!r}")
+        if isinstance(self.sensors, str) or not hasattr(self.sensors, "__iter__"):
+            raise ValueError(f"sensors must be a non-empty tuple of sensor names, got {self.sensors!r}")
+        names = tuple(self.sensors)
+        if not names:
+            raise ValueError("sensors must name at least one reading")
+        for name in names:
+            check_name(name)
+        if len(set(names)) != len(names):
+            raise ValueError(f"sensors: each reading at most once, got {names!r}")
+        object.__setattr__(self, "sensors", names)
+
     @property
     def max_episode_steps(self) -> int:
         """Control periods per episode, ``round(T / dt)``."""
@@ -211,13 +233,11 @@ class JointEnvConfig(TaskSettings):
     :param params: the plant's physical parameters (``TwoBeamParams``: two beams; ``SDOFParams``:
         the SDOF joint), including ``n_modes`` and ``zeta``
     :param passive: the passive joint's law (the plant is then the passive joint), else ``None``
-    :param sensors: the readings of ``obs="sensors"`` (catalogue in ``jointgym.envs.sensors``)
     :param beams: the beams pulses may hit (1, 2)
     """
 
     params: TwoBeamParams | SDOFParams = field(default_factory=TwoBeamParams)
     passive: PassiveLaw | None = None
-    sensors: tuple[str, ...] | None = None
     beams: tuple[int, ...] = DEFAULT_BEAMS
 
     mu_per_environment: ClassVar[bool] = True
@@ -230,19 +250,7 @@ class JointEnvConfig(TaskSettings):
             )
         put(self, "passive", passive_law(self.passive))
         self.check_settings(self.params.n_modes if isinstance(self.params, TwoBeamParams) else 1)
-        if self.sensors is not None:
-            if self.obs != "sensors":
-                raise ValueError(f"sensors are read with obs='sensors'; got obs={self.obs!r}")
-            if isinstance(self.sensors, str) or not hasattr(self.sensors, "__iter__"):
-                raise ValueError(f"sensors must be a non-empty tuple of sensor names, got {self.sensors!r}")
-            names = tuple(self.sensors)
-            if not names:
-                raise ValueError("sensors must name at least one reading")
-            for name in names:
-                parse_sensor(name, self.plant_kind)
-            if len(set(names)) != len(names):
-                raise ValueError(f"sensors: each reading at most once, got {names!r}")
-            put(self, "sensors", names)
+        self.check_sensors(lambda name: parse_sensor(name, self.plant_kind))
         try:
             beams = tuple(self.beams)
         except TypeError:
@@ -284,8 +292,9 @@ class JointEnvConfig(TaskSettings):
 @dataclass(frozen=True, kw_only=True)
 class ChainEnvConfig(TaskSettings):
     """The settings of a chain environment (meaning and units in ``jointgym.envs.chain``'s docstring):
-    ``jointgym.envs.config.TaskSettings`` (``obs`` ``"full"`` or ``"sensors"``; ``mu_range`` drawn
-    per joint and episode; ``model_modes`` per span, at most the plant's fewest) and
+    ``jointgym.envs.config.TaskSettings`` (``mu_range`` drawn per joint and episode;
+    ``model_modes`` per span, at most the plant's fewest; ``sensors`` from
+    ``structure_sensor_names``, default all of them) and
 
     :param params: the structure
     :param spans: the spans pulses may hit (1-based; default all)
@@ -294,8 +303,6 @@ class ChainEnvConfig(TaskSettings):
     params: StructureParams = field(default_factory=StructureParams)
     spans: tuple[int, ...] | None = None
 
-    obs_modes: ClassVar[tuple[str, ...]] = STRUCTURE_OBS_MODES
-
     def __post_init__(self) -> None:
         put = object.__setattr__
         if not isinstance(self.params, StructureParams):
@@ -303,6 +310,14 @@ class ChainEnvConfig(TaskSettings):
         if not any(kind == "active" for kind in self.params.kinds):
             raise ValueError("kinds must hold at least one 'active' joint (the action's entries)")
         self.check_settings(min(self.params.n_modes))
+        catalogue = structure_sensor_names(self.params.kinds, self.params.n_spans)
+
+        def check_name(name: Any) -> None:
+            if name not in catalogue:
+                raise ValueError(f"sensors: unknown sensor {name!r}; this structure reads "
+                                 f"{', '.join(catalogue)}")
+
+        self.check_sensors(check_name)
         S = self.params.n_spans
         spans = tuple(range(1, S + 1)) if self.spans is None else self.spans
         try:
@@ -321,6 +336,13 @@ class ChainEnvConfig(TaskSettings):
     @property
     def pulse_spans(self) -> tuple[int, ...]:
         return self.spans
+
+    @property
+    def sensor_names(self) -> tuple[str, ...]:
+        """The readings of ``obs="sensors"`` (the whole catalogue when ``sensors`` is not given)."""
+        if self.sensors is not None:
+            return self.sensors
+        return structure_sensor_names(self.params.kinds, self.params.n_spans)
 
     @property
     def nominal_mu(self) -> float:

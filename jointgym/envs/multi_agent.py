@@ -37,8 +37,10 @@ class ChainAgentsEnv(ParallelEnv):
                  **settings: Any) -> None:
         if task not in CHAIN_TASKS:
             raise ValueError(f"task must be one of {', '.join(CHAIN_TASKS)}, got {task!r}")
-        if "obs" in settings:
-            raise ValueError("obs is set by the multi-agent view (each agent reads its own joint)")
+        for name in ("obs", "sensors"):
+            if name in settings:
+                raise ValueError(f"{name} is set by the multi-agent view (each agent reads its own joint's "
+                                 "theta, theta_dot and moment)")
         self.env = ChainEnv(render_mode=render_mode, **{**CHAIN_TASKS[task], **settings, "obs": "sensors"})
         self.render_mode = render_mode
         batch = self.env.batch

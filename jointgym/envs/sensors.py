@@ -116,6 +116,12 @@ class SensorRows:
     pulse_rows: np.ndarray
     scale: np.ndarray
 
+    def subset(self, names: Sequence[str]) -> SensorRows:
+        """These readings' rows of ``names`` (each one of ``self.names``), in that order."""
+        rows = [self.names.index(name) for name in names]
+        return SensorRows(tuple(names), self.C[rows], self.last_moment[rows], self.mean_moment[rows],
+                          self.pulse_rows[rows], self.scale[rows])
+
     @property
     def state_linear(self) -> bool:
         """True when every reading is a function of the state alone (no moment, no acceleration)."""
@@ -217,10 +223,20 @@ def energy_scales(energy: float, P: np.ndarray, rows: np.ndarray | None = None) 
     return np.sqrt(2.0 * energy * np.einsum("ij,jk,ik->i", rows, P_inv, rows))
 
 
+def structure_sensor_names(kinds: Sequence[str], n_spans: int) -> tuple[str, ...]:
+    """The catalogue of a structure of spans with joints of ``kinds``: ``theta:j``,
+    ``theta_dot:j``, ``moment:j`` for each friction (active or passive) joint ``j`` (1-based),
+    then ``acc:s`` for each span ``s``; ``obs="sensors"`` reads them all unless ``sensors`` names
+    some."""
+    joints = [j + 1 for j, kind in enumerate(kinds) if kind in ("active", "passive")]
+    return (*(f"{kind}:{j}" for j in joints for kind in ("theta", "theta_dot", "moment")),
+            *(f"acc:{span}" for span in range(1, n_spans + 1)))
+
+
 def structure_readings(model: StructureModel, energy_scale: float, moment_scale: float) -> SensorRows:
-    """The readings of ``obs="sensors"`` on a structure of spans and their scales: ``theta:j``,
-    ``theta_dot:j``, ``moment:j`` per friction joint (1-based joint numbers), then ``acc:s`` per
-    span at ``ACCELEROMETER_AT`` of it, each divided by ``sqrt(2 E_s c P^-1 c)`` for a reading
+    """Every reading of a structure of spans (``structure_sensor_names``, in that order) and their
+    scales: ``theta:j``, ``theta_dot:j``, ``moment:j`` per friction joint, then ``acc:s`` at
+    ``ACCELEROMETER_AT`` of each span, each divided by ``sqrt(2 E_s c P^-1 c)`` for a reading
     ``c . x`` (``moment_scale`` for a moment)."""
     A, B, P = model.matrices
     s, m = model.size, model.n

@@ -68,10 +68,8 @@ class ChainBatch(StructureBatch):
         moment_scale = config.nominal_mu * params.r * self.N_max
         every_reading = structure_readings(model, self.energy_scale, moment_scale)
         if config.obs == "sensors":
-            self.readings = every_reading
-            self.obs_size = len(self.readings.names)
-        else:
-            self.obs_size = s
+            self.readings = every_reading.subset(config.sensor_names)
+        self.obs_size = {"full": s, "normalized": s + 1, "sensors": len(config.sensor_names)}[config.obs]
         # the response points (one per span, where its accelerometer is): displacement and
         # acceleration, in physical units
         acc = np.array([name.startswith("acc:") for name in every_reading.names])
@@ -115,8 +113,8 @@ class ChainBatch(StructureBatch):
             readings = None
             if self.readings is not None:
                 moment_scale = config.nominal_mu * params.r * self.N_max
-                readings = structure_readings(model, self.energy_scale, moment_scale)
-                readings = dataclasses.replace(readings, scale=self.readings.scale)
+                every = structure_readings(model, self.energy_scale, moment_scale)
+                readings = dataclasses.replace(every.subset(self.readings.names), scale=self.readings.scale)
             obs_scale = energy_scales(self.energy_scale, model.matrices[2])
             self._nominal = NominalModel(model, model, readings, obs_scale, config)
         return self._nominal
@@ -160,10 +158,12 @@ class ChainBatch(StructureBatch):
 
     def _observe(self, index: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         x = self.core.x[index]
-        if self.readings is None:
-            obs = x / self.obs_scale
-        else:
+        if self.readings is not None:
             obs = self._readings(self.readings, x, index)
+        elif self.obs_mode == "normalized":
+            obs = self._normalized(x / self.obs_scale, self.core.energy[index], self.energy_ref[index])
+        else:
+            obs = x / self.obs_scale
         return self._channel.observe(obs, index, self.steps[index], rng)
 
     def _readings(self, rows: SensorRows, x: np.ndarray, index: np.ndarray) -> np.ndarray:

@@ -92,20 +92,27 @@ def standard_suite(several_joint: bool = False) -> list[Scenario]:
     return scenarios
 
 
-def check_scenarios(scenarios: Sequence[Scenario], n_modes: int = 1) -> None:
-    """``ValueError`` naming the first scenario whose ``E_ref`` is below the floor of
-    ``check_reference_energy`` on the nominal two-beam plant with
-    ``n_modes`` modes per beam (the plant every policy is scored on)."""
-    from jointgym.dynamics.model import TwoBeamModel
-    from jointgym.dynamics.params import TwoBeamParams
+def check_scenarios(scenarios: Sequence[Scenario], env_kwargs: dict | None = None,
+                    task: str | None = None) -> None:
+    """``ValueError`` if the task's batch would refuse ``len(scenarios)`` environments, or naming
+    the first given pulse whose ``E_ref`` is below the floor of ``check_reference_energy`` on the
+    task's free structure (``make_env``'s ``env_kwargs`` and ``task``: the plant every policy is
+    scored on); an episode the environment draws comes from its ranges and is not checked here."""
+    from jointgym.envs.batch_base import check_batch_size
 
-    model = TwoBeamModel(TwoBeamParams(n_modes=n_modes))
-    pulses = [s.pulse for s in scenarios if s.pulse is not None]
-    if len(pulses) < len(scenarios):
-        raise ValueError("check_scenarios checks given pulses: a drawn episode is checked by its env")
-    G = model.force_vector(np.array([p.beam for p in pulses]), np.array([p.x for p in pulses]))
-    check_reference_energy(model.system(), np.zeros(G.shape[1]), G, np.array([p.amp for p in pulses]),
-                           np.array([p.dur for p in pulses]), names=[s.name for s in scenarios])
+    env = make_env(1, env_kwargs or {}, task)
+    batch = env.batch
+    env.close()
+    check_batch_size(len(scenarios), batch.state_size)
+    given = [s for s in scenarios if s.pulse is not None]
+    if not given:
+        return
+    beam, x, amp, dur = (np.array([getattr(s.pulse, key) for s in given])
+                         for key in ("beam", "x", "amp", "dur"))
+    G = batch.force_vectors(beam, x)
+    x0 = np.zeros(G.shape[1])
+    check_reference_energy(batch.free_system, x0, batch.free_forcing(G), amp, dur,
+                           batch.reference_energy(x0, G, amp, dur), names=[s.name for s in given])
 
 
 def draw_episodes(n: int, rng: np.random.Generator, task: str | None = None,

@@ -292,10 +292,17 @@ def test_physical_parameters_are_range_checked_at_once() -> None:
     assert time.perf_counter() - start < 2.0  # milliseconds when idle; minutes before
 
 
-def test_evaluate_and_tune_law_refuse_a_pulse_without_energy(tmp_path, capsys) -> None:
+@pytest.mark.parametrize("task, pulse", [
+    ("jointgym/TwoBeam-v0", "pulse:beam=1,x=0.25,amp=25,dur=0.0900316"),  # beam 1's period
+    ("jointgym/BeamChain-v0", "pulse:beam=1,x=0.25,amp=25,dur=0.0900316"),  # span 1's, as L1
+    ("jointgym/BeamChainField-v0", "pulse:beam=3,x=0.25,amp=25,dur=0.0900316"),  # span 3 is an L1
+])
+def test_evaluate_and_tune_law_refuse_a_pulse_without_energy(task, pulse, tmp_path, capsys) -> None:
+    """On every task a given pulse that leaves no energy for J is refused by its name, on the
+    task's own free structure, before anything is written."""
     for argv in (["evaluate", "--policy", "zero", "--out", str(tmp_path / "e")], ["tune-law"]):
-        code, _, err = run_cli([*argv, "--scenario", "pulse:beam=1,x=0.25,amp=25,dur=0.0900316"], capsys)
-        assert_one_line_error(code, err, "scenario pulse:beam=1,x=0.25,amp=25,dur=0.0900316")
+        code, _, err = run_cli([*argv, "--task", task, "--scenario", pulse], capsys)
+        assert_one_line_error(code, err, f"scenario {pulse}: the scenario leaves E_ref = ")
     assert not (tmp_path / "e").exists()
 
 

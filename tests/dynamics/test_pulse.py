@@ -71,5 +71,5 @@ def test_a_pulse_lasting_a_period_is_refused_one_nearby_is_not() -> None:
 
 @pytest.mark.parametrize("n_modes", [1, 2, 4])
 def test_the_suites_and_the_default_distribution_pass_the_floor(n_modes) -> None:
-    check_scenarios(standard_suite(), n_modes)
-    check_scenarios(parse_scenario("random:200", 11), n_modes)
+    check_scenarios(standard_suite(), {"n_modes": n_modes})
+    check_scenarios(parse_scenario("random:200", 11), {"n_modes": n_modes})

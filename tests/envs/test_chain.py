@@ -163,6 +163,70 @@ def test_field_readings_and_delay() -> None:
     assert clean.unwrapped.nominal_model.model.params.n_modes == (2, 2, 2, 2)
 
 
+def test_sensors_choose_the_readings_from_the_structures_catalogue() -> None:
+    """``sensors`` on a structure of spans: the observation holds those readings of the whole set,
+    in that order, and so does the nominal model's; a collocated law that finds its encoder in
+    them scores the same J, one that does not is refused; a name outside the catalogue, or
+    ``sensors`` without ``obs="sensors"``, is refused naming what is allowed."""
+    from jointgym.agents.laws import KLawPolicy
+    from jointgym.evaluation.rollout import drawn_J
+
+    chosen = ("acc:4", "theta:2", "theta_dot:1", "theta:1", "moment:3", "theta_dot:2", "theta:3",
+              "theta_dot:3")
+    clean = {"obs_noise": 0.0, "obs_delay": 0}
+    every = gym.make("jointgym/BeamChainField-v0", **clean)
+    some = gym.make("jointgym/BeamChainField-v0", **clean, sensors=chosen)
+    names = every.unwrapped.batch.readings.names
+    columns = [names.index(name) for name in chosen]
+    a, _ = every.reset(seed=4)
+    b, _ = some.reset(seed=4)
+    for k in range(30):
+        force = np.array([40.0 * (k % 3), 100.0, 0.0], dtype=np.float32)
+        a, *_ = every.step(force)
+        b, *_ = some.step(force)
+    assert some.observation_space.shape == (len(chosen),)
+    assert np.array_equal(a[columns], b)
+    assert some.unwrapped.nominal_model.readings.names == chosen
+    np.testing.assert_array_equal(some.unwrapped.nominal_model.readings.C,
+                                  every.unwrapped.nominal_model.readings.C[columns])
+    settings = {**clean, "obs": "sensors"}
+    J_every = drawn_J(KLawPolicy(), 3, 5, "jointgym/BeamChainField-v0", **settings)
+    J_some = drawn_J(KLawPolicy(), 3, 5, "jointgym/BeamChainField-v0", **settings, sensors=chosen)
+    np.testing.assert_array_equal(J_some, J_every)
+    with pytest.raises(ValueError, match="reads theta:3 and theta_dot:3"):
+        drawn_J(KLawPolicy(), 1, 0, "jointgym/BeamChainField-v0", sensors=chosen[:-1])
+    with pytest.raises(ValueError, match=r"unknown sensor 'acc:5'; this structure reads theta:1, .*acc:4"):
+        gym.make("jointgym/BeamChainField-v0", sensors=("acc:5",))
+    with pytest.raises(ValueError, match="unknown sensor 'theta:2'"):  # a free joint reads nothing
+        gym.make("jointgym/BeamChain-v0", obs="sensors", kinds=("active", "free", "active"),
+                 sensors=("theta:2",))
+    with pytest.raises(ValueError, match="sensors are read with obs='sensors'"):
+        gym.make("jointgym/BeamChain-v0", sensors=("acc:1",))
+
+
+def test_normalized_observation_is_the_state_at_unit_energy() -> None:
+    """``obs="normalized"`` on several joints, as on one: the full observation times
+    ``sqrt(E_s / E)``, then ``log(E / E_ref)``; the paper's law reads the plant's encoders
+    through it and scores what it scores on the full state."""
+    from jointgym.agents.laws import KLawPolicy
+    from jointgym.evaluation.rollout import drawn_J
+
+    full = gym.make("jointgym/BeamChain-v0")
+    normalized = gym.make("jointgym/BeamChain-v0", obs="normalized")
+    check_env(normalized.unwrapped)
+    for env in (full, normalized):
+        env.reset(seed=2, options={"pulse": PULSE})
+    for _ in range(25):
+        f, *_ = full.step(np.full(3, 30.0, dtype=np.float32))
+        n, _, _, _, info = normalized.step(np.full(3, 30.0, dtype=np.float32))
+    batch = normalized.unwrapped.batch
+    assert n.shape == (batch.state_size + 1,)
+    np.testing.assert_allclose(n[:-1], f * np.sqrt(batch.energy_scale / info["energy"]), rtol=1e-6)
+    assert np.abs(n[:-1]).max() <= 1.0 + 1e-6
+    assert n[-1] == pytest.approx(np.log(info["energy"] / info["energy_ref"]), rel=1e-6)
+    np.testing.assert_array_equal(drawn_J(KLawPolicy(), 3, 1, obs="normalized"), drawn_J(KLawPolicy(), 3, 1))
+
+
 def test_mu_is_drawn_per_joint_in_field() -> None:
     env = gym.make("jointgym/BeamChainField-v0")
     _, info = env.reset(seed=3)

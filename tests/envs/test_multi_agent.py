@@ -34,3 +34,5 @@ def test_agents_read_their_own_joint_and_share_the_reward() -> None:
     assert total == pytest.approx(-infos["joint_1"]["J"], rel=1e-12)
     with pytest.raises(ValueError, match="obs"):
         ChainAgentsEnv(obs="full")
+    with pytest.raises(ValueError, match="sensors is set by the multi-agent view"):
+        ChainAgentsEnv(sensors=("theta:1",))

@@ -18,8 +18,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from jointgym.agents.memory import ObservationMemory
-from jointgym.dynamics import libm
-from jointgym.envs.batched import ENERGY_FLOOR
+from jointgym.envs.batch_base import ENERGY_FLOOR, unit_energy_view
 
 #: the friction coefficient's offset and scale in the privileged features
 _MU_CENTRE, _MU_SCALE = 0.5, 10.0
@@ -36,12 +35,11 @@ def privileged_features(base: Any) -> np.ndarray:
     the stored energy."""
     batch = base.batch
     core = batch.core
-    safe = np.maximum(core.energy, ENERGY_FLOOR * core.energy_ref)
-    direction = core.x / batch.obs_scale * np.sqrt(batch.energy_scale / safe)[:, None]
+    direction, log_energy = unit_energy_view(core.x / batch.obs_scale, core.energy, core.energy_ref,
+                                             batch.energy_scale)
     mu = _MU_SCALE * (core.mu - _MU_CENTRE)
     gone = batch.steps * batch.dt / batch.T
-    return np.concatenate((direction, mu[:, None], gone[:, None], libm.log(safe / core.energy_ref)[:, None]),
-                          axis=1)
+    return np.concatenate((direction, mu[:, None], gone[:, None], log_energy[:, None]), axis=1)
 
 
 class VecReadingMemory(VecEnvWrapper):
