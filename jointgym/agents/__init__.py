@@ -4,7 +4,8 @@ stable-baselines3 models, so the evaluator treats a trained network and a classi
 from jointgym.agents.base import Policy, StateFeedbackPolicy
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
-from jointgym.agents.specs import POLICY_FORMS, parse_policy
+from jointgym.agents.spec_grammar import POLICY_FORMS
+from jointgym.agents.specs import parse_policy
 
 __all__ = [
     "ClippedLQRPolicy", "ConstantPolicy", "KLawPolicy", "POLICY_FORMS", "PassivePolicy", "Policy",

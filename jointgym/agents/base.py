@@ -202,11 +202,12 @@ class JointReadingPolicy(ForcePolicy):
         else:
             names, scale = batch.readings.names, batch.readings.scale
             theta, rate = np.zeros((len(names), n_active)), np.zeros((len(names), n_active))
+            missing = [name for wanted in batch.encoder_names for name in wanted if name not in names]
+            if missing:
+                raise ValueError(f"{type(self).__name__} reads each active joint's theta and theta_dot; "
+                                 f"{', '.join(missing)} missing from the task's observation "
+                                 f"({', '.join(names)})")
             for col, wanted in enumerate(batch.encoder_names):
-                missing = [name for name in wanted if name not in names]
-                if missing:
-                    raise ValueError(f"{type(self).__name__} reads {' and '.join(wanted)}; the task's "
-                                     f"observation has {', '.join(names)}")
                 for rows, name in zip((theta, rate), wanted, strict=True):
                     rows[names.index(name), col] = scale[names.index(name)]
         self.r, self.N_max, self._joints = float(model.params.r), float(batch.N_max), (theta, rate)

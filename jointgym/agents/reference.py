@@ -13,7 +13,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from jointgym.agents.specs import FILE_SPECS, TEXT_KEYS, law_settings, parse_policy
+from jointgym.agents.spec_grammar import FILE_SPECS, TEXT_KEYS, law_settings
+from jointgym.agents.specs import parse_policy
 from jointgym.agents.tuned import TUNED_LAWS, tuned_spec
 from jointgym.envs.config import ChainEnvConfig
 from jointgym.envs.registration import registered_task

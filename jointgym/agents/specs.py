@@ -8,9 +8,11 @@ On a several-joint task the same names, each law at every active joint: ``paper`
 ``zero`` the same force at every active joint, ``clipped-lqr`` on the full state (an oracle on a
 task with readings), ``clipped-lqg`` on the readings (on a task that observes the state, on the
 state), ``learned``/``cma-es``/``ppo``/``per-step`` the policy of several joints of a run or seeds
-folder (default the task's shipped one) and ``sb3``. A bare ``k-law`` there is the K-law the chain benchmark
-tunes, which the evaluator resolves before parsing
-(``jointgym.evaluation.placements.resolve_k_law``)."""
+folder (default the task's shipped one) and ``sb3``.
+
+A bare ``k-law`` is the task's tuned K-law (its shipped tuning, ``jointgym.agents.tuned``), on
+every task; ``jointgym evaluate`` re-tunes it on a several-joint structure whose joints or modes
+it changes (``jointgym.evaluation.placements.resolve_k_law``)."""
 
 from __future__ import annotations
 
@@ -20,25 +22,16 @@ from typing import Any
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
 from jointgym.agents.lqg import ClippedLQGPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
-from jointgym.agents.sb3_form import SB3_FORM
-from jointgym.dynamics import validation as check
-from jointgym.dynamics.paper_values import PAPER_K2
-
-POLICY_FORMS = (
-    "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
-    "clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-    "passive:k0=<N>,k1=<N/m>,alpha=<deg>, learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], "
-    f"{SB3_FORM}"
+from jointgym.agents.spec_grammar import (
+    CHAIN_LAWS,
+    CHAIN_POLICY_FORMS,
+    FILE_SPECS,
+    POLICY_FORMS,
+    closest_name,
+    law_settings,
 )
-
-
-CHAIN_POLICY_FORMS = ("paper, k-law[:K0=<N>,K1=<N/m>,K2=<N/(m/s)>], constant:N=<N>, zero, "
-                      "clipped-lqr[:R=<weight>], clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-                      f"learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], {SB3_FORM}")
-
-
-#: spec keys whose values are words, not numbers
-TEXT_KEYS = ("compensate",)
+from jointgym.agents.tuned import tuned_spec
+from jointgym.dynamics.paper_values import PAPER_K2
 
 
 def _from_files(argument: str, kind: str) -> Any:
@@ -51,57 +44,15 @@ def _from_files(argument: str, kind: str) -> Any:
     return load_learned_policy(argument or None, kind)
 
 
-_FACTORIES: dict[str, tuple[tuple[str, ...], Callable[..., Any]]] = {
-    "paper": ((), lambda: KLawPolicy(0.0, 0.0, PAPER_K2)),
-    "k-law": (("K0", "K1", "K2"), lambda **kw: KLawPolicy(**{"K0": 0.0, "K1": 0.0, "K2": 0.0, **kw})),
-    "constant": (("N",), lambda **kw: ConstantPolicy(**kw)),
-    "zero": ((), lambda: ConstantPolicy(0.0)),
-    "clipped-lqr": (("R",), lambda **kw: ClippedLQRPolicy(**kw)),
-    "clipped-lqg": (("R", "compensate"), lambda **kw: ClippedLQGPolicy(**kw)),
-    "passive": (("k0", "k1", "alpha"), lambda **kw: PassivePolicy(**kw)),
+_FACTORIES: dict[str, Callable[..., Any]] = {
+    "paper": lambda: KLawPolicy(0.0, 0.0, PAPER_K2),
+    "k-law": lambda **kw: KLawPolicy(**{"K0": 0.0, "K1": 0.0, "K2": 0.0, **kw}),
+    "constant": lambda **kw: ConstantPolicy(**kw),
+    "zero": lambda: ConstantPolicy(0.0),
+    "clipped-lqr": lambda **kw: ClippedLQRPolicy(**kw),
+    "clipped-lqg": lambda **kw: ClippedLQGPolicy(**kw),
+    "passive": lambda **kw: PassivePolicy(**kw),
 }
-
-
-#: spec names that load a policy from files (``NAME[:PATH]``), not a law with settings
-FILE_SPECS = ("learned", "cma-es", "ppo", "per-step", "sb3")
-#: the laws of the several-joint tasks (every file spec is theirs too)
-CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
-
-
-def _closest(name: str, names: list[str]) -> str:
-    """`` (did you mean X?)`` for the name of ``names`` closest to a misspelt ``name``, else ``""``."""
-    import difflib
-
-    close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
-    return f" (did you mean {close[0]}?)" if close else ""
-
-
-def law_settings(spec: str, forms: str = POLICY_FORMS) -> tuple[str, dict[str, Any]]:
-    """The law a spec names and the settings it gives (``{}`` for a bare name), keys and numbers
-    checked as ``parse_policy`` checks them (ranges are the law's); ``ValueError`` listing the
-    valid forms. Not for the specs of ``FILE_SPECS``."""
-    name, colon, argument = spec.strip().partition(":")
-    name = name.strip()
-    if colon and not argument.strip():
-        raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {forms}")
-    if name not in _FACTORIES:
-        raise ValueError(f"unknown policy spec {spec!r}{_closest(name, [*_FACTORIES, *FILE_SPECS])}; "
-                         f"valid forms: {forms}")
-    keys = _FACTORIES[name][0]
-    if not keys and colon:
-        raise ValueError(f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {forms}")
-    values = check.key_values(f"policy spec {name}", argument, keys, f"valid forms: {forms}",
-                              TEXT_KEYS) if colon else {}
-    return name, values
-
-
-def law_spec(name: str, settings: dict[str, Any]) -> str:
-    """The spec of the law ``name`` with ``settings``, numbers at full precision (``repr``), so
-    that ``parse_policy`` builds exactly that law."""
-    if not settings:
-        return name
-    items = (f"{key}={value if key in TEXT_KEYS else repr(float(value))}" for key, value in settings.items())
-    return f"{name}:{','.join(items)}"
 
 
 def parse_policy(spec: str, task: str | None = None) -> Any:
@@ -111,8 +62,8 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
     value is range-checked by the policy it builds (a message naming the parameter).
 
     :param task: the task whose shipped policy a bare ``learned``, ``cma-es``, ``ppo`` or
-        ``per-step`` names (None: ``TwoBeam-v0``'s); on a several-joint task the spec names that
-        task's policies (module docstring)
+        ``per-step`` names, and whose tuned K-law a bare ``k-law`` is (None: ``TwoBeam-v0``'s); on
+        a several-joint task the spec names that task's policies (module docstring)
     """
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 
@@ -130,15 +81,27 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
         return _from_files(argument.strip(), name)
     if several and name not in CHAIN_LAWS:
         raise ValueError(f"policy spec {spec!r} is not one of the several-joint tasks'"
-                         f"{_closest(name, [*CHAIN_LAWS, *FILE_SPECS])}; valid forms: {forms}")
+                         f"{closest_name(name, [*CHAIN_LAWS, *FILE_SPECS])}; valid forms: {forms}")
     name, values = law_settings(spec, forms)
-    factory = _FACTORIES[name][1]
+    if name == "k-law" and not values:
+        name, values = law_settings(_tuned_k_law(task or "jointgym/TwoBeam-v0"), forms)
+    factory = _FACTORIES[name]
     if name == "constant" and "N" not in values:
         raise ValueError(f"policy spec constant needs N=<newtons>, got {spec!r}; valid forms: {forms}")
     try:
         return factory(**values)
     except ValueError as error:
         raise ValueError(f"policy spec {name}: {error}") from None
+
+
+def _tuned_k_law(task: str) -> str:
+    """The spec of ``task``'s tuned K-law (its shipped tuning, ``jointgym.agents.tuned``): what a
+    bare ``k-law`` names; ``ValueError`` where none is shipped."""
+    resolved = tuned_spec("k-law", task)
+    if not resolved.tuned:
+        raise ValueError(f"policy spec k-law: a bare k-law is the task's tuned K-law, and {task} ships no "
+                         "tuning; give its gains (k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>) or use paper")
+    return resolved.spec
 
 
 def k_law_spec(K0: float, K1: float, K2: float) -> str:

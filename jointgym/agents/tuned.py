@@ -21,7 +21,7 @@ from typing import Any
 
 from jointgym import jsonio
 from jointgym.agents.lqg import DEFAULT_COMPENSATION
-from jointgym.agents.specs import FILE_SPECS, TEXT_KEYS, law_settings, law_spec
+from jointgym.agents.spec_grammar import FILE_SPECS, TEXT_KEYS, law_settings, law_spec
 from jointgym.dynamics import validation as check
 
 #: where the shipped tunings live, one ``<task name>.json`` per task

@@ -21,6 +21,8 @@ from jointgym.evaluation.scenarios import (
 
 #: the task of a command given no ``--task``
 DEFAULT_TASK = "jointgym/TwoBeam-v0"
+#: ``--kinds A,P,F``: the letters of the placement tables for the joint kinds
+KIND_LETTERS = {"A": "active", "P": "passive", "L": "locked", "F": "free"}
 
 
 def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes: int, seed: int,
@@ -44,7 +46,7 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
                    help="modes per beam (per span on several joints; default: the task's)")
     p.add_argument("--kinds", default=None, metavar="K,K,K",
                    help="several-joint tasks: the joint at each support, active, passive, locked or free "
-                   "(default the task's: all active)")
+                   "(or A, P, L, F; default the task's: all active)")
 
 
 @dataclass(frozen=True)
@@ -74,7 +76,8 @@ def task_arguments(args: argparse.Namespace) -> TaskArguments:
         if args.kinds is not None:
             raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
         return TaskArguments(env_kwargs_from_args(args), None, None)
-    kinds = None if args.kinds is None else tuple(part.strip() for part in args.kinds.split(","))
+    kinds = None if args.kinds is None else tuple(
+        KIND_LETTERS.get(part.strip(), part.strip()) for part in args.kinds.split(","))
     settings, n_spans = several_joint_settings(args.task, kinds, args.modes)
     return TaskArguments(settings, kinds, n_spans)
 

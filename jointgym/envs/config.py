@@ -197,7 +197,9 @@ class TaskSettings:
         if self.sensors is None:
             return
         if self.obs != "sensors":
-            raise ValueError(f"sensors are read with obs='sensors'; got obs={self.obs!r}")
+            raise ValueError(f"sensors are read with obs='sensors'; got obs={self.obs!r} (a task that reads "
+                             "sensors, such as TwoBeamField-v0, names them: give sensors=None with "
+                             f"obs={self.obs!r})")
         if isinstance(self.sensors, str) or not hasattr(self.sensors, "__iter__"):
             raise ValueError(f"sensors must be a non-empty tuple of sensor names, got {self.sensors!r}")
         names = tuple(self.sensors)
@@ -313,9 +315,15 @@ class ChainEnvConfig(TaskSettings):
         catalogue = structure_sensor_names(self.params.kinds, self.params.n_spans)
 
         def check_name(name: Any) -> None:
-            if name not in catalogue:
-                raise ValueError(f"sensors: unknown sensor {name!r}; this structure reads "
-                                 f"{', '.join(catalogue)}")
+            if name in catalogue:
+                return
+            kind, _, joint = str(name).partition(":")
+            silent = [j + 1 for j, k in enumerate(self.params.kinds) if k in ("free", "locked")]
+            why = (f" (joint {joint} is {self.params.kinds[int(joint) - 1]}: it has no readings)"
+                   if kind in ("theta", "theta_dot", "moment") and joint.isdigit() and int(joint) in silent
+                   else "")
+            raise ValueError(f"sensors: unknown sensor {name!r}{why}; this structure reads "
+                             f"{', '.join(catalogue)}")
 
         self.check_sensors(check_name)
         S = self.params.n_spans
@@ -348,6 +356,12 @@ class ChainEnvConfig(TaskSettings):
     def nominal_mu(self) -> float:
         """The nominal model's friction coefficient: the middle of ``mu_range``, else joint 1's."""
         return self.nominal_friction(self.params.mu[0])
+
+
+def with_observation(settings: Mapping[str, Any], obs: str) -> dict[str, Any]:
+    """``settings`` observed through ``obs``: ``sensors`` (a task's readings) kept only with
+    ``obs="sensors"``, which reads them."""
+    return {**{k: v for k, v in settings.items() if k != "sensors" or obs == "sensors"}, "obs": obs}
 
 
 class UnknownSettingError(TypeError, ValueError):

@@ -136,8 +136,8 @@ def _merge_options(options: list[dict[str, Any]], n: int) -> dict[str, Any] | No
 def make_sb3_vec_env(env_id: str, n_envs: int, seed: int | None = None, **kwargs: Any) -> JointSB3VecEnv:
     """A stable-baselines3 ``VecEnv`` of ``n_envs`` jointgym environments on one batched core.
 
-    :param env_id: ``"jointgym/TwoBeam-v0"`` or ``"jointgym/SDOFJoint-v0"`` (a ``"jointgym:"``
-        prefix is accepted)
+    :param env_id: any jointgym id (``"jointgym/TwoBeamField-v0"``, ``"jointgym/BeamChain-v0"``, ...;
+        a ``"jointgym:"`` prefix is accepted)
     :param n_envs: number of environments
     :param seed: seed of the first reset (the batch has one generator), default random
     :param kwargs: environment arguments, as for ``gymnasium.make``
@@ -150,9 +150,10 @@ def make_sb3_vec_env(env_id: str, n_envs: int, seed: int | None = None, **kwargs
     except gym.error.Error as error:
         raise ValueError(f"unknown environment {env_id!r}: {error}") from None
     if spec.vector_entry_point is None:
-        raise ValueError(
-            f"{env_id!r} has no native vector environment; jointgym ids: TwoBeam-v0, SDOFJoint-v0"
-        )
+        from jointgym.envs.registration import CHAIN_ENV_IDS, ENV_IDS
+
+        raise ValueError(f"{env_id!r} has no native vector environment; jointgym ids: "
+                         f"{', '.join((*ENV_IDS, *CHAIN_ENV_IDS))}")
     creator = spec.vector_entry_point
     creator = load_env_creator(creator) if isinstance(creator, str) else creator
     vector_env = creator(num_envs=n_envs, **{**spec.kwargs, **kwargs})

@@ -225,10 +225,10 @@ def energy_scales(energy: float, P: np.ndarray, rows: np.ndarray | None = None) 
 
 def structure_sensor_names(kinds: Sequence[str], n_spans: int) -> tuple[str, ...]:
     """The catalogue of a structure of spans with joints of ``kinds``: ``theta:j``,
-    ``theta_dot:j``, ``moment:j`` for each friction (active or passive) joint ``j`` (1-based),
-    then ``acc:s`` for each span ``s``; ``obs="sensors"`` reads them all unless ``sensors`` names
-    some."""
-    joints = [j + 1 for j, kind in enumerate(kinds) if kind in ("active", "passive")]
+    ``theta_dot:j``, ``moment:j`` for each friction joint ``j`` (1-based) in the structure's
+    friction order (the active joints, then the passive ones), then ``acc:s`` for each span ``s``;
+    ``obs="sensors"`` reads them all unless ``sensors`` names some."""
+    joints = [j + 1 for kind in ("active", "passive") for j, k in enumerate(kinds) if k == kind]
     return (*(f"{kind}:{j}" for j in joints for kind in ("theta", "theta_dot", "moment")),
             *(f"acc:{span}" for span in range(1, n_spans + 1)))
 

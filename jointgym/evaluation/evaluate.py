@@ -74,7 +74,7 @@ def evaluate_policies(
     steps = int(round(env_kwargs.get("T", 1.0) / env_kwargs.get("dt", 1e-3)))
     need_reference = PAPER_SPEC not in policies
     total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference + 1)
-    writer = EvaluationWriter(out, labels)
+    writer = EvaluationWriter(out, labels, is_several_joint(task))
     trace_names = ("paper",)
     with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
               leave=False) as bar:

@@ -32,7 +32,7 @@ from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.envs.tasks import settings_text
 from jointgym.evaluation.report import bootstrap_mean_interval
 from jointgym.evaluation.rollout import drawn_J
-from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, TUNING_SEED, Scenario
+from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, TUNING_SEED, drawn_scenarios
 from jointgym.evaluation.tuning import tune_k_law
 
 #: episodes each controller is scored on, and the K-law's tuning episodes
@@ -87,9 +87,8 @@ def task_controllers(task: str, learned: bool = True) -> list[Controller]:
 def tune_K2(task: str, kinds: tuple[str, ...], settings: dict[str, Any] | None = None) -> float:
     """The K2 of ``K2_GRID`` with the lowest mean J of the collocated law on the tuning episodes
     (``tune_k_law`` on its grid) of ``task`` with ``settings`` (the ones it changes) and ``kinds``."""
-    episodes = [Scenario(f"episode#{i}", None) for i in range(TUNE_EPISODES)]
-    return tune_k_law(episodes, {**(settings or {}), "kinds": kinds}, seed=TUNING_SEED, task=task,
-                      K2_grid=K2_GRID).K2
+    return tune_k_law(drawn_scenarios(TUNE_EPISODES), {**(settings or {}), "kinds": kinds},
+                      seed=TUNING_SEED, task=task, K2_grid=K2_GRID).K2
 
 
 def registered_kinds(task: str) -> tuple[str, ...]:

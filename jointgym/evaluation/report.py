@@ -77,9 +77,10 @@ def bootstrap_mean_interval(
 class EvaluationWriter:
     """Writes results as each policy finishes, so an interrupted run keeps what it did."""
 
-    def __init__(self, out: Path, labels: dict[str, str] | None = None) -> None:
+    def __init__(self, out: Path, labels: dict[str, str] | None = None, several: bool = False) -> None:
         self.out = Path(out)
         self.labels = labels or {}
+        self.several = several  # the task has several joints (its E_ref: the friction joints free)
         self.summary: dict[str, dict] = {}
         self.per_scenario: dict[str, np.ndarray] = {}
         self.metrics: dict[str, dict[str, np.ndarray]] = {}
@@ -145,9 +146,10 @@ class EvaluationWriter:
     def finish(self, reference_J: float | None, header: str = "", footer: str = "") -> str:
         """Write summary.md and the plots; return the table (and ``footer``, after it)."""
         table = self.table(reference_J) + footer
+        free = "the active and passive joints free, locked ones held" if self.several else "the joint free"
         note = (
             "J = mean stored energy over the episode as a fraction of E_ref (the energy the same "
-            "pulse leaves with the joint free); lower is better. 'J / paper law' divides by the "
+            f"pulse leaves with {free}); lower is better. 'J / paper law' divides by the "
             f"mean J of the paper's law (K2 = {PAPER_K2:g} N/(m/s)) on the same scenarios.\n"
         )
         write_text(self.out / "summary.md", (header + "\n" if header else "") + table + "\n" + note)

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from jointgym.envs.config import with_observation
 from jointgym.envs.reward import task_reward_settings
 from jointgym.envs.task_env import make_env
 from jointgym.evaluation.metrics import Response, time_to_fraction
@@ -93,6 +94,7 @@ def rollout(
     kwargs = task_reward_settings({**(env_kwargs or {}), **getattr(policy, "env_kwargs", {})})
     if kwargs.get("obs") == "normalized" and getattr(policy, "reads_physical", False):
         kwargs["obs"] = "full"  # the normalized view is a learner's device; a law reads the plant
+    kwargs = with_observation(kwargs, kwargs["obs"]) if "obs" in kwargs else kwargs
     kwargs["force_penalty"] = 0.0  # J, whatever reward trained the policy
     base_env = make_env(len(scenarios), kwargs, task)
     env = base_env
@@ -174,17 +176,12 @@ def rollout(
 
 
 def drawn_J(policy: Any, n_episodes: int = 32, seed: int = 0, task: str = "jointgym/BeamChain-v0",
-            episodes: tuple[Sequence[Scenario], np.ndarray | None] | None = None,
             **settings: Any) -> np.ndarray:
     """``J`` of ``policy`` on ``n_episodes`` episodes of the several-joint ``task`` (with
-    ``settings``) that its environment draws from ``reset(seed=seed)``, or on the ``episodes``
-    of ``jointgym.evaluation.scenarios.draw_episodes`` (scenarios and friction coefficients),
-    (n_episodes,): the rollout's, with no per-step figures kept."""
+    ``settings``) that its environment draws from ``reset(seed=seed)``, (n_episodes,): the
+    rollout's, with no per-step figures kept."""
     from jointgym.dynamics import validation as check
+    from jointgym.evaluation.scenarios import drawn_scenarios
 
-    n = check.positive_int("n_episodes", n_episodes)
-    scenarios, mu = episodes if episodes is not None else ([Scenario(f"episode#{i}", None) for i in range(n)],
-                                                           None)
-    if len(scenarios) != n:
-        raise ValueError(f"episodes must hold n_episodes ({n}) scenarios, got {len(scenarios)}")
-    return rollout(policy, scenarios, settings, seed, mu, task=task, only_J=True).metrics["J"]
+    scenarios = drawn_scenarios(check.positive_int("n_episodes", n_episodes))
+    return rollout(policy, scenarios, settings, seed, task=task, only_J=True).metrics["J"]

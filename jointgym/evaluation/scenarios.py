@@ -46,6 +46,11 @@ class Scenario:
         return None if p is None else {"beam": p.beam, "x": p.x, "amp": p.amp, "dur": p.dur}
 
 
+def drawn_scenarios(n: int, name: str = "episode") -> list[Scenario]:
+    """``n`` episodes a several-joint environment draws itself, named ``<name>#i``."""
+    return [Scenario(f"{name}#{i}", None) for i in range(n)]
+
+
 def parse_scenario(spec: str, seed: int = 0, n_spans: int | None = None) -> list[Scenario]:
     """The scenarios one spec stands for; ``ValueError`` listing the valid forms if malformed.
 
@@ -70,7 +75,7 @@ def parse_scenario(spec: str, seed: int = 0, n_spans: int | None = None) -> list
             raise ValueError(f"scenario {spec!r}: N must be an integer in [1, {MAX_RANDOM}]; "
                              f"valid forms: {SCENARIO_FORMS}")
         if n_spans is not None:
-            return [Scenario(f"{text}#{i}", None) for i in range(count)]
+            return drawn_scenarios(count, text)
         pulses = sample_pulses(np.random.default_rng(seed), count)
         return [Scenario(f"{text}#{i}", p) for i, p in enumerate(pulses)]
     raise ValueError(f"unknown scenario spec {spec!r}; valid forms: {SCENARIO_FORMS}")
@@ -83,7 +88,7 @@ def standard_suite(several_joint: bool = False) -> list[Scenario]:
     ``CHAIN_STANDARD_EPISODES`` episodes the environment draws (rolled out with
     ``seed=STANDARD_SEED``)."""
     if several_joint:
-        return [Scenario(f"episode#{i}", None) for i in range(CHAIN_STANDARD_EPISODES)]
+        return drawn_scenarios(CHAIN_STANDARD_EPISODES)
     rng = np.random.default_rng(STANDARD_SEED)
     scenarios = [Scenario("paper", PAPER_PULSE)]
     for beam in (1, 2):

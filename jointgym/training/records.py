@@ -85,10 +85,10 @@ class ValidationSet:
 def validation_set(env_id: str, n: int = 16) -> ValidationSet:
     """The validation set of ``env_id`` with ``n`` episodes (16: ``VALIDATION_SPEC``)."""
     from jointgym.envs.task_env import is_several_joint
-    from jointgym.evaluation.scenarios import Scenario, parse_scenario
+    from jointgym.evaluation.scenarios import drawn_scenarios, parse_scenario
 
     if is_several_joint(env_id):
-        return ValidationSet([Scenario(f"episode#{i}", None) for i in range(n)], VALIDATION_SEED, env_id,
+        return ValidationSet(drawn_scenarios(n), VALIDATION_SEED, env_id,
                              f"{n} episodes of reset(seed={VALIDATION_SEED})")
     spec = f"random:{n}"
     return ValidationSet(parse_scenario(spec, VALIDATION_SEED), 0, None, f"{spec} seed {VALIDATION_SEED}")

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from jointgym import cli
-from jointgym.agents.specs import law_spec, parse_policy
+from jointgym.agents.spec_grammar import law_spec
+from jointgym.agents.specs import parse_policy
 from jointgym.agents.tuned import TUNINGS_DIR, tuned_spec
 from jointgym.envs.tasks import TASK_IDS, task_name
 
@@ -91,3 +92,21 @@ def test_the_chain_tunings_are_the_chain_benchmarks_K2_of_the_registered_placeme
     (placement,) = [p for p in summary["placements"] if p["kinds"] == ["active", "active", "active"]]
     law = parse_policy(tuned_spec("k-law", task).spec).law
     assert (law.K0, law.K1, law.K2) == (0.0, 0.0, placement["tuned_K2"])
+
+
+@pytest.mark.parametrize("task", [*TASK_IDS, "jointgym/BeamChain-v0", "jointgym/BeamChainField-v0", None])
+def test_a_bare_k_law_in_python_is_the_tasks_tuned_k_law(task: str | None) -> None:
+    """``parse_policy("k-law", task)`` is the law the CLI runs for a bare ``k-law`` (the shipped
+    tuning's gains; no task: ``TwoBeam-v0``'s), never the free joint of zero gains; a task with no
+    shipped tuning is refused naming what to give."""
+    shipped = TUNINGS_DIR / f"{task_name(task or 'jointgym/TwoBeam-v0')}.json"
+    entry = json.loads(shipped.read_text())["k_law"]
+    law = parse_policy("k-law", task).law
+    assert (law.K0, law.K1, law.K2) == (entry["K0"], entry["K1"], entry["K2"]) and law.K2 > 0
+    assert law == parse_policy(tuned_spec("k-law", task or TASK_IDS[0]).spec).law
+
+
+def test_a_bare_k_law_without_a_shipped_tuning_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"SDOFJoint-v0 ships no tuning; give its gains \(k-law:K0="):
+        parse_policy("k-law", "jointgym/SDOFJoint-v0")
+    assert parse_policy("k-law:K2=100").law.K2 == 100.0  # a law with numbers: its own, the others 0

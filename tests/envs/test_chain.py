@@ -193,15 +193,33 @@ def test_sensors_choose_the_readings_from_the_structures_catalogue() -> None:
     J_every = drawn_J(KLawPolicy(), 3, 5, "jointgym/BeamChainField-v0", **settings)
     J_some = drawn_J(KLawPolicy(), 3, 5, "jointgym/BeamChainField-v0", **settings, sensors=chosen)
     np.testing.assert_array_equal(J_some, J_every)
-    with pytest.raises(ValueError, match="reads theta:3 and theta_dot:3"):
+    with pytest.raises(ValueError, match="theta_dot:3 missing from the task's observation"):
         drawn_J(KLawPolicy(), 1, 0, "jointgym/BeamChainField-v0", sensors=chosen[:-1])
+    fewer = ("acc:4", "theta_dot:1", "theta:1", "theta_dot:2")
+    with pytest.raises(ValueError, match="theta:2, theta:3, theta_dot:3 missing"):  # every one named
+        drawn_J(KLawPolicy(), 1, 0, "jointgym/BeamChainField-v0", sensors=fewer)
     with pytest.raises(ValueError, match=r"unknown sensor 'acc:5'; this structure reads theta:1, .*acc:4"):
         gym.make("jointgym/BeamChainField-v0", sensors=("acc:5",))
-    with pytest.raises(ValueError, match="unknown sensor 'theta:2'"):  # a free joint reads nothing
+    with pytest.raises(ValueError, match=r"unknown sensor 'theta:2' \(joint 2 is free: it has no readings\)"):
         gym.make("jointgym/BeamChain-v0", obs="sensors", kinds=("active", "free", "active"),
                  sensors=("theta:2",))
     with pytest.raises(ValueError, match="sensors are read with obs='sensors'"):
         gym.make("jointgym/BeamChain-v0", sensors=("acc:1",))
+
+
+def test_the_catalogue_is_the_readings_order_for_every_placement() -> None:
+    """``structure_sensor_names`` (from the joint kinds alone) names the readings the structure's
+    model builds, in their order (the active joints, then the passive ones), for every placement
+    of kinds on three supports: the default ``sensors`` observes what it always observed."""
+    import itertools
+
+    from jointgym.dynamics.structure import StructureModel, StructureParams
+    from jointgym.envs.sensors import structure_readings, structure_sensor_names
+
+    for kinds in itertools.product(("active", "passive", "locked", "free"), repeat=3):
+        if "active" in kinds:
+            model = StructureModel(StructureParams(kinds=kinds, n_modes=1))
+            assert structure_readings(model, 1.0, 1.0).names == structure_sensor_names(kinds, 4), kinds
 
 
 def test_normalized_observation_is_the_state_at_unit_energy() -> None:

@@ -85,7 +85,7 @@ def test_a_bare_k_law_is_the_k2_the_chain_benchmark_tunes(tmp_path, capsys):
 
     out = tmp_path / "ev"
     kinds = ("active", "passive", "active")
-    assert main(["evaluate", "--task", CHAIN, "--policy", "k-law", "--kinds", ",".join(kinds),
+    assert main(["evaluate", "--task", CHAIN, "--policy", "k-law", "--kinds", "A,P,A",  # the tables' letters
                  "--episodes", "3", "--out", str(out)]) == 0
     K2 = tune_K2(CHAIN, kinds)
     assert f"k-law: K2 = {K2:g} N/(m/s), tuned on" in capsys.readouterr().out

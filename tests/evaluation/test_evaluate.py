@@ -112,7 +112,7 @@ def test_scenarios_are_seeded_and_the_suite_is_fixed() -> None:
 
 def test_state_feedback_policy_refuses_an_observation_it_cannot_read() -> None:
     env = make_env(2, {"obs": "sensors", "sensors": ("acc:1:0.25", "moment")})
-    with pytest.raises(ValueError, match="reads theta and theta_dot"):
+    with pytest.raises(ValueError, match="theta, theta_dot missing from the task's observation"):
         KLawPolicy().bind(env)
     env.close()
     env = make_env(2, {"n_modes": 2})

@@ -1,0 +1,79 @@
+"""The grammar of policy specs (``NAME[:KEY=VALUE,..]``): the laws' names and keys, the file
+specs, and parsing and writing a law's settings. ``jointgym.agents.specs`` builds the policies;
+``jointgym.agents.tuned`` fills a bare law with a task's tuned numbers."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from jointgym.agents.sb3_form import SB3_FORM
+from jointgym.dynamics import validation as check
+
+POLICY_FORMS = (
+    "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
+    "clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
+    "passive:k0=<N>,k1=<N/m>,alpha=<deg>, learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], "
+    f"{SB3_FORM}"
+)
+
+
+CHAIN_POLICY_FORMS = ("paper, k-law[:K0=<N>,K1=<N/m>,K2=<N/(m/s)>], constant:N=<N>, zero, "
+                      "clipped-lqr[:R=<weight>], clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
+                      f"learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], {SB3_FORM}")
+
+
+#: spec keys whose values are words, not numbers
+TEXT_KEYS = ("compensate",)
+
+#: each law's settings, by name
+LAW_KEYS: dict[str, tuple[str, ...]] = {
+    "paper": (),
+    "k-law": ("K0", "K1", "K2"),
+    "constant": ("N",),
+    "zero": (),
+    "clipped-lqr": ("R",),
+    "clipped-lqg": ("R", "compensate"),
+    "passive": ("k0", "k1", "alpha"),
+}
+
+
+#: spec names that load a policy from files (``NAME[:PATH]``), not a law with settings
+FILE_SPECS = ("learned", "cma-es", "ppo", "per-step", "sb3")
+#: the laws of the several-joint tasks (every file spec is theirs too)
+CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
+
+
+def closest_name(name: str, names: list[str]) -> str:
+    """`` (did you mean X?)`` for the name of ``names`` closest to a misspelt ``name``, else ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
+    return f" (did you mean {close[0]}?)" if close else ""
+
+
+def law_settings(spec: str, forms: str = POLICY_FORMS) -> tuple[str, dict[str, Any]]:
+    """The law a spec names and the settings it gives (``{}`` for a bare name), keys and numbers
+    checked as ``parse_policy`` checks them (ranges are the law's); ``ValueError`` listing the
+    valid forms. Not for the specs of ``FILE_SPECS``."""
+    name, colon, argument = spec.strip().partition(":")
+    name = name.strip()
+    if colon and not argument.strip():
+        raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {forms}")
+    if name not in LAW_KEYS:
+        raise ValueError(f"unknown policy spec {spec!r}{closest_name(name, [*LAW_KEYS, *FILE_SPECS])}; "
+                         f"valid forms: {forms}")
+    keys = LAW_KEYS[name]
+    if not keys and colon:
+        raise ValueError(f"policy spec {name} takes no arguments, got {spec!r}; valid forms: {forms}")
+    values = check.key_values(f"policy spec {name}", argument, keys, f"valid forms: {forms}",
+                              TEXT_KEYS) if colon else {}
+    return name, values
+
+
+def law_spec(name: str, settings: dict[str, Any]) -> str:
+    """The spec of the law ``name`` with ``settings``, numbers at full precision (``repr``), so
+    that ``parse_policy`` builds exactly that law."""
+    if not settings:
+        return name
+    items = (f"{key}={value if key in TEXT_KEYS else repr(float(value))}" for key, value in settings.items())
+    return f"{name}:{','.join(items)}"
