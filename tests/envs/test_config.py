@@ -107,8 +107,10 @@ def test_arbitrary_values_give_a_named_error_or_a_finite_env(name: str, value: f
         assert name in message or (name == "T" and "dt" in message), message
         return
     obs, info = env.reset(seed=0)
-    for _ in range(3):
-        obs, reward, _, _, info = env.step(np.array([50.0], dtype=np.float32))
+    for _ in range(3):  # at most the episode (T = 1e-3 s is one step)
+        obs, reward, _, truncated, info = env.step(np.array([50.0], dtype=np.float32))
+        if truncated:
+            break
     assert np.all(np.isfinite(obs)) and math.isfinite(reward) and math.isfinite(info["J"])
 
 

@@ -133,13 +133,13 @@ def test_drawn_episodes_are_the_same_disturbances_for_every_policy() -> None:
     import numpy as np
 
     from jointgym.agents.laws import KLawPolicy
-    from jointgym.evaluation.rollout import drawn_J
+    from jointgym.evaluation.rollout import drawn_J, rollout
     from jointgym.evaluation.scenarios import draw_episodes
 
     task = "jointgym/BeamChain-v0"
-    episodes = draw_episodes(4, np.random.default_rng(3), task)
-    first = drawn_J(KLawPolicy(), 4, 1, task, episodes)
-    again = drawn_J(KLawPolicy(), 4, 2, task, episodes)
+    scenarios, mu = draw_episodes(4, np.random.default_rng(3), task)
+    first, again = (rollout(KLawPolicy(), scenarios, {}, seed, mu, task=task, only_J=True).metrics["J"]
+                    for seed in (1, 2))
     np.testing.assert_array_equal(first, again)
     assert not np.array_equal(first, drawn_J(KLawPolicy(), 4, 1, task))
     _, mu = draw_episodes(4, np.random.default_rng(3), "jointgym/BeamChainField-v0")
