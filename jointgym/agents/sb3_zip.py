@@ -45,7 +45,7 @@ from jointgym import jsonio
 from jointgym.agents.actions import ACTION_OPTIONS, VectorActionParametrization, action_map_for
 from jointgym.agents.base import require_vector_env
 from jointgym.agents.networks import layer_sizes
-from jointgym.agents.sb3_form import SB3_ALGOS, SB3_FORM
+from jointgym.agents.spec_grammar import SB3_ALGOS, SB3_FORM
 from jointgym.agents.trained import (
     ActionHold,
     check_action,

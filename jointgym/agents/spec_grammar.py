@@ -1,13 +1,18 @@
 """The grammar of policy specs (``NAME[:KEY=VALUE,..]``): the laws' names and keys, the file
-specs, and parsing and writing a law's settings. ``jointgym.agents.specs`` builds the policies;
-``jointgym.agents.tuned`` fills a bare law with a task's tuned numbers."""
+specs, and parsing and writing a law's settings: light enough for the CLI's parser.
+``jointgym.agents.specs`` builds the policies; ``jointgym.agents.tuned`` fills a bare law with a
+task's tuned numbers."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from jointgym.agents.sb3_form import SB3_FORM
 from jointgym.dynamics import validation as check
+
+#: the algorithms whose plain stable-baselines3 models ``sb3:PATH`` loads (``jointgym.agents.sb3_zip``)
+SB3_ALGOS = ("PPO", "A2C", "SAC", "TD3", "RecurrentPPO", "TQC")
+SB3_FORM = (f"sb3:PATH[,algo={'|'.join(SB3_ALGOS)}][,vecnormalize=FILE.npz]"
+            "[,action=KIND,res_base=..,res_gain=..,repeat=..]")
 
 POLICY_FORMS = (
     "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
