@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -105,9 +106,7 @@ def check_scenarios(scenarios: Sequence[Scenario], env_kwargs: dict | None = Non
     scored on); an episode the environment draws comes from its ranges and is not checked here."""
     from jointgym.envs.batch_base import check_batch_size
 
-    env = make_env(1, env_kwargs or {}, task)
-    batch = env.batch
-    env.close()
+    batch = task_batch(env_kwargs, task)
     check_batch_size(len(scenarios), batch.state_size)
     given = [s for s in scenarios if s.pulse is not None]
     if not given:
@@ -120,25 +119,37 @@ def check_scenarios(scenarios: Sequence[Scenario], env_kwargs: dict | None = Non
                            batch.reference_energy(x0, G, amp, dur), names=[s.name for s in given])
 
 
+def task_batch(env_kwargs: dict | None = None, task: str | None = None) -> Any:
+    """The batch of one environment of ``make_env``'s ``env_kwargs`` and ``task`` (its settings in
+    ``config``; its solver closed)."""
+    env = make_env(1, env_kwargs or {}, task)
+    env.close()
+    return env.batch
+
+
+def task_pulses(rng: np.random.Generator, n: int, config: Any) -> list[Pulse]:
+    """``n`` pulses of a one-joint task's distribution (``config``'s beams and ranges), drawn as
+    ``sample_pulses`` draws them: the default distribution's draws on every registered task."""
+    return sample_pulses(rng, n, config.pulse_spans, config.x_range, config.amp_range, config.dur_range)
+
+
 def draw_episodes(n: int, rng: np.random.Generator, task: str | None = None,
                   env_kwargs: dict | None = None) -> tuple[list[Scenario], np.ndarray | None]:
     """``n`` episodes of a task's distribution drawn with ``rng``, and their friction coefficients
     (None on a task with no ``mu_range``): given to several policies they meet the same
     disturbances (common random numbers).
 
-    On one joint (``task`` None, ``env_kwargs`` the task's settings) the pulses of the
-    environments' distribution and ``mu`` (n,); on a several-joint ``task`` (``env_kwargs`` the
-    settings it changes) a pulse on one of its ``spans`` each and every friction joint's
+    On one joint (``task`` None, ``env_kwargs`` the task's settings) the pulses of its
+    distribution (``task_pulses``) and ``mu`` (n,); on a several-joint ``task`` (``env_kwargs``
+    the settings it changes) a pulse on one of its ``spans`` each and every friction joint's
     ``mu`` (n, joints)."""
-    env_kwargs = env_kwargs or {}
+    batch = task_batch(env_kwargs, task)
+    config = batch.config
     if task is None:
-        pulses = sample_pulses(rng, n)
-        mu_range = env_kwargs.get("mu_range")
-        mu = None if mu_range is None else rng.uniform(mu_range[0], mu_range[1], n)
+        pulses = task_pulses(rng, n, config)
+        mu = None if config.mu_range is None else rng.uniform(config.mu_range[0], config.mu_range[1], n)
         return [Scenario(f"generation#{i}", p) for i, p in enumerate(pulses)], mu
-    env = make_env(1, env_kwargs, task)
-    config, n_friction = env.batch.config, len(env.batch.model.friction)
-    env.close()
+    n_friction = len(batch.model.friction)
     pulses = [Pulse(int(rng.choice(config.spans)), float(rng.uniform(*config.x_range)),
                     float(rng.uniform(*config.amp_range)), float(rng.uniform(*config.dur_range)))
               for _ in range(n)]

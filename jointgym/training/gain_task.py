@@ -206,7 +206,7 @@ class GainProblem:
 
     def __init__(self, config: GainTrainingConfig) -> None:
         self.config = config
-        validation = validation_set(config.env_id, config.validation_episodes)
+        validation = validation_set(config.env_id, config.validation_episodes, config.env_kwargs)
         self.task: str | None = validation.task
         self.template, self.x0 = start_policy(config, self.task)
         self._validation = validation

@@ -82,16 +82,22 @@ class ValidationSet:
         return float(self.J(parse_policy("paper", self.task), env_kwargs).mean())
 
 
-def validation_set(env_id: str, n: int = 16) -> ValidationSet:
-    """The validation set of ``env_id`` with ``n`` episodes (16: ``VALIDATION_SPEC``)."""
+def validation_set(env_id: str, n: int = 16, env_kwargs: dict[str, Any] | None = None) -> ValidationSet:
+    """The validation set of ``env_id`` with ``n`` episodes (16: ``VALIDATION_SPEC``): on one
+    joint ``random:n`` seed ``VALIDATION_SEED`` of the distribution of ``env_kwargs`` (the
+    trained settings, default the id's; the default distribution on every registered id)."""
+    from jointgym.envs.registration import registered_kwargs
     from jointgym.envs.task_env import is_several_joint
-    from jointgym.evaluation.scenarios import drawn_scenarios, parse_scenario
+    from jointgym.evaluation.scenarios import Scenario, drawn_scenarios, task_batch, task_pulses
 
     if is_several_joint(env_id):
         return ValidationSet(drawn_scenarios(n), VALIDATION_SEED, env_id,
                              f"{n} episodes of reset(seed={VALIDATION_SEED})")
     spec = f"random:{n}"
-    return ValidationSet(parse_scenario(spec, VALIDATION_SEED), 0, None, f"{spec} seed {VALIDATION_SEED}")
+    config = task_batch(registered_kwargs(env_id) if env_kwargs is None else env_kwargs).config
+    pulses = task_pulses(np.random.default_rng(VALIDATION_SEED), n, config)
+    return ValidationSet([Scenario(f"{spec}#{i}", p) for i, p in enumerate(pulses)], 0, None,
+                         f"{spec} seed {VALIDATION_SEED}")
 
 
 def git_commit() -> str | None:

@@ -179,3 +179,25 @@ def test_the_several_joint_tasks_name_the_closest_policy_too() -> None:
 
     with pytest.raises(ValueError, match=r"not one of the several-joint tasks' \(did you mean learned\?\)"):
         parse_policy("learnd", "jointgym/BeamChain-v0")
+
+
+def test_the_training_draws_and_validation_follow_the_trained_settings() -> None:
+    """A one-joint gain problem trained on other pulses (beams and ranges of its ``env_kwargs``)
+    draws its training episodes and its validation set from them; on the registered settings the
+    validation set is ``random:16`` seed 7, the pulses every run was selected on."""
+    import numpy as np
+
+    from jointgym.envs.tasks import task_kwargs
+    from jointgym.evaluation.scenarios import draw_episodes, parse_scenario
+    from jointgym.training.records import VALIDATION_SEED
+
+    kwargs = {**task_kwargs("jointgym/TwoBeamField-v0"), "beams": (2,), "x_range": (0.3, 0.4),
+              "amp_range": (60.0, 70.0), "dur_range": (0.005, 0.006)}
+    drawn, mu = draw_episodes(20, np.random.default_rng(0), None, kwargs)
+    validation = validation_set("jointgym/TwoBeamField-v0", 20, kwargs).scenarios
+    for scenario in [*drawn, *validation]:
+        p = scenario.pulse
+        assert p.beam == 2 and 0.3 <= p.x <= 0.4 and 60.0 <= p.amp <= 70.0 and 0.005 <= p.dur <= 0.006, p
+    assert mu.shape == (20,) and np.all((mu >= 0.35) & (mu <= 0.65))
+    for task in ("jointgym/TwoBeam-v0", "jointgym/TwoBeamField-v0"):
+        assert validation_set(task).scenarios == parse_scenario("random:16", VALIDATION_SEED)

@@ -320,7 +320,7 @@ def train(
     if resume is not None and done_before >= config.n_timesteps:
         raise ConfigError(f"--resume {resume}: the run is at {done_before} steps, its budget is "
                           f"{config.n_timesteps}: nothing to train (give --timesteps above {done_before})")
-    validation = validation_set(config.env_id)
+    validation = validation_set(config.env_id, env_kwargs=config.env_kwargs)
     paper_J = validation.paper_J(config.env_kwargs)
     meta_base: dict[str, Any] = {}
     teacher = None
