@@ -21,7 +21,7 @@ import numpy as np
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
-from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_BEAMS, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE
+from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE
 from jointgym.dynamics.structure import StructureParams
 from jointgym.envs.sensors import (
     DEFAULT_SDOF_SENSORS,
@@ -103,6 +103,8 @@ class TaskSettings:
         (default, and at most, the plant's)
     :param sensors: the readings of ``obs="sensors"``, each at most once, from the structure's
         catalogue (``jointgym.envs.sensors``); default the structure's own set
+    :param spans: the spans random pulses hit (1-based; ``beams`` on the two beams); default every
+        span
     """
 
     N_max: float = 500.0
@@ -121,6 +123,7 @@ class TaskSettings:
     force_penalty: float = 0.0
     model_modes: int | None = None
     sensors: tuple[str, ...] | None = None
+    spans: tuple[int, ...] | None = None
 
     #: ``reset(options={"mu": [...]})``: one per environment (one joint) or one per friction joint
     mu_per_environment: ClassVar[bool] = False
@@ -211,6 +214,18 @@ class TaskSettings:
             raise ValueError(f"sensors: each reading at most once, got {names!r}")
         object.__setattr__(self, "sensors", names)
 
+    def check_spans(self, n_spans: int) -> None:
+        """Validate ``spans`` against the structure's ``n_spans`` spans (default: all of them)."""
+        spans = tuple(range(1, n_spans + 1)) if self.spans is None else self.spans
+        try:
+            spans = tuple(spans)
+        except TypeError:
+            spans = ()
+        if not spans or any(isinstance(s, bool) or s not in range(1, n_spans + 1) for s in spans):
+            raise ValueError(f"spans (beams on the two beams) must be a non-empty sequence of span numbers "
+                             f"in [1, {n_spans}], got {self.spans!r}")
+        object.__setattr__(self, "spans", tuple(int(s) for s in spans))
+
     @property
     def max_episode_steps(self) -> int:
         """Control periods per episode, ``round(T / dt)``."""
@@ -235,12 +250,10 @@ class JointEnvConfig(TaskSettings):
     :param params: the plant's physical parameters (``TwoBeamParams``: two beams; ``SDOFParams``:
         the SDOF joint), including ``n_modes`` and ``zeta``
     :param passive: the passive joint's law (the plant is then the passive joint), else ``None``
-    :param beams: the beams pulses may hit (1, 2)
     """
 
     params: TwoBeamParams | SDOFParams = field(default_factory=TwoBeamParams)
     passive: PassiveLaw | None = None
-    beams: tuple[int, ...] = DEFAULT_BEAMS
 
     mu_per_environment: ClassVar[bool] = True
 
@@ -253,15 +266,7 @@ class JointEnvConfig(TaskSettings):
         put(self, "passive", passive_law(self.passive))
         self.check_settings(self.params.n_modes if isinstance(self.params, TwoBeamParams) else 1)
         self.check_sensors(lambda name: parse_sensor(name, self.plant_kind))
-        try:
-            beams = tuple(self.beams)
-        except TypeError:
-            beams = ()
-        if not beams or any(isinstance(b, bool) or b not in (1, 2) for b in beams):
-            raise ValueError(
-                f"beams must be a non-empty sequence of beam numbers 1 and 2, got {self.beams!r}"
-            )
-        put(self, "beams", tuple(int(b) for b in beams))
+        self.check_spans(max(self.n_spans, 1))  # the SDOF mass: span 1, which its pulses name
 
     @property
     def plant_kind(self) -> str:
@@ -272,11 +277,6 @@ class JointEnvConfig(TaskSettings):
     def n_spans(self) -> int:
         """The spans a pulse names (``beam``): the two beams, none on the SDOF mass."""
         return 2 if self.plant_kind == "two-beam" else 0
-
-    @property
-    def pulse_spans(self) -> tuple[int, ...]:
-        """The spans random pulses hit."""
-        return self.beams
 
     @property
     def sensor_names(self) -> tuple[str, ...]:
@@ -299,14 +299,11 @@ class ChainEnvConfig(TaskSettings):
     ``structure_sensor_names``, default all of them) and
 
     :param params: the structure
-    :param spans: the spans pulses may hit (1-based; default all)
     """
 
     params: StructureParams = field(default_factory=StructureParams)
-    spans: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
-        put = object.__setattr__
         if not isinstance(self.params, StructureParams):
             raise ValueError(f"params must be a StructureParams, got {type(self.params).__name__}")
         if not any(kind == "active" for kind in self.params.kinds):
@@ -326,24 +323,11 @@ class ChainEnvConfig(TaskSettings):
                              f"{', '.join(catalogue)}")
 
         self.check_sensors(check_name)
-        S = self.params.n_spans
-        spans = tuple(range(1, S + 1)) if self.spans is None else self.spans
-        try:
-            spans = tuple(spans)
-        except TypeError:
-            spans = ()
-        if not spans or any(isinstance(s, bool) or s not in range(1, S + 1) for s in spans):
-            raise ValueError(f"spans must be a non-empty sequence of span numbers in [1, {S}], "
-                             f"got {self.spans!r}")
-        put(self, "spans", tuple(int(s) for s in spans))
+        self.check_spans(self.params.n_spans)
 
     @property
     def n_spans(self) -> int:
         return self.params.n_spans
-
-    @property
-    def pulse_spans(self) -> tuple[int, ...]:
-        return self.spans
 
     @property
     def sensor_names(self) -> tuple[str, ...]:
@@ -374,7 +358,7 @@ _SETTINGS = tuple(f.name for f in dataclasses.fields(JointEnvConfig) if f.name n
 #: the settings every structure takes (``TaskSettings``)
 TASK_SETTINGS = tuple(f.name for f in dataclasses.fields(TaskSettings))
 #: defaults of the SDOF joint where they differ (``mu N_max = 50 N`` stops the largest default pulse)
-_SDOF_DEFAULTS = {"N_max": 100.0, "beams": (1,), "x_range": (0.5, 0.5)}
+_SDOF_DEFAULTS = {"N_max": 100.0, "x_range": (0.5, 0.5)}
 
 
 def _split(kwargs: Mapping[str, Any], plant_fields: tuple[str, ...], env_id: str,
@@ -406,7 +390,12 @@ def _given_params(kwargs: Mapping[str, Any], kind: type) -> Any:
 def two_beam_config(**kwargs: Any) -> JointEnvConfig:
     """The config of ``jointgym/TwoBeam-v0`` from its keyword arguments: ``params`` (a
     ``TwoBeamParams``), single fields of it (``n_modes``, ``m1``...``zeta``; ``None`` keeps
-    ``params``'s), ``passive`` and the ``JointEnvConfig`` settings."""
+    ``params``'s), ``passive`` and the ``JointEnvConfig`` settings (``beams``, the paper's word,
+    is ``spans``)."""
+    if "beams" in kwargs:
+        if kwargs.get("spans") is not None:
+            raise ValueError("give spans or beams (the two beams' name for it), not both")
+        kwargs = {**{k: v for k, v in kwargs.items() if k != "beams"}, "spans": kwargs["beams"]}
     fields = ("n_modes", *(f.name for f in dataclasses.fields(TwoBeamParams) if f.name != "n_modes"))
     plant, settings = _split(kwargs, fields, "TwoBeam")
     params = _given_params(kwargs, TwoBeamParams)
@@ -418,7 +407,7 @@ def two_beam_config(**kwargs: Any) -> JointEnvConfig:
 def sdof_config(**kwargs: Any) -> JointEnvConfig:
     """The config of ``jointgym/SDOFJoint-v0``: ``params`` (an ``SDOFParams``) or ``m, c, k, mu``,
     ``passive`` and the settings (no beams: the pulse acts on the mass)."""
-    for name in ("beams", "x_range", "model_modes"):
+    for name in ("beams", "spans", "x_range", "model_modes"):
         if name in kwargs:
             raise ValueError(f"SDOFJoint: {name} does not apply to the SDOF joint")
     plant, settings = _split(kwargs, ("m", "c", "k", "mu"), "SDOFJoint")

@@ -61,7 +61,7 @@ def registered_kwargs(env_id: str) -> dict:
 #: settings of the episode or of the observation's layout, not of the plant, its sensors' noise and
 #: delay or its actuator: a task's tuned law still applies when they differ (a shorter ``T`` to
 #: train on, other pulses, a force penalty, ``obs="normalized"``)
-TUNING_FREE_SETTINGS = ("T", "force_penalty", "disturbance", "beams", "spans", "x_range", "amp_range",
+TUNING_FREE_SETTINGS = ("T", "force_penalty", "disturbance", "spans", "x_range", "amp_range",
                         "dur_range", "obs", "sensors")
 
 

@@ -57,7 +57,7 @@ the difference to a shadow plant on the same episode under that law: the return 
 ## Starting State
 
 At rest (``x = 0``, joint slipping-free) with a disturbance pulse starting at ``t = 0``: by
-default drawn from ``np_random`` at every reset (a beam from ``beams``, location ``x_range``
+default drawn from ``np_random`` at every reset (a beam from ``spans``, location ``x_range``
 fraction of the span, amplitude ``amp_range`` [N], duration ``dur_range`` [s]); with
 ``disturbance="paper"`` the paper's pulse (beam 1, ``0.25 L1``, 25 N, 10 ms) every episode.
 ``reset(options=...)`` overrides:
@@ -107,7 +107,8 @@ naming it and its allowed range):
   ``disp:B:X``, ``vel:B:X``, ``acc:B:X``); ``obs_noise = 0`` (at most 10); ``obs_delay = 0``
   (whole control periods; zeros until the episode has that many steps);
 - ``model_modes``: modes per beam of ``env.unwrapped.nominal_model`` (default ``n_modes``);
-- ``disturbance = "random" | "paper"``; ``beams = (1, 2)``; ``x_range = (0.1, 0.9)``;
+- ``disturbance = "random" | "paper"``; ``spans = (1, 2)`` (or ``beams``, the same setting: the
+  beams pulses hit, as on every structure); ``x_range = (0.1, 0.9)``;
   ``amp_range = (5, 50)`` [N]; ``dur_range = (0.002, 0.02)`` [s];
 - ``mu_range = None``: a ``(low, high)`` pair draws the friction coefficient uniformly per episode
   (the paper's conclusion asks for control that adapts as friction varies);

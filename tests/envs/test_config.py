@@ -37,6 +37,8 @@ BAD = [
     ("beams", ()),
     ("beams", (3,)),
     ("beams", (True,)),
+    ("spans", (0,)),
+    ("spans", (1, 3)),
     ("x_range", (0.5,)),
     ("x_range", (0.9, 0.1)),
     ("x_range", (-0.1, 0.5)),
@@ -81,6 +83,13 @@ def test_settings_keep_their_keyword_names_and_sdof_defaults() -> None:
     assert sdof.N_max == 100.0 and sdof.plant_kind == "sdof" and sdof.params.k == 2000.0
     with pytest.raises(ValueError, match="beams"):
         sdof_config(beams=(1,))
+    with pytest.raises(ValueError, match="spans"):
+        sdof_config(spans=(1,))
+    assert sdof.spans == (1,)  # the mass: what its pulses name
+    # one setting on every structure: spans, which the two beams also take as beams
+    assert two_beam_config(beams=(2,)) == two_beam_config(spans=(2,)) and two_beam_config().spans == (1, 2)
+    with pytest.raises(ValueError, match="give spans or beams"):
+        two_beam_config(beams=(2,), spans=(1,))
     with pytest.raises(ValueError, match="unknown settings"):
         two_beam_config(n_mode=2)
 
