@@ -1,6 +1,6 @@
-"""``sb3:PATH[,algo=NAME][,vecnormalize=FILE.npz]``: a ``model.zip`` saved by plain stable-baselines3
-(``PPO``, ``A2C``, ``SAC``, ``TD3``; sb3-contrib's ``RecurrentPPO``, ``TQC``; ``MlpPolicy`` or
-``MlpLstmPolicy``), scored without unpickling anything.
+"""``sb3:PATH[,algo=NAME][,vecnormalize=FILE.npz][,obs=MODE]``: a ``model.zip`` saved by plain
+stable-baselines3 (``PPO``, ``A2C``, ``SAC``, ``TD3``; sb3-contrib's ``RecurrentPPO``, ``TQC``;
+``MlpPolicy`` or ``MlpLstmPolicy``), scored without unpickling anything.
 
 What is read from the zip, and how:
 
@@ -23,6 +23,10 @@ jointgym run's ``obs_stats.npz``; SB3's ``vecnormalize.pkl`` is a pickle and is 
 
     np.savez("stats.npz", mean=venv.obs_rms.mean, var=venv.obs_rms.var, clip_obs=venv.clip_obs,
              epsilon=venv.epsilon)
+
+A model trained on another observation of the task than its own (``obs="normalized"``, as
+``jointgym/TwoBeam-normalized-v0`` and rl-baselines3-zoo's route give it) is shown that one:
+``obs=normalized`` (or ``full``, ``sensors``).
 
 A model trained under jointgym's action parametrisation (``VecActionParametrization`` or
 ``ActionParametrization``: actions in [-1, 1] mapped to newtons, held ``repeat`` periods) is
@@ -70,7 +74,7 @@ _ON_POLICY = ("PPO", "A2C", "RecurrentPPO")
 #: the action parametrisation's options a spec may give (with ``action=KIND``)
 _ACTION_SPEC_OPTIONS = tuple(o for o in ACTION_OPTIONS if o not in ("reward_scale", "lqr_shaping"))
 #: the options of the spec after its path
-SPEC_OPTIONS = ("algo", "vecnormalize", "action", *_ACTION_SPEC_OPTIONS)
+SPEC_OPTIONS = ("algo", "vecnormalize", "obs", "action", *_ACTION_SPEC_OPTIONS)
 #: the most bytes of the zip's ``data`` and ``policy.pth`` read (a zip bomb is refused)
 MAX_DATA_BYTES = 4 * 2**20
 MAX_WEIGHTS_BYTES = 64 * 2**20
@@ -92,15 +96,17 @@ _FLATTEN = "<class 'stable_baselines3.common.torch_layers.FlattenExtractor'>"
 _CLASS_NAME = re.compile(r"^<class '([A-Za-z0-9_.]+)'>$")
 
 
-def parse_sb3_spec(argument: str) -> tuple[Path, str | None, Path | None, dict[str, Any] | None]:
-    """``PATH[,algo=NAME][,vecnormalize=FILE][,action=KIND,..]`` as ``(path, algo or None,
-    statistics or None, action parametrisation or None)``; ``ValueError`` with the form for
-    anything else."""
+def parse_sb3_spec(argument: str) -> tuple[Path, str | None, Path | None, dict[str, Any] | None, str | None]:
+    """``PATH[,algo=NAME][,vecnormalize=FILE][,obs=MODE][,action=KIND,..]`` as ``(path, algo or
+    None, statistics or None, action parametrisation or None, observation or None)``;
+    ``ValueError`` with the form for anything else."""
+    from jointgym.envs.config import OBS_MODES
+
     path, _, options = argument.partition(",")
     if not path.strip():
         raise ValueError(f"policy spec sb3 needs the path of a model.zip; form: {SB3_FORM}")
     values = check.key_values("policy spec sb3", options, SPEC_OPTIONS, f"form: {SB3_FORM}",
-                              ("algo", "vecnormalize", "action")) if options else {}
+                              ("algo", "vecnormalize", "obs", "action")) if options else {}
     algo = values.get("algo")
     if algo is not None:
         names = {name.lower(): name for name in SB3_ALGOS}
@@ -118,7 +124,11 @@ def parse_sb3_spec(argument: str) -> tuple[Path, str | None, Path | None, dict[s
     elif given:
         raise ValueError(f"policy spec sb3: {sorted(given)[0]} is an option of the action parametrisation; "
                          f"give its kind too (action=reading-gain, ...); form: {SB3_FORM}")
-    return Path(path.strip()), algo, Path(stats) if stats else None, action
+    obs = values.get("obs")
+    if obs is not None and obs not in OBS_MODES:
+        raise ValueError(f"policy spec sb3: obs must be one of {', '.join(OBS_MODES)} (the observation it "
+                         f"was trained on), got {obs!r}")
+    return Path(path.strip()), algo, Path(stats) if stats else None, action, obs
 
 
 def read_sb3_zip(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -277,8 +287,12 @@ def check_spaces(data: dict[str, Any], env: Any, where: str) -> None:
     observation, action = env.single_observation_space, env.single_action_space
     shape, _, _ = _recorded_box(data, "observation_space")
     if shape is not None and shape != tuple(observation.shape):
+        hint = (" (trained on obs='normalized', as TwoBeam-normalized-v0? give it: obs=normalized)"
+                if len(shape) == 1 and shape[0] == observation.shape[0] + 1 else
+                " (trained on another task or observation? give the one it was trained on: "
+                "obs=full|normalized|sensors)")
         raise ValueError(f"{where}: the model reads observations of shape {shape}; this task gives "
-                         f"{tuple(observation.shape)} (trained on another task or observation?)")
+                         f"{tuple(observation.shape)}{hint}")
     shape, low, high = _recorded_box(data, "action_space")
     if shape is not None and shape != tuple(action.shape):
         raise ValueError(f"{where}: the model acts with shape {shape}; this task's action has shape "
@@ -301,13 +315,15 @@ class SB3ZipPolicy:
     :param stats_path: the VecNormalize statistics (``.npz``), or None
     :param action: the action parametrisation it was trained under (``jointgym.agents.actions``),
         or None for a model acting in newtons
+    :param obs: the observation it was trained on where not the task's (``obs="normalized"``,
+        ``TwoBeam-normalized-v0``): the evaluator shows it that (``env_kwargs``)
     """
 
-    env_kwargs: dict[str, Any] = {}
-
     def __init__(self, path: Path, algo: str, data: dict[str, Any], state: dict[str, Any],
-                 stats_path: Path | None = None, action: dict[str, Any] | None = None) -> None:
+                 stats_path: Path | None = None, action: dict[str, Any] | None = None,
+                 obs: str | None = None) -> None:
         self.path = path
+        self.env_kwargs: dict[str, Any] = {} if obs is None else {"obs": obs}
         self.action = action
         self._hold = ActionHold(int(action.get("repeat", 1))) if action else None
         if action and algo == "RecurrentPPO":
@@ -377,7 +393,7 @@ class _ActionSpaces:
 def load_sb3_policy(argument: str) -> SB3ZipPolicy:
     """The policy of ``sb3:`` ``argument`` (``SB3_FORM``): the zip read and checked, the policy
     built when bound to a task."""
-    path, algo, stats, action = parse_sb3_spec(argument)
+    path, algo, stats, action, obs = parse_sb3_spec(argument)
     if not path.is_file():
         what = ("a folder; sb3: takes the model.zip itself (a jointgym train run folder is per-step:PATH "
                 "or learned:PATH)") if path.is_dir() else "no such file"
@@ -385,4 +401,4 @@ def load_sb3_policy(argument: str) -> SB3ZipPolicy:
     if stats is not None and not stats.is_file():
         raise ValueError(f"sb3:{path}: vecnormalize={stats}: no such file")
     data, state = read_sb3_zip(path)
-    return SB3ZipPolicy(path, zip_algo(data, algo, f"sb3:{path}"), data, state, stats, action)
+    return SB3ZipPolicy(path, zip_algo(data, algo, f"sb3:{path}"), data, state, stats, action, obs)

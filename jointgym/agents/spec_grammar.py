@@ -11,7 +11,7 @@ from jointgym.dynamics import validation as check
 
 #: the algorithms whose plain stable-baselines3 models ``sb3:PATH`` loads (``jointgym.agents.sb3_zip``)
 SB3_ALGOS = ("PPO", "A2C", "SAC", "TD3", "RecurrentPPO", "TQC")
-SB3_FORM = (f"sb3:PATH[,algo={'|'.join(SB3_ALGOS)}][,vecnormalize=FILE.npz]"
+SB3_FORM = (f"sb3:PATH[,algo={'|'.join(SB3_ALGOS)}][,vecnormalize=FILE.npz][,obs=full|normalized|sensors]"
             "[,action=KIND,res_base=..,res_gain=..,repeat=..]")
 
 POLICY_FORMS = (

@@ -8,7 +8,14 @@ from __future__ import annotations
 import argparse
 import time
 
-from jointgym.commands.common import CLIError, check_out_dir, count, out_folder, prepare_out_dir
+from jointgym.commands.common import (
+    CLIError,
+    add_no_progress,
+    check_out_dir,
+    count,
+    out_folder,
+    prepare_out_dir,
+)
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
 from jointgym.envs.tasks import TASK_IDS, settings_text, task_id, task_kwargs, task_name, with_modes
@@ -44,6 +51,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
     p.add_argument("--tune-evaluations", type=count, default=None,
                    help="K-law tuning budget of the one-joint tasks (80; the chain tasks tune K2 on a grid)")
     p.add_argument("--no-learned", action="store_true", help="leave the shipped learned policies out")
+    add_no_progress(p)
     p.set_defaults(func=run)
 
 
@@ -98,7 +106,8 @@ def run_chain(args: argparse.Namespace) -> int:
 
     out = prepare_out_dir(args.out, args.force)
     started = time.perf_counter()
-    with tqdm(total=len(placements(3)), desc="placements", unit="placement", leave=False) as bar:
+    with tqdm(total=len(placements(3)), desc="placements", unit="placement", leave=False,
+              disable=args.no_progress) as bar:
         result = benchmark_chain(args.task, learned=not args.no_learned, settings=settings,
                                  progress=lambda label: (bar.update(1), bar.set_postfix_str(label)))
     write_json(out / "placements.json", result)
@@ -111,7 +120,8 @@ def run_chain(args: argparse.Namespace) -> int:
     header = (f"Task `{args.task}`{changed}, its joints as registered. Standard suite: "
               f"{CHAIN_STANDARD_EPISODES} episodes of reset(seed={STANDARD_SEED}). The K-law's K2 tuned as "
               "in placements.md, where every placement of the active joints is scored.\n")
-    score_suite(args.task, out, registered_specs(result), learned, header, settings, several=True)
+    score_suite(args.task, out, registered_specs(result), learned, header, settings, several=True,
+                show_progress=not args.no_progress)
     print(f"benchmark done in {time.perf_counter() - started:.0f} s -> {out}/: the evaluator's files "
           "(summary.md, summary.json, episodes.csv, J_per_policy.png) and placements.md, placements.json, "
           "placement.png")
@@ -155,7 +165,8 @@ def run(args: argparse.Namespace) -> int:
         folders = {task: prepare_out_dir(out / task_name(task), args.force, inside=True) for task in tasks}
     started = time.perf_counter()
     ratios = {
-        task: benchmark_task(task, folders[task], kwargs_of[task], budget, learned_of[task])
+        task: benchmark_task(task, folders[task], kwargs_of[task], budget, learned_of[task],
+                             not args.no_progress)
         for task in tasks
     }
     if len(tasks) > 1:

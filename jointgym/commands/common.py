@@ -24,6 +24,12 @@ def out_folder(text: str) -> str:
     return text
 
 
+def add_no_progress(p: argparse.ArgumentParser, *aliases: str) -> None:
+    """``--no-progress`` (and ``aliases``): the command draws no progress bar (for logs)."""
+    p.add_argument("--no-progress", *aliases, dest="no_progress", action="store_true",
+                   help="no progress bar (a log file gets none of its frames)")
+
+
 def count(text: str) -> int:
     """A command-line whole number, also written like ``2e5`` (argparse ``type``); its range is
     checked by the command."""

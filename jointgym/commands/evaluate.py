@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from jointgym.commands.arguments import add_task_arguments, scenarios_from_args, task_arguments
-from jointgym.commands.common import CLIError, check_out_dir, out_folder, prepare_out_dir
+from jointgym.commands.common import CLIError, add_no_progress, check_out_dir, out_folder, prepare_out_dir
 from jointgym.dynamics import validation as check
 from jointgym.evaluation.scenarios import SCENARIO_FORMS
 
@@ -39,6 +39,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    help="output folder (default out/evaluate)")
     p.add_argument("--force", action="store_true",
                    help="write into a folder that already holds results (same-named files are replaced)")
+    add_no_progress(p)
     p.set_defaults(func=run)
 
 
@@ -118,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(str(error)) from None
     out = prepare_out_dir(args.out, args.force)
     _, table = evaluate_policies(specs, scenarios, out, settings, args.seed, mu, labels, header,
-                                 shown=shown, task=args.task)
+                                 show_progress=not args.no_progress, shown=shown, task=args.task)
     print(notes + ("\n" if notes else "") + table, end="")
     written = [name for name in OUTPUTS if (out / name).exists()]
     print(f"-> {out}/: {', '.join(written)}")

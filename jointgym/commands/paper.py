@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from jointgym.commands.common import out_folder, prepare_out_dir
+from jointgym.commands.common import add_no_progress, out_folder, prepare_out_dir
 
 
 def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
@@ -24,7 +24,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    "for tests; default: full (FULL)")
     p.add_argument("--force", action="store_true",
                    help="write into a folder that already holds results (same-named files are replaced)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_no_progress(p, "--quiet")
     p.set_defaults(func=run)
 
 
@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     resolution = FAST if args.fast else FULL
     command = "jointgym paper --out DIR" + (" --fast" if args.fast else "")
     start = time.perf_counter()
-    _, claims = reproduce(out, resolution, command, show_progress=not args.quiet)
+    _, claims = reproduce(out, resolution, command, show_progress=not args.no_progress)
     counts = {v: sum(c.verdict == v for c in claims) for v in ("yes", "partly", "no")}
     print(f"jointgym paper ({resolution.name} resolution): {len(claims)} claims, {counts['yes']} agree, "
           f"{counts['partly']} partly, {counts['no']} do not; {time.perf_counter() - start:.0f} s "

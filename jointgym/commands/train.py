@@ -13,6 +13,7 @@ from pathlib import Path
 from jointgym.commands.common import (
     UNFINISHED,
     CLIError,
+    add_no_progress,
     count,
     holds_results,
     listing,
@@ -106,7 +107,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    help="PPO: validation J every N steps (50000); CMA-ES: the config's eval_every")
     p.add_argument("--checkpoint-freq", type=count, default=None,
                    help="PPO: checkpoint every N steps (200000)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_no_progress(p)
     p.set_defaults(func=run)
 
 

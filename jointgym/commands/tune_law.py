@@ -7,7 +7,7 @@ import math
 import sys
 
 from jointgym.commands.arguments import add_task_arguments, scenarios_from_args, task_arguments
-from jointgym.commands.common import CLIError, count
+from jointgym.commands.common import CLIError, add_no_progress, count
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC
@@ -28,6 +28,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                        seed_help="seed of random:N scenarios (several joints: of the episodes the env draws)")
     p.add_argument("--max-evaluations", type=count, default=120,
                    help="Powell's objective evaluations after the start's (120)")
+    add_no_progress(p)
     p.set_defaults(func=run)
 
 
@@ -44,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     # several joints: the env draws the episodes from --seed
     where = {"seed": args.seed, "task": args.task} if task.several else {}
     # the start (the paper's law) is scored first, then Powell's budget
-    with tqdm(total=budget + 1, desc="tune-law", unit="eval", file=sys.stderr, leave=False) as bar:
+    with tqdm(total=budget + 1, desc="tune-law", unit="eval", file=sys.stderr, leave=False,
+              disable=args.no_progress) as bar:
 
         best = math.inf
 

@@ -369,10 +369,16 @@ def _split(kwargs: Mapping[str, Any], plant_fields: tuple[str, ...], env_id: str
     allowed (``own``: the config's own arguments, ``params`` first)."""
     unknown = set(kwargs) - set(plant_fields) - set(settings) - set(own)
     if unknown:
-        allowed = ", ".join((own[0], *plant_fields, *own[1:], *settings))
+        import difflib
+
+        from jointgym.envs.reward import REWARD_KEYS
+
+        names = (own[0], *plant_fields, *own[1:], *settings, *REWARD_KEYS)
         first = sorted(unknown)[0]  # Python's own words for it, which clients match on
+        close = difflib.get_close_matches(str(first), names, n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
         raise UnknownSettingError(f"{env_id}: unknown settings {sorted(unknown)} (got an unexpected keyword "
-                                  f"argument {first!r}); allowed: {allowed}")
+                                  f"argument {first!r}){hint}; allowed: {', '.join(names)}")
     plant = {k: v for k, v in kwargs.items() if k in plant_fields and v is not None}
     chosen = {k: v for k, v in kwargs.items() if k in settings}
     return plant, chosen

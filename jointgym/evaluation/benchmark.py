@@ -25,7 +25,7 @@ LEARNED_LABELS = {"cma-es": "CMA-ES gain (shipped)", "ppo": "PPO (shipped)",
 
 
 def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int,
-                   learned: dict[str, str]) -> dict:
+                   learned: dict[str, str], show_progress: bool = True) -> dict:
     """Tune on the training set, score every baseline on the standard suite, write into ``out``;
     ``learned`` maps the shipped learned policies' spec names (``cma-es``, ``ppo``, ``per-step``:
     the task's shipped policy) to their labels; returns ``{label: J / paper law}``. Each row carries the
@@ -85,11 +85,12 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         f"each beam (seed {STANDARD_SEED}). Classical laws tuned on {TUNING_SPEC} seed "
         f"{TUNING_SEED}.\n"
     )
-    return score_suite(task, out, labels, learned, header, env_kwargs)
+    return score_suite(task, out, labels, learned, header, env_kwargs, show_progress=show_progress)
 
 
 def score_suite(task: str, out: Path, labels: dict[str, str], learned: dict[str, str], header: str,
-                env_kwargs: dict[str, Any] | None = None, several: bool = False) -> dict[str, float]:
+                env_kwargs: dict[str, Any] | None = None, several: bool = False,
+                show_progress: bool = True) -> dict[str, float]:
     """Score the specs of ``labels`` and the shipped policies ``learned`` names (spec names such as
     ``cma-es``, with their labels) on ``task``'s standard suite with ``jointgym evaluate``'s
     evaluator, into ``out``, and print its table; returns ``{label: J / paper law}``.
@@ -106,7 +107,8 @@ def score_suite(task: str, out: Path, labels: dict[str, str], learned: dict[str,
     specs = [spec for spec in labels if spec not in learned] + list(shown)
     writer, table = evaluate_policies(specs, standard_suite(several), out, env_kwargs,
                                       STANDARD_SEED if several else 0, labels=labels, header=header,
-                                      shown=shown, task=task if several else None)
+                                      show_progress=show_progress, shown=shown,
+                                      task=task if several else None)
     print(table, end="")
     reference = writer.summary["paper"]["J_mean"]
     return {labels[spec]: s["J_mean"] / reference for spec, s in writer.summary.items()}

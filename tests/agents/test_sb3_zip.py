@@ -134,6 +134,31 @@ def test_a_model_trained_by_plain_sb3_is_scored_as_sb3_would(ppo_run, tmp_path) 
     assert scored["mean_force_mean"] > 0  # the network acts: not the free joint
 
 
+def test_a_model_trained_on_the_normalized_view_is_scored_on_it(models, tmp_path, capsys) -> None:
+    """A model trained on ``jointgym/TwoBeam-normalized-v0`` (rl-baselines3-zoo's route) is
+    scored on the task with ``obs=normalized``, as SB3 would act on that view; without it the
+    refusal names the option; a bad one is refused with the modes."""
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", gym.make("jointgym/TwoBeam-normalized-v0", T=0.05), seed=0, device="cpu",
+                n_steps=64, batch_size=64, n_epochs=1, policy_kwargs={"net_arch": [16]})
+    model.learn(64)
+    model.save(tmp_path / "normalized.zip")
+    out = tmp_path / "eval"
+    spec = f"sb3:{tmp_path / 'normalized.zip'},obs=normalized"
+    assert main(["evaluate", "--task", TASK, "--policy", spec, "--scenario", "random:2",
+                 "--out", str(out)]) == 0
+    scored = json.loads((out / "summary.json").read_text())[spec]
+    reference = rollout(SB3Loaded(PPO.load(tmp_path / "normalized.zip", device="cpu")),
+                        parse_scenario("random:2", 0), {**task_kwargs(TASK), "obs": "normalized"})
+    assert scored["J_mean"] == pytest.approx(float(reference.metrics["J"].mean()), rel=1e-12)
+    assert main(["evaluate", "--task", TASK, "--policy", f"sb3:{tmp_path / 'normalized.zip'}",
+                 "--scenario", "paper", "--out", str(tmp_path / "e2")]) == 2
+    assert "give it: obs=normalized" in one_line_error(capsys)
+    with pytest.raises(ValueError, match="obs must be one of full, normalized, sensors"):
+        load_sb3_policy(f"{models['PPO']},obs=pixels")
+
+
 def test_a_model_trained_under_vecnormalize_is_scored_with_its_statistics(tmp_path) -> None:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize

@@ -692,3 +692,18 @@ def test_a_failed_seeds_train_is_retried_into_its_folder(tmp_path, capsys, monke
     (mine / ".unfinished").write_text("an unfinished run of: jointgym train\n")
     code, _, err = run_cli(["train", "--seeds", "0,1", "--out", str(mine)], capsys)
     assert_one_line_error(code, err, "already holds files that are not a run's")
+
+
+@pytest.mark.parametrize("argv", [
+    ["evaluate", "--scenario", "paper", "--policy", "paper", "--out", "{out}"],
+    ["tune-law", "--episodes", "2", "--max-evaluations", "2"],
+    ["benchmark", "--task", "BeamChain-v0", "--modes", "1", "--no-learned", "--out", "{out}"],
+    ["paper", "--fast", "--out", "{out}"],
+], ids=lambda argv: argv[0])
+def test_every_long_command_draws_a_bar_unless_told_not_to(argv, tmp_path, capsys) -> None:
+    """A progress bar (carriage-return frames on stderr) by default; ``--no-progress`` (the
+    paper's ``--quiet`` too) none, so that a log holds the messages alone."""
+    for flag, framed in (([], True), (["--no-progress"], False)):
+        words = [word.replace("{out}", str(tmp_path / f"out{len(flag)}")) for word in argv]
+        code, _, err = run_cli([*words, *flag], capsys)
+        assert code == 0 and ("\r" in err) == framed, (flag, err[-300:])

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jointgym.envs.config import JointEnvConfig, sdof_config, two_beam_config
+from jointgym.envs.config import JointEnvConfig, chain_config, sdof_config, two_beam_config
 from jointgym.envs.two_beam import TwoBeamEnv
 
 BAD = [
@@ -92,6 +92,11 @@ def test_settings_keep_their_keyword_names_and_sdof_defaults() -> None:
         two_beam_config(beams=(2,), spans=(1,))
     with pytest.raises(ValueError, match="unknown settings"):
         two_beam_config(n_mode=2)
+    # a misspelt setting is answered with the closest, the reward option's among them
+    with pytest.raises(ValueError, match=r"did you mean 'reward'\?; allowed: params, .*, reward, reference$"):
+        two_beam_config(rewrd="difference")
+    with pytest.raises(ValueError, match=r"did you mean 'n_modes'\?"):
+        chain_config(n_mode=2)
 
 
 numbers = st.one_of(

@@ -13,7 +13,7 @@ from jointgym.agents.gain import GainPolicy
 from jointgym.agents.laws import KLawPolicy
 from jointgym.agents.trained import load_policy
 from jointgym.cli import main
-from jointgym.evaluation.rollout import drawn_J
+from jointgym.evaluation.rollout import drawn_J, rollout
 from jointgym.evaluation.scenarios import draw_episodes
 from jointgym.training.cma_es import parse_es_config
 from jointgym.training.entries import ConfigError
@@ -59,11 +59,12 @@ def test_a_generation_scores_each_candidate_on_the_same_episodes():
     candidates = problem.x0 + 0.2 * np.random.default_rng(1).normal(size=(3, problem.x0.size))
     costs = problem.costs(candidates, 3, np.random.default_rng(9))
     rng = np.random.default_rng(9)
-    episodes = draw_episodes(3, rng, CHAIN)
+    scenarios, mu = draw_episodes(3, rng, CHAIN)
     seed = int(rng.integers(2**31))
     assert len(set(np.round(costs, 12))) == 3
     for cost, candidate in zip(costs, candidates, strict=True):
-        own = drawn_J(problem.policy(candidate), 3, seed, CHAIN, episodes).mean()
+        result = rollout(problem.policy(candidate), scenarios, {}, seed, mu, task=CHAIN, only_J=True)
+        own = result.metrics["J"].mean()
         assert cost == pytest.approx(own, rel=1e-9)
 
 
