@@ -204,9 +204,9 @@ class JointReadingPolicy(ForcePolicy):
             theta, rate = np.zeros((len(names), n_active)), np.zeros((len(names), n_active))
             missing = [name for wanted in batch.encoder_names for name in wanted if name not in names]
             if missing:
-                raise ValueError(f"{type(self).__name__} reads each active joint's theta and theta_dot; "
-                                 f"{', '.join(missing)} missing from the task's observation "
-                                 f"({', '.join(names)})")
+                encoders = " and ".join(name for pair in batch.encoder_names for name in pair)
+                raise ValueError(f"{type(self).__name__} reads {encoders}; {', '.join(missing)} missing from "
+                                 f"the task's observation ({', '.join(names)})")
             for col, wanted in enumerate(batch.encoder_names):
                 for rows, name in zip((theta, rate), wanted, strict=True):
                     rows[names.index(name), col] = scale[names.index(name)]

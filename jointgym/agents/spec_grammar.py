@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Any
 
 from jointgym.dynamics import validation as check
+from jointgym.dynamics.validation import closest_name
 
 #: the algorithms whose plain stable-baselines3 models ``sb3:PATH`` loads (``jointgym.agents.sb3_zip``)
 SB3_ALGOS = ("PPO", "A2C", "SAC", "TD3", "RecurrentPPO", "TQC")
@@ -46,14 +47,6 @@ LAW_KEYS: dict[str, tuple[str, ...]] = {
 FILE_SPECS = ("learned", "cma-es", "ppo", "per-step", "sb3")
 #: the laws of the several-joint tasks (every file spec is theirs too)
 CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
-
-
-def closest_name(name: str, names: list[str]) -> str:
-    """`` (did you mean X?)`` for the name of ``names`` closest to a misspelt ``name``, else ``""``."""
-    import difflib
-
-    close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
-    return f" (did you mean {close[0]}?)" if close else ""
 
 
 def law_settings(spec: str, forms: str = POLICY_FORMS) -> tuple[str, dict[str, Any]]:

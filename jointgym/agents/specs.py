@@ -10,9 +10,10 @@ task with readings), ``clipped-lqg`` on the readings (on a task that observes th
 state), ``learned``/``cma-es``/``ppo``/``per-step`` the policy of several joints of a run or seeds
 folder (default the task's shipped one) and ``sb3``.
 
-A bare ``k-law`` is the task's tuned K-law (its shipped tuning, ``jointgym.agents.tuned``), on
-every task; ``jointgym evaluate`` re-tunes it on a several-joint structure whose joints or modes
-it changes (``jointgym.evaluation.placements.resolve_k_law``)."""
+A bare ``k-law`` is the task's tuned K-law (its shipped tuning, ``jointgym.agents.tuned``; an id
+that differs from a task in its observation only, such as ``TwoBeam-normalized-v0``, takes that
+task's), on every task; on a several-joint task ``jointgym evaluate`` tunes it on the structure
+it runs, as the chain benchmark tunes it (``jointgym.evaluation.placements.resolve_k_law``)."""
 
 from __future__ import annotations
 
@@ -27,11 +28,11 @@ from jointgym.agents.spec_grammar import (
     CHAIN_POLICY_FORMS,
     FILE_SPECS,
     POLICY_FORMS,
-    closest_name,
     law_settings,
 )
 from jointgym.agents.tuned import tuned_spec
 from jointgym.dynamics.paper_values import PAPER_K2
+from jointgym.dynamics.validation import closest_name
 
 
 def _from_files(argument: str, kind: str) -> Any:
@@ -97,7 +98,9 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
 def _tuned_k_law(task: str) -> str:
     """The spec of ``task``'s tuned K-law (its shipped tuning, ``jointgym.agents.tuned``): what a
     bare ``k-law`` names; ``ValueError`` where none is shipped."""
-    resolved = tuned_spec("k-law", task)
+    from jointgym.envs.registration import task_of_id
+
+    resolved = tuned_spec("k-law", task_of_id(task) or task)
     if not resolved.tuned:
         raise ValueError(f"policy spec k-law: a bare k-law is the task's tuned K-law, and {task} ships no "
                          "tuning; give its gains (k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>) or use paper")

@@ -37,6 +37,14 @@ def quote(value: Any, limit: int = QUOTE_LIMIT) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def closest_name(name: str, names: Any) -> str:
+    """`` (did you mean X?)`` for the name of ``names`` closest to a misspelt ``name``, else ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(str(name), list(names), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]}?)" if close else ""
+
+
 def real_array(name: str, value: Any, allowed: str) -> np.ndarray:
     """``value`` as a float64 array when it holds real numbers (a float, integer or bool dtype);
     ``ValueError`` naming ``name`` and what is ``allowed`` for anything else (complex numbers,

@@ -189,8 +189,7 @@ class StructureBatch:
             # J divides by E_ref: a given pulse that cancels its own response (lasting about a
             # period) is refused; drawn pulses come from the configured ranges (the default ones
             # keep E_ref above 87 % of the pulse's peak energy)
-            check_reference_energy(self.free_system, episodes.x0, self.free_forcing(G), episodes.amp,
-                                   episodes.dur, energy_ref)
+            self.checked_reference_energy(episodes.x0, G, episodes.amp, episodes.dur, energy_ref)
         self._start(index, episodes, G, energy_ref)
         self.steps[index] = 0
         self.J[index] = 0.0
@@ -201,6 +200,16 @@ class StructureBatch:
         last[index] = obs
         self._last_obs = last
         return obs, self.current_info(index)
+
+    def checked_reference_energy(self, x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray,
+                                 energy_ref: np.ndarray | None = None,
+                                 names: list[str] | None = None) -> np.ndarray:
+        """``E_ref`` [J] of given pulses (``reference_energy``'s arguments; ``energy_ref`` if known),
+        ``ValueError`` (naming ``names[i]``) for one below ``check_reference_energy``'s floor."""
+        if energy_ref is None:
+            energy_ref = self.reference_energy(x0, G, amp, dur)
+        return check_reference_energy(self.free_system, x0, self.free_forcing(G), amp, dur, energy_ref,
+                                      names=names)
 
     def force_vectors(self, beam: np.ndarray, fraction: np.ndarray) -> np.ndarray:
         """``G`` of unit pulses on the spans ``beam`` (1-based) at ``fraction`` of them, (n, s)."""

@@ -23,6 +23,7 @@ from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
 from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE
 from jointgym.dynamics.structure import StructureParams
+from jointgym.dynamics.validation import closest_name
 from jointgym.envs.sensors import (
     DEFAULT_SDOF_SENSORS,
     DEFAULT_TWO_BEAM_SENSORS,
@@ -317,7 +318,7 @@ class ChainEnvConfig(TaskSettings):
             kind, _, joint = str(name).partition(":")
             silent = [j + 1 for j, k in enumerate(self.params.kinds) if k in ("free", "locked")]
             why = (f" (joint {joint} is {self.params.kinds[int(joint) - 1]}: it has no readings)"
-                   if kind in ("theta", "theta_dot", "moment") and joint.isdigit() and int(joint) in silent
+                   if kind in ("theta", "theta_dot", "moment") and joint.isdecimal() and int(joint) in silent
                    else "")
             raise ValueError(f"sensors: unknown sensor {name!r}{why}; this structure reads "
                              f"{', '.join(catalogue)}")
@@ -359,6 +360,8 @@ _SETTINGS = tuple(f.name for f in dataclasses.fields(JointEnvConfig) if f.name n
 TASK_SETTINGS = tuple(f.name for f in dataclasses.fields(TaskSettings))
 #: defaults of the SDOF joint where they differ (``mu N_max = 50 N`` stops the largest default pulse)
 _SDOF_DEFAULTS = {"N_max": 100.0, "x_range": (0.5, 0.5)}
+#: the settings of a structure of spans, which the SDOF mass does not take
+_SDOF_REFUSED = ("beams", "spans", "x_range", "model_modes")
 
 
 def _split(kwargs: Mapping[str, Any], plant_fields: tuple[str, ...], env_id: str,
@@ -369,16 +372,16 @@ def _split(kwargs: Mapping[str, Any], plant_fields: tuple[str, ...], env_id: str
     allowed (``own``: the config's own arguments, ``params`` first)."""
     unknown = set(kwargs) - set(plant_fields) - set(settings) - set(own)
     if unknown:
-        import difflib
-
         from jointgym.envs.reward import REWARD_KEYS
 
-        names = (own[0], *plant_fields, *own[1:], *settings, *REWARD_KEYS)
+        names = (own[0], *plant_fields, *own[1:], *settings)
         first = sorted(unknown)[0]  # Python's own words for it, which clients match on
-        close = difflib.get_close_matches(str(first), names, n=1, cutoff=0.6)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = closest_name(first, [*names, *REWARD_KEYS]) if first not in REWARD_KEYS else (
+            " (reward and reference are the environment's options, gymnasium.make(id, reward=...), not its "
+            "config's)")
         raise UnknownSettingError(f"{env_id}: unknown settings {sorted(unknown)} (got an unexpected keyword "
-                                  f"argument {first!r}){hint}; allowed: {', '.join(names)}")
+                                  f"argument {first!r}){hint}; allowed: {', '.join(names)}, and the "
+                                  f"environment's {', '.join(REWARD_KEYS)}")
     plant = {k: v for k, v in kwargs.items() if k in plant_fields and v is not None}
     chosen = {k: v for k, v in kwargs.items() if k in settings}
     return plant, chosen
@@ -403,7 +406,7 @@ def two_beam_config(**kwargs: Any) -> JointEnvConfig:
             raise ValueError("give spans or beams (the two beams' name for it), not both")
         kwargs = {**{k: v for k, v in kwargs.items() if k != "beams"}, "spans": kwargs["beams"]}
     fields = ("n_modes", *(f.name for f in dataclasses.fields(TwoBeamParams) if f.name != "n_modes"))
-    plant, settings = _split(kwargs, fields, "TwoBeam")
+    plant, settings = _split(kwargs, fields, "TwoBeam", own=("params", "passive", "beams"))
     params = _given_params(kwargs, TwoBeamParams)
     if plant:
         params = params.with_(**plant)
@@ -413,10 +416,11 @@ def two_beam_config(**kwargs: Any) -> JointEnvConfig:
 def sdof_config(**kwargs: Any) -> JointEnvConfig:
     """The config of ``jointgym/SDOFJoint-v0``: ``params`` (an ``SDOFParams``) or ``m, c, k, mu``,
     ``passive`` and the settings (no beams: the pulse acts on the mass)."""
-    for name in ("beams", "spans", "x_range", "model_modes"):
+    for name in _SDOF_REFUSED:
         if name in kwargs:
             raise ValueError(f"SDOFJoint: {name} does not apply to the SDOF joint")
-    plant, settings = _split(kwargs, ("m", "c", "k", "mu"), "SDOFJoint")
+    plant, settings = _split(kwargs, ("m", "c", "k", "mu"), "SDOFJoint",
+                             tuple(name for name in _SETTINGS if name not in _SDOF_REFUSED))
     params = _given_params(kwargs, SDOFParams)
     if plant:
         fields = {"m": params.m, "c": params.c, "k": params.k, "mu": params.mu, **plant}

@@ -65,6 +65,21 @@ TUNING_FREE_SETTINGS = ("T", "force_penalty", "disturbance", "spans", "x_range",
                         "dur_range", "obs", "sensors")
 
 
+def task_of_id(env_id: str) -> str | None:
+    """The registered task whose plant, readings and actuator ``env_id``'s registered settings
+    have (``registered_task``: ``TwoBeam-normalized-v0`` is ``TwoBeam-v0``'s), or None (an id that
+    is no jointgym id, or no task's: ``SDOFJoint-v0``)."""
+    from jointgym.envs.config import chain_config, two_beam_config
+
+    try:
+        settings = registered_kwargs(env_id)
+    except ValueError:
+        return None
+    if env_id in _CHAIN_ENTRY_POINTS:
+        return registered_task(chain_config(**settings))
+    return registered_task(two_beam_config(**settings)) if env_id != "jointgym/SDOFJoint-v0" else None
+
+
 def registered_task(config: Any) -> str | None:
     """The registered task whose plant, readings and actuator are those of ``config`` (a
     ``JointEnvConfig`` or ``ChainEnvConfig``;

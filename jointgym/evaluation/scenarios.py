@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, check_reference_energy, sample_pulses
+from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, sample_pulses
 from jointgym.envs.task_env import make_env
 
 SCENARIO_FORMS = ("paper, pulse:beam=<span: 1|2 on one joint>,x=<fraction of span>,amp=<N>,dur=<s>, "
@@ -106,7 +106,9 @@ def check_scenarios(scenarios: Sequence[Scenario], env_kwargs: dict | None = Non
     scored on); an episode the environment draws comes from its ranges and is not checked here."""
     from jointgym.envs.batch_base import check_batch_size
 
-    batch = task_batch(env_kwargs, task)
+    env = make_env(1, env_kwargs or {}, task)
+    env.close()
+    batch = env.batch
     check_batch_size(len(scenarios), batch.state_size)
     given = [s for s in scenarios if s.pulse is not None]
     if not given:
@@ -114,17 +116,20 @@ def check_scenarios(scenarios: Sequence[Scenario], env_kwargs: dict | None = Non
     beam, x, amp, dur = (np.array([getattr(s.pulse, key) for s in given])
                          for key in ("beam", "x", "amp", "dur"))
     G = batch.force_vectors(beam, x)
-    x0 = np.zeros(G.shape[1])
-    check_reference_energy(batch.free_system, x0, batch.free_forcing(G), amp, dur,
-                           batch.reference_energy(x0, G, amp, dur), names=[s.name for s in given])
+    batch.checked_reference_energy(np.zeros(G.shape[1]), G, amp, dur, names=[s.name for s in given])
 
 
-def task_batch(env_kwargs: dict | None = None, task: str | None = None) -> Any:
-    """The batch of one environment of ``make_env``'s ``env_kwargs`` and ``task`` (its settings in
-    ``config``; its solver closed)."""
-    env = make_env(1, env_kwargs or {}, task)
-    env.close()
-    return env.batch
+def task_config(env_kwargs: dict | None = None, task: str | None = None) -> Any:
+    """The settings of the environment ``make_env`` builds of ``env_kwargs`` and ``task`` (its
+    ``JointEnvConfig`` or ``ChainEnvConfig``; no solver is built)."""
+    from jointgym.envs.chain_tasks import CHAIN_TASKS
+    from jointgym.envs.config import chain_config, two_beam_config
+    from jointgym.envs.reward import task_reward_settings
+
+    settings = task_reward_settings(env_kwargs or {})
+    if task in CHAIN_TASKS:
+        return chain_config(**{**CHAIN_TASKS[task], **settings})
+    return two_beam_config(**settings)
 
 
 def task_pulses(rng: np.random.Generator, n: int, config: Any) -> list[Pulse]:
@@ -143,13 +148,12 @@ def draw_episodes(n: int, rng: np.random.Generator, task: str | None = None,
     distribution (``task_pulses``) and ``mu`` (n,); on a several-joint ``task`` (``env_kwargs``
     the settings it changes) a pulse on one of its ``spans`` each and every friction joint's
     ``mu`` (n, joints)."""
-    batch = task_batch(env_kwargs, task)
-    config = batch.config
+    config = task_config(env_kwargs, task)
     if task is None:
         pulses = task_pulses(rng, n, config)
         mu = None if config.mu_range is None else rng.uniform(config.mu_range[0], config.mu_range[1], n)
         return [Scenario(f"generation#{i}", p) for i, p in enumerate(pulses)], mu
-    n_friction = len(batch.model.friction)
+    n_friction = sum(kind in ("active", "passive") for kind in config.params.kinds)
     pulses = [Pulse(int(rng.choice(config.spans)), float(rng.uniform(*config.x_range)),
                     float(rng.uniform(*config.amp_range)), float(rng.uniform(*config.dur_range)))
               for _ in range(n)]

@@ -88,16 +88,20 @@ def validation_set(env_id: str, n: int = 16, env_kwargs: dict[str, Any] | None =
     trained settings, default the id's; the default distribution on every registered id)."""
     from jointgym.envs.registration import registered_kwargs
     from jointgym.envs.task_env import is_several_joint
-    from jointgym.evaluation.scenarios import Scenario, drawn_scenarios, task_batch, task_pulses
+    from jointgym.evaluation.scenarios import Scenario, drawn_scenarios, task_config, task_pulses
 
     if is_several_joint(env_id):
         return ValidationSet(drawn_scenarios(n), VALIDATION_SEED, env_id,
                              f"{n} episodes of reset(seed={VALIDATION_SEED})")
     spec = f"random:{n}"
-    config = task_batch(registered_kwargs(env_id) if env_kwargs is None else env_kwargs).config
+    config = task_config(registered_kwargs(env_id) if env_kwargs is None else env_kwargs)
     pulses = task_pulses(np.random.default_rng(VALIDATION_SEED), n, config)
+    default = task_config()
+    ranges = {name: getattr(config, name) for name in ("spans", "x_range", "amp_range", "dur_range")
+              if getattr(config, name) != getattr(default, name)}
+    drawn = f" of {', '.join(f'{name} = {value}' for name, value in ranges.items())}" if ranges else ""
     return ValidationSet([Scenario(f"{spec}#{i}", p) for i, p in enumerate(pulses)], 0, None,
-                         f"{spec} seed {VALIDATION_SEED}")
+                         f"{spec}{drawn} seed {VALIDATION_SEED}")
 
 
 def git_commit() -> str | None:

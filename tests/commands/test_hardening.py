@@ -78,9 +78,9 @@ def test_evaluate_and_benchmark_json_is_strict(tmp_path, capsys) -> None:
     summary = strict_json_files(out)["summary.json"]
     assert summary["zero"]["t_1pct_mean"] is None  # the free joint never gets to 1 %
     bench = tmp_path / "bench"
-    code, _, err = run_cli(["benchmark", "--no-learned", "--tune-evaluations", "3", "--out", str(bench)],
-                           capsys)
-    assert code == 0, err
+    code, _, err = run_cli(["benchmark", "--no-learned", "--tune-evaluations", "3", "--out", str(bench),
+                            "--no-progress"], capsys)
+    assert code == 0 and "\r" not in err, err  # no bar's frames: a log holds the messages alone
     files = strict_json_files(bench)
     assert set(files) == {"summary.json", "tuning.json"}
     assert math.isfinite(files["tuning.json"]["k_law"]["J"])
@@ -697,12 +697,11 @@ def test_a_failed_seeds_train_is_retried_into_its_folder(tmp_path, capsys, monke
 @pytest.mark.parametrize("argv", [
     ["evaluate", "--scenario", "paper", "--policy", "paper", "--out", "{out}"],
     ["tune-law", "--episodes", "2", "--max-evaluations", "2"],
-    ["benchmark", "--task", "BeamChain-v0", "--modes", "1", "--no-learned", "--out", "{out}"],
     ["paper", "--fast", "--out", "{out}"],
 ], ids=lambda argv: argv[0])
 def test_every_long_command_draws_a_bar_unless_told_not_to(argv, tmp_path, capsys) -> None:
-    """A progress bar (carriage-return frames on stderr) by default; ``--no-progress`` (the
-    paper's ``--quiet`` too) none, so that a log holds the messages alone."""
+    """A progress bar (carriage-return frames on stderr) by default; ``--no-progress`` none, so
+    that a log holds the messages alone (the benchmark's: with the JSON files' test above)."""
     for flag, framed in (([], True), (["--no-progress"], False)):
         words = [word.replace("{out}", str(tmp_path / f"out{len(flag)}")) for word in argv]
         code, _, err = run_cli([*words, *flag], capsys)

@@ -227,6 +227,7 @@ def test_normalized_observation_is_the_state_at_unit_energy() -> None:
     ``sqrt(E_s / E)``, then ``log(E / E_ref)``; the paper's law reads the plant's encoders
     through it and scores what it scores on the full state."""
     from jointgym.agents.laws import KLawPolicy
+    from jointgym.envs.task_env import make_env
     from jointgym.evaluation.rollout import drawn_J
 
     full = gym.make("jointgym/BeamChain-v0")
@@ -242,7 +243,16 @@ def test_normalized_observation_is_the_state_at_unit_energy() -> None:
     np.testing.assert_allclose(n[:-1], f * np.sqrt(batch.energy_scale / info["energy"]), rtol=1e-6)
     assert np.abs(n[:-1]).max() <= 1.0 + 1e-6
     assert n[-1] == pytest.approx(np.log(info["energy"] / info["energy_ref"]), rel=1e-6)
-    np.testing.assert_array_equal(drawn_J(KLawPolicy(), 3, 1, obs="normalized"), drawn_J(KLawPolicy(), 3, 1))
+    # bound to the normalized env itself (the evaluator would show the law the full state)
+    env = make_env(3, {"obs": "normalized"}, "jointgym/BeamChain-v0")
+    law = KLawPolicy()
+    law.bind(env)
+    obs, _ = env.reset(seed=1, options={"pulse": [None] * 3})
+    returns = np.zeros(3)
+    for _ in range(env.batch.max_episode_steps):
+        obs, reward, *_ = env.step(law.predict(obs)[0])
+        returns += reward
+    np.testing.assert_allclose(-returns, drawn_J(KLawPolicy(), 3, 1), rtol=1e-6)  # the full: float32 readings
 
 
 def test_mu_is_drawn_per_joint_in_field() -> None:

@@ -93,10 +93,18 @@ def test_settings_keep_their_keyword_names_and_sdof_defaults() -> None:
     with pytest.raises(ValueError, match="unknown settings"):
         two_beam_config(n_mode=2)
     # a misspelt setting is answered with the closest, the reward option's among them
-    with pytest.raises(ValueError, match=r"did you mean 'reward'\?; allowed: params, .*, reward, reference$"):
+    with pytest.raises(ValueError, match=r"\(did you mean reward\?\); allowed: params, .*, and the "
+                       r"environment's reward, reference$"):
         two_beam_config(rewrd="difference")
-    with pytest.raises(ValueError, match=r"did you mean 'n_modes'\?"):
+    with pytest.raises(ValueError, match=r"\(reward and reference are the environment's options"):
+        two_beam_config(reward="difference")  # the config itself takes none: gymnasium.make does
+    with pytest.raises(ValueError, match=r"\(did you mean beams\?\)"):
+        two_beam_config(beam=(1,))
+    with pytest.raises(ValueError, match=r"\(did you mean n_modes\?\)"):
         chain_config(n_mode=2)
+    with pytest.raises(ValueError, match=r"unknown settings \['spanz'\] \(got an unexpected keyword argument "
+                       r"'spanz'\); allowed"):  # no hint at a setting the SDOF joint refuses
+        sdof_config(spanz=(1,))
 
 
 numbers = st.one_of(
