@@ -33,6 +33,8 @@ from jointgym.envs.sensors import (
 
 OBS_MODES = ("full", "normalized", "sensors")
 DISTURBANCES = ("random", "paper")
+#: the settings random pulses are drawn from, in ``sample_pulse_arrays``' order
+PULSE_SETTINGS = ("spans", "x_range", "amp_range", "dur_range")
 #: solver steps per control period: 0.1 ms at the default dt (``benchmarks/env_substeps.py``)
 DEFAULT_SUBSTEPS = 10
 #: upper bounds that keep every setting's arithmetic finite (documented in the env docstrings)
@@ -226,6 +228,11 @@ class TaskSettings:
             raise ValueError(f"spans (beams on the two beams) must be a non-empty sequence of span numbers "
                              f"in [1, {n_spans}], got {self.spans!r}")
         object.__setattr__(self, "spans", tuple(int(s) for s in spans))
+
+    @property
+    def pulse_ranges(self) -> tuple:
+        """The ``PULSE_SETTINGS`` values, as ``sample_pulse_arrays`` takes them after ``n``."""
+        return tuple(getattr(self, name) for name in PULSE_SETTINGS)
 
     @property
     def max_episode_steps(self) -> int:

@@ -155,8 +155,7 @@ def draw_episodes(
             p = PAPER_PULSE
             beam[missing], frac[missing], amp[missing], dur[missing] = p.beam, p.x, p.amp, p.dur
         elif count:
-            ranges = (config.spans, config.x_range, config.amp_range, config.dur_range)
-            drawn = sample_pulse_arrays(rng, count, *ranges)
+            drawn = sample_pulse_arrays(rng, count, *config.pulse_ranges)
             beam[missing], frac[missing], amp[missing], dur[missing] = drawn
     todo = np.isnan(mu)
     if todo.any():

@@ -135,7 +135,7 @@ def task_config(env_kwargs: dict | None = None, task: str | None = None) -> Any:
 def task_pulses(rng: np.random.Generator, n: int, config: Any) -> list[Pulse]:
     """``n`` pulses of a one-joint task's distribution (``config``'s beams and ranges), drawn as
     ``sample_pulses`` draws them: the default distribution's draws on every registered task."""
-    return sample_pulses(rng, n, config.spans, config.x_range, config.amp_range, config.dur_range)
+    return sample_pulses(rng, n, *config.pulse_ranges)
 
 
 def draw_episodes(n: int, rng: np.random.Generator, task: str | None = None,

@@ -86,6 +86,7 @@ def validation_set(env_id: str, n: int = 16, env_kwargs: dict[str, Any] | None =
     """The validation set of ``env_id`` with ``n`` episodes (16: ``VALIDATION_SPEC``): on one
     joint ``random:n`` seed ``VALIDATION_SEED`` of the distribution of ``env_kwargs`` (the
     trained settings, default the id's; the default distribution on every registered id)."""
+    from jointgym.envs.config import PULSE_SETTINGS
     from jointgym.envs.registration import registered_kwargs
     from jointgym.envs.task_env import is_several_joint
     from jointgym.evaluation.scenarios import Scenario, drawn_scenarios, task_config, task_pulses
@@ -96,10 +97,9 @@ def validation_set(env_id: str, n: int = 16, env_kwargs: dict[str, Any] | None =
     spec = f"random:{n}"
     config = task_config(registered_kwargs(env_id) if env_kwargs is None else env_kwargs)
     pulses = task_pulses(np.random.default_rng(VALIDATION_SEED), n, config)
-    default = task_config()
-    ranges = {name: getattr(config, name) for name in ("spans", "x_range", "amp_range", "dur_range")
-              if getattr(config, name) != getattr(default, name)}
-    drawn = f" of {', '.join(f'{name} = {value}' for name, value in ranges.items())}" if ranges else ""
+    pairs = zip(PULSE_SETTINGS, config.pulse_ranges, task_config().pulse_ranges, strict=True)
+    changed = [(name, value) for name, value, default in pairs if value != default]
+    drawn = f" of {', '.join(f'{name} = {value}' for name, value in changed)}" if changed else ""
     return ValidationSet([Scenario(f"{spec}#{i}", p) for i, p in enumerate(pulses)], 0, None,
                          f"{spec}{drawn} seed {VALIDATION_SEED}")
 
