@@ -97,3 +97,8 @@ def read_json(path: str | PurePath) -> Any:
     except (OSError, UnicodeDecodeError, ValueError) as error:
         reason = getattr(error, "strerror", None) or str(error).strip().splitlines()[0][:160]
         raise ValueError(f"{Path(path)}: corrupt ({type(error).__name__}: {reason})") from None
+
+
+def whole_number(value: Any, low: int = 0, high: float = math.inf) -> bool:
+    """Whether a value read from JSON is a whole number (not ``true``/``false``) in ``[low, high]``."""
+    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high

@@ -208,9 +208,6 @@ def unit_box(size: int = 1) -> gym.spaces.Box:
     return gym.spaces.Box(-1.0, 1.0, (size,), np.float32)
 
 
-UNIT_BOX = unit_box(1)
-
-
 def physical_state(env: Any) -> np.ndarray:
     """The modal state (E, s) of a jointgym vector env or SB3 adapter."""
     base = getattr(env, "unwrapped", env)

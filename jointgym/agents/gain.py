@@ -57,7 +57,7 @@ from jointgym.agents.observer import KalmanObserver
 from jointgym.agents.provenance import check_trained_env
 from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
-from jointgym.jsonio import read_json
+from jointgym.jsonio import read_json, whole_number
 
 #: the K-law gain the search starts from [N/(m/s)]: the best K2 of 800-16000 on the tuning set
 #: for both realistic tasks (``docs/training/ppo-per-step.md``)
@@ -334,15 +334,9 @@ class GainPolicy:
         return self.observer.ahead(filtered)[0] / self.observer_scale
 
 
-def read_policy_json(folder: str | Path) -> tuple[Path, Any]:
-    """A run folder's ``policy.json`` path and parsed contents (``ValueError`` if unreadable)."""
-    path = Path(folder) / "policy.json"
-    return path, read_json(path)
-
-
 def _checked_frames(meta: dict[str, Any], where: str) -> int:
     frames = meta.get("frames")
-    if isinstance(frames, bool) or not isinstance(frames, int) or not 1 <= frames <= MAX_FRAMES:
+    if not whole_number(frames, 1, MAX_FRAMES):
         raise ValueError(f"{where}key 'frames' must be a whole number in 1..{MAX_FRAMES}, got {frames!r}")
     return frames
 
@@ -368,7 +362,8 @@ def load_gain_policy(folder: str | Path) -> GainPolicy:
     checked (``ValueError`` naming the key and what is allowed); nothing in the file runs. On
     several joints, whether the weights fit the task's joints and observations is checked when
     the policy is bound."""
-    path, meta = read_policy_json(folder)
+    path = Path(folder) / "policy.json"
+    meta = read_json(path)
     where = f"{path}: "
     if not is_gain_file(meta) or meta.get("algo") not in GAIN_TRAINERS:
         raise ValueError(f"{where}not a gain policy (key 'algo' must be {GAIN_ALGO!r}, or key 'law' "

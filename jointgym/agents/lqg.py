@@ -35,16 +35,6 @@ COMPENSATIONS = ("lag+delay", "delay", "none")
 DEFAULT_COMPENSATION = COMPENSATIONS[0]
 
 
-def check_lqg_settings(R: float, compensate: str,
-                       allowed: tuple[str, ...] = COMPENSATIONS) -> tuple[float, str]:
-    """A clipped-LQG's control weight ``R`` (in ``[R_MIN, R_MAX]``) and compensation (one of
-    ``allowed``), checked; ``ValueError`` naming the setting otherwise."""
-    R = check.positive("R", R, R_MIN, R_MAX)
-    if compensate not in allowed:
-        raise ValueError(f"compensate must be one of {', '.join(allowed)}; got {compensate!r}")
-    return R, compensate
-
-
 def lag_design(A: np.ndarray, B: np.ndarray, P: np.ndarray, tau: float) -> tuple[np.ndarray, ...]:
     """``(A_z, B_z, Q_z)`` of ``x' = A x + B m``, ``m' = (u - m) / tau``: the design model with the
     applied moments ``m`` (one per column of ``B``) as first-order states, the state cost ``P``."""
@@ -73,7 +63,10 @@ class ClippedLQGPolicy:
     oracle = False
 
     def __init__(self, R: float = DEFAULT_R, compensate: str = DEFAULT_COMPENSATION) -> None:
-        self.R, self.compensate = check_lqg_settings(R, compensate)
+        self.R = check.positive("R", R, R_MIN, R_MAX)
+        if compensate not in COMPENSATIONS:
+            raise ValueError(f"compensate must be one of {', '.join(COMPENSATIONS)}; got {compensate!r}")
+        self.compensate = compensate
         self._bound = False
 
     # -- design ------------------------------------------------------------------------------------

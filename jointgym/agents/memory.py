@@ -25,11 +25,6 @@ from jointgym.dynamics import validation as check
 FLOOR = 1e-8
 
 
-def stacked_size(frames: int, readings: int) -> int:
-    """Entries of the features of ``frames`` stacked observations of ``readings`` entries."""
-    return frames * readings + 1
-
-
 class ObservationMemory:
     """The last ``frames`` observations of each of a batch's environments, as features.
 
@@ -44,7 +39,7 @@ class ObservationMemory:
 
     @property
     def size(self) -> int:
-        return stacked_size(self.frames, self.readings)
+        return self.frames * self.readings + 1
 
     def reset(self, n_envs: int) -> None:
         """Forget every environment's past (a new batch of ``n_envs`` episodes)."""

@@ -16,6 +16,8 @@ from typing import Any
 import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 
+from jointgym.jsonio import whole_number
+
 #: the config name of ``EnergyScaledValuePolicy``
 POLICY_NAME = "jointgym.agents.networks.EnergyScaledValuePolicy"
 
@@ -62,7 +64,7 @@ class AsymmetricCriticPolicy(EnergyScaledValuePolicy):
     they do not exist, zeros are passed and the actions are the same."""
 
     def __init__(self, *args: Any, privileged: int = 1, **kwargs: Any) -> None:
-        if isinstance(privileged, bool) or not isinstance(privileged, int) or privileged < 1:
+        if not whole_number(privileged, 1):
             raise ValueError(f"privileged must be a whole number >= 1, got {privileged!r}")
         self.privileged = privileged
         super().__init__(*args, share_features_extractor=False, **kwargs)
@@ -85,8 +87,7 @@ MAX_LAYERS = 8
 
 def layer_sizes(name: str, value: Any) -> list[int]:
     if (not isinstance(value, (list, tuple)) or len(value) > MAX_LAYERS
-            or any(isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_LAYER_SIZE
-                   for n in value)):
+            or not all(whole_number(n, 1, MAX_LAYER_SIZE) for n in value)):
         raise ValueError(f"{name} must be a list of at most {MAX_LAYERS} layer sizes, each a whole "
                          f"number in 1..{MAX_LAYER_SIZE}, got {value!r}")
     return list(value)
@@ -115,7 +116,7 @@ def check_policy_kwargs(kwargs: Any, where: str, path: str = "policy_kwargs") ->
             else:
                 value = layer_sizes(name, value)
         elif key == "privileged":
-            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 4096:
+            if not whole_number(value, 1, 4096):
                 raise ValueError(f"{name} must be a whole number in 1..4096, got {value!r}")
         elif key == "log_std_init":
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not -20 <= value <= 5:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.envs.config import chain_config, sdof_config, two_beam_config
 from jointgym.envs.registration import CHAIN_ENV_IDS as CHAIN_TASK_IDS
 from jointgym.envs.registration import ENV_IDS, registered_kwargs
@@ -62,7 +63,6 @@ def policy_env_id(policy: Any) -> str | None:
 def check_policy_structure(spec: str, policy: Any, task: str) -> None:
     """``ValueError`` if ``policy`` (of ``spec``) was trained on a structure with another number
     of joints than ``task``'s, whatever ``--any-task`` says: its action would not fit."""
-
     trained = policy_env_id(policy)
     if trained is None or (trained in CHAIN_TASK_IDS) == (task in CHAIN_TASK_IDS):
         return
@@ -78,9 +78,6 @@ def _chain_settings(settings: dict[str, Any], task: str) -> dict[str, Any]:
     and the training reward's option left out."""
     import json
 
-    from jointgym.envs.chain_tasks import CHAIN_TASKS
-    from jointgym.envs.config import chain_config
-
     out = json.loads(json.dumps(task_reward_settings(settings)))
     if tuple(out.get("kinds", ())) == chain_config(**CHAIN_TASKS[task]).params.kinds:
         out.pop("kinds")
@@ -91,8 +88,6 @@ def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any
     """``ValueError`` if ``policy`` (of ``spec``) was trained on another task than ``task``,
     naming the task it was trained for (on a several-joint task, also with other ``settings``
     than the evaluation's, its joint kinds included); laws and policies without a record pass."""
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS, CHAIN_TASKS
-
     env_id = policy_env_id(policy)
     if env_id is None:
         return

@@ -41,6 +41,7 @@ import io
 import re
 import zipfile
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -225,7 +226,7 @@ def policy_settings(data: dict[str, Any], algo: str, where: str) -> dict[str, An
                 raise ValueError(f"{name} must be true or false, got {value!r}")
         elif key in _INT_KWARGS:
             low, high = _INT_KWARGS[key]
-            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            if not jsonio.whole_number(value, low, high):
                 raise ValueError(f"{name} must be a whole number in {low}..{high}, got {value!r}")
         elif key in _FLOAT_KWARGS:
             low, high = _FLOAT_KWARGS[key]
@@ -345,7 +346,9 @@ class SB3ZipPolicy:
         torch.set_num_threads(1)  # a small MLP: one thread is fastest
         where = f"sb3:{self.path}"
         require_vector_env(env, where)
-        acting = env if self.action is None else _ActionSpaces(env, action_map_for(env, self.action))
+        acting = env if self.action is None else SimpleNamespace(  # the spaces behind the action map
+            single_observation_space=env.single_observation_space,
+            single_action_space=action_map_for(env, self.action).action_space)
         check_spaces(self.data, acting, where)
         observation, action = acting.single_observation_space, acting.single_action_space
         try:
@@ -380,14 +383,6 @@ class SB3ZipPolicy:
         if self.action is None:
             return env
         return VectorActionParametrization(env, action_map_for(env, self.action))
-
-
-class _ActionSpaces:
-    """The spaces an env has behind an action map: the observation's, the map's action box."""
-
-    def __init__(self, env: Any, action_map: Any) -> None:
-        self.single_observation_space = env.single_observation_space
-        self.single_action_space = action_map.action_space
 
 
 def load_sb3_policy(argument: str) -> SB3ZipPolicy:

@@ -12,8 +12,9 @@ folder (default the task's shipped one) and ``sb3``.
 
 A bare ``k-law`` is the task's tuned K-law (its shipped tuning, ``jointgym.agents.tuned``; an id
 that differs from a task in its observation only, such as ``TwoBeam-normalized-v0``, takes that
-task's), on every task; on a several-joint task ``jointgym evaluate`` tunes it on the structure
-it runs, as the chain benchmark tunes it (``jointgym.evaluation.placements.resolve_k_law``)."""
+task's), on every task; on a several-joint task with other joint kinds or modes ``jointgym
+evaluate`` tunes it on the structure it runs, as the chain benchmark tunes it
+(``jointgym.evaluation.placements.resolve_k_law``)."""
 
 from __future__ import annotations
 

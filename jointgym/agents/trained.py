@@ -38,7 +38,7 @@ from jointgym.agents.provenance import check_trained_env
 from jointgym.archives import ArchiveError, check_archive, read_npz
 from jointgym.dynamics.validation import finite_number
 from jointgym.envs.config import OBS_MODES
-from jointgym.jsonio import read_json
+from jointgym.jsonio import read_json, whole_number
 from jointgym.outfiles import open_output
 
 META_FILE = "policy.json"
@@ -134,12 +134,11 @@ class NetworkSpec:
         if not isinstance(use_sde, bool):
             raise ValueError(f"{where}key 'network.use_sde' must be true or false, got {use_sde!r}")
         shape = data.get("observation_shape")
-        if (not isinstance(shape, list) or len(shape) != 1 or isinstance(shape[0], bool)
-                or not isinstance(shape[0], int) or not 1 <= shape[0] <= 4096):
+        if not isinstance(shape, list) or len(shape) != 1 or not whole_number(shape[0], 1, 4096):
             raise ValueError(f"{where}key 'network.observation_shape' must be [n] with n a whole number "
                              f"in 1..4096, got {shape!r}")
         size = data.get("action_size", 1)
-        if isinstance(size, bool) or not isinstance(size, int) or not 1 <= size <= MAX_ACTION_SIZE:
+        if not whole_number(size, 1, MAX_ACTION_SIZE):
             raise ValueError(f"{where}key 'network.action_size' must be a whole number in "
                              f"1..{MAX_ACTION_SIZE}, got {str(size)[:40]}")
         algo = data.get("algo", "ppo")
@@ -189,7 +188,7 @@ def check_memory(memory: Any, network: NetworkSpec, where: str) -> dict[str, int
     checked = {}
     for key in ("frames", "privileged"):
         value = memory.get(key, 0)
-        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 4096:
+        if not whole_number(value, 0, 4096):
             raise ValueError(f"{where}key 'memory.{key}' must be a whole number in 0..4096, got {value!r}")
         checked[key] = value
     if checked["privileged"] != network.policy_kwargs.get("privileged", 0):
@@ -200,7 +199,7 @@ def check_memory(memory: Any, network: NetworkSpec, where: str) -> dict[str, int
 
 
 def write_weights(path: Path, network: Any) -> None:
-    """The network's ``state_dict`` as tensors only (what ``read_weights`` accepts)."""
+    """The network's ``state_dict`` as tensors only (what ``load_tensors`` accepts)."""
     import torch
 
     with open_output(path, binary=True) as handle:
@@ -246,11 +245,6 @@ def load_into(network: Any, state: dict[str, Any], name: str) -> None:
         network.load_state_dict(state, strict=True)
     except Exception as error:  # noqa: BLE001
         raise ValueError(f"{name}: not a readable weights file ({_reason(error)})") from None
-
-
-def read_weights(path: Path, network: Any) -> None:
-    """Load ``weights.pt`` into ``network`` without running code from it."""
-    load_into(network, load_tensors(path, str(path)), str(path))
 
 
 def write_obs_stats(path: Path, mean: np.ndarray, var: np.ndarray, clip_obs: float, epsilon: float) -> None:
@@ -322,8 +316,7 @@ class TrainedPolicy:
         self.meta = meta
         self.obs_stats = obs_stats
         self.action = dict(meta["action"])
-        self.repeat = int(self.action.get("repeat", 1))
-        self._hold = ActionHold(self.repeat)
+        self._hold = ActionHold(int(self.action.get("repeat", 1)))
         memory = meta.get("memory", {})
         self.frames = int(memory.get("frames", 0))
         self.privileged = int(memory.get("privileged", 0))
@@ -354,7 +347,8 @@ class TrainedPolicy:
         except Exception as error:  # noqa: BLE001 - SB3 refusing the described network
             raise ValueError(f"{folder / META_FILE}: key 'network' describes no buildable network "
                              f"({type(error).__name__}: {error})") from None
-        read_weights(folder / WEIGHTS_FILE, network)
+        weights = folder / WEIGHTS_FILE
+        load_into(network, load_tensors(weights, str(weights)), str(weights))
         network.set_training_mode(False)
         meta["network"] = spec.to_json()
         stats = None
@@ -397,9 +391,6 @@ class TrainedPolicy:
             features = np.concatenate((features, blank), axis=1)
         return features[0] if single else features
 
-    def normalize(self, observation: np.ndarray) -> np.ndarray:
-        return normalize_observation(observation, self.obs_stats)
-
     def predict(
         self,
         observation: np.ndarray,
@@ -411,7 +402,8 @@ class TrainedPolicy:
         if self.frames:
             observation = self.remember(observation, episode_start)
         def decide() -> np.ndarray:
-            return self.model.predict(self.normalize(observation), deterministic=deterministic)[0]
+            normalized = normalize_observation(observation, self.obs_stats)
+            return self.model.predict(normalized, deterministic=deterministic)[0]
 
         return self._hold(decide, episode_start), None
 
@@ -431,7 +423,7 @@ def read_seeds(folder: Path) -> tuple[int, ...]:
     data = read_json(path)
     seeds = data.get("seeds") if isinstance(data, dict) else None
     if (not isinstance(seeds, list) or not seeds or len(set(map(repr, seeds))) != len(seeds)
-            or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds)):
+            or not all(whole_number(s) for s in seeds)):
         raise ValueError(f"{path}: key 'seeds' must be a non-empty list of distinct whole numbers >= 0, "
                          f"got {seeds!r}")
     return tuple(seeds)

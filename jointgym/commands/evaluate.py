@@ -46,16 +46,17 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 def _resolve(spec: str, task: str, settings: dict) -> tuple[str, str | None]:
     """The spec ``spec`` runs on ``task`` with ``settings`` (a bare law name is the task's tuned
     baseline, a bare ``learned``/``cma-es``/``ppo``/``per-step`` its shipped policy) and the note
-    of a tuned law (else None)."""
+    of a tuned law (else None). A several-joint task with other settings (``kinds``, ``n_modes``)
+    than its shipped tuning's has its bare ``k-law`` tuned for them, as its benchmark tunes it."""
     from jointgym.agents.learned import task_policy_spec
+    from jointgym.agents.tuned import tuned_spec
     from jointgym.envs.task_env import is_several_joint
 
     spec = task_policy_spec(spec, task)
-    if is_several_joint(task):
+    if is_several_joint(task) and settings:
         from jointgym.evaluation.placements import resolve_k_law
 
         return resolve_k_law(spec, task, settings)
-    from jointgym.agents.tuned import tuned_spec
 
     run = tuned_spec(spec, task)
     return run.spec, run.note() if run.tuned else None
@@ -88,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError("two --policy specs run the same law or policy (a bare law name is the task's tuned "
                        f"baseline{': ' + tuned if tuned else ''}; learned, cma-es, ppo and per-step "
                        f"without a path are its shipped ones{learned})")
-    labels = {spec: f"{given} (tuned for this {'placement' if several else 'task'})"
+    labels = {spec: f"{given} (tuned for this {'structure' if several and settings else 'task'})"
               for given, (spec, note) in zip(typed, resolved, strict=True) if note}
     notes = "".join(f"{note}\n" for _, note in resolved if note)
     if "learned" in (given.strip() for given in typed):

@@ -75,7 +75,6 @@ def evaluate_policies(
     need_reference = PAPER_SPEC not in policies
     total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference + 1)
     writer = EvaluationWriter(out, labels, is_several_joint(task))
-    trace_names = ("paper",)
     with tqdm(total=total, desc="evaluate", unit="step", file=sys.stderr, disable=not show_progress,
               leave=False) as bar:
         bar.set_postfix_str("free joint (twin)")
@@ -84,7 +83,7 @@ def evaluate_policies(
             for name, member in members(spec, policy):  # a seeds folder: each seed
                 bar.set_postfix_str(name[:30])
                 try:
-                    result = rollout(member, scenarios, env_kwargs, seed, mu, trace_names, bar.update,
+                    result = rollout(member, scenarios, env_kwargs, seed, mu, ("paper",), bar.update,
                                      task=task)
                 except ValueError as error:
                     raise ValueError(f"policy {name}: {error}") from None

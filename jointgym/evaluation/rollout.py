@@ -113,7 +113,7 @@ def rollout(
         if steps == 0:
             return RolloutResult({}, {})
         n = len(scenarios)
-        energy_ref = np.asarray(info["energy_ref"], dtype=float) if "energy_ref" in info else None
+        energy_ref = np.asarray(info["energy_ref"], dtype=float)
         batch = base_env.batch
         returns = np.zeros(n)
         t = np.zeros(steps + 1)
@@ -126,8 +126,7 @@ def rollout(
         disp0, _ = batch.point_responses(info)
         disp = np.zeros((n, steps + 1, disp0.shape[1]))
         acc = np.zeros_like(disp)
-        if "energy" in info:
-            energy[:, 0] = info["energy"]
+        energy[:, 0] = info["energy"]
         state = None
         episode_start = np.ones(n, dtype=bool)
         for k in range(steps):
@@ -146,8 +145,6 @@ def rollout(
             disp[:, k + 1], acc[:, k + 1] = batch.point_responses(info)
             theta[:, k + 1] = np.asarray(info["theta"]).reshape(n, -1)[:, 0]
             stuck[:, k + 1] = np.asarray(info["stuck"]).reshape(n, -1)[:, 0]
-        if energy_ref is None:
-            energy_ref = np.asarray(info["energy_ref"], dtype=float)
     finally:
         env.close()
     if only_J:

@@ -123,7 +123,7 @@ def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--task", CHAIN, "--policy", "passive:k0=1,k1=1,alpha=10"], "not one of the several-joint tasks'"),
-    (["--task", CHAIN, "--policy", "k-law:K9=1"], "valid forms: paper, k-law[:K0="),
+    (["--task", CHAIN, "--policy", "k-law:K9=1"], "bad item 'K9=1', allowed keys K0, K1, K2; valid forms"),
     (["--task", CHAIN, "--policy", "paper", "--kinds", "active,glued,active"],
      "kinds[1] must be one of active, passive, locked, free, got 'glued'"),
     (["--task", CHAIN, "--policy", "learned", "--kinds", "active,free,active"],
