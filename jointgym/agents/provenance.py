@@ -6,6 +6,7 @@ that a policy is scored only on the task it was trained for unless the user asks
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from jointgym.envs.chain_tasks import CHAIN_TASKS
@@ -67,8 +68,9 @@ def check_policy_structure(spec: str, policy: Any, task: str) -> None:
     if trained is None or (trained in CHAIN_TASK_IDS) == (task in CHAIN_TASK_IDS):
         return
     if task in CHAIN_TASK_IDS:
+        own = trained_task(trained)
         raise ValueError(f"policy {spec} is a one-joint policy, trained for {trained}; the several-joint "
-                         f"tasks take chain policies (--task {trained} scores it)")
+                         "tasks take chain policies" + (f" (--task {own} scores it)" if own else ""))
     raise ValueError(f"policy {spec} is a several-joint policy, trained for {trained}; score it with "
                      f"--task {trained}")
 
@@ -84,10 +86,24 @@ def _chain_settings(settings: dict[str, Any], task: str) -> dict[str, Any]:
     return out
 
 
+def _plant_changes(recorded: dict[str, Any], evaluated: dict[str, Any] | None) -> str:
+    """The one-joint plant settings (``TwoBeamParams``' fields and ``model_modes``) in which the
+    ``evaluated`` settings differ from the ``recorded`` ones, as ``name = trained (here evaluated)``
+    (empty when they agree or ``evaluated`` is None)."""
+    if evaluated is None:
+        return ""
+    trained, scored = (two_beam_config(**task_reward_settings(s)) for s in (recorded, evaluated))
+    pairs = {**{f.name: (getattr(trained.params, f.name), getattr(scored.params, f.name))
+                for f in dataclasses.fields(trained.params)},
+             "model_modes": (trained.model_modes, scored.model_modes)}
+    return ", ".join(f"{name} = {a!r} (here {b!r})" for name, (a, b) in pairs.items() if a != b)
+
+
 def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any] | None = None) -> None:
     """``ValueError`` if ``policy`` (of ``spec``) was trained on another task than ``task``,
-    naming the task it was trained for (on a several-joint task, also with other ``settings``
-    than the evaluation's, its joint kinds included); laws and policies without a record pass."""
+    naming the task it was trained for, or with other ``settings`` than the evaluation's (on a
+    several-joint task those it changes, its joint kinds included; on one joint the task's whole
+    settings, of which the plant is compared); laws and policies without a record pass."""
     env_id = policy_env_id(policy)
     if env_id is None:
         return
@@ -99,11 +115,15 @@ def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any
         evaluated = _chain_settings({**CHAIN_TASKS[task], **(settings or {})}, task)
         if recorded != evaluated:
             raise ValueError(f"policy {spec} was trained with the settings {recorded}, not {evaluated} "
-                             "(--kinds included); pass --any-task to score it here anyway")
+                             "(--kinds and --modes included); pass --any-task to score it here anyway")
         return
     task = f"jointgym/{task_name(task)}"
     trained = trained_task(env_id)
     if trained == task:
+        changed = _plant_changes({**registered_kwargs(env_id), **policy.meta.get("env_kwargs", {})}, settings)
+        if changed:
+            raise ValueError(f"policy {spec} was trained on another plant than this evaluation's ({changed}; "
+                             "--modes included); pass --any-task to score it here anyway")
         return
     what = trained if trained is not None else f"{env_id} (not a task of the benchmark)"
     own = f"--task {trained} to score it on its own task, or " if trained is not None else ""

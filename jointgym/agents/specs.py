@@ -68,9 +68,15 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
         a several-joint task the spec names that task's policies (module docstring)
     """
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+    from jointgym.envs.registration import CHAIN_ENV_IDS, ENV_IDS
 
+    if task is not None and task not in (*ENV_IDS, *CHAIN_ENV_IDS):
+        raise ValueError(f"task must be None or a jointgym id ({', '.join((*ENV_IDS, *CHAIN_ENV_IDS))}), "
+                         f"got {task!r}")
     several = task in CHAIN_TASK_IDS
     forms = CHAIN_POLICY_FORMS if several else POLICY_FORMS
+    if not isinstance(spec, str):
+        raise ValueError(f"a policy spec is a text ({forms}), got {type(spec).__name__} {spec!r}")
     name, colon, argument = spec.strip().partition(":")
     name = name.strip()
     if name in FILE_SPECS:

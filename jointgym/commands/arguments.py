@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from jointgym.commands.common import CLIError, count
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
+from jointgym.envs.config import KIND_LETTERS
 from jointgym.envs.tasks import TASK_IDS, task_id, task_kwargs, with_modes
 from jointgym.evaluation.scenarios import (
     MAX_RANDOM,
@@ -21,8 +22,6 @@ from jointgym.evaluation.scenarios import (
 
 #: the task of a command given no ``--task``
 DEFAULT_TASK = "jointgym/TwoBeam-v0"
-#: ``--kinds A,P,F``: the letters of the placement tables for the joint kinds
-KIND_LETTERS = {"A": "active", "P": "passive", "L": "locked", "F": "free"}
 
 
 def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes: int, seed: int,

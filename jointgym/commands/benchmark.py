@@ -71,11 +71,15 @@ def _shipped_learned(task: str, settings: dict, scenarios: list, seed: int = 0) 
         except ValueError:  # none shipped for this task
             continue
         try:
-            check_policies([spec], scenarios, settings, seed, task=task if several else None)
+            check_policies([spec], scenarios, settings, seed, task=task)
         except ValueError as error:
-            why = f"its shipped {kind} policy acts on the task as registered, not with "
-            why += settings_text(settings)
-            raise CLIError(f"{task}: {why if several else error}; pass --no-learned to benchmark without "
+            registered = {} if several else task_kwargs(task)
+            changed = {key: value for key, value in settings.items() if registered.get(key) != value}
+            why = str(error)
+            if changed:
+                why = (f"its shipped {kind} policy acts on the task as registered, not with "
+                       f"{settings_text(changed)}")
+            raise CLIError(f"{task}: {why}; pass --no-learned to benchmark without "
                            "the learned policies") from None
         shipped[kind] = label
     return shipped

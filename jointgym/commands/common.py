@@ -46,6 +46,16 @@ def count(text: str) -> int:
     return int(value)
 
 
+def processes(option: str, value: int, elsewhere: str = "") -> int:
+    """``--option``'s number of processes at once, at most this machine's cores (each run is
+    single-threaded: more only share them, and each holds its own memory); ``CLIError`` else."""
+    cores = os.cpu_count() or 1
+    if not 1 <= value <= cores:
+        raise CLIError(f"--{option} must be in 1..{cores} (this machine's cores: more processes only share "
+                       f"them), got {value}{elsewhere}")
+    return value
+
+
 def listing(names: list[str]) -> str:
     """The first three of ``names``, and ``...`` if there are more."""
     return ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")

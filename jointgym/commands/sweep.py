@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import shutil
 import signal
 import sys
 from pathlib import Path
 
-from jointgym.commands.common import CLIError, count, out_folder
+from jointgym.commands.common import CLIError, count, out_folder, processes
 from jointgym.commands.train import _override
 from jointgym.dynamics import validation as check
 
@@ -158,11 +157,7 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(f"--seed must be a whole number in [0, {MAX_SEED}], got {args.seed}")
     if not args.study.strip():
         raise CLIError("--study must be a name (a non-empty text), got an empty one")
-    cores = os.cpu_count() or 1
-    workers = check.positive_int("workers", args.workers)
-    if workers > cores:
-        raise CLIError(f"--workers must be in 1..{cores} (this machine's cores: more workers only share "
-                       f"them), got {workers}; workers on other machines join with --storage")
+    workers = processes("workers", args.workers, "; workers on other machines join with --storage")
     heartbeat = check.positive_int("heartbeat", args.heartbeat)
     try:
         config = load_config(args.config, args.env)

@@ -18,6 +18,7 @@ from jointgym.commands.common import (
     holds_results,
     listing,
     out_folder,
+    processes,
     unfinished_marker_text,
 )
 from jointgym.dynamics import validation as check
@@ -275,7 +276,7 @@ def _run(args: argparse.Namespace) -> int:
     checkpoint_freq = check.positive_int("checkpoint-freq", 200_000 if args.checkpoint_freq is None
                                          else args.checkpoint_freq)
     torch_threads = _torch_threads(args.torch_threads)
-    jobs = check.positive_int("jobs", args.jobs)
+    jobs = processes("jobs", args.jobs)
     if args.seeds is not None and args.resume:
         raise CLIError("--seeds trains fresh runs; resume each seed's run with --resume on its own")
     if jobs > 1 and args.seeds is None:
@@ -353,7 +354,7 @@ def run_gain(args: argparse.Namespace) -> int:
             config = with_timesteps(config, check.positive_int("timesteps", args.timesteps))
     except ConfigError as error:
         raise CLIError(str(error)) from None
-    jobs = check.positive_int("jobs", args.jobs)
+    jobs = processes("jobs", args.jobs)
     if jobs > 1 and args.seeds is None:
         raise CLIError("--jobs needs --seeds (one process per seed)")
     run_dir = _out_dir(args, config, None)

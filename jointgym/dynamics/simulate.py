@@ -128,7 +128,7 @@ def time_grid(t_end: float, dt: float, control_period: float | None = None,
         raise ValueError(f"t_end must be at least dt ({dt:g} s), got {t_end:g}")
     control_every = 1
     if control_period is not None:
-        control_period = check.positive("control_period", control_period)
+        control_period = check.positive("control_period", control_period, dt, t_end, " s (dt to t_end)")
         control_every = int(round(control_period / dt))
         if control_every < 1 or abs(control_every * dt - control_period) > 1e-9 * control_period:
             raise ValueError(f"control_period must be a multiple of dt ({dt:g} s), got {control_period:g}")

@@ -21,7 +21,7 @@ import numpy as np
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.joints import PassiveLaw
 from jointgym.dynamics.params import SDOFParams, TwoBeamParams
-from jointgym.dynamics.pulse import DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE
+from jointgym.dynamics.pulse import AMP_MAX, DEFAULT_AMP_RANGE, DEFAULT_DUR_RANGE, DEFAULT_X_RANGE, DUR_MAX
 from jointgym.dynamics.structure import StructureParams
 from jointgym.dynamics.validation import closest_name
 from jointgym.envs.sensors import (
@@ -42,7 +42,6 @@ MAX_N = 1e6  # N_max [N]
 MAX_OBS_NOISE = 10.0  # observation units (readings are of order one)
 MAX_DELAY = 1000  # control periods
 MAX_STEPS = 10**7  # control periods per episode
-MAX_PULSE_AMP = 1e6  # [N]
 
 
 def _pair(name: str, value: Any, low: float, high: float) -> tuple[float, float]:
@@ -180,8 +179,8 @@ class TaskSettings:
         if self.x_range[0] == 0.0 or self.x_range[1] == 1.0:
             raise ValueError(f"x_range must lie inside (0, 1): a pulse at a pin (0 or 1) moves nothing, "
                              f"got {self.x_range!r}")
-        put(self, "amp_range", amplitude_range(self.amp_range, MAX_PULSE_AMP))
-        put(self, "dur_range", _pair("dur_range", self.dur_range, 0.0, 1e3))
+        put(self, "amp_range", amplitude_range(self.amp_range, AMP_MAX))
+        put(self, "dur_range", _pair("dur_range", self.dur_range, 0.0, DUR_MAX))
         if self.dur_range[1] == 0.0:
             raise ValueError("dur_range must not be (0, 0): a pulse of no duration leaves no energy; give "
                              "durations within [0, 1000] s, e.g. (0.002, 0.02)")
@@ -439,10 +438,17 @@ _STRUCTURE_FIELDS = tuple(f.name for f in dataclasses.fields(StructureParams))
 _STRUCTURE_SETTINGS = tuple(f.name for f in dataclasses.fields(ChainEnvConfig) if f.name != "params")
 
 
+#: the letters of the placement tables, taken for the joint kinds they name (``kinds=("A", "P", "F")``)
+KIND_LETTERS = {"A": "active", "P": "passive", "L": "locked", "F": "free"}
+
+
 def chain_config(**kwargs: Any) -> ChainEnvConfig:
     """The config of ``jointgym/BeamChain-v0`` from its keyword arguments: ``params`` (a
     ``StructureParams``) or its fields, and the ``ChainEnvConfig`` settings."""
     plant, settings = _split(kwargs, _STRUCTURE_FIELDS, "BeamChain", _STRUCTURE_SETTINGS, ("params",))
+    if isinstance(plant.get("kinds"), (tuple, list)):
+        plant["kinds"] = tuple(KIND_LETTERS.get(kind, kind) if isinstance(kind, str) else kind
+                               for kind in plant["kinds"])
     params = _given_params(kwargs, StructureParams)
     if plant:
         params = params.with_(**plant)

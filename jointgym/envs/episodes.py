@@ -127,7 +127,7 @@ def draw_episodes(
     joints = len(nominal)
     pulse_specs = per_env("pulse", options.get("pulse"), n)
     if "x0" in options and options["x0"] is not None:
-        x0 = check.finite_array("x0", options["x0"])
+        x0 = check.finite_array("options['x0']", options["x0"], bound=check.STATE_MAX)
         if x0.shape == (s,):
             x0 = np.broadcast_to(x0, (n, s))
         elif x0.shape != (n, s):

@@ -37,7 +37,7 @@ def check_policies(
             if task is not None:
                 check_policy_structure(name, policy, task)
                 if not any_task:
-                    check_policy_task(name, policy, task, env_kwargs if is_several_joint(task) else None)
+                    check_policy_task(name, policy, task, env_kwargs)
             try:
                 rollout(policy, scenarios, env_kwargs, seed, mu, steps=0, task=task)
             except PolicyMismatch as error:

@@ -88,3 +88,27 @@ def test_the_normalized_view_is_the_same_task() -> None:
 
     assert trained_task("jointgym/TwoBeam-normalized-v0") == "jointgym/TwoBeam-v0"
     assert trained_task("jointgym/SDOFJoint-v0") is None
+
+
+def test_a_policy_on_another_plant_of_its_task_is_refused_on_any_structure(tmp_path, capsys) -> None:
+    """``--modes`` makes another plant: a learned policy trained on the task's own is refused there
+    (one rule for every task), by the settings that differ, unless asked."""
+    shipped = f"learned:{POLICIES_DIR / 'TwoBeamSensors-v0'}"
+    assert evaluate(shipped, SENSORS, tmp_path / "refused", "--modes", "5") == 2
+    error = one_line_error(capsys)
+    assert "trained on another plant" in error and "n_modes = 3 (here 5)" in error and "--any-task" in error
+    assert not (tmp_path / "refused").exists()
+    assert evaluate(shipped, SENSORS, tmp_path / "asked", "--modes", "5", "--any-task", "--no-progress") == 0
+    chain = f"learned:{POLICIES_DIR / 'BeamChain-v0'}"
+    assert evaluate(chain, "jointgym/BeamChain-v0", tmp_path / "chain", "--modes", "3") == 2
+    assert "not {'n_modes': 3} (--kinds and --modes included)" in one_line_error(capsys)
+
+
+def test_a_one_joint_policy_of_an_id_that_is_no_task_is_pointed_to_its_task(tmp_path, capsys) -> None:
+    """A policy trained on ``TwoBeam-normalized-v0`` (an id, not a task) refused on a chain task
+    names the task that scores it, which ``--task`` accepts."""
+    folder = planted(tmp_path, env_id="jointgym/TwoBeam-normalized-v0", env_kwargs={})
+    assert evaluate(f"learned:{folder}", "jointgym/BeamChain-v0", tmp_path / "out", "--any-task") == 2
+    error = one_line_error(capsys)
+    assert "is a one-joint policy, trained for jointgym/TwoBeam-normalized-v0" in error, error
+    assert "(--task jointgym/TwoBeam-v0 scores it)" in error, error

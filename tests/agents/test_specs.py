@@ -7,11 +7,13 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import re
 import tempfile
 from pathlib import Path
 from unittest import mock
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -162,3 +164,14 @@ def test_simulate_options(law: str, options: dict[str, str], modes: str, x0: str
             summary = loads_strict((out / "summary.json").read_text())
             for key in ("J", "energy_ref", "final_energy_fraction", "peak_normal_force"):
                 assert summary[key] is not None and math.isfinite(summary[key]), (key, summary)
+
+
+@pytest.mark.parametrize(("spec", "task", "needle"), [
+    (5, "jointgym/TwoBeam-v0", "a policy spec is a text"),
+    (None, None, "a policy spec is a text"),
+    ("paper", "jointgym/Foo-v0", "task must be None or a jointgym id (jointgym/TwoBeam-v0"),
+    ("paper", "TwoBeam-v0", "task must be None or a jointgym id"),
+])
+def test_a_spec_that_is_no_text_or_an_unknown_task_is_refused_by_name(spec, task, needle) -> None:
+    with pytest.raises(ValueError, match=re.escape(needle)):
+        parse_policy(spec, task)

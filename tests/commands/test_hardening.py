@@ -383,6 +383,10 @@ def test_policy_spec_errors_name_the_parameter(spec, needle, tmp_path, capsys) -
     (["--torch-threads", "100000"], "--torch-threads must be a whole number in [1, 64]"),
     (["--seed", "-1"], "--seed must be a whole number in [0, 4294967295], got -1"),
     (["--seeds", "0,4294967296"], "--seed must be a whole number in [0, 4294967295], got 4294967296"),
+    # each process holds its own run (about half a GB): no more at once than the machine's cores
+    (["--seeds", "0,1,2", "--jobs", str((os.cpu_count() or 1) + 1)], "--jobs must be in 1.."),
+    (["--algo", "cma-es", "--env", "jointgym/TwoBeam-v0", "--seeds", "0,1,2", "--jobs",
+      str((os.cpu_count() or 1) + 1)], "--jobs must be in 1.."),
 ])
 def test_train_overrides_pass_the_checks_of_the_config_keys_they_override(flags, message, tmp_path, capsys):
     """A command-line override is checked as the config key it overrides, before anything is

@@ -65,6 +65,7 @@ BAD = [
     (["--pulse", "beam=3"], "beam must be 1 or 2"),
     (["--x0", "1,2"], "--x0"),
     (["--control-period", "0.00015"], "control_period must be a multiple of dt"),
+    (["--control-period", "100"], "s (dt to t_end), got 100"),
     (["--dt", "abc"], "invalid float value"),
     (["--dt", "1"], "dt must be at most 0.05 of the beams' shorter fundamental period (0.09 s)"),
     (["--t-end", "1000"], "t_end / dt must be at most 2.41e+06 steps with a state of 4 entries"),

@@ -114,6 +114,7 @@ def test_bad_actions_and_settings_are_refused() -> None:
         ({"mu": [-0.1, 0.5, 0.5]}, r"must be a number in \[0, 10\] at every entry"),
         ({"pulse": {"x": 1.5}}, r"options\['pulse'\]: x must be in \[0, 1\]"),
         ({"x0": np.zeros(3)}, "x0"),
+        ({"x0": np.full(env.unwrapped.state.shape[-1], 1e38)}, r"options\['x0'\] must have every entry"),
         ({"seed": 1}, "unknown keys"),
     ):
         with pytest.raises(ValueError, match=named):
@@ -126,6 +127,8 @@ def test_bad_actions_and_settings_are_refused() -> None:
 def test_kinds_and_placement_settings_change_the_action() -> None:
     env = gym.make("jointgym/BeamChain-v0", kinds=("active", "passive", "free"))
     assert env.action_space.shape == (1,)
+    lettered = gym.make("jointgym/BeamChain-v0", kinds=["A", "P", "F"])  # the placement tables' letters
+    assert lettered.unwrapped.config == env.unwrapped.config
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([20.0], dtype=np.float32))
     assert info["stuck"].shape == (2,) and info["theta"].shape == (3,)

@@ -62,6 +62,9 @@ BAD = [
     ("N_max", "500"),
     ("obs_noise", "0.02"),
     ("amp_range", ("1", "30")),
+    # a drawn pulse within the limits of a given one (``Pulse``: 1e5 N, 10 s)
+    ("amp_range", (5e5, 1e6)),
+    ("dur_range", (500.0, 1000.0)),
 ]
 
 

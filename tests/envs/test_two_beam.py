@@ -225,6 +225,10 @@ def test_reset_options_are_validated_before_any_state_changes() -> None:
         with pytest.raises(ValueError):
             env.reset(options=options)
     assert np.array_equal(env.state, before)
+    # a start state beyond any small-deflection motion (its observations would be infinite)
+    with pytest.raises(ValueError, match=r"options\['x0'\] must have every entry in \[-1000, 1000\]"):
+        env.reset(options={"x0": np.full(env.state.shape, 1e38)})
+    assert np.array_equal(env.state, before)
 
 
 def test_random_pulses_follow_the_ranges_and_options_override_them() -> None:
