@@ -27,6 +27,7 @@ from jointgym.agents.trained import (
     load_seed_set,
     policy_algo,
     read_seeds,
+    run_folder,
     seed_dir,
 )
 
@@ -120,7 +121,7 @@ def run_kind(folder: Path) -> str:
             raise ValueError(f"{run}: missing" + (f" (listed in {folder / SEEDS_FILE})" if seeds else ""))
         algo = policy_algo(run)
         if algo == "ppo":
-            gain = is_gain_file(read_json((run.parent if run.is_file() else run) / META_FILE))
+            gain = is_gain_file(read_json(run_folder(run) / META_FILE))
             kinds.add("ppo gain" if gain else "ppo per-step")
         else:
             kinds.add("sac per-step" if algo == "sac" else algo)

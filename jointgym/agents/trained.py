@@ -333,9 +333,7 @@ class TrainedPolicy:
 
         # a 64x64 MLP on a few dozen observations: one thread is fastest (more only contend)
         torch.set_num_threads(1)
-        folder = Path(folder)
-        if folder.is_file():
-            folder = folder.parent
+        folder = run_folder(folder)
         for name in (META_FILE, WEIGHTS_FILE):
             if not (folder / name).is_file():
                 raise ValueError(f"{folder / name}: missing (a jointgym policy folder holds "
@@ -429,11 +427,20 @@ def read_seeds(folder: Path) -> tuple[int, ...]:
     return tuple(seeds)
 
 
+def run_folder(path: str | Path) -> Path:
+    """The run folder ``path`` names: the folder itself, or the one whose ``policy.json`` it is;
+    ``ValueError`` for any other file (a user's ``learned:run/eval.csv`` is no policy)."""
+    path = Path(path)
+    if path.is_file() and path.name != META_FILE:
+        raise ValueError(f"{path}: a file, not a policy folder (give the run folder, which holds "
+                         f"{META_FILE})")
+    return path.parent if path.is_file() else path
+
+
 def policy_algo(folder: str | Path) -> str:
     """The trainer of a run folder: its ``policy.json``'s ``algo`` (``ppo`` when absent, as in
     every PPO run); ``ValueError`` if there is no readable ``policy.json``."""
-    folder = Path(folder)
-    path = (folder.parent if folder.is_file() else folder) / META_FILE
+    path = run_folder(folder) / META_FILE
     if not path.is_file():
         raise ValueError(f"{path}: missing (a jointgym policy folder holds {META_FILE}, and for a "
                          f"network {WEIGHTS_FILE} and {OBS_STATS_FILE})")
@@ -449,8 +456,7 @@ def load_policy(folder: str | Path) -> Any:
     (CMA-ES's, or PPO's, with ``law: gain``, or ``chain-gain`` on several joints) or a PPO
     network."""
     policy_algo(folder)
-    folder = Path(folder)
-    run = folder.parent if folder.is_file() else folder
+    run = run_folder(folder)
     meta = read_json(run / META_FILE)
     law = meta.get("law") if isinstance(meta, dict) else None
     if law is not None and law not in (GAIN_LAW, JOINTS_GAIN_LAW):

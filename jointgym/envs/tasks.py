@@ -79,7 +79,8 @@ def task_kwargs(task: str) -> dict[str, Any]:
 
         if name in CHAIN_TASK_IDS:
             raise ValueError(f"{task} is a several-joint task: this takes the one-joint tasks "
-                             f"({', '.join(TASK_IDS)})")
+                             f"({', '.join(TASK_IDS)}); a several-joint task's settings come with its id "
+                             f"(rollout(policy, scenarios, task={name!r}); docs/beam-chain.md)")
         from gymnasium.envs.registration import registry
 
         tasks = ", ".join(TASK_IDS + CHAIN_TASK_IDS)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -83,11 +84,23 @@ def _worker(trainer: Callable[..., dict[str, Any]], config: Any, run: Path, seed
     results.close()
 
 
+def _announce(seed: int, outcome: tuple[str, Any], done: int, total: int) -> None:
+    """One line on stderr as a worker's seed ends (the workers draw no progress bar)."""
+    status, value = outcome
+    if status == "done":
+        what = (f"done in {value['wall_time_s']:.0f} s, best validation J "
+                f"{value['best_validation_J']:.4g}")
+    else:
+        what = "stopped, its run saved" if status == "interrupted" else f"failed ({value})"
+    print(f"seed {seed}: {what} ({done}/{total} seeds ended)", file=sys.stderr, flush=True)
+
+
 def _train_in_processes(trainer: Callable[..., dict[str, Any]], config: Any, runs: dict[int, Path],
-                        jobs: int, options: dict[str, Any]
+                        jobs: int, options: dict[str, Any], announce: bool = False
                         ) -> tuple[dict[int, dict[str, Any]], bool, BaseException | None]:
     """Each seed's run in a process of its own, ``jobs`` at once: ``(descriptions of the finished
-    runs, whether the command was told to stop, the first failure)``. Any of SIGINT, SIGTERM or
+    runs, whether the command was told to stop, the first failure)``; with ``announce`` a line on
+    stderr as each seed starts and ends. Any of SIGINT, SIGTERM or
     SIGHUP to this process stops it: no further seed starts, every running worker is sent SIGTERM
     (it saves its run as Ctrl-C does) and is waited for (killed after ``STOP_GRACE_S``)."""
     context = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked torch state
@@ -113,6 +126,10 @@ def _train_in_processes(trainer: Callable[..., dict[str, Any]], config: Any, run
                     process.start()
                     send.close()
                     live[seed] = (process, receive)
+                    if announce:
+                        started = len(runs) - len(pending)
+                        print(f"seed {seed}: started ({started}/{len(runs)}, {jobs} at once)",
+                              file=sys.stderr, flush=True)
                 handles = [c for _, c in live.values()] + [p.sentinel for p, _ in live.values()]
                 ready = wait(handles, timeout=0.5)
                 for seed, (process, receive) in list(live.items()):
@@ -129,6 +146,8 @@ def _train_in_processes(trainer: Callable[..., dict[str, Any]], config: Any, run
                         del live[seed]
                         outcomes.setdefault(seed, ("failed", RuntimeError(
                             f"the worker of seed {seed} ended with exit code {process.exitcode}")))
+                        if announce:
+                            _announce(seed, outcomes[seed], len(outcomes), len(runs))
                 if stopped_at is not None and time.monotonic() - stopped_at > STOP_GRACE_S:
                     for process, _ in live.values():
                         process.kill()
@@ -176,7 +195,8 @@ def train_seeds(config: TrainConfig | Any, out: Path, seeds: list[int], jobs: in
             failure = error
     else:
         metas, interrupted, failure = _train_in_processes(trainer, config, runs, jobs,
-                                                          {**options, "progress_bar": False})
+                                                          {**options, "progress_bar": False},
+                                                          announce=options.get("progress_bar", True))
     finished = [seed for seed in seeds if seed in metas]
     summary = {
         "seeds": finished,

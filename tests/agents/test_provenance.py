@@ -112,3 +112,13 @@ def test_a_one_joint_policy_of_an_id_that_is_no_task_is_pointed_to_its_task(tmp_
     error = one_line_error(capsys)
     assert "is a one-joint policy, trained for jointgym/TwoBeam-normalized-v0" in error, error
     assert "(--task jointgym/TwoBeam-v0 scores it)" in error, error
+
+
+def test_a_file_in_a_run_folder_is_no_policy_but_its_policy_json_names_the_run(tmp_path, capsys) -> None:
+    folder = planted(tmp_path)
+    (folder / "eval.csv").write_text("step,J\n")
+    assert evaluate(f"learned:{folder / 'eval.csv'}", SENSORS, tmp_path / "out") == 2
+    assert "eval.csv: a file, not a policy folder (give the run folder, which holds policy.json)" in \
+        one_line_error(capsys)
+    assert not (tmp_path / "out").exists()
+    assert evaluate(f"learned:{folder / 'policy.json'}", SENSORS, tmp_path / "out", "--no-progress") == 0

@@ -337,3 +337,17 @@ def test_two_signals_at_once_in_a_worker_stop_it_without_a_traceback(tmp_path) -
     for seed in (0, 1):
         meta = json.loads((tmp_path / "out" / f"seed_{seed}" / "policy.json").read_text())
         assert meta["interrupted"] is True
+
+
+def test_seeds_in_processes_say_as_each_starts_and_ends(tmp_path, capsys) -> None:
+    """The workers draw no progress bar: the command says on stderr as each seed starts and ends
+    (``--no-progress`` keeps a log to the summary)."""
+    write_tiny_config(tmp_path / "tiny.yml", n_timesteps=256)
+    code = main(["train", "--config", str(tmp_path / "tiny.yml"), "--seeds", "0,1", "--jobs", "2",
+                 "--out", str(tmp_path / "out"), "--eval-freq", "100000"])
+    assert code == 0
+    err = capsys.readouterr().err
+    for seed in (0, 1):
+        assert f"seed {seed}: started (" in err and f"seed {seed}: done in " in err, err
+        assert err.index(f"seed {seed}: started") < err.index(f"seed {seed}: done in")
+    assert "(2/2 seeds ended)" in err
