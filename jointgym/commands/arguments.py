@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from jointgym.commands.common import CLIError, count
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
-from jointgym.envs.config import KIND_LETTERS
 from jointgym.envs.tasks import TASK_IDS, task_id, task_kwargs, with_modes
 from jointgym.evaluation.scenarios import (
     MAX_RANDOM,
@@ -75,6 +74,8 @@ def task_arguments(args: argparse.Namespace) -> TaskArguments:
         if args.kinds is not None:
             raise CLIError(f"--kinds is an option of the several-joint tasks ({', '.join(CHAIN_TASK_IDS)})")
         return TaskArguments(env_kwargs_from_args(args), None, None)
+    from jointgym.envs.config import KIND_LETTERS
+
     kinds = None if args.kinds is None else tuple(
         KIND_LETTERS.get(part.strip(), part.strip()) for part in args.kinds.split(","))
     settings, n_spans = several_joint_settings(args.task, kinds, args.modes)
