@@ -66,7 +66,8 @@ friction joint ``friction_moment`` [N m], ``stuck``, ``stuck_fraction``, ``mu`` 
 
 ``params`` (a ``StructureParams``) or its fields (``L``, ``m``, ``EI``,
 ``n_modes``, ``kinds`` (names or the letters ``A P L F``), ``mu``, ``r``, ``k_r``, ``zeta``,
-``passive``) and the settings of
+``passive``: a ``PassiveLaw`` or ``{"k0", "k1", "alpha"}`` as on one joint, for every passive
+joint or one each) and the settings of
 ``ChainEnvConfig``; every one validated (``ValueError`` naming it and its range).
 ``render_mode = None | "rgb_array"``: the spans' deflected shape, each joint (an active one sized by
 its normal force, coloured by stick or slip) and the pulse (``jointgym.envs.render``).

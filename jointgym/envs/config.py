@@ -449,6 +449,11 @@ def chain_config(**kwargs: Any) -> ChainEnvConfig:
     if isinstance(plant.get("kinds"), (tuple, list)):
         plant["kinds"] = tuple(KIND_LETTERS.get(kind, kind) if isinstance(kind, str) else kind
                                for kind in plant["kinds"])
+    laws = plant.get("passive")  # as on one joint: {"k0", "k1", "alpha"}, for all or one per joint
+    if isinstance(laws, Mapping):
+        plant["passive"] = passive_law(laws)
+    elif isinstance(laws, (tuple, list)):
+        plant["passive"] = tuple(passive_law(law) if isinstance(law, Mapping) else law for law in laws)
     params = _given_params(kwargs, StructureParams)
     if plant:
         params = params.with_(**plant)

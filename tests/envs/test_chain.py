@@ -129,6 +129,14 @@ def test_kinds_and_placement_settings_change_the_action() -> None:
     assert env.action_space.shape == (1,)
     lettered = gym.make("jointgym/BeamChain-v0", kinds=["A", "P", "F"])  # the placement tables' letters
     assert lettered.unwrapped.config == env.unwrapped.config
+    from jointgym.dynamics.joints import PassiveLaw
+
+    law = {"k0": 0.0, "k1": 1e6, "alpha": 10.0}  # the passive setting as the one-joint tasks take it
+    for given in (law, [law] * 3):
+        config = gym.make("jointgym/BeamChain-v0", kinds=("A", "P", "F"), passive=given).unwrapped.config
+        assert config.params.passive == (PassiveLaw(0.0, 1e6, 10.0),) * 3
+    with pytest.raises(ValueError, match=r"passive: unknown keys \['k9'\]"):
+        gym.make("jointgym/BeamChain-v0", passive={"k9": 1.0})
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([20.0], dtype=np.float32))
     assert info["stuck"].shape == (2,) and info["theta"].shape == (3,)
