@@ -48,8 +48,9 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    help="write into a folder that already holds results (same-named files are replaced)")
     p.add_argument("--modes", type=count, default=None,
                    help="modes per beam (per span on several joints; default: the task's)")
-    p.add_argument("--tune-evaluations", type=count, default=None,
-                   help="K-law tuning budget of the one-joint tasks (80; the chain tasks tune K2 on a grid)")
+    p.add_argument("--tune-evaluations", "--max-evaluations", type=count, default=None,
+                   help="K-law tuning budget of the one-joint tasks (80; the chain tasks tune K2 on a grid); "
+                        "--max-evaluations as in tune-law")
     p.add_argument("--no-learned", action="store_true", help="leave the shipped learned policies out")
     add_no_progress(p)
     p.set_defaults(func=run)
