@@ -137,7 +137,7 @@ _TAKES = {"cma-es": ("CMA-ES", {"cma-es"}), "ppo": ("PPO", {"ppo gain", "ppo per
 
 def load_learned_policy(path: str | None = None, kind: str = "learned") -> Any:
     """Load ``learned[:PATH]``, ``cma-es[:PATH]``, ``ppo[:PATH]`` or ``per-step[:PATH]``: a run
-    folder (or a file in one) or a folder of ``jointgym train --seeds`` (a ``SeedSet``);
+    folder (or its policy.json) or a folder of ``jointgym train --seeds`` (a ``SeedSet``);
     default the policy shipped for ``TwoBeam-v0``. ``cma-es`` takes CMA-ES runs, ``ppo`` PPO runs
     (gain or per step) and ``per-step`` per-step runs (PPO or SAC). Nothing in the folder runs code."""
     folder = Path(path) if path else shipped_policy_dir(DEFAULT_TASK, kind)

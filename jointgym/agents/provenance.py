@@ -16,6 +16,8 @@ from jointgym.envs.registration import ENV_IDS, registered_kwargs
 from jointgym.envs.reward import RewardOption, task_reward_settings
 from jointgym.envs.tasks import TASKS, task_name
 
+#: how a refusal of a policy trained for another task or plant ends (``jointgym evaluate``'s option)
+ANY_TASK_HINT = "; pass --any-task to score it here anyway"
 #: the env id of the SDOF joint (not a task of the benchmark)
 SDOF_ID = "jointgym/SDOFJoint-v0"
 
@@ -99,11 +101,13 @@ def _plant_changes(recorded: dict[str, Any], evaluated: dict[str, Any] | None) -
     return ", ".join(f"{name} = {a!r} (here {b!r})" for name, (a, b) in pairs.items() if a != b)
 
 
-def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any] | None = None) -> None:
+def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any] | None = None,
+                      acts: bool = True) -> None:
     """``ValueError`` if ``policy`` (of ``spec``) was trained on another task than ``task``,
     naming the task it was trained for, or with other ``settings`` than the evaluation's (on a
     several-joint task those it changes, its joint kinds included; on one joint the task's whole
-    settings, of which the plant is compared); laws and policies without a record pass."""
+    settings, of which the plant is compared); laws and policies without a record pass. Unless
+    the policy ``acts`` on the evaluation's environment, the message offers no ``--any-task``."""
     env_id = policy_env_id(policy)
     if env_id is None:
         return
@@ -115,15 +119,16 @@ def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any
         evaluated = _chain_settings({**CHAIN_TASKS[task], **(settings or {})}, task)
         if recorded != evaluated:
             raise ValueError(f"policy {spec} was trained with the settings {recorded}, not {evaluated} "
-                             "(--kinds and --modes included); pass --any-task to score it here anyway")
+                             f"(--kinds and --modes included){ANY_TASK_HINT}")
         return
     task = f"jointgym/{task_name(task)}"
     trained = trained_task(env_id)
     if trained == task:
         changed = _plant_changes({**registered_kwargs(env_id), **policy.meta.get("env_kwargs", {})}, settings)
         if changed:
+            anyway = ANY_TASK_HINT if acts else "; its observation or action does not fit this one"
             raise ValueError(f"policy {spec} was trained on another plant than this evaluation's ({changed}; "
-                             "--modes included); pass --any-task to score it here anyway")
+                             f"--modes included){anyway}")
         return
     what = trained if trained is not None else f"{env_id} (not a task of the benchmark)"
     own = f"--task {trained} to score it on its own task, or " if trained is not None else ""

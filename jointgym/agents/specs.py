@@ -69,7 +69,9 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
     """
     from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
     from jointgym.envs.registration import CHAIN_ENV_IDS, ENV_IDS
+    from jointgym.envs.tasks import task_id
 
+    task = task_id(task) if isinstance(task, str) else task  # a bare name or a jointgym: prefix
     if task is not None and task not in (*ENV_IDS, *CHAIN_ENV_IDS):
         raise ValueError(f"task must be None or a jointgym id ({', '.join((*ENV_IDS, *CHAIN_ENV_IDS))}), "
                          f"got {task!r}")

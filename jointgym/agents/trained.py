@@ -443,7 +443,7 @@ def policy_algo(folder: str | Path) -> str:
     path = run_folder(folder) / META_FILE
     if not path.is_file():
         raise ValueError(f"{path}: missing (a jointgym policy folder holds {META_FILE}, and for a "
-                         f"network {WEIGHTS_FILE} and {OBS_STATS_FILE})")
+                         f"network {WEIGHTS_FILE} and, with norm_obs, {OBS_STATS_FILE})")
     meta = read_json(path)
     algo = meta.get("algo", "ppo") if isinstance(meta, dict) else None
     if algo not in TRAINERS:

@@ -110,6 +110,10 @@ def several_joint_settings(task: str, kinds: tuple[str, ...] | None,
         raise CLIError(str(error)) from None
     n_spans = probe.batch.params.n_spans
     probe.close()
+    from jointgym.evaluation.placements import registered_kinds
+
+    if "kinds" in settings and probe.batch.params.kinds == registered_kinds(task):
+        del settings["kinds"]
     return settings, n_spans
 
 

@@ -74,12 +74,12 @@ def _shipped_learned(task: str, settings: dict, scenarios: list, seed: int = 0) 
         try:
             check_policies([spec], scenarios, settings, seed, task=task)
         except ValueError as error:
-            registered = {} if several else task_kwargs(task)
-            changed = {key: value for key, value in settings.items() if registered.get(key) != value}
-            why = str(error)
-            if changed:
+            from jointgym.agents.provenance import ANY_TASK_HINT
+
+            why = str(error).replace(ANY_TASK_HINT, "")  # the benchmark scores its task's policies only
+            if several:
                 why = (f"its shipped {kind} policy acts on the task as registered, not with "
-                       f"{settings_text(changed)}")
+                       f"{settings_text(settings)}")
             raise CLIError(f"{task}: {why}; pass --no-learned to benchmark without "
                            "the learned policies") from None
         shipped[kind] = label
@@ -94,8 +94,8 @@ def run_chain(args: argparse.Namespace) -> int:
     if args.tune_evaluations is not None:
         from jointgym.evaluation.placements import K2_GRID
 
-        raise CLIError(f"--task {args.task}: --tune-evaluations is an option of the one-joint tasks (the "
-                       f"chain benchmark tunes K2 on a grid of {len(K2_GRID)} values)")
+        raise CLIError(f"--task {args.task}: --tune-evaluations (--max-evaluations) is an option of the "
+                       f"one-joint tasks (the chain benchmark tunes K2 on a grid of {len(K2_GRID)} values)")
     from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, standard_suite
 
     settings, _ = several_joint_settings(args.task, None, args.modes)

@@ -34,7 +34,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
                    help="the plant's friction coefficient at every joint in every episode (default: the "
                    "task's, 0.5 or drawn per episode from its mu_range; policies keep the nominal model)")
     p.add_argument("--any-task", action="store_true",
-                   help="score learned policies on --task although they were trained for another task")
+                   help="score learned policies on --task although they were trained for another task or "
+                        "plant (--modes, --kinds)")
     p.add_argument("--out", type=out_folder, default="out/evaluate",
                    help="output folder (default out/evaluate)")
     p.add_argument("--force", action="store_true",

@@ -80,8 +80,8 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         "into runs/<env>_<n>/ (or --out). On the several-joint "
         "tasks (jointgym/BeamChain-v0, jointgym/BeamChainField-v0) the two gain trainers train the "
         "centralised chain gain of every active joint. "
-        "The run folder holds the policy as data (policy.json, and for PPO weights.pt and "
-        "obs_stats.npz: what evaluate loads, running no code); a PPO run also holds SB3's own "
+        "The run folder holds the policy as data (policy.json, and for PPO weights.pt and, with "
+        "norm_obs, obs_stats.npz: what evaluate loads, running no code); a PPO run also holds SB3's own "
         "model.zip and vecnormalize.pkl (pickles, for --resume).",
     )
     p.add_argument("--algo", choices=ALGOS, default="ppo", help="the trainer (default ppo)")

@@ -183,7 +183,7 @@ class TaskSettings:
         put(self, "dur_range", _pair("dur_range", self.dur_range, 0.0, DUR_MAX))
         if self.dur_range[1] == 0.0:
             raise ValueError("dur_range must not be (0, 0): a pulse of no duration leaves no energy; give "
-                             "durations within [0, 1000] s, e.g. (0.002, 0.02)")
+                             f"durations within [0, {DUR_MAX:g}] s, e.g. (0.002, 0.02)")
         if self.mu_range is not None:
             put(self, "mu_range", _pair("mu_range", self.mu_range, 0.0, 10.0))
         put(self, "actuator_tau", check.in_range("actuator_tau", self.actuator_tau, 0.0, 1e3))

@@ -36,12 +36,15 @@ def check_policies(
         for name, policy in members(spec, parse_policy(spec, task)):
             if task is not None:
                 check_policy_structure(name, policy, task)
-                if not any_task:
-                    check_policy_task(name, policy, task, env_kwargs)
             try:
                 rollout(policy, scenarios, env_kwargs, seed, mu, steps=0, task=task)
+                mismatch = None
             except PolicyMismatch as error:
-                raise ValueError(f"policy {name} {error}") from None
+                mismatch = f"policy {name} {error}"
+            if task is not None and not any_task:  # --any-task is offered where the policy acts
+                check_policy_task(name, policy, task, env_kwargs, acts=mismatch is None)
+            if mismatch is not None:
+                raise ValueError(mismatch)
 
 
 def evaluate_policies(

@@ -96,11 +96,11 @@ def _announce(seed: int, outcome: tuple[str, Any], done: int, total: int) -> Non
 
 
 def _train_in_processes(trainer: Callable[..., dict[str, Any]], config: Any, runs: dict[int, Path],
-                        jobs: int, options: dict[str, Any], announce: bool = False
+                        jobs: int, options: dict[str, Any]
                         ) -> tuple[dict[int, dict[str, Any]], bool, BaseException | None]:
     """Each seed's run in a process of its own, ``jobs`` at once: ``(descriptions of the finished
-    runs, whether the command was told to stop, the first failure)``; with ``announce`` a line on
-    stderr as each seed starts and ends. Any of SIGINT, SIGTERM or
+    runs, whether the command was told to stop, the first failure)``, a line on stderr as each
+    seed starts and ends. Any of SIGINT, SIGTERM or
     SIGHUP to this process stops it: no further seed starts, every running worker is sent SIGTERM
     (it saves its run as Ctrl-C does) and is waited for (killed after ``STOP_GRACE_S``)."""
     context = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked torch state
@@ -108,6 +108,7 @@ def _train_in_processes(trainer: Callable[..., dict[str, Any]], config: Any, run
     live: dict[int, tuple[Any, Connection]] = {}
     outcomes: dict[int, tuple[str, Any]] = {}
     stopped_at: float | None = None
+    ended = 0
 
     def stop(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
@@ -126,10 +127,8 @@ def _train_in_processes(trainer: Callable[..., dict[str, Any]], config: Any, run
                     process.start()
                     send.close()
                     live[seed] = (process, receive)
-                    if announce:
-                        started = len(runs) - len(pending)
-                        print(f"seed {seed}: started ({started}/{len(runs)}, {jobs} at once)",
-                              file=sys.stderr, flush=True)
+                    print(f"seed {seed}: started ({len(runs) - len(pending)}/{len(runs)}, {jobs} at once)",
+                          file=sys.stderr, flush=True)
                 handles = [c for _, c in live.values()] + [p.sentinel for p, _ in live.values()]
                 ready = wait(handles, timeout=0.5)
                 for seed, (process, receive) in list(live.items()):
@@ -146,8 +145,8 @@ def _train_in_processes(trainer: Callable[..., dict[str, Any]], config: Any, run
                         del live[seed]
                         outcomes.setdefault(seed, ("failed", RuntimeError(
                             f"the worker of seed {seed} ended with exit code {process.exitcode}")))
-                        if announce:
-                            _announce(seed, outcomes[seed], len(outcomes), len(runs))
+                        ended += 1
+                        _announce(seed, outcomes[seed], ended, len(runs))
                 if stopped_at is not None and time.monotonic() - stopped_at > STOP_GRACE_S:
                     for process, _ in live.values():
                         process.kill()
@@ -195,8 +194,7 @@ def train_seeds(config: TrainConfig | Any, out: Path, seeds: list[int], jobs: in
             failure = error
     else:
         metas, interrupted, failure = _train_in_processes(trainer, config, runs, jobs,
-                                                          {**options, "progress_bar": False},
-                                                          announce=options.get("progress_bar", True))
+                                                          {**options, "progress_bar": False})
     finished = [seed for seed in seeds if seed in metas]
     summary = {
         "seeds": finished,

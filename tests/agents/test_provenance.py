@@ -122,3 +122,12 @@ def test_a_file_in_a_run_folder_is_no_policy_but_its_policy_json_names_the_run(t
         one_line_error(capsys)
     assert not (tmp_path / "out").exists()
     assert evaluate(f"learned:{folder / 'policy.json'}", SENSORS, tmp_path / "out", "--no-progress") == 0
+
+
+def test_a_policy_that_cannot_act_on_the_other_plant_is_offered_no_any_task(tmp_path, capsys) -> None:
+    """``TwoBeam-v0 --modes 2``: the shipped gain reads 4 states, the plant has 8; ``--any-task``
+    would not help, and the refusal says why instead."""
+    shipped = f"learned:{POLICIES_DIR / 'TwoBeam-v0'}"
+    assert evaluate(shipped, "jointgym/TwoBeam-v0", tmp_path / "out", "--modes", "2") == 2
+    error = one_line_error(capsys)
+    assert "n_modes = 1 (here 2)" in error and "does not fit this one" in error and "--any-task" not in error

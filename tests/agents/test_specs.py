@@ -170,8 +170,14 @@ def test_simulate_options(law: str, options: dict[str, str], modes: str, x0: str
     (5, "jointgym/TwoBeam-v0", "a policy spec is a text"),
     (None, None, "a policy spec is a text"),
     ("paper", "jointgym/Foo-v0", "task must be None or a jointgym id (jointgym/TwoBeam-v0"),
-    ("paper", "TwoBeam-v0", "task must be None or a jointgym id"),
+    ("paper", "Foo-v0", "task must be None or a jointgym id"),
 ])
 def test_a_spec_that_is_no_text_or_an_unknown_task_is_refused_by_name(spec, task, needle) -> None:
     with pytest.raises(ValueError, match=re.escape(needle)):
         parse_policy(spec, task)
+
+
+def test_a_task_is_named_as_everywhere_by_its_id_its_bare_name_or_a_jointgym_prefix() -> None:
+    for name in ("jointgym/TwoBeamField-v0", "TwoBeamField-v0", "jointgym:TwoBeamField-v0"):
+        assert parse_policy("k-law", name).law == parse_policy("k-law", "jointgym/TwoBeamField-v0").law
+    assert parse_policy("cma-es", "BeamChain-v0").meta["env_id"] == "jointgym/BeamChain-v0"  # the chain's

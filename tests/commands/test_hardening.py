@@ -579,7 +579,7 @@ def test_the_chain_benchmark_refuses_an_option_it_has_no_use_for(tmp_path, capsy
     for value in ("0", "80"):
         code, _, err = run_cli(["benchmark", "--task", "jointgym/BeamChain-v0", "--tune-evaluations", value,
                                 "--out", str(tmp_path / "out")], capsys)
-        assert_one_line_error(code, err, "--tune-evaluations is an option of the one-joint tasks")
+        assert_one_line_error(code, err, "(--max-evaluations) is an option of the one-joint tasks")
     assert not (tmp_path / "out").exists()
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -21,12 +22,19 @@ from tests.conftest import write_tiny_config
 SCENARIOS = ["--scenario", "paper", "--scenario", "random:3"]
 
 
+def two_cores() -> None:
+    """Skip a test of ``--jobs 2``, which takes at most the machine's cores, on a 1-core machine."""
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("--jobs 2 needs 2 cores")
+
+
 def weights(folder) -> dict:
     return torch.load(folder / "weights.pt", weights_only=True)
 
 
 @pytest.fixture(scope="module")
 def seeds_run(tmp_path_factory):
+    two_cores()
     root = tmp_path_factory.mktemp("seeds")
     write_tiny_config(root / "tiny.yml", n_timesteps=512)
     out = root / "out"
@@ -181,6 +189,7 @@ def _children(parent: int) -> list[int]:
 def _long_cma_es_seeds(tmp_path: Path, stderr=None):
     """``train --algo cma-es --seeds 0,1 --jobs 2`` on a budget it will not finish, started in a
     process of its own (output to ``tmp_path / "out"``; its stderr to ``stderr``, default none)."""
+    two_cores()
     import subprocess
     import sys
 
@@ -340,8 +349,9 @@ def test_two_signals_at_once_in_a_worker_stop_it_without_a_traceback(tmp_path) -
 
 
 def test_seeds_in_processes_say_as_each_starts_and_ends(tmp_path, capsys) -> None:
-    """The workers draw no progress bar: the command says on stderr as each seed starts and ends
-    (``--no-progress`` keeps a log to the summary)."""
+    """The workers draw no progress bar: the command says on stderr as each seed starts and ends,
+    counting the seeds that ended."""
+    two_cores()
     write_tiny_config(tmp_path / "tiny.yml", n_timesteps=256)
     code = main(["train", "--config", str(tmp_path / "tiny.yml"), "--seeds", "0,1", "--jobs", "2",
                  "--out", str(tmp_path / "out"), "--eval-freq", "100000"])
@@ -350,4 +360,5 @@ def test_seeds_in_processes_say_as_each_starts_and_ends(tmp_path, capsys) -> Non
     for seed in (0, 1):
         assert f"seed {seed}: started (" in err and f"seed {seed}: done in " in err, err
         assert err.index(f"seed {seed}: started") < err.index(f"seed {seed}: done in")
-    assert "(2/2 seeds ended)" in err
+    assert err.count("(1/2 seeds ended)") == 1 and err.count("(2/2 seeds ended)") == 1, err
+    assert err.index("(1/2 seeds ended)") < err.index("(2/2 seeds ended)")
