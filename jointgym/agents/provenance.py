@@ -18,6 +18,8 @@ from jointgym.envs.tasks import TASKS, task_name
 
 #: how a refusal of a policy trained for another task or plant ends (``jointgym evaluate``'s option)
 ANY_TASK_HINT = "; pass --any-task to score it here anyway"
+#: its end where the policy cannot act on the evaluation's plant (``--any-task`` would not help)
+NO_FIT = "; its observation or action does not fit this one"
 #: the env id of the SDOF joint (not a task of the benchmark)
 SDOF_ID = "jointgym/SDOFJoint-v0"
 
@@ -119,16 +121,15 @@ def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any
         evaluated = _chain_settings({**CHAIN_TASKS[task], **(settings or {})}, task)
         if recorded != evaluated:
             raise ValueError(f"policy {spec} was trained with the settings {recorded}, not {evaluated} "
-                             f"(--kinds and --modes included){ANY_TASK_HINT}")
+                             f"(--kinds and --modes included){ANY_TASK_HINT if acts else NO_FIT}")
         return
     task = f"jointgym/{task_name(task)}"
     trained = trained_task(env_id)
     if trained == task:
         changed = _plant_changes({**registered_kwargs(env_id), **policy.meta.get("env_kwargs", {})}, settings)
         if changed:
-            anyway = ANY_TASK_HINT if acts else "; its observation or action does not fit this one"
             raise ValueError(f"policy {spec} was trained on another plant than this evaluation's ({changed}; "
-                             f"--modes included){anyway}")
+                             f"--modes included){ANY_TASK_HINT if acts else NO_FIT}")
         return
     what = trained if trained is not None else f"{env_id} (not a task of the benchmark)"
     own = f"--task {trained} to score it on its own task, or " if trained is not None else ""

@@ -88,8 +88,9 @@ def _announce(seed: int, outcome: tuple[str, Any], done: int, total: int) -> Non
     """One line on stderr as a worker's seed ends (the workers draw no progress bar)."""
     status, value = outcome
     if status == "done":
-        what = (f"done in {value['wall_time_s']:.0f} s, best validation J "
-                f"{value['best_validation_J']:.4g}")
+        best = value.get("best_validation_J")
+        what = f"done in {value['wall_time_s']:.0f} s, best validation J " + (
+            f"{best:.4g}" if isinstance(best, (int, float)) else "none")
     else:
         what = "stopped, its run saved" if status == "interrupted" else f"failed ({value})"
     print(f"seed {seed}: {what} ({done}/{total} seeds ended)", file=sys.stderr, flush=True)
