@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 import numpy as np
@@ -17,9 +16,6 @@ from jointgym.dynamics.pulse import PAPER_PULSE, Pulse
 
 OUTPUTS = ("trajectory.csv", "response.png", "summary.json")
 HEADER = "t,y1,y2,theta,theta_dot,normal_force,friction_moment,stuck,energy"
-#: the event-driven solver's wall time per simulated second with one mode per beam here [s]; with
-#: ``m`` modes about ``m^1.25`` times as much (15-25 s with eight); a longer run says so first
-EXACT_SECONDS_PER_SECOND = 1.5
 #: defaults: the paper's system, Fig. 5's passive joint, Fig. 8's constant force
 _SYSTEM, _FIG5, _FIG8 = TwoBeamParams(), PAPER_PASSIVE_JOINTS[5], PAPER_PASSIVE_JOINTS[8]
 
@@ -188,10 +184,6 @@ def run(args: argparse.Namespace) -> int:
     check_step(params, args.dt)
     time_grid(args.t_end, args.dt, args.control_period, state_size=4 * params.n_modes)
     check_out_dir(args.out, args.force)  # before the run; created once the run is known good
-    if args.exact and (wait := EXACT_SECONDS_PER_SECOND * params.n_modes**1.25 * args.t_end) > 5.0:
-        modes = f"{params.n_modes} mode{'s' if params.n_modes > 1 else ''} per beam"
-        print(f"simulate: the event-driven solver takes about {wait:.0f} s for this run "
-              f"({args.t_end:g} s simulated, {modes}) ...", file=sys.stderr, flush=True)
     trajectory = simulate_two_beam(
         law, pulse, params, x0=x0, t_end=args.t_end, dt=args.dt, exact=args.exact,
         control_period=args.control_period,

@@ -112,17 +112,3 @@ def test_subprocess_bad_option(tmp_path):
     assert result.stderr.splitlines() == ["jointgym simulate: error: dt must be > 0, got -1.0"]
     assert result.stdout == ""
     assert list(tmp_path.iterdir()) == []
-
-
-def test_a_long_exact_run_says_how_long_it_takes_first(tmp_path, capsys, monkeypatch):
-    """The event-driven solver draws no bar: a run estimated above 5 s says so before it starts
-    (a short one prints nothing on stderr)."""
-    from jointgym.commands import simulate
-
-    args = ["simulate", "--exact", "--t-end", "0.02", "--dt", "0.002", "--out", str(tmp_path / "short")]
-    assert cli.main(args) == 0 and capsys.readouterr().err == ""
-    monkeypatch.setattr(simulate, "EXACT_SECONDS_PER_SECOND", 1000.0)  # as if the solver were slow
-    assert cli.main([*args[:-1], str(tmp_path / "long")]) == 0
-    err = capsys.readouterr().err
-    assert err == ("simulate: the event-driven solver takes about 20 s for this run (0.02 s simulated, "
-                   "1 mode per beam) ...\n")
