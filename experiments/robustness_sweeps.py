@@ -75,7 +75,8 @@ def point(task: str, specs: list[str], sweep: str, value: Any) -> dict[str, Any]
     mu = None
     scenarios = standard_suite(several_joint=several)
     if sweep == "mu":
-        env_kwargs.pop("mu_range", None)  # (a several-joint task's is not drawn when mu is given)
+        if "mu_range" in env_kwargs:  # (a several-joint task's is not drawn when mu is given)
+            env_kwargs["mu_range"] = None
         mu = float(value)
     elif sweep == "delay":
         env_kwargs["obs_delay"] = int(value)

@@ -14,7 +14,7 @@ from jointgym.envs.config import chain_config, sdof_config, two_beam_config
 from jointgym.envs.registration import CHAIN_ENV_IDS as CHAIN_TASK_IDS
 from jointgym.envs.registration import ENV_IDS, registered_kwargs
 from jointgym.envs.reward import RewardOption, task_reward_settings
-from jointgym.envs.tasks import TASKS, task_name
+from jointgym.envs.tasks import TASKS, task_name, task_settings
 
 #: how a refusal of a policy trained for another task or plant ends (``jointgym evaluate``'s option)
 ANY_TASK_HINT = "; pass --any-task to score it here anyway"
@@ -53,8 +53,8 @@ def trained_task(env_id: str) -> str | None:
     if env_id == SDOF_ID:
         return None
     settings = {k: v for k, v in registered_kwargs(env_id).items() if k != "obs"}
-    for task, task_settings in TASKS.items():
-        if {k: v for k, v in task_settings.items() if k != "obs"} == settings:
+    for task, own in TASKS.items():
+        if {k: v for k, v in own.items() if k != "obs"} == settings:
             return task
     return None
 
@@ -118,7 +118,7 @@ def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any
             raise ValueError(f"policy {spec} was trained for {env_id}, not {task}; pass --task {env_id} to "
                              "score it on its own task, or --any-task to score it here anyway")
         recorded = _chain_settings(policy.meta.get("env_kwargs", {}), task)
-        evaluated = _chain_settings({**CHAIN_TASKS[task], **(settings or {})}, task)
+        evaluated = _chain_settings(task_settings(settings, task), task)
         if recorded != evaluated:
             raise ValueError(f"policy {spec} was trained with the settings {recorded}, not {evaluated} "
                              f"(--kinds and --modes included){ANY_TASK_HINT if acts else NO_FIT}")
@@ -126,7 +126,8 @@ def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any
     task = f"jointgym/{task_name(task)}"
     trained = trained_task(env_id)
     if trained == task:
-        changed = _plant_changes({**registered_kwargs(env_id), **policy.meta.get("env_kwargs", {})}, settings)
+        changed = _plant_changes({**registered_kwargs(env_id), **policy.meta.get("env_kwargs", {})},
+                                 None if settings is None else task_settings(settings, task))
         if changed:
             raise ValueError(f"policy {spec} was trained on another plant than this evaluation's ({changed}; "
                              f"--modes included){ANY_TASK_HINT if acts else NO_FIT}")

@@ -351,8 +351,8 @@ class ChainEnvConfig(TaskSettings):
 
 def with_observation(settings: Mapping[str, Any], obs: str) -> dict[str, Any]:
     """``settings`` observed through ``obs``: ``sensors`` (a task's readings) kept only with
-    ``obs="sensors"``, which reads them."""
-    return {**{k: v for k, v in settings.items() if k != "sensors" or obs == "sensors"}, "obs": obs}
+    ``obs="sensors"``, which reads them (else ``None``, so that no task's readings come back)."""
+    return {**settings, "obs": obs} if obs == "sensors" else {**settings, "sensors": None, "obs": obs}
 
 
 class UnknownSettingError(TypeError, ValueError):

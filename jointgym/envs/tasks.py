@@ -71,24 +71,28 @@ def task_id(task: str) -> str:
 
 
 def task_kwargs(task: str) -> dict[str, Any]:
-    """The settings of ``task`` (a registered id; a ``jointgym:`` prefix or the bare name such as
-    ``TwoBeamField-v0`` is accepted); ``ValueError`` listing the ids otherwise."""
+    """The settings of ``task``, one joint or several (a registered id; a ``jointgym:`` prefix or
+    the bare name such as ``TwoBeamField-v0`` is accepted); ``ValueError`` listing the ids
+    otherwise."""
+    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS, CHAIN_TASKS
+
     name = task_id(task)
-    if name not in TASKS:
-        from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+    if name in TASKS or name in CHAIN_TASKS:
+        return dict(TASKS.get(name, CHAIN_TASKS.get(name)))
+    from gymnasium.envs.registration import registry
 
-        if name in CHAIN_TASK_IDS:
-            raise ValueError(f"{task} is a several-joint task: this takes the one-joint tasks "
-                             f"({', '.join(TASK_IDS)}); a several-joint task's settings come with its id "
-                             f"(rollout(policy, scenarios, task={name!r}); docs/beam-chain.md)")
-        from gymnasium.envs.registration import registry
+    tasks = ", ".join(TASK_IDS + CHAIN_TASK_IDS)
+    if name in registry or f"jointgym/{name.rsplit(':', 1)[-1]}" in registry:
+        raise ValueError(f"{task} is an environment, not a task (it has no standard suite or tuned "
+                         f"baselines); tasks: {tasks}")
+    raise ValueError(f"unknown task {task!r}; tasks: {tasks}")
 
-        tasks = ", ".join(TASK_IDS + CHAIN_TASK_IDS)
-        if name in registry or f"jointgym/{name.rsplit(':', 1)[-1]}" in registry:
-            raise ValueError(f"{task} is an environment, not a task (it has no standard suite or tuned "
-                             f"baselines); tasks: {tasks}")
-        raise ValueError(f"unknown task {task!r}; tasks: {tasks}")
-    return dict(TASKS[name])
+
+def task_settings(env_kwargs: dict[str, Any] | None = None, task: str | None = None) -> dict[str, Any]:
+    """The settings an environment of ``task`` is made with: the task's own (none for ``None``,
+    ``TwoBeam-v0``'s defaults) with ``env_kwargs`` on top, on every task. A task's whole settings
+    as ``env_kwargs`` give the task itself; ``None`` as a value gives a setting's default."""
+    return {**({} if task is None else task_kwargs(task)), **(env_kwargs or {})}
 
 
 def task_name(task: str) -> str:

@@ -13,6 +13,7 @@ from tqdm import tqdm
 from jointgym.agents.provenance import check_policy_structure, check_policy_task
 from jointgym.agents.specs import parse_policy
 from jointgym.envs.task_env import is_several_joint
+from jointgym.envs.tasks import task_settings
 from jointgym.evaluation.report import EvaluationWriter
 from jointgym.evaluation.rollout import PolicyMismatch, rollout, with_twin_ratios
 from jointgym.evaluation.scenarios import Scenario
@@ -28,7 +29,8 @@ def check_policies(
     """Build every policy and its environment and reset it on the scenarios, so that a bad spec,
     scenario or policy/environment mismatch fails (ValueError) before anything is written.
 
-    :param task: the task scored (None: the one-joint env of ``env_kwargs``, any policy's task);
+    :param task: the task scored, ``env_kwargs`` the settings its own are changed by
+        (``task_settings``; None: ``TwoBeam-v0``'s structure, any policy's task);
         a learned policy trained for another task is refused unless ``any_task``, one trained on
         a structure with another number of joints always
     """
@@ -66,15 +68,15 @@ def evaluate_policies(
     :param shown: the name a spec's rows carry in the tables, files and legends, where it is not
         the spec itself (``learned`` for the task's shipped policy, not the folder's path on this
         machine)
-    :param task: the task whose shipped policies bare file specs name; a several-joint task
-        (``env_kwargs`` then the settings it changes), or None or a one-joint task: the one-joint
-        env of ``env_kwargs``
+    :param task: the task scored, whose shipped policies bare file specs name, ``env_kwargs`` the
+        settings its own are changed by (``task_settings``; None: ``TwoBeam-v0``'s structure)
     :returns: the writer (with ``summary``) and the markdown table it wrote to summary.md
     """
     shown = shown or {}
     policies = {shown.get(spec, spec): parse_policy(spec, task) for spec in specs}
     env_kwargs = dict(env_kwargs or {})
-    steps = int(round(env_kwargs.get("T", 1.0) / env_kwargs.get("dt", 1e-3)))
+    settings = task_settings(env_kwargs, task)
+    steps = int(round(settings.get("T", 1.0) / settings.get("dt", 1e-3)))
     need_reference = PAPER_SPEC not in policies
     total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference + 1)
     writer = EvaluationWriter(out, labels, is_several_joint(task))

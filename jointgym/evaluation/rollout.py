@@ -17,6 +17,7 @@ import numpy as np
 from jointgym.envs.config import with_observation
 from jointgym.envs.reward import task_reward_settings
 from jointgym.envs.task_env import make_env
+from jointgym.envs.tasks import task_settings
 from jointgym.evaluation.metrics import Response, time_to_fraction
 from jointgym.evaluation.scenarios import Scenario
 
@@ -79,9 +80,9 @@ def rollout(
     structure: per step, the applied forces and stuck fractions of every joint and the
     displacement and acceleration at the structure's response points (``batch.point_responses``).
 
-    :param env_kwargs: environment settings (the policy's own ``env_kwargs`` are applied on top):
-        a one-joint task's whole settings, or the settings a several-joint ``task`` changes
-    :param task: a several-joint task (None: the one-joint env of ``env_kwargs``)
+    :param env_kwargs: the settings ``task``'s are changed by (``task_settings``; the policy's own
+        ``env_kwargs`` are applied on top); a task's whole settings give the task itself
+    :param task: the task, one joint or several (None: ``TwoBeam-v0``'s structure)
     :param only_J: the metrics hold ``J`` alone (no per-step figures are kept: faster)
     :param seed: seed of the environment (observation noise, friction draws)
     :param mu: friction coefficient of the plant (every joint) in every episode (default the
@@ -91,7 +92,8 @@ def rollout(
     :param progress: called with the number of control steps done after each step
     :param steps: control steps to run (default the whole episode; 0 only binds and resets)
     """
-    kwargs = task_reward_settings({**(env_kwargs or {}), **getattr(policy, "env_kwargs", {})})
+    kwargs = task_reward_settings(task_settings({**(env_kwargs or {}), **getattr(policy, "env_kwargs", {})},
+                                                task))
     if kwargs.get("obs") == "normalized" and getattr(policy, "reads_physical", False):
         kwargs["obs"] = "full"  # the normalized view is a learner's device; a law reads the plant
     kwargs = with_observation(kwargs, kwargs["obs"]) if "obs" in kwargs else kwargs

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, sample_pulses
-from jointgym.envs.task_env import make_env
+from jointgym.envs.task_env import is_several_joint, make_env
 
 SCENARIO_FORMS = ("paper, pulse:beam=<span: 1|2 on one joint>,x=<fraction of span>,amp=<N>,dur=<s>, "
                   "random:<N>")
@@ -122,14 +122,13 @@ def check_scenarios(scenarios: Sequence[Scenario], env_kwargs: dict | None = Non
 def task_config(env_kwargs: dict | None = None, task: str | None = None) -> Any:
     """The settings of the environment ``make_env`` builds of ``env_kwargs`` and ``task`` (its
     ``JointEnvConfig`` or ``ChainEnvConfig``; no solver is built)."""
-    from jointgym.envs.chain_tasks import CHAIN_TASKS
     from jointgym.envs.config import chain_config, two_beam_config
     from jointgym.envs.reward import task_reward_settings
+    from jointgym.envs.task_env import is_several_joint
+    from jointgym.envs.tasks import task_settings
 
-    settings = task_reward_settings(env_kwargs or {})
-    if task in CHAIN_TASKS:
-        return chain_config(**{**CHAIN_TASKS[task], **settings})
-    return two_beam_config(**settings)
+    settings = task_reward_settings(task_settings(env_kwargs, task))
+    return (chain_config if is_several_joint(task) else two_beam_config)(**settings)
 
 
 def task_pulses(rng: np.random.Generator, n: int, config: Any) -> list[Pulse]:
@@ -144,12 +143,11 @@ def draw_episodes(n: int, rng: np.random.Generator, task: str | None = None,
     (None on a task with no ``mu_range``): given to several policies they meet the same
     disturbances (common random numbers).
 
-    On one joint (``task`` None, ``env_kwargs`` the task's settings) the pulses of its
-    distribution (``task_pulses``) and ``mu`` (n,); on a several-joint ``task`` (``env_kwargs``
-    the settings it changes) a pulse on one of its ``spans`` each and every friction joint's
-    ``mu`` (n, joints)."""
+    ``env_kwargs`` on top of ``task``'s settings (``task_settings``). On one joint the pulses of
+    its distribution (``task_pulses``) and ``mu`` (n,); on a several-joint ``task`` a pulse on one
+    of its ``spans`` each and every friction joint's ``mu`` (n, joints)."""
     config = task_config(env_kwargs, task)
-    if task is None:
+    if not is_several_joint(task):
         pulses = task_pulses(rng, n, config)
         mu = None if config.mu_range is None else rng.uniform(config.mu_range[0], config.mu_range[1], n)
         return [Scenario(f"generation#{i}", p) for i, p in enumerate(pulses)], mu

@@ -22,7 +22,7 @@ __all__ = ["TUNING_SEED", "TUNING_SPEC", "best_paper_passive", "tune_constant", 
 def mean_J(policy: Any, scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None,
            seed: int = 0, task: str | None = None) -> float:
     """The mean ``J`` of ``policy`` on ``scenarios`` (``rollout``'s arguments: the environment's
-    ``seed``; ``task`` a several-joint task, else the one-joint env of ``env_kwargs``)."""
+    ``seed``; ``env_kwargs`` on top of ``task``'s settings)."""
     return float(rollout(policy, scenarios, env_kwargs, seed, task=task, only_J=True).metrics["J"].mean())
 
 

@@ -31,8 +31,9 @@ def test_every_task_is_registered_with_its_settings_and_a_vector_version() -> No
     assert field.nominal_model.mu == 0.5 and field.nominal_model.system.Q.max() == 0.0
     with pytest.raises(ValueError, match="unknown task .*jointgym/TwoBeam-v0.*jointgym/BeamChainField-v0"):
         task_kwargs("jointgym/Nope-v0")
-    with pytest.raises(ValueError, match="several-joint task"):
-        task_kwargs("jointgym/BeamChain-v0")
+    from jointgym.envs.chain_tasks import CHAIN_TASKS
+
+    assert task_kwargs("BeamChainField-v0") == CHAIN_TASKS["jointgym/BeamChainField-v0"]
     for name in ("jointgym/SDOFJoint-v0", "SDOFJoint-v0"):
         with pytest.raises(ValueError, match="SDOFJoint-v0 is an environment, not a task"):
             task_kwargs(name)
@@ -248,11 +249,34 @@ def test_delay_restarts_at_rest_for_the_environments_a_partial_reset_restarts() 
 def test_a_task_env_is_built_from_its_registered_id_only(name: str) -> None:
     """``make_env`` of a bare or prefixed name would pick the two-beam env: it is refused with the id;
     ``task_id`` gives the id, and that builds the task's own structure."""
-    from jointgym.envs.task_env import is_several_joint, make_env
+    from jointgym.envs.task_env import make_env
     from jointgym.envs.tasks import task_id
+    from jointgym.evaluation.scenarios import task_config
 
     with pytest.raises(ValueError, match=f"got {name!r} \\(the registered id is {task_id(name)!r}\\)"):
         make_env(1, {}, name)
-    env = make_env(1, {} if is_several_joint(task_id(name)) else task_kwargs(task_id(name)), task_id(name))
-    assert (env.batch.config.n_spans == 4) == ("Chain" in name)
-    env.close()
+    for settings in ({}, task_kwargs(name)):  # a task's settings on top of its own change nothing
+        env = make_env(1, settings, task_id(name))
+        assert (env.batch.config.n_spans == 4) == ("Chain" in name)
+        assert env.batch.config == task_config(None, task_id(name)) == task_config(settings, task_id(name))
+        env.close()
+
+
+def test_every_task_is_scored_on_its_own_settings_given_by_its_id_alone() -> None:
+    """``rollout(..., task=id)`` runs the task's plant, one joint or several: a one-joint id alone
+    is the task, not ``TwoBeam-v0``; ``env_kwargs`` change it and ``None`` restores a default."""
+    from jointgym.agents.specs import parse_policy
+    from jointgym.evaluation.rollout import rollout
+    from jointgym.evaluation.scenarios import parse_scenario, task_config
+
+    scenarios = parse_scenario("random:3", 5)
+    J = {name: rollout(parse_policy("paper"), scenarios, settings, task=task, only_J=True).metrics["J"]
+         for name, settings, task in (("id", None, "jointgym/TwoBeamField-v0"),
+                                      ("whole", task_kwargs("TwoBeamField-v0"), "jointgym/TwoBeamField-v0"),
+                                      ("settings", task_kwargs("TwoBeamField-v0"), None),
+                                      ("no lag", {"actuator_tau": 0.0}, "jointgym/TwoBeamField-v0"),
+                                      ("paper", None, None))}
+    assert np.array_equal(J["id"], J["whole"]) and np.array_equal(J["id"], J["settings"])
+    assert not np.allclose(J["id"], J["paper"]) and not np.allclose(J["id"], J["no lag"])
+    config = task_config({"mu_range": None, "sensors": None, "obs": "full"}, "jointgym/TwoBeamField-v0")
+    assert config.mu_range is None and config.obs == "full" and config.params.n_modes == 5
