@@ -44,6 +44,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from jointgym.agents.base import chain_batch, observed_rate_rows, task_batch
 from jointgym.agents.lqr import LQRSolution, clipped_normal_force, solve_lqr
 from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
@@ -220,8 +221,6 @@ def theta_dot_row(env: Any) -> np.ndarray:
     (``obs="full"``: ``theta_dot = D2 x``);
     on several joints the rows (joints, q) of every active joint's rate; ``ValueError`` on a task
     without it."""
-    from jointgym.agents.base import chain_batch, observed_rate_rows
-
     rows = observed_rate_rows(env, "a reading action")[0]
     return rows if chain_batch(env) is not None else rows[0]
 
@@ -232,8 +231,6 @@ SEVERAL_JOINT_KINDS = ("reading-residual",)
 
 def action_map_for(env: Any, action: dict[str, Any]) -> ActionMap:
     """The ``ActionMap`` of a config's or policy's ``action`` entry on ``env``."""
-    from jointgym.agents.base import chain_batch, task_batch
-
     if chain_batch(env) is not None and action["kind"] not in SEVERAL_JOINT_KINDS:
         raise ValueError(f"action {action['kind']!r} commands one joint; on several joints the action is "
                          f"{' or '.join(SEVERAL_JOINT_KINDS)} (one entry per active joint)")

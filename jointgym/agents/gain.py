@@ -46,17 +46,17 @@ A policy is data: ``policy.json`` holds the weights with the description; nothin
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from jointgym.agents.base import as_action, chain_batch, observed_rate_rows, task_batch
+from jointgym.agents.memory import push_frame
 from jointgym.agents.observer import KalmanObserver
 from jointgym.agents.provenance import check_trained_env
-from jointgym.dynamics import libm
 from jointgym.dynamics import validation as check
+from jointgym.envs.task_env import is_several_joint
 from jointgym.jsonio import read_json, whole_number
 
 #: the K-law gain the search starts from [N/(m/s)]: the best K2 of 800-16000 on the tuning set
@@ -131,15 +131,6 @@ def check_filters(filters: Any) -> tuple[float, ...]:
     return tuple(float(tau) for tau in filters)
 
 
-@lru_cache(maxsize=64)
-def filter_decays(filters: tuple[float, ...]) -> np.ndarray:
-    """``a_j = exp(-1 / tau_j)`` of the filters, shaped (1, m, 1) to update a memory (n, m, q);
-    computed once per filter bank, not at every control step."""
-    decays = libm.exp(-1.0 / np.asarray(filters, dtype=float))[None, :, None]
-    decays.flags.writeable = False
-    return decays
-
-
 def initial_weights(row: np.ndarray, frames: int, filters: int = 0, observer_states: int = 0) -> np.ndarray:
     """``[w, u]`` of the K-law: ``c / |c|`` on the newest frame, twice (zero on the older frames,
     on the ``filters`` filters' outputs and on the ``observer_states`` observer features), flat;
@@ -176,27 +167,6 @@ def gain_forces(memory: np.ndarray, weights: np.ndarray, gain: np.ndarray, N_max
     law = np.broadcast_to(weights, (len(memory), *weights.shape[1:]))
     ask = np.einsum("eajn,en->eaj", law, memory)
     return np.clip(gain * ask[..., 0] * np.sign(ask[..., 1]), 0.0, N_max)
-
-
-def push_frame(stack: np.ndarray | None, observation: np.ndarray, frames: int,
-               episode_start: np.ndarray | None = None, filters: tuple[float, ...] = ()) -> np.ndarray:
-    """The new memory (n, k + m, q): the ``k = frames`` newest observations, ``observation`` (n, q)
-    first, then the ``m`` filters' outputs (module docstring) updated with it; rows with
-    ``episode_start`` forget their past first (``stack`` None: every row starts)."""
-    n, q = observation.shape
-    rows = frames + len(filters)
-    if stack is None or stack.shape != (n, rows, q):
-        stack = np.zeros((n, rows, q))
-    else:
-        stack = stack.copy()
-        if episode_start is not None:
-            stack[np.asarray(episode_start, dtype=bool)] = 0.0
-    stack[:, 1:frames] = stack[:, : frames - 1].copy()
-    stack[:, 0] = observation
-    if filters:
-        keep = filter_decays(tuple(filters))
-        stack[:, frames:] = keep * stack[:, frames:] + (1.0 - keep) * observation[:, None, :]
-    return stack
 
 
 @dataclass
@@ -370,8 +340,6 @@ def load_gain_policy(folder: str | Path) -> GainPolicy:
                          f"{GAIN_LAW!r} or {JOINTS_GAIN_LAW!r} with 'algo' one of "
                          f"{', '.join(GAIN_TRAINERS)})")
     env_id, _ = check_trained_env(meta, where)
-    from jointgym.envs.task_env import is_several_joint
-
     if (meta.get("law") == JOINTS_GAIN_LAW) != is_several_joint(env_id):
         raise ValueError(f"{where}key 'law' {meta.get('law')!r} does not describe the task {env_id} "
                          f"({JOINTS_GAIN_LAW!r} is the law of the several-joint tasks, {GAIN_LAW!r} "

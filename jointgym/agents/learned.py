@@ -20,6 +20,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from jointgym.agents.gain import is_gain_file
 from jointgym.agents.trained import (
     META_FILE,
     SEEDS_FILE,
@@ -30,6 +31,8 @@ from jointgym.agents.trained import (
     run_folder,
     seed_dir,
 )
+from jointgym.envs.tasks import task_name
+from jointgym.jsonio import read_json
 
 #: where the policies shipped with the package live
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"
@@ -51,9 +54,6 @@ def learned_kind(task: str) -> str:
     """The kind of ``task``'s ``learned`` policy (``cma-es`` or ``per-step``), as ``SELECTION_FILE``
     records it (``cma-es`` for a task it does not name); ``ValueError`` naming the file when it is
     missing or not such a record."""
-    from jointgym.envs.tasks import task_name
-    from jointgym.jsonio import read_json
-
     name = task_name(task)
     remedy = "(python -m jointgym.training.selection --force writes it)"
     if not SELECTION_FILE.is_file():
@@ -83,8 +83,6 @@ def learned_note(task: str) -> str:
 def shipped_policy_dir(task: str, kind: str = "learned") -> Path:
     """The ``kind`` (``learned``, ``cma-es``, ``ppo`` or ``per-step``) policy shipped for ``task``
     (a registered id); ``ValueError`` when none is shipped."""
-    from jointgym.envs.tasks import task_name
-
     shipped = learned_kind(task) if kind == "learned" else kind
     folder = _SHIPPED[shipped] / task_name(task)
     if (folder / "policy.json").is_file():
@@ -111,9 +109,6 @@ def task_policy_spec(spec: str, task: str) -> str:
 def run_kind(folder: Path) -> str:
     """What a run folder holds, or every run of a seeds folder (``mixed`` if they differ): one of
     ``RUN_NAMES``' keys."""
-    from jointgym.agents.gain import is_gain_file
-    from jointgym.jsonio import read_json
-
     seeds = folder.is_dir() and (folder / SEEDS_FILE).is_file()
     kinds = set()
     for run in [seed_dir(folder, seed) for seed in read_seeds(folder)] if seeds else [folder]:

@@ -11,10 +11,13 @@ reading) divided by its Euclidean norm ``n = |S|``, followed by ``log n``:
 
 The same code builds them while training (``jointgym.training.ppo.memory_wrappers``) and when the
 evaluator runs the policy (``jointgym.agents.trained.TrainedPolicy``), so both see the same
-numbers for the same readings.
+numbers for the same readings; the gain policy (``jointgym.agents.gain``) keeps its stack of
+readings with the same ``push_frame``.
 """
 
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 
@@ -51,24 +54,46 @@ class ObservationMemory:
         observation = np.atleast_2d(np.asarray(observation, dtype=float))
         if observation.shape[1] != self.readings:
             raise ValueError(f"observation must have {self.readings} entries, got {observation.shape[1]}")
-        if self._stack is None or len(self._stack) != len(observation):
-            self.reset(len(observation))
-        stack = self._stack
-        if episode_start is not None:
-            stack[np.asarray(episode_start, dtype=bool)] = 0.0
-        stack[:, 1:] = stack[:, :-1].copy()
-        stack[:, 0] = observation
-        return _features(stack)
+        self._stack = push_frame(self._stack, observation, self.frames, episode_start)
+        return _features(self._stack)
 
     def peek(self, observation: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """The features the environments ``rows`` would have after ``observation`` (len(rows), q),
         their memory left as it is (SB3's terminal observations)."""
         if self._stack is None:
             raise RuntimeError("ObservationMemory.peek before any push")
-        stack = self._stack[rows].copy()
-        stack[:, 1:] = stack[:, :-1].copy()
-        stack[:, 0] = np.atleast_2d(np.asarray(observation, dtype=float))
-        return _features(stack)
+        observation = np.atleast_2d(np.asarray(observation, dtype=float))
+        return _features(push_frame(self._stack[rows], observation, self.frames))
+
+
+@lru_cache(maxsize=64)
+def filter_decays(filters: tuple[float, ...]) -> np.ndarray:
+    """``a_j = exp(-1 / tau_j)`` of the filters, shaped (1, m, 1) to update a memory (n, m, q);
+    computed once per filter bank, not at every control step."""
+    decays = libm.exp(-1.0 / np.asarray(filters, dtype=float))[None, :, None]
+    decays.flags.writeable = False
+    return decays
+
+
+def push_frame(stack: np.ndarray | None, observation: np.ndarray, frames: int,
+               episode_start: np.ndarray | None = None, filters: tuple[float, ...] = ()) -> np.ndarray:
+    """The new memory (n, k + m, q): the ``k = frames`` newest observations, ``observation`` (n, q)
+    first, then the ``m`` filters' outputs (``jointgym.agents.gain``) updated with it; rows with
+    ``episode_start`` forget their past first (``stack`` None: every row starts)."""
+    n, q = observation.shape
+    rows = frames + len(filters)
+    if stack is None or stack.shape != (n, rows, q):
+        stack = np.zeros((n, rows, q))
+    else:
+        stack = stack.copy()
+        if episode_start is not None:
+            stack[np.asarray(episode_start, dtype=bool)] = 0.0
+    stack[:, 1:frames] = stack[:, : frames - 1].copy()
+    stack[:, 0] = observation
+    if filters:
+        keep = filter_decays(tuple(filters))
+        stack[:, frames:] = keep * stack[:, frames:] + (1.0 - keep) * observation[:, None, :]
+    return stack
 
 
 def _features(stack: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.agents.base import chain_batch, restart_rows
+from jointgym.agents.base import restart_rows
 from jointgym.dynamics.lcp_step import box_lcp
 from jointgym.envs.sensors import SensorRows
 
@@ -47,17 +47,16 @@ def discretise(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.
     return E[:s, :s], E[:s, s:]
 
 
-def state_readings(env: Any) -> Any:
+def state_readings(env: Any, joints: int) -> Any:
     """The readings of a task that observes the modal state (``obs="full"``: ``x / obs_scale``) as
-    sensor rows: the identity on the state, each divided by its scale, with no moment reading.
-    ``ValueError`` for another observation (``obs="normalized"`` is not linear in the state)."""
+    sensor rows: the identity on the state, each divided by its scale, with no moment reading at
+    any of its ``joints`` friction joints. ``ValueError`` for another observation
+    (``obs="normalized"`` is not linear in the state)."""
     mode = getattr(env, "obs_mode", "full")
     if mode != "full":
         raise ValueError(f"a Kalman observer reads the task's readings or its modal state, not obs={mode!r}")
     scale = np.asarray(env.obs_scale, dtype=float)
     size = len(scale)
-    batch = chain_batch(env)
-    joints = 1 if batch is None else len(batch.model.friction)
     no_moment = np.zeros((size, joints))
     return SensorRows(tuple(f"x[{i}]" for i in range(size)), np.eye(size), no_moment, no_moment,
                       np.zeros((size, size)), scale)
@@ -118,7 +117,7 @@ def observer_design(env: Any, reads_state: bool = False) -> ObserverDesign:
     if rows is None:
         if not reads_state:
             raise ValueError("a Kalman observer reads sensors (obs='sensors'); this task reads the state")
-        rows = state_readings(base)
+        rows = state_readings(base, len(friction))
     # each friction joint's mean-moment reading, or none at all (the friction law predicts them)
     measured = [np.flatnonzero(rows.mean_moment[:, k]) for k in range(len(friction))]
     columns = np.array([found[0] for found in measured]) if all(len(found) for found in measured) else None

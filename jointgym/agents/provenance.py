@@ -7,6 +7,7 @@ that a policy is scored only on the task it was trained for unless the user asks
 from __future__ import annotations
 
 import dataclasses
+import json
 from typing import Any
 
 from jointgym.envs.chain_tasks import CHAIN_TASKS
@@ -82,8 +83,6 @@ def check_policy_structure(spec: str, policy: Any, task: str) -> None:
 def _chain_settings(settings: dict[str, Any], task: str) -> dict[str, Any]:
     """A chain task's settings as JSON records them (tuples as lists), the task's own joint kinds
     and the training reward's option left out."""
-    import json
-
     out = json.loads(json.dumps(task_reward_settings(settings)))
     if tuple(out.get("kinds", ())) == chain_config(**CHAIN_TASKS[task]).params.kinds:
         out.pop("kinds")

@@ -13,15 +13,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from jointgym.agents.spec_grammar import FILE_SPECS, TEXT_KEYS, law_settings
+from jointgym.agents.spec_grammar import CHAIN_LAWS, FILE_SPECS, TEXT_KEYS, law_settings
 from jointgym.agents.specs import parse_policy
 from jointgym.agents.tuned import TUNED_LAWS, tuned_spec
 from jointgym.envs.config import ChainEnvConfig
 from jointgym.envs.registration import registered_task
 from jointgym.envs.reward import REFERENCE_NAMES
 
-#: the laws a reference may be (``passive`` changes the plant, so it is none)
-REFERENCE_LAWS = ("paper", "k-law", "zero", "constant", "clipped-lqr", "clipped-lqg")
 #: the chain tasks' stand-in for their tuned laws' names
 _CHAIN_DEFAULT_TASK = "jointgym/BeamChain-v0"
 
@@ -33,7 +31,7 @@ def reference_policy(spec: str, batch: Any) -> Any:
     allowed = f"{', '.join(REFERENCE_NAMES)}, or a law with numbers such as 'k-law:K2=2000'"
     if name in FILE_SPECS:
         raise ValueError(f"a reference is a fixed law ({allowed}), not a trained policy")
-    if name not in REFERENCE_LAWS:
+    if name not in CHAIN_LAWS:  # (passive changes the plant: it is no reference)
         raise ValueError(f"unknown reference {name[:40]!r}; allowed: {allowed}")
     config = batch.config
     chain = isinstance(config, ChainEnvConfig)

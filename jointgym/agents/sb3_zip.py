@@ -61,6 +61,7 @@ from jointgym.agents.trained import (
 )
 from jointgym.archives import ArchiveError, read_member
 from jointgym.dynamics import validation as check
+from jointgym.envs.config import OBS_MODES
 
 #: the module of the policy class SB3 records in ``data`` -> the algorithms whose policies it builds
 POLICY_MODULES = {
@@ -70,6 +71,9 @@ POLICY_MODULES = {
     "sb3_contrib.common.recurrent.policies": ("RecurrentPPO",),
     "sb3_contrib.tqc.policies": ("TQC",),
 }
+#: the policy class of each algorithm, in its ``POLICY_MODULES`` module
+_POLICY_CLASSES = {"PPO": "ActorCriticPolicy", "A2C": "ActorCriticPolicy", "SAC": "SACPolicy",
+                   "TD3": "TD3Policy", "RecurrentPPO": "RecurrentActorCriticPolicy", "TQC": "TQCPolicy"}
 #: the algorithms whose policy takes ``use_sde`` from the algorithm rather than ``policy_kwargs``
 _ON_POLICY = ("PPO", "A2C", "RecurrentPPO")
 #: the action parametrisation's options a spec may give (with ``action=KIND``)
@@ -101,8 +105,6 @@ def parse_sb3_spec(argument: str) -> tuple[Path, str | None, Path | None, dict[s
     """``PATH[,algo=NAME][,vecnormalize=FILE][,obs=MODE][,action=KIND,..]`` as ``(path, algo or
     None, statistics or None, action parametrisation or None, observation or None)``;
     ``ValueError`` with the form for anything else."""
-    from jointgym.envs.config import OBS_MODES
-
     path, _, options = argument.partition(",")
     if not path.strip():
         raise ValueError(f"policy spec sb3 needs the path of a model.zip; form: {SB3_FORM}")
@@ -241,26 +243,12 @@ def policy_settings(data: dict[str, Any], algo: str, where: str) -> dict[str, An
 
 
 def policy_class(algo: str) -> type:
-    """SB3's policy class of ``algo`` (its ``MlpPolicy``; ``MlpLstmPolicy`` for RecurrentPPO)."""
-    if algo in ("PPO", "A2C"):
-        from stable_baselines3.common.policies import ActorCriticPolicy
+    """SB3's policy class of ``algo`` (its ``MlpPolicy``; ``MlpLstmPolicy`` for RecurrentPPO),
+    imported from its ``POLICY_MODULES`` module when asked for."""
+    import importlib
 
-        return ActorCriticPolicy
-    if algo == "SAC":
-        from stable_baselines3.sac.policies import SACPolicy
-
-        return SACPolicy
-    if algo == "TD3":
-        from stable_baselines3.td3.policies import TD3Policy
-
-        return TD3Policy
-    if algo == "RecurrentPPO":
-        from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
-
-        return RecurrentActorCriticPolicy
-    from sb3_contrib.tqc.policies import TQCPolicy
-
-    return TQCPolicy
+    module = next(name for name, algos in POLICY_MODULES.items() if algo in algos)
+    return getattr(importlib.import_module(module), _POLICY_CLASSES[algo])
 
 
 def _recorded_box(data: dict[str, Any], key: str) -> tuple[tuple[int, ...] | None, np.ndarray | None,

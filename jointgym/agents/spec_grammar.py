@@ -15,17 +15,12 @@ SB3_ALGOS = ("PPO", "A2C", "SAC", "TD3", "RecurrentPPO", "TQC")
 SB3_FORM = (f"sb3:PATH[,algo={'|'.join(SB3_ALGOS)}][,vecnormalize=FILE.npz][,obs=full|normalized|sensors]"
             "[,action=KIND,res_base=..,res_gain=..,repeat=..]")
 
-POLICY_FORMS = (
-    "paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, clipped-lqr[:R=<weight>], "
-    "clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-    "passive:k0=<N>,k1=<N/m>,alpha=<deg>, learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], "
-    f"{SB3_FORM}"
-)
-
-
-CHAIN_POLICY_FORMS = ("paper, k-law[:K0=<N>,K1=<N/m>,K2=<N/(m/s)>], constant:N=<N>, zero, "
-                      "clipped-lqr[:R=<weight>], clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none], "
-                      f"learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], {SB3_FORM}")
+_LQ_FORMS = "clipped-lqr[:R=<weight>], clipped-lqg[:R=<weight>,compensate=lag+delay|delay|none]"
+_FILE_FORMS = f"learned[:PATH], cma-es[:PATH], ppo[:PATH], per-step[:PATH], {SB3_FORM}"
+POLICY_FORMS = (f"paper, k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>, constant:N=<N>, zero, {_LQ_FORMS}, "
+                f"passive:k0=<N>,k1=<N/m>,alpha=<deg>, {_FILE_FORMS}")
+CHAIN_POLICY_FORMS = (f"paper, k-law[:K0=<N>,K1=<N/m>,K2=<N/(m/s)>], constant:N=<N>, zero, {_LQ_FORMS}, "
+                      f"{_FILE_FORMS}")
 
 
 #: spec keys whose values are words, not numbers
@@ -45,7 +40,8 @@ LAW_KEYS: dict[str, tuple[str, ...]] = {
 
 #: spec names that load a policy from files (``NAME[:PATH]``), not a law with settings
 FILE_SPECS = ("learned", "cma-es", "ppo", "per-step", "sb3")
-#: the laws of the several-joint tasks (every file spec is theirs too)
+#: the laws of the several-joint tasks (every file spec is theirs too) and the laws a reward's
+#: reference may be: every law but ``passive``, which changes the plant
 CHAIN_LAWS = ("paper", "k-law", "constant", "zero", "clipped-lqr", "clipped-lqg")
 
 

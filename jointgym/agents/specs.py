@@ -34,17 +34,8 @@ from jointgym.agents.spec_grammar import (
 from jointgym.agents.tuned import tuned_spec
 from jointgym.dynamics.paper_values import PAPER_K2
 from jointgym.dynamics.validation import closest_name
-
-
-def _from_files(argument: str, kind: str) -> Any:
-    if kind == "sb3":
-        from jointgym.agents.sb3_zip import load_sb3_policy
-
-        return load_sb3_policy(argument)
-    from jointgym.agents.learned import load_learned_policy
-
-    return load_learned_policy(argument or None, kind)
-
+from jointgym.envs.registration import CHAIN_ENV_IDS, ENV_IDS, task_of_id
+from jointgym.envs.tasks import task_id
 
 _FACTORIES: dict[str, Callable[..., Any]] = {
     "paper": lambda: KLawPolicy(0.0, 0.0, PAPER_K2),
@@ -67,15 +58,11 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
         ``per-step`` names, and whose tuned K-law a bare ``k-law`` is (None: ``TwoBeam-v0``'s); on
         a several-joint task the spec names that task's policies (module docstring)
     """
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-    from jointgym.envs.registration import CHAIN_ENV_IDS, ENV_IDS
-    from jointgym.envs.tasks import task_id
-
     task = task_id(task) if isinstance(task, str) else task  # a bare name or a jointgym: prefix
     if task is not None and task not in (*ENV_IDS, *CHAIN_ENV_IDS):
         raise ValueError(f"task must be None or a jointgym id ({', '.join((*ENV_IDS, *CHAIN_ENV_IDS))}), "
                          f"got {task!r}")
-    several = task in CHAIN_TASK_IDS
+    several = task in CHAIN_ENV_IDS
     forms = CHAIN_POLICY_FORMS if several else POLICY_FORMS
     if not isinstance(spec, str):
         raise ValueError(f"a policy spec is a text ({forms}), got {type(spec).__name__} {spec!r}")
@@ -84,11 +71,15 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
     if name in FILE_SPECS:
         if colon and not argument.strip():
             raise ValueError(f"policy spec {spec!r}: nothing after the colon; valid forms: {forms}")
-        if task is not None and name != "sb3" and not argument.strip():
-            from jointgym.agents.learned import shipped_policy_dir
+        if name == "sb3":
+            from jointgym.agents.sb3_zip import load_sb3_policy
 
+            return load_sb3_policy(argument.strip())
+        from jointgym.agents.learned import load_learned_policy, shipped_policy_dir
+
+        if task is not None and not argument.strip():
             argument = str(shipped_policy_dir(task, name))
-        return _from_files(argument.strip(), name)
+        return load_learned_policy(argument.strip() or None, name)
     if several and name not in CHAIN_LAWS:
         raise ValueError(f"policy spec {spec!r} is not one of the several-joint tasks'"
                          f"{closest_name(name, [*CHAIN_LAWS, *FILE_SPECS])}; valid forms: {forms}")
@@ -107,8 +98,6 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
 def _tuned_k_law(task: str) -> str:
     """The spec of ``task``'s tuned K-law (its shipped tuning, ``jointgym.agents.tuned``): what a
     bare ``k-law`` names; ``ValueError`` where none is shipped."""
-    from jointgym.envs.registration import task_of_id
-
     resolved = tuned_spec("k-law", task_of_id(task) or task)
     if not resolved.tuned:
         raise ValueError(f"policy spec k-law: a bare k-law is the task's tuned K-law, and {task} ships no "

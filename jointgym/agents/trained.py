@@ -57,7 +57,6 @@ def seed_dir(folder: Path, seed: int) -> Path:
     return Path(folder) / f"seed_{seed}"
 
 
-
 def _mapping(meta: dict, key: str, where: str) -> dict:
     value = meta.get(key, {})
     if not isinstance(value, dict):

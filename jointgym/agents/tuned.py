@@ -23,6 +23,7 @@ from jointgym import jsonio
 from jointgym.agents.lqg import DEFAULT_COMPENSATION
 from jointgym.agents.spec_grammar import FILE_SPECS, TEXT_KEYS, law_settings, law_spec
 from jointgym.dynamics import validation as check
+from jointgym.envs.tasks import task_name
 
 #: where the shipped tunings live, one ``<task name>.json`` per task
 TUNINGS_DIR = Path(__file__).resolve().parent.parent / "policies" / "tuned"
@@ -79,8 +80,6 @@ class TunedSpec:
 
 def tuning_path(task: str) -> Path:
     """Where the tuning of ``task`` (a registered id) is shipped."""
-    from jointgym.envs.tasks import task_name
-
     return TUNINGS_DIR / f"{task_name(task)}.json"
 
 

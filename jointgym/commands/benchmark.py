@@ -125,7 +125,7 @@ def run_chain(args: argparse.Namespace) -> int:
     header = (f"Task `{args.task}`{changed}, its joints as registered. Standard suite: "
               f"{CHAIN_STANDARD_EPISODES} episodes of reset(seed={STANDARD_SEED}). The K-law's K2 tuned as "
               "in placements.md, where every placement of the active joints is scored.\n")
-    score_suite(args.task, out, registered_specs(result), learned, header, settings, several=True,
+    score_suite(args.task, out, registered_specs(result), learned, header, settings,
                 show_progress=not args.no_progress)
     print(f"benchmark done in {time.perf_counter() - started:.0f} s -> {out}/: the evaluator's files "
           "(summary.md, summary.json, episodes.csv, J_per_policy.png) and placements.md, placements.json, "

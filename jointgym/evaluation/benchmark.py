@@ -17,6 +17,7 @@ from typing import Any
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
+from jointgym.envs.task_env import is_several_joint
 from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, TUNING_SEED, TUNING_SPEC
 
 #: the shipped learned policies a benchmark scores, by spec name, and their labels
@@ -89,14 +90,13 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
 
 
 def score_suite(task: str, out: Path, labels: dict[str, str], learned: dict[str, str], header: str,
-                env_kwargs: dict[str, Any] | None = None, several: bool = False,
-                show_progress: bool = True) -> dict[str, float]:
+                env_kwargs: dict[str, Any] | None = None, show_progress: bool = True) -> dict[str, float]:
     """Score the specs of ``labels`` and the shipped policies ``learned`` names (spec names such as
     ``cma-es``, with their labels) on ``task``'s standard suite with ``jointgym evaluate``'s
     evaluator, into ``out``, and print its table; returns ``{label: J / paper law}``.
 
-    :param env_kwargs: a one-joint task's settings, or those a ``several``-joint task changes
-    :param several: ``task`` has several joints (its suite: episodes of ``reset(seed=STANDARD_SEED)``)
+    :param env_kwargs: the settings ``task``'s are changed by (``task_settings``); a task of
+        several joints is scored on episodes of ``reset(seed=STANDARD_SEED)``
     """
     from jointgym.agents.learned import task_policy_spec
     from jointgym.evaluation.evaluate import evaluate_policies
@@ -105,10 +105,11 @@ def score_suite(task: str, out: Path, labels: dict[str, str], learned: dict[str,
     labels = {**labels, **learned}
     shown = {task_policy_spec(kind, task): kind for kind in learned}
     specs = [spec for spec in labels if spec not in learned] + list(shown)
+    several = is_several_joint(task)
     writer, table = evaluate_policies(specs, standard_suite(several), out, env_kwargs,
                                       STANDARD_SEED if several else 0, labels=labels, header=header,
                                       show_progress=show_progress, shown=shown,
-                                      task=task if several else None)
+                                      task=task)
     print(table, end="")
     reference = writer.summary["paper"]["J_mean"]
     return {labels[spec]: s["J_mean"] / reference for spec, s in writer.summary.items()}

@@ -13,10 +13,9 @@ from tqdm import tqdm
 from jointgym.agents.provenance import check_policy_structure, check_policy_task
 from jointgym.agents.specs import parse_policy
 from jointgym.envs.task_env import is_several_joint
-from jointgym.envs.tasks import task_settings
 from jointgym.evaluation.report import EvaluationWriter
 from jointgym.evaluation.rollout import PolicyMismatch, rollout, with_twin_ratios
-from jointgym.evaluation.scenarios import Scenario
+from jointgym.evaluation.scenarios import Scenario, task_config
 from jointgym.evaluation.seeds import add_seed_statistics, members
 
 PAPER_SPEC = "paper"
@@ -74,9 +73,7 @@ def evaluate_policies(
     """
     shown = shown or {}
     policies = {shown.get(spec, spec): parse_policy(spec, task) for spec in specs}
-    env_kwargs = dict(env_kwargs or {})
-    settings = task_settings(env_kwargs, task)
-    steps = int(round(settings.get("T", 1.0) / settings.get("dt", 1e-3)))
+    steps = task_config(env_kwargs, task).max_episode_steps
     need_reference = PAPER_SPEC not in policies
     total = steps * (sum(len(members(*item)) for item in policies.items()) + need_reference + 1)
     writer = EvaluationWriter(out, labels, is_several_joint(task))

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from jointgym.envs.chain_tasks import CHAIN_TASKS
+from jointgym.envs.config import chain_config
 from jointgym.envs.tasks import settings_text
 from jointgym.evaluation.report import bootstrap_mean_interval
 from jointgym.evaluation.rollout import drawn_J
@@ -93,8 +94,6 @@ def tune_K2(task: str, kinds: tuple[str, ...], settings: dict[str, Any] | None =
 
 def registered_kinds(task: str) -> tuple[str, ...]:
     """The joint kind at each support of ``task`` as registered."""
-    from jointgym.envs.config import chain_config
-
     return chain_config(**CHAIN_TASKS[task]).params.kinds
 
 

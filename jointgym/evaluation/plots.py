@@ -13,11 +13,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from jointgym.envs.tasks import settings_text  # noqa: E402
+from jointgym.envs.tasks import settings_text, task_kwargs, task_name  # noqa: E402
 from jointgym.evaluation.metrics import Response, stuck_intervals  # noqa: E402
 from jointgym.outfiles import save_figure  # noqa: E402
-
-__all__ = ["Response", "plot_placements", "plot_responses", "plot_tasks"]
 
 
 def plot_responses(responses: Sequence[Response], path: str | Path, title: str = "") -> Path:
@@ -39,14 +37,11 @@ def plot_responses(responses: Sequence[Response], path: str | Path, title: str =
         for start, end in stuck_intervals(responses[0].t, responses[0].stuck):
             for ax in axes:
                 ax.axvspan(start, end, color="tab:orange", alpha=0.15, lw=0)
-    axes[0].set_ylabel("y1 [mm]")
-    axes[1].set_ylabel("theta [mrad]")
-    axes[2].set_ylabel("normal force [N]")
-    axes[3].set_ylabel("energy [J]")
+    for ax, label in zip(axes, ("y1 [mm]", "theta [mrad]", "normal force [N]", "energy [J]"), strict=True):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
     axes[3].set_ylim(bottom=floor)
     axes[3].set_xlabel("time [s]")
-    for ax in axes:
-        ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -74,8 +69,6 @@ def plot_tasks(ratios: dict[str, dict[str, float]], path: Path,
     value), the paper law's 1 as a dashed line, ``intervals[task][label]`` (the 95 % interval of a
     learned row's seeds) as error bars, clipped-LQR hatched where it is the full-state oracle (on
     the tasks that observe readings)."""
-    from jointgym.envs.tasks import task_kwargs, task_name
-
     intervals = intervals or {}
     policies = sorted(dict.fromkeys(label for task in ratios.values() for label in task), key=_row_rank)
     rows = np.arange(len(policies))[::-1]

@@ -7,11 +7,8 @@ import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt  # (the Agg backend: jointgym.evaluation.plots, imported below, sets it)
+import numpy as np
 
 from jointgym.dynamics.paper_values import PAPER_K2  # noqa: E402
 from jointgym.dynamics.pulse import PAPER_PULSE  # noqa: E402
@@ -82,7 +79,6 @@ class EvaluationWriter:
         self.labels = labels or {}
         self.several = several  # the task has several joints (its E_ref: the friction joints free)
         self.summary: dict[str, dict] = {}
-        self.per_scenario: dict[str, np.ndarray] = {}
         self.metrics: dict[str, dict[str, np.ndarray]] = {}
         self.traces: dict[str, Response] = {}
         for name in OUTPUTS:  # a file of an earlier run (kept only with --force) must not pass for this one's
@@ -104,7 +100,6 @@ class EvaluationWriter:
             self.rows.append([spec, scenario.name, *cells])
         self.write_episodes()
         self.summary[spec] = summarize(result.metrics)
-        self.per_scenario[spec] = result.metrics["J"]
         self.metrics[spec] = result.metrics
         if "paper" in result.traces:
             self.traces[spec] = result.traces["paper"]
@@ -119,7 +114,7 @@ class EvaluationWriter:
         per_scenario = np.mean([self.metrics[name]["J"] for name in names], axis=0)
         summary["J_ci95"] = list(bootstrap_mean_interval(per_scenario))
         self.summary[spec] = {**summary, **extra}
-        self.per_scenario[spec] = pooled["J"]
+        self.metrics[spec] = pooled
         write_json(self.out / "summary.json", self.summary)
 
     def table(self, reference_J: float | None) -> str:
@@ -164,11 +159,11 @@ class EvaluationWriter:
         return table
 
     def plot_J(self) -> None:
-        specs = list(self.per_scenario)
+        specs = list(self.metrics)
         fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(specs)), 4.5))
         rng = np.random.default_rng(0)
         for i, spec in enumerate(specs):
-            values = self.per_scenario[spec]
+            values = self.metrics[spec]["J"]
             jitter = rng.uniform(-0.15, 0.15, size=len(values))
             ax.scatter(i + jitter, values, s=12, alpha=0.6)
             ax.hlines(values.mean(), i - 0.3, i + 0.3, color="k", lw=2)

@@ -14,12 +14,13 @@ from typing import Any
 
 import numpy as np
 
+from jointgym.dynamics import validation as check
 from jointgym.envs.config import with_observation
 from jointgym.envs.reward import task_reward_settings
 from jointgym.envs.task_env import make_env
 from jointgym.envs.tasks import task_settings
 from jointgym.evaluation.metrics import Response, time_to_fraction
-from jointgym.evaluation.scenarios import Scenario
+from jointgym.evaluation.scenarios import Scenario, drawn_scenarios
 
 #: columns of episodes.csv after policy and scenario; the ``*_ratio`` columns compare the
 #: episode's displacements and absolute accelerations at the y1, y2 points (0.25 L1, 0.75 L2) with
@@ -50,12 +51,6 @@ def with_twin_ratios(result: RolloutResult, twin: RolloutResult) -> RolloutResul
     for ratio, size in zip(RATIOS, RESPONSE_SIZES, strict=True):
         metrics[ratio] = result.metrics[size] / twin.metrics[size]
     return RolloutResult(metrics, result.traces)
-
-
-def _by_episode(series: np.ndarray) -> np.ndarray:
-    """A per-step, per-joint series (n, steps, joints) as (n, steps * joints), the one-joint
-    series kept (n, steps) so that its sums run as they always have."""
-    return series[:, :, 0] if series.shape[2] == 1 else series.reshape(len(series), -1)
 
 
 def _force_and_stuck(info: dict[str, np.ndarray], n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -107,9 +102,7 @@ def rollout(
             raise PolicyMismatch(f"does not act on {task or 'this task'}: {error}") from None
         if hasattr(policy, "wrap_env"):
             env = policy.wrap_env(base_env)
-        options: dict[str, Any] = {"pulse": [s.reset_pulse() for s in scenarios]}
-        if mu is not None:
-            options["mu"] = mu
+        options: dict[str, Any] = {"pulse": [s.pulse for s in scenarios], "mu": mu}
         observation, info = env.reset(seed=seed, options=options)
         steps = int(base_env.max_episode_steps) if steps is None else steps
         if steps == 0:
@@ -152,7 +145,7 @@ def rollout(
     if only_J:
         return RolloutResult({"J": -returns}, {})
     trace_force = force[:, :, 0]
-    force, stuck_fraction = (_by_episode(a) for a in (force, stuck_fraction))
+    force, stuck_fraction = force.reshape(n, -1), stuck_fraction.reshape(n, -1)  # (n, steps x joints)
     metrics = {
         "J": -returns,
         "t_1pct": time_to_fraction(t, energy, energy_ref),
@@ -179,8 +172,5 @@ def drawn_J(policy: Any, n_episodes: int = 32, seed: int = 0, task: str = "joint
     """``J`` of ``policy`` on ``n_episodes`` episodes of the several-joint ``task`` (with
     ``settings``) that its environment draws from ``reset(seed=seed)``, (n_episodes,): the
     rollout's, with no per-step figures kept."""
-    from jointgym.dynamics import validation as check
-    from jointgym.evaluation.scenarios import drawn_scenarios
-
     scenarios = drawn_scenarios(check.positive_int("n_episodes", n_episodes))
     return rollout(policy, scenarios, settings, seed, task=task, only_J=True).metrics["J"]

@@ -41,11 +41,6 @@ class Scenario:
     name: str
     pulse: Pulse | None
 
-    def reset_pulse(self) -> dict[str, float] | None:
-        """The pulse as ``reset(options={"pulse": [...]})`` takes it (None: drawn by the env)."""
-        p = self.pulse
-        return None if p is None else {"beam": p.beam, "x": p.x, "amp": p.amp, "dur": p.dur}
-
 
 def drawn_scenarios(n: int, name: str = "episode") -> list[Scenario]:
     """``n`` episodes a several-joint environment draws itself, named ``<name>#i``."""
@@ -124,17 +119,10 @@ def task_config(env_kwargs: dict | None = None, task: str | None = None) -> Any:
     ``JointEnvConfig`` or ``ChainEnvConfig``; no solver is built)."""
     from jointgym.envs.config import chain_config, two_beam_config
     from jointgym.envs.reward import task_reward_settings
-    from jointgym.envs.task_env import is_several_joint
     from jointgym.envs.tasks import task_settings
 
     settings = task_reward_settings(task_settings(env_kwargs, task))
     return (chain_config if is_several_joint(task) else two_beam_config)(**settings)
-
-
-def task_pulses(rng: np.random.Generator, n: int, config: Any) -> list[Pulse]:
-    """``n`` pulses of a one-joint task's distribution (``config``'s beams and ranges), drawn as
-    ``sample_pulses`` draws them: the default distribution's draws on every registered task."""
-    return sample_pulses(rng, n, *config.pulse_ranges)
 
 
 def draw_episodes(n: int, rng: np.random.Generator, task: str | None = None,
@@ -144,17 +132,16 @@ def draw_episodes(n: int, rng: np.random.Generator, task: str | None = None,
     disturbances (common random numbers).
 
     ``env_kwargs`` on top of ``task``'s settings (``task_settings``). On one joint the pulses of
-    its distribution (``task_pulses``) and ``mu`` (n,); on a several-joint ``task`` a pulse on one
-    of its ``spans`` each and every friction joint's ``mu`` (n, joints)."""
+    its ranges (``sample_pulses``) and ``mu`` (n,); on a several-joint ``task`` a pulse on one of
+    its ``spans`` each and every friction joint's ``mu`` (n, joints)."""
     config = task_config(env_kwargs, task)
-    if not is_several_joint(task):
-        pulses = task_pulses(rng, n, config)
-        mu = None if config.mu_range is None else rng.uniform(config.mu_range[0], config.mu_range[1], n)
-        return [Scenario(f"generation#{i}", p) for i, p in enumerate(pulses)], mu
-    n_friction = sum(kind in ("active", "passive") for kind in config.params.kinds)
-    pulses = [Pulse(int(rng.choice(config.spans)), float(rng.uniform(*config.x_range)),
-                    float(rng.uniform(*config.amp_range)), float(rng.uniform(*config.dur_range)))
-              for _ in range(n)]
-    scenarios = [Scenario(f"episode#{i}", p) for i, p in enumerate(pulses)]
-    mu = None if config.mu_range is None else rng.uniform(*config.mu_range, size=(n, n_friction))
-    return scenarios, mu
+    several = is_several_joint(task)
+    if several:
+        pulses = [Pulse(int(rng.choice(config.spans)), float(rng.uniform(*config.x_range)),
+                        float(rng.uniform(*config.amp_range)), float(rng.uniform(*config.dur_range)))
+                  for _ in range(n)]
+        size: Any = (n, sum(kind in ("active", "passive") for kind in config.params.kinds))
+    else:
+        pulses, size = sample_pulses(rng, n, *config.pulse_ranges), n
+    mu = None if config.mu_range is None else rng.uniform(*config.mu_range, size=size)
+    return [Scenario(f"{'episode' if several else 'generation'}#{i}", p) for i, p in enumerate(pulses)], mu

@@ -86,17 +86,18 @@ def validation_set(env_id: str, n: int = 16, env_kwargs: dict[str, Any] | None =
     """The validation set of ``env_id`` with ``n`` episodes (16: ``VALIDATION_SPEC``): on one
     joint ``random:n`` seed ``VALIDATION_SEED`` of the distribution of ``env_kwargs`` (the
     trained settings, default the id's; the default distribution on every registered id)."""
+    from jointgym.dynamics.pulse import sample_pulses
     from jointgym.envs.config import PULSE_SETTINGS
     from jointgym.envs.registration import registered_kwargs
     from jointgym.envs.task_env import is_several_joint
-    from jointgym.evaluation.scenarios import Scenario, drawn_scenarios, task_config, task_pulses
+    from jointgym.evaluation.scenarios import Scenario, drawn_scenarios, task_config
 
     if is_several_joint(env_id):
         return ValidationSet(drawn_scenarios(n), VALIDATION_SEED, env_id,
                              f"{n} episodes of reset(seed={VALIDATION_SEED})")
     spec = f"random:{n}"
     config = task_config(registered_kwargs(env_id) if env_kwargs is None else env_kwargs)
-    pulses = task_pulses(np.random.default_rng(VALIDATION_SEED), n, config)
+    pulses = sample_pulses(np.random.default_rng(VALIDATION_SEED), n, *config.pulse_ranges)
     pairs = zip(PULSE_SETTINGS, config.pulse_ranges, task_config().pulse_ranges, strict=True)
     changed = [(name, value) for name, value, default in pairs if value != default]
     drawn = f" of {', '.join(f'{name} = {value}' for name, value in changed)}" if changed else ""
