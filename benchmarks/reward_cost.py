@@ -23,8 +23,7 @@ import numpy as np
 
 import jointgym  # noqa: F401  (registers the ids)
 from jointgym.agents.reference import reference_policy
-from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-from jointgym.envs.tasks import TASK_IDS
+from jointgym.envs.tasks import CHAIN_TASK_IDS, TASK_IDS
 
 
 def stepper(task: str, n: int | None, agent: str, **kwargs) -> Callable[[], int]:

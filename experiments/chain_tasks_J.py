@@ -23,7 +23,7 @@ import numpy as np
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, StateKLawPolicy
 from jointgym.agents.lqg import ClippedLQGPolicy
 from jointgym.agents.lqr import ClippedLQRPolicy
-from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+from jointgym.envs.tasks import CHAIN_TASK_IDS
 from jointgym.evaluation.rollout import drawn_J, rollout, with_twin_ratios
 from jointgym.evaluation.scenarios import Scenario
 

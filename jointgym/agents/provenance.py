@@ -10,12 +10,11 @@ import dataclasses
 import json
 from typing import Any
 
-from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.envs.config import chain_config, sdof_config, two_beam_config
 from jointgym.envs.registration import CHAIN_ENV_IDS as CHAIN_TASK_IDS
 from jointgym.envs.registration import ENV_IDS, registered_kwargs
 from jointgym.envs.reward import RewardOption, task_reward_settings
-from jointgym.envs.tasks import TASKS, task_name, task_settings
+from jointgym.envs.tasks import CHAIN_TASKS, TASKS, task_name, task_settings
 
 #: how a refusal of a policy trained for another task or plant ends (``jointgym evaluate``'s option)
 ANY_TASK_HINT = "; pass --any-task to score it here anyway"

@@ -66,8 +66,8 @@ class TaskArguments:
 def task_arguments(args: argparse.Namespace) -> TaskArguments:
     """``TaskArguments`` of ``args``; ``CLIError`` for ``--kinds`` on one joint, or a ``--kinds``
     or ``--modes`` the several-joint task refuses (its own message)."""
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
     from jointgym.envs.task_env import is_several_joint
+    from jointgym.envs.tasks import CHAIN_TASK_IDS
 
     args.task = task_id(args.task)  # a bare name or a jointgym: prefix: the registered id
     if not is_several_joint(args.task):
@@ -94,8 +94,8 @@ def several_joint_settings(task: str, kinds: tuple[str, ...] | None,
     try:
         if modes is not None:
             from jointgym.dynamics.structure import DEFAULT_SPANS, MAX_TOTAL_MODES
-            from jointgym.envs.chain_tasks import CHAIN_TASKS
             from jointgym.envs.config import chain_config
+            from jointgym.envs.tasks import CHAIN_TASKS
 
             registered = CHAIN_TASKS[task]
             spans = len(kinds) + 1 if kinds else len(registered.get("L", DEFAULT_SPANS))

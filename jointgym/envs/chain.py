@@ -80,7 +80,6 @@ from typing import Any
 from gymnasium.vector import AutoresetMode
 
 from jointgym.envs.base import BatchedSingleEnv, BatchedVectorEnv
-from jointgym.envs.chain_tasks import CHAIN_TASKS  # noqa: F401  (the tasks of this env)
 from jointgym.envs.reward import make_batch
 from jointgym.envs.structure_batch import make_chain_batch
 

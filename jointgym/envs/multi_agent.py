@@ -25,7 +25,7 @@ from pettingzoo import ParallelEnv
 from jointgym.envs.base import OBS_BOUND
 from jointgym.envs.batch_base import check_options
 from jointgym.envs.chain import ChainEnv
-from jointgym.envs.chain_tasks import CHAIN_TASKS
+from jointgym.envs.tasks import CHAIN_TASKS
 
 
 class ChainAgentsEnv(ParallelEnv):

@@ -24,8 +24,7 @@ from typing import Any
 
 from gymnasium.envs.registration import register, registry
 
-from jointgym.envs.chain_tasks import CHAIN_TASKS
-from jointgym.envs.tasks import TASKS
+from jointgym.envs.tasks import CHAIN_TASKS, TASKS
 
 #: the several-joint tasks, registered beside ENV_IDS (whose clients assume one joint)
 _CHAIN = ("jointgym.envs.chain:ChainEnv", "jointgym.envs.chain:ChainVectorEnv")

@@ -8,7 +8,7 @@ from typing import Any
 
 def is_several_joint(task: str | None) -> bool:
     """Whether ``task`` is a structure with several joints (a chain task)."""
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+    from jointgym.envs.tasks import CHAIN_TASK_IDS
 
     return task in CHAIN_TASK_IDS
 
@@ -21,8 +21,7 @@ def make_env(num_envs: int, env_kwargs: dict[str, Any], task: str | None = None)
     from jointgym.envs.tasks import TASK_IDS, task_settings
 
     if task is not None and task not in TASK_IDS and not is_several_joint(task):
-        from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-        from jointgym.envs.tasks import task_id
+        from jointgym.envs.tasks import CHAIN_TASK_IDS, task_id
 
         hint = f" (the registered id is {task_id(task)!r})" if task_id(task) != task else ""
         raise ValueError(f"task must be a registered id, one of {', '.join((*TASK_IDS, *CHAIN_TASK_IDS))}; "

@@ -10,6 +10,17 @@ with the joint free in that episode's plant, so the return is still ``-J``.
 - ``jointgym/TwoBeamField-v0``: five modes per beam, 0.5 % modal damping, ``mu`` uniform in
   [0.35, 0.65] per episode, a 2 ms actuator lag; the same readings with 2 % noise, one control
   period late; the nominal model has three modes per beam, ``mu = 0.5``, ``zeta = 0``.
+
+The tasks of several joints (``CHAIN_TASKS``), on top of the chain environment's defaults
+(``jointgym.envs.chain``):
+
+- ``jointgym/BeamChain-v0``: 4 spans, 3 active joints, 2 modes per span, the modal state observed.
+- ``jointgym/BeamChainField-v0``: 3 modes per span in the plant and 2 in the nominal model, 0.5 %
+  modal damping, ``mu`` uniform in [0.35, 0.65] per joint and episode, a 2 ms actuator lag; per
+  friction joint ``theta``, ``theta_dot``, ``moment`` and one accelerometer per span, 2 % noise,
+  one control period late (the settings of ``TwoBeamField-v0`` for several joints).
+
+Registering the ids reads these tables only: no solver is loaded.
 """
 
 from __future__ import annotations
@@ -42,6 +53,22 @@ TASKS: dict[str, dict[str, Any]] = {
 }
 TASK_IDS = tuple(TASKS)
 
+#: id -> the settings of a task of several joints (on top of the chain environment's defaults)
+CHAIN_TASKS: dict[str, dict[str, Any]] = {
+    "jointgym/BeamChain-v0": {},
+    "jointgym/BeamChainField-v0": {
+        "n_modes": 3,
+        "zeta": 0.005,
+        "mu_range": (0.35, 0.65),
+        "actuator_tau": 0.002,
+        "obs": "sensors",
+        "obs_noise": 0.02,
+        "obs_delay": 1,
+        "model_modes": 2,
+    },
+}
+CHAIN_TASK_IDS = tuple(CHAIN_TASKS)
+
 
 def settings_text(settings: dict[str, Any]) -> str:
     """``n_modes = 1, model_modes = 1``: the settings a run changes, as its tables and titles
@@ -62,8 +89,6 @@ def task_id(task: str) -> str:
     """The registered id ``task`` names (a ``jointgym:`` prefix or the bare name such as
     ``TwoBeamField-v0`` is accepted, for the one-joint and the several-joint tasks); ``task``
     itself when it names none."""
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-
     name = task.split(":", 1)[1] if task.startswith("jointgym:") else task
     if "/" not in name:
         name = f"jointgym/{name}"
@@ -74,8 +99,6 @@ def task_kwargs(task: str) -> dict[str, Any]:
     """The settings of ``task``, one joint or several (a registered id; a ``jointgym:`` prefix or
     the bare name such as ``TwoBeamField-v0`` is accepted); ``ValueError`` listing the ids
     otherwise."""
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS, CHAIN_TASKS
-
     name = task_id(task)
     if name in TASKS or name in CHAIN_TASKS:
         return dict(TASKS.get(name, CHAIN_TASKS.get(name)))

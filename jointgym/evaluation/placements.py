@@ -28,9 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from jointgym.envs.chain_tasks import CHAIN_TASKS
 from jointgym.envs.config import chain_config
-from jointgym.envs.tasks import settings_text
+from jointgym.envs.tasks import CHAIN_TASKS, settings_text
 from jointgym.evaluation.report import bootstrap_mean_interval
 from jointgym.evaluation.rollout import drawn_J
 from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, TUNING_SEED, drawn_scenarios

@@ -47,7 +47,7 @@ class GainTrainingConfig:
     @property
     def is_chain(self) -> bool:
         """Whether the task has several joints (the chain gain law is trained)."""
-        from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+        from jointgym.envs.tasks import CHAIN_TASK_IDS
 
         return self.env_id in CHAIN_TASK_IDS
 
@@ -72,7 +72,7 @@ def task_settings(env_id: str, entry: dict[str, Any], values: dict[str, Any]) ->
     the entry's on top), ``episode_steps`` and, on a several-joint task, ``K2``; ``ConfigError``
     for a key the task does not take (``filters``, ``observer``, ``common_noise`` are one-joint
     keys, ``K2`` a several-joint key)."""
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+    from jointgym.envs.tasks import CHAIN_TASK_IDS
 
     chain = env_id in CHAIN_TASK_IDS
     refused = [key for key in (ONE_JOINT_KEYS if chain else CHAIN_KEYS) if key in entry]

@@ -57,8 +57,7 @@ def select(tasks: list[str]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     from jointgym.argparsing import OneLineParser
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-    from jointgym.envs.tasks import TASK_IDS
+    from jointgym.envs.tasks import CHAIN_TASK_IDS, TASK_IDS
     from jointgym.outfiles import write_json
 
     parser = OneLineParser(

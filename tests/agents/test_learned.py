@@ -23,9 +23,8 @@ from jointgym.agents.observer import KalmanObserver
 from jointgym.agents.specs import parse_policy
 from jointgym.agents.trained import TrainedPolicy, load_policy
 from jointgym.cli import main
-from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.envs.task_env import make_env
-from jointgym.envs.tasks import TASK_IDS, task_kwargs, task_name
+from jointgym.envs.tasks import CHAIN_TASK_IDS, TASK_IDS, task_kwargs, task_name
 from jointgym.evaluation.rollout import rollout
 from jointgym.evaluation.scenarios import parse_scenario
 

@@ -157,7 +157,7 @@ def test_the_shipped_ppo_policies_are_data_only(folder) -> None:
     loads without torch."""
     from jointgym.agents.gain import GainPolicy
     from jointgym.agents.trained import load_policy
-    from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+    from jointgym.envs.tasks import CHAIN_TASK_IDS
 
     assert sorted(p.name for p in folder.iterdir()) == ["policy.json"]
     meta = json.loads((folder / "policy.json").read_text())

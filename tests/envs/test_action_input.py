@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import jointgym  # noqa: F401
-from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+from jointgym.envs.tasks import CHAIN_TASK_IDS
 
 TASKS = ("jointgym/TwoBeam-v0", "jointgym/SDOFJoint-v0", *CHAIN_TASK_IDS)
 BAD = [np.complex128(1 + 2j), "5", np.datetime64("2020-01-01"), object()]

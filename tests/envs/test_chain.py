@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import jointgym  # noqa: F401  (registers the ids)
 from jointgym.envs import make_sb3_vec_env
-from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+from jointgym.envs.tasks import CHAIN_TASK_IDS
 
 PULSE = {"beam": 3, "x": 0.4, "amp": 30.0, "dur": 0.008}
 

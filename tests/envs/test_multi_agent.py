@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
-from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.envs.multi_agent import ChainAgentsEnv
+from jointgym.envs.tasks import CHAIN_TASK_IDS
 
 
 @pytest.mark.parametrize("task", CHAIN_TASK_IDS)

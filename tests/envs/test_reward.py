@@ -14,10 +14,9 @@ from hypothesis import strategies as st
 import jointgym  # noqa: F401
 from jointgym.agents.reference import reference_policy
 from jointgym.envs import make_sb3_vec_env
-from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
 from jointgym.envs.registration import CHAIN_ENV_IDS, ENV_IDS
 from jointgym.envs.reward import J_REFERENCE, task_reward_settings
-from jointgym.envs.tasks import TASK_IDS
+from jointgym.envs.tasks import CHAIN_TASK_IDS, TASK_IDS
 
 #: every task, with short episodes where a whole one is not needed
 ALL_TASKS = (*TASK_IDS, *CHAIN_TASK_IDS)

@@ -31,7 +31,7 @@ def test_every_task_is_registered_with_its_settings_and_a_vector_version() -> No
     assert field.nominal_model.mu == 0.5 and field.nominal_model.system.Q.max() == 0.0
     with pytest.raises(ValueError, match="unknown task .*jointgym/TwoBeam-v0.*jointgym/BeamChainField-v0"):
         task_kwargs("jointgym/Nope-v0")
-    from jointgym.envs.chain_tasks import CHAIN_TASKS
+    from jointgym.envs.tasks import CHAIN_TASKS
 
     assert task_kwargs("BeamChainField-v0") == CHAIN_TASKS["jointgym/BeamChainField-v0"]
     for name in ("jointgym/SDOFJoint-v0", "SDOFJoint-v0"):

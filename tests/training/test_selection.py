@@ -20,8 +20,7 @@ from jointgym.agents.learned import (
     shipped_policy_dir,
     task_policy_spec,
 )
-from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
-from jointgym.envs.tasks import TASK_IDS, task_name
+from jointgym.envs.tasks import CHAIN_TASK_IDS, TASK_IDS, task_name
 from jointgym.training import selection
 from jointgym.training.records import validation_set
 

@@ -46,7 +46,7 @@ import yaml
 from jointgym.agents.gain import GAIN_LAW, MAX_FRAMES
 from jointgym.agents.trained import META_FILE
 from jointgym.dynamics import libm
-from jointgym.envs.chain_tasks import CHAIN_TASK_IDS
+from jointgym.envs.tasks import CHAIN_TASK_IDS
 from jointgym.outfiles import write_json
 from jointgym.training.entries import CONFIGS_DIR, ConfigError, check_number, config_entry, read_yaml
 from jointgym.training.gain_task import (
