@@ -10,13 +10,13 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # (the Agg backend: jointgym.evaluation.plots, imported below, sets it)
 import numpy as np
 
-from jointgym.dynamics.paper_values import PAPER_K2  # noqa: E402
-from jointgym.dynamics.pulse import PAPER_PULSE  # noqa: E402
-from jointgym.evaluation.plots import Response, plot_responses  # noqa: E402
-from jointgym.evaluation.rollout import METRICS, RATIOS, RolloutResult  # noqa: E402
-from jointgym.evaluation.scenarios import Scenario  # noqa: E402
-from jointgym.evaluation.seeds import BOOTSTRAP_SEED  # noqa: E402
-from jointgym.outfiles import csv_number, open_output, save_figure, write_json, write_text  # noqa: E402
+from jointgym.dynamics.paper_values import PAPER_K2
+from jointgym.dynamics.pulse import PAPER_PULSE
+from jointgym.evaluation.plots import Response, plot_responses
+from jointgym.evaluation.rollout import METRICS, RATIOS, RolloutResult
+from jointgym.evaluation.scenarios import Scenario
+from jointgym.evaluation.seeds import BOOTSTRAP_SEED
+from jointgym.outfiles import csv_number, open_output, save_figure, write_json, write_text
 
 OUTPUTS = ("episodes.csv", "summary.json", "summary.md", "J_per_policy.png", "paper_response.png")
 
