@@ -104,9 +104,9 @@ def _plant_changes(recorded: dict[str, Any], evaluated: dict[str, Any] | None) -
 def check_policy_task(spec: str, policy: Any, task: str, settings: dict[str, Any] | None = None,
                       acts: bool = True) -> None:
     """``ValueError`` if ``policy`` (of ``spec``) was trained on another task than ``task``,
-    naming the task it was trained for, or with other ``settings`` than the evaluation's (on a
-    several-joint task those it changes, its joint kinds included; on one joint the task's whole
-    settings, of which the plant is compared); laws and policies without a record pass. Unless
+    naming the task it was trained for, or with other ``settings`` than the evaluation's (those
+    on top of the task's own, ``task_settings``: on a several-joint task every one, its joint
+    kinds included; on one joint the plant's); laws and policies without a record pass. Unless
     the policy ``acts`` on the evaluation's environment, the message offers no ``--any-task``."""
     env_id = policy_env_id(policy)
     if env_id is None:

@@ -49,8 +49,9 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
 
 @dataclass(frozen=True)
 class TaskArguments:
-    """What ``--task``, ``--modes`` and ``--kinds`` give: the environment settings (a one-joint
-    task's whole settings, or those a several-joint task changes), the joint kinds (None: the
+    """What ``--task``, ``--modes`` and ``--kinds`` give: the environment settings on top of the
+    task's own (``task_settings``: a one-joint task's whole settings with ``--modes``, the changes
+    of ``--kinds`` and ``--modes`` on a several-joint one), the joint kinds (None: the
     task's), and the structure's spans on several joints (None on one joint). ``args.task``
     becomes the registered id."""
 

@@ -59,7 +59,7 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
 def _shipped_learned(task: str, settings: dict, scenarios: list, seed: int = 0) -> dict[str, str]:
     """The labels of ``task``'s shipped learned policies by their spec names (``cma-es``, ``ppo``,
     ``per-step``: ``LEARNED_LABELS``); ``CLIError`` for one that does not act on ``task`` with
-    ``settings`` (the ones a several-joint task changes, or a one-joint task's whole settings)."""
+    ``settings`` (on top of the task's own: ``task_settings``)."""
     from jointgym.agents.learned import task_policy_spec
     from jointgym.envs.task_env import is_several_joint
     from jointgym.evaluation.benchmark import LEARNED_LABELS

@@ -15,17 +15,11 @@ def is_several_joint(task: str | None) -> bool:
 
 def make_env(num_envs: int, env_kwargs: dict[str, Any], task: str | None = None) -> Any:
     """The native vector environment of ``num_envs`` episodes of ``task`` (a registered id; None:
-    ``TwoBeam-v0``'s structure), made with ``task_settings``: the task's settings with
+    ``TwoBeam-v0``'s structure) made with ``task_settings``: the task's settings with
     ``env_kwargs`` on top, one joint or several; ``ValueError`` for a ``task`` that is not a
-    registered id (a bare name would otherwise pick the two-beam env)."""
-    from jointgym.envs.tasks import TASK_IDS, task_settings
+    registered id."""
+    from jointgym.envs.tasks import task_settings
 
-    if task is not None and task not in TASK_IDS and not is_several_joint(task):
-        from jointgym.envs.tasks import CHAIN_TASK_IDS, task_id
-
-        hint = f" (the registered id is {task_id(task)!r})" if task_id(task) != task else ""
-        raise ValueError(f"task must be a registered id, one of {', '.join((*TASK_IDS, *CHAIN_TASK_IDS))}; "
-                         f"got {task!r}{hint}")
     settings = task_settings(env_kwargs, task)
     if is_several_joint(task):
         from jointgym.envs.chain import ChainVectorEnv

@@ -96,26 +96,39 @@ def task_id(task: str) -> str:
 
 
 def task_kwargs(task: str) -> dict[str, Any]:
-    """The settings of ``task``, one joint or several (a registered id; a ``jointgym:`` prefix or
-    the bare name such as ``TwoBeamField-v0`` is accepted); ``ValueError`` listing the ids
-    otherwise."""
+    """The settings of the one-joint ``task`` (a registered id; a ``jointgym:`` prefix or the bare
+    name such as ``TwoBeamField-v0`` is accepted), which make it without its id; ``ValueError``
+    listing the ids otherwise. A several-joint task's settings make it only with its id
+    (``task_settings``)."""
     name = task_id(task)
-    if name in TASKS or name in CHAIN_TASKS:
-        return dict(TASKS.get(name, CHAIN_TASKS.get(name)))
-    from gymnasium.envs.registration import registry
+    if name not in TASKS:
+        if name in CHAIN_TASKS:
+            raise ValueError(f"{task} is a several-joint task: its settings make it only with its id "
+                             f"(rollout(policy, scenarios, task={name!r}), task_settings(None, {name!r})); "
+                             f"this takes the one-joint tasks ({', '.join(TASK_IDS)})")
+        from gymnasium.envs.registration import registry
 
-    tasks = ", ".join(TASK_IDS + CHAIN_TASK_IDS)
-    if name in registry or f"jointgym/{name.rsplit(':', 1)[-1]}" in registry:
-        raise ValueError(f"{task} is an environment, not a task (it has no standard suite or tuned "
-                         f"baselines); tasks: {tasks}")
-    raise ValueError(f"unknown task {task!r}; tasks: {tasks}")
+        tasks = ", ".join(TASK_IDS + CHAIN_TASK_IDS)
+        if name in registry or f"jointgym/{name.rsplit(':', 1)[-1]}" in registry:
+            raise ValueError(f"{task} is an environment, not a task (it has no standard suite or tuned "
+                             f"baselines); tasks: {tasks}")
+        raise ValueError(f"unknown task {task!r}; tasks: {tasks}")
+    return dict(TASKS[name])
 
 
 def task_settings(env_kwargs: dict[str, Any] | None = None, task: str | None = None) -> dict[str, Any]:
     """The settings an environment of ``task`` is made with: the task's own (none for ``None``,
-    ``TwoBeam-v0``'s defaults) with ``env_kwargs`` on top, on every task. A task's whole settings
-    as ``env_kwargs`` give the task itself; ``None`` as a value gives a setting's default."""
-    return {**({} if task is None else task_kwargs(task)), **(env_kwargs or {})}
+    ``TwoBeam-v0``'s structure and defaults) with ``env_kwargs``, the settings it changes, on top,
+    one joint or several. A task's whole settings on top of its own give the task itself;
+    ``mu_range=None`` and ``sensors=None`` take a task's friction spread and readings away.
+    ``ValueError`` for a ``task`` that is not a registered id (a bare name would otherwise be
+    taken for the two-beam structure)."""
+    if task is not None and task not in TASKS and task not in CHAIN_TASKS:
+        hint = f" (the registered id is {task_id(task)!r})" if task_id(task) != task else ""
+        raise ValueError(f"task must be a registered id, one of {', '.join((*TASK_IDS, *CHAIN_TASK_IDS))}; "
+                         f"got {task!r}{hint}")
+    own = {} if task is None else TASKS.get(task, CHAIN_TASKS.get(task, {}))
+    return {**own, **(env_kwargs or {})}
 
 
 def task_name(task: str) -> str:

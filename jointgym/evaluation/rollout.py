@@ -75,8 +75,9 @@ def rollout(
     structure: per step, the applied forces and stuck fractions of every joint and the
     displacement and acceleration at the structure's response points (``batch.point_responses``).
 
-    :param env_kwargs: the settings ``task``'s are changed by (``task_settings``; the policy's own
-        ``env_kwargs`` are applied on top); a task's whole settings give the task itself
+    :param env_kwargs: the settings ``task``'s own are changed by (``task_settings``; the
+        policy's own ``env_kwargs`` are applied on top): a task's whole settings give that task
+        only on top of its own (another task's on top of them give a mix of the two)
     :param task: the task, one joint or several (None: ``TwoBeam-v0``'s structure)
     :param only_J: the metrics hold ``J`` alone (no per-step figures are kept: faster)
     :param seed: seed of the environment (observation noise, friction draws)

@@ -31,9 +31,15 @@ def test_every_task_is_registered_with_its_settings_and_a_vector_version() -> No
     assert field.nominal_model.mu == 0.5 and field.nominal_model.system.Q.max() == 0.0
     with pytest.raises(ValueError, match="unknown task .*jointgym/TwoBeam-v0.*jointgym/BeamChainField-v0"):
         task_kwargs("jointgym/Nope-v0")
-    from jointgym.envs.tasks import CHAIN_TASKS
+    from jointgym.envs.tasks import CHAIN_TASKS, task_settings
 
-    assert task_kwargs("BeamChainField-v0") == CHAIN_TASKS["jointgym/BeamChainField-v0"]
+    # a several-joint task's settings make it only with its id (without, the two-beam structure)
+    with pytest.raises(ValueError, match="BeamChainField-v0 is a several-joint task: .*task="):
+        task_kwargs("BeamChainField-v0")
+    assert task_settings(None, "jointgym/BeamChainField-v0") == CHAIN_TASKS["jointgym/BeamChainField-v0"]
+    for name in ("BeamChainField-v0", "jointgym/Nope-v0", "jointgym/SDOFJoint-v0"):
+        with pytest.raises(ValueError, match=f"task must be a registered id, one of .*; got {name!r}"):
+            task_settings({}, name)
     for name in ("jointgym/SDOFJoint-v0", "SDOFJoint-v0"):
         with pytest.raises(ValueError, match="SDOFJoint-v0 is an environment, not a task"):
             task_kwargs(name)
@@ -250,12 +256,12 @@ def test_a_task_env_is_built_from_its_registered_id_only(name: str) -> None:
     """``make_env`` of a bare or prefixed name would pick the two-beam env: it is refused with the id;
     ``task_id`` gives the id, and that builds the task's own structure."""
     from jointgym.envs.task_env import make_env
-    from jointgym.envs.tasks import task_id
+    from jointgym.envs.tasks import task_id, task_settings
     from jointgym.evaluation.scenarios import task_config
 
     with pytest.raises(ValueError, match=f"got {name!r} \\(the registered id is {task_id(name)!r}\\)"):
         make_env(1, {}, name)
-    for settings in ({}, task_kwargs(name)):  # a task's settings on top of its own change nothing
+    for settings in ({}, task_settings(None, task_id(name))):  # its own settings on top change nothing
         env = make_env(1, settings, task_id(name))
         assert (env.batch.config.n_spans == 4) == ("Chain" in name)
         assert env.batch.config == task_config(None, task_id(name)) == task_config(settings, task_id(name))
