@@ -149,5 +149,5 @@ def scenarios_from_args(args: argparse.Namespace, task: TaskArguments) -> list:
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         raise CLIError("a scenario is given twice; each scenario spec must be unique")
-    check_scenarios(scenarios, task.settings, args.task if task.several else None)
+    check_scenarios(scenarios, task.settings, args.task)
     return scenarios

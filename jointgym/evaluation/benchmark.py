@@ -17,7 +17,6 @@ from typing import Any
 
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
-from jointgym.envs.task_env import is_several_joint
 from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, TUNING_SEED, TUNING_SPEC
 
 #: the shipped learned policies a benchmark scores, by spec name, and their labels
@@ -105,11 +104,8 @@ def score_suite(task: str, out: Path, labels: dict[str, str], learned: dict[str,
     labels = {**labels, **learned}
     shown = {task_policy_spec(kind, task): kind for kind in learned}
     specs = [spec for spec in labels if spec not in learned] + list(shown)
-    several = is_several_joint(task)
-    writer, table = evaluate_policies(specs, standard_suite(several), out, env_kwargs,
-                                      STANDARD_SEED if several else 0, labels=labels, header=header,
-                                      show_progress=show_progress, shown=shown,
-                                      task=task)
+    writer, table = evaluate_policies(specs, standard_suite(task=task), out, env_kwargs, labels=labels,
+                                      header=header, show_progress=show_progress, shown=shown, task=task)
     print(table, end="")
     reference = writer.summary["paper"]["J_mean"]
     return {labels[spec]: s["J_mean"] / reference for spec, s in writer.summary.items()}

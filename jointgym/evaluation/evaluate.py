@@ -23,7 +23,7 @@ PAPER_SPEC = "paper"
 
 def check_policies(
     specs: Sequence[str], scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None,
-    seed: int = 0, mu: float | None = None, task: str | None = None, any_task: bool = False,
+    seed: int | None = None, mu: float | None = None, task: str | None = None, any_task: bool = False,
 ) -> None:
     """Build every policy and its environment and reset it on the scenarios, so that a bad spec,
     scenario or policy/environment mismatch fails (ValueError) before anything is written.
@@ -53,7 +53,7 @@ def evaluate_policies(
     scenarios: Sequence[Scenario],
     out: Path,
     env_kwargs: dict[str, Any] | None = None,
-    seed: int = 0,
+    seed: int | None = None,
     mu: float | None = None,
     labels: dict[str, str] | None = None,
     header: str = "",

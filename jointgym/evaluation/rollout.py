@@ -20,7 +20,7 @@ from jointgym.envs.reward import task_reward_settings
 from jointgym.envs.task_env import make_env
 from jointgym.envs.tasks import task_settings
 from jointgym.evaluation.metrics import Response, time_to_fraction
-from jointgym.evaluation.scenarios import Scenario, drawn_scenarios
+from jointgym.evaluation.scenarios import Scenario, drawn_scenarios, reset_seed
 
 #: columns of episodes.csv after policy and scenario; the ``*_ratio`` columns compare the
 #: episode's displacements and absolute accelerations at the y1, y2 points (0.25 L1, 0.75 L2) with
@@ -63,7 +63,7 @@ def rollout(
     policy: Any,
     scenarios: Sequence[Scenario],
     env_kwargs: dict[str, Any] | None = None,
-    seed: int = 0,
+    seed: int | None = None,
     mu: float | np.ndarray | None = None,
     trace_names: Sequence[str] = (),
     progress: Callable[[int], None] | None = None,
@@ -80,7 +80,8 @@ def rollout(
         only on top of its own (another task's on top of them give a mix of the two)
     :param task: the task, one joint or several (None: ``TwoBeam-v0``'s structure)
     :param only_J: the metrics hold ``J`` alone (no per-step figures are kept: faster)
-    :param seed: seed of the environment (observation noise, friction draws)
+    :param seed: seed of the environment's reset (observation noise, friction draws, the episodes
+        it draws); None: the one the scenarios are defined by, else 0 (``reset_seed``)
     :param mu: friction coefficient of the plant (every joint) in every episode (default the
         task's), or on a several-joint task one per episode and friction joint; the policy still
         sees the nominal model
@@ -104,7 +105,7 @@ def rollout(
         if hasattr(policy, "wrap_env"):
             env = policy.wrap_env(base_env)
         options: dict[str, Any] = {"pulse": [s.pulse for s in scenarios], "mu": mu}
-        observation, info = env.reset(seed=seed, options=options)
+        observation, info = env.reset(seed=reset_seed(scenarios, seed), options=options)
         steps = int(base_env.max_episode_steps) if steps is None else steps
         if steps == 0:
             return RolloutResult({}, {})

@@ -36,15 +36,19 @@ CHAIN_STANDARD_EPISODES = 64
 @dataclass(frozen=True)
 class Scenario:
     """One disturbance: ``name`` is the spec as given (``random:N`` episodes get ``#i``);
-    ``pulse`` None on a several-joint task is an episode the environment draws."""
+    ``pulse`` None on a several-joint task is an episode the environment draws, from the
+    rollout's ``reset(seed=...)``: ``seed`` the one it is defined by (the several-joint standard
+    suite's ``STANDARD_SEED``), else None."""
 
     name: str
     pulse: Pulse | None
+    seed: int | None = None
 
 
-def drawn_scenarios(n: int, name: str = "episode") -> list[Scenario]:
-    """``n`` episodes a several-joint environment draws itself, named ``<name>#i``."""
-    return [Scenario(f"{name}#{i}", None) for i in range(n)]
+def drawn_scenarios(n: int, name: str = "episode", seed: int | None = None) -> list[Scenario]:
+    """``n`` episodes a several-joint environment draws itself, named ``<name>#i`` (of the reset
+    ``seed`` when they are defined by one)."""
+    return [Scenario(f"{name}#{i}", None, seed) for i in range(n)]
 
 
 def parse_scenario(spec: str, seed: int = 0, n_spans: int | None = None) -> list[Scenario]:
@@ -77,20 +81,32 @@ def parse_scenario(spec: str, seed: int = 0, n_spans: int | None = None) -> list
     raise ValueError(f"unknown scenario spec {spec!r}; valid forms: {SCENARIO_FORMS}")
 
 
-def standard_suite(several_joint: bool = False) -> list[Scenario]:
-    """The paper's pulse and ``STANDARD_PER_BEAM`` pulses on each beam drawn with
-    ``STANDARD_SEED`` from the environments' distribution (location 0.1-0.9 of the span,
-    5-50 N, 2-20 ms). Fixed: it does not depend on ``--seed``. With ``several_joint``:
-    ``CHAIN_STANDARD_EPISODES`` episodes the environment draws (rolled out with
-    ``seed=STANDARD_SEED``)."""
-    if several_joint:
-        return drawn_scenarios(CHAIN_STANDARD_EPISODES)
+def standard_suite(several_joint: bool = False, task: str | None = None) -> list[Scenario]:
+    """The standard suite of a one-joint task: the paper's pulse and ``STANDARD_PER_BEAM`` pulses
+    on each beam drawn with ``STANDARD_SEED`` from the environments' distribution (location
+    0.1-0.9 of the span, 5-50 N, 2-20 ms). Fixed: it does not depend on ``--seed``. With
+    ``several_joint`` (or a several-joint ``task``): ``CHAIN_STANDARD_EPISODES`` episodes the
+    environment draws from ``reset(seed=STANDARD_SEED)`` (``Scenario.seed``)."""
+    if several_joint or is_several_joint(task):
+        return drawn_scenarios(CHAIN_STANDARD_EPISODES, seed=STANDARD_SEED)
     rng = np.random.default_rng(STANDARD_SEED)
     scenarios = [Scenario("paper", PAPER_PULSE)]
     for beam in (1, 2):
         pulses = sample_pulses(rng, STANDARD_PER_BEAM, beams=(beam,))
         scenarios += [Scenario(f"standard:beam{beam}#{i}", p) for i, p in enumerate(pulses)]
     return scenarios
+
+
+def reset_seed(scenarios: Sequence[Scenario], seed: int | None = None) -> int:
+    """The seed a rollout of ``scenarios`` resets with: ``seed``, else the one they are defined
+    by (``Scenario.seed``), else 0; ``ValueError`` when they are defined by another (or by two)."""
+    needed = sorted({s.seed for s in scenarios if s.seed is not None})
+    if len(needed) > 1:
+        raise ValueError(f"these scenarios are episodes of the resets {needed}: roll each set out on its own")
+    if needed and seed not in (None, needed[0]):
+        raise ValueError(f"these scenarios are the episodes of reset(seed={needed[0]}) (the standard suite's "
+                         f"on several joints); give seed={needed[0]} or none, not {seed}")
+    return seed if seed is not None else (needed[0] if needed else 0)
 
 
 def check_scenarios(scenarios: Sequence[Scenario], env_kwargs: dict | None = None,

@@ -110,6 +110,28 @@ def test_scenarios_are_seeded_and_the_suite_is_fixed() -> None:
     assert parse_scenario("pulse:beam=2,x=0.5,amp=10,dur=0.005")[0].pulse == Pulse(2, 0.5, 10.0, 0.005)
 
 
+def test_a_several_joint_standard_suite_carries_the_reset_seed_that_defines_it() -> None:
+    """The chain's standard suite is the episodes of ``reset(seed=STANDARD_SEED)``: a rollout
+    without a seed takes that one (the same J as with it), another is refused, and one task's
+    suite is the same whether named by its id or by ``several_joint``."""
+    from jointgym.evaluation.scenarios import STANDARD_SEED, drawn_scenarios, reset_seed
+
+    task = "jointgym/BeamChain-v0"
+    suite = standard_suite(task=task)
+    assert suite == standard_suite(several_joint=True) and {s.seed for s in suite} == {STANDARD_SEED}
+    assert standard_suite(task="jointgym/TwoBeamField-v0") == standard_suite()
+    assert reset_seed(suite) == reset_seed(suite, STANDARD_SEED) == STANDARD_SEED
+    assert reset_seed(drawn_scenarios(3)) == 0 and reset_seed(drawn_scenarios(3), 5) == 5
+    with pytest.raises(ValueError, match=f"episodes of reset\\(seed={STANDARD_SEED}\\).*not 0"):
+        rollout(parse_policy("paper", task), suite[:4], seed=0, task=task, only_J=True)
+    with pytest.raises(ValueError, match="episodes of the resets \\[1, 2\\]"):
+        reset_seed([*drawn_scenarios(1, "a", seed=1), *drawn_scenarios(1, "b", seed=2)])
+    J = [rollout(parse_policy("paper", task), suite[:4], seed=seed, task=task, only_J=True).metrics["J"]
+         for seed in (None, STANDARD_SEED)]
+    assert np.array_equal(J[0], J[1]) and not np.allclose(J[0], rollout(
+        parse_policy("paper", task), drawn_scenarios(4), seed=1, task=task, only_J=True).metrics["J"])
+
+
 def test_state_feedback_policy_refuses_an_observation_it_cannot_read() -> None:
     env = make_env(2, {"obs": "sensors", "sensors": ("acc:1:0.25", "moment")})
     with pytest.raises(ValueError, match="theta, theta_dot missing from the task's observation"):
