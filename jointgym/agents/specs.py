@@ -81,8 +81,9 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
             argument = str(shipped_policy_dir(task, name))
         return load_learned_policy(argument.strip() or None, name)
     if several and name not in CHAIN_LAWS:
-        raise ValueError(f"policy spec {spec!r} is not one of the several-joint tasks'"
-                         f"{closest_name(name, [*CHAIN_LAWS, *FILE_SPECS])}; valid forms: {forms}")
+        passive = " (there a passive joint is a joint kind: --kinds or kinds= with P)" * (name == "passive")
+        raise ValueError(f"policy spec {spec!r} is not a policy of the several-joint tasks"
+                         f"{closest_name(name, [*CHAIN_LAWS, *FILE_SPECS])}{passive}; valid forms: {forms}")
     name, values = law_settings(spec, forms)
     if name == "k-law" and not values:
         name, values = law_settings(_tuned_k_law(task or "jointgym/TwoBeam-v0"), forms)

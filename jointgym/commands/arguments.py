@@ -34,9 +34,10 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
                    help=f"random pulses (several joints: episodes the env draws) when no --scenario/--suite "
                    f"is given (default {episodes})")
     p.set_defaults(default_episodes=episodes)
-    p.add_argument("--seed", type=count, default=seed,
+    p.add_argument("--seed", type=count, default=None,
                    help=f"{seed_help} (default {seed}; with --suite standard on several joints the suite's "
                    f"own, {STANDARD_SEED})")
+    p.set_defaults(default_seed=seed)
     several = " or a several-joint task (jointgym/BeamChain-v0, jointgym/BeamChainField-v0)"
     p.add_argument("--task", default=DEFAULT_TASK,
                    help=f"the task (registered id): {', '.join(TASK_IDS)}{several} (default {DEFAULT_TASK})")
@@ -130,7 +131,8 @@ def scenarios_from_args(args: argparse.Namespace, task: TaskArguments) -> list:
     """The scenarios of ``--scenario``/``--suite``/``--episodes``, each given pulse leaving enough
     energy for J on the task's structure (``check_scenarios``); on several joints ``random:N`` and
     the standard suite are episodes the env draws (the standard suite's from ``STANDARD_SEED``,
-    which becomes ``args.seed``)."""
+    which becomes ``args.seed``: another ``--seed`` is refused)."""
+    given, args.seed = args.seed, args.default_seed if args.seed is None else args.seed
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
     if args.suite and args.scenario:
@@ -140,6 +142,9 @@ def scenarios_from_args(args: argparse.Namespace, task: TaskArguments) -> list:
                        "give random:N as a --scenario instead")
     if args.suite == "standard":
         scenarios = standard_suite(several_joint=task.several)
+        if task.several and given not in (None, STANDARD_SEED):
+            raise CLIError(f"--seed {given}: the standard suite of a several-joint task is the episodes of "
+                           f"reset(seed={STANDARD_SEED}); drop --seed, or give --scenario random:N")
         if task.several:
             args.seed = STANDARD_SEED
     else:

@@ -100,6 +100,8 @@ def task_kwargs(task: str) -> dict[str, Any]:
     name such as ``TwoBeamField-v0`` is accepted), which make it without its id; ``ValueError``
     listing the ids otherwise. A several-joint task's settings make it only with its id
     (``task_settings``)."""
+    if not isinstance(task, str):
+        raise ValueError(f"task must be a registered id such as {TASK_IDS[-1]!r}, got {task!r}")
     name = task_id(task)
     if name not in TASKS:
         if name in CHAIN_TASKS:

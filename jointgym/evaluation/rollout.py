@@ -17,7 +17,7 @@ import numpy as np
 from jointgym.dynamics import validation as check
 from jointgym.envs.config import with_observation
 from jointgym.envs.reward import task_reward_settings
-from jointgym.envs.task_env import make_env
+from jointgym.envs.task_env import is_several_joint, make_env
 from jointgym.envs.tasks import task_settings
 from jointgym.evaluation.metrics import Response, time_to_fraction
 from jointgym.evaluation.scenarios import Scenario, drawn_scenarios, reset_seed
@@ -89,6 +89,9 @@ def rollout(
     :param progress: called with the number of control steps done after each step
     :param steps: control steps to run (default the whole episode; 0 only binds and resets)
     """
+    if not is_several_joint(task) and any(s.pulse is None and s.seed is not None for s in scenarios):
+        raise ValueError("these scenarios are episodes of a several-joint task's environment (its standard "
+                         "suite or random:N); give that task= to roll them out")
     kwargs = task_reward_settings(task_settings({**(env_kwargs or {}), **getattr(policy, "env_kwargs", {})},
                                                 task))
     if kwargs.get("obs") == "normalized" and getattr(policy, "reads_physical", False):

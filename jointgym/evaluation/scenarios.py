@@ -17,6 +17,7 @@ import numpy as np
 
 from jointgym.dynamics.pulse import PAPER_PULSE, Pulse, sample_pulses
 from jointgym.envs.task_env import is_several_joint, make_env
+from jointgym.envs.tasks import task_settings
 
 SCENARIO_FORMS = ("paper, pulse:beam=<span: 1|2 on one joint>,x=<fraction of span>,amp=<N>,dur=<s>, "
                   "random:<N>")
@@ -55,7 +56,8 @@ def parse_scenario(spec: str, seed: int = 0, n_spans: int | None = None) -> list
     """The scenarios one spec stands for; ``ValueError`` listing the valid forms if malformed.
 
     ``random:N`` draws ``N`` pulses from the environments' pulse distribution with ``seed``; on a
-    several-joint structure (``n_spans`` spans) it is ``N`` episodes the environment draws.
+    several-joint structure (``n_spans`` spans) it is ``N`` episodes the environment draws from
+    ``reset(seed=seed)`` (``Scenario.seed``).
     """
     text = spec.strip()
     name, _, argument = text.partition(":")
@@ -75,7 +77,7 @@ def parse_scenario(spec: str, seed: int = 0, n_spans: int | None = None) -> list
             raise ValueError(f"scenario {spec!r}: N must be an integer in [1, {MAX_RANDOM}]; "
                              f"valid forms: {SCENARIO_FORMS}")
         if n_spans is not None:
-            return drawn_scenarios(count, text)
+            return drawn_scenarios(count, text, seed)
         pulses = sample_pulses(np.random.default_rng(seed), count)
         return [Scenario(f"{text}#{i}", p) for i, p in enumerate(pulses)]
     raise ValueError(f"unknown scenario spec {spec!r}; valid forms: {SCENARIO_FORMS}")
@@ -87,6 +89,7 @@ def standard_suite(several_joint: bool = False, task: str | None = None) -> list
     0.1-0.9 of the span, 5-50 N, 2-20 ms). Fixed: it does not depend on ``--seed``. With
     ``several_joint`` (or a several-joint ``task``): ``CHAIN_STANDARD_EPISODES`` episodes the
     environment draws from ``reset(seed=STANDARD_SEED)`` (``Scenario.seed``)."""
+    task_settings(None, task)  # a bare name or an unknown id is refused, not taken for one joint
     if several_joint or is_several_joint(task):
         return drawn_scenarios(CHAIN_STANDARD_EPISODES, seed=STANDARD_SEED)
     rng = np.random.default_rng(STANDARD_SEED)
@@ -135,7 +138,6 @@ def task_config(env_kwargs: dict | None = None, task: str | None = None) -> Any:
     ``JointEnvConfig`` or ``ChainEnvConfig``; no solver is built)."""
     from jointgym.envs.config import chain_config, two_beam_config
     from jointgym.envs.reward import task_reward_settings
-    from jointgym.envs.tasks import task_settings
 
     settings = task_reward_settings(task_settings(env_kwargs, task))
     return (chain_config if is_several_joint(task) else two_beam_config)(**settings)

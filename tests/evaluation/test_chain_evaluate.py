@@ -122,7 +122,8 @@ def test_the_standard_suite_is_the_chain_benchmarks_episodes(tmp_path):
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["--task", CHAIN, "--policy", "passive:k0=1,k1=1,alpha=10"], "not one of the several-joint tasks'"),
+    (["--task", CHAIN, "--policy", "passive:k0=1,k1=1,alpha=10"],
+     "not a policy of the several-joint tasks (there a passive joint is a joint kind"),
     (["--task", CHAIN, "--policy", "k-law:K9=1"], "bad item 'K9=1', allowed keys K0, K1, K2; valid forms"),
     (["--task", CHAIN, "--policy", "paper", "--kinds", "active,glued,active"],
      "kinds[1] must be one of active, passive, locked, free, got 'glued'"),
@@ -147,6 +148,33 @@ def test_a_bad_chain_evaluation_is_one_line_and_writes_nothing(argv, message, tm
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
     assert not out.exists()
+
+
+def test_the_standard_suite_of_a_chain_is_its_seed_and_refuses_another(tmp_path, capsys):
+    """``--suite standard`` on several joints is the episodes of ``reset(seed=STANDARD_SEED)``:
+    another ``--seed`` is refused in one line; in Python the suite carries its seed, a chain's
+    ``random:N`` its own, and a one-joint rollout refuses episodes a chain's environment draws."""
+    from jointgym.agents.specs import parse_policy
+    from jointgym.evaluation.rollout import rollout
+    from jointgym.evaluation.scenarios import STANDARD_SEED, parse_scenario, standard_suite
+
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--task", CHAIN, "--policy", "zero", "--suite", "standard", "--seed", "5",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"the standard suite of a several-joint task is the episodes of reset(seed={STANDARD_SEED})" in err
+    assert len(err.splitlines()) == 1 and not out.exists()
+    paper = parse_policy("paper", CHAIN)
+    J = {seed: rollout(paper, parse_scenario("random:3", seed, n_spans=4), task=CHAIN,
+                       only_J=True).metrics["J"] for seed in (3, 7)}
+    assert not np.allclose(J[3], J[7])  # the episodes of reset(seed=3) and of reset(seed=7)
+    assert np.array_equal(J[3], rollout(paper, parse_scenario("random:3", 3, n_spans=4), seed=3, task=CHAIN,
+                                        only_J=True).metrics["J"])
+    with pytest.raises(ValueError, match="episodes of a several-joint task's environment"):
+        rollout(parse_policy("paper"), standard_suite(task=CHAIN)[:2], task="jointgym/TwoBeam-v0")
+    for name in ("BeamChain-v0", "jointgym/Nope-v0"):
+        with pytest.raises(ValueError, match="task must be a registered id"):
+            standard_suite(task=name)
 
 
 @pytest.mark.parametrize(("argv", "message"), [

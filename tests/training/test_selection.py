@@ -176,7 +176,7 @@ def test_a_recorded_teacher_learned_resumes_as_the_cma_es_gain_it_meant() -> Non
 def test_the_several_joint_tasks_name_the_closest_policy_too() -> None:
     from jointgym.agents.specs import parse_policy
 
-    with pytest.raises(ValueError, match=r"not one of the several-joint tasks' \(did you mean learned\?\)"):
+    with pytest.raises(ValueError, match=r"not a policy of the several-joint tasks \(did you mean learned\?"):
         parse_policy("learnd", "jointgym/BeamChain-v0")
 
 
