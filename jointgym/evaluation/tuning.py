@@ -15,7 +15,7 @@ from scipy.optimize import minimize, minimize_scalar
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
 from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
 from jointgym.evaluation.rollout import rollout
-from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC, Scenario
+from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC, Scenario, task_config
 
 __all__ = ["TUNING_SEED", "TUNING_SPEC", "best_paper_passive", "tune_constant", "tune_k_law"]
 
@@ -104,10 +104,12 @@ def _best_argument(make_policy: Callable[[float], Any], bounds: tuple[float, flo
 
 
 def tune_constant(
-    scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None, N_max: float = 500.0
+    scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None, N_max: float | None = None
 ) -> tuple[float, float]:
-    """The constant normal force [N] with the lowest mean J, and that J."""
-    return _best_argument(ConstantPolicy, (0.0, N_max), 0.5, scenarios, env_kwargs)
+    """The constant normal force [N] in ``[0, N_max]`` (default the environment's largest force)
+    with the lowest mean J, and that J."""
+    top = task_config(env_kwargs).N_max if N_max is None else N_max
+    return _best_argument(ConstantPolicy, (0.0, top), 0.5, scenarios, env_kwargs)
 
 
 def best_paper_passive(

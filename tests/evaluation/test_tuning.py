@@ -59,3 +59,15 @@ def test_on_a_grid_the_tuner_takes_the_k2_of_lowest_j_and_scores_the_start_once(
     assert best == 10000.0 and result.start_J == scored[(0.0, 0.0, 6000.0)]  # the paper's law, on the grid
     off_grid = tuning.tune_k_law([], start=(0.0, 0.0, 5000.0), K2_grid=grid)
     assert off_grid.evaluations == len(grid) + 1 and off_grid.start_J == scored[(0.0, 0.0, 5000.0)]
+
+
+def test_the_constant_force_is_tuned_within_the_environments_largest_force() -> None:
+    """``tune_constant`` searches ``[0, N_max]`` of the environment it scores on (a task with a
+    smaller actuator is never given a force it cannot apply)."""
+    from jointgym.evaluation.scenarios import parse_scenario
+    from jointgym.evaluation.tuning import tune_constant
+
+    scenarios = parse_scenario("random:2", 1)
+    free, _ = tune_constant(scenarios, {"T": 0.1})
+    small, _ = tune_constant(scenarios, {"T": 0.1, "N_max": 0.5 * free})
+    assert free > 1.0 and 0.0 <= small <= 0.5 * free
