@@ -103,15 +103,19 @@ def run(args: argparse.Namespace) -> int:
     mu = None if args.mu is None else check.nonnegative("mu", args.mu, MU_MAX)
     scenarios = scenarios_from_args(args, task)
     check_out_dir(args.out, args.force)  # after every argument's own check
-    header = notes
+    # what the numbers are of, on every task: its structure's changes, mu, the episodes, the seed
+    drawn = sum(s.pulse is None for s in scenarios)
+    where = [f"{drawn} episodes of reset(seed={args.seed})"] if drawn else []
     if several:
-        drawn = sum(s.pulse is None for s in scenarios)
-        where = [f"{drawn} episodes of reset(seed={args.seed})"] if drawn else []
         where += [s.name for s in scenarios if s.pulse is not None]
-        header = (f"Task `{args.task}`" + (f", joints {','.join(kinds)}" if kinds else "")
-                  + (f", {settings['n_modes']} modes per span" if "n_modes" in settings else "")
-                  + (f", mu = {mu:g} at every joint" if mu is not None else "")
-                  + f": {', '.join(where)}.\n" + notes)
+        modes = f", {settings['n_modes']} modes per span" if "n_modes" in settings else ""
+    else:
+        spec = args.suite or ", ".join(args.scenario) or f"random:{len(scenarios)}"
+        where += [f"{len(scenarios)} pulses ({spec}), any noise and friction from reset(seed={args.seed})"]
+        modes = f", {args.modes} modes per beam" if args.modes is not None else ""
+    header = (f"Task `{args.task}`" + (f", joints {','.join(kinds)}" if kinds else "") + modes
+              + (f", mu = {mu:g}" + " at every joint" * several if mu is not None else "")
+              + f": {', '.join(where)}.\n" + notes)
     from jointgym.evaluation.evaluate import check_policies, evaluate_policies
     from jointgym.evaluation.report import OUTPUTS
 

@@ -31,6 +31,20 @@ def test_evaluate_writes_every_output(tmp_path, capsys) -> None:
     assert summary["paper"]["J_mean"] == pytest.approx(sum(float(r["J"]) for r in rows[:3]) / 3, rel=1e-5)
     table = capsys.readouterr().out
     assert "| `paper` |" in table and "1.000" in table
+    header = (out / "summary.md").read_text().splitlines()[0]
+    assert header == ("Task `jointgym/TwoBeam-v0`: 3 pulses (paper, random:2), any noise and friction from "
+                      "reset(seed=0).")
+
+
+def test_a_summary_says_what_its_numbers_are_of(tmp_path) -> None:
+    """summary.md names the task, the plant's changes, mu, the scenarios and the seed: the
+    command that reproduces it, on one joint as on several."""
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--task", "TwoBeamField-v0", "--policy", "paper", "--episodes", "2",
+                 "--seed", "4", "--modes", "4", "--mu", "0.4", "--out", str(out), "--no-progress"]) == 0
+    assert (out / "summary.md").read_text().splitlines()[0] == (
+        "Task `jointgym/TwoBeamField-v0`, 4 modes per beam, mu = 0.4: 2 pulses (random:2), any noise and "
+        "friction from reset(seed=4).")
 
 
 def test_interrupted_evaluate_keeps_finished_policies(tmp_path, monkeypatch) -> None:
