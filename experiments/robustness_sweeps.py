@@ -73,7 +73,7 @@ def point(task: str, specs: list[str], sweep: str, value: Any) -> dict[str, Any]
     several = is_several_joint(task)
     env_kwargs, seed = ({}, STANDARD_SEED) if several else (task_kwargs(task), 0)
     mu = None
-    scenarios = standard_suite(several_joint=several)
+    scenarios = standard_suite(task)
     if sweep == "mu":
         if "mu_range" in env_kwargs:  # (a several-joint task's is not drawn when mu is given)
             env_kwargs["mu_range"] = None

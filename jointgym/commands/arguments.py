@@ -141,11 +141,11 @@ def scenarios_from_args(args: argparse.Namespace, task: TaskArguments) -> list:
         raise CLIError("--episodes is the number of random pulses when no --scenario or --suite is given; "
                        "give random:N as a --scenario instead")
     if args.suite == "standard":
-        scenarios = standard_suite(several_joint=task.several)
-        if task.several and given not in (None, STANDARD_SEED):
-            raise CLIError(f"--seed {given}: the standard suite of a several-joint task is the episodes of "
-                           f"reset(seed={STANDARD_SEED}); drop --seed, or give --scenario random:N")
+        scenarios = standard_suite(args.task)
         if task.several:
+            if given not in (None, STANDARD_SEED):
+                raise CLIError(f"--seed {given}: the standard suite of a several-joint task is the episodes "
+                               f"of reset(seed={STANDARD_SEED}); drop --seed, or give --scenario random:N")
             args.seed = STANDARD_SEED
     else:
         episodes = args.default_episodes if args.episodes is None else args.episodes

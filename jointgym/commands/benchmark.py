@@ -99,7 +99,7 @@ def run_chain(args: argparse.Namespace) -> int:
     from jointgym.evaluation.scenarios import CHAIN_STANDARD_EPISODES, STANDARD_SEED, standard_suite
 
     settings, _ = several_joint_settings(args.task, None, args.modes)
-    learned = {} if args.no_learned else _shipped_learned(args.task, settings, standard_suite(True)[:1],
+    learned = {} if args.no_learned else _shipped_learned(args.task, settings, standard_suite(args.task)[:1],
                                                           STANDARD_SEED)
     check_out_dir(args.out, args.force)
     from tqdm import tqdm

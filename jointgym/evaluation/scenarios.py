@@ -83,14 +83,14 @@ def parse_scenario(spec: str, seed: int = 0, n_spans: int | None = None) -> list
     raise ValueError(f"unknown scenario spec {spec!r}; valid forms: {SCENARIO_FORMS}")
 
 
-def standard_suite(several_joint: bool = False, task: str | None = None) -> list[Scenario]:
-    """The standard suite of a one-joint task: the paper's pulse and ``STANDARD_PER_BEAM`` pulses
-    on each beam drawn with ``STANDARD_SEED`` from the environments' distribution (location
-    0.1-0.9 of the span, 5-50 N, 2-20 ms). Fixed: it does not depend on ``--seed``. With
-    ``several_joint`` (or a several-joint ``task``): ``CHAIN_STANDARD_EPISODES`` episodes the
+def standard_suite(task: str | None = None) -> list[Scenario]:
+    """The standard suite of ``task`` (a registered id; None: ``TwoBeam-v0``). On one joint the
+    paper's pulse and ``STANDARD_PER_BEAM`` pulses on each beam drawn with ``STANDARD_SEED`` from
+    the environments' distribution (location 0.1-0.9 of the span, 5-50 N, 2-20 ms), fixed: it
+    does not depend on ``--seed``. On several joints ``CHAIN_STANDARD_EPISODES`` episodes the
     environment draws from ``reset(seed=STANDARD_SEED)`` (``Scenario.seed``)."""
     task_settings(None, task)  # a bare name or an unknown id is refused, not taken for one joint
-    if several_joint or is_several_joint(task):
+    if is_several_joint(task):
         return drawn_scenarios(CHAIN_STANDARD_EPISODES, seed=STANDARD_SEED)
     rng = np.random.default_rng(STANDARD_SEED)
     scenarios = [Scenario("paper", PAPER_PULSE)]

@@ -113,12 +113,13 @@ def test_scenarios_are_seeded_and_the_suite_is_fixed() -> None:
 def test_a_several_joint_standard_suite_carries_the_reset_seed_that_defines_it() -> None:
     """The chain's standard suite is the episodes of ``reset(seed=STANDARD_SEED)``: a rollout
     without a seed takes that one (the same J as with it), another is refused, and one task's
-    suite is the same whether named by its id or by ``several_joint``."""
+    suite is the same on both chain tasks."""
     from jointgym.evaluation.scenarios import STANDARD_SEED, drawn_scenarios, reset_seed
 
     task = "jointgym/BeamChain-v0"
     suite = standard_suite(task=task)
-    assert suite == standard_suite(several_joint=True) and {s.seed for s in suite} == {STANDARD_SEED}
+    assert suite == standard_suite("jointgym/BeamChainField-v0")  # every chain task's: their own draws
+    assert {s.seed for s in suite} == {STANDARD_SEED}
     assert standard_suite(task="jointgym/TwoBeamField-v0") == standard_suite()
     assert reset_seed(suite) == reset_seed(suite, STANDARD_SEED) == STANDARD_SEED
     assert reset_seed(drawn_scenarios(3)) == 0 and reset_seed(drawn_scenarios(3), 5) == 5

@@ -50,7 +50,7 @@ def test_a_chain_learned_page_re_runs_to_its_numbers(task: str, tmp_path) -> Non
     root = PAGES.parents[2]
     specs = [spec.replace(":docs/", f":{root}/docs/") for spec in rows if "#seed_" not in spec]
     shown = {spec: spec.replace(f":{root}/docs/", ":docs/") for spec in specs}
-    writer, _ = evaluate_policies(specs, standard_suite(several_joint=True), tmp_path, seed=STANDARD_SEED,
+    writer, _ = evaluate_policies(specs, standard_suite(task), tmp_path, seed=STANDARD_SEED,
                                   shown=shown, show_progress=False, task=task)
     for spec, J in rows.items():
         assert round(writer.summary[spec]["J_mean"], 4) == J, f"{task}: {spec}"
