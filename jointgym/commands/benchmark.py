@@ -162,7 +162,8 @@ def run(args: argparse.Namespace) -> int:
     learned_of = {task: {} if args.no_learned else _shipped_learned(task, kwargs_of[task], paper)
                   for task in tasks}
     for task in tasks:
-        check_scenarios([*parse_scenario(TUNING_SPEC, TUNING_SEED), *standard_suite()], kwargs_of[task])
+        scenarios = [*parse_scenario(TUNING_SPEC, TUNING_SEED), *standard_suite(task)]
+        check_scenarios(scenarios, kwargs_of[task], task)
     out = prepare_out_dir(args.out, args.force)
     if len(tasks) == 1:
         folders = {tasks[0]: out}

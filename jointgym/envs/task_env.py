@@ -1,5 +1,6 @@
-"""The native vector environment of any task, one joint or several: the one place the
-evaluator, the scenario draws and the experiments build a task's environment."""
+"""The native vector environment of any task, one joint or several, and its settings: the one
+place the evaluator, the trainers' episode draws and the experiments build a task's environment
+(``make_env``) or read its settings without building one (``task_config``)."""
 
 from __future__ import annotations
 
@@ -28,3 +29,14 @@ def make_env(num_envs: int, env_kwargs: dict[str, Any], task: str | None = None)
     from jointgym.envs.two_beam import TwoBeamVectorEnv
 
     return TwoBeamVectorEnv(num_envs=num_envs, **settings)
+
+
+def task_config(env_kwargs: dict | None = None, task: str | None = None) -> Any:
+    """The settings of the environment ``make_env`` builds of ``env_kwargs`` and ``task`` (its
+    ``JointEnvConfig`` or ``ChainEnvConfig``; no solver is built)."""
+    from jointgym.envs.config import chain_config, two_beam_config
+    from jointgym.envs.reward import task_reward_settings
+    from jointgym.envs.tasks import task_settings
+
+    settings = task_reward_settings(task_settings(env_kwargs, task))
+    return (chain_config if is_several_joint(task) else two_beam_config)(**settings)

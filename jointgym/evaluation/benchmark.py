@@ -15,38 +15,43 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from jointgym.agents.learned import task_policy_spec
+from jointgym.agents.lqg import ClippedLQGPolicy
+from jointgym.agents.lqr import ClippedLQRPolicy
+from jointgym.agents.specs import k_law_spec
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.paper_values import PAPER_K2
-from jointgym.evaluation.scenarios import STANDARD_PER_BEAM, STANDARD_SEED, TUNING_SEED, TUNING_SPEC
+from jointgym.envs.task_env import task_config
+from jointgym.evaluation.evaluate import evaluate_policies
+from jointgym.evaluation.scenarios import (
+    STANDARD_PER_BEAM,
+    STANDARD_SEED,
+    TUNING_SEED,
+    TUNING_SPEC,
+    parse_scenario,
+    standard_suite,
+)
+from jointgym.evaluation.tuning import best_paper_passive, tune_constant, tune_k_law, tune_weight
+from jointgym.outfiles import write_json
 
 #: the shipped learned policies a benchmark scores, by spec name, and their labels
 LEARNED_LABELS = {"cma-es": "CMA-ES gain (shipped)", "ppo": "PPO (shipped)",
                   "per-step": "per-step PPO (shipped)"}
 
 
-def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int,
+def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any] | None, budget: int,
                    learned: dict[str, str], show_progress: bool = True) -> dict:
-    """Tune on the training set, score every baseline on the standard suite, write into ``out``;
+    """Tune on the training set, score every baseline on the standard suite of ``task`` (with
+    ``env_kwargs`` on top of its settings: ``task_settings``), write into ``out``;
     ``learned`` maps the shipped learned policies' spec names (``cma-es``, ``ppo``, ``per-step``:
     the task's shipped policy) to their labels; returns ``{label: J / paper law}``. Each row carries the
     full-precision spec it ran, so that it can be re-run by copying it."""
-    from jointgym.agents.lqg import ClippedLQGPolicy
-    from jointgym.agents.lqr import ClippedLQRPolicy
-    from jointgym.agents.specs import k_law_spec
-    from jointgym.evaluation.scenarios import parse_scenario
-    from jointgym.evaluation.tuning import (
-        best_paper_passive,
-        tune_constant,
-        tune_k_law,
-        tune_weight,
-    )
-    from jointgym.outfiles import write_json
-
     train = parse_scenario(TUNING_SPEC, TUNING_SEED)
     print(f"{task}: tuning on {TUNING_SPEC} (seed {TUNING_SEED}) ...", file=sys.stderr)
-    best_force, best_force_J = tune_constant(train, env_kwargs)
-    figure, (k0, k1, alpha), passive_J = best_paper_passive(train, env_kwargs)
-    tuned = tune_k_law(train, env_kwargs, max_evaluations=budget)
+    config = task_config(env_kwargs, task)
+    best_force, best_force_J = tune_constant(train, env_kwargs, task=task)
+    figure, (k0, k1, alpha), passive_J = best_paper_passive(train, env_kwargs, task)
+    tuned = tune_k_law(train, env_kwargs, max_evaluations=budget, task=task)
     tuning: dict[str, Any] = {
         "task": task,
         "training_set": f"{TUNING_SPEC} seed {TUNING_SEED}",
@@ -63,17 +68,17 @@ def benchmark_task(task: str, out: Path, env_kwargs: dict[str, Any], budget: int
         k_law_spec(tuned.K0, tuned.K1, tuned.K2): "k-law (tuned)",
         "clipped-lqr": "clipped-lqr",
     }
-    if env_kwargs.get("obs") == "sensors":
+    if config.obs == "sensors":
         # the oracle's R is tuned like clipped-LQG's, so the gap between them is the estimation's
-        R, J = tune_weight(ClippedLQRPolicy, train, env_kwargs)
+        R, J = tune_weight(ClippedLQRPolicy, train, env_kwargs, task)
         tuning["clipped_lqr"] = {"R": R, "J": J}
         del labels["clipped-lqr"]
         labels[f"clipped-lqr:R={float(R)!r}"] = "clipped-lqr"
     # on a task that observes the state, clipped-LQG's readings are that state (a filter on it)
-    delayed_or_lagged = env_kwargs.get("actuator_tau") or env_kwargs.get("obs_delay")
+    delayed_or_lagged = config.actuator_tau or config.obs_delay
     tuning["clipped_lqg"] = {}
     for compensate in ["lag+delay", "delay", "none"] if delayed_or_lagged else ["lag+delay"]:
-        R, J = tune_weight(lambda R, c=compensate: ClippedLQGPolicy(R, c), train, env_kwargs)
+        R, J = tune_weight(lambda R, c=compensate: ClippedLQGPolicy(R, c), train, env_kwargs, task)
         tuning["clipped_lqg"][compensate] = {"R": R, "J": J}
         label = "clipped-lqg" if compensate == "lag+delay" else f"clipped-lqg ({compensate})"
         labels[f"clipped-lqg:R={float(R)!r},compensate={compensate}"] = label
@@ -97,10 +102,6 @@ def score_suite(task: str, out: Path, labels: dict[str, str], learned: dict[str,
     :param env_kwargs: the settings ``task``'s are changed by (``task_settings``); a task of
         several joints is scored on episodes of ``reset(seed=STANDARD_SEED)``
     """
-    from jointgym.agents.learned import task_policy_spec
-    from jointgym.evaluation.evaluate import evaluate_policies
-    from jointgym.evaluation.scenarios import standard_suite
-
     labels = {**labels, **learned}
     shown = {task_policy_spec(kind, task): kind for kind in learned}
     specs = [spec for spec in labels if spec not in learned] + list(shown)

@@ -12,10 +12,10 @@ from tqdm import tqdm
 
 from jointgym.agents.provenance import check_policy_structure, check_policy_task
 from jointgym.agents.specs import parse_policy
-from jointgym.envs.task_env import is_several_joint
+from jointgym.envs.task_env import is_several_joint, task_config
 from jointgym.evaluation.report import EvaluationWriter
 from jointgym.evaluation.rollout import PolicyMismatch, rollout, with_twin_ratios
-from jointgym.evaluation.scenarios import Scenario, task_config
+from jointgym.evaluation.scenarios import Scenario
 from jointgym.evaluation.seeds import add_seed_statistics, members
 
 PAPER_SPEC = "paper"

@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from jointgym.agents.learned import shipped_policy_dir
+from jointgym.agents.specs import parse_policy
 from jointgym.envs.config import chain_config
 from jointgym.envs.tasks import CHAIN_TASKS, settings_text
 from jointgym.evaluation.report import bootstrap_mean_interval
@@ -67,8 +69,6 @@ LEARNED = (("cma-es", "CMA-ES gain (learned)"), ("ppo", "PPO gain (learned)"))
 def task_controllers(task: str, learned: bool = True) -> list[Controller]:
     """The controllers of ``task``'s benchmark: the designed ones and, with ``learned``, the
     learned policies shipped for it."""
-    from jointgym.agents.learned import shipped_policy_dir
-
     readings = CHAIN_TASKS[task].get("obs") == "sensors"
     rows = [Controller("paper law (own readings)", False, True, "paper"),
             Controller("K-law (tuned, own readings)", False, True, "k-law"),
@@ -147,8 +147,6 @@ def benchmark_chain(task: str, progress: Any = None, learned: bool = True,
         the result when given
     """
     settings = dict(settings or {})
-    from jointgym.agents.specs import parse_policy
-
     controllers = task_controllers(task, learned)
     registered = registered_kinds(task)
     layouts = sorted(placements(3), key=lambda kinds: -kinds.count("active"))  # all active first

@@ -59,7 +59,7 @@ def bootstrap_mean_interval(
 ) -> tuple[float, float]:
     """A percentile-bootstrap interval of the mean of ``values`` (scipy.stats.bootstrap, seeded
     with ``BOOTSTRAP_SEED``: the same command gives the same interval)."""
-    from scipy.stats import bootstrap
+    from scipy.stats import bootstrap  # (scipy: not at the commands' start)
 
     values = np.asarray(values, dtype=float)
     if len(values) < 2 or np.ptp(values) == 0.0:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -69,10 +68,7 @@ def parse_scenario(spec: str, seed: int = 0, n_spans: int | None = None) -> list
         except ValueError as error:
             raise ValueError(f"scenario {spec!r}: {error}; valid forms: {SCENARIO_FORMS}") from None
     if name == "random":
-        try:
-            count = int(argument)
-        except ValueError:
-            count = 0
+        count = int(argument) if argument.isdecimal() else 0
         if not 1 <= count <= MAX_RANDOM:
             raise ValueError(f"scenario {spec!r}: N must be an integer in [1, {MAX_RANDOM}]; "
                              f"valid forms: {SCENARIO_FORMS}")
@@ -118,7 +114,7 @@ def check_scenarios(scenarios: Sequence[Scenario], env_kwargs: dict | None = Non
     the first given pulse whose ``E_ref`` is below the floor of ``check_reference_energy`` on the
     task's free structure (``make_env``'s ``env_kwargs`` and ``task``: the plant every policy is
     scored on); an episode the environment draws comes from its ranges and is not checked here."""
-    from jointgym.envs.batch_base import check_batch_size
+    from jointgym.envs.batch_base import check_batch_size  # (scipy: not at the commands' start)
 
     env = make_env(1, env_kwargs or {}, task)
     env.close()
@@ -131,35 +127,3 @@ def check_scenarios(scenarios: Sequence[Scenario], env_kwargs: dict | None = Non
                          for key in ("beam", "x", "amp", "dur"))
     G = batch.force_vectors(beam, x)
     batch.checked_reference_energy(np.zeros(G.shape[1]), G, amp, dur, names=[s.name for s in given])
-
-
-def task_config(env_kwargs: dict | None = None, task: str | None = None) -> Any:
-    """The settings of the environment ``make_env`` builds of ``env_kwargs`` and ``task`` (its
-    ``JointEnvConfig`` or ``ChainEnvConfig``; no solver is built)."""
-    from jointgym.envs.config import chain_config, two_beam_config
-    from jointgym.envs.reward import task_reward_settings
-
-    settings = task_reward_settings(task_settings(env_kwargs, task))
-    return (chain_config if is_several_joint(task) else two_beam_config)(**settings)
-
-
-def draw_episodes(n: int, rng: np.random.Generator, task: str | None = None,
-                  env_kwargs: dict | None = None) -> tuple[list[Scenario], np.ndarray | None]:
-    """``n`` episodes of a task's distribution drawn with ``rng``, and their friction coefficients
-    (None on a task with no ``mu_range``): given to several policies they meet the same
-    disturbances (common random numbers).
-
-    ``env_kwargs`` on top of ``task``'s settings (``task_settings``). On one joint the pulses of
-    its ranges (``sample_pulses``) and ``mu`` (n,); on a several-joint ``task`` a pulse on one of
-    its ``spans`` each and every friction joint's ``mu`` (n, joints)."""
-    config = task_config(env_kwargs, task)
-    several = is_several_joint(task)
-    if several:
-        pulses = [Pulse(int(rng.choice(config.spans)), float(rng.uniform(*config.x_range)),
-                        float(rng.uniform(*config.amp_range)), float(rng.uniform(*config.dur_range)))
-                  for _ in range(n)]
-        size: Any = (n, sum(kind in ("active", "passive") for kind in config.params.kinds))
-    else:
-        pulses, size = sample_pulses(rng, n, *config.pulse_ranges), n
-    mu = None if config.mu_range is None else rng.uniform(*config.mu_range, size=size)
-    return [Scenario(f"{'episode' if several else 'generation'}#{i}", p) for i, p in enumerate(pulses)], mu

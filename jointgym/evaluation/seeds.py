@@ -43,7 +43,7 @@ def members(spec: str, policy: Any) -> list[tuple[str, Any]]:
 
 def iqm(scores: np.ndarray) -> float:
     """Interquartile mean over every run and task of ``scores`` (runs, tasks)."""
-    from scipy.stats import trim_mean
+    from scipy.stats import trim_mean  # (scipy: not at the commands' start)
 
     return float(trim_mean(np.asarray(scores, dtype=float), proportiontocut=0.25, axis=None))
 

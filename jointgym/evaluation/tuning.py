@@ -14,10 +14,10 @@ from scipy.optimize import minimize, minimize_scalar
 
 from jointgym.agents.laws import ConstantPolicy, KLawPolicy, PassivePolicy
 from jointgym.dynamics.paper_values import PAPER_K2, PAPER_PASSIVE_JOINTS
+from jointgym.envs.task_env import task_config
 from jointgym.evaluation.rollout import rollout
-from jointgym.evaluation.scenarios import TUNING_SEED, TUNING_SPEC, Scenario, task_config
+from jointgym.evaluation.scenarios import Scenario
 
-__all__ = ["TUNING_SEED", "TUNING_SPEC", "best_paper_passive", "tune_constant", "tune_k_law"]
 
 def mean_J(policy: Any, scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None,
            seed: int = 0, task: str | None = None) -> float:
@@ -95,30 +95,32 @@ def tune_k_law(
 
 
 def _best_argument(make_policy: Callable[[float], Any], bounds: tuple[float, float], xatol: float,
-                   scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None) -> tuple[float, float]:
-    """The argument of ``make_policy`` in ``bounds`` with the lowest mean J, and that J (bounded
-    Brent to ``xatol``)."""
-    result = minimize_scalar(lambda value: mean_J(make_policy(float(value)), scenarios, env_kwargs),
+                   scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None,
+                   task: str | None) -> tuple[float, float]:
+    """The argument of ``make_policy`` in ``bounds`` with the lowest mean J on ``task`` (with
+    ``env_kwargs`` on top), and that J (bounded Brent to ``xatol``)."""
+    result = minimize_scalar(lambda value: mean_J(make_policy(float(value)), scenarios, env_kwargs, 0, task),
                              bounds=bounds, method="bounded", options={"xatol": xatol})
     return float(result.x), float(result.fun)
 
 
 def tune_constant(
-    scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None, N_max: float | None = None
+    scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None, N_max: float | None = None,
+    task: str | None = None,
 ) -> tuple[float, float]:
     """The constant normal force [N] in ``[0, N_max]`` (default the environment's largest force)
-    with the lowest mean J, and that J."""
-    top = task_config(env_kwargs).N_max if N_max is None else N_max
-    return _best_argument(ConstantPolicy, (0.0, top), 0.5, scenarios, env_kwargs)
+    with the lowest mean J on ``task`` (``env_kwargs`` on top of its settings), and that J."""
+    top = task_config(env_kwargs, task).N_max if N_max is None else N_max
+    return _best_argument(ConstantPolicy, (0.0, top), 0.5, scenarios, env_kwargs, task)
 
 
 def best_paper_passive(
-    scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None
+    scenarios: Sequence[Scenario], env_kwargs: dict[str, Any] | None = None, task: str | None = None
 ) -> tuple[str, tuple[float, float, float], float]:
-    """Which of the paper's passive joints (Figs. 5-10) has the lowest mean J:
-    (``"Fig. n"``, (k0 [N], k1 [N/m], alpha [deg]), J)."""
+    """Which of the paper's passive joints (Figs. 5-10) has the lowest mean J on ``task``
+    (``env_kwargs`` on top of its settings): (``"Fig. n"``, (k0 [N], k1 [N/m], alpha [deg]), J)."""
     scores = {
-        number: mean_J(PassivePolicy(law.k0, law.k1, law.alpha_deg), scenarios, env_kwargs)
+        number: mean_J(PassivePolicy(law.k0, law.k1, law.alpha_deg), scenarios, env_kwargs, task=task)
         for number, law in PAPER_PASSIVE_JOINTS.items()
     }
     best = min(scores, key=scores.get)
@@ -131,10 +133,12 @@ LOG_R_RANGE = (-7.0, -1.0)
 
 
 def tune_weight(
-    make_policy: Callable[[float], Any], scenarios: Sequence[Scenario], env_kwargs: dict[str, Any]
+    make_policy: Callable[[float], Any], scenarios: Sequence[Scenario],
+    env_kwargs: dict[str, Any] | None = None, task: str | None = None,
 ) -> tuple[float, float]:
     """The control weight ``R`` of a clipped-optimal law (``make_policy(R)``: clipped-LQR or
-    clipped-LQG) with the lowest mean J, and that J (on ``log10 R``)."""
+    clipped-LQG) with the lowest mean J on ``task`` (``env_kwargs`` on top), and that J (on
+    ``log10 R``)."""
     log_R, J = _best_argument(lambda log_R: make_policy(10.0**log_R), LOG_R_RANGE, 0.05, scenarios,
-                              env_kwargs)
+                              env_kwargs, task)
     return float(10.0**log_R), J

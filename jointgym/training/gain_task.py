@@ -16,7 +16,9 @@ from typing import Any
 import numpy as np
 
 from jointgym.agents.gain import OBSERVERS, GainPolicy, initial_weights, slip_rate_row, slip_rate_rows
-from jointgym.envs.task_env import make_env
+from jointgym.dynamics.pulse import Pulse, sample_pulses
+from jointgym.envs.task_env import is_several_joint, make_env, task_config
+from jointgym.evaluation.scenarios import Scenario
 from jointgym.training.entries import ConfigError, check_number, registered_kwargs
 from jointgym.training.records import validation_set
 
@@ -191,10 +193,32 @@ def start_policy(config: Any, task: str | None = None) -> tuple[GainPolicy, np.n
     return template, x0
 
 
+def training_episodes(n: int, rng: np.random.Generator, task: str | None = None,
+                      env_kwargs: dict | None = None) -> tuple[list[Scenario], np.ndarray | None]:
+    """``n`` episodes of a task's distribution drawn with ``rng``, and their friction coefficients
+    (None on a task with no ``mu_range``): given to several policies they meet the same
+    disturbances (common random numbers).
+
+    ``env_kwargs`` on top of ``task``'s settings (``task_settings``). On one joint the pulses of
+    its ranges (``sample_pulses``) and ``mu`` (n,); on a several-joint ``task`` a pulse on one of
+    its ``spans`` each and every friction joint's ``mu`` (n, joints)."""
+    config = task_config(env_kwargs, task)
+    several = is_several_joint(task)
+    if several:
+        pulses = [Pulse(int(rng.choice(config.spans)), float(rng.uniform(*config.x_range)),
+                        float(rng.uniform(*config.amp_range)), float(rng.uniform(*config.dur_range)))
+                  for _ in range(n)]
+        size: Any = (n, sum(kind in ("active", "passive") for kind in config.params.kinds))
+    else:
+        pulses, size = sample_pulses(rng, n, *config.pulse_ranges), n
+    mu = None if config.mu_range is None else rng.uniform(*config.mu_range, size=size)
+    return [Scenario(f"{'episode' if several else 'generation'}#{i}", p) for i, p in enumerate(pulses)], mu
+
+
 class GainProblem:
     """The gain law on one task, as its trainers see it (the module docstring): the K-law start
     ``x0``, batched scores by the evaluator's rollout on episodes drawn from the task
-    (``jointgym.evaluation.scenarios.draw_episodes``), the validation set and the policy file's
+    (``training_episodes``), the validation set and the policy file's
     law keys.
 
     On a two-beam task the validation set is ``random:<validation_episodes>`` seed 7; on a
@@ -227,9 +251,7 @@ class GainProblem:
         return result.metrics["J"]
 
     def _draw(self, n: int, rng: np.random.Generator) -> tuple[list, np.ndarray | None]:
-        from jointgym.evaluation.scenarios import draw_episodes
-
-        return draw_episodes(n, rng, self.task, self.config.env_kwargs)
+        return training_episodes(n, rng, self.task, self.config.env_kwargs)
 
     def validate(self, weights: np.ndarray) -> float:
         """Mean J of ``weights`` on the validation set."""

@@ -89,8 +89,8 @@ def validation_set(env_id: str, n: int = 16, env_kwargs: dict[str, Any] | None =
     from jointgym.dynamics.pulse import sample_pulses
     from jointgym.envs.config import PULSE_SETTINGS
     from jointgym.envs.registration import registered_kwargs
-    from jointgym.envs.task_env import is_several_joint
-    from jointgym.evaluation.scenarios import Scenario, drawn_scenarios, task_config
+    from jointgym.envs.task_env import is_several_joint, task_config
+    from jointgym.evaluation.scenarios import Scenario, drawn_scenarios
 
     if is_several_joint(env_id):
         return ValidationSet(drawn_scenarios(n), VALIDATION_SEED, env_id,

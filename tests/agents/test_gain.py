@@ -437,14 +437,13 @@ def test_a_generation_scores_each_candidate_on_the_same_episodes():
     """The population is scored in one batch, candidate-major: each candidate's cost is what its
     own rollout on the generation's episodes gives (a noise-free task with one friction
     coefficient, so the batch and the separate rollouts meet the same disturbances)."""
-    from jointgym.evaluation.scenarios import draw_episodes
-    from jointgym.training.gain_task import GainProblem
+    from jointgym.training.gain_task import GainProblem, training_episodes
 
     config = parse_es_config({"jointgym/TwoBeam-v0": {**TINY, "frames": 1, "population": 4, "episodes": 3}})
     template = start_policy("jointgym/TwoBeam-v0", frames=1)
     candidates = template.weights + 0.3 * np.random.default_rng(1).normal(size=(4, template.weights.size))
     costs = GainProblem(config).costs(candidates, config.episodes, np.random.default_rng(9))
-    scenarios, mu = draw_episodes(config.episodes, np.random.default_rng(9), env_kwargs=config.env_kwargs)
+    scenarios, mu = training_episodes(config.episodes, np.random.default_rng(9), env_kwargs=config.env_kwargs)
     assert mu is None
     for candidate, cost in zip(candidates, costs, strict=True):
         own = GainPolicy(candidate, 1, template.readings, {})

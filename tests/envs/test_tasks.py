@@ -255,9 +255,8 @@ def test_delay_restarts_at_rest_for_the_environments_a_partial_reset_restarts() 
 def test_a_task_env_is_built_from_its_registered_id_only(name: str) -> None:
     """``make_env`` of a bare or prefixed name would pick the two-beam env: it is refused with the id;
     ``task_id`` gives the id, and that builds the task's own structure."""
-    from jointgym.envs.task_env import make_env
+    from jointgym.envs.task_env import make_env, task_config
     from jointgym.envs.tasks import task_id, task_settings
-    from jointgym.evaluation.scenarios import task_config
 
     with pytest.raises(ValueError, match=f"got {name!r} \\(the registered id is {task_id(name)!r}\\)"):
         make_env(1, {}, name)
@@ -272,8 +271,9 @@ def test_every_task_is_scored_on_its_own_settings_given_by_its_id_alone() -> Non
     """``rollout(..., task=id)`` runs the task's plant, one joint or several: a one-joint id alone
     is the task, not ``TwoBeam-v0``; ``env_kwargs`` change it and ``None`` restores a default."""
     from jointgym.agents.specs import parse_policy
+    from jointgym.envs.task_env import task_config
     from jointgym.evaluation.rollout import rollout
-    from jointgym.evaluation.scenarios import parse_scenario, task_config
+    from jointgym.evaluation.scenarios import parse_scenario
 
     scenarios = parse_scenario("random:3", 5)
     J = {name: rollout(parse_policy("paper"), scenarios, settings, task=task, only_J=True).metrics["J"]

@@ -134,15 +134,15 @@ def test_drawn_episodes_are_the_same_disturbances_for_every_policy() -> None:
 
     from jointgym.agents.laws import KLawPolicy
     from jointgym.evaluation.rollout import drawn_J, rollout
-    from jointgym.evaluation.scenarios import draw_episodes
+    from jointgym.training.gain_task import training_episodes
 
     task = "jointgym/BeamChain-v0"
-    scenarios, mu = draw_episodes(4, np.random.default_rng(3), task)
+    scenarios, mu = training_episodes(4, np.random.default_rng(3), task)
     first, again = (rollout(KLawPolicy(), scenarios, {}, seed, mu, task=task, only_J=True).metrics["J"]
                     for seed in (1, 2))
     np.testing.assert_array_equal(first, again)
     assert not np.array_equal(first, drawn_J(KLawPolicy(), 4, 1, task))
-    _, mu = draw_episodes(4, np.random.default_rng(3), "jointgym/BeamChainField-v0")
+    _, mu = training_episodes(4, np.random.default_rng(3), "jointgym/BeamChainField-v0")
     assert mu.shape == (4, 3) and np.all((mu >= 0.35) & (mu <= 0.65))
 
 

@@ -71,3 +71,75 @@ def test_the_constant_force_is_tuned_within_the_environments_largest_force() -> 
     free, _ = tune_constant(scenarios, {"T": 0.1})
     small, _ = tune_constant(scenarios, {"T": 0.1, "N_max": 0.5 * free})
     assert free > 1.0 and 0.0 <= small <= 0.5 * free
+
+
+def test_every_tuner_scores_on_the_task_it_is_given(monkeypatch) -> None:
+    """The constant force, the passive joints, the K-law and the control weight are tuned on
+    ``task``'s plant with ``env_kwargs`` on top, as the evaluator scores them (``task_settings``)."""
+    from jointgym.agents.lqr import ClippedLQRPolicy
+
+    task, changes = "jointgym/TwoBeamField-v0", {"N_max": 300.0}
+    calls: list[tuple] = []
+
+    def mean_J(policy, scenarios, env_kwargs=None, seed=0, task=None) -> float:
+        calls.append((env_kwargs, task))
+        return 1.0
+
+    monkeypatch.setattr(tuning, "mean_J", mean_J)
+    tuning.tune_constant([], changes, task=task)
+    tuning.best_paper_passive([], changes, task)
+    tuning.tune_k_law([], changes, max_evaluations=3, task=task)
+    tuning.tune_weight(ClippedLQRPolicy, [], changes, task)
+    assert len(calls) > 4 and set(map(repr, calls)) == {repr((changes, task))}
+
+
+def test_a_tuning_with_the_task_id_is_the_tuning_of_its_whole_settings() -> None:
+    """``tune_constant(..., task=id)`` tunes the task's plant: the same force and J as its whole
+    settings given without the id, and not ``TwoBeam-v0``'s."""
+    from jointgym.envs.tasks import task_kwargs
+    from jointgym.evaluation.scenarios import parse_scenario
+
+    task = "jointgym/TwoBeamSensors-v0"
+    scenarios = parse_scenario("random:2", 1)
+    with_id = tuning.tune_constant(scenarios, {"T": 0.1}, task=task)
+    assert with_id == tuning.tune_constant(scenarios, {**task_kwargs(task), "T": 0.1})
+    assert with_id != tuning.tune_constant(scenarios, {"T": 0.1})
+
+
+def test_the_benchmark_tunes_on_the_task_it_scores(monkeypatch, tmp_path) -> None:
+    """``benchmark_task(task, out, changes, ...)`` tunes every baseline on ``task`` with the
+    changes on top, as it scores them: the readings task's clipped-LQR oracle is tuned too (what
+    the task observes is read from the task, not from the changes given)."""
+    from jointgym.agents.lqr import ClippedLQRPolicy
+    from jointgym.evaluation import benchmark
+
+    task, changes = "jointgym/TwoBeamSensors-v0", {"N_max": 300.0}
+    seen: list[tuple[str, object, object]] = []  # each tuner's env_kwargs and task
+    weighted: list[object] = []  # the laws whose control weight is tuned
+
+    def constant(scenarios, env_kwargs=None, N_max=None, task=None):
+        seen.append(("constant", env_kwargs, task))
+        return 100.0, 0.1
+
+    def passive(scenarios, env_kwargs=None, task=None):
+        seen.append(("passive", env_kwargs, task))
+        return "Fig. 9", (1.0, 2.0, 3.0), 0.1
+
+    def k_law(scenarios, env_kwargs=None, max_evaluations=120, task=None, **rest):
+        seen.append(("k-law", env_kwargs, task))
+        return tuning.TunedLaw(0.0, 0.0, 6000.0, 0.1, 1, 0.1)
+
+    def weight(make_policy, scenarios, env_kwargs=None, task=None):
+        seen.append(("weight", env_kwargs, task))
+        weighted.append(make_policy)
+        return 1e-4, 0.1
+
+    for name, fake in (("tune_constant", constant), ("best_paper_passive", passive), ("tune_k_law", k_law),
+                       ("tune_weight", weight)):
+        monkeypatch.setattr(benchmark, name, fake)
+    scored = {}
+    monkeypatch.setattr(benchmark, "score_suite", lambda *args, **kwargs: scored.update(task=args[0]) or {})
+    benchmark.benchmark_task(task, tmp_path, changes, 3, {}, show_progress=False)
+    assert [name for name, _, _ in seen][:3] == ["constant", "passive", "k-law"]
+    assert all(kwargs is changes and where == task for _, kwargs, where in seen), seen
+    assert scored["task"] == task and ClippedLQRPolicy in weighted  # the oracle: the task observes readings

@@ -14,10 +14,9 @@ from jointgym.agents.laws import KLawPolicy
 from jointgym.agents.trained import load_policy
 from jointgym.cli import main
 from jointgym.evaluation.rollout import drawn_J, rollout
-from jointgym.evaluation.scenarios import draw_episodes
 from jointgym.training.cma_es import parse_es_config
 from jointgym.training.entries import ConfigError
-from jointgym.training.gain_task import GainProblem
+from jointgym.training.gain_task import GainProblem, training_episodes
 from jointgym.training.ppo.gain import parse_ppo_gain_config
 
 CHAIN = "jointgym/BeamChain-v0"
@@ -59,7 +58,7 @@ def test_a_generation_scores_each_candidate_on_the_same_episodes():
     candidates = problem.x0 + 0.2 * np.random.default_rng(1).normal(size=(3, problem.x0.size))
     costs = problem.costs(candidates, 3, np.random.default_rng(9))
     rng = np.random.default_rng(9)
-    scenarios, mu = draw_episodes(3, rng, CHAIN)
+    scenarios, mu = training_episodes(3, rng, CHAIN)
     seed = int(rng.integers(2**31))
     assert len(set(np.round(costs, 12))) == 3
     for cost, candidate in zip(costs, candidates, strict=True):
@@ -69,7 +68,7 @@ def test_a_generation_scores_each_candidate_on_the_same_episodes():
 
 
 def test_field_draws_every_joints_friction_per_episode():
-    scenarios, mu = draw_episodes(5, np.random.default_rng(0), FIELD)
+    scenarios, mu = training_episodes(5, np.random.default_rng(0), FIELD)
     assert mu.shape == (5, 3) and np.all((0.35 <= mu) & (mu <= 0.65))
     assert {s.pulse.beam for s in scenarios} <= {1, 2, 3, 4}
 

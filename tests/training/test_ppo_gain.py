@@ -15,8 +15,8 @@ from jointgym.agents.trained import load_policy
 from jointgym.cli import main
 from jointgym.envs.tasks import task_kwargs
 from jointgym.evaluation.rollout import rollout
-from jointgym.evaluation.scenarios import draw_episodes, parse_scenario, standard_suite
-from jointgym.training.gain_task import GainProblem
+from jointgym.evaluation.scenarios import parse_scenario, standard_suite
+from jointgym.training.gain_task import GainProblem, training_episodes
 from jointgym.training.ppo.config import ConfigError
 from jointgym.training.ppo.gain import (
     build_model,
@@ -83,7 +83,7 @@ def test_episodes_of_a_group_share_their_pulse_and_friction_and_groups_differ(mo
 
     monkeypatch.setattr(rollout_module, "rollout", recorded)
     J = problem.grouped_J(np.repeat(problem.x0[None], 8, axis=0), 4, np.random.default_rng(0))
-    scenarios, mu = draw_episodes(2, np.random.default_rng(0), env_kwargs=config.env_kwargs)
+    scenarios, mu = training_episodes(2, np.random.default_rng(0), env_kwargs=config.env_kwargs)
     pulses = [s.pulse for s in given["scenarios"]]
     assert pulses == [scenarios[0].pulse] * 4 + [scenarios[1].pulse] * 4 and pulses[0] != pulses[4]
     assert list(given["mu"]) == [mu[0]] * 4 + [mu[1]] * 4 and mu[0] != mu[1]

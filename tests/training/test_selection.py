@@ -187,12 +187,13 @@ def test_the_training_draws_and_validation_follow_the_trained_settings() -> None
     import numpy as np
 
     from jointgym.envs.tasks import task_kwargs
-    from jointgym.evaluation.scenarios import draw_episodes, parse_scenario
+    from jointgym.evaluation.scenarios import parse_scenario
+    from jointgym.training.gain_task import training_episodes
     from jointgym.training.records import VALIDATION_SEED
 
     kwargs = {**task_kwargs("jointgym/TwoBeamField-v0"), "spans": (2,), "x_range": (0.3, 0.4),
               "amp_range": (60.0, 70.0), "dur_range": (0.005, 0.006)}
-    drawn, mu = draw_episodes(20, np.random.default_rng(0), None, kwargs)
+    drawn, mu = training_episodes(20, np.random.default_rng(0), None, kwargs)
     validation = validation_set("jointgym/TwoBeamField-v0", 20, kwargs).scenarios
     for scenario in [*drawn, *validation]:
         p = scenario.pulse
