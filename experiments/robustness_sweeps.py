@@ -27,7 +27,6 @@ policy) and ``DIR/<sweep>.md`` (the table, short names, the full specs below it)
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import shlex
@@ -43,6 +42,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from jointgym.agents.learned import shipped_policy_dir  # noqa: E402
 from jointgym.agents.tuned import tuned_spec, tuning_path  # noqa: E402
+from jointgym.argparsing import OneLineParser  # noqa: E402
 from jointgym.envs.task_env import is_several_joint, make_env  # noqa: E402
 from jointgym.envs.tasks import task_kwargs, task_name  # noqa: E402
 from jointgym.evaluation.evaluate import evaluate_policies  # noqa: E402
@@ -178,13 +178,17 @@ def table(sweep: str, values: tuple, rows: list[dict[str, Any]], labels: dict[st
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = OneLineParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", required=True)
     parser.add_argument("--policy", action="append", choices=tuple(POLICY_LABELS), default=None,
                         help="a shipped policy (default: all the task ships)")
-    parser.add_argument("--sweep", default="mu,delay,noise,pulses")
+    parser.add_argument("--sweep", default=",".join(SWEEPS),
+                        help=f"the sweeps, comma-separated, of {', '.join(SWEEPS)} (default all)")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
+    unknown = [name for name in args.sweep.split(",") if name not in SWEEPS]
+    if unknown:
+        parser.error(f"--sweep: unknown sweep {unknown[0]!r}; allowed: {', '.join(SWEEPS)}")
     names = shipped(args.task, args.policy or list(POLICY_LABELS))
     specs = list(names.values())
     recorded = inputs(args.task, list(names))

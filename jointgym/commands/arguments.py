@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from jointgym.commands.common import CLIError, count
 from jointgym.dynamics import validation as check
 from jointgym.dynamics.params import MAX_MODES
+from jointgym.dynamics.pulse import PAPER_PULSE
 from jointgym.envs.tasks import TASK_IDS, task_id, task_kwargs, with_modes
 from jointgym.evaluation.scenarios import (
     MAX_RANDOM,
@@ -28,7 +29,8 @@ def add_task_arguments(p: argparse.ArgumentParser, scenario_help: str, episodes:
     """``--scenario``, ``--suite``, ``--episodes``, ``--seed``, ``--task``, ``--modes`` and
     ``--kinds`` (every task: the one-joint ones and the several-joint ones)."""
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
-                   help=f"{scenario_help}: {SCENARIO_FORMS}")
+                   help=f"{scenario_help}: {SCENARIO_FORMS} (a pulse's keys left out are the paper "
+                   f"pulse's: {PAPER_PULSE.spec()})")
     p.add_argument("--suite", choices=["standard"], help="the fixed standard suite (README results)")
     p.add_argument("--episodes", type=count, default=None,
                    help=f"random pulses (several joints: episodes the env draws) when no --scenario/--suite "

@@ -105,14 +105,16 @@ def run(args: argparse.Namespace) -> int:
     check_out_dir(args.out, args.force)  # after every argument's own check
     # what the numbers are of, on every task: its structure's changes, mu, the episodes, the seed
     drawn = sum(s.pulse is None for s in scenarios)
+    given = [s.name for s in scenarios if s.pulse is not None]
     where = [f"{drawn} episodes of reset(seed={args.seed})"] if drawn else []
     if several:
-        where += [s.name for s in scenarios if s.pulse is not None]
-        modes = f", {settings['n_modes']} modes per span" if "n_modes" in settings else ""
+        where += given
     else:
-        spec = args.suite or ", ".join(args.scenario) or f"random:{len(scenarios)}"
-        where += [f"{len(scenarios)} pulses ({spec}), any noise and friction from reset(seed={args.seed})"]
-        modes = f", {args.modes} modes per beam" if args.modes is not None else ""
+        spec = args.suite or ", ".join(args.scenario) or f"random:{len(given)}"
+        where += [f"{len(given)} pulse{'s' * (len(given) != 1)} ({spec})"]
+    if not drawn:  # the given pulses' noise and friction draws
+        where += [f"any noise and friction from reset(seed={args.seed})"]
+    modes = f", {args.modes} modes per {'span' if several else 'beam'}" if args.modes is not None else ""
     header = (f"Task `{args.task}`" + (f", joints {','.join(kinds)}" if kinds else "") + modes
               + (f", mu = {mu:g}" + " at every joint" * several if mu is not None else "")
               + f": {', '.join(where)}.\n" + notes)

@@ -47,13 +47,14 @@ _PAPER = {f.name: f.default for f in fields(TwoBeamParams)}
 DEFAULT_SPANS = (_PAPER["L1"], _PAPER["L2"], _PAPER["L1"], _PAPER["L2"])
 
 
-def _per_span(name: str, value: float | tuple[float, ...], n: int) -> tuple:
-    """A setting given once or per span/joint, as a tuple of ``n``."""
+def _per_span(name: str, value: float | PassiveLaw | tuple, n: int) -> list[tuple[str, float | PassiveLaw]]:
+    """A setting given once or per span/joint: ``n`` entries, each with the name an error gives it
+    (``name`` for a value given once, ``name[i]`` for entry ``i`` of a sequence)."""
     if isinstance(value, (tuple, list, np.ndarray)):
         if len(value) != n:
             raise ValueError(f"{name} must have {n} entries (one per span or joint), got {len(value)}")
-        return tuple(value)
-    return (value,) * n
+        return [(f"{name}[{i}]", v) for i, v in enumerate(value)]
+    return [(name, value)] * n
 
 
 @dataclass(frozen=True)
@@ -95,13 +96,14 @@ class StructureParams:
         low, high, unit = TWO_BEAM_RANGES["L1"]
         put(self, "L", tuple(check.positive(f"L[{i}]", v, low, high, unit) for i, v in enumerate(spans)))
         low, high, unit = TWO_BEAM_RANGES["m1"]
-        put(self, "m", tuple(check.positive(f"m[{i}]", v, low, high, unit)
-                             for i, v in enumerate(_per_span("m", self.m, S))))
+        put(self, "m", tuple(check.positive(name, v, low, high, unit)
+                             for name, v in _per_span("m", self.m, S)))
         low, high, unit = TWO_BEAM_RANGES["EI1"]
-        put(self, "EI", tuple(check.positive(f"EI[{i}]", v, low, high, unit)
-                              for i, v in enumerate(_per_span("EI", self.EI, S))))
-        put(self, "n_modes", tuple(check.positive_int(f"n_modes[{i}]", v, MAX_MODES)
-                                   for i, v in enumerate(_per_span("n_modes", self.n_modes, S))))
+        put(self, "EI", tuple(check.positive(name, v, low, high, unit)
+                              for name, v in _per_span("EI", self.EI, S)))
+        once = min(MAX_MODES, MAX_TOTAL_MODES // S)  # the most modes of every span, given once
+        put(self, "n_modes", tuple(check.positive_int(name, v, once if name == "n_modes" else MAX_MODES)
+                                   for name, v in _per_span("n_modes", self.n_modes, S)))
         if sum(self.n_modes) > MAX_TOTAL_MODES:
             raise ValueError(f"n_modes: at most {MAX_TOTAL_MODES} modes in all spans together (the solver "
                              f"kernel's state), got {sum(self.n_modes)} ({self.n_modes!r})")
@@ -117,17 +119,17 @@ class StructureParams:
             raise ValueError(
                 f"kinds: at most {MAX_FRICTION_JOINTS} joints may be active or passive, got {n_friction}"
             )
-        put(self, "mu", tuple(check.nonnegative(f"mu[{i}]", v, MU_MAX)
-                              for i, v in enumerate(_per_span("mu", self.mu, S - 1))))
+        put(self, "mu", tuple(check.nonnegative(name, v, MU_MAX)
+                              for name, v in _per_span("mu", self.mu, S - 1)))
         low, high, unit = TWO_BEAM_RANGES["r"]
         put(self, "r", check.positive("r", self.r, low, high, unit))
         put(self, "k_r", check.nonnegative("k_r", self.k_r, K_R_MAX, " N m/rad"))
         put(self, "zeta", check.in_range("zeta", self.zeta, 0.0, 1.0, high_open=True))
         laws = _per_span("passive", self.passive, S - 1)
-        for i, law in enumerate(laws):
+        for name, law in laws:
             if not isinstance(law, PassiveLaw):
-                raise ValueError(f"passive[{i}] must be a PassiveLaw, got {type(law).__name__}")
-        put(self, "passive", laws)
+                raise ValueError(f"{name} must be a PassiveLaw, got {type(law).__name__}")
+        put(self, "passive", tuple(law for _, law in laws))
 
     @property
     def n_spans(self) -> int:

@@ -47,6 +47,22 @@ def test_a_summary_says_what_its_numbers_are_of(tmp_path) -> None:
         "friction from reset(seed=4).")
 
 
+@pytest.mark.parametrize(("task", "modes", "expected"), [
+    ("jointgym/TwoBeamField-v0", "2 modes per beam",
+     "1 pulse (paper), any noise and friction from reset(seed=5)"),
+    # 3 modes per span is the task's own: shown as given all the same
+    ("jointgym/BeamChainField-v0", "3 modes per span", "paper, any noise and friction from reset(seed=5)"),
+])
+def test_a_summary_of_given_pulses_names_the_seed_of_their_draws(tmp_path, task, modes, expected) -> None:
+    """Given pulses on a task that draws noise and friction: the seed of those draws is named, on
+    one joint as on several (their J depends on it), and ``--modes`` is shown as given."""
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--task", task, "--policy", "paper", "--scenario", "paper", "--seed", "5",
+                 "--modes", modes.split()[0], "--out", str(out), "--no-progress"]) == 0
+    header = (out / "summary.md").read_text().splitlines()[0]
+    assert header == f"Task `{task}`, {modes}: {expected}."
+
+
 def test_interrupted_evaluate_keeps_finished_policies(tmp_path, monkeypatch) -> None:
     import jointgym.evaluation.evaluate as evaluate
 
@@ -104,6 +120,17 @@ def test_cli_error_has_no_traceback() -> None:
                             capture_output=True, text=True)
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+
+
+def test_python_m_jointgym_is_the_command() -> None:
+    """``python -m jointgym`` runs the ``jointgym`` command: its version, and its one-line errors."""
+    from jointgym import __version__
+
+    version = subprocess.run([sys.executable, "-m", "jointgym", "--version"], capture_output=True, text=True)
+    assert version.returncode == 0 and __version__ in version.stdout
+    bad = subprocess.run([sys.executable, "-m", "jointgym", "evaluate", "--policy", "nope"],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
 
 
 def test_tune_law_improves_on_the_paper_law(capsys) -> None:

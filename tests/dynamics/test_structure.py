@@ -33,11 +33,14 @@ STEEP = PassiveLaw(k0=5.0, k1=1_000_000.0, alpha_deg=10.0)
         ({"kinds": ("active",)}, "kinds must have 3"),
         ({"kinds": ("active", "glued", "free")}, "kinds[1]"),
         ({"mu": (0.5, 0.5, 11.0)}, "mu[2]"),
-        ({"n_modes": 0}, "n_modes[0]"),
+        ({"n_modes": 0}, "n_modes must be an integer >= 1 and <= 16, got 0"),
+        ({"n_modes": (2, 0, 2, 2)}, "n_modes[1] must be an integer >= 1 and <= 32"),
+        ({"mu": -1.0}, "mu must be >= 0"),
         ({"m": (0.4, 0.4)}, "m must have 4"),
         ({"zeta": 1.0}, "zeta"),
         ({"L": (1.0,) * 8, "kinds": ("active",) * 7}, "at most 6"),
-        ({"n_modes": 33}, "n_modes[0]"),
+        ({"n_modes": 17}, "n_modes must be an integer >= 1 and <= 16, got 17"),  # 4 spans: 64 in all
+        ({"L": (1.0, 1.8), "kinds": ("active",), "n_modes": 33}, "n_modes must be an integer >= 1 and <= 32"),
         ({"L": (1.0, 1.8, 1.2), "kinds": ("active", "free"), "n_modes": (32, 32, 1)}, "at most 64 modes"),
     ],
 )

@@ -40,3 +40,18 @@ def test_a_sweep_records_the_shipped_files_of_every_policy_it_plots(path: Path) 
     assert all(set(row) == set(policies) for row in sweep["rows"])
     assert len(sweep["rows"]) == len(sweep["values"])
     assert path.with_suffix(".png").is_file() and path.with_suffix(".md").is_file()
+
+
+def test_an_unknown_sweep_is_refused_before_any_run(tmp_path) -> None:
+    """``--sweep`` names sweeps of ``SWEEPS``: another exits 2 with one line naming the allowed
+    ones, and nothing is written."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "sweeps"
+    result = subprocess.run([sys.executable, str(REPOSITORY / "experiments/robustness_sweeps.py"), "--task",
+                             "jointgym/BeamChain-v0", "--sweep", "mu,bogus", "--out", str(out)],
+                            capture_output=True, text=True)
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+    assert "unknown sweep 'bogus'; allowed: mu, delay, noise, pulses" in result.stderr
+    assert not out.exists()
