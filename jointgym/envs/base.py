@@ -1,4 +1,4 @@
-"""Gymnasium shells around ``JointBatch``: a single environment (a
+"""Gymnasium shells around a ``StructureBatch`` (one joint or several): a single environment (a
 batch of one) and a native vector environment (a batch of ``num_envs``), with the attributes the
 evaluator and the training code read. The physics and the bookkeeping live in the batch.
 
@@ -30,8 +30,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from jointgym.envs.batch_base import check_options, python_info, unchanged_on_failure
-from jointgym.envs.batched import JointBatch
+from jointgym.envs.batch_base import StructureBatch, check_options, python_info, unchanged_on_failure
 from jointgym.envs.render import playback
 
 RENDER_MODES = ("rgb_array",)
@@ -51,7 +50,7 @@ def _check_render_mode(render_mode: str | None) -> str | None:
     return render_mode
 
 
-def _render_metadata(cls_metadata: dict[str, Any], batch: JointBatch) -> dict[str, Any]:
+def _render_metadata(cls_metadata: dict[str, Any], batch: StructureBatch) -> dict[str, Any]:
     """The class's metadata with this instance's ``render_fps`` and ``render_slow_motion``."""
     fps, slow_motion = playback(batch.dt)
     return {**cls_metadata, "render_fps": fps, "render_slow_motion": slow_motion}
@@ -69,7 +68,7 @@ def autoreset_mode_of(value: str | AutoresetMode) -> AutoresetMode:
         raise ValueError(f"autoreset_mode must be one of {allowed}; got {value!r}") from None
 
 
-def _spaces(batch: JointBatch) -> tuple[spaces.Box, spaces.Box]:
+def _spaces(batch: StructureBatch) -> tuple[spaces.Box, spaces.Box]:
     """The action space (one normal force per active joint [N]) and the observation space."""
     action = spaces.Box(0.0, batch.N_max, shape=(batch.n_active,), dtype=np.float32)
     observation = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(batch.obs_size,), dtype=np.float32)
@@ -79,7 +78,7 @@ def _spaces(batch: JointBatch) -> tuple[spaces.Box, spaces.Box]:
 class _BatchAttributes:
     """Attributes shared by the single and the vector environment (read from the batch)."""
 
-    batch: JointBatch
+    batch: StructureBatch
 
     @property
     def config(self) -> Any:
@@ -151,7 +150,7 @@ class BatchedSingleEnv(_BatchAttributes, gym.Env):
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
 
-    def __init__(self, batch: JointBatch, render_mode: str | None = None) -> None:
+    def __init__(self, batch: StructureBatch, render_mode: str | None = None) -> None:
         self.render_mode = _check_render_mode(render_mode)
         self.batch = batch
         self.metadata = _render_metadata(type(self).metadata, batch)
@@ -252,7 +251,7 @@ class BatchedVectorEnv(_BatchAttributes, VectorEnv):
 
     def __init__(
         self,
-        batch: JointBatch,
+        batch: StructureBatch,
         render_mode: str | None = None,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
     ) -> None:

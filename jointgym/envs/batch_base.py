@@ -126,7 +126,7 @@ class NominalModel:
 class StructureBatch:
     """``num_envs`` environments of one task, as arrays: the part every structure shares.
 
-    Subclasses set ``core`` (the solver, with ``x`` and ``h``), ``obs_size``, ``state_size``,
+    Subclasses set ``core`` (the solver, with ``x`` and ``h``), ``state_size``, ``info_keys``,
     ``command`` and ``force_shape`` (the commanded forces' array: (E,) on one joint, (E, n_active)
     on several), then call ``_start_channel``; they give the structure's pulse shapes
     (``force_vectors``), ``E_ref`` (``reference_energy``) and its free response (``free_system``,
@@ -135,6 +135,8 @@ class StructureBatch:
 
     core: Any
     obs_size: int
+    #: the keys of every info dict, in order
+    info_keys: tuple[str, ...]
     state_size: int
     command: np.ndarray
     force_shape: tuple[int, ...]
@@ -161,7 +163,11 @@ class StructureBatch:
         self._delay = config.obs_delay
 
     def _start_channel(self) -> None:
-        """The reading channel (delay and noise) and the last observation, once ``obs_size`` is known."""
+        """The observation's size, the reading channel (delay and noise), the last observation and
+        the nominal model's cache, once ``state_size`` is known."""
+        s, readings = self.state_size, len(self.config.sensor_names)
+        self.obs_size = {"full": s, "normalized": s + 1, "sensors": readings}[self.obs_mode]
+        self._nominal: NominalModel | None = None
         self._channel = ReadingChannel(self._delay, self.obs_noise, self.num_envs, self.obs_size)
         self._last_obs = np.zeros((self.num_envs, self.obs_size), dtype=np.float32)
 
@@ -288,6 +294,10 @@ class StructureBatch:
         the direction then ``log(E / E_ref)``, (E, s + 1)."""
         direction, log_energy = unit_energy_view(scaled_state, energy, energy_ref, self.energy_scale)
         return np.concatenate((direction, log_energy[:, None]), axis=1)
+
+    def _info(self, values: tuple) -> dict[str, np.ndarray]:
+        """An info dict of ``values`` in ``info_keys`` order, each entry its own array."""
+        return {key: np.array(value) for key, value in zip(self.info_keys, values, strict=True)}
 
     def current_observation(self) -> np.ndarray:
         """The observation each environment last returned, (E, obs_size) float32 (a copy)."""

@@ -216,7 +216,6 @@ class JointBatch(StructureBatch):
         self._no_command = np.zeros(E)
         self._output_matrix = np.ascontiguousarray(plant.output_rows.T)
         self._n_outputs = len(plant.output_names)
-        self.obs_size = {"full": s, "normalized": s + 1, "sensors": len(config.sensor_names)}[config.obs]
         self.info_keys = ("t", *plant.output_names, *INFO_KEYS)
         self.command = np.zeros(E)
         self._command_one = np.zeros(1)
@@ -229,7 +228,6 @@ class JointBatch(StructureBatch):
             self._accelerometers = sensor_rows(names, plant.kind, plant.system, plant.model)
             self._pulse_accel = np.zeros((E, 2))
         self._start_channel()
-        self._nominal: NominalModel | None = None
 
     @property
     def nominal_model(self) -> NominalModel:
@@ -461,7 +459,7 @@ class JointBatch(StructureBatch):
             zeros.copy(),
             core.mu[rows],
         )
-        return {key: np.array(value) for key, value in zip(self.info_keys, values, strict=True)}
+        return self._info(values)
 
     def accelerations(self, friction_moment: np.ndarray) -> np.ndarray:
         """Absolute accelerations [m/s^2] at the ``y1, y2`` points (0.25 L1, 0.75 L2) at the end of

@@ -69,7 +69,6 @@ class ChainBatch(StructureBatch):
         every_reading = structure_readings(model, self.energy_scale, moment_scale)
         if config.obs == "sensors":
             self.readings = every_reading.subset(config.sensor_names)
-        self.obs_size = {"full": s, "normalized": s + 1, "sensors": len(config.sensor_names)}[config.obs]
         # the response points (one per span, where its accelerometer is): displacement and
         # acceleration, in physical units
         acc = np.array([name.startswith("acc:") for name in every_reading.names])
@@ -88,7 +87,6 @@ class ChainBatch(StructureBatch):
         self._mean_moment = np.zeros((E, self.n_friction))
         self._last_stuck_fraction = np.zeros((E, self.n_friction))
         self._start_channel()
-        self._nominal: NominalModel | None = None
 
     # -- E_ref --------------------------------------------------------------------------------------
     def reference_energy(self, x0: np.ndarray, G: np.ndarray, amp: np.ndarray, dur: np.ndarray) -> np.ndarray:
@@ -196,7 +194,7 @@ class ChainBatch(StructureBatch):
             self._last_moment[rows], core.stuck[rows], self.J[rows], self._last_stuck_fraction[rows],
             core.mu[rows],
         )
-        return {key: np.array(value) for key, value in zip(self.info_keys, values, strict=True)}
+        return self._info(values)
 
 
 def make_chain_batch(num_envs: int, **kwargs: Any) -> ChainBatch:
