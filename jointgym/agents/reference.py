@@ -1,8 +1,8 @@
 """The reference controllers of the difference reward (``jointgym.envs.reward``): a law spec
 turned into a policy for the environment's task.
 
-A bare ``k-law`` or ``clipped-lqg`` is the task's tuned baseline (``jointgym.agents.tuned``:
-the environment's settings must be a registered task's, whose shipped tuning gives the numbers);
+A bare ``k-law``, ``clipped-lqg``, ``clipped-lqr`` or ``constant`` is the task's tuned baseline
+(``jointgym.agents.tuned``: the settings must be a task's whose shipped tuning has its numbers);
 ``zero`` (the free joint) and ``paper`` have nothing to tune; a spec with numbers is taken as it
 is. On the several-joint tasks each law acts at every active joint
 (``jointgym.agents.specs``). Trained policies are not references: the shadow plant must
@@ -19,6 +19,7 @@ from jointgym.agents.tuned import TUNED_LAWS, tuned_spec
 from jointgym.envs.config import ChainEnvConfig
 from jointgym.envs.registration import registered_task
 from jointgym.envs.reward import REFERENCE_NAMES
+from jointgym.envs.tasks import CHAIN_TASK_IDS, TASK_IDS
 
 #: the chain tasks' stand-in for their tuned laws' names
 _CHAIN_DEFAULT_TASK = "jointgym/BeamChain-v0"
@@ -36,12 +37,15 @@ def reference_policy(spec: str, batch: Any) -> Any:
     config = batch.config
     chain = isinstance(config, ChainEnvConfig)
     task = registered_task(config)
-    if name in TUNED_LAWS and name != "constant" and (name == "k-law" or not chain):
+    if name in TUNED_LAWS and (name in ("k-law", "constant") or not chain):
         _, given = law_settings(spec)
         if all(key in TEXT_KEYS for key in given):  # a bare name: the task's tuned numbers
             resolved = tuned_spec(spec, task) if task is not None else None
             if resolved is None or not resolved.tuned:
-                raise ValueError(f"a bare {name} is the task's tuned baseline, and these settings are no "
-                                 f"registered task's with a tuning; give its numbers ({allowed})")
+                tasks = ", ".join(TASK_IDS + CHAIN_TASK_IDS)
+                where = (f"{task}'s shipped tuning has none" if task is not None else
+                         f"these settings are none of the tasks' with a shipped tuning ({tasks})")
+                raise ValueError(f"a bare {name} is the task's tuned baseline, and {where}; give its "
+                                 f"numbers ({allowed})")
             spec = resolved.spec
-    return parse_policy(spec, (task or _CHAIN_DEFAULT_TASK) if chain else None)
+    return parse_policy(spec, task or (_CHAIN_DEFAULT_TASK if chain else None))

@@ -10,10 +10,11 @@ task with readings), ``clipped-lqg`` on the readings (on a task that observes th
 state), ``learned``/``cma-es``/``ppo``/``per-step`` the policy of several joints of a run or seeds
 folder (default the task's shipped one) and ``sb3``.
 
-A bare ``k-law`` is the task's tuned K-law (its shipped tuning, ``jointgym.agents.tuned``; an id
-that differs from a task in its observation only, such as ``TwoBeam-normalized-v0``, takes that
-task's), on every task; on a several-joint task with other joint kinds or modes ``jointgym
-evaluate`` tunes it on the structure it runs, as the chain benchmark tunes it
+A law named without numbers (``k-law``, ``constant``, ``passive``, ``clipped-lqr``, ``clipped-lqg``)
+is the task's tuned baseline where its shipped tuning has one (``jointgym.agents.tuned``, as
+``jointgym evaluate`` runs it; ``TwoBeam-normalized-v0`` takes ``TwoBeam-v0``'s); a bare ``k-law``
+with no tuning is refused. On a several-joint task with other joint kinds or modes ``jointgym
+evaluate`` tunes a bare ``k-law`` on the structure it runs, as the chain benchmark tunes it
 (``jointgym.evaluation.placements.resolve_k_law``)."""
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
     value is range-checked by the policy it builds (a message naming the parameter).
 
     :param task: the task whose shipped policy a bare ``learned``, ``cma-es``, ``ppo`` or
-        ``per-step`` names, and whose tuned K-law a bare ``k-law`` is (None: ``TwoBeam-v0``'s); on
+        ``per-step`` names, and whose tuned baselines the bare law names are (None: ``TwoBeam-v0``'s); on
         a several-joint task the spec names that task's policies (module docstring)
     """
     task = task_id(task) if isinstance(task, str) else task  # a bare name or a jointgym: prefix
@@ -85,8 +86,11 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
         raise ValueError(f"policy spec {spec!r} is not a policy of the several-joint tasks"
                          f"{closest_name(name, [*CHAIN_LAWS, *FILE_SPECS])}{passive}; valid forms: {forms}")
     name, values = law_settings(spec, forms)
-    if name == "k-law" and not values:
-        name, values = law_settings(_tuned_k_law(task or "jointgym/TwoBeam-v0"), forms)
+    tuned = tuned_spec(spec, task_of_id(task or "jointgym/TwoBeam-v0") or task)  # numbers given: as is
+    if name == "k-law" and not values and not tuned.tuned:
+        raise ValueError(f"policy spec k-law: a bare k-law is the task's tuned K-law, and {task} ships no "
+                         "tuning; give its gains (k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>) or use paper")
+    name, values = law_settings(tuned.spec, forms)
     factory = _FACTORIES[name]
     if name == "constant" and "N" not in values:
         raise ValueError(f"policy spec constant needs N=<newtons>, got {spec!r}; valid forms: {forms}")
@@ -94,16 +98,6 @@ def parse_policy(spec: str, task: str | None = None) -> Any:
         return factory(**values)
     except ValueError as error:
         raise ValueError(f"policy spec {name}: {error}") from None
-
-
-def _tuned_k_law(task: str) -> str:
-    """The spec of ``task``'s tuned K-law (its shipped tuning, ``jointgym.agents.tuned``): what a
-    bare ``k-law`` names; ``ValueError`` where none is shipped."""
-    resolved = tuned_spec("k-law", task_of_id(task) or task)
-    if not resolved.tuned:
-        raise ValueError(f"policy spec k-law: a bare k-law is the task's tuned K-law, and {task} ships no "
-                         "tuning; give its gains (k-law:K0=<N>,K1=<N/m>,K2=<N/(m/s)>) or use paper")
-    return resolved.spec
 
 
 def k_law_spec(K0: float, K1: float, K2: float) -> str:

@@ -27,7 +27,10 @@ def add_parser(subparsers: argparse._SubParsersAction, name: str) -> None:
         description="Simulate the two-beam system with an active, passive, constant or free joint "
         "and write DIR/trajectory.csv, DIR/response.png and DIR/summary.json.",
     )
-    p.add_argument("--law", choices=["active", "passive", "constant", "none"], default="active")
+    p.add_argument("--law", choices=["active", "passive", "constant", "none"], default="active",
+                   help="the joint: the active law N = K0 + K1|x| + K2|x'|, x = r theta (default, "
+                   "the paper's Fig. 11 law), the passive joint (--k0, --k1, --alpha), a constant "
+                   "--normal-force, or none (the free joint)")
     # each law's options default to None so that one given to another law is refused (LAW_OPTIONS)
     p.add_argument("--K0", type=float, default=None, help="active law K0 [N] (default 0)")
     p.add_argument("--K1", type=float, default=None, help="active law K1 [N/m] (default 0)")

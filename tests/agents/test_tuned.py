@@ -110,3 +110,29 @@ def test_a_bare_k_law_without_a_shipped_tuning_is_refused() -> None:
     with pytest.raises(ValueError, match=r"SDOFJoint-v0 ships no tuning; give its gains \(k-law:K0="):
         parse_policy("k-law", "jointgym/SDOFJoint-v0")
     assert parse_policy("k-law:K2=100").law.K2 == 100.0  # a law with numbers: its own, the others 0
+
+
+@pytest.mark.parametrize("task", [*TASK_IDS, "jointgym/BeamChain-v0", "jointgym/BeamChainField-v0", None])
+@pytest.mark.parametrize("name", ["k-law", "constant", "passive", "clipped-lqr", "clipped-lqg",
+                                  "clipped-lqg:compensate=none"])
+def test_a_bare_law_in_python_is_the_law_the_command_runs(task: str | None, name: str) -> None:
+    """``parse_policy(name, task)`` builds the law ``jointgym evaluate --policy name`` runs on the
+    task (``tuned_spec``: the tuned numbers where the shipped tuning has them, the spec as given
+    where it has none), so that a figure of the README's tables checks from Python as well."""
+    from jointgym.envs.registration import CHAIN_ENV_IDS
+
+    if task in CHAIN_ENV_IDS and name in ("constant", "passive"):
+        with pytest.raises(ValueError, match="constant needs N=|not a policy of the several-joint tasks"):
+            parse_policy(name, task)
+        return
+    run = tuned_spec(name, task or TASK_IDS[0])
+    built, expected = parse_policy(name, task), parse_policy(run.spec, task)
+    assert repr(vars(built)) == repr(vars(expected))
+    if task in TASK_IDS and name == "clipped-lqg":
+        assert run.tuned  # every one-joint task ships clipped-LQG's R (its best compensation)
+
+
+def test_a_bare_constant_needs_a_tuning_or_its_force() -> None:
+    with pytest.raises(ValueError, match="constant needs N=<newtons>"):
+        parse_policy("constant", "jointgym/SDOFJoint-v0")
+    assert parse_policy("constant", FIELD).force == docs_tuning(FIELD)["constant"]["N"]

@@ -160,6 +160,21 @@ def test_bad_option_values_are_one_message_naming_the_option(kwargs: dict, words
         assert word in message
 
 
+@pytest.mark.parametrize(("task", "reference", "words"), [
+    ("jointgym/TwoBeam-v0", "clipped-lqr", ["bare clipped-lqr", "TwoBeam-v0's shipped tuning has none"]),
+    ("jointgym/BeamChain-v0", "constant", ["bare constant", "BeamChain-v0's shipped tuning has none"]),
+    ("jointgym/SDOFJoint-v0", "k-law", ["bare k-law", "none of the tasks' with a shipped tuning",
+                                        "jointgym/TwoBeam-v0", "k-law:K2=2000"]),
+])
+def test_a_bare_reference_without_a_tuning_says_why(task: str, reference: str, words: list[str]) -> None:
+    """A bare law name needs the task's tuned numbers: where the task's tuning has none for that law,
+    or the settings are no task's, the one-line message says which, and what to give instead."""
+    with pytest.raises(ValueError) as caught:
+        gym.make(task, reward="difference", reference=reference)
+    message = str(caught.value)
+    assert "\n" not in message and len(message) < 600 and all(word in message for word in words), message
+
+
 def test_a_reference_with_numbers_runs_off_the_registered_tasks() -> None:
     env = gym.make("jointgym/TwoBeamSensors-v0", reward="difference", reference="k-law:K2=2000", n_modes=2,
                    T=0.05)

@@ -85,7 +85,7 @@ def test_k_law_spec_round_trips() -> None:
 
 @pytest.mark.parametrize(
     "spec",
-    ["foo", "constant", "constant:N=abc", "k-law:K3=1", "paper:K2=1", "k-law:K2=-5", "clipped-lqr:R=0"],
+    ["foo", "constant:N=abc", "k-law:K3=1", "paper:K2=1", "k-law:K2=-5", "clipped-lqr:R=0"],
 )
 def test_bad_policy_specs_raise_with_the_valid_forms(spec: str) -> None:
     with pytest.raises(ValueError) as error:

@@ -499,3 +499,15 @@ def test_resuming_twice_from_one_checkpoint_repeats_no_rows_and_keeps_its_config
     assert rows[:-1] == sorted(set(rows[:-1])) and rows[-2:] == [512, 512], rows
     meta = json.loads((run / "policy.json").read_text())
     assert meta["config"]["n_envs"] == 4  # the checkpoint's, not the first resume's 8
+
+
+@pytest.mark.parametrize("env", ["jointgym/TwoBeamField-v0", "TwoBeamField-v0"])
+def test_the_default_configs_missing_entry_names_the_shipped_configs_with_one(env: str) -> None:
+    """A task with no entry in ppo.yml: the message names the shipped configs that have one, for
+    the id and the task's bare name alike (the configs' entries are read as ``entry_id`` reads them)."""
+    from jointgym.training.entries import ConfigError
+    from jointgym.training.ppo.config import load_config
+
+    named = r"shipped configs with one: .*configs/per-step\.yml.* \(pass --config\)"
+    with pytest.raises(ConfigError, match=named):
+        load_config(None, env)

@@ -376,14 +376,16 @@ def check_rollout(n_envs: int, n_steps: int) -> None:
 
 
 def shipped_configs_with(env_id: str) -> list[Path]:
-    """The shipped per-step configs (``configs/*.yml``, PPO's and SAC's) with an entry for ``env_id``."""
+    """The shipped per-step configs (``configs/*.yml``, PPO's and SAC's) with an entry for ``env_id``
+    (an id, or a task's bare name as ``entry_id`` reads it)."""
     found = []
     for path in sorted(CONFIGS_DIR.glob("*.yml")):
         try:
             data = read_yaml(path)
         except ConfigError:
             continue
-        if isinstance(data, dict) and env_id in data and path.name not in ("cma-es.yml", "ppo-gain.yml"):
+        if isinstance(data, dict) and entry_id(data, env_id) in data and path.name not in ("cma-es.yml",
+                                                                                          "ppo-gain.yml"):
             found.append(path)
     return found
 
