@@ -80,16 +80,18 @@ def run(args: argparse.Namespace) -> int:
             parse_policy(spec, args.task)
     except ValueError as error:
         raise CLIError(str(error)) from None
-    if len(set(specs)) != len(specs):
-        tuned = "; ".join(note for _, note in resolved if note)
-        learned = ""
-        if "learned" in (given.strip() for given in typed):
+    if len(set(specs)) != len(specs):  # the first spec that runs an earlier one's law or policy
+        again = next(i for i, spec in enumerate(specs) if specs.index(spec) != i)
+        first = specs.index(specs[again])
+        why = f"both run {specs[first]}"
+        if resolved[first][1] or resolved[again][1]:
+            why += ": a bare law name is the task's tuned baseline"
+        if "learned" in (typed[first].strip(), typed[again].strip()):
             from jointgym.agents.learned import learned_kind
 
-            learned = f"; learned on this task is {learned_kind(args.task)}"
-        raise CLIError("two --policy specs run the same law or policy (a bare law name is the task's tuned "
-                       f"baseline{': ' + tuned if tuned else ''}; learned, cma-es, ppo and per-step "
-                       f"without a path are its shipped ones{learned})")
+            why = f"learned on this task is {learned_kind(args.task)}"
+        raise CLIError(f"--policy {typed[first]} and --policy {typed[again]} run the same law or policy "
+                       f"({why}); give each once")
     labels = {spec: f"{given} (tuned for this {'structure' if several and settings else 'task'})"
               for given, (spec, note) in zip(typed, resolved, strict=True) if note}
     notes = "".join(f"{note}\n" for _, note in resolved if note)

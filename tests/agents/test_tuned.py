@@ -80,7 +80,9 @@ def test_a_bare_name_and_its_tuned_spec_together_are_one_policy(tmp_path: Path, 
     code = cli.main(["evaluate", "--task", FIELD, "--scenario", "paper", "--policy", "k-law",
                      "--policy", spec, "--out", str(tmp_path / "out")])
     error = capsys.readouterr().err.strip()
-    assert code == 2 and "same law" in error and len(error.splitlines()) == 1
+    assert code == 2 and len(error.splitlines()) == 1
+    assert f"--policy k-law and --policy {spec} run the same law or policy (both run {spec}: a bare law " \
+           "name is the task's tuned baseline)" in error
     assert not (tmp_path / "out").exists()
 
 

@@ -88,8 +88,9 @@ def test_learned_beside_the_policy_it_names_is_one_policy_twice(capsys) -> None:
     code = main(["evaluate", "--task", "jointgym/TwoBeamField-v0", "--scenario", "paper",
                  "--policy", "learned", "--policy", "per-step", "--out", "/nonexistent/never-written"])
     err = capsys.readouterr().err
-    assert code == 2 and "two --policy specs run the same" in err
-    assert "learned on this task is per-step" in err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "--policy learned and --policy per-step run the same law or policy (learned on this task is " \
+           "per-step); give each once" in err
 
 
 def test_each_kind_refuses_a_run_of_another_kind() -> None:
