@@ -108,6 +108,8 @@ def test_two_workers_share_one_study_exactly(postgres_url, tmp_path) -> None:
 
 
 def test_a_worker_killed_mid_trial_loses_only_its_unfinished_seed(postgres_url, tmp_path) -> None:
+    # the kill must land inside the trial's second seed (about 1.5 s here): the storage is looked at
+    # every 50 ms, so that on a loaded machine the look's delay does not outlast the seed
     options = ("--trials", "2", "--seeds", "2", "--timesteps", "1024", "--eval-freq", "512", "--no-prune")
     (command_a, out_a), (command_b, out_b) = (_machine(tmp_path, n, postgres_url, "kill", *options)
                                               for n in ("a", "b"))
@@ -117,7 +119,7 @@ def test_a_worker_killed_mid_trial_loses_only_its_unfinished_seed(postgres_url, 
         wait_for(lambda: created(tmp_path / "a.log"), 120, "worker a to create the study")
         survivor = start(command_b, tmp_path / "b.log")
         killed = wait_for(lambda: running_with_seed_done(postgres_url, "kill", victim.pid), 180,
-                          "worker a to be in its trial's second seed")
+                          "worker a to be in its trial's second seed", interval=0.05)
         victim.kill()  # SIGKILL
         victim.wait(30)
         assert survivor.wait(300) == 0, (tmp_path / "b.log").read_text()
